@@ -1,0 +1,1 @@
+# Benchmarks (LODGE_BUILD_BENCHMARKS). None yet.

@@ -1,0 +1,11 @@
+add_executable(lodge
+  main.cc
+  convert_command.cc
+  features_command.cc
+  generate_command.cc
+  export_commands.cc
+  job_commands.cc)
+target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
+target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
+install(TARGETS lodge)

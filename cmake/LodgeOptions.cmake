@@ -1,0 +1,44 @@
+# INTERFACE targets that every lodge target links PRIVATE, so flags never leak to dependents.
+
+add_library(lodge_warnings INTERFACE)
+target_compile_options(lodge_warnings INTERFACE
+  -Wall -Wextra            # the baseline
+  -Wpedantic               # stay within ISO C++
+  -Wshadow                 # a local hiding a member or outer variable is a classic bug
+  -Wnon-virtual-dtor       # polymorphic deletion through a base pointer
+  -Wcast-align -Wunused -Woverloaded-virtual -Wnull-dereference
+  -Wimplicit-fallthrough -Wformat=2)
+if(LODGE_WARNINGS_AS_ERRORS)
+  target_compile_options(lodge_warnings INTERFACE -Werror)
+endif()
+
+add_library(lodge_options INTERFACE)
+if(LODGE_NATIVE)
+  target_compile_options(lodge_options INTERFACE -march=native)
+endif()
+if(LODGE_ENABLE_ASAN)
+  target_compile_options(lodge_options INTERFACE -fsanitize=address -fno-omit-frame-pointer)
+  target_link_options(lodge_options INTERFACE -fsanitize=address)
+endif()
+if(LODGE_ENABLE_UBSAN)
+  target_compile_options(lodge_options INTERFACE -fsanitize=undefined -fno-sanitize-recover=all)
+  target_link_options(lodge_options INTERFACE -fsanitize=undefined)
+endif()
+
+# lodge_library(NAME <name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Declares lodge_<name> with alias lodge::<name>; includes are rooted at the project root, so
+# code includes "common/base/status.h".
+function(lodge_library)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(lodge_${ARG_NAME} STATIC ${ARG_SOURCES})
+  add_library(lodge::${ARG_NAME} ALIAS lodge_${ARG_NAME})
+  target_include_directories(lodge_${ARG_NAME} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}>)
+  target_link_libraries(lodge_${ARG_NAME}
+    PUBLIC ${ARG_PUBLIC_DEPS}
+    PRIVATE lodge_warnings lodge_options ${ARG_PRIVATE_DEPS})
+  # Sanitizer flags must reach dependents' link lines too.
+  if(LODGE_ENABLE_ASAN OR LODGE_ENABLE_UBSAN)
+    target_link_libraries(lodge_${ARG_NAME} PUBLIC lodge_options)
+  endif()
+endfunction()

@@ -1,0 +1,13 @@
+# One library per folder (lodge_<folder>, alias lodge::<folder>). Order follows the link graph.
+add_subdirectory(base)       # status, npy, files, sha256, mmap, logging (no Eigen math, no I/O libs)
+add_subdirectory(random)     # counter-based noise generators (default Philox, parity ctrnorm-1)
+add_subdirectory(bundle)     # torch checkpoint reader, `lodge convert`, safetensors bundle loader
+add_subdirectory(nn)         # ops -> layers -> the two LODGE networks (Eigen, fp32)
+add_subdirectory(audio)      # decoding (libsndfile), resampling (resampy kaiser_best), FFT/STFT
+add_subdirectory(chroma)     # CQT and chroma_cens (librosa 0.7.2)
+add_subdirectory(beat)       # tempo estimate and the dynamic-programming beat tracker
+add_subdirectory(features)   # the 35-dim music features
+add_subdirectory(motion)     # rotations (pytorch3d 0.3.0), FK, BVH/SMPL-X/joints export, video
+add_subdirectory(diffusion)  # schedule, DDIM/DDPM samplers with hard/soft guidance
+add_subdirectory(pipeline)   # windows, key motions -> constraints, stitching (shared by all modes)
+add_subdirectory(transport)  # ZeroMQ + protobuf framing (the only common/ library that links them)

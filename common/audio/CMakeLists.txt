@@ -1,0 +1,1 @@
+# lodge_audio: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,4 @@
+lodge_library(NAME base
+  SOURCES status.cc npy.cc file_util.cc sha256.cc mapped_file.cc logging.cc
+  PUBLIC_DEPS Eigen3::Eigen spdlog::spdlog fmt::fmt
+  PRIVATE_DEPS OpenSSL::Crypto)

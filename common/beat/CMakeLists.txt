@@ -1,0 +1,1 @@
+# lodge_beat: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_bundle: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_chroma: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_diffusion: see common/CMakeLists.txt. (Not yet built.)

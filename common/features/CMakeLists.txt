@@ -1,0 +1,1 @@
+# lodge_features: see common/CMakeLists.txt. (Not yet built.)

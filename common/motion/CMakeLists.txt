@@ -1,0 +1,1 @@
+# lodge_motion: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_nn: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_pipeline: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_random: see common/CMakeLists.txt. (Not yet built.)

@@ -1,0 +1,1 @@
+# lodge_transport: see common/CMakeLists.txt. (Not yet built.)

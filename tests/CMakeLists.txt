@@ -1,0 +1,27 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# lodge_test(NAME <name> SOURCES ... LIBS ... [LABELS ...])
+# One GoogleTest binary per area; every test in it gets the labels (default: unit).
+# Labels: unit | golden | integration | heavy. `heavy` tests (full-size models, soak tests) are
+# excluded from the default run (`ctest -LE heavy`) and are run by hand.
+function(lodge_test)
+  cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_executable(${ARG_NAME} ${ARG_SOURCES})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} lodge_test_util GTest::gtest_main
+                        lodge_warnings lodge_options)
+  gtest_discover_tests(${ARG_NAME}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(util)
+foreach(area base bundle nn audio features motion diffusion pipeline cluster cli)
+  add_subdirectory(${area})
+endforeach()

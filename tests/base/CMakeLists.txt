@@ -1,0 +1,1 @@
+lodge_test(NAME base_test SOURCES status_test.cc npy_test.cc file_util_test.cc LIBS lodge::base)

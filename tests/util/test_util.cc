@@ -1,0 +1,85 @@
+#include "tests/util/test_util.h"
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+namespace lodge::testing {
+
+std::string TestDataPath(const std::string& relative) {
+  return std::string(LODGE_TEST_DATA_DIR) + "/" + relative;
+}
+
+std::string ScratchDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "scratch";
+  for (char& c : name)
+    if (c == '/') c = '_';
+  const auto dir = std::filesystem::temp_directory_path() / ("lodge_test_" + std::to_string(::getpid())) / name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+NpyArray LoadNpy(const std::string& relative) {
+  auto a = ReadNpy(TestDataPath(relative));
+  if (!a.ok()) {
+    ADD_FAILURE() << a.status().ToString();
+    return {};
+  }
+  return *std::move(a);
+}
+
+CompareResult Compare(const float* actual, const float* expected, int64_t n) {
+  CompareResult r;
+  for (int64_t i = 0; i < n; ++i) {
+    const double e = std::abs(static_cast<double>(actual[i]) - expected[i]);
+    if (std::isnan(e) || e > r.max_abs_err) {
+      r.max_abs_err = std::isnan(e) ? INFINITY : e;
+      r.worst_index = i;
+    }
+    r.max_abs_ref = std::max(r.max_abs_ref, std::abs(static_cast<double>(expected[i])));
+  }
+  return r;
+}
+
+static std::string MultiIndex(int64_t flat, const std::vector<int64_t>& shape) {
+  std::vector<int64_t> idx(shape.size());
+  for (size_t k = shape.size(); k-- > 0;) {
+    idx[k] = shape[k] ? flat % shape[k] : 0;
+    flat = shape[k] ? flat / shape[k] : 0;
+  }
+  std::ostringstream os;
+  os << "[";
+  for (size_t k = 0; k < idx.size(); ++k) os << (k ? ", " : "") << idx[k];
+  os << "]";
+  return os.str();
+}
+
+static ::testing::AssertionResult Judge(const std::string& what, const float* a, const float* b,
+                                        const std::vector<int64_t>& shape, double tol, bool relative) {
+  int64_t n = 1;
+  for (auto d : shape) n *= d;
+  const CompareResult r = Compare(a, b, n);
+  const double err = relative ? r.rel_err() : r.max_abs_err;
+  std::ostringstream os;
+  os << what << ": max|err| = " << r.max_abs_err << ", max|ref| = " << r.max_abs_ref
+     << ", rel = " << r.rel_err();
+  if (r.worst_index >= 0)
+    os << ", worst at " << MultiIndex(r.worst_index, shape) << " (actual " << a[r.worst_index]
+       << ", expected " << b[r.worst_index] << ")";
+  if (err <= tol) return ::testing::AssertionSuccess() << os.str();
+  return ::testing::AssertionFailure() << os.str() << "; tolerance " << tol
+                                       << (relative ? " (relative)" : " (absolute)");
+}
+
+::testing::AssertionResult RelativelyClose(const std::string& what, const float* a, const float* b,
+                                           const std::vector<int64_t>& shape, double tol) {
+  return Judge(what, a, b, shape, tol, true);
+}
+::testing::AssertionResult AbsolutelyClose(const std::string& what, const float* a, const float* b,
+                                           const std::vector<int64_t>& shape, double tol) {
+  return Judge(what, a, b, shape, tol, false);
+}
+
+}  // namespace lodge::testing
