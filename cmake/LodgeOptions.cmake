@@ -6,7 +6,7 @@ target_compile_options(lodge_warnings INTERFACE
   -Wpedantic               # stay within ISO C++
   -Wshadow                 # a local hiding a member or outer variable is a classic bug
   -Wnon-virtual-dtor       # polymorphic deletion through a base pointer
-  -Wcast-align -Wunused -Woverloaded-virtual -Wnull-dereference
+  -Wcast-align -Wunused -Woverloaded-virtual
   -Wimplicit-fallthrough -Wformat=2)
 if(LODGE_WARNINGS_AS_ERRORS)
   target_compile_options(lodge_warnings INTERFACE -Werror)

@@ -194,15 +194,16 @@ std::vector<uint8_t> SerializeNpy(const NpyArray& array) {
   const size_t unpadded = kMagicSize + 4 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');
   header += '\n';
-  std::vector<uint8_t> out;
-  out.reserve(kMagicSize + 4 + header.size() + array.bytes.size());
-  out.insert(out.end(), kMagic, kMagic + kMagicSize);
-  out.push_back(1);
-  out.push_back(0);
-  out.push_back(static_cast<uint8_t>(header.size() & 0xff));
-  out.push_back(static_cast<uint8_t>(header.size() >> 8));
-  out.insert(out.end(), header.begin(), header.end());
-  out.insert(out.end(), array.bytes.begin(), array.bytes.end());
+  const size_t preamble = kMagicSize + 4;
+  std::vector<uint8_t> out(preamble + header.size() + array.bytes.size());
+  std::memcpy(out.data(), kMagic, kMagicSize);
+  out[6] = 1;  // format version 1.0
+  out[7] = 0;
+  out[8] = static_cast<uint8_t>(header.size() & 0xff);
+  out[9] = static_cast<uint8_t>(header.size() >> 8);
+  std::memcpy(out.data() + preamble, header.data(), header.size());
+  if (!array.bytes.empty())
+    std::memcpy(out.data() + preamble + header.size(), array.bytes.data(), array.bytes.size());
   return out;
 }
 
