@@ -7,5 +7,5 @@ add_executable(lodge
   job_commands.cc)
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
+target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::bundle lodge_warnings lodge_options)
 install(TARGETS lodge)
