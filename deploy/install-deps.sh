@@ -11,7 +11,7 @@ apt-get install -y -q --no-install-recommends \
   libsndfile1-dev libsoxr-dev \
   libspdlog-dev libfmt-dev \
   libcli11-dev nlohmann-json3-dev \
-  libsqlite3-dev libzip-dev libssl-dev zlib1g-dev \
+  libsqlite3-dev libzip-dev libyaml-dev libssl-dev zlib1g-dev \
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler \
   libgtest-dev libgmock-dev libbenchmark-dev \
   ffmpeg python3 python3-numpy
