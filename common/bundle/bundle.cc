@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <map>
+#include <mutex>
 #include <set>
 #include <utility>
 
@@ -25,12 +26,15 @@ class MappedBundle final : public Bundle {
         config_(config),
         untrained_(untrained),
         provenance_(std::move(provenance)),
-        hash_(Sha256Hex(file_.data(), file_.size())),
         tensors_(std::move(tensors)) {}
 
   const BundleConfig& config() const override { return config_; }
   bool untrained() const override { return untrained_; }
-  const std::string& model_hash() const override { return hash_; }
+  // Computed on first use (a full bundle takes ~1 s to hash), once, thread-safely.
+  const std::string& model_hash() const override {
+    std::call_once(hash_once_, [this] { hash_ = Sha256Hex(file_.data(), file_.size()); });
+    return hash_;
+  }
   const std::string& path() const override { return file_.path(); }
   const std::string& provenance() const override { return provenance_; }
   bool Has(const std::string& name) const override { return tensors_.count(name) != 0; }
@@ -64,7 +68,8 @@ class MappedBundle final : public Bundle {
   BundleConfig config_;
   bool untrained_;
   std::string provenance_;
-  std::string hash_;
+  mutable std::once_flag hash_once_;
+  mutable std::string hash_;
   std::map<std::string, ConstTensor> tensors_;
 };
 

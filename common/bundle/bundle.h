@@ -69,8 +69,9 @@ class Bundle {
   virtual const BundleConfig& config() const = 0;
   // True for `lodge convert --random` bundles; every tool warns that the model is untrained.
   virtual bool untrained() const = 0;
-  // Identifies the weights (SHA-256 hex); workers report it in READY and the coordinator only
-  // dispatches to workers whose hash equals its own.
+  // Identifies the weights: SHA-256 (hex) of the whole bundle file, computed on first call
+  // (thread-safe); workers report it in READY and the coordinator only dispatches to workers
+  // whose hash equals its own.
   virtual const std::string& model_hash() const = 0;
   virtual const std::string& path() const = 0;
   // The raw `provenance` metadata JSON text.

@@ -1,6 +1,9 @@
 #include "tests/bundle/bundle_test_util.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
 
 #include "common/base/file_util.h"
 #include "tests/util/test_util.h"
@@ -52,6 +55,31 @@ void RewriteSafetensors(const std::string& src, const std::string& dst,
   out.insert(out.end(), bytes->begin() + 8 + static_cast<long>(n),
              bytes->end() - static_cast<long>(truncate_data));
   ASSERT_TRUE(WriteFileAtomically(dst, out.data(), out.size()).ok());
+}
+
+void WriteSparseSafetensors(const std::string& path,
+                            const std::vector<std::pair<std::string, std::vector<int64_t>>>& tensors,
+                            const std::map<std::string, std::string>& metadata) {
+  nlohmann::json header = nlohmann::json::object();
+  uint64_t offset = 0;
+  for (const auto& [name, shape] : tensors) {
+    uint64_t bytes = 4;
+    for (int64_t d : shape) bytes *= static_cast<uint64_t>(d);
+    header[name] = {{"dtype", "F32"}, {"shape", shape}, {"data_offsets", {offset, offset + bytes}}};
+    offset += bytes;
+  }
+  header["__metadata__"] = metadata;
+  std::string text = header.dump();
+  text.append((8 - text.size() % 8) % 8, ' ');
+  std::string out(8, '\0');
+  for (int i = 0; i < 8; ++i) out[i] = static_cast<char>(text.size() >> (8 * i));
+  out += text;
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr) << path;
+  ASSERT_EQ(std::fwrite(out.data(), 1, out.size(), f), out.size());
+  ASSERT_EQ(std::fflush(f), 0);
+  ASSERT_EQ(::ftruncate(::fileno(f), static_cast<off_t>(out.size() + offset)), 0);
+  std::fclose(f);
 }
 
 }  // namespace lodge::bundle::testing

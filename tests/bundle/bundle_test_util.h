@@ -5,6 +5,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,13 @@ std::vector<GoldenTensor> LoadKeysJson(const std::string& relative);
 void RewriteSafetensors(const std::string& src, const std::string& dst,
                         const std::function<void(nlohmann::json&)>& edit,
                         size_t truncate_data = 0);
+
+// Writes a safetensors file whose header lists `tensors` (F32, laid out contiguously in this
+// order) with `metadata`, and whose data buffer is a sparse hole of the right size (zeros, no
+// disk I/O): lets tests feed full-size key lists to the loader cheaply.
+void WriteSparseSafetensors(const std::string& path,
+                            const std::vector<std::pair<std::string, std::vector<int64_t>>>& tensors,
+                            const std::map<std::string, std::string>& metadata);
 
 }  // namespace lodge::bundle::testing
 

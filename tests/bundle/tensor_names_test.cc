@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include "common/bundle/config.h"
+#include "common/bundle/format.h"
+#include "tests/util/test_util.h"
 #include "tests/bundle/bundle_test_util.h"
 
 namespace lodge::bundle {
@@ -104,6 +106,42 @@ TEST(TensorNames, RequiredBundleTensorsAreNetworksSchedulesAndNormalizer) {
   ASSERT_EQ(OptionalBundleTensors().size(), 1u);
   EXPECT_EQ(OptionalBundleTensors()[0].name, "skeleton.rest_joints");
   EXPECT_EQ(OptionalBundleTensors()[0].shape, (std::vector<int64_t>{55, 3}));
+}
+
+// The loader accepts a full-size bundle whose tensor list comes straight from keys_*.json (not
+// from our table), and rejects it when one of those keys is dropped.
+TEST(TensorNames, LoaderAcceptsTheFullSizeKeyLists) {
+  std::vector<std::pair<std::string, std::vector<int64_t>>> tensors;
+  for (const auto& [file, prefix] :
+       {std::pair{"golden/keys_global.json", "global."}, {"golden/keys_local.json", "local."}}) {
+    for (const auto& k : testing::LoadKeysJson(file)) tensors.emplace_back(prefix + k.key, k.shape);
+    const nlohmann::json j = testing::LoadJson(file);
+    for (const auto& e : j["lightning_state_dict"]["keys"]) {
+      const std::string key = e[0];
+      if (key.rfind("diffusion.", 0) == 0 && key.find('.', 10) == std::string::npos) {
+        tensors.emplace_back(prefix + key, e[1].get<std::vector<int64_t>>());
+      }
+    }
+  }
+  for (const auto& f : NormalizerFieldNames()) tensors.emplace_back("normalizer." + f, std::vector<int64_t>{139});
+  ASSERT_EQ(tensors.size(), 249u + 350u + 26u + 5u);
+  const std::map<std::string, std::string> metadata = {
+      {kMetaFormat, kFormatName}, {kMetaFormatVersion, kFormatVersion},
+      {kMetaConfig, ConfigToJson(PresetConfig(Preset::kFull))}, {kMetaProvenance, "{}"},
+      {kMetaUntrained, "true"}};
+  const std::string dir = lodge::testing::ScratchDir();
+  testing::WriteSparseSafetensors(dir + "/full.safetensors", tensors, metadata);
+  auto b = Bundle::Open(dir + "/full.safetensors");
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  EXPECT_EQ((*b)->TensorNames().size(), tensors.size());
+  EXPECT_TRUE((*b)->Tensor("local.seqTransDecoder.stack.8.film3.block.1.weight", {1024, 512}).ok());
+  EXPECT_TRUE((*b)->Tensor("global.null_cond_embed", {1, 1024, 512}).ok());
+
+  tensors.erase(tensors.begin() + 100);
+  testing::WriteSparseSafetensors(dir + "/short.safetensors", tensors, metadata);
+  auto s = Bundle::Open(dir + "/short.safetensors");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("missing tensor"), std::string::npos) << s.status().ToString();
 }
 
 }  // namespace
