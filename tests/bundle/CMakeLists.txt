@@ -12,7 +12,7 @@ lodge_test(NAME bundle_test
   LIBS lodge::bundle lodge_bundle_test_util
   LABELS unit)
 lodge_test(NAME bundle_golden_test
-  SOURCES tensor_names_test.cc convert_test.cc
+  SOURCES tensor_names_test.cc convert_test.cc torch_file_golden_test.cc
   LIBS lodge::bundle lodge_bundle_test_util
   LABELS golden)
 # Runs the `lodge` binary; the full-size random bundle check reads keys_*.json (golden).
