@@ -25,6 +25,7 @@ struct ConvertFlags {
   bool random = false;
   std::string preset;
   uint64_t seed = 0;
+  bool seed_given = false;
 };
 
 Status RunConvert(const ConvertFlags& f) {
@@ -43,7 +44,9 @@ Status RunConvert(const ConvertFlags& f) {
                            f.preset, f.seed);
     return OkStatus();
   }
-  if (!f.preset.empty()) return InvalidArgumentError("--preset only applies with --random");
+  if (!f.preset.empty() || f.seed_given) {
+    return InvalidArgumentError("--preset and --seed only apply with --random");
+  }
   for (const auto& [flag, value] :
        {std::pair{"--global", &f.convert.global_checkpoint},
         std::pair{"--local", &f.convert.local_checkpoint},
@@ -75,8 +78,9 @@ void RegisterConvertCommand(CLI::App& app) {
   cmd->add_option("-o,--output", flags->output, "output bundle (.safetensors)");
   cmd->add_flag("--random", flags->random, "write random, untrained weights instead");
   cmd->add_option("--preset", flags->preset, "with --random: tiny | full");
-  cmd->add_option("--seed", flags->seed, "with --random: the weights' seed");
-  cmd->callback([flags] {
+  auto* seed = cmd->add_option("--seed", flags->seed, "with --random: the weights' seed");
+  cmd->callback([flags, seed] {
+    flags->seed_given = seed->count() > 0;
     const Status status = RunConvert(*flags);
     if (!status.ok()) Fail("convert", status);
   });

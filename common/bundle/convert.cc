@@ -308,7 +308,10 @@ StatusOr<ConvertReport> ConvertCheckpoints(const ConvertOptions& options,
                                 std::to_string(global.config.nfeats) + " motion dims, the local " +
                                 std::to_string(local.config.nfeats));
   }
-  LODGE_RETURN_IF_ERROR(ValidateConfig(contents.config));
+  if (Status s = ValidateConfig(contents.config); !s.ok()) {
+    return s.WithContext("converting " + options.global_checkpoint + " and " +
+                         options.local_checkpoint);
+  }
   contents.tensors = std::move(global.tensors);
   contents.tensors.merge(local.tensors);
   LODGE_RETURN_IF_ERROR(LoadNormalizer(options.normalizer, global.config.nfeats, &contents));

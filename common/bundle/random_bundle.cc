@@ -13,6 +13,18 @@ namespace {
 
 constexpr double kRotaryTheta = 10000.0;  // rotary base (spec §2.1 "Rotary")
 
+// The output layers get a tenth of the weight scale (the golden tiny models scale final_layer
+// by 0.15 and refine_final_layer1 by 0.3 for the same reason): with D = 512 the residual stream
+// reaches O(1), and 0.02 * sqrt(512) * O(1) would put x0 near the [-1, 1] clamp.
+constexpr float kOutputLayerScale = 0.1f;
+
+bool IsOutputLayer(const std::string& name) {
+  for (const char* layer : {".final_layer.", ".refine_final_layer1."}) {
+    if (name.find(layer) != std::string::npos) return true;
+  }
+  return false;
+}
+
 uint64_t SplitMix64(uint64_t* state) {
   uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -58,7 +70,8 @@ BundleContents MakeRandomBundle(const BundleConfig& config, uint64_t seed) {
     std::vector<float> v(static_cast<size_t>(numel), 0.0f);
     switch (s.init) {
       case InitKind::kNormal:
-        FillNormal(&v, HashName(s.name, seed), kRandomWeightStd);
+        FillNormal(&v, HashName(s.name, seed),
+                   kRandomWeightStd * (IsOutputLayer(s.name) ? kOutputLayerScale : 1.0f));
         break;
       case InitKind::kOnes:
         std::fill(v.begin(), v.end(), 1.0f);

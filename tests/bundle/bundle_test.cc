@@ -72,6 +72,11 @@ TEST(Bundle, RandomTinyRoundTrip) {
   double sum2 = 0;
   for (int64_t i = 0; i < w->num_elements(); ++i) sum2 += double(w->data[i]) * w->data[i];
   EXPECT_NEAR(std::sqrt(sum2 / w->num_elements()), kRandomWeightStd, 0.002);
+  auto out = b.Tensor("local.refine_final_layer1.weight", {139, 64});
+  ASSERT_TRUE(out.ok());
+  sum2 = 0;
+  for (int64_t i = 0; i < out->num_elements(); ++i) sum2 += double(out->data[i]) * out->data[i];
+  EXPECT_NEAR(std::sqrt(sum2 / out->num_elements()), 0.1 * kRandomWeightStd, 0.0003);
   auto ln = b.Tensor("local.seqTransDecoder.stack.8.norm3.weight", {64});
   ASSERT_TRUE(ln.ok());
   EXPECT_EQ(ln->data[0], 1.0f);

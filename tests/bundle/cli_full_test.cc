@@ -38,7 +38,7 @@ std::string Q(const std::string& s) { return "'" + s + "'"; }
 
 // The full-size random bundle has exactly the released networks' tensors (keys_*.json), plus
 // the schedules and the normalizer.
-TEST(ConvertCli, RandomFullHasExactlyTheReleasedKeysAndShapes) {
+TEST(ConvertCliFull, RandomFullHasExactlyTheReleasedKeysAndShapes) {
   const std::string out = lodge::testing::ScratchDir() + "/full.safetensors";
   const RunResult r = RunLodge("convert --random --preset full -o " + Q(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
