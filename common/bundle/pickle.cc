@@ -29,16 +29,28 @@ enum Op : uint8_t {
 
 constexpr uint64_t kMaxMemo = 1u << 26;  // far above any checkpoint (~20k entries)
 
-ValuePtr Make(Kind kind) {
-  auto v = std::make_shared<Value>();
-  v->kind = kind;
-  return v;
-}
+// Owns every node of a parsed tree. Its destructor first unlinks all nodes, so neither a deeply
+// nested tree (a crafted stream can nest a million tuples) nor a memo cycle (a list appended to
+// itself) is a problem: no recursive destruction, no leak.
+struct Document {
+  std::vector<ValuePtr> nodes;
+  ValuePtr root;
+  ~Document() { Unlink(&nodes); }
+  static void Unlink(std::vector<ValuePtr>* all) {
+    for (const ValuePtr& n : *all) {
+      n->items.clear();
+      n->entries.clear();
+      n->state.reset();
+    }
+  }
+};
 
 class Unpickler {
  public:
-  Unpickler(const uint8_t* data, size_t size, std::string name)
-      : p_(data), end_(data + size), begin_(data), name_(std::move(name)) {}
+  Unpickler(const uint8_t* data, size_t size, std::string name, size_t max_values)
+      : p_(data), end_(data + size), begin_(data), name_(std::move(name)),
+        max_values_(max_values) {}
+  ~Unpickler() { Document::Unlink(&nodes_); }  // empty after a successful Run()
 
   StatusOr<ValuePtr> Run() {
     while (true) {
@@ -47,9 +59,16 @@ class Unpickler {
       LODGE_RETURN_IF_ERROR(ReadByte(&op));
       if (op == kStop) {
         if (stack_.size() != 1 || !marks_.empty()) return Error("STOP with a malformed stack");
-        return stack_.back();
+        // The returned root shares ownership of the whole document (aliasing constructor).
+        auto doc = std::make_shared<Document>();
+        doc->root = stack_.back();
+        doc->nodes = std::move(nodes_);
+        nodes_.clear();
+        Value* root = doc->root.get();
+        return ValuePtr(std::move(doc), root);
       }
       LODGE_RETURN_IF_ERROR(Step(op));
+      if (nodes_.size() > max_values_) return Error("too many objects (not a checkpoint?)");
     }
   }
 
@@ -112,6 +131,12 @@ class Unpickler {
                   std::make_move_iterator(stack_.end()));
     stack_.resize(m);
     return OkStatus();
+  }
+  ValuePtr Make(Kind kind) {
+    auto v = std::make_shared<Value>();
+    v->kind = kind;
+    nodes_.push_back(v);
+    return v;
   }
   void Push(ValuePtr v) { stack_.push_back(std::move(v)); }
   void PushInt(int64_t i) {
@@ -504,10 +529,12 @@ class Unpickler {
   const uint8_t* end_;
   const uint8_t* begin_;
   std::string name_;
+  size_t max_values_;
   size_t op_offset_ = 0;
   std::vector<ValuePtr> stack_;
   std::vector<size_t> marks_;
   std::unordered_map<uint64_t, ValuePtr> memo_;
+  std::vector<ValuePtr> nodes_;  // every node made, for Document
 };
 
 }  // namespace
@@ -547,9 +574,10 @@ std::string Value::Describe() const {
   return "value";
 }
 
-StatusOr<ValuePtr> Unpickle(const uint8_t* data, size_t size, const std::string& name) {
+StatusOr<ValuePtr> Unpickle(const uint8_t* data, size_t size, const std::string& name,
+                            size_t max_values) {
   if (size == 0) return DataLossError(name + ": empty pickle stream");
-  return Unpickler(data, size, name).Run();
+  return Unpickler(data, size, name, max_values).Run();
 }
 
 }  // namespace lodge::bundle::pickle

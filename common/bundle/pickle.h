@@ -19,8 +19,12 @@
 // would also execute code, which this one must never do.
 //
 // Values are shared (the memo can hand out the same object twice, e.g. shared storages), so
-// nodes are std::shared_ptr. Thread-safety: a parsed tree is immutable by convention; parsing
-// is a pure function.
+// nodes are std::shared_ptr. The root returned by Unpickle owns the whole tree: nested values
+// are valid while the root is alive (when it goes, every node is unlinked first, so deep
+// nesting or cycles in a crafted stream cannot overflow the stack or leak).
+// Limits: at most `max_values` values per stream (DataLoss beyond; a real checkpoint's data.pkl
+// makes ~10^4-10^5, each ~250 bytes).
+// Thread-safety: a parsed tree is immutable by convention; parsing is a pure function.
 #ifndef LODGE_COMMON_BUNDLE_PICKLE_H_
 #define LODGE_COMMON_BUNDLE_PICKLE_H_
 
@@ -81,7 +85,9 @@ struct Value {
 };
 
 // Parses a whole pickle stream (must end with STOP). `name_for_errors` names the file/record.
-StatusOr<ValuePtr> Unpickle(const uint8_t* data, size_t size, const std::string& name_for_errors);
+inline constexpr size_t kDefaultMaxPickleValues = size_t{1} << 20;
+StatusOr<ValuePtr> Unpickle(const uint8_t* data, size_t size, const std::string& name_for_errors,
+                            size_t max_values = kDefaultMaxPickleValues);
 
 }  // namespace lodge::bundle::pickle
 

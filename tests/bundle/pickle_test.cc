@@ -201,6 +201,33 @@ TEST(Pickle, ForbiddenOpcodesAreRejected) {
   EXPECT_EQ((*r)->text, "os.system");
 }
 
+TEST(Pickle, DeepNestingAndCyclesAreHarmless) {
+  // 200,000 nested 1-tuples: parsing and freeing must not recurse.
+  std::string deep = "\x80\x02K\x01" + std::string(200000, '\x85') + ".";
+  {
+    auto r = pickle::Unpickle(reinterpret_cast<const uint8_t*>(deep.data()), deep.size(), "deep");
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_EQ((*r)->kind, Kind::kTuple);
+  }
+  deep.back() = '0';  // no STOP: an error, freed the same way
+  auto bad = pickle::Unpickle(reinterpret_cast<const uint8_t*>(deep.data()), deep.size(), "deep");
+  EXPECT_EQ(bad.status().code(), StatusCode::kDataLoss);
+  // A list appended to itself (EMPTY_LIST, BINPUT 0, BINGET 0, APPEND).
+  const std::string cycle("\x80\x02]q\x00h\x00" "a.", 9);
+  auto c = pickle::Unpickle(reinterpret_cast<const uint8_t*>(cycle.data()), cycle.size(), "cycle");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  ASSERT_EQ((*c)->items.size(), 1u);
+  EXPECT_EQ((*c)->items[0].get(), c->get());
+  // More objects than any checkpoint has: refused, not allocated without bound.
+  std::string many = "\x80\x02";
+  for (int i = 0; i < 2000; ++i) many += ")0";  // EMPTY_TUPLE, POP
+  many += "N.";
+  auto m = pickle::Unpickle(reinterpret_cast<const uint8_t*>(many.data()), many.size(), "many",
+                            /*max_values=*/1000);
+  EXPECT_EQ(m.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(m.status().message().find("too many"), std::string::npos);
+}
+
 TEST(Pickle, IntegersOfEveryWidth) {
   // BININT1 255, BININT2 65535, BININT -5, LONG1 2^40, LONG1 -1, text INT 42, text bool True.
   const std::string s =
