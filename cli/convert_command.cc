@@ -7,9 +7,11 @@
 // The first form converts the official LODGE checkpoints (common/bundle/convert.h); the second
 // writes an untrained bundle with random weights for development (common/bundle/random_bundle.h).
 #include <cstdint>
+#include <filesystem>
 #include <string>
 
 #include "cli/command.h"
+#include "common/base/file_util.h"
 #include "common/base/logging.h"
 #include "common/bundle/bundle.h"
 #include "common/bundle/config.h"
@@ -30,6 +32,8 @@ struct ConvertFlags {
 
 Status RunConvert(const ConvertFlags& f) {
   if (f.output.empty()) return InvalidArgumentError("-o/--output is required");
+  const std::string dir = std::filesystem::path(f.output).parent_path().string();
+  if (!dir.empty()) LODGE_RETURN_IF_ERROR(MakeDirectories(dir));
   if (f.random) {
     if (!f.convert.global_checkpoint.empty() || !f.convert.local_checkpoint.empty() ||
         !f.convert.normalizer.empty() || !f.convert.skeleton.empty()) {

@@ -90,7 +90,7 @@ TEST(ConvertCli, BadInputsExitNonZeroNamingTheFile) {
 }
 
 TEST(ConvertCli, RandomTinyIsMarkedUntrained) {
-  const std::string out = lodge::testing::ScratchDir() + "/r.safetensors";
+  const std::string out = lodge::testing::ScratchDir() + "/models/new/r.safetensors";  // dirs made
   const RunResult r = RunLodge("convert --random --preset tiny --seed 3 -o " + Q(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("UNTRAINED"), std::string::npos) << r.output;

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <random>
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
@@ -294,6 +295,37 @@ TEST_F(ConvertRejects, UnexpectedTensor) {
   ConvertOptions o = GoldenOptions();
   o.global_checkpoint = dir_ + "/epoch=2999.ckpt";
   ExpectError(ConvertCheckpoints(o, dir_ + "/out"), {"unexpected tensor", "fin_layer_x"});
+}
+
+// Random byte damage inside a real data.pkl, re-zipped so the CRC is valid: the converter must
+// either reject it with a clear error naming the file or produce a bundle that opens; never
+// crash. (Damage the CRC would catch is covered by CorruptedBytes.)
+TEST_F(ConvertRejects, DamagedPickleInsideAValidArchive) {
+  const auto records = testing::ReadZip(GlobalCkpt());
+  const std::string pkl_name = "epoch=2999/data.pkl";
+  const std::string pkl = records.at(pkl_name);
+  std::mt19937 rng(99);
+  int rejected = 0;
+  constexpr int kTrials = 12;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    auto damaged = records;
+    std::string& p = damaged[pkl_name];
+    // Damage the state_dict part (the first ~160 KB), where it matters.
+    for (int i = 0; i < 3; ++i) p[rng() % 160000] = static_cast<char>(rng());
+    const std::string path = dir_ + "/damaged.ckpt";
+    testing::WriteZip(path, damaged);
+    ConvertOptions o = GoldenOptions();
+    o.global_checkpoint = path;
+    auto r = ConvertCheckpoints(o, dir_ + "/out.safetensors");
+    if (!r.ok()) {
+      ++rejected;
+      EXPECT_NE(r.status().message().find("damaged.ckpt"), std::string::npos)
+          << r.status().ToString();
+    } else {
+      EXPECT_TRUE(Bundle::Open(dir_ + "/out.safetensors").ok());
+    }
+  }
+  EXPECT_GT(rejected, 0);
 }
 
 TEST_F(ConvertRejects, MissingFilesAndFlags) {
