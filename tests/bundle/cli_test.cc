@@ -9,6 +9,7 @@
 #include "common/bundle/bundle.h"
 #include "common/bundle/tensor_names.h"
 #include "tests/bundle/bundle_test_util.h"
+#include "tests/bundle/torch_test_writer.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::bundle {
@@ -82,6 +83,26 @@ TEST(ConvertCli, BadInputsExitNonZeroNamingTheFile) {
   r = RunLodge(base + " --local " + Golden("tiny_global/epoch=2999.ckpt"));  // wrong kind
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("--local"), std::string::npos) << r.output;
+
+  // Corrupted bytes (CRC), a zip that is not a checkpoint, a checkpoint with a tensor missing.
+  for (size_t i = 4000; i < 4010; ++i) (*bytes)[i] ^= 0x33;
+  ASSERT_TRUE(WriteFileAtomically(dir + "/flipped.ckpt", bytes->data(), bytes->size()).ok());
+  r = RunLodge(base + " --local " + Q(dir + "/flipped.ckpt"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("flipped.ckpt"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("corrupted"), std::string::npos) << r.output;
+  testing::WriteZip(dir + "/other.zip", {{"x/y.txt", "hello"}});
+  r = RunLodge(base + " --local " + Q(dir + "/other.zip"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("other.zip"), std::string::npos) << r.output;
+  testing::EditedCopy(lodge::testing::TestDataPath("golden/tiny_local/epoch=299.ckpt"),
+                      dir + "/epoch=299.ckpt", [](std::string* pkl) {
+                        testing::ReplaceSameLength(pkl, "DanceDecoder.refine_final_layer1.bias",
+                                                   "DanceDecoder.refine_final_layer1.zzzz");
+                      });
+  r = RunLodge(base + " --local " + Q(dir + "/epoch=299.ckpt"));
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("DanceDecoder.refine_final_layer1.bias"), std::string::npos) << r.output;
 
   r = RunLodge(base + " --local " + Q(dir + "/absent.ckpt"));
   EXPECT_EQ(r.exit_code, 1) << r.output;

@@ -40,21 +40,6 @@ void ExpectError(const StatusOr<ConvertReport>& r, const std::vector<std::string
   }
 }
 
-// A copy of `src` (a torch zip) with data.pkl edited by `edit`, written to `dst`.
-void EditedCopy(const std::string& src, const std::string& dst,
-                const std::function<void(std::string*)>& edit) {
-  auto records = testing::ReadZip(src);
-  bool found = false;
-  for (auto& [name, bytes] : records) {
-    if (name.size() > 9 && name.substr(name.size() - 9) == "/data.pkl") {
-      edit(&bytes);
-      found = true;
-    }
-  }
-  ASSERT_TRUE(found);
-  testing::WriteZip(dst, records);
-}
-
 TEST(Convert, GoldenTinyCheckpointsBitForBit) {
   const std::string out = lodge::testing::ScratchDir() + "/tiny.safetensors";
   auto report = ConvertCheckpoints(GoldenOptions(), out);
@@ -148,7 +133,7 @@ TEST(Convert, SkeletonIsCopiedAndChecked) {
 TEST(Convert, NumHeadsFallsBackToTheYamlThenTheDefault) {
   const std::string dir = lodge::testing::ScratchDir();
   const std::string ckpt = dir + "/epoch=2999.ckpt";
-  EditedCopy(GlobalCkpt(), ckpt, [](std::string* pkl) {
+  testing::EditedCopy(GlobalCkpt(), ckpt, [](std::string* pkl) {
     testing::ReplaceSameLength(pkl, "num_heads", "num_headz");  // hide it in hyper_parameters
   });
   ConvertOptions o = GoldenOptions();
@@ -252,7 +237,7 @@ TEST_F(ConvertRejects, WrongKind) {
 }
 
 TEST_F(ConvertRejects, MissingTensor) {
-  EditedCopy(LocalCkpt(), dir_ + "/epoch=299.ckpt", [](std::string* pkl) {
+  testing::EditedCopy(LocalCkpt(), dir_ + "/epoch=299.ckpt", [](std::string* pkl) {
     testing::ReplaceSameLength(pkl, "DanceDecoder.mapping.unshared.3.2.bias",
                                "DanceDecoder.mapping.unshared.3.2.bia_");
   });
@@ -263,7 +248,7 @@ TEST_F(ConvertRejects, MissingTensor) {
 }
 
 TEST_F(ConvertRejects, MissingScheduleBuffer) {
-  EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
+  testing::EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
     testing::ReplaceSameLength(pkl, "diffusion.posterior_mean_coef2", "diffusion.posterior_mean_coefX");
   });
   ConvertOptions o = GoldenOptions();
@@ -273,7 +258,7 @@ TEST_F(ConvertRejects, MissingScheduleBuffer) {
 
 TEST_F(ConvertRejects, WrongShapes) {
   // Swap the names of two same-length keys with different shapes: (128,) and (64,).
-  EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
+  testing::EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
     const std::string a = "DanceDecoder.seqTransDecoder.stack.3.linear1.bias";
     const std::string b = "DanceDecoder.seqTransDecoder.stack.3.linear2.bias";
     const std::string tmp = "DanceDecoder.seqTransDecoder.stack.3.linearX.bias";
@@ -288,7 +273,7 @@ TEST_F(ConvertRejects, WrongShapes) {
 }
 
 TEST_F(ConvertRejects, UnexpectedTensor) {
-  EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
+  testing::EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
     // diffusion.model.* -> DanceDecoder.model.* style duplicate: an extra network key.
     testing::ReplaceSameLength(pkl, "diffusion.model.final_layer.bias", "DanceDecoder.fin_layer_xx.bias__");
   });

@@ -113,4 +113,18 @@ void ReplaceSameLength(std::string* bytes, const std::string& from, const std::s
   bytes->replace(p, from.size(), to);
 }
 
+void EditedCopy(const std::string& src, const std::string& dst,
+                const std::function<void(std::string*)>& edit) {
+  auto records = ReadZip(src);
+  bool found = false;
+  for (auto& [name, bytes] : records) {
+    if (name.size() > 9 && name.substr(name.size() - 9) == "/data.pkl") {
+      edit(&bytes);
+      found = true;
+    }
+  }
+  ASSERT_TRUE(found) << src << " has no data.pkl";
+  WriteZip(dst, records);
+}
+
 }  // namespace lodge::bundle::testing

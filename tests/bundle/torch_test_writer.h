@@ -45,6 +45,10 @@ std::map<std::string, std::string> ReadZip(const std::string& path);
 // absent or of a different length.
 void ReplaceSameLength(std::string* bytes, const std::string& from, const std::string& to);
 
+// Writes to `dst` a copy of the torch zip `src` whose data.pkl was changed by `edit`.
+void EditedCopy(const std::string& src, const std::string& dst,
+                const std::function<void(std::string*)>& edit);
+
 }  // namespace lodge::bundle::testing
 
 #endif  // LODGE_TESTS_BUNDLE_TORCH_TEST_WRITER_H_
