@@ -6,6 +6,12 @@
 // Open(), and the set of tensor names must equal the set the config implies (missing and
 // unexpected tensors are both errors naming the tensor). Tensor views stay valid as long as the
 // Bundle lives. A Bundle is immutable after Open() and safe to share between threads.
+//
+// Tensor names and shapes: common/bundle/tensor_names.h (`global.<key>` / `local.<key>` as in
+// spec §2.4, `<net>.diffusion.<buffer>` (1000,), `normalizer.<field>` (139,), optional
+// `skeleton.rest_joints` (55, 3)). Open() logs a warning (logger "model") for untrained bundles;
+// CLI commands also warn when untrained() is true. Writers: bundle_writer.h (any contents),
+// random_bundle.h (`lodge convert --random`), convert.h (`lodge convert`).
 #ifndef LODGE_COMMON_BUNDLE_BUNDLE_H_
 #define LODGE_COMMON_BUNDLE_BUNDLE_H_
 

@@ -14,7 +14,9 @@
 // nfeats from input_projection/final_layer, cond_dim from cond_projection, ff_size from
 // linear1, seq_len from null_cond_embed, num_layers / num_encoder_layers / num_genres from the
 // stack indices, style_dim / refine_cond_dim from mapping.shared.0 / refine_cond_projection1;
-// then every tensor must match the table those dims imply (tensor_names.h), and a global
+// (the released local yaml says num_layers 8 while its network has 9 decoder layers: the count
+// always comes from the tensors); then every tensor must match the table those dims imply
+// (tensor_names.h), and a global
 // checkpoint must not hold local-only tensors and vice versa. num_heads is not visible in any
 // shape: it is taken from the checkpoint's `hyper_parameters` (DanceDecoder num_heads) if
 // present, else from the training yaml beside the checkpoint (`global_train.yaml` /
