@@ -1,1 +1,19 @@
-# lodge_nn: see common/CMakeLists.txt. (Not yet built.)
+# lodge_nn: the two LODGE networks in float32 with Eigen; ops -> layers -> models (includes run
+# one way: models include layers include ops). See common/nn/models/global_decoder.h.
+lodge_library(NAME nn
+  SOURCES
+    ops/activations.cc
+    ops/attention.cc
+    ops/layer_norm.cc
+    ops/sinusoidal.cc
+    layers/linear.cc
+    layers/rotary.cc
+    layers/transformer_layers.cc
+    models/decoder_core.cc
+    models/global_decoder.cc
+    models/local_decoder.cc
+  PUBLIC_DEPS lodge::base Eigen3::Eigen)
+# Only bundle.h (the Bundle interface) is used; link the library once branch `bundle` provides it.
+if(TARGET lodge::bundle)
+  target_link_libraries(lodge_nn PUBLIC lodge::bundle)
+endif()

@@ -1,0 +1,49 @@
+#include "common/nn/layers/linear.h"
+
+#include "common/base/check.h"
+#include "common/nn/ops/layer_norm.h"
+
+namespace lodge::nn {
+
+StatusOr<const float*> LoadTensor(const bundle::Bundle& bundle, const std::string& name,
+                                  const std::vector<int64_t>& shape) {
+  LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t, bundle.Tensor(name, shape));
+  if (t.data == nullptr) return InternalError("bundle tensor " + name + " has no data");
+  return t.data;
+}
+
+StatusOr<Linear> Linear::Load(const bundle::Bundle& bundle, const std::string& name, int out,
+                              int in) {
+  Linear l;
+  l.out = out;
+  l.in = in;
+  LODGE_ASSIGN_OR_RETURN(l.weight, LoadTensor(bundle, name + ".weight", {out, in}));
+  LODGE_ASSIGN_OR_RETURN(l.bias, LoadTensor(bundle, name + ".bias", {out}));
+  return l;
+}
+
+void Linear::Apply(const ConstMatrixRef& x, MatrixRef y) const {
+  LODGE_CHECK(x.cols() == in && y.cols() == out && y.rows() == x.rows(),
+              "Linear(%d->%d) applied to (%ld, %ld) -> (%ld, %ld)", in, out,
+              static_cast<long>(x.rows()), static_cast<long>(x.cols()),
+              static_cast<long>(y.rows()), static_cast<long>(y.cols()));
+  y.noalias() = x * W().transpose();
+  y.rowwise() += b();
+}
+
+StatusOr<LayerNorm> LayerNorm::Load(const bundle::Bundle& bundle, const std::string& name,
+                                    int dim) {
+  LayerNorm n;
+  n.dim = dim;
+  LODGE_ASSIGN_OR_RETURN(n.gamma, LoadTensor(bundle, name + ".weight", {dim}));
+  LODGE_ASSIGN_OR_RETURN(n.beta, LoadTensor(bundle, name + ".bias", {dim}));
+  return n;
+}
+
+void LayerNorm::Apply(const ConstMatrixRef& x, MatrixRef y) const {
+  LODGE_CHECK(x.cols() == dim && y.cols() == dim && y.rows() == x.rows(), "LayerNorm shapes");
+  ops::LayerNormRows(x.data(), x.outerStride(), x.rows(), dim, gamma, beta, y.data(),
+                     y.outerStride());
+}
+
+}  // namespace lodge::nn

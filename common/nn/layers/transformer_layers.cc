@@ -1,0 +1,157 @@
+#include "common/nn/layers/transformer_layers.h"
+
+#include "common/base/check.h"
+#include "common/nn/ops/activations.h"
+#include "common/nn/ops/attention.h"
+
+namespace lodge::nn {
+
+StatusOr<AttentionWeights> AttentionWeights::Load(const bundle::Bundle& bundle,
+                                                  const std::string& name, int dim) {
+  AttentionWeights w;
+  w.in_proj.out = 3 * dim;
+  w.in_proj.in = dim;
+  LODGE_ASSIGN_OR_RETURN(w.in_proj.weight,
+                         LoadTensor(bundle, name + ".in_proj_weight", {3 * dim, dim}));
+  LODGE_ASSIGN_OR_RETURN(w.in_proj.bias, LoadTensor(bundle, name + ".in_proj_bias", {3 * dim}));
+  LODGE_ASSIGN_OR_RETURN(w.out_proj, Linear::Load(bundle, name + ".out_proj", dim, dim));
+  return w;
+}
+
+void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows) {
+  xn.resize(rows, dim);
+  rot.resize(rows, dim);
+  qk.resize(rows, 2 * dim);
+  q.resize(rows, dim);
+  v.resize(rows, dim);
+  attn.resize(rows, dim);
+  sub.resize(rows, dim);
+  ff.resize(rows, ff_size);
+  self_scores.resize(rows, rows);
+  cross_scores.resize(rows, memory_rows);
+  tail_k.resize(tail_rows, dim);
+  tail_v.resize(tail_rows, dim);
+  film.resize(2 * dim);
+}
+
+void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
+                   const ConstMatrixRef& xn, LayerBuffers& buf) {
+  const int d = w.out_proj.out;
+  const int rows = static_cast<int>(xn.rows());
+  rotary.Apply(xn.data(), xn.outerStride(), rows, 0, buf.rot.data(), buf.rot.outerStride());
+  w.qk().Apply(buf.rot, buf.qk);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
+  w.v().Apply(xn, buf.v);
+  ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v,
+                          buf.v.topRows(0), buf.v.topRows(0), num_heads, buf.self_scores,
+                          buf.attn);
+  w.out_proj.Apply(buf.attn, buf.sub);
+}
+
+StatusOr<EncoderLayer> EncoderLayer::Load(const bundle::Bundle& bundle, const std::string& name,
+                                          int dim, int ff_size, int num_heads) {
+  EncoderLayer l;
+  l.num_heads = num_heads;
+  LODGE_ASSIGN_OR_RETURN(l.self_attn, AttentionWeights::Load(bundle, name + ".self_attn", dim));
+  LODGE_ASSIGN_OR_RETURN(l.linear1, Linear::Load(bundle, name + ".linear1", ff_size, dim));
+  LODGE_ASSIGN_OR_RETURN(l.linear2, Linear::Load(bundle, name + ".linear2", dim, ff_size));
+  LODGE_ASSIGN_OR_RETURN(l.norm1, LayerNorm::Load(bundle, name + ".norm1", dim));
+  LODGE_ASSIGN_OR_RETURN(l.norm2, LayerNorm::Load(bundle, name + ".norm2", dim));
+  return l;
+}
+
+void EncoderLayer::Forward(MatrixRef x, const RotaryTable& rotary, LayerBuffers& buf) const {
+  norm1.Apply(x, buf.xn);
+  SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
+  x += buf.sub;
+  norm2.Apply(x, buf.xn);
+  linear1.Apply(buf.xn, buf.ff);
+  ops::GeluInPlace(buf.ff.data(), buf.ff.size());
+  linear2.Apply(buf.ff, buf.sub);
+  x += buf.sub;
+}
+
+StatusOr<FilmDecoderLayer> FilmDecoderLayer::Load(const bundle::Bundle& bundle,
+                                                  const std::string& name, int dim, int ff_size,
+                                                  int num_heads) {
+  FilmDecoderLayer l;
+  l.num_heads = num_heads;
+  LODGE_ASSIGN_OR_RETURN(l.self_attn, AttentionWeights::Load(bundle, name + ".self_attn", dim));
+  LODGE_ASSIGN_OR_RETURN(l.cross_attn,
+                         AttentionWeights::Load(bundle, name + ".multihead_attn", dim));
+  LODGE_ASSIGN_OR_RETURN(l.linear1, Linear::Load(bundle, name + ".linear1", ff_size, dim));
+  LODGE_ASSIGN_OR_RETURN(l.linear2, Linear::Load(bundle, name + ".linear2", dim, ff_size));
+  LODGE_ASSIGN_OR_RETURN(l.norm1, LayerNorm::Load(bundle, name + ".norm1", dim));
+  LODGE_ASSIGN_OR_RETURN(l.norm2, LayerNorm::Load(bundle, name + ".norm2", dim));
+  LODGE_ASSIGN_OR_RETURN(l.norm3, LayerNorm::Load(bundle, name + ".norm3", dim));
+  for (int k = 0; k < 3; ++k) {
+    LODGE_ASSIGN_OR_RETURN(
+        l.film[k],
+        Linear::Load(bundle, name + ".film" + std::to_string(k + 1) + ".block.1", 2 * dim, dim));
+  }
+  return l;
+}
+
+void FilmDecoderLayer::MusicKeysValues(const MatrixRM& memory_music, const RotaryTable& rotary,
+                                       MatrixRM& keys, MatrixRM& values) const {
+  const int rows = static_cast<int>(memory_music.rows());
+  const int d = static_cast<int>(memory_music.cols());
+  MatrixRM rotated(rows, d);
+  rotary.Apply(memory_music.data(), d, rows, 0, rotated.data(), d);
+  keys.resize(rows, d);
+  values.resize(rows, d);
+  cross_attn.k().Apply(rotated, keys);
+  cross_attn.v().Apply(memory_music, values);
+}
+
+void FilmDecoderLayer::SelfAttentionPart(MatrixRef h, const RotaryTable& rotary,
+                                         LayerBuffers& buf) const {
+  norm1.Apply(h, buf.xn);
+  SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
+}
+
+// h += (1 + scale_k) * buf.sub + shift_k, (scale_k, shift_k) = film_k(film_in).
+void FilmDecoderLayer::FilmResidual(int k, const ConstRowVectorMap& film_in, MatrixRef h,
+                                    LayerBuffers& buf) const {
+  const Linear& f = film[k];
+  const int d = f.in;
+  buf.film.noalias() = film_in * f.W().transpose();
+  buf.film += f.b();
+  const float* scale = buf.film.data();
+  const float* shift = buf.film.data() + d;
+  for (Eigen::Index r = 0; r < h.rows(); ++r) {
+    float* hr = h.row(r).data();
+    const float* yr = buf.sub.row(r).data();
+    for (int i = 0; i < d; ++i) hr[i] += (scale[i] + 1.0f) * yr[i] + shift[i];
+  }
+}
+
+void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const ConstRowVectorMap& film_in,
+                                           const CrossMemory& mem, const RotaryTable& rotary,
+                                           LayerBuffers& buf) const {
+  const int rows = static_cast<int>(h.rows());
+  // Cross-attention: q = rot(LN2 h), memory K/V = [cached music rows; tail rows].
+  norm2.Apply(h, buf.xn);
+  rotary.Apply(buf.xn.data(), buf.xn.outerStride(), rows, 0, buf.rot.data(),
+               buf.rot.outerStride());
+  cross_attn.q().Apply(buf.rot, buf.q);
+  cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k);
+  cross_attn.v().Apply(*mem.tail, buf.tail_v);
+  ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
+                          num_heads, buf.cross_scores, buf.attn);
+  cross_attn.out_proj.Apply(buf.attn, buf.sub);
+  FilmResidual(1, film_in, h, buf);
+  // Feed-forward.
+  norm3.Apply(h, buf.xn);
+  linear1.Apply(buf.xn, buf.ff);
+  ops::GeluInPlace(buf.ff.data(), buf.ff.size());
+  linear2.Apply(buf.ff, buf.sub);
+  FilmResidual(2, film_in, h, buf);
+}
+
+void FilmDecoderLayer::Forward(MatrixRef h, const ConstRowVectorMap& film_in,
+                               const CrossMemory& mem, const RotaryTable& rotary,
+                               LayerBuffers& buf) const {
+  Forward(h, film_in, mem, rotary, buf, [](const char*, const MatrixRM&) {});
+}
+
+}  // namespace lodge::nn

@@ -1,0 +1,284 @@
+#include "common/nn/models/decoder_core.h"
+
+#include <string>
+#include <utility>
+
+#include "common/base/check.h"
+#include "common/nn/ops/activations.h"
+#include "common/nn/ops/sinusoidal.h"
+
+namespace lodge::nn {
+namespace {
+
+Status CheckConfig(const bundle::NetworkConfig& c, const std::string& net, bool local) {
+  auto bad = [&](const std::string& field, int value) {
+    return InvalidArgumentError("bundle config " + net + "." + field + " = " +
+                                std::to_string(value) + " is not usable by the " + net +
+                                " network");
+  };
+  if (c.nfeats <= 0) return bad("nfeats", c.nfeats);
+  if (c.latent_dim < 4 || c.latent_dim % 2 != 0) return bad("latent_dim", c.latent_dim);
+  if (c.num_heads <= 0 || c.latent_dim % c.num_heads != 0) return bad("num_heads", c.num_heads);
+  if (c.ff_size <= 0) return bad("ff_size", c.ff_size);
+  if (c.num_layers <= 0) return bad("num_layers", c.num_layers);
+  if (c.num_encoder_layers < 0) return bad("num_encoder_layers", c.num_encoder_layers);
+  if (c.cond_dim <= 0) return bad("cond_dim", c.cond_dim);
+  if (c.seq_len <= 0) return bad("seq_len", c.seq_len);
+  if (local) {
+    if (c.num_genres <= 0) return bad("num_genres", c.num_genres);
+    if (c.style_dim <= 0) return bad("style_dim", c.style_dim);
+  }
+  return OkStatus();
+}
+
+void Observe(const Observer* observer, std::string_view name, const MatrixRM& m) {
+  if (observer != nullptr && *observer) (*observer)(name, ConstMatrixMap(m.data(), m.rows(), m.cols()));
+}
+void Observe(const Observer* observer, std::string_view name, const float* data, int rows,
+             int cols) {
+  if (observer != nullptr && *observer) (*observer)(name, ConstMatrixMap(data, rows, cols));
+}
+
+}  // namespace
+
+Status DecoderCore::Load(const bundle::Bundle& bundle, Kind kind,
+                         std::shared_ptr<const bundle::Bundle> keep_alive) {
+  kind_ = kind;
+  const bool local = kind == Kind::kLocal;
+  const std::string net = local ? "local" : "global";
+  prefix_ = net + ".";
+  config_ = local ? bundle.config().local : bundle.config().global;
+  keep_alive_ = std::move(keep_alive);
+  LODGE_RETURN_IF_ERROR(CheckConfig(config_, net, local));
+  const bundle::NetworkConfig& c = config_;
+  const int d = c.latent_dim;
+  const std::string& p = prefix_;
+
+  LODGE_ASSIGN_OR_RETURN(const float* freqs, LoadTensor(bundle, p + "rotary.freqs", {d / 2}));
+  // Rotary positions: queries 0..rows-1 (rows <= seq_len), memory 0..seq_len+n_tail-1.
+  rotary_ = RotaryTable(freqs, d, c.seq_len + num_tail());
+
+  LODGE_ASSIGN_OR_RETURN(time_mlp_, Linear::Load(bundle, p + "time_mlp.1", 4 * d, d));
+  LODGE_ASSIGN_OR_RETURN(to_time_cond_, Linear::Load(bundle, p + "to_time_cond.0", d, 4 * d));
+  LODGE_ASSIGN_OR_RETURN(to_time_tokens_,
+                         Linear::Load(bundle, p + "to_time_tokens.0", kNumTimeTokens * d, 4 * d));
+  LODGE_ASSIGN_OR_RETURN(input_projection_,
+                         Linear::Load(bundle, p + "input_projection", d, c.nfeats));
+  LODGE_ASSIGN_OR_RETURN(cond_projection_,
+                         Linear::Load(bundle, p + "cond_projection", d, c.cond_dim));
+  LODGE_ASSIGN_OR_RETURN(norm_cond_, LayerNorm::Load(bundle, p + "norm_cond", d));
+  LODGE_ASSIGN_OR_RETURN(pooled_norm_,
+                         LayerNorm::Load(bundle, p + "non_attn_cond_projection.0", d));
+  LODGE_ASSIGN_OR_RETURN(pooled_l1_, Linear::Load(bundle, p + "non_attn_cond_projection.1", d, d));
+  LODGE_ASSIGN_OR_RETURN(pooled_l3_, Linear::Load(bundle, p + "non_attn_cond_projection.3", d, d));
+  encoder_.clear();
+  for (int i = 0; i < c.num_encoder_layers; ++i) {
+    LODGE_ASSIGN_OR_RETURN(EncoderLayer layer,
+                           EncoderLayer::Load(bundle, p + "cond_encoder." + std::to_string(i), d,
+                                              c.ff_size, c.num_heads));
+    encoder_.push_back(layer);
+  }
+  decoder_.clear();
+  for (int i = 0; i < c.num_layers; ++i) {
+    LODGE_ASSIGN_OR_RETURN(
+        FilmDecoderLayer layer,
+        FilmDecoderLayer::Load(bundle, p + "seqTransDecoder.stack." + std::to_string(i), d,
+                               c.ff_size, c.num_heads));
+    decoder_.push_back(layer);
+  }
+  LODGE_ASSIGN_OR_RETURN(final_layer_, Linear::Load(bundle, p + "final_layer", c.nfeats, d));
+  if (local) {
+    LODGE_ASSIGN_OR_RETURN(mapping_shared0_,
+                           Linear::Load(bundle, p + "mapping.shared.0", d, c.style_dim));
+    LODGE_ASSIGN_OR_RETURN(mapping_shared2_, Linear::Load(bundle, p + "mapping.shared.2", d, d));
+    mapping_heads_.clear();
+    for (int g = 0; g < c.num_genres; ++g) {
+      const std::string h = p + "mapping.unshared." + std::to_string(g);
+      MappingHead head;
+      LODGE_ASSIGN_OR_RETURN(head.l0, Linear::Load(bundle, h + ".0", d, d));
+      LODGE_ASSIGN_OR_RETURN(head.l2, Linear::Load(bundle, h + ".2", d, d));
+      mapping_heads_.push_back(head);
+    }
+    LODGE_ASSIGN_OR_RETURN(refine_input_,
+                           Linear::Load(bundle, p + "refine_input_projection1", d, c.nfeats));
+    LODGE_ASSIGN_OR_RETURN(refine_final_,
+                           Linear::Load(bundle, p + "refine_final_layer1", c.nfeats, d));
+  }
+
+  // The unconditional context: null_cond_embed as the music tokens, null_cond_hidden as the
+  // FiLM addend (the pooled projection of null_cond_embed is kept for the observer only).
+  LODGE_ASSIGN_OR_RETURN(const float* null_embed,
+                         LoadTensor(bundle, p + "null_cond_embed", {1, c.seq_len, d}));
+  LODGE_ASSIGN_OR_RETURN(const float* null_hidden,
+                         LoadTensor(bundle, p + "null_cond_hidden", {1, d}));
+  const MatrixRM null_tokens = ConstMatrixMap(null_embed, c.seq_len, d);
+  FillContext(null_tokens, null_context_);
+  null_context_.film_hidden_ = ConstRowVectorMap(null_hidden, d);
+  return OkStatus();
+}
+
+void DecoderCore::FillContext(const MatrixRM& tokens, MusicContext& ctx) const {
+  const int d = config_.latent_dim;
+  const int lc = static_cast<int>(tokens.rows());
+  // c_hid = Linear(SiLU(Linear(LN(mean over tokens)))).
+  MatrixRM pooled = tokens.colwise().mean();
+  pooled_norm_.Apply(pooled, pooled);
+  MatrixRM hidden(1, d);
+  pooled_l1_.Apply(pooled, hidden);
+  ops::SiluInPlace(hidden.data(), hidden.size());
+  MatrixRM projected(1, d);
+  pooled_l3_.Apply(hidden, projected);
+  ctx.pooled_projection_ = projected.row(0);
+  ctx.film_hidden_ = ctx.pooled_projection_;
+  // LN_cond is per token: the music rows of the memory are step-invariant.
+  ctx.memory_music_.resize(lc, d);
+  norm_cond_.Apply(tokens, ctx.memory_music_);
+  ctx.keys_.resize(decoder_.size());
+  ctx.values_.resize(decoder_.size());
+  for (size_t i = 0; i < decoder_.size(); ++i) {
+    decoder_[i].MusicKeysValues(ctx.memory_music_, rotary_, ctx.keys_[i], ctx.values_[i]);
+  }
+}
+
+MusicContext DecoderCore::EncodeMusic(ConstMatrixMap music, const Observer* observer) const {
+  const bundle::NetworkConfig& c = config_;
+  LODGE_CHECK(music.rows() == c.seq_len && music.cols() == c.cond_dim,
+              "%s EncodeMusic: music is (%ld, %ld), the network needs (%d, %d)", prefix_.c_str(),
+              static_cast<long>(music.rows()), static_cast<long>(music.cols()), c.seq_len,
+              c.cond_dim);
+  const int d = c.latent_dim;
+  MatrixRM tokens(c.seq_len, d);
+  cond_projection_.Apply(music, tokens);
+  LayerBuffers buf;
+  buf.Resize(c.seq_len, d, c.ff_size, /*memory_rows=*/0, /*tail_rows=*/0);
+  for (const EncoderLayer& layer : encoder_) layer.Forward(tokens, rotary_, buf);
+  Observe(observer, "cond_encoder", tokens);
+  MusicContext ctx;
+  FillContext(tokens, ctx);
+  Observe(observer, "non_attn_cond_projection", ctx.pooled_projection_.data(), 1, d);
+  return ctx;
+}
+
+DecoderScratch DecoderCore::NewScratch(int rows) const {
+  const bundle::NetworkConfig& c = config_;
+  LODGE_CHECK(rows >= 1 && rows <= c.seq_len, "%s NewScratch: rows %d not in [1, %d]",
+              prefix_.c_str(), rows, c.seq_len);
+  const int d = c.latent_dim;
+  const int tail = num_tail();
+  DecoderScratch s;
+  s.rows_ = rows;
+  s.h_.resize(rows, d);
+  s.layer_.Resize(rows, d, c.ff_size, c.seq_len + tail, tail);
+  s.tail_raw_.resize(tail, d);
+  s.tail_.resize(tail, d);
+  s.tail_rot_.resize(tail, d);
+  s.full_memory_.resize(c.seq_len + tail, d);
+  s.t_emb_.resize(d);
+  s.t_hidden_.resize(4 * d);
+  s.t_vec_.resize(d);
+  s.t_tokens_.resize(kNumTimeTokens * d);
+  s.film_in_.resize(d);
+  s.style_a_.resize(d);
+  s.style_b_.resize(d);
+  s.y_.resize(rows, c.nfeats);
+  s.refine_.resize(kind_ == Kind::kLocal ? rows : 0, d);
+  return s;
+}
+
+void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
+                          const float* style_noise, int genre, DecoderScratch& s,
+                          MatrixMap out) const {
+  const bundle::NetworkConfig& c = config_;
+  const int d = c.latent_dim;
+  const int rows = s.rows_;
+  const bool local = kind_ == Kind::kLocal;
+  LODGE_CHECK(x_t.rows() == rows && x_t.cols() == c.nfeats, "%s Forward: x_t (%ld, %ld), need (%d, %d)",
+              prefix_.c_str(), static_cast<long>(x_t.rows()), static_cast<long>(x_t.cols()),
+              rows, c.nfeats);
+  LODGE_CHECK(out.rows() == rows && out.cols() == c.nfeats, "%s Forward: out shape", prefix_.c_str());
+  LODGE_CHECK(out.data() != x_t.data(), "%s Forward: out aliases x_t", prefix_.c_str());
+  LODGE_CHECK(!local || (style_noise != nullptr && genre >= 0 && genre < c.num_genres),
+              "local Forward: genre %d not in [0, %d) or no style noise", genre, c.num_genres);
+  const MusicContext& ctx = music != nullptr ? *music : null_context_;
+  LODGE_CHECK(ctx.seq_len() == c.seq_len && ctx.keys_.size() == decoder_.size(),
+              "%s Forward: music context from another network", prefix_.c_str());
+  const Observer* obs = s.observer_ ? &s.observer_ : nullptr;
+
+  input_projection_.Apply(x_t, s.h_);
+  Observe(obs, "input_projection", s.h_);
+
+  // Time: h_t = Mish(time_mlp.1(sinusoid(t))); t_vec; two time tokens.
+  ops::SinusoidalTimestepEmbedding(t, d, s.t_emb_.data());
+  s.t_hidden_.noalias() = s.t_emb_ * time_mlp_.W().transpose();
+  s.t_hidden_ += time_mlp_.b();
+  ops::MishInPlace(s.t_hidden_.data(), s.t_hidden_.size());
+  Observe(obs, "time_mlp", s.t_hidden_.data(), 1, 4 * d);
+  s.t_vec_.noalias() = s.t_hidden_ * to_time_cond_.W().transpose();
+  s.t_vec_ += to_time_cond_.b();
+  Observe(obs, "to_time_cond", s.t_vec_.data(), 1, d);
+  s.t_tokens_.noalias() = s.t_hidden_ * to_time_tokens_.W().transpose();
+  s.t_tokens_ += to_time_tokens_.b();
+  Observe(obs, "to_time_tokens", s.t_tokens_.data(), kNumTimeTokens, d);
+  Observe(obs, "non_attn_cond_projection", ctx.pooled_projection_.data(), 1, d);
+
+  // FiLM input Mish(t_vec + c_hid), shared by every layer's three FiLM blocks.
+  s.film_in_ = s.t_vec_ + ctx.film_hidden_;
+  ops::MishInPlace(s.film_in_.data(), s.film_in_.size());
+
+  // Memory tail rows: time tokens (| style token head_genre(shared(z))).
+  for (int r = 0; r < kNumTimeTokens; ++r) s.tail_raw_.row(r) = s.t_tokens_.segment(r * d, d);
+  if (local) {
+    const ConstRowVectorMap z(style_noise, c.style_dim);
+    s.style_a_.noalias() = z * mapping_shared0_.W().transpose();
+    s.style_a_ += mapping_shared0_.b();
+    ops::GeluInPlace(s.style_a_.data(), d);
+    s.style_b_.noalias() = s.style_a_ * mapping_shared2_.W().transpose();
+    s.style_b_ += mapping_shared2_.b();
+    ops::GeluInPlace(s.style_b_.data(), d);
+    const MappingHead& head = mapping_heads_[genre];
+    s.style_a_.noalias() = s.style_b_ * head.l0.W().transpose();
+    s.style_a_ += head.l0.b();
+    ops::GeluInPlace(s.style_a_.data(), d);
+    auto style = s.tail_raw_.row(kNumTimeTokens);
+    style.noalias() = s.style_a_ * head.l2.W().transpose();
+    style += head.l2.b();
+    Observe(obs, "mapping", style.data(), 1, d);
+  }
+  norm_cond_.Apply(s.tail_raw_, s.tail_);
+  rotary_.Apply(s.tail_.data(), d, num_tail(), c.seq_len, s.tail_rot_.data(), d);
+  if (obs != nullptr) {
+    s.full_memory_.topRows(c.seq_len) = ctx.memory_music_;
+    s.full_memory_.bottomRows(num_tail()) = s.tail_;
+    Observe(obs, "norm_cond", s.full_memory_);
+  }
+
+  const ConstRowVectorMap film_in(s.film_in_.data(), d);
+  for (size_t i = 0; i < decoder_.size(); ++i) {
+    const CrossMemory mem{&ctx.keys_[i], &ctx.values_[i], &s.tail_, &s.tail_rot_};
+    if (obs == nullptr) {
+      decoder_[i].Forward(s.h_, film_in, mem, rotary_, s.layer_);
+    } else {
+      const std::string layer = "seqTransDecoder.stack." + std::to_string(i);
+      decoder_[i].Forward(s.h_, film_in, mem, rotary_, s.layer_,
+                          [&](const char* what, const MatrixRM& m) {
+                            Observe(obs, layer + "." + what, m);
+                          });
+      Observe(obs, layer, s.h_);
+    }
+  }
+  Observe(obs, "seqTransDecoder", s.h_);
+
+  if (!local) {
+    final_layer_.Apply(s.h_, out);
+    Observe(obs, "final_layer", out.data(), rows, c.nfeats);
+    return;
+  }
+  final_layer_.Apply(s.h_, s.y_);
+  Observe(obs, "final_layer", s.y_);
+  refine_input_.Apply(s.y_, s.refine_);
+  Observe(obs, "refine_input_projection1", s.refine_);
+  refine_final_.Apply(s.refine_, out);
+  out += s.y_;
+}
+
+}  // namespace lodge::nn

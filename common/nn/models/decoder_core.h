@@ -1,0 +1,87 @@
+// DecoderCore: the network shared by GlobalDecoder (DanceDecoder) and LocalDecoder
+// (Refine_DanceDecoder): weights, the step-invariant caches and the forward pass (spec §2.1-2.3).
+// Use it through global_decoder.h / local_decoder.h; this header documents the implementation.
+//
+// Forward(x_t (L, nfeats), t, ctx, style noise z (local), genre (local)):
+//   h      = input_projection(x_t)                                            (L, D)
+//   h_t    = Mish(time_mlp.1(sinusoid(t)))                                     (4D)
+//   f      = to_time_cond(h_t) + ctx.film_hidden                               (D)
+//   tail   = LN_cond([to_time_tokens(h_t) as 2 rows (| mapping(z, genre))])     (2|3, D)
+//   memory = [ctx.memory_music (Lc rows, LN_cond applied per token) ; tail], rotary positions
+//            0..Lc+n_tail-1; K/V of the music rows come cached in ctx per layer
+//   h      = FilmDecoderLayer_i(h, memory, Mish(f)) for every layer i
+//   y      = final_layer(h);  local: y += refine_final_layer1(refine_input_projection1(y))
+//
+// Step-invariant work and where it lives: music encoder, pooled projection, LN_cond of the music
+// rows and their per-layer K/V projections -> MusicContext (once per window; the unconditional
+// one once per model at Load). Per pass: everything that depends on x_t, t or the style noise.
+// Thread-safety: immutable after Load; Forward/EncodeMusic are const and re-entrant given
+// distinct scratches.
+#ifndef LODGE_COMMON_NN_MODELS_DECODER_CORE_H_
+#define LODGE_COMMON_NN_MODELS_DECODER_CORE_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/base/status.h"
+#include "common/base/tensor.h"
+#include "common/bundle/bundle.h"
+#include "common/nn/layers/linear.h"
+#include "common/nn/layers/rotary.h"
+#include "common/nn/layers/transformer_layers.h"
+#include "common/nn/models/decoder_state.h"
+
+namespace lodge::nn {
+
+class DecoderCore {
+ public:
+  enum class Kind { kGlobal, kLocal };
+  // Number of decoder-memory rows after the music tokens: 2 time tokens (+ style token).
+  static constexpr int kNumTimeTokens = 2;  // to_time_tokens, spec §2.1
+
+  DecoderCore() = default;
+  // prefix: "global." or "local.". Errors name the offending tensor or config field.
+  Status Load(const bundle::Bundle& bundle, Kind kind,
+              std::shared_ptr<const bundle::Bundle> keep_alive);
+
+  const bundle::NetworkConfig& config() const { return config_; }
+  int num_tail() const { return kind_ == Kind::kLocal ? kNumTimeTokens + 1 : kNumTimeTokens; }
+
+  DecoderScratch NewScratch(int rows) const;
+  MusicContext EncodeMusic(ConstMatrixMap music, const Observer* observer) const;
+  const MusicContext& null_context() const { return null_context_; }
+  void Forward(ConstMatrixMap x_t, int t, const MusicContext* music, const float* style_noise,
+               int genre, DecoderScratch& scratch, MatrixMap out) const;
+
+ private:
+  struct MappingHead {
+    Linear l0, l2;
+  };
+  // From the music-token rows (Lc, D) (encoder output or null_cond_embed): pooled projection,
+  // LN_cond rows and per-layer K/V.
+  void FillContext(const MatrixRM& tokens, MusicContext& ctx) const;
+
+  Kind kind_ = Kind::kGlobal;
+  std::string prefix_;
+  bundle::NetworkConfig config_;
+  std::shared_ptr<const bundle::Bundle> keep_alive_;
+
+  RotaryTable rotary_;
+  Linear time_mlp_, to_time_cond_, to_time_tokens_, input_projection_, cond_projection_;
+  LayerNorm norm_cond_, pooled_norm_;
+  Linear pooled_l1_, pooled_l3_;
+  std::vector<EncoderLayer> encoder_;
+  std::vector<FilmDecoderLayer> decoder_;
+  Linear final_layer_;
+  // Local only.
+  Linear mapping_shared0_, mapping_shared2_;
+  std::vector<MappingHead> mapping_heads_;
+  Linear refine_input_, refine_final_;
+
+  MusicContext null_context_;
+};
+
+}  // namespace lodge::nn
+
+#endif  // LODGE_COMMON_NN_MODELS_DECODER_CORE_H_

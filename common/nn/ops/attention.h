@@ -1,0 +1,32 @@
+// Scaled dot-product attention over already projected heads (the math path of torch 1.13
+// nn.MultiheadAttention, no masks, dropout inactive; spec §2.1):
+//   for each head h (columns h*dh .. h*dh+dh-1 of Q, K, V; dh = D / num_heads):
+//     S = (Q_h / sqrt(dh)) K_h^T ; P = softmax_rows(S) ; O_h = P V_h
+// The keys/values may come in two row blocks (K1;K2), (V1;V2) that are logically concatenated
+// (the step-invariant music rows of the cross-attention memory, cached per window, and the
+// per-step time/style rows); pass k2/v2 with zero rows for a single block.
+// Shapes: q (Lq, D); k1, v1 (L1, D); k2, v2 (L2, D); scores (Lq, L1 + L2) caller-owned work
+// buffer; out (Lq, D). q is scaled in place by 1/sqrt(dh). Performs no heap allocation of its
+// own (Eigen's GEMM may use its blocking workspace). Thread-safe for distinct buffers.
+#ifndef LODGE_COMMON_NN_OPS_ATTENTION_H_
+#define LODGE_COMMON_NN_OPS_ATTENTION_H_
+
+#include <Eigen/Core>
+
+#include "common/base/tensor.h"
+
+namespace lodge::nn::ops {
+
+using MatrixRef = Eigen::Ref<MatrixRM>;
+using ConstMatrixRef = Eigen::Ref<const MatrixRM>;
+
+void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
+                        const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
+                        MatrixRef scores, MatrixRef out);
+
+// Row-wise softmax in place: exp(x - max) / sum (torch's order of operations).
+void SoftmaxRowsInPlace(MatrixRef x);
+
+}  // namespace lodge::nn::ops
+
+#endif  // LODGE_COMMON_NN_OPS_ATTENTION_H_
