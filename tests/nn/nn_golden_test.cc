@@ -1,0 +1,194 @@
+// Golden tests of the two networks' forward passes against the official code's outputs and named
+// intermediates (../shared/golden/README.md, "Forward goldens"; tiny models latent 64, ff 128,
+// 4 heads). Tolerance: max |err| / max |ref| <= 1e-5 for every array (the golden README observes
+// float32-vs-float64 differences of ~1e-6 relative on these arrays).
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/base/tensor.h"
+#include "common/nn/models/global_decoder.h"
+#include "common/nn/models/local_decoder.h"
+#include "tests/nn/tiny_bundle.h"
+#include "tests/util/test_util.h"
+
+namespace lodge::nn {
+namespace {
+
+constexpr double kRelTol = 1e-5;
+// to_time_cond only: the official run computes the timestep frequencies f_j = exp(-j ln(1e4)/
+// (half-1)) with torch's vectorized SLEEF expf (1-ulp accurate), we with the correctly rounded
+// expf. They differ by 1 ulp at j = 1 for the tiny model (found by inverting the golden time_mlp
+// through time_mlp.1: residual 2.7e-7 with f_1 - 1 ulp, 4.4e-5 with ours), and t = 999 multiplies
+// that into the angle. The 256-input to_time_cond sums it up to 1.26e-5 relative; every other
+// array, including the outputs, stays below 1e-5. See the golden README's f32-vs-f64 table for
+// the same effect at larger scale.
+constexpr double kRelTolTimeCond = 2e-5;
+constexpr int kBatch = 2;  // golden batch size
+
+using Captures = std::map<std::string, std::vector<float>>;
+
+// Appends every observed array to captures[name] (rows of the batch are appended in order).
+Observer Recorder(Captures& captures) {
+  return [&captures](std::string_view name, ConstMatrixMap m) {
+    std::vector<float>& v = captures[std::string(name)];
+    v.insert(v.end(), m.data(), m.data() + m.size());
+  };
+}
+
+struct GoldenRun {
+  Captures music, uncond, cond;
+  std::vector<float> out_uncond, out_cond;
+};
+
+void ExpectCapture(const std::string& dir, const std::string& file, const Captures& captures,
+                   const std::string& name, const std::string& pass) {
+  SCOPED_TRACE(pass + " pass, " + name);
+  const NpyArray ref = lodge::testing::LoadNpy(dir + "/" + file + ".npy");
+  ASSERT_GT(ref.num_elements(), 0) << file;
+  auto it = captures.find(name);
+  ASSERT_NE(it, captures.end()) << "intermediate " << name << " was never observed";
+  ASSERT_EQ(static_cast<int64_t>(it->second.size()), ref.num_elements())
+      << name << ": observed " << it->second.size() << " values, golden " << ref.ShapeString();
+  const double tol = name == "to_time_cond" ? kRelTolTimeCond : kRelTol;
+  const lodge::testing::CompareResult r =
+      lodge::testing::Compare(it->second.data(), ref.data<float>(), ref.num_elements());
+  std::printf("  %-8s %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", pass.c_str(),
+              name.c_str(), r.rel_err(), r.max_abs_err, r.max_abs_ref);
+  EXPECT_TRUE(lodge::testing::RelativelyClose(pass + "/" + name, it->second.data(),
+                                              ref.data<float>(), ref.shape, tol));
+}
+
+void ExpectOutput(const std::string& dir, const std::string& file,
+                  const std::vector<float>& actual) {
+  const NpyArray ref = lodge::testing::LoadNpy(dir + "/" + file + ".npy");
+  ASSERT_EQ(static_cast<int64_t>(actual.size()), ref.num_elements()) << file;
+  const lodge::testing::CompareResult r =
+      lodge::testing::Compare(actual.data(), ref.data<float>(), ref.num_elements());
+  std::printf("  output   %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", file.c_str(),
+              r.rel_err(), r.max_abs_err, r.max_abs_ref);
+  EXPECT_TRUE(
+      lodge::testing::RelativelyClose(file, actual.data(), ref.data<float>(), ref.shape, kRelTol));
+}
+
+// Intermediates equal in both passes (golden shared/), per pass (uncond/, cond/).
+const std::vector<std::string>& SharedNames() {
+  static const std::vector<std::string> names = {
+      "input_projection", "time_mlp", "to_time_cond", "to_time_tokens",
+      "seqTransDecoder.stack.0.self_attn.query_rotated", "seqTransDecoder.stack.0.self_attn.out"};
+  return names;
+}
+
+void CheckAll(const std::string& dir, const GoldenRun& run, bool local) {
+  ExpectCapture(dir, "shared/cond_encoder", run.music, "cond_encoder", "music");
+  for (const std::string& name : SharedNames()) {
+    ExpectCapture(dir, "shared/" + name, run.uncond, name, "uncond");
+    ExpectCapture(dir, "shared/" + name, run.cond, name, "cond");
+  }
+  std::vector<std::string> per_pass = {"non_attn_cond_projection", "norm_cond",
+                                       "seqTransDecoder.stack.0", "seqTransDecoder"};
+  if (local) {
+    for (const char* n : {"mapping", "final_layer", "refine_input_projection1"}) {
+      per_pass.push_back(n);
+    }
+  }
+  for (const std::string& name : per_pass) {
+    ExpectCapture(dir, "uncond/" + name, run.uncond, name, "uncond");
+    ExpectCapture(dir, "cond/" + name, run.cond, name, "cond");
+  }
+  if (!local) {  // final_layer is the output (an alias in the manifest)
+    ExpectCapture(dir, "out_uncond", run.uncond, "final_layer", "uncond");
+    ExpectCapture(dir, "out_cond", run.cond, "final_layer", "cond");
+  }
+  ExpectOutput(dir, "out_uncond", run.out_uncond);
+  ExpectOutput(dir, "out_cond", run.out_cond);
+}
+
+TEST(GlobalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
+  const std::string dir = "golden/forward_global";
+  auto bundle = lodge::nn_testing::TinyBundle();
+  ASSERT_TRUE(bundle.ok()) << bundle.status().ToString();
+  auto decoder = GlobalDecoder::Load(*bundle);
+  ASSERT_TRUE(decoder.ok()) << decoder.status().ToString();
+  const GlobalDecoder& net = **decoder;
+  const NpyArray x = lodge::testing::LoadNpy(dir + "/x_t.npy");
+  const NpyArray t = lodge::testing::LoadNpy(dir + "/t.npy");
+  const NpyArray music = lodge::testing::LoadNpy(dir + "/cond.npy");
+  ASSERT_EQ(x.shape.size(), 3u);
+  const int rows = static_cast<int>(x.shape[1]);
+  const int nfeats = static_cast<int>(x.shape[2]);
+  const int lc = static_cast<int>(music.shape[1]);
+  const int cond_dim = static_cast<int>(music.shape[2]);
+
+  GoldenRun run;
+  DecoderScratch scratch = net.NewScratch(rows);
+  const Observer music_obs = Recorder(run.music);
+  std::vector<float> out(static_cast<size_t>(rows) * nfeats);
+  for (int b = 0; b < kBatch; ++b) {
+    const ConstMatrixMap xb(x.data<float>() + static_cast<size_t>(b) * rows * nfeats, rows,
+                            nfeats);
+    const ConstMatrixMap mb(music.data<float>() + static_cast<size_t>(b) * lc * cond_dim, lc,
+                            cond_dim);
+    const int tb = static_cast<int>(t.data<int64_t>()[b]);
+    const MusicContext ctx = net.EncodeMusic(mb, &music_obs);
+    scratch.set_observer(Recorder(run.uncond));
+    net.Forward(xb, tb, nullptr, scratch, MatrixMap(out.data(), rows, nfeats));
+    run.out_uncond.insert(run.out_uncond.end(), out.begin(), out.end());
+    scratch.set_observer(Recorder(run.cond));
+    net.Forward(xb, tb, &ctx, scratch, MatrixMap(out.data(), rows, nfeats));
+    run.out_cond.insert(run.out_cond.end(), out.begin(), out.end());
+  }
+  CheckAll(dir, run, /*local=*/false);
+}
+
+TEST(LocalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
+  const std::string dir = "golden/forward_local";
+  auto bundle = lodge::nn_testing::TinyBundle();
+  ASSERT_TRUE(bundle.ok()) << bundle.status().ToString();
+  auto decoder = LocalDecoder::Load(*bundle);
+  ASSERT_TRUE(decoder.ok()) << decoder.status().ToString();
+  const LocalDecoder& net = **decoder;
+  const NpyArray x = lodge::testing::LoadNpy(dir + "/x_t.npy");
+  const NpyArray t = lodge::testing::LoadNpy(dir + "/t.npy");
+  const NpyArray music = lodge::testing::LoadNpy(dir + "/cond.npy");
+  const NpyArray genre = lodge::testing::LoadNpy(dir + "/genre.npy");
+  const NpyArray z_uncond = lodge::testing::LoadNpy(dir + "/z_uncond.npy");
+  const NpyArray z_cond = lodge::testing::LoadNpy(dir + "/z_cond.npy");
+  ASSERT_EQ(x.shape.size(), 3u);
+  const int rows = static_cast<int>(x.shape[1]);
+  const int nfeats = static_cast<int>(x.shape[2]);
+  const int lc = static_cast<int>(music.shape[1]);
+  const int cond_dim = static_cast<int>(music.shape[2]);
+  const int style_dim = static_cast<int>(z_cond.shape[1]);
+  ASSERT_EQ(style_dim, net.config().style_dim);
+
+  GoldenRun run;
+  DecoderScratch scratch = net.NewScratch(rows);
+  const Observer music_obs = Recorder(run.music);
+  std::vector<float> out(static_cast<size_t>(rows) * nfeats);
+  for (int b = 0; b < kBatch; ++b) {
+    const ConstMatrixMap xb(x.data<float>() + static_cast<size_t>(b) * rows * nfeats, rows,
+                            nfeats);
+    const ConstMatrixMap mb(music.data<float>() + static_cast<size_t>(b) * lc * cond_dim, lc,
+                            cond_dim);
+    const int tb = static_cast<int>(t.data<int64_t>()[b]);
+    const int gb = static_cast<int>(genre.data<int64_t>()[b]);
+    const MusicContext ctx = net.EncodeMusic(mb, &music_obs);
+    scratch.set_observer(Recorder(run.uncond));
+    net.Forward(xb, tb, nullptr, gb, z_uncond.data<float>() + b * style_dim, scratch,
+                MatrixMap(out.data(), rows, nfeats));
+    run.out_uncond.insert(run.out_uncond.end(), out.begin(), out.end());
+    scratch.set_observer(Recorder(run.cond));
+    net.Forward(xb, tb, &ctx, gb, z_cond.data<float>() + b * style_dim, scratch,
+                MatrixMap(out.data(), rows, nfeats));
+    run.out_cond.insert(run.out_cond.end(), out.begin(), out.end());
+  }
+  CheckAll(dir, run, /*local=*/true);
+}
+
+}  // namespace
+}  // namespace lodge::nn
