@@ -4,6 +4,7 @@ lodge_library(NAME nn
   SOURCES
     ops/activations.cc
     ops/attention.cc
+    ops/gemm.cc
     ops/layer_norm.cc
     ops/sinusoidal.cc
     layers/linear.cc
@@ -12,8 +13,4 @@ lodge_library(NAME nn
     models/decoder_core.cc
     models/global_decoder.cc
     models/local_decoder.cc
-  PUBLIC_DEPS lodge::base Eigen3::Eigen)
-# Only bundle.h (the Bundle interface) is used; link the library once branch `bundle` provides it.
-if(TARGET lodge::bundle)
-  target_link_libraries(lodge_nn PUBLIC lodge::bundle)
-endif()
+  PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen)

@@ -1,7 +1,6 @@
-// Test/benchmark support: an in-memory bundle::Bundle (tensors held in std::vector<float>), and
-// generators of networks with random weights under the official tensor names (spec §2.4).
-// Used for the full-size preset test and the benchmark; golden tests use bundles produced by
-// the bundle library's converter. Not thread-safe while tensors are being added; immutable
+// Test/benchmark support: an in-memory bundle::Bundle (tensors held in std::vector<float>), so
+// tests can remove or reshape single tensors (error paths) and benchmarks can skip the file.
+// Golden tests use bundles produced by the bundle library. Not thread-safe while tensors are being added; immutable
 // (and shareable) afterwards.
 #ifndef LODGE_TESTS_NN_MEMORY_BUNDLE_H_
 #define LODGE_TESTS_NN_MEMORY_BUNDLE_H_
@@ -14,6 +13,7 @@
 
 #include "common/base/status.h"
 #include "common/bundle/bundle.h"
+#include "common/bundle/bundle_writer.h"
 
 namespace lodge::nn_testing {
 
@@ -52,16 +52,10 @@ class MemoryBundle : public bundle::Bundle {
   std::string provenance_ = "{}";
 };
 
-// The full-size configuration (docs/architecture.md, "The bundle").
-bundle::BundleConfig FullSizeConfig();
-// The golden tiny models' configuration (golden README "Tiny models": latent 64, ff 128, 4 heads).
-bundle::BundleConfig TinyConfig();
-
-// Adds all tensors of one network ("global." or "local." prefix, per config) with random values:
-// Linear weights uniform in +-1/sqrt(in) (torch's default range), biases likewise, LayerNorm
-// weights 1 + 0.1 u, rotary.freqs exact, null embeddings uniform in +-1. Deterministic in seed.
-void AddRandomNetwork(MemoryBundle& bundle, const std::string& prefix,
-                      const bundle::NetworkConfig& config, bool local, uint64_t seed);
+// Holds `contents` (e.g. bundle::MakeRandomBundle) with the shapes of the bundle's tensor-name
+// table (bundle::RequiredBundleTensors); errors name a tensor whose element count does not fit.
+StatusOr<std::shared_ptr<MemoryBundle>> MemoryBundleFromContents(
+    const bundle::BundleContents& contents);
 
 }  // namespace lodge::nn_testing
 

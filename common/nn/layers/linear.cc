@@ -22,13 +22,14 @@ StatusOr<Linear> Linear::Load(const bundle::Bundle& bundle, const std::string& n
   return l;
 }
 
-void Linear::Apply(const ConstMatrixRef& x, MatrixRef y) const {
+void Linear::Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws) const {
   LODGE_CHECK(x.cols() == in && y.cols() == out && y.rows() == x.rows(),
               "Linear(%d->%d) applied to (%ld, %ld) -> (%ld, %ld)", in, out,
               static_cast<long>(x.rows()), static_cast<long>(x.cols()),
               static_cast<long>(y.rows()), static_cast<long>(y.cols()));
-  y.noalias() = x * W().transpose();
-  y.rowwise() += b();
+  y.rowwise() = b();
+  ops::GemmABt(x.data(), x.outerStride(), weight, in, y.data(), y.outerStride(), x.rows(), out,
+               in, /*accumulate=*/true, ws);
 }
 
 StatusOr<LayerNorm> LayerNorm::Load(const bundle::Bundle& bundle, const std::string& name,

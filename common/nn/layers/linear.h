@@ -13,6 +13,7 @@
 #include "common/base/status.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
+#include "common/nn/ops/gemm.h"
 
 namespace lodge::nn {
 
@@ -33,8 +34,9 @@ struct Linear {
   Linear Rows(int first, int count) const {
     return Linear{weight + static_cast<int64_t>(first) * in, bias + first, count, in};
   }
-  // y = x W^T + b; y must not alias x.
-  void Apply(const ConstMatrixRef& x, MatrixRef y) const;
+  // y = x W^T + b (bias first, then the product accumulated, as torch addmm); y must not alias
+  // x. ws: packing workspace of the GEMM (ops/gemm.h).
+  void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws) const;
 };
 
 struct LayerNorm {

@@ -39,12 +39,12 @@ void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num
   const int d = w.out_proj.out;
   const int rows = static_cast<int>(xn.rows());
   rotary.Apply(xn.data(), xn.outerStride(), rows, 0, buf.rot.data(), buf.rot.outerStride());
-  w.qk().Apply(buf.rot, buf.qk);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
-  w.v().Apply(xn, buf.v);
+  w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
+  w.v().Apply(xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v,
                           buf.v.topRows(0), buf.v.topRows(0), num_heads, buf.self_scores,
-                          buf.attn);
-  w.out_proj.Apply(buf.attn, buf.sub);
+                          buf.attn, buf.gemm);
+  w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
 }
 
 StatusOr<EncoderLayer> EncoderLayer::Load(const bundle::Bundle& bundle, const std::string& name,
@@ -64,9 +64,9 @@ void EncoderLayer::Forward(MatrixRef x, const RotaryTable& rotary, LayerBuffers&
   SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
   x += buf.sub;
   norm2.Apply(x, buf.xn);
-  linear1.Apply(buf.xn, buf.ff);
+  linear1.Apply(buf.xn, buf.ff, buf.gemm);
   ops::GeluInPlace(buf.ff.data(), buf.ff.size());
-  linear2.Apply(buf.ff, buf.sub);
+  linear2.Apply(buf.ff, buf.sub, buf.gemm);
   x += buf.sub;
 }
 
@@ -92,15 +92,16 @@ StatusOr<FilmDecoderLayer> FilmDecoderLayer::Load(const bundle::Bundle& bundle,
 }
 
 void FilmDecoderLayer::MusicKeysValues(const MatrixRM& memory_music, const RotaryTable& rotary,
-                                       MatrixRM& keys, MatrixRM& values) const {
+                                       MatrixRM& keys, MatrixRM& values,
+                                       ops::GemmWorkspace& ws) const {
   const int rows = static_cast<int>(memory_music.rows());
   const int d = static_cast<int>(memory_music.cols());
   MatrixRM rotated(rows, d);
   rotary.Apply(memory_music.data(), d, rows, 0, rotated.data(), d);
   keys.resize(rows, d);
   values.resize(rows, d);
-  cross_attn.k().Apply(rotated, keys);
-  cross_attn.v().Apply(memory_music, values);
+  cross_attn.k().Apply(rotated, keys, ws);
+  cross_attn.v().Apply(memory_music, values, ws);
 }
 
 void FilmDecoderLayer::SelfAttentionPart(MatrixRef h, const RotaryTable& rotary,
@@ -133,18 +134,18 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const ConstRowVectorMap&
   norm2.Apply(h, buf.xn);
   rotary.Apply(buf.xn.data(), buf.xn.outerStride(), rows, 0, buf.rot.data(),
                buf.rot.outerStride());
-  cross_attn.q().Apply(buf.rot, buf.q);
-  cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k);
-  cross_attn.v().Apply(*mem.tail, buf.tail_v);
+  cross_attn.q().Apply(buf.rot, buf.q, buf.gemm);
+  cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
+  cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
   ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
-                          num_heads, buf.cross_scores, buf.attn);
-  cross_attn.out_proj.Apply(buf.attn, buf.sub);
+                          num_heads, buf.cross_scores, buf.attn, buf.gemm);
+  cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
   FilmResidual(1, film_in, h, buf);
   // Feed-forward.
   norm3.Apply(h, buf.xn);
-  linear1.Apply(buf.xn, buf.ff);
+  linear1.Apply(buf.xn, buf.ff, buf.gemm);
   ops::GeluInPlace(buf.ff.data(), buf.ff.size());
-  linear2.Apply(buf.ff, buf.sub);
+  linear2.Apply(buf.ff, buf.sub, buf.gemm);
   FilmResidual(2, film_in, h, buf);
 }
 

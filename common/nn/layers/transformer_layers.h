@@ -55,6 +55,7 @@ struct LayerBuffers {
   MatrixRM cross_scores;  // (rows, memory rows)
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
   RowVectorF film;        // (2D)
+  ops::GemmWorkspace gemm;  // packing buffers of every GEMM (grows in the first pass)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
 };
 
@@ -92,7 +93,7 @@ struct FilmDecoderLayer {
                                          int dim, int ff_size, int num_heads);
   // Step-invariant cross-attention K/V of the music memory rows (positions 0..Lc-1).
   void MusicKeysValues(const MatrixRM& memory_music, const RotaryTable& rotary, MatrixRM& keys,
-                       MatrixRM& values) const;
+                       MatrixRM& values, ops::GemmWorkspace& ws) const;
   // h (rows, D) updated in place; film_in = Mish(t_vec + c_hid) (D). `observe`, if set, is
   // called with ("self_attn.query_rotated" | "self_attn.out", view).
   template <typename ObserveFn>

@@ -121,13 +121,14 @@ void DecoderCore::FillContext(const MatrixRM& tokens, MusicContext& ctx) const {
   const int d = config_.latent_dim;
   const int lc = static_cast<int>(tokens.rows());
   // c_hid = Linear(SiLU(Linear(LN(mean over tokens)))).
+  ops::GemmWorkspace ws;
   MatrixRM pooled = tokens.colwise().mean();
   pooled_norm_.Apply(pooled, pooled);
   MatrixRM hidden(1, d);
-  pooled_l1_.Apply(pooled, hidden);
+  pooled_l1_.Apply(pooled, hidden, ws);
   ops::SiluInPlace(hidden.data(), hidden.size());
   MatrixRM projected(1, d);
-  pooled_l3_.Apply(hidden, projected);
+  pooled_l3_.Apply(hidden, projected, ws);
   ctx.pooled_projection_ = projected.row(0);
   ctx.film_hidden_ = ctx.pooled_projection_;
   // LN_cond is per token: the music rows of the memory are step-invariant.
@@ -136,7 +137,7 @@ void DecoderCore::FillContext(const MatrixRM& tokens, MusicContext& ctx) const {
   ctx.keys_.resize(decoder_.size());
   ctx.values_.resize(decoder_.size());
   for (size_t i = 0; i < decoder_.size(); ++i) {
-    decoder_[i].MusicKeysValues(ctx.memory_music_, rotary_, ctx.keys_[i], ctx.values_[i]);
+    decoder_[i].MusicKeysValues(ctx.memory_music_, rotary_, ctx.keys_[i], ctx.values_[i], ws);
   }
 }
 
@@ -148,8 +149,8 @@ MusicContext DecoderCore::EncodeMusic(ConstMatrixMap music, const Observer* obse
               c.cond_dim);
   const int d = c.latent_dim;
   MatrixRM tokens(c.seq_len, d);
-  cond_projection_.Apply(music, tokens);
   LayerBuffers buf;
+  cond_projection_.Apply(music, tokens, buf.gemm);
   buf.Resize(c.seq_len, d, c.ff_size, /*memory_rows=*/0, /*tail_rows=*/0);
   for (const EncoderLayer& layer : encoder_) layer.Forward(tokens, rotary_, buf);
   Observe(observer, "cond_encoder", tokens);
@@ -204,7 +205,8 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
               "%s Forward: music context from another network", prefix_.c_str());
   const Observer* obs = s.observer_ ? &s.observer_ : nullptr;
 
-  input_projection_.Apply(x_t, s.h_);
+  ops::GemmWorkspace& ws = s.layer_.gemm;
+  input_projection_.Apply(x_t, s.h_, ws);
   Observe(obs, "input_projection", s.h_);
 
   // Time: h_t = Mish(time_mlp.1(sinusoid(t))); t_vec; two time tokens.
@@ -269,15 +271,15 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
   Observe(obs, "seqTransDecoder", s.h_);
 
   if (!local) {
-    final_layer_.Apply(s.h_, out);
+    final_layer_.Apply(s.h_, out, ws);
     Observe(obs, "final_layer", out.data(), rows, c.nfeats);
     return;
   }
-  final_layer_.Apply(s.h_, s.y_);
+  final_layer_.Apply(s.h_, s.y_, ws);
   Observe(obs, "final_layer", s.y_);
-  refine_input_.Apply(s.y_, s.refine_);
+  refine_input_.Apply(s.y_, s.refine_, ws);
   Observe(obs, "refine_input_projection1", s.refine_);
-  refine_final_.Apply(s.refine_, out);
+  refine_final_.Apply(s.refine_, out, ws);
   out += s.y_;
 }
 

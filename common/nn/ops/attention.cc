@@ -24,7 +24,7 @@ void SoftmaxRowsInPlace(MatrixRef x) {
 
 void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
                         const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
-                        MatrixRef scores, MatrixRef out) {
+                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws) {
   const Eigen::Index d = q.cols();
   const Eigen::Index l1 = k1.rows();
   const Eigen::Index l2 = k2.rows();
@@ -40,13 +40,22 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
   q *= static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
   for (int h = 0; h < num_heads; ++h) {
     const Eigen::Index c = h * dh;
-    auto qh = q.middleCols(c, dh);
-    scores.leftCols(l1).noalias() = qh * k1.middleCols(c, dh).transpose();
-    if (l2 > 0) scores.rightCols(l2).noalias() = qh * k2.middleCols(c, dh).transpose();
+    const float* qh = q.data() + c;
+    float* s = scores.data();
+    const Eigen::Index lq = q.rows();
+    const Eigen::Index lds = scores.outerStride();
+    GemmABt(qh, q.outerStride(), k1.data() + c, k1.outerStride(), s, lds, lq, l1, dh, false, ws);
+    if (l2 > 0) {
+      GemmABt(qh, q.outerStride(), k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh,
+              false, ws);
+    }
     SoftmaxRowsInPlace(scores);
-    auto oh = out.middleCols(c, dh);
-    oh.noalias() = scores.leftCols(l1) * v1.middleCols(c, dh);
-    if (l2 > 0) oh.noalias() += scores.rightCols(l2) * v2.middleCols(c, dh);
+    float* oh = out.data() + c;
+    GemmAB(s, lds, v1.data() + c, v1.outerStride(), oh, out.outerStride(), lq, dh, l1, false, ws);
+    if (l2 > 0) {
+      GemmAB(s + l1, lds, v2.data() + c, v2.outerStride(), oh, out.outerStride(), lq, dh, l2,
+             true, ws);
+    }
   }
 }
 

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "common/base/tensor.h"
+#include "common/nn/ops/gemm.h"
 
 namespace lodge::nn::ops {
 
@@ -22,7 +23,7 @@ using ConstMatrixRef = Eigen::Ref<const MatrixRM>;
 
 void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
                         const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
-                        MatrixRef scores, MatrixRef out);
+                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws);
 
 // Row-wise softmax in place: exp(x - max) / sum (torch's order of operations).
 void SoftmaxRowsInPlace(MatrixRef x);

@@ -1,0 +1,197 @@
+// Unit tests of lodge_nn on random tiny bundles (bundle::MakeRandomBundle, the tiny preset):
+// loading errors, step-invariant caches, scratch reuse, and no heap allocation per Forward.
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/base/tensor.h"
+#include "common/bundle/config.h"
+#include "common/bundle/random_bundle.h"
+#include "common/nn/models/global_decoder.h"
+#include "common/nn/models/local_decoder.h"
+#include "tests/nn/memory_bundle.h"
+
+// Test-only malloc interposer (glibc): counts calls while enabled, to check that Forward does
+// not allocate once its scratch exists. Eigen's aligned allocations and operator new both end
+// in malloc. (A process-wide counter is the only way to observe this; it is test-only state.)
+extern "C" void* __libc_malloc(size_t size);
+namespace {
+std::atomic<bool> g_count_mallocs{false};
+std::atomic<long> g_malloc_calls{0};
+}  // namespace
+extern "C" void* malloc(size_t size) {
+  if (g_count_mallocs.load(std::memory_order_relaxed)) {
+    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
+  }
+  return __libc_malloc(size);
+}
+
+namespace lodge::nn {
+namespace {
+
+std::shared_ptr<nn_testing::MemoryBundle> RandomTiny(uint64_t seed = 7) {
+  auto b = nn_testing::MemoryBundleFromContents(
+      bundle::MakeRandomBundle(bundle::PresetConfig(bundle::Preset::kTiny), seed));
+  EXPECT_TRUE(b.ok()) << b.status().ToString();
+  return b.ok() ? *b : nullptr;
+}
+
+MatrixRM RandomMatrix(int rows, int cols, uint64_t seed, float scale = 1.0f) {
+  std::mt19937 rng(static_cast<uint32_t>(seed));
+  std::uniform_real_distribution<float> u(-scale, scale);
+  MatrixRM m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
+  return m;
+}
+
+ConstMatrixMap CView(const MatrixRM& m) { return ConstMatrixMap(m.data(), m.rows(), m.cols()); }
+MatrixMap View(MatrixRM& m) { return MatrixMap(m.data(), m.rows(), m.cols()); }
+
+TEST(DecoderLoad, MissingTensorIsAnErrorNamingIt) {
+  auto b = RandomTiny();
+  ASSERT_NE(b, nullptr);
+  b->Remove("local.seqTransDecoder.stack.8.film2.block.1.weight");
+  EXPECT_TRUE(GlobalDecoder::Load(*b).ok());
+  auto local = LocalDecoder::Load(*b);
+  ASSERT_FALSE(local.ok());
+  EXPECT_NE(local.status().message().find("local.seqTransDecoder.stack.8.film2.block.1.weight"),
+            std::string::npos)
+      << local.status().ToString();
+}
+
+TEST(DecoderLoad, MisShapedTensorIsAnErrorNamingIt) {
+  auto b = RandomTiny();
+  ASSERT_NE(b, nullptr);
+  b->Add("global.final_layer.weight", {138, 64}, std::vector<float>(138 * 64, 0.0f));
+  auto global = GlobalDecoder::Load(*b);
+  ASSERT_FALSE(global.ok());
+  EXPECT_NE(global.status().message().find("global.final_layer.weight"), std::string::npos)
+      << global.status().ToString();
+}
+
+TEST(DecoderLoad, BadConfigIsAnErrorNamingTheField) {
+  bundle::BundleConfig config = bundle::PresetConfig(bundle::Preset::kTiny);
+  config.global.num_heads = 3;  // 64 is not a multiple of 3
+  nn_testing::MemoryBundle b(config);
+  auto global = GlobalDecoder::Load(b);
+  ASSERT_FALSE(global.ok());
+  EXPECT_NE(global.status().message().find("global.num_heads"), std::string::npos)
+      << global.status().ToString();
+}
+
+TEST(DecoderLoad, SharedPtrOverloadKeepsTheBundleAlive) {
+  auto b = RandomTiny();
+  ASSERT_NE(b, nullptr);
+  std::weak_ptr<const bundle::Bundle> weak = b;
+  auto decoder = GlobalDecoder::Load(std::shared_ptr<const bundle::Bundle>(std::move(b)));
+  ASSERT_TRUE(decoder.ok()) << decoder.status().ToString();
+  EXPECT_FALSE(weak.expired());
+  decoder = StatusOr<std::shared_ptr<const GlobalDecoder>>(InternalError("drop"));
+  EXPECT_TRUE(weak.expired());
+}
+
+class LocalDecoderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    bundle_ = RandomTiny();
+    ASSERT_NE(bundle_, nullptr);
+    auto d = LocalDecoder::Load(*bundle_);
+    ASSERT_TRUE(d.ok()) << d.status().ToString();
+    net_ = *d;
+    const auto& c = net_->config();
+    rows_ = c.seq_len;
+    x_ = RandomMatrix(rows_, c.nfeats, 1, 1.2f);
+    music_ = RandomMatrix(c.seq_len, c.cond_dim, 2, 3.0f);
+    music2_ = RandomMatrix(c.seq_len, c.cond_dim, 3, 3.0f);
+    z_ = RandomMatrix(1, c.style_dim, 4);
+  }
+  MatrixRM Run(const MusicContext* ctx, DecoderScratch& s, int t = 499, int genre = 5) const {
+    MatrixRM out(rows_, net_->config().nfeats);
+    net_->Forward(CView(x_), t, ctx, genre, z_.data(), s, View(out));
+    return out;
+  }
+
+  std::shared_ptr<nn_testing::MemoryBundle> bundle_;
+  std::shared_ptr<const LocalDecoder> net_;
+  int rows_ = 0;
+  MatrixRM x_, music_, music2_, z_;
+};
+
+TEST_F(LocalDecoderTest, ScratchReuseGivesIdenticalResults) {
+  const MusicContext ctx = net_->EncodeMusic(CView(music_));
+  const MusicContext ctx2 = net_->EncodeMusic(CView(music2_));
+  DecoderScratch s = net_->NewScratch(rows_);
+  const MatrixRM first = Run(&ctx, s);
+  const MatrixRM other = Run(&ctx2, s, 19, 11);   // a different window in between
+  const MatrixRM uncond = Run(nullptr, s);
+  const MatrixRM again = Run(&ctx, s);
+  EXPECT_TRUE((first.array() == again.array()).all());
+  EXPECT_FALSE((first.array() == other.array()).all());
+  EXPECT_FALSE((first.array() == uncond.array()).all());
+  EXPECT_TRUE(first.allFinite());
+  DecoderScratch fresh = net_->NewScratch(rows_);
+  EXPECT_TRUE((Run(&ctx, fresh).array() == first.array()).all());
+}
+
+TEST_F(LocalDecoderTest, UnconditionalPassIsTheNullContext) {
+  DecoderScratch s = net_->NewScratch(rows_);
+  const MatrixRM a = Run(nullptr, s);
+  const MatrixRM b = Run(&net_->null_context(), s);
+  EXPECT_TRUE((a.array() == b.array()).all());
+}
+
+TEST_F(LocalDecoderTest, GenreAndStyleNoiseChangeTheOutput) {
+  const MusicContext ctx = net_->EncodeMusic(CView(music_));
+  DecoderScratch s = net_->NewScratch(rows_);
+  const MatrixRM g5 = Run(&ctx, s, 499, 5);
+  const MatrixRM g6 = Run(&ctx, s, 499, 6);
+  EXPECT_GT((g5 - g6).cwiseAbs().maxCoeff(), 0.0f);
+  z_(0, 0) += 1.0f;
+  const MatrixRM z2 = Run(&ctx, s, 499, 5);
+  EXPECT_GT((g5 - z2).cwiseAbs().maxCoeff(), 0.0f);
+}
+
+TEST_F(LocalDecoderTest, ForwardDoesNotAllocateOnceWarm) {
+  const MusicContext ctx = net_->EncodeMusic(CView(music_));
+  DecoderScratch s = net_->NewScratch(rows_);
+  MatrixRM out(rows_, net_->config().nfeats);
+  net_->Forward(CView(x_), 999, &ctx, 3, z_.data(), s, View(out));  // warm-up
+  g_malloc_calls = 0;
+  g_count_mallocs = true;
+  net_->Forward(CView(x_), 979, nullptr, 3, z_.data(), s, View(out));
+  net_->Forward(CView(x_), 979, &ctx, 3, z_.data(), s, View(out));
+  g_count_mallocs = false;
+  EXPECT_EQ(g_malloc_calls.load(), 0) << "heap allocations during two warm Forward calls";
+}
+
+TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
+  auto b = RandomTiny(11);
+  ASSERT_NE(b, nullptr);
+  auto d = GlobalDecoder::Load(*b);
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  const GlobalDecoder& net = **d;
+  const int rows = 104;  // global_sample_len (spec §1.4)
+  const MatrixRM x = RandomMatrix(rows, net.config().nfeats, 5, 1.2f);
+  const MatrixRM music = RandomMatrix(net.config().seq_len, net.config().cond_dim, 6, 3.0f);
+  const MusicContext ctx = net.EncodeMusic(CView(music));
+  DecoderScratch s = net.NewScratch(rows);
+  MatrixRM out(rows, net.config().nfeats), unc(rows, net.config().nfeats);
+  net.Forward(CView(x), 999, &ctx, s, View(out));
+  g_malloc_calls = 0;
+  g_count_mallocs = true;
+  net.Forward(CView(x), 999, nullptr, s, View(unc));
+  net.Forward(CView(x), 999, &ctx, s, View(out));
+  g_count_mallocs = false;
+  EXPECT_EQ(g_malloc_calls.load(), 0);
+  EXPECT_TRUE(out.allFinite() && unc.allFinite());
+  EXPECT_GT((out - unc).cwiseAbs().maxCoeff(), 0.0f);
+}
+
+}  // namespace
+}  // namespace lodge::nn
