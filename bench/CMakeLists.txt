@@ -1,1 +1,6 @@
-# Benchmarks (LODGE_BUILD_BENCHMARKS). None yet.
+# Benchmarks (LODGE_BUILD_BENCHMARKS). Run by hand; they print ratios measured side by side.
+#   nn_forward_bench: one full-size local window step (uncond + cond Forward) vs a plain Eigen
+#   GEMM of the same FLOP count (see the file header).
+add_executable(nn_forward_bench nn_forward_bench.cc)
+target_link_libraries(nn_forward_bench PRIVATE lodge::nn lodge::bundle lodge_warnings
+                      lodge_options)

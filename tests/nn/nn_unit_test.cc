@@ -1,6 +1,5 @@
 // Unit tests of lodge_nn on random tiny bundles (bundle::MakeRandomBundle, the tiny preset):
 // loading errors, step-invariant caches, scratch reuse, and no heap allocation per Forward.
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
@@ -15,22 +14,8 @@
 #include "common/bundle/random_bundle.h"
 #include "common/nn/models/global_decoder.h"
 #include "common/nn/models/local_decoder.h"
+#include "tests/nn/malloc_counter.h"
 #include "tests/nn/memory_bundle.h"
-
-// Test-only malloc interposer (glibc): counts calls while enabled, to check that Forward does
-// not allocate once its scratch exists. Eigen's aligned allocations and operator new both end
-// in malloc. (A process-wide counter is the only way to observe this; it is test-only state.)
-extern "C" void* __libc_malloc(size_t size);
-namespace {
-std::atomic<bool> g_count_mallocs{false};
-std::atomic<long> g_malloc_calls{0};
-}  // namespace
-extern "C" void* malloc(size_t size) {
-  if (g_count_mallocs.load(std::memory_order_relaxed)) {
-    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
-  }
-  return __libc_malloc(size);
-}
 
 namespace lodge::nn {
 namespace {
@@ -162,12 +147,14 @@ TEST_F(LocalDecoderTest, ForwardDoesNotAllocateOnceWarm) {
   DecoderScratch s = net_->NewScratch(rows_);
   MatrixRM out(rows_, net_->config().nfeats);
   net_->Forward(CView(x_), 999, &ctx, 3, z_.data(), s, View(out));  // warm-up
-  g_malloc_calls = 0;
-  g_count_mallocs = true;
-  net_->Forward(CView(x_), 979, nullptr, 3, z_.data(), s, View(out));
-  net_->Forward(CView(x_), 979, &ctx, 3, z_.data(), s, View(out));
-  g_count_mallocs = false;
-  EXPECT_EQ(g_malloc_calls.load(), 0) << "heap allocations during two warm Forward calls";
+  long mallocs = 0;
+  {
+    nn_testing::MallocCounter counter;
+    net_->Forward(CView(x_), 979, nullptr, 3, z_.data(), s, View(out));
+    net_->Forward(CView(x_), 979, &ctx, 3, z_.data(), s, View(out));
+    mallocs = counter.count();
+  }
+  EXPECT_EQ(mallocs, 0) << "heap allocations during two warm Forward calls";
 }
 
 TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
@@ -183,12 +170,14 @@ TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
   DecoderScratch s = net.NewScratch(rows);
   MatrixRM out(rows, net.config().nfeats), unc(rows, net.config().nfeats);
   net.Forward(CView(x), 999, &ctx, s, View(out));
-  g_malloc_calls = 0;
-  g_count_mallocs = true;
-  net.Forward(CView(x), 999, nullptr, s, View(unc));
-  net.Forward(CView(x), 999, &ctx, s, View(out));
-  g_count_mallocs = false;
-  EXPECT_EQ(g_malloc_calls.load(), 0);
+  long mallocs = 0;
+  {
+    nn_testing::MallocCounter counter;
+    net.Forward(CView(x), 999, nullptr, s, View(unc));
+    net.Forward(CView(x), 999, &ctx, s, View(out));
+    mallocs = counter.count();
+  }
+  EXPECT_EQ(mallocs, 0) << "heap allocations during two warm Forward calls";
   EXPECT_TRUE(out.allFinite() && unc.allFinite());
   EXPECT_GT((out - unc).cwiseAbs().maxCoeff(), 0.0f);
 }
