@@ -1,0 +1,159 @@
+// Unit tests of the ops layer: the workspace GEMMs against Eigen product expressions (shapes of
+// the full-size model, strided head blocks, depth beyond one cache block), softmax, LayerNorm,
+// activations, the timestep embedding and rotary against their formulas in double.
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/base/tensor.h"
+#include "common/nn/layers/rotary.h"
+#include "common/nn/ops/activations.h"
+#include "common/nn/ops/attention.h"
+#include "common/nn/ops/gemm.h"
+#include "common/nn/ops/layer_norm.h"
+#include "common/nn/ops/sinusoidal.h"
+
+namespace lodge::nn {
+namespace {
+
+MatrixRM RandomMatrix(int rows, int cols, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  MatrixRM m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
+  return m;
+}
+
+double MaxRelDiff(const MatrixRM& a, const MatrixRM& b) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(1e-30f, b.cwiseAbs().maxCoeff());
+}
+
+struct Shape {
+  int m, n, k;
+};
+
+TEST(Gemm, ABtMatchesEigenProductForModelShapes) {
+  ops::GemmWorkspace ws;
+  for (const Shape s : {Shape{256, 1536, 512}, Shape{256, 512, 1024}, Shape{104, 1026, 64},
+                        Shape{3, 512, 512}, Shape{1, 7, 5}, Shape{256, 139, 512},
+                        Shape{300, 700, 2048}}) {
+    const MatrixRM a = RandomMatrix(s.m, s.k, 1), b = RandomMatrix(s.n, s.k, 2);
+    MatrixRM c = RandomMatrix(s.m, s.n, 3);
+    const MatrixRM c0 = c;
+    ops::GemmABt(a.data(), s.k, b.data(), s.k, c.data(), s.n, s.m, s.n, s.k, false, ws);
+    MatrixRM ref = (a.cast<double>() * b.cast<double>().transpose()).cast<float>();
+    EXPECT_LT(MaxRelDiff(c, ref), 1e-5) << s.m << "x" << s.n << "x" << s.k;
+    c = c0;
+    ops::GemmABt(a.data(), s.k, b.data(), s.k, c.data(), s.n, s.m, s.n, s.k, true, ws);
+    ref = (c0.cast<double>() + a.cast<double>() * b.cast<double>().transpose()).cast<float>();
+    EXPECT_LT(MaxRelDiff(c, ref), 1e-5) << "accumulate " << s.m << "x" << s.n << "x" << s.k;
+  }
+}
+
+TEST(Gemm, StridedHeadBlocks) {
+  // Head 3 of 8 of (L, 512) row-major Q, K, V: column blocks with leading dimension 512.
+  ops::GemmWorkspace ws;
+  const int l = 256, lm = 259, d = 512, dh = 64, c0 = 3 * dh;
+  const MatrixRM q = RandomMatrix(l, d, 4), k = RandomMatrix(lm, d, 5), v = RandomMatrix(lm, d, 6);
+  MatrixRM s(l, lm + 5);  // padded leading dimension
+  ops::GemmABt(q.data() + c0, d, k.data() + c0, d, s.data(), s.cols(), l, lm, dh, false, ws);
+  const MatrixRM ref_s = q.middleCols(c0, dh) * k.middleCols(c0, dh).transpose();
+  EXPECT_LT(MaxRelDiff(s.leftCols(lm), ref_s), 1e-5);
+  MatrixRM o = MatrixRM::Zero(l, d);
+  ops::GemmAB(s.data(), s.cols(), v.data() + c0, d, o.data() + c0, d, l, dh, lm, false, ws);
+  const MatrixRM ref_o = s.leftCols(lm) * v.middleCols(c0, dh);
+  EXPECT_LT(MaxRelDiff(o.middleCols(c0, dh), ref_o), 1e-5);
+  EXPECT_EQ(o.leftCols(c0).cwiseAbs().maxCoeff(), 0.0f);  // other heads untouched
+  EXPECT_EQ(o.rightCols(d - c0 - dh).cwiseAbs().maxCoeff(), 0.0f);
+}
+
+TEST(Attention, MatchesSoftmaxFormulaWithSplitMemory) {
+  ops::GemmWorkspace ws;
+  const int lq = 20, l1 = 30, l2 = 3, d = 32, heads = 4, dh = d / heads;
+  const MatrixRM q0 = RandomMatrix(lq, d, 7), k = RandomMatrix(l1 + l2, d, 8),
+                 v = RandomMatrix(l1 + l2, d, 9);
+  MatrixRM q = q0, scores(lq, l1 + l2), out(lq, d);
+  ops::MultiHeadAttention(q, k.topRows(l1), v.topRows(l1), k.bottomRows(l2), v.bottomRows(l2),
+                          heads, scores, out, ws);
+  MatrixRMd ref(lq, d);
+  for (int h = 0; h < heads; ++h) {
+    MatrixRMd s = q0.middleCols(h * dh, dh).cast<double>() *
+                  k.middleCols(h * dh, dh).cast<double>().transpose() / std::sqrt(double{dh});
+    for (int r = 0; r < lq; ++r) {
+      s.row(r) = (s.row(r).array() - s.row(r).maxCoeff()).exp();
+      s.row(r) /= s.row(r).sum();
+    }
+    ref.middleCols(h * dh, dh) = s * v.middleCols(h * dh, dh).cast<double>();
+  }
+  EXPECT_LT((out.cast<double>() - ref).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(LayerNorm, MatchesFormula) {
+  const int rows = 5, dim = 64;
+  const MatrixRM x = RandomMatrix(rows, dim, 10) * 3.0f;
+  const MatrixRM g = RandomMatrix(1, dim, 11), b = RandomMatrix(1, dim, 12);
+  MatrixRM y(rows, dim);
+  ops::LayerNormRows(x.data(), dim, rows, dim, g.data(), b.data(), y.data(), dim);
+  for (int r = 0; r < rows; ++r) {
+    const Eigen::RowVectorXd xr = x.row(r).cast<double>();
+    const double mean = xr.mean();
+    const double var = (xr.array() - mean).square().mean();
+    for (int i = 0; i < dim; ++i) {
+      const double ref = (xr(i) - mean) / std::sqrt(var + 1e-5) * g(0, i) + b(0, i);
+      EXPECT_NEAR(y(r, i), ref, 2e-6 * std::max(1.0, std::abs(ref)));
+    }
+  }
+}
+
+TEST(Activations, MatchFormulas) {
+  std::vector<float> x = {-30.0f, -5.0f, -1.0f, -0.1f, 0.0f, 0.3f, 2.0f, 9.0f, 30.0f, 100.0f};
+  std::vector<float> gelu = x, mish = x, silu = x;
+  ops::GeluInPlace(gelu.data(), gelu.size());
+  ops::MishInPlace(mish.data(), mish.size());
+  ops::SiluInPlace(silu.data(), silu.size());
+  for (size_t i = 0; i < x.size(); ++i) {
+    const double v = x[i];
+    EXPECT_NEAR(gelu[i], 0.5 * v * (1 + std::erf(v / std::sqrt(2.0))), 1e-6 * (1 + std::abs(v)));
+    EXPECT_NEAR(mish[i], v * std::tanh(std::log1p(std::exp(v))), 1e-6 * (1 + std::abs(v)));
+    EXPECT_NEAR(silu[i], v / (1 + std::exp(-v)), 1e-6 * (1 + std::abs(v)));
+    EXPECT_TRUE(std::isfinite(gelu[i]) && std::isfinite(mish[i]) && std::isfinite(silu[i]));
+  }
+}
+
+TEST(Sinusoidal, SinFirstThenCos) {
+  const int dim = 512, half = 256;
+  std::vector<float> e(dim);
+  for (int t : {0, 1, 499, 999}) {
+    ops::SinusoidalTimestepEmbedding(t, dim, e.data());
+    for (int j = 0; j < half; ++j) {
+      const double f = std::exp(-j * std::log(10000.0) / (half - 1));
+      // |t| * (relative float rounding of f and of the product) bounds the angle error.
+      const double tol = 1e-6 + t * f * 4e-7;
+      EXPECT_NEAR(e[j], std::sin(t * f), tol) << "t " << t << " j " << j;
+      EXPECT_NEAR(e[half + j], std::cos(t * f), tol) << "t " << t << " j " << j;
+    }
+  }
+}
+
+TEST(Rotary, InterleavedPairsAndPositionOffset) {
+  const int dim = 8, rows = 3, first = 5;
+  std::vector<float> freqs(dim / 2);
+  for (int i = 0; i < dim / 2; ++i) freqs[i] = static_cast<float>(std::pow(10000.0, -2.0 * i / dim));
+  const RotaryTable table(freqs.data(), dim, 16);
+  const MatrixRM x = RandomMatrix(rows, dim, 13);
+  MatrixRM y(rows, dim);
+  table.Apply(x.data(), dim, rows, first, y.data(), dim);
+  for (int r = 0; r < rows; ++r) {
+    for (int i = 0; i < dim / 2; ++i) {
+      const double th = static_cast<double>(first + r) * freqs[i];
+      EXPECT_NEAR(y(r, 2 * i), x(r, 2 * i) * std::cos(th) - x(r, 2 * i + 1) * std::sin(th), 1e-6);
+      EXPECT_NEAR(y(r, 2 * i + 1), x(r, 2 * i + 1) * std::cos(th) + x(r, 2 * i) * std::sin(th),
+                  1e-6);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lodge::nn
