@@ -1,8 +1,5 @@
 #include "tests/nn/memory_bundle.h"
 
-#include <filesystem>
-
-#include "common/base/npy.h"
 #include "common/bundle/tensor_names.h"
 
 namespace lodge::nn_testing {
@@ -19,20 +16,6 @@ std::string ShapeString(const std::vector<int64_t>& shape) {
 void MemoryBundle::Add(const std::string& name, std::vector<int64_t> shape,
                        std::vector<float> values) {
   tensors_[name] = Entry{std::move(shape), std::move(values)};
-}
-
-Status MemoryBundle::AddNpyDir(const std::string& dir) {
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string file = entry.path().filename().string();
-    if (file.size() < 5 || file.substr(file.size() - 4) != ".npy") continue;
-    LODGE_ASSIGN_OR_RETURN(NpyArray a, ReadNpy(entry.path().string()));
-    if (a.dtype != NpyDtype::kFloat32) return InvalidArgumentError(file + ": not float32");
-    const float* p = a.data<float>();
-    Add(file.substr(0, file.size() - 4), a.shape, std::vector<float>(p, p + a.num_elements()));
-  }
-  if (ec) return NotFoundError("cannot list " + dir + ": " + ec.message());
-  return OkStatus();
 }
 
 StatusOr<bundle::ConstTensor> MemoryBundle::Tensor(const std::string& name,

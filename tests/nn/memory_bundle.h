@@ -22,8 +22,6 @@ class MemoryBundle : public bundle::Bundle {
   explicit MemoryBundle(bundle::BundleConfig config) : config_(std::move(config)) {}
 
   void Add(const std::string& name, std::vector<int64_t> shape, std::vector<float> values);
-  // Adds every .npy file of `dir` as a tensor named after the file (without ".npy").
-  Status AddNpyDir(const std::string& dir);
   void Remove(const std::string& name) { tensors_.erase(name); }
 
   const bundle::BundleConfig& config() const override { return config_; }

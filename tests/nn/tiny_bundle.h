@@ -1,4 +1,6 @@
-// Test support: the golden tiny models (../shared/golden/tiny_global, tiny_local) as one bundle.
+// Test support: the golden tiny models (tests/data/golden/tiny_global, tiny_local, normalizer)
+// converted by the bundle library's `lodge convert` code (bundle::ConvertCheckpoints) into a
+// bundle in the test's scratch directory, then opened with bundle::Bundle::Open.
 #ifndef LODGE_TESTS_NN_TINY_BUNDLE_H_
 #define LODGE_TESTS_NN_TINY_BUNDLE_H_
 
