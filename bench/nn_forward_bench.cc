@@ -8,6 +8,7 @@
 // `lodge convert --random --preset full`) is written to $TMPDIR (or /tmp) and removed at exit.
 // Single-threaded (Eigen is built without OpenMP here; parallelism is over windows).
 #include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -76,17 +77,30 @@ double ForwardFlops(const lodge::bundle::NetworkConfig& c, int rows, bool local)
   return f;
 }
 
-// Median seconds of `fn` over iters runs (after one warm-up).
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+// Median thread-CPU seconds of `fn` over iters runs (after one warm-up). CPU time rather than
+// wall time because the machine is shared: other processes' load then inflates the result
+// less (cache and memory-bandwidth contention still count). The median wall time is printed
+// alongside by the callers via *wall.
 template <typename Fn>
-double Median(int iters, Fn&& fn) {
+double Median(int iters, Fn&& fn, double* wall = nullptr) {
   fn();
-  std::vector<double> t;
+  std::vector<double> t, w;
   for (int i = 0; i < iters; ++i) {
     const auto a = Clock::now();
+    const double c = ThreadCpuSeconds();
     fn();
-    t.push_back(Seconds(a, Clock::now()));
+    t.push_back(ThreadCpuSeconds() - c);
+    w.push_back(Seconds(a, Clock::now()));
   }
   std::sort(t.begin(), t.end());
+  std::sort(w.begin(), w.end());
+  if (wall != nullptr) *wall = w[w.size() / 2];
   return t[t.size() / 2];
 }
 
@@ -97,9 +111,11 @@ double GemmSeconds(double flops, int iters) {
   const MatrixRM a = Random(m, k, 11, 1.0f);
   const MatrixRM b = Random(k, n, 12, 1.0f);
   MatrixRM c(m, n);
-  const double s = Median(iters, [&] { c.noalias() = a * b; });
-  std::printf("  plain Eigen GEMM (%d x %d) * (%d x %d): %.2f GFLOP, %.1f ms, %.1f GFLOP/s\n", m,
-              k, k, n, 2.0 * m * n * k / 1e9, s * 1e3, 2.0 * m * n * k / s / 1e9);
+  double wall = 0;
+  const double s = Median(iters, [&] { c.noalias() = a * b; }, &wall);
+  std::printf("  plain Eigen GEMM (%d x %d) * (%d x %d): %.2f GFLOP, %.1f ms CPU (%.1f ms wall), "
+              "%.1f GFLOP/s\n", m, k, k, n, 2.0 * m * n * k / 1e9, s * 1e3, wall * 1e3,
+              2.0 * m * n * k / s / 1e9);
   return s * flops / (2.0 * m * n * k);
 }
 
@@ -176,12 +192,13 @@ int main(int argc, char** argv) {
     };
     step();  // warm-up: first touch of the scratch, packing workspace growth
     const long faults0 = MinorFaults();
-    const double s = Median(iters, step);
+    double wall = 0;
+    const double s = Median(iters, step, &wall);
     const long faults = MinorFaults() - faults0;
     const double flops = 2 * ForwardFlops(c, rows, true);
-    std::printf("local window (256 frames, uncond + cond): %.1f ms per step, %.2f GFLOP, "
-                "%.1f GFLOP/s; minor page faults over %d steps: %ld\n",
-                s * 1e3, flops / 1e9, flops / s / 1e9, iters + 1, faults);
+    std::printf("local window (256 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
+                "%.2f GFLOP, %.1f GFLOP/s; minor page faults over %d steps: %ld\n",
+                s * 1e3, wall * 1e3, flops / 1e9, flops / s / 1e9, iters + 1, faults);
     std::printf("  music encoding (once per window): %.1f ms\n", enc * 1e3);
     const double gemm = GemmSeconds(flops, iters);
     std::printf("  ratio forward / same-FLOP GEMM: %.2f\n", s / gemm);
@@ -203,10 +220,11 @@ int main(int argc, char** argv) {
       net.Forward(xv, 499, nullptr, scratch, lodge::MatrixMap(unc.data(), rows, c.nfeats));
       net.Forward(xv, 499, &ctx, scratch, lodge::MatrixMap(cond.data(), rows, c.nfeats));
     };
-    const double s = Median(iters, step);
+    double wall = 0;
+    const double s = Median(iters, step, &wall);
     const double flops = 2 * ForwardFlops(c, rows, false);
-    std::printf("global window (104 frames, uncond + cond): %.1f ms per step, %.2f GFLOP, "
-                "%.1f GFLOP/s\n", s * 1e3, flops / 1e9, flops / s / 1e9);
+    std::printf("global window (104 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
+                "%.2f GFLOP, %.1f GFLOP/s\n", s * 1e3, wall * 1e3, flops / 1e9, flops / s / 1e9);
     std::printf("  music encoding (once per window): %.1f ms\n", enc * 1e3);
     const double gemm = GemmSeconds(flops, iters);
     std::printf("  ratio forward / same-FLOP GEMM: %.2f\n", s / gemm);

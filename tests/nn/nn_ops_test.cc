@@ -65,8 +65,8 @@ TEST(Gemm, StridedHeadBlocks) {
   ops::GemmAB(s.data(), s.cols(), v.data() + c0, d, o.data() + c0, d, l, dh, lm, false, ws);
   const MatrixRM ref_o = s.leftCols(lm) * v.middleCols(c0, dh);
   EXPECT_LT(MaxRelDiff(o.middleCols(c0, dh), ref_o), 1e-5);
-  EXPECT_EQ(o.leftCols(c0).cwiseAbs().maxCoeff(), 0.0f);  // other heads untouched
-  EXPECT_EQ(o.rightCols(d - c0 - dh).cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_TRUE(o.leftCols(c0).isZero(0.0f));  // other heads untouched
+  EXPECT_TRUE(o.rightCols(d - c0 - dh).isZero(0.0f));
 }
 
 TEST(Attention, MatchesSoftmaxFormulaWithSplitMemory) {

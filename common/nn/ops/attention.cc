@@ -8,17 +8,10 @@ namespace lodge::nn::ops {
 
 void SoftmaxRowsInPlace(MatrixRef x) {
   for (Eigen::Index r = 0; r < x.rows(); ++r) {
-    float* row = x.row(r).data();
-    const Eigen::Index n = x.cols();
-    float mx = row[0];
-    for (Eigen::Index i = 1; i < n; ++i) mx = row[i] > mx ? row[i] : mx;
-    float sum = 0;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      row[i] = std::exp(row[i] - mx);
-      sum += row[i];
-    }
-    const float inv = 1.0f / sum;
-    for (Eigen::Index i = 0; i < n; ++i) row[i] *= inv;
+    Eigen::Map<Eigen::ArrayXf> row(x.row(r).data(), x.cols());
+    const float mx = row.maxCoeff();
+    row = (row - mx).exp();  // Eigen's vectorized expf (~1 ulp, as torch's SLEEF expf)
+    row *= 1.0f / row.sum();
   }
 }
 
