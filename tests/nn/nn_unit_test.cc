@@ -157,6 +157,20 @@ TEST_F(LocalDecoderTest, ForwardDoesNotAllocateOnceWarm) {
   EXPECT_EQ(mallocs, 0) << "heap allocations during two warm Forward calls";
 }
 
+// Contract violations (bad shapes, genre out of range) abort with a message naming the problem;
+// the pipeline validates user input (genre names, music length) before it reaches Forward.
+TEST_F(LocalDecoderTest, ContractViolationsAbortWithAMessage) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  DecoderScratch s = net_->NewScratch(rows_);
+  MatrixRM out(rows_, net_->config().nfeats);
+  EXPECT_DEATH(net_->Forward(CView(x_), 499, nullptr, 16, z_.data(), s, View(out)),
+               "genre 16 not in \\[0, 16\\)");
+  EXPECT_DEATH(net_->Forward(CView(x_), 499, nullptr, 2, nullptr, s, View(out)), "style noise");
+  const MatrixRM short_music = RandomMatrix(100, net_->config().cond_dim, 8);
+  EXPECT_DEATH(net_->EncodeMusic(CView(short_music)), "music is \\(100, 35\\)");
+  EXPECT_DEATH(net_->NewScratch(257), "rows 257 not in");
+}
+
 TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
   auto b = RandomTiny(11);
   ASSERT_NE(b, nullptr);
