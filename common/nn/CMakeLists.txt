@@ -9,7 +9,9 @@ lodge_library(NAME nn
     ops/sinusoidal.cc
     layers/linear.cc
     layers/rotary.cc
-    layers/transformer_layers.cc
+    layers/attention_layer.cc
+    layers/encoder_layer.cc
+    layers/film_decoder_layer.cc
     models/decoder_core.cc
     models/global_decoder.cc
     models/local_decoder.cc

@@ -29,7 +29,8 @@
 #include "common/bundle/bundle.h"
 #include "common/nn/layers/linear.h"
 #include "common/nn/layers/rotary.h"
-#include "common/nn/layers/transformer_layers.h"
+#include "common/nn/layers/encoder_layer.h"
+#include "common/nn/layers/film_decoder_layer.h"
 #include "common/nn/models/decoder_state.h"
 
 namespace lodge::nn {

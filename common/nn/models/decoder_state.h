@@ -33,7 +33,7 @@
 #include <vector>
 
 #include "common/base/tensor.h"
-#include "common/nn/layers/transformer_layers.h"
+#include "common/nn/layers/attention_layer.h"
 
 namespace lodge::nn {
 

@@ -1,0 +1,49 @@
+#include "common/nn/layers/attention_layer.h"
+
+#include "common/base/check.h"
+#include "common/nn/ops/attention.h"
+
+namespace lodge::nn {
+
+StatusOr<AttentionWeights> AttentionWeights::Load(const bundle::Bundle& bundle,
+                                                  const std::string& name, int dim) {
+  AttentionWeights w;
+  w.in_proj.out = 3 * dim;
+  w.in_proj.in = dim;
+  LODGE_ASSIGN_OR_RETURN(w.in_proj.weight,
+                         LoadTensor(bundle, name + ".in_proj_weight", {3 * dim, dim}));
+  LODGE_ASSIGN_OR_RETURN(w.in_proj.bias, LoadTensor(bundle, name + ".in_proj_bias", {3 * dim}));
+  LODGE_ASSIGN_OR_RETURN(w.out_proj, Linear::Load(bundle, name + ".out_proj", dim, dim));
+  return w;
+}
+
+void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows) {
+  xn.resize(rows, dim);
+  rot.resize(rows, dim);
+  qk.resize(rows, 2 * dim);
+  q.resize(rows, dim);
+  v.resize(rows, dim);
+  attn.resize(rows, dim);
+  sub.resize(rows, dim);
+  ff.resize(rows, ff_size);
+  self_scores.resize(rows, rows);
+  cross_scores.resize(rows, memory_rows);
+  tail_k.resize(tail_rows, dim);
+  tail_v.resize(tail_rows, dim);
+  film.resize(2 * dim);
+}
+
+void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
+                   const ConstMatrixRef& xn, LayerBuffers& buf) {
+  const int d = w.out_proj.out;
+  const int rows = static_cast<int>(xn.rows());
+  rotary.Apply(xn.data(), xn.outerStride(), rows, 0, buf.rot.data(), buf.rot.outerStride());
+  w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
+  w.v().Apply(xn, buf.v, buf.gemm);
+  ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v,
+                          buf.v.topRows(0), buf.v.topRows(0), num_heads, buf.self_scores,
+                          buf.attn, buf.gemm);
+  w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
+}
+
+}  // namespace lodge::nn

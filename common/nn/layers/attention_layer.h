@@ -1,0 +1,59 @@
+// Multi-head attention sublayer of LODGE (torch nn.MultiheadAttention, batch_first, no masks,
+// dropout inactive; spec §2.1) with rotary applied to the whole token before the projections:
+//   SA(y) = out_proj(MHA(q = k = rot(y), v = y))
+// Checkpoint tensors (relative to the module): in_proj_weight (3D, D) rows [Wq; Wk; Wv],
+// in_proj_bias (3D), out_proj.{weight (D, D), bias (D)}.
+// LayerBuffers: the work buffers one transformer layer needs on `rows` tokens, sized once per
+// request and shared by every layer (not thread-safe; one per scratch). Weights are immutable
+// views into the bundle.
+#ifndef LODGE_COMMON_NN_LAYERS_ATTENTION_LAYER_H_
+#define LODGE_COMMON_NN_LAYERS_ATTENTION_LAYER_H_
+
+#include <string>
+
+#include "common/base/status.h"
+#include "common/base/tensor.h"
+#include "common/bundle/bundle.h"
+#include "common/nn/layers/linear.h"
+#include "common/nn/layers/rotary.h"
+
+namespace lodge::nn {
+
+struct AttentionWeights {
+  Linear in_proj;   // (3D, D)
+  Linear out_proj;  // (D, D)
+  static StatusOr<AttentionWeights> Load(const bundle::Bundle& bundle, const std::string& name,
+                                         int dim);
+  Linear qk() const { return in_proj.Rows(0, 2 * out_proj.out); }
+  Linear q() const { return in_proj.Rows(0, out_proj.out); }
+  Linear k() const { return in_proj.Rows(out_proj.out, out_proj.out); }
+  Linear v() const { return in_proj.Rows(2 * out_proj.out, out_proj.out); }
+};
+
+// Work buffers for one layer application on `rows` tokens (sized once, reused for every layer).
+struct LayerBuffers {
+  MatrixRM xn;            // (rows, D) LayerNorm output
+  MatrixRM rot;           // (rows, D) rotated
+  MatrixRM qk;            // (rows, 2D) self-attention Q|K
+  MatrixRM q;             // (rows, D) cross-attention Q
+  MatrixRM v;             // (rows, D)
+  MatrixRM attn;          // (rows, D) attention heads before out_proj
+  MatrixRM sub;           // (rows, D) sublayer output
+  MatrixRM ff;            // (rows, FF)
+  MatrixRM self_scores;   // (rows, rows)
+  MatrixRM cross_scores;  // (rows, memory rows)
+  MatrixRM tail_k, tail_v;  // (memory tail rows, D)
+  RowVectorF film;        // (2D)
+  ops::GemmWorkspace gemm;  // packing buffers of every GEMM (grows in the first pass)
+  void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
+};
+
+// One self-attention sublayer body: out = out_proj(MHA(rot(xn), rot(xn), xn)); rot(xn) is left
+// in buf.rot (the golden "self_attn.query_rotated"), the result in buf.sub.
+void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
+                   const ConstMatrixRef& xn, LayerBuffers& buf);
+
+
+}  // namespace lodge::nn
+
+#endif  // LODGE_COMMON_NN_LAYERS_ATTENTION_LAYER_H_
