@@ -42,7 +42,8 @@ class DecoderCore {
   static constexpr int kNumTimeTokens = 2;  // to_time_tokens, spec §2.1
 
   DecoderCore() = default;
-  // prefix: "global." or "local.". Errors name the offending tensor or config field.
+  // Reads the "global." (kGlobal) or "local." (kLocal) tensors; keep_alive (may be null) is held
+  // for the decoder's lifetime. Errors name the offending tensor or config field.
   Status Load(const bundle::Bundle& bundle, Kind kind,
               std::shared_ptr<const bundle::Bundle> keep_alive);
 

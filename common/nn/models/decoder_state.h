@@ -11,11 +11,12 @@
 //                            (rotary positions 0..Lc-1) and V = memory_music W_v^T + b_v
 //   The unconditional context (from null_cond_embed / null_cond_hidden) is built once per model.
 //   Immutable after construction; may be shared between threads. Lc = config.seq_len, D =
-//   config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 9.4 MB, global 34 MB).
+//   config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 10 MB, global 36 MB).
 //
 // DecoderScratch: the mutable buffers of one Forward call, sized once for (rows, seq_len) by
-//   Decoder::NewScratch(rows) and reused for every step of a request; Forward performs no heap
-//   allocation of its own once the scratch exists. Not thread-safe: one scratch per thread.
+//   Decoder::NewScratch(rows) and reused for every step of a request. The first Forward on a
+//   scratch grows its GEMM packing workspace (ops/gemm.h); after that Forward performs no heap
+//   allocation (tests/nn: malloc counter). Move-only. Not thread-safe: one scratch per thread.
 //
 // Observer: optional debug hook receiving named intermediates as (rows, cols) row-major views,
 //   valid only during the callback. Names are those of the golden READMEs (module paths of the
