@@ -1,1 +1,18 @@
-# lodge_nn: see common/CMakeLists.txt. (Not yet built.)
+# lodge_nn: the two LODGE networks in float32 with Eigen; ops -> layers -> models (includes run
+# one way: models include layers include ops). See common/nn/models/global_decoder.h.
+lodge_library(NAME nn
+  SOURCES
+    ops/activations.cc
+    ops/attention.cc
+    ops/gemm.cc
+    ops/layer_norm.cc
+    ops/sinusoidal.cc
+    layers/linear.cc
+    layers/rotary.cc
+    layers/attention_layer.cc
+    layers/encoder_layer.cc
+    layers/film_decoder_layer.cc
+    models/decoder_core.cc
+    models/global_decoder.cc
+    models/local_decoder.cc
+  PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen)

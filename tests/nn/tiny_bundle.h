@@ -1,0 +1,18 @@
+// Test support: the golden tiny models (tests/data/golden/tiny_global, tiny_local, normalizer)
+// converted by the bundle library's `lodge convert` code (bundle::ConvertCheckpoints) into a
+// bundle in the test's scratch directory, then opened with bundle::Bundle::Open.
+#ifndef LODGE_TESTS_NN_TINY_BUNDLE_H_
+#define LODGE_TESTS_NN_TINY_BUNDLE_H_
+
+#include <memory>
+
+#include "common/base/status.h"
+#include "common/bundle/bundle.h"
+
+namespace lodge::nn_testing {
+
+StatusOr<std::shared_ptr<const bundle::Bundle>> TinyBundle();
+
+}  // namespace lodge::nn_testing
+
+#endif  // LODGE_TESTS_NN_TINY_BUNDLE_H_
