@@ -1,1 +1,4 @@
-# Tests for this area. (None yet.)
+lodge_test(NAME motion_test
+  SOURCES rotation_test.cc
+  LIBS lodge::motion
+  LABELS unit golden)
