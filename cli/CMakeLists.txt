@@ -7,5 +7,10 @@ add_executable(lodge
   job_commands.cc)
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
+target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::motion lodge_warnings lodge_options)
+# `lodge export/render --model` reads the bundle's skeleton once the bundle library exists.
+if(TARGET lodge::bundle)
+  target_link_libraries(lodge PRIVATE lodge::bundle)
+  target_compile_definitions(lodge PRIVATE LODGE_CLI_HAVE_BUNDLE)
+endif()
 install(TARGETS lodge)

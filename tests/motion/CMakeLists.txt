@@ -1,4 +1,60 @@
 lodge_test(NAME motion_test
-  SOURCES rotation_test.cc fk_test.cc bvh_test.cc bvh_reader.cc export_test.cc
+  SOURCES rotation_test.cc fk_test.cc bvh_test.cc bvh_reader.cc export_test.cc render_test.cc job_outputs_test.cc
   LIBS lodge::motion nlohmann_json::nlohmann_json
   LABELS unit golden)
+
+# Encodes real videos with ffmpeg and probes them (a few seconds).
+lodge_test(NAME motion_video_integration_test
+  SOURCES video_integration_test.cc
+  LIBS lodge::motion nlohmann_json::nlohmann_json
+  LABELS integration)
+
+# `lodge export` / `lodge render` from the command line: success, and bad input giving a clear
+# message and a non-zero exit.
+set(_motion_data "${LODGE_TEST_DATA_DIR}/motion")
+set(_motion_out "${CMAKE_CURRENT_BINARY_DIR}/cli_out")
+file(MAKE_DIRECTORY "${_motion_out}")
+add_test(NAME motion.cli.export_bvh
+  COMMAND lodge export "${_motion_data}/dance_104.npy" --format bvh -o "${_motion_out}/dance.bvh")
+set_tests_properties(motion.cli.export_bvh PROPERTIES PASS_REGULAR_EXPRESSION "dance.bvh")
+add_test(NAME motion.cli.export_with_skeleton_file
+  COMMAND lodge export "${_motion_data}/dance_104.npy" --format joints -o "${_motion_out}/j.npy"
+          --skeleton "${LODGE_TEST_DATA_DIR}/golden/fk/rest_joints.npy")
+set_tests_properties(motion.cli.export_with_skeleton_file PROPERTIES PASS_REGULAR_EXPRESSION "j.json")
+# Bad input: the exit code (2 usage / bad input, 1 failure; cli/command.h) and the message.
+set(_fail "${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.sh")
+add_test(NAME motion.cli.export_wrong_shape_fails
+  COMMAND ${_fail} 2 "shape \\(T, 139\\).*got \\(10, 138\\)"
+          $<TARGET_FILE:lodge> export "${_motion_data}/bad_shape_10x138.npy" --format bvh -o "${_motion_out}/x.bvh")
+add_test(NAME motion.cli.export_nan_fails
+  COMMAND ${_fail} 2 "non-finite value \\(nan\\) at frame 3, dim 20"
+          $<TARGET_FILE:lodge> export "${_motion_data}/nan_rotation.npy" --format smplx-npz -o "${_motion_out}/x.npz")
+add_test(NAME motion.cli.export_unwritable_fails
+  COMMAND ${_fail} 1 "/nonexistent-dir/x.npz"
+          $<TARGET_FILE:lodge> export "${_motion_data}/dance_104.npy" --format smplx-npz -o /nonexistent-dir/x.npz)
+add_test(NAME motion.cli.export_bad_format_fails
+  COMMAND ${_fail} 2 "unknown export format 'fbx'"
+          $<TARGET_FILE:lodge> export "${_motion_data}/dance_104.npy" --format fbx -o "${_motion_out}/x.fbx")
+add_test(NAME motion.cli.export_bad_skeleton_fails
+  COMMAND ${_fail} 2 "--skeleton: .*rest joints must have shape"
+          $<TARGET_FILE:lodge> export "${_motion_data}/dance_104.npy" --format bvh -o "${_motion_out}/y.bvh"
+          --skeleton "${_motion_data}/bad_shape_10x138.npy")
+add_test(NAME motion.cli.render_nan_fails
+  COMMAND ${_fail} 2 "non-finite value"
+          $<TARGET_FILE:lodge> render "${_motion_data}/nan_rotation.npy" -o "${_motion_out}/x.mp4")
+add_test(NAME motion.cli.render_missing_audio_fails
+  COMMAND ${_fail} 1 "--audio .*none.wav: no such file"
+          $<TARGET_FILE:lodge> render "${_motion_data}/dance_104.npy" -o "${_motion_out}/x.mp4"
+          --audio "${_motion_out}/none.wav")
+add_test(NAME motion.cli.render_no_ffmpeg_fails
+  COMMAND ${_fail} 1 "lodge-no-such-ffmpeg' not found"
+          $<TARGET_FILE:lodge> render "${_motion_data}/dance_104.npy" -o "${_motion_out}/x.mp4"
+          --ffmpeg lodge-no-such-ffmpeg)
+add_test(NAME motion.cli.render_unwritable_fails
+  COMMAND ${_fail} 1 "/nonexistent-dir/x.mp4"
+          $<TARGET_FILE:lodge> render "${_motion_data}/dance_104.npy" -o /nonexistent-dir/x.mp4)
+set_tests_properties(motion.cli.export_bvh motion.cli.export_with_skeleton_file
+  motion.cli.export_wrong_shape_fails motion.cli.export_nan_fails motion.cli.export_unwritable_fails
+  motion.cli.export_bad_format_fails motion.cli.export_bad_skeleton_fails motion.cli.render_nan_fails
+  motion.cli.render_missing_audio_fails motion.cli.render_no_ffmpeg_fails
+  motion.cli.render_unwritable_fails PROPERTIES LABELS unit)
