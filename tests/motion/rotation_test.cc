@@ -128,3 +128,51 @@ TEST(Rotation, Rot6dToMatrixIsOrthonormalForRawInput) {
 
 }  // namespace
 }  // namespace lodge::motion
+
+namespace lodge::motion {
+namespace {
+
+// The Mirror of the soft cues (spec §1.6 step 3) uses these conversions on NORMALIZED numbers
+// treated as 6D; the golden local sampler's constraint `value` holds the official result
+// (rows 60:68 = Mirror(key rows 4:12), rows 188:196 = Mirror(key rows 12:20)). This checks
+// the rotation path on the Mirror's inputs (the Mirror itself belongs to common/pipeline).
+TEST(Rotation, MirrorPathReproducesOfficialConstraintValue) {
+  const NpyArray keys = LoadNpy("golden/sampler_local_ddim_soft1/key_motions_after_render_sample.npy");
+  const NpyArray value = LoadNpy("golden/sampler_local_ddim_soft1/value.npy");
+  ASSERT_EQ(keys.shape, (std::vector<int64_t>{2, 24, kDims}));
+  ASSERT_EQ(value.shape, (std::vector<int64_t>{2, 256, kDims}));
+  constexpr int kLeft[8] = {1, 4, 7, 10, 13, 16, 18, 20};
+  constexpr int kRight[8] = {2, 5, 8, 11, 14, 17, 19, 21};
+  int swap[kJoints];
+  for (int j = 0; j < kJoints; ++j) swap[j] = j;
+  for (int k = 0; k < 8; ++k) swap[kLeft[k]] = kRight[k], swap[kRight[k]] = kLeft[k];
+  std::vector<float> got, want;
+  for (int b = 0; b < 2; ++b)
+    for (int r = 0; r < 16; ++r) {
+      const float* in = keys.data<float>() + (b * 24 + 4 + r) * kDims;
+      const int out_row = r < 8 ? 60 + r : 188 + (r - 8);
+      const float* ref = value.data<float>() + (b * 256 + out_row) * kDims;
+      float out[kDims];
+      const int contact_order[4] = {1, 0, 3, 2};
+      for (int c = 0; c < 4; ++c) out[c] = in[contact_order[c]];
+      out[4] = -in[4], out[5] = in[5], out[6] = in[6];
+      for (int j = 0; j < kJoints; ++j) {
+        float aa[3];
+        Rot6dToAxisAngle(in + kRotOffset + 6 * swap[j], aa);
+        aa[1] = -aa[1], aa[2] = -aa[2];
+        AxisAngleToRot6d(aa, out + kRotOffset + 6 * j);
+      }
+      // Root dims are never constrained (value holds the hard-cue edits there): compare
+      // contacts and rotations, the masked dims.
+      for (int d = 0; d < kDims; ++d) {
+        if (d >= 4 && d < 7) continue;
+        got.push_back(out[d]);
+        want.push_back(ref[d]);
+      }
+    }
+  EXPECT_TRUE(AbsolutelyClose("Mirror rows of value", got.data(), want.data(),
+                              {static_cast<int64_t>(want.size())}, 1e-6));
+}
+
+}  // namespace
+}  // namespace lodge::motion
