@@ -2,6 +2,7 @@
 // a video with the song (common/motion). The skeleton comes from --skeleton (a rest-joints
 // .npy, e.g. the user's smplx_neu_J_1.npy), else from --model (the bundle's
 // skeleton.rest_joints), else the documented default skeleton (skeleton.h), with a warning.
+#include <memory>
 #include <string>
 
 #include "cli/command.h"

@@ -24,8 +24,7 @@ struct ShadeLight {
   float dir[3] = {-0.45f, -0.6f, 0.66f};  // upper left, in front
   float ambient = 0.38f;
   float diffuse = 0.62f;
-  float specular = 0.35f;
-  float shininess = 28.0f;
+  float specular = 0.35f;  // Blinn-Phong highlight, exponent 32
 };
 
 class Canvas {

@@ -41,6 +41,11 @@ constexpr float kFogStart = 6.0f, kFogEnd = 22.0f;
 constexpr float kShadowRadius = 0.16f;    // metres, per shadow source at the floor
 constexpr float kShadowStrength = 0.55f;
 constexpr float kShadowFadeHeight = 1.2f; // shadows vanish for sources this high
+constexpr float kShadowCutoff2 = 4.0f;    // squared metres from the pelvis where shadows are drawn
+constexpr float kShadowMaxQ = 12.0f;      // exp(-12) ~ 6e-6: skip (and avoid expf's slow underflow path)
+constexpr float kPoolGain = 0.6f;         // spotlight pool: 1 + gain * exp(-d^2 * falloff)
+constexpr float kPoolFalloff = 0.5f;
+constexpr float kPoolCutoff2 = 25.0f;     // beyond 5 m the pool adds < 1e-5
 
 // Radii in metres.
 constexpr float kLimbRadius = 0.048f;
@@ -120,29 +125,35 @@ void SceneRenderer::DrawBackgroundAndFloor(const Camera& cam, int64_t t) {
     if (s > 0.01f) shadows.push_back({J[3 * j], J[3 * j + 2], s});
   }
   const float pelvis_x = J[0], pelvis_z = J[2];
+  // The camera has no roll (right is horizontal), so a pixel row has one view-ray height
+  // dir.y: the sky colour, the floor distance s and the fog are per row; only the floor
+  // point (fx, fz) moves, linearly, along the row.
   for (int y = 0; y < H; ++y) {
     Rgb* row = canvas_.row(y);
+    const float v = (0.5f * H - (y + 0.5f)) / cam.focal;
+    const Vec3 base = {cam.forward[0] + v * cam.up[0], cam.forward[1] + v * cam.up[1],
+                       cam.forward[2] + v * cam.up[2]};
+    const float dir_y = base[1];
+    const float elev = dir_y / std::sqrt(Dot(base, base));  // at the centre column
+    const float k = Smooth(-0.05f, 0.6f, elev);
+    const Rgb sky = {kSkyHorizon.r + (kSkyTop.r - kSkyHorizon.r) * k,
+                     kSkyHorizon.g + (kSkyTop.g - kSkyHorizon.g) * k,
+                     kSkyHorizon.b + (kSkyTop.b - kSkyHorizon.b) * k};
+    if (dir_y >= -1e-4f) {
+      std::fill(row, row + W, sky);
+      continue;
+    }
+    const float s = -cam.eye[1] / dir_y;
+    const float fog = Smooth(kFogStart, kFogEnd, s);
     for (int x = 0; x < W; ++x) {
-      // View ray through the pixel centre.
-      const float u = (x + 0.5f - 0.5f * W) / cam.focal, v = (0.5f * H - (y + 0.5f)) / cam.focal;
-      const Vec3 dir = {cam.forward[0] + u * cam.right[0] + v * cam.up[0],
-                        cam.forward[1] + u * cam.right[1] + v * cam.up[1],
-                        cam.forward[2] + u * cam.right[2] + v * cam.up[2]};
-      const float elev = dir[1] / std::sqrt(Dot(dir, dir));
-      Rgb sky;
-      const float k = Smooth(-0.05f, 0.6f, elev);
-      sky = {kSkyHorizon.r + (kSkyTop.r - kSkyHorizon.r) * k, kSkyHorizon.g + (kSkyTop.g - kSkyHorizon.g) * k,
-             kSkyHorizon.b + (kSkyTop.b - kSkyHorizon.b) * k};
-      if (dir[1] >= -1e-4f) {
-        row[x] = sky;
-        continue;
-      }
-      const float s = -cam.eye[1] / dir[1];
+      const float u = (x + 0.5f - 0.5f * W) / cam.focal;
+      const Vec3 dir = {base[0] + u * cam.right[0], dir_y, base[2] + u * cam.right[2]};
       const float fx = cam.eye[0] + s * dir[0], fz = cam.eye[2] + s * dir[2];
       // Footprint of one pixel on the floor (for anti-aliased grid lines).
-      const float footprint = s / cam.focal * std::sqrt(Dot(dir, dir)) / std::max(0.05f, -elev);
+      const float len = std::sqrt(Dot(dir, dir));
+      const float footprint = s * len / cam.focal / std::max(0.05f, -dir_y / len);
       auto line = [&](float w) {
-        const float d = std::fabs(w - kGridSpacing * std::round(w / kGridSpacing));
+        const float d = std::fabs(w - kGridSpacing * std::floor(w / kGridSpacing + 0.5f));
         const float fw = std::max(footprint, 1e-4f);
         return std::clamp((kGridLineWidth + 0.5f * fw - d) / fw, 0.0f, 1.0f) *
                std::min(1.0f, 2.5f * kGridLineWidth / fw + 0.15f);  // thin far lines fade
@@ -150,21 +161,21 @@ void SceneRenderer::DrawBackgroundAndFloor(const Camera& cam, int64_t t) {
       const float g = std::max(line(fx), line(fz));
       Rgb c = {kFloor.r + (kGridLine.r - kFloor.r) * g, kFloor.g + (kGridLine.g - kFloor.g) * g,
                kFloor.b + (kGridLine.b - kFloor.b) * g};
-      // A soft spotlight pool around the dancer.
+      // A soft spotlight pool around the dancer, with contact shadows inside it.
       const float dpx = fx - pelvis_x, dpz = fz - pelvis_z;
       const float dist2 = dpx * dpx + dpz * dpz;
-      const float pool = 1.0f + 0.6f * std::exp(-dist2 / 2.0f);
-      c = {c.r * pool, c.g * pool, c.b * pool};
-      if (dist2 < 4.0f) {
-        float shade = 1.0f;
-        for (const auto& sh : shadows) {
-          const float ex = fx - sh[0], ez = fz - sh[1];
-          shade *= 1.0f - sh[2] * std::exp(-(ex * ex + ez * ez) / (kShadowRadius * kShadowRadius));
+      if (dist2 < kPoolCutoff2) {
+        float shade = 1.0f + kPoolGain * std::exp(-dist2 * kPoolFalloff);
+        if (dist2 < kShadowCutoff2) {
+          for (const auto& sh : shadows) {
+            const float ex = fx - sh[0], ez = fz - sh[1];
+            const float q = (ex * ex + ez * ez) * (1.0f / (kShadowRadius * kShadowRadius));
+            if (q < kShadowMaxQ) shade *= 1.0f - sh[2] * std::exp(-q);
+          }
         }
         c = {c.r * shade, c.g * shade, c.b * shade};
       }
       // Fog towards the horizon colour.
-      const float fog = Smooth(kFogStart, kFogEnd, s);
       row[x] = {c.r + (sky.r - c.r) * fog, c.g + (sky.g - c.g) * fog, c.b + (sky.b - c.b) * fog};
     }
   }
