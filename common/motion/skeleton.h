@@ -12,8 +12,9 @@
 //   - a .npy file with shape (55, 3), (52, 3) or (22, 3) (SkeletonFromNpy);
 //   - DefaultSkeleton(): hand-made proportions of an adult of about 1.66 m (own
 //     measurements, symmetric, rounded to the centimetre), clearly NOT the SMPL-X rest
-//     joints; joints land where a SMPL-X user would expect them to within a few centimetres,
-//     good enough to look at a dance, not to compute metrics that compare with the paper.
+//     joints (each joint is within 6.4 cm of the SMPL-X neutral one, checked once by hand,
+//     nothing of SMPL-X shipped): good enough to look at a dance, not for metrics that
+//     compare with the paper.
 //
 // Thread safety: Skeleton is an immutable value; DefaultSkeleton() returns a const& to a
 // function-local static.

@@ -43,8 +43,13 @@ Status CheckWritableParent(const std::string& path, const std::string& what) {
   return OkStatus();
 }
 
-std::string TmpName(const std::string& path) {
-  return path + ".tmp." + std::to_string(::getpid());
+// A new, unique, empty file next to `path` ("<path>.tmp.XXXXXX"); ffmpeg overwrites it (-y).
+StatusOr<std::string> MakeTmpFile(const std::string& path) {
+  std::string name = path + ".tmp.XXXXXX";
+  const int fd = ::mkstemp(name.data());
+  if (fd < 0) return ErrnoToStatus(errno, "creating a temporary file next to " + path);
+  ::close(fd);
+  return name;
 }
 
 std::string ReadTail(const std::string& path) {
@@ -110,20 +115,44 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
       return ErrnoToStatus(errno, "--audio " + options.audio_path);
   }
 
-  const std::string video_tmp = TmpName(output_path);
-  const std::string gif_tmp = options.gif_path.empty() ? "" : TmpName(options.gif_path);
-  const std::string log_path = TmpName(output_path) + ".ffmpeg.log";
+  std::string video_tmp, gif_tmp, log_path;
+  auto cleanup = [&] {
+    std::error_code ec;
+    for (const std::string* p : {&video_tmp, &gif_tmp, &log_path})
+      if (!p->empty()) std::filesystem::remove(*p, ec);
+  };
+  {
+    auto v = MakeTmpFile(output_path);
+    if (!v.ok()) return v.status();
+    video_tmp = *v;
+    auto l = MakeTmpFile(output_path + ".ffmpeg-log");
+    if (!l.ok()) {
+      cleanup();
+      return l.status();
+    }
+    log_path = *l;
+    if (!options.gif_path.empty()) {
+      auto g = MakeTmpFile(options.gif_path);
+      if (!g.ok()) {
+        cleanup();
+        return g.status();
+      }
+      gif_tmp = *g;
+    }
+  }
   const std::vector<std::string> args = FfmpegArguments(options, motion.frames, video_tmp, gif_tmp);
   GetLogger("motion")->debug("render: {} frames {}x{} -> {}", motion.frames, so.width, so.height, output_path);
 
   int sv[2];
-  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
+  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) {
+    cleanup();
     return ErrnoToStatus(errno, "render: socketpair");
+  }
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_adddup2(&fa, sv[1], STDIN_FILENO);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log_path.c_str(), O_WRONLY | O_TRUNC, 0600);
   std::vector<char*> argv;
   for (const auto& s : args) argv.push_back(const_cast<char*>(s.c_str()));
   argv.push_back(nullptr);
@@ -131,12 +160,6 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
   const int rc = posix_spawnp(&pid, options.ffmpeg.c_str(), &fa, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   ::close(sv[1]);
-  auto cleanup = [&] {
-    std::error_code ec;
-    std::filesystem::remove(video_tmp, ec);
-    if (!gif_tmp.empty()) std::filesystem::remove(gif_tmp, ec);
-    std::filesystem::remove(log_path, ec);
-  };
   if (rc != 0) {
     ::close(sv[0]);
     cleanup();

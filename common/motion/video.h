@@ -6,8 +6,8 @@
 // encodes libx264 / yuv420p (+faststart) and, with an audio file, muxes it as AAC, padded with
 // silence (apad) or trimmed so that it lasts exactly the motion's T/30 s (`-t`). With a GIF
 // path, the same process also writes a small looping preview (palette-optimised). Outputs are
-// written to "<path>.tmp.<pid>" and renamed on success; on failure nothing is left behind
-// and the error quotes the end of ffmpeg's stderr.
+// written to a unique "<path>.tmp.XXXXXX" (mkstemp) and renamed on success; on failure
+// nothing is left behind and the error quotes the end of ffmpeg's stderr.
 //
 // Thread safety: RenderVideo is re-entrant (each call owns its renderer and process).
 #ifndef LODGE_COMMON_MOTION_VIDEO_H_

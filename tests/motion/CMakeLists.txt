@@ -58,3 +58,9 @@ set_tests_properties(motion.cli.export_bvh motion.cli.export_with_skeleton_file
   motion.cli.export_bad_format_fails motion.cli.export_bad_skeleton_fails motion.cli.render_nan_fails
   motion.cli.render_missing_audio_fails motion.cli.render_no_ffmpeg_fails
   motion.cli.render_unwritable_fails PROPERTIES LABELS unit)
+
+# `lodge render` end to end with a generated song (integration: runs ffmpeg).
+add_test(NAME motion.cli.render_with_audio_and_gif
+  COMMAND sh -c "ffmpeg -hide_banner -loglevel error -y -f lavfi -i sine=frequency=440:duration=2 \"$1/song.wav\" && \"$2\" render \"$3\" --audio \"$1/song.wav\" --gif --width 160 --height 90 -o \"$1/dance.mp4\" && test -s \"$1/dance.mp4\" && test -s \"$1/dance.gif\""
+          sh "${_motion_out}" $<TARGET_FILE:lodge> "${_motion_data}/dance_104.npy")
+set_tests_properties(motion.cli.render_with_audio_and_gif PROPERTIES LABELS integration)

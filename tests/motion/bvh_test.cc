@@ -91,6 +91,10 @@ void ExpectRoundTrip(const Skeleton& skel, const Motion& motion) {
         worst = std::max(worst, std::fabs(a - b));
       }
   EXPECT_LT(worst, 1e-4) << "max |BVH FK - FK| in metres";
+  // Euler angles are unwrapped: no channel jumps by a whole turn between frames.
+  for (int f = 1; f < bvh.frames; ++f)
+    for (int c = 3; c < bvh.num_channels; ++c)
+      ASSERT_LT(std::fabs(bvh.values[f][c] - bvh.values[f - 1][c]), 180.0) << "frame " << f << " channel " << c;
   ::testing::Test::RecordProperty("max_err_m", std::to_string(worst));
 }
 

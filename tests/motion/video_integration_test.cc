@@ -5,12 +5,14 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "common/base/file_util.h"
+#include "common/motion/job_outputs.h"
 #include "common/motion/video.h"
 #include "tests/util/test_util.h"
 
@@ -90,6 +92,36 @@ TEST(VideoIntegration, SilentVideoHasNoAudioTrack) {
   const auto d = Durations(dir + "/silent.mp4", dir);
   EXPECT_EQ(d.count("audio"), 0u);
   EXPECT_NEAR(d.at("video"), static_cast<double>(m.frames) / kMotionFps, 1.0 / kMotionFps);
+}
+
+}  // namespace
+}  // namespace lodge::motion
+
+namespace lodge::motion {
+namespace {
+
+TEST(VideoIntegration, JobOutputsWithVideoAndGif) {
+  if (!HaveFfmpeg()) GTEST_SKIP() << "ffmpeg/ffprobe (Debian package ffmpeg) not installed";
+  const std::string dir = ::lodge::testing::ScratchDir();
+  JobOutputOptions o;
+  o.formats = {ExportFormat::kBvh};
+  o.video = true;
+  o.gif = true;
+  o.render.scene.width = 160;
+  o.render.scene.height = 90;
+  auto files = WriteJobOutputs(dir + "/job", RealMotion(), DefaultSkeleton(), o);
+  ASSERT_TRUE(files.ok()) << files.status().ToString();
+  EXPECT_EQ(files->video, dir + "/job/dance.mp4");
+  EXPECT_EQ(files->gif, dir + "/job/dance.gif");
+  EXPECT_EQ(files->all.size(), 4u);
+  for (const auto& f : files->all) EXPECT_TRUE(std::filesystem::is_regular_file(f)) << f;
+  // Only the outputs: no temporary or log files left in the directory.
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/job")) {
+    ++n;
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
+  }
+  EXPECT_EQ(n, 4);
 }
 
 }  // namespace
