@@ -34,6 +34,10 @@ constexpr Rgb kLeftColor = {0.95f, 0.42f, 0.12f};    // warm orange
 constexpr Rgb kRightColor = {0.10f, 0.55f, 0.85f};   // cool blue
 constexpr Rgb kCentreColor = {0.82f, 0.82f, 0.86f};  // light grey
 constexpr Rgb kJoint = {0.96f, 0.96f, 0.98f};
+constexpr Rgb kContactJoint = {0.35f, 0.95f, 0.45f};  // ankle/toe with its contact flag on
+constexpr Rgb kProgressBack = {0.10f, 0.11f, 0.15f};
+constexpr Rgb kProgressFill = {0.85f, 0.55f, 0.20f};
+constexpr int kProgressHeightPx = 4;
 
 constexpr float kGridSpacing = 1.0f;      // metres
 constexpr float kGridLineWidth = 0.015f;  // metres
@@ -224,7 +228,11 @@ void SceneRenderer::DrawFigure(const Camera& cam, int64_t t) {
       canvas_.FillCapsule(s[p].x, s[p].y, px(r, s[p].z), s[it.j].x, s[it.j].y, px(r, s[it.j].z),
                           SideColor(side == Side::kCentre ? Side::kCentre : side), light);
     } else if (it.kind == 1) {
-      canvas_.FillSphere(s[it.j].x, s[it.j].y, px(kJointRadius, s[it.j].z), kJoint, light);
+      // Foot contacts (motion dims 0..3) light up their joints.
+      Rgb c = kJoint;
+      for (int k = 0; k < kContactDims; ++k)
+        if (kContactJoints[k] == it.j && fk_.contacts[t * kContactDims + k] > 0.5f) c = kContactJoint;
+      canvas_.FillSphere(s[it.j].x, s[it.j].y, px(kJointRadius, s[it.j].z), c, light);
     } else {
       canvas_.FillSphere(head_c.x, head_c.y, px(kHeadRadius, head_c.z), kCentreColor, light);
     }
@@ -235,6 +243,13 @@ void SceneRenderer::RenderFrame(int64_t t, uint8_t* rgb) {
   const Camera cam = CameraAt(t);
   DrawBackgroundAndFloor(cam, t);
   DrawFigure(cam, t);
+  // Progress through the dance: a thin bar along the bottom edge.
+  const int W = options_.width, H = options_.height;
+  const int filled = fk_.frames > 1 ? static_cast<int>((W * (t + 1)) / fk_.frames) : W;
+  for (int y = H - kProgressHeightPx; y < H; ++y) {
+    Rgb* row = canvas_.row(y);
+    for (int x = 0; x < W; ++x) row[x] = x < filled ? kProgressFill : kProgressBack;
+  }
   canvas_.ToRgb8(rgb);
 }
 

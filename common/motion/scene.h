@@ -1,6 +1,8 @@
 // Draws one video frame of the dancing figure: a sky gradient, a perspective floor grid with
 // soft contact shadows, and the 22-joint body as lit capsules (bones) and spheres (joints,
-// head), depth-sorted far to near. Left limbs warm, right limbs cool, spine neutral.
+// head), depth-sorted far to near. Left limbs warm, right limbs cool, spine neutral; ankle and
+// toe joints turn green while their foot-contact flag (motion dims 0..3) is on; a thin bar
+// along the bottom edge shows the progress through the dance.
 //
 // The camera follows the dancer: it looks at a smoothed pelvis track (a centred Gaussian over
 // kCameraSmoothingSeconds, computed once for the whole motion, so it neither lags nor shakes)

@@ -13,7 +13,8 @@ namespace lodge::motion::testing {
 
 // Frame t: left arm raised straight up (left_shoulder Rz +90), right arm hanging down
 // (right_shoulder Rz +90), left knee bent backwards by 90 - 60 cos(t/15) degrees (about x),
-// the body turning slowly (pelvis about y) and drifting along x; root height 1.28 m.
+// the body turning slowly (pelvis about y) and drifting along x; root height 1.28 m; the
+// right foot (standing) has its contact flags on.
 inline Motion PosedMotion(int64_t frames) {
   Motion m;
   m.frames = frames;
@@ -21,7 +22,7 @@ inline Motion PosedMotion(int64_t frames) {
   const float half_pi = static_cast<float>(M_PI / 2);
   for (int64_t t = 0; t < frames; ++t) {
     float* f = &m.data[t * kMotionDims];
-    f[0] = f[2] = 1.0f;  // left contacts
+    f[1] = f[3] = 1.0f;  // right ankle and toe on the floor (contact dims 1, 3)
     f[kRootOffset + 0] = 0.3f * std::sin(t / 20.0f);
     f[kRootOffset + 1] = 1.28f;
     for (int j = 0; j < kNumBodyJoints; ++j) {
