@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <span>
 
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
@@ -122,12 +124,15 @@ void SceneRenderer::DrawBackgroundAndFloor(const Camera& cam, int64_t t) {
   const int W = options_.width, H = options_.height;
   const float* J = &fk_.joints[t * kNumBodyJoints * 3];
   // Shadow sources on the floor: (x, z, strength).
-  std::vector<std::array<float, 3>> shadows;
+  // Fixed-size (no allocation per frame).
+  std::array<std::array<float, 3>, std::size(kShadowJoints)> shadow_buf;
+  size_t num_shadows = 0;
   for (int j : kShadowJoints) {
     const float h = std::max(0.0f, J[3 * j + 1]);
     const float s = kShadowStrength * (1.0f - Smooth(0.0f, kShadowFadeHeight, h));
-    if (s > 0.01f) shadows.push_back({J[3 * j], J[3 * j + 2], s});
+    if (s > 0.01f) shadow_buf[num_shadows++] = {J[3 * j], J[3 * j + 2], s};
   }
+  const auto shadows = std::span(shadow_buf.data(), num_shadows);
   const float pelvis_x = J[0], pelvis_z = J[2];
   // The camera has no roll (right is horizontal), so a pixel row has one view-ray height
   // dir.y: the sky colour, the floor distance s and the fog are per row; only the floor
@@ -208,18 +213,19 @@ void SceneRenderer::DrawFigure(const Camera& cam, int64_t t) {
     int kind;  // 0 bone (joint j to its parent), 1 joint sphere, 2 head
     int j;
   };
-  std::vector<Item> items;
-  items.reserve(2 * kNumBodyJoints + 1);
-  for (int j = 1; j < kNumBodyJoints; ++j)
-    items.push_back({0.5f * (s[j].z + s[BodyParents()[j]].z), 0, j});
+  // 21 bones + 21 joint spheres + the head; fixed-size (no allocation per frame).
+  std::array<Item, 2 * kNumBodyJoints - 1> items;
+  size_t n = 0;
+  for (int j = 1; j < kNumBodyJoints; ++j) items[n++] = {0.5f * (s[j].z + s[BodyParents()[j]].z), 0, j};
   for (int j = 0; j < kNumBodyJoints; ++j)
-    if (j != 15) items.push_back({s[j].z - 0.01f, 1, j});  // just in front of its bones
-  items.push_back({head_c.z, 2, 15});
-  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.depth > b.depth; });
+    if (j != 15) items[n++] = {s[j].z - 0.01f, 1, j};  // just in front of its bones
+  items[n++] = {head_c.z, 2, 15};
+  std::sort(items.begin(), items.begin() + n, [](const Item& a, const Item& b) { return a.depth > b.depth; });
 
   const ShadeLight light;
   auto px = [&](float metres, float z) { return cam.focal * metres / z; };
-  for (const Item& it : items) {
+  for (size_t i = 0; i < n; ++i) {
+    const Item& it = items[i];
     if (it.kind == 0) {
       const int p = BodyParents()[it.j];
       const Side side = SideOf(it.j);
