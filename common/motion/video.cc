@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -43,11 +44,15 @@ Status CheckWritableParent(const std::string& path, const std::string& what) {
   return OkStatus();
 }
 
+// Mode of the finished video / GIF (mkstemp creates 0600; the result is an ordinary file).
+constexpr mode_t kOutputMode = 0644;
+
 // A new, unique, empty file next to `path` ("<path>.tmp.XXXXXX"); ffmpeg overwrites it (-y).
-StatusOr<std::string> MakeTmpFile(const std::string& path) {
+StatusOr<std::string> MakeTmpFile(const std::string& path, mode_t mode) {
   std::string name = path + ".tmp.XXXXXX";
   const int fd = ::mkstemp(name.data());
   if (fd < 0) return ErrnoToStatus(errno, "creating a temporary file next to " + path);
+  ::fchmod(fd, mode);
   ::close(fd);
   return name;
 }
@@ -122,17 +127,17 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
       if (!p->empty()) std::filesystem::remove(*p, ec);
   };
   {
-    auto v = MakeTmpFile(output_path);
+    auto v = MakeTmpFile(output_path, kOutputMode);
     if (!v.ok()) return v.status();
     video_tmp = *v;
-    auto l = MakeTmpFile(output_path + ".ffmpeg-log");
+    auto l = MakeTmpFile(output_path + ".ffmpeg-log", 0600);
     if (!l.ok()) {
       cleanup();
       return l.status();
     }
     log_path = *l;
     if (!options.gif_path.empty()) {
-      auto g = MakeTmpFile(options.gif_path);
+      auto g = MakeTmpFile(options.gif_path, kOutputMode);
       if (!g.ok()) {
         cleanup();
         return g.status();
