@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/base/npy.h"
+#include "common/motion/rotation.h"
 
 namespace lodge::motion {
 namespace {
@@ -49,6 +50,11 @@ StatusOr<Motion> LoadMotionNpy(const std::string& path) {
   const int64_t frames = a.shape[a.shape.size() - 2];
   const std::vector<float> v = a.ToFloat();
   return MotionFromArray(v.data(), frames, path);
+}
+
+void ApplyOutputRoundTrip(float* data, int64_t frames) {
+  constexpr int kJoints = (kMotionDims - kRotationOffset) / 6;
+  for (int64_t t = 0; t < frames; ++t) Rot6dRoundTrip(data + t * kMotionDims + kRotationOffset, kJoints);
 }
 
 }  // namespace lodge::motion

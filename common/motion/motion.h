@@ -44,6 +44,12 @@ StatusOr<Motion> MotionFromArray(const float* data, int64_t frames, const std::s
 // Reads a motion .npy file (see the file comment); errors name the path and the shape.
 StatusOr<Motion> LoadMotionNpy(const std::string& path);
 
+// The official output round trip (render_sample: unnormalized 6D -> axis-angle -> 6D,
+// rotation.h Rot6dRoundTrip) on the 22 rotations of each of `frames` rows of 139 floats, in
+// place; contacts and root are untouched. What the global and local stages apply to their
+// saved outputs.
+void ApplyOutputRoundTrip(float* data, int64_t frames);
+
 }  // namespace lodge::motion
 
 #endif  // LODGE_COMMON_MOTION_MOTION_H_

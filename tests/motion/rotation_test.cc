@@ -8,6 +8,8 @@
 #include <cstring>
 #include <vector>
 
+#include "common/motion/motion.h"
+
 #include "tests/util/test_util.h"
 
 namespace lodge::motion {
@@ -87,6 +89,10 @@ TEST(Rotation, Rot6dRoundTripReproducesOfficialOutputFiles) {
   EXPECT_GT(changed, 1e-3);
   // ...and must land on the official numbers (contacts and root untouched).
   EXPECT_TRUE(AbsolutelyClose("output_files", out.data(), after.data<float>(), after.shape, 1e-6));
+  // The motion-level helper gives the same numbers.
+  std::vector<float> out2 = before.ToFloat();
+  ApplyOutputRoundTrip(out2.data(), frames);
+  EXPECT_EQ(out2, out);
 }
 
 TEST(Rotation, AxisAngleToMatrixAnalytic) {
