@@ -7,13 +7,11 @@
 
 #include "cli/command.h"
 #include "common/base/logging.h"
+#include "common/bundle/bundle.h"
 #include "common/motion/export.h"
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
 #include "common/motion/video.h"
-#ifdef LODGE_CLI_HAVE_BUNDLE
-#include "common/bundle/bundle.h"
-#endif
 
 namespace lodge::cli {
 namespace {
@@ -36,7 +34,6 @@ StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
     return s;
   }
   if (!f.model_path.empty()) {
-#ifdef LODGE_CLI_HAVE_BUNDLE
     auto b = bundle::Bundle::Open(f.model_path);
     if (!b.ok()) return b.status().WithContext("--model");
     const std::string name(motion::kRestJointsTensor);
@@ -46,10 +43,6 @@ StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
     }
     GetLogger("cli")->warn("--model {}: the bundle has no {}; using the default skeleton",
                            f.model_path, name);
-#else
-    return UnimplementedError("--model " + f.model_path +
-                              ": this build has no bundle reader yet; pass --skeleton instead");
-#endif
   }
   GetLogger("cli")->warn("no --skeleton or --model: using the {}", motion::DefaultSkeleton().source);
   return motion::DefaultSkeleton();
