@@ -64,3 +64,16 @@ add_test(NAME motion.cli.render_with_audio_and_gif
   COMMAND sh -c "ffmpeg -hide_banner -loglevel error -y -f lavfi -i sine=frequency=440:duration=2 \"$1/song.wav\" && \"$2\" render \"$3\" --audio \"$1/song.wav\" --gif --width 160 --height 90 -o \"$1/dance.mp4\" && test -s \"$1/dance.mp4\" && test -s \"$1/dance.gif\""
           sh "${_motion_out}" $<TARGET_FILE:lodge> "${_motion_data}/dance_104.npy")
 set_tests_properties(motion.cli.render_with_audio_and_gif PROPERTIES LABELS integration)
+
+# --model: a bundle converted with --skeleton gives exactly the joints of --skeleton itself;
+# a bundle without a skeleton falls back to the default (with a warning).
+set(_golden "${LODGE_TEST_DATA_DIR}/golden")
+add_test(NAME motion.cli.export_skeleton_from_bundle
+  COMMAND sh -c "set -e; \"$2\" convert --global \"$3/tiny_global/epoch=2999.ckpt\" --local \"$3/tiny_local/epoch=299.ckpt\" --normalizer \"$3/normalizer/Normalizer.pth\" --skeleton \"$3/fk/rest_joints.npy\" -o \"$1/skel.safetensors\" >/dev/null; \"$2\" export \"$4\" --format joints --model \"$1/skel.safetensors\" -o \"$1/from_model.npy\" >/dev/null; \"$2\" export \"$4\" --format joints --skeleton \"$3/fk/rest_joints.npy\" -o \"$1/from_npy.npy\" >/dev/null; cmp \"$1/from_model.npy\" \"$1/from_npy.npy\"; \"$2\" export \"$4\" --format joints -o \"$1/from_default.npy\" >/dev/null 2>&1; ! cmp -s \"$1/from_model.npy\" \"$1/from_default.npy\""
+          sh "${_motion_out}" $<TARGET_FILE:lodge> "${_golden}" "${_motion_data}/dance_104.npy")
+add_test(NAME motion.cli.export_missing_model_fails
+  COMMAND ${_fail} 1 "--model"
+          $<TARGET_FILE:lodge> export "${_motion_data}/dance_104.npy" --format bvh -o "${_motion_out}/z.bvh"
+          --model "${_motion_out}/no-such-bundle.safetensors")
+set_tests_properties(motion.cli.export_skeleton_from_bundle motion.cli.export_missing_model_fails
+  PROPERTIES LABELS unit)
