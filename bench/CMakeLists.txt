@@ -9,3 +9,5 @@ target_compile_definitions(bundle_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TES
 add_executable(nn_forward_bench nn_forward_bench.cc)
 target_link_libraries(nn_forward_bench PRIVATE lodge::nn lodge::bundle lodge_warnings
                       lodge_options)
+add_executable(motion_bench motion_bench.cc)
+target_link_libraries(motion_bench PRIVATE lodge::motion lodge_warnings lodge_options)
