@@ -22,6 +22,6 @@ function(lodge_test)
 endfunction()
 
 add_subdirectory(util)
-foreach(area base bundle nn audio features motion diffusion pipeline cluster cli)
+foreach(area base bundle nn audio chroma beat features motion diffusion pipeline cluster cli)
   add_subdirectory(${area})
 endforeach()

@@ -1,0 +1,136 @@
+// librosa 0.7.2 beat.tempo; see tempo.h.
+#include "common/beat/tempo.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace lodge::beat {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// scipy.signal.get_window('hann', n, fftbins=True): periodic Hann.
+std::vector<double> PeriodicHann(int n) {
+  std::vector<double> w(n);
+  for (int i = 0; i < n; ++i) w[i] = 0.5 - 0.5 * std::cos(2.0 * kPi * i / n);
+  return w;
+}
+
+Status CheckEnvelope(std::span<const float> onset_env, double sr, int hop, const char* what) {
+  if (!(sr > 0) || !std::isfinite(sr)) {
+    return InvalidArgumentError(std::string(what) + ": sample rate must be positive, got " +
+                                std::to_string(sr));
+  }
+  if (hop <= 0) {
+    return InvalidArgumentError(std::string(what) + ": hop length must be positive, got " +
+                                std::to_string(hop));
+  }
+  if (onset_env.empty()) return InvalidArgumentError(std::string(what) + ": empty onset envelope");
+  for (size_t i = 0; i < onset_env.size(); ++i) {
+    if (!std::isfinite(onset_env[i])) {
+      return InvalidArgumentError(std::string(what) + ": onset envelope value " +
+                                  std::to_string(i) + " is not finite");
+    }
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+int TempogramWindow(double sr, int hop) {
+  // time_to_frames(ac_size): samples = int(ac_size * sr) (truncation), frames = samples // hop.
+  const auto samples = static_cast<long long>(kTempoAcSizeSec * sr);
+  return static_cast<int>(samples / hop);
+}
+
+StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, double sr, int hop) {
+  if (Status s = CheckEnvelope(onset_env, sr, hop, "tempogram"); !s.ok()) return s;
+  const int win = TempogramWindow(sr, hop);
+  if (win < 2) {
+    return InvalidArgumentError("tempogram: autocorrelation window of " + std::to_string(win) +
+                                " frames (sr " + std::to_string(sr) + ", hop " +
+                                std::to_string(hop) + ") is too short");
+  }
+  const int n = static_cast<int>(onset_env.size());
+  const int half = win / 2;
+
+  // np.pad(env, half, mode='linear_ramp', end_values=0): the left ramp is
+  // linspace(0, env[0], half, endpoint=False), the right one the mirror image towards env[-1];
+  // values are rounded to the envelope's float32.
+  std::vector<double> padded(n + 2 * half);
+  const double left_step = static_cast<double>(onset_env.front()) / half;
+  const double right_step = static_cast<double>(onset_env.back()) / half;
+  for (int i = 0; i < half; ++i) {
+    padded[i] = static_cast<float>(i * left_step);
+    padded[n + 2 * half - 1 - i] = static_cast<float>(i * right_step);
+  }
+  for (int i = 0; i < n; ++i) padded[half + i] = onset_env[i];
+
+  const std::vector<double> window = PeriodicHann(win);
+  const Eigen::Map<const Eigen::ArrayXd> w(window.data(), win);
+  Eigen::ArrayXd frame(win);
+  Eigen::ArrayXd ac(win);
+  Eigen::ArrayXd sum = Eigen::ArrayXd::Zero(win);
+  const double tiny = std::numeric_limits<double>::min();
+  // Frame t covers padded[t, t + win) (util.frame with hop 1, truncated to the first n frames).
+  for (int t = 0; t < n; ++t) {
+    frame = Eigen::Map<const Eigen::ArrayXd>(padded.data() + t, win) * w;
+    for (int k = 0; k < win; ++k) {
+      ac[k] = (frame.head(win - k) * frame.tail(win - k)).sum();
+    }
+    // util.normalize(norm=inf, axis=0): divide by max |r|; frames below tiny stay unscaled.
+    double peak = 0;
+    for (int k = 0; k < win; ++k) peak = std::max(peak, std::abs(ac[k]));
+    if (peak < tiny) {
+      sum += ac;
+    } else {
+      sum += ac / peak;
+    }
+  }
+  std::vector<double> mean(win);
+  for (int k = 0; k < win; ++k) mean[k] = sum[k] / n;
+  return mean;
+}
+
+StatusOr<double> EstimateTempo(std::span<const float> onset_env, double sr, int hop,
+                               double start_bpm) {
+  if (!(start_bpm > 0) || !std::isfinite(start_bpm)) {
+    return InvalidArgumentError("tempo: start_bpm must be positive and finite, got " +
+                                std::to_string(start_bpm));
+  }
+  StatusOr<std::vector<double>> tg = MeanTempogram(onset_env, sr, hop);
+  if (!tg.ok()) return tg.status();
+  const int win = static_cast<int>(tg->size());
+  // tempo_frequencies: bpm[0] = inf, bpm[k] = 60 * sr / (hop * k).
+  auto bpm_of = [&](int k) { return 60.0 * sr / (hop * static_cast<double>(k)); };
+  // Lags before the first one slower than max_tempo get a -inf prior (lag 0 is inf BPM).
+  int first_allowed = win;
+  for (int k = 1; k < win; ++k) {
+    if (bpm_of(k) < kTempoMaxBpm) {
+      first_allowed = k;
+      break;
+    }
+  }
+  if (first_allowed == win) {
+    return InvalidArgumentError("tempo: no autocorrelation lag is slower than " +
+                                std::to_string(kTempoMaxBpm) + " BPM (window " +
+                                std::to_string(win) + " frames)");
+  }
+  const double log_start = std::log2(start_bpm);
+  int best = first_allowed;
+  double best_score = -std::numeric_limits<double>::infinity();
+  for (int k = first_allowed; k < win; ++k) {
+    const double z = (std::log2(bpm_of(k)) - log_start) / kTempoStdBpm;
+    const double score = std::log1p(1e6 * (*tg)[k]) - 0.5 * z * z;
+    if (score > best_score) {  // np.argmax: the first maximum wins
+      best_score = score;
+      best = k;
+    }
+  }
+  return bpm_of(best);
+}
+
+}  // namespace lodge::beat

@@ -1,0 +1,1 @@
+# Chroma tests (see chroma_test.cc).
