@@ -1,0 +1,287 @@
+#include "common/audio/resample.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <thread>
+
+namespace lodge::audio {
+namespace {
+
+// Cephes i0 Chebyshev coefficients (numpy.lib.function_base _i0A/_i0B; scipy.special.i0 uses the
+// same Cephes code). I0(x) = exp(x) * chbevl(x/2 - 2, A) for x <= 8, else
+// exp(x) * chbevl(32/x - 2, B) / sqrt(x).
+constexpr double kI0A[] = {
+    -4.41534164647933937950E-18, 3.33079451882223809783E-17, -2.43127984654795469359E-16,
+    1.71539128555513303061E-15,  -1.16853328779934516808E-14, 7.67618549860493561688E-14,
+    -4.85644678311192946090E-13, 2.95505266312963983461E-12, -1.72682629144155570723E-11,
+    9.67580903537323691224E-11,  -5.18979560163526290666E-10, 2.65982372468238665035E-9,
+    -1.30002500998624804212E-8,  6.04699502254191894932E-8,  -2.67079385394061173391E-7,
+    1.11738753912010371815E-6,   -4.41673835845875056359E-6, 1.64484480707288970893E-5,
+    -5.75419501008210370398E-5,  1.88502885095841655729E-4,  -5.76375574538582365885E-4,
+    1.63947561694133579842E-3,   -4.32430999505057594430E-3, 1.05464603945949983183E-2,
+    -2.37374148058994688156E-2,  4.93052842396707084878E-2,  -9.49010970480476444210E-2,
+    1.71620901522208775349E-1,   -3.04682672343198398683E-1, 6.76795274409476084995E-1};
+constexpr double kI0B[] = {
+    -7.23318048787475395456E-18, -4.83050448594418207126E-18, 4.46562142029675999901E-17,
+    3.46122286769746109310E-17,  -2.82762398051658348494E-16, -3.42548561967721913462E-16,
+    1.77256013305652638360E-15,  3.81168066935262242075E-15,  -9.55484669882830764870E-15,
+    -4.15056934728722208663E-14, 1.54008621752140982691E-14,  3.85277838274214270114E-13,
+    7.18012445138366623367E-13,  -1.79417853150680611778E-12, -1.32158118404477131188E-11,
+    -3.14991652796324136454E-11, 1.18891471078464383424E-11,  4.94060238822496958910E-10,
+    3.39623202570838634515E-9,   2.26666899049817806459E-8,   2.04891858946906374183E-7,
+    2.89137052083475648297E-6,   6.88975834691682398426E-5,   3.36911647825569408990E-3,
+    8.04490411014108831608E-1};
+
+template <size_t N>
+double Chbevl(double x, const double (&c)[N]) {
+  double b0 = c[0], b1 = 0, b2 = 0;
+  for (size_t i = 1; i < N; ++i) {
+    b2 = b1;
+    b1 = b0;
+    b0 = x * b1 - b2 + c[i];
+  }
+  return 0.5 * (b0 - b2);
+}
+
+double BesselI0(double x) {
+  x = std::fabs(x);
+  if (x <= 8.0) return std::exp(x) * Chbevl(x / 2.0 - 2.0, kI0A);
+  return std::exp(x) * Chbevl(32.0 / x - 2.0, kI0B) / std::sqrt(x);
+}
+
+// resampy 0.3.1 filter parameters (see the header for their source).
+struct FilterParams {
+  int num_zeros;
+  int precision_bits;
+  double rolloff;
+  double beta;
+};
+constexpr FilterParams kKaiserBestParams = {50, 13, 0.9173473712608761, 12.984585247040014};
+constexpr FilterParams kKaiserFastParams = {24, 9, 0.8682120388377784, 9.903224416455277};
+
+SincFilter BuildSincFilter(const FilterParams& p) {
+  SincFilter f;
+  f.num_zeros = p.num_zeros;
+  f.samples_per_crossing = 1 << p.precision_bits;
+  f.rolloff = p.rolloff;
+  f.beta = p.beta;
+  const int64_t n = int64_t{f.num_zeros} * f.samples_per_crossing;
+  // taper = kaiser(2n + 1, beta)[n:]; sinc_win = r * sinc(r * linspace(0, num_zeros, n + 1)).
+  const std::vector<double> kaiser = KaiserWindow(2 * n + 1, p.beta);
+  f.half_window.resize(static_cast<size_t>(n + 1));
+  const double step = static_cast<double>(f.num_zeros) / static_cast<double>(n);  // exact: 2^-bits
+  for (int64_t k = 0; k <= n; ++k) {
+    const double x = p.rolloff * (k == n ? static_cast<double>(f.num_zeros) : k * step);
+    const double px = std::numbers::pi * (x == 0.0 ? 1.0e-20 : x);  // np.sinc
+    const double sinc_win = p.rolloff * (std::sin(px) / px);
+    f.half_window[static_cast<size_t>(k)] = kaiser[static_cast<size_t>(n + k)] * sinc_win;
+  }
+  return f;
+}
+
+// The resampy kernel state shared by all outputs of one call.
+struct Kernel {
+  const float* x;
+  int64_t n_orig;
+  const double* wd;    // interleaved (interp_win[k], interp_delta[k])
+  int64_t nwin;
+  int64_t index_step;
+  double scale;        // float32-rounded min(1, ratio)
+  double num_table;
+};
+
+// Per-output positions: input index n, left/right table offsets, interpolation factors and
+// tap counts, exactly as resampy's resample_f derives them from the time register.
+struct Taps {
+  int64_t n;
+  int64_t off_l, off_r;
+  double eta_l, eta_r;
+  int64_t count_l, count_r;
+};
+
+inline Taps TapsAt(const Kernel& k, double time_register) {
+  Taps t;
+  t.n = static_cast<int64_t>(time_register);
+  double frac = k.scale * (time_register - static_cast<double>(t.n));
+  double index_frac = frac * k.num_table;
+  t.off_l = static_cast<int64_t>(index_frac);
+  t.eta_l = index_frac - static_cast<double>(t.off_l);
+  t.count_l = std::min(t.n + 1, (k.nwin - t.off_l) / k.index_step);
+  frac = k.scale - frac;
+  index_frac = frac * k.num_table;
+  t.off_r = static_cast<int64_t>(index_frac);
+  t.eta_r = index_frac - static_cast<double>(t.off_r);
+  t.count_r = std::max<int64_t>(0, std::min(k.n_orig - t.n - 1, (k.nwin - t.off_r) / k.index_step));
+  return t;
+}
+
+// One tap: y = float32(y + (win + eta * delta) * x), in float64 as numba evaluates it.
+inline float Tap(float acc, const double* wd, int64_t idx, double eta, float x) {
+  const double weight = wd[2 * idx] + eta * wd[2 * idx + 1];
+  return static_cast<float>(static_cast<double>(acc) + weight * static_cast<double>(x));
+}
+
+constexpr int kLanes = 8;
+
+// Outputs [t0, t1) with time registers tr[t - t0]; lanes of kLanes outputs run in lockstep over
+// their common tap count, then each finishes alone (per-output tap order unchanged).
+void RunKernel(const Kernel& k, const double* tr, int64_t t0, int64_t t1, float* y) {
+  const double* wd = k.wd;
+  const float* x = k.x;
+  const int64_t st = k.index_step;
+  int64_t t = t0;
+  for (; t + kLanes <= t1; t += kLanes) {
+    Taps p[kLanes];
+    float acc[kLanes];
+    int64_t common_l = INT64_MAX, common_r = INT64_MAX;
+    for (int l = 0; l < kLanes; ++l) {
+      p[l] = TapsAt(k, tr[t - t0 + l]);
+      acc[l] = 0.0f;
+      common_l = std::min(common_l, p[l].count_l);
+      common_r = std::min(common_r, p[l].count_r);
+    }
+    for (int64_t i = 0; i < common_l; ++i) {
+      for (int l = 0; l < kLanes; ++l) {
+        acc[l] = Tap(acc[l], wd, p[l].off_l + i * st, p[l].eta_l, x[p[l].n - i]);
+      }
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      for (int64_t i = common_l; i < p[l].count_l; ++i) {
+        acc[l] = Tap(acc[l], wd, p[l].off_l + i * st, p[l].eta_l, x[p[l].n - i]);
+      }
+    }
+    for (int64_t i = 0; i < common_r; ++i) {
+      for (int l = 0; l < kLanes; ++l) {
+        acc[l] = Tap(acc[l], wd, p[l].off_r + i * st, p[l].eta_r, x[p[l].n + i + 1]);
+      }
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      for (int64_t i = common_r; i < p[l].count_r; ++i) {
+        acc[l] = Tap(acc[l], wd, p[l].off_r + i * st, p[l].eta_r, x[p[l].n + i + 1]);
+      }
+      y[t + l] = acc[l];
+    }
+  }
+  for (; t < t1; ++t) {
+    const Taps p = TapsAt(k, tr[t - t0]);
+    float acc = 0.0f;
+    for (int64_t i = 0; i < p.count_l; ++i) acc = Tap(acc, wd, p.off_l + i * st, p.eta_l, x[p.n - i]);
+    for (int64_t i = 0; i < p.count_r; ++i) {
+      acc = Tap(acc, wd, p.off_r + i * st, p.eta_r, x[p.n + i + 1]);
+    }
+    y[t] = acc;
+  }
+}
+
+std::string RateText(double sr) {
+  std::string s = std::to_string(sr);
+  return s;
+}
+
+}  // namespace
+
+const char* ResampleFilterName(ResampleFilter filter) {
+  return filter == ResampleFilter::kKaiserBest ? "kaiser_best" : "kaiser_fast";
+}
+
+std::vector<double> KaiserWindow(int64_t m, double beta) {
+  if (m <= 0) return {};
+  if (m == 1) return {1.0};
+  std::vector<double> w(static_cast<size_t>(m));
+  const double alpha = static_cast<double>(m - 1) / 2.0;
+  const double denom = BesselI0(beta);
+  for (int64_t i = 0; i < m; ++i) {
+    const double r = (static_cast<double>(i) - alpha) / alpha;
+    w[static_cast<size_t>(i)] = BesselI0(beta * std::sqrt(1.0 - r * r)) / denom;
+  }
+  return w;
+}
+
+const SincFilter& GetSincFilter(ResampleFilter filter) {
+  if (filter == ResampleFilter::kKaiserBest) {
+    static const SincFilter best = BuildSincFilter(kKaiserBestParams);
+    return best;
+  }
+  static const SincFilter fast = BuildSincFilter(kKaiserFastParams);
+  return fast;
+}
+
+StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double sr_orig,
+                                             double sr_new, const ResampleOptions& options) {
+  if (!(sr_orig > 0) || !std::isfinite(sr_orig)) {
+    return InvalidArgumentError("resample: invalid sample rate sr_orig=" + RateText(sr_orig));
+  }
+  if (!(sr_new > 0) || !std::isfinite(sr_new)) {
+    return InvalidArgumentError("resample: invalid sample rate sr_new=" + RateText(sr_new));
+  }
+  const double ratio = sr_new / sr_orig;
+  const int64_t n_out = static_cast<int64_t>(static_cast<double>(n) * ratio);
+  if (n < 1 || n_out < 1) {
+    return InvalidArgumentError("resample: input signal length=" + std::to_string(n) +
+                                " is too small to resample from " + RateText(sr_orig) + " to " +
+                                RateText(sr_new));
+  }
+  const SincFilter& filter = GetSincFilter(options.filter);
+  const int64_t nwin = static_cast<int64_t>(filter.half_window.size());
+  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
+  std::vector<double> wd(static_cast<size_t>(2 * nwin));
+  const bool down = ratio < 1.0;
+  for (int64_t i = 0; i < nwin; ++i) {
+    wd[2 * i] = down ? filter.half_window[i] * ratio : filter.half_window[i];
+  }
+  for (int64_t i = 0; i + 1 < nwin; ++i) wd[2 * i + 1] = wd[2 * (i + 1)] - wd[2 * i];
+  wd[2 * nwin - 1] = 0.0;
+
+  Kernel k;
+  k.x = x;
+  k.n_orig = n;
+  k.wd = wd.data();
+  k.nwin = nwin;
+  k.scale = static_cast<double>(static_cast<float>(std::min(1.0, ratio)));
+  k.num_table = static_cast<double>(filter.samples_per_crossing);
+  k.index_step = static_cast<int64_t>(k.scale * k.num_table);
+
+  // The time register is a running float64 sum (not t / ratio): computed once, in order.
+  std::vector<double> tr(static_cast<size_t>(n_out));
+  const double time_increment = 1.0 / ratio;
+  double reg = 0.0;
+  for (int64_t t = 0; t < n_out; ++t) {
+    tr[t] = reg;
+    reg += time_increment;
+  }
+  std::vector<float> y(static_cast<size_t>(n_out));
+  const int threads = std::clamp<int64_t>(options.num_threads, 1, std::max<int64_t>(1, n_out / 4096));
+  if (threads == 1) {
+    RunKernel(k, tr.data(), 0, n_out, y.data());
+  } else {
+    std::vector<std::jthread> pool;
+    const int64_t chunk = (n_out + threads - 1) / threads;
+    for (int i = 0; i < threads; ++i) {
+      const int64_t a = i * chunk, b = std::min(n_out, a + chunk);
+      if (a >= b) break;
+      pool.emplace_back([&k, &tr, &y, a, b] { RunKernel(k, tr.data() + a, a, b, y.data()); });
+    }
+  }
+  return y;
+}
+
+StatusOr<std::vector<float>> LibrosaResample(const float* y, int64_t n, double orig_sr,
+                                             double target_sr, bool scale,
+                                             const ResampleOptions& options) {
+  if (orig_sr == target_sr) return std::vector<float>(y, y + n);
+  const double ratio = target_sr / orig_sr;
+  const int64_t n_samples = static_cast<int64_t>(std::ceil(static_cast<double>(n) * ratio));
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> out,
+                         ResampyResample(y, n, orig_sr, target_sr, options));
+  out.resize(static_cast<size_t>(n_samples), 0.0f);  // util.fix_length: zero-pad or trim
+  if (scale) {
+    // y_hat /= np.sqrt(ratio): float32 array op float64 scalar -> float32 (value-based casting).
+    const float s = static_cast<float>(std::sqrt(ratio));
+    for (float& v : out) v /= s;
+  }
+  return out;
+}
+
+}  // namespace lodge::audio

@@ -1,0 +1,146 @@
+#include "common/audio/stft.h"
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "common/audio/fft.h"
+
+namespace lodge::audio {
+
+std::vector<double> Linspace(double start, double stop, int64_t num) {
+  std::vector<double> out;
+  if (num <= 0) return out;
+  out.resize(static_cast<size_t>(num));
+  if (num == 1) {
+    out[0] = start;
+    return out;
+  }
+  const double div = static_cast<double>(num - 1);
+  const double delta = stop - start;
+  const double step = delta / div;
+  for (int64_t i = 0; i < num; ++i) {
+    out[i] = step == 0.0 ? (static_cast<double>(i) / div) * delta + start
+                         : static_cast<double>(i) * step + start;
+  }
+  out[num - 1] = stop;
+  return out;
+}
+
+std::vector<double> GetWindow(WindowType type, int n) {
+  if (n <= 0) return {};
+  if (type == WindowType::kOnes) return std::vector<double>(static_cast<size_t>(n), 1.0);
+  // fftbins=True: a symmetric window of n + 1 points, last one dropped. scipy general_cosine
+  // with a = [0.5, 0.5]: w = 0.5 * cos(0 * fac) + 0.5 * cos(1 * fac), fac = linspace(-pi, pi, M).
+  const int64_t m = int64_t{n} + 1;
+  if (n == 1) return {1.0};
+  const std::vector<double> fac = Linspace(-std::numbers::pi, std::numbers::pi, m);
+  std::vector<double> w(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    double v = 0.0;
+    v += 0.5 * std::cos(0.0 * fac[i]);
+    v += 0.5 * std::cos(1.0 * fac[i]);
+    w[i] = v;
+  }
+  return w;
+}
+
+int64_t NumStftFrames(int64_t n, const StftOptions& o) {
+  const int64_t padded = o.center ? n + 2 * (o.n_fft / 2) : n;
+  if (padded < o.n_fft || o.hop_length <= 0) return 0;
+  return 1 + (padded - o.n_fft) / o.hop_length;
+}
+
+std::vector<float> PadSignal(const float* y, int64_t n, const StftOptions& o) {
+  if (!o.center) return std::vector<float>(y, y + n);
+  const int64_t pad = o.n_fft / 2;
+  std::vector<float> out(static_cast<size_t>(n + 2 * pad), 0.0f);
+  std::copy(y, y + n, out.begin() + pad);
+  if (o.pad_mode == PadMode::kConstant || n == 0) return out;
+  if (n == 1) {  // numpy reflect of a single sample repeats it
+    std::fill(out.begin(), out.end(), y[0]);
+    return out;
+  }
+  // numpy 'reflect' (even-symmetric about the edge samples, edge not repeated) is periodic with
+  // period 2(n-1); numpy's chunked padding of short signals gives the same values.
+  const int64_t period = 2 * (n - 1);
+  auto reflect = [&](int64_t i) {  // i: index into y, any integer
+    int64_t m = i % period;
+    if (m < 0) m += period;
+    return m < n ? y[m] : y[period - m];
+  };
+  for (int64_t i = 0; i < pad; ++i) {
+    out[i] = reflect(i - pad);
+    out[pad + n + i] = reflect(n + i);
+  }
+  return out;
+}
+
+namespace {
+
+Status CheckStftArgs(int64_t n, const StftOptions& o) {
+  if (o.n_fft <= 0 || o.hop_length <= 0) {
+    return InvalidArgumentError("stft: n_fft and hop_length must be positive (n_fft=" +
+                                std::to_string(o.n_fft) + ", hop_length=" +
+                                std::to_string(o.hop_length) + ")");
+  }
+  if (n <= 0) return InvalidArgumentError("stft: empty signal");
+  if (NumStftFrames(n, o) <= 0) {
+    return InvalidArgumentError("stft: buffer is too short (n=" + std::to_string(n) +
+                                ") for n_fft=" + std::to_string(o.n_fft));
+  }
+  return OkStatus();
+}
+
+// Calls fn(frame_index, const std::complex<double>* bins) for every frame.
+template <typename Fn>
+void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
+  const std::vector<float> padded = PadSignal(y, n, o);
+  const std::vector<double> window = GetWindow(o.window, o.n_fft);
+  const int64_t frames = NumStftFrames(n, o);
+  RealFft fft(o.n_fft);
+  std::vector<double> buf(static_cast<size_t>(o.n_fft));
+  std::vector<std::complex<double>> bins(static_cast<size_t>(fft.num_bins()));
+  for (int64_t t = 0; t < frames; ++t) {
+    const float* frame = padded.data() + t * o.hop_length;
+    for (int i = 0; i < o.n_fft; ++i) buf[i] = window[i] * static_cast<double>(frame[i]);
+    fft.Forward(buf.data(), bins.data());
+    fn(t, bins.data());
+  }
+}
+
+}  // namespace
+
+StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& o) {
+  LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
+  const int nb = o.n_fft / 2 + 1;
+  ComplexMatrixRM out(NumStftFrames(n, o), nb);
+  ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
+    for (int k = 0; k < nb; ++k) {
+      out(t, k) = std::complex<float>(static_cast<float>(bins[k].real()),
+                                      static_cast<float>(bins[k].imag()));
+    }
+  });
+  return out;
+}
+
+StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions& o, int power) {
+  if (power != 1 && power != 2) {
+    return InvalidArgumentError("spectrogram: power must be 1 or 2, got " + std::to_string(power));
+  }
+  LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
+  const int nb = o.n_fft / 2 + 1;
+  MatrixRM out(NumStftFrames(n, o), nb);
+  ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
+    float* row = out.row(t).data();
+    for (int k = 0; k < nb; ++k) {
+      const float re = static_cast<float>(bins[k].real());
+      const float im = static_cast<float>(bins[k].imag());
+      const float mag = std::hypot(re, im);  // np.abs(complex64) = hypotf
+      row[k] = power == 2 ? mag * mag : mag;
+    }
+  });
+  return out;
+}
+
+}  // namespace lodge::audio

@@ -1,0 +1,71 @@
+// Short-time Fourier transform as librosa 0.7.2 `core.stft` computes it, and windows.
+//
+// Frames: with center=true the signal is padded by n_fft/2 on both sides (pad_mode reflect =
+// numpy 'reflect', mirror without repeating the edge sample, applied repeatedly for signals
+// shorter than the pad; constant = zeros, librosa >= 0.9), then framed with `hop_length`:
+// n_frames = 1 + (n + 2*(n_fft/2) - n_fft) / hop; frame t covers padded samples
+// [t*hop, t*hop + n_fft), i.e. is centred on input sample t*hop.
+// Each frame is multiplied by the float64 window and transformed in float64 (RealFft); the
+// result is stored as complex64, like librosa's `dtype=np.complex64` STFT matrix.
+//
+// Layout: **frame-major** (n_frames, n_fft/2 + 1) row-major — row t is frame t (the transpose
+// of librosa's (bins, frames)).
+//
+// Thread safety: reentrant (per-call FFT plan and buffers).
+#ifndef LODGE_COMMON_AUDIO_STFT_H_
+#define LODGE_COMMON_AUDIO_STFT_H_
+
+#include <complex>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/base/status.h"
+#include "common/base/tensor.h"
+
+namespace lodge::audio {
+
+using ComplexMatrixRM =
+    Eigen::Matrix<std::complex<float>, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+enum class WindowType {
+  kHann,  // periodic Hann, scipy get_window('hann', n, fftbins=True)
+  kOnes,  // rectangular (librosa CQT octaves: window='ones')
+};
+enum class PadMode { kReflect, kConstant };
+
+// scipy.signal.get_window(type, n, fftbins=True) in float64 (Hann: 0.5 + 0.5 cos(linspace(-pi,
+// pi, n + 1))[:n], scipy's general_cosine form).
+std::vector<double> GetWindow(WindowType type, int n);
+
+// numpy.linspace(start, stop, num) (endpoint=True), with numpy's rounding: start + i*step, last
+// element = stop exactly.
+std::vector<double> Linspace(double start, double stop, int64_t num);
+
+struct StftOptions {
+  int n_fft = 2048;                      // librosa default
+  int hop_length = 512;                  // librosa default n_fft / 4
+  WindowType window = WindowType::kHann; // librosa default 'hann'
+  bool center = true;                    // librosa default
+  PadMode pad_mode = PadMode::kReflect;  // librosa 0.7.2 default 'reflect'
+};
+
+// 1 + (n_padded - n_fft) / hop, or 0 if the (padded) signal is shorter than n_fft.
+int64_t NumStftFrames(int64_t n, const StftOptions& options);
+
+// The padded signal the frames are cut from (float32, as np.pad of the float32 signal).
+std::vector<float> PadSignal(const float* y, int64_t n, const StftOptions& options);
+
+// Complex STFT (n_frames, n_fft/2 + 1), complex64. InvalidArgument if n_fft/hop are not positive,
+// the signal is empty or shorter than n_fft after padding (librosa: "Buffer is too short").
+StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& options = {});
+
+// librosa `_spectrogram`: np.abs(stft) ** power in float32, (n_frames, n_fft/2 + 1). power 1
+// or 2 (|X| is the float32 hypot of the complex64 value, then squared in float32).
+StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions& options = {},
+                                    int power = 2);
+
+}  // namespace lodge::audio
+
+#endif  // LODGE_COMMON_AUDIO_STFT_H_
