@@ -1,0 +1,114 @@
+// librosa 0.7.2 chroma_cqt / chroma_cens; see chroma_cens.h.
+#include "common/chroma/chroma_cens.h"
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/audio/stft.h"
+#include "common/chroma/tuning.h"
+
+namespace lodge::chroma {
+namespace {
+
+// scipy get_window('hann', n, fftbins=False): symmetric, 0.5 + 0.5 cos(linspace(-pi, pi, n)).
+std::vector<double> SymmetricHann(int n) {
+  const std::vector<double> fac = audio::Linspace(-3.14159265358979323846,
+                                                  3.14159265358979323846, n);
+  std::vector<double> w(n);
+  for (int i = 0; i < n; ++i) w[i] = 0.5 + 0.5 * std::cos(fac[i]);
+  return w;
+}
+
+// util.normalize(norm=p, axis=0) of each frame (row of the (T, 12) layout), p = 1 or 2.
+void NormalizeRows(MatrixRMd* m, int p) {
+  const double tiny = std::numeric_limits<double>::min();
+  for (int64_t t = 0; t < m->rows(); ++t) {
+    double length = 0;
+    if (p == 1) {
+      for (int64_t c = 0; c < m->cols(); ++c) length += std::abs((*m)(t, c));
+    } else {
+      for (int64_t c = 0; c < m->cols(); ++c) length += (*m)(t, c) * (*m)(t, c);
+      length = std::sqrt(length);
+    }
+    if (length < tiny) continue;  // small norms are replaced by 1: the frame is unchanged
+    for (int64_t c = 0; c < m->cols(); ++c) (*m)(t, c) /= length;
+  }
+}
+
+}  // namespace
+
+MatrixRMd FoldChroma(const MatrixRMd& cqt_mag) {
+  LODGE_CHECK(cqt_mag.rows() % kNumChroma == 0, "CQT rows %lld not a multiple of 12",
+              static_cast<long long>(cqt_mag.rows()));
+  const int64_t n_frames = cqt_mag.cols();
+  MatrixRMd chroma = MatrixRMd::Zero(n_frames, kNumChroma);
+  for (int64_t b = 0; b < cqt_mag.rows(); ++b) {
+    const int c = static_cast<int>(b % kNumChroma);
+    for (int64_t t = 0; t < n_frames; ++t) chroma(t, c) += cqt_mag(b, t);
+  }
+  return chroma;
+}
+
+MatrixRMd CensFromChroma(const MatrixRMd& chroma) {
+  MatrixRMd x = chroma;
+  NormalizeRows(&x, 1);
+  const int64_t n_frames = x.rows();
+  const int64_t n_chroma = x.cols();
+  MatrixRMd quant = MatrixRMd::Zero(n_frames, n_chroma);
+  for (int64_t t = 0; t < n_frames; ++t) {
+    for (int64_t c = 0; c < n_chroma; ++c) {
+      for (double step : kCensQuantSteps) {
+        if (x(t, c) > step) quant(t, c) += kCensQuantWeight;
+      }
+    }
+  }
+  // win = get_window('hann', 41 + 2, fftbins=False); win /= sum(win); convolve2d 'same', fill 0.
+  std::vector<double> win = SymmetricHann(kCensSmoothLength + 2);
+  double sum = 0;
+  for (double w : win) sum += w;
+  for (double& w : win) w /= sum;
+  const int half = static_cast<int>(win.size()) / 2;
+  MatrixRMd cens = MatrixRMd::Zero(n_frames, n_chroma);
+  for (int64_t t = 0; t < n_frames; ++t) {
+    for (int j = -half; j <= half; ++j) {
+      const int64_t s = t + j;
+      if (s < 0 || s >= n_frames) continue;
+      const double w = win[half - j];
+      for (int64_t c = 0; c < n_chroma; ++c) cens(t, c) += quant(s, c) * w;
+    }
+  }
+  NormalizeRows(&cens, 2);
+  return cens;
+}
+
+StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop) {
+  if (y.empty()) return InvalidArgumentError("chroma_cens: empty signal");
+  if (!(sr > 0) || !std::isfinite(sr) || hop <= 0) {
+    return InvalidArgumentError("chroma_cens: sample rate and hop must be positive (sr " +
+                                std::to_string(sr) + ", hop " + std::to_string(hop) + ")");
+  }
+  ChromaCensResult result;
+  StatusOr<double> tuning = EstimateTuning(y, sr, kNumChroma);
+  if (!tuning.ok()) return tuning.status().WithContext("chroma_cens");
+  result.tuning = *tuning;
+  StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
+      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result.tuning, kNumChroma),
+                            kChromaOctaves * kNumChroma, kNumChroma);
+  if (!fb.ok()) return fb.status().WithContext("chroma_cens");
+  StatusOr<MatrixRMd> mag = CqtMagnitude(**fb, y);
+  if (!mag.ok()) return mag.status().WithContext("chroma_cens");
+  result.cqt_mag = std::move(*mag);
+  result.chroma = FoldChroma(result.cqt_mag);
+  result.cens = CensFromChroma(result.chroma);
+  return result;
+}
+
+StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr, int hop) {
+  StatusOr<ChromaCensResult> r = ChromaCensDetailed(y, sr, hop);
+  if (!r.ok()) return r.status();
+  return std::move(r->cens);
+}
+
+}  // namespace lodge::chroma

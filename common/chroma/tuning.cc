@@ -1,0 +1,115 @@
+// librosa 0.7.2 estimate_tuning / piptrack / pitch_tuning; see tuning.h.
+#include "common/chroma/tuning.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/audio/stft.h"
+
+namespace lodge::chroma {
+namespace {
+
+// hz_to_octs reference: A440 / 16 = 27.5 Hz (librosa time_frequency.hz_to_octs).
+constexpr double kOctsRefHz = 440.0 / 16.0;
+
+// np.median over float32 values: the mean of the middle two is float32 arithmetic.
+float MedianF(std::vector<float> v) {
+  const size_t n = v.size();
+  std::nth_element(v.begin(), v.begin() + n / 2, v.end());
+  const float hi = v[n / 2];
+  if (n % 2 == 1) return hi;
+  const float lo = *std::max_element(v.begin(), v.begin() + n / 2);
+  return (lo + hi) / 2.0f;
+}
+
+}  // namespace
+
+double EstimateTuningFromMagnitude(const MatrixRM& S, double sr, int n_fft, int bins_per_octave) {
+  const int n_bins = static_cast<int>(S.cols());
+  const auto n_frames = static_cast<int64_t>(S.rows());
+  const double fmax = std::min(kPiptrackFmax, sr / 2.0);
+  const double bin_hz = (sr / 2.0) / (n_fft / 2);  // fft_frequencies = linspace(0, sr/2, bins)
+  const float tiny = std::numeric_limits<float>::min();
+
+  std::vector<double> pitches;
+  std::vector<float> mags;
+  std::vector<float> masked(n_bins);
+  for (int64_t t = 0; t < n_frames; ++t) {
+    const float* s = S.row(t).data();
+    const float ref = kPiptrackThreshold * *std::max_element(s, s + n_bins);
+    for (int k = 0; k < n_bins; ++k) masked[k] = s[k] > ref ? s[k] : 0.0f;
+    // Interior bins only: avg/shift are zero-padded at k = 0 and k = n_bins-1, and those bins
+    // are outside [150, 4000) Hz anyway at the rates used.
+    for (int k = 1; k + 1 < n_bins; ++k) {
+      const double f = k * bin_hz;
+      if (!(kPiptrackFmin <= f && f < fmax)) continue;
+      // util.localmax along frequency with edge padding.
+      if (!(masked[k] > masked[k - 1] && masked[k] >= masked[k + 1])) continue;
+      // float32 arithmetic as numpy on float32 S.
+      const float avg = 0.5f * (s[k + 1] - s[k - 1]);
+      float shift = 2.0f * s[k] - s[k + 1] - s[k - 1];
+      shift = avg / (shift + (std::abs(shift) < tiny ? 1.0f : 0.0f));
+      const float dskew = 0.5f * avg * shift;
+      const double pitch = (static_cast<double>(k) + static_cast<double>(shift)) * sr / n_fft;
+      pitches.push_back(pitch);
+      mags.push_back(s[k] + dskew);
+    }
+  }
+  // estimate_tuning: threshold = median(mag[pitch > 0]); keep mag >= threshold and pitch > 0.
+  std::vector<float> positive_mags;
+  for (size_t i = 0; i < pitches.size(); ++i) {
+    if (pitches[i] > 0) positive_mags.push_back(mags[i]);
+  }
+  if (positive_mags.empty()) return 0.0;  // pitch_tuning of an empty set (librosa warns)
+  const float threshold = MedianF(positive_mags);
+
+  // pitch_tuning: residual = (bpo * log2(f / 27.5)) mod 1, minus 1 where >= 0.5; histogram over
+  // linspace(-0.5, 0.5, 101) (last bin closed); the left edge of the first fullest bin.
+  const int n_hist = static_cast<int>(std::ceil(1.0 / kTuningResolution));
+  std::vector<double> edges(n_hist + 1);
+  const double step = 1.0 / n_hist;
+  for (int i = 0; i < n_hist; ++i) edges[i] = i * step + -0.5;
+  edges[n_hist] = 0.5;
+  std::vector<int64_t> counts(n_hist, 0);
+  for (size_t i = 0; i < pitches.size(); ++i) {
+    if (!(pitches[i] > 0) || !(mags[i] >= threshold)) continue;
+    double r = std::fmod(bins_per_octave * std::log2(pitches[i] / kOctsRefHz), 1.0);
+    if (r < 0) r += 1.0;  // np.mod has the sign of the divisor
+    if (r >= 1.0) r = 0.0;
+    if (r >= 0.5) r -= 1.0;
+    // Bin j with edges[j] <= r < edges[j+1] (the last bin includes 0.5).
+    auto j = static_cast<int>(std::upper_bound(edges.begin(), edges.end(), r) - edges.begin()) - 1;
+    if (j < 0) continue;
+    if (j >= n_hist) j = n_hist - 1;
+    ++counts[j];
+  }
+  const auto best = std::max_element(counts.begin(), counts.end()) - counts.begin();
+  return edges[best];
+}
+
+StatusOr<double> EstimateTuning(std::span<const float> y, double sr, int bins_per_octave) {
+  if (y.empty()) return InvalidArgumentError("estimate_tuning: empty signal");
+  if (!(sr > 0) || !std::isfinite(sr)) {
+    return InvalidArgumentError("estimate_tuning: sample rate must be positive");
+  }
+  for (size_t i = 0; i < y.size(); ++i) {
+    if (!std::isfinite(y[i])) {
+      return InvalidArgumentError("estimate_tuning: sample " + std::to_string(i) +
+                                  " is not finite");
+    }
+  }
+  audio::StftOptions options;
+  options.n_fft = kTuningNfft;
+  options.hop_length = kTuningHop;
+  options.window = audio::WindowType::kHann;
+  options.pad_mode = audio::PadMode::kReflect;
+  StatusOr<MatrixRM> mag =
+      audio::PowerSpectrogram(y.data(), static_cast<int64_t>(y.size()), options, /*power=*/1);
+  if (!mag.ok()) return mag.status().WithContext("estimate_tuning");
+  return EstimateTuningFromMagnitude(*mag, sr, kTuningNfft, bins_per_octave);
+}
+
+}  // namespace lodge::chroma
