@@ -83,16 +83,28 @@ MatrixRMd CensFromChroma(const MatrixRMd& chroma) {
   return cens;
 }
 
-StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop) {
+StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
+                                              const MatrixRM* stft_magnitude) {
   if (y.empty()) return InvalidArgumentError("chroma_cens: empty signal");
   if (!(sr > 0) || !std::isfinite(sr) || hop <= 0) {
     return InvalidArgumentError("chroma_cens: sample rate and hop must be positive (sr " +
                                 std::to_string(sr) + ", hop " + std::to_string(hop) + ")");
   }
   ChromaCensResult result;
-  StatusOr<double> tuning = EstimateTuning(y, sr, kNumChroma);
-  if (!tuning.ok()) return tuning.status().WithContext("chroma_cens");
-  result.tuning = *tuning;
+  if (stft_magnitude != nullptr) {
+    const int64_t frames = 1 + static_cast<int64_t>(y.size()) / kTuningHop;
+    if (stft_magnitude->rows() != frames || stft_magnitude->cols() != kTuningNfft / 2 + 1) {
+      return InvalidArgumentError(
+          "chroma_cens: the given |STFT| is " + std::to_string(stft_magnitude->rows()) + "x" +
+          std::to_string(stft_magnitude->cols()) + ", expected " + std::to_string(frames) + "x" +
+          std::to_string(kTuningNfft / 2 + 1) + " (n_fft 2048, hop 512)");
+    }
+    result.tuning = EstimateTuningFromMagnitude(*stft_magnitude, sr, kTuningNfft, kNumChroma);
+  } else {
+    StatusOr<double> tuning = EstimateTuning(y, sr, kNumChroma);
+    if (!tuning.ok()) return tuning.status().WithContext("chroma_cens");
+    result.tuning = *tuning;
+  }
   StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
       CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result.tuning, kNumChroma),
                             kChromaOctaves * kNumChroma, kNumChroma);
@@ -105,8 +117,9 @@ StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double s
   return result;
 }
 
-StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr, int hop) {
-  StatusOr<ChromaCensResult> r = ChromaCensDetailed(y, sr, hop);
+StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr, int hop,
+                               const MatrixRM* stft_magnitude) {
+  StatusOr<ChromaCensResult> r = ChromaCensDetailed(y, sr, hop, stft_magnitude);
   if (!r.ok()) return r.status();
   return std::move(r->cens);
 }

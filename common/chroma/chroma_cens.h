@@ -12,8 +12,10 @@
 //
 // Layouts: every chroma matrix here is (T, 12) row-major double, frame-major (the transpose of
 // librosa's (12, T)); the CQT magnitude is (n_bins, T) as in cqt.h.
-// Thread-safety: ChromaCensComputer is immutable after construction and may be shared; it caches
-// nothing per call. The free functions are reentrant.
+// Cost: the CQT filterbank depends on the estimated tuning, so it is built per call (about
+// 0.2 ms: 12 filters of <= 128 taps); the work is the six kaiser_fast halvings and the per-octave
+// 128-point STFTs with the sparse basis product.
+// Thread-safety: reentrant functions, no shared state.
 #ifndef LODGE_COMMON_CHROMA_CHROMA_CENS_H_
 #define LODGE_COMMON_CHROMA_CHROMA_CENS_H_
 
@@ -47,12 +49,18 @@ struct ChromaCensResult {
   MatrixRMd cens;      // (T, 12)
 };
 
-// The whole chain with intermediates. Errors: empty/non-finite y, bad sr/hop, a signal too short
-// for the 7 octaves, resampler errors; messages start with "chroma_cens".
-StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop);
+// The whole chain with intermediates. `stft_magnitude`, if given, is |STFT| of y with the
+// tuning parameters (n_fft 2048, hop 512, periodic Hann, centred, reflect) in the layout of
+// lodge::audio::PowerSpectrogram(..., power 1): (1 + len(y)/512, 1025); the features assembly
+// computes it for the mel spectrogram anyway, and passing it skips a second 2048-point STFT.
+// Errors: empty/non-finite y, bad sr/hop, a magnitude of the wrong shape, resampler errors;
+// messages start with "chroma_cens".
+StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
+                                              const MatrixRM* stft_magnitude = nullptr);
 
 // (T, 12) CENS, T = 1 + len(y) / hop.
-StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr = 15360, int hop = 512);
+StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr = 15360, int hop = 512,
+                               const MatrixRM* stft_magnitude = nullptr);
 
 }  // namespace lodge::chroma
 

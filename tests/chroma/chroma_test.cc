@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/audio/audio_file.h"
+#include "common/audio/stft.h"
 #include "common/chroma/chroma_cens.h"
 #include "common/chroma/cqt.h"
 #include "common/chroma/tuning.h"
@@ -182,6 +183,23 @@ TEST(FullSong, Cens) {
   std::printf("[fullsong] CENS max|diff| %.3g, %lld values > %g of %lld\n", d.max_abs,
               static_cast<long long>(d.n_over), kCensTol, static_cast<long long>(ref.size()));
   EXPECT_EQ(d.n_over, 0) << "max |diff| " << d.max_abs << " at flat index " << d.worst;
+}
+
+// The features assembly passes its own |STFT| (PowerSpectrogram power 1): same result.
+TEST(PrecomputedMagnitude, SameCensAndShapeCheck) {
+  const std::vector<float> y = LoadClip("elvish");
+  StatusOr<MatrixRM> mag = audio::PowerSpectrogram(y.data(), static_cast<int64_t>(y.size()), {}, 1);
+  ASSERT_TRUE(mag.ok()) << mag.status().ToString();
+  StatusOr<ChromaCensResult> a = ChromaCensDetailed(y, kSr, kHop);
+  StatusOr<ChromaCensResult> b = ChromaCensDetailed(y, kSr, kHop, &*mag);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->tuning, b->tuning);
+  EXPECT_NEAR(b->tuning, -0.02, 1e-12);
+  EXPECT_EQ((a->cens - b->cens).cwiseAbs().maxCoeff(), 0.0);
+  const MatrixRM wrong = mag->topRows(mag->rows() - 1);
+  StatusOr<MatrixRMd> bad = ChromaCens(y, kSr, kHop, &wrong);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("|STFT|"), std::string::npos) << bad.status().message();
 }
 
 TEST(BadInput, ClearErrors) {
