@@ -73,6 +73,17 @@ int main(int argc, char** argv) {
   const double t_filterbank = MedianMs(reps, [&] {
     Check(lodge::chroma::CqtFilterbank::Create(15360, 512, lodge::chroma::kC1Hz, 84, 12));
   });
+  const double t_decimate_general = MedianMs(reps, [&] {
+    std::vector<float> cur = y;
+    lodge::audio::ResampleOptions o;
+    o.filter = lodge::audio::ResampleFilter::kKaiserFast;
+    for (int i = 1; i < 7; ++i) {
+      auto next = lodge::audio::LibrosaResample(cur.data(), static_cast<int64_t>(cur.size()), 2.0,
+                                                1.0, true, o);
+      Check(next);
+      cur = std::move(*next);
+    }
+  });
   const double t_decimate = MedianMs(reps, [&] {
     std::vector<float> cur = y;
     auto dec = lodge::chroma::KaiserFastOctaveDecimator();
@@ -83,6 +94,25 @@ int main(int argc, char** argv) {
     }
   });
   const double t_cqt = MedianMs(reps, [&] { Check(lodge::chroma::CqtMagnitude(**fb, y)); });
+  // The CQT with the halvings precomputed: the octave STFTs and sparse products alone.
+  std::vector<std::vector<float>> octaves{y};
+  {
+    auto dec = lodge::chroma::KaiserFastOctaveDecimator();
+    for (int i = 1; i < 7; ++i) {
+      auto next = dec(octaves.back());
+      Check(next);
+      octaves.push_back(std::move(*next));
+    }
+  }
+  const lodge::chroma::OctaveDecimator cached =
+      [&](std::span<const float> x) -> lodge::StatusOr<std::vector<float>> {
+    for (size_t i = 0; i + 1 < octaves.size(); ++i) {
+      if (octaves[i].size() == x.size()) return octaves[i + 1];
+    }
+    return lodge::InternalError("no cached octave");
+  };
+  const double t_resp =
+      MedianMs(reps, [&] { Check(lodge::chroma::CqtMagnitude(**fb, y, cached)); });
   const double t_cens = MedianMs(reps, [&] { Check(lodge::chroma::ChromaCens(y, 15360, 512)); });
   const double t_tempo22 =
       MedianMs(reps, [&] { Check(lodge::beat::EstimateTempo(env22, 22050, 512, 120)); });
@@ -90,8 +120,12 @@ int main(int argc, char** argv) {
       MedianMs(reps, [&] { Check(lodge::beat::BeatTrack(env, 15360, 512, 129.2, 100)); });
   std::printf("tuning estimate (STFT 2048 + piptrack)  %8.1f\n", t_tuning);
   std::printf("CQT filterbank construction             %8.1f\n", t_filterbank);
-  std::printf("  6 kaiser_fast octave halvings         %8.1f\n", t_decimate);
+  std::printf("  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample)\n",
+              t_decimate_general);
+  std::printf("  6 halvings, 2:1 fast path (default)   %8.1f  (chroma::HalveKaiserFast)\n",
+              t_decimate);
   std::printf("CQT magnitude (halvings + responses)    %8.1f\n", t_cqt);
+  std::printf("  responses only (halvings cached)      %8.1f\n", t_resp);
   std::printf("chroma_cens total (tuning+fb+CQT+CENS)  %8.1f\n", t_cens);
   std::printf("tempo at 22050 (start_bpm)              %8.1f\n", t_tempo22);
   std::printf("beat_track at 15360 (tempo + DP)        %8.1f\n", t_beat);

@@ -6,8 +6,8 @@
 #include <string>
 
 #include "common/audio/fft.h"
-#include "common/audio/resample.h"
 #include "common/audio/stft.h"
+#include "common/chroma/octave_decimator.h"
 
 namespace lodge::chroma {
 namespace {
@@ -187,12 +187,7 @@ StatusOr<std::shared_ptr<const CqtFilterbank>> CqtFilterbank::Create(double sr, 
 }
 
 OctaveDecimator KaiserFastOctaveDecimator() {
-  return [](std::span<const float> y) -> StatusOr<std::vector<float>> {
-    audio::ResampleOptions options;
-    options.filter = audio::ResampleFilter::kKaiserFast;
-    return audio::LibrosaResample(y.data(), static_cast<int64_t>(y.size()), 2.0, 1.0,
-                                  /*scale=*/true, options);
-  };
+  return [](std::span<const float> y) { return HalveKaiserFast(y); };
 }
 
 Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float> y_oct,

@@ -15,7 +15,9 @@
 #include "common/audio/audio_file.h"
 #include "common/audio/stft.h"
 #include "common/chroma/chroma_cens.h"
+#include "common/audio/resample.h"
 #include "common/chroma/cqt.h"
+#include "common/chroma/octave_decimator.h"
 #include "common/chroma/tuning.h"
 #include "tests/util/test_util.h"
 
@@ -170,6 +172,39 @@ TEST(Cqt, BattleMagnitude) {
                 err / bmax);
     EXPECT_LE(err, 1e-5 * bmax) << "CQT rows " << 12 * o << ".." << 12 * o + 11;
   }
+}
+
+// The fast 2:1 path against the general resampy kernel of lodge::audio: bit-identical.
+TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
+  std::vector<float> music = LoadClip("battle");
+  std::vector<int64_t> lengths = {2, 3, 4, 5, 47, 48, 49, 95, 96, 97, 98, 99, 100, 101, 1000, 1001};
+  uint32_t state = 12345;
+  for (int64_t n : lengths) {
+    std::vector<float> x(n);
+    for (float& v : x) {
+      state = state * 1664525u + 1013904223u;
+      v = static_cast<float>(state >> 8) / 16777216.0f - 0.5f;
+    }
+    audio::ResampleOptions o;
+    o.filter = audio::ResampleFilter::kKaiserFast;
+    StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
+    StatusOr<std::vector<float>> got = HalveKaiserFast(x);
+    ASSERT_TRUE(ref.ok() && got.ok()) << n;
+    EXPECT_EQ(*got, *ref) << "n = " << n;
+  }
+  // Six halvings of a real clip.
+  std::vector<float> cur = music;
+  for (int i = 1; i < 7; ++i) {
+    audio::ResampleOptions o;
+    o.filter = audio::ResampleFilter::kKaiserFast;
+    StatusOr<std::vector<float>> ref = audio::LibrosaResample(
+        cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
+    StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
+    ASSERT_TRUE(ref.ok() && got.ok());
+    ASSERT_EQ(*got, *ref) << "octave " << i;
+    cur = std::move(*got);
+  }
+  EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
 }
 
 TEST(FullSong, Cens) {
