@@ -1,10 +1,10 @@
 // Benchmark: the chroma_cens and beat parts of the 35-dim features for a 3-minute song.
 // Input: the golden full song's 15360 Hz signal (tests/data/golden/features/fullsong/revelation/
 // y_15360.npy, 77.7 s) tiled to 180 s, and its onset envelopes tiled likewise. Prints the median
-// of --reps runs (default 5) of each stage, in milliseconds.
+// of [reps] runs (default 5) of each stage: thread CPU time in milliseconds.
 // Usage: chroma_beat_bench [reps]
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/audio/resample.h"
+#include "common/audio/stft.h"
 #include "common/base/npy.h"
 #include "common/beat/beat_track.h"
 #include "common/beat/tempo.h"
@@ -33,13 +34,20 @@ std::vector<float> LoadTiled(const std::string& rel, size_t n) {
   return out;
 }
 
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// Median over reps of the calling thread's CPU time (everything here is single-threaded), which
+// a shared machine inflates less than wall time.
 double MedianMs(int reps, const std::function<void()>& fn) {
   std::vector<double> t;
   for (int r = 0; r < reps; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = ThreadCpuMs();
     fn();
-    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                    .count());
+    t.push_back(ThreadCpuMs() - t0);
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
@@ -64,10 +72,18 @@ int main(int argc, char** argv) {
       LoadTiled("golden/features/fullsong/revelation/onset_env.npy", 1 + y.size() / 512);
   const std::vector<float> env22 = LoadTiled(
       "golden/features/fullsong/revelation/onset_env_22050.npy", 1 + kSeconds * 22050 / 512);
-  std::printf("3-minute signal: %zu samples at 15360 Hz, %zu frames; %d reps, median ms\n",
+  std::printf("3-minute signal: %zu samples at 15360 Hz, %zu frames; %d reps, median thread CPU ms\n",
               y.size(), env.size(), reps);
 
   const double t_tuning = MedianMs(reps, [&] { Check(lodge::chroma::EstimateTuning(y, 15360)); });
+  auto mag = lodge::audio::PowerSpectrogram(y.data(), static_cast<int64_t>(y.size()), {}, 1);
+  Check(mag);
+  const double t_pip = MedianMs(reps, [&] {
+    volatile double tuning = lodge::chroma::EstimateTuningFromMagnitude(*mag, 15360, 2048, 12);
+    (void)tuning;
+  });
+  const double t_cens_shared =
+      MedianMs(reps, [&] { Check(lodge::chroma::ChromaCens(y, 15360, 512, &*mag)); });
   auto fb = lodge::chroma::CqtFilterbank::Create(15360, 512, lodge::chroma::kC1Hz, 84, 12);
   Check(fb);
   const double t_filterbank = MedianMs(reps, [&] {
@@ -119,6 +135,7 @@ int main(int argc, char** argv) {
   const double t_beat =
       MedianMs(reps, [&] { Check(lodge::beat::BeatTrack(env, 15360, 512, 129.2, 100)); });
   std::printf("tuning estimate (STFT 2048 + piptrack)  %8.1f\n", t_tuning);
+  std::printf("  piptrack + histogram (|STFT| given)   %8.1f\n", t_pip);
   std::printf("CQT filterbank construction             %8.1f\n", t_filterbank);
   std::printf("  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample)\n",
               t_decimate_general);
@@ -127,8 +144,11 @@ int main(int argc, char** argv) {
   std::printf("CQT magnitude (halvings + responses)    %8.1f\n", t_cqt);
   std::printf("  responses only (halvings cached)      %8.1f\n", t_resp);
   std::printf("chroma_cens total (tuning+fb+CQT+CENS)  %8.1f\n", t_cens);
+  std::printf("chroma_cens with the |STFT| shared      %8.1f  (features passes its STFT)\n",
+              t_cens_shared);
   std::printf("tempo at 22050 (start_bpm)              %8.1f\n", t_tempo22);
   std::printf("beat_track at 15360 (tempo + DP)        %8.1f\n", t_beat);
-  std::printf("chroma + beat part total                %8.1f\n", t_cens + t_tempo22 + t_beat);
+  std::printf("chroma + beat part total                %8.1f  (%.1f with the |STFT| shared)\n",
+              t_cens + t_tempo22 + t_beat, t_cens_shared + t_tempo22 + t_beat);
   return 0;
 }

@@ -13,6 +13,14 @@
 // low -> high, trimmed to the shortest frame count, divided by sqrt(l_k) (lengths at sr, all
 // n_bins) and taken in magnitude.
 //
+// Not implemented (Unimplemented errors from Create): librosa's kaiser_best first octave and its
+// early downsampling, which cqt() only uses when the top octave nears Nyquist or hop has more
+// factors of 2 than the octaves need; neither happens at sr 15360 / hop 512 / 7 octaves.
+// Products: the sparse basis (about 9 non-zeros per row of 65) times the complex64 STFT column,
+// accumulated in complex double (scipy csr.dot upcasts the same way).
+// Signals shorter than 2^(n_octaves-1) samples cannot be halved often enough: InvalidArgument
+// (librosa raises ParameterError there too).
+//
 // Layout: CqtMagnitude returns (n_bins, T) row-major double, row 0 = fmin (librosa's layout).
 // Thread-safety: CqtFilterbank is immutable after Create (share it); the functions are
 // reentrant.
