@@ -2,3 +2,5 @@
 lodge_library(NAME beat
   SOURCES tempo.cc beat_track.cc
   PUBLIC_DEPS lodge::base Eigen3::Eigen)
+# numpy never fuses multiply-adds; keep the DP and autocorrelation sums unfused.
+target_compile_options(lodge_beat PRIVATE -ffp-contract=off)
