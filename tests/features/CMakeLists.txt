@@ -1,1 +1,4 @@
-# Tests for this area. (None yet.)
+lodge_test(NAME features_golden_test
+  SOURCES features_golden_test.cc
+  LIBS lodge::features lodge::audio
+  LABELS golden)

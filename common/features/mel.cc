@@ -1,0 +1,72 @@
+#include "common/features/mel.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "common/audio/stft.h"
+
+namespace lodge::features {
+namespace {
+
+// librosa 0.7.2 core/time_frequency.py hz_to_mel / mel_to_hz (Slaney, htk=False).
+constexpr double kFMin = 0.0;
+constexpr double kFSp = 200.0 / 3;
+constexpr double kMinLogHz = 1000.0;
+constexpr double kMinLogMel = (kMinLogHz - kFMin) / kFSp;  // 15
+double LogStep() { return std::log(6.4) / 27.0; }
+
+}  // namespace
+
+double HzToMel(double hz) {
+  double mel = (hz - kFMin) / kFSp;
+  if (hz >= kMinLogHz) mel = kMinLogMel + std::log(hz / kMinLogHz) / LogStep();
+  return mel;
+}
+
+double MelToHz(double mel) {
+  double hz = kFMin + kFSp * mel;
+  if (mel >= kMinLogMel) hz = kMinLogHz * std::exp(LogStep() * (mel - kMinLogMel));
+  return hz;
+}
+
+std::vector<double> MelFrequencies(int n, double fmin, double fmax) {
+  std::vector<double> mels = audio::Linspace(HzToMel(fmin), HzToMel(fmax), n);
+  for (double& m : mels) m = MelToHz(m);
+  return mels;
+}
+
+StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options) {
+  if (!(sr > 0) || n_fft <= 0 || options.n_mels <= 0) {
+    return InvalidArgumentError("mel filterbank: sr, n_fft and n_mels must be positive");
+  }
+  const double fmax = options.fmax > 0 ? options.fmax : sr / 2;
+  if (!(options.fmin >= 0) || !(options.fmin < fmax)) {
+    return InvalidArgumentError("mel filterbank: need 0 <= fmin < fmax (fmin=" +
+                                std::to_string(options.fmin) + ", fmax=" + std::to_string(fmax) + ")");
+  }
+  const int n_mels = options.n_mels;
+  const int n_bins = 1 + n_fft / 2;
+  const std::vector<double> fftfreqs = audio::Linspace(0, sr / 2, n_bins);
+  const std::vector<double> mel_f = MelFrequencies(n_mels + 2, options.fmin, fmax);
+  MatrixRM weights(n_mels, n_bins);
+  for (int i = 0; i < n_mels; ++i) {
+    const double fdiff_lo = mel_f[i + 1] - mel_f[i];
+    const double fdiff_hi = mel_f[i + 2] - mel_f[i + 1];
+    const double enorm = 2.0 / (mel_f[i + 2] - mel_f[i]);
+    for (int k = 0; k < n_bins; ++k) {
+      // ramps = mel_f[:, None] - fftfreqs[None, :]
+      const double lower = -(mel_f[i] - fftfreqs[k]) / fdiff_lo;
+      const double upper = (mel_f[i + 2] - fftfreqs[k]) / fdiff_hi;
+      const float w = static_cast<float>(std::max(0.0, std::min(lower, upper)));
+      weights(i, k) = static_cast<float>(static_cast<double>(w) * enorm);
+    }
+  }
+  return weights;
+}
+
+MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank) {
+  return power * filterbank.transpose();
+}
+
+}  // namespace lodge::features
