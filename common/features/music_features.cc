@@ -1,0 +1,215 @@
+#include "common/features/music_features.h"
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "common/audio/audio_file.h"
+#include "common/audio/resample.h"
+#include "common/audio/stft.h"
+#include "common/beat/beat_track.h"
+#include "common/beat/tempo.h"
+#include "common/chroma/chroma_cens.h"
+#include "common/features/mel.h"
+#include "common/features/onset.h"
+#include "common/features/spectral.h"
+
+namespace lodge::features {
+namespace {
+
+constexpr int kNFft = 2048;  // librosa stft default, used by every block
+
+// The start_bpm fallback: tempo(y=load(path)) at 22050 Hz with librosa's defaults.
+struct TempoBranch {
+  Status status;
+  double bpm = 0;
+  std::vector<float> env;
+};
+
+TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate) {
+  TempoBranch out;
+  auto y = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kTempoSampleRate);
+  if (!y.ok()) {
+    out.status = y.status().WithContext("start_bpm load at 22050 Hz");
+    return out;
+  }
+  auto env = OnsetStrength(*y, kTempoSampleRate);  // default hop 512, fmax 11025 (= sr/2 here)
+  if (!env.ok()) {
+    out.status = env.status().WithContext("start_bpm onset envelope at 22050 Hz");
+    return out;
+  }
+  out.env = *std::move(env);
+  auto bpm = beat::EstimateTempo(out.env, kTempoSampleRate, kHopLength, kTempoPriorBpm);
+  if (!bpm.ok()) {
+    out.status = bpm.status().WithContext("start_bpm tempo at 22050 Hz");
+    return out;
+  }
+  out.bpm = *bpm;
+  return out;
+}
+
+std::string StemOf(const std::string& name) { return std::filesystem::path(name).stem().string(); }
+
+}  // namespace
+
+StatusOr<LibrosaCompat> ParseLibrosaCompat(std::string_view text) {
+  if (text == "0.7.2") return LibrosaCompat::k0_7_2;
+  if (text == "0.8.1" || text == "0.9.2" || text == "0.10.1" || text == "0.10.2" ||
+      text == "0.10.2.post1" || text == "0.11.0") {
+    return UnimplementedError("--librosa-compat " + std::string(text) +
+                              ": only 0.7.2 (the version LODGE's models were trained with) is implemented");
+  }
+  return InvalidArgumentError("--librosa-compat: unknown librosa version '" + std::string(text) +
+                              "' (supported: 0.7.2)");
+}
+
+const char* LibrosaCompatName(LibrosaCompat) { return "0.7.2"; }
+
+std::optional<double> StartBpmFromAistName(std::string_view stem) {
+  // EDGE/FineDance _get_tempo: token 4 of name.split("_"), exactly 4 characters "mXXd".
+  size_t pos = 0;
+  for (int i = 0; i < 4; ++i) {
+    pos = stem.find('_', pos);
+    if (pos == std::string_view::npos) return std::nullopt;
+    ++pos;
+  }
+  const size_t end = stem.find('_', pos);
+  const std::string_view tok = stem.substr(pos, end == std::string_view::npos ? end : end - pos);
+  if (tok.size() != 4 || tok[3] < '0' || tok[3] > '9') return std::nullopt;
+  const std::string_view g = tok.substr(0, 3);
+  const int d = tok[3] - '0';
+  for (const char* genre : {"mBR", "mPO", "mLO", "mMH", "mLH", "mWA", "mKR", "mJS", "mJB"}) {
+    if (g == genre) return 80.0 + 10.0 * d;
+  }
+  if (g == "mHO") return 110.0 + 5.0 * d;
+  return std::nullopt;
+}
+
+StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> mono,
+                                                        int sample_rate, const std::string& name,
+                                                        const MusicFeatureOptions& options) {
+  const std::string ctx = "music features of " + name;
+  if (sample_rate <= 0) {
+    return InvalidArgumentError(ctx + ": invalid sample rate " + std::to_string(sample_rate));
+  }
+  if (mono.empty()) return InvalidArgumentError(ctx + ": no audio samples");
+  for (size_t i = 0; i < mono.size(); ++i) {
+    if (!std::isfinite(mono[i])) {
+      return InvalidArgumentError(ctx + ": non-finite sample at index " + std::to_string(i));
+    }
+  }
+  const double duration = static_cast<double>(mono.size()) / sample_rate;
+  if (duration < options.min_duration_s) {
+    return FailedPreconditionError(ctx + ": audio is too short (" + std::to_string(duration) +
+                                   " s; at least " + std::to_string(options.min_duration_s) +
+                                   " s needed)");
+  }
+
+  MusicFeatures out;
+  out.native_sample_rate = sample_rate;
+  std::optional<double> start_bpm;
+  if (options.start_bpm > 0) {
+    start_bpm = options.start_bpm;
+    out.start_bpm_source = "option";
+  } else if (options.aist_name_rule) {
+    start_bpm = StartBpmFromAistName(StemOf(name));
+    if (start_bpm) out.start_bpm_source = "aist_name";
+  }
+
+  // Branch B (start_bpm fallback) beside branch A (everything at 15360 Hz).
+  TempoBranch tempo;
+  std::jthread tempo_thread;
+  const bool need_tempo = !start_bpm.has_value();
+  const bool parallel = need_tempo && options.num_threads >= 2;
+  if (parallel) tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate); });
+
+  audio::ResampleOptions ro;
+  ro.filter = audio::ResampleFilter::kKaiserBest;
+  ro.num_threads = parallel ? 1 : std::max(1, options.num_threads);
+  auto y_or = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kSampleRate, false, ro);
+  if (!y_or.ok()) return y_or.status().WithContext(ctx + ": load at 15360 Hz");
+  const std::vector<float> y = *std::move(y_or);
+  out.num_samples = static_cast<int64_t>(y.size());
+  out.duration_s = static_cast<double>(y.size()) / kSampleRate;
+
+  audio::StftOptions so;
+  so.n_fft = kNFft;
+  so.hop_length = kHopLength;
+  auto power = audio::PowerSpectrogram(y.data(), y.size(), so);
+  if (!power.ok()) return power.status().WithContext(ctx);
+  {
+    OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
+    MelOptions mo;
+    mo.fmax = oo.fmax;
+    auto mel = MelFilterbank(kSampleRate, kNFft, mo);
+    if (!mel.ok()) return mel.status().WithContext(ctx);
+    MatrixRM db = ApplyFilterbank(*power, *mel);
+    PowerToDb(&db);
+    out.onset_env = OnsetStrengthFromDb(db, oo);
+  }
+  {
+    auto mel = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
+    if (!mel.ok()) return mel.status().WithContext(ctx);
+    MatrixRM db = ApplyFilterbank(*power, *mel);
+    PowerToDb(&db);
+    out.mfcc = Mfcc(db, kNumMfcc);
+  }
+  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength);
+  if (!chroma.ok()) return chroma.status().WithContext(ctx);
+  out.chroma = *std::move(chroma);
+  auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);
+  if (!peaks.ok()) return peaks.status().WithContext(ctx);
+  out.peak_frames = *std::move(peaks);
+
+  if (need_tempo) {
+    if (parallel) {
+      tempo_thread.join();
+    } else {
+      tempo = RunTempoBranch(mono, sample_rate);
+    }
+    if (!tempo.status.ok()) return tempo.status.WithContext(ctx);
+    start_bpm = tempo.bpm;
+    out.start_bpm_source = "tempo_22050";
+    out.onset_env_22050 = std::move(tempo.env);
+  }
+  out.start_bpm = *start_bpm;
+  auto beats = beat::BeatTrack(out.onset_env, kSampleRate, kHopLength, out.start_bpm, kBeatTightness);
+  if (!beats.ok()) return beats.status().WithContext(ctx);
+  out.tempo_bpm = beats->tempo;
+  out.beat_frames = std::move(beats->beat_frames);
+
+  // Assemble (T, 35); every block has T = 1 + N / hop frames.
+  const int64_t t_frames = static_cast<int64_t>(out.onset_env.size());
+  if (out.mfcc.rows() != t_frames || out.chroma.rows() != t_frames || out.chroma.cols() != kNumChroma) {
+    return InternalError(ctx + ": block frame counts disagree (onset " + std::to_string(t_frames) +
+                         ", mfcc " + std::to_string(out.mfcc.rows()) + ", chroma " +
+                         std::to_string(out.chroma.rows()) + ")");
+  }
+  const int64_t keep = options.max_frames > 0 ? std::min(options.max_frames, t_frames) : t_frames;
+  out.feat = MatrixRMd::Zero(keep, kFeatureDim);
+  for (int64_t t = 0; t < keep; ++t) {
+    out.feat(t, kColOnsetEnv) = out.onset_env[t];
+    for (int k = 0; k < kNumMfcc; ++k) out.feat(t, kColMfcc + k) = out.mfcc(t, k);
+    for (int k = 0; k < kNumChroma; ++k) out.feat(t, kColChroma + k) = out.chroma(t, k);
+  }
+  for (int64_t f : out.peak_frames)
+    if (f >= 0 && f < keep) out.feat(f, kColPeak) = 1.0;
+  for (int64_t f : out.beat_frames)
+    if (f >= 0 && f < keep) out.feat(f, kColBeat) = 1.0;
+  for (Eigen::Index i = 0; i < out.feat.size(); ++i) {
+    if (!std::isfinite(out.feat.data()[i])) {
+      return InternalError(ctx + ": non-finite feature value at frame " +
+                           std::to_string(i / kFeatureDim) + ", column " +
+                           std::to_string(i % kFeatureDim));
+    }
+  }
+  return out;
+}
+
+StatusOr<MusicFeatures> ComputeMusicFeatures(const std::string& path,
+                                             const MusicFeatureOptions& options) {
+  LODGE_ASSIGN_OR_RETURN(audio::MonoAudio mono, audio::DecodeMono(path));
+  return ComputeMusicFeaturesFromSamples(mono.samples, mono.sample_rate, path, options);
+}
+
+}  // namespace lodge::features
