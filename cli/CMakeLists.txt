@@ -8,4 +8,5 @@ add_executable(lodge
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
+target_link_libraries(lodge PRIVATE lodge::features nlohmann_json::nlohmann_json)  # lodge features
 install(TARGETS lodge)
