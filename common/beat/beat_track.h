@@ -10,6 +10,10 @@
 // leading/trailing beats (the end index is exclusive, so the last valid beat is always dropped).
 //
 // Input: the onset envelope (float32, one value per frame). Output frames index that envelope.
+// Where librosa 0.7.2 raises instead of returning (an envelope too short or flat for the
+// cumulative score to have a local maximum, or no beat above the trim threshold), this returns
+// the tempo and no beats. The std(ddof=1) scale is computed in double and rounded to float32
+// (numpy reduces in float32 pairwise: a last-ulp difference that only matters at exact DP ties).
 // Hand-written: no maintained library implements librosa's tracker.
 // Thread-safety: pure function.
 #ifndef LODGE_COMMON_BEAT_BEAT_TRACK_H_

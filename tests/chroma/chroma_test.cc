@@ -267,13 +267,18 @@ TEST(EdgeCases, SilenceAndShortSignals) {
   ASSERT_TRUE(t.ok()) << t.status().ToString();
   EXPECT_EQ(t->rows(), 4);
   EXPECT_TRUE(t->allFinite());
-  // A handful of samples.
-  StatusOr<MatrixRMd> few = ChromaCens(std::vector<float>(5, 0.5f), kSr, kHop);
-  if (few.ok()) {
-    EXPECT_TRUE(few->allFinite());
-  } else {
-    EXPECT_NE(few.status().message().find("chroma_cens"), std::string::npos);
-  }
+  // The recursion halves six times and librosa needs >= 2 samples before each halving:
+  // ceil(n / 32) >= 2, so 33 samples is the shortest input, 32 an error naming the length.
+  StatusOr<MatrixRMd> ok33 = ChromaCens(std::vector<float>(33, 0.5f), kSr, kHop);
+  ASSERT_TRUE(ok33.ok()) << ok33.status().ToString();
+  EXPECT_EQ(ok33->rows(), 1);
+  EXPECT_TRUE(ok33->allFinite());
+  StatusOr<MatrixRMd> bad32 = ChromaCens(std::vector<float>(32, 0.5f), kSr, kHop);
+  ASSERT_FALSE(bad32.ok());
+  EXPECT_NE(bad32.status().message().find("too short"), std::string::npos)
+      << bad32.status().message();
+  EXPECT_NE(bad32.status().message().find("32 samples"), std::string::npos)
+      << bad32.status().message();
 }
 
 }  // namespace
