@@ -1,6 +1,11 @@
 // librosa 0.7.2 beat.tempo; see tempo.h.
 #include "common/beat/tempo.h"
 
+// GCC 12 reports a false -Wmaybe-uninitialized inside Eigen's AVX-512 reduction kernels
+// (avx512fintrin.h, _mm512_extractf64x4_pd) for dynamic-size dot products, at the point where
+// they are inlined into MeanTempogram; it is silenced for this file.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -79,7 +84,7 @@ StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, do
   for (int t = 0; t < n; ++t) {
     frame = Eigen::Map<const Eigen::ArrayXd>(padded.data() + t, win) * w;
     for (int k = 0; k < win; ++k) {
-      ac[k] = (frame.head(win - k) * frame.tail(win - k)).sum();
+      ac[k] = frame.head(win - k).matrix().dot(frame.tail(win - k).matrix());
     }
     // util.normalize(norm=inf, axis=0): divide by max |r|; frames below tiny stay unscaled.
     double peak = 0;
@@ -134,3 +139,5 @@ StatusOr<double> EstimateTempo(std::span<const float> onset_env, double sr, int 
 }
 
 }  // namespace lodge::beat
+
+#pragma GCC diagnostic pop

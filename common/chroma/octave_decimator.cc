@@ -80,7 +80,7 @@ StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y) {
   if (n % 2) even[n / 2] = x[n - 1];
 
   // Interior outputs have all taps: 2t + 1 >= n_left and n - 2t - 1 >= n_right.
-  const int64_t t_lo = std::min<int64_t>(n_out, (k.n_left + 0) / 2);
+  const int64_t t_lo = std::min<int64_t>(n_out, k.n_left / 2);
   const int64_t right_room = n - 1 - k.n_right;  // full right wing iff 2t <= right_room
   const int64_t t_hi =
       right_room < 0 ? t_lo : std::clamp<int64_t>(right_room / 2 + 1, t_lo, std::max(t_lo, n_out));
