@@ -57,9 +57,60 @@ float OneOutput(const HalvingTaps& k, const float* x, int64_t n, int64_t t) {
   return acc;
 }
 
+// kLanes interior outputs t..t+kLanes-1 in lockstep, each with resampy's tap order.
+// Left wing: tap i reads x[2(t+l) - i] = even[t+l-j] (i = 2j) or odd[t+l-j-1] (i = 2j+1).
+// Right wing: tap i reads x[2(t+l) + 1 + i] = odd[t+l+j] (i = 2j) or even[t+l+j+1] (i = 2j+1).
+inline const float* LeftSource(const float* even, const float* odd, int64_t t, int i) {
+  return (i % 2 == 0) ? even + (t - i / 2) : odd + (t - i / 2 - 1);
+}
+inline const float* RightSource(const float* even, const float* odd, int64_t t, int i) {
+  return (i % 2 == 0) ? odd + (t + i / 2) : even + (t + i / 2 + 1);
+}
+
+void BlockScalar(const HalvingTaps& k, const float* even, const float* odd, int64_t t,
+                 float* out) {
+  float acc[kLanes] = {};
+  for (int i = 0; i < k.n_left; ++i) {
+    const float* src = LeftSource(even, odd, t, i);
+    for (int l = 0; l < kLanes; ++l) acc[l] = Tap(acc[l], k.w[i], src[l]);
+  }
+  for (int i = 0; i < k.n_right; ++i) {
+    const float* src = RightSource(even, odd, t, i);
+    for (int l = 0; l < kLanes; ++l) acc[l] = Tap(acc[l], k.w[i + 1], src[l]);
+  }
+  for (int l = 0; l < kLanes; ++l) out[l] = acc[l];
+}
+
+#if defined(__AVX__)
+// The same with AVX: kLanes / 4 independent chains of 4 lanes hide the add/convert latency.
+// Each accumulator holds float32 values exactly in double; every tap rounds back to float.
+void BlockAvx(const HalvingTaps& k, const float* even, const float* odd, int64_t t, float* out) {
+  constexpr int kChains = kLanes / 4;
+  __m256d acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = _mm256_setzero_pd();
+  auto tap = [&acc](double w, const float* src) {
+    const __m256d wv = _mm256_set1_pd(w);
+    for (int c = 0; c < kChains; ++c) {
+      const __m256d xv = _mm256_cvtps_pd(_mm_loadu_ps(src + 4 * c));
+      acc[c] = _mm256_cvtps_pd(_mm256_cvtpd_ps(_mm256_add_pd(acc[c], _mm256_mul_pd(wv, xv))));
+    }
+  };
+  for (int i = 0; i < k.n_left; ++i) tap(k.w[i], LeftSource(even, odd, t, i));
+  for (int i = 0; i < k.n_right; ++i) tap(k.w[i + 1], RightSource(even, odd, t, i));
+  for (int c = 0; c < kChains; ++c) _mm_storeu_ps(out + 4 * c, _mm256_cvtpd_ps(acc[c]));
+}
+#endif
+
 }  // namespace
 
 StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y) {
+  return internal::HalveKaiserFastWith(y, /*use_simd=*/true);
+}
+
+namespace internal {
+
+StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y,
+                                                 [[maybe_unused]] bool use_simd) {
   const auto n = static_cast<int64_t>(y.size());
   if (n < 2) {
     return InvalidArgumentError("octave halving: input signal length=" + std::to_string(n) +
@@ -87,42 +138,13 @@ StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y) {
   for (int64_t t = 0; t < t_lo; ++t) out[t] = OneOutput(k, x, n, t);
   int64_t t = t_lo;
   for (; t + kLanes <= t_hi; t += kLanes) {
-    // Left wing: tap i reads x[2(t+l) - i] = even[t+l-j] (i = 2j) or odd[t+l-j-1] (i = 2j+1).
-    // Right wing: tap i reads x[2(t+l) + 1 + i] = odd[t+l+j] (i = 2j) or even[t+l+j+1] (i = 2j+1).
 #if defined(__AVX__)
-    // kLanes / 4 independent accumulator chains hide the add/convert latency of each chain.
-    constexpr int kChains = kLanes / 4;
-    __m256d acc[kChains];  // the float32 accumulators, held exactly in double
-    for (int c = 0; c < kChains; ++c) acc[c] = _mm256_setzero_pd();
-    auto tap = [&](double w, const float* src) {
-      const __m256d wv = _mm256_set1_pd(w);
-      for (int c = 0; c < kChains; ++c) {
-        const __m256d xv = _mm256_cvtps_pd(_mm_loadu_ps(src + 4 * c));
-        // float32(acc + w * x) with the sum in double: round each lane back to float.
-        acc[c] = _mm256_cvtps_pd(_mm256_cvtpd_ps(_mm256_add_pd(acc[c], _mm256_mul_pd(wv, xv))));
-      }
-    };
-    for (int i = 0; i < k.n_left; ++i) {
-      tap(k.w[i], (i % 2 == 0) ? even.data() + (t - i / 2) : odd.data() + (t - i / 2 - 1));
+    if (use_simd) {
+      BlockAvx(k, even.data(), odd.data(), t, out.data() + t);
+      continue;
     }
-    for (int i = 0; i < k.n_right; ++i) {
-      tap(k.w[i + 1], (i % 2 == 0) ? odd.data() + (t + i / 2) : even.data() + (t + i / 2 + 1));
-    }
-    for (int c = 0; c < kChains; ++c) _mm_storeu_ps(out.data() + t + 4 * c, _mm256_cvtpd_ps(acc[c]));
-#else
-    float acc[kLanes] = {};
-    for (int i = 0; i < k.n_left; ++i) {
-      const double w = k.w[i];
-      const float* src = (i % 2 == 0) ? even.data() + (t - i / 2) : odd.data() + (t - i / 2 - 1);
-      for (int l = 0; l < kLanes; ++l) acc[l] = Tap(acc[l], w, src[l]);
-    }
-    for (int i = 0; i < k.n_right; ++i) {
-      const double w = k.w[i + 1];
-      const float* src = (i % 2 == 0) ? odd.data() + (t + i / 2) : even.data() + (t + i / 2 + 1);
-      for (int l = 0; l < kLanes; ++l) acc[l] = Tap(acc[l], w, src[l]);
-    }
-    for (int l = 0; l < kLanes; ++l) out[t + l] = acc[l];
 #endif
+    BlockScalar(k, even.data(), odd.data(), t, out.data() + t);
   }
   for (; t < n_out; ++t) out[t] = OneOutput(k, x, n, t);
 
@@ -132,4 +154,5 @@ StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y) {
   return out;
 }
 
+}  // namespace internal
 }  // namespace lodge::chroma

@@ -28,6 +28,12 @@ namespace lodge::chroma {
 // ceil(n/2) samples. InvalidArgument for n < 2 (resampy's output would be empty).
 StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y);
 
+namespace internal {
+// The same with the AVX block kernel (where compiled in) or the portable scalar block kernel;
+// HalveKaiserFast uses the AVX one when available. Exposed so tests cover both.
+StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y, bool use_simd);
+}  // namespace internal
+
 }  // namespace lodge::chroma
 
 #endif  // LODGE_COMMON_CHROMA_OCTAVE_DECIMATOR_H_

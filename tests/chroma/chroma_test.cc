@@ -4,6 +4,7 @@
 // y_15360.npy (librosa's own resampled signal), so this tests chroma alone.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -77,6 +78,13 @@ MatrixRMd LoadMatrix(const std::string& relative) {
   return m;
 }
 
+// max |m| (a plain loop: GCC 12 warns falsely inside Eigen's AVX-512 max reduction).
+double MaxAbs(const MatrixRMd& m) {
+  double v = 0;
+  for (int64_t i = 0; i < m.size(); ++i) v = std::max(v, std::abs(m.data()[i]));
+  return v;
+}
+
 struct Diff {
   double max_abs = 0;
   int64_t n_over = 0;  // values with |a - b| > tol
@@ -120,7 +128,7 @@ TEST_P(ClipTest, ChromaAndCens) {
 
   // Raw folded |CQT| (golden stored as float32): relative to the block maximum.
   const MatrixRMd raw = LoadMatrix("golden/features/0.7.2/" + clip + "/chroma_raw.npy");
-  const double raw_max = raw.cwiseAbs().maxCoeff();
+  const double raw_max = MaxAbs(raw);
   const Diff dr = Compare(r->chroma, raw, 1e-4 * raw_max);
   EXPECT_EQ(dr.n_over, 0) << clip << " raw chroma: max |diff| " << dr.max_abs << " (block max "
                           << raw_max << ") at flat index " << dr.worst;
@@ -166,8 +174,8 @@ TEST(Cqt, BattleMagnitude) {
   for (int o = 0; o < 7; ++o) {
     const MatrixRMd a = mag->middleRows(12 * o, 12);
     const MatrixRMd b = ref.middleRows(12 * o, 12);
-    const double bmax = b.cwiseAbs().maxCoeff();
-    const double err = (a - b).cwiseAbs().maxCoeff();
+    const double bmax = MaxAbs(b);
+    const double err = MaxAbs(a - b);
     std::printf("CQT octave rows %2d..%2d: max|diff| %.3g, rel %.3g\n", 12 * o, 12 * o + 11, err,
                 err / bmax);
     EXPECT_LE(err, 1e-5 * bmax) << "CQT rows " << 12 * o << ".." << 12 * o + 11;
@@ -189,8 +197,10 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
     o.filter = audio::ResampleFilter::kKaiserFast;
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(x);
-    ASSERT_TRUE(ref.ok() && got.ok()) << n;
+    StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(x, /*use_simd=*/false);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok()) << n;
     EXPECT_EQ(*got, *ref) << "n = " << n;
+    EXPECT_EQ(*scalar, *ref) << "scalar path, n = " << n;
   }
   // Six halvings of a real clip.
   std::vector<float> cur = music;
@@ -200,8 +210,10 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(
         cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
-    ASSERT_TRUE(ref.ok() && got.ok());
+    StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(cur, /*use_simd=*/false);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok());
     ASSERT_EQ(*got, *ref) << "octave " << i;
+    ASSERT_EQ(*scalar, *ref) << "scalar path, octave " << i;
     cur = std::move(*got);
   }
   EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
@@ -230,7 +242,7 @@ TEST(PrecomputedMagnitude, SameCensAndShapeCheck) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->tuning, b->tuning);
   EXPECT_NEAR(b->tuning, -0.02, 1e-12);
-  EXPECT_EQ((a->cens - b->cens).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(MaxAbs(a->cens - b->cens), 0.0);
   const MatrixRM wrong = mag->topRows(mag->rows() - 1);
   StatusOr<MatrixRMd> bad = ChromaCens(y, kSr, kHop, &wrong);
   ASSERT_FALSE(bad.ok());
@@ -259,7 +271,7 @@ TEST(EdgeCases, SilenceAndShortSignals) {
   ASSERT_TRUE(z.ok()) << z.status().ToString();
   EXPECT_EQ(z->rows(), 31);
   EXPECT_TRUE(z->allFinite());
-  EXPECT_EQ(z->cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(MaxAbs(*z), 0.0);
   // 0.1 s of a tone: reflect padding longer than the lowest octave's signal still works.
   std::vector<float> tone(1536);
   for (size_t i = 0; i < tone.size(); ++i) tone[i] = std::sin(2 * 3.14159265 * 440 * i / kSr);
