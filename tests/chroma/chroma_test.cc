@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <iterator>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -15,6 +14,7 @@
 
 #include "common/audio/audio_file.h"
 #include "common/audio/stft.h"
+#include "common/base/file_util.h"
 #include "common/chroma/chroma_cens.h"
 #include "common/audio/resample.h"
 #include "common/chroma/cqt.h"
@@ -54,9 +54,10 @@ std::vector<float> LoadClip(const std::string& clip) {
 // flag is flipped in memory (same length) and the column-major data transposed.
 MatrixRMd LoadMatrix(const std::string& relative) {
   const std::string path = lodge::testing::TestDataPath(relative);
-  std::ifstream in(path, std::ios::binary);
-  EXPECT_TRUE(in.good()) << path;
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  StatusOr<std::string> read = ReadFileString(path);
+  EXPECT_TRUE(read.ok()) << read.status().ToString();
+  if (!read.ok()) return MatrixRMd();
+  std::string bytes = std::move(*read);
   const std::string f_true = "'fortran_order': True, ";
   const std::string f_false = "'fortran_order': False,";
   const size_t pos = bytes.find(f_true);
