@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <numeric>
 #include <thread>
 
 namespace lodge::audio {
@@ -175,6 +176,147 @@ void RunKernel(const Kernel& k, const double* tr, int64_t t0, int64_t t1, float*
   }
 }
 
+
+// ---- Phase-locked lanes ----------------------------------------------------------------------
+// For a rational ratio p/q (integer rates), outputs t and t + S (S a multiple of p) sit at the
+// same fractional input position, S*q/p inputs apart. A super-block runs 8 lanes, lane l taking
+// outputs base + l*S + j, j = 0..S-1. When all 8 lanes of a step j have the same table offsets,
+// tap counts and relative input index (the float64 time registers agree to far below a table
+// step almost always), they share the table entries (broadcast) and read their inputs from a
+// lane-interleaved copy of x (one 8-float load per tap); each lane keeps its own eta and its own
+// float32 accumulator, so every output is computed with exactly the scalar kernel's operations.
+// Steps where the lanes disagree (time-register rounding at a table-entry boundary, signal
+// edges) run the scalar kernel per lane.
+typedef double V8d __attribute__((vector_size(64)));
+typedef float V8f __attribute__((vector_size(32)));
+
+struct PhaseLock {
+  int64_t span = 0;     // S: outputs per lane in a super-block (multiple of p)
+  int64_t in_step = 0;  // S * q / p: input offset between lanes
+};
+
+void RunOne(const Kernel& k, double time_register, float* out) {
+  const Taps p = TapsAt(k, time_register);
+  const int64_t st = k.index_step;
+  float acc = 0.0f;
+  for (int64_t i = 0; i < p.count_l; ++i) acc = Tap(acc, k.wd, p.off_l + i * st, p.eta_l, k.x[p.n - i]);
+  for (int64_t i = 0; i < p.count_r; ++i) acc = Tap(acc, k.wd, p.off_r + i * st, p.eta_r, k.x[p.n + i + 1]);
+  *out = acc;
+}
+
+// One super-block starting at output `base` (8 * lock.span outputs). `xt` is scratch.
+void RunSuperBlock(const Kernel& k, const double* tr, int64_t base, const PhaseLock& lock,
+                   std::vector<float>& xt, float* y) {
+  const int64_t S = lock.span, D = lock.in_step, st = k.index_step;
+  const int64_t max_taps = k.nwin / st + 2;
+  // Lane-interleaved inputs: xt[m * 8 + l] = x[lo + l * D + m] (0 outside the signal).
+  const int64_t n_first = static_cast<int64_t>(tr[base]);
+  const int64_t n_last = static_cast<int64_t>(tr[base + S - 1]);
+  const int64_t lo = n_first - max_taps;
+  const int64_t rows = (n_last - n_first) + 2 * max_taps + 2;
+  xt.resize(static_cast<size_t>(rows * kLanes));
+  for (int l = 0; l < kLanes; ++l) {
+    const int64_t start = lo + l * D;
+    for (int64_t m = 0; m < rows; ++m) {
+      const int64_t src = start + m;
+      xt[m * kLanes + l] = (src >= 0 && src < k.n_orig) ? k.x[src] : 0.0f;
+    }
+  }
+  // A locked step: its shared taps, per-lane etas and its accumulator.
+  struct Step {
+    int64_t j;
+    Taps p;  // lane 0's (shared offsets / counts)
+    V8d eta_l, eta_r;
+    V8f acc;
+    int64_t m0;
+  };
+  const double* wd = k.wd;
+  auto left = [&](Step& s, int64_t i) {
+    const int64_t idx = s.p.off_l + i * st;
+    V8f xv;
+    __builtin_memcpy(&xv, &xt[(s.m0 - i) * kLanes], sizeof xv);
+    const V8d weight = wd[2 * idx] + s.eta_l * wd[2 * idx + 1];
+    s.acc = __builtin_convertvector(
+        __builtin_convertvector(s.acc, V8d) + weight * __builtin_convertvector(xv, V8d), V8f);
+  };
+  auto right = [&](Step& s, int64_t i) {
+    const int64_t idx = s.p.off_r + i * st;
+    V8f xv;
+    __builtin_memcpy(&xv, &xt[(s.m0 + i + 1) * kLanes], sizeof xv);
+    const V8d weight = wd[2 * idx] + s.eta_r * wd[2 * idx + 1];
+    s.acc = __builtin_convertvector(
+        __builtin_convertvector(s.acc, V8d) + weight * __builtin_convertvector(xv, V8d), V8f);
+  };
+  // Runs up to kGroup locked steps interleaved (independent accumulators hide the latency of
+  // the float32 round trip); each step's taps stay in order: left wing, then right wing.
+  constexpr int kGroup = 4;
+  Step group[kGroup];
+  int n_group = 0;
+  auto flush = [&] {
+    int64_t common_l = INT64_MAX, common_r = INT64_MAX;
+    for (int g = 0; g < n_group; ++g) {
+      common_l = std::min(common_l, group[g].p.count_l);
+      common_r = std::min(common_r, group[g].p.count_r);
+    }
+    for (int64_t i = 0; i < common_l; ++i)
+      for (int g = 0; g < n_group; ++g) left(group[g], i);
+    for (int g = 0; g < n_group; ++g)
+      for (int64_t i = common_l; i < group[g].p.count_l; ++i) left(group[g], i);
+    for (int64_t i = 0; i < common_r; ++i)
+      for (int g = 0; g < n_group; ++g) right(group[g], i);
+    for (int g = 0; g < n_group; ++g) {
+      for (int64_t i = common_r; i < group[g].p.count_r; ++i) right(group[g], i);
+      for (int l = 0; l < kLanes; ++l) y[base + l * S + group[g].j] = group[g].acc[l];
+    }
+    n_group = 0;
+  };
+  for (int64_t j = 0; j < S; ++j) {
+    Taps p[kLanes];
+    bool locked = true;
+    for (int l = 0; l < kLanes; ++l) {
+      p[l] = TapsAt(k, tr[base + l * S + j]);
+      if (l > 0 && (p[l].off_l != p[0].off_l || p[l].off_r != p[0].off_r ||
+                    p[l].count_l != p[0].count_l || p[l].count_r != p[0].count_r ||
+                    p[l].n - l * D != p[0].n)) {
+        locked = false;
+      }
+    }
+    const int64_t m0 = p[0].n - lo;
+    if (!locked || m0 - p[0].count_l + 1 < 0 || m0 + p[0].count_r >= rows) {
+      for (int l = 0; l < kLanes; ++l) RunOne(k, tr[base + l * S + j], y + base + l * S + j);
+      continue;
+    }
+    Step& s = group[n_group++];
+    s.j = j;
+    s.p = p[0];
+    s.m0 = m0;
+    for (int l = 0; l < kLanes; ++l) {
+      s.eta_l[l] = p[l].eta_l;
+      s.eta_r[l] = p[l].eta_r;
+      s.acc[l] = 0.0f;
+    }
+    if (n_group == kGroup) flush();
+  }
+  if (n_group > 0) flush();
+}
+
+// S for integer rates with a small enough period p; span 0 = not applicable.
+PhaseLock PlanPhaseLock(double sr_orig, double sr_new, int64_t n_out) {
+  PhaseLock lock;
+  if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 || sr_new > 1e9) {
+    return lock;
+  }
+  const int64_t a = static_cast<int64_t>(sr_new), b = static_cast<int64_t>(sr_orig);
+  const int64_t g = std::gcd(a, b);
+  const int64_t p = a / g, q = b / g;
+  constexpr int64_t kMinSpan = 2048;  // outputs per lane: amortises the interleaved copy
+  const int64_t span = p * ((kMinSpan + p - 1) / p);
+  if (span > 65536 || span * kLanes > n_out) return lock;
+  lock.span = span;
+  lock.in_step = span / p * q;
+  return lock;
+}
+
 std::string RateText(double sr) {
   std::string s = std::to_string(sr);
   return s;
@@ -252,16 +394,32 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
     reg += time_increment;
   }
   std::vector<float> y(static_cast<size_t>(n_out));
-  const int threads = std::clamp<int64_t>(options.num_threads, 1, std::max<int64_t>(1, n_out / 4096));
+  const PhaseLock lock = options.phase_locked_lanes ? PlanPhaseLock(sr_orig, sr_new, n_out) : PhaseLock{};
+  const int64_t block = lock.span * kLanes;
+  const int64_t n_blocks = lock.span > 0 ? n_out / block : 0;
+  const int64_t tail = n_blocks * block;  // outputs [tail, n_out) use the plain kernel
+  // Work item w < n_blocks: super-block w; w == n_blocks: the tail.
+  auto run_items = [&](int64_t w0, int64_t w1) {
+    std::vector<float> scratch;
+    for (int64_t w = w0; w < w1; ++w) {
+      if (w < n_blocks) {
+        RunSuperBlock(k, tr.data(), w * block, lock, scratch, y.data());
+      } else if (tail < n_out) {
+        RunKernel(k, tr.data() + tail, tail, n_out, y.data());
+      }
+    }
+  };
+  const int64_t n_items = n_blocks + 1;
+  const int threads = static_cast<int>(std::clamp<int64_t>(options.num_threads, 1, n_items));
   if (threads == 1) {
-    RunKernel(k, tr.data(), 0, n_out, y.data());
+    run_items(0, n_items);
   } else {
     std::vector<std::jthread> pool;
-    const int64_t chunk = (n_out + threads - 1) / threads;
+    const int64_t chunk = (n_items + threads - 1) / threads;
     for (int i = 0; i < threads; ++i) {
-      const int64_t a = i * chunk, b = std::min(n_out, a + chunk);
+      const int64_t a = i * chunk, b = std::min(n_items, a + chunk);
       if (a >= b) break;
-      pool.emplace_back([&k, &tr, &y, a, b] { RunKernel(k, tr.data() + a, a, b, y.data()); });
+      pool.emplace_back([&run_items, a, b] { run_items(a, b); });
     }
   }
   return y;

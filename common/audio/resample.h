@@ -55,6 +55,9 @@ struct ResampleOptions {
   ResampleFilter filter = ResampleFilter::kKaiserBest;
   // Threads to split the output over (results do not depend on it). 1 = the calling thread.
   int num_threads = 1;
+  // Use the phase-locked 8-lane kernel for integer rates (resample.cc); false = the plain
+  // kernel. Both give identical results (tested); the switch exists for tests and benchmarks.
+  bool phase_locked_lanes = true;
 };
 
 // resampy.resample(x, sr_orig, sr_new, filter): returns floor(n * sr_new / sr_orig) samples.

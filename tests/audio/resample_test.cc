@@ -83,6 +83,33 @@ TEST(Resample, LowToneSurvivesHalving) {
   }
 }
 
+TEST(Resample, PhaseLockedLanesEqualThePlainKernel) {
+  // Noise-like input; rates with short and long periods, up and down, both filters.
+  std::vector<float> x(120000);
+  uint32_t state = 12345;
+  for (float& v : x) {
+    state = state * 1664525u + 1013904223u;
+    v = static_cast<float>(static_cast<int32_t>(state)) * 4.6566e-10f;
+  }
+  const double rates[][2] = {{44100, 15360}, {44100, 22050}, {15360, 22050}, {8000, 15360},
+                             {48000, 15360}, {2, 1}, {22050, 15360}, {11025, 15360}};
+  for (ResampleFilter f : {ResampleFilter::kKaiserBest, ResampleFilter::kKaiserFast}) {
+    for (const auto& r : rates) {
+      ResampleOptions plain, lanes;
+      plain.filter = lanes.filter = f;
+      plain.phase_locked_lanes = false;
+      lanes.num_threads = 2;
+      auto a = ResampyResample(x.data(), x.size(), r[0], r[1], plain);
+      auto b = ResampyResample(x.data(), x.size(), r[0], r[1], lanes);
+      ASSERT_TRUE(a.ok() && b.ok());
+      ASSERT_EQ(a->size(), b->size());
+      int64_t differ = 0;
+      for (size_t i = 0; i < a->size(); ++i) differ += (*a)[i] != (*b)[i];
+      EXPECT_EQ(differ, 0) << ResampleFilterName(f) << " " << r[0] << " -> " << r[1];
+    }
+  }
+}
+
 TEST(Resample, BadInputIsInvalidArgument) {
   std::vector<float> x(10, 1.0f);
   EXPECT_EQ(ResampyResample(x.data(), 10, 0, 100).status().code(), StatusCode::kInvalidArgument);
