@@ -5,6 +5,7 @@
 #include <string>
 
 #include "common/audio/stft.h"
+#include "common/base/check.h"
 
 namespace lodge::features {
 namespace {
@@ -66,7 +67,30 @@ StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options
 }
 
 MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank) {
-  return power * filterbank.transpose();
+  // Each triangular band is non-zero over a short run of bins: multiply over that run only
+  // (about 2 * n_bins products per frame instead of n_mels * n_bins), accumulating in float64.
+  const Eigen::Index n_mels = filterbank.rows(), n_bins = filterbank.cols();
+  LODGE_CHECK(power.cols() == n_bins, "power has %lld bins, filterbank %lld",
+              static_cast<long long>(power.cols()), static_cast<long long>(n_bins));
+  std::vector<Eigen::Index> first(n_mels), last(n_mels);
+  for (Eigen::Index b = 0; b < n_mels; ++b) {
+    Eigen::Index lo = 0, hi = n_bins;
+    while (lo < n_bins && filterbank(b, lo) == 0.0f) ++lo;
+    while (hi > lo && filterbank(b, hi - 1) == 0.0f) --hi;
+    first[b] = lo;
+    last[b] = hi;
+  }
+  MatrixRM out(power.rows(), n_mels);
+  for (Eigen::Index t = 0; t < power.rows(); ++t) {
+    const float* p = power.row(t).data();
+    for (Eigen::Index b = 0; b < n_mels; ++b) {
+      const float* w = filterbank.row(b).data();
+      double acc = 0.0;
+      for (Eigen::Index k = first[b]; k < last[b]; ++k) acc += static_cast<double>(p[k]) * w[k];
+      out(t, b) = static_cast<float>(acc);
+    }
+  }
+  return out;
 }
 
 }  // namespace lodge::features

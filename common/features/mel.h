@@ -38,7 +38,8 @@ std::vector<double> MelFrequencies(int n, double fmin, double fmax);
 // n_mels or fmin >= fmax.
 StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options = {});
 
-// power (T, 1 + n_fft/2) times the filterbank transposed: (T, n_mels), float32 (np.dot).
+// power (T, 1 + n_fft/2) times the filterbank transposed: (T, n_mels), float32 (np.dot; here
+// over each band's non-zero bins, summed in float64 then rounded).
 MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank);
 
 }  // namespace lodge::features
