@@ -2,11 +2,14 @@
 
 #include <sndfile.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <memory>
 #include <sys/stat.h>
+
+#include <thread>
 
 #include "common/base/logging.h"
 
@@ -20,6 +23,40 @@ using SndfilePtr = std::unique_ptr<SNDFILE, SndfileCloser>;
 
 // Frames read per sf_readf_float call when the header's frame count is unknown or large.
 constexpr sf_count_t kReadChunkFrames = 1 << 16;
+// Below this many frames a parallel decode is not worth a second open.
+constexpr sf_count_t kMinParallelFrames = 1 << 18;
+
+// Formats whose libsndfile seek lands sample-exactly (see DecodeOptions::num_threads).
+bool SeekIsExact(int format) {
+  const int major = format & SF_FORMAT_TYPEMASK, sub = format & SF_FORMAT_SUBMASK;
+  if (major == SF_FORMAT_FLAC) return true;
+  if (major == SF_FORMAT_OGG) return sub == SF_FORMAT_VORBIS;
+  if (major == SF_FORMAT_WAV || major == SF_FORMAT_WAVEX || major == SF_FORMAT_AIFF ||
+      major == SF_FORMAT_CAF || major == SF_FORMAT_W64 || major == SF_FORMAT_RF64) {
+    return sub == SF_FORMAT_PCM_16 || sub == SF_FORMAT_PCM_24 || sub == SF_FORMAT_PCM_32 ||
+           sub == SF_FORMAT_PCM_U8 || sub == SF_FORMAT_PCM_S8 || sub == SF_FORMAT_FLOAT ||
+           sub == SF_FORMAT_DOUBLE;
+  }
+  return false;
+}
+
+// Decodes frames [begin, end) of `path` into dst (interleaved). True iff exactly that many
+// frames were read without a decoder error.
+bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int channels, float* dst) {
+  SF_INFO info;
+  std::memset(&info, 0, sizeof info);
+  SndfilePtr file(sf_open(path.c_str(), SFM_READ, &info));
+  if (!file || info.channels != channels) return false;
+  if (begin > 0 && sf_seek(file.get(), begin, SEEK_SET) != begin) return false;
+  sf_count_t pos = begin;
+  while (pos < end) {
+    const sf_count_t want = std::min<sf_count_t>(kReadChunkFrames, end - pos);
+    const sf_count_t got = sf_readf_float(file.get(), dst + (pos - begin) * channels, want);
+    if (got != want) return false;
+    pos += got;
+  }
+  return sf_error(file.get()) == SF_ERR_NO_ERROR;
+}
 
 }  // namespace
 
@@ -50,6 +87,25 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
     return ResourceExhaustedError("audio file " + path + " is too long: " +
                                   std::to_string(info.frames) + " frames > limit " +
                                   std::to_string(options.max_frames));
+  }
+  if (known_length && options.num_threads > 1 && info.seekable && SeekIsExact(info.format) &&
+      info.frames >= kMinParallelFrames) {
+    const int parts = std::min<int>(options.num_threads, 8);
+    out.samples.resize(static_cast<size_t>(info.frames) * info.channels);
+    std::vector<char> ok(static_cast<size_t>(parts), 0);
+    {
+      std::vector<std::jthread> pool;
+      for (int i = 0; i < parts; ++i) {
+        const sf_count_t b = info.frames * i / parts, e = info.frames * (i + 1) / parts;
+        pool.emplace_back([&, i, b, e] {
+          ok[i] = DecodeRange(path, b, e, info.channels, out.samples.data() + b * info.channels);
+        });
+      }
+    }
+    if (std::all_of(ok.begin(), ok.end(), [](char v) { return v != 0; })) return out;
+    // A part came up short (the header's length is wrong, or the stream is damaged): decode
+    // sequentially, which reports what really is there.
+    out.samples.clear();
   }
   if (known_length) out.samples.reserve(static_cast<size_t>(info.frames) * info.channels);
 

@@ -45,6 +45,12 @@ struct DecodeOptions {
   // Refuse inputs longer than this (samples per channel at the native rate): a guard against
   // absurd or corrupt headers, not a format limit. Default: 2 hours at 192 kHz.
   int64_t max_frames = int64_t{2} * 3600 * 192000;
+  // Decode with this many threads, each opening the file and seeking to its part. Used only
+  // for formats whose seeking is sample-exact in libsndfile (WAV/AIFF/CAF PCM and float, FLAC,
+  // Ogg/Vorbis: checked bit for bit against the sequential decode in tests); other formats
+  // (MP3, Opus, ...) and files whose parts do not decode to the header's length fall back to
+  // one sequential pass. The result never depends on it.
+  int num_threads = 1;
 };
 
 // Decodes the whole file. Fails (DataLoss) if the decoder reports an error or the stream yields

@@ -208,7 +208,9 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
 
 StatusOr<MusicFeatures> ComputeMusicFeatures(const std::string& path,
                                              const MusicFeatureOptions& options) {
-  LODGE_ASSIGN_OR_RETURN(audio::MonoAudio mono, audio::DecodeMono(path));
+  audio::DecodeOptions decode;
+  decode.num_threads = options.num_threads;
+  LODGE_ASSIGN_OR_RETURN(audio::MonoAudio mono, audio::DecodeMono(path, decode));
   return ComputeMusicFeaturesFromSamples(mono.samples, mono.sample_rate, path, options);
 }
 

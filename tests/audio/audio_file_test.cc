@@ -127,6 +127,19 @@ TEST(AudioFile, NonFiniteSamplesAreRejected) {
   ExpectErrorNamingFile(DecodeMono(path).status(), path, StatusCode::kInvalidArgument);
 }
 
+TEST(AudioFile, ParallelDecodeOfPcmWavIsIdentical) {
+  const std::string path = testing::ScratchDir() + "/long.wav";
+  const int64_t frames = 600000;
+  const auto v = Sine(frames, 2, 44100, 440);
+  ASSERT_TRUE(WriteWavFile(path, v.data(), frames, 2, 44100).ok());
+  auto seq = DecodeFile(path);
+  DecodeOptions o;
+  o.num_threads = 2;
+  auto par = DecodeFile(path, o);
+  ASSERT_TRUE(seq.ok() && par.ok());
+  EXPECT_EQ(seq->samples, par->samples);
+}
+
 TEST(AudioFile, FlacRoundTrip) {
   // libsndfile's own FLAC writer; checks that FLAC decoding is wired (as the CLI accepts .flac).
   const std::string wav = testing::ScratchDir() + "/x.wav";

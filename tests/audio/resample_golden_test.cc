@@ -63,6 +63,18 @@ TEST(DecodeGolden, OggDecodesBitExactToLibrosaNativeMono) {
   EXPECT_EQ(DiffOf(y.samples.data() + 3383100, tail.data<float>(), 44100).n_diff, 0);
 }
 
+TEST(DecodeGolden, ParallelDecodeIsBitIdentical) {
+  auto seq = DecodeFile(testing::TestDataPath(kSong));
+  ASSERT_TRUE(seq.ok());
+  for (int threads : {2, 3, 7}) {
+    DecodeOptions o;
+    o.num_threads = threads;
+    auto par = DecodeFile(testing::TestDataPath(kSong), o);
+    ASSERT_TRUE(par.ok()) << par.status().ToString();
+    EXPECT_EQ(par->samples, seq->samples) << threads << " threads";
+  }
+}
+
 TEST(DecodeGolden, VorbisIsNotClipped) {
   auto stereo = DecodeFile(testing::TestDataPath(kSong));
   ASSERT_TRUE(stereo.ok()) << stereo.status().ToString();
