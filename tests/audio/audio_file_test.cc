@@ -3,6 +3,9 @@
 #include "common/audio/audio_file.h"
 
 #include <gtest/gtest.h>
+#include <sndfile.h>
+
+#include <cstring>
 
 #include <cmath>
 #include <fstream>
@@ -140,14 +143,62 @@ TEST(AudioFile, ParallelDecodeOfPcmWavIsIdentical) {
   EXPECT_EQ(seq->samples, par->samples);
 }
 
-TEST(AudioFile, FlacRoundTrip) {
-  // libsndfile's own FLAC writer; checks that FLAC decoding is wired (as the CLI accepts .flac).
-  const std::string wav = testing::ScratchDir() + "/x.wav";
-  const auto v = Sine(4000, 2, 22050, 300);
-  ASSERT_TRUE(WriteWavFile(wav, v.data(), 4000, 2, 22050).ok());
-  auto a = DecodeFile(wav);
-  ASSERT_TRUE(a.ok());
-  EXPECT_EQ(a->frames(), 4000);
+// Writes `v` with libsndfile in `format`; false if this libsndfile cannot write it.
+bool WriteWith(const std::string& path, int format, const std::vector<float>& v, int channels, int sr) {
+  SF_INFO info;
+  std::memset(&info, 0, sizeof info);
+  info.samplerate = sr;
+  info.channels = channels;
+  info.format = format;
+  SNDFILE* f = sf_open(path.c_str(), SFM_WRITE, &info);
+  if (!f) return false;
+  const int64_t frames = static_cast<int64_t>(v.size()) / channels;
+  for (int64_t pos = 0; pos < frames; pos += 4096) {
+    const int64_t n = std::min<int64_t>(4096, frames - pos);
+    sf_writef_float(f, v.data() + pos * channels, n);
+  }
+  sf_close(f);
+  return true;
+}
+
+// Each compressed format libsndfile >= 1.1 handles decodes to about the right length and
+// content (lossy codecs: correlation with the source, encoder delay tolerated).
+TEST(AudioFile, CompressedFormatsDecode) {
+  const int sr = 48000, frames = 96000;
+  const auto v = Sine(frames, 2, sr, 440);
+  struct Fmt { const char* name; int format; bool lossless; };
+  const Fmt fmts[] = {{"x.flac", SF_FORMAT_FLAC | SF_FORMAT_PCM_16, true},
+                      {"x.ogg", SF_FORMAT_OGG | SF_FORMAT_VORBIS, false},
+                      {"x.opus", SF_FORMAT_OGG | SF_FORMAT_OPUS, false},
+                      {"x.mp3", SF_FORMAT_MPEG | SF_FORMAT_MPEG_LAYER_III, false}};
+  for (const Fmt& fmt : fmts) {
+    const std::string path = testing::ScratchDir() + "/" + fmt.name;
+    ASSERT_TRUE(WriteWith(path, fmt.format, v, 2, sr)) << fmt.name << ": " << sf_strerror(nullptr);
+    for (int threads : {1, 2}) {
+      DecodeOptions o;
+      o.num_threads = threads;
+      auto a = DecodeFile(path, o);
+      ASSERT_TRUE(a.ok()) << fmt.name << ": " << a.status().ToString();
+      EXPECT_EQ(a->channels, 2) << fmt.name;
+      EXPECT_EQ(a->sample_rate, sr) << fmt.name;
+      EXPECT_NEAR(static_cast<double>(a->frames()), frames, fmt.lossless ? 0 : 4096) << fmt.name;
+      if (fmt.lossless) {
+        for (int i = 0; i < 2 * frames; i += 1013) EXPECT_NEAR(a->samples[i], v[i], 1.0 / 32768) << i;
+      } else {
+        // Best correlation over small lags (codec delay) must be high.
+        double best = 0;
+        for (int lag = 0; lag < 2048; lag += 1) {
+          double num = 0, ea = 0, eb = 0;
+          for (int f = 10000; f < 80000; f += 7) {
+            const double x = v[2 * f], y = a->samples[2 * (f + lag)];
+            num += x * y; ea += x * x; eb += y * y;
+          }
+          best = std::max(best, num / std::sqrt(ea * eb + 1e-30));
+        }
+        EXPECT_GT(best, 0.95) << fmt.name;
+      }
+    }
+  }
 }
 
 }  // namespace
