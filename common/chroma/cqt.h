@@ -13,6 +13,14 @@
 // low -> high, trimmed to the shortest frame count, divided by sqrt(l_k) (lengths at sr, all
 // n_bins) and taken in magnitude.
 //
+// Not implemented (Unimplemented errors from Create): librosa's kaiser_best first octave and its
+// early downsampling, which cqt() only uses when the top octave nears Nyquist or hop has more
+// factors of 2 than the octaves need; neither happens at sr 15360 / hop 512 / 7 octaves.
+// Products: the sparse basis (about 9 non-zeros per row of 65) times the complex64 STFT column,
+// accumulated in complex double (scipy csr.dot upcasts the same way).
+// Signals shorter than 2^(n_octaves-1) samples cannot be halved often enough: InvalidArgument
+// (librosa raises ParameterError there too).
+//
 // Layout: CqtMagnitude returns (n_bins, T) row-major double, row 0 = fmin (librosa's layout).
 // Thread-safety: CqtFilterbank is immutable after Create (share it); the functions are
 // reentrant.
@@ -85,7 +93,8 @@ class CqtFilterbank {
 // res_type='kaiser_fast', scale=True)` (resampy kaiser_fast, fix_length to ceil(n/2), divided
 // by sqrt(0.5)).
 using OctaveDecimator = std::function<StatusOr<std::vector<float>>(std::span<const float>)>;
-// The default decimator (lodge::audio's resampy kaiser_fast).
+// The default decimator: HalveKaiserFast (octave_decimator.h), bit-identical to
+// lodge::audio::LibrosaResample(y, 2, 1, scale=true, kaiser_fast).
 OctaveDecimator KaiserFastOctaveDecimator();
 
 // Filter response of one octave: (bpo, 1 + len(y_oct)/hop_oct) complex, row r = bin

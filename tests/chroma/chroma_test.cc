@@ -13,8 +13,11 @@
 #include <vector>
 
 #include "common/audio/audio_file.h"
+#include "common/audio/stft.h"
 #include "common/chroma/chroma_cens.h"
+#include "common/audio/resample.h"
 #include "common/chroma/cqt.h"
+#include "common/chroma/octave_decimator.h"
 #include "common/chroma/tuning.h"
 #include "tests/util/test_util.h"
 
@@ -171,6 +174,39 @@ TEST(Cqt, BattleMagnitude) {
   }
 }
 
+// The fast 2:1 path against the general resampy kernel of lodge::audio: bit-identical.
+TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
+  std::vector<float> music = LoadClip("battle");
+  std::vector<int64_t> lengths = {2, 3, 4, 5, 47, 48, 49, 95, 96, 97, 98, 99, 100, 101, 1000, 1001};
+  uint32_t state = 12345;
+  for (int64_t n : lengths) {
+    std::vector<float> x(n);
+    for (float& v : x) {
+      state = state * 1664525u + 1013904223u;
+      v = static_cast<float>(state >> 8) / 16777216.0f - 0.5f;
+    }
+    audio::ResampleOptions o;
+    o.filter = audio::ResampleFilter::kKaiserFast;
+    StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
+    StatusOr<std::vector<float>> got = HalveKaiserFast(x);
+    ASSERT_TRUE(ref.ok() && got.ok()) << n;
+    EXPECT_EQ(*got, *ref) << "n = " << n;
+  }
+  // Six halvings of a real clip.
+  std::vector<float> cur = music;
+  for (int i = 1; i < 7; ++i) {
+    audio::ResampleOptions o;
+    o.filter = audio::ResampleFilter::kKaiserFast;
+    StatusOr<std::vector<float>> ref = audio::LibrosaResample(
+        cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
+    StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
+    ASSERT_TRUE(ref.ok() && got.ok());
+    ASSERT_EQ(*got, *ref) << "octave " << i;
+    cur = std::move(*got);
+  }
+  EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
+}
+
 TEST(FullSong, Cens) {
   const NpyArray y_npy = lodge::testing::LoadNpy("golden/features/fullsong/revelation/y_15360.npy");
   const std::vector<float> y = y_npy.ToFloat();
@@ -182,6 +218,23 @@ TEST(FullSong, Cens) {
   std::printf("[fullsong] CENS max|diff| %.3g, %lld values > %g of %lld\n", d.max_abs,
               static_cast<long long>(d.n_over), kCensTol, static_cast<long long>(ref.size()));
   EXPECT_EQ(d.n_over, 0) << "max |diff| " << d.max_abs << " at flat index " << d.worst;
+}
+
+// The features assembly passes its own |STFT| (PowerSpectrogram power 1): same result.
+TEST(PrecomputedMagnitude, SameCensAndShapeCheck) {
+  const std::vector<float> y = LoadClip("elvish");
+  StatusOr<MatrixRM> mag = audio::PowerSpectrogram(y.data(), static_cast<int64_t>(y.size()), {}, 1);
+  ASSERT_TRUE(mag.ok()) << mag.status().ToString();
+  StatusOr<ChromaCensResult> a = ChromaCensDetailed(y, kSr, kHop);
+  StatusOr<ChromaCensResult> b = ChromaCensDetailed(y, kSr, kHop, &*mag);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->tuning, b->tuning);
+  EXPECT_NEAR(b->tuning, -0.02, 1e-12);
+  EXPECT_EQ((a->cens - b->cens).cwiseAbs().maxCoeff(), 0.0);
+  const MatrixRM wrong = mag->topRows(mag->rows() - 1);
+  StatusOr<MatrixRMd> bad = ChromaCens(y, kSr, kHop, &wrong);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("|STFT|"), std::string::npos) << bad.status().message();
 }
 
 TEST(BadInput, ClearErrors) {
@@ -214,13 +267,18 @@ TEST(EdgeCases, SilenceAndShortSignals) {
   ASSERT_TRUE(t.ok()) << t.status().ToString();
   EXPECT_EQ(t->rows(), 4);
   EXPECT_TRUE(t->allFinite());
-  // A handful of samples.
-  StatusOr<MatrixRMd> few = ChromaCens(std::vector<float>(5, 0.5f), kSr, kHop);
-  if (few.ok()) {
-    EXPECT_TRUE(few->allFinite());
-  } else {
-    EXPECT_NE(few.status().message().find("chroma_cens"), std::string::npos);
-  }
+  // The recursion halves six times and librosa needs >= 2 samples before each halving:
+  // ceil(n / 32) >= 2, so 33 samples is the shortest input, 32 an error naming the length.
+  StatusOr<MatrixRMd> ok33 = ChromaCens(std::vector<float>(33, 0.5f), kSr, kHop);
+  ASSERT_TRUE(ok33.ok()) << ok33.status().ToString();
+  EXPECT_EQ(ok33->rows(), 1);
+  EXPECT_TRUE(ok33->allFinite());
+  StatusOr<MatrixRMd> bad32 = ChromaCens(std::vector<float>(32, 0.5f), kSr, kHop);
+  ASSERT_FALSE(bad32.ok());
+  EXPECT_NE(bad32.status().message().find("too short"), std::string::npos)
+      << bad32.status().message();
+  EXPECT_NE(bad32.status().message().find("32 samples"), std::string::npos)
+      << bad32.status().message();
 }
 
 }  // namespace
