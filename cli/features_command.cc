@@ -5,6 +5,7 @@
 // onset-peak frames, rates, duration, source file + SHA-256, librosa-compat version).
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -76,7 +77,12 @@ Status RunFeatures(const FeaturesArgs& args) {
                  {"sha256", sha},
                  {"native_sample_rate", f.native_sample_rate}};
   const std::string json_path = args.json_output.empty() ? SidecarPath(args.output) : args.json_output;
-  return WriteFileAtomically(json_path, j.dump(1) + "\n");
+  LODGE_RETURN_IF_ERROR(WriteFileAtomically(json_path, j.dump(1) + "\n"));
+  std::printf("%s: %lld x %d features (%.2f s at %d fps), tempo %.2f BPM, %zu beats, %zu onset peaks; %s\n",
+              args.output.c_str(), static_cast<long long>(feat.rows()), features::kFeatureDim,
+              f.duration_s, features::kFps, f.tempo_bpm, f.beat_frames.size(), f.peak_frames.size(),
+              json_path.c_str());
+  return OkStatus();
 }
 
 }  // namespace

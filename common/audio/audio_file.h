@@ -43,8 +43,9 @@ struct MonoAudio {
 
 struct DecodeOptions {
   // Refuse inputs longer than this (samples per channel at the native rate): a guard against
-  // absurd or corrupt headers, not a format limit. Default: 2 hours at 192 kHz.
-  int64_t max_frames = int64_t{2} * 3600 * 192000;
+  // absurd or corrupt headers and out-of-memory, not a format limit. Default: 1 hour at 96 kHz
+  // (a 20-minute 44.1 kHz song is 53M frames).
+  int64_t max_frames = int64_t{3600} * 96000;
   // Decode with this many threads, each opening the file and seeking to its part. Used only
   // for formats whose seeking is sample-exact in libsndfile (WAV/AIFF/CAF PCM and float, FLAC,
   // Ogg/Vorbis: checked bit for bit against the sequential decode in tests); other formats
