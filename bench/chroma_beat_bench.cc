@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
   std::printf("tuning estimate (STFT 2048 + piptrack)  %8.1f\n", t_tuning);
   std::printf("  piptrack + histogram (|STFT| given)   %8.1f\n", t_pip);
   std::printf("CQT filterbank construction             %8.1f\n", t_filterbank);
-  std::printf("  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample)\n",
+  std::printf("  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample, default lanes)\n",
               t_decimate_general);
   std::printf("  6 halvings, 2:1 fast path (default)   %8.1f  (chroma::HalveKaiserFast)\n",
               t_decimate);

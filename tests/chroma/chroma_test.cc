@@ -196,6 +196,7 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
     }
     audio::ResampleOptions o;
     o.filter = audio::ResampleFilter::kKaiserFast;
+    o.phase_locked_lanes = false;  // the plain per-output resampy kernel as the reference
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(x);
     StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(x, /*use_simd=*/false);
@@ -208,6 +209,7 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
   for (int i = 1; i < 7; ++i) {
     audio::ResampleOptions o;
     o.filter = audio::ResampleFilter::kKaiserFast;
+    o.phase_locked_lanes = false;
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(
         cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
