@@ -135,8 +135,12 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   audio::StftOptions so;
   so.n_fft = kNFft;
   so.hop_length = kHopLength;
-  auto power = audio::PowerSpectrogram(y.data(), y.size(), so);
-  if (!power.ok()) return power.status().WithContext(ctx);
+  // |STFT| once: squared (float32, exactly as PowerSpectrogram(power 2) computes it) for the
+  // mel blocks, and as is for chroma_cens's tuning estimate (which would compute it again).
+  auto magnitude = audio::PowerSpectrogram(y.data(), y.size(), so, /*power=*/1);
+  if (!magnitude.ok()) return magnitude.status().WithContext(ctx);
+  const MatrixRM power_matrix = magnitude->array().square().matrix();
+  const MatrixRM* power = &power_matrix;
   {
     OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
     MelOptions mo;
@@ -154,7 +158,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
     PowerToDb(&db);
     out.mfcc = Mfcc(db, kNumMfcc);
   }
-  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength);
+  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength, &*magnitude);
   if (!chroma.ok()) return chroma.status().WithContext(ctx);
   out.chroma = *std::move(chroma);
   auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);
