@@ -1,5 +1,5 @@
 lodge_test(NAME features_test
-  SOURCES music_features_test.cc
+  SOURCES music_features_test.cc blocks_test.cc
   LIBS lodge::features lodge::audio
   LABELS unit)
 lodge_test(NAME features_golden_test
