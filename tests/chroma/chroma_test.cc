@@ -4,9 +4,9 @@
 // y_15360.npy (librosa's own resampled signal), so this tests chroma alone.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <iterator>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -14,6 +14,7 @@
 
 #include "common/audio/audio_file.h"
 #include "common/audio/stft.h"
+#include "common/base/file_util.h"
 #include "common/chroma/chroma_cens.h"
 #include "common/audio/resample.h"
 #include "common/chroma/cqt.h"
@@ -53,9 +54,10 @@ std::vector<float> LoadClip(const std::string& clip) {
 // flag is flipped in memory (same length) and the column-major data transposed.
 MatrixRMd LoadMatrix(const std::string& relative) {
   const std::string path = lodge::testing::TestDataPath(relative);
-  std::ifstream in(path, std::ios::binary);
-  EXPECT_TRUE(in.good()) << path;
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  StatusOr<std::string> read = ReadFileString(path);
+  EXPECT_TRUE(read.ok()) << read.status().ToString();
+  if (!read.ok()) return MatrixRMd();
+  std::string bytes = std::move(*read);
   const std::string f_true = "'fortran_order': True, ";
   const std::string f_false = "'fortran_order': False,";
   const size_t pos = bytes.find(f_true);
@@ -75,6 +77,13 @@ MatrixRMd LoadMatrix(const std::string& relative) {
     for (int64_t c = 0; c < cols; ++c) m(r, c) = fortran ? v[c * rows + r] : v[r * cols + c];
   }
   return m;
+}
+
+// max |m| (a plain loop: GCC 12 warns falsely inside Eigen's AVX-512 max reduction).
+double MaxAbs(const MatrixRMd& m) {
+  double v = 0;
+  for (int64_t i = 0; i < m.size(); ++i) v = std::max(v, std::abs(m.data()[i]));
+  return v;
 }
 
 struct Diff {
@@ -120,7 +129,7 @@ TEST_P(ClipTest, ChromaAndCens) {
 
   // Raw folded |CQT| (golden stored as float32): relative to the block maximum.
   const MatrixRMd raw = LoadMatrix("golden/features/0.7.2/" + clip + "/chroma_raw.npy");
-  const double raw_max = raw.cwiseAbs().maxCoeff();
+  const double raw_max = MaxAbs(raw);
   const Diff dr = Compare(r->chroma, raw, 1e-4 * raw_max);
   EXPECT_EQ(dr.n_over, 0) << clip << " raw chroma: max |diff| " << dr.max_abs << " (block max "
                           << raw_max << ") at flat index " << dr.worst;
@@ -166,8 +175,8 @@ TEST(Cqt, BattleMagnitude) {
   for (int o = 0; o < 7; ++o) {
     const MatrixRMd a = mag->middleRows(12 * o, 12);
     const MatrixRMd b = ref.middleRows(12 * o, 12);
-    const double bmax = b.cwiseAbs().maxCoeff();
-    const double err = (a - b).cwiseAbs().maxCoeff();
+    const double bmax = MaxAbs(b);
+    const double err = MaxAbs(a - b);
     std::printf("CQT octave rows %2d..%2d: max|diff| %.3g, rel %.3g\n", 12 * o, 12 * o + 11, err,
                 err / bmax);
     EXPECT_LE(err, 1e-5 * bmax) << "CQT rows " << 12 * o << ".." << 12 * o + 11;
@@ -187,21 +196,27 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
     }
     audio::ResampleOptions o;
     o.filter = audio::ResampleFilter::kKaiserFast;
+    o.phase_locked_lanes = false;  // the plain per-output resampy kernel as the reference
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(x);
-    ASSERT_TRUE(ref.ok() && got.ok()) << n;
+    StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(x, /*use_simd=*/false);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok()) << n;
     EXPECT_EQ(*got, *ref) << "n = " << n;
+    EXPECT_EQ(*scalar, *ref) << "scalar path, n = " << n;
   }
   // Six halvings of a real clip.
   std::vector<float> cur = music;
   for (int i = 1; i < 7; ++i) {
     audio::ResampleOptions o;
     o.filter = audio::ResampleFilter::kKaiserFast;
+    o.phase_locked_lanes = false;
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(
         cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
-    ASSERT_TRUE(ref.ok() && got.ok());
+    StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(cur, /*use_simd=*/false);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok());
     ASSERT_EQ(*got, *ref) << "octave " << i;
+    ASSERT_EQ(*scalar, *ref) << "scalar path, octave " << i;
     cur = std::move(*got);
   }
   EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
@@ -230,7 +245,7 @@ TEST(PrecomputedMagnitude, SameCensAndShapeCheck) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->tuning, b->tuning);
   EXPECT_NEAR(b->tuning, -0.02, 1e-12);
-  EXPECT_EQ((a->cens - b->cens).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(MaxAbs(a->cens - b->cens), 0.0);
   const MatrixRM wrong = mag->topRows(mag->rows() - 1);
   StatusOr<MatrixRMd> bad = ChromaCens(y, kSr, kHop, &wrong);
   ASSERT_FALSE(bad.ok());
@@ -259,7 +274,7 @@ TEST(EdgeCases, SilenceAndShortSignals) {
   ASSERT_TRUE(z.ok()) << z.status().ToString();
   EXPECT_EQ(z->rows(), 31);
   EXPECT_TRUE(z->allFinite());
-  EXPECT_EQ(z->cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(MaxAbs(*z), 0.0);
   // 0.1 s of a tone: reflect padding longer than the lowest octave's signal still works.
   std::vector<float> tone(1536);
   for (size_t i = 0; i < tone.size(); ++i) tone[i] = std::sin(2 * 3.14159265 * 440 * i / kSr);
