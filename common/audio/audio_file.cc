@@ -11,6 +11,7 @@
 
 #include <thread>
 
+#include "common/audio/huge_pages.h"
 #include "common/base/logging.h"
 
 namespace lodge::audio {
@@ -91,6 +92,7 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
   if (known_length && options.num_threads > 1 && info.seekable && SeekIsExact(info.format) &&
       info.frames >= kMinParallelFrames) {
     const int parts = std::min<int>(options.num_threads, 8);
+    ReserveHuge(out.samples, static_cast<size_t>(info.frames) * info.channels);
     out.samples.resize(static_cast<size_t>(info.frames) * info.channels);
     std::vector<char> ok(static_cast<size_t>(parts), 0);
     {
@@ -107,7 +109,7 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
     // sequentially, which reports what really is there.
     out.samples.clear();
   }
-  if (known_length) out.samples.reserve(static_cast<size_t>(info.frames) * info.channels);
+  if (known_length) ReserveHuge(out.samples, static_cast<size_t>(info.frames) * info.channels);
 
   std::vector<float> chunk(static_cast<size_t>(kReadChunkFrames) * info.channels);
   int64_t total = 0;
@@ -138,7 +140,9 @@ std::vector<float> MixToMono(const AudioBuffer& audio) {
   const int c = audio.channels;
   if (c == 1) return audio.samples;
   const int64_t n = audio.frames();
-  std::vector<float> mono(static_cast<size_t>(n));
+  std::vector<float> mono;
+  ReserveHuge(mono, static_cast<size_t>(n));
+  mono.resize(static_cast<size_t>(n));
   const float count = static_cast<float>(c);
   for (int64_t f = 0; f < n; ++f) {
     const float* frame = audio.samples.data() + f * c;

@@ -1,5 +1,7 @@
 #include "common/audio/resample.h"
 
+#include "common/audio/huge_pages.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -368,7 +370,9 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
   const SincFilter& filter = GetSincFilter(options.filter);
   const int64_t nwin = static_cast<int64_t>(filter.half_window.size());
   // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
-  std::vector<double> wd(static_cast<size_t>(2 * nwin));
+  std::vector<double> wd;
+  ReserveHuge(wd, static_cast<size_t>(2 * nwin));
+  wd.resize(static_cast<size_t>(2 * nwin));
   const bool down = ratio < 1.0;
   for (int64_t i = 0; i < nwin; ++i) {
     wd[2 * i] = down ? filter.half_window[i] * ratio : filter.half_window[i];
@@ -386,14 +390,18 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
   k.index_step = static_cast<int64_t>(k.scale * k.num_table);
 
   // The time register is a running float64 sum (not t / ratio): computed once, in order.
-  std::vector<double> tr(static_cast<size_t>(n_out));
+  std::vector<double> tr;
+  ReserveHuge(tr, static_cast<size_t>(n_out));
+  tr.resize(static_cast<size_t>(n_out));
   const double time_increment = 1.0 / ratio;
   double reg = 0.0;
   for (int64_t t = 0; t < n_out; ++t) {
     tr[t] = reg;
     reg += time_increment;
   }
-  std::vector<float> y(static_cast<size_t>(n_out));
+  std::vector<float> y;
+  ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
+  y.resize(static_cast<size_t>(n_out));
   const PhaseLock lock = options.phase_locked_lanes ? PlanPhaseLock(sr_orig, sr_new, n_out) : PhaseLock{};
   const int64_t block = lock.span * kLanes;
   const int64_t n_blocks = lock.span > 0 ? n_out / block : 0;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "common/audio/fft.h"
+#include "common/audio/huge_pages.h"
 
 namespace lodge::audio {
 
@@ -54,7 +55,9 @@ int64_t NumStftFrames(int64_t n, const StftOptions& o) {
 std::vector<float> PadSignal(const float* y, int64_t n, const StftOptions& o) {
   if (!o.center) return std::vector<float>(y, y + n);
   const int64_t pad = o.n_fft / 2;
-  std::vector<float> out(static_cast<size_t>(n + 2 * pad), 0.0f);
+  std::vector<float> out;
+  ReserveHuge(out, static_cast<size_t>(n + 2 * pad));
+  out.resize(static_cast<size_t>(n + 2 * pad), 0.0f);
   std::copy(y, y + n, out.begin() + pad);
   if (o.pad_mode == PadMode::kConstant || n == 0) return out;
   if (n == 1) {  // numpy reflect of a single sample repeats it
@@ -115,6 +118,7 @@ StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& o) 
   LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
   const int nb = o.n_fft / 2 + 1;
   ComplexMatrixRM out(NumStftFrames(n, o), nb);
+  AdviseHugePages(out.data(), sizeof(std::complex<float>) * out.size());
   ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
     for (int k = 0; k < nb; ++k) {
       out(t, k) = std::complex<float>(static_cast<float>(bins[k].real()),
@@ -131,6 +135,7 @@ StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions
   LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
   const int nb = o.n_fft / 2 + 1;
   MatrixRM out(NumStftFrames(n, o), nb);
+  AdviseHugePages(out.data(), sizeof(float) * out.size());
   ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
     float* row = out.row(t).data();
     for (int k = 0; k < nb; ++k) {

@@ -66,7 +66,10 @@ StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options
   return weights;
 }
 
-MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank) {
+namespace {
+
+template <bool kSquare>
+MatrixRM ApplySparse(const MatrixRM& power, const MatrixRM& filterbank) {
   // Each triangular band is non-zero over a short run of bins: multiply over that run only
   // (about 2 * n_bins products per frame instead of n_mels * n_bins), accumulating in float64.
   const Eigen::Index n_mels = filterbank.rows(), n_bins = filterbank.cols();
@@ -86,11 +89,24 @@ MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank) {
     for (Eigen::Index b = 0; b < n_mels; ++b) {
       const float* w = filterbank.row(b).data();
       double acc = 0.0;
-      for (Eigen::Index k = first[b]; k < last[b]; ++k) acc += static_cast<double>(p[k]) * w[k];
+      for (Eigen::Index k = first[b]; k < last[b]; ++k) {
+        const float v = kSquare ? p[k] * p[k] : p[k];  // float32 square, as PowerSpectrogram
+        acc += static_cast<double>(v) * w[k];
+      }
       out(t, b) = static_cast<float>(acc);
     }
   }
   return out;
+}
+
+}  // namespace
+
+MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank) {
+  return ApplySparse<false>(power, filterbank);
+}
+
+MatrixRM ApplyFilterbankToMagnitude(const MatrixRM& magnitude, const MatrixRM& filterbank) {
+  return ApplySparse<true>(magnitude, filterbank);
 }
 
 }  // namespace lodge::features

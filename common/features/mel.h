@@ -41,6 +41,9 @@ StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options
 // power (T, 1 + n_fft/2) times the filterbank transposed: (T, n_mels), float32 (np.dot; here
 // over each band's non-zero bins, summed in float64 then rounded).
 MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank);
+// The same from |STFT| (power 1): each bin squared in float32 first, exactly the values
+// PowerSpectrogram(power 2) would hold, without materialising that (T, 1 + n_fft/2) matrix.
+MatrixRM ApplyFilterbankToMagnitude(const MatrixRM& magnitude, const MatrixRM& filterbank);
 
 }  // namespace lodge::features
 

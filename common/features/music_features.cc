@@ -139,22 +139,20 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   // mel blocks, and as is for chroma_cens's tuning estimate (which would compute it again).
   auto magnitude = audio::PowerSpectrogram(y.data(), y.size(), so, /*power=*/1);
   if (!magnitude.ok()) return magnitude.status().WithContext(ctx);
-  const MatrixRM power_matrix = magnitude->array().square().matrix();
-  const MatrixRM* power = &power_matrix;
   {
     OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
     MelOptions mo;
     mo.fmax = oo.fmax;
     auto mel = MelFilterbank(kSampleRate, kNFft, mo);
     if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbank(*power, *mel);
+    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
     PowerToDb(&db);
     out.onset_env = OnsetStrengthFromDb(db, oo);
   }
   {
     auto mel = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
     if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbank(*power, *mel);
+    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
     PowerToDb(&db);
     out.mfcc = Mfcc(db, kNumMfcc);
   }
