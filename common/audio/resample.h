@@ -13,7 +13,11 @@
 // fractional-position factor `scale` = min(1, ratio) is rounded to float32; each output sample
 // is accumulated in float32 after every tap, left wing (nearest tap first), then right wing.
 // Outputs are independent, so they are computed several at a time (the tap order within one
-// output is kept), split over threads when asked.
+// output is kept): for integer rates, 8 lanes of outputs one period (p of ratio p/q) of the
+// rate ratio apart share their table entries and read a lane-interleaved copy of the input
+// ("phase-locked lanes"; bit-identical to the plain kernel, tested); work is split over
+// threads when asked. Hand-written: no Debian library implements resampy's kernel (libsoxr's
+// filters differ by up to 6.5 in MFCC, spec features-metrics.md §2.1).
 //
 // Thread safety: GetSincFilter() builds its tables once (thread-safe static); all functions are
 // reentrant.

@@ -18,8 +18,11 @@
 // (env/mfcc values are float32-rounded, chroma float64); ToFloat32() gives the (T, 35) float32
 // the models consume. Columns: kColOnsetEnv, kColMfcc.., kColChroma.., kColPeak, kColBeat.
 //
-// Parallelism: the 22050 Hz start_bpm branch runs on a second thread next to the 15360 Hz
-// branch (num_threads >= 2). Results do not depend on the thread count.
+// Parallelism (num_threads >= 2): the file is decoded in parts where seeking is exact
+// (audio_file.h), then the 22050 Hz start_bpm branch runs on a second thread next to the
+// 15360 Hz branch. Results do not depend on the thread count (tested).
+// One |STFT| (n_fft 2048, hop 512) at 15360 Hz serves the onset mel (fmax 11025), the MFCC mel
+// (fmax 7680) and chroma_cens's tuning estimate.
 // Thread safety: reentrant; every call owns its buffers.
 // This is the one entry point `lodge features`, `lodge generate` and the coordinator call.
 #ifndef LODGE_COMMON_FEATURES_MUSIC_FEATURES_H_
