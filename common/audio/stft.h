@@ -11,6 +11,7 @@
 // Layout: **frame-major** (n_frames, n_fft/2 + 1) row-major — row t is frame t (the transpose
 // of librosa's (bins, frames)).
 //
+// The FFT is Eigen's (fft.h); only the librosa framing/padding/windowing is written here.
 // Thread safety: reentrant (per-call FFT plan and buffers).
 #ifndef LODGE_COMMON_AUDIO_STFT_H_
 #define LODGE_COMMON_AUDIO_STFT_H_

@@ -10,6 +10,7 @@
 // Layouts: filterbank (n_mels, 1 + n_fft/2) row-major float32; power spectrogram input and mel
 // spectrogram output frame-major: (T, 1 + n_fft/2) -> (T, n_mels).
 //
+// Hand-written: no Debian C/C++ library reproduces librosa's Slaney filterbank to the bit.
 // Thread safety: pure functions.
 #ifndef LODGE_COMMON_FEATURES_MEL_H_
 #define LODGE_COMMON_FEATURES_MEL_H_

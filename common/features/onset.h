@@ -19,6 +19,7 @@
 // post_max = 0.00 sr // hop + 1, pre_avg = 0.10 sr // hop, post_avg = 0.10 sr // hop + 1,
 // wait = 0.03 sr // hop, delta 0.07 (at 15360/512: 0, 1, 3, 4, 0). All-zero envelope: no onsets.
 //
+// Hand-written: librosa's onset/peak rules exist in no Debian C/C++ library.
 // Thread safety: pure functions.
 #ifndef LODGE_COMMON_FEATURES_ONSET_H_
 #define LODGE_COMMON_FEATURES_ONSET_H_

@@ -9,6 +9,7 @@
 // the 1e-7 relative level). No liftering.
 //
 // Layouts: frame-major (T, n_mels) in, (T, n_mfcc) out.
+// Hand-written (a few lines each; matching librosa's float32 rounding is the point).
 // Thread safety: pure functions.
 #ifndef LODGE_COMMON_FEATURES_SPECTRAL_H_
 #define LODGE_COMMON_FEATURES_SPECTRAL_H_
