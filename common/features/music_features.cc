@@ -135,26 +135,28 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   audio::StftOptions so;
   so.n_fft = kNFft;
   so.hop_length = kHopLength;
-  auto power = audio::PowerSpectrogram(y.data(), y.size(), so);
-  if (!power.ok()) return power.status().WithContext(ctx);
+  // |STFT| once: squared (float32, exactly as PowerSpectrogram(power 2) computes it) for the
+  // mel blocks, and as is for chroma_cens's tuning estimate (which would compute it again).
+  auto magnitude = audio::PowerSpectrogram(y.data(), y.size(), so, /*power=*/1);
+  if (!magnitude.ok()) return magnitude.status().WithContext(ctx);
   {
     OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
     MelOptions mo;
     mo.fmax = oo.fmax;
     auto mel = MelFilterbank(kSampleRate, kNFft, mo);
     if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbank(*power, *mel);
+    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
     PowerToDb(&db);
     out.onset_env = OnsetStrengthFromDb(db, oo);
   }
   {
     auto mel = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
     if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbank(*power, *mel);
+    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
     PowerToDb(&db);
     out.mfcc = Mfcc(db, kNumMfcc);
   }
-  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength);
+  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength, &*magnitude);
   if (!chroma.ok()) return chroma.status().WithContext(ctx);
   out.chroma = *std::move(chroma);
   auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);
