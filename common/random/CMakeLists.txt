@@ -1,1 +1,3 @@
-# lodge_random: see common/CMakeLists.txt. (Not yet built.)
+lodge_library(NAME random
+  SOURCES ctrnorm.cc philox.cc noise.cc
+  PUBLIC_DEPS lodge::base)

@@ -1,1 +1,1 @@
-# Tests for this area. (None yet.)
+lodge_test(NAME random_test SOURCES noise_test.cc LIBS lodge::random)
