@@ -28,6 +28,10 @@ Status ValidateConstraint(const Constraint& c, const char* what) {
   LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.hard_rows, c.frames, w + " hard rows"));
   LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.soft_rows, c.frames, w + " soft rows"));
   LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.dims, c.channels, w + " dims"));
+  LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.pinned_rows, c.frames, w + " pinned rows"));
+  for (int32_t r : c.mask.pinned_rows)
+    if (!std::binary_search(c.mask.hard_rows.begin(), c.mask.hard_rows.end(), r))
+      return InvalidArgumentError(w + ": pinned row " + std::to_string(r) + " is not a hard row");
   for (int32_t r : c.mask.hard_rows)
     if (std::binary_search(c.mask.soft_rows.begin(), c.mask.soft_rows.end(), r))
       return InvalidArgumentError(w + ": row " + std::to_string(r) + " is both hard and soft");

@@ -98,8 +98,8 @@ Status Sampler::Run(const DiffusionSchedule& schedule, Denoiser& denoiser, const
                       ? RunDdim(schedule, denoiser, options, constraint, noise, out, observer)
                       : RunDdpm(schedule, denoiser, options, constraint, noise, out, observer);
   LODGE_RETURN_IF_ERROR(status);
-  if (constraint != nullptr && options.paste_hard_in_output)
-    PasteRows(constraint->mask.hard_rows, constraint->mask.dims, constraint->value.data(), channels_, out);
+  if (constraint != nullptr)
+    PasteRows(constraint->mask.pinned_rows, constraint->mask.dims, constraint->value.data(), channels_, out);
   return OkStatus();
 }
 

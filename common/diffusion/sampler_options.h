@@ -42,9 +42,6 @@ struct SamplerOptions {
   // quirk); DDPM: paste q_sample(value, i-1) while i > 1000*(1 - soft).
   float soft = 1.0f;
   bool clip_x0 = true;           // clip_denoised = True: x0 clamped to [-1, 1]
-  // Not official: also paste the hard rows (cues and keyframes) into the returned sample, so a
-  // pinned frame is exact in the output. The official samplers return the last x0 unpasted.
-  bool paste_hard_in_output = false;
 };
 
 // InvalidArgument naming the option for steps < 1 (DDIM), soft outside [0, 1], non-finite values.

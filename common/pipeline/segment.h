@@ -68,8 +68,12 @@ StatusOr<SegmentResult> RunSegment(const LodgeModel& model, const SegmentJob& jo
                                    const StepCallback& on_step = nullptr);
 
 // Per-thread scratch for RunSegment: network activations and sampler buffers for one window,
-// allocated once by the constructor.
-std::unique_ptr<SegmentWorkspace> MakeSegmentWorkspace(const LodgeModel& model);
+// allocated once by MakeSegmentWorkspace and reused for every job of that thread.
+struct SegmentWorkspaceDeleter {
+  void operator()(SegmentWorkspace* w) const;
+};
+using SegmentWorkspacePtr = std::unique_ptr<SegmentWorkspace, SegmentWorkspaceDeleter>;
+SegmentWorkspacePtr MakeSegmentWorkspace(const LodgeModel& model);
 
 // Assembles the song motion (plan.output_frames, 139) from one result per local window (any
 // order; every window exactly once). Official: plain concatenation. Improved: root x/z offsets

@@ -161,17 +161,20 @@ TEST(DdimSampler, SoftZeroSkipsOnlyTheSoftPasteAfterT39) {
   EXPECT_TRUE(RowsPasted(tr.x_in[49], c, c.mask.hard_rows));
 }
 
-TEST(DdimSampler, PasteHardInOutputPinsTheHardRows) {
+TEST(DdimSampler, PinnedRowsArePastedIntoTheOutput) {
   const auto sched = CosineSchedule();
   FakeDenoiser net(kStyle);
   Sampler sampler(kFrames, kChannels, kStyle);
-  SamplerOptions o;
-  o.paste_hard_in_output = true;
-  const Constraint c = MakeConstraint();
+  Constraint c = MakeConstraint();
+  c.mask.pinned_rows = {1, 14};
   std::vector<float> out(kFrames * kChannels);
-  ASSERT_TRUE(sampler.Run(sched, net, o, &c, {7, 1, 0, 1}, out.data()).ok());
-  EXPECT_TRUE(RowsPasted(out, c, c.mask.hard_rows));
+  ASSERT_TRUE(sampler.Run(sched, net, SamplerOptions(), &c, {7, 1, 0, 1}, out.data()).ok());
+  EXPECT_TRUE(RowsPasted(out, c, {1, 14}));
+  EXPECT_FALSE(RowsPasted(out, c, {0}));
   EXPECT_FALSE(RowsPasted(out, c, c.mask.soft_rows));
+  c.mask.pinned_rows = {2};  // not a hard row
+  EXPECT_EQ(sampler.Run(sched, net, SamplerOptions(), &c, {7, 1, 0, 1}, out.data()).code(),
+            StatusCode::kInvalidArgument);
 }
 
 // The official batched update for a batch of B windows, written with the dense 0/1 mask and

@@ -1,0 +1,96 @@
+#include "common/pipeline/global_stage.h"
+
+#include <algorithm>
+#include <memory>
+#include <mutex>
+
+#include "common/diffusion/lodge_denoisers.h"
+#include "common/motion/motion.h"
+#include "common/motion/rotation.h"
+#include "common/motion/skeleton.h"
+#include "common/pipeline/thread_pool.h"
+
+namespace lodge::pipeline {
+
+using motion::kMotionDims;
+
+diffusion::SamplerOptions GlobalSamplerOptions() {
+  diffusion::SamplerOptions o;
+  o.kind = diffusion::SamplerKind::kDdim;
+  o.guidance = diffusion::GuidanceSchedule::kConstant;
+  return o;
+}
+
+void ToOutputMotion(const Normalizer& normalizer, float* rows, int64_t n) {
+  normalizer.Unnormalize(rows, n);
+  for (int64_t r = 0; r < n; ++r)
+    motion::Rot6dRoundTrip(rows + r * kMotionDims + motion::kRotationOffset, motion::kNumBodyJoints);
+}
+
+StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPlan& plan,
+                                           const std::vector<float>& music, const GlobalStageOptions& options) {
+  const int S = plan.layout.global_sample_len;
+  const int N = plan.layout.global_window;
+  const int dims = model.config().global.cond_dim;
+  const int C = model.config().global.nfeats;
+  if (C != kMotionDims) return InvalidArgumentError("global network nfeats is not 139");
+  for (const GlobalWindow& w : plan.global_windows)
+    if ((w.music_begin + N) * dims > static_cast<int64_t>(music.size()))
+      return InvalidArgumentError("global stage: music array shorter than the plan's windows");
+  GlobalStageResult result;
+  result.windows = plan.global_num;
+  result.rows = S;
+  result.normalized.assign(static_cast<size_t>(plan.global_num) * S * C, 0.0f);
+  const int threads = std::max(1, std::min(ResolveThreads(options.threads), plan.global_num));
+  // One denoiser + sampler per worker thread, allocated once.
+  std::vector<std::unique_ptr<diffusion::GlobalDenoiser>> nets;
+  std::vector<std::unique_ptr<diffusion::Sampler>> samplers;
+  for (int w = 0; w < threads; ++w) {
+    nets.push_back(std::make_unique<diffusion::GlobalDenoiser>(model.global_net(), S));
+    samplers.push_back(std::make_unique<diffusion::Sampler>(S, C, 0));
+  }
+  const diffusion::SamplerOptions sampler_options = GlobalSamplerOptions();
+  std::mutex progress_mu;
+  int done = 0;
+  LODGE_RETURN_IF_ERROR(ParallelFor(plan.global_num, threads, [&](int g, int worker) -> Status {
+    nets[worker]->SetMusic(music.data() + plan.global_windows[static_cast<size_t>(g)].music_begin * dims);
+    const random::NoiseKey key{options.seed, kGlobalInvocation, g, plan.global_num, options.generator};
+    diffusion::StepObserver obs;
+    if (options.observer) obs = [&, g](const diffusion::StepInfo& s) { return options.observer(g, s); };
+    LODGE_RETURN_IF_ERROR(samplers[worker]->Run(model.global_schedule(), *nets[worker], sampler_options, nullptr,
+                                                key, result.normalized.data() + static_cast<int64_t>(g) * S * C,
+                                                obs));
+    if (options.on_window) {
+      std::lock_guard<std::mutex> lock(progress_mu);
+      options.on_window(++done, plan.global_num);
+    }
+    return OkStatus();
+  }));
+  result.motion = result.normalized;
+  ToOutputMotion(model.normalizer(), result.motion.data(), static_cast<int64_t>(plan.global_num) * S);
+  return result;
+}
+
+std::vector<float> KeyMotions(const SongPlan& plan, const GlobalStageResult& global, int window) {
+  const LocalWindow& w = plan.local_windows[static_cast<size_t>(window)];
+  const int P = plan.layout.primitive_len, S = global.rows;
+  const int key_rows = 3 * P;
+  const int r = plan.locals_per_global();
+  const bool tail = plan.flag != 0 && plan.global_num >= 2 && w.global_window == plan.global_num - 1;
+  const int first_slot = tail ? r - plan.flag : 0;
+  const bool overwrite = w.global_window > 0 && w.slot == first_slot;
+  std::vector<float> out(static_cast<size_t>(key_rows) * kMotionDims);
+  for (int m = 0; m < key_rows; ++m) {
+    const int row = 3 * P * w.slot + P / 2 + m;
+    int g = w.global_window, src = row;
+    if (overwrite && row < 3 * P * w.slot + P) {  // inside chunk 3k, replaced by G_{g-1}'s last chunk
+      g -= 1;
+      src = S - P + (row - 3 * P * w.slot);
+    }
+    const float* from = global.motion.data() + (static_cast<int64_t>(g) * S + src) * kMotionDims;
+    std::copy(from, from + kMotionDims, out.begin() + static_cast<int64_t>(m) * kMotionDims);
+  }
+  return out;
+}
+
+}  // namespace lodge::pipeline

@@ -1,0 +1,64 @@
+// The global stage (spec §1.4 steps 2-4, §1.5): one global DDIM sample of global_sample_len
+// (104) frames per global window of N music frames, then unnormalize and the 6D round trip
+// (the official `global_*.npy` files), and the map from global rows to each local window's 24
+// key rows (previous-window C0 overwrite and the last-window case included).
+//
+// Noise: window g is row g of the official batched ddim_sample call (invocation 0 of the run,
+// batch_size global_num). Options: constant guidance w = 2 (ddim_sample uses
+// self.guidance_weight), no constraint, no style noise.
+//
+// Thread safety: RunGlobalStage is re-entrant; the model is shared, scratch is per call.
+#ifndef LODGE_COMMON_PIPELINE_GLOBAL_STAGE_H_
+#define LODGE_COMMON_PIPELINE_GLOBAL_STAGE_H_
+
+#include <functional>
+#include <vector>
+
+#include "common/base/status.h"
+#include "common/diffusion/sampler.h"
+#include "common/pipeline/model.h"
+#include "common/pipeline/plan.h"
+#include "common/random/noise.h"
+
+namespace lodge::pipeline {
+
+// The official invocation numbers of one song's run (infer_lodge.py: global first, then local).
+inline constexpr uint64_t kGlobalInvocation = 0;
+inline constexpr uint64_t kLocalInvocation = 1;
+
+struct GlobalStageOptions {
+  uint64_t seed = 0;
+  random::NoiseGenerator generator = random::NoiseGenerator::kPhilox;
+  int threads = 0;  // 0: all cores
+  // Called after each window's sample with the number of windows done; may be null.
+  std::function<void(int done, int total)> on_window;
+  // Test hook: receives every step of window g (null in production).
+  std::function<bool(int g, const diffusion::StepInfo&)> observer;
+};
+
+struct GlobalStageResult {
+  int windows = 0;
+  int rows = 0;                    // global_sample_len
+  std::vector<float> normalized;   // (windows, rows, 139) the sampler outputs
+  std::vector<float> motion;       // (windows, rows, 139) unnormalized + 6D round trip
+};
+
+// The global sampler options the official code uses (DDIM 50, eta 1, constant w = 2).
+diffusion::SamplerOptions GlobalSamplerOptions();
+
+// music: the plan's music array (PlanMusic), rows >= every window's music_begin + N.
+StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPlan& plan,
+                                           const std::vector<float>& music, const GlobalStageOptions& options);
+
+// The 24 (3 * primitive_len) unnormalized key rows of local window `window`, copied from the
+// global motion: rows 3Pk + P/2 + m of window g's sample, except that the first local window
+// of every g > 0 takes the rows falling in chunk 3k from the previous window's last chunk
+// (infer_lodge.py `modata_13_temp[:8] = modata13_cat[-1][-8:]`).
+std::vector<float> KeyMotions(const SongPlan& plan, const GlobalStageResult& global, int window);
+
+// Unnormalize + 6D round trip of (rows, 139) in place (diffusion.py render_sample).
+void ToOutputMotion(const Normalizer& normalizer, float* rows, int64_t n);
+
+}  // namespace lodge::pipeline
+
+#endif  // LODGE_COMMON_PIPELINE_GLOBAL_STAGE_H_
