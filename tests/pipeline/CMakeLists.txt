@@ -5,3 +5,5 @@ target_link_libraries(lodge_pipeline_testing PUBLIC lodge::pipeline lodge::bundl
                       PRIVATE lodge_warnings lodge_options)
 
 lodge_test(NAME pipeline_unit_test SOURCES pipeline_unit_test.cc LIBS lodge::pipeline LABELS unit golden)
+lodge_test(NAME pipeline_golden_test SOURCES pipeline_golden_test.cc LIBS lodge::pipeline lodge_pipeline_testing
+           LABELS golden TIMEOUT 900)
