@@ -99,11 +99,12 @@ StatusOr<GenerateResult> Generate(const LodgeModel& model, const float* features
 
   auto t0 = std::chrono::steady_clock::now();
   GlobalStageOptions gopt;
+  gopt.sampler = options.global_sampler;
   gopt.seed = options.seed;
   gopt.generator = options.generator;
   gopt.threads = options.threads;
   if (options.on_progress) {
-    const int64_t steps = diffusion::Sampler::NumSteps(GlobalSamplerOptions(), model.global_schedule().num_timesteps);
+    const int64_t steps = diffusion::Sampler::NumSteps(options.global_sampler, model.global_schedule().num_timesteps);
     gopt.on_window = [&, steps](int done, int total) {
       options.on_progress({"global", done, total, done * steps, total * steps});
     };

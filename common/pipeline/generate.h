@@ -41,6 +41,8 @@ struct GenerateOptions {
   int genre = 0;                            // Genres_fd id (genre.h); official runs look it up per song
   // Local stage sampler (defaults: DDIM 50, eta 1, ramp to w = 2, soft 1.0; sampler_options.h).
   diffusion::SamplerOptions local_sampler;
+  // Global stage sampler (defaults: DDIM 50, eta 1, constant w = 2; GlobalSamplerOptions()).
+  diffusion::SamplerOptions global_sampler = GlobalSamplerOptions();
   int threads = 0;                          // 0: all cores
   std::vector<Keyframe> keyframes;
   std::function<void(const Progress&)> on_progress;  // from worker threads, serialized

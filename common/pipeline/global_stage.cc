@@ -49,7 +49,9 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
     nets.push_back(std::make_unique<diffusion::GlobalDenoiser>(model.global_net(), S));
     samplers.push_back(std::make_unique<diffusion::Sampler>(S, C, 0));
   }
-  const diffusion::SamplerOptions sampler_options = GlobalSamplerOptions();
+  const diffusion::SamplerOptions& sampler_options = options.sampler;
+  if (sampler_options.kind != diffusion::SamplerKind::kDdim)
+    return InvalidArgumentError("global stage: only DDIM is defined for the global network (ddim_sample)");
   std::mutex progress_mu;
   int done = 0;
   LODGE_RETURN_IF_ERROR(ParallelFor(plan.global_num, threads, [&](int g, int worker) -> Status {

@@ -26,7 +26,11 @@ namespace lodge::pipeline {
 inline constexpr uint64_t kGlobalInvocation = 0;
 inline constexpr uint64_t kLocalInvocation = 1;
 
+// The global sampler options the official code uses (DDIM 50, eta 1, constant w = 2).
+diffusion::SamplerOptions GlobalSamplerOptions();
+
 struct GlobalStageOptions {
+  diffusion::SamplerOptions sampler = GlobalSamplerOptions();
   uint64_t seed = 0;
   random::NoiseGenerator generator = random::NoiseGenerator::kPhilox;
   int threads = 0;  // 0: all cores
@@ -42,9 +46,6 @@ struct GlobalStageResult {
   std::vector<float> normalized;   // (windows, rows, 139) the sampler outputs
   std::vector<float> motion;       // (windows, rows, 139) unnormalized + 6D round trip
 };
-
-// The global sampler options the official code uses (DDIM 50, eta 1, constant w = 2).
-diffusion::SamplerOptions GlobalSamplerOptions();
 
 // music: the plan's music array (PlanMusic), rows >= every window's music_begin + N.
 StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPlan& plan,
