@@ -95,6 +95,7 @@ StatusOr<GenerateResult> Generate(const LodgeModel& model, const float* features
                                 std::to_string(cfg.local.num_genres) + ")");
   GenerateResult r;
   LODGE_ASSIGN_OR_RETURN(r.plan, PlanSong(frames, cfg.pipeline, options.mode));
+  LODGE_RETURN_IF_ERROR(ValidateKeyframes(r.plan, options.keyframes));
   const std::vector<float> music = PlanMusic(r.plan, features, dims);
 
   auto t0 = std::chrono::steady_clock::now();

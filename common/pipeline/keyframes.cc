@@ -106,17 +106,27 @@ StatusOr<std::vector<Keyframe>> LoadKeyframes(const std::string& path, int fps) 
   return ParseKeyframes(text, std::filesystem::path(path).parent_path().string(), path, fps);
 }
 
-Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer, const std::vector<Keyframe>& keyframes,
-                      std::vector<SegmentJob>& jobs) {
-  const int64_t n = plan.layout.local_window;
+Status ValidateKeyframes(const SongPlan& plan, const std::vector<Keyframe>& keyframes) {
   for (const Keyframe& kf : keyframes) {
     if (kf.frame < 0 || kf.frame >= plan.output_frames) {
       std::string msg = kf.source + ": frame " + std::to_string(kf.frame) + " is outside the song (frames 0.." +
                         std::to_string(plan.output_frames - 1) + ")";
       if (plan.mode == CompatMode::kOfficial && kf.frame >= 0 && kf.frame < plan.song_frames)
-        msg += "; --compat official truncates the output to a multiple of " + std::to_string(n) + " frames";
+        msg += "; --compat official truncates the output to a multiple of " +
+               std::to_string(plan.layout.local_window) + " frames";
       return OutOfRangeError(msg);
     }
+    if (kf.pose.size() != static_cast<size_t>(kMotionDims))
+      return InvalidArgumentError(kf.source + ": pose has " + std::to_string(kf.pose.size()) + " values, expected 139");
+  }
+  return OkStatus();
+}
+
+Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer, const std::vector<Keyframe>& keyframes,
+                      std::vector<SegmentJob>& jobs) {
+  LODGE_RETURN_IF_ERROR(ValidateKeyframes(plan, keyframes));
+  const int64_t n = plan.layout.local_window;
+  for (const Keyframe& kf : keyframes) {
     const int window = static_cast<int>(kf.frame / n);
     const int32_t row = static_cast<int32_t>(kf.frame % n);
     SegmentJob& job = jobs.at(static_cast<size_t>(window));
