@@ -5,4 +5,7 @@ lodge_test(NAME sampler_golden_test SOURCES sampler_golden_test.cc
            LIBS lodge::pipeline lodge_pipeline_testing LABELS golden)
 # 4000 tiny-network passes: minutes on this machine, so not in the default run.
 lodge_test(NAME sampler_ddpm_golden_test SOURCES sampler_ddpm_golden_test.cc
-           LIBS lodge::pipeline lodge_pipeline_testing LABELS golden heavy TIMEOUT 1800)
+           LIBS lodge::pipeline lodge_pipeline_testing LABELS heavy TIMEOUT 1800)
+# The batched-formula reference in the unit test mirrors torch's unfused float32 arithmetic, as
+# the library does (common/diffusion/CMakeLists.txt).
+target_compile_options(diffusion_unit_test PRIVATE -ffp-contract=off)
