@@ -9,3 +9,8 @@ target_link_libraries(features_bench PRIVATE lodge::features lodge::chroma lodge
 # resample_bench: plain vs phase-locked resampy kernel (branch features).
 add_executable(resample_bench resample_bench.cc)
 target_link_libraries(resample_bench PRIVATE lodge::audio lodge_warnings lodge_options)
+
+# pipeline_bench: the local stage with 1 vs N threads, and the global stage (branch pipeline).
+add_executable(pipeline_bench pipeline_bench.cc)
+target_compile_definitions(pipeline_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
+target_link_libraries(pipeline_bench PRIVATE lodge::pipeline lodge::bundle lodge_warnings lodge_options)
