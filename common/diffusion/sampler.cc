@@ -122,7 +122,10 @@ Status Sampler::RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOp
     const float a = s.alphas_cumprod[static_cast<size_t>(t)];
     const float an = s.alphas_cumprod[static_cast<size_t>(t_next)];
     const float sigma = o.eta * std::sqrt((1.0f - a / an) * (1.0f - an) / (1.0f - a));
-    const float cc = std::sqrt(1.0f - an - sigma * sigma);
+    // 1 - a' - sigma^2 = (1 - a')(a/a' - a)/(1 - a) >= 0, but when a/a' is below float32
+    // resolution (few steps: t = 999 -> 665) it rounds to a tiny negative number and torch's
+    // sqrt gives NaN. Clamping at 0 changes nothing where the official 50-step run is finite.
+    const float cc = std::sqrt(std::max(0.0f, 1.0f - an - sigma * sigma));
     const float san = std::sqrt(an);
     random::FillNoise(noise, random::NoiseStream::kStep, k, size_, z_.data());
     for (int64_t i = 0; i < size_; ++i) {

@@ -5,7 +5,9 @@
 //   x0 = clamp(unc + (cond - unc) * w, -1, 1)
 //   eps = (sqrt_recip_ac[t] * x - x0) / sqrt_recipm1_ac[t]
 //   t_next < 0: return x0 (no pasting after the last step)
-//   sigma = eta * sqrt((1 - a/a') (1 - a') / (1 - a)), c = sqrt(1 - a' - sigma^2)
+//   sigma = eta * sqrt((1 - a/a') (1 - a') / (1 - a)), c = sqrt(max(0, 1 - a' - sigma^2))
+//   (the max is ours: float32 rounding makes the radicand slightly negative for step counts
+//   other than 50, where torch would give NaN)
 //   x = x0 * sqrt(a') + c * eps + sigma * z              (a = ac[t], a' = ac[t_next])
 //   with a constraint: if t > 50 (1 - soft) paste the soft rows; always paste the hard rows.
 // DDPM (inpaint_soft_loop / p_sample), i = T-1 .. 0:

@@ -68,6 +68,8 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
     }
     return OkStatus();
   }));
+  for (float v : result.normalized)
+    if (!std::isfinite(v)) return InternalError("global stage: the sampler produced a non-finite value");
   result.motion = result.normalized;
   ToOutputMotion(model.normalizer(), result.motion.data(), static_cast<int64_t>(plan.global_num) * S);
   return result;

@@ -81,6 +81,9 @@ StatusOr<SegmentResult> RunSegment(const LodgeModel& model, const SegmentJob& jo
   Status s = workspace->sampler.Run(model.local_schedule(), workspace->net, job.sampler, &job.constraint, job.noise,
                                     r.normalized.data(), observer);
   if (!s.ok()) return s.WithContext("segment job " + std::to_string(job.window_index));
+  for (float v : r.normalized)
+    if (!std::isfinite(v))
+      return InternalError("segment job " + std::to_string(job.window_index) + ": the sampler produced a non-finite value");
   r.motion = r.normalized;
   ToOutputMotion(model.normalizer(), r.motion.data(), job.frames);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

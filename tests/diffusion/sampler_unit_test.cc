@@ -256,6 +256,27 @@ TEST(DdpmSampler, HardRowsCleanEveryStepSoftRowsNoisedAndNoNoiseAtTheLastStep) {
   }
 }
 
+TEST(DdimSampler, AnyStepCountGivesAFiniteSample) {
+  // With few steps a/a' falls below float32 resolution at t = 999 and 1 - a' - sigma^2 rounds
+  // negative; the sample must stay finite.
+  const auto sched = CosineSchedule();
+  for (int steps : {1, 2, 3, 4, 7, 13, 50, 100}) {
+    FakeDenoiser net(kStyle);
+    Sampler sampler(kFrames, kChannels, kStyle);
+    SamplerOptions o;
+    o.steps = steps;
+    const Constraint c = MakeConstraint();
+    std::vector<float> out(kFrames * kChannels);
+    bool finite = true;
+    ASSERT_TRUE(sampler.Run(sched, net, o, &c, {5, 1, 0, 1}, out.data(), [&](const StepInfo& s) {
+      for (int i = 0; i < kFrames * kChannels; ++i) finite = finite && std::isfinite(s.x_in[i]);
+      return true;
+    }).ok());
+    for (float v : out) finite = finite && std::isfinite(v);
+    EXPECT_TRUE(finite) << steps << " steps";
+  }
+}
+
 TEST(Sampler, ObserverCancels) {
   const auto sched = CosineSchedule();
   FakeDenoiser net(0);

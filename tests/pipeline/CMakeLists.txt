@@ -49,3 +49,6 @@ lodge_generate_cli_test(unknown_sampler 2 "--sampler: unknown sampler" --feature
                         --sampler euler)
 lodge_generate_cli_test(no_input 2 "exactly one of a song file or --features")
 lodge_generate_cli_test(missing_features_file nonzero "nope.npy" --features ${GEN_DATA}/nope.npy)
+set(GEN_EXTRA -DEXPECT_FILE=${GEN_DIR}/song_input/battle.npy)
+lodge_generate_cli_test(song_input 0 "battle.npy: 601 frames" ${LODGE_TEST_DATA_DIR}/golden/features/audio/battle.wav)
+set(GEN_EXTRA "")
