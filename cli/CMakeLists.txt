@@ -11,4 +11,6 @@ target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::bundle lodge
                       lodge_warnings lodge_options)
 target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
 target_link_libraries(lodge PRIVATE lodge::features nlohmann_json::nlohmann_json)  # lodge features
+target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::bundle lodge_warnings lodge_options)
+target_link_libraries(lodge PRIVATE lodge::pipeline)  # lodge generate
 install(TARGETS lodge)
