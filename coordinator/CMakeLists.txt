@@ -1,1 +1,5 @@
-# (Not yet built.)
+# lodge_coordinator: job store (SQLite), worker registry, scheduler, the broker loop.
+lodge_library(NAME coordinator
+  SOURCES job_store.cc worker_registry.cc scheduler.cc planner_pool.cc coordinator.cc
+  PUBLIC_DEPS lodge::transport
+  PRIVATE_DEPS SQLite::SQLite3)

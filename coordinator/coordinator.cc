@@ -1,0 +1,442 @@
+#include "coordinator/coordinator.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+
+#include "common/base/file_util.h"
+#include "common/base/logging.h"
+#include "common/transport/envelope.h"
+#include "common/transport/status_convert.h"
+#include "coordinator/job_store.h"
+#include "coordinator/planner_pool.h"
+#include "coordinator/worker_registry.h"
+#include "lodge/v1/worker.pb.h"
+
+namespace lodge::coordinator {
+namespace {
+
+constexpr int kMaxCapacity = 1024;  // sanity bound on a worker's READY capacity
+
+std::string UniqueInproc(const void* self, const char* what) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "inproc://lodge-coordinator-%p-%s", self, what);
+  return buf;
+}
+
+}  // namespace
+
+// Everything the server thread owns.
+class Coordinator::Server {
+ public:
+  Server(Coordinator* owner)
+      : owner_(owner),
+        log_(GetLogger("coordinator")),
+        workers_(owner->context_, zmq::socket_type::router),
+        clients_(owner->context_, zmq::socket_type::router),
+        control_(owner->context_, zmq::socket_type::pull),
+        registry_(owner->clock_, owner->options_.heartbeat_interval, owner->options_.liveness) {}
+
+  Status Setup();
+  Status Loop();
+
+ private:
+  const CoordinatorOptions& opt() const { return owner_->options_; }
+  Status ConfigureRouter(zmq::socket_t& s, std::string_view zap_domain, const std::string& endpoint,
+                         std::string* bound);
+  void HandleWorkerMessage();
+  void HandleClientMessage();
+  void HandleReady(const std::string& id, const v1::Ready& ready);
+  void RejectWorker(const std::string& id, const Status& why, bool disconnect);
+  void SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg);
+  void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
+  void CollectPlans();
+  void Housekeeping();
+
+  Coordinator* owner_;
+  std::shared_ptr<spdlog::logger> log_;
+  zmq::socket_t workers_, clients_, control_;
+  std::unique_ptr<transport::ZapHandler> zap_;
+  std::unique_ptr<JobStore> store_;
+  WorkerRegistry registry_;
+  std::unique_ptr<Scheduler> scheduler_;
+  std::unique_ptr<PlannerPool> planner_;
+};
+
+Status Coordinator::Server::ConfigureRouter(zmq::socket_t& s, std::string_view zap_domain,
+                                            const std::string& endpoint, std::string* bound) {
+  try {
+    s.set(zmq::sockopt::linger, 0);
+    s.set(zmq::sockopt::router_mandatory, 1);
+    s.set(zmq::sockopt::maxmsgsize,
+          static_cast<int64_t>(opt().max_message_bytes) + transport::kZmqMaxMsgSlackBytes);
+    if (opt().curve_keys) {
+      LODGE_RETURN_IF_ERROR(transport::ConfigureCurveServer(s, *opt().curve_keys, zap_domain));
+    }
+    s.bind(endpoint);
+    *bound = s.get(zmq::sockopt::last_endpoint);
+  } catch (const zmq::error_t& e) {
+    return UnavailableError("cannot bind " + endpoint + ": " + e.what());
+  }
+  return OkStatus();
+}
+
+Status Coordinator::Server::Setup() {
+  if (opt().curve_keys) {
+    zap_ = std::make_unique<transport::ZapHandler>(owner_->context_, opt().allowed_workers,
+                                                   opt().allowed_clients);
+    LODGE_RETURN_IF_ERROR(zap_->Start());
+  }
+  LODGE_ASSIGN_OR_RETURN(store_, JobStore::Open(opt().store_path));
+  LODGE_RETURN_IF_ERROR(MakeDirectories(opt().scheduler.output_dir));
+  scheduler_ = std::make_unique<Scheduler>(store_.get(), owner_->backend_, owner_->clock_,
+                                           opt().scheduler);
+  LODGE_ASSIGN_OR_RETURN(std::vector<std::string> to_plan, scheduler_->Recover());
+  try {
+    control_.set(zmq::sockopt::linger, 0);
+    control_.bind(owner_->control_endpoint_);
+  } catch (const zmq::error_t& e) {
+    return InternalError("bind " + owner_->control_endpoint_ + ": " + e.what());
+  }
+  LODGE_RETURN_IF_ERROR(ConfigureRouter(workers_, transport::kZapDomainWorkers,
+                                        opt().worker_endpoint, &owner_->bound_worker_endpoint_));
+  LODGE_RETURN_IF_ERROR(ConfigureRouter(clients_, transport::kZapDomainClients,
+                                        opt().client_endpoint, &owner_->bound_client_endpoint_));
+  planner_ = std::make_unique<PlannerPool>(owner_->context_, owner_->backend_,
+                                           opt().planner_threads, owner_->control_endpoint_);
+  for (const std::string& id : to_plan) {
+    auto spec = scheduler_->SpecOf(id);
+    if (spec.ok()) planner_->Post(id, *std::move(spec));
+    else scheduler_->OnPlanned(id, spec.status());
+  }
+  log_->info("serving workers on {} and clients on {} (model {}, store {}{})",
+             owner_->bound_worker_endpoint_, owner_->bound_client_endpoint_,
+             owner_->backend_->model_hash().substr(0, 12), opt().store_path,
+             opt().curve_keys ? ", CURVE" : "");
+  return OkStatus();
+}
+
+void Coordinator::Server::SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg) {
+  Status st = transport::SendEnvelope(workers_, &id, msg);
+  if (!st.ok()) log_->warn("send to worker {}: {}", transport::PeerName(id), st.ToString());
+  registry_.MarkSent(id);
+}
+
+void Coordinator::Server::RejectWorker(const std::string& id, const Status& why, bool disconnect) {
+  log_->warn("rejected message from worker peer {}: {}", transport::PeerName(id), why.ToString());
+  v1::CoordinatorToWorker msg;
+  transport::StatusToProto(why, msg.mutable_error());
+  (void)transport::SendEnvelope(workers_, &id, msg);
+  if (disconnect) {
+    v1::CoordinatorToWorker bye;
+    bye.mutable_disconnect()->set_reason(why.message());
+    (void)transport::SendEnvelope(workers_, &id, bye);
+  }
+}
+
+void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& ready) {
+  if (ready.protocol_version() != transport::kProtocolVersion) {
+    return RejectWorker(id,
+                        UnimplementedError("worker " + ready.name() + " speaks protocol version " +
+                                           std::to_string(ready.protocol_version()) +
+                                           ", this coordinator " +
+                                           std::to_string(transport::kProtocolVersion)),
+                        true);
+  }
+  if (ready.model_hash() != owner_->backend_->model_hash()) {
+    return RejectWorker(id,
+                        FailedPreconditionError("worker " + ready.name() + " has model " +
+                                                ready.model_hash() + ", the coordinator " +
+                                                owner_->backend_->model_hash()),
+                        true);
+  }
+  if (ready.capacity() < 1 || ready.capacity() > kMaxCapacity || ready.threads() < 1) {
+    return RejectWorker(id,
+                        InvalidArgumentError("worker " + ready.name() + " READY has capacity " +
+                                             std::to_string(ready.capacity()) + ", threads " +
+                                             std::to_string(ready.threads())),
+                        true);
+  }
+  if (registry_.Find(id) != nullptr) {
+    // A second READY on the same connection: its earlier segments are gone.
+    scheduler_->OnWorkerLost(id, "lost", "worker " + ready.name() + " re-registered");
+  }
+  WorkerEntry entry;
+  entry.identity = id;
+  entry.name = ready.name().empty() ? transport::PeerName(id) : ready.name();
+  entry.model_hash = ready.model_hash();
+  entry.capacity = ready.capacity();
+  entry.threads = ready.threads();
+  log_->info("worker {} ready: capacity {}, {} threads", entry.name, entry.capacity, entry.threads);
+  registry_.Add(std::move(entry));
+  v1::CoordinatorToWorker hb;
+  hb.mutable_heartbeat();
+  SendToWorker(id, hb);
+}
+
+void Coordinator::Server::HandleWorkerMessage() {
+  std::string id;
+  auto env = transport::ReceiveEnvelope(workers_, /*from_router=*/true, opt().max_message_bytes, &id);
+  if (!env.ok()) {
+    if (env.status().code() == StatusCode::kUnavailable) return;  // nothing there
+    registry_.Touch(id);
+    return RejectWorker(id, env.status(), env.status().code() == StatusCode::kUnimplemented);
+  }
+  v1::WorkerToCoordinator msg;
+  Status st = transport::ParseEnvelopeBody(env->body, &msg, "worker peer " + transport::PeerName(id));
+  if (!st.ok()) return RejectWorker(id, st, false);
+  if (msg.kind_case() == v1::WorkerToCoordinator::KIND_NOT_SET) {
+    return RejectWorker(id, UnimplementedError("unknown worker message type"), false);
+  }
+  if (msg.has_ready()) return HandleReady(id, msg.ready());
+  WorkerEntry* worker = registry_.Find(id);
+  if (worker == nullptr) {
+    if (msg.has_disconnect()) return;
+    // Paranoid Pirate: an unknown peer (e.g. after a coordinator restart) must reconnect and
+    // send READY again.
+    log_->info("message from unregistered worker peer {}: asking it to reconnect",
+               transport::PeerName(id));
+    v1::CoordinatorToWorker bye;
+    bye.mutable_disconnect()->set_reason("not registered: reconnect and send READY");
+    (void)transport::SendEnvelope(workers_, &id, bye);
+    return;
+  }
+  registry_.Touch(id);
+  switch (msg.kind_case()) {
+    case v1::WorkerToCoordinator::kHeartbeat:
+      break;
+    case v1::WorkerToCoordinator::kResult:
+      scheduler_->OnResult(id, registry_, msg.result());
+      break;
+    case v1::WorkerToCoordinator::kDisconnect: {
+      const std::string name = worker->name;
+      log_->info("worker {} disconnected: {} ({} segments handed back)", name,
+                 msg.disconnect().reason(), msg.disconnect().handed_back_size());
+      registry_.Remove(id);
+      scheduler_->OnWorkerLost(id, "handed_back", "worker " + name + " shut down");
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+void Coordinator::Server::ReplyClient(const std::string& id, v1::ClientReply& reply,
+                                      const Status& st) {
+  if (!st.ok()) {
+    reply.clear_kind();
+    transport::StatusToProto(st, reply.mutable_error());
+  }
+  Status sent = transport::SendEnvelope(clients_, &id, reply);
+  if (!sent.ok()) log_->warn("reply to client {}: {}", transport::PeerName(id), sent.ToString());
+}
+
+void Coordinator::Server::HandleClientMessage() {
+  std::string id;
+  auto env = transport::ReceiveEnvelope(clients_, /*from_router=*/true, opt().max_message_bytes, &id);
+  v1::ClientReply reply;
+  if (!env.ok()) {
+    if (env.status().code() == StatusCode::kUnavailable) return;
+    log_->warn("rejected message from client peer {}: {}", transport::PeerName(id),
+               env.status().ToString());
+    return ReplyClient(id, reply, env.status());
+  }
+  v1::ClientRequest req;
+  Status st = transport::ParseEnvelopeBody(env->body, &req, "client peer " + transport::PeerName(id));
+  if (st.ok() && req.kind_case() == v1::ClientRequest::KIND_NOT_SET) {
+    st = UnimplementedError("unknown client request type");
+  }
+  reply.set_request_id(req.request_id());
+  if (!st.ok()) {
+    log_->warn("rejected message from client peer {}: {}", transport::PeerName(id), st.ToString());
+    return ReplyClient(id, reply, st);
+  }
+  const int capacity = registry_.TotalCapacity();
+  switch (req.kind_case()) {
+    case v1::ClientRequest::kSubmit: {
+      auto job_id = scheduler_->Submit(req.submit().spec());
+      if (!job_id.ok()) return ReplyClient(id, reply, job_id.status());
+      planner_->Post(*job_id, req.submit().spec());
+      reply.mutable_submit()->set_job_id(*job_id);
+      break;
+    }
+    case v1::ClientRequest::kStatus: {
+      auto info = scheduler_->Info(req.status().job_id(), capacity);
+      if (!info.ok()) return ReplyClient(id, reply, info.status());
+      *reply.mutable_status()->mutable_job() = *info;
+      break;
+    }
+    case v1::ClientRequest::kList:
+      for (auto& info : scheduler_->List(capacity)) *reply.mutable_list()->add_jobs() = info;
+      break;
+    case v1::ClientRequest::kCancel: {
+      auto info = scheduler_->Cancel(req.cancel().job_id(), registry_);
+      if (!info.ok()) return ReplyClient(id, reply, info.status());
+      log_->info("job {} cancelled by a client", req.cancel().job_id());
+      *reply.mutable_cancel()->mutable_job() = *info;
+      break;
+    }
+    case v1::ClientRequest::kFetch: {
+      auto info = scheduler_->Info(req.fetch().job_id(), capacity);
+      if (!info.ok()) return ReplyClient(id, reply, info.status());
+      auto path = scheduler_->OutputPath(req.fetch().job_id());
+      if (!path.ok()) return ReplyClient(id, reply, path.status());
+      auto bytes = ReadFileString(*path);
+      if (!bytes.ok()) return ReplyClient(id, reply, bytes.status());
+      if (bytes->size() > opt().max_message_bytes) {
+        return ReplyClient(id, reply,
+                           ResourceExhaustedError("output " + *path + " is over the message limit"));
+      }
+      *reply.mutable_fetch()->mutable_job() = *info;
+      reply.mutable_fetch()->set_motion_npy(*std::move(bytes));
+      break;
+    }
+    case v1::ClientRequest::kWorkers: {
+      const auto now = owner_->clock_->Now();
+      auto* out = reply.mutable_workers();
+      out->set_model_hash(owner_->backend_->model_hash());
+      for (const auto& [wid, w] : registry_.workers()) {
+        auto* info = out->add_workers();
+        info->set_name(w.name);
+        info->set_model_hash(w.model_hash);
+        info->set_capacity(w.capacity);
+        info->set_threads(w.threads);
+        info->set_busy(w.busy);
+        info->set_segments_done(w.segments_done);
+        info->set_last_seen_seconds_ago(std::chrono::duration<double>(now - w.last_seen).count());
+      }
+      break;
+    }
+    default:
+      break;
+  }
+  ReplyClient(id, reply, OkStatus());
+}
+
+void Coordinator::Server::CollectPlans() {
+  for (auto& [job_id, planned] : planner_->TakeDone()) {
+    scheduler_->OnPlanned(job_id, std::move(planned));
+  }
+}
+
+void Coordinator::Server::Housekeeping() {
+  for (const std::string& id : registry_.Expired()) {
+    const std::string name = registry_.Find(id)->name;
+    const auto silent_ms = opt().heartbeat_interval.count() * opt().liveness;
+    log_->warn("evicting worker {}: no message for over {} ms", name, silent_ms);
+    registry_.Remove(id);
+    scheduler_->OnWorkerLost(id, "lost",
+                             "worker " + name + " evicted after " + std::to_string(silent_ms) +
+                                 " ms of silence");
+  }
+  scheduler_->ExpireDeadlines();
+  for (Dispatch& d : scheduler_->AssignWork(registry_)) {
+    v1::CoordinatorToWorker msg;
+    *msg.mutable_segment() = std::move(d.task);
+    SendToWorker(d.worker_identity, msg);
+  }
+  for (auto& [id, ref] : scheduler_->TakeCancels()) {
+    if (registry_.Find(id) == nullptr) continue;
+    v1::CoordinatorToWorker msg;
+    *msg.mutable_cancel()->mutable_segment() = ref;
+    SendToWorker(id, msg);
+  }
+  for (const std::string& id : registry_.DueForHeartbeat()) {
+    v1::CoordinatorToWorker hb;
+    hb.mutable_heartbeat();
+    SendToWorker(id, hb);
+  }
+}
+
+Status Coordinator::Server::Loop() {
+  const auto max_wait = std::max(std::chrono::milliseconds(1), opt().heartbeat_interval / 2);
+  while (!owner_->stop_) {
+    auto wait = max_wait;
+    const auto next = scheduler_->NextDeadline();
+    const auto now = owner_->clock_->Now();
+    if (next != transport::Clock::TimePoint::max()) {
+      wait = std::clamp(std::chrono::duration_cast<std::chrono::milliseconds>(next - now),
+                        std::chrono::milliseconds(0), max_wait);
+    }
+    zmq::pollitem_t items[] = {{workers_.handle(), 0, ZMQ_POLLIN, 0},
+                               {clients_.handle(), 0, ZMQ_POLLIN, 0},
+                               {control_.handle(), 0, ZMQ_POLLIN, 0}};
+    try {
+      zmq::poll(items, 3, wait);
+    } catch (const zmq::error_t& e) {
+      if (e.num() == ETERM) return OkStatus();
+      if (e.num() != EINTR) return InternalError(std::string("poll: ") + e.what());
+    }
+    if (items[0].revents & ZMQ_POLLIN) HandleWorkerMessage();
+    if (items[1].revents & ZMQ_POLLIN) HandleClientMessage();
+    if (items[2].revents & ZMQ_POLLIN) {
+      zmq::message_t m;
+      while (control_.recv(m, zmq::recv_flags::dontwait)) {
+      }
+    }
+    CollectPlans();
+    Housekeeping();
+  }
+  // Tell the workers, so they reconnect to the next coordinator without waiting for liveness.
+  for (const auto& [id, w] : registry_.workers()) {
+    v1::CoordinatorToWorker bye;
+    bye.mutable_disconnect()->set_reason("coordinator shutting down");
+    (void)transport::SendEnvelope(workers_, &id, bye);
+  }
+  planner_.reset();
+  return OkStatus();
+}
+
+Coordinator::Coordinator(zmq::context_t& context, const JobBackend* backend,
+                         const transport::Clock* clock, CoordinatorOptions options)
+    : context_(context),
+      backend_(backend),
+      clock_(clock),
+      options_(std::move(options)),
+      control_endpoint_(UniqueInproc(this, "control")) {}
+
+Coordinator::~Coordinator() {
+  Stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+Status Coordinator::Start() {
+  thread_ = std::thread([this] {
+    Server server(this);
+    Status st = server.Setup();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      started_ = true;
+      start_status_ = st;
+    }
+    cv_.notify_all();
+    if (!st.ok()) {
+      run_status_ = st;
+      return;
+    }
+    run_status_ = server.Loop();
+  });
+  std::unique_lock<std::mutex> lock(mu_);
+  cv_.wait(lock, [&] { return started_; });
+  return start_status_;
+}
+
+void Coordinator::Stop() {
+  if (stop_.exchange(true)) return;
+  // Wake the server thread at once (a socket owned by this thread only for this send).
+  try {
+    zmq::socket_t wake(context_, zmq::socket_type::push);
+    wake.set(zmq::sockopt::linger, 0);
+    wake.connect(control_endpoint_);
+    wake.send(zmq::str_buffer("s"), zmq::send_flags::dontwait);
+  } catch (const zmq::error_t&) {
+    // The loop also sees stop_ within half a heartbeat interval.
+  }
+}
+
+Status Coordinator::Wait() {
+  if (thread_.joinable()) thread_.join();
+  return run_status_;
+}
+
+}  // namespace lodge::coordinator

@@ -1,0 +1,43 @@
+// JobBackend: what the coordinator needs from the pipeline, as a seam. The product backend
+// (pipeline_backend.h) runs lodge::pipeline's global stage and stitching, the same stages
+// `lodge generate` runs; tests use a deterministic fake.
+//
+//   Plan(spec)      the global stage: the song's features -> one SegmentTask per local
+//                   window (job_id/attempt left empty; the coordinator fills them) plus an
+//                   opaque `plan` the store persists so Stitch works after a restart without
+//                   re-running the global stage.
+//   Stitch(plan, w) the window results, in window order -> the song's (T, 139) .npy bytes.
+//
+// Thread safety: implementations are immutable after construction; Plan() is called from the
+// coordinator's planner pool (several threads at once), Stitch() from its server thread.
+#ifndef LODGE_COORDINATOR_JOB_BACKEND_H_
+#define LODGE_COORDINATOR_JOB_BACKEND_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/base/status.h"
+#include "lodge/v1/client.pb.h"
+#include "lodge/v1/segment.pb.h"
+
+namespace lodge::coordinator {
+
+struct PlannedJob {
+  std::string plan;                     // opaque, persisted with the job
+  std::vector<v1::SegmentTask> tasks;   // one per window, window_index = position
+};
+
+class JobBackend {
+ public:
+  virtual ~JobBackend() = default;
+  // Bundle::model_hash() of the coordinator's model; only workers reporting it get segments.
+  virtual const std::string& model_hash() const = 0;
+  virtual StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const = 0;
+  virtual StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
+                                                const std::vector<v1::Tensor>& windows) const = 0;
+};
+
+}  // namespace lodge::coordinator
+
+#endif  // LODGE_COORDINATOR_JOB_BACKEND_H_

@@ -1,0 +1,306 @@
+#include "coordinator/job_store.h"
+
+#include <sqlite3.h>
+
+#include <utility>
+
+namespace lodge::coordinator {
+namespace {
+
+constexpr int kSchemaVersion = 1;
+constexpr int kBusyTimeoutMs = 5000;
+
+constexpr char kSchema[] = R"sql(
+CREATE TABLE IF NOT EXISTS jobs(
+  id TEXT PRIMARY KEY, song TEXT NOT NULL, state INTEGER NOT NULL, spec BLOB NOT NULL,
+  plan BLOB, num_windows INTEGER NOT NULL DEFAULT 0, error_code INTEGER NOT NULL DEFAULT 0,
+  error_message TEXT NOT NULL DEFAULT '', created_unix REAL NOT NULL,
+  finished_unix REAL NOT NULL DEFAULT 0, output_path TEXT NOT NULL DEFAULT '');
+CREATE TABLE IF NOT EXISTS windows(
+  job_id TEXT NOT NULL, idx INTEGER NOT NULL, task BLOB NOT NULL, done INTEGER NOT NULL DEFAULT 0,
+  PRIMARY KEY(job_id, idx));
+CREATE TABLE IF NOT EXISTS attempts(
+  job_id TEXT NOT NULL, idx INTEGER NOT NULL, attempt INTEGER NOT NULL, worker TEXT NOT NULL,
+  started_unix REAL NOT NULL, finished_unix REAL NOT NULL DEFAULT 0,
+  outcome TEXT NOT NULL DEFAULT 'running', reason TEXT NOT NULL DEFAULT '',
+  compute_seconds REAL NOT NULL DEFAULT 0, PRIMARY KEY(job_id, idx, attempt));
+CREATE TABLE IF NOT EXISTS results(
+  job_id TEXT NOT NULL, idx INTEGER NOT NULL, motion BLOB NOT NULL, PRIMARY KEY(job_id, idx));
+)sql";
+
+// RAII prepared statement with positional binding helpers.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) { rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr); }
+  ~Stmt() { sqlite3_finalize(stmt_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+  bool ok() const { return rc_ == SQLITE_OK; }
+  Stmt& Bind(int i, const std::string& s) {
+    sqlite3_bind_text(stmt_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Stmt& BindBlob(int i, const std::string& s) {
+    sqlite3_bind_blob(stmt_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Stmt& Bind(int i, int64_t v) { sqlite3_bind_int64(stmt_, i, v); return *this; }
+  Stmt& Bind(int i, int v) { sqlite3_bind_int64(stmt_, i, v); return *this; }
+  Stmt& Bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); return *this; }
+  int Step() { return sqlite3_step(stmt_); }
+  std::string Text(int c) const {
+    const auto* p = sqlite3_column_blob(stmt_, c);
+    return p ? std::string(static_cast<const char*>(p), static_cast<size_t>(sqlite3_column_bytes(stmt_, c)))
+             : std::string();
+  }
+  int64_t Int(int c) const { return sqlite3_column_int64(stmt_, c); }
+  double Real(int c) const { return sqlite3_column_double(stmt_, c); }
+
+ private:
+  sqlite3_stmt* stmt_ = nullptr;
+  int rc_ = SQLITE_ERROR;
+};
+
+JobRow ReadJob(const Stmt& s) {
+  JobRow j;
+  j.id = s.Text(0);
+  j.song = s.Text(1);
+  j.state = static_cast<StoredJobState>(s.Int(2));
+  j.spec = s.Text(3);
+  j.plan = s.Text(4);
+  j.num_windows = static_cast<int>(s.Int(5));
+  j.error_code = static_cast<int>(s.Int(6));
+  j.error_message = s.Text(7);
+  j.created_unix = s.Real(8);
+  j.finished_unix = s.Real(9);
+  j.output_path = s.Text(10);
+  return j;
+}
+
+constexpr char kJobColumns[] =
+    "id, song, state, spec, plan, num_windows, error_code, error_message, created_unix, "
+    "finished_unix, output_path";
+
+}  // namespace
+
+bool IsTerminal(StoredJobState s) {
+  return s == StoredJobState::kSucceeded || s == StoredJobState::kFailed ||
+         s == StoredJobState::kCancelled;
+}
+
+StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
+  sqlite3* db = nullptr;
+  const int rc = sqlite3_open_v2(path.c_str(), &db,
+                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                                 nullptr);
+  if (rc != SQLITE_OK) {
+    std::string msg = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+    sqlite3_close(db);
+    return UnavailableError("job store " + path + ": " + msg);
+  }
+  std::unique_ptr<JobStore> store(new JobStore(db, path));
+  sqlite3_busy_timeout(db, kBusyTimeoutMs);
+  LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
+  LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
+  LODGE_RETURN_IF_ERROR(store->Exec(kSchema));
+  {
+    Stmt s(db, "PRAGMA user_version");
+    if (!s.ok() || s.Step() != SQLITE_ROW) return store->Error("read schema version");
+    const int64_t v = s.Int(0);
+    if (v != 0 && v != kSchemaVersion) {
+      return FailedPreconditionError("job store " + path + " has schema version " +
+                                     std::to_string(v) + ", this build reads " +
+                                     std::to_string(kSchemaVersion));
+    }
+  }
+  LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA user_version=1"));
+  return store;
+}
+
+JobStore::~JobStore() { sqlite3_close(db_); }
+
+Status JobStore::Error(const std::string& what) const {
+  const int code = sqlite3_errcode(db_);
+  const std::string msg = "job store " + path_ + ": " + what + ": " + sqlite3_errmsg(db_);
+  if (code == SQLITE_FULL) return ResourceExhaustedError(msg);
+  if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB) return DataLossError(msg);
+  return InternalError(msg);
+}
+
+Status JobStore::Exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string msg = err ? err : "?";
+    sqlite3_free(err);
+    return Error(std::string(sql).substr(0, 40) + "...: " + msg);
+  }
+  return OkStatus();
+}
+
+Status JobStore::CreateJob(const JobRow& job) {
+  Stmt s(db_, "INSERT INTO jobs(id, song, state, spec, created_unix) VALUES(?,?,?,?,?)");
+  s.Bind(1, job.id).Bind(2, job.song).Bind(3, static_cast<int>(job.state)).BindBlob(4, job.spec)
+      .Bind(5, job.created_unix);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("insert job " + job.id);
+  return OkStatus();
+}
+
+Status JobStore::SavePlan(const std::string& job_id, const std::string& plan,
+                          const std::vector<std::string>& tasks) {
+  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  auto fail = [&](const std::string& what) {
+    Status st = Error(what);
+    (void)Exec("ROLLBACK");
+    return st;
+  };
+  {
+    Stmt s(db_, "UPDATE jobs SET plan=?, num_windows=?, state=? WHERE id=?");
+    s.BindBlob(1, plan).Bind(2, static_cast<int>(tasks.size()))
+        .Bind(3, static_cast<int>(StoredJobState::kRunning)).Bind(4, job_id);
+    if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save plan of " + job_id);
+  }
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    Stmt s(db_, "INSERT OR REPLACE INTO windows(job_id, idx, task, done) VALUES(?,?,?,0)");
+    s.Bind(1, job_id).Bind(2, static_cast<int>(i)).BindBlob(3, tasks[i]);
+    if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save window of " + job_id);
+  }
+  return Exec("COMMIT");
+}
+
+Status JobStore::SetJobState(const std::string& job_id, StoredJobState state, int error_code,
+                             const std::string& error_message, double finished_unix,
+                             const std::string& output_path) {
+  Stmt s(db_,
+         "UPDATE jobs SET state=?, error_code=?, error_message=?, finished_unix=?, output_path=? "
+         "WHERE id=?");
+  s.Bind(1, static_cast<int>(state)).Bind(2, error_code).Bind(3, error_message)
+      .Bind(4, finished_unix).Bind(5, output_path).Bind(6, job_id);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("update job " + job_id);
+  return OkStatus();
+}
+
+Status JobStore::StartAttempt(const std::string& job_id, int idx, int attempt,
+                              const std::string& worker, double now_unix) {
+  Stmt s(db_,
+         "INSERT INTO attempts(job_id, idx, attempt, worker, started_unix) VALUES(?,?,?,?,?)");
+  s.Bind(1, job_id).Bind(2, idx).Bind(3, attempt).Bind(4, worker).Bind(5, now_unix);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("start attempt of " + job_id);
+  return OkStatus();
+}
+
+Status JobStore::EndAttempt(const std::string& job_id, int idx, int attempt,
+                            const std::string& outcome, const std::string& reason,
+                            double now_unix) {
+  Stmt s(db_,
+         "UPDATE attempts SET outcome=?, reason=?, finished_unix=? "
+         "WHERE job_id=? AND idx=? AND attempt=? AND outcome='running'");
+  s.Bind(1, outcome).Bind(2, reason).Bind(3, now_unix).Bind(4, job_id).Bind(5, idx)
+      .Bind(6, attempt);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("end attempt of " + job_id);
+  return OkStatus();
+}
+
+Status JobStore::SaveResult(const std::string& job_id, int idx, int attempt,
+                            const std::string& motion, double compute_seconds, double now_unix) {
+  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  auto fail = [&](const std::string& what) {
+    Status st = Error(what);
+    (void)Exec("ROLLBACK");
+    return st;
+  };
+  {
+    Stmt s(db_, "INSERT OR REPLACE INTO results(job_id, idx, motion) VALUES(?,?,?)");
+    s.Bind(1, job_id).Bind(2, idx).BindBlob(3, motion);
+    if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save result of " + job_id);
+  }
+  {
+    Stmt s(db_, "UPDATE windows SET done=1 WHERE job_id=? AND idx=?");
+    s.Bind(1, job_id).Bind(2, idx);
+    if (!s.ok() || s.Step() != SQLITE_DONE) return fail("mark window of " + job_id);
+  }
+  {
+    Stmt s(db_,
+           "UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
+           "WHERE job_id=? AND idx=? AND attempt=?");
+    s.Bind(1, now_unix).Bind(2, compute_seconds).Bind(3, job_id).Bind(4, idx).Bind(5, attempt);
+    if (!s.ok() || s.Step() != SQLITE_DONE) return fail("close attempt of " + job_id);
+  }
+  return Exec("COMMIT");
+}
+
+Status JobStore::CloseRunningAttempts(const std::string& reason, double now_unix) {
+  Stmt s(db_, "UPDATE attempts SET outcome='lost', reason=?, finished_unix=? WHERE outcome='running'");
+  s.Bind(1, reason).Bind(2, now_unix);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("close running attempts");
+  return OkStatus();
+}
+
+StatusOr<std::vector<JobRow>> JobStore::LoadJobs(bool unfinished_only) {
+  const std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs" +
+                          (unfinished_only ? " WHERE state IN (1, 2)" : "") +
+                          " ORDER BY created_unix, id";
+  Stmt s(db_, sql.c_str());
+  if (!s.ok()) return Error("load jobs");
+  std::vector<JobRow> jobs;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) jobs.push_back(ReadJob(s));
+  if (rc != SQLITE_DONE) return Error("load jobs");
+  return jobs;
+}
+
+StatusOr<JobRow> JobStore::LoadJob(const std::string& job_id) {
+  const std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id=?";
+  Stmt s(db_, sql.c_str());
+  s.Bind(1, job_id);
+  const int rc = s.Step();
+  if (rc == SQLITE_ROW) return ReadJob(s);
+  if (rc == SQLITE_DONE) return NotFoundError("no job " + job_id);
+  return Error("load job " + job_id);
+}
+
+StatusOr<std::vector<WindowRow>> JobStore::LoadWindows(const std::string& job_id) {
+  Stmt s(db_,
+         "SELECT w.idx, w.task, w.done, (SELECT COUNT(*) FROM attempts a WHERE a.job_id=w.job_id "
+         "AND a.idx=w.idx) FROM windows w WHERE w.job_id=? ORDER BY w.idx");
+  s.Bind(1, job_id);
+  std::vector<WindowRow> rows;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) {
+    rows.push_back({static_cast<int>(s.Int(0)), s.Text(1), s.Int(2) != 0, static_cast<int>(s.Int(3))});
+  }
+  if (rc != SQLITE_DONE) return Error("load windows of " + job_id);
+  return rows;
+}
+
+StatusOr<std::vector<std::string>> JobStore::LoadResults(const std::string& job_id) {
+  Stmt s(db_, "SELECT idx, motion FROM results WHERE job_id=? ORDER BY idx");
+  s.Bind(1, job_id);
+  std::vector<std::string> out;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) {
+    if (s.Int(0) != static_cast<int64_t>(out.size())) {
+      return DataLossError("job store " + path_ + ": job " + job_id + " misses the result of window " +
+                           std::to_string(out.size()));
+    }
+    out.push_back(s.Text(1));
+  }
+  if (rc != SQLITE_DONE) return Error("load results of " + job_id);
+  return out;
+}
+
+StatusOr<std::vector<AttemptRow>> JobStore::LoadAttempts(const std::string& job_id) {
+  Stmt s(db_,
+         "SELECT idx, attempt, worker, outcome, reason FROM attempts WHERE job_id=? "
+         "ORDER BY idx, attempt");
+  s.Bind(1, job_id);
+  std::vector<AttemptRow> out;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) {
+    out.push_back({static_cast<int>(s.Int(0)), static_cast<int>(s.Int(1)), s.Text(2), s.Text(3),
+                   s.Text(4)});
+  }
+  if (rc != SQLITE_DONE) return Error("load attempts of " + job_id);
+  return out;
+}
+
+}  // namespace lodge::coordinator

@@ -1,0 +1,108 @@
+// JobStore: the coordinator's durable record of jobs, windows, attempts and results in SQLite
+// (WAL journal, synchronous=FULL: a committed result survives kill -9 and power loss).
+//
+// Schema (version 1, created on first open):
+//   jobs(id PK, song, state, spec BLOB, plan BLOB, num_windows, error_code, error_message,
+//        created_unix, finished_unix, output_path)
+//   windows(job_id, idx, task BLOB, done, PK(job_id, idx))
+//   attempts(job_id, idx, attempt, worker, started_unix, finished_unix, outcome, reason,
+//            compute_seconds, PK(job_id, idx, attempt))   outcome: running|ok|failed|lost|timeout|cancelled
+//   results(job_id, idx, motion BLOB (serialized lodge.v1.Tensor), PK(job_id, idx))
+// A result and its window's done flag and attempt outcome are written in one transaction, so
+// after a crash a window is either done with its result or not done.
+//
+// Thread safety: not thread-safe; owned by the coordinator's server thread.
+#ifndef LODGE_COORDINATOR_JOB_STORE_H_
+#define LODGE_COORDINATOR_JOB_STORE_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/base/status.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace lodge::coordinator {
+
+// Job states as stored (the names of lodge.v1.JobState without the prefix).
+enum class StoredJobState { kQueued = 1, kRunning = 2, kSucceeded = 3, kFailed = 4, kCancelled = 5 };
+bool IsTerminal(StoredJobState s);
+
+struct JobRow {
+  std::string id;
+  std::string song;
+  StoredJobState state = StoredJobState::kQueued;
+  std::string spec;   // serialized lodge.v1.JobSpec
+  std::string plan;   // JobBackend plan; empty until planned
+  int num_windows = 0;
+  int error_code = 0;
+  std::string error_message;
+  double created_unix = 0;
+  double finished_unix = 0;
+  std::string output_path;
+};
+
+struct WindowRow {
+  int idx = 0;
+  std::string task;  // serialized lodge.v1.SegmentTask (without attempt)
+  bool done = false;
+  int attempts = 0;  // attempts started so far
+};
+
+struct AttemptRow {
+  int idx = 0;
+  int attempt = 0;
+  std::string worker;
+  std::string outcome;
+  std::string reason;
+};
+
+class JobStore {
+ public:
+  // Opens or creates the database at `path` (":memory:" for a throwaway store).
+  static StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path);
+  ~JobStore();
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  Status CreateJob(const JobRow& job);
+  // Stores the plan and one window row per task; moves the job to RUNNING.
+  Status SavePlan(const std::string& job_id, const std::string& plan,
+                  const std::vector<std::string>& tasks);
+  Status SetJobState(const std::string& job_id, StoredJobState state, int error_code,
+                     const std::string& error_message, double finished_unix,
+                     const std::string& output_path);
+  Status StartAttempt(const std::string& job_id, int idx, int attempt, const std::string& worker,
+                      double now_unix);
+  // Closes a running attempt with a non-ok outcome.
+  Status EndAttempt(const std::string& job_id, int idx, int attempt, const std::string& outcome,
+                    const std::string& reason, double now_unix);
+  // One transaction: results row, window done, attempt ok.
+  Status SaveResult(const std::string& job_id, int idx, int attempt, const std::string& motion,
+                    double compute_seconds, double now_unix);
+  // Marks every attempt still 'running' as 'lost' (called once at start-up).
+  Status CloseRunningAttempts(const std::string& reason, double now_unix);
+
+  StatusOr<std::vector<JobRow>> LoadJobs(bool unfinished_only);
+  StatusOr<JobRow> LoadJob(const std::string& job_id);
+  StatusOr<std::vector<WindowRow>> LoadWindows(const std::string& job_id);
+  StatusOr<std::vector<std::string>> LoadResults(const std::string& job_id);  // window order
+  StatusOr<std::vector<AttemptRow>> LoadAttempts(const std::string& job_id);
+
+  const std::string& path() const { return path_; }
+
+ private:
+  JobStore(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  Status Exec(const char* sql);
+  Status Error(const std::string& what) const;
+
+  sqlite3* db_;
+  std::string path_;
+};
+
+}  // namespace lodge::coordinator
+
+#endif  // LODGE_COORDINATOR_JOB_STORE_H_

@@ -1,0 +1,503 @@
+#include "coordinator/scheduler.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+
+#include "common/base/file_util.h"
+#include "common/base/logging.h"
+#include "common/transport/status_convert.h"
+#include "common/transport/tensor_convert.h"
+
+namespace lodge::coordinator {
+namespace {
+
+constexpr int kMaxGenre = 16;        // spec §2.3: 16 FineDance genres
+constexpr size_t kJobIdHexChars = 8;
+
+std::string NewJobId() {
+  std::random_device rd;
+  std::uniform_int_distribution<uint32_t> dist;
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%08x", dist(rd));
+  return std::string("j") + std::string(buf, kJobIdHexChars);
+}
+
+// A file name from a song name: [A-Za-z0-9._-] kept, anything else '_'.
+std::string SafeFileStem(const std::string& song) {
+  std::string s = song.empty() ? std::string("song") : song;
+  for (char& c : s) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-')) c = '_';
+  }
+  if (s[0] == '.') s[0] = '_';
+  return s;
+}
+
+// Worker error codes that no retry can fix: the job fails at once.
+bool IsRetryable(StatusCode code) {
+  switch (code) {
+    case StatusCode::kInvalidArgument:
+    case StatusCode::kFailedPrecondition:
+    case StatusCode::kOutOfRange:
+    case StatusCode::kUnimplemented:
+    case StatusCode::kPermissionDenied:
+      return false;
+    default:
+      return true;
+  }
+}
+
+v1::JobState ToProtoState(StoredJobState s) { return static_cast<v1::JobState>(static_cast<int>(s)); }
+
+void LogStoreError(const Status& st) {
+  if (!st.ok()) GetLogger("coordinator")->error("{}", st.ToString());
+}
+
+}  // namespace
+
+Scheduler::Scheduler(JobStore* store, const JobBackend* backend, const transport::Clock* clock,
+                     SchedulerOptions options)
+    : store_(store), backend_(backend), clock_(clock), options_(std::move(options)) {}
+
+StatusOr<std::vector<std::string>> Scheduler::Recover() {
+  auto log = GetLogger("coordinator");
+  LODGE_RETURN_IF_ERROR(store_->CloseRunningAttempts("coordinator restarted", clock_->WallSeconds()));
+  LODGE_ASSIGN_OR_RETURN(std::vector<JobRow> rows, store_->LoadJobs(/*unfinished_only=*/false));
+  std::vector<std::string> to_plan;
+  std::vector<std::string> complete;
+  for (JobRow& row : rows) {
+    Job job;
+    job.row = std::move(row);
+    const std::string id = job.row.id;
+    if (job.row.state == StoredJobState::kQueued) {
+      to_plan.push_back(id);
+    } else if (job.row.state == StoredJobState::kRunning) {
+      LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
+      LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
+      job.windows.resize(wins.size());
+      for (const WindowRow& w : wins) {
+        if (w.idx < 0 || static_cast<size_t>(w.idx) >= wins.size()) {
+          return DataLossError("job store " + store_->path() + ": job " + id + " window index " +
+                               std::to_string(w.idx) + " out of range");
+        }
+        Window& win = job.windows[static_cast<size_t>(w.idx)];
+        win.task = w.task;
+        win.done = w.done;
+        win.attempts = w.attempts;
+        if (w.done) ++job.done;
+      }
+      for (const AttemptRow& a : attempts) {
+        if (a.outcome == "failed" || a.outcome == "timeout" || a.outcome == "lost") {
+          if (a.idx >= 0 && static_cast<size_t>(a.idx) < job.windows.size()) {
+            ++job.windows[static_cast<size_t>(a.idx)].failures;
+          }
+        }
+      }
+      for (size_t i = 0; i < job.windows.size(); ++i) {
+        if (!job.windows[i].done) pending_.emplace_back(id, static_cast<int>(i));
+      }
+      log->info("resuming job {} ({}): {}/{} windows done", id, job.row.song, job.done,
+                job.windows.size());
+      if (job.done == static_cast<int>(job.windows.size())) complete.push_back(id);
+    }
+    jobs_.emplace(id, std::move(job));
+  }
+  for (const std::string& id : complete) FinishJob(jobs_.at(id));
+  return to_plan;
+}
+
+StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
+  if (spec.features_npy().empty() == spec.features_path().empty()) {
+    return InvalidArgumentError("job spec needs exactly one of features_npy / features_path");
+  }
+  if (spec.genre() < 0 || spec.genre() >= kMaxGenre) {
+    return InvalidArgumentError("genre " + std::to_string(spec.genre()) + " is not in [0, 16)");
+  }
+  Job job;
+  job.row.id = NewJobId();
+  while (jobs_.count(job.row.id) != 0) job.row.id = NewJobId();
+  job.row.song = spec.song().empty() ? std::string("song") : spec.song();
+  job.row.state = StoredJobState::kQueued;
+  job.row.created_unix = clock_->WallSeconds();
+  if (!spec.SerializeToString(&job.row.spec)) return InternalError("could not serialize the job spec");
+  LODGE_RETURN_IF_ERROR(store_->CreateJob(job.row));
+  const std::string id = job.row.id;
+  GetLogger("coordinator")->info("job {} submitted: song '{}'", id, job.row.song);
+  jobs_.emplace(id, std::move(job));
+  return id;
+}
+
+StatusOr<v1::JobSpec> Scheduler::SpecOf(const std::string& job_id) const {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return NotFoundError("no job " + job_id);
+  v1::JobSpec spec;
+  if (!spec.ParseFromString(it->second.row.spec)) {
+    return DataLossError("job store " + store_->path() + ": job " + job_id + " has a corrupt spec");
+  }
+  return spec;
+}
+
+Scheduler::Job* Scheduler::FindActive(const std::string& job_id) {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end() || IsTerminal(it->second.row.state)) return nullptr;
+  return &it->second;
+}
+
+void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planned) {
+  Job* job = FindActive(job_id);
+  if (job == nullptr || job->row.state != StoredJobState::kQueued) return;  // cancelled meanwhile
+  if (!planned.ok()) {
+    FailJob(*job, planned.status().WithContext("global stage"));
+    return;
+  }
+  if (planned->tasks.empty()) {
+    FailJob(*job, FailedPreconditionError("the global stage produced no windows"));
+    return;
+  }
+  std::vector<std::string> tasks;
+  tasks.reserve(planned->tasks.size());
+  for (size_t i = 0; i < planned->tasks.size(); ++i) {
+    v1::SegmentTask& t = planned->tasks[i];
+    t.set_job_id(job_id);
+    t.set_window_index(static_cast<int>(i));
+    t.set_attempt(0);
+    tasks.emplace_back();
+    t.SerializeToString(&tasks.back());
+  }
+  Status st = store_->SavePlan(job_id, planned->plan, tasks);
+  if (!st.ok()) {
+    FailJob(*job, st);
+    return;
+  }
+  job->row.plan = std::move(planned->plan);
+  job->row.num_windows = static_cast<int>(tasks.size());
+  job->row.state = StoredJobState::kRunning;
+  job->windows.resize(tasks.size());
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    job->windows[i].task = std::move(tasks[i]);
+    pending_.emplace_back(job_id, static_cast<int>(i));
+  }
+  GetLogger("coordinator")->info("job {}: global stage done, {} windows", job_id, tasks.size());
+}
+
+std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
+  std::vector<Dispatch> out;
+  while (!pending_.empty()) {
+    auto [job_id, idx] = pending_.front();
+    Job* job = FindActive(job_id);
+    if (job == nullptr || job->windows[static_cast<size_t>(idx)].done ||
+        job->windows[static_cast<size_t>(idx)].running) {
+      pending_.pop_front();
+      continue;
+    }
+    WorkerEntry* worker = registry.PickFree(backend_->model_hash());
+    if (worker == nullptr) break;
+    pending_.pop_front();
+    Window& w = job->windows[static_cast<size_t>(idx)];
+    w.running = true;
+    w.attempt = ++w.attempts;
+    w.worker = worker->identity;
+    w.started = clock_->Now();
+    w.deadline = w.started + options_.segment_deadline;
+    ++worker->busy;
+    LogStoreError(store_->StartAttempt(job_id, idx, w.attempt, worker->name, clock_->WallSeconds()));
+    Dispatch d;
+    d.worker_identity = worker->identity;
+    d.task.ParseFromString(w.task);
+    d.task.set_attempt(w.attempt);
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+void Scheduler::Release(Window& w) {
+  // The worker's busy count drops when its result (or its CANCELLED reply) arrives.
+  w.running = false;
+  w.worker.clear();
+}
+
+void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
+                         const v1::SegmentResult& result) {
+  auto log = GetLogger("coordinator");
+  // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
+  // frees the worker's slot.
+  if (WorkerEntry* worker = registry.Find(identity)) worker->busy = std::max(0, worker->busy - 1);
+  Job* job = FindActive(result.job_id());
+  const int idx = result.window_index();
+  if (job == nullptr || idx < 0 || static_cast<size_t>(idx) >= job->windows.size()) {
+    log->info("dropping result for job {} window {}: no such active window", result.job_id(), idx);
+    return;
+  }
+  Window& w = job->windows[static_cast<size_t>(idx)];
+  const bool current = w.running && w.worker == identity && w.attempt == result.attempt();
+  if (w.done) return;  // a duplicate
+  if (result.attempt() < 1 || result.attempt() > w.attempts) {
+    log->warn("dropping result for job {} window {}: unknown attempt {}", job->row.id, idx,
+              result.attempt());
+    return;
+  }
+  const double now_unix = clock_->WallSeconds();
+  const Status worker_status = transport::StatusFromProto(result.error());
+  if (!worker_status.ok()) {
+    if (!current) return;
+    Release(w);
+    AttemptFailed(*job, idx, "failed", worker_status.WithContext("worker"),
+                  IsRetryable(worker_status.code()));
+    return;
+  }
+  v1::SegmentTask task;
+  task.ParseFromString(w.task);
+  auto values = transport::TensorFromProto(result.motion(), {task.frames(), task.nfeats()},
+                                           "result motion of job " + job->row.id + " window " +
+                                               std::to_string(idx));
+  Status bad = values.ok() ? OkStatus() : values.status();
+  if (bad.ok() && !transport::AllFinite(*values)) {
+    bad = InternalError("result of job " + job->row.id + " window " + std::to_string(idx) +
+                        " holds NaN or Inf");
+  }
+  if (!bad.ok()) {
+    log->warn("rejecting result from {}: {}", identity, bad.ToString());
+    if (!current) return;
+    Release(w);
+    AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
+    return;
+  }
+  std::string motion;
+  result.motion().SerializeToString(&motion);
+  Status st = store_->SaveResult(job->row.id, idx, result.attempt(), motion,
+                                 result.compute_seconds(), now_unix);
+  if (!st.ok()) {
+    log->error("{}", st.ToString());
+    if (current) {
+      Release(w);
+      AttemptFailed(*job, idx, "failed", st, /*retryable=*/true);
+    }
+    return;
+  }
+  if (w.running && !current) {
+    // Another attempt is still out for this window; it is no longer needed.
+    cancels_.push_back({w.worker, {}});
+    cancels_.back().second.set_job_id(job->row.id);
+    cancels_.back().second.set_window_index(idx);
+    cancels_.back().second.set_attempt(w.attempt);
+    LogStoreError(store_->EndAttempt(job->row.id, idx, w.attempt, "cancelled",
+                                     "an earlier attempt delivered", now_unix));
+  }
+  Release(w);
+  w.done = true;
+  ++job->done;
+  job->compute_seconds_sum += std::chrono::duration<double>(clock_->Now() - w.started).count();
+  ++job->compute_count;
+  if (WorkerEntry* worker = registry.Find(identity)) ++worker->segments_done;
+  if (job->done == static_cast<int>(job->windows.size())) FinishJob(*job);
+}
+
+void Scheduler::AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
+                              bool retryable) {
+  Window& w = job.windows[static_cast<size_t>(idx)];
+  LogStoreError(store_->EndAttempt(job.row.id, idx, w.attempts, outcome, why.ToString(),
+                                   clock_->WallSeconds()));
+  ++w.failures;
+  if (!retryable || w.failures >= options_.max_attempts) {
+    FailJob(job, Status(why.code(), "window " + std::to_string(idx) + " failed after " +
+                                        std::to_string(w.attempts) + " attempt(s): " +
+                                        why.message()));
+    return;
+  }
+  GetLogger("coordinator")->warn("job {} window {} attempt {} {}: {}; requeued", job.row.id, idx,
+                                 w.attempts, outcome, why.ToString());
+  pending_.emplace_front(job.row.id, idx);  // retried first
+}
+
+void Scheduler::OnWorkerLost(const std::string& identity, const std::string& outcome,
+                             const std::string& reason) {
+  for (auto& [id, job] : jobs_) {
+    if (IsTerminal(job.row.state)) continue;
+    for (size_t i = 0; i < job.windows.size(); ++i) {
+      Window& w = job.windows[i];
+      if (!w.running || w.worker != identity) continue;
+      Release(w);
+      if (outcome == "handed_back") {
+        // Not the segment's fault: requeue without counting a failure.
+        LogStoreError(store_->EndAttempt(id, static_cast<int>(i), w.attempts, outcome, reason,
+                                         clock_->WallSeconds()));
+        pending_.emplace_front(id, static_cast<int>(i));
+      } else {
+        AttemptFailed(job, static_cast<int>(i), outcome, UnavailableError(reason), true);
+      }
+      if (IsTerminal(job.row.state)) break;
+    }
+  }
+}
+
+void Scheduler::ExpireDeadlines() {
+  const auto now = clock_->Now();
+  for (auto& [id, job] : jobs_) {
+    if (IsTerminal(job.row.state)) continue;
+    for (size_t i = 0; i < job.windows.size(); ++i) {
+      Window& w = job.windows[i];
+      if (!w.running || now < w.deadline) continue;
+      cancels_.push_back({w.worker, {}});
+      cancels_.back().second.set_job_id(id);
+      cancels_.back().second.set_window_index(static_cast<int>(i));
+      cancels_.back().second.set_attempt(w.attempt);
+      Release(w);
+      AttemptFailed(job, static_cast<int>(i), "timeout",
+                    DeadlineExceededError("no result within " +
+                                          std::to_string(options_.segment_deadline.count()) + " ms"),
+                    true);
+      if (IsTerminal(job.row.state)) break;
+    }
+  }
+}
+
+StatusOr<v1::JobInfo> Scheduler::Cancel(const std::string& job_id, WorkerRegistry& registry) {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return NotFoundError("no job " + job_id);
+  Job& job = it->second;
+  if (!IsTerminal(job.row.state)) {
+    for (size_t i = 0; i < job.windows.size(); ++i) {
+      Window& w = job.windows[i];
+      if (!w.running) continue;
+      cancels_.push_back({w.worker, {}});
+      cancels_.back().second.set_job_id(job_id);
+      cancels_.back().second.set_window_index(static_cast<int>(i));
+      cancels_.back().second.set_attempt(w.attempt);
+      LogStoreError(store_->EndAttempt(job_id, static_cast<int>(i), w.attempt, "cancelled",
+                                       "job cancelled", clock_->WallSeconds()));
+      Release(w);
+    }
+    EndJob(job, StoredJobState::kCancelled, CancelledError("cancelled by the user"), "");
+  }
+  return ToInfo(job, registry.TotalCapacity());
+}
+
+void Scheduler::FailJob(Job& job, const Status& why) {
+  for (size_t i = 0; i < job.windows.size(); ++i) {
+    Window& w = job.windows[i];
+    if (!w.running) continue;
+    cancels_.push_back({w.worker, {}});
+    cancels_.back().second.set_job_id(job.row.id);
+    cancels_.back().second.set_window_index(static_cast<int>(i));
+    cancels_.back().second.set_attempt(w.attempt);
+    LogStoreError(store_->EndAttempt(job.row.id, static_cast<int>(i), w.attempt, "cancelled",
+                                     "job failed", clock_->WallSeconds()));
+    // The worker's slot is freed when its (dropped) result or its eviction arrives.
+    w.running = false;
+  }
+  GetLogger("coordinator")->error("job {} failed: {}", job.row.id, why.ToString());
+  EndJob(job, StoredJobState::kFailed, why, "");
+}
+
+void Scheduler::FinishJob(Job& job) {
+  auto fail = [&](const Status& st) { FailJob(job, st.WithContext("stitching")); };
+  auto results = store_->LoadResults(job.row.id);
+  if (!results.ok()) return fail(results.status());
+  if (results->size() != job.windows.size()) {
+    return fail(DataLossError("job store has " + std::to_string(results->size()) + " of " +
+                              std::to_string(job.windows.size()) + " results"));
+  }
+  std::vector<v1::Tensor> windows(results->size());
+  for (size_t i = 0; i < results->size(); ++i) {
+    if (!windows[i].ParseFromString((*results)[i])) {
+      return fail(DataLossError("corrupt stored result of window " + std::to_string(i)));
+    }
+  }
+  auto bytes = backend_->Stitch(job.row.plan, windows);
+  if (!bytes.ok()) return fail(bytes.status());
+  const std::string dir = options_.output_dir + "/" + job.row.id;
+  Status st = MakeDirectories(dir);
+  const std::string path = dir + "/" + SafeFileStem(job.row.song) + ".npy";
+  if (st.ok()) st = WriteFileAtomically(path, bytes->data(), bytes->size());
+  if (!st.ok()) return fail(st);
+  GetLogger("coordinator")->info("job {} succeeded: {}", job.row.id, path);
+  EndJob(job, StoredJobState::kSucceeded, OkStatus(), path);
+}
+
+void Scheduler::EndJob(Job& job, StoredJobState state, const Status& why,
+                       const std::string& output) {
+  job.row.state = state;
+  job.row.error_code = static_cast<int>(why.code());
+  job.row.error_message = why.message();
+  job.row.finished_unix = clock_->WallSeconds();
+  job.row.output_path = output;
+  LogStoreError(store_->SetJobState(job.row.id, state, job.row.error_code, job.row.error_message,
+                                    job.row.finished_unix, output));
+  // Windows stay for Info(); their task bytes are no longer needed.
+  for (Window& w : job.windows) w.task.clear();
+}
+
+v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
+  v1::JobInfo info;
+  info.set_job_id(job.row.id);
+  info.set_song(job.row.song);
+  info.set_state(ToProtoState(job.row.state));
+  const bool loaded = !job.windows.empty();
+  info.set_windows_total(loaded ? static_cast<int>(job.windows.size()) : job.row.num_windows);
+  info.set_windows_done(loaded ? job.done
+                               : (job.row.state == StoredJobState::kSucceeded ? job.row.num_windows : 0));
+  int retries = 0;
+  for (const Window& w : job.windows) retries += std::max(0, w.attempts - 1);
+  info.set_retries(retries);
+  info.set_created_unix(job.row.created_unix);
+  info.set_finished_unix(job.row.finished_unix);
+  double eta = -1;
+  if (job.row.state == StoredJobState::kRunning && job.compute_count > 0 && total_capacity > 0) {
+    const double per_window = job.compute_seconds_sum / job.compute_count;
+    const int remaining = static_cast<int>(job.windows.size()) - job.done;
+    eta = per_window * static_cast<double>((remaining + total_capacity - 1) / total_capacity);
+  }
+  info.set_eta_seconds(eta);
+  if (job.row.error_code != 0) {
+    info.mutable_error()->set_code(static_cast<v1::ErrorCode>(job.row.error_code));
+    info.mutable_error()->set_message(job.row.error_message);
+  }
+  info.set_output_path(job.row.output_path);
+  return info;
+}
+
+StatusOr<v1::JobInfo> Scheduler::Info(const std::string& job_id, int total_capacity) const {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return NotFoundError("no job " + job_id);
+  return ToInfo(it->second, total_capacity);
+}
+
+std::vector<v1::JobInfo> Scheduler::List(int total_capacity) const {
+  std::vector<const Job*> jobs;
+  for (const auto& [id, job] : jobs_) jobs.push_back(&job);
+  std::sort(jobs.begin(), jobs.end(), [](const Job* a, const Job* b) {
+    return a->row.created_unix != b->row.created_unix ? a->row.created_unix < b->row.created_unix
+                                                      : a->row.id < b->row.id;
+  });
+  std::vector<v1::JobInfo> out;
+  for (const Job* j : jobs) out.push_back(ToInfo(*j, total_capacity));
+  return out;
+}
+
+StatusOr<std::string> Scheduler::OutputPath(const std::string& job_id) const {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return NotFoundError("no job " + job_id);
+  const JobRow& row = it->second.row;
+  if (row.state != StoredJobState::kSucceeded) {
+    return FailedPreconditionError("job " + job_id + " has not succeeded (state " +
+                                   v1::JobState_Name(ToProtoState(row.state)) + ")");
+  }
+  return row.output_path;
+}
+
+std::vector<std::pair<std::string, v1::SegmentRef>> Scheduler::TakeCancels() {
+  return std::exchange(cancels_, {});
+}
+
+transport::Clock::TimePoint Scheduler::NextDeadline() const {
+  auto next = transport::Clock::TimePoint::max();
+  for (const auto& [id, job] : jobs_) {
+    if (IsTerminal(job.row.state)) continue;
+    for (const Window& w : job.windows) {
+      if (w.running) next = std::min(next, w.deadline);
+    }
+  }
+  return next;
+}
+
+}  // namespace lodge::coordinator

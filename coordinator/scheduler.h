@@ -1,0 +1,130 @@
+// Scheduler: the job and window state machine of the coordinator (proto/README.md, "Job
+// lifecycle"). It owns the in-memory view of every job, writes every transition to the
+// JobStore before acting on it, and decides which window goes to which worker.
+//
+//   job:    QUEUED --plan ok--> RUNNING --all windows done, stitched--> SUCCEEDED
+//           QUEUED/RUNNING --plan error | window out of attempts | stitch error--> FAILED
+//           QUEUED/RUNNING --cancel--> CANCELLED
+//   window: pending --AssignWork--> running(attempt a, worker w, deadline) --result--> done
+//           running --worker lost | deadline | handed back | retryable error--> pending
+//                     (or the job FAILS once max_attempts attempts have failed)
+//
+// Windows are dispatched in submission order (job, then window index) to the least-busy
+// worker whose model hash equals the backend's. A result is accepted for a window that is not
+// done yet, from any attempt (results are deterministic); duplicates are dropped. Every
+// attempt gets a row in the store; Recover() resumes every unfinished job after a restart and
+// never re-runs a done window. Messages the server must send as a consequence (cancel a
+// segment on a worker) are queued in TakeCancels().
+//
+// Thread safety: not thread-safe; owned by the coordinator's server thread.
+#ifndef LODGE_COORDINATOR_SCHEDULER_H_
+#define LODGE_COORDINATOR_SCHEDULER_H_
+
+#include <chrono>
+#include <deque>
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "common/base/status.h"
+#include "common/transport/clock.h"
+#include "coordinator/job_backend.h"
+#include "coordinator/job_store.h"
+#include "coordinator/worker_registry.h"
+#include "lodge/v1/client.pb.h"
+#include "lodge/v1/worker.pb.h"
+
+namespace lodge::coordinator {
+
+struct SchedulerOptions {
+  // A segment not answered within this time is abandoned and retried. The default allows a
+  // full-size local window on a slow CPU (spec §1.9: 50 DDIM steps x 2 passes).
+  std::chrono::milliseconds segment_deadline{std::chrono::minutes(30)};
+  // A window whose attempts failed this many times fails its job (with the last reason).
+  int max_attempts = 3;
+  // Stitched outputs go to <output_dir>/<job_id>/<song>.npy.
+  std::string output_dir = "lodge-output";
+};
+
+struct Dispatch {
+  std::string worker_identity;
+  v1::SegmentTask task;
+};
+
+class Scheduler {
+ public:
+  // `store`, `backend` and `clock` must outlive the scheduler.
+  Scheduler(JobStore* store, const JobBackend* backend, const transport::Clock* clock,
+            SchedulerOptions options);
+
+  // Loads every job from the store; returns the ids of jobs that still need the global stage.
+  StatusOr<std::vector<std::string>> Recover();
+
+  // Validates and records a new job (QUEUED); the caller runs the global stage on it.
+  StatusOr<std::string> Submit(const v1::JobSpec& spec);
+  StatusOr<v1::JobSpec> SpecOf(const std::string& job_id) const;
+  // The global stage finished (or failed) for `job_id`.
+  void OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planned);
+
+  // Assigns pending windows to free workers; records the attempts.
+  std::vector<Dispatch> AssignWork(WorkerRegistry& registry);
+  void OnResult(const std::string& identity, WorkerRegistry& registry,
+                const v1::SegmentResult& result);
+  // The worker is gone (evicted, disconnected, handed back everything): requeue its windows.
+  void OnWorkerLost(const std::string& identity, const std::string& outcome,
+                    const std::string& reason);
+  // Abandons running windows past their deadline (cancel messages are queued).
+  void ExpireDeadlines();
+  StatusOr<v1::JobInfo> Cancel(const std::string& job_id, WorkerRegistry& registry);
+
+  StatusOr<v1::JobInfo> Info(const std::string& job_id, int total_capacity) const;
+  std::vector<v1::JobInfo> List(int total_capacity) const;
+  StatusOr<std::string> OutputPath(const std::string& job_id) const;
+  // Segment cancellations to send: (worker identity, segment).
+  std::vector<std::pair<std::string, v1::SegmentRef>> TakeCancels();
+  // The earliest running-window deadline, for the server's poll timeout.
+  transport::Clock::TimePoint NextDeadline() const;
+
+ private:
+  struct Window {
+    std::string task;  // serialized SegmentTask (job_id and window_index set, attempt 0)
+    bool done = false;
+    bool running = false;
+    int attempts = 0;   // attempts started (numbering continues across restarts)
+    int failures = 0;   // attempts that failed (counted against max_attempts)
+    int attempt = 0;    // the running attempt
+    std::string worker; // its worker identity
+    transport::Clock::TimePoint started, deadline;
+  };
+  struct Job {
+    JobRow row;
+    std::vector<Window> windows;
+    int done = 0;
+    double compute_seconds_sum = 0;
+    int compute_count = 0;
+  };
+
+  Job* FindActive(const std::string& job_id);
+  void Release(Window& w);
+  // An attempt of window `idx` ended badly; requeue or fail the job.
+  void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
+                     bool retryable);
+  void FailJob(Job& job, const Status& why);
+  void FinishJob(Job& job);
+  void EndJob(Job& job, StoredJobState state, const Status& why, const std::string& output);
+  v1::JobInfo ToInfo(const Job& job, int total_capacity) const;
+
+  JobStore* store_;
+  const JobBackend* backend_;
+  const transport::Clock* clock_;
+  SchedulerOptions options_;
+  std::map<std::string, Job> jobs_;
+  std::deque<std::pair<std::string, int>> pending_;
+  std::vector<std::pair<std::string, v1::SegmentRef>> cancels_;
+};
+
+}  // namespace lodge::coordinator
+
+#endif  // LODGE_COORDINATOR_SCHEDULER_H_
