@@ -1,0 +1,97 @@
+#include "coordinator/coordinator_main.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "common/base/logging.h"
+#include "common/transport/signal_waiter.h"
+#include "coordinator/coordinator.h"
+
+namespace lodge::coordinator {
+
+int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
+  CoordinatorOptions opt;
+  CLI::App app{"lodge-coordinator: runs the global stage, dispatches segments to workers, stitches"};
+  std::string model, curve_key, allow_workers, allow_clients, log_level = "info";
+  int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
+  double deadline_s = std::chrono::duration<double>(opt.scheduler.segment_deadline).count();
+  double max_message_mb = static_cast<double>(opt.max_message_bytes) / (1 << 20);
+  app.add_option("--model", model, "model bundle (.safetensors from `lodge convert`)")
+      ->required()->envname("LODGE_MODEL");
+  app.add_option("--workers-bind", opt.worker_endpoint, "endpoint workers connect to")
+      ->capture_default_str();
+  app.add_option("--clients-bind", opt.client_endpoint, "endpoint `lodge` connects to")
+      ->capture_default_str();
+  app.add_option("--store", opt.store_path, "SQLite job store")->capture_default_str();
+  app.add_option("--output-dir", opt.scheduler.output_dir, "where stitched outputs are written")
+      ->capture_default_str();
+  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--liveness", opt.liveness, "missed heartbeats before a worker is evicted")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--segment-deadline-s", deadline_s, "seconds a segment may take before a retry")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--max-attempts", opt.scheduler.max_attempts, "failed attempts before a job fails")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--planner-threads", opt.planner_threads, "songs in the global stage at once")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--max-message-mb", max_message_mb, "largest message accepted")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--curve-key", curve_key, "CURVE: the coordinator's key pair file (lodge keygen)");
+  app.add_option("--allow-workers", allow_workers, "CURVE: file of worker public keys let in");
+  app.add_option("--allow-clients", allow_clients, "CURVE: file of client public keys let in");
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
+      ->envname("LODGE_LOG_LEVEL")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  InitLogging(ParseLogLevel(log_level));
+  auto log = GetLogger("coordinator");
+  auto fail = [&](const Status& st) {
+    std::fprintf(stderr, "lodge-coordinator: %s\n", st.ToString().c_str());
+    return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
+  };
+  opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
+  opt.scheduler.segment_deadline =
+      std::chrono::milliseconds(static_cast<int64_t>(deadline_s * 1000));
+  opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));
+  if (!curve_key.empty()) {
+    auto keys = transport::ReadCurveKeyFile(curve_key);
+    if (!keys.ok()) return fail(keys.status());
+    opt.curve_keys = *keys;
+    if (allow_workers.empty() || allow_clients.empty()) {
+      return fail(InvalidArgumentError("--curve-key needs --allow-workers and --allow-clients"));
+    }
+    auto w = transport::ReadCurveAllowList(allow_workers);
+    if (!w.ok()) return fail(w.status());
+    auto c = transport::ReadCurveAllowList(allow_clients);
+    if (!c.ok()) return fail(c.status());
+    opt.allowed_workers = *w;
+    opt.allowed_clients = *c;
+  } else if (!allow_workers.empty() || !allow_clients.empty()) {
+    return fail(InvalidArgumentError("--allow-workers/--allow-clients need --curve-key"));
+  }
+  auto backend = make_backend(model);
+  if (!backend.ok()) return fail(backend.status().WithContext("--model " + model));
+
+  transport::SystemClock clock;
+  zmq::context_t context;
+  Coordinator coordinator(context, backend->get(), &clock, opt);
+  transport::SignalWaiter signals([&](int sig) {
+    log->info("signal {}: shutting down", sig);
+    coordinator.Stop();
+  });
+  Status st = coordinator.Start();
+  if (!st.ok()) return fail(st);
+  std::printf("LISTENING workers=%s clients=%s\n", coordinator.worker_endpoint().c_str(),
+              coordinator.client_endpoint().c_str());
+  std::fflush(stdout);
+  st = coordinator.Wait();
+  if (!st.ok()) return fail(st);
+  return 0;
+}
+
+}  // namespace lodge::coordinator

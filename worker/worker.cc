@@ -1,0 +1,311 @@
+#include "worker/worker.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <zmq_addon.hpp>
+
+#include "common/base/logging.h"
+#include "common/transport/envelope.h"
+#include "common/transport/status_convert.h"
+#include "lodge/v1/worker.pb.h"
+
+namespace lodge::worker {
+namespace {
+
+std::string DefaultName() {
+  char host[256] = {0};
+  if (gethostname(host, sizeof host - 1) != 0) std::strcpy(host, "localhost");
+  return std::string(host) + ":" + std::to_string(getpid());
+}
+
+// Sets a cancel flag and wakes an executor blocked in flag.wait(false).
+void Cancel(std::atomic<bool>& flag) {
+  flag.store(true);
+  flag.notify_all();
+}
+
+std::string Key(const std::string& job, int idx, int attempt) {
+  return job + "/" + std::to_string(idx) + "/" + std::to_string(attempt);
+}
+
+}  // namespace
+
+Worker::Worker(zmq::context_t& context, const SegmentExecutor* executor,
+               const transport::Clock* clock, WorkerOptions options)
+    : context_(context), executor_(executor), clock_(clock), options_(std::move(options)),
+      results_endpoint_([this] {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "inproc://lodge-worker-%p-results", static_cast<void*>(this));
+        return std::string(buf);
+      }()) {
+  if (options_.name.empty()) options_.name = DefaultName();
+  options_.capacity = std::max(1, options_.capacity);
+  options_.threads = std::max(1, options_.threads);
+}
+
+Worker::~Worker() {
+  Stop();
+  (void)Wait();
+}
+
+Status Worker::Start() {
+  if (options_.coordinator_endpoint.empty()) {
+    return InvalidArgumentError("worker needs a coordinator endpoint (--connect)");
+  }
+  if (!options_.server_public_key.empty() && !options_.client_keys) {
+    return InvalidArgumentError("a coordinator CURVE key needs a worker key pair (--key)");
+  }
+  socket_thread_ = std::thread([this] { SocketLoop(); });
+  for (int i = 0; i < options_.capacity; ++i) compute_threads_.emplace_back([this] { ComputeLoop(); });
+  return OkStatus();
+}
+
+void Worker::Stop() {
+  if (stop_.exchange(true)) return;
+  try {
+    zmq::socket_t wake(context_, zmq::socket_type::push);
+    wake.set(zmq::sockopt::linger, 0);
+    wake.connect(results_endpoint_);
+    wake.send(zmq::str_buffer("stop"), zmq::send_flags::dontwait);
+  } catch (const zmq::error_t&) {
+    // The socket loop notices stop_ within a heartbeat interval.
+  }
+}
+
+Status Worker::Wait() {
+  if (socket_thread_.joinable()) socket_thread_.join();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    compute_stop_ = true;
+  }
+  cv_.notify_all();
+  for (auto& t : compute_threads_) {
+    if (t.joinable()) t.join();
+  }
+  return run_status_;
+}
+
+void Worker::ComputeLoop() {
+  zmq::socket_t out(context_, zmq::socket_type::push);
+  out.set(zmq::sockopt::linger, 0);
+  out.connect(results_endpoint_);
+  for (;;) {
+    Task t;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return compute_stop_ || !queue_.empty(); });
+      if (compute_stop_) return;
+      t = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    v1::WorkerToCoordinator msg;
+    v1::SegmentResult* r = msg.mutable_result();
+    r->set_job_id(t.task.job_id());
+    r->set_window_index(t.task.window_index());
+    r->set_attempt(t.task.attempt());
+    const auto t0 = std::chrono::steady_clock::now();
+    StatusOr<v1::Tensor> motion = t.cancelled->load()
+                                      ? StatusOr<v1::Tensor>(CancelledError("segment cancelled"))
+                                      : executor_->Run(t.task, options_.threads, *t.cancelled);
+    r->set_compute_seconds(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (motion.ok() && t.cancelled->load()) motion = CancelledError("segment cancelled");
+    if (motion.ok()) {
+      *r->mutable_motion() = *std::move(motion);
+    } else {
+      transport::StatusToProto(motion.status(), r->mutable_error());
+    }
+    std::string body;
+    msg.SerializeToString(&body);
+    std::array<zmq::const_buffer, 2> parts = {zmq::buffer(&t.generation, sizeof t.generation),
+                                              zmq::buffer(body)};
+    try {
+      zmq::send_multipart(out, parts);
+    } catch (const zmq::error_t&) {
+      return;  // context terminating
+    }
+  }
+}
+
+void Worker::SocketLoop() {
+  auto log = GetLogger("worker");
+  zmq::socket_t results(context_, zmq::socket_type::pull);
+  results.set(zmq::sockopt::linger, 0);
+  results.bind(results_endpoint_);
+
+  uint64_t generation = 0;
+  std::optional<zmq::socket_t> dealer;
+  // In-flight segments of the current connection: key -> cancel flag.
+  std::map<std::string, std::pair<v1::SegmentRef, std::shared_ptr<std::atomic<bool>>>> in_flight;
+  int liveness = options_.liveness;
+  auto backoff = options_.reconnect_initial;
+  auto last_heard = clock_->Now(), last_sent = clock_->Now();
+  std::optional<transport::Clock::TimePoint> reconnect_at = clock_->Now();  // connect at once
+
+  auto send = [&](const v1::WorkerToCoordinator& m) {
+    if (!dealer) return;
+    Status st = transport::SendEnvelope(*dealer, nullptr, m);
+    if (!st.ok()) log->warn("send to {}: {}", options_.coordinator_endpoint, st.ToString());
+    last_sent = clock_->Now();
+  };
+  auto drop_connection = [&](const std::string& why) {
+    // Segments of this connection have been (or will be) requeued by the coordinator.
+    for (auto& [key, ref_flag] : in_flight) Cancel(*ref_flag.second);
+    in_flight.clear();
+    dealer.reset();
+    ++generation;
+    log->warn("{}; reconnecting to {} in {} ms", why, options_.coordinator_endpoint, backoff.count());
+    reconnect_at = clock_->Now() + backoff;
+    backoff = std::min(backoff * 2, options_.reconnect_max);
+  };
+  auto connect = [&]() -> Status {
+    try {
+      zmq::socket_t s(context_, zmq::socket_type::dealer);
+      s.set(zmq::sockopt::linger, 0);
+      s.set(zmq::sockopt::maxmsgsize,
+            static_cast<int64_t>(options_.max_message_bytes) + transport::kZmqMaxMsgSlackBytes);
+      if (!options_.server_public_key.empty()) {
+        LODGE_RETURN_IF_ERROR(
+            transport::ConfigureCurveClient(s, options_.server_public_key, *options_.client_keys));
+      }
+      s.connect(options_.coordinator_endpoint);
+      dealer.emplace(std::move(s));
+    } catch (const zmq::error_t& e) {
+      return InvalidArgumentError("coordinator endpoint '" + options_.coordinator_endpoint +
+                                  "': " + e.what());
+    }
+    v1::WorkerToCoordinator ready;
+    ready.mutable_ready()->set_protocol_version(transport::kProtocolVersion);
+    ready.mutable_ready()->set_model_hash(executor_->model_hash());
+    ready.mutable_ready()->set_capacity(options_.capacity);
+    ready.mutable_ready()->set_threads(options_.threads);
+    ready.mutable_ready()->set_name(options_.name);
+    send(ready);
+    liveness = options_.liveness;
+    last_heard = clock_->Now();
+    log->info("worker {} connecting to {} (capacity {}, {} threads)", options_.name,
+              options_.coordinator_endpoint, options_.capacity, options_.threads);
+    return OkStatus();
+  };
+
+  while (!stop_) {
+    if (!dealer && reconnect_at && clock_->Now() >= *reconnect_at) {
+      reconnect_at.reset();
+      Status st = connect();
+      if (!st.ok()) {
+        run_status_ = st;
+        log->error("{}", st.ToString());
+        break;
+      }
+    }
+    auto wait = options_.heartbeat_interval;
+    if (!dealer && reconnect_at) {
+      wait = std::clamp(std::chrono::duration_cast<std::chrono::milliseconds>(*reconnect_at - clock_->Now()),
+                        std::chrono::milliseconds(0), options_.heartbeat_interval);
+    }
+    std::vector<zmq::pollitem_t> items = {{results.handle(), 0, ZMQ_POLLIN, 0}};
+    if (dealer) items.push_back({dealer->handle(), 0, ZMQ_POLLIN, 0});
+    try {
+      zmq::poll(items.data(), items.size(), wait);
+    } catch (const zmq::error_t& e) {
+      if (e.num() == ETERM) break;
+      continue;
+    }
+    if (items[0].revents & ZMQ_POLLIN) {
+      std::vector<zmq::message_t> parts;
+      while (zmq::recv_multipart(results, std::back_inserter(parts), zmq::recv_flags::dontwait)) {
+        if (parts.size() == 2 && parts[0].size() == sizeof(uint64_t)) {
+          uint64_t gen;
+          std::memcpy(&gen, parts[0].data(), sizeof gen);
+          v1::WorkerToCoordinator msg;
+          if (gen == generation && dealer && msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size()))) {
+            const auto& r = msg.result();
+            in_flight.erase(Key(r.job_id(), r.window_index(), r.attempt()));
+            if (!r.has_error()) ++segments_done_;
+            send(msg);
+          }
+        }
+        parts.clear();
+      }
+    }
+    if (dealer && items.size() > 1 && (items[1].revents & ZMQ_POLLIN)) {
+      for (;;) {
+        auto env = transport::ReceiveEnvelope(*dealer, /*from_router=*/false, options_.max_message_bytes);
+        if (!env.ok()) {
+          if (env.status().code() == StatusCode::kUnavailable) break;
+          log->warn("rejected message from coordinator: {}", env.status().ToString());
+          continue;
+        }
+        v1::CoordinatorToWorker msg;
+        Status st = transport::ParseEnvelopeBody(env->body, &msg, "coordinator");
+        if (!st.ok()) {
+          log->warn("{}", st.ToString());
+          continue;
+        }
+        liveness = options_.liveness;
+        last_heard = clock_->Now();
+        backoff = options_.reconnect_initial;
+        if (msg.has_segment()) {
+          const v1::SegmentTask& t = msg.segment();
+          auto flag = std::make_shared<std::atomic<bool>>(false);
+          v1::SegmentRef ref;
+          ref.set_job_id(t.job_id());
+          ref.set_window_index(t.window_index());
+          ref.set_attempt(t.attempt());
+          in_flight[Key(t.job_id(), t.window_index(), t.attempt())] = {ref, flag};
+          {
+            std::lock_guard<std::mutex> lock(mu_);
+            queue_.push_back({t, generation, flag});
+          }
+          cv_.notify_one();
+        } else if (msg.has_cancel()) {
+          const auto& s = msg.cancel().segment();
+          auto it = in_flight.find(Key(s.job_id(), s.window_index(), s.attempt()));
+          if (it != in_flight.end()) Cancel(*it->second.second);
+        } else if (msg.has_error()) {
+          log->error("coordinator: {}", transport::StatusFromProto(msg.error()).ToString());
+        } else if (msg.has_disconnect()) {
+          drop_connection("coordinator disconnected us: " + msg.disconnect().reason());
+          break;
+        } else if (!msg.has_heartbeat()) {
+          log->warn("unknown message type from coordinator; ignored");
+        }
+      }
+    }
+    if (dealer) {
+      const auto now = clock_->Now();
+      if (now - last_heard >= options_.heartbeat_interval) {
+        last_heard = now;
+        if (--liveness <= 0) {
+          drop_connection("coordinator silent for " +
+                          std::to_string(options_.heartbeat_interval.count() * options_.liveness) + " ms");
+          continue;
+        }
+      }
+      if (now - last_sent >= options_.heartbeat_interval) {
+        v1::WorkerToCoordinator hb;
+        hb.mutable_heartbeat();
+        send(hb);
+      }
+    }
+  }
+  // Shutdown: hand back what is in flight and cancel it locally.
+  if (dealer) {
+    v1::WorkerToCoordinator bye;
+    bye.mutable_disconnect()->set_reason(stop_ ? "worker shutting down" : "worker failed");
+    for (auto& [key, ref_flag] : in_flight) {
+      *bye.mutable_disconnect()->add_handed_back() = ref_flag.first;
+      Cancel(*ref_flag.second);
+    }
+    send(bye);
+    log->info("worker {} stopped; handed back {} segment(s)", options_.name, in_flight.size());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (Task& t : queue_) Cancel(*t.cancelled);
+  }
+}
+
+}  // namespace lodge::worker

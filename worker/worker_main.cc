@@ -1,0 +1,82 @@
+#include "worker/worker_main.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "common/base/logging.h"
+#include "common/transport/signal_waiter.h"
+#include "worker/worker.h"
+
+namespace lodge::worker {
+
+int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
+  WorkerOptions opt;
+  CLI::App app{"lodge-worker: samples LODGE segments for a coordinator"};
+  std::string model, server_key, key, log_level = "info";
+  int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
+  int reconnect_ms = static_cast<int>(opt.reconnect_initial.count());
+  int reconnect_max_ms = static_cast<int>(opt.reconnect_max.count());
+  app.add_option("--connect", opt.coordinator_endpoint, "coordinator worker endpoint")
+      ->required()->envname("LODGE_COORDINATOR_WORKERS");
+  app.add_option("--model", model, "model bundle (.safetensors); its hash must match the coordinator's")
+      ->required()->envname("LODGE_MODEL");
+  app.add_option("--threads", opt.threads, "compute threads per segment")->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--capacity", opt.capacity, "segments computed at once")->capture_default_str()
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--liveness", opt.liveness, "missed heartbeats before reconnecting")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--reconnect-ms", reconnect_ms, "first reconnect delay (doubles)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--reconnect-max-ms", reconnect_max_ms, "largest reconnect delay")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--name", opt.name, "name shown by `lodge workers` (default host:pid)");
+  app.add_option("--server-key", server_key, "CURVE: the coordinator's public key file (.pub)");
+  app.add_option("--key", key, "CURVE: this worker's key pair file (lodge keygen)");
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
+      ->envname("LODGE_LOG_LEVEL")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  InitLogging(ParseLogLevel(log_level));
+  auto fail = [&](const Status& st) {
+    std::fprintf(stderr, "lodge-worker: %s\n", st.ToString().c_str());
+    return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
+  };
+  opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
+  opt.reconnect_initial = std::chrono::milliseconds(reconnect_ms);
+  opt.reconnect_max = std::chrono::milliseconds(std::max(reconnect_ms, reconnect_max_ms));
+  if (server_key.empty() != key.empty()) {
+    return fail(InvalidArgumentError("--server-key and --key go together"));
+  }
+  if (!server_key.empty()) {
+    auto pub = transport::ReadCurveKeyFile(server_key, /*public_only=*/true);
+    if (!pub.ok()) return fail(pub.status());
+    auto keys = transport::ReadCurveKeyFile(key);
+    if (!keys.ok()) return fail(keys.status());
+    opt.server_public_key = pub->public_key;
+    opt.client_keys = *keys;
+  }
+  auto executor = make_executor(model);
+  if (!executor.ok()) return fail(executor.status().WithContext("--model " + model));
+
+  transport::SystemClock clock;
+  zmq::context_t context;
+  Worker worker(context, executor->get(), &clock, opt);
+  transport::SignalWaiter signals([&](int sig) {
+    GetLogger("worker")->info("signal {}: handing back and stopping", sig);
+    worker.Stop();
+  });
+  Status st = worker.Start();
+  if (!st.ok()) return fail(st);
+  st = worker.Wait();
+  if (!st.ok()) return fail(st);
+  return 0;
+}
+
+}  // namespace lodge::worker
