@@ -16,7 +16,8 @@
 namespace lodge::coordinator {
 namespace {
 
-constexpr int kMaxCapacity = 1024;  // sanity bound on a worker's READY capacity
+constexpr int kMaxCapacity = 1024;   // sanity bound on a worker's READY capacity
+constexpr size_t kMaxWatches = 4096;  // parked `status --wait` requests
 
 std::string UniqueInproc(const void* self, const char* what) {
   char buf[64];
@@ -52,6 +53,15 @@ class Coordinator::Server {
   void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
   void CollectPlans();
   void Housekeeping();
+  void AnswerWatches(bool all);
+
+  struct Watch {
+    std::string client;
+    uint64_t request_id;
+    v1::StatusRequest request;
+    transport::Clock::TimePoint deadline;
+  };
+  std::vector<Watch> watches_;
 
   Coordinator* owner_;
   std::shared_ptr<spdlog::logger> log_;
@@ -263,6 +273,15 @@ void Coordinator::Server::HandleClientMessage() {
     case v1::ClientRequest::kStatus: {
       auto info = scheduler_->Info(req.status().job_id(), capacity);
       if (!info.ok()) return ReplyClient(id, reply, info.status());
+      const auto& sr = req.status();
+      if (sr.wait_ms() > 0 && info->state() == sr.known_state() &&
+          info->windows_done() == sr.known_windows_done() && watches_.size() < kMaxWatches &&
+          info->state() != v1::JOB_SUCCEEDED && info->state() != v1::JOB_FAILED &&
+          info->state() != v1::JOB_CANCELLED) {
+        watches_.push_back({id, req.request_id(), sr,
+                            owner_->clock_->Now() + std::chrono::milliseconds(sr.wait_ms())});
+        return;
+      }
       *reply.mutable_status()->mutable_job() = *info;
       break;
     }
@@ -317,6 +336,26 @@ void Coordinator::Server::CollectPlans() {
   for (auto& [job_id, planned] : planner_->TakeDone()) {
     scheduler_->OnPlanned(job_id, std::move(planned));
   }
+}
+
+void Coordinator::Server::AnswerWatches(bool all) {
+  const auto now = owner_->clock_->Now();
+  const int capacity = registry_.TotalCapacity();
+  std::vector<Watch> keep;
+  for (Watch& w : watches_) {
+    auto info = scheduler_->Info(w.request.job_id(), capacity);
+    const bool changed = !info.ok() || info->state() != w.request.known_state() ||
+                         info->windows_done() != w.request.known_windows_done();
+    if (!all && !changed && now < w.deadline) {
+      keep.push_back(std::move(w));
+      continue;
+    }
+    v1::ClientReply reply;
+    reply.set_request_id(w.request_id);
+    if (info.ok()) *reply.mutable_status()->mutable_job() = *info;
+    ReplyClient(w.client, reply, info.ok() ? OkStatus() : info.status());
+  }
+  watches_ = std::move(keep);
 }
 
 void Coordinator::Server::Housekeeping() {
@@ -376,7 +415,9 @@ Status Coordinator::Server::Loop() {
     }
     CollectPlans();
     Housekeeping();
+    AnswerWatches(/*all=*/false);
   }
+  AnswerWatches(/*all=*/true);
   // Tell the workers, so they reconnect to the next coordinator without waiting for liveness.
   for (const auto& [id, w] : registry_.workers()) {
     v1::CoordinatorToWorker bye;

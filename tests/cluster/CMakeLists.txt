@@ -1,1 +1,15 @@
-# Tests for this area. (None yet.)
+# Cluster tests: transport, scheduler/store (FakeClock), in-process cluster, multi-process
+# fault tests (label integration). The fake pipeline is a test seam (fake_pipeline.h).
+lodge_library(NAME cluster_fakes
+  SOURCES fake_pipeline.cc cluster_harness.cc
+  PUBLIC_DEPS lodge::coordinator lodge::worker lodge::test_util)
+
+add_executable(lodge_fake_coordinator fake_coordinator_main.cc)
+target_link_libraries(lodge_fake_coordinator PRIVATE lodge_cluster_fakes lodge_warnings lodge_options)
+add_executable(lodge_fake_worker fake_worker_main.cc)
+target_link_libraries(lodge_fake_worker PRIVATE lodge_cluster_fakes lodge_warnings lodge_options)
+
+lodge_test(NAME cluster_unit_test
+  SOURCES scheduler_test.cc transport_test.cc
+  LIBS lodge_cluster_fakes
+  LABELS unit)

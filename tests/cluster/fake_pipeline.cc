@@ -1,0 +1,147 @@
+#include "tests/cluster/fake_pipeline.h"
+
+#include <cmath>
+#include <string>
+
+#include "common/base/file_util.h"
+#include "common/base/npy.h"
+#include "common/transport/tensor_convert.h"
+
+namespace lodge::testing {
+
+std::vector<uint8_t> FakeFeaturesNpy(int frames, uint32_t seed) {
+  std::vector<float> f(static_cast<size_t>(frames) * kFakeMusicDims);
+  for (size_t i = 0; i < f.size(); ++i) {
+    f[i] = static_cast<float>(std::sin(0.1 * static_cast<double>(i) + seed));
+  }
+  return SerializeNpy(MakeNpyFloat32({frames, kFakeMusicDims}, f.data()));
+}
+
+v1::JobSpec FakeSpec(const std::string& song, int frames, uint64_t seed) {
+  v1::JobSpec spec;
+  spec.set_song(song);
+  const auto npy = FakeFeaturesNpy(frames, static_cast<uint32_t>(seed));
+  spec.set_features_npy(std::string(npy.begin(), npy.end()));
+  spec.set_genre(3);
+  spec.set_seed(seed);
+  spec.mutable_sampler()->set_soft(1.0f);
+  spec.mutable_sampler()->set_steps(50);
+  return spec;
+}
+
+StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) const {
+  NpyArray features;
+  if (!spec.features_path().empty()) {
+    LODGE_ASSIGN_OR_RETURN(features, ReadNpy(spec.features_path()));
+  } else {
+    const std::string& b = spec.features_npy();
+    LODGE_ASSIGN_OR_RETURN(features, ParseNpy(reinterpret_cast<const uint8_t*>(b.data()), b.size(),
+                                              "features of " + spec.song()));
+  }
+  if (features.shape.size() != 2 || features.shape[1] != kFakeMusicDims) {
+    return InvalidArgumentError("features of " + spec.song() + " have shape " +
+                                features.ShapeString() + ", expected (T, 35)");
+  }
+  const std::vector<float> music = features.ToFloat();
+  const int n = static_cast<int>(features.shape[0] / kFakeFrames);
+  if (n == 0) return FailedPreconditionError("song " + spec.song() + " is shorter than 256 frames");
+  coordinator::PlannedJob planned;
+  planned.plan = std::to_string(n);
+  for (int i = 0; i < n; ++i) {
+    v1::SegmentTask t;
+    t.set_frames(kFakeFrames);
+    t.set_music_dims(kFakeMusicDims);
+    t.set_nfeats(kFakeNfeats);
+    transport::TensorToProto(music.data() + static_cast<size_t>(i) * kFakeFrames * kFakeMusicDims,
+                             {kFakeFrames, kFakeMusicDims}, t.mutable_music());
+    auto* c = t.mutable_constraint();
+    c->set_frames(kFakeFrames);
+    c->set_channels(kFakeNfeats);
+    std::vector<int> rows;
+    for (int r : {0, 1, 2, 3, 252, 253, 254, 255}) c->add_hard_rows(r);
+    for (int r = 28; r < 36; ++r) c->add_soft_rows(r);
+    for (int d = 0; d < kFakeNfeats; ++d) {
+      if (d < 4 || d >= 7) c->add_dims(d);
+    }
+    std::vector<float> values(16 * kFakeNfeats);
+    for (size_t k = 0; k < values.size(); ++k) values[k] = 0.001f * static_cast<float>(k % 97) + 0.1f * i;
+    transport::TensorToProto(values.data(), {16, kFakeNfeats}, c->mutable_values());
+    t.set_genre(spec.genre());
+    *t.mutable_sampler() = spec.sampler();
+    t.mutable_noise()->set_generator(spec.noise());
+    t.mutable_noise()->set_seed(spec.seed());
+    t.mutable_noise()->set_invocation(1);
+    t.mutable_noise()->set_batch_index(i);
+    t.mutable_noise()->set_batch_size(n);
+    planned.tasks.push_back(std::move(t));
+  }
+  return planned;
+}
+
+StatusOr<std::vector<uint8_t>> FakeBackend::Stitch(const std::string& plan,
+                                                   const std::vector<v1::Tensor>& windows) const {
+  const int n = std::stoi(plan);
+  if (static_cast<int>(windows.size()) != n) return InternalError("wrong window count");
+  std::vector<float> all;
+  for (size_t i = 0; i < windows.size(); ++i) {
+    LODGE_ASSIGN_OR_RETURN(std::vector<float> w,
+                           transport::TensorFromProto(windows[i], {kFakeFrames, kFakeNfeats},
+                                                      "window " + std::to_string(i)));
+    all.insert(all.end(), w.begin(), w.end());
+  }
+  return SerializeNpy(MakeNpyFloat32({static_cast<int64_t>(n) * kFakeFrames, kFakeNfeats}, all.data()));
+}
+
+StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*threads*/,
+                                       const std::atomic<bool>& cancelled) const {
+  if (on_start) on_start(task);
+  if (task.window_index() == block_window) {
+    cancelled.wait(false);  // until the worker cancels (hand-back) or the process dies
+    return CancelledError("segment cancelled");
+  }
+  if (task.window_index() == fail_window) {
+    return UnavailableError("fake failure of window " + std::to_string(task.window_index()));
+  }
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> music,
+                         transport::TensorFromProto(task.music(), {kFakeFrames, kFakeMusicDims}, "music"));
+  const auto& c = task.constraint();
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> values,
+                         transport::TensorFromProto(c.values(), {c.hard_rows_size() + c.soft_rows_size(), kFakeNfeats},
+                                                    "constraint values"));
+  std::vector<float> out(static_cast<size_t>(kFakeFrames) * kFakeNfeats);
+  const double seed = static_cast<double>(task.noise().seed());
+  for (int r = 0; r < kFakeFrames; ++r) {
+    for (int d = 0; d < kFakeNfeats; ++d) {
+      out[static_cast<size_t>(r) * kFakeNfeats + d] = static_cast<float>(
+          0.5 * std::sin(0.001 * seed + 0.37 * task.noise().batch_index() + 0.013 * r + 0.029 * d) +
+          0.25 * music[static_cast<size_t>(r) * kFakeMusicDims + d % kFakeMusicDims] +
+          0.01 * task.genre() + 0.001 * task.sampler().soft());
+    }
+  }
+  // Paste the constraint (rows in hard ∪ soft order as sent, masked dims).
+  std::vector<int> rows(c.hard_rows().begin(), c.hard_rows().end());
+  rows.insert(rows.end(), c.soft_rows().begin(), c.soft_rows().end());
+  for (size_t k = 0; k < rows.size(); ++k) {
+    for (int d : c.dims()) {
+      out[static_cast<size_t>(rows[k]) * kFakeNfeats + d] = values[k * kFakeNfeats + d];
+    }
+  }
+  v1::Tensor t;
+  transport::TensorToProto(out.data(), {kFakeFrames, kFakeNfeats}, &t);
+  return t;
+}
+
+StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std::string& hash) {
+  FakeBackend backend(hash);
+  FakeExecutor executor(hash);
+  LODGE_ASSIGN_OR_RETURN(coordinator::PlannedJob planned, backend.Plan(spec));
+  std::vector<v1::Tensor> windows;
+  std::atomic<bool> never{false};
+  for (const auto& t : planned.tasks) {
+    LODGE_ASSIGN_OR_RETURN(v1::Tensor w, executor.Run(t, 1, never));
+    windows.push_back(std::move(w));
+  }
+  return backend.Stitch(planned.plan, windows);
+}
+
+}  // namespace lodge::testing

@@ -1,0 +1,65 @@
+// Test seam: a deterministic fake of the pipeline stages the cluster runs (NOT the product;
+// the product backend and executor call lodge::pipeline). FakeBackend plans a song of T
+// feature frames (T, 35) into T / 256 windows, each with a constraint of hard and soft rows;
+// FakeExecutor computes each window as a fixed function of everything the task carries (music,
+// constraint values and mask, genre, seed, window index), so any loss or corruption of a field
+// in transit changes the output; FakeReference is the single-process run of the same stages,
+// the analogue of `lodge generate`.
+//
+// Hooks for fault tests: on_start is called when a segment starts (the test executables print
+// "STARTED <job> <window> <attempt>" on stdout from it); block_window makes the executor wait
+// for cancellation on that window (a worker "mid-segment"); fail_window makes it fail (retryable).
+//
+// Thread safety: immutable after construction, except that hooks run on compute threads.
+#ifndef LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_
+#define LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "coordinator/job_backend.h"
+#include "worker/segment_executor.h"
+
+namespace lodge::testing {
+
+inline constexpr int kFakeFrames = 256;
+inline constexpr int kFakeMusicDims = 35;
+inline constexpr int kFakeNfeats = 139;
+
+class FakeBackend : public coordinator::JobBackend {
+ public:
+  explicit FakeBackend(std::string model_hash) : hash_(std::move(model_hash)) {}
+  const std::string& model_hash() const override { return hash_; }
+  StatusOr<coordinator::PlannedJob> Plan(const v1::JobSpec& spec) const override;
+  StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
+                                        const std::vector<v1::Tensor>& windows) const override;
+
+ private:
+  std::string hash_;
+};
+
+class FakeExecutor : public worker::SegmentExecutor {
+ public:
+  explicit FakeExecutor(std::string model_hash) : hash_(std::move(model_hash)) {}
+  const std::string& model_hash() const override { return hash_; }
+  StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
+                           const std::atomic<bool>& cancelled) const override;
+
+  std::function<void(const v1::SegmentTask&)> on_start;
+  int block_window = -1;
+  int fail_window = -1;
+
+ private:
+  std::string hash_;
+};
+
+// The song features (T, 35) as .npy bytes, a deterministic function of `seed`.
+std::vector<uint8_t> FakeFeaturesNpy(int frames, uint32_t seed);
+v1::JobSpec FakeSpec(const std::string& song, int frames, uint64_t seed);
+// Plan + Run every window in order + Stitch, in this process.
+StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std::string& hash);
+
+}  // namespace lodge::testing
+
+#endif  // LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_

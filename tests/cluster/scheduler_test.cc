@@ -1,0 +1,345 @@
+// Scheduler, WorkerRegistry and JobStore: the coordinator's state machine with a FakeClock and
+// an in-memory or on-disk store; no sockets, no sleeps.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <limits>
+
+#include "common/base/file_util.h"
+#include "coordinator/job_store.h"
+#include "coordinator/scheduler.h"
+#include "coordinator/worker_registry.h"
+#include "tests/cluster/fake_clock.h"
+#include "tests/cluster/fake_pipeline.h"
+#include "tests/util/test_util.h"
+
+namespace lodge::coordinator {
+namespace {
+
+using lodge::testing::FakeBackend;
+using lodge::testing::FakeClock;
+using lodge::testing::FakeExecutor;
+using lodge::testing::FakeSpec;
+using std::chrono::milliseconds;
+
+constexpr char kHash[] = "fake:model-a";
+
+class SchedulerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scratch_ = lodge::testing::ScratchDir();  // (ScratchDir() empties the directory)
+    Open(":memory:");
+  }
+  void Open(const std::string& path) {
+    scheduler_.reset();
+    store_.reset();
+    auto store = JobStore::Open(path);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    store_ = *std::move(store);
+    SchedulerOptions opt;
+    opt.segment_deadline = milliseconds(1000);
+    opt.max_attempts = 3;
+    opt.output_dir = scratch_ + "/out";
+    scheduler_ = std::make_unique<Scheduler>(store_.get(), &backend_, &clock_, opt);
+  }
+  std::string SubmitPlanned(int windows) {
+    auto spec = FakeSpec("song", windows * 256, 7);
+    auto id = scheduler_->Submit(spec);
+    EXPECT_TRUE(id.ok()) << id.status().ToString();
+    scheduler_->OnPlanned(*id, backend_.Plan(spec));
+    return *id;
+  }
+  void AddWorker(const std::string& id, const std::string& hash = kHash, int capacity = 1) {
+    WorkerEntry e;
+    e.identity = id;
+    e.name = id;
+    e.model_hash = hash;
+    e.capacity = capacity;
+    registry_.Add(e);
+  }
+  v1::SegmentResult Compute(const v1::SegmentTask& task) {
+    std::atomic<bool> no{false};
+    auto motion = executor_.Run(task, 1, no);
+    EXPECT_TRUE(motion.ok());
+    v1::SegmentResult r;
+    r.set_job_id(task.job_id());
+    r.set_window_index(task.window_index());
+    r.set_attempt(task.attempt());
+    *r.mutable_motion() = *motion;
+    return r;
+  }
+
+  std::string scratch_;
+  FakeClock clock_;
+  FakeBackend backend_{kHash};
+  FakeExecutor executor_{kHash};
+  WorkerRegistry registry_{&clock_, milliseconds(100), 3};
+  std::unique_ptr<JobStore> store_;
+  std::unique_ptr<Scheduler> scheduler_;
+};
+
+TEST_F(SchedulerTest, DispatchesInWindowOrderUpToCapacity) {
+  const std::string job = SubmitPlanned(4);
+  AddWorker("a", kHash, 2);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].task.window_index(), 0);
+  EXPECT_EQ(d[1].task.window_index(), 1);
+  EXPECT_EQ(d[0].task.job_id(), job);
+  EXPECT_EQ(d[0].task.attempt(), 1);
+  EXPECT_TRUE(scheduler_->AssignWork(registry_).empty());  // worker full
+}
+
+TEST_F(SchedulerTest, WorkerWithOtherModelHashGetsNoSegment) {
+  SubmitPlanned(2);
+  AddWorker("b", "fake:model-b", 4);
+  EXPECT_TRUE(scheduler_->AssignWork(registry_).empty());
+  AddWorker("a");
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].worker_identity, "a");
+}
+
+TEST_F(SchedulerTest, ResultsCompleteTheJobAndWriteTheOutput) {
+  const std::string job = SubmitPlanned(3);
+  AddWorker("a", kHash, 3);
+  for (auto& d : scheduler_->AssignWork(registry_)) scheduler_->OnResult("a", registry_, Compute(d.task));
+  auto info = scheduler_->Info(job, 3);
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED);
+  EXPECT_EQ(info->windows_done(), 3);
+  auto bytes = ReadFileBytes(info->output_path());
+  ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
+  auto ref = lodge::testing::FakeReference(FakeSpec("song", 3 * 256, 7), kHash);
+  ASSERT_TRUE(ref.ok());
+  EXPECT_EQ(*bytes, *ref);
+  EXPECT_EQ(registry_.Find("a")->busy, 0);
+}
+
+TEST_F(SchedulerTest, MissedDeadlineIsRetriedThenFailsTheJobWithAReason) {
+  const std::string job = SubmitPlanned(1);
+  AddWorker("a");
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    auto d = scheduler_->AssignWork(registry_);
+    ASSERT_EQ(d.size(), 1u) << "attempt " << attempt;
+    EXPECT_EQ(d[0].task.attempt(), attempt);
+    clock_.Advance(milliseconds(999));
+    scheduler_->ExpireDeadlines();
+    EXPECT_TRUE(scheduler_->TakeCancels().empty());
+    clock_.Advance(milliseconds(2));
+    scheduler_->ExpireDeadlines();
+    auto cancels = scheduler_->TakeCancels();
+    ASSERT_EQ(cancels.size(), 1u);
+    EXPECT_EQ(cancels[0].second.attempt(), attempt);
+    // The worker answers the cancel, freeing its slot.
+    v1::SegmentResult r;
+    r.set_job_id(job);
+    r.set_attempt(attempt);
+    r.mutable_error()->set_code(v1::CANCELLED);
+    scheduler_->OnResult("a", registry_, r);
+  }
+  auto info = scheduler_->Info(job, 1);
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_EQ(info->error().code(), v1::DEADLINE_EXCEEDED);
+  EXPECT_NE(info->error().message().find("window 0 failed after 3 attempt(s)"), std::string::npos)
+      << info->error().message();
+  EXPECT_EQ(info->retries(), 2);
+}
+
+TEST_F(SchedulerTest, NonRetryableWorkerErrorFailsAtOnce) {
+  const std::string job = SubmitPlanned(2);
+  AddWorker("a");
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  v1::SegmentResult r;
+  r.set_job_id(job);
+  r.set_window_index(0);
+  r.set_attempt(1);
+  r.mutable_error()->set_code(v1::INVALID_ARGUMENT);
+  r.mutable_error()->set_message("genre 99 out of range");
+  scheduler_->OnResult("a", registry_, r);
+  auto info = scheduler_->Info(job, 1);
+  EXPECT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_NE(info->error().message().find("genre 99"), std::string::npos);
+}
+
+TEST_F(SchedulerTest, ResultWithWrongShapeOrNanIsRejectedAndRetried) {
+  const std::string job = SubmitPlanned(1);
+  AddWorker("a");
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  v1::SegmentResult r = Compute(d[0].task);
+  std::string data = r.motion().data();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(data.data(), &nan, sizeof nan);
+  r.mutable_motion()->set_data(data);
+  scheduler_->OnResult("a", registry_, r);
+  EXPECT_EQ(scheduler_->Info(job, 1)->state(), v1::JOB_RUNNING);
+  d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].task.attempt(), 2);
+  r = Compute(d[0].task);
+  r.mutable_motion()->set_shape(0, 255);
+  scheduler_->OnResult("a", registry_, r);
+  d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  EXPECT_EQ(scheduler_->Info(job, 1)->state(), v1::JOB_SUCCEEDED);
+}
+
+TEST_F(SchedulerTest, LostWorkerSegmentsAreRequeuedToAnother) {
+  const std::string job = SubmitPlanned(2);
+  AddWorker("a", kHash, 2);
+  ASSERT_EQ(scheduler_->AssignWork(registry_).size(), 2u);
+  registry_.Remove("a");
+  scheduler_->OnWorkerLost("a", "lost", "worker a evicted");
+  AddWorker("b", kHash, 2);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].task.attempt(), 2);
+  for (auto& x : d) scheduler_->OnResult("b", registry_, Compute(x.task));
+  EXPECT_EQ(scheduler_->Info(job, 2)->state(), v1::JOB_SUCCEEDED);
+  auto attempts = store_->LoadAttempts(job);
+  ASSERT_TRUE(attempts.ok());
+  ASSERT_EQ(attempts->size(), 4u);
+  EXPECT_EQ((*attempts)[0].outcome, "lost");
+  EXPECT_EQ((*attempts)[1].outcome, "ok");
+}
+
+TEST_F(SchedulerTest, CancelEndsTheJobAndCancelsRunningSegments) {
+  const std::string job = SubmitPlanned(3);
+  AddWorker("a");
+  ASSERT_EQ(scheduler_->AssignWork(registry_).size(), 1u);
+  auto info = scheduler_->Cancel(job, registry_);
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->state(), v1::JOB_CANCELLED);
+  EXPECT_EQ(scheduler_->TakeCancels().size(), 1u);
+  EXPECT_EQ(scheduler_->Cancel("nope", registry_).status().code(), StatusCode::kNotFound);
+}
+
+TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
+  const std::string path = scratch_ + "/jobs.db";
+  Open(path);
+  const std::string job = SubmitPlanned(4);
+  AddWorker("a", kHash, 3);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 3u);
+  scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  scheduler_->OnResult("a", registry_, Compute(d[1].task));
+  // "Crash": reopen the store with a fresh scheduler; window 2 was running.
+  Open(path);
+  auto to_plan = scheduler_->Recover();
+  ASSERT_TRUE(to_plan.ok()) << to_plan.status().ToString();
+  EXPECT_TRUE(to_plan->empty());
+  WorkerRegistry fresh(&clock_, milliseconds(100), 3);
+  WorkerEntry e;
+  e.identity = "b";
+  e.model_hash = kHash;
+  e.capacity = 4;
+  fresh.Add(e);
+  auto again = scheduler_->AssignWork(fresh);
+  ASSERT_EQ(again.size(), 2u);
+  EXPECT_EQ(again[0].task.window_index(), 2);
+  EXPECT_EQ(again[0].task.attempt(), 2);
+  EXPECT_EQ(again[1].task.window_index(), 3);
+  EXPECT_EQ(again[1].task.attempt(), 1);
+  for (auto& x : again) scheduler_->OnResult("b", fresh, Compute(x.task));
+  auto info = scheduler_->Info(job, 4);
+  EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED);
+  auto attempts = store_->LoadAttempts(job);
+  ASSERT_EQ(attempts->size(), 5u);  // windows 0, 1 once; window 2 lost + ok; window 3 once
+  EXPECT_EQ((*attempts)[2].outcome, "lost");
+  EXPECT_EQ((*attempts)[2].reason, "coordinator restarted");
+  auto bytes = ReadFileBytes(info->output_path());
+  auto ref = lodge::testing::FakeReference(FakeSpec("song", 4 * 256, 7), kHash);
+  ASSERT_TRUE(bytes.ok() && ref.ok());
+  EXPECT_EQ(*bytes, *ref);
+}
+
+TEST_F(SchedulerTest, RejectsBadSpecs) {
+  v1::JobSpec spec;
+  EXPECT_EQ(scheduler_->Submit(spec).status().code(), StatusCode::kInvalidArgument);
+  spec = FakeSpec("s", 256, 1);
+  spec.set_genre(16);
+  EXPECT_EQ(scheduler_->Submit(spec).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(SchedulerTest, PlanErrorFailsTheJob) {
+  auto spec = FakeSpec("short", 100, 1);
+  auto id = scheduler_->Submit(spec);
+  ASSERT_TRUE(id.ok());
+  scheduler_->OnPlanned(*id, backend_.Plan(spec));
+  auto info = scheduler_->Info(*id, 0);
+  EXPECT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_EQ(info->error().code(), v1::FAILED_PRECONDITION);
+}
+
+TEST(WorkerRegistryTest, WorkerSilentForLivenessIntervalsIsExpired) {
+  FakeClock clock;
+  WorkerRegistry reg(&clock, milliseconds(100), 3);
+  WorkerEntry e;
+  e.identity = "a";
+  reg.Add(e);
+  clock.Advance(milliseconds(250));
+  reg.Touch("a");
+  clock.Advance(milliseconds(300));
+  EXPECT_TRUE(reg.Expired().empty());
+  clock.Advance(milliseconds(1));
+  ASSERT_EQ(reg.Expired().size(), 1u);
+  EXPECT_EQ(reg.Expired()[0], "a");
+}
+
+TEST(WorkerRegistryTest, HeartbeatDueAfterAnIntervalWithoutSending) {
+  FakeClock clock;
+  WorkerRegistry reg(&clock, milliseconds(100), 3);
+  WorkerEntry e;
+  e.identity = "a";
+  reg.Add(e);
+  clock.Advance(milliseconds(99));
+  EXPECT_TRUE(reg.DueForHeartbeat().empty());
+  clock.Advance(milliseconds(1));
+  EXPECT_EQ(reg.DueForHeartbeat().size(), 1u);
+  reg.MarkSent("a");
+  EXPECT_TRUE(reg.DueForHeartbeat().empty());
+}
+
+TEST(JobStoreTest, ReopensWithEverythingAndRejectsAForeignFile) {
+  const std::string path = lodge::testing::ScratchDir() + "/store.db";
+  {
+    auto s = JobStore::Open(path);
+    ASSERT_TRUE(s.ok());
+    JobRow j;
+    j.id = "j1";
+    j.song = "x";
+    j.spec = std::string("\0\1", 2);
+    j.created_unix = 5;
+    ASSERT_TRUE((*s)->CreateJob(j).ok());
+    ASSERT_TRUE((*s)->SavePlan("j1", "plan", {"t0", "t1"}).ok());
+    ASSERT_TRUE((*s)->StartAttempt("j1", 0, 1, "w", 6).ok());
+    ASSERT_TRUE((*s)->SaveResult("j1", 0, 1, "m0", 0.5, 7).ok());
+  }
+  auto s = JobStore::Open(path);
+  ASSERT_TRUE(s.ok());
+  auto jobs = (*s)->LoadJobs(true);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 1u);
+  EXPECT_EQ((*jobs)[0].spec, std::string("\0\1", 2));
+  EXPECT_EQ((*jobs)[0].state, StoredJobState::kRunning);
+  auto wins = (*s)->LoadWindows("j1");
+  ASSERT_EQ(wins->size(), 2u);
+  EXPECT_TRUE((*wins)[0].done);
+  EXPECT_FALSE((*wins)[1].done);
+  EXPECT_EQ((*wins)[0].attempts, 1);
+  EXPECT_EQ((*(*s)->LoadResults("j1"))[0], "m0");
+  EXPECT_EQ((*s)->LoadJob("nope").status().code(), StatusCode::kNotFound);
+
+  const std::string junk = lodge::testing::ScratchDir() + "/junk.db";
+  ASSERT_TRUE(WriteFileAtomically(junk, std::string(4096, 'x')).ok());
+  auto bad = JobStore::Open(junk);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find(junk), std::string::npos) << bad.status().ToString();
+}
+
+}  // namespace
+}  // namespace lodge::coordinator
