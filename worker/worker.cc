@@ -122,7 +122,11 @@ void Worker::ComputeLoop() {
     std::array<zmq::const_buffer, 2> parts = {zmq::buffer(&t.generation, sizeof t.generation),
                                               zmq::buffer(body)};
     try {
-      zmq::send_multipart(out, parts);
+      // Never block: once the socket thread has ended (shutdown) nobody reads the result.
+      if (!zmq::send_multipart(out, parts, zmq::send_flags::dontwait)) {
+        GetLogger("worker")->info("result of job {} window {} dropped: worker stopping",
+                                  r->job_id(), r->window_index());
+      }
     } catch (const zmq::error_t&) {
       return;  // context terminating
     }

@@ -13,3 +13,8 @@ lodge_test(NAME cluster_unit_test
   SOURCES scheduler_test.cc transport_test.cc
   LIBS lodge_cluster_fakes
   LABELS unit)
+
+lodge_test(NAME cluster_inprocess_test
+  SOURCES cluster_inprocess_test.cc
+  LIBS lodge_cluster_fakes
+  LABELS integration TIMEOUT 120)

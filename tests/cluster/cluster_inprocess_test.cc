@@ -1,0 +1,327 @@
+// The cluster in one process (coordinator + K workers, one zmq context, tcp://127.0.0.1:*),
+// fake pipeline: byte-identical output with 1, 2 and 3 workers; hand-back on worker shutdown;
+// cancel; rejection of malformed frames, unknown message types and versions, oversize
+// messages, a worker with the wrong model hash and a client without the right CURVE key, each
+// logged with its reason while the coordinator keeps serving.
+#include <gtest/gtest.h>
+
+#include <condition_variable>
+#include <mutex>
+#include <zmq_addon.hpp>
+
+#include "common/base/file_util.h"
+#include "common/transport/envelope.h"
+#include "common/transport/protocol.h"
+#include "coordinator/job_store.h"
+#include "lodge/v1/worker.pb.h"
+#include "tests/cluster/cluster_harness.h"
+#include "tests/cluster/log_capture.h"
+#include "tests/util/test_util.h"
+
+namespace lodge::testing {
+namespace {
+
+constexpr int kSongFrames = 6 * 256 + 17;  // 6 windows and a remainder
+
+// Signals from compute threads to the test thread.
+class Events {
+ public:
+  void Push(const v1::SegmentTask& t) {
+    std::lock_guard<std::mutex> l(mu_);
+    started_.push_back(t.window_index());
+    cv_.notify_all();
+  }
+  bool WaitStarted(int window, int timeout_ms = 10000) {
+    std::unique_lock<std::mutex> l(mu_);
+    return cv_.wait_for(l, std::chrono::milliseconds(timeout_ms), [&] {
+      return std::find(started_.begin(), started_.end(), window) != started_.end();
+    });
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<int> started_;
+};
+
+std::string Submit(transport::CoordinatorClient& c, const v1::JobSpec& spec) {
+  v1::ClientRequest req;
+  *req.mutable_submit()->mutable_spec() = spec;
+  auto reply = c.Call(req);
+  EXPECT_TRUE(reply.ok()) << reply.status().ToString();
+  return reply.ok() ? reply->submit().job_id() : "";
+}
+
+std::vector<uint8_t> Fetch(transport::CoordinatorClient& c, const std::string& job) {
+  v1::ClientRequest req;
+  req.mutable_fetch()->set_job_id(job);
+  auto reply = c.Call(req);
+  EXPECT_TRUE(reply.ok()) << reply.status().ToString();
+  if (!reply.ok()) return {};
+  const std::string& b = reply->fetch().motion_npy();
+  return {b.begin(), b.end()};
+}
+
+Status ListOk(transport::CoordinatorClient& c) {
+  v1::ClientRequest req;
+  req.mutable_list();
+  return c.Call(req).status();
+}
+
+class ClusterWorkersTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(ClusterWorkersTest, OutputIsByteIdenticalToTheSingleProcessRun) {
+  const int k = GetParam();
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  for (int i = 0; i < k; ++i) cluster.AddWorker(kFakeHash, /*capacity=*/2);
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const v1::JobSpec spec = FakeSpec("song one", kSongFrames, 1234);
+  const std::string job = Submit(*client, spec);
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  EXPECT_EQ(info->windows_done(), 6);
+  EXPECT_EQ(info->windows_total(), 6);
+  auto ref = FakeReference(spec, kFakeHash);
+  ASSERT_TRUE(ref.ok());
+  auto file = ReadFileBytes(info->output_path());
+  ASSERT_TRUE(file.ok()) << file.status().ToString();
+  EXPECT_EQ(*file, *ref);
+  EXPECT_EQ(Fetch(*client, job), *ref);
+  EXPECT_NE(info->output_path().find("song_one.npy"), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(OneTwoThree, ClusterWorkersTest, ::testing::Values(1, 2, 3));
+
+TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  Events events;
+  FakeExecutor* a = cluster.AddWorker();
+  a->block_window = 2;
+  a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const v1::JobSpec spec = FakeSpec("s", kSongFrames, 5);
+  const std::string job = Submit(*client, spec);
+  ASSERT_TRUE(events.WaitStarted(2));
+  cluster.AddWorker();
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  cluster.StopWorker(0);  // SIGTERM path: DISCONNECT with the segment handed back
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok());
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED);
+  EXPECT_EQ(*ReadFileBytes(info->output_path()), *FakeReference(spec, kFakeHash));
+  auto store = coordinator::JobStore::Open(cluster.options().store_path);
+  ASSERT_TRUE(store.ok());
+  auto attempts = (*store)->LoadAttempts(job);
+  ASSERT_TRUE(attempts.ok());
+  int handed_back = 0;
+  for (const auto& at : *attempts) handed_back += at.idx == 2 && at.outcome == "handed_back";
+  EXPECT_EQ(handed_back, 1);
+}
+
+TEST(ClusterTest, CancelEndsARunningJob) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  Events events;
+  FakeExecutor* a = cluster.AddWorker();
+  a->block_window = 1;
+  a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", kSongFrames, 5));
+  ASSERT_TRUE(events.WaitStarted(1));
+  v1::ClientRequest req;
+  req.mutable_cancel()->set_job_id(job);
+  auto reply = client->Call(req);
+  ASSERT_TRUE(reply.ok());
+  EXPECT_EQ(reply->cancel().job().state(), v1::JOB_CANCELLED);
+  auto info = cluster.WaitTerminal(*client, job);
+  EXPECT_EQ(info->state(), v1::JOB_CANCELLED);
+  // The worker got the cancel, so its slot is free: a second job completes.
+  a->block_window = -1;
+  const std::string job2 = Submit(*client, FakeSpec("t", 512, 6));
+  EXPECT_EQ(cluster.WaitTerminal(*client, job2)->state(), v1::JOB_SUCCEEDED);
+}
+
+TEST(ClusterTest, RetryCapFailsTheJobWithTheReason) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  cluster.AddWorker()->fail_window = 1;
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", 3 * 256, 5));
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_EQ(info->error().code(), v1::UNAVAILABLE);
+  EXPECT_NE(info->error().message().find("window 1 failed after 3 attempt(s)"), std::string::npos)
+      << info->error().message();
+  EXPECT_EQ(info->retries(), 2);
+}
+
+TEST(ClusterTest, WorkerWithAnotherModelHashIsRejectedWithALoggedReason) {
+  LogCapture logs;
+  {
+    InProcessCluster cluster;
+    ASSERT_TRUE(cluster.StartCoordinator().ok());
+    cluster.AddWorker("fake:model-b");
+    ASSERT_TRUE(cluster.StartWorkers().ok());
+    auto client = cluster.Client();
+    const v1::JobSpec spec = FakeSpec("s", 2 * 256, 9);
+    const std::string job = Submit(*client, spec);
+    cluster.AddWorker(kFakeHash);
+    ASSERT_TRUE(cluster.StartWorkers().ok());
+    auto info = cluster.WaitTerminal(*client, job);
+    ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED);
+    v1::ClientRequest req;
+    req.mutable_workers();
+    auto reply = client->Call(req);
+    ASSERT_TRUE(reply.ok());
+    for (const auto& w : reply->workers().workers()) EXPECT_EQ(w.model_hash(), kFakeHash);
+    EXPECT_EQ(reply->workers().workers_size(), 1);
+  }
+  EXPECT_TRUE(logs.Contains("has model fake:model-b, the coordinator fake:model-a")) << logs.text();
+}
+
+// Raw DEALER for sending bad input.
+class RawPeer {
+ public:
+  RawPeer(zmq::context_t& ctx, const std::string& endpoint) : s_(ctx, zmq::socket_type::dealer) {
+    s_.set(zmq::sockopt::linger, 0);
+    s_.connect(endpoint);
+  }
+  void Send(const std::vector<std::string>& frames) {
+    std::vector<zmq::const_buffer> bufs;
+    for (const auto& f : frames) bufs.push_back(zmq::buffer(f));
+    zmq::send_multipart(s_, bufs);
+  }
+  // The Error of the next reply (ClientReply.error or CoordinatorToWorker.error).
+  StatusOr<v1::Error> NextError(bool client) {
+    zmq::pollitem_t item{s_.handle(), 0, ZMQ_POLLIN, 0};
+    if (zmq::poll(&item, 1, std::chrono::milliseconds(5000)) == 0) return DeadlineExceededError("no reply");
+    auto env = transport::ReceiveEnvelope(s_, false, 1 << 20);
+    if (!env.ok()) return env.status();
+    if (client) {
+      v1::ClientReply r;
+      r.ParseFromString(env->body);
+      return r.error();
+    }
+    v1::CoordinatorToWorker m;
+    m.ParseFromString(env->body);
+    return m.error();
+  }
+
+ private:
+  zmq::socket_t s_;
+};
+
+TEST(ClusterTest, BadMessagesAreRejectedWithALoggedReasonAndServiceContinues) {
+  LogCapture logs;
+  {
+    InProcessCluster cluster;
+    coordinator::CoordinatorOptions opt;
+    opt.max_message_bytes = 256 << 10;
+    ASSERT_TRUE(cluster.StartCoordinator(&opt).ok());
+    auto client = cluster.Client();
+    ASSERT_TRUE(ListOk(*client).ok());
+    const std::string header(transport::kProtocolHeader);
+    RawPeer raw(cluster.context(), cluster.coordinator().client_endpoint());
+
+    raw.Send({header, "a", "b"});  // malformed: three frames
+    auto e = raw.NextError(true);
+    ASSERT_TRUE(e.ok());
+    EXPECT_EQ(e->code(), v1::INVALID_ARGUMENT);
+    EXPECT_NE(e->message().find("3 frames"), std::string::npos);
+
+    raw.Send({"LODGE02", "x"});  // unknown protocol version
+    e = raw.NextError(true);
+    EXPECT_EQ(e->code(), v1::UNIMPLEMENTED);
+
+    raw.Send({header, std::string("\x0a\xff\xff\xff", 4)});  // body that does not parse
+    e = raw.NextError(true);
+    EXPECT_EQ(e->code(), v1::INVALID_ARGUMENT);
+
+    v1::ClientRequest unknown;  // a request type this coordinator does not know (field 99)
+    unknown.set_request_id(7);
+    std::string body;
+    unknown.SerializeToString(&body);
+    body += std::string("\x9a\x06\x00", 3);  // field 99, length-delimited, empty
+    raw.Send({header, body});
+    e = raw.NextError(true);
+    EXPECT_EQ(e->code(), v1::UNIMPLEMENTED);
+    EXPECT_NE(e->message().find("unknown client request type"), std::string::npos);
+
+    raw.Send({header, std::string(400 << 10, 'x')});  // over the 256 KiB limit
+    e = raw.NextError(true);
+    EXPECT_EQ(e->code(), v1::RESOURCE_EXHAUSTED);
+
+    // The worker socket too: garbage, then an unknown message type.
+    RawPeer wraw(cluster.context(), cluster.coordinator().worker_endpoint());
+    wraw.Send({"garbage"});
+    EXPECT_EQ(wraw.NextError(false)->code(), v1::INVALID_ARGUMENT);
+    v1::WorkerToCoordinator w;
+    w.SerializeToString(&body);
+    wraw.Send({header, body});
+    EXPECT_EQ(wraw.NextError(false)->code(), v1::UNIMPLEMENTED);
+
+    // Still serving: a real job completes.
+    cluster.AddWorker();
+    ASSERT_TRUE(cluster.StartWorkers().ok());
+    const std::string job = Submit(*client, FakeSpec("s", 512, 3));
+    EXPECT_EQ(cluster.WaitTerminal(*client, job)->state(), v1::JOB_SUCCEEDED);
+  }
+  const std::string text = [&] { return logs.text(); }();
+  EXPECT_NE(text.find("3 frames, expected 2"), std::string::npos) << text;
+  EXPECT_NE(text.find("unsupported protocol version 'LODGE02'"), std::string::npos);
+  EXPECT_NE(text.find("protobuf parse failed"), std::string::npos);
+  EXPECT_NE(text.find("unknown client request type"), std::string::npos);
+  EXPECT_NE(text.find("over the limit of 262144"), std::string::npos);
+  EXPECT_NE(text.find("unknown worker message type"), std::string::npos);
+}
+
+TEST(ClusterTest, CurveLetsInOnlyListedKeys) {
+  LogCapture logs;
+  auto server = transport::GenerateCurveKeyPair();
+  auto good_client = transport::GenerateCurveKeyPair();
+  auto bad_client = transport::GenerateCurveKeyPair();
+  auto good_worker = transport::GenerateCurveKeyPair();
+  ASSERT_TRUE(server.ok() && good_client.ok() && bad_client.ok() && good_worker.ok());
+  {
+    InProcessCluster cluster;
+    coordinator::CoordinatorOptions opt;
+    opt.curve_keys = *server;
+    opt.allowed_clients = {good_client->public_key};
+    opt.allowed_workers = {good_worker->public_key};
+    ASSERT_TRUE(cluster.StartCoordinator(&opt).ok());
+    auto good = cluster.Client(server->public_key, &*good_client);
+    ASSERT_TRUE(ListOk(*good).ok());
+    auto bad = cluster.Client(server->public_key, &*bad_client, /*timeout_ms=*/500);
+    EXPECT_EQ(ListOk(*bad).code(), StatusCode::kUnavailable);
+    auto plain = cluster.Client("", nullptr, /*timeout_ms=*/500);  // no CURVE at all
+    EXPECT_EQ(ListOk(*plain).code(), StatusCode::kUnavailable);
+    EXPECT_TRUE(ListOk(*good).ok());  // still serving
+    cluster.AddWorker(kFakeHash, 1, &*good_worker, server->public_key);
+    ASSERT_TRUE(cluster.StartWorkers().ok());
+    const std::string job = Submit(*good, FakeSpec("s", 512, 3));
+    EXPECT_EQ(cluster.WaitTerminal(*good, job)->state(), v1::JOB_SUCCEEDED);
+  }
+  EXPECT_TRUE(logs.Contains("rejected CURVE key " + bad_client->public_key)) << logs.text();
+}
+
+TEST(ClusterTest, StatusOfAnUnknownJobIsNotFound) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  auto client = cluster.Client();
+  v1::ClientRequest req;
+  req.mutable_status()->set_job_id("nope");
+  EXPECT_EQ(client->Call(req).status().code(), StatusCode::kNotFound);
+  req.mutable_fetch()->set_job_id("nope");
+  EXPECT_EQ(client->Call(req).status().code(), StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace lodge::testing
