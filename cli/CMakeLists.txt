@@ -9,3 +9,4 @@ target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
 install(TARGETS lodge)
+target_link_libraries(lodge PRIVATE lodge::transport nlohmann_json::nlohmann_json)  # job commands

@@ -1,11 +1,431 @@
-// Placeholder: replaced by the issue that implements `lodge submit`.
+// lodge submit/status/list/workers/cancel/wait/get/keygen: the job CLI over the lodge.v1
+// client protocol (proto/README.md). The coordinator address comes from --coordinator or
+// LODGE_COORDINATOR; CURVE keys from --server-key/--key or LODGE_SERVER_KEY/LODGE_KEY.
+// Tables follow kubectl/squeue (one row per job, fixed columns, no borders); --json prints the
+// same data for scripts. `lodge wait` exits kExitOk on SUCCEEDED, kExitFailure on FAILED and
+// kExitCancelled on CANCELLED (cli/command.h); an unreachable coordinator is kExitUnavailable.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
 #include "cli/command.h"
+#include "common/base/file_util.h"
+#include "common/transport/client.h"
+#include "common/transport/curve.h"
 
 namespace lodge::cli {
+namespace {
+
+constexpr int kDefaultGenre = 0;
+constexpr int kWatchSliceMs = 2000;   // one `status --wait` long-poll
+constexpr int kProgressBarWidth = 30;
+
+struct ConnectionFlags {
+  std::string coordinator;
+  std::string server_key;  // .pub of the coordinator
+  std::string key;         // our key pair
+  int timeout_ms = 10000;
+};
+
+void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
+  cmd->add_option("--coordinator,-c", f->coordinator, "coordinator client endpoint (tcp://host:5556)")
+      ->envname("LODGE_COORDINATOR");
+  cmd->add_option("--server-key", f->server_key, "CURVE: the coordinator's public key file (.pub)")
+      ->envname("LODGE_SERVER_KEY");
+  cmd->add_option("--key", f->key, "CURVE: this client's key pair file (lodge keygen)")
+      ->envname("LODGE_KEY");
+  cmd->add_option("--timeout-ms", f->timeout_ms, "per-request timeout")->capture_default_str();
+}
+
+struct Session {
+  zmq::context_t context;
+  std::unique_ptr<transport::CoordinatorClient> client;
+};
+
+StatusOr<std::unique_ptr<Session>> Connect(const ConnectionFlags& f) {
+  transport::ClientOptions opt;
+  opt.endpoint = f.coordinator;
+  opt.timeout_ms = f.timeout_ms;
+  if (f.server_key.empty() != f.key.empty()) {
+    return InvalidArgumentError("--server-key and --key go together");
+  }
+  if (!f.server_key.empty()) {
+    LODGE_ASSIGN_OR_RETURN(auto pub, transport::ReadCurveKeyFile(f.server_key, true));
+    LODGE_ASSIGN_OR_RETURN(auto keys, transport::ReadCurveKeyFile(f.key));
+    opt.server_public_key = pub.public_key;
+    opt.client_keys = keys;
+  }
+  auto s = std::make_unique<Session>();
+  LODGE_ASSIGN_OR_RETURN(s->client, transport::CoordinatorClient::Connect(s->context, opt));
+  return s;
+}
+
+const char* StateName(v1::JobState s) {
+  switch (s) {
+    case v1::JOB_QUEUED: return "QUEUED";
+    case v1::JOB_RUNNING: return "RUNNING";
+    case v1::JOB_SUCCEEDED: return "SUCCEEDED";
+    case v1::JOB_FAILED: return "FAILED";
+    case v1::JOB_CANCELLED: return "CANCELLED";
+    default: return "UNKNOWN";
+  }
+}
+
+bool IsTerminal(v1::JobState s) {
+  return s == v1::JOB_SUCCEEDED || s == v1::JOB_FAILED || s == v1::JOB_CANCELLED;
+}
+
+// "45s", "12m", "3h", "2d" (kubectl AGE style).
+std::string ShortDuration(double seconds) {
+  if (seconds < 0) return "-";
+  const auto s = static_cast<int64_t>(seconds);
+  if (s < 120) return std::to_string(s) + "s";
+  if (s < 7200) return std::to_string(s / 60) + "m";
+  if (s < 172800) return std::to_string(s / 3600) + "h";
+  return std::to_string(s / 86400) + "d";
+}
+
+double NowUnix() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+nlohmann::json JobJson(const v1::JobInfo& j) {
+  nlohmann::json o = {{"job", j.job_id()},
+                      {"song", j.song()},
+                      {"state", StateName(j.state())},
+                      {"windows_done", j.windows_done()},
+                      {"windows_total", j.windows_total()},
+                      {"retries", j.retries()},
+                      {"created_unix", j.created_unix()},
+                      {"finished_unix", j.finished_unix()},
+                      {"eta_seconds", j.eta_seconds() < 0 ? nlohmann::json() : nlohmann::json(j.eta_seconds())},
+                      {"output_path", j.output_path()}};
+  if (j.has_error() && j.error().code() != v1::OK) {
+    o["error"] = {{"code", v1::ErrorCode_Name(j.error().code())}, {"message", j.error().message()}};
+  }
+  return o;
+}
+
+void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
+  const double now = NowUnix();
+  std::vector<std::vector<std::string>> rows = {
+      {"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "ETA"}};
+  for (const auto& j : jobs) {
+    const double end = j.finished_unix() > 0 ? j.finished_unix() : now;
+    rows.push_back({j.job_id(), j.song(), StateName(j.state()),
+                    std::to_string(j.windows_done()) + "/" + std::to_string(j.windows_total()),
+                    std::to_string(j.retries()), ShortDuration(end - j.created_unix()),
+                    IsTerminal(j.state()) ? "-" : ShortDuration(j.eta_seconds())});
+  }
+  std::vector<size_t> width(rows[0].size(), 0);
+  for (const auto& r : rows) {
+    for (size_t c = 0; c < r.size(); ++c) width[c] = std::max(width[c], r[c].size());
+  }
+  for (const auto& r : rows) {
+    std::string line;
+    for (size_t c = 0; c < r.size(); ++c) {
+      line += r[c];
+      if (c + 1 < r.size()) line += std::string(width[c] - r[c].size() + 3, ' ');
+    }
+    std::printf("%s\n", line.c_str());
+  }
+  for (const auto& j : jobs) {
+    if (j.state() == v1::JOB_FAILED) {
+      std::fprintf(stderr, "%s: %s\n", j.job_id().c_str(), j.error().message().c_str());
+    }
+  }
+}
+
+StatusOr<v1::ClientReply> CallOrFail(Session& s, const v1::ClientRequest& req) {
+  return s.client->Call(req);
+}
+
+// Submits `path`: a features .npy ((T, 35) float32, from `lodge features`).
+StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::JobSpec& base,
+                                bool by_path) {
+  const std::filesystem::path p(path);
+  if (p.extension() != ".npy") {
+    return InvalidArgumentError(path + ": submit takes music features (.npy, `lodge features`); "
+                                "audio decoding on the coordinator is not built yet");
+  }
+  v1::JobSpec spec = base;
+  spec.set_song(p.stem().string());
+  if (by_path) {
+    spec.set_features_path(std::filesystem::absolute(p).string());
+  } else {
+    LODGE_ASSIGN_OR_RETURN(std::string bytes, ReadFileString(path));
+    spec.set_features_npy(std::move(bytes));
+  }
+  v1::ClientRequest req;
+  *req.mutable_submit()->mutable_spec() = spec;
+  LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, s.client->Call(req));
+  return reply.submit().job_id();
+}
+
+void RegisterSubmit(CLI::App& app) {
+  auto* cmd = app.add_subcommand("submit", "submit songs (features .npy files or directories of them)");
+  struct Flags {
+    ConnectionFlags conn;
+    std::vector<std::string> inputs;
+    int genre = kDefaultGenre;
+    uint64_t seed = 0;
+    float soft = 1.0f;
+    bool shared = false;
+    bool json = false;
+    std::string noise = "philox";
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_option("inputs", f->inputs, "songs: .npy feature files or directories (a batch)")->required();
+  cmd->add_option("--genre", f->genre, "genre index [0, 16)")->capture_default_str();
+  cmd->add_option("--seed", f->seed, "noise seed")->capture_default_str();
+  cmd->add_option("--soft", f->soft, "soft-guidance fraction [0, 1]")->capture_default_str();
+  cmd->add_option("--noise", f->noise, "philox|ctrnorm1")->capture_default_str();
+  cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes");
+  cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line");
+  cmd->callback([f] {
+    if (f->noise != "philox" && f->noise != "ctrnorm1") {
+      Fail("submit", InvalidArgumentError("--noise must be philox or ctrnorm1, not " + f->noise));
+    }
+    std::vector<std::string> files;
+    for (const std::string& in : f->inputs) {
+      std::error_code ec;
+      if (std::filesystem::is_directory(in, ec)) {
+        std::vector<std::string> batch;
+        for (const auto& e : std::filesystem::directory_iterator(in, ec)) {
+          if (e.path().extension() == ".npy") batch.push_back(e.path().string());
+        }
+        std::sort(batch.begin(), batch.end());
+        if (batch.empty()) Fail("submit", InvalidArgumentError("directory " + in + " holds no .npy songs"));
+        files.insert(files.end(), batch.begin(), batch.end());
+      } else {
+        files.push_back(in);
+      }
+    }
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("submit", s.status());
+    v1::JobSpec base;
+    base.set_genre(f->genre);
+    base.set_seed(f->seed);
+    base.set_noise(f->noise == "ctrnorm1" ? v1::NOISE_CTRNORM1 : v1::NOISE_PHILOX);
+    base.mutable_sampler()->set_soft(f->soft);
+    nlohmann::json out = nlohmann::json::array();
+    for (const std::string& file : files) {
+      auto id = SubmitOne(**s, file, base, f->shared);
+      if (!id.ok()) Fail("submit", id.status().WithContext(file));
+      if (f->json) out.push_back({{"job", *id}, {"song", file}});
+      else std::printf("%s\n", id->c_str());
+    }
+    if (f->json) std::printf("%s\n", nlohmann::json({{"jobs", out}}).dump(2).c_str());
+  });
+}
+
+void RegisterStatusAndList(CLI::App& app) {
+  for (const char* name : {"status", "list"}) {
+    const bool is_status = std::string(name) == "status";
+    auto* cmd = app.add_subcommand(name, is_status ? "show a job (or all jobs)" : "list all jobs");
+    struct Flags {
+      ConnectionFlags conn;
+      std::string job;
+      bool json = false;
+    };
+    auto f = std::make_shared<Flags>();
+    AddConnectionFlags(cmd, &f->conn);
+    if (is_status) cmd->add_option("job", f->job, "job id (default: every job)");
+    cmd->add_flag("--json", f->json, "machine-readable output");
+    cmd->callback([f, name] {
+      auto s = Connect(f->conn);
+      if (!s.ok()) Fail(name, s.status());
+      std::vector<v1::JobInfo> jobs;
+      v1::ClientRequest req;
+      if (!f->job.empty()) req.mutable_status()->set_job_id(f->job);
+      else req.mutable_list();
+      auto reply = (*s)->client->Call(req);
+      if (!reply.ok()) Fail(name, reply.status());
+      if (!f->job.empty()) jobs.push_back(reply->status().job());
+      else jobs.assign(reply->list().jobs().begin(), reply->list().jobs().end());
+      if (f->json) {
+        nlohmann::json arr = nlohmann::json::array();
+        for (const auto& j : jobs) arr.push_back(JobJson(j));
+        std::printf("%s\n", (f->job.empty() ? nlohmann::json({{"jobs", arr}}) : arr[0]).dump(2).c_str());
+      } else {
+        PrintJobTable(jobs);
+      }
+    });
+  }
+}
+
+void RegisterWorkers(CLI::App& app) {
+  auto* cmd = app.add_subcommand("workers", "list the connected workers");
+  struct Flags {
+    ConnectionFlags conn;
+    bool json = false;
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_flag("--json", f->json, "machine-readable output");
+  cmd->callback([f] {
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("workers", s.status());
+    v1::ClientRequest req;
+    req.mutable_workers();
+    auto reply = (*s)->client->Call(req);
+    if (!reply.ok()) Fail("workers", reply.status());
+    const auto& ws = reply->workers();
+    if (f->json) {
+      nlohmann::json arr = nlohmann::json::array();
+      for (const auto& w : ws.workers()) {
+        arr.push_back({{"name", w.name()}, {"model_hash", w.model_hash()}, {"capacity", w.capacity()},
+                       {"threads", w.threads()}, {"busy", w.busy()}, {"segments_done", w.segments_done()},
+                       {"last_seen_seconds_ago", w.last_seen_seconds_ago()}});
+      }
+      std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
+      return;
+    }
+    std::printf("%-28s %-14s %8s %7s %5s %6s %9s\n", "WORKER", "MODEL", "CAPACITY", "THREADS", "BUSY",
+                "DONE", "LAST-SEEN");
+    for (const auto& w : ws.workers()) {
+      std::printf("%-28s %-14s %8d %7d %5d %6d %8.1fs\n", w.name().c_str(),
+                  w.model_hash().substr(0, 12).c_str(), w.capacity(), w.threads(), w.busy(),
+                  w.segments_done(), w.last_seen_seconds_ago());
+    }
+  });
+}
+
+void RegisterCancel(CLI::App& app) {
+  auto* cmd = app.add_subcommand("cancel", "cancel a job");
+  auto conn = std::make_shared<ConnectionFlags>();
+  auto job = std::make_shared<std::string>();
+  AddConnectionFlags(cmd, conn.get());
+  cmd->add_option("job", *job, "job id")->required();
+  cmd->callback([conn, job] {
+    auto s = Connect(*conn);
+    if (!s.ok()) Fail("cancel", s.status());
+    v1::ClientRequest req;
+    req.mutable_cancel()->set_job_id(*job);
+    auto reply = (*s)->client->Call(req);
+    if (!reply.ok()) Fail("cancel", reply.status());
+    std::printf("%s %s\n", job->c_str(), StateName(reply->cancel().job().state()));
+  });
+}
+
+void PrintProgress(const v1::JobInfo& j) {
+  const int total = std::max(1, j.windows_total());
+  const int filled = kProgressBarWidth * j.windows_done() / total;
+  std::fprintf(stderr, "\r%s %-9s [%s%s] %d/%d  ETA %s   ", j.job_id().c_str(), StateName(j.state()),
+               std::string(static_cast<size_t>(filled), '#').c_str(),
+               std::string(static_cast<size_t>(kProgressBarWidth - filled), '.').c_str(),
+               j.windows_done(), j.windows_total(), ShortDuration(j.eta_seconds()).c_str());
+  std::fflush(stderr);
+}
+
+void RegisterWait(CLI::App& app) {
+  auto* cmd = app.add_subcommand("wait", "wait until a job ends (exit 0 SUCCEEDED, 1 FAILED, 3 CANCELLED)");
+  struct Flags {
+    ConnectionFlags conn;
+    std::string job;
+    double timeout_s = 0;
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_option("job", f->job, "job id")->required();
+  cmd->add_option("--timeout-s", f->timeout_s, "give up after this long (0 = never)")->capture_default_str();
+  cmd->callback([f] {
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("wait", s.status());
+    const bool tty = isatty(STDERR_FILENO) != 0;
+    const auto start = std::chrono::steady_clock::now();
+    v1::JobInfo info;
+    info.set_windows_done(-1);
+    for (;;) {
+      v1::ClientRequest req;
+      req.mutable_status()->set_job_id(f->job);
+      req.mutable_status()->set_wait_ms(kWatchSliceMs);
+      req.mutable_status()->set_known_state(info.state());
+      req.mutable_status()->set_known_windows_done(info.windows_done());
+      auto reply = (*s)->client->Call(req);
+      if (!reply.ok()) Fail("wait", reply.status());
+      info = reply->status().job();
+      if (tty) PrintProgress(info);
+      if (IsTerminal(info.state())) break;
+      if (f->timeout_s > 0 &&
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > f->timeout_s) {
+        if (tty) std::fprintf(stderr, "\n");
+        Fail("wait", DeadlineExceededError("job " + f->job + " still " + StateName(info.state()) +
+                                           " after " + std::to_string(f->timeout_s) + " s"));
+      }
+    }
+    if (tty) std::fprintf(stderr, "\n");
+    std::printf("%s %s\n", f->job.c_str(), StateName(info.state()));
+    if (info.state() == v1::JOB_FAILED) {
+      // Always kExitFailure, whatever the job's error code (kExitUnavailable means "no
+      // coordinator", not "a worker was unavailable").
+      std::fprintf(stderr, "lodge wait: job %s FAILED: %s: %s\n", f->job.c_str(),
+                   v1::ErrorCode_Name(info.error().code()).c_str(), info.error().message().c_str());
+      throw CLI::RuntimeError(kExitFailure);
+    }
+    if (info.state() == v1::JOB_CANCELLED) Fail("wait", CancelledError("job " + f->job + " was cancelled"));
+  });
+}
+
+void RegisterGet(CLI::App& app) {
+  auto* cmd = app.add_subcommand("get", "download a finished job's motion into a directory");
+  struct Flags {
+    ConnectionFlags conn;
+    std::string job;
+    std::string out_dir;
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_option("job", f->job, "job id")->required();
+  cmd->add_option("-o,--output", f->out_dir, "directory for <song>.npy")->required();
+  cmd->callback([f] {
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("get", s.status());
+    v1::ClientRequest req;
+    req.mutable_fetch()->set_job_id(f->job);
+    auto reply = (*s)->client->Call(req);
+    if (!reply.ok()) Fail("get", reply.status());
+    Status st = MakeDirectories(f->out_dir);
+    const std::string stem = std::filesystem::path(reply->fetch().job().output_path()).stem().string();
+    const std::string path = f->out_dir + "/" + (stem.empty() ? f->job : stem) + ".npy";
+    if (st.ok()) st = WriteFileAtomically(path, reply->fetch().motion_npy());
+    if (!st.ok()) Fail("get", st);
+    std::printf("%s\n", path.c_str());
+  });
+}
+
+void RegisterKeygen(CLI::App& app) {
+  auto* cmd = app.add_subcommand("keygen", "write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
+  auto prefix = std::make_shared<std::string>();
+  cmd->add_option("-o,--output", *prefix, "file prefix")->required();
+  cmd->callback([prefix] {
+    auto keys = transport::GenerateCurveKeyPair();
+    if (!keys.ok()) Fail("keygen", keys.status());
+    Status st = transport::WriteCurveKeyFiles(*prefix, *keys);
+    if (!st.ok()) Fail("keygen", st);
+    std::printf("%s\n", keys->public_key.c_str());
+  });
+}
+
+}  // namespace
 
 void RegisterJobCommands(CLI::App& app) {
-  auto* cmd = app.add_subcommand("submit", "(not built yet)");
-  cmd->callback([] { Fail("submit", UnimplementedError("lodge submit is not built yet")); });
+  RegisterSubmit(app);
+  RegisterStatusAndList(app);
+  RegisterWorkers(app);
+  RegisterCancel(app);
+  RegisterWait(app);
+  RegisterGet(app);
+  RegisterKeygen(app);
 }
 
 }  // namespace lodge::cli

@@ -18,3 +18,13 @@ lodge_test(NAME cluster_inprocess_test
   SOURCES cluster_inprocess_test.cc
   LIBS lodge_cluster_fakes
   LABELS integration TIMEOUT 120)
+
+lodge_test(NAME cluster_process_test
+  SOURCES cluster_process_test.cc subprocess.cc
+  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
+  LABELS integration TIMEOUT 120)
+add_dependencies(cluster_process_test lodge_fake_coordinator lodge_fake_worker lodge)
+target_compile_definitions(cluster_process_test PRIVATE
+  LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
+  LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
+  LODGE_CLI_BIN="$<TARGET_FILE:lodge>")

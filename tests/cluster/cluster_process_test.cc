@@ -1,0 +1,302 @@
+// The cluster as separate processes on loopback (label integration): lodge-coordinator and
+// lodge-worker built with the fake pipeline (tests/cluster/fake_*_main.cc: the product
+// command lines with the fake seam), and the real `lodge` CLI. kill -9 of a worker mid-segment,
+// SIGSTOP (a hung worker) eviction, kill -9 of the coordinator and restart from the store, and
+// the job CLI (`status --json`, the table, `wait` exit codes). Waits are on stdout lines
+// (poll with deadlines) and the coordinator's status watch; no sleeps.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <nlohmann/json.hpp>
+
+#include "common/base/file_util.h"
+#include "common/transport/client.h"
+#include "coordinator/job_store.h"
+#include "tests/cluster/fake_pipeline.h"
+#include "tests/cluster/subprocess.h"
+#include "tests/util/test_util.h"
+
+namespace lodge::testing {
+namespace {
+
+constexpr int kHeartbeatMs = 100;
+constexpr int kSongFrames = 6 * 256 + 17;
+constexpr int kStartMs = 10000;
+
+struct Endpoints {
+  std::string workers, clients;
+};
+
+class ClusterProcessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ScratchDir();
+    store_ = dir_ + "/jobs.db";
+    song_ = dir_ + "/dance_song.npy";
+    const auto npy = FakeFeaturesNpy(kSongFrames, 77);
+    ASSERT_TRUE(WriteFileAtomically(song_, npy.data(), npy.size()).ok());
+  }
+
+  // Starts a coordinator; binds tcp://127.0.0.1:* unless endpoints are given.
+  std::unique_ptr<Subprocess> StartCoordinator(Endpoints* ep, const std::string& tag) {
+    const std::string wb = ep->workers.empty() ? "tcp://127.0.0.1:*" : ep->workers;
+    const std::string cb = ep->clients.empty() ? "tcp://127.0.0.1:*" : ep->clients;
+    auto p = std::make_unique<Subprocess>(
+        std::vector<std::string>{LODGE_FAKE_COORDINATOR_BIN, "--model", "model-a", "--workers-bind", wb,
+                                 "--clients-bind", cb, "--store", store_, "--output-dir", dir_ + "/out",
+                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--liveness", "3"},
+        dir_ + "/coordinator-" + tag + ".log");
+    auto line = p->ReadLineStartingWith("LISTENING ", kStartMs);
+    EXPECT_TRUE(line.has_value()) << "coordinator did not start; see " << dir_;
+    if (line) {
+      const auto w = line->find("workers="), c = line->find(" clients=");
+      ep->workers = line->substr(w + 8, c - w - 8);
+      ep->clients = line->substr(c + 9);
+    }
+    return p;
+  }
+
+  std::unique_ptr<Subprocess> StartWorker(const Endpoints& ep, const std::string& name, int block_window = -1,
+                                          const std::string& model = "model-a") {
+    std::vector<std::string> env;
+    if (block_window >= 0) env.push_back("LODGE_FAKE_BLOCK_WINDOW=" + std::to_string(block_window));
+    return std::make_unique<Subprocess>(
+        std::vector<std::string>{LODGE_FAKE_WORKER_BIN, "--connect", ep.workers, "--model", model, "--name", name,
+                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--reconnect-ms", "100",
+                                 "--reconnect-max-ms", "400"},
+        dir_ + "/worker-" + name + ".log", env);
+  }
+
+  std::pair<int, std::string> Lodge(std::vector<std::string> args, std::vector<std::string> env = {}) {
+    args.insert(args.begin(), LODGE_CLI_BIN);
+    return RunCommand(std::move(args), std::move(env));
+  }
+
+  std::string SubmitSong(const Endpoints& ep) {
+    auto [rc, out] = Lodge({"submit", song_, "--coordinator", ep.clients, "--seed", "42", "--genre", "5"});
+    EXPECT_EQ(rc, 0) << out;
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+    return out;
+  }
+
+  // The JobSpec `lodge submit song_ --seed 42 --genre 5` sends.
+  v1::JobSpec SubmittedSpec() {
+    v1::JobSpec spec;
+    spec.set_song("dance_song");
+    auto bytes = ReadFileString(song_);
+    spec.set_features_npy(*bytes);
+    spec.set_genre(5);
+    spec.set_seed(42);
+    spec.set_noise(v1::NOISE_PHILOX);
+    spec.mutable_sampler()->set_soft(1.0f);
+    return spec;
+  }
+
+  StatusOr<v1::JobInfo> WaitTerminal(const Endpoints& ep, const std::string& job, int timeout_ms = 20000) {
+    zmq::context_t ctx;
+    transport::ClientOptions opt;
+    opt.endpoint = ep.clients;
+    opt.timeout_ms = 3000;
+    LODGE_ASSIGN_OR_RETURN(auto client, transport::CoordinatorClient::Connect(ctx, opt));
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    v1::JobInfo info;
+    info.set_windows_done(-1);
+    while (std::chrono::steady_clock::now() < deadline) {
+      v1::ClientRequest req;
+      req.mutable_status()->set_job_id(job);
+      req.mutable_status()->set_wait_ms(1000);
+      req.mutable_status()->set_known_state(info.state());
+      req.mutable_status()->set_known_windows_done(info.windows_done());
+      auto reply = client->Call(req);
+      if (!reply.ok()) continue;  // e.g. a coordinator restarting
+      info = reply->status().job();
+      if (info.state() == v1::JOB_SUCCEEDED || info.state() == v1::JOB_FAILED ||
+          info.state() == v1::JOB_CANCELLED) {
+        return info;
+      }
+    }
+    return DeadlineExceededError("job " + job + " did not finish");
+  }
+
+  void ExpectOutputMatchesSingleProcessRun(const v1::JobInfo& info) {
+    auto ref = FakeReference(SubmittedSpec(), "fake:model-a");
+    ASSERT_TRUE(ref.ok()) << ref.status().ToString();
+    auto out = ReadFileBytes(info.output_path());
+    ASSERT_TRUE(out.ok()) << out.status().ToString();
+    EXPECT_EQ(*out, *ref) << "cluster output differs from the single-process run";
+  }
+
+  std::vector<coordinator::AttemptRow> Attempts(const std::string& job) {
+    auto store = coordinator::JobStore::Open(store_);
+    EXPECT_TRUE(store.ok());
+    auto a = (*store)->LoadAttempts(job);
+    EXPECT_TRUE(a.ok());
+    return a.ok() ? *a : std::vector<coordinator::AttemptRow>{};
+  }
+
+  std::string dir_, store_, song_;
+};
+
+TEST_F(ClusterProcessTest, KillDashNineWorkerMidSegmentIsRequeuedAndOutputIsByteIdentical) {
+  Endpoints ep;
+  auto coordinator = StartCoordinator(&ep, "1");
+  auto a = StartWorker(ep, "a", /*block_window=*/2);
+  const std::string job = SubmitSong(ep);
+  ASSERT_TRUE(a->ReadLineStartingWith("STARTED " + job + " 2 ", kStartMs)) << a->output();
+  auto b = StartWorker(ep, "b");
+  a->Signal(SIGKILL);
+  EXPECT_EQ(a->Wait(5000), 128 + SIGKILL);
+  auto info = WaitTerminal(ep, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  ExpectOutputMatchesSingleProcessRun(*info);
+  int lost = 0;
+  for (const auto& at : Attempts(job)) {
+    if (at.idx == 2 && at.attempt == 1) {
+      EXPECT_EQ(at.outcome, "lost");
+      EXPECT_NE(at.reason.find("evicted"), std::string::npos) << at.reason;
+      ++lost;
+    }
+  }
+  EXPECT_EQ(lost, 1);
+}
+
+TEST_F(ClusterProcessTest, HungWorkerIsEvictedAndItsSegmentRunsElsewhere) {
+  Endpoints ep;
+  auto coordinator = StartCoordinator(&ep, "1");
+  auto a = StartWorker(ep, "a", /*block_window=*/1);
+  const std::string job = SubmitSong(ep);
+  ASSERT_TRUE(a->ReadLineStartingWith("STARTED " + job + " 1 ", kStartMs));
+  a->Signal(SIGSTOP);  // stops heartbeating
+  auto b = StartWorker(ep, "b");
+  auto info = WaitTerminal(ep, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED);
+  ExpectOutputMatchesSingleProcessRun(*info);
+  auto [rc, out] = Lodge({"workers", "--json"}, {"LODGE_COORDINATOR=" + ep.clients});
+  ASSERT_EQ(rc, 0) << out;
+  auto j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["workers"].size(), 1u) << out;
+  EXPECT_EQ(j["workers"][0]["name"], "b");
+  bool evicted = false;
+  for (const auto& at : Attempts(job)) {
+    evicted |= at.idx == 1 && at.outcome == "lost" && at.reason.find("worker a evicted") != std::string::npos;
+  }
+  EXPECT_TRUE(evicted);
+  a->Signal(SIGKILL);
+  a->Signal(SIGCONT);
+}
+
+TEST_F(ClusterProcessTest, KillDashNineCoordinatorThenRestartFinishesWithoutRecomputing) {
+  Endpoints ep;
+  auto c1 = StartCoordinator(&ep, "1");
+  auto a = StartWorker(ep, "a", /*block_window=*/3);
+  const std::string job = SubmitSong(ep);
+  // Capacity 1: windows 0-2 are done and stored before window 3 is dispatched.
+  ASSERT_TRUE(a->ReadLineStartingWith("STARTED " + job + " 3 ", kStartMs));
+  c1->Signal(SIGKILL);
+  EXPECT_EQ(c1->Wait(5000), 128 + SIGKILL);
+  a->Signal(SIGKILL);
+  Endpoints same = ep;
+  auto c2 = StartCoordinator(&same, "2");  // same store, same endpoints
+  ASSERT_EQ(same.clients, ep.clients);
+  auto b = StartWorker(ep, "b");
+  auto info = WaitTerminal(ep, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  ExpectOutputMatchesSingleProcessRun(*info);
+  std::map<int, std::vector<std::string>> per_window;
+  for (const auto& at : Attempts(job)) per_window[at.idx].push_back(at.outcome);
+  ASSERT_EQ(per_window.size(), 6u);
+  for (int w : {0, 1, 2, 4, 5}) {
+    EXPECT_EQ(per_window[w], std::vector<std::string>{"ok"}) << "window " << w << " was recomputed";
+  }
+  EXPECT_EQ(per_window[3], (std::vector<std::string>{"lost", "ok"}));
+}
+
+TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
+  Endpoints ep;
+  auto coordinator = StartCoordinator(&ep, "1");
+  const std::vector<std::string> env = {"LODGE_COORDINATOR=" + ep.clients};
+
+  // No worker yet: a job stays RUNNING; cancel it; wait exits kExitCancelled (3).
+  const std::string cancelled = SubmitSong(ep);
+  auto [rc, out] = Lodge({"cancel", cancelled}, env);
+  EXPECT_EQ(rc, 0) << out;
+  std::tie(rc, out) = Lodge({"wait", cancelled}, env);
+  EXPECT_EQ(rc, 3) << out;
+
+  auto w = StartWorker(ep, "w");
+  const std::string good = SubmitSong(ep);
+  std::tie(rc, out) = Lodge({"wait", good, "--coordinator", ep.clients});
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(good + " SUCCEEDED"), std::string::npos) << out;
+
+  // A song shorter than one window fails; wait exits kExitFailure (1).
+  const std::string short_song = dir_ + "/short.npy";
+  const auto npy = FakeFeaturesNpy(100, 1);
+  ASSERT_TRUE(WriteFileAtomically(short_song, npy.data(), npy.size()).ok());
+  std::tie(rc, out) = Lodge({"submit", short_song}, env);
+  ASSERT_EQ(rc, 0);
+  const std::string failed = out.substr(0, out.find('\n'));
+  std::tie(rc, out) = Lodge({"wait", failed}, env);
+  EXPECT_EQ(rc, 1) << out;
+
+  std::tie(rc, out) = Lodge({"status", good, "--json"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["job"], good);
+  EXPECT_EQ(j["song"], "dance_song");
+  EXPECT_EQ(j["state"], "SUCCEEDED");
+  EXPECT_EQ(j["windows_done"], 6);
+  EXPECT_EQ(j["windows_total"], 6);
+  EXPECT_EQ(j["retries"], 0);
+
+  std::tie(rc, out) = Lodge({"list", "--json"}, env);
+  ASSERT_EQ(rc, 0);
+  j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["jobs"].size(), 3u);
+  EXPECT_EQ(j["jobs"][2]["state"], "FAILED");
+  EXPECT_EQ(j["jobs"][2]["error"]["code"], "FAILED_PRECONDITION");
+
+  std::tie(rc, out) = Lodge({"status"}, env);
+  ASSERT_EQ(rc, 0);
+  std::istringstream lines(out);
+  std::string header, row;
+  std::getline(lines, header);
+  std::istringstream hs(header);
+  std::vector<std::string> cols{std::istream_iterator<std::string>(hs), {}};
+  EXPECT_EQ(cols, (std::vector<std::string>{"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "ETA"}));
+  int rows = 0;
+  while (std::getline(lines, row)) {
+    ++rows;
+    std::istringstream rs(row);
+    std::vector<std::string> f{std::istream_iterator<std::string>(rs), {}};
+    ASSERT_EQ(f.size(), 7u) << row;
+    if (f[0] == good) {
+      EXPECT_EQ(f[2], "SUCCEEDED");
+      EXPECT_EQ(f[3], "6/6");
+      EXPECT_EQ(f[6], "-");
+    }
+    if (f[0] == cancelled) EXPECT_EQ(f[2], "CANCELLED");
+  }
+  EXPECT_EQ(rows, 3);
+
+  std::tie(rc, out) = Lodge({"get", good, "-o", dir_ + "/got"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/got/dance_song.npy"), *FakeReference(SubmittedSpec(), "fake:model-a"));
+
+  std::tie(rc, out) = Lodge({"status", "jnope"}, env);
+  EXPECT_EQ(rc, 1);
+  std::tie(rc, out) = Lodge({"list", "--coordinator", "tcp://127.0.0.1:1", "--timeout-ms", "300"});
+  EXPECT_EQ(rc, 4);  // kExitUnavailable
+  std::tie(rc, out) = Lodge({"list"}, {"LODGE_COORDINATOR="});
+  EXPECT_EQ(rc, 2);  // no address: usage
+  std::tie(rc, out) = Lodge({"keygen", "-o", dir_ + "/k"});
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(out.size(), 41u);  // 40 Z85 characters + newline
+}
+
+}  // namespace
+}  // namespace lodge::testing
