@@ -79,8 +79,8 @@ StatusOr<std::set<std::string>> ReadCurveAllowList(const std::string& path) {
   int lineno = 0;
   while (std::getline(in, line)) {
     ++lineno;
-    line = Trim(line.substr(0, line.find('#')));
-    if (line.empty()) continue;
+    line = Trim(line);
+    if (line.empty() || line[0] == '#') continue;  // ('#' is also a Z85 digit: whole lines only)
     const auto eq = line.find('=');
     if (eq != std::string::npos) {
       if (Trim(line.substr(0, eq)) == "secret-key") {

@@ -5,7 +5,8 @@
 //   PREFIX.key  (mode 0600)  "public-key = <Z85 40 chars>\nsecret-key = <Z85 40 chars>\n"
 //   PREFIX.pub               "public-key = <Z85 40 chars>\n"
 // An allow-list file holds one Z85 public key per line (or the content of .pub files, which
-// may be concatenated); '#' starts a comment.
+// may be concatenated); a line starting with '#' is a comment ('#' is
+// also a Z85 digit, so there are no trailing comments).
 //
 // ZapHandler runs its own thread owning a REP socket bound to inproc://zeromq.zap.01 of the
 // given context (libzmq's ZAP endpoint; one handler per context). It must be started before any
