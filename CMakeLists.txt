@@ -48,6 +48,7 @@ add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(coordinator)
 add_subdirectory(worker)
+add_subdirectory(local_cluster)  # coordinator + workers in one process (inproc://)
 add_subdirectory(cli)
 
 if(LODGE_BUILD_TESTS)

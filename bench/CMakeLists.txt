@@ -9,3 +9,7 @@ target_link_libraries(features_bench PRIVATE lodge::features lodge::chroma lodge
 # resample_bench: plain vs phase-locked resampy kernel (branch features).
 add_executable(resample_bench resample_bench.cc)
 target_link_libraries(resample_bench PRIVATE lodge::audio lodge_warnings lodge_options)
+
+# cluster_overhead_bench: coordinator cost per segment vs the segment's compute (branch cluster).
+add_executable(cluster_overhead_bench cluster_overhead_bench.cc)
+target_link_libraries(cluster_overhead_bench PRIVATE lodge::coordinator lodge::bundle lodge_warnings lodge_options)

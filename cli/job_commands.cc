@@ -12,14 +12,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "cli/command.h"
 #include "common/base/file_util.h"
+#include "common/pipeline/generate.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
+#include "common/transport/segment_convert.h"
 
 namespace lodge::cli {
 namespace {
@@ -177,24 +180,46 @@ void RegisterSubmit(CLI::App& app) {
     std::vector<std::string> inputs;
     int genre = kDefaultGenre;
     uint64_t seed = 0;
-    float soft = 1.0f;
+    std::optional<float> soft;
+    std::optional<int> steps;
     bool shared = false;
     bool json = false;
-    std::string noise = "philox";
+    std::string noise = random::NoiseGeneratorName(pipeline::GenerateOptions().generator);
+    std::string sampler = "ddim";
+    std::string compat = pipeline::CompatModeName(pipeline::GenerateOptions().mode);
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
   cmd->add_option("inputs", f->inputs, "songs: .npy feature files or directories (a batch)")->required();
   cmd->add_option("--genre", f->genre, "genre index [0, 16)")->capture_default_str();
   cmd->add_option("--seed", f->seed, "noise seed")->capture_default_str();
-  cmd->add_option("--soft", f->soft, "soft-guidance fraction [0, 1]")->capture_default_str();
+  cmd->add_option("--soft", f->soft, "soft-guidance fraction [0, 1] (default: the sampler's)");
+  cmd->add_option("--steps", f->steps, "DDIM steps of both stages (default: the sampler's)");
+  cmd->add_option("--sampler", f->sampler, "ddim|ddpm (local stage)")->capture_default_str();
   cmd->add_option("--noise", f->noise, "philox|ctrnorm1")->capture_default_str();
+  cmd->add_option("--compat", f->compat, "improved|official")->capture_default_str();
   cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes");
   cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line");
   cmd->callback([f] {
-    if (f->noise != "philox" && f->noise != "ctrnorm1") {
-      Fail("submit", InvalidArgumentError("--noise must be philox or ctrnorm1, not " + f->noise));
+    // The same flag -> option mapping as `lodge generate` (cli/generate_command.cc).
+    auto generator = random::ParseNoiseGenerator(f->noise, "--noise");
+    if (!generator.ok()) Fail("submit", generator.status());
+    auto compat = pipeline::ParseCompatMode(f->compat, "--compat");
+    if (!compat.ok()) Fail("submit", compat.status());
+    diffusion::SamplerOptions sampler = pipeline::DefaultLocalSamplerOptions();
+    auto kind = diffusion::ParseSamplerKind(f->sampler, "--sampler");
+    if (!kind.ok()) Fail("submit", kind.status());
+    sampler.kind = *kind;
+    if (sampler.kind == diffusion::SamplerKind::kDdpm) sampler.guidance = diffusion::GuidanceSchedule::kDdpmClip;
+    if (f->steps) {
+      if (sampler.kind == diffusion::SamplerKind::kDdpm) {
+        Fail("submit", InvalidArgumentError("--steps applies to --sampler ddim only"));
+      }
+      sampler.steps = *f->steps;
     }
+    if (f->soft) sampler.soft = *f->soft;
+    Status valid = diffusion::ValidateSamplerOptions(sampler);
+    if (!valid.ok()) Fail("submit", valid.WithContext("--steps/--soft"));
     std::vector<std::string> files;
     for (const std::string& in : f->inputs) {
       std::error_code ec;
@@ -215,8 +240,10 @@ void RegisterSubmit(CLI::App& app) {
     v1::JobSpec base;
     base.set_genre(f->genre);
     base.set_seed(f->seed);
-    base.set_noise(f->noise == "ctrnorm1" ? v1::NOISE_CTRNORM1 : v1::NOISE_PHILOX);
-    base.mutable_sampler()->set_soft(f->soft);
+    base.set_noise(static_cast<v1::NoiseGenerator>(static_cast<int>(*generator)));
+    base.set_compat(pipeline::CompatModeName(*compat));
+    transport::SamplerOptionsToProto(sampler, base.mutable_sampler());
+    if (f->steps) base.set_global_steps(*f->steps);
     nlohmann::json out = nlohmann::json::array();
     for (const std::string& file : files) {
       auto id = SubmitOne(**s, file, base, f->shared);

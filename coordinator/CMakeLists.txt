@@ -1,6 +1,11 @@
-# lodge_coordinator: job store (SQLite), worker registry, scheduler, the broker loop.
+# lodge_coordinator: job store (SQLite), worker registry, scheduler, the broker loop, the
+# pipeline backend; lodge-coordinator the executable.
 lodge_library(NAME coordinator
   SOURCES job_store.cc worker_registry.cc scheduler.cc planner_pool.cc coordinator.cc
-    coordinator_main.cc
-  PUBLIC_DEPS lodge::transport CLI11::CLI11
-  PRIVATE_DEPS SQLite::SQLite3)
+    coordinator_main.cc pipeline_backend.cc
+  PUBLIC_DEPS lodge::transport lodge::pipeline CLI11::CLI11
+  PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)
+
+add_executable(lodge-coordinator main.cc)
+target_link_libraries(lodge-coordinator PRIVATE lodge::coordinator lodge_warnings lodge_options)
+install(TARGETS lodge-coordinator)

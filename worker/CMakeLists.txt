@@ -1,4 +1,9 @@
-# lodge_worker: the worker's socket thread and compute threads (segment execution via a seam).
+# lodge_worker: the worker's socket thread and compute threads, the pipeline executor;
+# lodge-worker the executable.
 lodge_library(NAME worker
-  SOURCES worker.cc worker_main.cc
-  PUBLIC_DEPS lodge::transport CLI11::CLI11)
+  SOURCES worker.cc worker_main.cc pipeline_executor.cc
+  PUBLIC_DEPS lodge::transport lodge::pipeline CLI11::CLI11)
+
+add_executable(lodge-worker main.cc)
+target_link_libraries(lodge-worker PRIVATE lodge::worker lodge_warnings lodge_options)
+install(TARGETS lodge-worker)

@@ -28,3 +28,9 @@ target_compile_definitions(cluster_process_test PRIVATE
   LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
   LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
   LODGE_CLI_BIN="$<TARGET_FILE:lodge>")
+
+# The real pipeline in the cluster (tiny golden networks): byte-identical to Generate.
+lodge_test(NAME cluster_pipeline_test
+  SOURCES cluster_pipeline_test.cc
+  LIBS lodge::local_cluster lodge_pipeline_testing
+  LABELS integration TIMEOUT 300)

@@ -11,7 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "common/base/file_util.h"
+#include "common/pipeline/generate.h"
 #include "common/transport/client.h"
+#include "common/transport/segment_convert.h"
 #include "coordinator/job_store.h"
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/cluster/subprocess.h"
@@ -89,7 +91,8 @@ class ClusterProcessTest : public ::testing::Test {
     spec.set_genre(5);
     spec.set_seed(42);
     spec.set_noise(v1::NOISE_PHILOX);
-    spec.mutable_sampler()->set_soft(1.0f);
+    spec.set_compat("improved");
+    transport::SamplerOptionsToProto(pipeline::DefaultLocalSamplerOptions(), spec.mutable_sampler());
     return spec;
   }
 

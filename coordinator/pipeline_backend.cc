@@ -1,0 +1,115 @@
+#include "coordinator/pipeline_backend.h"
+
+#include <nlohmann/json.hpp>
+
+#include "common/base/npy.h"
+#include "common/pipeline/global_stage.h"
+#include "common/pipeline/plan.h"
+#include "common/transport/segment_convert.h"
+
+namespace lodge::coordinator {
+namespace {
+
+constexpr int kMotionChannels = 139;  // docs/architecture.md: motion is (T, 139)
+
+StatusOr<std::vector<float>> LoadFeatures(const v1::JobSpec& spec, int64_t* frames, int* dims) {
+  NpyArray a;
+  if (!spec.features_path().empty()) {
+    LODGE_ASSIGN_OR_RETURN(a, ReadNpy(spec.features_path()));
+  } else {
+    const std::string& b = spec.features_npy();
+    LODGE_ASSIGN_OR_RETURN(a, ParseNpy(reinterpret_cast<const uint8_t*>(b.data()), b.size(),
+                                       "features of song " + spec.song()));
+  }
+  if (a.shape.size() != 2 || (a.dtype != NpyDtype::kFloat32 && a.dtype != NpyDtype::kFloat64)) {
+    return InvalidArgumentError("features of song " + spec.song() + ": expected a (T, 35) float array, got " +
+                                a.ShapeString());
+  }
+  *frames = a.shape[0];
+  *dims = static_cast<int>(a.shape[1]);
+  return a.ToFloat();
+}
+
+}  // namespace
+
+StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& spec,
+                                                            const pipeline::LodgeModel& model) {
+  pipeline::GenerateOptions o;
+  if (!spec.compat().empty()) {
+    LODGE_ASSIGN_OR_RETURN(o.mode, pipeline::ParseCompatMode(spec.compat(), "job compat"));
+  }
+  if (!v1::NoiseGenerator_IsValid(spec.noise())) return InvalidArgumentError("job noise generator unknown");
+  o.generator = static_cast<random::NoiseGenerator>(static_cast<int>(spec.noise()));
+  o.seed = spec.seed();
+  o.genre = spec.genre();
+  if (o.genre < 0 || o.genre >= model.config().local.num_genres) {
+    return InvalidArgumentError("job genre " + std::to_string(o.genre) + " outside [0, " +
+                                std::to_string(model.config().local.num_genres) + ")");
+  }
+  if (spec.has_sampler()) {
+    LODGE_ASSIGN_OR_RETURN(o.local_sampler, transport::SamplerOptionsFromProto(spec.sampler()));
+  } else {
+    o.local_sampler = pipeline::DefaultLocalSamplerOptions();
+  }
+  if (spec.global_steps() < 0) return InvalidArgumentError("job global_steps must be >= 0");
+  if (spec.global_steps() > 0) o.global_sampler.steps = spec.global_steps();
+  return o;
+}
+
+StatusOr<std::unique_ptr<PipelineBackend>> PipelineBackend::Load(const std::string& bundle_path, int threads) {
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(bundle_path));
+  return std::make_unique<PipelineBackend>(std::move(model), threads);
+}
+
+StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
+  const pipeline::LodgeModel& model = *model_;
+  LODGE_ASSIGN_OR_RETURN(pipeline::GenerateOptions o, GenerateOptionsFromSpec(spec, model));
+  o.threads = threads_;
+  int64_t frames = 0;
+  int dims = 0;
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> features, LoadFeatures(spec, &frames, &dims));
+  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(features.data(), frames, dims, model.config().global.cond_dim)
+                            .WithContext("song " + spec.song()));
+  // The stages of pipeline::Generate up to the local stage, with the same options.
+  LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan, pipeline::PlanSong(frames, model.config().pipeline, o.mode));
+  const std::vector<float> music = pipeline::PlanMusic(plan, features.data(), dims);
+  pipeline::GlobalStageOptions gopt;
+  gopt.sampler = o.global_sampler;
+  gopt.seed = o.seed;
+  gopt.generator = o.generator;
+  gopt.threads = o.threads;
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global, pipeline::RunGlobalStage(model, plan, music, gopt));
+  LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::SegmentJob> jobs,
+                         pipeline::BuildSegmentJobs(model, plan, music, global, o, nullptr));
+  PlannedJob planned;
+  planned.plan = nlohmann::json({{"song_frames", frames}, {"mode", pipeline::CompatModeName(o.mode)}}).dump();
+  planned.tasks.resize(jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    transport::SegmentJobToProto(jobs[i], kMotionChannels, &planned.tasks[i]);
+  }
+  return planned;
+}
+
+StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_text,
+                                                       const std::vector<v1::Tensor>& windows) const {
+  auto j = nlohmann::json::parse(plan_text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.contains("song_frames") || !j.contains("mode") || !j["song_frames"].is_number_integer() ||
+      !j["mode"].is_string()) {
+    return DataLossError("stored plan is not {\"song_frames\", \"mode\"} JSON: " + plan_text.substr(0, 80));
+  }
+  LODGE_ASSIGN_OR_RETURN(pipeline::CompatMode mode, pipeline::ParseCompatMode(j["mode"].get<std::string>(), "plan mode"));
+  LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan,
+                         pipeline::PlanSong(j["song_frames"].get<int64_t>(), model_->config().pipeline, mode));
+  std::vector<pipeline::SegmentResult> results;
+  results.reserve(windows.size());
+  for (size_t i = 0; i < windows.size(); ++i) {
+    LODGE_ASSIGN_OR_RETURN(pipeline::SegmentResult r,
+                           transport::SegmentResultFromProto(windows[i], static_cast<int>(i),
+                                                             plan.layout.local_window, kMotionChannels));
+    results.push_back(std::move(r));
+  }
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> motion, pipeline::Stitch(plan, results));
+  return SerializeNpy(MakeNpyFloat32({plan.output_frames, kMotionChannels}, motion.data()));
+}
+
+}  // namespace lodge::coordinator

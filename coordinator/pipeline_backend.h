@@ -1,0 +1,47 @@
+// PipelineBackend: the product JobBackend. Plan() runs exactly the stages `lodge generate`
+// runs before the local stage (pipeline::PlanSong, PlanMusic, RunGlobalStage,
+// BuildSegmentJobs with the same GenerateOptions) and converts each SegmentJob to a
+// lodge.v1.SegmentTask; Stitch() is pipeline::Stitch on the returned windows, serialized as the
+// same .npy `lodge generate` writes. The persisted plan is {"song_frames", "mode"} (JSON):
+// PlanSong is a pure function of them, so stitching after a restart needs no global stage.
+//
+// Not carried over the cluster (yet): user keyframes (`lodge generate --keyframes`).
+//
+// Thread safety: immutable; Plan() may run on several planner threads at once.
+#ifndef LODGE_COORDINATOR_PIPELINE_BACKEND_H_
+#define LODGE_COORDINATOR_PIPELINE_BACKEND_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/pipeline/generate.h"
+#include "common/pipeline/model.h"
+#include "coordinator/job_backend.h"
+
+namespace lodge::coordinator {
+
+// The GenerateOptions a JobSpec means (what `lodge generate` with the same flags uses).
+StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& spec,
+                                                            const pipeline::LodgeModel& model);
+
+class PipelineBackend final : public JobBackend {
+ public:
+  // `threads`: threads of the global stage per song (0: all cores).
+  PipelineBackend(std::shared_ptr<const pipeline::LodgeModel> model, int threads)
+      : model_(std::move(model)), threads_(threads) {}
+  static StatusOr<std::unique_ptr<PipelineBackend>> Load(const std::string& bundle_path, int threads);
+
+  const std::string& model_hash() const override { return model_->bundle().model_hash(); }
+  StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const override;
+  StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
+                                        const std::vector<v1::Tensor>& windows) const override;
+
+ private:
+  std::shared_ptr<const pipeline::LodgeModel> model_;
+  int threads_;
+};
+
+}  // namespace lodge::coordinator
+
+#endif  // LODGE_COORDINATOR_PIPELINE_BACKEND_H_

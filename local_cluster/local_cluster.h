@@ -1,0 +1,38 @@
+// RunInProcess: one job through the cluster code in a single process (issue #4 "single
+// machine"): a Coordinator and K Workers sharing one zmq::context_t, talking over inproc://
+// (no network, no ports), a throwaway in-memory job store, the same scheduler, heartbeats,
+// retries and stitching as `lodge-coordinator` + `lodge-worker`. `lodge generate` may call it to
+// run its local stage on K in-process workers; with the pipeline backend/executor the output
+// is byte-identical to pipeline::Generate with the same options (tests/cluster).
+//
+// Thread safety: re-entrant (each call has its own context and endpoints).
+#ifndef LODGE_LOCAL_CLUSTER_LOCAL_CLUSTER_H_
+#define LODGE_LOCAL_CLUSTER_LOCAL_CLUSTER_H_
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/base/status.h"
+#include "coordinator/job_backend.h"
+#include "worker/segment_executor.h"
+
+namespace lodge::local_cluster {
+
+struct LocalClusterOptions {
+  int workers = 1;                  // K in-process workers
+  int capacity = 1;                 // segments per worker at once (one thread each)
+  std::string output_dir;           // required: <output_dir>/<job>/<song>.npy is written
+  std::chrono::milliseconds heartbeat_interval{1000};
+  std::chrono::milliseconds segment_deadline{std::chrono::minutes(30)};
+};
+
+// Returns the stitched (T, 139) .npy bytes (also written under output_dir).
+StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backend,
+                                            const worker::SegmentExecutor& executor, const v1::JobSpec& spec,
+                                            const LocalClusterOptions& options);
+
+}  // namespace lodge::local_cluster
+
+#endif  // LODGE_LOCAL_CLUSTER_LOCAL_CLUSTER_H_

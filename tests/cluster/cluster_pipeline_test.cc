@@ -1,0 +1,120 @@
+// The cluster with the real pipeline (tiny golden networks, 2 DDIM steps per stage): the song
+// through RunInProcess (coordinator + K workers, PipelineBackend + PipelineExecutor, the same
+// code as lodge-coordinator/lodge-worker) gives byte-identical .npy bytes to pipeline::Generate
+// (what `lodge generate` runs and writes) for K = 1, 2, 3 and both noise generators; and a
+// SegmentJob survives the wire (SegmentJobToProto/FromProto) sampling to the same bytes.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "common/base/npy.h"
+#include "common/pipeline/generate.h"
+#include "common/transport/segment_convert.h"
+#include "coordinator/pipeline_backend.h"
+#include "local_cluster/local_cluster.h"
+#include "tests/pipeline/tiny_model.h"
+#include "tests/util/test_util.h"
+#include "worker/pipeline_executor.h"
+
+namespace lodge::testing {
+namespace {
+
+constexpr int64_t kFrames = 1300;  // 5 local windows, 2 global windows (tiny layout)
+
+class ClusterPipelineTest : public ::testing::TestWithParam<std::tuple<int, v1::NoiseGenerator>> {
+ protected:
+  static void SetUpTestSuite() {
+    auto m = pipeline_testing::TinyModel();
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    model_ = new std::shared_ptr<const pipeline::LodgeModel>(*m);
+  }
+  static void TearDownTestSuite() { delete model_; }
+  static std::shared_ptr<const pipeline::LodgeModel>* model_;
+
+  v1::JobSpec Spec(v1::NoiseGenerator gen) {
+    const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
+    const auto npy = SerializeNpy(MakeNpyFloat32({kFrames, 35}, f.data()));
+    v1::JobSpec spec;
+    spec.set_song("tiny_song");
+    spec.set_features_npy(std::string(npy.begin(), npy.end()));
+    spec.set_genre(3);
+    spec.set_seed(1234);
+    spec.set_noise(gen);
+    spec.set_compat("improved");
+    diffusion::SamplerOptions s = pipeline::DefaultLocalSamplerOptions();
+    s.steps = 2;
+    transport::SamplerOptionsToProto(s, spec.mutable_sampler());
+    spec.set_global_steps(2);
+    return spec;
+  }
+};
+std::shared_ptr<const pipeline::LodgeModel>* ClusterPipelineTest::model_ = nullptr;
+
+TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
+  const auto [workers, gen] = GetParam();
+  const v1::JobSpec spec = Spec(gen);
+  // The single-process run, as `lodge generate` does it (and writes it: WriteNpy = SerializeNpy).
+  auto options = coordinator::GenerateOptionsFromSpec(spec, **model_);
+  ASSERT_TRUE(options.ok()) << options.status().ToString();
+  const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
+  auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, *options);
+  ASSERT_TRUE(single.ok()) << single.status().ToString();
+  const auto expected = SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
+
+  coordinator::PipelineBackend backend(*model_, /*threads=*/1);
+  worker::PipelineExecutor executor(*model_);
+  local_cluster::LocalClusterOptions lopt;
+  lopt.workers = workers;
+  lopt.capacity = 1;
+  lopt.output_dir = ScratchDir();
+  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
+  ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
+  EXPECT_EQ(*bytes, expected) << workers << " worker(s)";
+}
+
+INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
+                         ::testing::Combine(::testing::Values(1, 2, 3),
+                                            ::testing::Values(v1::NOISE_PHILOX, v1::NOISE_CTRNORM1)));
+
+TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
+  const v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
+  coordinator::PipelineBackend backend(*model_, 1);
+  auto planned = backend.Plan(spec);
+  ASSERT_TRUE(planned.ok()) << planned.status().ToString();
+  ASSERT_EQ(planned->tasks.size(), 5u);
+  auto options = coordinator::GenerateOptionsFromSpec(spec, **model_);
+  const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
+  auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, *options);
+  ASSERT_TRUE(single.ok());
+  for (size_t i = 0; i < planned->tasks.size(); ++i) {
+    v1::SegmentTask wire;
+    ASSERT_TRUE(wire.ParseFromString(planned->tasks[i].SerializeAsString()));
+    auto job = transport::SegmentJobFromProto(wire);
+    ASSERT_TRUE(job.ok()) << job.status().ToString();
+    const pipeline::SegmentJob& orig = single->jobs[i];
+    EXPECT_EQ(job->music, orig.music);
+    EXPECT_EQ(job->constraint.mask.hard_rows, orig.constraint.mask.hard_rows);
+    EXPECT_EQ(job->constraint.mask.soft_rows, orig.constraint.mask.soft_rows);
+    EXPECT_EQ(job->constraint.mask.dims, orig.constraint.mask.dims);
+    EXPECT_EQ(job->noise.batch_index, orig.noise.batch_index);
+    EXPECT_EQ(job->noise.batch_size, orig.noise.batch_size);
+    EXPECT_EQ(job->genre, orig.genre);
+    auto r = pipeline::RunSegment(**model_, *job);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_EQ(0, std::memcmp(r->motion.data(), single->segments[i].motion.data(), r->motion.size() * 4))
+        << "window " << i;
+  }
+  // A corrupted task is rejected with the field named.
+  v1::SegmentTask bad = planned->tasks[0];
+  bad.mutable_constraint()->set_dims(0, 500);
+  auto job = transport::SegmentJobFromProto(bad);
+  EXPECT_EQ(job.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(job.status().message().find("dims"), std::string::npos);
+  bad = planned->tasks[0];
+  bad.mutable_noise()->set_batch_index(9);
+  EXPECT_FALSE(transport::SegmentJobFromProto(bad).ok());
+}
+
+}  // namespace
+}  // namespace lodge::testing

@@ -1,0 +1,36 @@
+#include "worker/pipeline_executor.h"
+
+#include "common/transport/segment_convert.h"
+
+namespace lodge::worker {
+
+StatusOr<std::unique_ptr<PipelineExecutor>> PipelineExecutor::Load(const std::string& bundle_path) {
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(bundle_path));
+  return std::make_unique<PipelineExecutor>(std::move(model));
+}
+
+StatusOr<v1::Tensor> PipelineExecutor::Run(const v1::SegmentTask& task, int /*threads*/,
+                                           const std::atomic<bool>& cancelled) const {
+  LODGE_ASSIGN_OR_RETURN(pipeline::SegmentJob job, transport::SegmentJobFromProto(task));
+  LODGE_RETURN_IF_ERROR(pipeline::ValidateSegmentJob(*model_, job));
+  pipeline::SegmentWorkspacePtr ws;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!free_.empty()) {
+      ws = std::move(free_.back());
+      free_.pop_back();
+    }
+  }
+  if (!ws) ws = pipeline::MakeSegmentWorkspace(*model_);
+  auto result = pipeline::RunSegment(*model_, job, ws.get(), [&](int, int) { return !cancelled.load(); });
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    free_.push_back(std::move(ws));
+  }
+  if (!result.ok()) return result.status();
+  v1::Tensor motion;
+  transport::SegmentResultToProto(*result, task.nfeats(), &motion, nullptr);
+  return motion;
+}
+
+}  // namespace lodge::worker

@@ -1,0 +1,43 @@
+// PipelineExecutor: the product SegmentExecutor. Run() converts the task to a
+// pipeline::SegmentJob (common/transport/segment_convert.h), validates it against the model and
+// calls pipeline::RunSegment, the function `lodge generate` runs per window; cancellation is
+// checked after every sampler step. Workspaces (network scratch, sampler buffers) are allocated
+// once per compute thread and reused for every segment it runs (a free list, at most
+// `capacity` of them).
+//
+// `threads` (WorkerOptions.threads) is accepted for the protocol; RunSegment computes one
+// window on one thread, so a worker's parallelism is its capacity.
+//
+// Thread safety: Run() may be called from several threads at once.
+#ifndef LODGE_WORKER_PIPELINE_EXECUTOR_H_
+#define LODGE_WORKER_PIPELINE_EXECUTOR_H_
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "common/pipeline/model.h"
+#include "common/pipeline/segment.h"
+#include "worker/segment_executor.h"
+
+namespace lodge::worker {
+
+class PipelineExecutor final : public SegmentExecutor {
+ public:
+  explicit PipelineExecutor(std::shared_ptr<const pipeline::LodgeModel> model) : model_(std::move(model)) {}
+  static StatusOr<std::unique_ptr<PipelineExecutor>> Load(const std::string& bundle_path);
+
+  const std::string& model_hash() const override { return model_->bundle().model_hash(); }
+  StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
+                           const std::atomic<bool>& cancelled) const override;
+
+ private:
+  std::shared_ptr<const pipeline::LodgeModel> model_;
+  mutable std::mutex mu_;
+  mutable std::vector<pipeline::SegmentWorkspacePtr> free_;  // guarded by mu_
+};
+
+}  // namespace lodge::worker
+
+#endif  // LODGE_WORKER_PIPELINE_EXECUTOR_H_
