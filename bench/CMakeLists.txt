@@ -35,3 +35,6 @@ target_link_libraries(resample_bench PRIVATE lodge::audio lodge_warnings lodge_o
 add_executable(pipeline_bench pipeline_bench.cc)
 target_compile_definitions(pipeline_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
 target_link_libraries(pipeline_bench PRIVATE lodge::pipeline lodge::bundle lodge_warnings lodge_options)
+# cluster_overhead_bench: coordinator cost per segment vs the segment's compute (branch cluster).
+add_executable(cluster_overhead_bench cluster_overhead_bench.cc)
+target_link_libraries(cluster_overhead_bench PRIVATE lodge::coordinator lodge::bundle lodge_warnings lodge_options)

@@ -14,3 +14,4 @@ target_link_libraries(lodge PRIVATE lodge::features nlohmann_json::nlohmann_json
 target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::bundle lodge_warnings lodge_options)
 target_link_libraries(lodge PRIVATE lodge::pipeline)  # lodge generate
 install(TARGETS lodge)
+target_link_libraries(lodge PRIVATE lodge::transport nlohmann_json::nlohmann_json)  # job commands

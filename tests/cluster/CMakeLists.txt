@@ -1,1 +1,36 @@
-# Tests for this area. (None yet.)
+# Cluster tests: transport, scheduler/store (FakeClock), in-process cluster, multi-process
+# fault tests (label integration). The fake pipeline is a test seam (fake_pipeline.h).
+lodge_library(NAME cluster_fakes
+  SOURCES fake_pipeline.cc cluster_harness.cc
+  PUBLIC_DEPS lodge::coordinator lodge::worker lodge::test_util)
+
+add_executable(lodge_fake_coordinator fake_coordinator_main.cc)
+target_link_libraries(lodge_fake_coordinator PRIVATE lodge_cluster_fakes lodge_warnings lodge_options)
+add_executable(lodge_fake_worker fake_worker_main.cc)
+target_link_libraries(lodge_fake_worker PRIVATE lodge_cluster_fakes lodge_warnings lodge_options)
+
+lodge_test(NAME cluster_unit_test
+  SOURCES scheduler_test.cc transport_test.cc
+  LIBS lodge_cluster_fakes
+  LABELS unit)
+
+lodge_test(NAME cluster_inprocess_test
+  SOURCES cluster_inprocess_test.cc
+  LIBS lodge_cluster_fakes
+  LABELS integration TIMEOUT 120)
+
+lodge_test(NAME cluster_process_test
+  SOURCES cluster_process_test.cc subprocess.cc
+  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
+  LABELS integration TIMEOUT 120)
+add_dependencies(cluster_process_test lodge_fake_coordinator lodge_fake_worker lodge)
+target_compile_definitions(cluster_process_test PRIVATE
+  LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
+  LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
+  LODGE_CLI_BIN="$<TARGET_FILE:lodge>")
+
+# The real pipeline in the cluster (tiny golden networks): byte-identical to Generate.
+lodge_test(NAME cluster_pipeline_test
+  SOURCES cluster_pipeline_test.cc
+  LIBS lodge::local_cluster lodge_pipeline_testing
+  LABELS integration TIMEOUT 300)
