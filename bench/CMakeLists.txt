@@ -1,9 +1,9 @@
-# Benchmarks (LODGE_BUILD_BENCHMARKS).
+# Benchmarks (LODGE_BUILD_BENCHMARKS). Run by hand, never tests; they report ratios measured
+# side by side on the same machine.
 find_package(benchmark REQUIRED)
 add_executable(bundle_bench bundle_bench.cc)
 target_link_libraries(bundle_bench PRIVATE lodge::bundle benchmark::benchmark lodge_warnings lodge_options)
 target_compile_definitions(bundle_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
-# Benchmarks (LODGE_BUILD_BENCHMARKS). Run by hand; they print ratios measured side by side.
 #   nn_forward_bench: one full-size local window step (uncond + cond Forward) vs a plain Eigen
 #   GEMM of the same FLOP count (see the file header).
 add_executable(nn_forward_bench nn_forward_bench.cc)
@@ -11,8 +11,6 @@ target_link_libraries(nn_forward_bench PRIVATE lodge::nn lodge::bundle lodge_war
                       lodge_options)
 add_executable(motion_bench motion_bench.cc)
 target_link_libraries(motion_bench PRIVATE lodge::motion lodge_warnings lodge_options)
-# Benchmarks (LODGE_BUILD_BENCHMARKS). Plain executables printing timings; never tests.
-# Report ratios measured side by side on the same machine.
 
 # chroma_cens + tempo + beat tracking on a 3-minute signal (the full golden song, tiled).
 add_executable(chroma_beat_bench chroma_beat_bench.cc)

@@ -1,17 +1,14 @@
 add_executable(lodge
   main.cc
-  convert_command.cc
-  features_command.cc
-  generate_command.cc
-  export_commands.cc
-  job_commands.cc)
+  convert_command.cc    # lodge convert
+  features_command.cc   # lodge features
+  generate_command.cc   # lodge generate
+  export_commands.cc    # lodge export, lodge render
+  job_commands.cc)      # lodge submit/status/list/workers/cancel/wait/get/keygen
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::bundle lodge::motion
-                      lodge_warnings lodge_options)
-target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge_warnings lodge_options)
-target_link_libraries(lodge PRIVATE lodge::features nlohmann_json::nlohmann_json)  # lodge features
-target_link_libraries(lodge PRIVATE CLI11::CLI11 lodge::base lodge::bundle lodge_warnings lodge_options)
-target_link_libraries(lodge PRIVATE lodge::pipeline)  # lodge generate
+target_link_libraries(lodge PRIVATE
+  CLI11::CLI11 nlohmann_json::nlohmann_json
+  lodge::base lodge::bundle lodge::features lodge::motion lodge::pipeline lodge::transport
+  lodge_warnings lodge_options)
 install(TARGETS lodge)
-target_link_libraries(lodge PRIVATE lodge::transport nlohmann_json::nlohmann_json)  # job commands
