@@ -1,6 +1,6 @@
 // Full-size preset (label heavy): a `lodge convert --random --preset full` bundle
 // (bundle::WriteRandomBundle, the same code path) opens, both networks load with the released
-// dims (spec §2.2-2.4) and run a warm Forward pass per network without heap allocations.
+// dims (spec §2.2-2.4) and run Forward passes (first calls included) without heap allocations.
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -55,7 +55,6 @@ TEST(FullSizePreset, RandomFullBundleLoadsAndRuns) {
     DecoderScratch s = net.NewScratch(256);
     MatrixRM unc(256, c.nfeats), cond(256, c.nfeats);
     const ConstMatrixMap xv(x.data(), 256, c.nfeats);
-    net.Forward(xv, 999, &ctx, 15, z.data(), s, MatrixMap(cond.data(), 256, c.nfeats));  // warm
     long mallocs = 0;
     {
       nn_testing::MallocCounter counter;
@@ -77,7 +76,6 @@ TEST(FullSizePreset, RandomFullBundleLoadsAndRuns) {
     DecoderScratch s = net.NewScratch(104);
     MatrixRM unc(104, c.nfeats), cond(104, c.nfeats);
     const ConstMatrixMap xv(x.data(), 104, c.nfeats);
-    net.Forward(xv, 999, &ctx, s, MatrixMap(cond.data(), 104, c.nfeats));  // warm
     long mallocs = 0;
     {
       nn_testing::MallocCounter counter;

@@ -142,11 +142,28 @@ TEST_F(LocalDecoderTest, GenreAndStyleNoiseChangeTheOutput) {
   EXPECT_GT((g5 - z2).cwiseAbs().maxCoeff(), 0.0f);
 }
 
-TEST_F(LocalDecoderTest, ForwardDoesNotAllocateOnceWarm) {
+// The counter itself must see allocations, or the no-allocation tests could not fail.
+TEST(MallocCounter, SeesEigenAndOperatorNewAllocations) {
+  long eigen = 0, vec = 0;
+  {
+    nn_testing::MallocCounter counter;
+    MatrixRM m(64, 64);
+    m.setZero();
+    eigen = counter.count();
+  }
+  {
+    nn_testing::MallocCounter counter;
+    std::vector<float> v(1000, 1.0f);
+    vec = counter.count() + static_cast<long>(v[0] - 1.0f);
+  }
+  EXPECT_GE(eigen, 1);
+  EXPECT_GE(vec, 1);
+}
+
+TEST_F(LocalDecoderTest, ForwardDoesNotAllocateEvenOnTheFirstCall) {
   const MusicContext ctx = net_->EncodeMusic(CView(music_));
   DecoderScratch s = net_->NewScratch(rows_);
   MatrixRM out(rows_, net_->config().nfeats);
-  net_->Forward(CView(x_), 999, &ctx, 3, z_.data(), s, View(out));  // warm-up
   long mallocs = 0;
   {
     nn_testing::MallocCounter counter;
@@ -154,7 +171,7 @@ TEST_F(LocalDecoderTest, ForwardDoesNotAllocateOnceWarm) {
     net_->Forward(CView(x_), 979, &ctx, 3, z_.data(), s, View(out));
     mallocs = counter.count();
   }
-  EXPECT_EQ(mallocs, 0) << "heap allocations during two warm Forward calls";
+  EXPECT_EQ(mallocs, 0) << "heap allocations during the first two Forward calls";
 }
 
 // Contract violations (bad shapes, genre out of range) abort with a message naming the problem;
@@ -183,7 +200,6 @@ TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
   const MusicContext ctx = net.EncodeMusic(CView(music));
   DecoderScratch s = net.NewScratch(rows);
   MatrixRM out(rows, net.config().nfeats), unc(rows, net.config().nfeats);
-  net.Forward(CView(x), 999, &ctx, s, View(out));
   long mallocs = 0;
   {
     nn_testing::MallocCounter counter;
@@ -191,7 +207,7 @@ TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
     net.Forward(CView(x), 999, &ctx, s, View(out));
     mallocs = counter.count();
   }
-  EXPECT_EQ(mallocs, 0) << "heap allocations during two warm Forward calls";
+  EXPECT_EQ(mallocs, 0) << "heap allocations during the first two Forward calls";
   EXPECT_TRUE(out.allFinite() && unc.allFinite());
   EXPECT_GT((out - unc).cwiseAbs().maxCoeff(), 0.0f);
 }

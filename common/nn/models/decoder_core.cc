@@ -1,10 +1,12 @@
 #include "common/nn/models/decoder_core.h"
 
+#include <algorithm>
 #include <string>
 #include <utility>
 
 #include "common/base/check.h"
 #include "common/nn/ops/activations.h"
+#include "common/nn/ops/gemm.h"
 #include "common/nn/ops/sinusoidal.h"
 
 namespace lodge::nn {
@@ -183,6 +185,17 @@ DecoderScratch DecoderCore::NewScratch(int rows) const {
   s.style_b_.resize(d);
   s.y_.resize(rows, c.nfeats);
   s.refine_.resize(kind_ == Kind::kLocal ? rows : 0, d);
+  // Reserve the GEMM packing workspace for every product of Forward, so that no call allocates.
+  const int dh = d / c.num_heads;
+  const int64_t shapes[][3] = {
+      {rows, d, c.nfeats},          {rows, 2 * d, d},      {rows, d, d},
+      {rows, rows, dh},             {rows, dh, rows},      {tail, d, d},
+      {rows, c.seq_len, dh},        {rows, tail, dh},      {rows, dh, c.seq_len},
+      {rows, dh, tail},             {rows, c.ff_size, d},  {rows, d, c.ff_size},
+      {rows, c.nfeats, d}};
+  size_t floats = 0;
+  for (const auto& sh : shapes) floats = std::max(floats, ops::GemmWorkspaceFloats(sh[0], sh[1], sh[2]));
+  s.layer_.gemm.Get(floats);
   return s;
 }
 

@@ -14,9 +14,9 @@
 //   config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 10 MB, global 36 MB).
 //
 // DecoderScratch: the mutable buffers of one Forward call, sized once for (rows, seq_len) by
-//   Decoder::NewScratch(rows) and reused for every step of a request. The first Forward on a
-//   scratch grows its GEMM packing workspace (ops/gemm.h); after that Forward performs no heap
-//   allocation (tests/nn: malloc counter). Move-only. Not thread-safe: one scratch per thread.
+//   Decoder::NewScratch(rows) (which also reserves the GEMM packing workspace, ops/gemm.h) and
+//   reused for every step of a request; Forward performs no heap allocation, the first call
+//   included (tests/nn: malloc counter). Move-only. Not thread-safe: one scratch per thread.
 //
 // Observer: optional debug hook receiving named intermediates as (rows, cols) row-major views,
 //   valid only during the callback. Names are those of the golden READMEs (module paths of the

@@ -16,22 +16,32 @@ namespace {
 using Eigen::Index;
 constexpr size_t kAlignFloats = 16;  // 64 bytes
 
+// Eigen's blocking sizes for a col-major product (rows, cols, depth) and the packed panel sizes
+// general_matrix_matrix_product::run uses: kc * min(rows, mc) and kc * min(cols, nc).
+struct BlockSizes {
+  Index mc, nc, kc;
+  size_t padded_a, size_b;
+};
+BlockSizes ComputeBlockSizes(Index rows, Index cols, Index depth) {
+  BlockSizes s{rows, cols, depth, 0, 0};
+  Eigen::internal::computeProductBlockingSizes<float, float, 1, Index>(s.kc, s.mc, s.nc, 1);
+  const size_t size_a = static_cast<size_t>(s.kc) * std::min(rows, s.mc);
+  s.size_b = static_cast<size_t>(s.kc) * std::min(cols, s.nc);
+  s.padded_a = (size_a + kAlignFloats - 1) / kAlignFloats * kAlignFloats;
+  return s;
+}
+
 // Eigen's level-3 blocking with buffers supplied by the workspace.
 class WorkspaceBlocking : public Eigen::internal::level3_blocking<float, float> {
  public:
   WorkspaceBlocking(Index rows, Index cols, Index depth, GemmWorkspace& ws) {
-    this->m_mc = rows;
-    this->m_nc = cols;
-    this->m_kc = depth;
-    Eigen::internal::computeProductBlockingSizes<float, float, 1, Index>(this->m_kc, this->m_mc,
-                                                                  this->m_nc, 1);
-    // general_matrix_matrix_product::run uses kc * min(rows, mc) and kc * min(cols, nc).
-    const size_t size_a = static_cast<size_t>(this->m_kc) * std::min(rows, this->m_mc);
-    const size_t size_b = static_cast<size_t>(this->m_kc) * std::min(cols, this->m_nc);
-    const size_t padded_a = (size_a + kAlignFloats - 1) / kAlignFloats * kAlignFloats;
-    float* base = ws.Get(padded_a + size_b);
+    const BlockSizes s = ComputeBlockSizes(rows, cols, depth);
+    this->m_mc = s.mc;
+    this->m_nc = s.nc;
+    this->m_kc = s.kc;
+    float* base = ws.Get(s.padded_a + s.size_b);
     this->m_blockA = base;
-    this->m_blockB = base + padded_a;
+    this->m_blockB = base + s.padded_a;
   }
 };
 
@@ -50,6 +60,12 @@ void ZeroRows(float* c, int64_t ldc, int64_t m, int64_t n) {
 }
 
 }  // namespace
+
+size_t GemmWorkspaceFloats(int64_t m, int64_t n, int64_t k) {
+  if (m <= 0 || n <= 0 || k <= 0) return 0;
+  const BlockSizes s = ComputeBlockSizes(n, m, k);  // both products run as C^T (n, m)
+  return s.padded_a + s.size_b;
+}
 
 GemmWorkspace::GemmWorkspace(GemmWorkspace&& other) noexcept
     : data_(std::exchange(other.data_, nullptr)), capacity_(std::exchange(other.capacity_, 0)) {}

@@ -11,8 +11,8 @@
 // (128 KiB) - for this model's FF and projection products that is a heap allocation (and fresh
 // pages) per GEMM per layer. This calls the very same Eigen kernel
 // (internal::general_matrix_matrix_product, Eigen 3.4) with blocking buffers taken from a
-// GemmWorkspace that grows during the first (warm-up) pass and is reused afterwards, so the
-// numbers are Eigen's and steady-state Forward calls allocate nothing.
+// GemmWorkspace (reserved once per request with GemmWorkspaceFloats, grown if ever too small),
+// so the numbers are Eigen's and Forward calls allocate nothing.
 //
 // GemmWorkspace is per request (one per DecoderScratch); not thread-safe.
 #ifndef LODGE_COMMON_NN_OPS_GEMM_H_
@@ -40,6 +40,10 @@ class GemmWorkspace {
   float* data_ = nullptr;
   size_t capacity_ = 0;
 };
+
+// Workspace floats a GemmABt / GemmAB call of this (m, n, k) needs (Eigen's blocking sizes);
+// reserving the maximum over a pass's products up front makes even the first pass allocation-free.
+size_t GemmWorkspaceFloats(int64_t m, int64_t n, int64_t k);
 
 void GemmABt(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
              int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws);
