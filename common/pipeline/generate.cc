@@ -72,7 +72,7 @@ StatusOr<std::vector<SegmentResult>> RunSegments(const LodgeModel& model, const 
       on_progress(progress);
       return true;
     };
-  LODGE_RETURN_IF_ERROR(ParallelFor(num, threads, [&](int i, int worker) -> Status {
+  const Status sampled = ParallelFor(num, threads, [&](int i, int worker) -> Status {
     LODGE_ASSIGN_OR_RETURN(results[static_cast<size_t>(i)],
                            RunSegment(model, jobs[static_cast<size_t>(i)], spaces[static_cast<size_t>(worker)].get(),
                                       on_step));
@@ -82,7 +82,8 @@ StatusOr<std::vector<SegmentResult>> RunSegments(const LodgeModel& model, const 
       on_progress(progress);
     }
     return OkStatus();
-  }));
+  });
+  LODGE_RETURN_IF_ERROR(sampled);
   return results;
 }
 

@@ -54,7 +54,7 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
     return InvalidArgumentError("global stage: only DDIM is defined for the global network (ddim_sample)");
   std::mutex progress_mu;
   int done = 0;
-  LODGE_RETURN_IF_ERROR(ParallelFor(plan.global_num, threads, [&](int g, int worker) -> Status {
+  const Status sampled = ParallelFor(plan.global_num, threads, [&](int g, int worker) -> Status {
     nets[worker]->SetMusic(music.data() + plan.global_windows[static_cast<size_t>(g)].music_begin * dims);
     const random::NoiseKey key{options.seed, kGlobalInvocation, g, plan.global_num, options.generator};
     diffusion::StepObserver obs;
@@ -67,7 +67,8 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
       options.on_window(++done, plan.global_num);
     }
     return OkStatus();
-  }));
+  });
+  LODGE_RETURN_IF_ERROR(sampled);
   for (float v : result.normalized)
     if (!std::isfinite(v)) return InternalError("global stage: the sampler produced a non-finite value");
   result.motion = result.normalized;

@@ -205,12 +205,6 @@ TEST(Stitch, ImprovedRootIsContinuousAcrossEveryWindowBoundary) {
   EXPECT_NEAR((*song)[999 * kD + 4], 0.01f * 999, 1e-3);
 }
 
-std::string WriteFile(const std::string& name, const std::string& text) {
-  const std::string path = lodge::testing::ScratchDir() + "/" + name;
-  std::ofstream(path) << text;
-  return path;
-}
-
 TEST(Keyframes, ParseRestArrayTimeAndNpyRow) {
   const std::string dir = lodge::testing::ScratchDir();
   std::vector<float> rows(3 * kD);
@@ -235,7 +229,9 @@ TEST(Keyframes, ParseRestArrayTimeAndNpyRow) {
                           "{\"keyframes\": [{\"frame\": 1, \"time\": 1, \"pose\": \"rest\"}]}"}) {
     auto r = ParseKeyframes(bad, dir, "k.json", 30);
     EXPECT_FALSE(r.ok()) << bad;
-    if (!r.ok()) EXPECT_NE(r.status().message().find("k.json"), std::string::npos) << r.status().message();
+    if (!r.ok()) {
+      EXPECT_NE(r.status().message().find("k.json"), std::string::npos) << r.status().message();
+    }
   }
 }
 
