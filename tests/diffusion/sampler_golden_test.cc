@@ -8,7 +8,7 @@ namespace {
 TEST_F(SamplerGolden, GlobalDdimMatchesTheOfficialRun) {
   const int L = 104, B = 2;
   const NpyArray xT = LoadNpy("golden/sampler_global_ddim/x_T.npy");
-  const NpyArray x0s = LoadNpy("golden/sampler_global_ddim/x0_steps_0_7_14_21_28_35_42_49_b0.npy");
+  const NpyArray x0s = LoadNpy("golden/sampler_global_ddim/x0_per_step_b0.npy");  // all 50 steps
   const NpyArray final_ = LoadNpy("golden/sampler_global_ddim/sample_normalized.npy");
   const NpyArray out_files = LoadNpy("golden/sampler_global_ddim/output_files.npy");
   GlobalDenoiser net(model().global_net(), L);
@@ -25,8 +25,8 @@ TEST_F(SamplerGolden, GlobalDdimMatchesTheOfficialRun) {
       if (s.step == 0) {
         EXPECT_TRUE(std::equal(s.x_in, s.x_in + L * kC, xT.data<float>() + b * L * kC)) << "x_T row " << b;
       }
-      if (b == 0 && saved < 8 && s.step == kSavedSteps[saved]) {
-        const float* want = x0s.data<float>() + saved * L * kC;
+      if (b == 0) {
+        const float* want = x0s.data<float>() + s.step * L * kC;
         EXPECT_TRUE(AbsolutelyClose("global x0 step " + std::to_string(s.step), s.x0, want, {L, kC}, kTol));
         worst_x0 = std::max(worst_x0, Compare(s.x0, want, L * kC).max_abs_err);
         ++saved;
@@ -35,7 +35,7 @@ TEST_F(SamplerGolden, GlobalDdimMatchesTheOfficialRun) {
     };
     ASSERT_TRUE(sampler.Run(model().global_schedule(), net, pipeline::GlobalSamplerOptions(), nullptr, key,
                             out.data(), obs).ok());
-    EXPECT_EQ(saved, b == 0 ? 8 : 0);
+    EXPECT_EQ(saved, b == 0 ? 50 : 0);
     EXPECT_TRUE(AbsolutelyClose("global sample row " + std::to_string(b), out.data(),
                                 final_.data<float>() + b * L * kC, {L, kC}, kTol));
     worst_final = std::max(worst_final, Compare(out.data(), final_.data<float>() + b * L * kC, L * kC).max_abs_err);
