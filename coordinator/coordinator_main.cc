@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <functional>
+#include <mutex>
 
 #include "common/base/logging.h"
 #include "common/transport/signal_waiter.h"
@@ -50,6 +52,17 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   }
   InitLogging(ParseLogLevel(log_level));
   auto log = GetLogger("coordinator");
+  // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
+  // waiter sees them; `stop` is set once there is something to stop.
+  std::mutex stop_mu;
+  std::function<void()> stop;
+  bool signalled = false;
+  transport::SignalWaiter signals([&](int sig) {
+    log->info("signal {}: shutting down", sig);
+    std::lock_guard<std::mutex> lock(stop_mu);
+    signalled = true;
+    if (stop) stop();
+  });
   auto fail = [&](const Status& st) {
     std::fprintf(stderr, "lodge-coordinator: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
@@ -80,10 +93,20 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   transport::SystemClock clock;
   zmq::context_t context;
   Coordinator coordinator(context, backend->get(), &clock, opt);
-  transport::SignalWaiter signals([&](int sig) {
-    log->info("signal {}: shutting down", sig);
-    coordinator.Stop();
-  });
+  {
+    std::lock_guard<std::mutex> lock(stop_mu);
+    if (signalled) return 0;
+    stop = [&] { coordinator.Stop(); };
+  }
+  // Destroyed before `coordinator`: no signal reaches it once it is gone.
+  struct ClearStop {
+    std::mutex& mu;
+    std::function<void()>& fn;
+    ~ClearStop() {
+      std::lock_guard<std::mutex> lock(mu);
+      fn = nullptr;
+    }
+  } clear_stop{stop_mu, stop};
   Status st = coordinator.Start();
   if (!st.ok()) return fail(st);
   std::printf("LISTENING workers=%s clients=%s\n", coordinator.worker_endpoint().c_str(),

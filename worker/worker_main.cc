@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <functional>
+#include <mutex>
 
 #include "common/base/logging.h"
 #include "common/transport/signal_waiter.h"
@@ -44,6 +46,17 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   InitLogging(ParseLogLevel(log_level));
+  // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
+  // waiter sees them; `stop` is set once there is something to stop.
+  std::mutex stop_mu;
+  std::function<void()> stop;
+  bool signalled = false;
+  transport::SignalWaiter signals([&](int sig) {
+    GetLogger("worker")->info("signal {}: handing back and stopping", sig);
+    std::lock_guard<std::mutex> lock(stop_mu);
+    signalled = true;
+    if (stop) stop();
+  });
   auto fail = [&](const Status& st) {
     std::fprintf(stderr, "lodge-worker: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
@@ -68,10 +81,20 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
   transport::SystemClock clock;
   zmq::context_t context;
   Worker worker(context, executor->get(), &clock, opt);
-  transport::SignalWaiter signals([&](int sig) {
-    GetLogger("worker")->info("signal {}: handing back and stopping", sig);
-    worker.Stop();
-  });
+  {
+    std::lock_guard<std::mutex> lock(stop_mu);
+    if (signalled) return 0;
+    stop = [&] { worker.Stop(); };
+  }
+  // Destroyed before `worker`: no signal reaches it once it is gone.
+  struct ClearStop {
+    std::mutex& mu;
+    std::function<void()>& fn;
+    ~ClearStop() {
+      std::lock_guard<std::mutex> lock(mu);
+      fn = nullptr;
+    }
+  } clear_stop{stop_mu, stop};
   Status st = worker.Start();
   if (!st.ok()) return fail(st);
   st = worker.Wait();

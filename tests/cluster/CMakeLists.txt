@@ -23,11 +23,13 @@ lodge_test(NAME cluster_process_test
   SOURCES cluster_process_test.cc subprocess.cc
   LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
   LABELS integration TIMEOUT 120)
-add_dependencies(cluster_process_test lodge_fake_coordinator lodge_fake_worker lodge)
+add_dependencies(cluster_process_test lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
 target_compile_definitions(cluster_process_test PRIVATE
   LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
   LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
-  LODGE_CLI_BIN="$<TARGET_FILE:lodge>")
+  LODGE_CLI_BIN="$<TARGET_FILE:lodge>"
+  LODGE_COORDINATOR_BIN="$<TARGET_FILE:lodge-coordinator>"
+  LODGE_WORKER_BIN="$<TARGET_FILE:lodge-worker>")
 
 # The real pipeline in the cluster (tiny golden networks): byte-identical to Generate.
 lodge_test(NAME cluster_pipeline_test

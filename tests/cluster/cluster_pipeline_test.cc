@@ -19,7 +19,7 @@
 namespace lodge::testing {
 namespace {
 
-constexpr int64_t kFrames = 1300;  // 5 local windows, 2 global windows (tiny layout)
+constexpr int64_t kFrames = 1300;  // improved mode: 6 local windows, 2 global windows
 
 class ClusterPipelineTest : public ::testing::TestWithParam<std::tuple<int, v1::NoiseGenerator>> {
  protected:
@@ -82,11 +82,12 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
   coordinator::PipelineBackend backend(*model_, 1);
   auto planned = backend.Plan(spec);
   ASSERT_TRUE(planned.ok()) << planned.status().ToString();
-  ASSERT_EQ(planned->tasks.size(), 5u);
   auto options = coordinator::GenerateOptionsFromSpec(spec, **model_);
   const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
   auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, *options);
   ASSERT_TRUE(single.ok());
+  ASSERT_EQ(planned->tasks.size(), single->jobs.size());
+  ASSERT_EQ(planned->tasks.size(), 6u);  // improved mode: 1300 frames padded to 6 windows
   for (size_t i = 0; i < planned->tasks.size(); ++i) {
     v1::SegmentTask wire;
     ASSERT_TRUE(wire.ParseFromString(planned->tasks[i].SerializeAsString()));
