@@ -19,6 +19,9 @@
 
 #include "cli/command.h"
 #include "common/base/file_util.h"
+#include "common/base/npy.h"
+#include "common/base/tensor.h"
+#include "common/features/music_features.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
@@ -151,17 +154,19 @@ StatusOr<v1::ClientReply> CallOrFail(Session& s, const v1::ClientRequest& req) {
   return s.client->Call(req);
 }
 
-// Submits `path`: a features .npy ((T, 35) float32, from `lodge features`).
+// Submits `path`: a features .npy ((T, 35), from `lodge features`) or a song, whose features
+// are computed here (the same features::ComputeMusicFeatures `lodge generate` uses).
 StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::JobSpec& base,
                                 bool by_path) {
   const std::filesystem::path p(path);
-  if (p.extension() != ".npy") {
-    return InvalidArgumentError(path + ": submit takes music features (.npy, `lodge features`); "
-                                "audio decoding on the coordinator is not built yet");
-  }
   v1::JobSpec spec = base;
   spec.set_song(p.stem().string());
-  if (by_path) {
+  if (p.extension() != ".npy") {
+    LODGE_ASSIGN_OR_RETURN(features::MusicFeatures mf, features::ComputeMusicFeatures(path));
+    const MatrixRM feat = mf.ToFloat32();
+    const auto npy = SerializeNpy(MakeNpyFloat32({feat.rows(), feat.cols()}, feat.data()));
+    spec.set_features_npy(std::string(npy.begin(), npy.end()));
+  } else if (by_path) {
     spec.set_features_path(std::filesystem::absolute(p).string());
   } else {
     LODGE_ASSIGN_OR_RETURN(std::string bytes, ReadFileString(path));
@@ -174,7 +179,7 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
 }
 
 void RegisterSubmit(CLI::App& app) {
-  auto* cmd = app.add_subcommand("submit", "submit songs (features .npy files or directories of them)");
+  auto* cmd = app.add_subcommand("submit", "submit songs (audio, features .npy, or directories of them: a batch)");
   struct Flags {
     ConnectionFlags conn;
     std::vector<std::string> inputs;
@@ -190,7 +195,7 @@ void RegisterSubmit(CLI::App& app) {
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
-  cmd->add_option("inputs", f->inputs, "songs: .npy feature files or directories (a batch)")->required();
+  cmd->add_option("inputs", f->inputs, "songs: audio files, .npy feature files, or directories (a batch)")->required();
   cmd->add_option("--genre", f->genre, "genre index [0, 16)")->capture_default_str();
   cmd->add_option("--seed", f->seed, "noise seed")->capture_default_str();
   cmd->add_option("--soft", f->soft, "soft-guidance fraction [0, 1] (default: the sampler's)");
@@ -226,10 +231,13 @@ void RegisterSubmit(CLI::App& app) {
       if (std::filesystem::is_directory(in, ec)) {
         std::vector<std::string> batch;
         for (const auto& e : std::filesystem::directory_iterator(in, ec)) {
-          if (e.path().extension() == ".npy") batch.push_back(e.path().string());
+          const std::string ext = e.path().extension().string();
+          if (ext == ".npy" || ext == ".wav" || ext == ".flac" || ext == ".ogg" || ext == ".mp3") {
+            batch.push_back(e.path().string());
+          }
         }
         std::sort(batch.begin(), batch.end());
-        if (batch.empty()) Fail("submit", InvalidArgumentError("directory " + in + " holds no .npy songs"));
+        if (batch.empty()) Fail("submit", InvalidArgumentError("directory " + in + " holds no songs (.npy features, .wav/.flac/.ogg/.mp3 audio)"));
         files.insert(files.end(), batch.begin(), batch.end());
       } else {
         files.push_back(in);

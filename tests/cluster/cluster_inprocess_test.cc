@@ -147,6 +147,42 @@ TEST(ClusterTest, CancelEndsARunningJob) {
   EXPECT_EQ(cluster.WaitTerminal(*client, job2)->state(), v1::JOB_SUCCEEDED);
 }
 
+TEST(ClusterTest, HeartbeatsFlowWhileASegmentComputesSoTheWorkerIsNotEvicted) {
+  InProcessCluster cluster;  // heartbeat 50 ms, liveness 3: silent for 150 ms = evicted
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  Events events;
+  FakeExecutor* a = cluster.AddWorker();
+  a->block_window = 0;
+  a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", 512, 5));
+  ASSERT_TRUE(events.WaitStarted(0));
+  // A watch that cannot fire (nothing changes while window 0 blocks) returns after 600 ms,
+  // twelve heartbeat intervals, with the job still running.
+  v1::ClientRequest watch;
+  watch.mutable_status()->set_job_id(job);
+  watch.mutable_status()->set_wait_ms(600);
+  watch.mutable_status()->set_known_state(v1::JOB_RUNNING);
+  watch.mutable_status()->set_known_windows_done(0);
+  auto reply = client->Call(watch);
+  ASSERT_TRUE(reply.ok());
+  EXPECT_EQ(reply->status().job().state(), v1::JOB_RUNNING);
+  v1::ClientRequest req;
+  req.mutable_workers();
+  auto workers = client->Call(req);
+  ASSERT_TRUE(workers.ok());
+  ASSERT_EQ(workers->workers().workers_size(), 1);
+  EXPECT_EQ(workers->workers().workers(0).busy(), 1);
+  EXPECT_LT(workers->workers().workers(0).last_seen_seconds_ago(), 0.15);
+  auto store = coordinator::JobStore::Open(cluster.options().store_path);
+  ASSERT_TRUE(store.ok());
+  auto attempts = (*store)->LoadAttempts(job);
+  ASSERT_TRUE(attempts.ok());
+  ASSERT_EQ(attempts->size(), 1u);  // never evicted, never retried
+  EXPECT_EQ((*attempts)[0].outcome, "running");
+}
+
 TEST(ClusterTest, RetryCapFailsTheJobWithTheReason) {
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
