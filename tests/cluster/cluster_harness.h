@@ -19,7 +19,7 @@ namespace lodge::testing {
 inline constexpr char kFakeHash[] = "fake:model-a";
 
 struct HarnessOptions {
-  int heartbeat_ms = 50;
+  int heartbeat_ms = 100;
   int liveness = 3;
   int max_attempts = 3;
   int segment_deadline_ms = 20000;

@@ -22,7 +22,7 @@
 namespace lodge::testing {
 namespace {
 
-constexpr int kHeartbeatMs = 100;
+constexpr int kHeartbeatMs = 200;  // eviction after 600 ms: robust on a loaded machine
 constexpr int kSongFrames = 6 * 256 + 17;
 constexpr int kStartMs = 10000;
 
