@@ -20,8 +20,8 @@ InProcessCluster::~InProcessCluster() {
 Status InProcessCluster::StartCoordinator(coordinator::CoordinatorOptions* tweak) {
   coordinator::CoordinatorOptions opt;
   if (tweak != nullptr) opt = *tweak;
-  opt.worker_endpoint = "tcp://127.0.0.1:*";
-  opt.client_endpoint = "tcp://127.0.0.1:*";
+  opt.worker_endpoint = worker_endpoint_;
+  opt.client_endpoint = client_endpoint_;
   opt.store_path = options_.store_path;
   opt.heartbeat_interval = std::chrono::milliseconds(options_.heartbeat_ms);
   opt.liveness = options_.liveness;
@@ -29,7 +29,17 @@ Status InProcessCluster::StartCoordinator(coordinator::CoordinatorOptions* tweak
   opt.scheduler.segment_deadline = std::chrono::milliseconds(options_.segment_deadline_ms);
   opt.scheduler.output_dir = scratch_ + "/out";
   coordinator_ = std::make_unique<coordinator::Coordinator>(context_, &backend_, &clock_, opt);
-  return coordinator_->Start();
+  LODGE_RETURN_IF_ERROR(coordinator_->Start());
+  worker_endpoint_ = coordinator_->worker_endpoint();
+  client_endpoint_ = coordinator_->client_endpoint();
+  return OkStatus();
+}
+
+Status InProcessCluster::RestartCoordinator() {
+  coordinator_->Stop();
+  LODGE_RETURN_IF_ERROR(coordinator_->Wait());
+  coordinator_.reset();
+  return StartCoordinator();
 }
 
 FakeExecutor* InProcessCluster::AddWorker(const std::string& model_hash, int capacity,

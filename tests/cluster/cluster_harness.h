@@ -32,6 +32,8 @@ class InProcessCluster {
   ~InProcessCluster();
 
   Status StartCoordinator(coordinator::CoordinatorOptions* tweak = nullptr);
+  // Stops the coordinator (clean shutdown) and starts a new one on the same endpoints and store.
+  Status RestartCoordinator();
   // Adds a worker with its own FakeExecutor (configure it through the returned pointer before
   // the worker gets work: hooks are read on compute threads).
   FakeExecutor* AddWorker(const std::string& model_hash = kFakeHash, int capacity = 1,
@@ -58,6 +60,7 @@ class InProcessCluster {
   transport::SystemClock clock_;
   FakeBackend backend_{kFakeHash};
   std::unique_ptr<coordinator::Coordinator> coordinator_;
+  std::string worker_endpoint_ = "tcp://127.0.0.1:*", client_endpoint_ = "tcp://127.0.0.1:*";
   struct WorkerSlot {
     std::unique_ptr<FakeExecutor> executor;
     worker::WorkerOptions options;

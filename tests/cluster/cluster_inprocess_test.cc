@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <map>
 #include <mutex>
 #include <zmq_addon.hpp>
 
@@ -121,6 +122,40 @@ TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   int handed_back = 0;
   for (const auto& at : *attempts) handed_back += at.idx == 2 && at.outcome == "handed_back";
   EXPECT_EQ(handed_back, 1);
+}
+
+TEST(ClusterTest, WorkerReconnectsToARestartedCoordinatorWhichResumesTheJob) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  Events events;
+  FakeExecutor* a = cluster.AddWorker();
+  a->block_window = 2;
+  a->block_first_attempt_only = true;
+  a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  const v1::JobSpec spec = FakeSpec("s", kSongFrames, 8);
+  std::string job;
+  {
+    auto client = cluster.Client();
+    job = Submit(*client, spec);
+  }
+  ASSERT_TRUE(events.WaitStarted(2));
+  // Clean coordinator shutdown: the worker is told, backs off and reconnects (READY) to the new
+  // coordinator on the same endpoint, which resumes the job from the store.
+  ASSERT_TRUE(cluster.RestartCoordinator().ok());
+  auto client = cluster.Client();
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  EXPECT_EQ(*ReadFileBytes(info->output_path()), *FakeReference(spec, kFakeHash));
+  auto store = coordinator::JobStore::Open(cluster.options().store_path);
+  auto attempts = (*store)->LoadAttempts(job);
+  ASSERT_TRUE(attempts.ok());
+  std::map<int, int> per_window;
+  for (const auto& at : *attempts) ++per_window[at.idx];
+  EXPECT_EQ(per_window[0], 1);
+  EXPECT_EQ(per_window[1], 1);
+  EXPECT_EQ(per_window[2], 2);  // restart-lost + the retry on the reconnected worker
 }
 
 TEST(ClusterTest, CancelEndsARunningJob) {

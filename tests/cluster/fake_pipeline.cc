@@ -95,7 +95,7 @@ StatusOr<std::vector<uint8_t>> FakeBackend::Stitch(const std::string& plan,
 StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*threads*/,
                                        const std::atomic<bool>& cancelled) const {
   if (on_start) on_start(task);
-  if (task.window_index() == block_window) {
+  if (task.window_index() == block_window && (!block_first_attempt_only || task.attempt() == 1)) {
     cancelled.wait(false);  // until the worker cancels (hand-back) or the process dies
     return CancelledError("segment cancelled");
   }

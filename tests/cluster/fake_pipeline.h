@@ -48,6 +48,7 @@ class FakeExecutor : public worker::SegmentExecutor {
 
   std::function<void(const v1::SegmentTask&)> on_start;
   int block_window = -1;
+  bool block_first_attempt_only = false;  // block_window blocks attempt 1 only
   int fail_window = -1;
 
  private:
