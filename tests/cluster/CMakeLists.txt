@@ -36,3 +36,11 @@ lodge_test(NAME cluster_pipeline_test
   SOURCES cluster_pipeline_test.cc
   LIBS lodge::local_cluster lodge_pipeline_testing
   LABELS integration TIMEOUT 300)
+
+# Smoke tests of the product executables' command lines.
+add_test(NAME cluster.lodge-coordinator.has_help COMMAND lodge-coordinator --help)
+add_test(NAME cluster.lodge-worker.has_help COMMAND lodge-worker --help)
+add_test(NAME cluster.lodge-worker.missing_model_fails COMMAND lodge-worker --connect tcp://127.0.0.1:1 --model /nonexistent.safetensors)
+set_tests_properties(cluster.lodge-worker.missing_model_fails PROPERTIES WILL_FAIL TRUE)
+set_tests_properties(cluster.lodge-coordinator.has_help cluster.lodge-worker.has_help
+  cluster.lodge-worker.missing_model_fails PROPERTIES LABELS unit)
