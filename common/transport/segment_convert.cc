@@ -96,6 +96,7 @@ void SegmentJobToProto(const pipeline::SegmentJob& job, int nfeats, v1::SegmentT
   for (int32_t r : c.mask.hard_rows) pc->add_hard_rows(r);
   for (int32_t r : c.mask.soft_rows) pc->add_soft_rows(r);
   for (int32_t d : c.mask.dims) pc->add_dims(d);
+  for (int32_t r : c.mask.pinned_rows) pc->add_pinned_rows(r);
   std::vector<int32_t> rows = c.mask.hard_rows;
   rows.insert(rows.end(), c.mask.soft_rows.begin(), c.mask.soft_rows.end());
   std::sort(rows.begin(), rows.end());
@@ -133,9 +134,11 @@ StatusOr<pipeline::SegmentJob> SegmentJobFromProto(const v1::SegmentTask& task) 
   LODGE_RETURN_IF_ERROR(CheckIndices(pc.hard_rows(), c.frames, "hard_rows"));
   LODGE_RETURN_IF_ERROR(CheckIndices(pc.soft_rows(), c.frames, "soft_rows"));
   LODGE_RETURN_IF_ERROR(CheckIndices(pc.dims(), c.channels, "dims"));
+  LODGE_RETURN_IF_ERROR(CheckIndices(pc.pinned_rows(), c.frames, "pinned_rows"));
   c.mask.hard_rows.assign(pc.hard_rows().begin(), pc.hard_rows().end());
   c.mask.soft_rows.assign(pc.soft_rows().begin(), pc.soft_rows().end());
   c.mask.dims.assign(pc.dims().begin(), pc.dims().end());
+  c.mask.pinned_rows.assign(pc.pinned_rows().begin(), pc.pinned_rows().end());
   std::vector<int32_t> rows = c.mask.hard_rows;
   rows.insert(rows.end(), c.mask.soft_rows.begin(), c.mask.soft_rows.end());
   std::sort(rows.begin(), rows.end());

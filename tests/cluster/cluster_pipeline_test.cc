@@ -98,6 +98,7 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
     EXPECT_EQ(job->constraint.mask.hard_rows, orig.constraint.mask.hard_rows);
     EXPECT_EQ(job->constraint.mask.soft_rows, orig.constraint.mask.soft_rows);
     EXPECT_EQ(job->constraint.mask.dims, orig.constraint.mask.dims);
+    EXPECT_EQ(job->constraint.mask.pinned_rows, orig.constraint.mask.pinned_rows);
     EXPECT_EQ(job->noise.batch_index, orig.noise.batch_index);
     EXPECT_EQ(job->noise.batch_size, orig.noise.batch_size);
     EXPECT_EQ(job->genre, orig.genre);
@@ -106,6 +107,15 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
     EXPECT_EQ(0, std::memcmp(r->motion.data(), single->segments[i].motion.data(), r->motion.size() * 4))
         << "window " << i;
   }
+  // Keyframe rows (pinned) survive too.
+  pipeline::SegmentJob pinned = single->jobs[0];
+  pinned.constraint.mask.pinned_rows = {0, 1};
+  v1::SegmentTask pinned_task;
+  transport::SegmentJobToProto(pinned, 139, &pinned_task);
+  auto pinned_back = transport::SegmentJobFromProto(pinned_task);
+  ASSERT_TRUE(pinned_back.ok()) << pinned_back.status().ToString();
+  EXPECT_EQ(pinned_back->constraint.mask.pinned_rows, (std::vector<int32_t>{0, 1}));
+  EXPECT_EQ(pinned_back->constraint.value.size(), pinned.constraint.value.size());
   // A corrupted task is rejected with the field named.
   v1::SegmentTask bad = planned->tasks[0];
   bad.mutable_constraint()->set_dims(0, 500);
