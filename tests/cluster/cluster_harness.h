@@ -19,7 +19,7 @@ namespace lodge::testing {
 inline constexpr char kFakeHash[] = "fake:model-a";
 
 struct HarnessOptions {
-  int heartbeat_ms = 50;
+  int heartbeat_ms = 100;
   int liveness = 3;
   int max_attempts = 3;
   int segment_deadline_ms = 20000;
@@ -32,6 +32,8 @@ class InProcessCluster {
   ~InProcessCluster();
 
   Status StartCoordinator(coordinator::CoordinatorOptions* tweak = nullptr);
+  // Stops the coordinator (clean shutdown) and starts a new one on the same endpoints and store.
+  Status RestartCoordinator();
   // Adds a worker with its own FakeExecutor (configure it through the returned pointer before
   // the worker gets work: hooks are read on compute threads).
   FakeExecutor* AddWorker(const std::string& model_hash = kFakeHash, int capacity = 1,
@@ -58,6 +60,7 @@ class InProcessCluster {
   transport::SystemClock clock_;
   FakeBackend backend_{kFakeHash};
   std::unique_ptr<coordinator::Coordinator> coordinator_;
+  std::string worker_endpoint_ = "tcp://127.0.0.1:*", client_endpoint_ = "tcp://127.0.0.1:*";
   struct WorkerSlot {
     std::unique_ptr<FakeExecutor> executor;
     worker::WorkerOptions options;

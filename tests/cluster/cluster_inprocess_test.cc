@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <map>
 #include <mutex>
 #include <zmq_addon.hpp>
 
@@ -123,6 +124,40 @@ TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   EXPECT_EQ(handed_back, 1);
 }
 
+TEST(ClusterTest, WorkerReconnectsToARestartedCoordinatorWhichResumesTheJob) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  Events events;
+  FakeExecutor* a = cluster.AddWorker();
+  a->block_window = 2;
+  a->block_first_attempt_only = true;
+  a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  const v1::JobSpec spec = FakeSpec("s", kSongFrames, 8);
+  std::string job;
+  {
+    auto client = cluster.Client();
+    job = Submit(*client, spec);
+  }
+  ASSERT_TRUE(events.WaitStarted(2));
+  // Clean coordinator shutdown: the worker is told, backs off and reconnects (READY) to the new
+  // coordinator on the same endpoint, which resumes the job from the store.
+  ASSERT_TRUE(cluster.RestartCoordinator().ok());
+  auto client = cluster.Client();
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  EXPECT_EQ(*ReadFileBytes(info->output_path()), *FakeReference(spec, kFakeHash));
+  auto store = coordinator::JobStore::Open(cluster.options().store_path);
+  auto attempts = (*store)->LoadAttempts(job);
+  ASSERT_TRUE(attempts.ok());
+  std::map<int, int> per_window;
+  for (const auto& at : *attempts) ++per_window[at.idx];
+  EXPECT_EQ(per_window[0], 1);
+  EXPECT_EQ(per_window[1], 1);
+  EXPECT_EQ(per_window[2], 2);  // restart-lost + the retry on the reconnected worker
+}
+
 TEST(ClusterTest, CancelEndsARunningJob) {
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
@@ -145,6 +180,42 @@ TEST(ClusterTest, CancelEndsARunningJob) {
   a->block_window = -1;
   const std::string job2 = Submit(*client, FakeSpec("t", 512, 6));
   EXPECT_EQ(cluster.WaitTerminal(*client, job2)->state(), v1::JOB_SUCCEEDED);
+}
+
+TEST(ClusterTest, HeartbeatsFlowWhileASegmentComputesSoTheWorkerIsNotEvicted) {
+  InProcessCluster cluster;  // heartbeat 100 ms, liveness 3: silent for 300 ms = evicted
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  Events events;
+  FakeExecutor* a = cluster.AddWorker();
+  a->block_window = 0;
+  a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", 512, 5));
+  ASSERT_TRUE(events.WaitStarted(0));
+  // A watch that cannot fire (nothing changes while window 0 blocks) returns after 1200 ms,
+  // twelve heartbeat intervals, with the job still running.
+  v1::ClientRequest watch;
+  watch.mutable_status()->set_job_id(job);
+  watch.mutable_status()->set_wait_ms(1200);
+  watch.mutable_status()->set_known_state(v1::JOB_RUNNING);
+  watch.mutable_status()->set_known_windows_done(0);
+  auto reply = client->Call(watch);
+  ASSERT_TRUE(reply.ok());
+  EXPECT_EQ(reply->status().job().state(), v1::JOB_RUNNING);
+  v1::ClientRequest req;
+  req.mutable_workers();
+  auto workers = client->Call(req);
+  ASSERT_TRUE(workers.ok());
+  ASSERT_EQ(workers->workers().workers_size(), 1);
+  EXPECT_EQ(workers->workers().workers(0).busy(), 1);
+  EXPECT_LT(workers->workers().workers(0).last_seen_seconds_ago(), 0.3);
+  auto store = coordinator::JobStore::Open(cluster.options().store_path);
+  ASSERT_TRUE(store.ok());
+  auto attempts = (*store)->LoadAttempts(job);
+  ASSERT_TRUE(attempts.ok());
+  ASSERT_EQ(attempts->size(), 1u);  // never evicted, never retried
+  EXPECT_EQ((*attempts)[0].outcome, "running");
 }
 
 TEST(ClusterTest, RetryCapFailsTheJobWithTheReason) {

@@ -19,7 +19,7 @@
 namespace lodge::testing {
 namespace {
 
-constexpr int64_t kFrames = 1300;  // 5 local windows, 2 global windows (tiny layout)
+constexpr int64_t kFrames = 1300;  // improved mode: 6 local windows, 2 global windows
 
 class ClusterPipelineTest : public ::testing::TestWithParam<std::tuple<int, v1::NoiseGenerator>> {
  protected:
@@ -82,11 +82,12 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
   coordinator::PipelineBackend backend(*model_, 1);
   auto planned = backend.Plan(spec);
   ASSERT_TRUE(planned.ok()) << planned.status().ToString();
-  ASSERT_EQ(planned->tasks.size(), 5u);
   auto options = coordinator::GenerateOptionsFromSpec(spec, **model_);
   const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
   auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, *options);
   ASSERT_TRUE(single.ok());
+  ASSERT_EQ(planned->tasks.size(), single->jobs.size());
+  ASSERT_EQ(planned->tasks.size(), 6u);  // improved mode: 1300 frames padded to 6 windows
   for (size_t i = 0; i < planned->tasks.size(); ++i) {
     v1::SegmentTask wire;
     ASSERT_TRUE(wire.ParseFromString(planned->tasks[i].SerializeAsString()));
@@ -97,6 +98,7 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
     EXPECT_EQ(job->constraint.mask.hard_rows, orig.constraint.mask.hard_rows);
     EXPECT_EQ(job->constraint.mask.soft_rows, orig.constraint.mask.soft_rows);
     EXPECT_EQ(job->constraint.mask.dims, orig.constraint.mask.dims);
+    EXPECT_EQ(job->constraint.mask.pinned_rows, orig.constraint.mask.pinned_rows);
     EXPECT_EQ(job->noise.batch_index, orig.noise.batch_index);
     EXPECT_EQ(job->noise.batch_size, orig.noise.batch_size);
     EXPECT_EQ(job->genre, orig.genre);
@@ -105,6 +107,15 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
     EXPECT_EQ(0, std::memcmp(r->motion.data(), single->segments[i].motion.data(), r->motion.size() * 4))
         << "window " << i;
   }
+  // Keyframe rows (pinned) survive too.
+  pipeline::SegmentJob pinned = single->jobs[0];
+  pinned.constraint.mask.pinned_rows = {0, 1};
+  v1::SegmentTask pinned_task;
+  transport::SegmentJobToProto(pinned, 139, &pinned_task);
+  auto pinned_back = transport::SegmentJobFromProto(pinned_task);
+  ASSERT_TRUE(pinned_back.ok()) << pinned_back.status().ToString();
+  EXPECT_EQ(pinned_back->constraint.mask.pinned_rows, (std::vector<int32_t>{0, 1}));
+  EXPECT_EQ(pinned_back->constraint.value.size(), pinned.constraint.value.size());
   // A corrupted task is rejected with the field named.
   v1::SegmentTask bad = planned->tasks[0];
   bad.mutable_constraint()->set_dims(0, 500);
