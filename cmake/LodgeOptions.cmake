@@ -7,7 +7,10 @@ target_compile_options(lodge_warnings INTERFACE
   -Wshadow                 # a local hiding a member or outer variable is a classic bug
   -Wnon-virtual-dtor       # polymorphic deletion through a base pointer
   -Wcast-align -Wunused -Woverloaded-virtual
-  -Wimplicit-fallthrough -Wformat=2)
+  -Wimplicit-fallthrough -Wformat=2
+  # GCC 12 reports hundreds of false "may be used uninitialized" inside Eigen's AVX-512 packet
+  # code (Eigen/src/Core/arch/AVX512) with -march=native; they hide real warnings.
+  -Wno-maybe-uninitialized)
 if(LODGE_WARNINGS_AS_ERRORS)
   target_compile_options(lodge_warnings INTERFACE -Werror)
 endif()

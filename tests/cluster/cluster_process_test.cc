@@ -282,7 +282,9 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
       EXPECT_EQ(f[3], "6/6");
       EXPECT_EQ(f[6], "-");
     }
-    if (f[0] == cancelled) EXPECT_EQ(f[2], "CANCELLED");
+    if (f[0] == cancelled) {
+      EXPECT_EQ(f[2], "CANCELLED");
+    }
   }
   EXPECT_EQ(rows, 3);
 
