@@ -17,8 +17,8 @@ namespace lodge::internal {
 #define LODGE_CHECK(cond, ...)                                                         \
   do {                                                                                 \
     if (!(cond)) [[unlikely]] {                                                        \
-      char lodge_check_buf_[512];                                                      \
-      std::snprintf(lodge_check_buf_, sizeof lodge_check_buf_, "" __VA_ARGS__);        \
+      char lodge_check_buf_[512] = "";                                                 \
+      __VA_OPT__(std::snprintf(lodge_check_buf_, sizeof lodge_check_buf_, __VA_ARGS__);) \
       ::lodge::internal::CheckFailed(#cond, __FILE__, __LINE__, lodge_check_buf_);     \
     }                                                                                  \
   } while (0)
