@@ -21,10 +21,12 @@
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/base/tensor.h"
+#include "common/bundle/bundle.h"
 #include "common/features/music_features.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
+#include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 
 namespace lodge::cli {
@@ -192,6 +194,7 @@ void RegisterSubmit(CLI::App& app) {
     std::string noise = random::NoiseGeneratorName(pipeline::GenerateOptions().generator);
     std::string sampler = "ddim";
     std::string compat = pipeline::CompatModeName(pipeline::GenerateOptions().mode);
+    std::string keyframes;
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
@@ -203,6 +206,8 @@ void RegisterSubmit(CLI::App& app) {
   cmd->add_option("--sampler", f->sampler, "ddim|ddpm (local stage)")->capture_default_str();
   cmd->add_option("--noise", f->noise, "philox|ctrnorm1")->capture_default_str();
   cmd->add_option("--compat", f->compat, "improved|official")->capture_default_str();
+  cmd->add_option("--keyframes", f->keyframes,
+                  "JSON file of poses to pin (common/pipeline/keyframes.h; resolved here, sent in the job)");
   cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes");
   cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line");
   cmd->callback([f] {
@@ -225,6 +230,13 @@ void RegisterSubmit(CLI::App& app) {
     if (f->soft) sampler.soft = *f->soft;
     Status valid = diffusion::ValidateSamplerOptions(sampler);
     if (!valid.ok()) Fail("submit", valid.WithContext("--steps/--soft"));
+    std::vector<pipeline::Keyframe> keyframes;
+    if (!f->keyframes.empty()) {
+      // "time" keys use the bundle's fps; every released LODGE bundle has the default (30).
+      auto k = pipeline::LoadKeyframes(f->keyframes, bundle::PipelineConfig().fps);
+      if (!k.ok()) Fail("submit", k.status());
+      keyframes = std::move(*k);
+    }
     std::vector<std::string> files;
     for (const std::string& in : f->inputs) {
       std::error_code ec;
@@ -252,6 +264,7 @@ void RegisterSubmit(CLI::App& app) {
     base.set_compat(pipeline::CompatModeName(*compat));
     transport::SamplerOptionsToProto(sampler, base.mutable_sampler());
     if (f->steps) base.set_global_steps(*f->steps);
+    for (const pipeline::Keyframe& k : keyframes) transport::KeyframeToProto(k, base.add_keyframes());
     nlohmann::json out = nlohmann::json::array();
     for (const std::string& file : files) {
       auto id = SubmitOne(**s, file, base, f->shared);

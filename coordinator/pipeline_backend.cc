@@ -5,6 +5,7 @@
 #include "common/base/npy.h"
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/plan.h"
+#include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 
 namespace lodge::coordinator {
@@ -53,6 +54,7 @@ StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& s
   }
   if (spec.global_steps() < 0) return InvalidArgumentError("job global_steps must be >= 0");
   if (spec.global_steps() > 0) o.global_sampler.steps = spec.global_steps();
+  LODGE_ASSIGN_OR_RETURN(o.keyframes, transport::KeyframesFromProto(spec.keyframes()));
   return o;
 }
 

@@ -5,7 +5,8 @@
 // same .npy `lodge generate` writes. The persisted plan is {"song_frames", "mode"} (JSON):
 // PlanSong is a pure function of them, so stitching after a restart needs no global stage.
 //
-// Not carried over the cluster (yet): user keyframes (`lodge generate --keyframes`).
+// User keyframes travel in JobSpec.keyframes (resolved on the client, keyframe_convert.h) and
+// enter BuildSegmentJobs exactly as in `lodge generate --keyframes`.
 //
 // Thread safety: immutable; Plan() may run on several planner threads at once.
 #ifndef LODGE_COORDINATOR_PIPELINE_BACKEND_H_

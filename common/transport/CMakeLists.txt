@@ -1,5 +1,5 @@
 # lodge_transport: ZeroMQ + protobuf framing, the only common/ library that links them, and the
 # lodge.v1 <-> pipeline struct conversions (pipeline itself never links ZeroMQ/protobuf).
 lodge_library(NAME transport
-  SOURCES envelope.cc status_convert.cc tensor_convert.cc curve.cc client.cc segment_convert.cc
+  SOURCES envelope.cc status_convert.cc tensor_convert.cc curve.cc client.cc segment_convert.cc keyframe_convert.cc
   PUBLIC_DEPS lodge::base lodge::proto lodge::pipeline cppzmq Threads::Threads)

@@ -9,6 +9,7 @@
 
 #include "common/base/npy.h"
 #include "common/pipeline/generate.h"
+#include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 #include "coordinator/pipeline_backend.h"
 #include "local_cluster/local_cluster.h"
@@ -76,6 +77,57 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
 INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
                          ::testing::Combine(::testing::Values(1, 2, 3),
                                             ::testing::Values(v1::NOISE_PHILOX, v1::NOISE_CTRNORM1)));
+
+// `lodge submit --keyframes K.json` == `lodge generate --keyframes K.json`: the keyframes parsed
+// from the JSON (as both CLIs do) go into the JobSpec; the cluster's output is byte-identical to
+// Generate with the parsed keyframes, and differs from the unkeyframed output.
+TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
+  v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
+  auto base_options = coordinator::GenerateOptionsFromSpec(spec, **model_);
+  ASSERT_TRUE(base_options.ok()) << base_options.status().ToString();
+  auto keyframes = pipeline::ParseKeyframes(
+      R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 25.0, "pose": "rest"}]})", ScratchDir(), "k.json",
+      (*model_)->config().pipeline.fps);
+  ASSERT_TRUE(keyframes.ok()) << keyframes.status().ToString();
+  ASSERT_EQ(keyframes->size(), 2u);
+  for (const auto& k : *keyframes) transport::KeyframeToProto(k, spec.add_keyframes());
+
+  const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
+  pipeline::GenerateOptions with_keys = *base_options;
+  with_keys.keyframes = *keyframes;
+  auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, with_keys);
+  ASSERT_TRUE(single.ok()) << single.status().ToString();
+  const auto expected = SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
+  auto plain = pipeline::Generate(**model_, f.data(), kFrames, 35, *base_options);
+  ASSERT_TRUE(plain.ok()) << plain.status().ToString();
+  ASSERT_NE(plain->motion, single->motion) << "the keyframes changed nothing";
+
+  coordinator::PipelineBackend backend(*model_, /*threads=*/1);
+  worker::PipelineExecutor executor(*model_);
+  local_cluster::LocalClusterOptions lopt;
+  lopt.workers = 2;
+  lopt.output_dir = ScratchDir();
+  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
+  ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
+  EXPECT_EQ(*bytes, expected);
+
+  // A keyframe outside the song fails the job with the keyframe named, as `lodge generate` does.
+  v1::JobSpec outside = spec;
+  outside.mutable_keyframes(1)->set_frame(5000);
+  auto failed = local_cluster::RunInProcess(backend, executor, outside, lopt);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.status().message().find("frame 5000 is outside the song"), std::string::npos)
+      << failed.status().ToString();
+  // A malformed keyframe is rejected with the keyframe and the field named.
+  v1::JobSpec short_pose = spec;
+  short_pose.mutable_keyframes(0)->mutable_pose()->RemoveLast();
+  auto bad = coordinator::GenerateOptionsFromSpec(short_pose, **model_);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("keyframe #0"), std::string::npos) << bad.status().ToString();
+  EXPECT_NE(bad.status().message().find("138 values"), std::string::npos) << bad.status().ToString();
+}
 
 TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
   const v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
