@@ -4,11 +4,13 @@ add_executable(lodge
   features_command.cc   # lodge features
   generate_command.cc   # lodge generate
   export_commands.cc    # lodge export, lodge render
+  skeleton_flags.cc     # --skeleton/--model/--export, shared
   job_commands.cc)      # lodge submit/status/list/workers/cancel/wait/get/keygen
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(lodge PRIVATE
   CLI11::CLI11 nlohmann_json::nlohmann_json
   lodge::base lodge::bundle lodge::features lodge::motion lodge::pipeline lodge::transport
+  lodge::local_cluster
   lodge_warnings lodge_options)
 install(TARGETS lodge)

@@ -2,15 +2,26 @@
 //
 //   lodge generate <song | --features F.npy> --model M.safetensors [--seed S] [--genre G|id]
 //       [--sampler ddim|ddpm] [--steps K] [--soft s] [--compat official|improved]
-//       [--keyframes K.json] [--noise default|ctrnorm1] [--threads N] [--name NAME] -o OUTDIR
+//       [--keyframes K.json] [--noise default|ctrnorm1] [--threads N] [--name NAME]
+//       [--export bvh,smplx-npz,joints] [--video [--gif]] -o OUTDIR
 //
 // Writes OUTDIR/<name>.npy, (T, 139) float32 in the official layout (improved: T = song frames;
-// official: floor(T/256)*256), and OUTDIR/<name>.json (model hash, seed, options, plan, timings,
-// an untrained warning for random bundles). Progress: a bar on a terminal (stage, windows,
-// steps, ETA), plain log lines otherwise. The work is common/pipeline/generate.h; this file maps
-// flags onto GenerateOptions (defaults live there and in diffusion/sampler_options.h).
+// official: floor(T/256)*256), OUTDIR/<name>.json (model hash, seed, options, plan, timings,
+// an untrained warning for random bundles), the chosen exports and, with --video, <name>.mp4
+// with the song (common/motion/job_outputs.h). Progress: a bar on a terminal (stage, windows,
+// ETA), plain log lines otherwise.
+//
+// The song runs through the cluster code in this process (issue #4 "single machine"):
+// local_cluster::RunInProcess = a Coordinator with the PipelineBackend (global stage, stitching)
+// and N in-process Workers with the PipelineExecutor (one local window each at a time; N =
+// --threads, 0: all cores) over inproc://. The job store is SQLite ":memory:"; the coordinator's
+// own copy of the output goes to a temp dir OUTDIR/.lodge-generate-XXXXXX that is removed
+// afterwards, so nothing but the files above is left. Flags map onto GenerateOptions /
+// JobSpec (defaults live in common/pipeline/generate.h and diffusion/sampler_options.h).
 #include <nlohmann/json.hpp>
 #include <unistd.h>
+
+#include <stdlib.h>
 
 #include <chrono>
 #include <cmath>
@@ -21,13 +32,20 @@
 #include <string>
 
 #include "cli/command.h"
+#include "cli/skeleton_flags.h"
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/features/music_features.h"
+#include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/genre.h"
 #include "common/pipeline/thread_pool.h"
+#include "common/transport/keyframe_convert.h"
+#include "common/transport/segment_convert.h"
+#include "coordinator/pipeline_backend.h"
+#include "local_cluster/local_cluster.h"
+#include "worker/pipeline_executor.h"
 
 namespace lodge::cli {
 namespace {
@@ -47,6 +65,10 @@ struct GenerateFlags {
   std::string keyframes;
   std::string noise = random::NoiseGeneratorName(pipeline::GenerateOptions().generator);
   int threads = pipeline::GenerateOptions().threads;
+  std::vector<std::string> exports;  // bvh | smplx-npz | joints
+  bool video = false;
+  bool gif = false;
+  std::string skeleton;  // rest joints .npy for exports/video (default: the bundle's)
 };
 
 // Features from --features (T, 35) .npy (float32 or float64) or from the song.
@@ -70,46 +92,79 @@ Status LoadFeatures(const GenerateFlags& f, std::vector<float>* out, int64_t* fr
   return OkStatus();
 }
 
-// Renders progress: a one-line bar on a terminal, a log line per finished window otherwise.
+// Renders the coordinator's job progress: a one-line bar on a terminal, a log line per state
+// change or finished window otherwise. Stage "global" while the job is QUEUED (the global stage
+// runs in the coordinator's planner), "local" while its windows are sampled. Also times the two
+// stages for the sidecar.
 class ProgressReporter {
  public:
   ProgressReporter() : tty_(::isatty(STDERR_FILENO) == 1), start_(std::chrono::steady_clock::now()) {}
-  void operator()(const pipeline::Progress& p) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (stage_ != p.stage) {
-      stage_ = p.stage;
-      stage_start_ = std::chrono::steady_clock::now();
+  void operator()(const v1::JobInfo& info) {
+    const auto now = std::chrono::steady_clock::now();
+    const bool local = info.state() != v1::JOB_QUEUED;
+    if (local && !local_started_) {
+      local_started_ = true;
+      local_start_ = now;
+      global_seconds_ = std::chrono::duration<double>(now - start_).count();
+    }
+    if (info.state() == v1::JOB_SUCCEEDED) local_seconds_ = std::chrono::duration<double>(now - local_start_).count();
+    const char* stage = local ? "local" : "global";
+    if (stage_ != stage) {
+      stage_ = stage;
       if (tty_ && !first_) std::fputc('\n', stderr);
       first_ = false;
     }
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count();
-    const double frac = p.steps_total > 0 ? static_cast<double>(p.steps_done) / p.steps_total : 0.0;
-    const double eta = frac > 0 ? elapsed * (1 - frac) / frac : 0.0;
+    const int done = std::max(0, info.windows_done());
+    const int total = info.windows_total();
+    const double elapsed = std::chrono::duration<double>(now - (local ? local_start_ : start_)).count();
+    const double frac = local && total > 0 ? static_cast<double>(done) / total : 0.0;
+    const double eta = info.eta_seconds() >= 0 ? info.eta_seconds() : (frac > 0 ? elapsed * (1 - frac) / frac : 0.0);
     if (tty_) {
       constexpr int kWidth = 30;
       const int filled = static_cast<int>(frac * kWidth);
-      std::fprintf(stderr, "\r%-6s [%s%s] windows %d/%d  steps %lld/%lld  ETA %4.0fs", p.stage,
+      std::fprintf(stderr, "\r%-6s [%s%s] windows %d/%d  ETA %4.0fs", stage,
                    std::string(static_cast<size_t>(filled), '#').c_str(),
-                   std::string(static_cast<size_t>(kWidth - filled), '.').c_str(), p.windows_done, p.windows_total,
-                   static_cast<long long>(p.steps_done), static_cast<long long>(p.steps_total), eta);
+                   std::string(static_cast<size_t>(kWidth - filled), '.').c_str(), done, total, eta);
       std::fflush(stderr);
-    } else if (p.windows_done != last_windows_ || p.steps_done == 0) {
-      last_windows_ = p.windows_done;
-      GetLogger("cli")->info("{}: windows {}/{}, steps {}/{}, ETA {:.0f} s", p.stage, p.windows_done, p.windows_total,
-                             p.steps_done, p.steps_total, eta);
+    } else {
+      GetLogger("cli")->info("{}: windows {}/{}, ETA {:.0f} s", stage, done, total, eta);
     }
   }
   void Finish() {
     if (tty_ && !first_) std::fputc('\n', stderr);
   }
+  double global_seconds() const { return global_seconds_; }
+  double local_seconds() const { return local_seconds_; }
 
  private:
-  std::mutex mu_;
   bool tty_;
   bool first_ = true;
-  int last_windows_ = -1;
+  bool local_started_ = false;
   std::string stage_;
-  std::chrono::steady_clock::time_point start_, stage_start_;
+  std::chrono::steady_clock::time_point start_, local_start_;
+  double global_seconds_ = 0, local_seconds_ = 0;
+};
+
+// A temp directory OUTDIR/.lodge-generate-XXXXXX for the in-process coordinator's copy of the
+// output, removed (with everything in it) when this goes out of scope.
+class ScratchDir {
+ public:
+  static StatusOr<std::unique_ptr<ScratchDir>> Create(const std::string& parent) {
+    std::string templ = (std::filesystem::path(parent) / ".lodge-generate-XXXXXX").string();
+    if (::mkdtemp(templ.data()) == nullptr) {
+      return ErrnoToStatus(errno, "-o " + parent + ": cannot create a temp directory");
+    }
+    return std::unique_ptr<ScratchDir>(new ScratchDir(templ));
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  explicit ScratchDir(std::string path) : path_(std::move(path)) {}
+  std::string path_;
 };
 
 Status RunGenerate(const GenerateFlags& f) {
@@ -118,6 +173,9 @@ Status RunGenerate(const GenerateFlags& f) {
   if (f.model.empty()) return InvalidArgumentError("--model is required (a bundle from `lodge convert`)");
   if (f.output_dir.empty()) return InvalidArgumentError("-o/--output is required (an output directory)");
   if (f.threads < 0) return InvalidArgumentError("--threads must be >= 0 (0: all cores)");
+  motion::JobOutputOptions out;
+  LODGE_ASSIGN_OR_RETURN(out.formats, ParseExportList(f.exports));
+  if (f.gif && !f.video) return InvalidArgumentError("--gif needs --video");
 
   pipeline::GenerateOptions o;
   LODGE_ASSIGN_OR_RETURN(o.mode, pipeline::ParseCompatMode(f.compat, "--compat"));
@@ -156,25 +214,53 @@ Status RunGenerate(const GenerateFlags& f) {
   if (!f.keyframes.empty()) {
     LODGE_ASSIGN_OR_RETURN(o.keyframes, pipeline::LoadKeyframes(f.keyframes, model->config().pipeline.fps));
   }
-  ProgressReporter progress;
-  o.on_progress = [&progress](const pipeline::Progress& p) { progress(p); };
-  auto result = pipeline::Generate(*model, feats.data(), frames, dims, o);
-  progress.Finish();
-  if (!result.ok()) return result.status();
+  // Checked here (before the global stage) with the messages `pipeline::Generate` gives.
+  LODGE_ASSIGN_OR_RETURN(const pipeline::SongPlan plan, pipeline::PlanSong(frames, model->config().pipeline, o.mode));
+  LODGE_RETURN_IF_ERROR(pipeline::ValidateKeyframes(plan, o.keyframes));
 
   const std::string source = f.features.empty() ? f.song : f.features;
   const std::string name = f.name.empty() ? std::filesystem::path(source).stem().string() : f.name;
-  LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
-  const std::string npy = (std::filesystem::path(f.output_dir) / (name + ".npy")).string();
-  const std::string sidecar = (std::filesystem::path(f.output_dir) / (name + ".json")).string();
-  LODGE_RETURN_IF_ERROR(WriteNpy(npy, MakeNpyFloat32({result->plan.output_frames, 139}, result->motion.data())));
+  v1::JobSpec spec;
+  spec.set_song(name);
+  const std::vector<uint8_t> feat_npy = SerializeNpy(MakeNpyFloat32({frames, dims}, feats.data()));
+  spec.set_features_npy(std::string(feat_npy.begin(), feat_npy.end()));
+  spec.set_genre(o.genre);
+  spec.set_seed(o.seed);
+  spec.set_noise(static_cast<v1::NoiseGenerator>(static_cast<int>(o.generator)));
+  spec.set_compat(pipeline::CompatModeName(o.mode));
+  transport::SamplerOptionsToProto(o.local_sampler, spec.mutable_sampler());
+  spec.set_global_steps(o.global_sampler.steps);
+  for (const pipeline::Keyframe& k : o.keyframes) transport::KeyframeToProto(k, spec.add_keyframes());
 
-  const pipeline::SongPlan& plan = result->plan;
+  const int slots = pipeline::ResolveThreads(o.threads);
+  coordinator::PipelineBackend backend(model, slots);
+  worker::PipelineExecutor executor(model);
+  LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
+  LODGE_ASSIGN_OR_RETURN(std::unique_ptr<ScratchDir> scratch, ScratchDir::Create(f.output_dir));
+  local_cluster::LocalClusterOptions lopt;
+  lopt.workers = slots;  // one in-process worker slot per thread
+  lopt.capacity = 1;
+  lopt.output_dir = scratch->path();
+  ProgressReporter progress;
+  lopt.on_progress = [&progress](const v1::JobInfo& info) { progress(info); };
+  auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
+  progress.Finish();
+  scratch.reset();
+  if (!bytes.ok()) return bytes.status();
+  LODGE_ASSIGN_OR_RETURN(NpyArray stitched, ParseNpy(bytes->data(), bytes->size(), "stitched motion of " + name));
+  if (stitched.shape != std::vector<int64_t>{plan.output_frames, 139} || stitched.dtype != NpyDtype::kFloat32) {
+    return InternalError("stitched motion of " + name + " is " + stitched.ShapeString() + ", expected (" +
+                         std::to_string(plan.output_frames) + ", 139) float32");
+  }
+  motion::Motion result;
+  result.frames = plan.output_frames;
+  result.data = stitched.ToFloat();
+
   nlohmann::json j;
   j["format"] = "lodge-motion";
   j["format_version"] = 1;
   j["lodge_version"] = LODGE_VERSION;
-  j["motion_file"] = std::filesystem::path(npy).filename().string();
+  j["motion_file"] = name + ".npy";
   j["shape"] = {plan.output_frames, 139};
   j["layout"] = "contact 4 | root x,y,z 3 | 22 joints x 6D 132 (official LODGE layout, unnormalized)";
   j["fps"] = model->config().pipeline.fps;
@@ -195,15 +281,30 @@ Status RunGenerate(const GenerateFlags& f) {
                   {"genre_name", pipeline::GenreName(o.genre)},
                   {"keyframes", f.keyframes.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.keyframes)},
                   {"num_keyframes", o.keyframes.size()},
-                  {"threads", pipeline::ResolveThreads(o.threads)}};
+                  {"threads", slots},
+                  {"exports", f.exports},
+                  {"video", f.video}};
   j["plan"] = {{"song_frames", plan.song_frames}, {"output_frames", plan.output_frames},
                {"local_windows", plan.local_num}, {"global_windows", plan.global_num}, {"flag", plan.flag}};
-  j["timings_s"] = {{"model_load", load_seconds}, {"global_stage", result->global_seconds},
-                    {"local_stage", result->local_seconds}};
-  LODGE_RETURN_IF_ERROR(WriteFileAtomically(sidecar, j.dump(2) + "\n"));
-  log->info("{}: {} frames ({:.1f} s) in {:.1f} s (global {:.1f} s, local {:.1f} s)", npy, plan.output_frames,
-            plan.output_frames / static_cast<double>(model->config().pipeline.fps),
-            result->global_seconds + result->local_seconds, result->global_seconds, result->local_seconds);
+  j["timings_s"] = {{"model_load", load_seconds}, {"global_stage", progress.global_seconds()},
+                    {"local_stage", progress.local_seconds()}};
+  out.basename = name;
+  out.sidecar_json = j.dump(2) + "\n";
+  out.video = f.video;
+  out.gif = f.gif;
+  if (f.video) {
+    if (f.song.empty()) log->warn("--video with --features: no song file, the video is silent");
+    out.render.audio_path = f.song;
+  }
+  motion::Skeleton skeleton = motion::DefaultSkeleton();
+  if (!out.formats.empty() || out.video) {
+    LODGE_ASSIGN_OR_RETURN(skeleton, ResolveSkeleton(SkeletonFlags{f.skeleton, f.model}));
+  }
+  LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files, motion::WriteJobOutputs(f.output_dir, result, skeleton, out));
+  log->info("{}: {} frames ({:.1f} s) in {:.1f} s (global {:.1f} s, local {:.1f} s)", files.motion,
+            plan.output_frames, plan.output_frames / static_cast<double>(model->config().pipeline.fps),
+            progress.global_seconds() + progress.local_seconds(), progress.global_seconds(), progress.local_seconds());
+  for (size_t i = 1; i < files.all.size(); ++i) log->info("wrote {}", files.all[i]);
   return OkStatus();
 }
 
@@ -226,7 +327,13 @@ void RegisterGenerateCommand(CLI::App& app) {
   cmd->add_option("--keyframes", f->keyframes, "JSON file of poses to pin (see common/pipeline/keyframes.h)");
   cmd->add_option("--noise", f->noise, "default (Philox + Box-Muller) | ctrnorm1 (golden parity)")
       ->capture_default_str();
-  cmd->add_option("--threads", f->threads, "worker threads (0: all cores)")->capture_default_str();
+  cmd->add_option("--threads", f->threads, "in-process worker slots, one thread each (0: all cores)")
+      ->capture_default_str();
+  cmd->add_option("--export", f->exports, "also write these: bvh, smplx-npz, joints (comma-separated)")
+      ->delimiter(',');
+  cmd->add_flag("--video", f->video, "also render <name>.mp4 with the song (needs ffmpeg)");
+  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <name>.gif preview");
+  cmd->add_option("--skeleton", f->skeleton, "rest joints .npy for --export/--video (default: the bundle's)");
   cmd->callback([f] {
     const Status status = RunGenerate(*f);
     if (!status.ok()) Fail("generate", status);

@@ -13,16 +13,19 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "cli/command.h"
+#include "cli/skeleton_flags.h"
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
 #include "common/features/music_features.h"
+#include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
@@ -425,29 +428,69 @@ void RegisterWait(CLI::App& app) {
 }
 
 void RegisterGet(CLI::App& app) {
-  auto* cmd = app.add_subcommand("get", "download a finished job's motion into a directory");
+  auto* cmd = app.add_subcommand(
+      "get", "download a finished job's motion into a directory (+ exports, video: common/motion/job_outputs.h)");
   struct Flags {
     ConnectionFlags conn;
     std::string job;
     std::string out_dir;
+    std::vector<std::string> exports;
+    bool video = false;
+    bool gif = false;
+    std::string song;
+    SkeletonFlags skeleton;
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
   cmd->add_option("job", f->job, "job id")->required();
-  cmd->add_option("-o,--output", f->out_dir, "directory for <song>.npy")->required();
+  cmd->add_option("-o,--output", f->out_dir, "directory for <song>.npy (and the files below)")->required();
+  cmd->add_option("--export", f->exports, "also write these: bvh, smplx-npz, joints (comma-separated)")
+      ->delimiter(',');
+  cmd->add_flag("--video", f->video, "also render <song>.mp4 (with --song: its audio; needs ffmpeg)");
+  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <song>.gif preview");
+  cmd->add_option("--song", f->song, "the job's song file, muxed into the --video");
+  AddSkeletonFlags(cmd, &f->skeleton);
   cmd->callback([f] {
+    auto formats = ParseExportList(f->exports);
+    if (!formats.ok()) Fail("get", formats.status());
+    if (f->gif && !f->video) Fail("get", InvalidArgumentError("--gif needs --video"));
     auto s = Connect(f->conn);
     if (!s.ok()) Fail("get", s.status());
     v1::ClientRequest req;
     req.mutable_fetch()->set_job_id(f->job);
     auto reply = (*s)->client->Call(req);
     if (!reply.ok()) Fail("get", reply.status());
-    Status st = MakeDirectories(f->out_dir);
-    const std::string stem = std::filesystem::path(reply->fetch().job().output_path()).stem().string();
-    const std::string path = f->out_dir + "/" + (stem.empty() ? f->job : stem) + ".npy";
-    if (st.ok()) st = WriteFileAtomically(path, reply->fetch().motion_npy());
-    if (!st.ok()) Fail("get", st);
-    std::printf("%s\n", path.c_str());
+    const v1::JobInfo& info = reply->fetch().job();
+    const std::string stem = std::filesystem::path(info.output_path()).stem().string();
+    motion::JobOutputOptions out;
+    out.basename = stem.empty() ? f->job : stem;
+    out.formats = *formats;
+    out.video = f->video;
+    out.gif = f->gif;
+    out.render.audio_path = f->song;
+    // The sidecar: the coordinator's record of the job (lodge.v1.JobInfo as JSON).
+    google::protobuf::util::JsonPrintOptions jopt;
+    jopt.add_whitespace = true;
+    jopt.preserve_proto_field_names = true;
+    if (!google::protobuf::util::MessageToJsonString(info, &out.sidecar_json, jopt).ok()) out.sidecar_json.clear();
+    const std::string& bytes = reply->fetch().motion_npy();
+    auto npy = ParseNpy(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), "motion of job " + f->job);
+    if (!npy.ok()) Fail("get", npy.status());
+    if (npy->shape.size() != 2 || npy->shape[1] != motion::kMotionDims) {
+      Fail("get", DataLossError("motion of job " + f->job + " is " + npy->ShapeString() + ", expected (T, 139)"));
+    }
+    motion::Motion m;
+    m.frames = npy->shape[0];
+    m.data = npy->ToFloat();
+    motion::Skeleton skeleton = motion::DefaultSkeleton();
+    if (!out.formats.empty() || out.video) {
+      auto skel = ResolveSkeleton(f->skeleton);
+      if (!skel.ok()) Fail("get", skel.status());
+      skeleton = *skel;
+    }
+    auto files = motion::WriteJobOutputs(f->out_dir, m, skeleton, out);
+    if (!files.ok()) Fail("get", files.status());
+    for (const std::string& p : files->all) std::printf("%s\n", p.c_str());
   });
 }
 

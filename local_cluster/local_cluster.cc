@@ -56,11 +56,19 @@ StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backe
     watch.mutable_status()->set_known_state(info.state());
     watch.mutable_status()->set_known_windows_done(info.windows_done());
     LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, client->Call(watch));
+    const bool changed = reply.status().job().state() != info.state() ||
+                         reply.status().job().windows_done() != info.windows_done();
     info = reply.status().job();
+    if (changed && options.on_progress) options.on_progress(info);
   }
   if (info.state() != v1::JOB_SUCCEEDED) {
-    return Status(info.error().code() == v1::OK ? StatusCode::kUnknown : static_cast<StatusCode>(info.error().code()),
-                  "in-process job " + job + " " + v1::JobState_Name(info.state()) + ": " + info.error().message());
+    for (auto& w : workers) w->Stop();
+    const StatusCode code =
+        info.error().code() == v1::OK ? StatusCode::kUnknown : static_cast<StatusCode>(info.error().code());
+    if (info.error().message().empty()) {
+      return Status(code, "in-process job " + job + " " + v1::JobState_Name(info.state()));
+    }
+    return Status(code, info.error().message());
   }
   v1::ClientRequest fetch;
   fetch.mutable_fetch()->set_job_id(job);

@@ -1,9 +1,12 @@
 // RunInProcess: one job through the cluster code in a single process (issue #4 "single
 // machine"): a Coordinator and K Workers sharing one zmq::context_t, talking over inproc://
 // (no network, no ports), a throwaway in-memory job store, the same scheduler, heartbeats,
-// retries and stitching as `lodge-coordinator` + `lodge-worker`. `lodge generate` may call it to
-// run its local stage on K in-process workers; with the pipeline backend/executor the output
-// is byte-identical to pipeline::Generate with the same options (tests/cluster).
+// retries and stitching as `lodge-coordinator` + `lodge-worker`. `lodge generate` runs every
+// song through it (cli/generate_command.cc); with the pipeline backend/executor the output is
+// byte-identical to pipeline::Generate with the same options (tests/cluster). The job store is
+// SQLite ":memory:" (nothing on disk); the stitched .npy is also written to
+// <output_dir>/<job>/<song>.npy, which the caller owns (generate uses a temp dir it removes).
+// A failed job returns its error (code and message, as the coordinator recorded them).
 //
 // Thread safety: re-entrant (each call has its own context and endpoints).
 #ifndef LODGE_LOCAL_CLUSTER_LOCAL_CLUSTER_H_
@@ -11,6 +14,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,6 +30,9 @@ struct LocalClusterOptions {
   std::string output_dir;           // required: <output_dir>/<job>/<song>.npy is written
   std::chrono::milliseconds heartbeat_interval{1000};
   std::chrono::milliseconds segment_deadline{std::chrono::minutes(30)};
+  // Called on the calling thread with the job's info whenever its state or windows_done
+  // changes (the coordinator's status watch), last with the terminal state.
+  std::function<void(const v1::JobInfo&)> on_progress;
 };
 
 // Returns the stitched (T, 139) .npy bytes (also written under output_dir).

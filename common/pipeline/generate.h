@@ -2,7 +2,9 @@
 // keyframes) -> one SegmentJob per local window -> RunSegment on a thread pool -> Stitch. The
 // cluster runs the same stages (BuildSegmentJobs on the coordinator, RunSegment in workers,
 // Stitch on the coordinator). Differences between the modes: plan.h and README "Compatibility
-// modes".
+// modes". `lodge generate` runs the cluster code in-process (local_cluster::RunInProcess);
+// Generate is the single-function reference it is tested against (tests/cluster, tests/pipeline)
+// and the library entry point for embedders that do not want ZeroMQ.
 //
 // Determinism: every window's noise is keyed by (seed, invocation, window, batch size,
 // generator), so the output is byte-identical for any thread count and any execution order.

@@ -8,9 +8,12 @@
 
 #include <signal.h>
 
+#include <filesystem>
+
 #include <nlohmann/json.hpp>
 
 #include "common/base/file_util.h"
+#include "common/base/npy.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/client.h"
 #include "common/transport/segment_convert.h"
@@ -354,6 +357,113 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
       p->Signal(SIGTERM);
       EXPECT_EQ(p->Wait(10000), 0);
     }
+  }
+}
+
+// Keyframes and exports through both paths: `lodge generate --keyframes K --export bvh,joints`
+// (the cluster code in-process) equals pipeline::Generate with the parsed keyframes, does not
+// depend on --threads, and leaves no temp dir; `lodge submit --keyframes K` to lodge-coordinator
+// + 2 lodge-workers, then `lodge get --export bvh,joints`, gives the same motion and BVH bytes.
+TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
+  const std::string bundle = dir_ + "/tiny.safetensors";
+  auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", bundle});
+  ASSERT_EQ(rc, 0) << out;
+  const std::string features = dir_ + "/song1300.npy";
+  const auto npy = FakeFeaturesNpy(1300, 3);
+  ASSERT_TRUE(WriteFileAtomically(features, npy.data(), npy.size()).ok());
+  const std::string keys = dir_ + "/keys.json";
+  const std::string keys_json = R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 20.0, "pose": "rest"}]})";
+  ASSERT_TRUE(WriteFileAtomically(keys, keys_json).ok());
+  const std::vector<std::string> flags = {"--steps", "2", "--seed", "9", "--keyframes", keys};
+  auto generate = [&](const std::string& out_dir, const std::vector<std::string>& extra) {
+    std::vector<std::string> args = {"generate", "--features", features, "-m", bundle, "-o", out_dir};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Lodge(args);
+  };
+  std::vector<std::string> with_exports = flags;
+  with_exports.insert(with_exports.end(), {"--export", "bvh,joints", "--threads", "2"});
+  std::tie(rc, out) = generate(dir_ + "/gen2", with_exports);
+  ASSERT_EQ(rc, 0) << out;
+  auto expected = ReadFileBytes(dir_ + "/gen2/song1300.npy");
+  ASSERT_TRUE(expected.ok()) << expected.status().ToString();
+  for (const char* f : {"song1300.json", "song1300.bvh", "song1300_joints.npy", "song1300_joints.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir_ + "/gen2/" + f)) << f;
+  }
+  for (const auto& e : std::filesystem::directory_iterator(dir_ + "/gen2")) {
+    EXPECT_EQ(e.path().filename().string().rfind(".lodge-generate-", 0), std::string::npos)
+        << "temp dir left behind: " << e.path();
+  }
+  std::vector<std::string> one_thread = flags;
+  one_thread.insert(one_thread.end(), {"--threads", "1"});
+  std::tie(rc, out) = generate(dir_ + "/gen1", one_thread);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/gen1/song1300.npy"), *expected) << "--threads changed the output";
+  std::tie(rc, out) = generate(dir_ + "/gen_plain", {"--steps", "2", "--seed", "9"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(*ReadFileBytes(dir_ + "/gen_plain/song1300.npy"), *expected) << "the keyframes changed nothing";
+
+  // The reference: pipeline::Generate with the same options.
+  {
+    auto model = pipeline::LodgeModel::Load(bundle);
+    ASSERT_TRUE(model.ok()) << model.status().ToString();
+    pipeline::GenerateOptions o;
+    o.seed = 9;
+    o.local_sampler.steps = 2;
+    o.global_sampler.steps = 2;
+    auto k = pipeline::LoadKeyframes(keys, (*model)->config().pipeline.fps);
+    ASSERT_TRUE(k.ok()) << k.status().ToString();
+    o.keyframes = *k;
+    auto feats = ReadNpy(features);
+    ASSERT_TRUE(feats.ok());
+    const std::vector<float> f = feats->ToFloat();
+    auto single = pipeline::Generate(**model, f.data(), feats->shape[0], static_cast<int>(feats->shape[1]), o);
+    ASSERT_TRUE(single.ok()) << single.status().ToString();
+    EXPECT_EQ(SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data())), *expected)
+        << "lodge generate differs from pipeline::Generate";
+  }
+
+  Endpoints ep;
+  Subprocess coordinator({LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
+                          "--clients-bind", "tcp://127.0.0.1:*", "--store", dir_ + "/keys.db", "--output-dir",
+                          dir_ + "/keys-out", "--heartbeat-ms", std::to_string(kHeartbeatMs)},
+                         dir_ + "/keys-coordinator.log");
+  auto line = coordinator.ReadLineStartingWith("LISTENING ", 30000);
+  ASSERT_TRUE(line.has_value());
+  const auto w = line->find("workers="), c = line->find(" clients=");
+  ep.workers = line->substr(w + 8, c - w - 8);
+  ep.clients = line->substr(c + 9);
+  std::vector<std::unique_ptr<Subprocess>> procs;
+  for (int i = 0; i < 2; ++i) {
+    procs.push_back(std::make_unique<Subprocess>(
+        std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle, "--heartbeat-ms",
+                                 std::to_string(kHeartbeatMs), "--name", "k" + std::to_string(i)},
+        dir_ + "/keys-worker.log"));
+  }
+  std::vector<std::string> submit = {"submit", features, "--coordinator", ep.clients};
+  submit.insert(submit.end(), flags.begin(), flags.end());
+  std::tie(rc, out) = Lodge(submit);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string job = out.substr(0, out.find('\n'));
+  std::tie(rc, out) = Lodge({"wait", job, "--coordinator", ep.clients});
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = Lodge({"get", job, "-o", dir_ + "/got-keys", "--coordinator", ep.clients, "--export",
+                             "bvh,joints", "--model", bundle});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.npy"), *expected) << "keyframed cluster job differs";
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
+  EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300_joints.npy"));
+  // A keyframe file that does not parse is refused on the client, naming the file.
+  const std::string bad_keys = dir_ + "/bad_keys.json";
+  ASSERT_TRUE(WriteFileAtomically(bad_keys, R"({"keyframes": [{"pose": "rest"}]})").ok());
+  std::tie(rc, out) = Lodge({"submit", features, "--coordinator", ep.clients, "--keyframes", bad_keys});
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("bad_keys.json"), std::string::npos) << out;
+  coordinator.Signal(SIGTERM);
+  EXPECT_EQ(coordinator.Wait(10000), 0);
+  for (auto& p : procs) {
+    p->Signal(SIGTERM);
+    EXPECT_EQ(p->Wait(10000), 0);
   }
 }
 

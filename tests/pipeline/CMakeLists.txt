@@ -49,6 +49,18 @@ lodge_generate_cli_test(unknown_sampler 2 "--sampler: unknown sampler" --feature
                         --sampler euler)
 lodge_generate_cli_test(no_input 2 "exactly one of a song file or --features")
 lodge_generate_cli_test(missing_features_file nonzero "nope.npy" --features ${GEN_DATA}/nope.npy)
+# Exports next to the motion (common/motion/job_outputs.h), and a clear error for a bad format.
+set(GEN_EXTRA "-DEXPECT_FILE=${GEN_DIR}/exports/features_300.npy|${GEN_DIR}/exports/features_300.json|${GEN_DIR}/exports/features_300.bvh|${GEN_DIR}/exports/features_300_joints.npy|${GEN_DIR}/exports/features_300_joints.json")
+lodge_generate_cli_test(exports 0 "wrote .*features_300.bvh" --features ${GEN_DATA}/features_300.npy
+                        --export bvh,joints)
+set(GEN_EXTRA "")
+lodge_generate_cli_test(unknown_export 2 "--export: unknown export format 'fbx'" --features ${GEN_DATA}/features_300.npy
+                        --export bvh,fbx)
+lodge_generate_cli_test(gif_without_video 2 "--gif needs --video" --features ${GEN_DATA}/features_300.npy --gif)
 set(GEN_EXTRA -DEXPECT_FILE=${GEN_DIR}/song_input/battle.npy)
 lodge_generate_cli_test(song_input 0 "battle.npy: 601 frames" ${LODGE_TEST_DATA_DIR}/golden/features/audio/battle.wav)
+# --video with a song: <name>.mp4 with its audio (+ the GIF preview); ffmpeg is a dependency.
+set(GEN_EXTRA "-DEXPECT_FILE=${GEN_DIR}/video/battle.npy|${GEN_DIR}/video/battle.mp4|${GEN_DIR}/video/battle.gif")
+lodge_generate_cli_test(video 0 "wrote .*battle.mp4" ${LODGE_TEST_DATA_DIR}/golden/features/audio/battle.wav
+                        --video --gif)
 set(GEN_EXTRA "")

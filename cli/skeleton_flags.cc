@@ -1,0 +1,47 @@
+#include "cli/skeleton_flags.h"
+
+#include "common/base/logging.h"
+#include "common/bundle/bundle.h"
+
+namespace lodge::cli {
+
+void AddSkeletonFlags(CLI::App* cmd, SkeletonFlags* f) {
+  cmd->add_option("--skeleton", f->skeleton_path,
+                  "rest joints .npy, shape (55,3)/(52,3)/(22,3), metres (e.g. smplx_neu_J_1.npy)");
+  cmd->add_option("--model", f->model_path, "model bundle whose skeleton.rest_joints to use");
+}
+
+StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
+  if (!f.skeleton_path.empty()) {
+    auto s = motion::SkeletonFromNpy(f.skeleton_path);
+    if (!s.ok()) return s.status().WithContext("--skeleton");
+    return s;
+  }
+  if (!f.model_path.empty()) {
+    auto b = bundle::Bundle::Open(f.model_path);
+    if (!b.ok()) return b.status().WithContext("--model");
+    const std::string name(motion::kRestJointsTensor);
+    if ((*b)->Has(name)) {
+      LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t, (*b)->Tensor(name, {motion::kNumSmplxJoints, 3}));
+      return motion::SkeletonFromRestJoints(t.data, t.shape, f.model_path + ":" + name);
+    }
+    GetLogger("cli")->warn("--model {}: the bundle has no {}; using the default skeleton",
+                           f.model_path, name);
+  }
+  GetLogger("cli")->warn("no --skeleton or --model: using the {}", motion::DefaultSkeleton().source);
+  return motion::DefaultSkeleton();
+}
+
+StatusOr<std::vector<motion::ExportFormat>> ParseExportList(const std::vector<std::string>& names) {
+  std::vector<motion::ExportFormat> out;
+  for (const std::string& n : names) {
+    StatusOr<motion::ExportFormat> format = motion::ParseExportFormat(n);
+    if (!format.ok()) {
+      return InvalidArgumentError("--export: unknown export format '" + n + "' (expected bvh, smplx-npz or joints)");
+    }
+    out.push_back(*format);
+  }
+  return out;
+}
+
+}  // namespace lodge::cli
