@@ -3,7 +3,8 @@
 //   lodge generate <song | --features F.npy> --model M.safetensors [--seed S] [--genre G|id]
 //       [--sampler ddim|ddpm] [--steps K] [--soft s] [--compat official|improved]
 //       [--keyframes K.json] [--noise default|ctrnorm1] [--threads N] [--name NAME]
-//       [--export bvh,smplx-npz,joints] [--video [--gif]] -o OUTDIR
+//       [--export bvh,smplx-npz,joints] [--video [--gif] [--video-width W --video-height H]]
+//       [--skeleton J.npy] -o OUTDIR
 //
 // Writes OUTDIR/<name>.npy, (T, 139) float32 in the official layout (improved: T = song frames;
 // official: floor(T/256)*256), OUTDIR/<name>.json (model hash, seed, options, plan, timings,
@@ -68,6 +69,8 @@ struct GenerateFlags {
   std::vector<std::string> exports;  // bvh | smplx-npz | joints
   bool video = false;
   bool gif = false;
+  int video_width = motion::SceneOptions().width;
+  int video_height = motion::SceneOptions().height;
   std::string skeleton;  // rest joints .npy for exports/video (default: the bundle's)
 };
 
@@ -119,7 +122,11 @@ class ProgressReporter {
     const double elapsed = std::chrono::duration<double>(now - (local ? local_start_ : start_)).count();
     const double frac = local && total > 0 ? static_cast<double>(done) / total : 0.0;
     const double eta = info.eta_seconds() >= 0 ? info.eta_seconds() : (frac > 0 ? elapsed * (1 - frac) / frac : 0.0);
-    if (tty_) {
+    if (!local) {
+      if (tty_) std::fprintf(stderr, "\rglobal stage (key motions of the whole song)...");
+      else GetLogger("cli")->info("global stage (key motions of the whole song)...");
+      if (tty_) std::fflush(stderr);
+    } else if (tty_) {
       constexpr int kWidth = 30;
       const int filled = static_cast<int>(frac * kWidth);
       std::fprintf(stderr, "\r%-6s [%s%s] windows %d/%d  ETA %4.0fs", stage,
@@ -232,6 +239,12 @@ Status RunGenerate(const GenerateFlags& f) {
   spec.set_global_steps(o.global_sampler.steps);
   for (const pipeline::Keyframe& k : o.keyframes) transport::KeyframeToProto(k, spec.add_keyframes());
 
+  // The in-process cluster's info lines (workers connecting, job submitted, ...) are internals
+  // of `lodge generate`: only its warnings and errors show, unless --log-level asks for debug.
+  for (const char* name : {"coordinator", "worker"}) {
+    auto l = GetLogger(name);
+    if (l->level() == spdlog::level::info) l->set_level(spdlog::level::warn);
+  }
   const int slots = pipeline::ResolveThreads(o.threads);
   coordinator::PipelineBackend backend(model, slots);
   worker::PipelineExecutor executor(model);
@@ -295,6 +308,8 @@ Status RunGenerate(const GenerateFlags& f) {
   if (f.video) {
     if (f.song.empty()) log->warn("--video with --features: no song file, the video is silent");
     out.render.audio_path = f.song;
+    out.render.scene.width = f.video_width;
+    out.render.scene.height = f.video_height;
   }
   motion::Skeleton skeleton = motion::DefaultSkeleton();
   if (!out.formats.empty() || out.video) {
@@ -333,6 +348,8 @@ void RegisterGenerateCommand(CLI::App& app) {
       ->delimiter(',');
   cmd->add_flag("--video", f->video, "also render <name>.mp4 with the song (needs ffmpeg)");
   cmd->add_flag("--gif", f->gif, "with --video: also a small looping <name>.gif preview");
+  cmd->add_option("--video-width", f->video_width, "video frame width (even)")->capture_default_str();
+  cmd->add_option("--video-height", f->video_height, "video frame height (even)")->capture_default_str();
   cmd->add_option("--skeleton", f->skeleton, "rest joints .npy for --export/--video (default: the bundle's)");
   cmd->callback([f] {
     const Status status = RunGenerate(*f);

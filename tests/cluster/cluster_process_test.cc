@@ -453,12 +453,12 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300.json"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300_joints.npy"));
-  // A keyframe file that does not parse is refused on the client, naming the file.
+  // A keyframe file that does not parse is refused on the client (its message: the CLI test
+  // cli.submit.bad_keyframes; a keyframe outside the song: ClusterPipelineTest).
   const std::string bad_keys = dir_ + "/bad_keys.json";
   ASSERT_TRUE(WriteFileAtomically(bad_keys, R"({"keyframes": [{"pose": "rest"}]})").ok());
   std::tie(rc, out) = Lodge({"submit", features, "--coordinator", ep.clients, "--keyframes", bad_keys});
-  EXPECT_NE(rc, 0);
-  EXPECT_NE(out.find("bad_keys.json"), std::string::npos) << out;
+  EXPECT_EQ(rc, 2);  // kExitUsage
   coordinator.Signal(SIGTERM);
   EXPECT_EQ(coordinator.Wait(10000), 0);
   for (auto& p : procs) {

@@ -59,8 +59,16 @@ lodge_generate_cli_test(unknown_export 2 "--export: unknown export format 'fbx'"
 lodge_generate_cli_test(gif_without_video 2 "--gif needs --video" --features ${GEN_DATA}/features_300.npy --gif)
 set(GEN_EXTRA -DEXPECT_FILE=${GEN_DIR}/song_input/battle.npy)
 lodge_generate_cli_test(song_input 0 "battle.npy: 601 frames" ${LODGE_TEST_DATA_DIR}/golden/features/audio/battle.wav)
+# `lodge submit --keyframes` resolves the file on the client: a bad one fails before connecting
+# (the endpoint is never dialled), naming the file and the keyframe.
+add_test(NAME cli.submit.bad_keyframes
+  COMMAND ${CMAKE_COMMAND}
+    "-DCMD=$<TARGET_FILE:lodge>|submit|${GEN_DATA}/features_300.npy|--coordinator|tcp://127.0.0.1:1|--keyframes|${GEN_DATA}/keyframes_no_frame.json"
+    -DEXPECT_RC=2 "-DEXPECT_STDERR=keyframes_no_frame.json keyframe #0: give exactly one of"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/run_cli.cmake)
+set_tests_properties(cli.submit.bad_keyframes PROPERTIES LABELS integration)
 # --video with a song: <name>.mp4 with its audio (+ the GIF preview); ffmpeg is a dependency.
 set(GEN_EXTRA "-DEXPECT_FILE=${GEN_DIR}/video/battle.npy|${GEN_DIR}/video/battle.mp4|${GEN_DIR}/video/battle.gif")
 lodge_generate_cli_test(video 0 "wrote .*battle.mp4" ${LODGE_TEST_DATA_DIR}/golden/features/audio/battle.wav
-                        --video --gif)
+                        --video --gif --video-width 160 --video-height 90)
 set(GEN_EXTRA "")
