@@ -24,13 +24,16 @@
 
 #include <stdlib.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <mutex>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "cli/command.h"
 #include "cli/skeleton_flags.h"
@@ -183,6 +186,8 @@ Status RunGenerate(const GenerateFlags& f) {
   motion::JobOutputOptions out;
   LODGE_ASSIGN_OR_RETURN(out.formats, ParseExportList(f.exports));
   if (f.gif && !f.video) return InvalidArgumentError("--gif needs --video");
+  if (f.name.find('/') != std::string::npos)
+    return InvalidArgumentError("--name " + f.name + ": must be a file name without '/'");
 
   pipeline::GenerateOptions o;
   LODGE_ASSIGN_OR_RETURN(o.mode, pipeline::ParseCompatMode(f.compat, "--compat"));
@@ -241,8 +246,8 @@ Status RunGenerate(const GenerateFlags& f) {
 
   // The in-process cluster's info lines (workers connecting, job submitted, ...) are internals
   // of `lodge generate`: only its warnings and errors show, unless --log-level asks for debug.
-  for (const char* name : {"coordinator", "worker"}) {
-    auto l = GetLogger(name);
+  for (const char* logger_name : {"coordinator", "worker"}) {
+    auto l = GetLogger(logger_name);
     if (l->level() == spdlog::level::info) l->set_level(spdlog::level::warn);
   }
   const int slots = pipeline::ResolveThreads(o.threads);
