@@ -171,6 +171,8 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
     const MatrixRM feat = mf.ToFloat32();
     const auto npy = SerializeNpy(MakeNpyFloat32({feat.rows(), feat.cols()}, feat.data()));
     spec.set_features_npy(std::string(npy.begin(), npy.end()));
+    // The song for --video: only a path on storage shared with the coordinator can be muxed.
+    if (spec.video() && by_path) spec.set_audio_path(std::filesystem::absolute(p).string());
   } else if (by_path) {
     spec.set_features_path(std::filesystem::absolute(p).string());
   } else {
@@ -198,6 +200,8 @@ void RegisterSubmit(CLI::App& app) {
     std::string sampler = "ddim";
     std::string compat = pipeline::CompatModeName(pipeline::GenerateOptions().mode);
     std::string keyframes;
+    std::vector<std::string> exports;
+    bool video = false;
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
@@ -211,6 +215,11 @@ void RegisterSubmit(CLI::App& app) {
   cmd->add_option("--compat", f->compat, "improved|official")->capture_default_str();
   cmd->add_option("--keyframes", f->keyframes,
                   "JSON file of poses to pin (common/pipeline/keyframes.h; resolved here, sent in the job)");
+  cmd->add_option("--export", f->exports,
+                  "the coordinator also writes these next to <song>.npy: bvh, smplx-npz, joints (comma-separated)")
+      ->delimiter(',');
+  cmd->add_flag("--video", f->video,
+                "the coordinator also renders <song>.mp4 (with the song's audio if --shared-path and an audio input)");
   cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes");
   cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line");
   cmd->callback([f] {
@@ -233,6 +242,8 @@ void RegisterSubmit(CLI::App& app) {
     if (f->soft) sampler.soft = *f->soft;
     Status valid = diffusion::ValidateSamplerOptions(sampler);
     if (!valid.ok()) Fail("submit", valid.WithContext("--steps/--soft"));
+    auto export_formats = ParseExportList(f->exports);
+    if (!export_formats.ok()) Fail("submit", export_formats.status());
     std::vector<pipeline::Keyframe> keyframes;
     if (!f->keyframes.empty()) {
       // "time" keys use the bundle's fps; every released LODGE bundle has the default (30).
@@ -268,6 +279,8 @@ void RegisterSubmit(CLI::App& app) {
     transport::SamplerOptionsToProto(sampler, base.mutable_sampler());
     if (f->steps) base.set_global_steps(*f->steps);
     for (const pipeline::Keyframe& k : keyframes) transport::KeyframeToProto(k, base.add_keyframes());
+    for (const std::string& e : f->exports) base.add_exports(e);
+    base.set_video(f->video);
     nlohmann::json out = nlohmann::json::array();
     for (const std::string& file : files) {
       auto id = SubmitOne(**s, file, base, f->shared);

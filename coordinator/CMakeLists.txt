@@ -3,7 +3,7 @@
 lodge_library(NAME coordinator
   SOURCES job_store.cc worker_registry.cc scheduler.cc planner_pool.cc coordinator.cc
     coordinator_main.cc pipeline_backend.cc
-  PUBLIC_DEPS lodge::transport lodge::pipeline CLI11::CLI11
+  PUBLIC_DEPS lodge::transport lodge::pipeline lodge::motion CLI11::CLI11
   PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)
 
 add_executable(lodge-coordinator main.cc)

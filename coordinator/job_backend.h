@@ -7,6 +7,8 @@
 //                   opaque `plan` the store persists so Stitch works after a restart without
 //                   re-running the global stage.
 //   Stitch(plan, w) the window results, in window order -> the song's (T, 139) .npy bytes.
+//   WriteOutputs    after the .npy is written to <dir>/<stem>.npy: the job's other files
+//                   (JobSpec exports/video + a sidecar JSON). Default: nothing.
 //
 // Thread safety: implementations are immutable after construction; Plan() is called from the
 // coordinator's planner pool (several threads at once), Stitch() from its server thread.
@@ -36,6 +38,11 @@ class JobBackend {
   virtual StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const = 0;
   virtual StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                                 const std::vector<v1::Tensor>& windows) const = 0;
+  virtual Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
+                              const std::vector<uint8_t>& motion_npy) const {
+    (void)spec, (void)dir, (void)stem, (void)motion_npy;
+    return OkStatus();
+  }
 };
 
 }  // namespace lodge::coordinator

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/base/npy.h"
+#include "common/motion/job_outputs.h"
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/plan.h"
 #include "common/transport/keyframe_convert.h"
@@ -112,6 +113,52 @@ StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_t
   }
   LODGE_ASSIGN_OR_RETURN(std::vector<float> motion, pipeline::Stitch(plan, results));
   return SerializeNpy(MakeNpyFloat32({plan.output_frames, kMotionChannels}, motion.data()));
+}
+
+Status PipelineBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
+                                     const std::vector<uint8_t>& motion_npy) const {
+  motion::JobOutputOptions out;
+  out.basename = stem;
+  for (const std::string& e : spec.exports()) {
+    LODGE_ASSIGN_OR_RETURN(motion::ExportFormat f, motion::ParseExportFormat(e));
+    out.formats.push_back(f);
+  }
+  out.video = spec.video();
+  out.render.audio_path = spec.audio_path();
+  nlohmann::json j;
+  j["format"] = "lodge-motion";
+  j["format_version"] = 1;
+  j["motion_file"] = stem + ".npy";
+  j["layout"] = "contact 4 | root x,y,z 3 | 22 joints x 6D 132 (official LODGE layout, unnormalized)";
+  j["fps"] = model_->config().pipeline.fps;
+  j["song"] = spec.song();
+  j["model"] = {{"hash", model_->bundle().model_hash()}, {"untrained", model_->bundle().untrained()}};
+  if (model_->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
+  j["seed"] = spec.seed();
+  j["options"] = {{"compat", spec.compat().empty() ? "improved" : spec.compat()},
+                  {"noise", v1::NoiseGenerator_Name(spec.noise())},
+                  {"genre", spec.genre()},
+                  {"global_steps", spec.global_steps()},
+                  {"num_keyframes", spec.keyframes_size()},
+                  {"exports", std::vector<std::string>(spec.exports().begin(), spec.exports().end())},
+                  {"video", spec.video()}};
+  out.sidecar_json = j.dump(2) + "\n";
+  LODGE_ASSIGN_OR_RETURN(NpyArray a, ParseNpy(motion_npy.data(), motion_npy.size(), "stitched motion of " + stem));
+  if (a.shape.size() != 2 || a.shape[1] != kMotionChannels) {
+    return InternalError("stitched motion of " + stem + " is " + a.ShapeString());
+  }
+  motion::Motion m;
+  m.frames = a.shape[0];
+  m.data = a.ToFloat();
+  motion::Skeleton skeleton = motion::DefaultSkeleton();
+  const std::string rest(motion::kRestJointsTensor);
+  if ((!out.formats.empty() || out.video) && model_->bundle().Has(rest)) {
+    LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t, model_->bundle().Tensor(rest, {motion::kNumSmplxJoints, 3}));
+    LODGE_ASSIGN_OR_RETURN(skeleton, motion::SkeletonFromRestJoints(t.data, t.shape, "model " + rest));
+  }
+  LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files, motion::WriteJobOutputs(dir, m, skeleton, out));
+  (void)files;
+  return OkStatus();
 }
 
 }  // namespace lodge::coordinator

@@ -9,6 +9,7 @@
 // enter BuildSegmentJobs exactly as in `lodge generate --keyframes`.
 //
 // Thread safety: immutable; Plan() may run on several planner threads at once.
+// WriteOutputs() runs on the coordinator's server thread (ffmpeg for a video blocks it).
 #ifndef LODGE_COORDINATOR_PIPELINE_BACKEND_H_
 #define LODGE_COORDINATOR_PIPELINE_BACKEND_H_
 
@@ -37,6 +38,11 @@ class PipelineBackend final : public JobBackend {
   StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const override;
   StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                         const std::vector<v1::Tensor>& windows) const override;
+  // <dir>/<stem>.json (job id-free sidecar: model hash, seed, options) and the spec's exports /
+  // video via motion::WriteJobOutputs; the skeleton is the bundle's skeleton.rest_joints if it
+  // has one, else motion::DefaultSkeleton().
+  Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
+                      const std::vector<uint8_t>& motion_npy) const override;
 
  private:
   std::shared_ptr<const pipeline::LodgeModel> model_;

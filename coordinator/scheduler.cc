@@ -1,3 +1,4 @@
+#include "common/motion/export.h"
 #include "coordinator/scheduler.h"
 
 #include <algorithm>
@@ -112,6 +113,11 @@ StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
   }
   if (spec.genre() < 0 || spec.genre() >= kMaxGenre) {
     return InvalidArgumentError("genre " + std::to_string(spec.genre()) + " is not in [0, 16)");
+  }
+  for (const std::string& e : spec.exports()) {
+    if (!motion::ParseExportFormat(e).ok()) {
+      return InvalidArgumentError("job export '" + e + "' is not one of bvh, smplx-npz, joints");
+    }
   }
   Job job;
   job.row.id = NewJobId();
@@ -410,6 +416,10 @@ void Scheduler::FinishJob(Job& job) {
   const std::string path = dir + "/" + SafeFileStem(job.row.song) + ".npy";
   if (st.ok()) st = WriteFileAtomically(path, bytes->data(), bytes->size());
   if (!st.ok()) return fail(st);
+  v1::JobSpec spec;
+  if (!spec.ParseFromString(job.row.spec)) return fail(DataLossError("corrupt stored spec of job " + job.row.id));
+  st = backend_->WriteOutputs(spec, dir, SafeFileStem(job.row.song), *bytes);
+  if (!st.ok()) return FailJob(job, st.WithContext("job outputs"));
   GetLogger("coordinator")->info("job {} succeeded: {}", job.row.id, path);
   EndJob(job, StoredJobState::kSucceeded, OkStatus(), path);
 }

@@ -6,8 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
 
+#include "common/base/file_util.h"
 #include "common/base/npy.h"
+#include "common/motion/export.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
@@ -80,7 +83,8 @@ INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
 
 // `lodge submit --keyframes K.json` == `lodge generate --keyframes K.json`: the keyframes parsed
 // from the JSON (as both CLIs do) go into the JobSpec; the cluster's output is byte-identical to
-// Generate with the parsed keyframes, and differs from the unkeyframed output.
+// Generate with the parsed keyframes, and differs from the unkeyframed output; the spec's exports
+// and a sidecar land in the job's directory.
 TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
   auto base_options = coordinator::GenerateOptionsFromSpec(spec, **model_);
@@ -108,9 +112,45 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   lopt.workers = 2;
   lopt.output_dir = ScratchDir();
   lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  // The job's directory also gets the spec's exports and a sidecar (issue #5 item 4).
+  spec.add_exports("bvh");
+  spec.add_exports("joints");
   auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
   ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
   EXPECT_EQ(*bytes, expected);
+  std::vector<std::filesystem::path> job_dirs;
+  for (const auto& e : std::filesystem::directory_iterator(lopt.output_dir)) job_dirs.push_back(e.path());
+  ASSERT_EQ(job_dirs.size(), 1u);
+  const std::string job_dir = job_dirs[0].string();
+  const std::string rest(motion::kRestJointsTensor);
+  motion::Skeleton skeleton = motion::DefaultSkeleton();
+  if ((*model_)->bundle().Has(rest)) {
+    auto t = (*model_)->bundle().Tensor(rest, {motion::kNumSmplxJoints, 3});
+    ASSERT_TRUE(t.ok());
+    auto s = motion::SkeletonFromRestJoints(t->data, t->shape, rest);
+    ASSERT_TRUE(s.ok());
+    skeleton = *s;
+  }
+  motion::Motion m;
+  m.frames = single->plan.output_frames;
+  m.data = single->motion;
+  const std::string ref_bvh = lopt.output_dir + "/ref.bvh";
+  ASSERT_TRUE(motion::ExportMotion(motion::ExportFormat::kBvh, ref_bvh, skeleton, m).ok());
+  auto got_bvh = ReadFileString(job_dir + "/tiny_song.bvh");
+  ASSERT_TRUE(got_bvh.ok()) << got_bvh.status().ToString();
+  EXPECT_EQ(*got_bvh, *ReadFileString(ref_bvh));
+  EXPECT_TRUE(std::filesystem::exists(job_dir + "/tiny_song_joints.npy"));
+  auto sidecar = ReadFileString(job_dir + "/tiny_song.json");
+  ASSERT_TRUE(sidecar.ok()) << sidecar.status().ToString();
+  EXPECT_NE(sidecar->find("\"num_keyframes\": 2"), std::string::npos) << *sidecar;
+  EXPECT_EQ(*ReadFileString(job_dir + "/tiny_song.npy"), std::string(expected.begin(), expected.end()));
+  // An unknown export is refused at submit.
+  v1::JobSpec bad_export = spec;
+  bad_export.add_exports("fbx");
+  auto refused = local_cluster::RunInProcess(backend, executor, bad_export, lopt);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument) << refused.status().ToString();
+  EXPECT_NE(refused.status().message().find("fbx"), std::string::npos) << refused.status().ToString();
 
   // A keyframe outside the song fails the job with the keyframe named, as `lodge generate` does.
   v1::JobSpec outside = spec;

@@ -363,7 +363,8 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
 // Keyframes and exports through both paths: `lodge generate --keyframes K --export bvh,joints`
 // (the cluster code in-process) equals pipeline::Generate with the parsed keyframes, does not
 // depend on --threads, and leaves no temp dir; `lodge submit --keyframes K` to lodge-coordinator
-// + 2 lodge-workers, then `lodge get --export bvh,joints`, gives the same motion and BVH bytes.
+// + 2 lodge-workers, then `lodge get --export bvh,joints`, gives the same motion and BVH bytes,
+// and with `submit --export bvh` the coordinator writes the same BVH into the job's directory.
 TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   const std::string bundle = dir_ + "/tiny.safetensors";
   auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", bundle});
@@ -439,7 +440,7 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
                                  std::to_string(kHeartbeatMs), "--name", "k" + std::to_string(i)},
         dir_ + "/keys-worker.log"));
   }
-  std::vector<std::string> submit = {"submit", features, "--coordinator", ep.clients};
+  std::vector<std::string> submit = {"submit", features, "--coordinator", ep.clients, "--export", "bvh"};
   submit.insert(submit.end(), flags.begin(), flags.end());
   std::tie(rc, out) = Lodge(submit);
   ASSERT_EQ(rc, 0) << out;
@@ -453,6 +454,9 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300.json"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300_joints.npy"));
+  // `submit --export bvh`: the coordinator wrote it (and a sidecar) into the job's directory.
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/keys-out/" + job + "/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
+  EXPECT_TRUE(std::filesystem::exists(dir_ + "/keys-out/" + job + "/song1300.json"));
   // A keyframe file that does not parse is refused on the client (its message: the CLI test
   // cli.submit.bad_keyframes; a keyframe outside the song: ClusterPipelineTest).
   const std::string bad_keys = dir_ + "/bad_keys.json";
