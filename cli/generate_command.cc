@@ -259,6 +259,9 @@ Status RunGenerate(const GenerateFlags& f) {
   lopt.workers = slots;  // one in-process worker slot per thread
   lopt.capacity = 1;
   lopt.output_dir = scratch->path();
+  // In-process workers cannot be lost silently (heartbeats still run); a full-size DDPM window
+  // (1000 steps) on a slow machine must not hit the cluster's 30-minute per-segment deadline.
+  lopt.segment_deadline = std::chrono::hours(24);
   ProgressReporter progress;
   lopt.on_progress = [&progress](const v1::JobInfo& info) { progress(info); };
   auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
