@@ -38,7 +38,7 @@ class PipelineBackend final : public JobBackend {
   StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const override;
   StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                         const std::vector<v1::Tensor>& windows) const override;
-  // <dir>/<stem>.json (job id-free sidecar: model hash, seed, options) and the spec's exports /
+  // <dir>/<stem>.json (the sidecar: model hash, seed, options) and the spec's exports /
   // video via motion::WriteJobOutputs; the skeleton is the bundle's skeleton.rest_joints if it
   // has one, else motion::DefaultSkeleton().
   Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
