@@ -6,9 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
 
+#include "common/base/file_util.h"
 #include "common/base/npy.h"
+#include "common/motion/export.h"
 #include "common/pipeline/generate.h"
+#include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 #include "coordinator/pipeline_backend.h"
 #include "local_cluster/local_cluster.h"
@@ -76,6 +80,94 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
 INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
                          ::testing::Combine(::testing::Values(1, 2, 3),
                                             ::testing::Values(v1::NOISE_PHILOX, v1::NOISE_CTRNORM1)));
+
+// `lodge submit --keyframes K.json` == `lodge generate --keyframes K.json`: the keyframes parsed
+// from the JSON (as both CLIs do) go into the JobSpec; the cluster's output is byte-identical to
+// Generate with the parsed keyframes, and differs from the unkeyframed output; the spec's exports
+// and a sidecar land in the job's directory.
+TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
+  v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
+  auto base_options = coordinator::GenerateOptionsFromSpec(spec, **model_);
+  ASSERT_TRUE(base_options.ok()) << base_options.status().ToString();
+  auto keyframes = pipeline::ParseKeyframes(
+      R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 25.0, "pose": "rest"}]})", ScratchDir(), "k.json",
+      (*model_)->config().pipeline.fps);
+  ASSERT_TRUE(keyframes.ok()) << keyframes.status().ToString();
+  ASSERT_EQ(keyframes->size(), 2u);
+  for (const auto& k : *keyframes) transport::KeyframeToProto(k, spec.add_keyframes());
+
+  const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
+  pipeline::GenerateOptions with_keys = *base_options;
+  with_keys.keyframes = *keyframes;
+  auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, with_keys);
+  ASSERT_TRUE(single.ok()) << single.status().ToString();
+  const auto expected = SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
+  auto plain = pipeline::Generate(**model_, f.data(), kFrames, 35, *base_options);
+  ASSERT_TRUE(plain.ok()) << plain.status().ToString();
+  ASSERT_NE(plain->motion, single->motion) << "the keyframes changed nothing";
+
+  coordinator::PipelineBackend backend(*model_, /*threads=*/1);
+  worker::PipelineExecutor executor(*model_);
+  local_cluster::LocalClusterOptions lopt;
+  lopt.workers = 2;
+  lopt.output_dir = ScratchDir();
+  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  // The job's directory also gets the spec's exports and a sidecar (issue #5 item 4).
+  spec.add_exports("bvh");
+  spec.add_exports("joints");
+  auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
+  ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
+  EXPECT_EQ(*bytes, expected);
+  std::vector<std::filesystem::path> job_dirs;
+  for (const auto& e : std::filesystem::directory_iterator(lopt.output_dir)) job_dirs.push_back(e.path());
+  ASSERT_EQ(job_dirs.size(), 1u);
+  const std::string job_dir = job_dirs[0].string();
+  const std::string rest(motion::kRestJointsTensor);
+  motion::Skeleton skeleton = motion::DefaultSkeleton();
+  if ((*model_)->bundle().Has(rest)) {
+    auto t = (*model_)->bundle().Tensor(rest, {motion::kNumSmplxJoints, 3});
+    ASSERT_TRUE(t.ok());
+    auto s = motion::SkeletonFromRestJoints(t->data, t->shape, rest);
+    ASSERT_TRUE(s.ok());
+    skeleton = *s;
+  }
+  motion::Motion m;
+  m.frames = single->plan.output_frames;
+  m.data = single->motion;
+  const std::string ref_bvh = lopt.output_dir + "/ref.bvh";
+  ASSERT_TRUE(motion::ExportMotion(motion::ExportFormat::kBvh, ref_bvh, skeleton, m).ok());
+  auto got_bvh = ReadFileString(job_dir + "/tiny_song.bvh");
+  ASSERT_TRUE(got_bvh.ok()) << got_bvh.status().ToString();
+  EXPECT_EQ(*got_bvh, *ReadFileString(ref_bvh));
+  EXPECT_TRUE(std::filesystem::exists(job_dir + "/tiny_song_joints.npy"));
+  auto sidecar = ReadFileString(job_dir + "/tiny_song.json");
+  ASSERT_TRUE(sidecar.ok()) << sidecar.status().ToString();
+  EXPECT_NE(sidecar->find("\"num_keyframes\": 2"), std::string::npos) << *sidecar;
+  EXPECT_EQ(*ReadFileString(job_dir + "/tiny_song.npy"), std::string(expected.begin(), expected.end()));
+  // An unknown export is refused at submit.
+  v1::JobSpec bad_export = spec;
+  bad_export.add_exports("fbx");
+  auto refused = local_cluster::RunInProcess(backend, executor, bad_export, lopt);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument) << refused.status().ToString();
+  EXPECT_NE(refused.status().message().find("fbx"), std::string::npos) << refused.status().ToString();
+
+  // A keyframe outside the song fails the job with the keyframe named, as `lodge generate` does.
+  v1::JobSpec outside = spec;
+  outside.mutable_keyframes(1)->set_frame(5000);
+  auto failed = local_cluster::RunInProcess(backend, executor, outside, lopt);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.status().message().find("frame 5000 is outside the song"), std::string::npos)
+      << failed.status().ToString();
+  // A malformed keyframe is rejected with the keyframe and the field named.
+  v1::JobSpec short_pose = spec;
+  short_pose.mutable_keyframes(0)->mutable_pose()->RemoveLast();
+  auto bad = coordinator::GenerateOptionsFromSpec(short_pose, **model_);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("keyframe #0"), std::string::npos) << bad.status().ToString();
+  EXPECT_NE(bad.status().message().find("138 values"), std::string::npos) << bad.status().ToString();
+}
 
 TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
   const v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
