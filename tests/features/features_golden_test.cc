@@ -64,14 +64,14 @@ Blocks Compute(std::span<const float> y, double sr) {
   b.env = *env;
   audio::StftOptions so;
   auto power = audio::PowerSpectrogram(y.data(), y.size(), so);
-  LODGE_CHECK(power.ok(), "");
+  LODGE_CHECK(power.ok(), "%s", power.status().ToString().c_str());
   auto mel = MelFilterbank(sr, 2048);
-  LODGE_CHECK(mel.ok(), "");
+  LODGE_CHECK(mel.ok(), "%s", mel.status().ToString().c_str());
   MatrixRM db = ApplyFilterbank(*power, *mel);
   PowerToDb(&db);
   b.mfcc = Mfcc(db, 20);
   auto peaks = OnsetDetect(b.env, sr, kHop);
-  LODGE_CHECK(peaks.ok(), "");
+  LODGE_CHECK(peaks.ok(), "%s", peaks.status().ToString().c_str());
   b.peaks = *peaks;
   return b;
 }

@@ -106,7 +106,7 @@ TEST_P(Feat35Clip, MatchesLibrosa072) {
     }
     // EDGE: the first 5 s (crop_samples 76800 at 15360 Hz), features chopped to 150 frames.
     auto m = audio::DecodeMono(testing::TestDataPath("golden/features/audio/battle.wav"));
-    LODGE_CHECK(m.ok(), "");
+    LODGE_CHECK(m.ok(), "%s", m.status().ToString().c_str());
     m->samples.resize(summary["crop_samples"].get<size_t>());
     MusicFeatureOptions o;
     o.max_frames = 150;
