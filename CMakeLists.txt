@@ -40,9 +40,9 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 set(LODGE_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data")
 
 # ---- Libraries, one per folder; the link graph runs one way ---------------------------------
-#   lodge_base ─ lodge_random, lodge_bundle ─ lodge_nn ─ lodge_diffusion ─┐
-#   lodge_base ─ lodge_audio ─ lodge_chroma, lodge_beat ─ lodge_features ──┼─ lodge_pipeline
+#   lodge_base ─ lodge_random, lodge_bundle ─ lodge_nn ─ lodge_diffusion ─┬─ lodge_pipeline
 #   lodge_base ─ lodge_motion ─────────────────────────────────────────────┘
+#   lodge_base ─ lodge_audio ─ lodge_chroma, lodge_beat ─ lodge_features  (songs -> (T, 35))
 #   lodge_pipeline + lodge_proto ─ lodge_transport ─ lodge_coordinator, lodge_worker
 #                                                     ─ lodge_local_cluster ─ lodge (cli/)
 # Model, diffusion, audio, motion and pipeline code never link ZeroMQ or protobuf

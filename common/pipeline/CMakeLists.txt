@@ -3,9 +3,7 @@
 lodge_library(NAME pipeline
   SOURCES plan.cc normalizer.cc constraints.cc keyframes.cc genre.cc model.cc thread_pool.cc
           global_stage.cc segment.cc stitch.cc generate.cc
-  PUBLIC_DEPS lodge::diffusion lodge::motion lodge::random lodge::nn lodge::base Threads::Threads
+  PUBLIC_DEPS lodge::diffusion lodge::motion lodge::random lodge::nn lodge::bundle lodge::base
+              Threads::Threads
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
-if(TARGET lodge_bundle)
-  target_link_libraries(lodge_pipeline PUBLIC lodge::bundle)
-endif()
 target_compile_options(lodge_pipeline PRIVATE -ffp-contract=off)
