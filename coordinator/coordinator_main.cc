@@ -53,16 +53,8 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   InitLogging(ParseLogLevel(log_level));
   auto log = GetLogger("coordinator");
   // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
-  // waiter sees them; `stop` is set once there is something to stop.
-  std::mutex stop_mu;
-  std::function<void()> stop;
-  bool signalled = false;
-  transport::SignalWaiter signals([&](int sig) {
-    log->info("signal {}: shutting down", sig);
-    std::lock_guard<std::mutex> lock(stop_mu);
-    signalled = true;
-    if (stop) stop();
-  });
+  // waiter sees them; what to stop is armed once it exists.
+  transport::StopOnSignal signals([&](int sig) { log->info("signal {}: shutting down", sig); });
   auto fail = [&](const Status& st) {
     std::fprintf(stderr, "lodge-coordinator: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
@@ -93,20 +85,9 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   transport::SystemClock clock;
   zmq::context_t context;
   Coordinator coordinator(context, backend->get(), &clock, opt);
-  {
-    std::lock_guard<std::mutex> lock(stop_mu);
-    if (signalled) return 0;
-    stop = [&] { coordinator.Stop(); };
-  }
-  // Destroyed before `coordinator`: no signal reaches it once it is gone.
-  struct ClearStop {
-    std::mutex& mu;
-    std::function<void()>& fn;
-    ~ClearStop() {
-      std::lock_guard<std::mutex> lock(mu);
-      fn = nullptr;
-    }
-  } clear_stop{stop_mu, stop};
+  // Declared after `coordinator`: no signal reaches it once it is gone.
+  const auto armed = signals.Arm([&] { coordinator.Stop(); });
+  if (!armed.armed()) return 0;
   Status st = coordinator.Start();
   if (!st.ok()) return fail(st);
   std::printf("LISTENING workers=%s clients=%s\n", coordinator.worker_endpoint().c_str(),

@@ -47,16 +47,8 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
   }
   InitLogging(ParseLogLevel(log_level));
   // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
-  // waiter sees them; `stop` is set once there is something to stop.
-  std::mutex stop_mu;
-  std::function<void()> stop;
-  bool signalled = false;
-  transport::SignalWaiter signals([&](int sig) {
-    GetLogger("worker")->info("signal {}: handing back and stopping", sig);
-    std::lock_guard<std::mutex> lock(stop_mu);
-    signalled = true;
-    if (stop) stop();
-  });
+  // waiter sees them; what to stop is armed once it exists.
+  transport::StopOnSignal signals([&](int sig) { GetLogger("worker")->info("signal {}: handing back and stopping", sig); });
   auto fail = [&](const Status& st) {
     std::fprintf(stderr, "lodge-worker: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
@@ -81,20 +73,9 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
   transport::SystemClock clock;
   zmq::context_t context;
   Worker worker(context, executor->get(), &clock, opt);
-  {
-    std::lock_guard<std::mutex> lock(stop_mu);
-    if (signalled) return 0;
-    stop = [&] { worker.Stop(); };
-  }
-  // Destroyed before `worker`: no signal reaches it once it is gone.
-  struct ClearStop {
-    std::mutex& mu;
-    std::function<void()>& fn;
-    ~ClearStop() {
-      std::lock_guard<std::mutex> lock(mu);
-      fn = nullptr;
-    }
-  } clear_stop{stop_mu, stop};
+  // Declared after `worker`: no signal reaches it once it is gone.
+  const auto armed = signals.Arm([&] { worker.Stop(); });
+  if (!armed.armed()) return 0;
   Status st = worker.Start();
   if (!st.ok()) return fail(st);
   st = worker.Wait();

@@ -13,7 +13,9 @@
 #include <atomic>
 #include <ctime>
 #include <functional>
+#include <mutex>
 #include <thread>
+#include <utility>
 
 namespace lodge::transport {
 
@@ -48,6 +50,57 @@ class SignalWaiter {
   std::function<void(int)> on_signal_;
   std::atomic<bool> done_{false};
   std::thread thread_;
+};
+
+// StopOnSignal: SIGTERM/SIGINT -> Stop() of whatever the executable is running. Construct it in
+// main() before any other thread starts (it owns a SignalWaiter). `on_signal` runs first (e.g. a
+// log line). Arm(stop) registers the stop function and returns a guard that unregisters it when
+// destroyed, so declare the guard after the object it stops; Arm() returns an empty guard
+// (armed() == false) when a signal already arrived, and the caller should then exit.
+class StopOnSignal {
+ public:
+  class Guard {
+   public:
+    ~Guard() {
+      if (owner_) owner_->Disarm();
+    }
+    Guard(Guard&& other) noexcept : owner_(std::exchange(other.owner_, nullptr)) {}
+    Guard(const Guard&) = delete;
+    Guard& operator=(const Guard&) = delete;
+    Guard& operator=(Guard&&) = delete;
+    bool armed() const { return owner_ != nullptr; }
+
+   private:
+    friend class StopOnSignal;
+    explicit Guard(StopOnSignal* owner) : owner_(owner) {}
+    StopOnSignal* owner_;
+  };
+
+  explicit StopOnSignal(std::function<void(int)> on_signal)
+      : on_signal_(std::move(on_signal)), waiter_([this](int sig) {
+          on_signal_(sig);
+          std::lock_guard<std::mutex> lock(mu_);
+          signalled_ = true;
+          if (stop_) stop_();
+        }) {}
+
+  [[nodiscard]] Guard Arm(std::function<void()> stop) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (signalled_) return Guard(nullptr);
+    stop_ = std::move(stop);
+    return Guard(this);
+  }
+
+ private:
+  void Disarm() {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = nullptr;
+  }
+  std::function<void(int)> on_signal_;
+  std::mutex mu_;
+  std::function<void()> stop_;  // guarded by mu_
+  bool signalled_ = false;      // guarded by mu_
+  SignalWaiter waiter_;         // last: its thread uses the members above
 };
 
 }  // namespace lodge::transport
