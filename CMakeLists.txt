@@ -35,6 +35,7 @@ find_package(cppzmq REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile>=1.1)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef>=3.4)  # torch's expf/sinf/cosf (nn/ops/sinusoidal.h)
 
 # Paths compiled into tests and tools.
 set(LODGE_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data")

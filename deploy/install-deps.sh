@@ -7,7 +7,7 @@ export DEBIAN_FRONTEND=noninteractive
 apt-get update -q
 apt-get install -y -q --no-install-recommends \
   build-essential cmake ninja-build pkg-config git ca-certificates \
-  libeigen3-dev libopenblas-dev \
+  libeigen3-dev libopenblas-dev libsleef-dev \
   libsndfile1-dev libsoxr-dev \
   libspdlog-dev libfmt-dev \
   libcli11-dev nlohmann-json3-dev \

@@ -15,4 +15,5 @@ lodge_library(NAME nn
     models/decoder_core.cc
     models/global_decoder.cc
     models/local_decoder.cc
-  PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen)
+  PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen
+  PRIVATE_DEPS PkgConfig::SLEEF)

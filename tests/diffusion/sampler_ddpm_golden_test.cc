@@ -34,9 +34,8 @@ TEST_F(SamplerGolden, LocalDdpmMatchesTheOfficialRun) {
     const float* want = final_.data<float>() + b * 256 * kC;
     EXPECT_TRUE(AbsolutelyClose("DDPM sample row " + std::to_string(b), run.out[b].data(), want, {256, kC}, kTol));
     worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-    pipeline::ToOutputMotion(model().normalizer(), run.out[b].data(), 256);
-    EXPECT_TRUE(AbsolutelyClose("DDPM output file row " + std::to_string(b), run.out[b].data(),
-                                out_files.data<float>() + b * 256 * kC, {256, kC}, 1e-3));
+    ExpectOutputFilesClose("DDPM output file row " + std::to_string(b), model().normalizer(), run.out[b], want,
+                           out_files.data<float>() + b * 256 * kC, 256);
   }
   Report("DDPM x_in at saved steps", worst_in);
   Report("DDPM x_start at saved steps", worst_x0);

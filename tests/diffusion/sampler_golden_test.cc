@@ -39,9 +39,8 @@ TEST_F(SamplerGolden, GlobalDdimMatchesTheOfficialRun) {
     EXPECT_TRUE(AbsolutelyClose("global sample row " + std::to_string(b), out.data(),
                                 final_.data<float>() + b * L * kC, {L, kC}, kTol));
     worst_final = std::max(worst_final, Compare(out.data(), final_.data<float>() + b * L * kC, L * kC).max_abs_err);
-    pipeline::ToOutputMotion(model().normalizer(), out.data(), L);
-    EXPECT_TRUE(AbsolutelyClose("global output file row " + std::to_string(b), out.data(),
-                                out_files.data<float>() + b * L * kC, {L, kC}, 1e-3));
+    ExpectOutputFilesClose("global output file row " + std::to_string(b), model().normalizer(), out,
+                           final_.data<float>() + b * L * kC, out_files.data<float>() + b * L * kC, L);
   }
   Report("global DDIM x0 per step", worst_x0);
   Report("global DDIM final", worst_final);
@@ -67,9 +66,8 @@ TEST_F(SamplerGolden, LocalDdimSoft1MatchesTheOfficialRun) {
     const float* want = final_.data<float>() + b * 256 * kC;
     EXPECT_TRUE(AbsolutelyClose("local sample row " + std::to_string(b), run.out[b].data(), want, {256, kC}, kTol));
     worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-    pipeline::ToOutputMotion(model().normalizer(), run.out[b].data(), 256);
-    EXPECT_TRUE(AbsolutelyClose("local output file row " + std::to_string(b), run.out[b].data(),
-                                out_files.data<float>() + b * 256 * kC, {256, kC}, 1e-3));
+    ExpectOutputFilesClose("local output file row " + std::to_string(b), model().normalizer(), run.out[b], want,
+                           out_files.data<float>() + b * 256 * kC, 256);
   }
   Report("local DDIM soft 1 x0 per step", worst_x0);
   Report("local DDIM soft 1 final", worst);

@@ -1,16 +1,20 @@
 // Shared fixture and helpers of the sampler golden tests: the samplers with the real (tiny)
 // networks against the official runs, noise replayed with ctrnorm-1 (golden README "Sampler
-// goldens"): global DDIM, local DDIM soft 1.0 and 0.5, local DDPM. Tolerance: max |err| <= 1e-4 on the per-step x0 and the final sample (golden README,
-// "Tolerances"); the observed errors are printed.
+// goldens"): global DDIM, local DDIM soft 1.0 and 0.5, local DDPM. Tolerance: max |err| <= 1e-4 on
+// the per-step x0 and the final sample (golden README, "Tolerances"), and on the output files
+// with the round trip's measured conditioning allowed for (ExpectOutputFilesClose); the observed
+// errors are printed.
 #ifndef LODGE_TESTS_DIFFUSION_SAMPLER_GOLDEN_UTIL_H_
 #define LODGE_TESTS_DIFFUSION_SAMPLER_GOLDEN_UTIL_H_
 
 #include <gtest/gtest.h>
 
-#include <functional>
-
+#include <algorithm>
 #include <cstdio>
+#include <functional>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "common/diffusion/lodge_denoisers.h"
 #include "common/diffusion/sampler.h"
@@ -18,6 +22,7 @@
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/model.h"
 #include "tests/pipeline/tiny_model.h"
+#include "tests/util/conditioning.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::diffusion {
@@ -41,6 +46,23 @@ class SamplerGolden : public ::testing::Test {
   static std::shared_ptr<const pipeline::LodgeModel>* model_;
 };
 inline std::shared_ptr<const pipeline::LodgeModel>* SamplerGolden::model_ = nullptr;
+
+// The official output files of a sample (`rows` x 139: unnormalize + 6D round trip) against the
+// golden files, with the round trip's conditioning at the golden sample accounted for
+// (tests/util/conditioning.h); the probe size is this sample's observed error.
+inline void ExpectOutputFilesClose(const std::string& what, const pipeline::Normalizer& normalizer,
+                                   const std::vector<float>& sample, const float* golden_sample,
+                                   const float* golden_files, int rows) {
+  const int64_t n = static_cast<int64_t>(rows) * kC;
+  const std::vector<float> golden(golden_sample, golden_sample + n);
+  const double delta = std::max(1e-7, Compare(sample.data(), golden.data(), n).max_abs_err);
+  const auto round_trip = [&](std::vector<float> x) {
+    pipeline::ToOutputMotion(normalizer, x.data(), rows);
+    return x;
+  };
+  ::lodge::testing::ExpectConditionedClose(what, round_trip(sample).data(), golden_files, n,
+                                           ::lodge::testing::Sensitivity(round_trip, golden, delta), kTol);
+}
 
 inline void Report(const char* what, double max_abs_err) {
   std::printf("[ observed ] %s: max |err| = %.3g\n", what, max_abs_err);

@@ -20,14 +20,6 @@ namespace lodge::nn {
 namespace {
 
 constexpr double kRelTol = 1e-5;
-// to_time_cond only: the official run computes the timestep frequencies f_j = exp(-j ln(1e4)/
-// (half-1)) with torch's vectorized SLEEF expf (1-ulp accurate), we with the correctly rounded
-// expf. They differ by 1 ulp at j = 1 for the tiny model (found by inverting the golden time_mlp
-// through time_mlp.1: residual 2.7e-7 with f_1 - 1 ulp, 4.4e-5 with ours), and t = 999 multiplies
-// that into the angle. The 256-input to_time_cond sums it up to 1.26e-5 relative; every other
-// array, including the outputs, stays below 1e-5. See the golden README's f32-vs-f64 table for
-// the same effect at larger scale.
-constexpr double kRelTolTimeCond = 2e-5;
 constexpr int kBatch = 2;  // golden batch size
 
 using Captures = std::map<std::string, std::vector<float>>;
@@ -54,13 +46,12 @@ void ExpectCapture(const std::string& dir, const std::string& file, const Captur
   ASSERT_NE(it, captures.end()) << "intermediate " << name << " was never observed";
   ASSERT_EQ(static_cast<int64_t>(it->second.size()), ref.num_elements())
       << name << ": observed " << it->second.size() << " values, golden " << ref.ShapeString();
-  const double tol = name == "to_time_cond" ? kRelTolTimeCond : kRelTol;
   const lodge::testing::CompareResult r =
       lodge::testing::Compare(it->second.data(), ref.data<float>(), ref.num_elements());
   std::printf("  %-8s %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", pass.c_str(),
               name.c_str(), r.rel_err(), r.max_abs_err, r.max_abs_ref);
   EXPECT_TRUE(lodge::testing::RelativelyClose(pass + "/" + name, it->second.data(),
-                                              ref.data<float>(), ref.shape, tol));
+                                              ref.data<float>(), ref.shape, kRelTol));
 }
 
 void ExpectOutput(const std::string& dir, const std::string& file,

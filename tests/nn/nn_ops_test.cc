@@ -122,17 +122,22 @@ TEST(Activations, MatchFormulas) {
   }
 }
 
-TEST(Sinusoidal, SinFirstThenCos) {
+TEST(Sinusoidal, SinFirstThenCosWithEitherMath) {
   const int dim = 512, half = 256;
   std::vector<float> e(dim);
-  for (int t : {0, 1, 499, 999}) {
-    ops::SinusoidalTimestepEmbedding(t, dim, e.data());
-    for (int j = 0; j < half; ++j) {
-      const double f = std::exp(-j * std::log(10000.0) / (half - 1));
-      // |t| * (relative float rounding of f and of the product) bounds the angle error.
-      const double tol = 1e-6 + t * f * 4e-7;
-      EXPECT_NEAR(e[j], std::sin(t * f), tol) << "t " << t << " j " << j;
-      EXPECT_NEAR(e[half + j], std::cos(t * f), tol) << "t " << t << " j " << j;
+  std::vector<ops::TimestepMath> maths = {ops::TimestepMath::kLibm};
+  if (ops::DetectTimestepMath() == ops::TimestepMath::kSleefFma) maths.push_back(ops::TimestepMath::kSleefFma);
+  for (ops::TimestepMath math : maths) {
+    const char* name = math == ops::TimestepMath::kLibm ? "libm" : "sleef";
+    for (int t : {0, 1, 499, 999}) {
+      ops::SinusoidalTimestepEmbedding(t, dim, math, e.data());
+      for (int j = 0; j < half; ++j) {
+        const double f = std::exp(-j * std::log(10000.0) / (half - 1));
+        // |t| * (relative float rounding of f and of the product) bounds the angle error.
+        const double tol = 1e-6 + t * f * 4e-7;
+        EXPECT_NEAR(e[j], std::sin(t * f), tol) << name << " t " << t << " j " << j;
+        EXPECT_NEAR(e[half + j], std::cos(t * f), tol) << name << " t " << t << " j " << j;
+      }
     }
   }
 }

@@ -1,22 +1,35 @@
 #include "common/nn/ops/sinusoidal.h"
 
+#include <sleef.h>
+
 #include <cmath>
 
 #include "common/base/check.h"
 
 namespace lodge::nn::ops {
 
-void SinusoidalTimestepEmbedding(int t, int dim, float* out) {
+TimestepMath DetectTimestepMath() {
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? TimestepMath::kSleefFma
+                                                                          : TimestepMath::kLibm;
+}
+
+void SinusoidalTimestepEmbedding(int t, int dim, TimestepMath math, float* out) {
   LODGE_CHECK(dim >= 4 && dim % 2 == 0, "timestep embedding dim %d", dim);
   const int half = dim / 2;
   constexpr double kMaxPeriodLog = 9.210340371976184;  // ln(10000), EDGE SinusoidalPosEmb
   const float step = static_cast<float>(-kMaxPeriodLog / (half - 1));
   const float tf = static_cast<float>(t);
   for (int j = 0; j < half; ++j) {
-    const float freq = std::exp(static_cast<float>(j) * step);
-    const float angle = tf * freq;
-    out[j] = static_cast<float>(std::sin(static_cast<double>(angle)));
-    out[half + j] = static_cast<float>(std::cos(static_cast<double>(angle)));
+    const float arg = static_cast<float>(j) * step;
+    if (math == TimestepMath::kSleefFma) {
+      const float angle = tf * Sleef_expf1_u10purecfma(arg);
+      out[j] = Sleef_sinf1_u10purecfma(angle);
+      out[half + j] = Sleef_cosf1_u10purecfma(angle);
+    } else {
+      const float angle = tf * std::exp(arg);
+      out[j] = std::sin(angle);
+      out[half + j] = std::cos(angle);
+    }
   }
 }
 
