@@ -10,33 +10,48 @@
 
 namespace lodge {
 
-StatusOr<std::vector<uint8_t>> ReadFileBytes(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return ErrnoToStatus(errno, "cannot open " + path);
+UniqueFd& UniqueFd::operator=(UniqueFd&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = other.Release();
+  }
+  return *this;
+}
+
+UniqueFd::~UniqueFd() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+int UniqueFd::Release() {
+  const int fd = fd_;
+  fd_ = -1;
+  return fd;
+}
+
+StatusOr<FileForReading> OpenForReading(const std::string& path) {
+  FileForReading f;
+  f.fd = UniqueFd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  if (f.fd.get() < 0) return ErrnoToStatus(errno, "cannot open " + path);
   struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    const int err = errno;
-    ::close(fd);
-    return ErrnoToStatus(err, "cannot stat " + path);
-  }
-  if (S_ISDIR(st.st_mode)) {
-    ::close(fd);
-    return InvalidArgumentError(path + " is a directory, not a file");
-  }
-  std::vector<uint8_t> out(static_cast<size_t>(st.st_size));
+  if (::fstat(f.fd.get(), &st) != 0) return ErrnoToStatus(errno, "cannot stat " + path);
+  if (S_ISDIR(st.st_mode)) return InvalidArgumentError(path + " is a directory, not a file");
+  f.size = static_cast<size_t>(st.st_size);
+  return f;
+}
+
+StatusOr<std::vector<uint8_t>> ReadFileBytes(const std::string& path) {
+  LODGE_ASSIGN_OR_RETURN(FileForReading f, OpenForReading(path));
+  std::vector<uint8_t> out(f.size);
   size_t done = 0;
   while (done < out.size()) {
-    const ssize_t n = ::read(fd, out.data() + done, out.size() - done);
+    const ssize_t n = ::read(f.fd.get(), out.data() + done, out.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      return ErrnoToStatus(err, "cannot read " + path);
+      return ErrnoToStatus(errno, "cannot read " + path);
     }
     if (n == 0) break;
     done += static_cast<size_t>(n);
   }
-  ::close(fd);
   out.resize(done);
   return out;
 }

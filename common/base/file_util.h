@@ -15,6 +15,31 @@
 
 namespace lodge {
 
+// An owned file descriptor, closed on destruction (-1: none).
+class UniqueFd {
+ public:
+  UniqueFd() = default;
+  explicit UniqueFd(int fd) : fd_(fd) {}
+  UniqueFd(UniqueFd&& other) noexcept : fd_(other.Release()) {}
+  UniqueFd& operator=(UniqueFd&& other) noexcept;
+  UniqueFd(const UniqueFd&) = delete;
+  UniqueFd& operator=(const UniqueFd&) = delete;
+  ~UniqueFd();
+  int get() const { return fd_; }
+  int Release();
+
+ private:
+  int fd_ = -1;
+};
+
+// A regular file (or anything that is not a directory) opened read-only, with its size.
+struct FileForReading {
+  UniqueFd fd;
+  size_t size = 0;
+};
+// Errors name the path: cannot open / cannot stat / is a directory.
+StatusOr<FileForReading> OpenForReading(const std::string& path);
+
 StatusOr<std::vector<uint8_t>> ReadFileBytes(const std::string& path);
 StatusOr<std::string> ReadFileString(const std::string& path);
 Status WriteFileAtomically(const std::string& path, const void* data, size_t size);

@@ -31,7 +31,7 @@ using ::lodge::testing::Compare;
 using ::lodge::testing::ExpectConditionedClose;
 using ::lodge::testing::Response;
 using ::lodge::testing::Sensitivity;
-using ::lodge::testing::SignPerturbations;
+using ::lodge::testing::CornerPerturbations;
 using ::lodge::testing::LoadNpy;
 constexpr int kD = 139;
 constexpr double kTol = 1e-4;
@@ -120,7 +120,7 @@ TEST(PipelineGolden, T2600OfficialModeReproducesEveryIntermediate) {
   const double global_delta = std::max(1e-7, Compare(global->normalized.data(), golden_global.data(),
                                                      static_cast<int64_t>(golden_global.size())).max_abs_err);
   std::vector<GlobalDerived> moved;
-  for (auto& p : SignPerturbations(golden_global, global_delta))
+  for (auto& p : CornerPerturbations(golden_global, global_delta))
     moved.push_back(Derive(model, *plan, music, o, FromNormalized(model, std::move(p), 3, 104)));
   const auto response = [&](auto member) {
     std::vector<std::vector<float>> images;

@@ -5,15 +5,19 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <random>
 
 namespace lodge::testing {
 
-std::vector<std::vector<float>> SignPerturbations(const std::vector<float>& x, double delta) {
-  std::mt19937 rng(20261213);
+std::vector<std::vector<float>> CornerPerturbations(const std::vector<float>& x, double delta) {
+  EXPECT_EQ(x.size() % kRowWidth, 0u) << "not rows of " << kRowWidth;
   std::vector<std::vector<float>> p(kPatterns, x);
-  for (auto& v : p)
-    for (float& e : v) e = static_cast<float>(e + ((rng() & 1) ? delta : -delta));
+  for (int k = 0; k < kPatterns; ++k) {
+    for (size_t i = 0; i < x.size(); ++i) {
+      const int c = static_cast<int>(i % kRowWidth);
+      const int bit = c < kFirstBlock ? c % kBlock : (c - kFirstBlock) % kBlock;
+      p[k][i] = static_cast<float>(x[i] + (((k >> bit) & 1) ? delta : -delta));
+    }
+  }
   return p;
 }
 
@@ -30,7 +34,7 @@ std::vector<double> Response(const std::vector<float>& at, const std::vector<std
 std::vector<double> Sensitivity(const std::function<std::vector<float>(std::vector<float>)>& f,
                                 const std::vector<float>& x, double delta) {
   std::vector<std::vector<float>> images;
-  for (auto& p : SignPerturbations(x, delta)) images.push_back(f(std::move(p)));
+  for (auto& p : CornerPerturbations(x, delta)) images.push_back(f(std::move(p)));
   return Response(f(x), images);
 }
 
