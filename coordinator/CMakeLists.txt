@@ -1,7 +1,7 @@
 # lodge_coordinator: job store (SQLite), worker registry, scheduler, the broker loop, the
 # pipeline backend; lodge-coordinator the executable.
 lodge_library(NAME coordinator
-  SOURCES job_store.cc worker_registry.cc scheduler.cc planner_pool.cc coordinator.cc
+  SOURCES job_store.cc worker_registry.cc scheduler.cc finish_job.cc background_pool.cc coordinator.cc
     coordinator_main.cc pipeline_backend.cc
   PUBLIC_DEPS lodge::transport lodge::pipeline lodge::motion CLI11::CLI11
   PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)

@@ -9,7 +9,8 @@
 #include "common/transport/envelope.h"
 #include "common/transport/status_convert.h"
 #include "coordinator/job_store.h"
-#include "coordinator/planner_pool.h"
+#include "coordinator/background_pool.h"
+#include "coordinator/finish_job.h"
 #include "coordinator/worker_registry.h"
 #include "lodge/v1/worker.pb.h"
 
@@ -51,7 +52,9 @@ class Coordinator::Server {
   void RejectWorker(const std::string& id, const Status& why, bool disconnect);
   void SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg);
   void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
-  void CollectPlans();
+  // Long work on pool_: a song's global stage; the outputs of jobs whose windows are all done.
+  void PostPlan(const std::string& job_id, v1::JobSpec spec);
+  void PostFinishes();
   void Housekeeping();
   void AnswerWatches(bool all);
 
@@ -70,7 +73,7 @@ class Coordinator::Server {
   std::unique_ptr<JobStore> store_;
   WorkerRegistry registry_;
   std::unique_ptr<Scheduler> scheduler_;
-  std::unique_ptr<PlannerPool> planner_;
+  std::unique_ptr<BackgroundPool> pool_;
 };
 
 Status Coordinator::Server::ConfigureRouter(zmq::socket_t& s, std::string_view zap_domain,
@@ -112,11 +115,10 @@ Status Coordinator::Server::Setup() {
                                         opt().worker_endpoint, &owner_->bound_worker_endpoint_));
   LODGE_RETURN_IF_ERROR(ConfigureRouter(clients_, transport::kZapDomainClients,
                                         opt().client_endpoint, &owner_->bound_client_endpoint_));
-  planner_ = std::make_unique<PlannerPool>(owner_->context_, owner_->backend_,
-                                           opt().planner_threads, owner_->control_endpoint_);
+  pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().planner_threads, owner_->control_endpoint_);
   for (const std::string& id : to_plan) {
     auto spec = scheduler_->SpecOf(id);
-    if (spec.ok()) planner_->Post(id, *std::move(spec));
+    if (spec.ok()) PostPlan(id, *std::move(spec));
     else scheduler_->OnPlanned(id, spec.status());
   }
   log_->info("serving workers on {} and clients on {} (model {}, store {}{})",
@@ -266,7 +268,7 @@ void Coordinator::Server::HandleClientMessage() {
     case v1::ClientRequest::kSubmit: {
       auto job_id = scheduler_->Submit(req.submit().spec());
       if (!job_id.ok()) return ReplyClient(id, reply, job_id.status());
-      planner_->Post(*job_id, req.submit().spec());
+      PostPlan(*job_id, req.submit().spec());
       reply.mutable_submit()->set_job_id(*job_id);
       break;
     }
@@ -332,9 +334,20 @@ void Coordinator::Server::HandleClientMessage() {
   ReplyClient(id, reply, OkStatus());
 }
 
-void Coordinator::Server::CollectPlans() {
-  for (auto& [job_id, planned] : planner_->TakeDone()) {
-    scheduler_->OnPlanned(job_id, std::move(planned));
+void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+  pool_->Post([this, job_id, spec = std::move(spec)]() -> BackgroundPool::Completion {
+    log_->info("job {}: global stage started", job_id);
+    auto planned = std::make_shared<StatusOr<PlannedJob>>(owner_->backend_->Plan(spec));
+    return [this, job_id, planned] { scheduler_->OnPlanned(job_id, std::move(*planned)); };
+  });
+}
+
+void Coordinator::Server::PostFinishes() {
+  for (FinishRequest& request : scheduler_->TakeFinishes()) {
+    pool_->Post([this, request = std::move(request)]() -> BackgroundPool::Completion {
+      StatusOr<std::string> path = WriteFinishedJob(*owner_->backend_, request);
+      return [this, job_id = request.job_id, path = std::move(path)] { scheduler_->OnFinished(job_id, path); };
+    });
   }
 }
 
@@ -413,8 +426,9 @@ Status Coordinator::Server::Loop() {
       while (control_.recv(m, zmq::recv_flags::dontwait)) {
       }
     }
-    CollectPlans();
+    pool_->RunCompletions();
     Housekeeping();
+    PostFinishes();
     AnswerWatches(/*all=*/false);
   }
   AnswerWatches(/*all=*/true);
@@ -424,7 +438,7 @@ Status Coordinator::Server::Loop() {
     bye.mutable_disconnect()->set_reason("coordinator shutting down");
     (void)transport::SendEnvelope(workers_, &id, bye);
   }
-  planner_.reset();
+  pool_.reset();
   return OkStatus();
 }
 

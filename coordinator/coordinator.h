@@ -1,12 +1,14 @@
 // Coordinator: the lodge.v1 broker (proto/README.md). One server thread owns every socket of
 // the coordinator: a ROUTER for workers, a ROUTER for clients and an inproc PULL that the
-// planner pool wakes; it owns the JobStore, the WorkerRegistry and the Scheduler, so none of
-// them needs a lock. The global stage runs on the PlannerPool; with CURVE keys a ZapHandler
-// thread admits only listed worker and client keys.
+// background pool wakes; it owns the JobStore, the WorkerRegistry and the Scheduler, so none of
+// them needs a lock. The global stage and a finished job's stitching and output files (FK,
+// exports, video) run on the BackgroundPool, never on the server thread; with CURVE keys a
+// ZapHandler thread admits only listed worker and client keys.
 //
-// Per loop: poll (timeout <= heartbeat interval / 2) -> handle messages -> collect plans ->
-// evict workers silent for interval * liveness (their segments are requeued) -> expire segment
-// deadlines -> dispatch pending windows -> send cancels and heartbeats. Every rejected message
+// Per loop: poll (timeout <= heartbeat interval / 2) -> handle messages -> run the pool's
+// completions (plans in, jobs finished) -> evict workers silent for interval * liveness (their
+// segments are requeued) -> expire segment deadlines -> dispatch pending windows -> send cancels
+// and heartbeats -> post finished jobs' outputs to the pool. Every rejected message
 // (malformed frames, unknown protocol version, unknown message type, oversize, wrong model
 // hash) is logged with its reason and, where a reply is possible, answered with an Error; the
 // coordinator keeps serving.
@@ -43,7 +45,7 @@ struct CoordinatorOptions {
   SchedulerOptions scheduler;
   std::chrono::milliseconds heartbeat_interval{transport::kDefaultHeartbeatMs};
   int liveness = transport::kDefaultLiveness;
-  int planner_threads = 1;  // songs planned at once (each uses the global model)
+  int planner_threads = 1;  // background threads: songs planned / jobs' outputs written at once
   size_t max_message_bytes = transport::kDefaultMaxMessageBytes;
   // CURVE: when set, both sockets are CURVE servers and only the listed keys get in.
   std::optional<transport::CurveKeyPair> curve_keys;

@@ -36,7 +36,7 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-attempts", opt.scheduler.max_attempts, "failed attempts before a job fails")
       ->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--planner-threads", opt.planner_threads, "songs in the global stage at once")
+  app.add_option("--planner-threads", opt.planner_threads, "background threads: songs in the global stage or jobs writing outputs at once")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-message-mb", max_message_mb, "largest message accepted")
       ->capture_default_str()->check(CLI::PositiveNumber);

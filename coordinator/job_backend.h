@@ -11,7 +11,8 @@
 //                   (JobSpec exports/video + a sidecar JSON). Default: nothing.
 //
 // Thread safety: implementations are immutable after construction; Plan() is called from the
-// coordinator's planner pool (several threads at once), Stitch() from its server thread.
+// coordinator's background pool (several threads at once), and so are Stitch() and
+// WriteOutputs() (finish_job.h).
 #ifndef LODGE_COORDINATOR_JOB_BACKEND_H_
 #define LODGE_COORDINATOR_JOB_BACKEND_H_
 

@@ -8,7 +8,8 @@
 // User keyframes travel in JobSpec.keyframes (resolved on the client, keyframe_convert.h) and
 // enter BuildSegmentJobs exactly as in `lodge generate --keyframes`.
 //
-// Thread safety: immutable; Plan() may run on several planner threads at once.
+// Thread safety: immutable; Plan(), Stitch() and WriteOutputs() may run on several background
+// threads at once.
 // WriteOutputs() runs on the coordinator's server thread (ffmpeg for a video blocks it).
 #ifndef LODGE_COORDINATOR_PIPELINE_BACKEND_H_
 #define LODGE_COORDINATOR_PIPELINE_BACKEND_H_

@@ -1,12 +1,11 @@
-#include "common/motion/export.h"
 #include "coordinator/scheduler.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <random>
 
-#include "common/base/file_util.h"
 #include "common/base/logging.h"
+#include "common/motion/export.h"
 #include "common/transport/status_convert.h"
 #include "common/transport/tensor_convert.h"
 
@@ -396,6 +395,7 @@ void Scheduler::FailJob(Job& job, const Status& why) {
 }
 
 void Scheduler::FinishJob(Job& job) {
+  if (job.finishing) return;
   auto fail = [&](const Status& st) { FailJob(job, st.WithContext("stitching")); };
   auto results = store_->LoadResults(job.row.id);
   if (!results.ok()) return fail(results.status());
@@ -403,25 +403,33 @@ void Scheduler::FinishJob(Job& job) {
     return fail(DataLossError("job store has " + std::to_string(results->size()) + " of " +
                               std::to_string(job.windows.size()) + " results"));
   }
-  std::vector<v1::Tensor> windows(results->size());
+  FinishRequest request;
+  request.job_id = job.row.id;
+  request.plan = job.row.plan;
+  request.windows.resize(results->size());
   for (size_t i = 0; i < results->size(); ++i) {
-    if (!windows[i].ParseFromString((*results)[i])) {
+    if (!request.windows[i].ParseFromString((*results)[i])) {
       return fail(DataLossError("corrupt stored result of window " + std::to_string(i)));
     }
   }
-  auto bytes = backend_->Stitch(job.row.plan, windows);
-  if (!bytes.ok()) return fail(bytes.status());
-  const std::string dir = options_.output_dir + "/" + job.row.id;
-  Status st = MakeDirectories(dir);
-  const std::string path = dir + "/" + SafeFileStem(job.row.song) + ".npy";
-  if (st.ok()) st = WriteFileAtomically(path, bytes->data(), bytes->size());
-  if (!st.ok()) return fail(st);
-  v1::JobSpec spec;
-  if (!spec.ParseFromString(job.row.spec)) return fail(DataLossError("corrupt stored spec of job " + job.row.id));
-  st = backend_->WriteOutputs(spec, dir, SafeFileStem(job.row.song), *bytes);
-  if (!st.ok()) return FailJob(job, st.WithContext("job outputs"));
-  GetLogger("coordinator")->info("job {} succeeded: {}", job.row.id, path);
-  EndJob(job, StoredJobState::kSucceeded, OkStatus(), path);
+  if (!request.spec.ParseFromString(job.row.spec)) {
+    return fail(DataLossError("corrupt stored spec of job " + job.row.id));
+  }
+  request.dir = options_.output_dir + "/" + job.row.id;
+  request.stem = SafeFileStem(job.row.song);
+  job.finishing = true;
+  finishes_.push_back(std::move(request));
+}
+
+std::vector<FinishRequest> Scheduler::TakeFinishes() { return std::exchange(finishes_, {}); }
+
+void Scheduler::OnFinished(const std::string& job_id, const StatusOr<std::string>& output_path) {
+  Job* job = FindActive(job_id);
+  if (job == nullptr || !job->finishing) return;  // cancelled meanwhile
+  job->finishing = false;
+  if (!output_path.ok()) return FailJob(*job, output_path.status());
+  GetLogger("coordinator")->info("job {} succeeded: {}", job_id, *output_path);
+  EndJob(*job, StoredJobState::kSucceeded, OkStatus(), *output_path);
 }
 
 void Scheduler::EndJob(Job& job, StoredJobState state, const Status& why,

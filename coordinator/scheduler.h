@@ -2,7 +2,7 @@
 // lifecycle"). It owns the in-memory view of every job, writes every transition to the
 // JobStore before acting on it, and decides which window goes to which worker.
 //
-//   job:    QUEUED --plan ok--> RUNNING --all windows done, stitched--> SUCCEEDED
+//   job:    QUEUED --plan ok--> RUNNING --all windows done, outputs written--> SUCCEEDED
 //           QUEUED/RUNNING --plan error | window out of attempts | stitch error--> FAILED
 //           QUEUED/RUNNING --cancel--> CANCELLED
 //   window: pending --AssignWork--> running(attempt a, worker w, deadline) --result--> done
@@ -14,7 +14,9 @@
 // done yet, from any attempt (results are deterministic); duplicates are dropped. Every
 // attempt gets a row in the store; Recover() resumes every unfinished job after a restart and
 // never re-runs a done window. Messages the server must send as a consequence (cancel a
-// segment on a worker) are queued in TakeCancels().
+// segment on a worker) are queued in TakeCancels(); jobs whose windows are all done are queued
+// in TakeFinishes() for the server to stitch and write off its thread (finish_job.h), and
+// OnFinished() ends them. A job cancelled meanwhile stays cancelled.
 //
 // Thread safety: not thread-safe; owned by the coordinator's server thread.
 #ifndef LODGE_COORDINATOR_SCHEDULER_H_
@@ -31,6 +33,7 @@
 #include "common/base/status.h"
 #include "common/transport/clock.h"
 #include "coordinator/job_backend.h"
+#include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
 #include "coordinator/worker_registry.h"
 #include "lodge/v1/client.pb.h"
@@ -84,6 +87,10 @@ class Scheduler {
   StatusOr<std::string> OutputPath(const std::string& job_id) const;
   // Segment cancellations to send: (worker identity, segment).
   std::vector<std::pair<std::string, v1::SegmentRef>> TakeCancels();
+  // Jobs whose windows are all done, for WriteFinishedJob off the server thread.
+  std::vector<FinishRequest> TakeFinishes();
+  // WriteFinishedJob's outcome for `job_id`: SUCCEEDED with the .npy path, or FAILED.
+  void OnFinished(const std::string& job_id, const StatusOr<std::string>& output_path);
   // The earliest running-window deadline, for the server's poll timeout.
   transport::Clock::TimePoint NextDeadline() const;
 
@@ -102,6 +109,7 @@ class Scheduler {
     JobRow row;
     std::vector<Window> windows;
     int done = 0;
+    bool finishing = false;  // queued in finishes_ / its outputs being written
     double compute_seconds_sum = 0;
     int compute_count = 0;
   };
@@ -112,6 +120,7 @@ class Scheduler {
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
                      bool retryable);
   void FailJob(Job& job, const Status& why);
+  // Queues the job's FinishRequest (or fails it if its stored results are incomplete).
   void FinishJob(Job& job);
   void EndJob(Job& job, StoredJobState state, const Status& why, const std::string& output);
   v1::JobInfo ToInfo(const Job& job, int total_capacity) const;
@@ -123,6 +132,7 @@ class Scheduler {
   std::map<std::string, Job> jobs_;
   std::deque<std::pair<std::string, int>> pending_;
   std::vector<std::pair<std::string, v1::SegmentRef>> cancels_;
+  std::vector<FinishRequest> finishes_;
 };
 
 }  // namespace lodge::coordinator

@@ -49,6 +49,7 @@ class InProcessCluster {
                                      int timeout_ms = 20000);
 
   zmq::context_t& context() { return context_; }
+  FakeBackend& backend() { return backend_; }  // configure before StartCoordinator
   coordinator::Coordinator& coordinator() { return *coordinator_; }
   const std::string& scratch() const { return scratch_; }
   const HarnessOptions& options() const { return options_; }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <future>
 #include <map>
 #include <mutex>
 #include <zmq_addon.hpp>
@@ -122,6 +123,50 @@ TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   int handed_back = 0;
   for (const auto& at : *attempts) handed_back += at.idx == 2 && at.outcome == "handed_back";
   EXPECT_EQ(handed_back, 1);
+}
+
+TEST(ClusterTest, CoordinatorKeepsServingWhileAJobsOutputsAreWritten) {
+  // Declared before the cluster so they outlive its background threads.
+  std::promise<void> entered, release;
+  std::shared_future<void> released = release.get_future().share();
+  InProcessCluster cluster;
+  cluster.backend().on_write_outputs = [&] {
+    entered.set_value();
+    released.wait();
+  };
+  // Released on every way out of the test, so a failing assertion cannot leave the pool blocked.
+  struct Releaser {
+    std::promise<void>& p;
+    bool fired = false;
+    void Fire() {
+      if (!fired) p.set_value();
+      fired = true;
+    }
+    ~Releaser() { Fire(); }
+  } releaser{release};
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  cluster.AddWorker();
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", 2 * 256, 9));
+  ASSERT_EQ(entered.get_future().wait_for(std::chrono::seconds(20)), std::future_status::ready);
+  // The outputs are being written (blocked): the server thread still answers, the job is
+  // running with every window done, and the worker is still registered.
+  v1::ClientRequest req;
+  req.mutable_status()->set_job_id(job);
+  auto reply = client->Call(req);
+  ASSERT_TRUE(reply.ok()) << reply.status().ToString();
+  EXPECT_EQ(reply->status().job().state(), v1::JOB_RUNNING);
+  EXPECT_EQ(reply->status().job().windows_done(), 2);
+  v1::ClientRequest workers;
+  workers.mutable_workers();
+  auto listed = client->Call(workers);
+  ASSERT_TRUE(listed.ok()) << listed.status().ToString();
+  EXPECT_EQ(listed->workers().workers_size(), 1);
+  releaser.Fire();
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
 }
 
 TEST(ClusterTest, WorkerReconnectsToARestartedCoordinatorWhichResumesTheJob) {

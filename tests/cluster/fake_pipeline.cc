@@ -78,6 +78,13 @@ StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) con
   return planned;
 }
 
+Status FakeBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
+                                 const std::vector<uint8_t>& motion_npy) const {
+  (void)spec, (void)dir, (void)stem, (void)motion_npy;
+  if (on_write_outputs) on_write_outputs();
+  return OkStatus();
+}
+
 StatusOr<std::vector<uint8_t>> FakeBackend::Stitch(const std::string& plan,
                                                    const std::vector<v1::Tensor>& windows) const {
   const int n = std::stoi(plan);

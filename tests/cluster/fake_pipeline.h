@@ -34,6 +34,11 @@ class FakeBackend : public coordinator::JobBackend {
   StatusOr<coordinator::PlannedJob> Plan(const v1::JobSpec& spec) const override;
   StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                         const std::vector<v1::Tensor>& windows) const override;
+  // Calls on_write_outputs (if set; runs on the coordinator's background pool) and succeeds.
+  Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
+                      const std::vector<uint8_t>& motion_npy) const override;
+
+  std::function<void()> on_write_outputs;  // set before the coordinator starts
 
  private:
   std::string hash_;

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "common/base/file_util.h"
+#include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
 #include "coordinator/scheduler.h"
 #include "coordinator/worker_registry.h"
@@ -57,6 +58,12 @@ class SchedulerTest : public ::testing::Test {
     e.capacity = capacity;
     registry_.Add(e);
   }
+  // What the coordinator's background pool does with TakeFinishes(); returns how many.
+  int FinishJobs() {
+    auto requests = scheduler_->TakeFinishes();
+    for (const FinishRequest& r : requests) scheduler_->OnFinished(r.job_id, WriteFinishedJob(backend_, r));
+    return static_cast<int>(requests.size());
+  }
   v1::SegmentResult Compute(const v1::SegmentTask& task) {
     std::atomic<bool> no{false};
     auto motion = executor_.Run(task, 1, no);
@@ -104,6 +111,10 @@ TEST_F(SchedulerTest, ResultsCompleteTheJobAndWriteTheOutput) {
   const std::string job = SubmitPlanned(3);
   AddWorker("a", kHash, 3);
   for (auto& d : scheduler_->AssignWork(registry_)) scheduler_->OnResult("a", registry_, Compute(d.task));
+  // All windows done: still running until the outputs are written (off the server thread).
+  EXPECT_EQ(scheduler_->Info(job, 3)->state(), v1::JOB_RUNNING);
+  EXPECT_EQ(FinishJobs(), 1);
+  EXPECT_EQ(FinishJobs(), 0);  // queued once
   auto info = scheduler_->Info(job, 3);
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED);
@@ -185,6 +196,7 @@ TEST_F(SchedulerTest, ResultWithWrongShapeOrNanIsRejectedAndRetried) {
   d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 1u);
   scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  EXPECT_EQ(FinishJobs(), 1);
   EXPECT_EQ(scheduler_->Info(job, 1)->state(), v1::JOB_SUCCEEDED);
 }
 
@@ -199,6 +211,7 @@ TEST_F(SchedulerTest, LostWorkerSegmentsAreRequeuedToAnother) {
   ASSERT_EQ(d.size(), 2u);
   EXPECT_EQ(d[0].task.attempt(), 2);
   for (auto& x : d) scheduler_->OnResult("b", registry_, Compute(x.task));
+  EXPECT_EQ(FinishJobs(), 1);
   EXPECT_EQ(scheduler_->Info(job, 2)->state(), v1::JOB_SUCCEEDED);
   auto attempts = store_->LoadAttempts(job);
   ASSERT_TRUE(attempts.ok());
@@ -216,6 +229,37 @@ TEST_F(SchedulerTest, CancelEndsTheJobAndCancelsRunningSegments) {
   EXPECT_EQ(info->state(), v1::JOB_CANCELLED);
   EXPECT_EQ(scheduler_->TakeCancels().size(), 1u);
   EXPECT_EQ(scheduler_->Cancel("nope", registry_).status().code(), StatusCode::kNotFound);
+}
+
+TEST_F(SchedulerTest, CancelWhileOutputsAreWrittenStaysCancelled) {
+  const std::string job = SubmitPlanned(1);
+  AddWorker("a");
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  auto requests = scheduler_->TakeFinishes();
+  ASSERT_EQ(requests.size(), 1u);
+  EXPECT_EQ(scheduler_->Cancel(job, registry_)->state(), v1::JOB_CANCELLED);
+  scheduler_->OnFinished(job, WriteFinishedJob(backend_, requests[0]));
+  EXPECT_EQ(scheduler_->Info(job, 1)->state(), v1::JOB_CANCELLED);
+}
+
+TEST_F(SchedulerTest, OutputWriteErrorFailsTheJobNamingThePath) {
+  const std::string job = SubmitPlanned(1);
+  AddWorker("a");
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  auto requests = scheduler_->TakeFinishes();
+  ASSERT_EQ(requests.size(), 1u);
+  // The job's output directory cannot be created: a file stands where it should be.
+  ASSERT_TRUE(MakeDirectories(scratch_ + "/out").ok());
+  ASSERT_TRUE(WriteFileAtomically(requests[0].dir, std::string("not a directory")).ok());
+  scheduler_->OnFinished(job, WriteFinishedJob(backend_, requests[0]));
+  auto info = scheduler_->Info(job, 1);
+  EXPECT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_NE(info->error().message().find(requests[0].dir), std::string::npos) << info->error().message();
+  EXPECT_NE(info->error().message().find("stitching"), std::string::npos) << info->error().message();
 }
 
 TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
@@ -245,6 +289,7 @@ TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
   EXPECT_EQ(again[1].task.window_index(), 3);
   EXPECT_EQ(again[1].task.attempt(), 1);
   for (auto& x : again) scheduler_->OnResult("b", fresh, Compute(x.task));
+  EXPECT_EQ(FinishJobs(), 1);
   auto info = scheduler_->Info(job, 4);
   EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED);
   auto attempts = store_->LoadAttempts(job);

@@ -1,0 +1,65 @@
+#include "coordinator/background_pool.h"
+
+#include <algorithm>
+#include <utility>
+
+namespace lodge::coordinator {
+
+BackgroundPool::BackgroundPool(zmq::context_t& context, int threads, std::string notify_endpoint)
+    : context_(context), notify_endpoint_(std::move(notify_endpoint)) {
+  for (int i = 0; i < std::max(1, threads); ++i) threads_.emplace_back([this] { Run(); });
+}
+
+BackgroundPool::~BackgroundPool() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+void BackgroundPool::Post(Task task) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    queue_.push_back(std::move(task));
+  }
+  cv_.notify_one();
+}
+
+void BackgroundPool::RunCompletions() {
+  std::vector<Completion> done;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    done = std::exchange(done_, {});
+  }
+  for (Completion& c : done) c();
+}
+
+void BackgroundPool::Run() {
+  zmq::socket_t notify(context_, zmq::socket_type::push);
+  notify.set(zmq::sockopt::linger, 0);
+  notify.connect(notify_endpoint_);
+  for (;;) {
+    Task task;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      task = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    Completion completion = task();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      done_.push_back(std::move(completion));
+    }
+    try {
+      notify.send(zmq::str_buffer("p"), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t&) {
+      return;  // context terminating: the coordinator is shutting down
+    }
+  }
+}
+
+}  // namespace lodge::coordinator
