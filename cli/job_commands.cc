@@ -44,6 +44,7 @@ struct ConnectionFlags {
   std::string server_key;  // .pub of the coordinator
   std::string key;         // our key pair
   int timeout_ms = 10000;
+  double max_message_mb = static_cast<double>(transport::kDefaultMaxMessageBytes) / (1 << 20);
 };
 
 void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
@@ -54,6 +55,8 @@ void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
   cmd->add_option("--key", f->key, "CURVE: this client's key pair file (lodge keygen)")
       ->envname("LODGE_KEY");
   cmd->add_option("--timeout-ms", f->timeout_ms, "per-request timeout")->capture_default_str();
+  cmd->add_option("--max-message-mb", f->max_message_mb, "largest message sent or accepted (as the coordinator's)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
 }
 
 struct Session {
@@ -65,6 +68,7 @@ StatusOr<std::unique_ptr<Session>> Connect(const ConnectionFlags& f) {
   transport::ClientOptions opt;
   opt.endpoint = f.coordinator;
   opt.timeout_ms = f.timeout_ms;
+  opt.max_message_bytes = static_cast<size_t>(f.max_message_mb * (1 << 20));
   if (f.server_key.empty() != f.key.empty()) {
     return InvalidArgumentError("--server-key and --key go together");
   }

@@ -129,7 +129,7 @@ Status Coordinator::Server::Setup() {
 }
 
 void Coordinator::Server::SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg) {
-  Status st = transport::SendEnvelope(workers_, &id, msg);
+  Status st = transport::SendEnvelope(workers_, &id, msg, opt().max_message_bytes);
   if (!st.ok()) log_->warn("send to worker {}: {}", transport::PeerName(id), st.ToString());
   registry_.MarkSent(id);
 }
@@ -138,11 +138,11 @@ void Coordinator::Server::RejectWorker(const std::string& id, const Status& why,
   log_->warn("rejected message from worker peer {}: {}", transport::PeerName(id), why.ToString());
   v1::CoordinatorToWorker msg;
   transport::StatusToProto(why, msg.mutable_error());
-  (void)transport::SendEnvelope(workers_, &id, msg);
+  (void)transport::SendEnvelope(workers_, &id, msg, opt().max_message_bytes);
   if (disconnect) {
     v1::CoordinatorToWorker bye;
     bye.mutable_disconnect()->set_reason(why.message());
-    (void)transport::SendEnvelope(workers_, &id, bye);
+    (void)transport::SendEnvelope(workers_, &id, bye, opt().max_message_bytes);
   }
 }
 
@@ -210,7 +210,7 @@ void Coordinator::Server::HandleWorkerMessage() {
                transport::PeerName(id));
     v1::CoordinatorToWorker bye;
     bye.mutable_disconnect()->set_reason("not registered: reconnect and send READY");
-    (void)transport::SendEnvelope(workers_, &id, bye);
+    (void)transport::SendEnvelope(workers_, &id, bye, opt().max_message_bytes);
     return;
   }
   registry_.Touch(id);
@@ -239,7 +239,13 @@ void Coordinator::Server::ReplyClient(const std::string& id, v1::ClientReply& re
     reply.clear_kind();
     transport::StatusToProto(st, reply.mutable_error());
   }
-  Status sent = transport::SendEnvelope(clients_, &id, reply);
+  Status sent = transport::SendEnvelope(clients_, &id, reply, opt().max_message_bytes);
+  if (sent.code() == StatusCode::kResourceExhausted) {
+    // E.g. the motion of a very long song in a Fetch: answer with the reason instead.
+    reply.clear_kind();
+    transport::StatusToProto(sent.WithContext("reply"), reply.mutable_error());
+    sent = transport::SendEnvelope(clients_, &id, reply, opt().max_message_bytes);
+  }
   if (!sent.ok()) log_->warn("reply to client {}: {}", transport::PeerName(id), sent.ToString());
 }
 
@@ -306,7 +312,11 @@ void Coordinator::Server::HandleClientMessage() {
       if (!bytes.ok()) return ReplyClient(id, reply, bytes.status());
       if (bytes->size() > opt().max_message_bytes) {
         return ReplyClient(id, reply,
-                           ResourceExhaustedError("output " + *path + " is over the message limit"));
+                           ResourceExhaustedError("output " + *path + " (" + std::to_string(bytes->size()) +
+                                                  " bytes) is over the message limit of " +
+                                                  std::to_string(opt().max_message_bytes) +
+                                                  " bytes (--max-message-mb); read it where the "
+                                                  "coordinator runs"));
       }
       *reply.mutable_fetch()->mutable_job() = *info;
       reply.mutable_fetch()->set_motion_npy(*std::move(bytes));
@@ -436,7 +446,7 @@ Status Coordinator::Server::Loop() {
   for (const auto& [id, w] : registry_.workers()) {
     v1::CoordinatorToWorker bye;
     bye.mutable_disconnect()->set_reason("coordinator shutting down");
-    (void)transport::SendEnvelope(workers_, &id, bye);
+    (void)transport::SendEnvelope(workers_, &id, bye, opt().max_message_bytes);
   }
   pool_.reset();
   return OkStatus();

@@ -38,7 +38,7 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--planner-threads", opt.planner_threads, "background threads: songs in the global stage or jobs writing outputs at once")
       ->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--max-message-mb", max_message_mb, "largest message accepted")
+  app.add_option("--max-message-mb", max_message_mb, "largest message sent or accepted (workers and clients: the same)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--curve-key", curve_key, "CURVE: the coordinator's key pair file (lodge keygen)");
   app.add_option("--allow-workers", allow_workers, "CURVE: file of worker public keys let in");

@@ -150,7 +150,18 @@ void Worker::SocketLoop() {
 
   auto send = [&](const v1::WorkerToCoordinator& m) {
     if (!dealer) return;
-    Status st = transport::SendEnvelope(*dealer, nullptr, m);
+    Status st = transport::SendEnvelope(*dealer, nullptr, m, options_.max_message_bytes);
+    if (st.code() == StatusCode::kResourceExhausted && m.has_result()) {
+      // A result the coordinator would drop unseen: report why instead, so the window fails
+      // with a reason rather than waiting for its deadline.
+      v1::WorkerToCoordinator error;
+      v1::SegmentResult* r = error.mutable_result();
+      r->set_job_id(m.result().job_id());
+      r->set_window_index(m.result().window_index());
+      r->set_attempt(m.result().attempt());
+      transport::StatusToProto(st.WithContext("segment result"), r->mutable_error());
+      st = transport::SendEnvelope(*dealer, nullptr, error, options_.max_message_bytes);
+    }
     if (!st.ok()) log->warn("send to {}: {}", options_.coordinator_endpoint, st.ToString());
     last_sent = clock_->Now();
   };

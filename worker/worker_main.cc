@@ -19,6 +19,7 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
   int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
   int reconnect_ms = static_cast<int>(opt.reconnect_initial.count());
   int reconnect_max_ms = static_cast<int>(opt.reconnect_max.count());
+  double max_message_mb = static_cast<double>(opt.max_message_bytes) / (1 << 20);
   app.add_option("--connect", opt.coordinator_endpoint, "coordinator worker endpoint")
       ->required()->envname("LODGE_COORDINATOR_WORKERS");
   app.add_option("--model", model, "model bundle (.safetensors); its hash must match the coordinator's")
@@ -36,6 +37,8 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
   app.add_option("--reconnect-max-ms", reconnect_max_ms, "largest reconnect delay")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--name", opt.name, "name shown by `lodge workers` (default host:pid)");
+  app.add_option("--max-message-mb", max_message_mb, "largest message sent or accepted (as the coordinator's)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--server-key", server_key, "CURVE: the coordinator's public key file (.pub)");
   app.add_option("--key", key, "CURVE: this worker's key pair file (lodge keygen)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
@@ -54,6 +57,7 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
+  opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));
   opt.reconnect_initial = std::chrono::milliseconds(reconnect_ms);
   opt.reconnect_max = std::chrono::milliseconds(std::max(reconnect_ms, reconnect_max_ms));
   if (server_key.empty() != key.empty()) {

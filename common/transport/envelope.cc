@@ -71,7 +71,13 @@ Status ParseEnvelopeBody(const std::string& body, google::protobuf::MessageLite*
 }
 
 Status SendEnvelope(zmq::socket_t& socket, const std::string* identity,
-                    const google::protobuf::MessageLite& msg) {
+                    const google::protobuf::MessageLite& msg, size_t max_bytes) {
+  const size_t size = msg.ByteSizeLong();
+  if (size > max_bytes) {
+    return ResourceExhaustedError(msg.GetTypeName() + " of " + std::to_string(size) +
+                                  " bytes is over the message limit of " + std::to_string(max_bytes) +
+                                  " bytes (--max-message-mb)");
+  }
   std::string body;
   if (!msg.SerializeToString(&body)) return InternalError("could not serialize " + msg.GetTypeName());
   try {

@@ -45,9 +45,11 @@ Status ParseEnvelopeBody(const std::string& body, google::protobuf::MessageLite*
                          const std::string& peer);
 
 // Sends [identity?, header, body]. Does not block: a full pipe (peer gone, HWM) is
-// Unavailable. `identity` == nullptr for DEALER sockets.
+// Unavailable. `identity` == nullptr for DEALER sockets. A body over `max_bytes` (the peers'
+// agreed --max-message-mb) is not sent but ResourceExhausted, naming both sizes: the peer
+// would drop it unseen (ZMQ_MAXMSGSIZE), so the sender is the one that can say why.
 Status SendEnvelope(zmq::socket_t& socket, const std::string* identity,
-                    const google::protobuf::MessageLite& msg);
+                    const google::protobuf::MessageLite& msg, size_t max_bytes);
 
 }  // namespace lodge::transport
 

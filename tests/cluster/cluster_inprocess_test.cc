@@ -169,6 +169,27 @@ TEST(ClusterTest, CoordinatorKeepsServingWhileAJobsOutputsAreWritten) {
   EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
 }
 
+TEST(ClusterTest, FetchOverTheMessageLimitIsAnsweredWithTheReason) {
+  InProcessCluster cluster;
+  coordinator::CoordinatorOptions tweak;
+  tweak.max_message_bytes = 200 << 10;  // a window's result fits, the 2-window song does not
+  ASSERT_TRUE(cluster.StartCoordinator(&tweak).ok());
+  cluster.AddWorker();
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", 2 * 256, 3));
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  v1::ClientRequest req;
+  req.mutable_fetch()->set_job_id(job);
+  auto reply = client->Call(req);
+  ASSERT_FALSE(reply.ok());
+  EXPECT_EQ(reply.status().code(), StatusCode::kResourceExhausted) << reply.status().ToString();
+  EXPECT_NE(reply.status().message().find("--max-message-mb"), std::string::npos) << reply.status().ToString();
+  EXPECT_TRUE(ListOk(*client).ok());  // the coordinator keeps serving
+}
+
 TEST(ClusterTest, WorkerReconnectsToARestartedCoordinatorWhichResumesTheJob) {
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());

@@ -75,7 +75,7 @@ class EnvelopeTest : public ::testing::Test {
 TEST_F(EnvelopeTest, AcceptsAWellFormedMessage) {
   v1::ClientRequest req;
   req.mutable_list();
-  ASSERT_TRUE(SendEnvelope(dealer_, nullptr, req).ok());
+  ASSERT_TRUE(SendEnvelope(dealer_, nullptr, req, kDefaultMaxMessageBytes).ok());
   zmq::pollitem_t item{router_.handle(), 0, ZMQ_POLLIN, 0};
   zmq::poll(&item, 1, std::chrono::milliseconds(5000));
   auto env = ReceiveEnvelope(router_, true, 1024);
@@ -84,6 +84,25 @@ TEST_F(EnvelopeTest, AcceptsAWellFormedMessage) {
   ASSERT_TRUE(ParseEnvelopeBody(env->body, &back, "p").ok());
   EXPECT_TRUE(back.has_list());
   EXPECT_FALSE(env->identity.empty());
+}
+
+TEST_F(EnvelopeTest, RefusesToSendAMessageOverTheLimitNamingBothSizes) {
+  v1::ClientRequest req;
+  req.mutable_submit()->mutable_spec()->set_features_npy(std::string(5000, 'x'));
+  const Status st = SendEnvelope(dealer_, nullptr, req, 4096);
+  EXPECT_EQ(st.code(), StatusCode::kResourceExhausted);
+  EXPECT_NE(st.message().find("4096"), std::string::npos) << st.ToString();
+  EXPECT_NE(st.message().find("--max-message-mb"), std::string::npos) << st.ToString();
+  // Nothing was sent: the next message through is the small one.
+  req.mutable_list();
+  ASSERT_TRUE(SendEnvelope(dealer_, nullptr, req, 4096).ok());
+  zmq::pollitem_t item{router_.handle(), 0, ZMQ_POLLIN, 0};
+  zmq::poll(&item, 1, std::chrono::milliseconds(5000));
+  auto env = ReceiveEnvelope(router_, true, 4096);
+  ASSERT_TRUE(env.ok()) << env.status().ToString();
+  v1::ClientRequest back;
+  ASSERT_TRUE(ParseEnvelopeBody(env->body, &back, "p").ok());
+  EXPECT_TRUE(back.has_list());
 }
 
 TEST_F(EnvelopeTest, RejectsWrongFrameCount) {
