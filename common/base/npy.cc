@@ -127,6 +127,32 @@ std::string NpyArray::ShapeString() const {
   return s + ")";
 }
 
+namespace {
+
+// Copies a column-major (Fortran-order) array of `shape` into row-major `out`: walks the C
+// order with a multi-index, advancing the Fortran offset by the axis strides.
+void FortranToCOrder(const uint8_t* in, const std::vector<int64_t>& shape, size_t elem, uint8_t* out) {
+  const size_t rank = shape.size();
+  std::vector<int64_t> fstride(rank), index(rank, 0);
+  int64_t n = 1;
+  for (size_t k = 0; k < rank; ++k) {
+    fstride[k] = n;
+    n *= shape[k];
+  }
+  int64_t offset = 0;
+  for (int64_t c = 0; c < n; ++c) {
+    std::memcpy(out + static_cast<size_t>(c) * elem, in + static_cast<size_t>(offset) * elem, elem);
+    for (size_t k = rank; k-- > 0;) {  // increment the multi-index, last axis fastest
+      offset += fstride[k];
+      if (++index[k] < shape[k]) break;
+      offset -= fstride[k] * shape[k];
+      index[k] = 0;
+    }
+  }
+}
+
+}  // namespace
+
 StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string& name) {
   if (size < kMagicSize + 4 || std::memcmp(data, kMagic, kMagicSize) != 0)
     return DataLossError(name + ": not a .npy file (bad magic)");
@@ -160,7 +186,7 @@ StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string&
     }
   }
   if (!known) return InvalidArgumentError(name + ": unsupported .npy dtype '" + descr + "'");
-  if (fortran != "False") return InvalidArgumentError(name + ": Fortran-order .npy is not supported");
+  if (fortran != "False" && fortran != "True") return DataLossError(name + ": malformed .npy fortran_order " + fortran);
   // shape "(a, b, )"
   std::string inner = shape.substr(1, shape.size() - 2);
   size_t p = 0;
@@ -178,7 +204,12 @@ StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string&
   if (size - payload < need)
     return DataLossError(name + ": truncated .npy data (" + std::to_string(size - payload) +
                          " bytes, shape " + out.ShapeString() + " needs " + std::to_string(need) + ")");
-  out.bytes.assign(data + payload, data + payload + need);
+  if (fortran == "True" && out.shape.size() > 1) {
+    out.bytes.resize(need);
+    FortranToCOrder(data + payload, out.shape, NpyDtypeSize(out.dtype), out.bytes.data());
+  } else {
+    out.bytes.assign(data + payload, data + payload + need);  // C order (or <= 1-d: the same)
+  }
   return out;
 }
 

@@ -1,7 +1,8 @@
 // Reading and writing NumPy .npy files (format versions 1.0-3.0 read, 1.0 written).
 //
-// Supported dtypes: <f4 <f8 <i8 <i4 |u1 |b1 (little-endian, C order). Fortran-order or
-// big-endian arrays are rejected with a Status naming the file. Used for golden test data,
+// Supported dtypes: <f4 <f8 <i8 <i4 |u1 |b1 (little-endian). Fortran-order files are read
+// and returned in C order (NpyArray is always row-major); big-endian or other dtypes are
+// rejected with a Status naming the file. Used for golden test data,
 // motion files ((T, 139) float32) and feature files ((T, 35) float32).
 #ifndef LODGE_COMMON_BASE_NPY_H_
 #define LODGE_COMMON_BASE_NPY_H_

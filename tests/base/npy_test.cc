@@ -28,6 +28,33 @@ TEST(Npy, HeaderIsAlignedAndNumpyReadable) {
   EXPECT_EQ(header.rfind("{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }", 0), 0u);
 }
 
+TEST(Npy, FortranOrderIsReadInCOrder) {
+  // (2, 3, 4) int32, element (i, j, k) = 100 i + 10 j + k, stored column-major as numpy writes
+  // np.asfortranarray(a): offset i + 2 (j + 3 k).
+  std::vector<int32_t> column_major(24);
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 4; ++k) column_major[i + 2 * (j + 3 * k)] = 100 * i + 10 * j + k;
+  NpyArray f;
+  f.dtype = NpyDtype::kInt32;
+  f.shape = {2, 3, 4};
+  f.bytes.assign(reinterpret_cast<const uint8_t*>(column_major.data()),
+                 reinterpret_cast<const uint8_t*>(column_major.data() + 24));
+  auto bytes = SerializeNpy(f);
+  std::string text(bytes.begin(), bytes.end());
+  const std::string c_flag = "'fortran_order': False,", f_flag = "'fortran_order': True, ";
+  const size_t at = text.find(c_flag);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, c_flag.size(), f_flag);  // same length: the header stays aligned
+  auto r = ParseNpy(reinterpret_cast<const uint8_t*>(text.data()), text.size(), "f.npy");
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->shape, (std::vector<int64_t>{2, 3, 4}));
+  const int32_t* c = r->data<int32_t>();
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 4; ++k) EXPECT_EQ(c[(i * 3 + j) * 4 + k], 100 * i + 10 * j + k) << i << j << k;
+}
+
 TEST(Npy, TruncatedDataIsDataLossNamingTheFile) {
   const float v[4] = {1, 2, 3, 4};
   auto bytes = SerializeNpy(MakeNpyFloat32({4}, v));
