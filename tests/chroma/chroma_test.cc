@@ -49,33 +49,19 @@ std::vector<float> LoadClip(const std::string& clip) {
   return y;
 }
 
-// Reads a 2-D golden .npy as a row-major double matrix. librosa saves several of these
-// (chroma_raw, chroma_cens, cqt_mag) in Fortran order, which lodge::ReadNpy rejects: the header
-// flag is flipped in memory (same length) and the column-major data transposed.
+// Reads a 2-D golden .npy as a row-major double matrix (librosa saves chroma_raw, chroma_cens
+// and cqt_mag in Fortran order; ReadNpy returns every array in C order).
 MatrixRMd LoadMatrix(const std::string& relative) {
   const std::string path = lodge::testing::TestDataPath(relative);
-  StatusOr<std::string> read = ReadFileString(path);
-  EXPECT_TRUE(read.ok()) << read.status().ToString();
-  if (!read.ok()) return MatrixRMd();
-  std::string bytes = std::move(*read);
-  const std::string f_true = "'fortran_order': True, ";
-  const std::string f_false = "'fortran_order': False,";
-  const size_t pos = bytes.find(f_true);
-  const bool fortran = pos != std::string::npos && pos < 256;
-  if (fortran) bytes.replace(pos, f_true.size(), f_false);
-  StatusOr<NpyArray> a = ParseNpy(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), path);
+  StatusOr<NpyArray> a = ReadNpy(path);
   EXPECT_TRUE(a.ok()) << a.status().ToString();
   if (!a.ok() || a->shape.size() != 2) {
     ADD_FAILURE() << path << ": expected a 2-D array";
     return MatrixRMd();
   }
   const std::vector<double> v = a->ToDouble();
-  const int64_t rows = a->shape[0];
-  const int64_t cols = a->shape[1];
-  MatrixRMd m(rows, cols);
-  for (int64_t r = 0; r < rows; ++r) {
-    for (int64_t c = 0; c < cols; ++c) m(r, c) = fortran ? v[c * rows + r] : v[r * cols + c];
-  }
+  MatrixRMd m(a->shape[0], a->shape[1]);
+  std::copy(v.begin(), v.end(), m.data());
   return m;
 }
 
