@@ -85,17 +85,12 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   transport::SystemClock clock;
   zmq::context_t context;
   Coordinator coordinator(context, backend->get(), &clock, opt);
-  // Declared after `coordinator`: no signal reaches it once it is gone.
-  const auto armed = signals.Arm([&] { coordinator.Stop(); });
-  if (!armed.armed()) return 0;
-  Status st = coordinator.Start();
-  if (!st.ok()) return fail(st);
-  std::printf("LISTENING workers=%s clients=%s\n", coordinator.worker_endpoint().c_str(),
-              coordinator.client_endpoint().c_str());
-  std::fflush(stdout);
-  st = coordinator.Wait();
-  if (!st.ok()) return fail(st);
-  return 0;
+  const Status st = signals.RunUntilStopped(coordinator, [&] {
+    std::printf("LISTENING workers=%s clients=%s\n", coordinator.worker_endpoint().c_str(),
+                coordinator.client_endpoint().c_str());
+    std::fflush(stdout);
+  });
+  return st.ok() ? 0 : fail(st);
 }
 
 }  // namespace lodge::coordinator

@@ -77,14 +77,8 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
   transport::SystemClock clock;
   zmq::context_t context;
   Worker worker(context, executor->get(), &clock, opt);
-  // Declared after `worker`: no signal reaches it once it is gone.
-  const auto armed = signals.Arm([&] { worker.Stop(); });
-  if (!armed.armed()) return 0;
-  Status st = worker.Start();
-  if (!st.ok()) return fail(st);
-  st = worker.Wait();
-  if (!st.ok()) return fail(st);
-  return 0;
+  const Status st = signals.RunUntilStopped(worker);
+  return st.ok() ? 0 : fail(st);
 }
 
 }  // namespace lodge::worker

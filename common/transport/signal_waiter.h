@@ -17,6 +17,8 @@
 #include <thread>
 #include <utility>
 
+#include "common/base/status.h"
+
 namespace lodge::transport {
 
 class SignalWaiter {
@@ -89,6 +91,18 @@ class StopOnSignal {
     if (signalled_) return Guard(nullptr);
     stop_ = std::move(stop);
     return Guard(this);
+  }
+
+  // The executables' whole run of a service (Coordinator, Worker: Start(), Stop() from any
+  // thread, Wait()): arms Stop(), starts it, calls `on_started` (may be null), waits for its
+  // end. OK without starting when a signal came first.
+  template <typename Service>
+  Status RunUntilStopped(Service& service, const std::function<void()>& on_started = nullptr) {
+    const Guard armed = Arm([&service] { service.Stop(); });
+    if (!armed.armed()) return OkStatus();
+    LODGE_RETURN_IF_ERROR(service.Start());
+    if (on_started) on_started();
+    return service.Wait();
   }
 
  private:

@@ -2,7 +2,6 @@
 // keys_global.json / keys_local.json. Writes ~430 MB (4-16 s here, disk bound): label `heavy`.
 // The default suite covers the same table with TensorNames.* (fast, no 430 MB write).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -16,31 +15,16 @@
 namespace lodge::bundle {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout + stderr
-};
+using ::lodge::testing::CommandResult;
+std::string Q(const std::string& s) { return ::lodge::testing::ShellQuote(s); }
 
-RunResult RunLodge(const std::string& args) {
-  RunResult r;
-  const std::string cmd = std::string("'") + LODGE_CLI_PATH + "' " + args + " 2>&1";
-  std::FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string Q(const std::string& s) { return "'" + s + "'"; }
+CommandResult RunLodge(const std::string& args) { return ::lodge::testing::RunCommand(LODGE_CLI_PATH, args); }
 
 // The full-size random bundle has exactly the released networks' tensors (keys_*.json), plus
 // the schedules and the normalizer.
 TEST(ConvertCliFull, RandomFullHasExactlyTheReleasedKeysAndShapes) {
   const std::string out = lodge::testing::ScratchDir() + "/full.safetensors";
-  const RunResult r = RunLodge("convert --random --preset full -o " + Q(out));
+  const CommandResult r = RunLodge("convert --random --preset full -o " + Q(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   {
     auto opened = Bundle::Open(out);

@@ -1,6 +1,5 @@
 // `lodge convert` through the real binary: exit codes and messages for good and bad input.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -15,25 +14,10 @@
 namespace lodge::bundle {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout + stderr
-};
+using ::lodge::testing::CommandResult;
+std::string Q(const std::string& s) { return ::lodge::testing::ShellQuote(s); }
 
-RunResult RunLodge(const std::string& args) {
-  RunResult r;
-  const std::string cmd = std::string("'") + LODGE_CLI_PATH + "' " + args + " 2>&1";
-  std::FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string Q(const std::string& s) { return "'" + s + "'"; }
+CommandResult RunLodge(const std::string& args) { return ::lodge::testing::RunCommand(LODGE_CLI_PATH, args); }
 std::string Golden(const std::string& rel) { return Q(lodge::testing::TestDataPath("golden/" + rel)); }
 std::string GoldenArgs() {
   return "convert --global " + Golden("tiny_global/epoch=2999.ckpt") + " --local " +
@@ -43,7 +27,7 @@ std::string GoldenArgs() {
 
 TEST(ConvertCli, ConvertsTheGoldenCheckpoints) {
   const std::string out = lodge::testing::ScratchDir() + "/m.safetensors";
-  const RunResult r = RunLodge(GoldenArgs() + " -o " + Q(out));
+  const CommandResult r = RunLodge(GoldenArgs() + " -o " + Q(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto b = Bundle::Open(out);
   ASSERT_TRUE(b.ok()) << b.status().ToString();
@@ -52,7 +36,7 @@ TEST(ConvertCli, ConvertsTheGoldenCheckpoints) {
 
 TEST(ConvertCli, MissingFlagsExitWithUsageError) {
   const std::string out = lodge::testing::ScratchDir() + "/m.safetensors";
-  RunResult r = RunLodge("convert --global " + Golden("tiny_global/epoch=2999.ckpt") + " -o " + Q(out));
+  CommandResult r = RunLodge("convert --global " + Golden("tiny_global/epoch=2999.ckpt") + " -o " + Q(out));
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("--local"), std::string::npos) << r.output;
   r = RunLodge(GoldenArgs());
@@ -75,7 +59,7 @@ TEST(ConvertCli, BadInputsExitNonZeroNamingTheFile) {
   const std::string base = "convert --global " + Golden("tiny_global/epoch=2999.ckpt") +
                            " --normalizer " + Golden("normalizer/Normalizer.pth") + " -o " +
                            Q(dir + "/out.safetensors");
-  RunResult r = RunLodge(base + " --local " + Q(dir + "/cut.ckpt"));
+  CommandResult r = RunLodge(base + " --local " + Q(dir + "/cut.ckpt"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("cut.ckpt"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("DATA_LOSS"), std::string::npos) << r.output;
@@ -112,7 +96,7 @@ TEST(ConvertCli, BadInputsExitNonZeroNamingTheFile) {
 
 TEST(ConvertCli, RandomTinyIsMarkedUntrained) {
   const std::string out = lodge::testing::ScratchDir() + "/models/new/r.safetensors";  // dirs made
-  const RunResult r = RunLodge("convert --random --preset tiny --seed 3 -o " + Q(out));
+  const CommandResult r = RunLodge("convert --random --preset tiny --seed 3 -o " + Q(out));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("UNTRAINED"), std::string::npos) << r.output;
   auto b = Bundle::Open(out);

@@ -1,10 +1,28 @@
 #include "tests/util/test_util.h"
 
+#include <sys/wait.h>
+
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 
 namespace lodge::testing {
+
+CommandResult RunCommand(const std::string& binary, const std::string& args) {
+  CommandResult r;
+  const std::string cmd = ShellQuote(binary) + " " + args + " 2>&1";
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int status = ::pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string ShellQuote(const std::string& s) { return "'" + s + "'"; }
 
 std::string TestDataPath(const std::string& relative) {
   return std::string(LODGE_TEST_DATA_DIR) + "/" + relative;

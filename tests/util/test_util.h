@@ -19,6 +19,17 @@ std::string TestDataPath(const std::string& relative);
 // runs in the build tree).
 std::string ScratchDir();
 
+// The outcome of a command run by RunCommand.
+struct CommandResult {
+  int exit_code = -1;  // -1: could not run, or killed by a signal
+  std::string output;  // stdout + stderr
+};
+// Runs `'binary' args` through /bin/sh (args already quoted, e.g. with ShellQuote) and
+// captures stdout and stderr.
+CommandResult RunCommand(const std::string& binary, const std::string& args);
+// s in single quotes for /bin/sh (s must not contain a single quote).
+std::string ShellQuote(const std::string& s);
+
 // Reads tests/data/<relative> as .npy; fails the test (ADD_FAILURE) and returns empty on error.
 NpyArray LoadNpy(const std::string& relative);
 
