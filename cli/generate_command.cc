@@ -10,7 +10,7 @@
 // official: floor(T/256)*256), OUTDIR/<name>.json (model hash, seed, options, plan, timings,
 // an untrained warning for random bundles), the chosen exports and, with --video, <name>.mp4
 // with the song (common/motion/job_outputs.h). Progress: a bar on a terminal (stage, windows,
-// ETA), plain log lines otherwise.
+// sampler steps, ETA), plain log lines otherwise.
 //
 // The song runs through the cluster code in this process (issue #4 "single machine"):
 // local_cluster::RunInProcess = a Coordinator with the PipelineBackend (global stage, stitching)
@@ -43,6 +43,7 @@
 #include "common/features/music_features.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
+#include "common/pipeline/step_progress.h"
 #include "common/pipeline/genre.h"
 #include "common/pipeline/thread_pool.h"
 #include "common/transport/keyframe_convert.h"
@@ -98,13 +99,21 @@ Status LoadFeatures(const GenerateFlags& f, std::vector<float>* out, int64_t* fr
   return OkStatus();
 }
 
-// Renders the coordinator's job progress: a one-line bar on a terminal, a log line per state
-// change or finished window otherwise. Stage "global" while the job is QUEUED (the global stage
-// runs in the coordinator's planner), "local" while its windows are sampled. Also times the two
-// stages for the sidecar.
+// Renders the job's progress: on a terminal a one-line bar refreshed about once a second (stage,
+// windows, sampler steps from the StepProgress counters, ETA from the step rate); otherwise a
+// log line per state change or finished window. Stage "global" while the job is QUEUED (the
+// global stage runs on the coordinator's background pool), "local" while its windows are
+// sampled. Also times the two stages for the sidecar.
 class ProgressReporter {
  public:
-  ProgressReporter() : tty_(::isatty(STDERR_FILENO) == 1), start_(std::chrono::steady_clock::now()) {}
+  // global_total: global windows x global steps; the local total is the job's windows x
+  // local_steps_per_window.
+  ProgressReporter(const pipeline::StepProgress* steps, int64_t global_total, int local_steps_per_window)
+      : tty_(::isatty(STDERR_FILENO) == 1),
+        steps_(steps),
+        global_total_(std::max<int64_t>(1, global_total)),
+        local_steps_per_window_(local_steps_per_window),
+        start_(std::chrono::steady_clock::now()) {}
   void operator()(const v1::JobInfo& info) {
     const auto now = std::chrono::steady_clock::now();
     const bool local = info.state() != v1::JOB_QUEUED;
@@ -115,29 +124,37 @@ class ProgressReporter {
     }
     if (info.state() == v1::JOB_SUCCEEDED) local_seconds_ = std::chrono::duration<double>(now - local_start_).count();
     const char* stage = local ? "local" : "global";
-    if (stage_ != stage) {
+    const bool new_stage = stage_ != stage;
+    if (new_stage) {
       stage_ = stage;
       if (tty_ && !first_) std::fputc('\n', stderr);
       first_ = false;
     }
-    const int done = std::max(0, info.windows_done());
-    const int total = info.windows_total();
+    const int64_t total =
+        local ? std::max<int64_t>(1, static_cast<int64_t>(info.windows_total()) * local_steps_per_window_) : global_total_;
+    const int64_t done = std::min(total, (local ? steps_->local_steps : steps_->global_steps).load());
     const double elapsed = std::chrono::duration<double>(now - (local ? local_start_ : start_)).count();
-    const double frac = local && total > 0 ? static_cast<double>(done) / total : 0.0;
-    const double eta = info.eta_seconds() >= 0 ? info.eta_seconds() : (frac > 0 ? elapsed * (1 - frac) / frac : 0.0);
-    if (!local) {
-      if (tty_) std::fprintf(stderr, "\rglobal stage (key motions of the whole song)...");
-      else GetLogger("cli")->info("global stage (key motions of the whole song)...");
-      if (tty_) std::fflush(stderr);
-    } else if (tty_) {
+    const double frac = static_cast<double>(done) / static_cast<double>(total);
+    const double eta = frac > 0 ? elapsed * (1 - frac) / frac : -1;
+    const int windows_done = std::max(0, info.windows_done());
+    if (tty_) {
       constexpr int kWidth = 30;
       const int filled = static_cast<int>(frac * kWidth);
-      std::fprintf(stderr, "\r%-6s [%s%s] windows %d/%d  ETA %4.0fs", stage,
-                   std::string(static_cast<size_t>(filled), '#').c_str(),
-                   std::string(static_cast<size_t>(kWidth - filled), '.').c_str(), done, total, eta);
+      std::string line = std::string("\r") + (local ? "local " : "global") + " [" +
+                         std::string(static_cast<size_t>(filled), '#') +
+                         std::string(static_cast<size_t>(kWidth - filled), '.') + "]";
+      if (local) line += " windows " + std::to_string(windows_done) + "/" + std::to_string(info.windows_total());
+      line += " steps " + std::to_string(done) + "/" + std::to_string(total);
+      char tail[32];
+      if (eta >= 0) std::snprintf(tail, sizeof tail, "  ETA %4.0fs ", eta);
+      else std::snprintf(tail, sizeof tail, "  ETA    ?s ");
+      std::fputs((line + tail).c_str(), stderr);
       std::fflush(stderr);
-    } else {
-      GetLogger("cli")->info("{}: windows {}/{}, ETA {:.0f} s", stage, done, total, eta);
+    } else if (new_stage || windows_done != logged_windows_) {
+      logged_windows_ = windows_done;
+      if (!local) GetLogger("cli")->info("global stage (key motions of the whole song)...");
+      else GetLogger("cli")->info("local: windows {}/{}, steps {}/{}, ETA {:.0f} s", windows_done,
+                                  info.windows_total(), done, total, std::max(0.0, eta));
     }
   }
   void Finish() {
@@ -148,8 +165,12 @@ class ProgressReporter {
 
  private:
   bool tty_;
+  const pipeline::StepProgress* steps_;
+  int64_t global_total_;
+  int local_steps_per_window_;
   bool first_ = true;
   bool local_started_ = false;
+  int logged_windows_ = -1;
   std::string stage_;
   std::chrono::steady_clock::time_point start_, local_start_;
   double global_seconds_ = 0, local_seconds_ = 0;
@@ -251,8 +272,9 @@ Status RunGenerate(const GenerateFlags& f) {
     if (l->level() == spdlog::level::info) l->set_level(spdlog::level::warn);
   }
   const int slots = pipeline::ResolveThreads(o.threads);
-  coordinator::PipelineBackend backend(model, slots);
-  worker::PipelineExecutor executor(model);
+  pipeline::StepProgress steps;
+  coordinator::PipelineBackend backend(model, slots, &steps);
+  worker::PipelineExecutor executor(model, &steps);
   LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
   LODGE_ASSIGN_OR_RETURN(std::unique_ptr<ScratchDir> scratch, ScratchDir::Create(f.output_dir));
   local_cluster::LocalClusterOptions lopt;
@@ -262,8 +284,11 @@ Status RunGenerate(const GenerateFlags& f) {
   // In-process workers cannot be lost silently (heartbeats still run); a full-size DDPM window
   // (1000 steps) on a slow machine must not hit the cluster's 30-minute per-segment deadline.
   lopt.segment_deadline = std::chrono::hours(24);
-  ProgressReporter progress;
+  const int local_steps = o.local_sampler.kind == diffusion::SamplerKind::kDdim ? o.local_sampler.steps
+                                                                                 : model->local_schedule().num_timesteps;
+  ProgressReporter progress(&steps, static_cast<int64_t>(plan.global_num) * o.global_sampler.steps, local_steps);
   lopt.on_progress = [&progress](const v1::JobInfo& info) { progress(info); };
+  lopt.progress_interval = std::chrono::milliseconds(1000);
   auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
   progress.Finish();
   scratch.reset();

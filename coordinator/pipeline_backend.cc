@@ -81,6 +81,12 @@ StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
   gopt.seed = o.seed;
   gopt.generator = o.generator;
   gopt.threads = o.threads;
+  if (progress_ != nullptr) {
+    gopt.observer = [progress = progress_](int, const diffusion::StepInfo&) {
+      progress->global_steps.fetch_add(1, std::memory_order_relaxed);
+      return true;
+    };
+  }
   LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global, pipeline::RunGlobalStage(model, plan, music, gopt));
   LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::SegmentJob> jobs,
                          pipeline::BuildSegmentJobs(model, plan, music, global, o, nullptr));

@@ -20,6 +20,7 @@
 
 #include "common/pipeline/generate.h"
 #include "common/pipeline/model.h"
+#include "common/pipeline/step_progress.h"
 #include "coordinator/job_backend.h"
 
 namespace lodge::coordinator {
@@ -30,9 +31,11 @@ StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& s
 
 class PipelineBackend final : public JobBackend {
  public:
-  // `threads`: threads of the global stage per song (0: all cores).
-  PipelineBackend(std::shared_ptr<const pipeline::LodgeModel> model, int threads)
-      : model_(std::move(model)), threads_(threads) {}
+  // `threads`: threads of the global stage per song (0: all cores). `progress` (may be null;
+  // must outlive the backend) counts the global stage's steps for a progress display.
+  PipelineBackend(std::shared_ptr<const pipeline::LodgeModel> model, int threads,
+                  pipeline::StepProgress* progress = nullptr)
+      : model_(std::move(model)), threads_(threads), progress_(progress) {}
   static StatusOr<std::unique_ptr<PipelineBackend>> Load(const std::string& bundle_path, int threads);
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
@@ -48,6 +51,7 @@ class PipelineBackend final : public JobBackend {
  private:
   std::shared_ptr<const pipeline::LodgeModel> model_;
   int threads_;
+  pipeline::StepProgress* progress_;
 };
 
 }  // namespace lodge::coordinator

@@ -1,5 +1,6 @@
 #include "local_cluster/local_cluster.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
@@ -52,14 +53,16 @@ StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backe
   while (info.state() != v1::JOB_SUCCEEDED && info.state() != v1::JOB_FAILED && info.state() != v1::JOB_CANCELLED) {
     v1::ClientRequest watch;
     watch.mutable_status()->set_job_id(job);
-    watch.mutable_status()->set_wait_ms(static_cast<uint32_t>(client_opt.timeout_ms / 2));
+    int64_t wait_ms = client_opt.timeout_ms / 2;
+    if (options.progress_interval.count() > 0) wait_ms = std::min<int64_t>(wait_ms, options.progress_interval.count());
+    watch.mutable_status()->set_wait_ms(static_cast<uint32_t>(wait_ms));
     watch.mutable_status()->set_known_state(info.state());
     watch.mutable_status()->set_known_windows_done(info.windows_done());
     LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, client->Call(watch));
     const bool changed = reply.status().job().state() != info.state() ||
                          reply.status().job().windows_done() != info.windows_done();
     info = reply.status().job();
-    if (changed && options.on_progress) options.on_progress(info);
+    if ((changed || options.progress_interval.count() > 0) && options.on_progress) options.on_progress(info);
   }
   if (info.state() != v1::JOB_SUCCEEDED) {
     for (auto& w : workers) w->Stop();

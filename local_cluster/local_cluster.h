@@ -31,8 +31,10 @@ struct LocalClusterOptions {
   std::chrono::milliseconds heartbeat_interval{1000};
   std::chrono::milliseconds segment_deadline{std::chrono::minutes(30)};
   // Called on the calling thread with the job's info whenever its state or windows_done
-  // changes (the coordinator's status watch), last with the terminal state.
+  // changes (the coordinator's status watch), last with the terminal state; with
+  // progress_interval > 0 also at least that often (for a live display of step counters).
   std::function<void(const v1::JobInfo&)> on_progress;
+  std::chrono::milliseconds progress_interval{0};
 };
 
 // Returns the stitched (T, 139) .npy bytes (also written under output_dir).

@@ -22,7 +22,10 @@ StatusOr<v1::Tensor> PipelineExecutor::Run(const v1::SegmentTask& task, int /*th
     }
   }
   if (!ws) ws = pipeline::MakeSegmentWorkspace(*model_);
-  auto result = pipeline::RunSegment(*model_, job, ws.get(), [&](int, int) { return !cancelled.load(); });
+  auto result = pipeline::RunSegment(*model_, job, ws.get(), [&](int, int) {
+    if (progress_ != nullptr) progress_->local_steps.fetch_add(1, std::memory_order_relaxed);
+    return !cancelled.load();
+  });
   {
     std::lock_guard<std::mutex> lock(mu_);
     free_.push_back(std::move(ws));

@@ -19,13 +19,18 @@
 
 #include "common/pipeline/model.h"
 #include "common/pipeline/segment.h"
+#include "common/pipeline/step_progress.h"
 #include "worker/segment_executor.h"
 
 namespace lodge::worker {
 
 class PipelineExecutor final : public SegmentExecutor {
  public:
-  explicit PipelineExecutor(std::shared_ptr<const pipeline::LodgeModel> model) : model_(std::move(model)) {}
+  // `progress` (may be null; must outlive the executor) counts the local sampler steps for a
+  // progress display.
+  explicit PipelineExecutor(std::shared_ptr<const pipeline::LodgeModel> model,
+                            pipeline::StepProgress* progress = nullptr)
+      : model_(std::move(model)), progress_(progress) {}
   static StatusOr<std::unique_ptr<PipelineExecutor>> Load(const std::string& bundle_path);
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
@@ -34,6 +39,7 @@ class PipelineExecutor final : public SegmentExecutor {
 
  private:
   std::shared_ptr<const pipeline::LodgeModel> model_;
+  pipeline::StepProgress* progress_;
   mutable std::mutex mu_;
   mutable std::vector<pipeline::SegmentWorkspacePtr> free_;  // guarded by mu_
 };

@@ -36,7 +36,8 @@ struct GlobalStageOptions {
   int threads = 0;  // 0: all cores
   // Called after each window's sample with the number of windows done; may be null.
   std::function<void(int done, int total)> on_window;
-  // Test hook: receives every step of window g (null in production).
+  // Receives every step of window g (tests; progress counting); may be null. Returning false
+  // cancels the stage (Cancelled).
   std::function<bool(int g, const diffusion::StepInfo&)> observer;
 };
 

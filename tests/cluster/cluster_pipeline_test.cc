@@ -12,6 +12,7 @@
 #include "common/base/npy.h"
 #include "common/motion/export.h"
 #include "common/pipeline/generate.h"
+#include "common/pipeline/step_progress.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 #include "coordinator/pipeline_backend.h"
@@ -65,16 +66,24 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
   ASSERT_TRUE(single.ok()) << single.status().ToString();
   const auto expected = SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
 
-  coordinator::PipelineBackend backend(*model_, /*threads=*/1);
-  worker::PipelineExecutor executor(*model_);
+  // With the progress counters and a live progress tick, as `lodge generate` runs it.
+  pipeline::StepProgress steps;
+  coordinator::PipelineBackend backend(*model_, /*threads=*/1, &steps);
+  worker::PipelineExecutor executor(*model_, &steps);
   local_cluster::LocalClusterOptions lopt;
   lopt.workers = workers;
   lopt.capacity = 1;
   lopt.output_dir = ScratchDir();
   lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  lopt.progress_interval = std::chrono::milliseconds(50);
+  v1::JobState last = v1::JOB_STATE_UNSPECIFIED;
+  lopt.on_progress = [&](const v1::JobInfo& info) { last = info.state(); };
   auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
   ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
   EXPECT_EQ(*bytes, expected) << workers << " worker(s)";
+  EXPECT_EQ(last, v1::JOB_SUCCEEDED);
+  EXPECT_EQ(steps.global_steps.load(), single->plan.global_num * 2);  // 2 DDIM steps per window
+  EXPECT_EQ(steps.local_steps.load(), single->plan.local_num * 2);
 }
 
 INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
