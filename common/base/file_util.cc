@@ -4,7 +4,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <filesystem>
 
@@ -62,33 +61,34 @@ StatusOr<std::string> ReadFileString(const std::string& path) {
 }
 
 Status WriteFileAtomically(const std::string& path, const void* data, size_t size) {
-  static std::atomic<unsigned> counter{0};  // only makes temp names unique within a process
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
-                          std::to_string(counter.fetch_add(1));
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return ErrnoToStatus(errno, "cannot create " + path);
+  // mkostemp: a fresh name next to `path` (so the rename is atomic), unique across threads and
+  // processes.
+  std::string tmp = path + ".tmp.XXXXXX";
+  UniqueFd fd(::mkostemp(tmp.data(), O_CLOEXEC));
+  if (fd.get() < 0) return ErrnoToStatus(errno, "cannot create " + path);
+  const auto fail = [&](int err, const std::string& what) {
+    ::unlink(tmp.c_str());
+    return ErrnoToStatus(err, what + path);
+  };
+  if (::fchmod(fd.get(), 0644) != 0) return fail(errno, "cannot chmod ");  // mkostemp makes 0600
   const auto* p = static_cast<const uint8_t*>(data);
   size_t done = 0;
   while (done < size) {
-    const ssize_t n = ::write(fd, p + done, size - done);
+    const ssize_t n = ::write(fd.get(), p + done, size - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return ErrnoToStatus(err, "cannot write " + path);
+      return fail(errno, "cannot write ");
     }
     done += static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    return ErrnoToStatus(err, "cannot write " + path);
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    return ErrnoToStatus(err, "cannot rename into " + path);
+  if (::fsync(fd.get()) != 0) return fail(errno, "cannot write ");
+  if (::close(fd.Release()) != 0) return fail(errno, "cannot write ");
+  if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, "cannot rename into ");
+  // The rename itself survives a crash only once the directory is on disk.
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  UniqueFd dir_fd(::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (dir_fd.get() >= 0 && ::fsync(dir_fd.get()) != 0 && errno != EINVAL) {
+    return ErrnoToStatus(errno, "cannot sync the directory of " + path);
   }
   return OkStatus();
 }

@@ -1,7 +1,8 @@
 // Whole-file reads and crash-safe writes.
 //
-// WriteFileAtomically writes to "<path>.tmp.<pid>.<n>" in the same directory, fsyncs it and
-// renames it over <path>, so a reader sees either the old or the new file, never a torn one,
+// WriteFileAtomically writes to a fresh "<path>.tmp.XXXXXX" (mkostemp) in the same directory,
+// fsyncs it, renames it over <path> (mode 0644) and fsyncs the directory, so a reader sees
+// either the old or the new file, never a torn one, a crash after it returns keeps the new one,
 // and a full disk leaves the old file intact. Every error names the path.
 #ifndef LODGE_COMMON_BASE_FILE_UTIL_H_
 #define LODGE_COMMON_BASE_FILE_UTIL_H_

@@ -18,6 +18,11 @@ TEST(FileUtil, AtomicWriteReplacesAndLeavesNoTemporaries) {
   int files = 0;
   for ([[maybe_unused]] auto& e : std::filesystem::directory_iterator(dir)) ++files;
   EXPECT_EQ(files, 1);
+  // Readable by others like any written file (mkostemp alone would leave 0600).
+  const auto perms = std::filesystem::status(path).permissions();
+  EXPECT_EQ(perms & std::filesystem::perms::all,
+            std::filesystem::perms::owner_read | std::filesystem::perms::owner_write |
+                std::filesystem::perms::group_read | std::filesystem::perms::others_read);
 }
 
 TEST(FileUtil, UnwritableDirectoryNamesThePath) {
