@@ -302,6 +302,26 @@ TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
   EXPECT_EQ(*bytes, *ref);
 }
 
+TEST_F(SchedulerTest, ACrashWhileOutputsAreWrittenRewritesThemAfterRecover) {
+  const std::string path = scratch_ + "/jobs.db";
+  Open(path);
+  const std::string job = SubmitPlanned(2);
+  AddWorker("a", kHash, 2);
+  for (auto& d : scheduler_->AssignWork(registry_)) scheduler_->OnResult("a", registry_, Compute(d.task));
+  ASSERT_EQ(scheduler_->TakeFinishes().size(), 1u);  // handed to the pool; the process dies
+  Open(path);
+  auto to_plan = scheduler_->Recover();
+  ASSERT_TRUE(to_plan.ok()) << to_plan.status().ToString();
+  EXPECT_EQ(scheduler_->Info(job, 2)->state(), v1::JOB_RUNNING);
+  EXPECT_EQ(FinishJobs(), 1);
+  auto info = scheduler_->Info(job, 2);
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED);
+  auto ref = lodge::testing::FakeReference(FakeSpec("song", 2 * 256, 7), kHash);
+  auto bytes = ReadFileBytes(info->output_path());
+  ASSERT_TRUE(bytes.ok() && ref.ok());
+  EXPECT_EQ(*bytes, *ref);
+}
+
 TEST_F(SchedulerTest, RejectsBadSpecs) {
   v1::JobSpec spec;
   EXPECT_EQ(scheduler_->Submit(spec).status().code(), StatusCode::kInvalidArgument);
