@@ -3,7 +3,8 @@
 // Revelation OGG decoded and looped to 180 s, written once as Ogg/Vorbis (libsndfile) to a
 // temporary file, so decoding cost is realistic.
 //
-// Usage: features_bench [--repeats N] [--song PATH]
+// Usage: features_bench [--repeats N] [--song PATH] [--write-song PATH]
+// (--write-song writes the 3-minute test song to PATH and exits: a fixed input for profiling.)
 // Prints the median wall time of N runs with 2 threads and with 1 thread, and a stage breakdown
 // (single thread): decode, resample to 15360, resample to 22050, STFT+mel+dB+MFCC+onset,
 // chroma_cens, tempo (22050) + beat track.
@@ -84,15 +85,20 @@ std::string MakeSong(const std::string& source, const std::string& out_path, dou
 
 int main(int argc, char** argv) {
   int repeats = 5;
-  std::string song;
+  std::string song, write_song;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--repeats" && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
     else if (a == "--song" && i + 1 < argc) song = argv[++i];
-    else Die("usage: features_bench [--repeats N] [--song PATH]");
+    else if (a == "--write-song" && i + 1 < argc) write_song = argv[++i];
+    else Die("usage: features_bench [--repeats N] [--song PATH] [--write-song PATH]");
+  }
+  const std::string src = std::string(LODGE_TEST_DATA_DIR) + "/golden/features/fullsong/revelation/revelation.ogg";
+  if (!write_song.empty()) {
+    MakeSong(src, write_song, 180.0);
+    return 0;
   }
   if (song.empty()) {
-    const std::string src = std::string(LODGE_TEST_DATA_DIR) + "/golden/features/fullsong/revelation/revelation.ogg";
     song = (std::filesystem::temp_directory_path() / ("lodge_features_bench_" + std::to_string(::getpid()) + ".ogg")).string();
     MakeSong(src, song, 180.0);
   }

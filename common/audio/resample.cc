@@ -8,6 +8,11 @@
 #include <string>
 #include <numeric>
 #include <thread>
+#include <utility>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 namespace lodge::audio {
 namespace {
@@ -319,6 +324,195 @@ PhaseLock PlanPhaseLock(double sr_orig, double sr_new, int64_t n_out) {
   return lock;
 }
 
+// ---- Exact phases (AVX-512) ------------------------------------------------------------------
+// When resampy's time increment 1 / (sr_new / sr_orig), as float64, equals q / p exactly with p a
+// power of two (p/q the reduced rate ratio; 44100 -> 15360: 256/735, 44100 -> 22050: 1/2), every
+// partial sum of the time register is exactly representable, so the register of output t is
+// exactly t q / p: its table offsets, interpolation factors and (interior) tap counts depend only
+// on the phase t mod p, and its input index is n0[t mod p] + (t / p) q. The float64 tap weights
+// win + eta * delta are then computed once per phase (the same operations as Tap(), so the same
+// values) and every interior output is a plain dot product in resampy's tap order with float32
+// rounding after every tap. Lanes are the phase-locked super-block layout above (8 outputs of the
+// same phase, one lane-interleaved float64 copy of the input), kExactChains steps interleaved.
+// Outputs whose taps reach a signal edge use the scalar kernel.
+struct PhaseTable {
+  int64_t p = 0, q = 0;
+  int64_t max_l = 0, max_r = 0;      // most taps of any phase, per wing
+  std::vector<int64_t> n0;           // floor(ph q / p)
+  std::vector<int32_t> count_l, count_r;  // interior tap counts of each phase
+  std::vector<double> wl, wr;        // [ph * max_l + i], [ph * max_r + i]
+};
+
+constexpr int64_t kExactMaxPeriod = 4096;  // bounds the per-request weight table (p * taps)
+constexpr int64_t kExactMinSpan = 512;     // outputs per lane in a super-block
+
+// p, q if the time register is exact (see above); p = 0 otherwise.
+std::pair<int64_t, int64_t> ExactPeriod(double sr_orig, double sr_new, double time_increment,
+                                        int64_t n_out) {
+  if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 ||
+      sr_new > 1e9) {
+    return {0, 0};
+  }
+  const int64_t a = static_cast<int64_t>(sr_new), b = static_cast<int64_t>(sr_orig);
+  const int64_t g = std::gcd(a, b);
+  const int64_t p = a / g, q = b / g;
+  if ((p & (p - 1)) != 0 || p > kExactMaxPeriod) return {0, 0};
+  if (static_cast<double>(q) / static_cast<double>(p) != time_increment) return {0, 0};
+  if (static_cast<double>(n_out + 1) * static_cast<double>(q) >= 0x1p52) return {0, 0};
+  return {p, q};
+}
+
+// The time register of output t when ExactPeriod holds: equal to resampy's running sum.
+inline double ExactRegister(int64_t t, int64_t p, int64_t q) {
+  return static_cast<double>(t * q) / static_cast<double>(p);
+}
+
+PhaseTable BuildPhaseTable(const Kernel& k, int64_t p, int64_t q) {
+  PhaseTable pt;
+  pt.p = p;
+  pt.q = q;
+  pt.n0.resize(p);
+  pt.count_l.resize(p);
+  pt.count_r.resize(p);
+  std::vector<Taps> taps(p);
+  for (int64_t ph = 0; ph < p; ++ph) {
+    taps[ph] = TapsAt(k, ExactRegister(ph, p, q));
+    pt.n0[ph] = taps[ph].n;
+    pt.count_l[ph] = static_cast<int32_t>((k.nwin - taps[ph].off_l) / k.index_step);
+    pt.count_r[ph] = static_cast<int32_t>((k.nwin - taps[ph].off_r) / k.index_step);
+    pt.max_l = std::max<int64_t>(pt.max_l, pt.count_l[ph]);
+    pt.max_r = std::max<int64_t>(pt.max_r, pt.count_r[ph]);
+  }
+  pt.wl.assign(static_cast<size_t>(p * pt.max_l), 0.0);
+  pt.wr.assign(static_cast<size_t>(p * pt.max_r), 0.0);
+  for (int64_t ph = 0; ph < p; ++ph) {
+    const Taps& t = taps[ph];
+    for (int64_t i = 0; i < pt.count_l[ph]; ++i) {
+      const int64_t idx = t.off_l + i * k.index_step;
+      pt.wl[ph * pt.max_l + i] = k.wd[2 * idx] + t.eta_l * k.wd[2 * idx + 1];  // as Tap()
+    }
+    for (int64_t i = 0; i < pt.count_r[ph]; ++i) {
+      const int64_t idx = t.off_r + i * k.index_step;
+      pt.wr[ph * pt.max_r + i] = k.wd[2 * idx] + t.eta_r * k.wd[2 * idx + 1];
+    }
+  }
+  return pt;
+}
+
+#if defined(__AVX512F__)
+constexpr int kExactChains = 8;
+
+// One super-block of 8 * span outputs from `base` (base and span multiples of p). `xd` is
+// scratch (capacity reserved by the caller).
+void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int64_t span,
+                        std::vector<double>& xd, float* y) {
+  const int64_t p = pt.p, q = pt.q;
+  const int64_t lane_in = span / p * q;  // input offset between lanes
+  auto n_of = [&](int64_t t) { return pt.n0[t % p] + (t / p) * q; };
+  const int64_t n_first = n_of(base), n_last = n_of(base + span - 1);
+  const int64_t lo = n_first - pt.max_l;
+  const int64_t rows = n_last - n_first + pt.max_l + pt.max_r + 2;
+  xd.resize(static_cast<size_t>(rows * kLanes));
+  for (int64_t m = 0; m < rows; ++m) {
+    for (int l = 0; l < kLanes; ++l) {
+      const int64_t src = lo + l * lane_in + m;
+      xd[m * kLanes + l] = (src >= 0 && src < k.n_orig) ? static_cast<double>(k.x[src]) : 0.0;
+    }
+  }
+  const double* xb = xd.data();
+  struct Chain {
+    int64_t j;
+    const double* x;   // row of the output's input index n
+    const double* wl;
+    const double* wr;
+    int32_t nl, nr;
+  };
+  Chain c[kExactChains];
+  int nc = 0;
+  auto flush = [&] {
+    __m256 acc[kExactChains];
+    for (int g = 0; g < nc; ++g) acc[g] = _mm256_setzero_ps();
+    auto tap = [&](int g, double w, const double* xrow) {
+      const __m512d prod = _mm512_mul_pd(_mm512_set1_pd(w), _mm512_loadu_pd(xrow));
+      acc[g] = _mm512_cvtpd_ps(_mm512_add_pd(_mm512_cvtps_pd(acc[g]), prod));
+    };
+    int32_t common_l = INT32_MAX, common_r = INT32_MAX;
+    for (int g = 0; g < nc; ++g) {
+      common_l = std::min(common_l, c[g].nl);
+      common_r = std::min(common_r, c[g].nr);
+    }
+    if (nc == kExactChains) {
+      for (int32_t i = 0; i < common_l; ++i) {
+        for (int g = 0; g < kExactChains; ++g) tap(g, c[g].wl[i], c[g].x - i * kLanes);
+      }
+    } else {
+      for (int32_t i = 0; i < common_l; ++i) {
+        for (int g = 0; g < nc; ++g) tap(g, c[g].wl[i], c[g].x - i * kLanes);
+      }
+    }
+    for (int g = 0; g < nc; ++g) {
+      for (int32_t i = common_l; i < c[g].nl; ++i) tap(g, c[g].wl[i], c[g].x - i * kLanes);
+    }
+    if (nc == kExactChains) {
+      for (int32_t i = 0; i < common_r; ++i) {
+        for (int g = 0; g < kExactChains; ++g) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
+      }
+    } else {
+      for (int32_t i = 0; i < common_r; ++i) {
+        for (int g = 0; g < nc; ++g) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
+      }
+    }
+    for (int g = 0; g < nc; ++g) {
+      for (int32_t i = common_r; i < c[g].nr; ++i) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
+      alignas(32) float out[kLanes];
+      _mm256_store_ps(out, acc[g]);
+      for (int l = 0; l < kLanes; ++l) y[base + l * span + c[g].j] = out[l];
+    }
+    nc = 0;
+  };
+  for (int64_t j = 0; j < span; ++j) {
+    const int64_t ph = j % p;  // base is a multiple of p
+    const int64_t n = n_of(base + j);
+    const bool interior = n + 1 >= pt.count_l[ph] &&
+                          k.n_orig - (n + (kLanes - 1) * lane_in) - 1 >= pt.count_r[ph];
+    if (!interior) {
+      for (int l = 0; l < kLanes; ++l) {
+        const int64_t t = base + l * span + j;
+        RunOne(k, ExactRegister(t, p, q), y + t);
+      }
+      continue;
+    }
+    Chain& ch = c[nc++];
+    ch.j = j;
+    ch.x = xb + (n - lo) * kLanes;
+    ch.wl = pt.wl.data() + ph * pt.max_l;
+    ch.wr = pt.wr.data() + ph * pt.max_r;
+    ch.nl = pt.count_l[ph];
+    ch.nr = pt.count_r[ph];
+    if (nc == kExactChains) flush();
+  }
+  if (nc > 0) flush();
+}
+#endif  // __AVX512F__
+
+// Runs fn(w0, w1) over [0, n_items) split into contiguous ranges, one per thread (the caller's
+// thread when threads <= 1).
+template <typename Fn>
+void RunSplit(int64_t n_items, int num_threads, const Fn& fn) {
+  const int threads = static_cast<int>(std::clamp<int64_t>(num_threads, 1, n_items));
+  if (threads == 1) {
+    fn(0, n_items);
+    return;
+  }
+  std::vector<std::jthread> pool;
+  const int64_t chunk = (n_items + threads - 1) / threads;
+  for (int i = 0; i < threads; ++i) {
+    const int64_t a = i * chunk, b = std::min(n_items, a + chunk);
+    if (a >= b) break;
+    pool.emplace_back([&fn, a, b] { fn(a, b); });
+  }
+}
+
 std::string RateText(double sr) {
   std::string s = std::to_string(sr);
   return s;
@@ -389,11 +583,41 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
   k.num_table = static_cast<double>(filter.samples_per_crossing);
   k.index_step = static_cast<int64_t>(k.scale * k.num_table);
 
+  const double time_increment = 1.0 / ratio;
+#if defined(__AVX512F__)
+  if (options.phase_locked_lanes) {
+    if (const auto [p, q] = ExactPeriod(sr_orig, sr_new, time_increment, n_out); p > 0) {
+      std::vector<float> y;
+      ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
+      y.resize(static_cast<size_t>(n_out));
+      const PhaseTable pt = BuildPhaseTable(k, p, q);
+      const int64_t span = p * ((kExactMinSpan + p - 1) / p);
+      const int64_t block = span * kLanes;
+      const int64_t n_blocks = n_out / block;
+      const int64_t tail = n_blocks * block;
+      const int64_t max_rows = (span / p) * q + pt.max_l + pt.max_r + 4;
+      // Work item w < n_blocks: super-block w; w == n_blocks: the tail (plain kernel).
+      RunSplit(n_blocks + 1, options.num_threads, [&](int64_t w0, int64_t w1) {
+        std::vector<double> xd;
+        xd.reserve(static_cast<size_t>(max_rows * kLanes));
+        for (int64_t w = w0; w < w1; ++w) {
+          if (w < n_blocks) {
+            RunExactSuperBlock(k, pt, w * block, span, xd, y.data());
+          } else if (tail < n_out) {
+            std::vector<double> tr_tail(static_cast<size_t>(n_out - tail));
+            for (int64_t t = tail; t < n_out; ++t) tr_tail[t - tail] = ExactRegister(t, p, q);
+            RunKernel(k, tr_tail.data(), tail, n_out, y.data());
+          }
+        }
+      });
+      return y;
+    }
+  }
+#endif
   // The time register is a running float64 sum (not t / ratio): computed once, in order.
   std::vector<double> tr;
   ReserveHuge(tr, static_cast<size_t>(n_out));
   tr.resize(static_cast<size_t>(n_out));
-  const double time_increment = 1.0 / ratio;
   double reg = 0.0;
   for (int64_t t = 0; t < n_out; ++t) {
     tr[t] = reg;
@@ -417,19 +641,7 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
       }
     }
   };
-  const int64_t n_items = n_blocks + 1;
-  const int threads = static_cast<int>(std::clamp<int64_t>(options.num_threads, 1, n_items));
-  if (threads == 1) {
-    run_items(0, n_items);
-  } else {
-    std::vector<std::jthread> pool;
-    const int64_t chunk = (n_items + threads - 1) / threads;
-    for (int i = 0; i < threads; ++i) {
-      const int64_t a = i * chunk, b = std::min(n_items, a + chunk);
-      if (a >= b) break;
-      pool.emplace_back([&run_items, a, b] { run_items(a, b); });
-    }
-  }
+  RunSplit(n_blocks + 1, options.num_threads, run_items);
   return y;
 }
 

@@ -15,8 +15,13 @@
 // Outputs are independent, so they are computed several at a time (the tap order within one
 // output is kept): for integer rates, 8 lanes of outputs one period (p of ratio p/q) of the
 // rate ratio apart share their table entries and read a lane-interleaved copy of the input
-// ("phase-locked lanes"; bit-identical to the plain kernel, tested); work is split over
-// threads when asked. Hand-written: no Debian library implements resampy's kernel (libsoxr's
+// ("phase-locked lanes"; bit-identical to the plain kernel, tested). Where the float64 time
+// register is provably exact (1 / ratio == q / p with p a power of two: 44100 -> 15360 and
+// 44100 -> 22050 among others), it equals t q / p, so the interpolated float64 tap weights
+// depend only on the phase t mod p: they are computed once per request (p x ~300 doubles, the
+// same operations as the per-tap rule) and each interior output is a plain dot product in the
+// same tap order, 8 lanes per AVX-512 vector ("exact phases"; bit-identical, tested; the
+// lane kernels are used without AVX-512). Work is split over threads when asked. Hand-written: no Debian library implements resampy's kernel (libsoxr's
 // filters differ by up to 6.5 in MFCC, spec features-metrics.md §2.1).
 //
 // Thread safety: GetSincFilter() builds its tables once (thread-safe static); all functions are
@@ -59,8 +64,9 @@ struct ResampleOptions {
   ResampleFilter filter = ResampleFilter::kKaiserBest;
   // Threads to split the output over (results do not depend on it). 1 = the calling thread.
   int num_threads = 1;
-  // Use the phase-locked 8-lane kernel for integer rates (resample.cc); false = the plain
-  // kernel. Both give identical results (tested); the switch exists for tests and benchmarks.
+  // Use the fast kernels for integer rates (exact phases, else phase-locked lanes; resample.cc);
+  // false = the plain kernel. All give identical results (tested); the switch exists for tests
+  // and benchmarks.
   bool phase_locked_lanes = true;
 };
 
