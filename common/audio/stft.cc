@@ -1,5 +1,6 @@
 #include "common/audio/stft.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -101,6 +102,26 @@ void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
   const std::vector<float> padded = PadSignal(y, n, o);
   const std::vector<double> window = GetWindow(o.window, o.n_fft);
   const int64_t frames = NumStftFrames(n, o);
+  if (RealFftBatch::Supports(o.n_fft)) {
+    constexpr int kLanes = RealFftBatch::kLanes;
+    RealFftBatch fft(o.n_fft);
+    const int nb = fft.num_bins();
+    std::vector<std::complex<double>> bins(static_cast<size_t>(kLanes) * nb);
+    double* in = fft.input();
+    for (int64_t t0 = 0; t0 < frames; t0 += kLanes) {
+      const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
+      for (int i = 0; i < o.n_fft; ++i) {
+        const double w = window[i];
+        const float* src = padded.data() + t0 * o.hop_length + i;
+        double* row = in + static_cast<int64_t>(i) * kLanes;
+        for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
+        for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
+      }
+      fft.Forward(bins.data());
+      for (int l = 0; l < lanes; ++l) fn(t0 + l, bins.data() + static_cast<int64_t>(l) * nb);
+    }
+    return;
+  }
   RealFft fft(o.n_fft);
   std::vector<double> buf(static_cast<size_t>(o.n_fft));
   std::vector<std::complex<double>> bins(static_cast<size_t>(fft.num_bins()));

@@ -5,13 +5,14 @@
 // shorter than the pad; constant = zeros, librosa >= 0.9), then framed with `hop_length`:
 // n_frames = 1 + (n + 2*(n_fft/2) - n_fft) / hop; frame t covers padded samples
 // [t*hop, t*hop + n_fft), i.e. is centred on input sample t*hop.
-// Each frame is multiplied by the float64 window and transformed in float64 (RealFft); the
-// result is stored as complex64, like librosa's `dtype=np.complex64` STFT matrix.
+// Each frame is multiplied by the float64 window and transformed in float64 (RealFftBatch, 8
+// frames at a time, for power-of-two n_fft; RealFft otherwise); the result is stored as
+// complex64, like librosa's `dtype=np.complex64` STFT matrix.
 //
 // Layout: **frame-major** (n_frames, n_fft/2 + 1) row-major — row t is frame t (the transpose
 // of librosa's (bins, frames)).
 //
-// The FFT is Eigen's (fft.h); only the librosa framing/padding/windowing is written here.
+// The FFTs are in fft.h; only the librosa framing/padding/windowing is written here.
 // Thread safety: reentrant (per-call FFT plan and buffers).
 #ifndef LODGE_COMMON_AUDIO_STFT_H_
 #define LODGE_COMMON_AUDIO_STFT_H_

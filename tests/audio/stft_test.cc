@@ -94,5 +94,34 @@ TEST(Fft, ComplexRoundTrip) {
   for (int i = 0; i < 12; ++i) EXPECT_NEAR(std::abs(back[i] - x[i]), 0.0, 1e-12);
 }
 
+TEST(Fft, BatchMatchesDirectDftAndLanesAreIndependent) {
+  for (int n : {4, 8, 128, 2048}) {
+    RealFftBatch f(n);
+    const int nb = f.num_bins();
+    // Lane l holds frame l; frame 3 is repeated in lane 6 to check lane independence.
+    auto sample = [](int frame, int i) { return std::sin(0.37 * i * (frame + 1) + frame) + 0.1 * frame; };
+    for (int i = 0; i < n; ++i) {
+      for (int l = 0; l < RealFftBatch::kLanes; ++l) f.input()[i * RealFftBatch::kLanes + l] = sample(l == 6 ? 3 : l, i);
+    }
+    std::vector<std::complex<double>> out(RealFftBatch::kLanes * nb);
+    f.Forward(out.data());
+    for (int l = 0; l < RealFftBatch::kLanes; l += (n > 128 ? 3 : 1)) {
+      const int frame = l == 6 ? 3 : l;
+      double scale = 0;
+      for (int i = 0; i < n; ++i) scale += std::abs(sample(frame, i));
+      for (int k = 0; k < nb; k += (n > 128 ? 41 : 1)) {  // a spread of bins at n = 2048
+        std::complex<long double> acc = 0;
+        for (int m = 0; m < n; ++m) {
+          const long double a = -2.0L * 3.14159265358979323846264338327950288L * k * m / n;
+          acc += static_cast<long double>(sample(frame, m)) * std::complex<long double>(std::cos(a), std::sin(a));
+        }
+        EXPECT_NEAR(out[l * nb + k].real(), static_cast<double>(acc.real()), 1e-14 * scale) << n << " " << l << " " << k;
+        EXPECT_NEAR(out[l * nb + k].imag(), static_cast<double>(acc.imag()), 1e-14 * scale) << n << " " << l << " " << k;
+      }
+    }
+    for (int k = 0; k < nb; ++k) ASSERT_EQ(out[6 * nb + k], out[3 * nb + k]) << n << " " << k;
+  }
+}
+
 }  // namespace
 }  // namespace lodge::audio
