@@ -3,6 +3,10 @@
 #include <unsupported/Eigen/FFT>
 
 #include <algorithm>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #include <cmath>
 
 #include "common/base/check.h"
@@ -58,6 +62,7 @@ void ComplexFft::Inverse(const std::complex<double>* in, std::complex<double>* o
 namespace lodge::audio {
 namespace {
 typedef double V8d __attribute__((vector_size(64)));
+typedef float V8f __attribute__((vector_size(32)));
 static_assert(RealFftBatch::kLanes == 8);
 }  // namespace
 
@@ -106,7 +111,8 @@ RealFftBatch::~RealFftBatch() = default;
 
 double* RealFftBatch::input() { return impl_->in.data(); }
 
-void RealFftBatch::Forward(std::complex<double>* out) {
+// The n/2-point complex FFT of the packed input; result in impl.re / impl.im (natural order).
+void RealFftBatch::Transform() {
   Impl& p = *impl_;
   const int h = p.half;
   V8d* re = p.re.data();
@@ -142,12 +148,18 @@ void RealFftBatch::Forward(std::complex<double>* out) {
       }
     }
   }
-  // X[k] = E[k] + exp(-2 pi i k / n) O[k], E/O from Z[k] and conj(Z[h - k]).
-  const int nb = h + 1;
-  for (int l = 0; l < kLanes; ++l) {
-    out[l * nb] = std::complex<double>(re[0][l] + im[0][l], 0.0);
-    out[l * nb + h] = std::complex<double>(re[0][l] - im[0][l], 0.0);
-  }
+}
+
+// X[k] = E[k] + exp(-2 pi i k / n) O[k], E/O from Z[k] and conj(Z[h - k]); calls
+// emit(k, re, im) for k = 0..h with the 8 lanes' bin k.
+template <typename Emit>
+void RealFftBatch::Split(Emit&& emit) {
+  Impl& p = *impl_;
+  const int h = p.half;
+  const V8d* re = p.re.data();
+  const V8d* im = p.im.data();
+  const V8d zero = {};
+  emit(0, re[0] + im[0], zero);
   for (int k = 1; k < h; ++k) {
     const V8d zr = re[k], zi = im[k], cr = re[h - k], ci = -im[h - k];
     const V8d er = 0.5 * (zr + cr), ei = 0.5 * (zi + ci);
@@ -155,8 +167,38 @@ void RealFftBatch::Forward(std::complex<double>* out) {
     const double wr = p.rt_re[k], wi = p.rt_im[k];
     const V8d xr = er + (or_ * wr - oi * wi);
     const V8d xi = ei + (or_ * wi + oi * wr);
-    for (int l = 0; l < kLanes; ++l) out[l * nb + k] = std::complex<double>(xr[l], xi[l]);
+    emit(k, xr, xi);
   }
+  emit(h, re[0] - im[0], zero);
+}
+
+void RealFftBatch::Forward(std::complex<double>* out) {
+  Transform();
+  const int nb = num_bins();
+  Split([&](int k, const V8d& xr, const V8d& xi) {
+    for (int l = 0; l < kLanes; ++l) out[l * nb + k] = std::complex<double>(xr[l], xi[l]);
+  });
+}
+
+void RealFftBatch::ForwardMagnitude(float* rows, int64_t row_stride, int lanes) {
+  Transform();
+  Split([&](int k, const V8d& xr, const V8d& xi) {
+    const V8f fr = __builtin_convertvector(xr, V8f), fi = __builtin_convertvector(xi, V8f);
+    const V8d dr = __builtin_convertvector(fr, V8d), di = __builtin_convertvector(fi, V8d);
+    const V8d sq = dr * dr + di * di;
+    V8d root;
+#if defined(__AVX512F__)
+    // GCC 12 reports a false -Wuninitialized inside avx512fintrin.h's _mm512_sqrt_pd.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+    root = reinterpret_cast<V8d>(_mm512_sqrt_pd(reinterpret_cast<__m512d>(sq)));
+#pragma GCC diagnostic pop
+#else
+    for (int l = 0; l < kLanes; ++l) root[l] = std::sqrt(sq[l]);
+#endif
+    const V8f mag = __builtin_convertvector(root, V8f);
+    for (int l = 0; l < lanes; ++l) rows[l * row_stride + k] = mag[l];
+  });
 }
 
 }  // namespace lodge::audio

@@ -27,6 +27,7 @@
 #define LODGE_COMMON_AUDIO_FFT_H_
 
 #include <complex>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -66,8 +67,17 @@ class RealFftBatch {
   double* input();
   // Transforms the kLanes frames in input(); out: kLanes * num_bins() values.
   void Forward(std::complex<double>* out);
+  // The same transform, stored as numpy's np.abs of the complex64 value: re, im rounded to
+  // float32, then float32(sqrt(double(re)^2 + double(im)^2)), which is exactly glibc's hypotf
+  // (>= 2.35; checked on 2e8 random finite pairs) that numpy's npy_hypotf calls. Frame l goes to
+  // rows[l * row_stride + k], k < num_bins(), for l < lanes.
+  void ForwardMagnitude(float* rows, int64_t row_stride, int lanes);
 
  private:
+  void Transform();
+  template <typename Emit>
+  void Split(Emit&& emit);
+
   struct Impl;
   int n_;
   std::unique_ptr<Impl> impl_;

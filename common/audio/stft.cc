@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <thread>
 
 #include "common/audio/fft.h"
 #include "common/audio/huge_pages.h"
@@ -157,16 +158,74 @@ StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions
   const int nb = o.n_fft / 2 + 1;
   MatrixRM out(NumStftFrames(n, o), nb);
   AdviseHugePages(out.data(), sizeof(float) * out.size());
-  ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
-    float* row = out.row(t).data();
-    for (int k = 0; k < nb; ++k) {
-      const float re = static_cast<float>(bins[k].real());
-      const float im = static_cast<float>(bins[k].imag());
-      const float mag = std::hypot(re, im);  // np.abs(complex64) = hypotf
-      row[k] = power == 2 ? mag * mag : mag;
+  LODGE_RETURN_IF_ERROR(ForEachMagnitudeBlock(y, n, o, [&](int, int64_t t0, int count, const float* rows) {
+    float* dst = out.row(t0).data();
+    const int64_t m = static_cast<int64_t>(count) * nb;
+    if (power == 2) {
+      for (int64_t i = 0; i < m; ++i) dst[i] = rows[i] * rows[i];  // float32 square
+    } else {
+      std::copy(rows, rows + m, dst);
     }
-  });
+  }));
   return out;
+}
+
+int MagnitudeWorkers(int64_t n, const StftOptions& o, int num_threads) {
+  if (!RealFftBatch::Supports(o.n_fft)) return 1;
+  const int64_t n_batches = (NumStftFrames(n, o) + kMagnitudeBlock - 1) / kMagnitudeBlock;
+  return static_cast<int>(std::clamp<int64_t>(num_threads, 1, std::max<int64_t>(1, n_batches)));
+}
+
+Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
+                             const MagnitudeBlockFn& fn, int num_threads) {
+  LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
+  const int nb = o.n_fft / 2 + 1;
+  const int64_t frames = NumStftFrames(n, o);
+  if (!RealFftBatch::Supports(o.n_fft)) {
+    std::vector<float> row(static_cast<size_t>(nb));
+    ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
+      for (int k = 0; k < nb; ++k) {
+        const float re = static_cast<float>(bins[k].real());
+        const float im = static_cast<float>(bins[k].imag());
+        row[k] = std::hypot(re, im);  // np.abs(complex64) = hypotf
+      }
+      fn(0, t, 1, row.data());
+    });
+    return OkStatus();
+  }
+  const std::vector<float> padded = PadSignal(y, n, o);
+  const std::vector<double> window = GetWindow(o.window, o.n_fft);
+  constexpr int kLanes = RealFftBatch::kLanes;
+  static_assert(kMagnitudeBlock == kLanes);
+  const int64_t n_batches = (frames + kLanes - 1) / kLanes;
+  auto run = [&](int worker, int64_t b0, int64_t b1) {
+    RealFftBatch fft(o.n_fft);
+    std::vector<float> rows(static_cast<size_t>(kLanes) * nb);
+    double* in = fft.input();
+    for (int64_t b = b0; b < b1; ++b) {
+      const int64_t t0 = b * kLanes;
+      const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
+      for (int i = 0; i < o.n_fft; ++i) {
+        const double w = window[i];
+        const float* src = padded.data() + t0 * o.hop_length + i;
+        double* row = in + static_cast<int64_t>(i) * kLanes;
+        for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
+        for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
+      }
+      fft.ForwardMagnitude(rows.data(), nb, lanes);
+      fn(worker, t0, lanes, rows.data());
+    }
+  };
+  const int threads = MagnitudeWorkers(n, o, num_threads);
+  {
+    std::vector<std::jthread> pool;
+    for (int i = 1; i < threads; ++i) {
+      const int64_t b0 = n_batches * i / threads, b1 = n_batches * (i + 1) / threads;
+      pool.emplace_back([&run, i, b0, b1] { run(i, b0, b1); });
+    }
+    run(0, 0, n_batches / threads);
+  }
+  return OkStatus();
 }
 
 }  // namespace lodge::audio

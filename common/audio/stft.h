@@ -19,6 +19,7 @@
 
 #include <complex>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -67,6 +68,20 @@ StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& opt
 // or 2 (|X| is the float32 hypot of the complex64 value, then squared in float32).
 StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions& options = {},
                                     int power = 2);
+
+// |STFT| (PowerSpectrogram power 1, the same values) without materialising it: calls
+// fn(worker, t0, count, rows) for consecutive blocks of up to kMagnitudeBlock frames, rows =
+// count x (n_fft/2 + 1) float32 (row r = frame t0 + r), valid during the call. The frames are
+// split into num_threads contiguous ranges (worker w has the w-th; workers > 0 run on threads
+// of their own, concurrently), each delivered in frame order; fn must be safe to call from
+// several threads for different workers. A frame's values never depend on the split.
+// Same errors as Stft.
+inline constexpr int kMagnitudeBlock = 8;
+using MagnitudeBlockFn = std::function<void(int worker, int64_t t0, int count, const float* rows)>;
+Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& options,
+                             const MagnitudeBlockFn& fn, int num_threads = 1);
+// The number of workers ForEachMagnitudeBlock uses for `num_threads` (at most one per block).
+int MagnitudeWorkers(int64_t n, const StftOptions& options, int num_threads);
 
 }  // namespace lodge::audio
 

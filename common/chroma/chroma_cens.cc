@@ -83,13 +83,36 @@ MatrixRMd CensFromChroma(const MatrixRMd& chroma) {
   return cens;
 }
 
-StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
-                                              const MatrixRM* stft_magnitude) {
+namespace {
+
+Status CheckArgs(std::span<const float> y, double sr, int hop) {
   if (y.empty()) return InvalidArgumentError("chroma_cens: empty signal");
   if (!(sr > 0) || !std::isfinite(sr) || hop <= 0) {
     return InvalidArgumentError("chroma_cens: sample rate and hop must be positive (sr " +
                                 std::to_string(sr) + ", hop " + std::to_string(hop) + ")");
   }
+  return OkStatus();
+}
+
+// |CQT| from result->tuning, then the fold and CENS.
+Status FinishFromTuning(std::span<const float> y, double sr, int hop, ChromaCensResult* result) {
+  StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
+      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result->tuning, kNumChroma),
+                            kChromaOctaves * kNumChroma, kNumChroma);
+  if (!fb.ok()) return fb.status().WithContext("chroma_cens");
+  StatusOr<MatrixRMd> mag = CqtMagnitude(**fb, y);
+  if (!mag.ok()) return mag.status().WithContext("chroma_cens");
+  result->cqt_mag = std::move(*mag);
+  result->chroma = FoldChroma(result->cqt_mag);
+  result->cens = CensFromChroma(result->chroma);
+  return OkStatus();
+}
+
+}  // namespace
+
+StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
+                                              const MatrixRM* stft_magnitude) {
+  if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
   ChromaCensResult result;
   if (stft_magnitude != nullptr) {
     const int64_t frames = 1 + static_cast<int64_t>(y.size()) / kTuningHop;
@@ -105,16 +128,17 @@ StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double s
     if (!tuning.ok()) return tuning.status().WithContext("chroma_cens");
     result.tuning = *tuning;
   }
-  StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
-      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result.tuning, kNumChroma),
-                            kChromaOctaves * kNumChroma, kNumChroma);
-  if (!fb.ok()) return fb.status().WithContext("chroma_cens");
-  StatusOr<MatrixRMd> mag = CqtMagnitude(**fb, y);
-  if (!mag.ok()) return mag.status().WithContext("chroma_cens");
-  result.cqt_mag = std::move(*mag);
-  result.chroma = FoldChroma(result.cqt_mag);
-  result.cens = CensFromChroma(result.chroma);
+  if (Status s = FinishFromTuning(y, sr, hop, &result); !s.ok()) return s;
   return result;
+}
+
+StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
+                                         double tuning) {
+  if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
+  ChromaCensResult result;
+  result.tuning = tuning;
+  if (Status s = FinishFromTuning(y, sr, hop, &result); !s.ok()) return s;
+  return std::move(result.cens);
 }
 
 StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr, int hop,

@@ -58,6 +58,11 @@ struct ChromaCensResult {
 StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
                                               const MatrixRM* stft_magnitude = nullptr);
 
+// The chain from a given tuning (fractions of a bin), e.g. a TuningEstimator (tuning.h) fed
+// the |STFT| frames the features assembly computes anyway. Same errors as ChromaCensDetailed.
+StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
+                                         double tuning);
+
 // (T, 12) CENS, T = 1 + len(y) / hop.
 StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr = 15360, int hop = 512,
                                const MatrixRM* stft_magnitude = nullptr);

@@ -27,18 +27,18 @@ float MedianF(std::vector<float> v) {
 
 }  // namespace
 
-double EstimateTuningFromMagnitude(const MatrixRM& S, double sr, int n_fft, int bins_per_octave) {
-  const int n_bins = static_cast<int>(S.cols());
-  const auto n_frames = static_cast<int64_t>(S.rows());
+TuningEstimator::TuningEstimator(double sr, int n_fft, int bins_per_octave)
+    : sr_(sr), n_fft_(n_fft), bins_per_octave_(bins_per_octave) {}
+
+void TuningEstimator::AddFrame(const float* s, int n_bins) {
+  const double sr = sr_;
+  const int n_fft = n_fft_;
   const double fmax = std::min(kPiptrackFmax, sr / 2.0);
   const double bin_hz = (sr / 2.0) / (n_fft / 2);  // fft_frequencies = linspace(0, sr/2, bins)
   const float tiny = std::numeric_limits<float>::min();
-
-  std::vector<double> pitches;
-  std::vector<float> mags;
-  std::vector<float> masked(n_bins);
-  for (int64_t t = 0; t < n_frames; ++t) {
-    const float* s = S.row(t).data();
+  masked_.resize(static_cast<size_t>(n_bins));
+  float* masked = masked_.data();
+  {
     const float ref = kPiptrackThreshold * *std::max_element(s, s + n_bins);
     for (int k = 0; k < n_bins; ++k) masked[k] = s[k] > ref ? s[k] : 0.0f;
     // Interior bins only: avg/shift are zero-padded at k = 0 and k = n_bins-1, and those bins
@@ -54,10 +54,21 @@ double EstimateTuningFromMagnitude(const MatrixRM& S, double sr, int n_fft, int 
       shift = avg / (shift + (std::abs(shift) < tiny ? 1.0f : 0.0f));
       const float dskew = 0.5f * avg * shift;
       const double pitch = (static_cast<double>(k) + static_cast<double>(shift)) * sr / n_fft;
-      pitches.push_back(pitch);
-      mags.push_back(s[k] + dskew);
+      pitches_.push_back(pitch);
+      mags_.push_back(s[k] + dskew);
     }
   }
+}
+
+void TuningEstimator::Merge(const TuningEstimator& other) {
+  pitches_.insert(pitches_.end(), other.pitches_.begin(), other.pitches_.end());
+  mags_.insert(mags_.end(), other.mags_.begin(), other.mags_.end());
+}
+
+double TuningEstimator::Estimate() const {
+  const std::vector<double>& pitches = pitches_;
+  const std::vector<float>& mags = mags_;
+  const int bins_per_octave = bins_per_octave_;
   // estimate_tuning: threshold = median(mag[pitch > 0]); keep mag >= threshold and pitch > 0.
   std::vector<float> positive_mags;
   for (size_t i = 0; i < pitches.size(); ++i) {
@@ -88,6 +99,12 @@ double EstimateTuningFromMagnitude(const MatrixRM& S, double sr, int n_fft, int 
   }
   const auto best = std::max_element(counts.begin(), counts.end()) - counts.begin();
   return edges[best];
+}
+
+double EstimateTuningFromMagnitude(const MatrixRM& S, double sr, int n_fft, int bins_per_octave) {
+  TuningEstimator est(sr, n_fft, bins_per_octave);
+  for (Eigen::Index t = 0; t < S.rows(); ++t) est.AddFrame(S.row(t).data(), static_cast<int>(S.cols()));
+  return est.Estimate();
 }
 
 StatusOr<double> EstimateTuning(std::span<const float> y, double sr, int bins_per_octave) {

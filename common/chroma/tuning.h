@@ -16,6 +16,7 @@
 #define LODGE_COMMON_CHROMA_TUNING_H_
 
 #include <span>
+#include <vector>
 
 #include "common/base/status.h"
 #include "common/base/tensor.h"
@@ -29,6 +30,28 @@ inline constexpr double kPiptrackFmin = 150.0;   // Hz
 inline constexpr double kPiptrackFmax = 4000.0;  // Hz
 inline constexpr float kPiptrackThreshold = 0.1f;
 inline constexpr double kTuningResolution = 0.01;  // histogram bin width, in bins
+
+// The same fed one |STFT| frame at a time (frames in order; or several estimators over
+// disjoint frame ranges, merged in frame order: the result is a function of the multiset of
+// candidates, so it does not depend on the split). Not thread-safe; one per thread.
+class TuningEstimator {
+ public:
+  TuningEstimator(double sr, int n_fft, int bins_per_octave);
+  // s: bins 0..n_bins-1 of one frame's float32 magnitude.
+  void AddFrame(const float* s, int n_bins);
+  // Appends other's candidates after this one's.
+  void Merge(const TuningEstimator& other);
+  // The tuning of all frames added (0 without candidates).
+  double Estimate() const;
+
+ private:
+  double sr_;
+  int n_fft_;
+  int bins_per_octave_;
+  std::vector<double> pitches_;
+  std::vector<float> mags_;
+  std::vector<float> masked_;
+};
 
 // From a precomputed magnitude spectrogram (one row per frame, columns = bins 0..n_fft/2).
 double EstimateTuningFromMagnitude(const MatrixRM& mag, double sr, int n_fft, int bins_per_octave);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "common/audio/stft.h"
 #include "common/base/check.h"
@@ -66,47 +67,56 @@ StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options
   return weights;
 }
 
-namespace {
-
-template <bool kSquare>
-MatrixRM ApplySparse(const MatrixRM& power, const MatrixRM& filterbank) {
+MelProjector::MelProjector(MatrixRM filterbank) : filterbank_(std::move(filterbank)) {
   // Each triangular band is non-zero over a short run of bins: multiply over that run only
   // (about 2 * n_bins products per frame instead of n_mels * n_bins), accumulating in float64.
-  const Eigen::Index n_mels = filterbank.rows(), n_bins = filterbank.cols();
-  LODGE_CHECK(power.cols() == n_bins, "power has %lld bins, filterbank %lld",
-              static_cast<long long>(power.cols()), static_cast<long long>(n_bins));
-  std::vector<Eigen::Index> first(n_mels), last(n_mels);
+  const Eigen::Index n_mels = filterbank_.rows(), n_bins = filterbank_.cols();
+  first_.resize(n_mels);
+  last_.resize(n_mels);
   for (Eigen::Index b = 0; b < n_mels; ++b) {
     Eigen::Index lo = 0, hi = n_bins;
-    while (lo < n_bins && filterbank(b, lo) == 0.0f) ++lo;
-    while (hi > lo && filterbank(b, hi - 1) == 0.0f) --hi;
-    first[b] = lo;
-    last[b] = hi;
+    while (lo < n_bins && filterbank_(b, lo) == 0.0f) ++lo;
+    while (hi > lo && filterbank_(b, hi - 1) == 0.0f) --hi;
+    first_[b] = lo;
+    last_[b] = hi;
   }
-  MatrixRM out(power.rows(), n_mels);
-  for (Eigen::Index t = 0; t < power.rows(); ++t) {
-    const float* p = power.row(t).data();
-    for (Eigen::Index b = 0; b < n_mels; ++b) {
-      const float* w = filterbank.row(b).data();
-      double acc = 0.0;
-      for (Eigen::Index k = first[b]; k < last[b]; ++k) {
-        const float v = kSquare ? p[k] * p[k] : p[k];  // float32 square, as PowerSpectrogram
+}
+
+void MelProjector::Apply(const float* p, bool square, float* out) const {
+  for (Eigen::Index b = 0; b < filterbank_.rows(); ++b) {
+    const float* w = filterbank_.row(b).data();
+    double acc = 0.0;
+    if (square) {
+      for (Eigen::Index k = first_[b]; k < last_[b]; ++k) {
+        const float v = p[k] * p[k];  // float32 square, as PowerSpectrogram
         acc += static_cast<double>(v) * w[k];
       }
-      out(t, b) = static_cast<float>(acc);
+    } else {
+      for (Eigen::Index k = first_[b]; k < last_[b]; ++k) acc += static_cast<double>(p[k]) * w[k];
     }
+    out[b] = static_cast<float>(acc);
   }
+}
+
+namespace {
+
+MatrixRM ApplyRows(const MatrixRM& power, const MatrixRM& filterbank, bool square) {
+  LODGE_CHECK(power.cols() == filterbank.cols(), "power has %lld bins, filterbank %lld",
+              static_cast<long long>(power.cols()), static_cast<long long>(filterbank.cols()));
+  const MelProjector mel(filterbank);
+  MatrixRM out(power.rows(), filterbank.rows());
+  for (Eigen::Index t = 0; t < power.rows(); ++t) mel.Apply(power.row(t).data(), square, out.row(t).data());
   return out;
 }
 
 }  // namespace
 
 MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank) {
-  return ApplySparse<false>(power, filterbank);
+  return ApplyRows(power, filterbank, false);
 }
 
 MatrixRM ApplyFilterbankToMagnitude(const MatrixRM& magnitude, const MatrixRM& filterbank) {
-  return ApplySparse<true>(magnitude, filterbank);
+  return ApplyRows(magnitude, filterbank, true);
 }
 
 }  // namespace lodge::features

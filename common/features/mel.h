@@ -39,6 +39,23 @@ std::vector<double> MelFrequencies(int n, double fmin, double fmax);
 // n_mels or fmin >= fmax.
 StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options = {});
 
+// A filterbank applied one frame at a time over each band's non-zero bin range (the same
+// products, float64 accumulation order and float32 rounding as ApplyFilterbank). Immutable after
+// construction; Apply is thread-safe.
+class MelProjector {
+ public:
+  explicit MelProjector(MatrixRM filterbank);
+  Eigen::Index n_mels() const { return filterbank_.rows(); }
+  Eigen::Index n_bins() const { return filterbank_.cols(); }
+  // out[b] = float32(sum_k v[k] * w[b, k]) with v[k] = row[k], or row[k] * row[k] in float32
+  // when `square` (|STFT| in, the power spectrogram's values used).
+  void Apply(const float* row, bool square, float* out) const;
+
+ private:
+  MatrixRM filterbank_;
+  std::vector<Eigen::Index> first_, last_;  // band b is non-zero over bins [first, last)
+};
+
 // power (T, 1 + n_fft/2) times the filterbank transposed: (T, n_mels), float32 (np.dot; here
 // over each band's non-zero bins, summed in float64 then rounded).
 MatrixRM ApplyFilterbank(const MatrixRM& power, const MatrixRM& filterbank);

@@ -10,6 +10,7 @@
 #include "common/beat/beat_track.h"
 #include "common/beat/tempo.h"
 #include "common/chroma/chroma_cens.h"
+#include "common/chroma/tuning.h"
 #include "common/features/mel.h"
 #include "common/features/onset.h"
 #include "common/features/spectral.h"
@@ -126,6 +127,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   audio::ResampleOptions ro;
   ro.filter = audio::ResampleFilter::kKaiserBest;
   ro.num_threads = parallel ? 1 : std::max(1, options.num_threads);
+  const int stft_thread_count = parallel ? 1 : std::max(1, options.num_threads);
   auto y_or = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kSampleRate, false, ro);
   if (!y_or.ok()) return y_or.status().WithContext(ctx + ": load at 15360 Hz");
   const std::vector<float> y = *std::move(y_or);
@@ -135,28 +137,42 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   audio::StftOptions so;
   so.n_fft = kNFft;
   so.hop_length = kHopLength;
-  // |STFT| once: squared (float32, exactly as PowerSpectrogram(power 2) computes it) for the
-  // mel blocks, and as is for chroma_cens's tuning estimate (which would compute it again).
-  auto magnitude = audio::PowerSpectrogram(y.data(), y.size(), so, /*power=*/1);
-  if (!magnitude.ok()) return magnitude.status().WithContext(ctx);
-  {
-    OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
-    MelOptions mo;
-    mo.fmax = oo.fmax;
-    auto mel = MelFilterbank(kSampleRate, kNFft, mo);
-    if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
-    PowerToDb(&db);
-    out.onset_env = OnsetStrengthFromDb(db, oo);
-  }
-  {
-    auto mel = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
-    if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
-    PowerToDb(&db);
-    out.mfcc = Mfcc(db, kNumMfcc);
-  }
-  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength, &*magnitude);
+  // |STFT| once, consumed block by block: squared (float32, exactly as PowerSpectrogram(power 2)
+  // computes it) for the two mel projections, and as is for chroma_cens's tuning estimate.
+  OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
+  MelOptions onset_mo;
+  onset_mo.fmax = oo.fmax;
+  auto onset_fb = MelFilterbank(kSampleRate, kNFft, onset_mo);
+  if (!onset_fb.ok()) return onset_fb.status().WithContext(ctx);
+  auto mfcc_fb = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
+  if (!mfcc_fb.ok()) return mfcc_fb.status().WithContext(ctx);
+  const MelProjector onset_mel(*std::move(onset_fb)), mfcc_mel(*std::move(mfcc_fb));
+  const auto n_y = static_cast<int64_t>(y.size());
+  const int stft_threads = audio::MagnitudeWorkers(n_y, so, stft_thread_count);
+  std::vector<chroma::TuningEstimator> tuning(
+      static_cast<size_t>(stft_threads),
+      chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
+  const int nb = kNFft / 2 + 1;
+  const int64_t frames = audio::NumStftFrames(n_y, so);
+  MatrixRM onset_db(frames, onset_mel.n_mels()), mfcc_db(frames, mfcc_mel.n_mels());
+  Status st = audio::ForEachMagnitudeBlock(
+      y.data(), n_y, so,
+      [&](int worker, int64_t t0, int count, const float* rows) {
+        for (int r = 0; r < count; ++r) {
+          const float* row = rows + r * nb;
+          onset_mel.Apply(row, /*square=*/true, onset_db.row(t0 + r).data());
+          mfcc_mel.Apply(row, /*square=*/true, mfcc_db.row(t0 + r).data());
+          tuning[worker].AddFrame(row, nb);
+        }
+      },
+      stft_threads);
+  if (!st.ok()) return st.WithContext(ctx);
+  for (int w = 1; w < stft_threads; ++w) tuning[0].Merge(tuning[w]);
+  PowerToDb(&onset_db);
+  out.onset_env = OnsetStrengthFromDb(onset_db, oo);
+  PowerToDb(&mfcc_db);
+  out.mfcc = Mfcc(mfcc_db, kNumMfcc);
+  auto chroma = chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, tuning[0].Estimate());
   if (!chroma.ok()) return chroma.status().WithContext(ctx);
   out.chroma = *std::move(chroma);
   auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "common/audio/stft.h"
 #include "common/features/mel.h"
@@ -38,12 +39,21 @@ StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,
   so.n_fft = options.n_fft;
   so.hop_length = options.hop_length;
   so.center = options.center;
-  LODGE_ASSIGN_OR_RETURN(MatrixRM power, audio::PowerSpectrogram(y.data(), y.size(), so));
   MelOptions mo;
   mo.n_mels = options.n_mels;
   mo.fmax = options.fmax;
-  LODGE_ASSIGN_OR_RETURN(MatrixRM mel, MelFilterbank(sr, options.n_fft, mo));
-  MatrixRM db = ApplyFilterbank(power, mel);
+  LODGE_ASSIGN_OR_RETURN(MatrixRM fb, MelFilterbank(sr, options.n_fft, mo));
+  const MelProjector mel(std::move(fb));
+  const int nb = options.n_fft / 2 + 1;
+  const auto n = static_cast<int64_t>(y.size());
+  MatrixRM db(audio::NumStftFrames(n, so), options.n_mels);
+  LODGE_RETURN_IF_ERROR(audio::ForEachMagnitudeBlock(
+      y.data(), n, so,
+      [&](int, int64_t t0, int count, const float* rows) {
+        // |X| squared in float32 = PowerSpectrogram(power 2), then the mel product.
+        for (int r = 0; r < count; ++r) mel.Apply(rows + r * nb, /*square=*/true, db.row(t0 + r).data());
+      },
+      options.num_threads));
   PowerToDb(&db);
   return OnsetStrengthFromDb(db, options);
 }

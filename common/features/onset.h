@@ -7,7 +7,9 @@
 // then centre/shift: left-pad with lag + n_fft / (2 hop) zeros (3 at n_fft 2048, hop 512) and
 // keep the first T values (the last two differences are dropped). float32, length T.
 // OnsetStrength: the whole chain from a signal: power STFT (reflect pad) -> mel (fmax 11025 Hz
-// in librosa 0.7.2, even at sr 15360 where bands 116..127 are empty but still averaged) -> dB.
+// in librosa 0.7.2, even at sr 15360 where bands 116..127 are empty but still averaged) -> dB;
+// each |STFT| frame block is projected as it is computed (the power spectrogram is never
+// stored).
 //
 // PeakPick: librosa 0.7.2 util.peak_pick: n is a peak iff x[n] == max(x[n - pre_max : n +
 // post_max]) and x[n] >= mean(x[n - pre_avg : n + post_avg]) + delta (windows truncated at the
@@ -40,6 +42,7 @@ struct OnsetStrengthOptions {
   double fmax = 11025.0;  // librosa 0.7.2 onset_strength_multi: kwargs.setdefault('fmax', 11025.0)
   int lag = 1;            // librosa default
   bool center = true;     // librosa default
+  int num_threads = 1;    // OnsetStrength: STFT frames split over threads (same result)
 };
 
 // From a float32 dB mel matrix (T, n_mels).
