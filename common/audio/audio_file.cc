@@ -41,27 +41,63 @@ bool SeekIsExact(int format) {
   return false;
 }
 
-// Decodes frames [begin, end) of `path` into dst (interleaved). True iff exactly that many
-// frames were read without a decoder error.
-bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int channels, float* dst) {
+// librosa to_mono of `frames` interleaved frames of `c` channels into out (see MixToMono).
+void MixFrames(const float* in, int64_t frames, int c, float* out) {
+  if (c == 1) {
+    std::copy(in, in + frames, out);
+    return;
+  }
+  const float count = static_cast<float>(c);
+  for (int64_t f = 0; f < frames; ++f) {
+    const float* frame = in + f * c;
+    float sum = frame[0];
+    for (int k = 1; k < c; ++k) sum += frame[k];  // float32, channel order (numpy reduce)
+    out[f] = sum / count;                          // float32 true_divide
+  }
+}
+
+// Decodes frames [begin, end) of `path` into dst: interleaved, or mixed to mono (dst then
+// holds one value per frame) through a chunk buffer. True iff exactly that many frames were
+// read without a decoder error.
+bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int channels,
+                 bool mono, float* dst) {
   SF_INFO info;
   std::memset(&info, 0, sizeof info);
   SndfilePtr file(sf_open(path.c_str(), SFM_READ, &info));
   if (!file || info.channels != channels) return false;
   if (begin > 0 && sf_seek(file.get(), begin, SEEK_SET) != begin) return false;
+  std::vector<float> chunk(mono ? static_cast<size_t>(kReadChunkFrames) * channels : 0);
   sf_count_t pos = begin;
   while (pos < end) {
     const sf_count_t want = std::min<sf_count_t>(kReadChunkFrames, end - pos);
-    const sf_count_t got = sf_readf_float(file.get(), dst + (pos - begin) * channels, want);
-    if (got != want) return false;
-    pos += got;
+    if (mono) {
+      const sf_count_t got = sf_readf_float(file.get(), chunk.data(), want);
+      if (got != want) return false;
+      MixFrames(chunk.data(), got, channels, dst + (pos - begin));
+    } else {
+      const sf_count_t got = sf_readf_float(file.get(), dst + (pos - begin) * channels, want);
+      if (got != want) return false;
+    }
+    pos += want;
   }
   return sf_error(file.get()) == SF_ERR_NO_ERROR;
 }
 
+// DecodeFile, or with `mono` the same frames mixed to mono as they are decoded (the result
+// then has channels = 1 and `source_channels` receives the file's channel count).
+StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& options, bool mono,
+                             int* source_channels);
+
 }  // namespace
 
 StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& options) {
+  return Decode(path, options, /*mono=*/false, nullptr);
+}
+
+namespace {
+
+StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& options, bool mono,
+                             int* source_channels) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0) return ErrnoToStatus(errno, "audio file " + path);
   if (S_ISDIR(st.st_mode)) return InvalidArgumentError("audio file " + path + " is a directory");
@@ -82,7 +118,9 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
   // off (its default), as soundfile leaves it.
   AudioBuffer out;
   out.sample_rate = info.samplerate;
-  out.channels = info.channels;
+  out.channels = mono ? 1 : info.channels;
+  if (source_channels != nullptr) *source_channels = info.channels;
+  const int64_t width = mono ? 1 : info.channels;  // stored values per frame
   const bool known_length = info.frames > 0 && info.frames < SF_COUNT_MAX;
   if (known_length && info.frames > options.max_frames) {
     return ResourceExhaustedError("audio file " + path + " is too long: " +
@@ -92,24 +130,25 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
   if (known_length && options.num_threads > 1 && info.seekable && SeekIsExact(info.format) &&
       info.frames >= kMinParallelFrames) {
     const int parts = std::min<int>(options.num_threads, 8);
-    ReserveHuge(out.samples, static_cast<size_t>(info.frames) * info.channels);
-    out.samples.resize(static_cast<size_t>(info.frames) * info.channels);
+    ReserveHuge(out.samples, static_cast<size_t>(info.frames * width));
+    out.samples.resize(static_cast<size_t>(info.frames * width));
     std::vector<char> ok(static_cast<size_t>(parts), 0);
     {
       std::vector<std::jthread> pool;
-      for (int i = 0; i < parts; ++i) {
+      for (int i = 1; i < parts; ++i) {
         const sf_count_t b = info.frames * i / parts, e = info.frames * (i + 1) / parts;
         pool.emplace_back([&, i, b, e] {
-          ok[i] = DecodeRange(path, b, e, info.channels, out.samples.data() + b * info.channels);
+          ok[i] = DecodeRange(path, b, e, info.channels, mono, out.samples.data() + b * width);
         });
       }
+      ok[0] = DecodeRange(path, 0, info.frames / parts, info.channels, mono, out.samples.data());
     }
     if (std::all_of(ok.begin(), ok.end(), [](char v) { return v != 0; })) return out;
     // A part came up short (the header's length is wrong, or the stream is damaged): decode
     // sequentially, which reports what really is there.
     out.samples.clear();
   }
-  if (known_length) ReserveHuge(out.samples, static_cast<size_t>(info.frames) * info.channels);
+  if (known_length) ReserveHuge(out.samples, static_cast<size_t>(info.frames * width));
 
   std::vector<float> chunk(static_cast<size_t>(kReadChunkFrames) * info.channels);
   int64_t total = 0;
@@ -121,7 +160,13 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
       return ResourceExhaustedError("audio file " + path + " is too long: more than " +
                                     std::to_string(options.max_frames) + " frames");
     }
-    out.samples.insert(out.samples.end(), chunk.begin(), chunk.begin() + got * info.channels);
+    if (mono) {
+      const size_t at = out.samples.size();
+      out.samples.resize(at + static_cast<size_t>(got));
+      MixFrames(chunk.data(), got, info.channels, out.samples.data() + at);
+    } else {
+      out.samples.insert(out.samples.end(), chunk.begin(), chunk.begin() + got * info.channels);
+    }
   }
   const int err = sf_error(file.get());
   if (err != SF_ERR_NO_ERROR) {
@@ -136,6 +181,8 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
   return out;
 }
 
+}  // namespace
+
 std::vector<float> MixToMono(const AudioBuffer& audio) {
   const int c = audio.channels;
   if (c == 1) return audio.samples;
@@ -143,21 +190,17 @@ std::vector<float> MixToMono(const AudioBuffer& audio) {
   std::vector<float> mono;
   ReserveHuge(mono, static_cast<size_t>(n));
   mono.resize(static_cast<size_t>(n));
-  const float count = static_cast<float>(c);
-  for (int64_t f = 0; f < n; ++f) {
-    const float* frame = audio.samples.data() + f * c;
-    float sum = frame[0];
-    for (int k = 1; k < c; ++k) sum += frame[k];  // float32, channel order (numpy reduce)
-    mono[f] = sum / count;                         // float32 true_divide
-  }
+  MixFrames(audio.samples.data(), n, c, mono.data());
   return mono;
 }
 
 StatusOr<MonoAudio> DecodeMono(const std::string& path, const DecodeOptions& options) {
-  LODGE_ASSIGN_OR_RETURN(AudioBuffer audio, DecodeFile(path, options));
+  // Mixed chunk by chunk as decoded: the same values as MixToMono(DecodeFile(path)), without
+  // the interleaved copy.
+  LODGE_ASSIGN_OR_RETURN(AudioBuffer audio, Decode(path, options, /*mono=*/true, nullptr));
   MonoAudio out;
   out.sample_rate = audio.sample_rate;
-  out.samples = MixToMono(audio);
+  out.samples = std::move(audio.samples);
   for (size_t i = 0; i < out.samples.size(); ++i) {
     if (!std::isfinite(out.samples[i])) {
       return InvalidArgumentError("audio file " + path + " has a non-finite sample at frame " +

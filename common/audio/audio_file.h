@@ -62,7 +62,9 @@ StatusOr<AudioBuffer> DecodeFile(const std::string& path, const DecodeOptions& o
 // librosa 0.7.2 `to_mono` (see the header comment). A mono buffer is returned unchanged.
 std::vector<float> MixToMono(const AudioBuffer& audio);
 
-// DecodeFile + MixToMono; rejects non-finite samples (librosa's valid_audio would raise).
+// The values of MixToMono(DecodeFile(path)), mixed chunk by chunk as they are decoded (no
+// interleaved copy of the whole file); rejects non-finite samples (librosa's valid_audio would
+// raise).
 StatusOr<MonoAudio> DecodeMono(const std::string& path, const DecodeOptions& options = {});
 
 // PCM sub-formats for WriteWavFile.

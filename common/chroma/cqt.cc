@@ -207,12 +207,18 @@ Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float
     const std::complex<float>* frame = d->row(t).data();
     for (size_t r = 0; r < basis.size(); ++r) {
       const SparseRow& row = basis[r];
-      std::complex<double> acc(0, 0);
+      // acc += value * x in complex double, written out: (ac - bd, ad + bc) is exactly what
+      // libgcc's __muldc3 returns for finite operands (it only adds NaN recovery), without the
+      // call per product.
+      double acc_re = 0, acc_im = 0;
       for (size_t j = 0; j < row.cols.size(); ++j) {
         const std::complex<float> x = frame[row.cols[j]];
-        acc += row.values[j] * std::complex<double>(x.real(), x.imag());
+        const double vr = row.values[j].real(), vi = row.values[j].imag();
+        const double xr = x.real(), xi = x.imag();
+        acc_re += vr * xr - vi * xi;
+        acc_im += vr * xi + vi * xr;
       }
-      (*out)(static_cast<int64_t>(r), t) = acc;
+      (*out)(static_cast<int64_t>(r), t) = std::complex<double>(acc_re, acc_im);
     }
   }
   return OkStatus();

@@ -200,9 +200,11 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(x);
     StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(x, /*use_simd=*/false);
-    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok()) << n;
+    StatusOr<std::vector<float>> blocks = internal::HalveKaiserFastWith(x, /*use_simd=*/true);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok() && blocks.ok()) << n;
     EXPECT_EQ(*got, *ref) << "n = " << n;
     EXPECT_EQ(*scalar, *ref) << "scalar path, n = " << n;
+    EXPECT_EQ(*blocks, *ref) << "SIMD block path, n = " << n;
   }
   // Six halvings of a real clip.
   std::vector<float> cur = music;
@@ -214,9 +216,11 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
         cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
     StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(cur, /*use_simd=*/false);
-    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok());
+    StatusOr<std::vector<float>> blocks = internal::HalveKaiserFastWith(cur, /*use_simd=*/true);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok() && blocks.ok());
     ASSERT_EQ(*got, *ref) << "octave " << i;
     ASSERT_EQ(*scalar, *ref) << "scalar path, octave " << i;
+    ASSERT_EQ(*blocks, *ref) << "SIMD block path, octave " << i;
     cur = std::move(*got);
   }
   EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
