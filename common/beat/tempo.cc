@@ -1,12 +1,6 @@
 // librosa 0.7.2 beat.tempo; see tempo.h.
 #include "common/beat/tempo.h"
 
-// GCC 12 reports a false -Wmaybe-uninitialized inside Eigen's AVX-512 reduction kernels
-// (avx512fintrin.h, _mm512_extractf64x4_pd) for dynamic-size dot products, at the point where
-// they are inlined into MeanTempogram; it is silenced for this file.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -75,24 +69,44 @@ StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, do
   for (int i = 0; i < n; ++i) padded[half + i] = onset_env[i];
 
   const std::vector<double> window = PeriodicHann(win);
-  const Eigen::Map<const Eigen::ArrayXd> w(window.data(), win);
-  Eigen::ArrayXd frame(win);
-  Eigen::ArrayXd ac(win);
-  Eigen::ArrayXd sum = Eigen::ArrayXd::Zero(win);
+  // Frame t covers padded[t, t + win) (util.frame with hop 1, truncated to the first n frames),
+  // times the window. kLanes frames at a time, one per SIMD lane: lane l of f[i] is sample i of
+  // frame t0 + l; each lag's product-sum runs in four interleaved partial sums (fixed order, so
+  // a frame's values do not depend on its lane).
+  typedef double V8d __attribute__((vector_size(64)));
+  constexpr int kLanes = 8;
+  std::vector<V8d> f(static_cast<size_t>(win)), ac(static_cast<size_t>(win));
+  std::vector<double> sum(static_cast<size_t>(win), 0.0);
   const double tiny = std::numeric_limits<double>::min();
-  // Frame t covers padded[t, t + win) (util.frame with hop 1, truncated to the first n frames).
-  for (int t = 0; t < n; ++t) {
-    frame = Eigen::Map<const Eigen::ArrayXd>(padded.data() + t, win) * w;
+  for (int t0 = 0; t0 < n; t0 += kLanes) {
+    const int lanes = std::min(kLanes, n - t0);
+    for (int i = 0; i < win; ++i) {
+      for (int l = 0; l < kLanes; ++l) f[i][l] = l < lanes ? padded[t0 + l + i] * window[i] : 0.0;
+    }
     for (int k = 0; k < win; ++k) {
-      ac[k] = frame.head(win - k).matrix().dot(frame.tail(win - k).matrix());
+      const int m = win - k;
+      const V8d* a = f.data();
+      const V8d* b = f.data() + k;
+      V8d s0 = {}, s1 = {}, s2 = {}, s3 = {};
+      int i = 0;
+      for (; i + 4 <= m; i += 4) {
+        s0 += a[i] * b[i];
+        s1 += a[i + 1] * b[i + 1];
+        s2 += a[i + 2] * b[i + 2];
+        s3 += a[i + 3] * b[i + 3];
+      }
+      for (; i < m; ++i) s0 += a[i] * b[i];
+      ac[k] = (s0 + s1) + (s2 + s3);
     }
     // util.normalize(norm=inf, axis=0): divide by max |r|; frames below tiny stay unscaled.
-    double peak = 0;
-    for (int k = 0; k < win; ++k) peak = std::max(peak, std::abs(ac[k]));
-    if (peak < tiny) {
-      sum += ac;
-    } else {
-      sum += ac / peak;
+    for (int l = 0; l < lanes; ++l) {
+      double peak = 0;
+      for (int k = 0; k < win; ++k) peak = std::max(peak, std::abs(ac[k][l]));
+      if (peak < tiny) {
+        for (int k = 0; k < win; ++k) sum[k] += ac[k][l];
+      } else {
+        for (int k = 0; k < win; ++k) sum[k] += ac[k][l] / peak;
+      }
     }
   }
   std::vector<double> mean(win);
@@ -139,5 +153,3 @@ StatusOr<double> EstimateTempo(std::span<const float> onset_env, double sr, int 
 }
 
 }  // namespace lodge::beat
-
-#pragma GCC diagnostic pop

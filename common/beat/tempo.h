@@ -10,7 +10,8 @@
 //
 // Inputs: the envelope as float32 values (librosa's onset_strength output, length T frames).
 // Hand-written (no library offers librosa's tempogram); the autocorrelation is a direct O(T*win^2)
-// product-sum, exact to the FFT form up to rounding (win is 240 at 15360 Hz / hop 512).
+// product-sum, exact to the FFT form up to rounding (win is 240 at 15360 Hz / hop 512, 344 at
+// 22050 Hz), computed for 8 frames at once in SIMD lanes.
 // Thread-safety: pure functions.
 #ifndef LODGE_COMMON_BEAT_TEMPO_H_
 #define LODGE_COMMON_BEAT_TEMPO_H_
