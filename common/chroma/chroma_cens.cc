@@ -95,12 +95,14 @@ Status CheckArgs(std::span<const float> y, double sr, int hop) {
 }
 
 // |CQT| from result->tuning, then the fold and CENS.
-Status FinishFromTuning(std::span<const float> y, double sr, int hop, ChromaCensResult* result) {
+Status FinishFromTuning(std::span<const float> y, double sr, int hop, ChromaCensResult* result,
+                        int num_threads = 1) {
   StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
       CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result->tuning, kNumChroma),
                             kChromaOctaves * kNumChroma, kNumChroma);
   if (!fb.ok()) return fb.status().WithContext("chroma_cens");
-  StatusOr<MatrixRMd> mag = CqtMagnitude(**fb, y);
+  StatusOr<MatrixRMd> mag =
+      CqtMagnitude(**fb, y, KaiserFastOctaveDecimator(num_threads), num_threads);
   if (!mag.ok()) return mag.status().WithContext("chroma_cens");
   result->cqt_mag = std::move(*mag);
   result->chroma = FoldChroma(result->cqt_mag);
@@ -133,11 +135,11 @@ StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double s
 }
 
 StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
-                                         double tuning) {
+                                         double tuning, int num_threads) {
   if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
   ChromaCensResult result;
   result.tuning = tuning;
-  if (Status s = FinishFromTuning(y, sr, hop, &result); !s.ok()) return s;
+  if (Status s = FinishFromTuning(y, sr, hop, &result, num_threads); !s.ok()) return s;
   return std::move(result.cens);
 }
 

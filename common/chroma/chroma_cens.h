@@ -60,8 +60,9 @@ StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double s
 
 // The chain from a given tuning (fractions of a bin), e.g. a TuningEstimator (tuning.h) fed
 // the |STFT| frames the features assembly computes anyway. Same errors as ChromaCensDetailed.
+// num_threads: the CQT's halvings and octave responses are split over threads (same result).
 StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
-                                         double tuning);
+                                         double tuning, int num_threads = 1);
 
 // (T, 12) CENS, T = 1 + len(y) / hop.
 StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr = 15360, int hop = 512,

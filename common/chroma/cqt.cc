@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <thread>
 
 #include "common/audio/fft.h"
 #include "common/audio/stft.h"
@@ -186,8 +187,8 @@ StatusOr<std::shared_ptr<const CqtFilterbank>> CqtFilterbank::Create(double sr, 
   return std::shared_ptr<const CqtFilterbank>(std::move(fb));
 }
 
-OctaveDecimator KaiserFastOctaveDecimator() {
-  return [](std::span<const float> y) { return HalveKaiserFast(y); };
+OctaveDecimator KaiserFastOctaveDecimator(int num_threads) {
+  return [num_threads](std::span<const float> y) { return HalveKaiserFast(y, num_threads); };
 }
 
 Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float> y_oct,
@@ -225,7 +226,7 @@ Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float
 }
 
 StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float> y,
-                                 const OctaveDecimator& decimate) {
+                                 const OctaveDecimator& decimate, int num_threads) {
   if (y.empty()) return InvalidArgumentError("cqt: empty signal");
   for (size_t i = 0; i < y.size(); ++i) {
     if (!std::isfinite(y[i])) {
@@ -234,20 +235,36 @@ StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float>
   }
   const int n_oct = fb.n_octaves();
   const int bpo = fb.bins_per_octave();
-  std::vector<ComplexMatrixD> responses(n_oct);
-  std::vector<float> current(y.begin(), y.end());
-  for (int i = 0; i < n_oct; ++i) {
-    if (i > 0) {
-      if (current.size() < 2) {
-        return InvalidArgumentError("cqt: input signal of " + std::to_string(y.size()) +
-                                    " samples is too short for a " + std::to_string(n_oct) +
-                                    "-octave CQT");
-      }
-      StatusOr<std::vector<float>> next = decimate(current);
-      if (!next.ok()) return next.status().WithContext("cqt octave " + std::to_string(i));
-      current = std::move(*next);
+  // The octave signals (a sequential chain of halvings), then the octaves' responses, which are
+  // independent: split over the threads (octave i's result does not depend on which thread).
+  std::vector<std::vector<float>> lower(static_cast<size_t>(std::max(0, n_oct - 1)));
+  auto signal = [&](int i) -> std::span<const float> {
+    return i == 0 ? y : std::span<const float>(lower[i - 1]);
+  };
+  for (int i = 1; i < n_oct; ++i) {
+    const std::span<const float> current = signal(i - 1);
+    if (current.size() < 2) {
+      return InvalidArgumentError("cqt: input signal of " + std::to_string(y.size()) +
+                                  " samples is too short for a " + std::to_string(n_oct) +
+                                  "-octave CQT");
     }
-    if (Status s = OctaveResponse(fb, i, current, &responses[i]); !s.ok()) return s;
+    StatusOr<std::vector<float>> next = decimate(current);
+    if (!next.ok()) return next.status().WithContext("cqt octave " + std::to_string(i));
+    lower[i - 1] = std::move(*next);
+  }
+  std::vector<ComplexMatrixD> responses(n_oct);
+  std::vector<Status> status(static_cast<size_t>(n_oct));
+  const int threads = std::clamp(num_threads, 1, std::max(1, n_oct));
+  auto run = [&](int worker) {
+    for (int i = worker; i < n_oct; i += threads) status[i] = OctaveResponse(fb, i, signal(i), &responses[i]);
+  };
+  {
+    std::vector<std::jthread> pool;
+    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
+    run(0);
+  }
+  for (const Status& st : status) {
+    if (!st.ok()) return st;
   }
   int64_t n_frames = responses[0].cols();
   for (const auto& r : responses) n_frames = std::min<int64_t>(n_frames, r.cols());

@@ -94,8 +94,9 @@ class CqtFilterbank {
 // by sqrt(0.5)).
 using OctaveDecimator = std::function<StatusOr<std::vector<float>>(std::span<const float>)>;
 // The default decimator: HalveKaiserFast (octave_decimator.h), bit-identical to
-// lodge::audio::LibrosaResample(y, 2, 1, scale=true, kaiser_fast).
-OctaveDecimator KaiserFastOctaveDecimator();
+// lodge::audio::LibrosaResample(y, 2, 1, scale=true, kaiser_fast); each halving split over
+// num_threads threads (same result).
+OctaveDecimator KaiserFastOctaveDecimator(int num_threads = 1);
 
 // Filter response of one octave: (bpo, 1 + len(y_oct)/hop_oct) complex, row r = bin
 // (n_octaves-1-octave)*bpo + r of the final CQT (before the sqrt(l) scale and trimming).
@@ -106,8 +107,11 @@ Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float
 
 // |CQT| (n_bins, T). Errors: empty or non-finite y, a signal too short for the octaves, or a
 // decimator error.
+// The octave halvings run in sequence; the octave responses are split over num_threads threads
+// (the result does not depend on it).
 StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float> y,
-                                 const OctaveDecimator& decimate = KaiserFastOctaveDecimator());
+                                 const OctaveDecimator& decimate = KaiserFastOctaveDecimator(),
+                                 int num_threads = 1);
 
 }  // namespace lodge::chroma
 

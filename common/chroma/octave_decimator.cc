@@ -103,13 +103,15 @@ void BlockAvx(const HalvingTaps& k, const float* even, const float* odd, int64_t
 
 }  // namespace
 
-StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y) {
+StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y,
+                                             [[maybe_unused]] int num_threads) {
 #if defined(__AVX512F__)
   // With AVX-512 the general resampler's exact-phase kernel (resample.h) is about 2x faster than
   // the blocks below on this ratio, and bit-identical (tested).
   if (y.size() >= 2) {
     audio::ResampleOptions o;
     o.filter = audio::ResampleFilter::kKaiserFast;
+    o.num_threads = num_threads;
     return audio::LibrosaResample(y.data(), static_cast<int64_t>(y.size()), 2.0, 1.0,
                                   /*scale=*/true, o);
   }

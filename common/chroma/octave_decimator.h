@@ -28,7 +28,8 @@ namespace lodge::chroma {
 // ceil(n/2) samples. InvalidArgument for n < 2 (resampy's output would be empty). Where AVX-512
 // is compiled in, this is lodge::audio::LibrosaResample's exact-phase kernel (faster on 2:1
 // than the blocks here); otherwise the AVX/scalar blocks below. All bit-identical (tested).
-StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y);
+// num_threads: split over threads where the exact-phase kernel is used (same result).
+StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y, int num_threads = 1);
 
 namespace internal {
 // The same with the AVX block kernel (where compiled in) or the portable scalar block kernel;

@@ -127,7 +127,10 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   audio::ResampleOptions ro;
   ro.filter = audio::ResampleFilter::kKaiserBest;
   ro.num_threads = parallel ? 1 : std::max(1, options.num_threads);
-  const int stft_thread_count = parallel ? 1 : std::max(1, options.num_threads);
+  // The 15360 Hz branch's data-parallel stages (STFT frames, CQT halvings and octaves) use all
+  // threads even while the start_bpm branch runs: that branch is the shorter one, and the
+  // scheduler shares the cores between them (results do not depend on the split).
+  const int a_threads = std::max(1, options.num_threads);
   auto y_or = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kSampleRate, false, ro);
   if (!y_or.ok()) return y_or.status().WithContext(ctx + ": load at 15360 Hz");
   const std::vector<float> y = *std::move(y_or);
@@ -148,7 +151,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   if (!mfcc_fb.ok()) return mfcc_fb.status().WithContext(ctx);
   const MelProjector onset_mel(*std::move(onset_fb)), mfcc_mel(*std::move(mfcc_fb));
   const auto n_y = static_cast<int64_t>(y.size());
-  const int stft_threads = audio::MagnitudeWorkers(n_y, so, stft_thread_count);
+  const int stft_threads = audio::MagnitudeWorkers(n_y, so, a_threads);
   std::vector<chroma::TuningEstimator> tuning(
       static_cast<size_t>(stft_threads),
       chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
@@ -172,7 +175,8 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   out.onset_env = OnsetStrengthFromDb(onset_db, oo);
   PowerToDb(&mfcc_db);
   out.mfcc = Mfcc(mfcc_db, kNumMfcc);
-  auto chroma = chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, tuning[0].Estimate());
+  auto chroma =
+      chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, tuning[0].Estimate(), a_threads);
   if (!chroma.ok()) return chroma.status().WithContext(ctx);
   out.chroma = *std::move(chroma);
   auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -150,6 +151,31 @@ TEST(MusicFeatures, ThreadCountDoesNotChangeTheResult) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->feat, b->feat);
   EXPECT_EQ(a->start_bpm, b->start_bpm);
+}
+
+// 44.1 kHz through every split: both resamplers' exact-phase blocks, the STFT workers and the
+// CQT's halvings and octave responses run on 1, 2 or 3 threads with identical results.
+TEST(MusicFeatures, ThreadCountDoesNotChangeTheResultAt44k) {
+  auto v = Song(10 * 44100, 1, 44100);
+  uint32_t state = 7;  // a little noise, so that every bin and phase carries signal
+  for (float& x : v) {
+    state = state * 1664525u + 1013904223u;
+    x += static_cast<float>(static_cast<int32_t>(state)) * 1e-11f;
+  }
+  std::optional<MusicFeatures> ref;
+  for (int threads : {1, 2, 3}) {
+    MusicFeatureOptions o;
+    o.num_threads = threads;
+    auto f = ComputeMusicFeaturesFromSamples(v, 44100, "x", o);
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    if (threads == 1) {
+      ref = *std::move(f);
+      continue;
+    }
+    EXPECT_EQ(ref->feat, f->feat) << threads;
+    EXPECT_EQ(ref->onset_env_22050, f->onset_env_22050) << threads;
+    EXPECT_EQ(ref->start_bpm, f->start_bpm) << threads;
+  }
 }
 
 TEST(StartBpm, AistNameRule) {
