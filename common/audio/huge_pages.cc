@@ -3,6 +3,7 @@
 #include <sys/mman.h>
 
 #include <cstdint>
+#include <cstdlib>
 
 namespace lodge::audio {
 
@@ -14,6 +15,15 @@ void AdviseHugePages(void* data, size_t bytes) {
   if (end > begin) {
     (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
   }
+}
+
+void* AllocateHugeBuffer(size_t bytes) {
+  constexpr size_t kHuge = size_t{2} << 20;  // x86-64 THP size
+  if (bytes < kHugeBufferMinBytes) return std::malloc(bytes > 0 ? bytes : 1);
+  const size_t rounded = (bytes + kHuge - 1) & ~(kHuge - 1);
+  void* p = std::aligned_alloc(kHuge, rounded);
+  if (p != nullptr) (void)madvise(p, rounded, MADV_HUGEPAGE);
+  return p;
 }
 
 }  // namespace lodge::audio

@@ -97,12 +97,37 @@ Status CheckStftArgs(int64_t n, const StftOptions& o) {
   return OkStatus();
 }
 
+// Sample p of PadSignal(y, n, o), computed on demand (the same values).
+float PaddedAt(const float* y, int64_t n, const StftOptions& o, int64_t p) {
+  if (!o.center) return y[p];
+  const int64_t i = p - o.n_fft / 2;
+  if (i >= 0 && i < n) return y[i];
+  if (o.pad_mode == PadMode::kConstant || n == 0) return 0.0f;
+  if (n == 1) return y[0];
+  const int64_t period = 2 * (n - 1);
+  int64_t m = i % period;
+  if (m < 0) m += period;
+  return m < n ? y[m] : y[period - m];
+}
+
+// The padded samples [p0, p0 + span) that frames are cut from: a pointer into y where they are
+// all signal samples, else `scratch` filled from PaddedAt (the first and last frames only). The
+// padded signal itself is never materialised.
+const float* PaddedRange(const float* y, int64_t n, const StftOptions& o, int64_t p0, int64_t span,
+                         std::vector<float>& scratch) {
+  const int64_t i0 = p0 - (o.center ? o.n_fft / 2 : 0);
+  if (i0 >= 0 && i0 + span <= n) return y + i0;
+  scratch.resize(static_cast<size_t>(span));
+  for (int64_t j = 0; j < span; ++j) scratch[j] = PaddedAt(y, n, o, p0 + j);
+  return scratch.data();
+}
+
 // Calls fn(frame_index, const std::complex<double>* bins) for every frame.
 template <typename Fn>
 void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
-  const std::vector<float> padded = PadSignal(y, n, o);
   const std::vector<double> window = GetWindow(o.window, o.n_fft);
   const int64_t frames = NumStftFrames(n, o);
+  std::vector<float> scratch;
   if (RealFftBatch::Supports(o.n_fft)) {
     constexpr int kLanes = RealFftBatch::kLanes;
     RealFftBatch fft(o.n_fft);
@@ -111,9 +136,11 @@ void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
     double* in = fft.input();
     for (int64_t t0 = 0; t0 < frames; t0 += kLanes) {
       const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
+      const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
+                                      static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
       for (int i = 0; i < o.n_fft; ++i) {
         const double w = window[i];
-        const float* src = padded.data() + t0 * o.hop_length + i;
+        const float* src = base + i;
         double* row = in + static_cast<int64_t>(i) * kLanes;
         for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
         for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
@@ -127,7 +154,7 @@ void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
   std::vector<double> buf(static_cast<size_t>(o.n_fft));
   std::vector<std::complex<double>> bins(static_cast<size_t>(fft.num_bins()));
   for (int64_t t = 0; t < frames; ++t) {
-    const float* frame = padded.data() + t * o.hop_length;
+    const float* frame = PaddedRange(y, n, o, t * o.hop_length, o.n_fft, scratch);
     for (int i = 0; i < o.n_fft; ++i) buf[i] = window[i] * static_cast<double>(frame[i]);
     fft.Forward(buf.data(), bins.data());
     fn(t, bins.data());
@@ -193,7 +220,6 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
     });
     return OkStatus();
   }
-  const std::vector<float> padded = PadSignal(y, n, o);
   const std::vector<double> window = GetWindow(o.window, o.n_fft);
   constexpr int kLanes = RealFftBatch::kLanes;
   static_assert(kMagnitudeBlock == kLanes);
@@ -201,13 +227,16 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
   auto run = [&](int worker, int64_t b0, int64_t b1) {
     RealFftBatch fft(o.n_fft);
     std::vector<float> rows(static_cast<size_t>(kLanes) * nb);
+    std::vector<float> scratch;
     double* in = fft.input();
     for (int64_t b = b0; b < b1; ++b) {
       const int64_t t0 = b * kLanes;
       const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
+      const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
+                                      static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
       for (int i = 0; i < o.n_fft; ++i) {
         const double w = window[i];
-        const float* src = padded.data() + t0 * o.hop_length + i;
+        const float* src = base + i;
         double* row = in + static_cast<int64_t>(i) * kLanes;
         for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
         for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;

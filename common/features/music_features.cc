@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "common/audio/audio_file.h"
+#include "common/audio/huge_pages.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/beat/beat_track.h"
@@ -157,7 +158,10 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
       chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
   const int nb = kNFft / 2 + 1;
   const int64_t frames = audio::NumStftFrames(n_y, so);
-  MatrixRM onset_db(frames, onset_mel.n_mels()), mfcc_db(frames, mfcc_mel.n_mels());
+  audio::HugeBuffer<float> onset_buf(static_cast<size_t>(frames * onset_mel.n_mels()));
+  audio::HugeBuffer<float> mfcc_buf(static_cast<size_t>(frames * mfcc_mel.n_mels()));
+  Eigen::Map<MatrixRM> onset_db(onset_buf.data(), frames, onset_mel.n_mels());
+  Eigen::Map<MatrixRM> mfcc_db(mfcc_buf.data(), frames, mfcc_mel.n_mels());
   Status st = audio::ForEachMagnitudeBlock(
       y.data(), n_y, so,
       [&](int worker, int64_t t0, int count, const float* rows) {
@@ -171,9 +175,9 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
       stft_threads);
   if (!st.ok()) return st.WithContext(ctx);
   for (int w = 1; w < stft_threads; ++w) tuning[0].Merge(tuning[w]);
-  PowerToDb(&onset_db);
+  PowerToDb(onset_db);
   out.onset_env = OnsetStrengthFromDb(onset_db, oo);
-  PowerToDb(&mfcc_db);
+  PowerToDb(mfcc_db);
   out.mfcc = Mfcc(mfcc_db, kNumMfcc);
   auto chroma =
       chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, tuning[0].Estimate(), a_threads);

@@ -6,13 +6,15 @@
 #include <string>
 #include <utility>
 
+#include "common/audio/huge_pages.h"
 #include "common/audio/stft.h"
 #include "common/features/mel.h"
 #include "common/features/spectral.h"
 
 namespace lodge::features {
 
-std::vector<float> OnsetStrengthFromDb(const MatrixRM& db, const OnsetStrengthOptions& options) {
+std::vector<float> OnsetStrengthFromDb(const Eigen::Ref<const MatrixRM>& db,
+                                       const OnsetStrengthOptions& options) {
   const int64_t t_frames = db.rows();
   const int n_bands = static_cast<int>(db.cols());
   const int lag = options.lag;
@@ -46,7 +48,9 @@ StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,
   const MelProjector mel(std::move(fb));
   const int nb = options.n_fft / 2 + 1;
   const auto n = static_cast<int64_t>(y.size());
-  MatrixRM db(audio::NumStftFrames(n, so), options.n_mels);
+  const int64_t frames = audio::NumStftFrames(n, so);
+  audio::HugeBuffer<float> db_buf(static_cast<size_t>(frames * options.n_mels));
+  Eigen::Map<MatrixRM> db(db_buf.data(), frames, options.n_mels);
   LODGE_RETURN_IF_ERROR(audio::ForEachMagnitudeBlock(
       y.data(), n, so,
       [&](int, int64_t t0, int count, const float* rows) {
@@ -54,7 +58,7 @@ StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,
         for (int r = 0; r < count; ++r) mel.Apply(rows + r * nb, /*square=*/true, db.row(t0 + r).data());
       },
       options.num_threads));
-  PowerToDb(&db);
+  PowerToDb(db);
   return OnsetStrengthFromDb(db, options);
 }
 

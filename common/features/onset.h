@@ -46,7 +46,8 @@ struct OnsetStrengthOptions {
 };
 
 // From a float32 dB mel matrix (T, n_mels).
-std::vector<float> OnsetStrengthFromDb(const MatrixRM& db, const OnsetStrengthOptions& options = {});
+std::vector<float> OnsetStrengthFromDb(const Eigen::Ref<const MatrixRM>& db,
+                                       const OnsetStrengthOptions& options = {});
 
 // From a mono signal. Errors: empty or too-short signal, bad options (InvalidArgument).
 StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,

@@ -24,11 +24,13 @@ struct PowerToDbOptions {
   double top_db = 80.0;  // librosa default; <= 0 disables the floor
 };
 
-// In place on a float32 (T, bands) power matrix.
+// In place on a float32 (T, bands) power matrix (or any contiguous one, e.g. a Map).
 void PowerToDb(MatrixRM* s, const PowerToDbOptions& options = {});
+void PowerToDb(Eigen::Ref<MatrixRM> s, const PowerToDbOptions& options = {});
 
-// (T, n_mels) dB -> (T, n_mfcc), DCT-II ortho.
-MatrixRM Mfcc(const MatrixRM& db, int n_mfcc = 20);
+// (T, n_mels) dB -> (T, n_mfcc), DCT-II ortho; each coefficient summed over the bands in order
+// in float64 (all coefficients of a frame at once, in SIMD lanes).
+MatrixRM Mfcc(const Eigen::Ref<const MatrixRM>& db, int n_mfcc = 20);
 
 }  // namespace lodge::features
 
