@@ -367,7 +367,19 @@ inline double ExactRegister(int64_t t, int64_t p, int64_t q) {
   return static_cast<double>(t * q) / static_cast<double>(p);
 }
 
-PhaseTable BuildPhaseTable(const Kernel& k, int64_t p, int64_t q) {
+// win[i] / delta[i] of resampy's interp_win / interp_delta, computed from the half window as
+// ResampyResample's table holds them (the same float64 operations, so the same values).
+struct WindowAt {
+  const std::vector<double>& h;
+  double ratio;
+  bool down;
+  double Win(int64_t i) const { return down ? h[i] * ratio : h[i]; }
+  double Delta(int64_t i) const {
+    return i + 1 < static_cast<int64_t>(h.size()) ? Win(i + 1) - Win(i) : 0.0;
+  }
+};
+
+PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int64_t q) {
   PhaseTable pt;
   pt.p = p;
   pt.q = q;
@@ -389,14 +401,33 @@ PhaseTable BuildPhaseTable(const Kernel& k, int64_t p, int64_t q) {
     const Taps& t = taps[ph];
     for (int64_t i = 0; i < pt.count_l[ph]; ++i) {
       const int64_t idx = t.off_l + i * k.index_step;
-      pt.wl[ph * pt.max_l + i] = k.wd[2 * idx] + t.eta_l * k.wd[2 * idx + 1];  // as Tap()
+      pt.wl[ph * pt.max_l + i] = win.Win(idx) + t.eta_l * win.Delta(idx);  // as Tap()
     }
     for (int64_t i = 0; i < pt.count_r[ph]; ++i) {
       const int64_t idx = t.off_r + i * k.index_step;
-      pt.wr[ph * pt.max_r + i] = k.wd[2 * idx] + t.eta_r * k.wd[2 * idx + 1];
+      pt.wr[ph * pt.max_r + i] = win.Win(idx) + t.eta_r * win.Delta(idx);
     }
   }
   return pt;
+}
+
+// Output t alone from the phase table: resampy's tap counts (cut at the signal edges), weights
+// and order; the same values as RunOne.
+void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, float* out) {
+  const int64_t ph = t % pt.p;
+  const int64_t n = pt.n0[ph] + (t / pt.p) * pt.q;
+  const int64_t cl = std::min<int64_t>(n + 1, pt.count_l[ph]);
+  const int64_t cr = std::max<int64_t>(0, std::min<int64_t>(n_orig - n - 1, pt.count_r[ph]));
+  const double* wl = pt.wl.data() + ph * pt.max_l;
+  const double* wr = pt.wr.data() + ph * pt.max_r;
+  float acc = 0.0f;
+  for (int64_t i = 0; i < cl; ++i) {
+    acc = static_cast<float>(static_cast<double>(acc) + wl[i] * static_cast<double>(x[n - i]));
+  }
+  for (int64_t i = 0; i < cr; ++i) {
+    acc = static_cast<float>(static_cast<double>(acc) + wr[i] * static_cast<double>(x[n + i + 1]));
+  }
+  *out = acc;
 }
 
 #if defined(__AVX512F__)
@@ -405,21 +436,20 @@ constexpr int kExactChains = 8;
 // One super-block of 8 * span outputs from `base` (base and span multiples of p). `xd` is
 // scratch (capacity reserved by the caller).
 void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int64_t span,
-                        std::vector<double>& xd, float* y) {
+                        double* xd, float* y) {
   const int64_t p = pt.p, q = pt.q;
   const int64_t lane_in = span / p * q;  // input offset between lanes
   auto n_of = [&](int64_t t) { return pt.n0[t % p] + (t / p) * q; };
   const int64_t n_first = n_of(base), n_last = n_of(base + span - 1);
   const int64_t lo = n_first - pt.max_l;
   const int64_t rows = n_last - n_first + pt.max_l + pt.max_r + 2;
-  xd.resize(static_cast<size_t>(rows * kLanes));
   for (int64_t m = 0; m < rows; ++m) {
     for (int l = 0; l < kLanes; ++l) {
       const int64_t src = lo + l * lane_in + m;
       xd[m * kLanes + l] = (src >= 0 && src < k.n_orig) ? static_cast<double>(k.x[src]) : 0.0;
     }
   }
-  const double* xb = xd.data();
+  const double* xb = xd;
   struct Chain {
     int64_t j;
     const double* x;   // row of the output's input index n
@@ -478,7 +508,7 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
     if (!interior) {
       for (int l = 0; l < kLanes; ++l) {
         const int64_t t = base + l * span + j;
-        RunOne(k, ExactRegister(t, p, q), y + t);
+        ExactOne(pt, k.x, k.n_orig, t, y + t);
       }
       continue;
     }
@@ -546,8 +576,10 @@ const SincFilter& GetSincFilter(ResampleFilter filter) {
   return fast;
 }
 
-StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double sr_orig,
-                                             double sr_new, const ResampleOptions& options) {
+namespace {
+
+// Checks the rates and length; the output length floor(n * sr_new / sr_orig).
+StatusOr<int64_t> ResampledLength(int64_t n, double sr_orig, double sr_new) {
   if (!(sr_orig > 0) || !std::isfinite(sr_orig)) {
     return InvalidArgumentError("resample: invalid sample rate sr_orig=" + RateText(sr_orig));
   }
@@ -561,71 +593,65 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
                                 " is too small to resample from " + RateText(sr_orig) + " to " +
                                 RateText(sr_new));
   }
+  return n_out;
+}
+
+// resampy's n_out outputs (ResampledLength) into y.
+void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
+                  const ResampleOptions& options, int64_t n_out, float* y) {
+  const double ratio = sr_new / sr_orig;
   const SincFilter& filter = GetSincFilter(options.filter);
   const int64_t nwin = static_cast<int64_t>(filter.half_window.size());
-  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
-  std::vector<double> wd;
-  ReserveHuge(wd, static_cast<size_t>(2 * nwin));
-  wd.resize(static_cast<size_t>(2 * nwin));
   const bool down = ratio < 1.0;
-  for (int64_t i = 0; i < nwin; ++i) {
-    wd[2 * i] = down ? filter.half_window[i] * ratio : filter.half_window[i];
-  }
-  for (int64_t i = 0; i + 1 < nwin; ++i) wd[2 * i + 1] = wd[2 * (i + 1)] - wd[2 * i];
-  wd[2 * nwin - 1] = 0.0;
-
   Kernel k;
   k.x = x;
   k.n_orig = n;
-  k.wd = wd.data();
+  k.wd = nullptr;
   k.nwin = nwin;
   k.scale = static_cast<double>(static_cast<float>(std::min(1.0, ratio)));
   k.num_table = static_cast<double>(filter.samples_per_crossing);
   k.index_step = static_cast<int64_t>(k.scale * k.num_table);
-
   const double time_increment = 1.0 / ratio;
 #if defined(__AVX512F__)
   if (options.phase_locked_lanes) {
     if (const auto [p, q] = ExactPeriod(sr_orig, sr_new, time_increment, n_out); p > 0) {
-      std::vector<float> y;
-      ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
-      y.resize(static_cast<size_t>(n_out));
-      const PhaseTable pt = BuildPhaseTable(k, p, q);
+      // No interp table: the phase table reads the half window itself.
+      const PhaseTable pt = BuildPhaseTable(k, WindowAt{filter.half_window, ratio, down}, p, q);
       const int64_t span = p * ((kExactMinSpan + p - 1) / p);
       const int64_t block = span * kLanes;
       const int64_t n_blocks = n_out / block;
       const int64_t tail = n_blocks * block;
       const int64_t max_rows = (span / p) * q + pt.max_l + pt.max_r + 4;
-      // Work item w < n_blocks: super-block w; w == n_blocks: the tail (plain kernel).
+      // Work item w < n_blocks: super-block w; w == n_blocks: the tail, one output at a time.
       RunSplit(n_blocks + 1, options.num_threads, [&](int64_t w0, int64_t w1) {
-        std::vector<double> xd;
-        xd.reserve(static_cast<size_t>(max_rows * kLanes));
+        HugeBuffer<double> xd(w0 < std::min(w1, n_blocks) ? static_cast<size_t>(max_rows * kLanes) : 0);
         for (int64_t w = w0; w < w1; ++w) {
           if (w < n_blocks) {
-            RunExactSuperBlock(k, pt, w * block, span, xd, y.data());
-          } else if (tail < n_out) {
-            std::vector<double> tr_tail(static_cast<size_t>(n_out - tail));
-            for (int64_t t = tail; t < n_out; ++t) tr_tail[t - tail] = ExactRegister(t, p, q);
-            RunKernel(k, tr_tail.data(), tail, n_out, y.data());
+            RunExactSuperBlock(k, pt, w * block, span, xd.data(), y);
+          } else {
+            for (int64_t t = tail; t < n_out; ++t) ExactOne(pt, x, n, t, y + t);
           }
         }
       });
-      return y;
+      return;
     }
   }
 #endif
+  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
+  HugeBuffer<double> wd(static_cast<size_t>(2 * nwin));
+  for (int64_t i = 0; i < nwin; ++i) {
+    wd[2 * i] = down ? filter.half_window[i] * ratio : filter.half_window[i];
+  }
+  for (int64_t i = 0; i + 1 < nwin; ++i) wd[2 * i + 1] = wd[2 * (i + 1)] - wd[2 * i];
+  wd[2 * nwin - 1] = 0.0;
+  k.wd = wd.data();
   // The time register is a running float64 sum (not t / ratio): computed once, in order.
-  std::vector<double> tr;
-  ReserveHuge(tr, static_cast<size_t>(n_out));
-  tr.resize(static_cast<size_t>(n_out));
+  HugeBuffer<double> tr(static_cast<size_t>(n_out));
   double reg = 0.0;
   for (int64_t t = 0; t < n_out; ++t) {
     tr[t] = reg;
     reg += time_increment;
   }
-  std::vector<float> y;
-  ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
-  y.resize(static_cast<size_t>(n_out));
   const PhaseLock lock = options.phase_locked_lanes ? PlanPhaseLock(sr_orig, sr_new, n_out) : PhaseLock{};
   const int64_t block = lock.span * kLanes;
   const int64_t n_blocks = lock.span > 0 ? n_out / block : 0;
@@ -635,14 +661,56 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
     std::vector<float> scratch;
     for (int64_t w = w0; w < w1; ++w) {
       if (w < n_blocks) {
-        RunSuperBlock(k, tr.data(), w * block, lock, scratch, y.data());
+        RunSuperBlock(k, tr.data(), w * block, lock, scratch, y);
       } else if (tail < n_out) {
-        RunKernel(k, tr.data() + tail, tail, n_out, y.data());
+        RunKernel(k, tr.data() + tail, tail, n_out, y);
       }
     }
   };
   RunSplit(n_blocks + 1, options.num_threads, run_items);
+}
+
+}  // namespace
+
+StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double sr_orig,
+                                             double sr_new, const ResampleOptions& options) {
+  LODGE_ASSIGN_OR_RETURN(const int64_t n_out, ResampledLength(n, sr_orig, sr_new));
+  std::vector<float> y;
+  ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
+  y.resize(static_cast<size_t>(n_out));
+  ResampleInto(x, n, sr_orig, sr_new, options, n_out, y.data());
   return y;
+}
+
+int64_t LibrosaResampledLength(int64_t n, double orig_sr, double target_sr) {
+  if (orig_sr == target_sr) return n;
+  return static_cast<int64_t>(std::ceil(static_cast<double>(n) * (target_sr / orig_sr)));
+}
+
+Status LibrosaResampleInto(const float* y, int64_t n, double orig_sr, double target_sr, bool scale,
+                           const ResampleOptions& options, float* out) {
+  if (orig_sr == target_sr) {
+    std::copy(y, y + n, out);
+    return OkStatus();
+  }
+  const double ratio = target_sr / orig_sr;
+  const int64_t n_samples = LibrosaResampledLength(n, orig_sr, target_sr);
+  LODGE_ASSIGN_OR_RETURN(const int64_t n_out, ResampledLength(n, orig_sr, target_sr));
+  const int64_t kept = std::min(n_out, n_samples);
+  if (kept == n_out) {
+    ResampleInto(y, n, orig_sr, target_sr, options, n_out, out);
+  } else {  // fix_length trims (never at the ratios used; kept for the contract)
+    std::vector<float> full(static_cast<size_t>(n_out));
+    ResampleInto(y, n, orig_sr, target_sr, options, n_out, full.data());
+    std::copy(full.begin(), full.begin() + kept, out);
+  }
+  std::fill(out + kept, out + n_samples, 0.0f);  // util.fix_length: zero-pad
+  if (scale) {
+    // y_hat /= np.sqrt(ratio): float32 array op float64 scalar -> float32 (value-based casting).
+    const float s = static_cast<float>(std::sqrt(ratio));
+    for (int64_t i = 0; i < n_samples; ++i) out[i] /= s;
+  }
+  return OkStatus();
 }
 
 StatusOr<std::vector<float>> LibrosaResample(const float* y, int64_t n, double orig_sr,

@@ -82,6 +82,14 @@ StatusOr<std::vector<float>> LibrosaResample(const float* y, int64_t n, double o
                                              double target_sr, bool scale = false,
                                              const ResampleOptions& options = {});
 
+// LibrosaResample's output length: n for equal rates, else ceil(n * target_sr / orig_sr).
+int64_t LibrosaResampledLength(int64_t n, double orig_sr, double target_sr);
+
+// LibrosaResample into out (LibrosaResampledLength values), e.g. a buffer of the caller's that
+// holds several signals. Same values and errors.
+Status LibrosaResampleInto(const float* y, int64_t n, double orig_sr, double target_sr, bool scale,
+                           const ResampleOptions& options, float* out);
+
 }  // namespace lodge::audio
 
 #endif  // LODGE_COMMON_AUDIO_RESAMPLE_H_

@@ -163,6 +163,28 @@ void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
 
 }  // namespace
 
+Status ForEachStftBlock(const float* y, int64_t n, const StftOptions& o, const StftBlockFn& fn) {
+  LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
+  const int nb = o.n_fft / 2 + 1;
+  std::vector<std::complex<float>> rows(static_cast<size_t>(kMagnitudeBlock) * nb);
+  int64_t t0 = 0;
+  int count = 0;
+  ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
+    if (count == 0) t0 = t;
+    std::complex<float>* row = rows.data() + static_cast<int64_t>(count) * nb;
+    for (int k = 0; k < nb; ++k) {
+      row[k] = std::complex<float>(static_cast<float>(bins[k].real()),
+                                   static_cast<float>(bins[k].imag()));
+    }
+    if (++count == kMagnitudeBlock) {
+      fn(t0, count, rows.data());
+      count = 0;
+    }
+  });
+  if (count > 0) fn(t0, count, rows.data());
+  return OkStatus();
+}
+
 StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& o) {
   LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
   const int nb = o.n_fft / 2 + 1;

@@ -80,6 +80,13 @@ inline constexpr int kMagnitudeBlock = 8;
 using MagnitudeBlockFn = std::function<void(int worker, int64_t t0, int count, const float* rows)>;
 Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& options,
                              const MagnitudeBlockFn& fn, int num_threads = 1);
+// The complex STFT (Stft's complex64 values) without materialising it: fn(t0, count, rows)
+// for consecutive blocks of up to kMagnitudeBlock frames in frame order, rows = count x
+// (n_fft/2 + 1) complex64, valid during the call. Same errors as Stft.
+using StftBlockFn = std::function<void(int64_t t0, int count, const std::complex<float>* rows)>;
+Status ForEachStftBlock(const float* y, int64_t n, const StftOptions& options,
+                        const StftBlockFn& fn);
+
 // The number of workers ForEachMagnitudeBlock uses for `num_threads` (at most one per block).
 int MagnitudeWorkers(int64_t n, const StftOptions& options, int num_threads);
 

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/audio/huge_pages.h"
 #include "common/audio/stft.h"
 #include "common/chroma/tuning.h"
 
@@ -39,7 +40,7 @@ void NormalizeRows(MatrixRMd* m, int p) {
 
 }  // namespace
 
-MatrixRMd FoldChroma(const MatrixRMd& cqt_mag) {
+MatrixRMd FoldChroma(const Eigen::Ref<const MatrixRMd>& cqt_mag) {
   LODGE_CHECK(cqt_mag.rows() % kNumChroma == 0, "CQT rows %lld not a multiple of 12",
               static_cast<long long>(cqt_mag.rows()));
   const int64_t n_frames = cqt_mag.cols();
@@ -137,10 +138,18 @@ StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double s
 StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
                                          double tuning, int num_threads) {
   if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
-  ChromaCensResult result;
-  result.tuning = tuning;
-  if (Status s = FinishFromTuning(y, sr, hop, &result, num_threads); !s.ok()) return s;
-  return std::move(result.cens);
+  // As FinishFromTuning, with the |CQT| in huge-page scratch (CqtMagnitudeInto: same values).
+  StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
+      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, tuning, kNumChroma),
+                            kChromaOctaves * kNumChroma, kNumChroma);
+  if (!fb.ok()) return fb.status().WithContext("chroma_cens");
+  const int64_t frames = CqtFrames(**fb, static_cast<int64_t>(y.size()));
+  audio::HugeBuffer<double> buf(static_cast<size_t>((*fb)->n_bins() * frames));
+  Eigen::Map<MatrixRMd> mag(buf.data(), (*fb)->n_bins(), frames);
+  if (Status s = CqtMagnitudeInto(**fb, y, num_threads, mag); !s.ok()) {
+    return s.WithContext("chroma_cens");
+  }
+  return CensFromChroma(FoldChroma(mag));
 }
 
 StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr, int hop,

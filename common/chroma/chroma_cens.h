@@ -36,7 +36,7 @@ inline constexpr double kCensQuantWeight = 0.25;
 
 // Fold |CQT| (n_bins, T) to raw chroma (T, 12): class c = sum of bins c + 12 o (bpo 12).
 // LODGE_CHECKs n_bins % 12 == 0.
-MatrixRMd FoldChroma(const MatrixRMd& cqt_mag);
+MatrixRMd FoldChroma(const Eigen::Ref<const MatrixRMd>& cqt_mag);
 
 // CENS from raw chroma (T, 12): L1 -> quantise -> 43-tap Hann smoothing -> L2.
 MatrixRMd CensFromChroma(const MatrixRMd& chroma);

@@ -7,6 +7,8 @@
 #include <thread>
 
 #include "common/audio/fft.h"
+#include "common/audio/huge_pages.h"
+#include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/chroma/octave_decimator.h"
 
@@ -221,6 +223,130 @@ Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float
       }
       (*out)(static_cast<int64_t>(r), t) = std::complex<double>(acc_re, acc_im);
     }
+  }
+  return OkStatus();
+}
+
+namespace {
+
+audio::StftOptions OctaveStftOptions(const CqtFilterbank& fb, int octave) {
+  audio::StftOptions options;
+  options.n_fft = fb.n_fft();
+  options.hop_length = fb.hop() >> octave;
+  options.window = audio::WindowType::kOnes;
+  options.pad_mode = audio::PadMode::kReflect;
+  return options;
+}
+
+// Signal lengths of the octaves: librosa's fix_length to ceil(n / 2) per halving.
+std::vector<int64_t> OctaveLengths(const CqtFilterbank& fb, int64_t n) {
+  std::vector<int64_t> lens(static_cast<size_t>(fb.n_octaves()));
+  lens[0] = n;
+  for (size_t i = 1; i < lens.size(); ++i) lens[i] = audio::LibrosaResampledLength(lens[i - 1], 2.0, 1.0);
+  return lens;
+}
+
+// |response| of one octave's rows, scaled as CqtMagnitude does, into mag's rows of that octave
+// for frames t < mag.cols().
+Status OctaveMagnitude(const CqtFilterbank& fb, int octave, std::span<const float> y_oct,
+                       Eigen::Ref<MatrixRMd> mag) {
+  const audio::StftOptions options = OctaveStftOptions(fb, octave);
+  const std::vector<SparseRow>& basis = fb.basis(octave);
+  const int n_oct = fb.n_octaves(), bpo = fb.bins_per_octave();
+  const int skip = n_oct * bpo - fb.n_bins();
+  const int nb = options.n_fft / 2 + 1;
+  const int64_t n_frames = mag.cols();
+  std::vector<int> bin(basis.size());
+  std::vector<double> inv(basis.size());
+  for (size_t r = 0; r < basis.size(); ++r) {
+    bin[r] = (n_oct - 1 - octave) * bpo + static_cast<int>(r) - skip;  // < 0: trimmed away
+    inv[r] = bin[r] >= 0 ? 1.0 / std::sqrt(fb.lengths()[bin[r]]) : 0.0;
+  }
+  const Status st = audio::ForEachStftBlock(
+      y_oct.data(), static_cast<int64_t>(y_oct.size()), options,
+      [&](int64_t t0, int count, const std::complex<float>* rows) {
+        for (int f = 0; f < count && t0 + f < n_frames; ++f) {
+          const std::complex<float>* frame = rows + static_cast<int64_t>(f) * nb;
+          for (size_t r = 0; r < basis.size(); ++r) {
+            if (bin[r] < 0) continue;
+            const SparseRow& row = basis[r];
+            // As OctaveResponse, then CqtMagnitude's scale and magnitude.
+            double acc_re = 0, acc_im = 0;
+            for (size_t j = 0; j < row.cols.size(); ++j) {
+              const std::complex<float> x = frame[row.cols[j]];
+              const double vr = row.values[j].real(), vi = row.values[j].imag();
+              const double xr = x.real(), xi = x.imag();
+              acc_re += vr * xr - vi * xi;
+              acc_im += vr * xi + vi * xr;
+            }
+            mag(bin[r], t0 + f) = std::abs(std::complex<double>(acc_re * inv[r], acc_im * inv[r]));
+          }
+        }
+      });
+  if (!st.ok()) return st.WithContext("cqt octave " + std::to_string(octave));
+  return OkStatus();
+}
+
+}  // namespace
+
+int64_t CqtFrames(const CqtFilterbank& fb, int64_t n) {
+  const std::vector<int64_t> lens = OctaveLengths(fb, n);
+  int64_t frames = INT64_MAX;
+  for (int i = 0; i < fb.n_octaves(); ++i) {
+    frames = std::min(frames, audio::NumStftFrames(lens[i], OctaveStftOptions(fb, i)));
+  }
+  return frames;
+}
+
+Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int num_threads,
+                        Eigen::Ref<MatrixRMd> mag) {
+  if (y.empty()) return InvalidArgumentError("cqt: empty signal");
+  for (size_t i = 0; i < y.size(); ++i) {
+    if (!std::isfinite(y[i])) {
+      return InvalidArgumentError("cqt: sample " + std::to_string(i) + " is not finite");
+    }
+  }
+  const int n_oct = fb.n_octaves();
+  const std::vector<int64_t> lens = OctaveLengths(fb, static_cast<int64_t>(y.size()));
+  std::vector<int64_t> offset(static_cast<size_t>(n_oct), 0);
+  for (int i = 2; i < n_oct; ++i) offset[i] = offset[i - 1] + lens[i - 1];
+  audio::HugeBuffer<float> lower(static_cast<size_t>(n_oct > 1 ? offset[n_oct - 1] + lens[n_oct - 1] : 0));
+  auto signal = [&](int i) -> std::span<const float> {
+    return i == 0 ? y : std::span<const float>(lower.data() + offset[i], static_cast<size_t>(lens[i]));
+  };
+  audio::ResampleOptions ro;
+  ro.filter = audio::ResampleFilter::kKaiserFast;
+  ro.num_threads = num_threads;
+  for (int i = 1; i < n_oct; ++i) {
+    if (lens[i - 1] < 2) {
+      return InvalidArgumentError("cqt: input signal of " + std::to_string(y.size()) +
+                                  " samples is too short for a " + std::to_string(n_oct) +
+                                  "-octave CQT");
+    }
+    // resample(y, 2, 1, res_type='kaiser_fast', scale=True): HalveKaiserFast's values.
+    const std::span<const float> src = signal(i - 1);
+    const Status st = audio::LibrosaResampleInto(src.data(), static_cast<int64_t>(src.size()), 2.0,
+                                                 1.0, /*scale=*/true, ro, lower.data() + offset[i]);
+    if (!st.ok()) return st.WithContext("cqt octave " + std::to_string(i));
+  }
+  if (mag.rows() != fb.n_bins() || mag.cols() != CqtFrames(fb, static_cast<int64_t>(y.size()))) {
+    return InvalidArgumentError("cqt: output is " + std::to_string(mag.rows()) + "x" +
+                                std::to_string(mag.cols()) + ", expected " +
+                                std::to_string(fb.n_bins()) + "x" +
+                                std::to_string(CqtFrames(fb, static_cast<int64_t>(y.size()))));
+  }
+  std::vector<Status> status(static_cast<size_t>(n_oct));
+  const int threads = std::clamp(num_threads, 1, std::max(1, n_oct));
+  auto run = [&](int worker) {
+    for (int i = worker; i < n_oct; i += threads) status[i] = OctaveMagnitude(fb, i, signal(i), mag);
+  };
+  {
+    std::vector<std::jthread> pool;
+    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
+    run(0);
+  }
+  for (const Status& st : status) {
+    if (!st.ok()) return st;
   }
   return OkStatus();
 }

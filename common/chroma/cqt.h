@@ -107,6 +107,16 @@ Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float
 
 // |CQT| (n_bins, T). Errors: empty or non-finite y, a signal too short for the octaves, or a
 // decimator error.
+// The frame count CqtMagnitude gives for a signal of n >= 1 samples (its shortest octave's).
+int64_t CqtFrames(const CqtFilterbank& fb, int64_t n);
+
+// CqtMagnitude with the default decimator, into mag (n_bins x CqtFrames(fb, y.size())): the
+// halvings are written into one buffer and each octave's STFT frames are projected as they are
+// computed (no STFT or response matrix is stored). The same values as CqtMagnitude (tested);
+// num_threads as there. Same errors.
+Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int num_threads,
+                        Eigen::Ref<MatrixRMd> mag);
+
 // The octave halvings run in sequence; the octave responses are split over num_threads threads
 // (the result does not depend on it).
 StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float> y,

@@ -183,6 +183,24 @@ TEST(Cqt, BattleMagnitude) {
   }
 }
 
+// The fused CqtMagnitudeInto (halvings into one buffer, octave frames projected as computed)
+// equals CqtMagnitude bit for bit, on 1 and 3 threads.
+TEST(Cqt, IntoEqualsCqtMagnitude) {
+  const std::vector<float> y = LoadClip("battle");
+  auto fb = CqtFilterbank::Create(kSr, kHop, TunedFmin(kC1Hz, -0.02, 12), 84, 12);
+  ASSERT_TRUE(fb.ok());
+  StatusOr<MatrixRMd> ref = CqtMagnitude(**fb, y);
+  ASSERT_TRUE(ref.ok());
+  ASSERT_EQ(CqtFrames(**fb, static_cast<int64_t>(y.size())), ref->cols());
+  for (int threads : {1, 3}) {
+    MatrixRMd mag(ref->rows(), ref->cols());
+    ASSERT_TRUE(CqtMagnitudeInto(**fb, y, threads, mag).ok());
+    EXPECT_EQ(mag, *ref) << threads;
+  }
+  MatrixRMd wrong(84, 3);
+  EXPECT_EQ(CqtMagnitudeInto(**fb, y, 1, wrong).code(), StatusCode::kInvalidArgument);
+}
+
 // The fast 2:1 path against the general resampy kernel of lodge::audio: bit-identical.
 TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
   std::vector<float> music = LoadClip("battle");
