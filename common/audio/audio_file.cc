@@ -24,6 +24,9 @@ using SndfilePtr = std::unique_ptr<SNDFILE, SndfileCloser>;
 
 // Frames read per sf_readf_float call when the header's frame count is unknown or large.
 constexpr sf_count_t kReadChunkFrames = 1 << 16;
+// Frames per chunk when decoding to mono (small: the chunk buffer is fresh memory per part,
+// and a first-touch 4 KiB page costs ~15 us here).
+constexpr sf_count_t kMonoChunkFrames = 1 << 13;
 // Below this many frames a parallel decode is not worth a second open.
 constexpr sf_count_t kMinParallelFrames = 1 << 18;
 
@@ -66,10 +69,10 @@ bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int 
   SndfilePtr file(sf_open(path.c_str(), SFM_READ, &info));
   if (!file || info.channels != channels) return false;
   if (begin > 0 && sf_seek(file.get(), begin, SEEK_SET) != begin) return false;
-  std::vector<float> chunk(mono ? static_cast<size_t>(kReadChunkFrames) * channels : 0);
+  std::vector<float> chunk(mono ? static_cast<size_t>(kMonoChunkFrames) * channels : 0);
   sf_count_t pos = begin;
   while (pos < end) {
-    const sf_count_t want = std::min<sf_count_t>(kReadChunkFrames, end - pos);
+    const sf_count_t want = std::min<sf_count_t>(mono ? kMonoChunkFrames : kReadChunkFrames, end - pos);
     if (mono) {
       const sf_count_t got = sf_readf_float(file.get(), chunk.data(), want);
       if (got != want) return false;
@@ -150,10 +153,11 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
   }
   if (known_length) ReserveHuge(out.samples, static_cast<size_t>(info.frames * width));
 
-  std::vector<float> chunk(static_cast<size_t>(kReadChunkFrames) * info.channels);
+  const sf_count_t chunk_frames = mono ? kMonoChunkFrames : kReadChunkFrames;
+  std::vector<float> chunk(static_cast<size_t>(chunk_frames) * info.channels);
   int64_t total = 0;
   while (true) {
-    const sf_count_t got = sf_readf_float(file.get(), chunk.data(), kReadChunkFrames);
+    const sf_count_t got = sf_readf_float(file.get(), chunk.data(), chunk_frames);
     if (got <= 0) break;
     total += got;
     if (total > options.max_frames) {

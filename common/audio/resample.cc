@@ -76,15 +76,22 @@ SincFilter BuildSincFilter(const FilterParams& p) {
   f.rolloff = p.rolloff;
   f.beta = p.beta;
   const int64_t n = int64_t{f.num_zeros} * f.samples_per_crossing;
-  // taper = kaiser(2n + 1, beta)[n:]; sinc_win = r * sinc(r * linspace(0, num_zeros, n + 1)).
-  const std::vector<double> kaiser = KaiserWindow(2 * n + 1, p.beta);
+  // taper = kaiser(2n + 1, beta)[n:] (only that half is evaluated: the same expression as
+  // KaiserWindow's for those indices); sinc_win = r * sinc(r * linspace(0, num_zeros, n + 1)).
+  const double alpha = static_cast<double>(2 * n) / 2.0;
+  const double denom = BesselI0(p.beta);
+  auto kaiser_at = [&](int64_t i) {
+    const double r = (static_cast<double>(i) - alpha) / alpha;
+    return BesselI0(p.beta * std::sqrt(1.0 - r * r)) / denom;
+  };
+  ReserveHuge(f.half_window, static_cast<size_t>(n + 1));
   f.half_window.resize(static_cast<size_t>(n + 1));
   const double step = static_cast<double>(f.num_zeros) / static_cast<double>(n);  // exact: 2^-bits
   for (int64_t k = 0; k <= n; ++k) {
     const double x = p.rolloff * (k == n ? static_cast<double>(f.num_zeros) : k * step);
     const double px = std::numbers::pi * (x == 0.0 ? 1.0e-20 : x);  // np.sinc
     const double sinc_win = p.rolloff * (std::sin(px) / px);
-    f.half_window[static_cast<size_t>(k)] = kaiser[static_cast<size_t>(n + k)] * sinc_win;
+    f.half_window[static_cast<size_t>(k)] = kaiser_at(n + k) * sinc_win;
   }
   return f;
 }

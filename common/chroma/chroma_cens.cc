@@ -53,16 +53,19 @@ MatrixRMd FoldChroma(const Eigen::Ref<const MatrixRMd>& cqt_mag) {
 }
 
 MatrixRMd CensFromChroma(const MatrixRMd& chroma) {
-  MatrixRMd x = chroma;
-  NormalizeRows(&x, 1);
-  const int64_t n_frames = x.rows();
-  const int64_t n_chroma = x.cols();
-  MatrixRMd quant = MatrixRMd::Zero(n_frames, n_chroma);
+  // L1-normalised, then quantised in place (each value depends only on itself).
+  MatrixRMd quant = chroma;
+  NormalizeRows(&quant, 1);
+  const int64_t n_frames = quant.rows();
+  const int64_t n_chroma = quant.cols();
   for (int64_t t = 0; t < n_frames; ++t) {
     for (int64_t c = 0; c < n_chroma; ++c) {
+      const double x = quant(t, c);
+      double q = 0.0;
       for (double step : kCensQuantSteps) {
-        if (x(t, c) > step) quant(t, c) += kCensQuantWeight;
+        if (x > step) q += kCensQuantWeight;
       }
+      quant(t, c) = q;
     }
   }
   // win = get_window('hann', 41 + 2, fftbins=False); win /= sum(win); convolve2d 'same', fill 0.
@@ -102,10 +105,10 @@ Status FinishFromTuning(std::span<const float> y, double sr, int hop, ChromaCens
       CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result->tuning, kNumChroma),
                             kChromaOctaves * kNumChroma, kNumChroma);
   if (!fb.ok()) return fb.status().WithContext("chroma_cens");
-  StatusOr<MatrixRMd> mag =
-      CqtMagnitude(**fb, y, KaiserFastOctaveDecimator(num_threads), num_threads);
-  if (!mag.ok()) return mag.status().WithContext("chroma_cens");
-  result->cqt_mag = std::move(*mag);
+  result->cqt_mag.resize((*fb)->n_bins(), CqtFrames(**fb, static_cast<int64_t>(y.size())));
+  if (Status s = CqtMagnitudeInto(**fb, y, num_threads, result->cqt_mag); !s.ok()) {
+    return s.WithContext("chroma_cens");
+  }
   result->chroma = FoldChroma(result->cqt_mag);
   result->cens = CensFromChroma(result->chroma);
   return OkStatus();

@@ -30,12 +30,17 @@ struct TempoBranch {
 
 TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate) {
   TempoBranch out;
-  auto y = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kTempoSampleRate);
-  if (!y.ok()) {
-    out.status = y.status().WithContext("start_bpm load at 22050 Hz");
+  const auto n_mono = static_cast<int64_t>(mono.size());
+  audio::HugeBuffer<float> y(static_cast<size_t>(
+      audio::LibrosaResampledLength(n_mono, sample_rate, kTempoSampleRate)));
+  if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kTempoSampleRate,
+                                             false, {}, y.data());
+      !st.ok()) {
+    out.status = st.WithContext("start_bpm load at 22050 Hz");
     return out;
   }
-  auto env = OnsetStrength(*y, kTempoSampleRate);  // default hop 512, fmax 11025 (= sr/2 here)
+  // default hop 512, fmax 11025 (= sr/2 here)
+  auto env = OnsetStrength(std::span<const float>(y.data(), y.size()), kTempoSampleRate);
   if (!env.ok()) {
     out.status = env.status().WithContext("start_bpm onset envelope at 22050 Hz");
     return out;
@@ -132,9 +137,16 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   // threads even while the start_bpm branch runs: that branch is the shorter one, and the
   // scheduler shares the cores between them (results do not depend on the split).
   const int a_threads = std::max(1, options.num_threads);
-  auto y_or = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kSampleRate, false, ro);
-  if (!y_or.ok()) return y_or.status().WithContext(ctx + ": load at 15360 Hz");
-  const std::vector<float> y = *std::move(y_or);
+  // librosa.load(sr=15360) into huge-page scratch (LibrosaResampleInto: LibrosaResample's values).
+  const auto n_mono = static_cast<int64_t>(mono.size());
+  audio::HugeBuffer<float> y_buf(static_cast<size_t>(
+      audio::LibrosaResampledLength(n_mono, sample_rate, kSampleRate)));
+  if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kSampleRate, false,
+                                             ro, y_buf.data());
+      !st.ok()) {
+    return st.WithContext(ctx + ": load at 15360 Hz");
+  }
+  const std::span<const float> y(y_buf.data(), y_buf.size());
   out.num_samples = static_cast<int64_t>(y.size());
   out.duration_s = static_cast<double>(y.size()) / kSampleRate;
 
