@@ -18,11 +18,12 @@
 // ("phase-locked lanes"; bit-identical to the plain kernel, tested). Where the float64 time
 // register is provably exact (1 / ratio == q / p with p a power of two: 44100 -> 15360 and
 // 44100 -> 22050 among others), it equals t q / p, so the interpolated float64 tap weights
-// depend only on the phase t mod p: they are computed once per request (p x ~300 doubles, the
-// same operations as the per-tap rule) and each interior output is a plain dot product in the
-// same tap order, 8 lanes per AVX-512 vector ("exact phases"; bit-identical, tested; the
-// lane kernels are used without AVX-512). Work is split over threads when asked. Hand-written: no Debian library implements resampy's kernel (libsoxr's
-// filters differ by up to 6.5 in MFCC, spec features-metrics.md §2.1).
+// depend only on the phase t mod p: they are computed once per request from the half window
+// (p x ~300 doubles, the same operations as the per-tap rule; no interpolation table is built)
+// and each interior output is a plain dot product in the same tap order, 8 lanes per AVX-512
+// vector ("exact phases"; bit-identical, tested; the lane kernels are used without AVX-512).
+// Work is split over threads when asked. Hand-written: no Debian library implements resampy's
+// kernel (libsoxr's filters differ by up to 6.5 in MFCC, spec features-metrics.md §2.1).
 //
 // Thread safety: GetSincFilter() builds its tables once (thread-safe static); all functions are
 // reentrant.

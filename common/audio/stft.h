@@ -7,7 +7,9 @@
 // [t*hop, t*hop + n_fft), i.e. is centred on input sample t*hop.
 // Each frame is multiplied by the float64 window and transformed in float64 (RealFftBatch, 8
 // frames at a time, for power-of-two n_fft; RealFft otherwise); the result is stored as
-// complex64, like librosa's `dtype=np.complex64` STFT matrix.
+// complex64, like librosa's `dtype=np.complex64` STFT matrix. Frames are read from the signal
+// itself; padded samples are computed (PadSignal's values) only for the frames that reach past
+// an end, so no padded copy is made.
 //
 // Layout: **frame-major** (n_frames, n_fft/2 + 1) row-major — row t is frame t (the transpose
 // of librosa's (bins, frames)).

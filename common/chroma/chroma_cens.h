@@ -14,7 +14,7 @@
 // librosa's (12, T)); the CQT magnitude is (n_bins, T) as in cqt.h.
 // Cost: the CQT filterbank depends on the estimated tuning, so it is built per call (about
 // 0.2 ms: 12 filters of <= 128 taps); the work is the six kaiser_fast halvings and the per-octave
-// 128-point STFTs with the sparse basis product.
+// 128-point STFTs with the sparse basis product (CqtMagnitudeInto: fused, huge-page scratch).
 // Thread-safety: reentrant functions, no shared state.
 #ifndef LODGE_COMMON_CHROMA_CHROMA_CENS_H_
 #define LODGE_COMMON_CHROMA_CHROMA_CENS_H_
