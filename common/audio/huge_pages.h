@@ -9,7 +9,8 @@
 // (malloc's large blocks are not 2 MiB-aligned, so up to 2 MiB at each end stays in 4 KiB pages).
 // HugeBuffer<T>: an uninitialised array for internal scratch that is 2 MiB-aligned and advised
 // as a whole from kHugeBufferMinBytes on (every page of it is a huge page: a 2.8 MB buffer costs
-// 2 huge-page faults instead of ~700 small ones), plain heap memory below that.
+// 2 huge-page faults instead of ~700 small ones), plain heap memory below that (where malloc
+// reuses freed memory and a whole 2 MiB page would cost more to clear than it saves).
 //
 // Thread safety: reentrant (madvise on memory the caller owns).
 #ifndef LODGE_COMMON_AUDIO_HUGE_PAGES_H_
@@ -26,7 +27,7 @@ namespace lodge::audio {
 
 void AdviseHugePages(void* data, size_t bytes);
 
-inline constexpr size_t kHugeBufferMinBytes = size_t{64} << 10;
+inline constexpr size_t kHugeBufferMinBytes = size_t{1} << 20;
 // Memory for HugeBuffer (see above); release with std::free. nullptr only if out of memory.
 void* AllocateHugeBuffer(size_t bytes);
 

@@ -631,7 +631,7 @@ void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
       const int64_t max_rows = (span / p) * q + pt.max_l + pt.max_r + 4;
       // Work item w < n_blocks: super-block w; w == n_blocks: the tail, one output at a time.
       RunSplit(n_blocks + 1, options.num_threads, [&](int64_t w0, int64_t w1) {
-        HugeBuffer<double> xd(w0 < std::min(w1, n_blocks) ? static_cast<size_t>(max_rows * kLanes) : 0);
+        HugeBuffer<double> xd(w0 < std::min(w1, n_blocks) ? static_cast<size_t>(max_rows * kLanes) : 0);  // ~0.1 MB: heap
         for (int64_t w = w0; w < w1; ++w) {
           if (w < n_blocks) {
             RunExactSuperBlock(k, pt, w * block, span, xd.data(), y);
