@@ -28,7 +28,8 @@ struct TempoBranch {
   std::vector<float> env;
 };
 
-TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate) {
+// num_threads: the 22050 Hz STFT frames are split over that many threads (same result).
+TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate, int num_threads) {
   TempoBranch out;
   const auto n_mono = static_cast<int64_t>(mono.size());
   audio::HugeBuffer<float> y(static_cast<size_t>(
@@ -40,7 +41,9 @@ TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate) {
     return out;
   }
   // default hop 512, fmax 11025 (= sr/2 here)
-  auto env = OnsetStrength(std::span<const float>(y.data(), y.size()), kTempoSampleRate);
+  OnsetStrengthOptions oo;
+  oo.num_threads = num_threads;
+  auto env = OnsetStrength(std::span<const float>(y.data(), y.size()), kTempoSampleRate, oo);
   if (!env.ok()) {
     out.status = env.status().WithContext("start_bpm onset envelope at 22050 Hz");
     return out;
@@ -128,14 +131,17 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   std::jthread tempo_thread;
   const bool need_tempo = !start_bpm.has_value();
   const bool parallel = need_tempo && options.num_threads >= 2;
-  if (parallel) tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate); });
+  if (parallel) {
+    tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate, options.num_threads); });
+  }
 
   audio::ResampleOptions ro;
   ro.filter = audio::ResampleFilter::kKaiserBest;
   ro.num_threads = parallel ? 1 : std::max(1, options.num_threads);
-  // The 15360 Hz branch's data-parallel stages (STFT frames, CQT halvings and octaves) use all
-  // threads even while the start_bpm branch runs: that branch is the shorter one, and the
-  // scheduler shares the cores between them (results do not depend on the split).
+  // The data-parallel stages after the two loads (STFT frames of both branches, CQT halvings
+  // and octaves) use all threads even while the other branch runs, so that a core left idle by
+  // one branch works on the other; the scheduler shares the cores (results do not depend on the
+  // split).
   const int a_threads = std::max(1, options.num_threads);
   // librosa.load(sr=15360) into huge-page scratch (LibrosaResampleInto: LibrosaResample's values).
   const auto n_mono = static_cast<int64_t>(mono.size());
@@ -203,7 +209,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
     if (parallel) {
       tempo_thread.join();
     } else {
-      tempo = RunTempoBranch(mono, sample_rate);
+      tempo = RunTempoBranch(mono, sample_rate, std::max(1, options.num_threads));
     }
     if (!tempo.status.ok()) return tempo.status.WithContext(ctx);
     start_bpm = tempo.bpm;

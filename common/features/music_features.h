@@ -20,9 +20,10 @@
 //
 // Parallelism (num_threads >= 2): the file is decoded in parts where seeking is exact
 // (audio_file.h), then the 22050 Hz start_bpm branch (resample, onset envelope, tempo) runs on
-// a second thread next to the 15360 Hz branch, whose data-parallel stages (the 15360 Hz STFT
-// frames, the CQT halvings and octave responses) are split over num_threads threads as well;
-// without the start_bpm branch the 15360 Hz resampling is split too. Results do not depend on
+// a second thread next to the 15360 Hz branch; the data-parallel stages after the two loads
+// (both branches' STFT frames, the CQT halvings and octave responses) are split over
+// num_threads threads as well; without the start_bpm branch the 15360 Hz resampling is split
+// too. Results do not depend on
 // the thread count (tested).
 // One |STFT| (n_fft 2048, hop 512) at 15360 Hz, consumed 8 frames at a time, serves the onset
 // mel (fmax 11025), the MFCC mel (fmax 7680) and chroma_cens's tuning estimate.
