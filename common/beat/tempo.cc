@@ -71,8 +71,7 @@ StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, do
   const std::vector<double> window = PeriodicHann(win);
   // Frame t covers padded[t, t + win) (util.frame with hop 1, truncated to the first n frames),
   // times the window. kLanes frames at a time, one per SIMD lane: lane l of f[i] is sample i of
-  // frame t0 + l; each lag's product-sum runs in four interleaved partial sums (fixed order, so
-  // a frame's values do not depend on its lane).
+  // frame t0 + l (no operation mixes lanes, so a frame's values do not depend on its lane).
   typedef double V8d __attribute__((vector_size(64)));
   constexpr int kLanes = 8;
   std::vector<V8d> f(static_cast<size_t>(win)), ac(static_cast<size_t>(win));
@@ -83,20 +82,29 @@ StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, do
     for (int i = 0; i < win; ++i) {
       for (int l = 0; l < kLanes; ++l) f[i][l] = l < lanes ? padded[t0 + l + i] * window[i] : 0.0;
     }
-    for (int k = 0; k < win; ++k) {
-      const int m = win - k;
-      const V8d* a = f.data();
-      const V8d* b = f.data() + k;
-      V8d s0 = {}, s1 = {}, s2 = {}, s3 = {};
-      int i = 0;
-      for (; i + 4 <= m; i += 4) {
-        s0 += a[i] * b[i];
-        s1 += a[i + 1] * b[i + 1];
-        s2 += a[i + 2] * b[i + 2];
-        s3 += a[i + 3] * b[i + 3];
+    // Lags in blocks of kLagBlock sharing the loads of f[i]; each lag's products are summed
+    // in order of i.
+    constexpr int kLagBlock = 8;
+    const V8d* a = f.data();
+    for (int k0 = 0; k0 < win; k0 += kLagBlock) {
+      const int kb = std::min(kLagBlock, win - k0);
+      V8d acc[kLagBlock] = {};
+      const int common = win - (k0 + kb - 1);  // every lag of the block has these i
+      if (kb == kLagBlock) {
+        for (int i = 0; i < common; ++i) {
+          const V8d ai = a[i];
+          const V8d* b = a + i + k0;
+          for (int j = 0; j < kLagBlock; ++j) acc[j] += ai * b[j];
+        }
+      } else {
+        for (int i = 0; i < common; ++i) {
+          for (int j = 0; j < kb; ++j) acc[j] += a[i] * a[i + k0 + j];
+        }
       }
-      for (; i < m; ++i) s0 += a[i] * b[i];
-      ac[k] = (s0 + s1) + (s2 + s3);
+      for (int j = 0; j < kb; ++j) {
+        for (int i = common; i < win - k0 - j; ++i) acc[j] += a[i] * a[i + k0 + j];
+        ac[k0 + j] = acc[j];
+      }
     }
     // util.normalize(norm=inf, axis=0): divide by max |r|; frames below tiny stay unscaled.
     for (int l = 0; l < lanes; ++l) {
