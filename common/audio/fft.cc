@@ -180,7 +180,7 @@ void RealFftBatch::Forward(std::complex<double>* out) {
   });
 }
 
-void RealFftBatch::ForwardMagnitude(float* rows, int64_t row_stride, int lanes) {
+void RealFftBatch::ForwardMagnitude(float* lanes) {
   Transform();
   Split([&](int k, const V8d& xr, const V8d& xi) {
     const V8f fr = __builtin_convertvector(xr, V8f), fi = __builtin_convertvector(xi, V8f);
@@ -197,7 +197,7 @@ void RealFftBatch::ForwardMagnitude(float* rows, int64_t row_stride, int lanes) 
     for (int l = 0; l < kLanes; ++l) root[l] = std::sqrt(sq[l]);
 #endif
     const V8f mag = __builtin_convertvector(root, V8f);
-    for (int l = 0; l < lanes; ++l) rows[l * row_stride + k] = mag[l];
+    __builtin_memcpy(lanes + static_cast<int64_t>(k) * kLanes, &mag, sizeof mag);
   });
 }
 

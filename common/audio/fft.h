@@ -69,9 +69,9 @@ class RealFftBatch {
   void Forward(std::complex<double>* out);
   // The same transform, stored as numpy's np.abs of the complex64 value: re, im rounded to
   // float32, then float32(sqrt(double(re)^2 + double(im)^2)), which is exactly glibc's hypotf
-  // (>= 2.35; checked on 2e8 random finite pairs) that numpy's npy_hypotf calls. Frame l goes to
-  // rows[l * row_stride + k], k < num_bins(), for l < lanes.
-  void ForwardMagnitude(float* rows, int64_t row_stride, int lanes);
+  // (>= 2.35; checked on 2e8 random finite pairs) that numpy's npy_hypotf calls. Lane layout:
+  // bin k of frame l goes to lanes[k * kLanes + l] (num_bins() * kLanes values).
+  void ForwardMagnitude(float* lanes);
 
  private:
   void Transform();

@@ -207,13 +207,13 @@ StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions
   const int nb = o.n_fft / 2 + 1;
   MatrixRM out(NumStftFrames(n, o), nb);
   AdviseHugePages(out.data(), sizeof(float) * out.size());
-  LODGE_RETURN_IF_ERROR(ForEachMagnitudeBlock(y, n, o, [&](int, int64_t t0, int count, const float* rows) {
-    float* dst = out.row(t0).data();
-    const int64_t m = static_cast<int64_t>(count) * nb;
-    if (power == 2) {
-      for (int64_t i = 0; i < m; ++i) dst[i] = rows[i] * rows[i];  // float32 square
-    } else {
-      std::copy(rows, rows + m, dst);
+  LODGE_RETURN_IF_ERROR(ForEachMagnitudeBlock(y, n, o, [&](int, int64_t t0, int count, const float* lanes) {
+    for (int l = 0; l < count; ++l) {
+      float* dst = out.row(t0 + l).data();
+      for (int k = 0; k < nb; ++k) {
+        const float v = lanes[static_cast<int64_t>(k) * kMagnitudeBlock + l];
+        dst[k] = power == 2 ? v * v : v;  // float32 square
+      }
     }
   }));
   return out;
@@ -231,14 +231,14 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
   const int nb = o.n_fft / 2 + 1;
   const int64_t frames = NumStftFrames(n, o);
   if (!RealFftBatch::Supports(o.n_fft)) {
-    std::vector<float> row(static_cast<size_t>(nb));
+    std::vector<float> lanes(static_cast<size_t>(nb) * kMagnitudeBlock, 0.0f);
     ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
       for (int k = 0; k < nb; ++k) {
         const float re = static_cast<float>(bins[k].real());
         const float im = static_cast<float>(bins[k].imag());
-        row[k] = std::hypot(re, im);  // np.abs(complex64) = hypotf
+        lanes[static_cast<size_t>(k) * kMagnitudeBlock] = std::hypot(re, im);  // np.abs(complex64)
       }
-      fn(0, t, 1, row.data());
+      fn(0, t, 1, lanes.data());
     });
     return OkStatus();
   }
@@ -248,7 +248,7 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
   const int64_t n_batches = (frames + kLanes - 1) / kLanes;
   auto run = [&](int worker, int64_t b0, int64_t b1) {
     RealFftBatch fft(o.n_fft);
-    std::vector<float> rows(static_cast<size_t>(kLanes) * nb);
+    std::vector<float> lanes_buf(static_cast<size_t>(kLanes) * nb);
     std::vector<float> scratch;
     double* in = fft.input();
     for (int64_t b = b0; b < b1; ++b) {
@@ -263,8 +263,8 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
         for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
         for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
       }
-      fft.ForwardMagnitude(rows.data(), nb, lanes);
-      fn(worker, t0, lanes, rows.data());
+      fft.ForwardMagnitude(lanes_buf.data());
+      fn(worker, t0, lanes, lanes_buf.data());
     }
   };
   const int threads = MagnitudeWorkers(n, o, num_threads);

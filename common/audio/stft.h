@@ -72,14 +72,15 @@ StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions
                                     int power = 2);
 
 // |STFT| (PowerSpectrogram power 1, the same values) without materialising it: calls
-// fn(worker, t0, count, rows) for consecutive blocks of up to kMagnitudeBlock frames, rows =
-// count x (n_fft/2 + 1) float32 (row r = frame t0 + r), valid during the call. The frames are
+// fn(worker, t0, count, lanes) for consecutive blocks of up to kMagnitudeBlock frames, in lane
+// layout: lanes[k * kMagnitudeBlock + l] = bin k of frame t0 + l (l < count; the other lanes
+// hold no frame), (n_fft/2 + 1) * kMagnitudeBlock float32, valid during the call. The frames are
 // split into num_threads contiguous ranges (worker w has the w-th; workers > 0 run on threads
 // of their own, concurrently), each delivered in frame order; fn must be safe to call from
 // several threads for different workers. A frame's values never depend on the split.
 // Same errors as Stft.
 inline constexpr int kMagnitudeBlock = 8;
-using MagnitudeBlockFn = std::function<void(int worker, int64_t t0, int count, const float* rows)>;
+using MagnitudeBlockFn = std::function<void(int worker, int64_t t0, int count, const float* lanes)>;
 Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& options,
                              const MagnitudeBlockFn& fn, int num_threads = 1);
 // The complex STFT (Stft's complex64 values) without materialising it: fn(t0, count, rows)

@@ -30,7 +30,13 @@ float MedianF(std::vector<float> v) {
 TuningEstimator::TuningEstimator(double sr, int n_fft, int bins_per_octave)
     : sr_(sr), n_fft_(n_fft), bins_per_octave_(bins_per_octave) {}
 
-void TuningEstimator::AddFrame(const float* s, int n_bins) {
+void TuningEstimator::AddFrame(const float* frame, int n_bins, int stride) {
+  const float* s = frame;
+  if (stride != 1) {
+    row_.resize(static_cast<size_t>(n_bins));
+    for (int k = 0; k < n_bins; ++k) row_[k] = frame[static_cast<int64_t>(k) * stride];
+    s = row_.data();
+  }
   const double sr = sr_;
   const int n_fft = n_fft_;
   const double fmax = std::min(kPiptrackFmax, sr / 2.0);

@@ -37,8 +37,9 @@ inline constexpr double kTuningResolution = 0.01;  // histogram bin width, in bi
 class TuningEstimator {
  public:
   TuningEstimator(double sr, int n_fft, int bins_per_octave);
-  // s: bins 0..n_bins-1 of one frame's float32 magnitude.
-  void AddFrame(const float* s, int n_bins);
+  // s: bins 0..n_bins-1 of one frame's float32 magnitude, bin k at s[k * stride] (stride 8:
+  // one lane of audio::ForEachMagnitudeBlock's layout).
+  void AddFrame(const float* s, int n_bins, int stride = 1);
   // Appends other's candidates after this one's.
   void Merge(const TuningEstimator& other);
   // The tuning of all frames added (0 without candidates).
@@ -51,6 +52,7 @@ class TuningEstimator {
   std::vector<double> pitches_;
   std::vector<float> mags_;
   std::vector<float> masked_;
+  std::vector<float> row_;  // a strided frame gathered
 };
 
 // From a precomputed magnitude spectrogram (one row per frame, columns = bins 0..n_fft/2).

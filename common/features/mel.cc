@@ -98,6 +98,24 @@ void MelProjector::Apply(const float* p, bool square, float* out) const {
   }
 }
 
+void MelProjector::ApplyLanes(const float* lanes, int count, bool square, float* out,
+                              int64_t out_stride) const {
+  static_assert(audio::kMagnitudeBlock == 8, "lane layout of audio::ForEachMagnitudeBlock");
+  typedef double V8d __attribute__((vector_size(64)));
+  typedef float V8f __attribute__((vector_size(32)));
+  for (Eigen::Index b = 0; b < filterbank_.rows(); ++b) {
+    const float* w = filterbank_.row(b).data();
+    V8d acc = {};
+    for (Eigen::Index k = first_[b]; k < last_[b]; ++k) {
+      V8f v;
+      __builtin_memcpy(&v, lanes + k * 8, sizeof v);
+      if (square) v = v * v;  // float32 square, as Apply
+      acc += __builtin_convertvector(v, V8d) * static_cast<double>(w[k]);
+    }
+    for (int l = 0; l < count; ++l) out[l * out_stride + b] = static_cast<float>(acc[l]);
+  }
+}
+
 namespace {
 
 MatrixRM ApplyRows(const MatrixRM& power, const MatrixRM& filterbank, bool square) {

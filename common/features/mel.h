@@ -15,6 +15,7 @@
 #ifndef LODGE_COMMON_FEATURES_MEL_H_
 #define LODGE_COMMON_FEATURES_MEL_H_
 
+#include <cstdint>
 #include <vector>
 
 #include "common/base/status.h"
@@ -50,6 +51,10 @@ class MelProjector {
   // out[b] = float32(sum_k v[k] * w[b, k]) with v[k] = row[k], or row[k] * row[k] in float32
   // when `square` (|STFT| in, the power spectrogram's values used).
   void Apply(const float* row, bool square, float* out) const;
+  // The same for kLanes = 8 frames in lane layout (lanes[k * 8 + l] = bin k of frame l, as
+  // audio::ForEachMagnitudeBlock delivers them), all lanes at once; frame l < count goes to
+  // out[l * out_stride + b]. Each frame's values equal Apply's.
+  void ApplyLanes(const float* lanes, int count, bool square, float* out, int64_t out_stride) const;
 
  private:
   MatrixRM filterbank_;

@@ -182,13 +182,12 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   Eigen::Map<MatrixRM> mfcc_db(mfcc_buf.data(), frames, mfcc_mel.n_mels());
   Status st = audio::ForEachMagnitudeBlock(
       y.data(), n_y, so,
-      [&](int worker, int64_t t0, int count, const float* rows) {
-        for (int r = 0; r < count; ++r) {
-          const float* row = rows + r * nb;
-          onset_mel.Apply(row, /*square=*/true, onset_db.row(t0 + r).data());
-          mfcc_mel.Apply(row, /*square=*/true, mfcc_db.row(t0 + r).data());
-          tuning[worker].AddFrame(row, nb);
-        }
+      [&](int worker, int64_t t0, int count, const float* lanes) {
+        onset_mel.ApplyLanes(lanes, count, /*square=*/true, onset_db.row(t0).data(),
+                             onset_mel.n_mels());
+        mfcc_mel.ApplyLanes(lanes, count, /*square=*/true, mfcc_db.row(t0).data(),
+                            mfcc_mel.n_mels());
+        for (int l = 0; l < count; ++l) tuning[worker].AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
       },
       stft_threads);
   if (!st.ok()) return st.WithContext(ctx);

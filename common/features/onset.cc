@@ -46,16 +46,15 @@ StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,
   mo.fmax = options.fmax;
   LODGE_ASSIGN_OR_RETURN(MatrixRM fb, MelFilterbank(sr, options.n_fft, mo));
   const MelProjector mel(std::move(fb));
-  const int nb = options.n_fft / 2 + 1;
   const auto n = static_cast<int64_t>(y.size());
   const int64_t frames = audio::NumStftFrames(n, so);
   audio::HugeBuffer<float> db_buf(static_cast<size_t>(frames * options.n_mels));
   Eigen::Map<MatrixRM> db(db_buf.data(), frames, options.n_mels);
   LODGE_RETURN_IF_ERROR(audio::ForEachMagnitudeBlock(
       y.data(), n, so,
-      [&](int, int64_t t0, int count, const float* rows) {
+      [&](int, int64_t t0, int count, const float* lanes) {
         // |X| squared in float32 = PowerSpectrogram(power 2), then the mel product.
-        for (int r = 0; r < count; ++r) mel.Apply(rows + r * nb, /*square=*/true, db.row(t0 + r).data());
+        mel.ApplyLanes(lanes, count, /*square=*/true, db.row(t0).data(), options.n_mels);
       },
       options.num_threads));
   PowerToDb(db);

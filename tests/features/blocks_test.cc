@@ -46,6 +46,29 @@ TEST(Mel, SlaneyAreaNormalisation) {
   for (int b : {10, 60, 120}) EXPECT_NEAR(fb->row(b).cast<double>().sum() * df, 1.0, 0.02) << b;
 }
 
+// The 8-frame lane projection gives each frame exactly Apply's values (squared and not).
+TEST(Mel, LaneProjectionEqualsRowProjection) {
+  auto fb = MelFilterbank(15360, 2048);
+  ASSERT_TRUE(fb.ok());
+  const MelProjector mel(*fb);
+  const int nb = 1025;
+  std::vector<float> lanes(static_cast<size_t>(nb) * 8), row(nb);
+  uint32_t state = 3;
+  for (float& v : lanes) {
+    state = state * 1664525u + 1013904223u;
+    v = static_cast<float>(state >> 8) / 16777216.0f * 10.0f;
+  }
+  for (bool square : {false, true}) {
+    std::vector<float> got(8 * 128), want(128);
+    mel.ApplyLanes(lanes.data(), 7, square, got.data(), 128);
+    for (int l = 0; l < 7; ++l) {
+      for (int k = 0; k < nb; ++k) row[k] = lanes[k * 8 + l];
+      mel.Apply(row.data(), square, want.data());
+      for (int b = 0; b < 128; ++b) ASSERT_EQ(got[l * 128 + b], want[b]) << square << " " << l << " " << b;
+    }
+  }
+}
+
 TEST(Spectral, PowerToDbFloorIsGlobal) {
   MatrixRM s(2, 2);
   s << 1.0f, 1e-12f, 100.0f, 1e-3f;
