@@ -129,10 +129,16 @@ StatusOr<double> EstimateTuning(std::span<const float> y, double sr, int bins_pe
   options.hop_length = kTuningHop;
   options.window = audio::WindowType::kHann;
   options.pad_mode = audio::PadMode::kReflect;
-  StatusOr<MatrixRM> mag =
-      audio::PowerSpectrogram(y.data(), static_cast<int64_t>(y.size()), options, /*power=*/1);
-  if (!mag.ok()) return mag.status().WithContext("estimate_tuning");
-  return EstimateTuningFromMagnitude(*mag, sr, kTuningNfft, bins_per_octave);
+  // PowerSpectrogram(power 1)'s values, consumed block by block (no spectrogram is stored).
+  TuningEstimator est(sr, kTuningNfft, bins_per_octave);
+  const int nb = kTuningNfft / 2 + 1;
+  const Status st = audio::ForEachMagnitudeBlock(
+      y.data(), static_cast<int64_t>(y.size()), options,
+      [&](int, int64_t, int count, const float* lanes) {
+        for (int l = 0; l < count; ++l) est.AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
+      });
+  if (!st.ok()) return st.WithContext("estimate_tuning");
+  return est.Estimate();
 }
 
 }  // namespace lodge::chroma
