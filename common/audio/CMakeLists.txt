@@ -5,3 +5,5 @@ lodge_library(NAME audio
   PRIVATE_DEPS PkgConfig::SNDFILE Threads::Threads)
 # The kernels reproduce numpy/numba float64 arithmetic operation by operation: no FMA contraction.
 target_compile_options(lodge_audio PRIVATE -ffp-contract=off)
+# Complex products without the C99 Annex G inf/NaN recovery call (finite results unchanged; fft.h).
+set_source_files_properties(fft.cc PROPERTIES COMPILE_OPTIONS -fcx-limited-range)

@@ -67,109 +67,44 @@ static_assert(RealFftBatch::kLanes == 8);
 }  // namespace
 
 struct RealFftBatch::Impl {
-  int half = 0;
-  std::vector<double> in;         // n * 8
-  std::vector<V8d> re, im;        // half rows of 8 lanes (bit-reversed, then in place)
-  std::vector<int> load_from;     // load_from[pos] = m: row pos of the FFT input is z[m]
-  std::vector<double> tw_re, tw_im;  // exp(-2 pi i k / half), k < half / 2
-  std::vector<double> rt_re, rt_im;  // exp(-2 pi i k / n), k < half
+  Eigen::FFT<double> fft;          // HalfSpectrum: n/2 + 1 bins per frame
+  std::vector<double> in;          // n * 8 (lane layout)
+  std::vector<double> frame;       // one lane, contiguous
+  std::vector<std::complex<double>> bins;
+  std::vector<V8d> re, im;         // n/2 + 1 rows of 8 lanes
 };
 
 RealFftBatch::RealFftBatch(int n) : n_(n), impl_(std::make_unique<Impl>()) {
   LODGE_CHECK(Supports(n), "RealFftBatch size %d is not a power of two >= 4", n);
   Impl& p = *impl_;
-  const int h = n / 2;
-  p.half = h;
+  p.fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
   p.in.assign(static_cast<size_t>(n) * kLanes, 0.0);
-  p.re.resize(h);
-  p.im.resize(h);
-  int bits = 0;
-  while ((1 << bits) < h) ++bits;
-  p.load_from.resize(h);
-  for (int m = 0; m < h; ++m) {
-    int r = 0;
-    for (int b = 0; b < bits; ++b) r |= ((m >> b) & 1) << (bits - 1 - b);
-    p.load_from[r] = m;
-  }
-  constexpr double kTwoPi = 6.283185307179586476925286766559;
-  p.tw_re.resize(std::max(1, h / 2));
-  p.tw_im.resize(std::max(1, h / 2));
-  for (int k = 0; k < h / 2; ++k) {
-    const double a = kTwoPi * k / h;
-    p.tw_re[k] = std::cos(a);
-    p.tw_im[k] = -std::sin(a);
-  }
-  p.rt_re.resize(h);
-  p.rt_im.resize(h);
-  for (int k = 0; k < h; ++k) {
-    const double a = kTwoPi * k / n;
-    p.rt_re[k] = std::cos(a);
-    p.rt_im[k] = -std::sin(a);
-  }
+  p.frame.resize(static_cast<size_t>(n));
+  p.bins.resize(static_cast<size_t>(n));
+  p.re.resize(static_cast<size_t>(n / 2 + 1));
+  p.im.resize(static_cast<size_t>(n / 2 + 1));
 }
 RealFftBatch::~RealFftBatch() = default;
 
 double* RealFftBatch::input() { return impl_->in.data(); }
 
-// The n/2-point complex FFT of the packed input; result in impl.re / impl.im (natural order).
+// Each lane through Eigen's FFT; the bins back into lane rows.
 void RealFftBatch::Transform() {
   Impl& p = *impl_;
-  const int h = p.half;
-  V8d* re = p.re.data();
-  V8d* im = p.im.data();
-  const double* in = p.in.data();
-  // z[m] = x[2m] + i x[2m+1], stored at the bit-reversed position.
-  for (int pos = 0; pos < h; ++pos) {
-    const int m = p.load_from[pos];
-    __builtin_memcpy(&re[pos], in + (2 * m) * kLanes, sizeof(V8d));
-    __builtin_memcpy(&im[pos], in + (2 * m + 1) * kLanes, sizeof(V8d));
-  }
-  // Radix-2 stages; len 2 has the unit twiddle only.
-  for (int s = 0; s < h; s += 2) {
-    const V8d ar = re[s], ai = im[s], br = re[s + 1], bi = im[s + 1];
-    re[s] = ar + br;
-    im[s] = ai + bi;
-    re[s + 1] = ar - br;
-    im[s + 1] = ai - bi;
-  }
-  for (int len = 4; len <= h; len <<= 1) {
-    const int hl = len / 2, step = h / len;
-    for (int s = 0; s < h; s += len) {
-      for (int j = 0; j < hl; ++j) {
-        const double wr = p.tw_re[j * step], wi = p.tw_im[j * step];
-        const int a = s + j, b = a + hl;
-        const V8d tr = re[b] * wr - im[b] * wi;
-        const V8d ti = re[b] * wi + im[b] * wr;
-        const V8d ar = re[a], ai = im[a];
-        re[b] = ar - tr;
-        im[b] = ai - ti;
-        re[a] = ar + tr;
-        im[a] = ai + ti;
-      }
+  const int nb = num_bins();
+  for (int l = 0; l < kLanes; ++l) {
+    for (int i = 0; i < n_; ++i) p.frame[static_cast<size_t>(i)] = p.in[static_cast<size_t>(i) * kLanes + l];
+    p.fft.fwd(p.bins, p.frame);
+    for (int k = 0; k < nb; ++k) {
+      p.re[static_cast<size_t>(k)][l] = p.bins[static_cast<size_t>(k)].real();
+      p.im[static_cast<size_t>(k)][l] = p.bins[static_cast<size_t>(k)].imag();
     }
   }
 }
 
-// X[k] = E[k] + exp(-2 pi i k / n) O[k], E/O from Z[k] and conj(Z[h - k]); calls
-// emit(k, re, im) for k = 0..h with the 8 lanes' bin k.
 template <typename Emit>
 void RealFftBatch::Split(Emit&& emit) {
-  Impl& p = *impl_;
-  const int h = p.half;
-  const V8d* re = p.re.data();
-  const V8d* im = p.im.data();
-  const V8d zero = {};
-  emit(0, re[0] + im[0], zero);
-  for (int k = 1; k < h; ++k) {
-    const V8d zr = re[k], zi = im[k], cr = re[h - k], ci = -im[h - k];
-    const V8d er = 0.5 * (zr + cr), ei = 0.5 * (zi + ci);
-    const V8d or_ = 0.5 * (zi - ci), oi = -0.5 * (zr - cr);
-    const double wr = p.rt_re[k], wi = p.rt_im[k];
-    const V8d xr = er + (or_ * wr - oi * wi);
-    const V8d xi = ei + (or_ * wi + oi * wr);
-    emit(k, xr, xi);
-  }
-  emit(h, re[0] - im[0], zero);
+  for (int k = 0; k < num_bins(); ++k) emit(k, impl_->re[static_cast<size_t>(k)], impl_->im[static_cast<size_t>(k)]);
 }
 
 void RealFftBatch::Forward(std::complex<double>* out) {

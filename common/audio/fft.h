@@ -8,16 +8,13 @@
 // ComplexFft(n): forward (e^{-2 pi i k m / n}, unnormalised, numpy.fft.fft) and inverse
 //   (scaled by 1/n, numpy.fft.ifft).
 //
-// RealFftBatch(n): the same real forward transform for power-of-two n >= 4, on kLanes = 8 frames
-// at once, each frame in its own SIMD lane (no operation mixes lanes, so a frame's result does
-// not depend on which lane or batch it is computed in). Algorithm: the n/2-point complex FFT of
-// z[m] = x[2m] + i x[2m+1] (iterative radix-2 decimation in time, twiddles exp(-2 pi i k/(n/2))
-// from cos/sin of each index), then the usual even/odd split X[k] = E[k] + exp(-2 pi i k/n) O[k].
-// float64 throughout; error ~1e-16 relative like numpy's pocketfft (not bit-identical to it or to
-// kissfft; tested against a direct DFT). Hand-written because the library paths are slow here:
-// Eigen's kissfft transforms one frame at a time in scalar complex<double> arithmetic (libgcc's
-// __muldc3 for every twiddle product), ~20 us per 2048-point frame on this machine, and the
-// STFTs of one song are ~13 000 such frames; the lane layout vectorises with no shuffles.
+// RealFftBatch(n): the same real forward transform (Eigen's FFT, one frame per lane) for
+// power-of-two n >= 4 on kLanes = 8 frames held in SIMD-lane layout, so the STFT's windowing
+// before it and the float32 magnitude after it run 8 frames at once with no shuffles; a
+// frame's result does not depend on its lane or batch. The transform itself is the library's:
+// fft.cc is compiled with -fcx-limited-range, which drops the C99 Annex G inf/NaN recovery call
+// after each complex product (the finite results are the same formula, bit for bit) and makes
+// Eigen's kissfft about 1.5x faster here.
 // Layouts: input()[i * kLanes + l] = sample i of frame l; Forward's out[l * num_bins() + k] =
 // bin k of frame l.
 //
