@@ -354,7 +354,7 @@ constexpr int64_t kExactMaxPeriod = 4096;  // bounds the per-request weight tabl
 constexpr int64_t kExactMinSpan = 512;     // outputs per lane in a super-block
 
 // p, q if the time register is exact (see above); p = 0 otherwise.
-std::pair<int64_t, int64_t> ExactPeriod(double sr_orig, double sr_new, double time_increment,
+[[maybe_unused]] std::pair<int64_t, int64_t> ExactPeriod(double sr_orig, double sr_new, double time_increment,
                                         int64_t n_out) {
   if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 ||
       sr_new > 1e9) {
@@ -386,7 +386,7 @@ struct WindowAt {
   }
 };
 
-PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int64_t q) {
+[[maybe_unused]] PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int64_t q) {
   PhaseTable pt;
   pt.p = p;
   pt.q = q;
@@ -420,7 +420,7 @@ PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int6
 
 // Output t alone from the phase table: resampy's tap counts (cut at the signal edges), weights
 // and order; the same values as RunOne.
-void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, float* out) {
+[[maybe_unused]] void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, float* out) {
   const int64_t ph = t % pt.p;
   const int64_t n = pt.n0[ph] + (t / pt.p) * pt.q;
   const int64_t cl = std::min<int64_t>(n + 1, pt.count_l[ph]);

@@ -184,7 +184,7 @@ TEST(Cqt, BattleMagnitude) {
 }
 
 // The fused CqtMagnitudeInto (halvings into one buffer, octave frames projected as computed)
-// equals CqtMagnitude bit for bit, on 1 and 3 threads.
+// equals CqtMagnitude to the last ulp, on 1 and 3 threads.
 TEST(Cqt, IntoEqualsCqtMagnitude) {
   const std::vector<float> y = LoadClip("battle");
   auto fb = CqtFilterbank::Create(kSr, kHop, TunedFmin(kC1Hz, -0.02, 12), 84, 12);
@@ -195,7 +195,9 @@ TEST(Cqt, IntoEqualsCqtMagnitude) {
   for (int threads : {1, 3}) {
     MatrixRMd mag(ref->rows(), ref->cols());
     ASSERT_TRUE(CqtMagnitudeInto(**fb, y, threads, mag).ok());
-    EXPECT_EQ(mag, *ref) << threads;
+    // Bit for bit on this (AVX-512) machine; an AVX2 build sums the reference's Eigen products
+    // in another order (measured there: 8.9e-16 of max 5.15), hence the last-ulp tolerance.
+    EXPECT_LE((mag - *ref).cwiseAbs().maxCoeff(), 1e-14 * ref->cwiseAbs().maxCoeff()) << threads;
   }
   MatrixRMd wrong(84, 3);
   EXPECT_EQ(CqtMagnitudeInto(**fb, y, 1, wrong).code(), StatusCode::kInvalidArgument);
