@@ -2,6 +2,10 @@
 
 #include "common/audio/huge_pages.h"
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -10,9 +14,6 @@
 #include <thread>
 #include <utility>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
 
 namespace lodge::audio {
 namespace {
@@ -354,7 +355,7 @@ constexpr int64_t kExactMaxPeriod = 4096;  // bounds the per-request weight tabl
 constexpr int64_t kExactMinSpan = 512;     // outputs per lane in a super-block
 
 // p, q if the time register is exact (see above); p = 0 otherwise.
-[[maybe_unused]] std::pair<int64_t, int64_t> ExactPeriod(double sr_orig, double sr_new, double time_increment,
+std::pair<int64_t, int64_t> ExactPeriod(double sr_orig, double sr_new, double time_increment,
                                         int64_t n_out) {
   if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 ||
       sr_new > 1e9) {
@@ -386,7 +387,7 @@ struct WindowAt {
   }
 };
 
-[[maybe_unused]] PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int64_t q) {
+PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int64_t q) {
   PhaseTable pt;
   pt.p = p;
   pt.q = q;
@@ -420,7 +421,7 @@ struct WindowAt {
 
 // Output t alone from the phase table: resampy's tap counts (cut at the signal edges), weights
 // and order; the same values as RunOne.
-[[maybe_unused]] void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, float* out) {
+void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, float* out) {
   const int64_t ph = t % pt.p;
   const int64_t n = pt.n0[ph] + (t / pt.p) * pt.q;
   const int64_t cl = std::min<int64_t>(n + 1, pt.count_l[ph]);
@@ -437,7 +438,6 @@ struct WindowAt {
   *out = acc;
 }
 
-#if defined(__AVX512F__)
 constexpr int kExactChains = 8;
 
 // One super-block of 8 * span outputs from `base` (base and span multiples of p). `xd` is
@@ -467,11 +467,22 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
   Chain c[kExactChains];
   int nc = 0;
   auto flush = [&] {
-    __m256 acc[kExactChains];
-    for (int g = 0; g < nc; ++g) acc[g] = _mm256_setzero_ps();
+    // The same operations either way: float64 product, float64 add, round to float32. With
+    // AVX-512, one zmm register per value (GCC's vector extensions would split them into 256-bit
+    // halves under its default -mprefer-vector-width=256, 1.5x slower here); otherwise GCC's
+    // vector extensions (two AVX2 halves).
+    V8f acc[kExactChains];
+    for (int g = 0; g < nc; ++g) acc[g] = V8f{};
     auto tap = [&](int g, double w, const double* xrow) {
+#if defined(__AVX512F__)
       const __m512d prod = _mm512_mul_pd(_mm512_set1_pd(w), _mm512_loadu_pd(xrow));
-      acc[g] = _mm512_cvtpd_ps(_mm512_add_pd(_mm512_cvtps_pd(acc[g]), prod));
+      acc[g] = reinterpret_cast<V8f>(
+          _mm512_cvtpd_ps(_mm512_add_pd(_mm512_cvtps_pd(reinterpret_cast<__m256>(acc[g])), prod)));
+#else
+      V8d xv;
+      __builtin_memcpy(&xv, xrow, sizeof xv);
+      acc[g] = __builtin_convertvector(__builtin_convertvector(acc[g], V8d) + w * xv, V8f);
+#endif
     };
     int32_t common_l = INT32_MAX, common_r = INT32_MAX;
     for (int g = 0; g < nc; ++g) {
@@ -501,9 +512,7 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
     }
     for (int g = 0; g < nc; ++g) {
       for (int32_t i = common_r; i < c[g].nr; ++i) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
-      alignas(32) float out[kLanes];
-      _mm256_store_ps(out, acc[g]);
-      for (int l = 0; l < kLanes; ++l) y[base + l * span + c[g].j] = out[l];
+      for (int l = 0; l < kLanes; ++l) y[base + l * span + c[g].j] = acc[g][l];
     }
     nc = 0;
   };
@@ -530,7 +539,6 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
   }
   if (nc > 0) flush();
 }
-#endif  // __AVX512F__
 
 // Runs fn(w0, w1) over [0, n_items) split into contiguous ranges, one per thread (the caller's
 // thread when threads <= 1).
@@ -619,7 +627,6 @@ void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
   k.num_table = static_cast<double>(filter.samples_per_crossing);
   k.index_step = static_cast<int64_t>(k.scale * k.num_table);
   const double time_increment = 1.0 / ratio;
-#if defined(__AVX512F__)
   if (options.phase_locked_lanes) {
     if (const auto [p, q] = ExactPeriod(sr_orig, sr_new, time_increment, n_out); p > 0) {
       // No interp table: the phase table reads the half window itself.
@@ -643,7 +650,6 @@ void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
       return;
     }
   }
-#endif
   // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
   HugeBuffer<double> wd(static_cast<size_t>(2 * nwin));
   for (int64_t i = 0; i < nwin; ++i) {
