@@ -2,12 +2,18 @@
 
 #include "common/audio/huge_pages.h"
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
 #include <numeric>
 #include <thread>
+#include <utility>
+
 
 namespace lodge::audio {
 namespace {
@@ -71,15 +77,22 @@ SincFilter BuildSincFilter(const FilterParams& p) {
   f.rolloff = p.rolloff;
   f.beta = p.beta;
   const int64_t n = int64_t{f.num_zeros} * f.samples_per_crossing;
-  // taper = kaiser(2n + 1, beta)[n:]; sinc_win = r * sinc(r * linspace(0, num_zeros, n + 1)).
-  const std::vector<double> kaiser = KaiserWindow(2 * n + 1, p.beta);
+  // taper = kaiser(2n + 1, beta)[n:] (only that half is evaluated: the same expression as
+  // KaiserWindow's for those indices); sinc_win = r * sinc(r * linspace(0, num_zeros, n + 1)).
+  const double alpha = static_cast<double>(2 * n) / 2.0;
+  const double denom = BesselI0(p.beta);
+  auto kaiser_at = [&](int64_t i) {
+    const double r = (static_cast<double>(i) - alpha) / alpha;
+    return BesselI0(p.beta * std::sqrt(1.0 - r * r)) / denom;
+  };
+  ReserveHuge(f.half_window, static_cast<size_t>(n + 1));
   f.half_window.resize(static_cast<size_t>(n + 1));
   const double step = static_cast<double>(f.num_zeros) / static_cast<double>(n);  // exact: 2^-bits
   for (int64_t k = 0; k <= n; ++k) {
     const double x = p.rolloff * (k == n ? static_cast<double>(f.num_zeros) : k * step);
     const double px = std::numbers::pi * (x == 0.0 ? 1.0e-20 : x);  // np.sinc
     const double sinc_win = p.rolloff * (std::sin(px) / px);
-    f.half_window[static_cast<size_t>(k)] = kaiser[static_cast<size_t>(n + k)] * sinc_win;
+    f.half_window[static_cast<size_t>(k)] = kaiser_at(n + k) * sinc_win;
   }
   return f;
 }
@@ -319,6 +332,232 @@ PhaseLock PlanPhaseLock(double sr_orig, double sr_new, int64_t n_out) {
   return lock;
 }
 
+// ---- Exact phases (AVX-512) ------------------------------------------------------------------
+// When resampy's time increment 1 / (sr_new / sr_orig), as float64, equals q / p exactly with p a
+// power of two (p/q the reduced rate ratio; 44100 -> 15360: 256/735, 44100 -> 22050: 1/2), every
+// partial sum of the time register is exactly representable, so the register of output t is
+// exactly t q / p: its table offsets, interpolation factors and (interior) tap counts depend only
+// on the phase t mod p, and its input index is n0[t mod p] + (t / p) q. The float64 tap weights
+// win + eta * delta are then computed once per phase (the same operations as Tap(), so the same
+// values) and every interior output is a plain dot product in resampy's tap order with float32
+// rounding after every tap. Lanes are the phase-locked super-block layout above (8 outputs of the
+// same phase, one lane-interleaved float64 copy of the input), kExactChains steps interleaved.
+// Outputs whose taps reach a signal edge use the scalar kernel.
+struct PhaseTable {
+  int64_t p = 0, q = 0;
+  int64_t max_l = 0, max_r = 0;      // most taps of any phase, per wing
+  std::vector<int64_t> n0;           // floor(ph q / p)
+  std::vector<int32_t> count_l, count_r;  // interior tap counts of each phase
+  std::vector<double> wl, wr;        // [ph * max_l + i], [ph * max_r + i]
+};
+
+constexpr int64_t kExactMaxPeriod = 4096;  // bounds the per-request weight table (p * taps)
+constexpr int64_t kExactMinSpan = 512;     // outputs per lane in a super-block
+
+// p, q if the time register is exact (see above); p = 0 otherwise.
+std::pair<int64_t, int64_t> ExactPeriod(double sr_orig, double sr_new, double time_increment,
+                                        int64_t n_out) {
+  if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 ||
+      sr_new > 1e9) {
+    return {0, 0};
+  }
+  const int64_t a = static_cast<int64_t>(sr_new), b = static_cast<int64_t>(sr_orig);
+  const int64_t g = std::gcd(a, b);
+  const int64_t p = a / g, q = b / g;
+  if ((p & (p - 1)) != 0 || p > kExactMaxPeriod) return {0, 0};
+  if (static_cast<double>(q) / static_cast<double>(p) != time_increment) return {0, 0};
+  if (static_cast<double>(n_out + 1) * static_cast<double>(q) >= 0x1p52) return {0, 0};
+  return {p, q};
+}
+
+// The time register of output t when ExactPeriod holds: equal to resampy's running sum.
+inline double ExactRegister(int64_t t, int64_t p, int64_t q) {
+  return static_cast<double>(t * q) / static_cast<double>(p);
+}
+
+// win[i] / delta[i] of resampy's interp_win / interp_delta, computed from the half window as
+// ResampyResample's table holds them (the same float64 operations, so the same values).
+struct WindowAt {
+  const std::vector<double>& h;
+  double ratio;
+  bool down;
+  double Win(int64_t i) const { return down ? h[i] * ratio : h[i]; }
+  double Delta(int64_t i) const {
+    return i + 1 < static_cast<int64_t>(h.size()) ? Win(i + 1) - Win(i) : 0.0;
+  }
+};
+
+PhaseTable BuildPhaseTable(const Kernel& k, const WindowAt& win, int64_t p, int64_t q) {
+  PhaseTable pt;
+  pt.p = p;
+  pt.q = q;
+  pt.n0.resize(p);
+  pt.count_l.resize(p);
+  pt.count_r.resize(p);
+  std::vector<Taps> taps(p);
+  for (int64_t ph = 0; ph < p; ++ph) {
+    taps[ph] = TapsAt(k, ExactRegister(ph, p, q));
+    pt.n0[ph] = taps[ph].n;
+    pt.count_l[ph] = static_cast<int32_t>((k.nwin - taps[ph].off_l) / k.index_step);
+    pt.count_r[ph] = static_cast<int32_t>((k.nwin - taps[ph].off_r) / k.index_step);
+    pt.max_l = std::max<int64_t>(pt.max_l, pt.count_l[ph]);
+    pt.max_r = std::max<int64_t>(pt.max_r, pt.count_r[ph]);
+  }
+  pt.wl.assign(static_cast<size_t>(p * pt.max_l), 0.0);
+  pt.wr.assign(static_cast<size_t>(p * pt.max_r), 0.0);
+  for (int64_t ph = 0; ph < p; ++ph) {
+    const Taps& t = taps[ph];
+    for (int64_t i = 0; i < pt.count_l[ph]; ++i) {
+      const int64_t idx = t.off_l + i * k.index_step;
+      pt.wl[ph * pt.max_l + i] = win.Win(idx) + t.eta_l * win.Delta(idx);  // as Tap()
+    }
+    for (int64_t i = 0; i < pt.count_r[ph]; ++i) {
+      const int64_t idx = t.off_r + i * k.index_step;
+      pt.wr[ph * pt.max_r + i] = win.Win(idx) + t.eta_r * win.Delta(idx);
+    }
+  }
+  return pt;
+}
+
+// Output t alone from the phase table: resampy's tap counts (cut at the signal edges), weights
+// and order; the same values as RunOne.
+void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, float* out) {
+  const int64_t ph = t % pt.p;
+  const int64_t n = pt.n0[ph] + (t / pt.p) * pt.q;
+  const int64_t cl = std::min<int64_t>(n + 1, pt.count_l[ph]);
+  const int64_t cr = std::max<int64_t>(0, std::min<int64_t>(n_orig - n - 1, pt.count_r[ph]));
+  const double* wl = pt.wl.data() + ph * pt.max_l;
+  const double* wr = pt.wr.data() + ph * pt.max_r;
+  float acc = 0.0f;
+  for (int64_t i = 0; i < cl; ++i) {
+    acc = static_cast<float>(static_cast<double>(acc) + wl[i] * static_cast<double>(x[n - i]));
+  }
+  for (int64_t i = 0; i < cr; ++i) {
+    acc = static_cast<float>(static_cast<double>(acc) + wr[i] * static_cast<double>(x[n + i + 1]));
+  }
+  *out = acc;
+}
+
+constexpr int kExactChains = 8;
+
+// One super-block of 8 * span outputs from `base` (base and span multiples of p). `xd` is
+// scratch (capacity reserved by the caller).
+void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int64_t span,
+                        double* xd, float* y) {
+  const int64_t p = pt.p, q = pt.q;
+  const int64_t lane_in = span / p * q;  // input offset between lanes
+  auto n_of = [&](int64_t t) { return pt.n0[t % p] + (t / p) * q; };
+  const int64_t n_first = n_of(base), n_last = n_of(base + span - 1);
+  const int64_t lo = n_first - pt.max_l;
+  const int64_t rows = n_last - n_first + pt.max_l + pt.max_r + 2;
+  for (int64_t m = 0; m < rows; ++m) {
+    for (int l = 0; l < kLanes; ++l) {
+      const int64_t src = lo + l * lane_in + m;
+      xd[m * kLanes + l] = (src >= 0 && src < k.n_orig) ? static_cast<double>(k.x[src]) : 0.0;
+    }
+  }
+  const double* xb = xd;
+  struct Chain {
+    int64_t j;
+    const double* x;   // row of the output's input index n
+    const double* wl;
+    const double* wr;
+    int32_t nl, nr;
+  };
+  Chain c[kExactChains];
+  int nc = 0;
+  auto flush = [&] {
+    // The same operations either way: float64 product, float64 add, round to float32. With
+    // AVX-512, one zmm register per value (GCC's vector extensions would split them into 256-bit
+    // halves under its default -mprefer-vector-width=256, 1.5x slower here); otherwise GCC's
+    // vector extensions (two AVX2 halves).
+    V8f acc[kExactChains];
+    for (int g = 0; g < nc; ++g) acc[g] = V8f{};
+    auto tap = [&](int g, double w, const double* xrow) {
+#if defined(__AVX512F__)
+      const __m512d prod = _mm512_mul_pd(_mm512_set1_pd(w), _mm512_loadu_pd(xrow));
+      acc[g] = reinterpret_cast<V8f>(
+          _mm512_cvtpd_ps(_mm512_add_pd(_mm512_cvtps_pd(reinterpret_cast<__m256>(acc[g])), prod)));
+#else
+      V8d xv;
+      __builtin_memcpy(&xv, xrow, sizeof xv);
+      acc[g] = __builtin_convertvector(__builtin_convertvector(acc[g], V8d) + w * xv, V8f);
+#endif
+    };
+    int32_t common_l = INT32_MAX, common_r = INT32_MAX;
+    for (int g = 0; g < nc; ++g) {
+      common_l = std::min(common_l, c[g].nl);
+      common_r = std::min(common_r, c[g].nr);
+    }
+    if (nc == kExactChains) {
+      for (int32_t i = 0; i < common_l; ++i) {
+        for (int g = 0; g < kExactChains; ++g) tap(g, c[g].wl[i], c[g].x - i * kLanes);
+      }
+    } else {
+      for (int32_t i = 0; i < common_l; ++i) {
+        for (int g = 0; g < nc; ++g) tap(g, c[g].wl[i], c[g].x - i * kLanes);
+      }
+    }
+    for (int g = 0; g < nc; ++g) {
+      for (int32_t i = common_l; i < c[g].nl; ++i) tap(g, c[g].wl[i], c[g].x - i * kLanes);
+    }
+    if (nc == kExactChains) {
+      for (int32_t i = 0; i < common_r; ++i) {
+        for (int g = 0; g < kExactChains; ++g) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
+      }
+    } else {
+      for (int32_t i = 0; i < common_r; ++i) {
+        for (int g = 0; g < nc; ++g) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
+      }
+    }
+    for (int g = 0; g < nc; ++g) {
+      for (int32_t i = common_r; i < c[g].nr; ++i) tap(g, c[g].wr[i], c[g].x + (i + 1) * kLanes);
+      for (int l = 0; l < kLanes; ++l) y[base + l * span + c[g].j] = acc[g][l];
+    }
+    nc = 0;
+  };
+  for (int64_t j = 0; j < span; ++j) {
+    const int64_t ph = j % p;  // base is a multiple of p
+    const int64_t n = n_of(base + j);
+    const bool interior = n + 1 >= pt.count_l[ph] &&
+                          k.n_orig - (n + (kLanes - 1) * lane_in) - 1 >= pt.count_r[ph];
+    if (!interior) {
+      for (int l = 0; l < kLanes; ++l) {
+        const int64_t t = base + l * span + j;
+        ExactOne(pt, k.x, k.n_orig, t, y + t);
+      }
+      continue;
+    }
+    Chain& ch = c[nc++];
+    ch.j = j;
+    ch.x = xb + (n - lo) * kLanes;
+    ch.wl = pt.wl.data() + ph * pt.max_l;
+    ch.wr = pt.wr.data() + ph * pt.max_r;
+    ch.nl = pt.count_l[ph];
+    ch.nr = pt.count_r[ph];
+    if (nc == kExactChains) flush();
+  }
+  if (nc > 0) flush();
+}
+
+// Runs fn(w0, w1) over [0, n_items) split into contiguous ranges, one per thread (the caller's
+// thread when threads <= 1).
+template <typename Fn>
+void RunSplit(int64_t n_items, int num_threads, const Fn& fn) {
+  const int threads = static_cast<int>(std::clamp<int64_t>(num_threads, 1, n_items));
+  if (threads == 1) {
+    fn(0, n_items);
+    return;
+  }
+  std::vector<std::jthread> pool;
+  const int64_t chunk = (n_items + threads - 1) / threads;
+  for (int i = 0; i < threads; ++i) {
+    const int64_t a = i * chunk, b = std::min(n_items, a + chunk);
+    if (a >= b) break;
+    pool.emplace_back([&fn, a, b] { fn(a, b); });
+  }
+}
+
 std::string RateText(double sr) {
   std::string s = std::to_string(sr);
   return s;
@@ -352,8 +591,10 @@ const SincFilter& GetSincFilter(ResampleFilter filter) {
   return fast;
 }
 
-StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double sr_orig,
-                                             double sr_new, const ResampleOptions& options) {
+namespace {
+
+// Checks the rates and length; the output length floor(n * sr_new / sr_orig).
+StatusOr<int64_t> ResampledLength(int64_t n, double sr_orig, double sr_new) {
   if (!(sr_orig > 0) || !std::isfinite(sr_orig)) {
     return InvalidArgumentError("resample: invalid sample rate sr_orig=" + RateText(sr_orig));
   }
@@ -367,41 +608,63 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
                                 " is too small to resample from " + RateText(sr_orig) + " to " +
                                 RateText(sr_new));
   }
+  return n_out;
+}
+
+// resampy's n_out outputs (ResampledLength) into y.
+void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
+                  const ResampleOptions& options, int64_t n_out, float* y) {
+  const double ratio = sr_new / sr_orig;
   const SincFilter& filter = GetSincFilter(options.filter);
   const int64_t nwin = static_cast<int64_t>(filter.half_window.size());
-  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
-  std::vector<double> wd;
-  ReserveHuge(wd, static_cast<size_t>(2 * nwin));
-  wd.resize(static_cast<size_t>(2 * nwin));
   const bool down = ratio < 1.0;
+  Kernel k;
+  k.x = x;
+  k.n_orig = n;
+  k.wd = nullptr;
+  k.nwin = nwin;
+  k.scale = static_cast<double>(static_cast<float>(std::min(1.0, ratio)));
+  k.num_table = static_cast<double>(filter.samples_per_crossing);
+  k.index_step = static_cast<int64_t>(k.scale * k.num_table);
+  const double time_increment = 1.0 / ratio;
+  if (options.phase_locked_lanes) {
+    if (const auto [p, q] = ExactPeriod(sr_orig, sr_new, time_increment, n_out); p > 0) {
+      // No interp table: the phase table reads the half window itself.
+      const PhaseTable pt = BuildPhaseTable(k, WindowAt{filter.half_window, ratio, down}, p, q);
+      const int64_t span = p * ((kExactMinSpan + p - 1) / p);
+      const int64_t block = span * kLanes;
+      const int64_t n_blocks = n_out / block;
+      const int64_t tail = n_blocks * block;
+      const int64_t max_rows = (span / p) * q + pt.max_l + pt.max_r + 4;
+      // Work item w < n_blocks: super-block w; w == n_blocks: the tail, one output at a time.
+      RunSplit(n_blocks + 1, options.num_threads, [&](int64_t w0, int64_t w1) {
+        HugeBuffer<double> xd(w0 < std::min(w1, n_blocks) ? static_cast<size_t>(max_rows * kLanes) : 0);  // ~0.1 MB: heap
+        for (int64_t w = w0; w < w1; ++w) {
+          if (w < n_blocks) {
+            RunExactSuperBlock(k, pt, w * block, span, xd.data(), y);
+          } else {
+            for (int64_t t = tail; t < n_out; ++t) ExactOne(pt, x, n, t, y + t);
+          }
+        }
+      });
+      return;
+    }
+  }
+  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
+  HugeBuffer<double> wd(static_cast<size_t>(2 * nwin));
   for (int64_t i = 0; i < nwin; ++i) {
     wd[2 * i] = down ? filter.half_window[i] * ratio : filter.half_window[i];
   }
   for (int64_t i = 0; i + 1 < nwin; ++i) wd[2 * i + 1] = wd[2 * (i + 1)] - wd[2 * i];
   wd[2 * nwin - 1] = 0.0;
-
-  Kernel k;
-  k.x = x;
-  k.n_orig = n;
   k.wd = wd.data();
-  k.nwin = nwin;
-  k.scale = static_cast<double>(static_cast<float>(std::min(1.0, ratio)));
-  k.num_table = static_cast<double>(filter.samples_per_crossing);
-  k.index_step = static_cast<int64_t>(k.scale * k.num_table);
-
   // The time register is a running float64 sum (not t / ratio): computed once, in order.
-  std::vector<double> tr;
-  ReserveHuge(tr, static_cast<size_t>(n_out));
-  tr.resize(static_cast<size_t>(n_out));
-  const double time_increment = 1.0 / ratio;
+  HugeBuffer<double> tr(static_cast<size_t>(n_out));
   double reg = 0.0;
   for (int64_t t = 0; t < n_out; ++t) {
     tr[t] = reg;
     reg += time_increment;
   }
-  std::vector<float> y;
-  ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
-  y.resize(static_cast<size_t>(n_out));
   const PhaseLock lock = options.phase_locked_lanes ? PlanPhaseLock(sr_orig, sr_new, n_out) : PhaseLock{};
   const int64_t block = lock.span * kLanes;
   const int64_t n_blocks = lock.span > 0 ? n_out / block : 0;
@@ -411,26 +674,56 @@ StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double s
     std::vector<float> scratch;
     for (int64_t w = w0; w < w1; ++w) {
       if (w < n_blocks) {
-        RunSuperBlock(k, tr.data(), w * block, lock, scratch, y.data());
+        RunSuperBlock(k, tr.data(), w * block, lock, scratch, y);
       } else if (tail < n_out) {
-        RunKernel(k, tr.data() + tail, tail, n_out, y.data());
+        RunKernel(k, tr.data() + tail, tail, n_out, y);
       }
     }
   };
-  const int64_t n_items = n_blocks + 1;
-  const int threads = static_cast<int>(std::clamp<int64_t>(options.num_threads, 1, n_items));
-  if (threads == 1) {
-    run_items(0, n_items);
-  } else {
-    std::vector<std::jthread> pool;
-    const int64_t chunk = (n_items + threads - 1) / threads;
-    for (int i = 0; i < threads; ++i) {
-      const int64_t a = i * chunk, b = std::min(n_items, a + chunk);
-      if (a >= b) break;
-      pool.emplace_back([&run_items, a, b] { run_items(a, b); });
-    }
-  }
+  RunSplit(n_blocks + 1, options.num_threads, run_items);
+}
+
+}  // namespace
+
+StatusOr<std::vector<float>> ResampyResample(const float* x, int64_t n, double sr_orig,
+                                             double sr_new, const ResampleOptions& options) {
+  LODGE_ASSIGN_OR_RETURN(const int64_t n_out, ResampledLength(n, sr_orig, sr_new));
+  std::vector<float> y;
+  ReserveHuge(y, static_cast<size_t>(n_out) + 1);  // + librosa's fix_length pad, no realloc
+  y.resize(static_cast<size_t>(n_out));
+  ResampleInto(x, n, sr_orig, sr_new, options, n_out, y.data());
   return y;
+}
+
+int64_t LibrosaResampledLength(int64_t n, double orig_sr, double target_sr) {
+  if (orig_sr == target_sr) return n;
+  return static_cast<int64_t>(std::ceil(static_cast<double>(n) * (target_sr / orig_sr)));
+}
+
+Status LibrosaResampleInto(const float* y, int64_t n, double orig_sr, double target_sr, bool scale,
+                           const ResampleOptions& options, float* out) {
+  if (orig_sr == target_sr) {
+    std::copy(y, y + n, out);
+    return OkStatus();
+  }
+  const double ratio = target_sr / orig_sr;
+  const int64_t n_samples = LibrosaResampledLength(n, orig_sr, target_sr);
+  LODGE_ASSIGN_OR_RETURN(const int64_t n_out, ResampledLength(n, orig_sr, target_sr));
+  const int64_t kept = std::min(n_out, n_samples);
+  if (kept == n_out) {
+    ResampleInto(y, n, orig_sr, target_sr, options, n_out, out);
+  } else {  // fix_length trims (never at the ratios used; kept for the contract)
+    std::vector<float> full(static_cast<size_t>(n_out));
+    ResampleInto(y, n, orig_sr, target_sr, options, n_out, full.data());
+    std::copy(full.begin(), full.begin() + kept, out);
+  }
+  std::fill(out + kept, out + n_samples, 0.0f);  // util.fix_length: zero-pad
+  if (scale) {
+    // y_hat /= np.sqrt(ratio): float32 array op float64 scalar -> float32 (value-based casting).
+    const float s = static_cast<float>(std::sqrt(ratio));
+    for (int64_t i = 0; i < n_samples; ++i) out[i] /= s;
+  }
+  return OkStatus();
 }
 
 StatusOr<std::vector<float>> LibrosaResample(const float* y, int64_t n, double orig_sr,

@@ -1,8 +1,10 @@
 #include "common/audio/stft.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <thread>
 
 #include "common/audio/fft.h"
 #include "common/audio/huge_pages.h"
@@ -95,17 +97,64 @@ Status CheckStftArgs(int64_t n, const StftOptions& o) {
   return OkStatus();
 }
 
+// Sample p of PadSignal(y, n, o), computed on demand (the same values).
+float PaddedAt(const float* y, int64_t n, const StftOptions& o, int64_t p) {
+  if (!o.center) return y[p];
+  const int64_t i = p - o.n_fft / 2;
+  if (i >= 0 && i < n) return y[i];
+  if (o.pad_mode == PadMode::kConstant || n == 0) return 0.0f;
+  if (n == 1) return y[0];
+  const int64_t period = 2 * (n - 1);
+  int64_t m = i % period;
+  if (m < 0) m += period;
+  return m < n ? y[m] : y[period - m];
+}
+
+// The padded samples [p0, p0 + span) that frames are cut from: a pointer into y where they are
+// all signal samples, else `scratch` filled from PaddedAt (the first and last frames only). The
+// padded signal itself is never materialised.
+const float* PaddedRange(const float* y, int64_t n, const StftOptions& o, int64_t p0, int64_t span,
+                         std::vector<float>& scratch) {
+  const int64_t i0 = p0 - (o.center ? o.n_fft / 2 : 0);
+  if (i0 >= 0 && i0 + span <= n) return y + i0;
+  scratch.resize(static_cast<size_t>(span));
+  for (int64_t j = 0; j < span; ++j) scratch[j] = PaddedAt(y, n, o, p0 + j);
+  return scratch.data();
+}
+
 // Calls fn(frame_index, const std::complex<double>* bins) for every frame.
 template <typename Fn>
 void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
-  const std::vector<float> padded = PadSignal(y, n, o);
   const std::vector<double> window = GetWindow(o.window, o.n_fft);
   const int64_t frames = NumStftFrames(n, o);
+  std::vector<float> scratch;
+  if (RealFftBatch::Supports(o.n_fft)) {
+    constexpr int kLanes = RealFftBatch::kLanes;
+    RealFftBatch fft(o.n_fft);
+    const int nb = fft.num_bins();
+    std::vector<std::complex<double>> bins(static_cast<size_t>(kLanes) * nb);
+    double* in = fft.input();
+    for (int64_t t0 = 0; t0 < frames; t0 += kLanes) {
+      const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
+      const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
+                                      static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
+      for (int i = 0; i < o.n_fft; ++i) {
+        const double w = window[i];
+        const float* src = base + i;
+        double* row = in + static_cast<int64_t>(i) * kLanes;
+        for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
+        for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
+      }
+      fft.Forward(bins.data());
+      for (int l = 0; l < lanes; ++l) fn(t0 + l, bins.data() + static_cast<int64_t>(l) * nb);
+    }
+    return;
+  }
   RealFft fft(o.n_fft);
   std::vector<double> buf(static_cast<size_t>(o.n_fft));
   std::vector<std::complex<double>> bins(static_cast<size_t>(fft.num_bins()));
   for (int64_t t = 0; t < frames; ++t) {
-    const float* frame = padded.data() + t * o.hop_length;
+    const float* frame = PaddedRange(y, n, o, t * o.hop_length, o.n_fft, scratch);
     for (int i = 0; i < o.n_fft; ++i) buf[i] = window[i] * static_cast<double>(frame[i]);
     fft.Forward(buf.data(), bins.data());
     fn(t, bins.data());
@@ -113,6 +162,28 @@ void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
 }
 
 }  // namespace
+
+Status ForEachStftBlock(const float* y, int64_t n, const StftOptions& o, const StftBlockFn& fn) {
+  LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
+  const int nb = o.n_fft / 2 + 1;
+  std::vector<std::complex<float>> rows(static_cast<size_t>(kMagnitudeBlock) * nb);
+  int64_t t0 = 0;
+  int count = 0;
+  ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
+    if (count == 0) t0 = t;
+    std::complex<float>* row = rows.data() + static_cast<int64_t>(count) * nb;
+    for (int k = 0; k < nb; ++k) {
+      row[k] = std::complex<float>(static_cast<float>(bins[k].real()),
+                                   static_cast<float>(bins[k].imag()));
+    }
+    if (++count == kMagnitudeBlock) {
+      fn(t0, count, rows.data());
+      count = 0;
+    }
+  });
+  if (count > 0) fn(t0, count, rows.data());
+  return OkStatus();
+}
 
 StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& o) {
   LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
@@ -136,16 +207,76 @@ StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions
   const int nb = o.n_fft / 2 + 1;
   MatrixRM out(NumStftFrames(n, o), nb);
   AdviseHugePages(out.data(), sizeof(float) * out.size());
-  ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
-    float* row = out.row(t).data();
-    for (int k = 0; k < nb; ++k) {
-      const float re = static_cast<float>(bins[k].real());
-      const float im = static_cast<float>(bins[k].imag());
-      const float mag = std::hypot(re, im);  // np.abs(complex64) = hypotf
-      row[k] = power == 2 ? mag * mag : mag;
+  LODGE_RETURN_IF_ERROR(ForEachMagnitudeBlock(y, n, o, [&](int, int64_t t0, int count, const float* lanes) {
+    for (int l = 0; l < count; ++l) {
+      float* dst = out.row(t0 + l).data();
+      for (int k = 0; k < nb; ++k) {
+        const float v = lanes[static_cast<int64_t>(k) * kMagnitudeBlock + l];
+        dst[k] = power == 2 ? v * v : v;  // float32 square
+      }
     }
-  });
+  }));
   return out;
+}
+
+int MagnitudeWorkers(int64_t n, const StftOptions& o, int num_threads) {
+  if (!RealFftBatch::Supports(o.n_fft)) return 1;
+  const int64_t n_batches = (NumStftFrames(n, o) + kMagnitudeBlock - 1) / kMagnitudeBlock;
+  return static_cast<int>(std::clamp<int64_t>(num_threads, 1, std::max<int64_t>(1, n_batches)));
+}
+
+Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
+                             const MagnitudeBlockFn& fn, int num_threads) {
+  LODGE_RETURN_IF_ERROR(CheckStftArgs(n, o));
+  const int nb = o.n_fft / 2 + 1;
+  const int64_t frames = NumStftFrames(n, o);
+  if (!RealFftBatch::Supports(o.n_fft)) {
+    std::vector<float> lanes(static_cast<size_t>(nb) * kMagnitudeBlock, 0.0f);
+    ForEachFrame(y, n, o, [&](int64_t t, const std::complex<double>* bins) {
+      for (int k = 0; k < nb; ++k) {
+        const float re = static_cast<float>(bins[k].real());
+        const float im = static_cast<float>(bins[k].imag());
+        lanes[static_cast<size_t>(k) * kMagnitudeBlock] = std::hypot(re, im);  // np.abs(complex64)
+      }
+      fn(0, t, 1, lanes.data());
+    });
+    return OkStatus();
+  }
+  const std::vector<double> window = GetWindow(o.window, o.n_fft);
+  constexpr int kLanes = RealFftBatch::kLanes;
+  static_assert(kMagnitudeBlock == kLanes);
+  const int64_t n_batches = (frames + kLanes - 1) / kLanes;
+  auto run = [&](int worker, int64_t b0, int64_t b1) {
+    RealFftBatch fft(o.n_fft);
+    std::vector<float> lanes_buf(static_cast<size_t>(kLanes) * nb);
+    std::vector<float> scratch;
+    double* in = fft.input();
+    for (int64_t b = b0; b < b1; ++b) {
+      const int64_t t0 = b * kLanes;
+      const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
+      const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
+                                      static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
+      for (int i = 0; i < o.n_fft; ++i) {
+        const double w = window[i];
+        const float* src = base + i;
+        double* row = in + static_cast<int64_t>(i) * kLanes;
+        for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
+        for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
+      }
+      fft.ForwardMagnitude(lanes_buf.data());
+      fn(worker, t0, lanes, lanes_buf.data());
+    }
+  };
+  const int threads = MagnitudeWorkers(n, o, num_threads);
+  {
+    std::vector<std::jthread> pool;
+    for (int i = 1; i < threads; ++i) {
+      const int64_t b0 = n_batches * i / threads, b1 = n_batches * (i + 1) / threads;
+      pool.emplace_back([&run, i, b0, b1] { run(i, b0, b1); });
+    }
+    run(0, 0, n_batches / threads);
+  }
+  return OkStatus();
 }
 
 }  // namespace lodge::audio

@@ -5,19 +5,23 @@
 // shorter than the pad; constant = zeros, librosa >= 0.9), then framed with `hop_length`:
 // n_frames = 1 + (n + 2*(n_fft/2) - n_fft) / hop; frame t covers padded samples
 // [t*hop, t*hop + n_fft), i.e. is centred on input sample t*hop.
-// Each frame is multiplied by the float64 window and transformed in float64 (RealFft); the
-// result is stored as complex64, like librosa's `dtype=np.complex64` STFT matrix.
+// Each frame is multiplied by the float64 window and transformed in float64 (RealFftBatch, 8
+// frames at a time, for power-of-two n_fft; RealFft otherwise); the result is stored as
+// complex64, like librosa's `dtype=np.complex64` STFT matrix. Frames are read from the signal
+// itself; padded samples are computed (PadSignal's values) only for the frames that reach past
+// an end, so no padded copy is made.
 //
 // Layout: **frame-major** (n_frames, n_fft/2 + 1) row-major — row t is frame t (the transpose
 // of librosa's (bins, frames)).
 //
-// The FFT is Eigen's (fft.h); only the librosa framing/padding/windowing is written here.
+// The FFTs are in fft.h; only the librosa framing/padding/windowing is written here.
 // Thread safety: reentrant (per-call FFT plan and buffers).
 #ifndef LODGE_COMMON_AUDIO_STFT_H_
 #define LODGE_COMMON_AUDIO_STFT_H_
 
 #include <complex>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -66,6 +70,28 @@ StatusOr<ComplexMatrixRM> Stft(const float* y, int64_t n, const StftOptions& opt
 // or 2 (|X| is the float32 hypot of the complex64 value, then squared in float32).
 StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions& options = {},
                                     int power = 2);
+
+// |STFT| (PowerSpectrogram power 1, the same values) without materialising it: calls
+// fn(worker, t0, count, lanes) for consecutive blocks of up to kMagnitudeBlock frames, in lane
+// layout: lanes[k * kMagnitudeBlock + l] = bin k of frame t0 + l (l < count; the other lanes
+// hold no frame), (n_fft/2 + 1) * kMagnitudeBlock float32, valid during the call. The frames are
+// split into num_threads contiguous ranges (worker w has the w-th; workers > 0 run on threads
+// of their own, concurrently), each delivered in frame order; fn must be safe to call from
+// several threads for different workers. A frame's values never depend on the split.
+// Same errors as Stft.
+inline constexpr int kMagnitudeBlock = 8;
+using MagnitudeBlockFn = std::function<void(int worker, int64_t t0, int count, const float* lanes)>;
+Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& options,
+                             const MagnitudeBlockFn& fn, int num_threads = 1);
+// The complex STFT (Stft's complex64 values) without materialising it: fn(t0, count, rows)
+// for consecutive blocks of up to kMagnitudeBlock frames in frame order, rows = count x
+// (n_fft/2 + 1) complex64, valid during the call. Same errors as Stft.
+using StftBlockFn = std::function<void(int64_t t0, int count, const std::complex<float>* rows)>;
+Status ForEachStftBlock(const float* y, int64_t n, const StftOptions& options,
+                        const StftBlockFn& fn);
+
+// The number of workers ForEachMagnitudeBlock uses for `num_threads` (at most one per block).
+int MagnitudeWorkers(int64_t n, const StftOptions& options, int num_threads);
 
 }  // namespace lodge::audio
 

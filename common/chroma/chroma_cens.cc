@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/audio/huge_pages.h"
 #include "common/audio/stft.h"
 #include "common/chroma/tuning.h"
 
@@ -39,7 +40,7 @@ void NormalizeRows(MatrixRMd* m, int p) {
 
 }  // namespace
 
-MatrixRMd FoldChroma(const MatrixRMd& cqt_mag) {
+MatrixRMd FoldChroma(const Eigen::Ref<const MatrixRMd>& cqt_mag) {
   LODGE_CHECK(cqt_mag.rows() % kNumChroma == 0, "CQT rows %lld not a multiple of 12",
               static_cast<long long>(cqt_mag.rows()));
   const int64_t n_frames = cqt_mag.cols();
@@ -52,16 +53,19 @@ MatrixRMd FoldChroma(const MatrixRMd& cqt_mag) {
 }
 
 MatrixRMd CensFromChroma(const MatrixRMd& chroma) {
-  MatrixRMd x = chroma;
-  NormalizeRows(&x, 1);
-  const int64_t n_frames = x.rows();
-  const int64_t n_chroma = x.cols();
-  MatrixRMd quant = MatrixRMd::Zero(n_frames, n_chroma);
+  // L1-normalised, then quantised in place (each value depends only on itself).
+  MatrixRMd quant = chroma;
+  NormalizeRows(&quant, 1);
+  const int64_t n_frames = quant.rows();
+  const int64_t n_chroma = quant.cols();
   for (int64_t t = 0; t < n_frames; ++t) {
     for (int64_t c = 0; c < n_chroma; ++c) {
+      const double x = quant(t, c);
+      double q = 0.0;
       for (double step : kCensQuantSteps) {
-        if (x(t, c) > step) quant(t, c) += kCensQuantWeight;
+        if (x > step) q += kCensQuantWeight;
       }
+      quant(t, c) = q;
     }
   }
   // win = get_window('hann', 41 + 2, fftbins=False); win /= sum(win); convolve2d 'same', fill 0.
@@ -83,13 +87,38 @@ MatrixRMd CensFromChroma(const MatrixRMd& chroma) {
   return cens;
 }
 
-StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
-                                              const MatrixRM* stft_magnitude) {
+namespace {
+
+Status CheckArgs(std::span<const float> y, double sr, int hop) {
   if (y.empty()) return InvalidArgumentError("chroma_cens: empty signal");
   if (!(sr > 0) || !std::isfinite(sr) || hop <= 0) {
     return InvalidArgumentError("chroma_cens: sample rate and hop must be positive (sr " +
                                 std::to_string(sr) + ", hop " + std::to_string(hop) + ")");
   }
+  return OkStatus();
+}
+
+// |CQT| from result->tuning, then the fold and CENS.
+Status FinishFromTuning(std::span<const float> y, double sr, int hop, ChromaCensResult* result,
+                        int num_threads = 1) {
+  StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
+      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result->tuning, kNumChroma),
+                            kChromaOctaves * kNumChroma, kNumChroma);
+  if (!fb.ok()) return fb.status().WithContext("chroma_cens");
+  result->cqt_mag.resize((*fb)->n_bins(), CqtFrames(**fb, static_cast<int64_t>(y.size())));
+  if (Status s = CqtMagnitudeInto(**fb, y, num_threads, result->cqt_mag); !s.ok()) {
+    return s.WithContext("chroma_cens");
+  }
+  result->chroma = FoldChroma(result->cqt_mag);
+  result->cens = CensFromChroma(result->chroma);
+  return OkStatus();
+}
+
+}  // namespace
+
+StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
+                                              const MatrixRM* stft_magnitude) {
+  if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
   ChromaCensResult result;
   if (stft_magnitude != nullptr) {
     const int64_t frames = 1 + static_cast<int64_t>(y.size()) / kTuningHop;
@@ -105,16 +134,25 @@ StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double s
     if (!tuning.ok()) return tuning.status().WithContext("chroma_cens");
     result.tuning = *tuning;
   }
+  if (Status s = FinishFromTuning(y, sr, hop, &result); !s.ok()) return s;
+  return result;
+}
+
+StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
+                                         double tuning, int num_threads) {
+  if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
+  // As FinishFromTuning, with the |CQT| in huge-page scratch (CqtMagnitudeInto: same values).
   StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
-      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, result.tuning, kNumChroma),
+      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, tuning, kNumChroma),
                             kChromaOctaves * kNumChroma, kNumChroma);
   if (!fb.ok()) return fb.status().WithContext("chroma_cens");
-  StatusOr<MatrixRMd> mag = CqtMagnitude(**fb, y);
-  if (!mag.ok()) return mag.status().WithContext("chroma_cens");
-  result.cqt_mag = std::move(*mag);
-  result.chroma = FoldChroma(result.cqt_mag);
-  result.cens = CensFromChroma(result.chroma);
-  return result;
+  const int64_t frames = CqtFrames(**fb, static_cast<int64_t>(y.size()));
+  audio::HugeBuffer<double> buf(static_cast<size_t>((*fb)->n_bins() * frames));
+  Eigen::Map<MatrixRMd> mag(buf.data(), (*fb)->n_bins(), frames);
+  if (Status s = CqtMagnitudeInto(**fb, y, num_threads, mag); !s.ok()) {
+    return s.WithContext("chroma_cens");
+  }
+  return CensFromChroma(FoldChroma(mag));
 }
 
 StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr, int hop,

@@ -14,7 +14,7 @@
 // librosa's (12, T)); the CQT magnitude is (n_bins, T) as in cqt.h.
 // Cost: the CQT filterbank depends on the estimated tuning, so it is built per call (about
 // 0.2 ms: 12 filters of <= 128 taps); the work is the six kaiser_fast halvings and the per-octave
-// 128-point STFTs with the sparse basis product.
+// 128-point STFTs with the sparse basis product (CqtMagnitudeInto: fused, huge-page scratch).
 // Thread-safety: reentrant functions, no shared state.
 #ifndef LODGE_COMMON_CHROMA_CHROMA_CENS_H_
 #define LODGE_COMMON_CHROMA_CHROMA_CENS_H_
@@ -36,7 +36,7 @@ inline constexpr double kCensQuantWeight = 0.25;
 
 // Fold |CQT| (n_bins, T) to raw chroma (T, 12): class c = sum of bins c + 12 o (bpo 12).
 // LODGE_CHECKs n_bins % 12 == 0.
-MatrixRMd FoldChroma(const MatrixRMd& cqt_mag);
+MatrixRMd FoldChroma(const Eigen::Ref<const MatrixRMd>& cqt_mag);
 
 // CENS from raw chroma (T, 12): L1 -> quantise -> 43-tap Hann smoothing -> L2.
 MatrixRMd CensFromChroma(const MatrixRMd& chroma);
@@ -57,6 +57,12 @@ struct ChromaCensResult {
 // messages start with "chroma_cens".
 StatusOr<ChromaCensResult> ChromaCensDetailed(std::span<const float> y, double sr, int hop,
                                               const MatrixRM* stft_magnitude = nullptr);
+
+// The chain from a given tuning (fractions of a bin), e.g. a TuningEstimator (tuning.h) fed
+// the |STFT| frames the features assembly computes anyway. Same errors as ChromaCensDetailed.
+// num_threads: the CQT's halvings and octave responses are split over threads (same result).
+StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, int hop,
+                                         double tuning, int num_threads = 1);
 
 // (T, 12) CENS, T = 1 + len(y) / hop.
 StatusOr<MatrixRMd> ChromaCens(std::span<const float> y, double sr = 15360, int hop = 512,

@@ -15,6 +15,7 @@
 #ifndef LODGE_COMMON_FEATURES_MEL_H_
 #define LODGE_COMMON_FEATURES_MEL_H_
 
+#include <cstdint>
 #include <vector>
 
 #include "common/base/status.h"
@@ -38,6 +39,27 @@ std::vector<double> MelFrequencies(int n, double fmin, double fmax);
 // The (n_mels, 1 + n_fft/2) float32 filterbank. InvalidArgument for non-positive sr / n_fft /
 // n_mels or fmin >= fmax.
 StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options = {});
+
+// A filterbank applied one frame at a time over each band's non-zero bin range (the same
+// products, float64 accumulation order and float32 rounding as ApplyFilterbank). Immutable after
+// construction; Apply is thread-safe.
+class MelProjector {
+ public:
+  explicit MelProjector(MatrixRM filterbank);
+  Eigen::Index n_mels() const { return filterbank_.rows(); }
+  Eigen::Index n_bins() const { return filterbank_.cols(); }
+  // out[b] = float32(sum_k v[k] * w[b, k]) with v[k] = row[k], or row[k] * row[k] in float32
+  // when `square` (|STFT| in, the power spectrogram's values used).
+  void Apply(const float* row, bool square, float* out) const;
+  // The same for kLanes = 8 frames in lane layout (lanes[k * 8 + l] = bin k of frame l, as
+  // audio::ForEachMagnitudeBlock delivers them), all lanes at once; frame l < count goes to
+  // out[l * out_stride + b]. Each frame's values equal Apply's.
+  void ApplyLanes(const float* lanes, int count, bool square, float* out, int64_t out_stride) const;
+
+ private:
+  MatrixRM filterbank_;
+  std::vector<Eigen::Index> first_, last_;  // band b is non-zero over bins [first, last)
+};
 
 // power (T, 1 + n_fft/2) times the filterbank transposed: (T, n_mels), float32 (np.dot; here
 // over each band's non-zero bins, summed in float64 then rounded).

@@ -5,11 +5,13 @@
 #include <thread>
 
 #include "common/audio/audio_file.h"
+#include "common/audio/huge_pages.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/beat/beat_track.h"
 #include "common/beat/tempo.h"
 #include "common/chroma/chroma_cens.h"
+#include "common/chroma/tuning.h"
 #include "common/features/mel.h"
 #include "common/features/onset.h"
 #include "common/features/spectral.h"
@@ -26,14 +28,22 @@ struct TempoBranch {
   std::vector<float> env;
 };
 
-TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate) {
+// num_threads: the 22050 Hz STFT frames are split over that many threads (same result).
+TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate, int num_threads) {
   TempoBranch out;
-  auto y = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kTempoSampleRate);
-  if (!y.ok()) {
-    out.status = y.status().WithContext("start_bpm load at 22050 Hz");
+  const auto n_mono = static_cast<int64_t>(mono.size());
+  audio::HugeBuffer<float> y(static_cast<size_t>(
+      audio::LibrosaResampledLength(n_mono, sample_rate, kTempoSampleRate)));
+  if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kTempoSampleRate,
+                                             false, {}, y.data());
+      !st.ok()) {
+    out.status = st.WithContext("start_bpm load at 22050 Hz");
     return out;
   }
-  auto env = OnsetStrength(*y, kTempoSampleRate);  // default hop 512, fmax 11025 (= sr/2 here)
+  // default hop 512, fmax 11025 (= sr/2 here)
+  OnsetStrengthOptions oo;
+  oo.num_threads = num_threads;
+  auto env = OnsetStrength(std::span<const float>(y.data(), y.size()), kTempoSampleRate, oo);
   if (!env.ok()) {
     out.status = env.status().WithContext("start_bpm onset envelope at 22050 Hz");
     return out;
@@ -121,42 +131,73 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   std::jthread tempo_thread;
   const bool need_tempo = !start_bpm.has_value();
   const bool parallel = need_tempo && options.num_threads >= 2;
-  if (parallel) tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate); });
+  if (parallel) {
+    tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate, options.num_threads); });
+  }
 
   audio::ResampleOptions ro;
   ro.filter = audio::ResampleFilter::kKaiserBest;
   ro.num_threads = parallel ? 1 : std::max(1, options.num_threads);
-  auto y_or = audio::LibrosaResample(mono.data(), mono.size(), sample_rate, kSampleRate, false, ro);
-  if (!y_or.ok()) return y_or.status().WithContext(ctx + ": load at 15360 Hz");
-  const std::vector<float> y = *std::move(y_or);
+  // The data-parallel stages after the two loads (STFT frames of both branches, CQT halvings
+  // and octaves) use all threads even while the other branch runs, so that a core left idle by
+  // one branch works on the other; the scheduler shares the cores (results do not depend on the
+  // split).
+  const int a_threads = std::max(1, options.num_threads);
+  // librosa.load(sr=15360) into huge-page scratch (LibrosaResampleInto: LibrosaResample's values).
+  const auto n_mono = static_cast<int64_t>(mono.size());
+  audio::HugeBuffer<float> y_buf(static_cast<size_t>(
+      audio::LibrosaResampledLength(n_mono, sample_rate, kSampleRate)));
+  if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kSampleRate, false,
+                                             ro, y_buf.data());
+      !st.ok()) {
+    return st.WithContext(ctx + ": load at 15360 Hz");
+  }
+  const std::span<const float> y(y_buf.data(), y_buf.size());
   out.num_samples = static_cast<int64_t>(y.size());
   out.duration_s = static_cast<double>(y.size()) / kSampleRate;
 
   audio::StftOptions so;
   so.n_fft = kNFft;
   so.hop_length = kHopLength;
-  // |STFT| once: squared (float32, exactly as PowerSpectrogram(power 2) computes it) for the
-  // mel blocks, and as is for chroma_cens's tuning estimate (which would compute it again).
-  auto magnitude = audio::PowerSpectrogram(y.data(), y.size(), so, /*power=*/1);
-  if (!magnitude.ok()) return magnitude.status().WithContext(ctx);
-  {
-    OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
-    MelOptions mo;
-    mo.fmax = oo.fmax;
-    auto mel = MelFilterbank(kSampleRate, kNFft, mo);
-    if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
-    PowerToDb(&db);
-    out.onset_env = OnsetStrengthFromDb(db, oo);
-  }
-  {
-    auto mel = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
-    if (!mel.ok()) return mel.status().WithContext(ctx);
-    MatrixRM db = ApplyFilterbankToMagnitude(*magnitude, *mel);
-    PowerToDb(&db);
-    out.mfcc = Mfcc(db, kNumMfcc);
-  }
-  auto chroma = chroma::ChromaCens(y, kSampleRate, kHopLength, &*magnitude);
+  // |STFT| once, consumed block by block: squared (float32, exactly as PowerSpectrogram(power 2)
+  // computes it) for the two mel projections, and as is for chroma_cens's tuning estimate.
+  OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
+  MelOptions onset_mo;
+  onset_mo.fmax = oo.fmax;
+  auto onset_fb = MelFilterbank(kSampleRate, kNFft, onset_mo);
+  if (!onset_fb.ok()) return onset_fb.status().WithContext(ctx);
+  auto mfcc_fb = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
+  if (!mfcc_fb.ok()) return mfcc_fb.status().WithContext(ctx);
+  const MelProjector onset_mel(*std::move(onset_fb)), mfcc_mel(*std::move(mfcc_fb));
+  const auto n_y = static_cast<int64_t>(y.size());
+  const int stft_threads = audio::MagnitudeWorkers(n_y, so, a_threads);
+  std::vector<chroma::TuningEstimator> tuning(
+      static_cast<size_t>(stft_threads),
+      chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
+  const int nb = kNFft / 2 + 1;
+  const int64_t frames = audio::NumStftFrames(n_y, so);
+  audio::HugeBuffer<float> onset_buf(static_cast<size_t>(frames * onset_mel.n_mels()));
+  audio::HugeBuffer<float> mfcc_buf(static_cast<size_t>(frames * mfcc_mel.n_mels()));
+  Eigen::Map<MatrixRM> onset_db(onset_buf.data(), frames, onset_mel.n_mels());
+  Eigen::Map<MatrixRM> mfcc_db(mfcc_buf.data(), frames, mfcc_mel.n_mels());
+  Status st = audio::ForEachMagnitudeBlock(
+      y.data(), n_y, so,
+      [&](int worker, int64_t t0, int count, const float* lanes) {
+        onset_mel.ApplyLanes(lanes, count, /*square=*/true, onset_db.row(t0).data(),
+                             onset_mel.n_mels());
+        mfcc_mel.ApplyLanes(lanes, count, /*square=*/true, mfcc_db.row(t0).data(),
+                            mfcc_mel.n_mels());
+        for (int l = 0; l < count; ++l) tuning[worker].AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
+      },
+      stft_threads);
+  if (!st.ok()) return st.WithContext(ctx);
+  for (int w = 1; w < stft_threads; ++w) tuning[0].Merge(tuning[w]);
+  PowerToDb(onset_db);
+  out.onset_env = OnsetStrengthFromDb(onset_db, oo);
+  PowerToDb(mfcc_db);
+  out.mfcc = Mfcc(mfcc_db, kNumMfcc);
+  auto chroma =
+      chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, tuning[0].Estimate(), a_threads);
   if (!chroma.ok()) return chroma.status().WithContext(ctx);
   out.chroma = *std::move(chroma);
   auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);
@@ -167,7 +208,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
     if (parallel) {
       tempo_thread.join();
     } else {
-      tempo = RunTempoBranch(mono, sample_rate);
+      tempo = RunTempoBranch(mono, sample_rate, std::max(1, options.num_threads));
     }
     if (!tempo.status.ok()) return tempo.status.WithContext(ctx);
     start_bpm = tempo.bpm;

@@ -4,14 +4,17 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
+#include "common/audio/huge_pages.h"
 #include "common/audio/stft.h"
 #include "common/features/mel.h"
 #include "common/features/spectral.h"
 
 namespace lodge::features {
 
-std::vector<float> OnsetStrengthFromDb(const MatrixRM& db, const OnsetStrengthOptions& options) {
+std::vector<float> OnsetStrengthFromDb(const Eigen::Ref<const MatrixRM>& db,
+                                       const OnsetStrengthOptions& options) {
   const int64_t t_frames = db.rows();
   const int n_bands = static_cast<int>(db.cols());
   const int lag = options.lag;
@@ -38,13 +41,23 @@ StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,
   so.n_fft = options.n_fft;
   so.hop_length = options.hop_length;
   so.center = options.center;
-  LODGE_ASSIGN_OR_RETURN(MatrixRM power, audio::PowerSpectrogram(y.data(), y.size(), so));
   MelOptions mo;
   mo.n_mels = options.n_mels;
   mo.fmax = options.fmax;
-  LODGE_ASSIGN_OR_RETURN(MatrixRM mel, MelFilterbank(sr, options.n_fft, mo));
-  MatrixRM db = ApplyFilterbank(power, mel);
-  PowerToDb(&db);
+  LODGE_ASSIGN_OR_RETURN(MatrixRM fb, MelFilterbank(sr, options.n_fft, mo));
+  const MelProjector mel(std::move(fb));
+  const auto n = static_cast<int64_t>(y.size());
+  const int64_t frames = audio::NumStftFrames(n, so);
+  audio::HugeBuffer<float> db_buf(static_cast<size_t>(frames * options.n_mels));
+  Eigen::Map<MatrixRM> db(db_buf.data(), frames, options.n_mels);
+  LODGE_RETURN_IF_ERROR(audio::ForEachMagnitudeBlock(
+      y.data(), n, so,
+      [&](int, int64_t t0, int count, const float* lanes) {
+        // |X| squared in float32 = PowerSpectrogram(power 2), then the mel product.
+        mel.ApplyLanes(lanes, count, /*square=*/true, db.row(t0).data(), options.n_mels);
+      },
+      options.num_threads));
+  PowerToDb(db);
   return OnsetStrengthFromDb(db, options);
 }
 

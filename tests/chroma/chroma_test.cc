@@ -169,6 +169,26 @@ TEST(Cqt, BattleMagnitude) {
   }
 }
 
+// The fused CqtMagnitudeInto (halvings into one buffer, octave frames projected as computed)
+// equals CqtMagnitude to the last ulp, on 1 and 3 threads.
+TEST(Cqt, IntoEqualsCqtMagnitude) {
+  const std::vector<float> y = LoadClip("battle");
+  auto fb = CqtFilterbank::Create(kSr, kHop, TunedFmin(kC1Hz, -0.02, 12), 84, 12);
+  ASSERT_TRUE(fb.ok());
+  StatusOr<MatrixRMd> ref = CqtMagnitude(**fb, y);
+  ASSERT_TRUE(ref.ok());
+  ASSERT_EQ(CqtFrames(**fb, static_cast<int64_t>(y.size())), ref->cols());
+  for (int threads : {1, 3}) {
+    MatrixRMd mag(ref->rows(), ref->cols());
+    ASSERT_TRUE(CqtMagnitudeInto(**fb, y, threads, mag).ok());
+    // Bit for bit on this (AVX-512) machine; an AVX2 build sums the reference's Eigen products
+    // in another order (measured there: 8.9e-16 of max 5.15), hence the last-ulp tolerance.
+    EXPECT_LE((mag - *ref).cwiseAbs().maxCoeff(), 1e-14 * ref->cwiseAbs().maxCoeff()) << threads;
+  }
+  MatrixRMd wrong(84, 3);
+  EXPECT_EQ(CqtMagnitudeInto(**fb, y, 1, wrong).code(), StatusCode::kInvalidArgument);
+}
+
 // The fast 2:1 path against the general resampy kernel of lodge::audio: bit-identical.
 TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
   std::vector<float> music = LoadClip("battle");
@@ -186,9 +206,11 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(x);
     StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(x, /*use_simd=*/false);
-    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok()) << n;
+    StatusOr<std::vector<float>> blocks = internal::HalveKaiserFastWith(x, /*use_simd=*/true);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok() && blocks.ok()) << n;
     EXPECT_EQ(*got, *ref) << "n = " << n;
     EXPECT_EQ(*scalar, *ref) << "scalar path, n = " << n;
+    EXPECT_EQ(*blocks, *ref) << "SIMD block path, n = " << n;
   }
   // Six halvings of a real clip.
   std::vector<float> cur = music;
@@ -200,9 +222,11 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
         cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
     StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
     StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(cur, /*use_simd=*/false);
-    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok());
+    StatusOr<std::vector<float>> blocks = internal::HalveKaiserFastWith(cur, /*use_simd=*/true);
+    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok() && blocks.ok());
     ASSERT_EQ(*got, *ref) << "octave " << i;
     ASSERT_EQ(*scalar, *ref) << "scalar path, octave " << i;
+    ASSERT_EQ(*blocks, *ref) << "SIMD block path, octave " << i;
     cur = std::move(*got);
   }
   EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
