@@ -332,7 +332,7 @@ PhaseLock PlanPhaseLock(double sr_orig, double sr_new, int64_t n_out) {
   return lock;
 }
 
-// ---- Exact phases (AVX-512) ------------------------------------------------------------------
+// ---- Exact phases ------------------------------------------------------------------------------
 // When resampy's time increment 1 / (sr_new / sr_orig), as float64, equals q / p exactly with p a
 // power of two (p/q the reduced rate ratio; 44100 -> 15360: 256/735, 44100 -> 22050: 1/2), every
 // partial sum of the time register is exactly representable, so the register of output t is

@@ -20,8 +20,8 @@
 // 44100 -> 22050 among others), it equals t q / p, so the interpolated float64 tap weights
 // depend only on the phase t mod p: they are computed once per request from the half window
 // (p x ~300 doubles, the same operations as the per-tap rule; no interpolation table is built)
-// and each interior output is a plain dot product in the same tap order, 8 lanes per AVX-512
-// vector ("exact phases"; bit-identical, tested; the lane kernels are used without AVX-512).
+// and each interior output is a plain dot product in the same tap order, 8 outputs per vector
+// (one AVX-512 register, or two AVX2 halves) ("exact phases"; bit-identical, tested).
 // Work is split over threads when asked. Hand-written: no Debian library implements resampy's
 // kernel (libsoxr's filters differ by up to 6.5 in MFCC, spec features-metrics.md §2.1).
 //
