@@ -115,7 +115,7 @@ Status Coordinator::Server::Setup() {
                                         opt().worker_endpoint, &owner_->bound_worker_endpoint_));
   LODGE_RETURN_IF_ERROR(ConfigureRouter(clients_, transport::kZapDomainClients,
                                         opt().client_endpoint, &owner_->bound_client_endpoint_));
-  pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().planner_threads, owner_->control_endpoint_);
+  pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads, owner_->control_endpoint_);
   for (const std::string& id : to_plan) {
     auto spec = scheduler_->SpecOf(id);
     if (spec.ok()) PostPlan(id, *std::move(spec));

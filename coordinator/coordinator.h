@@ -45,7 +45,7 @@ struct CoordinatorOptions {
   SchedulerOptions scheduler;
   std::chrono::milliseconds heartbeat_interval{transport::kDefaultHeartbeatMs};
   int liveness = transport::kDefaultLiveness;
-  int planner_threads = 1;  // background threads: songs planned / jobs' outputs written at once
+  int background_threads = 1;  // songs in the global stage / jobs writing their outputs at once
   size_t max_message_bytes = transport::kDefaultMaxMessageBytes;
   // CURVE: when set, both sockets are CURVE servers and only the listed keys get in.
   std::optional<transport::CurveKeyPair> curve_keys;

@@ -36,7 +36,8 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-attempts", opt.scheduler.max_attempts, "failed attempts before a job fails")
       ->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--planner-threads", opt.planner_threads, "background threads: songs in the global stage or jobs writing outputs at once")
+  app.add_option("--background-threads,--planner-threads", opt.background_threads,
+                 "songs in the global stage or jobs writing their outputs at once")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-message-mb", max_message_mb, "largest message sent or accepted (workers and clients: the same)")
       ->capture_default_str()->check(CLI::PositiveNumber);
