@@ -122,6 +122,22 @@ const float* PaddedRange(const float* y, int64_t n, const StftOptions& o, int64_
   return scratch.data();
 }
 
+// Frames t0 .. t0 + lanes - 1, multiplied by the float64 window, into RealFftBatch's lane layout
+// (in[i * kLanes + l] = sample i of frame t0 + l); unused lanes are zero.
+void LoadWindowedLanes(const float* y, int64_t n, const StftOptions& o, const std::vector<double>& window,
+                       int64_t t0, int lanes, std::vector<float>& scratch, double* in) {
+  constexpr int kLanes = RealFftBatch::kLanes;
+  const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
+                                  static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
+  for (int i = 0; i < o.n_fft; ++i) {
+    const double w = window[i];
+    const float* src = base + i;
+    double* row = in + static_cast<int64_t>(i) * kLanes;
+    for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
+    for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
+  }
+}
+
 // Calls fn(frame_index, const std::complex<double>* bins) for every frame.
 template <typename Fn>
 void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
@@ -136,15 +152,7 @@ void ForEachFrame(const float* y, int64_t n, const StftOptions& o, Fn&& fn) {
     double* in = fft.input();
     for (int64_t t0 = 0; t0 < frames; t0 += kLanes) {
       const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
-      const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
-                                      static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
-      for (int i = 0; i < o.n_fft; ++i) {
-        const double w = window[i];
-        const float* src = base + i;
-        double* row = in + static_cast<int64_t>(i) * kLanes;
-        for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
-        for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
-      }
+      LoadWindowedLanes(y, n, o, window, t0, lanes, scratch, in);
       fft.Forward(bins.data());
       for (int l = 0; l < lanes; ++l) fn(t0 + l, bins.data() + static_cast<int64_t>(l) * nb);
     }
@@ -254,15 +262,7 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
     for (int64_t b = b0; b < b1; ++b) {
       const int64_t t0 = b * kLanes;
       const int lanes = static_cast<int>(std::min<int64_t>(kLanes, frames - t0));
-      const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
-                                      static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
-      for (int i = 0; i < o.n_fft; ++i) {
-        const double w = window[i];
-        const float* src = base + i;
-        double* row = in + static_cast<int64_t>(i) * kLanes;
-        for (int l = 0; l < lanes; ++l) row[l] = w * static_cast<double>(src[l * o.hop_length]);
-        for (int l = lanes; l < kLanes; ++l) row[l] = 0.0;
-      }
+      LoadWindowedLanes(y, n, o, window, t0, lanes, scratch, in);
       fft.ForwardMagnitude(lanes_buf.data());
       fn(worker, t0, lanes, lanes_buf.data());
     }
