@@ -193,40 +193,6 @@ OctaveDecimator KaiserFastOctaveDecimator(int num_threads) {
   return [num_threads](std::span<const float> y) { return HalveKaiserFast(y, num_threads); };
 }
 
-Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float> y_oct,
-                      ComplexMatrixD* out) {
-  audio::StftOptions options;
-  options.n_fft = fb.n_fft();
-  options.hop_length = fb.hop() >> octave;
-  options.window = audio::WindowType::kOnes;
-  options.pad_mode = audio::PadMode::kReflect;
-  StatusOr<audio::ComplexMatrixRM> d =
-      audio::Stft(y_oct.data(), static_cast<int64_t>(y_oct.size()), options);
-  if (!d.ok()) return d.status().WithContext("cqt octave " + std::to_string(octave));
-  const auto n_frames = static_cast<int64_t>(d->rows());
-  const std::vector<SparseRow>& basis = fb.basis(octave);
-  out->resize(static_cast<int64_t>(basis.size()), n_frames);
-  for (int64_t t = 0; t < n_frames; ++t) {
-    const std::complex<float>* frame = d->row(t).data();
-    for (size_t r = 0; r < basis.size(); ++r) {
-      const SparseRow& row = basis[r];
-      // acc += value * x in complex double, written out: (ac - bd, ad + bc) is exactly what
-      // libgcc's __muldc3 returns for finite operands (it only adds NaN recovery), without the
-      // call per product.
-      double acc_re = 0, acc_im = 0;
-      for (size_t j = 0; j < row.cols.size(); ++j) {
-        const std::complex<float> x = frame[row.cols[j]];
-        const double vr = row.values[j].real(), vi = row.values[j].imag();
-        const double xr = x.real(), xi = x.imag();
-        acc_re += vr * xr - vi * xi;
-        acc_im += vr * xi + vi * xr;
-      }
-      (*out)(static_cast<int64_t>(r), t) = std::complex<double>(acc_re, acc_im);
-    }
-  }
-  return OkStatus();
-}
-
 namespace {
 
 audio::StftOptions OctaveStftOptions(const CqtFilterbank& fb, int octave) {
@@ -237,6 +203,41 @@ audio::StftOptions OctaveStftOptions(const CqtFilterbank& fb, int octave) {
   options.pad_mode = audio::PadMode::kReflect;
   return options;
 }
+
+// One basis row times an STFT frame, in complex double, each product written out:
+// (ac - bd, ad + bc) is exactly what libgcc's __muldc3 returns for finite operands (it only adds
+// NaN recovery), without the call per product.
+std::complex<double> SparseDot(const SparseRow& row, const std::complex<float>* frame) {
+  double acc_re = 0, acc_im = 0;
+  for (size_t j = 0; j < row.cols.size(); ++j) {
+    const std::complex<float> x = frame[row.cols[j]];
+    const double vr = row.values[j].real(), vi = row.values[j].imag();
+    const double xr = x.real(), xi = x.imag();
+    acc_re += vr * xr - vi * xi;
+    acc_im += vr * xi + vi * xr;
+  }
+  return {acc_re, acc_im};
+}
+
+}  // namespace
+
+Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float> y_oct,
+                      ComplexMatrixD* out) {
+  const audio::StftOptions options = OctaveStftOptions(fb, octave);
+  StatusOr<audio::ComplexMatrixRM> d =
+      audio::Stft(y_oct.data(), static_cast<int64_t>(y_oct.size()), options);
+  if (!d.ok()) return d.status().WithContext("cqt octave " + std::to_string(octave));
+  const auto n_frames = static_cast<int64_t>(d->rows());
+  const std::vector<SparseRow>& basis = fb.basis(octave);
+  out->resize(static_cast<int64_t>(basis.size()), n_frames);
+  for (int64_t t = 0; t < n_frames; ++t) {
+    const std::complex<float>* frame = d->row(t).data();
+    for (size_t r = 0; r < basis.size(); ++r) (*out)(static_cast<int64_t>(r), t) = SparseDot(basis[r], frame);
+  }
+  return OkStatus();
+}
+
+namespace {
 
 // Signal lengths of the octaves: librosa's fix_length to ceil(n / 2) per halving.
 std::vector<int64_t> OctaveLengths(const CqtFilterbank& fb, int64_t n) {
@@ -269,17 +270,9 @@ Status OctaveMagnitude(const CqtFilterbank& fb, int octave, std::span<const floa
           const std::complex<float>* frame = rows + static_cast<int64_t>(f) * nb;
           for (size_t r = 0; r < basis.size(); ++r) {
             if (bin[r] < 0) continue;
-            const SparseRow& row = basis[r];
             // As OctaveResponse, then CqtMagnitude's scale and magnitude.
-            double acc_re = 0, acc_im = 0;
-            for (size_t j = 0; j < row.cols.size(); ++j) {
-              const std::complex<float> x = frame[row.cols[j]];
-              const double vr = row.values[j].real(), vi = row.values[j].imag();
-              const double xr = x.real(), xi = x.imag();
-              acc_re += vr * xr - vi * xi;
-              acc_im += vr * xi + vi * xr;
-            }
-            mag(bin[r], t0 + f) = std::abs(std::complex<double>(acc_re * inv[r], acc_im * inv[r]));
+            const std::complex<double> acc = SparseDot(basis[r], frame);
+            mag(bin[r], t0 + f) = std::abs(std::complex<double>(acc.real() * inv[r], acc.imag() * inv[r]));
           }
         }
       });
