@@ -13,6 +13,7 @@
 #include "common/base/tensor.h"
 #include "common/nn/models/global_decoder.h"
 #include "common/nn/models/local_decoder.h"
+#include "common/nn/ops/sinusoidal.h"
 #include "tests/nn/tiny_bundle.h"
 #include "tests/util/test_util.h"
 
@@ -20,6 +21,7 @@ namespace lodge::nn {
 namespace {
 
 constexpr double kRelTol = 1e-5;
+constexpr double kRelTolLibmTimeCond = 2e-5;  // only without AVX2 + FMA (below)
 constexpr int kBatch = 2;  // golden batch size
 
 using Captures = std::map<std::string, std::vector<float>>;
@@ -50,8 +52,13 @@ void ExpectCapture(const std::string& dir, const std::string& file, const Captur
       lodge::testing::Compare(it->second.data(), ref.data<float>(), ref.num_elements());
   std::printf("  %-8s %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", pass.c_str(),
               name.c_str(), r.rel_err(), r.max_abs_err, r.max_abs_ref);
+  // The golden run's torch used SLEEF for the timestep embedding (an AVX2 machine); a CPU
+  // without AVX2 + FMA computes it with libm, as torch's DEFAULT kernels would there, which is
+  // 1 ulp off at one frequency: to_time_cond 1.26e-5 relative (ops/sinusoidal.h).
+  const bool libm_embedding = ops::DetectTimestepMath() == ops::TimestepMath::kLibm;
+  const double tol = libm_embedding && name == "to_time_cond" ? kRelTolLibmTimeCond : kRelTol;
   EXPECT_TRUE(lodge::testing::RelativelyClose(pass + "/" + name, it->second.data(),
-                                              ref.data<float>(), ref.shape, kRelTol));
+                                              ref.data<float>(), ref.shape, tol));
 }
 
 void ExpectOutput(const std::string& dir, const std::string& file,
