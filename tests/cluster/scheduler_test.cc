@@ -64,6 +64,17 @@ class SchedulerTest : public ::testing::Test {
     for (const FinishRequest& r : requests) scheduler_->OnFinished(r.job_id, WriteFinishedJob(backend_, r));
     return static_cast<int>(requests.size());
   }
+  // A 1-window job whose window is done, its FinishRequest taken (as the pool would) into
+  // *requests; returns the job id.
+  std::string OneWindowJobToFinish(std::vector<FinishRequest>* requests) {
+    const std::string job = SubmitPlanned(1);
+    AddWorker("a");
+    auto d = scheduler_->AssignWork(registry_);
+    EXPECT_EQ(d.size(), 1u);
+    if (d.size() == 1) scheduler_->OnResult("a", registry_, Compute(d[0].task));
+    *requests = scheduler_->TakeFinishes();
+    return job;
+  }
   v1::SegmentResult Compute(const v1::SegmentTask& task) {
     std::atomic<bool> no{false};
     auto motion = executor_.Run(task, 1, no);
@@ -232,12 +243,8 @@ TEST_F(SchedulerTest, CancelEndsTheJobAndCancelsRunningSegments) {
 }
 
 TEST_F(SchedulerTest, CancelWhileOutputsAreWrittenStaysCancelled) {
-  const std::string job = SubmitPlanned(1);
-  AddWorker("a");
-  auto d = scheduler_->AssignWork(registry_);
-  ASSERT_EQ(d.size(), 1u);
-  scheduler_->OnResult("a", registry_, Compute(d[0].task));
-  auto requests = scheduler_->TakeFinishes();
+  std::vector<FinishRequest> requests;
+  const std::string job = OneWindowJobToFinish(&requests);
   ASSERT_EQ(requests.size(), 1u);
   EXPECT_EQ(scheduler_->Cancel(job, registry_)->state(), v1::JOB_CANCELLED);
   scheduler_->OnFinished(job, WriteFinishedJob(backend_, requests[0]));
@@ -245,12 +252,8 @@ TEST_F(SchedulerTest, CancelWhileOutputsAreWrittenStaysCancelled) {
 }
 
 TEST_F(SchedulerTest, OutputWriteErrorFailsTheJobNamingThePath) {
-  const std::string job = SubmitPlanned(1);
-  AddWorker("a");
-  auto d = scheduler_->AssignWork(registry_);
-  ASSERT_EQ(d.size(), 1u);
-  scheduler_->OnResult("a", registry_, Compute(d[0].task));
-  auto requests = scheduler_->TakeFinishes();
+  std::vector<FinishRequest> requests;
+  const std::string job = OneWindowJobToFinish(&requests);
   ASSERT_EQ(requests.size(), 1u);
   // The job's output directory cannot be created: a file stands where it should be.
   ASSERT_TRUE(MakeDirectories(scratch_ + "/out").ok());
