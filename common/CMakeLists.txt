@@ -9,5 +9,6 @@ add_subdirectory(beat)       # tempo estimate and the dynamic-programming beat t
 add_subdirectory(features)   # the 35-dim music features
 add_subdirectory(motion)     # rotations (pytorch3d 0.3.0), FK, BVH/SMPL-X/joints export, video
 add_subdirectory(diffusion)  # schedule, DDIM/DDPM samplers with hard/soft guidance
+add_subdirectory(eval)       # dance metrics: FID_k/g, Div, BAS, PFC, foot skating (lodge eval)
 add_subdirectory(pipeline)   # windows, key motions -> constraints, stitching (shared by all modes)
 add_subdirectory(transport)  # ZeroMQ + protobuf framing (the only common/ library that links them)
