@@ -13,4 +13,7 @@ target_link_libraries(lodge PRIVATE
   lodge::base lodge::bundle lodge::features lodge::motion lodge::pipeline lodge::transport
   lodge::local_cluster
   lodge_warnings lodge_options)
+# lodge eval (branch eval): the dance metrics.
+target_sources(lodge PRIVATE eval_command.cc)
+target_link_libraries(lodge PRIVATE lodge::eval)
 install(TARGETS lodge)

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   lodge::cli::RegisterGenerateCommand(app);
   lodge::cli::RegisterExportCommands(app);
   lodge::cli::RegisterJobCommands(app);
+  lodge::cli::RegisterEvalCommand(app);
 
   try {
     app.parse(argc, argv);
