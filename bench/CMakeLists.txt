@@ -36,3 +36,6 @@ target_link_libraries(pipeline_bench PRIVATE lodge::pipeline lodge::bundle lodge
 # cluster_overhead_bench: coordinator cost per segment vs the segment's compute (branch cluster).
 add_executable(cluster_overhead_bench cluster_overhead_bench.cc)
 target_link_libraries(cluster_overhead_bench PRIVATE lodge::coordinator lodge::bundle lodge_warnings lodge_options)
+# eval_bench: `lodge eval` scoring of 1000 motions x 1024 frames (branch eval).
+add_executable(eval_bench eval_bench.cc)
+target_link_libraries(eval_bench PRIVATE lodge::eval lodge::motion lodge_warnings lodge_options)
