@@ -10,3 +10,7 @@ lodge_test(NAME eval_cli_test
   LABELS golden)
 target_compile_definitions(eval_cli_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>")
 add_dependencies(eval_cli_test lodge)
+lodge_test(NAME eval_unit_test
+  SOURCES eval_unit_test.cc
+  LIBS lodge::eval lodge::motion
+  LABELS unit)
