@@ -10,6 +10,7 @@
 // $XDG_CACHE_HOME/lodge/eval, else ~/.cache/lodge/eval).
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -20,6 +21,7 @@
 
 #include "cli/command.h"
 #include "cli/skeleton_flags.h"
+#include "common/bundle/bundle.h"
 #include "common/eval/evaluate.h"
 #include "common/eval/foot.h"
 
@@ -116,6 +118,29 @@ void PrintTable(const std::vector<ScoredSet>& sets, const eval::GtFeatures& gt) 
               " BAS: higher (LODGE variant; - without --music)\n");
 }
 
+// Rest joints 22/23 (jaw, left eye) of the skeleton the flags name, when it has them (a 55-row
+// smplx_neu_J_1.npy or a bundle's skeleton.rest_joints): LODGE's BAS averages 24 joints.
+StatusOr<std::optional<eval::FaceRest>> ResolveFace(const SkeletonFlags& f) {
+  if (!f.skeleton_path.empty()) {
+    auto face = eval::FaceRestFromNpy(f.skeleton_path);
+    if (!face.ok()) return face.status().WithContext("--skeleton");
+    return face;
+  }
+  if (!f.model_path.empty()) {
+    auto b = bundle::Bundle::Open(f.model_path);
+    if (!b.ok()) return b.status().WithContext("--model");
+    const std::string name(motion::kRestJointsTensor);
+    if ((*b)->Has(name)) {
+      LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t,
+                             (*b)->Tensor(name, {motion::kNumSmplxJoints, 3}));
+      eval::FaceRest face;
+      std::copy(t.data + 22 * 3, t.data + 24 * 3, face.begin());
+      return std::optional<eval::FaceRest>(face);
+    }
+  }
+  return std::optional<eval::FaceRest>();
+}
+
 Status RunEval(const EvalArgs& args) {
   if (args.pred.empty() == args.compare.empty())
     return InvalidArgumentError("give exactly one of --pred or --compare");
@@ -131,6 +156,7 @@ Status RunEval(const EvalArgs& args) {
   options.cache_dir = args.no_cache ? "" : (args.cache_dir.empty() ? DefaultCacheDir()
                                                                    : args.cache_dir);
   LODGE_ASSIGN_OR_RETURN(options.skeleton, ResolveSkeleton(args.skeleton));
+  LODGE_ASSIGN_OR_RETURN(options.face, ResolveFace(args.skeleton));
 
   auto gt_files = eval::ListInputs(args.gt);
   if (!gt_files.ok()) return gt_files.status().WithContext("--gt");

@@ -45,7 +45,7 @@ StatusOr<std::vector<int64_t>> MusicBeatsFor(const std::string& motion_path,
 
 StatusOr<SequenceScore> ScoreOne(const std::string& path, const EvalOptions& options,
                                  bool features_only) {
-  LODGE_ASSIGN_OR_RETURN(LoadedJoints loaded, LoadJointsFile(path, options.skeleton));
+  LODGE_ASSIGN_OR_RETURN(LoadedJoints loaded, LoadJointsFile(path, options.skeleton, options.face));
   return ScoreJoints(loaded, path, options, features_only);
 }
 
@@ -102,7 +102,8 @@ Status ParallelFor(int64_t n, int threads, const std::function<Status(int64_t)>&
   return OkStatus();
 }
 
-StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Skeleton& skeleton) {
+StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Skeleton& skeleton,
+                                      const std::optional<FaceRest>& face) {
   std::error_code ec;
   const uintmax_t bytes = fs::file_size(path, ec);
   if (ec) return NotFoundError(path + ": " + ec.message());
@@ -126,7 +127,7 @@ StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Ske
     for (int64_t t = 0; t < T; ++t)
       std::copy_n(v.data() + t * D, used, m.data() + t * motion::kMotionDims + lead);
     LODGE_ASSIGN_OR_RETURN(motion::Motion motion, motion::MotionFromArray(m.data(), T, path));
-    out.joints = JointsFromMotion(skeleton, motion);
+    out.joints = JointsFromMotion(skeleton, motion, face);
     out.joints_in_file = motion::kNumBodyJoints;
     out.from_motion = true;
     return out;

@@ -12,9 +12,10 @@
 // Every file of a run (predictions and ground truth) must have the same joint count.
 // Features use the first `frames` frames (a shorter motion is an error naming the file); BAS,
 // PFC and FSR use the whole motion. BAS's motion beats come from the joints with the first
-// frame's root removed (LODGE calc_db); LODGE averages the speed of 24 SMPL-X joints (the 22 of
-// the body plus jaw and left eye); a (T, 139) motion gives us the 22 body joints (the FK has
-// no face joints), so BAS of motions averages 22 — joint inputs use all J they have.
+// frame's root removed (LODGE calc_db) and average the speed of 24 SMPL-X joints for motions
+// (the 22 of the body plus jaw and left eye, EvalOptions::face) as LODGE does; without face
+// rest joints (the default skeleton, a 22-row file) a motion's BAS averages the 22 body joints.
+// Joint inputs use all J they have.
 // Music for BAS: <music_dir>/<stem>.{wav,flac,ogg,mp3} (LODGE's beats from the song,
 // MusicBeatsLodge) or <music_dir>/<stem>.npy (a 35-dim feature file, its beat column); a
 // missing song is an error naming the motion and the folder.
@@ -51,6 +52,9 @@ inline constexpr int64_t kMaxFrames = int64_t{4} * 3600 * 30;
 struct EvalOptions {
   int64_t frames = kLodgeFrames;
   motion::Skeleton skeleton = motion::DefaultSkeleton();
+  // Rest joints 22/23 (jaw, left eye) when the skeleton came with them (a 55-row file): BAS of
+  // motions then averages 24 joints like LODGE's.
+  std::optional<FaceRest> face;
   std::string music_dir;   // empty: no BAS
   std::string cache_dir;   // empty: no GT cache
   int num_threads = 0;     // 0: hardware concurrency
@@ -62,7 +66,8 @@ struct LoadedJoints {
   int joints_in_file = 0;
   bool from_motion = false;
 };
-StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Skeleton& skeleton);
+StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Skeleton& skeleton,
+                                      const std::optional<FaceRest>& face = std::nullopt);
 
 // Arguments -> .npy files: a folder gives its *.npy files (sorted by name, not recursive), a
 // file is taken as is. Errors: a missing path, a folder without .npy files (naming it),

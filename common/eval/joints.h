@@ -16,7 +16,9 @@
 #ifndef LODGE_COMMON_EVAL_JOINTS_H_
 #define LODGE_COMMON_EVAL_JOINTS_H_
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,8 +56,18 @@ Status ValidateJoints(const Joints& joints, const std::string& what);
 Joints BailandoPrep(const Joints& joints);
 Joints LodgePrep(const Joints& joints, int64_t frames = kLodgeFrames);
 
-// FK of a validated motion: (T, 22, 3), y up.
-Joints JointsFromMotion(const motion::Skeleton& skeleton, const motion::Motion& motion);
+// Rest positions of SMPL-X joints 22 (jaw) and 23 (left eye), rows 22, 23 of the 55-row rest
+// joints (smplx_neu_J_1.npy / the bundle's skeleton.rest_joints): x, y, z each.
+using FaceRest = std::array<float, 6>;
+// Rows 22 and 23 of a rest-joints .npy (N >= 24 rows, float32/float64); nullopt for files
+// with fewer rows. Errors: unreadable file, not (N, 3).
+StatusOr<std::optional<FaceRest>> FaceRestFromNpy(const std::string& path);
+
+// FK of a validated motion: (T, 22, 3), y up. With `face`, (T, 24, 3): joints 22 and 23 hang
+// off the head (parent 15) with the zero jaw/eye rotation of LODGE's do_smplxfk, which its BAS
+// reads (joint3d[:, :24]).
+Joints JointsFromMotion(const motion::Skeleton& skeleton, const motion::Motion& motion,
+                        const std::optional<FaceRest>& face = std::nullopt);
 
 // z-up copy of y-up joints: (x, y, z) -> (x, -z, y) (EDGE's PFC frame; a rotation, so lengths
 // and horizontal norms are kept).

@@ -88,6 +88,33 @@ TEST(LoadJointsFile, MotionGoesThroughFk) {
     EXPECT_NEAR(l->joints.at(4, j)[0], rest[3 * j] + 0.4f, 1e-5) << "joint " << j;
 }
 
+// With the jaw/eye rest joints (rows 22, 23 of a 55-row file) the FK has 24 joints; with
+// identity rotations they sit at rest + root, and the body joints are unchanged.
+TEST(JointsFromMotion, FaceJointsFollowTheHead) {
+  const int64_t T = 3;
+  std::vector<float> m(T * 139, 0.0f);
+  for (int64_t t = 0; t < T; ++t) {
+    m[t * 139 + 5] = 0.2f * static_cast<float>(t);
+    for (int k = 0; k < 22; ++k) {
+      m[t * 139 + 7 + 6 * k] = 1;
+      m[t * 139 + 7 + 6 * k + 4] = 1;
+    }
+  }
+  auto motion = motion::MotionFromArray(m.data(), T, "m");
+  ASSERT_TRUE(motion.ok());
+  const FaceRest face = {0.0f, 0.3f, 0.05f, 0.03f, 0.35f, 0.08f};
+  const Joints body = JointsFromMotion(motion::DefaultSkeleton(), *motion);
+  const Joints with_face = JointsFromMotion(motion::DefaultSkeleton(), *motion, face);
+  ASSERT_EQ(with_face.joints, 24);
+  for (int64_t t = 0; t < T; ++t) {
+    for (int j = 0; j < 22; ++j)
+      for (int c = 0; c < 3; ++c) EXPECT_EQ(with_face.at(t, j)[c], body.at(t, j)[c]);
+    for (int k = 0; k < 2; ++k)
+      for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(with_face.at(t, 22 + k)[c], face[3 * k + c] + m[t * 139 + 4 + c], 1e-6);
+  }
+}
+
 TEST(LoadJointsFile, BadShapesNameTheFile) {
   const std::string a = WriteArray("a.npy", {5, 138}, std::vector<float>(5 * 138, 0.0f));
   auto s = LoadJointsFile(a, motion::DefaultSkeleton());
