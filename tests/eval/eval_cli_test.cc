@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -183,6 +184,55 @@ TEST(EvalCli, MismatchedJointCountsFail) {
   EXPECT_NE(r2.output.find("joint counts differ: " + dir + "/gt/seq00.npy has 24 joints, " + dir +
                            "/gt/seq09.npy has 22"),
             std::string::npos) << r2.output;
+}
+
+// (T, 139) motions with identity rotations and a swaying root, one per seed.
+void WriteMotions(const std::string& dir, int n, int64_t T, bool nan_in_first = false) {
+  fs::create_directories(dir);
+  for (int i = 0; i < n; ++i) {
+    std::vector<float> m(T * 139, 0.0f);
+    for (int64_t t = 0; t < T; ++t) {
+      float* f = m.data() + t * 139;
+      f[4] = 0.1f * std::sin(0.3f * static_cast<float>(t) + static_cast<float>(i));
+      f[5] = 1.2f + 0.02f * std::sin(0.7f * static_cast<float>(t * (i + 1)));
+      f[6] = 0.1f * std::cos(0.2f * static_cast<float>(t) * static_cast<float>(i + 1));
+      for (int k = 0; k < 22; ++k) {
+        f[7 + 6 * k] = 1;
+        f[7 + 6 * k + 4] = 1;
+        f[7 + 6 * k + 2] = 0.3f * std::sin(0.1f * static_cast<float>(t * (k + 1)) + i);
+      }
+    }
+    if (nan_in_first && i == 0) m[3 * 139 + 10] = std::numeric_limits<float>::quiet_NaN();
+    char name[32];
+    std::snprintf(name, sizeof name, "/m%02d.npy", i);
+    ASSERT_TRUE(WriteNpy(dir + name, MakeNpyFloat32({T, 139}, m.data())).ok());
+  }
+}
+
+TEST(EvalCli, MotionFilesGoThroughFk) {
+  const std::string dir = testing::ScratchDir();
+  WriteMotions(dir + "/gt", 5, 40);
+  WriteMotions(dir + "/pred", 3, 45);
+  const auto r = Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") +
+                      " --frames 32 --no-cache --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  EXPECT_EQ(j["ground_truth"]["count"].get<int>(), 5);
+  ASSERT_EQ(j["sets"][0]["files"].size(), 3u);
+  EXPECT_EQ(j["sets"][0]["files"][0]["frames"].get<int>(), 45);
+  EXPECT_EQ(j["sets"][0]["files"][0]["kinetic"].size(), 66u);
+  EXPECT_TRUE(j["sets"][0]["summary"]["fid_k"].is_number());
+}
+
+TEST(EvalCli, MotionWithNanFailsNamingFileFrameAndDim) {
+  const std::string dir = testing::ScratchDir();
+  WriteMotions(dir + "/gt", 3, 40);
+  WriteMotions(dir + "/pred", 2, 40, /*nan_in_first=*/true);
+  const auto r = Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") +
+                      " --frames 32 --no-cache");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(dir + "/pred/m00.npy: non-finite value (nan) at frame 3, dim 10"),
+            std::string::npos) << r.output;
 }
 
 }  // namespace
