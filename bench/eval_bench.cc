@@ -84,7 +84,8 @@ int main(int argc, char** argv) {
   gt.kinetic = {count, lodge::eval::kLodgeKineticDims, {}};
   gt.geometric = {count, 32, {}};
   for (int i = count; i < 2 * count; ++i) {
-    gt.kinetic.data.insert(gt.kinetic.data.end(), scores[i].kinetic.begin(), scores[i].kinetic.end());
+    gt.kinetic.data.insert(gt.kinetic.data.end(), scores[i].kinetic.begin(),
+                           scores[i].kinetic.end());
     gt.geometric.data.insert(gt.geometric.data.end(), scores[i].geometric.begin(),
                              scores[i].geometric.end());
   }
@@ -98,8 +99,9 @@ int main(int argc, char** argv) {
   const double set = std::chrono::duration<double>(t2 - t1).count();
   std::printf("eval_bench: %d predicted + %d GT motions x %lld frames, threads %d\n", count, count,
               static_cast<long long>(kFrames), threads);
-  std::printf("  per-file scoring (FK, features, PFC, FSR, motion beats; GT features only): %.3f s\n",
-              per_file);
+  std::printf(
+      "  per-file scoring (FK, features, PFC, FSR, motion beats; GT features only): %.3f s\n",
+      per_file);
   std::printf("  set metrics (FID_k, FID_g, Div x 4): %.3f s  (fid_k %.4g, fid_g %.4g)\n", set,
               summary->fid_k, summary->fid_g);
   std::printf("  total: %.3f s\n", per_file + set);

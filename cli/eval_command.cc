@@ -8,13 +8,12 @@
 // several prediction sets (each a folder or a file) against the same ground truth, one row
 // each. The ground truth's features are cached in --cache-dir (default
 // $XDG_CACHE_HOME/lodge/eval, else ~/.cache/lodge/eval).
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -60,19 +59,25 @@ nlohmann::json OptionalJson(const std::optional<double>& v) {
 }
 
 // JSON cannot hold NaN/inf (a reference division by zero): null.
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+nlohmann::json Num(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
 
 nlohmann::json SetJson(const ScoredSet& s) {
   const eval::SetSummary& m = s.summary;
   nlohmann::json j;
   j["set"] = s.label;
   j["count"] = m.count;
-  j["summary"] = {{"fid_k", Num(m.fid_k)},       {"fid_g", Num(m.fid_g)},
+  j["summary"] = {{"fid_k", Num(m.fid_k)},
+                  {"fid_g", Num(m.fid_g)},
                   {"fid_k_regularised", m.fid_k_regularised},
                   {"fid_g_regularised", m.fid_g_regularised},
-                  {"div_k", Num(m.div_k)},       {"div_g", Num(m.div_g)},
-                  {"bas", OptionalJson(m.bas)},  {"bas_bailando_truncated", OptionalJson(m.bas_truncated)},
-                  {"pfc", Num(m.pfc)},           {"fsr", Num(m.fsr)}};
+                  {"div_k", Num(m.div_k)},
+                  {"div_g", Num(m.div_g)},
+                  {"bas", OptionalJson(m.bas)},
+                  {"bas_bailando_truncated", OptionalJson(m.bas_truncated)},
+                  {"pfc", Num(m.pfc)},
+                  {"fsr", Num(m.fsr)}};
   nlohmann::json files = nlohmann::json::array();
   for (const eval::SequenceScore& f : s.files)
     files.push_back({{"file", f.path},
@@ -98,14 +103,13 @@ std::string Cell(const std::optional<double>& v) { return v ? Cell(*v) : "      
 void PrintTable(const std::vector<ScoredSet>& sets, const eval::GtFeatures& gt) {
   size_t width = 12;
   for (const ScoredSet& s : sets) width = std::max(width, s.label.size());
-  std::printf("%-*s %6s %10s %10s %10s %10s %10s %10s %10s\n", static_cast<int>(width), "set",
-              "N", "FID_k", "FID_g", "FSR", "Div_k", "Div_g", "BAS", "PFC");
+  std::printf("%-*s %6s %10s %10s %10s %10s %10s %10s %10s\n", static_cast<int>(width), "set", "N",
+              "FID_k", "FID_g", "FSR", "Div_k", "Div_g", "BAS", "PFC");
   const std::optional<double> none;
   std::printf("%-*s %6lld %s %s %s %s %s %s %s\n", static_cast<int>(width), "ground truth",
               static_cast<long long>(gt.kinetic.rows), Cell(none).c_str(), Cell(none).c_str(),
               Cell(none).c_str(), Cell(sets.front().summary.div_k_gt).c_str(),
-              Cell(sets.front().summary.div_g_gt).c_str(), Cell(none).c_str(),
-              Cell(none).c_str());
+              Cell(sets.front().summary.div_g_gt).c_str(), Cell(none).c_str(), Cell(none).c_str());
   for (const ScoredSet& s : sets) {
     const eval::SetSummary& m = s.summary;
     std::printf("%-*s %6lld %s %s %s %s %s %s %s%s\n", static_cast<int>(width), s.label.c_str(),
@@ -114,8 +118,9 @@ void PrintTable(const std::vector<ScoredSet>& sets, const eval::GtFeatures& gt) 
                 Cell(m.bas).c_str(), Cell(m.pfc).c_str(),
                 (m.fid_k_regularised || m.fid_g_regularised) ? "  (FID: 1e-5 regularised)" : "");
   }
-  std::printf("FID_k, FID_g, FSR, PFC: lower is better; Div_k, Div_g: closer to the ground truth;"
-              " BAS: higher (LODGE variant; - without --music)\n");
+  std::printf(
+      "FID_k, FID_g, FSR, PFC: lower is better; Div_k, Div_g: closer to the ground truth;"
+      " BAS: higher (LODGE variant; - without --music)\n");
 }
 
 // Rest joints 22/23 (jaw, left eye) of the skeleton the flags name, when it has them (a 55-row
@@ -144,8 +149,8 @@ StatusOr<std::optional<eval::FaceRest>> ResolveFace(const SkeletonFlags& f) {
 Status RunEval(const EvalArgs& args) {
   if (args.pred.empty() == args.compare.empty())
     return InvalidArgumentError("give exactly one of --pred or --compare");
-  if (args.frames < 3) return InvalidArgumentError("--frames must be >= 3, got " +
-                                                   std::to_string(args.frames));
+  if (args.frames < 3)
+    return InvalidArgumentError("--frames must be >= 3, got " + std::to_string(args.frames));
   if (args.threads < 0) return InvalidArgumentError("--threads must be >= 0");
   if (!args.music.empty() && !std::filesystem::is_directory(args.music))
     return NotFoundError("--music " + args.music + ": no such folder");
@@ -153,8 +158,8 @@ Status RunEval(const EvalArgs& args) {
   options.frames = args.frames;
   options.music_dir = args.music;
   options.num_threads = args.threads;
-  options.cache_dir = args.no_cache ? "" : (args.cache_dir.empty() ? DefaultCacheDir()
-                                                                   : args.cache_dir);
+  options.cache_dir =
+      args.no_cache ? "" : (args.cache_dir.empty() ? DefaultCacheDir() : args.cache_dir);
   LODGE_ASSIGN_OR_RETURN(options.skeleton, ResolveSkeleton(args.skeleton));
   LODGE_ASSIGN_OR_RETURN(options.face, ResolveFace(args.skeleton));
 

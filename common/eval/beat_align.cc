@@ -116,18 +116,18 @@ std::vector<int64_t> TruncateBeats(const std::vector<int64_t>& beats, int64_t le
 
 StatusOr<std::vector<int64_t>> MusicBeatsLodge(const std::string& song_path) {
   LODGE_ASSIGN_OR_RETURN(audio::MonoAudio mono, audio::DecodeMono(song_path));
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> y,
-                         audio::LibrosaResample(mono.samples.data(),
-                                                static_cast<int64_t>(mono.samples.size()),
-                                                mono.sample_rate, features::kSampleRate));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<float> y,
+      audio::LibrosaResample(mono.samples.data(), static_cast<int64_t>(mono.samples.size()),
+                             mono.sample_rate, features::kSampleRate));
   auto fail = [&](const Status& s) { return s.WithContext(song_path); };
   auto env = features::OnsetStrength(y, features::kSampleRate);
   if (!env.ok()) return fail(env.status());
   // tempo(y=data): librosa's default sr (22050) for samples that are at 15360 (upstream bug).
   auto env_22050 = features::OnsetStrength(y, features::kTempoSampleRate);
   if (!env_22050.ok()) return fail(env_22050.status());
-  auto start_bpm = beat::EstimateTempo(*env_22050, features::kTempoSampleRate,
-                                       features::kHopLength, features::kTempoPriorBpm);
+  auto start_bpm = beat::EstimateTempo(*env_22050, features::kTempoSampleRate, features::kHopLength,
+                                       features::kTempoPriorBpm);
   if (!start_bpm.ok()) return fail(start_bpm.status());
   auto beats = beat::BeatTrack(*env, features::kSampleRate, features::kHopLength, *start_bpm,
                                features::kBeatTightness);

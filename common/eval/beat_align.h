@@ -7,7 +7,8 @@
 //           normalised to sum 1, 'reflect' (half-sample symmetric) boundary, float64 inside,
 //           float32 out;
 //   motion beats M = strict local minima of v~ (first and last index never);
-//   BAS = (1/|B|) sum_{b in B} exp(-min_{m in M} (m - b)^2 / 18)  (sigma 3 frames), music -> motion.
+//   BAS = (1/|B|) sum_{b in B} exp(-min_{m in M} (m - b)^2 / 18)  (sigma 3 frames), music ->
+//   motion.
 // Variants: Bailando truncates the music beats to indices < len(v) = T - 1; LODGE does not (its
 // `[:length]` slices librosa.load's (y, sr) tuple instead).
 //

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <functional>
@@ -61,9 +62,16 @@ FeatureMatrix Stack(const std::vector<SequenceScore>& scores, bool kinetic) {
 }
 
 StatusOr<std::string> CacheKey(const std::vector<std::string>& paths, const EvalOptions& o) {
-  std::string text = "lodge-eval-gt v" + std::to_string(kCacheFormatVersion) + "\nframes " +
-                     std::to_string(o.frames) + "\nskeleton";
-  for (float v : o.skeleton.rest) text += " " + std::to_string(v);
+  std::string text = "lodge-eval-gt v";
+  text += std::to_string(kCacheFormatVersion);
+  text += "\nframes ";
+  text += std::to_string(o.frames);
+  text += "\nskeleton";
+  for (float v : o.skeleton.rest) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, " %a", static_cast<double>(v));  // exact
+    text += buf;
+  }
   text += "\n";
   for (const std::string& p : paths) {
     std::error_code ec;
@@ -116,8 +124,10 @@ StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Ske
   if (shape.size() == 2) {
     const int64_t T = shape[0], D = shape[1];
     if (D != 139 && D != 319 && D != 135 && D != 315)
-      return InvalidArgumentError(path + ": expected a motion (T, 139) (or 319/135/315 columns) "
-                                  "or joints (T, J, 3), got " + a.ShapeString());
+      return InvalidArgumentError(path +
+                                  ": expected a motion (T, 139) (or 319/135/315 columns) "
+                                  "or joints (T, J, 3), got " +
+                                  a.ShapeString());
     if (T < 1 || T > kMaxFrames)
       return InvalidArgumentError(path + ": frame count out of range, got " + a.ShapeString());
     const std::vector<float> v = a.ToFloat();
@@ -156,7 +166,8 @@ StatusOr<std::vector<std::string>> ListInputs(const std::vector<std::string>& ar
     if (fs::is_directory(arg, ec)) {
       std::vector<std::string> here;
       for (const auto& e : fs::directory_iterator(arg, ec))
-        if (e.is_regular_file() && e.path().extension() == ".npy") here.push_back(e.path().string());
+        if (e.is_regular_file() && e.path().extension() == ".npy")
+          here.push_back(e.path().string());
       if (ec) return NotFoundError(arg + ": " + ec.message());
       if (here.empty()) return InvalidArgumentError(arg + ": folder has no .npy files");
       std::sort(here.begin(), here.end());
@@ -176,8 +187,7 @@ StatusOr<SequenceScore> ScoreJoints(const LoadedJoints& loaded, const std::strin
   const Joints& j = loaded.joints;
   if (j.frames < options.frames)
     return InvalidArgumentError(path + ": motion has " + std::to_string(j.frames) +
-                                " frames, shorter than --frames " +
-                                std::to_string(options.frames));
+                                " frames, shorter than --frames " + std::to_string(options.frames));
   SequenceScore s;
   s.path = path;
   s.name = Stem(path);
@@ -222,8 +232,7 @@ StatusOr<std::vector<SequenceScore>> ScoreFiles(const std::vector<std::string>& 
   return scores;
 }
 
-StatusOr<GtFeatures> GtCache(const std::vector<std::string>& gt_paths,
-                             const EvalOptions& options) {
+StatusOr<GtFeatures> GtCache(const std::vector<std::string>& gt_paths, const EvalOptions& options) {
   GtFeatures gt;
   constexpr int64_t kCols = kLodgeKineticDims + kGeometricDims;
   auto split = [&](const std::vector<float>& rows, int64_t n) {
@@ -237,8 +246,8 @@ StatusOr<GtFeatures> GtCache(const std::vector<std::string>& gt_paths,
   };
   if (!options.cache_dir.empty()) {
     LODGE_ASSIGN_OR_RETURN(std::string key, CacheKey(gt_paths, options));
-    gt.cache_path = (fs::path(options.cache_dir) / ("eval-gt-" + key.substr(0, 32) + ".npy"))
-                        .string();
+    gt.cache_path =
+        (fs::path(options.cache_dir) / ("eval-gt-" + key.substr(0, 32) + ".npy")).string();
     if (fs::is_regular_file(gt.cache_path)) {
       auto cached = ReadNpy(gt.cache_path);
       const int64_t n = static_cast<int64_t>(gt_paths.size());

@@ -22,9 +22,10 @@
 //
 // The ground truth's features are cached (`GtCache`): the file is
 // <cache_dir>/eval-gt-<key>.npy, (N, 99) float32 = [kinetic 66 | geometric 32 | joint count]
-// per GT file in name order, where key = SHA-256 of the cache format version, `frames`, the skeleton's rest
-// joints and, per GT file, its absolute path, size and modification time. A changed, added or
-// removed GT file, or other options, give another key (the dataset is scanned again).
+// per GT file in name order, where key = SHA-256 of the cache format version, `frames`, the
+// skeleton's rest joints and, per GT file, its absolute path, size and modification time. A
+// changed, added or removed GT file, or other options, give another key (the dataset is scanned
+// again).
 //
 // Threads: files are scored in parallel (num_threads, 0 = all cores); results do not depend
 // on it. Thread safety: functions are reentrant.
@@ -55,9 +56,9 @@ struct EvalOptions {
   // Rest joints 22/23 (jaw, left eye) when the skeleton came with them (a 55-row file): BAS of
   // motions then averages 24 joints like LODGE's.
   std::optional<FaceRest> face;
-  std::string music_dir;   // empty: no BAS
-  std::string cache_dir;   // empty: no GT cache
-  int num_threads = 0;     // 0: hardware concurrency
+  std::string music_dir;  // empty: no BAS
+  std::string cache_dir;  // empty: no GT cache
+  int num_threads = 0;    // 0: hardware concurrency
 };
 
 // A file's joints and what it was: `joints_in_file` is J for (T, J, 3) inputs, 22 for motions.
@@ -105,7 +106,7 @@ struct GtFeatures {
   FeatureMatrix geometric;  // (N, 32)
   int joints = 0;           // joint count of the GT files
   bool from_cache = false;
-  std::string cache_path;   // empty without a cache
+  std::string cache_path;  // empty without a cache
 };
 // The GT features, from the cache when its key matches, else computed (and written there).
 StatusOr<GtFeatures> GtCache(const std::vector<std::string>& gt_paths, const EvalOptions& options);

@@ -43,8 +43,10 @@ bool ScipySqrtmFails(const Eigen::MatrixXd& s1, const Eigen::MatrixXd& s2) {
   int one_sided = 0, two_sided = 0;
   for (Eigen::Index i = 0; i < s1.rows(); ++i) {
     const bool z1 = s1(i, i) == 0, z2 = s2(i, i) == 0;
-    if (z1 && z2) ++two_sided;
-    else if (z1 || z2) ++one_sided;
+    if (z1 && z2)
+      ++two_sided;
+    else if (z1 || z2)
+      ++one_sided;
   }
   return one_sided >= 1 && one_sided + two_sided >= 2;
 }
@@ -57,8 +59,8 @@ bool ScipySqrtmFails(const Eigen::MatrixXd& s1, const Eigen::MatrixXd& s2) {
 double TraceSqrtmOfProduct(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eb(b);
   const Eigen::VectorXd root = eb.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-  const Eigen::MatrixXd b_half = eb.eigenvectors() * root.asDiagonal() *
-                                 eb.eigenvectors().transpose();
+  const Eigen::MatrixXd b_half =
+      eb.eigenvectors() * root.asDiagonal() * eb.eigenvectors().transpose();
   Eigen::MatrixXd m = b_half * a * b_half;
   m = (0.5 * (m + m.transpose())).eval();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> em(m, Eigen::EigenvaluesOnly);

@@ -45,8 +45,8 @@ double PfcScore(const Joints& j) {
 FootSkatingResult FootSkating(const Joints& j) {
   LODGE_CHECK(j.frames >= 1 && j.joints >= 12, "FootSkating: shape");
   const float l_toe = j.at(0, kLToes)[1], r_toe = j.at(0, kRToes)[1];
-  const float height = std::abs(l_toe - r_toe) < kToeLevelM ? (l_toe + r_toe) / 2
-                                                            : std::min(l_toe, r_toe);
+  const float height =
+      std::abs(l_toe - r_toe) < kToeLevelM ? (l_toe + r_toe) / 2 : std::min(l_toe, r_toe);
   auto y = [&](int64_t t, int joint) { return j.at(t, joint)[1] - height; };
   auto slides = [&](int64_t t, int joint) {
     if (t + 1 >= j.frames) return false;  // pred_vel[-1] = 0

@@ -23,12 +23,12 @@
 
 namespace lodge::eval {
 
-inline constexpr double kPfcDt = 1.0 / 30.0;     // eval_pfc.py DT
-inline constexpr double kPfcScale = 10000.0;     // eval_pfc.py: np.mean(scores) * 10000
-inline constexpr float kAnkleContactM = 0.08f;   // foot_skating.py ground + 0.08
-inline constexpr float kToeContactM = 0.05f;     // foot_skating.py ground + 0.05
-inline constexpr float kSlideM = 0.01f;          // foot_skating.py > 0.01 per frame
-inline constexpr float kToeLevelM = 0.02f;       // set_on_ground_139: |l - r| < 0.02
+inline constexpr double kPfcDt = 1.0 / 30.0;    // eval_pfc.py DT
+inline constexpr double kPfcScale = 10000.0;    // eval_pfc.py: np.mean(scores) * 10000
+inline constexpr float kAnkleContactM = 0.08f;  // foot_skating.py ground + 0.08
+inline constexpr float kToeContactM = 0.05f;    // foot_skating.py ground + 0.05
+inline constexpr float kSlideM = 0.01f;         // foot_skating.py > 0.01 per frame
+inline constexpr float kToeLevelM = 0.02f;      // set_on_ground_139: |l - r| < 0.02
 
 // Per-sequence score (not yet x 10000). REQUIRES: frames >= 3, joints >= 12.
 double PfcScore(const Joints& joints_zup);

@@ -92,7 +92,8 @@ Joints JointsFromMotion(const motion::Skeleton& skeleton, const motion::Motion& 
       for (int c = 0; c < 3; ++c)
         out.at(f, motion::kNumBodyJoints + k)[c] =
             (((g[3 * c] * rel[0] + g[3 * c + 1] * rel[1]) + g[3 * c + 2] * rel[2]) +
-             t[3 * kFaceParent + c]) + root[c];
+             t[3 * kFaceParent + c]) +
+            root[c];
     }
   }
   return out;

@@ -30,10 +30,28 @@ namespace lodge::eval {
 
 // SMPL joint indices used by the metrics (spec §3.1, SMPL_JOINT_NAMES).
 enum SmplJoint : int {
-  kRoot = 0, kLHip = 1, kRHip = 2, kBelly = 3, kLKnee = 4, kRKnee = 5, kSpine = 6,
-  kLAnkle = 7, kRAnkle = 8, kChest = 9, kLToes = 10, kRToes = 11, kNeck = 12,
-  kLInShoulder = 13, kRInShoulder = 14, kHead = 15, kLShoulder = 16, kRShoulder = 17,
-  kLElbow = 18, kRElbow = 19, kLWrist = 20, kRWrist = 21,
+  kRoot = 0,
+  kLHip = 1,
+  kRHip = 2,
+  kBelly = 3,
+  kLKnee = 4,
+  kRKnee = 5,
+  kSpine = 6,
+  kLAnkle = 7,
+  kRAnkle = 8,
+  kChest = 9,
+  kLToes = 10,
+  kRToes = 11,
+  kNeck = 12,
+  kLInShoulder = 13,
+  kRInShoulder = 14,
+  kHead = 15,
+  kLShoulder = 16,
+  kRShoulder = 17,
+  kLElbow = 18,
+  kRElbow = 19,
+  kLWrist = 20,
+  kRWrist = 21,
 };
 // Joints the LODGE features use (metrics_finedance.py: joint3d[:, :22]).
 inline constexpr int kLodgeJoints = 22;

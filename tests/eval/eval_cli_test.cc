@@ -56,7 +56,9 @@ void WriteBeatFeatures(const std::string& dir, int n) {
   }
 }
 
-testing::CommandResult Eval(const std::string& args) { return RunCommand(LODGE_CLI_PATH, "eval " + args); }
+testing::CommandResult Eval(const std::string& args) {
+  return RunCommand(LODGE_CLI_PATH, "eval " + args);
+}
 
 std::string Q(const std::string& s) { return ShellQuote(s); }
 
@@ -80,8 +82,8 @@ TEST(EvalCli, JsonPerFileValuesMatchGoldenAndCacheIsReused) {
   for (int i = 0; i < 10; ++i) {
     const auto k = files[i]["kinetic"].get<std::vector<float>>();
     const auto m = files[i]["geometric"].get<std::vector<float>>();
-    EXPECT_TRUE(testing::RelativelyClose("kinetic", k.data(), kin.data<float>() + i * 66, {66},
-                                         1e-6));
+    EXPECT_TRUE(
+        testing::RelativelyClose("kinetic", k.data(), kin.data<float>() + i * 66, {66}, 1e-6));
     for (int d = 0; d < 32; ++d) EXPECT_EQ(m[d], man.data<float>()[i * 32 + d]);
     EXPECT_NEAR(files[i]["bas"].get<double>(), ref["per_seq"][i]["ba_untruncated"].get<double>(),
                 1e-15);
@@ -130,8 +132,8 @@ TEST(EvalCli, EmptyFolderFailsNamingIt) {
   fs::create_directories(dir + "/empty");
   const auto r = Eval("--pred " + Q(dir + "/empty") + " --gt " + Q(dir + "/gt") + " --no-cache");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("--pred: " + dir + "/empty: folder has no .npy files"),
-            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--pred: " + dir + "/empty: folder has no .npy files"), std::string::npos)
+      << r.output;
 }
 
 TEST(EvalCli, MotionShorterThanFramesFailsNamingFile) {
@@ -140,18 +142,20 @@ TEST(EvalCli, MotionShorterThanFramesFailsNamingFile) {
   const auto r = Eval("--pred " + Q(dir + "/gt") + " --gt " + Q(dir + "/gt") + " --no-cache");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(dir + "/gt/seq00.npy: motion has 240 frames, shorter than --frames 1024"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
 }
 
 TEST(EvalCli, NanFailsNamingFileAndFrame) {
   const std::string dir = testing::ScratchDir();
   WriteSequences(dir + "/gt", 0, 3);
   WriteSequences(dir + "/pred", 0, 2, 24, /*nan_in_first=*/true);
-  const auto r = Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") +
-                      " --frames 200 --no-cache");
+  const auto r =
+      Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") + " --frames 200 --no-cache");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(dir + "/pred/seq00.npy: non-finite value at frame 5, joint 1, axis y"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
 }
 
 TEST(EvalCli, MissingSongFailsNamingMotionAndFolder) {
@@ -161,29 +165,35 @@ TEST(EvalCli, MissingSongFailsNamingMotionAndFolder) {
   const auto r = Eval("--pred " + Q(dir + "/gt") + " --gt " + Q(dir + "/gt") +
                       " --frames 200 --no-cache --music " + Q(dir + "/music"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_NE(r.output.find(dir + "/gt/seq01.npy: no song for BAS: none of seq01.{wav,flac,ogg,"
-                                "mp3,npy} in " + dir + "/music"),
-            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(dir +
+                          "/gt/seq01.npy: no song for BAS: none of seq01.{wav,flac,ogg,"
+                          "mp3,npy} in " +
+                          dir + "/music"),
+            std::string::npos)
+      << r.output;
 }
 
 TEST(EvalCli, MismatchedJointCountsFail) {
   const std::string dir = testing::ScratchDir();
   WriteSequences(dir + "/gt", 0, 3, 24);
   WriteSequences(dir + "/pred", 3, 3, 22);
-  const auto r = Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") +
-                      " --frames 200 --no-cache");
+  const auto r =
+      Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") + " --frames 200 --no-cache");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("joint counts differ: " + dir + "/pred/seq03.npy has 22 joints, the "
+  EXPECT_NE(r.output.find("joint counts differ: " + dir +
+                          "/pred/seq03.npy has 22 joints, the "
                           "ground truth files have 24"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
   // Within one set too.
   fs::copy_file(dir + "/pred/seq03.npy", dir + "/gt/seq09.npy");
-  const auto r2 = Eval("--pred " + Q(dir + "/gt") + " --gt " + Q(dir + "/gt") +
-                       " --frames 200 --no-cache");
+  const auto r2 =
+      Eval("--pred " + Q(dir + "/gt") + " --gt " + Q(dir + "/gt") + " --frames 200 --no-cache");
   EXPECT_EQ(r2.exit_code, 2) << r2.output;
   EXPECT_NE(r2.output.find("joint counts differ: " + dir + "/gt/seq00.npy has 24 joints, " + dir +
                            "/gt/seq09.npy has 22"),
-            std::string::npos) << r2.output;
+            std::string::npos)
+      << r2.output;
 }
 
 // (T, 139) motions with identity rotations and a swaying root, one per seed.
@@ -228,11 +238,12 @@ TEST(EvalCli, MotionWithNanFailsNamingFileFrameAndDim) {
   const std::string dir = testing::ScratchDir();
   WriteMotions(dir + "/gt", 3, 40);
   WriteMotions(dir + "/pred", 2, 40, /*nan_in_first=*/true);
-  const auto r = Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") +
-                      " --frames 32 --no-cache");
+  const auto r =
+      Eval("--pred " + Q(dir + "/pred") + " --gt " + Q(dir + "/gt") + " --frames 32 --no-cache");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(dir + "/pred/m00.npy: non-finite value (nan) at frame 3, dim 10"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
 }
 
 }  // namespace

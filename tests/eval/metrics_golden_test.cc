@@ -70,9 +70,7 @@ void ExpectFeatures(const std::string& golden, Fn fn, bool lodge) {
 TEST(KineticGolden, Bailando24Joints) {
   ExpectFeatures("kinetic_bailando24.npy", KineticFeatures, false);
 }
-TEST(KineticGolden, Lodge22Joints) {
-  ExpectFeatures("kinetic_lodge22.npy", KineticFeatures, true);
-}
+TEST(KineticGolden, Lodge22Joints) { ExpectFeatures("kinetic_lodge22.npy", KineticFeatures, true); }
 
 // Booleans exact: every mean is count / (T - 1), so equal means are equal counts.
 TEST(GeometricGolden, Bailando24JointsExact) {
@@ -105,8 +103,8 @@ TEST(NormalizeGolden, GtStatisticsOnBothSets) {
   const NpyArray ref_pred = testing::LoadNpy(std::string(kDir) + "norm_predA_k.npy");
   EXPECT_TRUE(testing::RelativelyClose("norm_gt_k", gt_n.data.data(), ref_gt.data<float>(),
                                        ref_gt.shape, 1e-6));
-  EXPECT_TRUE(testing::RelativelyClose("norm_predA_k", pred_n.data.data(),
-                                       ref_pred.data<float>(), ref_pred.shape, 1e-6));
+  EXPECT_TRUE(testing::RelativelyClose("norm_predA_k", pred_n.data.data(), ref_pred.data<float>(),
+                                       ref_pred.shape, 1e-6));
 }
 
 // eig_tol: vs the eigenvalue form of the refs (np.linalg.eigvals of the unregularised
@@ -139,8 +137,9 @@ void ExpectFidDiv(const FidCase& c) {
   SCOPED_TRACE(std::string(c.key) + " fid_" + k);
   EXPECT_EQ(fid->regularised, c.regularised);
   EXPECT_LE(Rel(fid->fid, scipy_value), c.scipy_tol) << fid->fid << " vs scipy " << scipy_value;
-  if (c.eig_tol > 0)
+  if (c.eig_tol > 0) {
     EXPECT_LE(Rel(fid->fid, eig_value), c.eig_tol) << fid->fid << " vs eigvals " << eig_value;
+  }
   EXPECT_LE(Rel(Diversity(pred_n), ref["div_" + k].get<double>()), 1e-6);
   EXPECT_LE(Rel(Diversity(gt_n), ref["div_" + k + "_gt"].get<double>()), 1e-6);
 }
