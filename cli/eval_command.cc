@@ -20,6 +20,7 @@
 
 #include "cli/command.h"
 #include "cli/skeleton_flags.h"
+#include "common/base/logging.h"
 #include "common/bundle/bundle.h"
 #include "common/eval/evaluate.h"
 #include "common/eval/foot.h"
@@ -160,7 +161,11 @@ Status RunEval(const EvalArgs& args) {
   options.num_threads = args.threads;
   options.cache_dir =
       args.no_cache ? "" : (args.cache_dir.empty() ? DefaultCacheDir() : args.cache_dir);
-  LODGE_ASSIGN_OR_RETURN(options.skeleton, ResolveSkeleton(args.skeleton));
+  const bool default_skeleton =
+      args.skeleton.skeleton_path.empty() && args.skeleton.model_path.empty();
+  if (!default_skeleton) {
+    LODGE_ASSIGN_OR_RETURN(options.skeleton, ResolveSkeleton(args.skeleton));
+  }
   LODGE_ASSIGN_OR_RETURN(options.face, ResolveFace(args.skeleton));
 
   auto gt_files = eval::ListInputs(args.gt);
@@ -186,6 +191,12 @@ Status RunEval(const EvalArgs& args) {
     LODGE_ASSIGN_OR_RETURN(s.summary, eval::Summarize(s.files, gt));
     sets.push_back(std::move(s));
   }
+  bool any_motion = false;
+  for (const ScoredSet& s : sets)
+    for (const eval::SequenceScore& f : s.files) any_motion = any_motion || f.from_motion;
+  if (default_skeleton && any_motion)
+    GetLogger("cli")->warn("no --skeleton or --model: motions went through FK with the {}",
+                           options.skeleton.source);
   if (args.json) {
     nlohmann::json j;
     j["format"] = "lodge-eval";

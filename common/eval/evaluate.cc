@@ -193,6 +193,7 @@ StatusOr<SequenceScore> ScoreJoints(const LoadedJoints& loaded, const std::strin
   s.name = Stem(path);
   s.frames = j.frames;
   s.joints = loaded.joints_in_file;
+  s.from_motion = loaded.from_motion;
   const Joints prep = LodgePrep(j, options.frames);
   s.kinetic = KineticFeatures(prep);
   s.geometric = GeometricFeatures(prep);

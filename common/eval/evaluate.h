@@ -80,6 +80,7 @@ struct SequenceScore {
   std::string name;  // file stem
   int64_t frames = 0;
   int joints = 0;
+  bool from_motion = false;      // a (T, 139) motion (FK), not joints
   std::vector<float> kinetic;    // 66
   std::vector<float> geometric;  // 32
   double pfc = 0;                // EDGE per-sequence score (x 10000 is the reported PFC)

@@ -128,6 +128,19 @@ TEST(LoadJointsFile, BadShapesNameTheFile) {
       << s.status().ToString();
 }
 
+// LODGE's music beats of a 120 BPM click track (clicks every 15 frames from frame 9/10): the
+// tracker locks onto the clicks (its start_bpm comes from the upstream 22050-Hz-mislabelled
+// tempo, only a prior).
+TEST(MusicBeatsLodge, ClickTrackBeatsEvery15Frames) {
+  auto beats = MusicBeatsLodge(testing::TestDataPath("golden/features/audio/click120.wav"));
+  ASSERT_TRUE(beats.ok()) << beats.status().ToString();
+  ASSERT_GE(beats->size(), 30u);
+  int on_grid = 0;
+  for (size_t i = 1; i < beats->size(); ++i) on_grid += ((*beats)[i] - (*beats)[i - 1]) == 15;
+  EXPECT_GE(on_grid, static_cast<int>(beats->size()) - 3);
+  EXPECT_FALSE(MusicBeatsLodge("/nonexistent/song.wav").ok());
+}
+
 TEST(ListInputs, MissingPathIsNotFound) {
   auto s = ListInputs({"/nonexistent/eval/dir"});
   ASSERT_FALSE(s.ok());
