@@ -11,6 +11,7 @@
 #include "coordinator/job_store.h"
 #include "coordinator/background_pool.h"
 #include "coordinator/finish_job.h"
+#include "coordinator/metrics.h"
 #include "coordinator/worker_registry.h"
 #include "lodge/v1/worker.pb.h"
 
@@ -74,6 +75,7 @@ class Coordinator::Server {
   WorkerRegistry registry_;
   std::unique_ptr<Scheduler> scheduler_;
   std::unique_ptr<BackgroundPool> pool_;
+  std::unique_ptr<MetricsHook> metrics_hook_;  // when opt().metrics is set
 };
 
 Status Coordinator::Server::ConfigureRouter(zmq::socket_t& s, std::string_view zap_domain,
@@ -115,6 +117,7 @@ Status Coordinator::Server::Setup() {
                                         opt().worker_endpoint, &owner_->bound_worker_endpoint_));
   LODGE_RETURN_IF_ERROR(ConfigureRouter(clients_, transport::kZapDomainClients,
                                         opt().client_endpoint, &owner_->bound_client_endpoint_));
+  if (opt().metrics) metrics_hook_ = std::make_unique<MetricsHook>(opt().metrics, owner_->clock_);
   pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads, owner_->control_endpoint_);
   for (const std::string& id : to_plan) {
     auto spec = scheduler_->SpecOf(id);
@@ -218,6 +221,7 @@ void Coordinator::Server::HandleWorkerMessage() {
     case v1::WorkerToCoordinator::kHeartbeat:
       break;
     case v1::WorkerToCoordinator::kResult:
+      if (metrics_hook_) metrics_hook_->OnResult(msg.result());
       scheduler_->OnResult(id, registry_, msg.result());
       break;
     case v1::WorkerToCoordinator::kDisconnect: {
@@ -347,7 +351,12 @@ void Coordinator::Server::HandleClientMessage() {
 void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
   pool_->Post([this, job_id, spec = std::move(spec)]() -> BackgroundPool::Completion {
     log_->info("job {}: global stage started", job_id);
+    const auto t0 = std::chrono::steady_clock::now();
     auto planned = std::make_shared<StatusOr<PlannedJob>>(owner_->backend_->Plan(spec));
+    if (opt().metrics) {
+      opt().metrics->ObserveGlobalStage(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
     return [this, job_id, planned] { scheduler_->OnPlanned(job_id, std::move(*planned)); };
   });
 }
@@ -394,6 +403,7 @@ void Coordinator::Server::Housekeeping() {
   scheduler_->ExpireDeadlines();
   for (Dispatch& d : scheduler_->AssignWork(registry_)) {
     v1::CoordinatorToWorker msg;
+    if (metrics_hook_) metrics_hook_->OnDispatch(d.task);
     *msg.mutable_segment() = std::move(d.task);
     SendToWorker(d.worker_identity, msg);
   }
@@ -440,6 +450,7 @@ Status Coordinator::Server::Loop() {
     Housekeeping();
     PostFinishes();
     AnswerWatches(/*all=*/false);
+    if (metrics_hook_) metrics_hook_->MaybePublish(*scheduler_, registry_, /*force=*/false);
   }
   AnswerWatches(/*all=*/true);
   // Tell the workers, so they reconnect to the next coordinator without waiting for liveness.

@@ -38,6 +38,8 @@
 
 namespace lodge::coordinator {
 
+class CoordinatorMetrics;  // coordinator/metrics.h
+
 struct CoordinatorOptions {
   std::string worker_endpoint = "tcp://*:5555";  // bound; workers connect here
   std::string client_endpoint = "tcp://*:5556";  // bound; `lodge` connects here
@@ -51,6 +53,9 @@ struct CoordinatorOptions {
   std::optional<transport::CurveKeyPair> curve_keys;
   std::set<std::string> allowed_workers;
   std::set<std::string> allowed_clients;
+  // When set, the server thread reports to it (coordinator/metrics.h); must outlive the
+  // coordinator. The HTTP side is coordinator/metrics_server.h.
+  CoordinatorMetrics* metrics = nullptr;
 };
 
 class Coordinator {

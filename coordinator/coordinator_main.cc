@@ -9,6 +9,8 @@
 #include "common/base/logging.h"
 #include "common/transport/signal_waiter.h"
 #include "coordinator/coordinator.h"
+#include "coordinator/metrics.h"
+#include "coordinator/metrics_server.h"
 
 namespace lodge::coordinator {
 
@@ -44,6 +46,9 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--curve-key", curve_key, "CURVE: the coordinator's key pair file (lodge keygen)");
   app.add_option("--allow-workers", allow_workers, "CURVE: file of worker public keys let in");
   app.add_option("--allow-clients", allow_clients, "CURVE: file of client public keys let in");
+  std::string metrics_bind;
+  app.add_option("--metrics-bind", metrics_bind,
+                 "serve Prometheus /metrics (and /healthz) on HOST:PORT (port 0: any free port)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
       ->envname("LODGE_LOG_LEVEL")->capture_default_str();
   try {
@@ -80,6 +85,15 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   } else if (!allow_workers.empty() || !allow_clients.empty()) {
     return fail(InvalidArgumentError("--allow-workers/--allow-clients need --curve-key"));
   }
+  // Before the model loads, so a bad --metrics-bind fails at once.
+  CoordinatorMetrics metrics(opt.store_path);
+  std::unique_ptr<MetricsServer> metrics_server;
+  if (!metrics_bind.empty()) {
+    opt.metrics = &metrics;
+    metrics_server =
+        std::make_unique<MetricsServer>(metrics_bind, [&] { return metrics.Render(); });
+    if (Status m = metrics_server->Start(); !m.ok()) return fail(m);
+  }
   auto backend = make_backend(model);
   if (!backend.ok()) return fail(backend.status().WithContext("--model " + model));
 
@@ -89,6 +103,9 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   const Status st = signals.RunUntilStopped(coordinator, [&] {
     std::printf("LISTENING workers=%s clients=%s\n", coordinator.worker_endpoint().c_str(),
                 coordinator.client_endpoint().c_str());
+    if (metrics_server) {
+      std::printf("METRICS http://%s/metrics\n", metrics_server->endpoint().c_str());
+    }
     std::fflush(stdout);
   });
   return st.ok() ? 0 : fail(st);

@@ -22,7 +22,9 @@
 #ifndef LODGE_COORDINATOR_SCHEDULER_H_
 #define LODGE_COORDINATOR_SCHEDULER_H_
 
+#include <array>
 #include <chrono>
+#include <cstdint>
 #include <deque>
 #include <map>
 #include <memory>
@@ -49,6 +51,13 @@ struct SchedulerOptions {
   int max_attempts = 3;
   // Stitched outputs go to <output_dir>/<job_id>/<song>.npy.
   std::string output_dir = "lodge-output";
+};
+
+// Counts for the metrics endpoint (coordinator/metrics.h): jobs by StoredJobState (index
+// state - 1), and the windows of running jobs waiting / out on a worker / done (all jobs).
+struct SchedulerCounts {
+  std::array<int64_t, 5> jobs{};
+  int64_t windows_pending = 0, windows_running = 0, windows_done = 0;
 };
 
 struct Dispatch {
@@ -93,6 +102,8 @@ class Scheduler {
   void OnFinished(const std::string& job_id, const StatusOr<std::string>& output_path);
   // The earliest running-window deadline, for the server's poll timeout.
   transport::Clock::TimePoint NextDeadline() const;
+  // O(jobs + windows of running jobs); scheduler_counts.cc.
+  SchedulerCounts Counts() const;
 
  private:
   struct Window {

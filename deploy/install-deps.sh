@@ -2,6 +2,9 @@
 # Installs every build, test and run-time dependency of lodge.cpp on a fresh Debian 12
 # (bookworm) machine. Run as root. Idempotent. Everything comes from Debian packages; nothing
 # is downloaded at build or run time.
+#   --deploy-tests  also the daemons the deployment tests run for real (tests/deploy: Slurm,
+#                   munge, Prometheus; ~350 MB, so not in a default dev install; .ci/run
+#                   passes it; without them those tests report SKIPPED with the reason).
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 apt-get update -q
@@ -15,3 +18,8 @@ apt-get install -y -q --no-install-recommends \
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler \
   libgtest-dev libgmock-dev libbenchmark-dev \
   ffmpeg python3 python3-numpy
+# tests/deploy/manifests_test.py parses the Kubernetes/compose YAML.
+apt-get install -y -q --no-install-recommends python3-yaml
+if [ "${1:-}" = "--deploy-tests" ]; then
+  apt-get install -y -q --no-install-recommends slurm-wlm munge prometheus
+fi

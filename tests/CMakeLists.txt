@@ -27,3 +27,5 @@ add_subdirectory(util)
 foreach(area base bundle nn audio chroma beat features motion diffusion pipeline cluster cli)
   add_subdirectory(${area})
 endforeach()
+# Deployment: metrics endpoint, Prometheus, Slurm, container/Kubernetes manifests (issue 12).
+add_subdirectory(deploy)

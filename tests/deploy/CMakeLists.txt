@@ -1,0 +1,24 @@
+# Deployment tests: the coordinator's metrics endpoint (unit), a real Prometheus scraping a real
+# cluster (integration).
+# Tests that need a system binary that is missing exit 77 (SKIP_RETURN_CODE: ctest shows
+# "Skipped" with the reason in the log), never pass silently.
+lodge_test(NAME deploy_metrics_test SOURCES metrics_test.cc LIBS lodge::coordinator LABELS unit)
+
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+set(_deploy_bins --lodge $<TARGET_FILE:lodge> --coordinator $<TARGET_FILE:lodge-coordinator>
+  --worker $<TARGET_FILE:lodge-worker>)
+
+# Prometheus (Debian's binary) scrapes a real coordinator during a job.
+add_test(NAME deploy.prometheus_scrapes_coordinator
+  COMMAND Python3::Interpreter -B ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_test.py ${_deploy_bins}
+    --work-dir ${CMAKE_CURRENT_BINARY_DIR}/prometheus)
+set_tests_properties(deploy.prometheus_scrapes_coordinator PROPERTIES
+  LABELS integration TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK lodge_deploy_daemons)
+
+# A bad --metrics-bind fails before the model loads: exit 2, the flag and the value named.
+add_test(NAME deploy.coordinator.bad_metrics_bind_fails
+  COMMAND sh -c "\"$0\" --model /nonexistent.safetensors --metrics-bind nope 2>&1; echo \"rc=$?\""
+          $<TARGET_FILE:lodge-coordinator>)
+set_tests_properties(deploy.coordinator.bad_metrics_bind_fails PROPERTIES LABELS unit
+  PASS_REGULAR_EXPRESSION
+    "lodge-coordinator: INVALID_ARGUMENT: --metrics-bind nope: expected HOST:PORT\nrc=2")
