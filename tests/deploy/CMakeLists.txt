@@ -1,5 +1,6 @@
 # Deployment tests: the coordinator's metrics endpoint (unit), a real Prometheus scraping a real
-# cluster (integration).
+# cluster (integration), a real Slurm cluster on localhost running deploy/slurm (label slurm),
+# the Kubernetes manifests / compose file / Dockerfile against the binaries' flags (unit).
 # Tests that need a system binary that is missing exit 77 (SKIP_RETURN_CODE: ctest shows
 # "Skipped" with the reason in the log), never pass silently.
 lodge_test(NAME deploy_metrics_test SOURCES metrics_test.cc LIBS lodge::coordinator LABELS unit)
@@ -14,6 +15,14 @@ add_test(NAME deploy.prometheus_scrapes_coordinator
     --work-dir ${CMAKE_CURRENT_BINARY_DIR}/prometheus)
 set_tests_properties(deploy.prometheus_scrapes_coordinator PROPERTIES
   LABELS integration TIMEOUT 120 SKIP_RETURN_CODE 77 RESOURCE_LOCK lodge_deploy_daemons)
+
+# A real Slurm cluster on localhost runs deploy/slurm/lodge-batch.sbatch.
+add_test(NAME deploy.slurm_batch_matches_generate
+  COMMAND Python3::Interpreter -B ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.py ${_deploy_bins}
+    --sbatch-script ${PROJECT_SOURCE_DIR}/deploy/slurm/lodge-batch.sbatch
+    --work-dir ${CMAKE_CURRENT_BINARY_DIR}/slurm)
+set_tests_properties(deploy.slurm_batch_matches_generate PROPERTIES
+  LABELS slurm TIMEOUT 300 SKIP_RETURN_CODE 77 RESOURCE_LOCK lodge_deploy_daemons)
 
 # A bad --metrics-bind fails before the model loads: exit 2, the flag and the value named.
 add_test(NAME deploy.coordinator.bad_metrics_bind_fails
