@@ -46,7 +46,8 @@ cleanup() {
   # back and exit; a SIGTERM to srun itself would make Slurm kill the step), then the
   # coordinator.
   if [ -n "$workers" ]; then
-    scancel --signal=TERM "${SLURM_JOB_ID}.0" 2>/dev/null || kill -TERM "$workers" 2>/dev/null || true
+    scancel --signal=TERM "${SLURM_JOB_ID}.0" 2>/dev/null ||
+      kill -TERM "$workers" 2>/dev/null || true
     wait "$workers" || true
   fi
   kill -TERM "$coordinator" 2>/dev/null || true
@@ -66,12 +67,14 @@ export LODGE_COORDINATOR="tcp://$host:$cport"
 log "coordinator on $host: workers port $wport, clients port $cport"
 
 # 2. One worker per node, sized from the allocation: this job's first step (step 0).
-export LODGE_MODEL LODGE_THREADS="$threads" LODGE_WORKERS_AT="tcp://$host:$wport" LODGE_BIN_PREFIX="$bin"
+export LODGE_MODEL LODGE_THREADS="$threads" LODGE_WORKERS_AT="tcp://$host:$wport"
+export LODGE_BIN_PREFIX="$bin"
 srun --ntasks-per-node=1 --kill-on-bad-exit=0 bash -c '
   cpus=${SLURM_CPUS_PER_TASK:-${SLURM_CPUS_ON_NODE:-1}}
   capacity=$(( cpus / LODGE_THREADS )); [ "$capacity" -ge 1 ] || capacity=1
   exec "${LODGE_BIN_PREFIX}lodge-worker" --connect "$LODGE_WORKERS_AT" --model "$LODGE_MODEL" \
-    --capacity "$capacity" --threads "$LODGE_THREADS" --name "${SLURMD_NODENAME:-$(hostname)}-$SLURM_PROCID"' &
+    --capacity "$capacity" --threads "$LODGE_THREADS" \
+    --name "${SLURMD_NODENAME:-$(hostname)}-$SLURM_PROCID"' &
 workers=$!
 
 # 3. The batch: one job per song; wait for each; fetch its motion into OUT_DIR.
@@ -89,5 +92,6 @@ for job in "${jobs[@]}"; do
 done
 "${bin}lodge" workers
 "${bin}lodge" list
-log "$(( ${#jobs[@]} - failed )) of ${#jobs[@]} job(s) succeeded; outputs in $out; store $state/jobs.db"
+log "$(( ${#jobs[@]} - failed )) of ${#jobs[@]} job(s) succeeded; outputs in $out;" \
+  "store $state/jobs.db"
 [ "$failed" -eq 0 ]

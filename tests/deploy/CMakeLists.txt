@@ -31,3 +31,17 @@ add_test(NAME deploy.coordinator.bad_metrics_bind_fails
 set_tests_properties(deploy.coordinator.bad_metrics_bind_fails PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION
     "lodge-coordinator: INVALID_ARGUMENT: --metrics-bind nope: expected HOST:PORT\nrc=2")
+
+# Kubernetes manifests, compose file and Dockerfile against the binaries' --help and a running
+# coordinator's /metrics and /healthz.
+add_test(NAME deploy.manifests_match_binaries
+  COMMAND Python3::Interpreter -B ${CMAKE_CURRENT_SOURCE_DIR}/manifests_test.py ${_deploy_bins}
+    --source-dir ${PROJECT_SOURCE_DIR} --work-dir ${CMAKE_CURRENT_BINARY_DIR}/manifests)
+set_tests_properties(deploy.manifests_match_binaries PROPERTIES
+  LABELS unit TIMEOUT 60 SKIP_RETURN_CODE 77)
+
+# The image built for real (podman/docker), both entrypoints run. Heavy: compiles everything.
+add_test(NAME deploy.container_image_builds
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/container_build_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy.container_image_builds PROPERTIES
+  LABELS "heavy;container" TIMEOUT 7200 SKIP_RETURN_CODE 77)

@@ -175,7 +175,8 @@ def main():
     missing = [b for b in ("munged", "mungekey", "slurmctld", "slurmd", "sbatch", "sinfo",
                            "scontrol") if shutil.which(b) is None]
     if missing:
-        skip("missing " + ", ".join(missing) + " (deploy/install-deps.sh installs slurm-wlm, munge)")
+        skip("missing " + ", ".join(missing) +
+             " (deploy/install-deps.sh --deploy-tests installs slurm-wlm, munge)")
 
     bin_dir = fresh_work_dir(a)
     work = a.work_dir
