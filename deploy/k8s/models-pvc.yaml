@@ -1,7 +1,7 @@
 # The model bundle, read by the coordinator and every worker (they must run the same file:
-# workers with another SHA-256 are refused at READY). ReadOnlyMany needs a storage class that
-# offers it (NFS, CephFS, a cloud file store); copy the bundle in once, e.g. with a helper pod:
-#   kubectl cp models/lodge.safetensors <pod>:/models/lodge.safetensors
+# workers with another SHA-256 are refused at READY); both mount it read-only. ReadWriteMany (to
+# copy the bundle in once, README "Kubernetes") needs a storage class that offers it (NFS,
+# CephFS, a cloud file store).
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
@@ -9,7 +9,7 @@ metadata:
   labels:
     app.kubernetes.io/name: lodge
 spec:
-  accessModes: ["ReadOnlyMany"]
+  accessModes: ["ReadWriteMany"]
   resources:
     requests:
       storage: 2Gi
