@@ -45,3 +45,7 @@ add_test(NAME deploy.container_image_builds
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/container_build_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy.container_image_builds PROPERTIES
   LABELS "heavy;container" TIMEOUT 7200 SKIP_RETURN_CODE 77)
+
+# Scheduler::Counts + MetricsHook over the real scheduler (the cluster tests' fake pipeline).
+lodge_test(NAME deploy_scheduler_counts_test SOURCES scheduler_counts_test.cc
+  LIBS lodge_cluster_fakes LABELS unit)
