@@ -194,6 +194,11 @@ def main():
         job_log = os.path.join(work, "lodge-batch.log")
         env = dict(cluster.env, LODGE_MODEL=model, LODGE_BIN=bin_dir, LODGE_STATE_DIR=state,
                    LODGE_SUBMIT_ARGS=f"--seed {SEED}")
+        try:
+            socket.gethostbyname(socket.gethostname())
+        except OSError:  # the script's default (the batch node's hostname) would not resolve
+            log(f"hostname {socket.gethostname()} does not resolve: workers use 127.0.0.1")
+            env["LODGE_COORDINATOR_HOST"] = "127.0.0.1"
         t0 = time.monotonic()
         r = subprocess.run(["sbatch", "--wait", "--nodes=2", "--ntasks-per-node=1",
                             "--cpus-per-task=1", f"--output={job_log}", a.sbatch_script, songs,
