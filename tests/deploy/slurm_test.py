@@ -148,6 +148,7 @@ class Cluster:
                     os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
+        shutil.rmtree(self.d, ignore_errors=True)
         log("Slurm torn down")
 
 
