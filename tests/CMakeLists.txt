@@ -27,4 +27,6 @@ add_subdirectory(util)
 foreach(area base bundle nn audio chroma beat features motion diffusion pipeline cluster cli)
   add_subdirectory(${area})
 endforeach()
-add_subdirectory(eval)  # lodge eval: dance metrics (branch eval)
+add_subdirectory(eval)  # lodge eval: dance metrics (issue 13)
+# Deployment: metrics endpoint, Prometheus, Slurm, container/Kubernetes manifests (issue 12).
+add_subdirectory(deploy)
