@@ -5,6 +5,8 @@ add_executable(lodge
   generate_command.cc   # lodge generate
   export_commands.cc    # lodge export, lodge render
   skeleton_flags.cc     # --skeleton/--model/--export, shared
+  flag_conventions.cc   # help groups, durations, genre names, deprecated spellings
+  sampling_flags.cc     # --seed/--genre/--sampler/... of generate and submit
   job_commands.cc)      # lodge submit/status/list/workers/cancel/wait/get/keygen
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})

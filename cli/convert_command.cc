@@ -11,6 +11,7 @@
 #include <string>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
 #include "common/bundle/bundle.h"
@@ -72,17 +73,24 @@ void RegisterConvertCommand(CLI::App& app) {
   auto flags = std::make_shared<ConvertFlags>();
   auto* cmd = app.add_subcommand(
       "convert", "convert the official LODGE checkpoints (or random weights) into a model bundle");
-  cmd->add_option("--global", flags->convert.global_checkpoint,
-                  "global model checkpoint (epoch=2999.ckpt)");
-  cmd->add_option("--local", flags->convert.local_checkpoint,
-                  "local model checkpoint (epoch=299.ckpt)");
-  cmd->add_option("--normalizer", flags->convert.normalizer, "Normalizer.pth");
-  cmd->add_option("--skeleton", flags->convert.skeleton,
-                  "rest joints smplx_neu_J_1.npy (55, 3); optional");
-  cmd->add_option("-o,--output", flags->output, "output bundle (.safetensors)");
-  cmd->add_flag("--random", flags->random, "write random, untrained weights instead");
-  cmd->add_option("--preset", flags->preset, "with --random: tiny | full");
-  auto* seed = cmd->add_option("--seed", flags->seed, "with --random: the weights' seed");
+  cmd->group(kCommandsLocal);
+  constexpr const char* kCheckpoints = "Official checkpoints";
+  constexpr const char* kRandom = "Random bundle (development)";
+  cmd->add_option("--global", flags->convert.global_checkpoint, "global model checkpoint (epoch=2999.ckpt)")
+      ->group(kCheckpoints);
+  cmd->add_option("--local", flags->convert.local_checkpoint, "local model checkpoint (epoch=299.ckpt)")
+      ->group(kCheckpoints);
+  cmd->add_option("--normalizer", flags->convert.normalizer, "Normalizer.pth")->group(kCheckpoints);
+  cmd->add_option("--skeleton", flags->convert.skeleton, "rest joints smplx_neu_J_1.npy (55, 3); optional")
+      ->group(kCheckpoints);
+  cmd->add_flag("--random", flags->random, "write random, untrained weights instead")->group(kRandom);
+  cmd->add_option("--preset", flags->preset, "with --random: the network sizes")
+      ->check(CLI::IsMember({"tiny", "full"}))
+      ->group(kRandom);
+  auto* seed = cmd->add_option("--seed", flags->seed, "with --random: the weights' seed")
+      ->capture_default_str()
+      ->group(kRandom);
+  cmd->add_option("-o,--output", flags->output, "output bundle (.safetensors)")->required()->group(kGroupOutputs);
   cmd->callback([flags, seed] {
     flags->seed_given = seed->count() > 0;
     const Status status = RunConvert(*flags);

@@ -1,15 +1,20 @@
-// `lodge features <song> -o F.npy [--librosa-compat 0.7.2] [--start-bpm BPM] [--threads N]`
+// `lodge features <song> -o F.npy [--sidecar F.json] [--json] [--librosa-compat 0.7.2]
+//                 [--start-bpm BPM] [--threads N]`
 //
 // Computes the (T, 35) music features of a song (features::ComputeMusicFeatures, librosa 0.7.2
 // numbers), writes them as float32 .npy and a JSON sidecar next to it (F.json: tempo, beat and
-// onset-peak frames, rates, duration, source file + SHA-256, librosa-compat version).
+// onset-peak frames, rates, duration, source file + SHA-256, librosa-compat version). Prints a
+// one-line summary, or with --json (a switch, as everywhere) the sidecar JSON.
+// `--json PATH` was the sidecar path before --sidecar: that spelling is an error naming it.
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/base/sha256.h"
@@ -21,7 +26,9 @@ namespace {
 struct FeaturesArgs {
   std::string song;
   std::string output;
-  std::string json_output;  // default: output with extension .json
+  std::string json_output;  // --sidecar; default: output with extension .json
+  bool json = false;        // print the sidecar to stdout instead of the summary
+  std::vector<std::string> extra;  // a path after --json: the old spelling of --sidecar
   std::string librosa_compat = "0.7.2";
   double start_bpm = 0;
   int threads = 2;
@@ -35,6 +42,11 @@ std::string SidecarPath(const std::string& npy_path) {
 }
 
 Status RunFeatures(const FeaturesArgs& args) {
+  if (!args.extra.empty()) {
+    return InvalidArgumentError(args.json ? "--json is a switch now (prints the sidecar JSON); write the sidecar "
+                                            "to a path with --sidecar " + args.extra[0]
+                                          : "unexpected argument " + args.extra[0]);
+  }
   LODGE_ASSIGN_OR_RETURN(features::LibrosaCompat compat,
                          features::ParseLibrosaCompat(args.librosa_compat));
   if (args.threads < 1) return InvalidArgumentError("--threads must be >= 1");
@@ -78,6 +90,10 @@ Status RunFeatures(const FeaturesArgs& args) {
                  {"native_sample_rate", f.native_sample_rate}};
   const std::string json_path = args.json_output.empty() ? SidecarPath(args.output) : args.json_output;
   LODGE_RETURN_IF_ERROR(WriteFileAtomically(json_path, j.dump(1) + "\n"));
+  if (args.json) {
+    std::printf("%s\n", j.dump(1).c_str());
+    return OkStatus();
+  }
   std::printf("%s: %lld x %d features (%.2f s at %d fps), tempo %.2f BPM, %zu beats, %zu onset peaks; %s\n",
               args.output.c_str(), static_cast<long long>(feat.rows()), features::kFeatureDim,
               f.duration_s, features::kFps, f.tempo_bpm, f.beat_frames.size(), f.peak_frames.size(),
@@ -91,17 +107,28 @@ void RegisterFeaturesCommand(CLI::App& app) {
   auto args = std::make_shared<FeaturesArgs>();
   auto* cmd = app.add_subcommand(
       "features", "compute the (T, 35) LODGE music features of a song (librosa 0.7.2 numbers)");
+  cmd->group(kCommandsLocal);
   cmd->add_option("song", args->song, "audio file (WAV, FLAC, OGG/Vorbis, Opus, MP3, ...)")
-      ->required();
-  cmd->add_option("-o,--output", args->output, "output .npy, (T, 35) float32")->required();
-  cmd->add_option("--json", args->json_output, "sidecar JSON path (default: output with .json)");
-  cmd->add_option("--librosa-compat", args->librosa_compat,
-                  "librosa version whose numbers to reproduce (only 0.7.2)")
-      ->capture_default_str();
+      ->required()
+      ->group(kGroupInput);
+  // Hidden: catches the path of the old `--json PATH` for a clear message.
+  cmd->add_option("extra", args->extra, "")->group("");
+  cmd->add_option("-o,--output", args->output, "output .npy, (T, 35) float32")->required()->group(kGroupOutputs);
+  cmd->add_option("--sidecar", args->json_output, "sidecar JSON path (default: the output with .json)")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--json", args->json, "print the sidecar JSON instead of the summary line")->group(kGroupOutputs);
+  cmd->add_option("--librosa-compat", args->librosa_compat, "librosa version whose numbers to reproduce")
+      ->check(CLI::IsMember({"0.7.2"}))
+      ->capture_default_str()
+      ->group(kGroupAnalysis);
   cmd->add_option("--start-bpm", args->start_bpm,
-                  "beat-tracker prior centre; default: AIST++ name rule, else tempo at 22050 Hz");
+                  "beat-tracker prior centre; default: AIST++ name rule, else tempo at 22050 Hz")
+      ->check(CLI::NonNegativeNumber)
+      ->group(kGroupAnalysis);
   cmd->add_option("--threads", args->threads, "threads (results do not depend on it)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber)
+      ->group(kGroupAnalysis);
   cmd->callback([args] {
     const Status s = RunFeatures(*args);
     if (!s.ok()) Fail("features", s);

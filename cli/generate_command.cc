@@ -1,10 +1,8 @@
 // `lodge generate`: a song (or its features) -> a long dance, in one process.
 //
-//   lodge generate <song | --features F.npy> --model M.safetensors [--seed S] [--genre G|id]
-//       [--sampler ddim|ddpm] [--steps K] [--soft s] [--compat official|improved]
-//       [--keyframes K.json] [--noise default|ctrnorm1] [--threads N] [--name NAME]
-//       [--export bvh,smplx-npz,joints] [--video [--gif] [--video-width W --video-height H]]
-//       [--skeleton J.npy] -o OUTDIR
+//   lodge generate <song | --features F.npy> -m M.safetensors [sampling flags: sampling_flags.h]
+//       [--threads N] [--name NAME] [--export bvh,smplx-npz,joints] [--up y|z]
+//       [--video [--gif] [--width W --height H]] [--skeleton J.npy] -o OUTDIR
 //
 // Writes OUTDIR/<name>.npy, (T, 139) float32 in the official layout (improved: T = song frames;
 // official: floor(T/256)*256), OUTDIR/<name>.json (model hash, seed, options, plan, timings,
@@ -36,6 +34,8 @@
 #include <vector>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
+#include "cli/sampling_flags.h"
 #include "cli/skeleton_flags.h"
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
@@ -61,16 +61,10 @@ struct GenerateFlags {
   std::string model;
   std::string output_dir;
   std::string name;
-  uint64_t seed = 0;
-  std::string genre;
-  std::string sampler = diffusion::SamplerKindName(diffusion::SamplerOptions().kind);
-  std::optional<int> steps;
-  std::optional<float> soft;
-  std::string compat = pipeline::CompatModeName(pipeline::GenerateOptions().mode);
-  std::string keyframes;
-  std::string noise = random::NoiseGeneratorName(pipeline::GenerateOptions().generator);
+  SamplingFlags sampling;
   int threads = pipeline::GenerateOptions().threads;
   std::vector<std::string> exports;  // bvh | smplx-npz | joints
+  std::string up = motion::UpAxisName(motion::ExportOptions().up);
   bool video = false;
   bool gif = false;
   int video_width = motion::SceneOptions().width;
@@ -210,21 +204,9 @@ Status RunGenerate(const GenerateFlags& f) {
   if (f.name.find('/') != std::string::npos)
     return InvalidArgumentError("--name " + f.name + ": must be a file name without '/'");
 
+  LODGE_ASSIGN_OR_RETURN(out.exports.up, motion::ParseUpAxis(f.up));
   pipeline::GenerateOptions o;
-  LODGE_ASSIGN_OR_RETURN(o.mode, pipeline::ParseCompatMode(f.compat, "--compat"));
-  LODGE_ASSIGN_OR_RETURN(o.generator, random::ParseNoiseGenerator(f.noise, "--noise"));
-  LODGE_ASSIGN_OR_RETURN(o.local_sampler.kind, diffusion::ParseSamplerKind(f.sampler, "--sampler"));
-  if (o.local_sampler.kind == diffusion::SamplerKind::kDdpm)
-    o.local_sampler.guidance = diffusion::GuidanceSchedule::kDdpmClip;  // p_mean_variance
-  if (f.steps) {
-    if (o.local_sampler.kind == diffusion::SamplerKind::kDdpm)
-      return InvalidArgumentError("--steps applies to --sampler ddim only (DDPM runs the schedule's 1000 steps)");
-    o.local_sampler.steps = *f.steps;
-    o.global_sampler.steps = *f.steps;  // both stages are DDIM with the same step count
-  }
-  if (f.soft) o.local_sampler.soft = *f.soft;
-  LODGE_RETURN_IF_ERROR(diffusion::ValidateSamplerOptions(o.local_sampler).WithContext("--steps/--soft"));
-  o.seed = f.seed;
+  LODGE_RETURN_IF_ERROR(ResolveSampling(f.sampling, &o));
   o.threads = f.threads;
 
   std::vector<float> feats;
@@ -236,16 +218,16 @@ Status RunGenerate(const GenerateFlags& f) {
   const auto t_load = std::chrono::steady_clock::now();
   LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(f.model));
   const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
-  if (model->bundle().untrained())
-    log->warn("{}: this bundle is RANDOM and UNTRAINED; the output is not a dance", f.model);
+  // (An untrained bundle is announced once, by Bundle::Open.)
   o.genre = 0;
-  if (!f.genre.empty()) {
-    LODGE_ASSIGN_OR_RETURN(o.genre, pipeline::ParseGenre(f.genre, model->config().local.num_genres, "--genre"));
+  if (!f.sampling.genre.empty()) {
+    LODGE_ASSIGN_OR_RETURN(o.genre,
+                           pipeline::ParseGenre(f.sampling.genre, model->config().local.num_genres, "--genre"));
   }
   LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(feats.data(), frames, dims, model->config().global.cond_dim)
                             .WithContext(f.features.empty() ? f.song : "--features " + f.features));
-  if (!f.keyframes.empty()) {
-    LODGE_ASSIGN_OR_RETURN(o.keyframes, pipeline::LoadKeyframes(f.keyframes, model->config().pipeline.fps));
+  if (!f.sampling.keyframes.empty()) {
+    LODGE_ASSIGN_OR_RETURN(o.keyframes, pipeline::LoadKeyframes(f.sampling.keyframes, model->config().pipeline.fps));
   }
   // Checked here (before the global stage) with the messages `pipeline::Generate` gives.
   LODGE_ASSIGN_OR_RETURN(const pipeline::SongPlan plan, pipeline::PlanSong(frames, model->config().pipeline, o.mode));
@@ -313,7 +295,7 @@ Status RunGenerate(const GenerateFlags& f) {
   j["source"] = source;
   j["model"] = {{"path", f.model}, {"hash", model->bundle().model_hash()}, {"untrained", model->bundle().untrained()}};
   if (model->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
-  j["seed"] = f.seed;
+  j["seed"] = o.seed;
   j["options"] = {{"compat", pipeline::CompatModeName(o.mode)},
                   {"noise", random::NoiseGeneratorName(o.generator)},
                   {"sampler", diffusion::SamplerKindName(o.local_sampler.kind)},
@@ -325,10 +307,12 @@ Status RunGenerate(const GenerateFlags& f) {
                   {"guidance_weight", o.local_sampler.guidance_weight},
                   {"genre", o.genre},
                   {"genre_name", pipeline::GenreName(o.genre)},
-                  {"keyframes", f.keyframes.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.keyframes)},
+                  {"keyframes", f.sampling.keyframes.empty() ? nlohmann::json(nullptr)
+                                                             : nlohmann::json(f.sampling.keyframes)},
                   {"num_keyframes", o.keyframes.size()},
                   {"threads", slots},
                   {"exports", f.exports},
+                  {"up", f.up},
                   {"video", f.video}};
   j["plan"] = {{"song_frames", plan.song_frames}, {"output_frames", plan.output_frames},
                {"local_windows", plan.local_num}, {"global_windows", plan.global_num}, {"flag", plan.flag}};
@@ -348,6 +332,7 @@ Status RunGenerate(const GenerateFlags& f) {
   if (!out.formats.empty() || out.video) {
     LODGE_ASSIGN_OR_RETURN(skeleton, ResolveSkeleton(SkeletonFlags{f.skeleton, f.model}));
   }
+  WarnAboutMotion(result, name);
   LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files, motion::WriteJobOutputs(f.output_dir, result, skeleton, out));
   log->info("{}: {} frames ({:.1f} s) in {:.1f} s (global {:.1f} s, local {:.1f} s)", files.motion,
             plan.output_frames, plan.output_frames / static_cast<double>(model->config().pipeline.fps),
@@ -361,29 +346,42 @@ Status RunGenerate(const GenerateFlags& f) {
 void RegisterGenerateCommand(CLI::App& app) {
   auto f = std::make_shared<GenerateFlags>();
   auto* cmd = app.add_subcommand("generate", "generate a long dance for a song with LODGE");
-  cmd->add_option("song", f->song, "song audio file (or use --features)");
-  cmd->add_option("--features", f->features, "precomputed (T, 35) music features .npy (`lodge features`)");
-  cmd->add_option("-m,--model", f->model, "model bundle (.safetensors from `lodge convert`)")->envname("LODGE_MODEL");
-  cmd->add_option("-o,--output", f->output_dir, "output directory");
-  cmd->add_option("--name", f->name, "output file stem (default: the input's stem)");
-  cmd->add_option("--seed", f->seed, "noise seed")->capture_default_str();
-  cmd->add_option("--genre", f->genre, "genre name (Breaking, Popping, ...) or id 0-15 (default 0)");
-  cmd->add_option("--sampler", f->sampler, "ddim | ddpm")->capture_default_str();
-  cmd->add_option("--steps", f->steps, "DDIM steps of both stages (default 50, as the official code)");
-  cmd->add_option("--soft", f->soft, "soft-cue fraction in [0, 1] (default 1.0, the README command)");
-  cmd->add_option("--compat", f->compat, "official | improved (see README)")->capture_default_str();
-  cmd->add_option("--keyframes", f->keyframes, "JSON file of poses to pin (see common/pipeline/keyframes.h)");
-  cmd->add_option("--noise", f->noise, "default (Philox + Box-Muller) | ctrnorm1 (golden parity)")
-      ->capture_default_str();
+  cmd->group(kCommandsLocal);
+  cmd->footer(std::string(kKeyframesHelp) + "\nExport formats: `lodge export --help`.");
+  auto* song = cmd->add_option("song", f->song, "song audio file (WAV, FLAC, OGG, MP3, ...)")->group(kGroupInput);
+  cmd->add_option("--features", f->features, "precomputed (T, 35) music features .npy (`lodge features`)")
+      ->excludes(song)
+      ->group(kGroupInput);
+  cmd->add_option("-m,--model", f->model, "model bundle (.safetensors from `lodge convert`)")
+      ->envname("LODGE_MODEL")
+      ->required()
+      ->group(kGroupModel);
   cmd->add_option("--threads", f->threads, "in-process worker slots, one thread each (0: all cores)")
-      ->capture_default_str();
-  cmd->add_option("--export", f->exports, "also write these: bvh, smplx-npz, joints (comma-separated)")
-      ->delimiter(',');
-  cmd->add_flag("--video", f->video, "also render <name>.mp4 with the song (needs ffmpeg)");
-  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <name>.gif preview");
-  cmd->add_option("--video-width", f->video_width, "video frame width (even)")->capture_default_str();
-  cmd->add_option("--video-height", f->video_height, "video frame height (even)")->capture_default_str();
-  cmd->add_option("--skeleton", f->skeleton, "rest joints .npy for --export/--video (default: the bundle's)");
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber)
+      ->group(kGroupModel);
+  AddSamplingFlags(cmd, &f->sampling);
+  cmd->add_option("-o,--output", f->output_dir, "output directory")->required()->group(kGroupOutputs);
+  cmd->add_option("--name", f->name, "output file stem (default: the input's stem)")->group(kGroupOutputs);
+  cmd->add_option("--export", f->exports, "also write these (comma-separated)")
+      ->delimiter(',')
+      ->check(ExportFormatValidator())
+      ->group(kGroupOutputs);
+  AddUpAxisFlag(cmd, &f->up);
+  cmd->add_flag("--video", f->video, "also render <name>.mp4 with the song (needs ffmpeg)")->group(kGroupOutputs);
+  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <name>.gif preview")->group(kGroupOutputs);
+  cmd->add_option("--width", f->video_width, "video frame width (even)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 7680))
+      ->group(kGroupOutputs);
+  cmd->add_option("--height", f->video_height, "video frame height (even)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 4320))
+      ->group(kGroupOutputs);
+  AddDeprecatedAlias(cmd, "--video-width", "--width", &f->video_width);
+  AddDeprecatedAlias(cmd, "--video-height", "--height", &f->video_height);
+  cmd->add_option("--skeleton", f->skeleton, "rest joints .npy for --export/--video (default: the bundle's)")
+      ->group(kGroupModel);
   cmd->callback([f] {
     const Status status = RunGenerate(*f);
     if (!status.ok()) Fail("generate", status);

@@ -2,31 +2,41 @@
 // client protocol (proto/README.md). The coordinator address comes from --coordinator or
 // LODGE_COORDINATOR; CURVE keys from --server-key/--key or LODGE_SERVER_KEY/LODGE_KEY.
 // Tables follow kubectl/squeue (one row per job, fixed columns, no borders); --json prints the
-// same data for scripts. `lodge wait` exits kExitOk on SUCCEEDED, kExitFailure on FAILED and
+// same data for scripts, with the table's state names and null for a time not known yet.
+// `lodge status ID...` shows the given jobs, `lodge list [--state S] [--since D] [--limit N]`
+// the coordinator's jobs; both take --watch (redraw on a terminal, as kubectl get -w). `lodge wait` exits kExitOk on SUCCEEDED, kExitFailure on FAILED and
 // kExitCancelled on CANCELLED (cli/command.h); an unreachable coordinator is kExitUnavailable.
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <limits>
+#include <map>
 #include <memory>
 #include <optional>
-#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
+#include "cli/sampling_flags.h"
 #include "cli/skeleton_flags.h"
 #include "common/base/file_util.h"
+#include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
 #include "common/features/music_features.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
+#include "common/pipeline/genre.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
 #include "common/transport/keyframe_convert.h"
@@ -38,25 +48,35 @@ namespace {
 constexpr int kDefaultGenre = 0;
 constexpr int kWatchSliceMs = 2000;   // one `status --wait` long-poll
 constexpr int kProgressBarWidth = 30;
+constexpr auto kWatchInterval = std::chrono::seconds(2);  // `list --watch` refresh
 
 struct ConnectionFlags {
   std::string coordinator;
   std::string server_key;  // .pub of the coordinator
   std::string key;         // our key pair
-  int timeout_ms = 10000;
+  int64_t timeout_ms = 10000;
   double max_message_mb = static_cast<double>(transport::kDefaultMaxMessageBytes) / (1 << 20);
 };
 
 void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
+  cmd->group(kCommandsCluster);
   cmd->add_option("--coordinator,-c", f->coordinator, "coordinator client endpoint (tcp://host:5556)")
-      ->envname("LODGE_COORDINATOR");
+      ->envname("LODGE_COORDINATOR")
+      ->group(kGroupCluster);
   cmd->add_option("--server-key", f->server_key, "CURVE: the coordinator's public key file (.pub)")
-      ->envname("LODGE_SERVER_KEY");
+      ->envname("LODGE_SERVER_KEY")
+      ->group(kGroupCluster);
   cmd->add_option("--key", f->key, "CURVE: this client's key pair file (lodge keygen)")
-      ->envname("LODGE_KEY");
-  cmd->add_option("--timeout-ms", f->timeout_ms, "per-request timeout")->capture_default_str();
+      ->envname("LODGE_KEY")
+      ->group(kGroupCluster);
+  cmd->add_option("--request-timeout", f->timeout_ms, "per-request timeout (30s, 500ms, ...)")
+      ->transform(DurationMs())
+      ->type_name("DURATION")
+      ->default_str(FormatDuration(std::chrono::milliseconds(f->timeout_ms)))
+      ->group(kGroupCluster);
+  AddDeprecatedAlias(cmd, "--timeout-ms", "--request-timeout DURATION", &f->timeout_ms);
   cmd->add_option("--max-message-mb", f->max_message_mb, "largest message sent or accepted (as the coordinator's)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(CLI::PositiveNumber)->group(kGroupCluster);
 }
 
 struct Session {
@@ -67,7 +87,7 @@ struct Session {
 StatusOr<std::unique_ptr<Session>> Connect(const ConnectionFlags& f) {
   transport::ClientOptions opt;
   opt.endpoint = f.coordinator;
-  opt.timeout_ms = f.timeout_ms;
+  opt.timeout_ms = static_cast<int>(std::min<int64_t>(f.timeout_ms, std::numeric_limits<int>::max()));
   opt.max_message_bytes = static_cast<size_t>(f.max_message_mb * (1 << 20));
   if (f.server_key.empty() != f.key.empty()) {
     return InvalidArgumentError("--server-key and --key go together");
@@ -112,6 +132,9 @@ double NowUnix() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
+// A time in seconds since the epoch, or null where the coordinator has none (0).
+nlohmann::json UnixOrNull(double t) { return t > 0 ? nlohmann::json(t) : nlohmann::json(); }
+
 nlohmann::json JobJson(const v1::JobInfo& j) {
   nlohmann::json o = {{"job", j.job_id()},
                       {"song", j.song()},
@@ -119,27 +142,18 @@ nlohmann::json JobJson(const v1::JobInfo& j) {
                       {"windows_done", j.windows_done()},
                       {"windows_total", j.windows_total()},
                       {"retries", j.retries()},
-                      {"created_unix", j.created_unix()},
-                      {"finished_unix", j.finished_unix()},
+                      {"created_unix", UnixOrNull(j.created_unix())},
+                      {"finished_unix", UnixOrNull(j.finished_unix())},
                       {"eta_seconds", j.eta_seconds() < 0 ? nlohmann::json() : nlohmann::json(j.eta_seconds())},
-                      {"output_path", j.output_path()}};
+                      {"output_path", j.output_path().empty() ? nlohmann::json() : nlohmann::json(j.output_path())}};
   if (j.has_error() && j.error().code() != v1::OK) {
     o["error"] = {{"code", v1::ErrorCode_Name(j.error().code())}, {"message", j.error().message()}};
   }
   return o;
 }
 
-void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
-  const double now = NowUnix();
-  std::vector<std::vector<std::string>> rows = {
-      {"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "ETA"}};
-  for (const auto& j : jobs) {
-    const double end = j.finished_unix() > 0 ? j.finished_unix() : now;
-    rows.push_back({j.job_id(), j.song(), StateName(j.state()),
-                    std::to_string(j.windows_done()) + "/" + std::to_string(j.windows_total()),
-                    std::to_string(j.retries()), ShortDuration(end - j.created_unix()),
-                    IsTerminal(j.state()) ? "-" : ShortDuration(j.eta_seconds())});
-  }
+// Rows aligned in columns three spaces apart (kubectl get).
+void PrintTable(const std::vector<std::vector<std::string>>& rows) {
   std::vector<size_t> width(rows[0].size(), 0);
   for (const auto& r : rows) {
     for (size_t c = 0; c < r.size(); ++c) width[c] = std::max(width[c], r[c].size());
@@ -152,6 +166,24 @@ void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
     }
     std::printf("%s\n", line.c_str());
   }
+}
+
+// AGE: since submit. DURATION: submit to end (or to now while running; the queue wait is
+// included, as the coordinator reports no start time), "-" while queued.
+void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
+  const double now = NowUnix();
+  std::vector<std::vector<std::string>> rows = {
+      {"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "DURATION", "ETA"}};
+  for (const auto& j : jobs) {
+    const double end = j.finished_unix() > 0 ? j.finished_unix() : now;
+    const bool queued = j.state() == v1::JOB_QUEUED;
+    rows.push_back({j.job_id(), j.song(), StateName(j.state()),
+                    std::to_string(j.windows_done()) + "/" + std::to_string(j.windows_total()),
+                    std::to_string(j.retries()), ShortDuration(now - j.created_unix()),
+                    queued ? "-" : ShortDuration(end - j.created_unix()),
+                    IsTerminal(j.state()) ? "-" : ShortDuration(j.eta_seconds())});
+  }
+  PrintTable(rows);
   for (const auto& j : jobs) {
     if (j.state() == v1::JOB_FAILED) {
       std::fprintf(stderr, "%s: %s\n", j.job_id().c_str(), j.error().message().c_str());
@@ -187,67 +219,47 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
 
 void RegisterSubmit(CLI::App& app) {
   auto* cmd = app.add_subcommand("submit", "submit songs (audio, features .npy, or directories of them: a batch)");
+  cmd->footer(kKeyframesHelp);
   struct Flags {
     ConnectionFlags conn;
     std::vector<std::string> inputs;
-    int genre = kDefaultGenre;
-    uint64_t seed = 0;
-    std::optional<float> soft;
-    std::optional<int> steps;
+    SamplingFlags sampling;
     bool shared = false;
     bool json = false;
-    std::string noise = random::NoiseGeneratorName(pipeline::GenerateOptions().generator);
-    std::string sampler = "ddim";
-    std::string compat = pipeline::CompatModeName(pipeline::GenerateOptions().mode);
-    std::string keyframes;
     std::vector<std::string> exports;
     bool video = false;
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
-  cmd->add_option("inputs", f->inputs, "songs: audio files, .npy feature files, or directories (a batch)")->required();
-  cmd->add_option("--genre", f->genre, "genre index [0, 16)")->capture_default_str();
-  cmd->add_option("--seed", f->seed, "noise seed")->capture_default_str();
-  cmd->add_option("--soft", f->soft, "soft-guidance fraction [0, 1] (default: the sampler's)");
-  cmd->add_option("--steps", f->steps, "DDIM steps of both stages (default: the sampler's)");
-  cmd->add_option("--sampler", f->sampler, "ddim|ddpm (local stage)")->capture_default_str();
-  cmd->add_option("--noise", f->noise, "philox|ctrnorm1")->capture_default_str();
-  cmd->add_option("--compat", f->compat, "improved|official")->capture_default_str();
-  cmd->add_option("--keyframes", f->keyframes,
-                  "JSON file of poses to pin (common/pipeline/keyframes.h; resolved here, sent in the job)");
+  cmd->add_option("inputs", f->inputs, "songs: audio files, .npy feature files, or directories (a batch)")
+      ->required()
+      ->group(kGroupInput);
+  cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes")
+      ->group(kGroupInput);
+  AddSamplingFlags(cmd, &f->sampling);
   cmd->add_option("--export", f->exports,
-                  "the coordinator also writes these next to <song>.npy: bvh, smplx-npz, joints (comma-separated)")
-      ->delimiter(',');
+                  "the coordinator also writes these next to <song>.npy (comma-separated)")
+      ->delimiter(',')
+      ->check(ExportFormatValidator())
+      ->group(kGroupOutputs);
   cmd->add_flag("--video", f->video,
-                "the coordinator also renders <song>.mp4 (with the song's audio if --shared-path and an audio input)");
-  cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes");
-  cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line");
+                "the coordinator also renders <song>.mp4 (with the song's audio if --shared-path and an audio input)")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line")->group(kGroupOutputs);
   cmd->callback([f] {
-    // The same flag -> option mapping as `lodge generate` (cli/generate_command.cc).
-    auto generator = random::ParseNoiseGenerator(f->noise, "--noise");
-    if (!generator.ok()) Fail("submit", generator.status());
-    auto compat = pipeline::ParseCompatMode(f->compat, "--compat");
-    if (!compat.ok()) Fail("submit", compat.status());
-    diffusion::SamplerOptions sampler = pipeline::DefaultLocalSamplerOptions();
-    auto kind = diffusion::ParseSamplerKind(f->sampler, "--sampler");
-    if (!kind.ok()) Fail("submit", kind.status());
-    sampler.kind = *kind;
-    if (sampler.kind == diffusion::SamplerKind::kDdpm) sampler.guidance = diffusion::GuidanceSchedule::kDdpmClip;
-    if (f->steps) {
-      if (sampler.kind == diffusion::SamplerKind::kDdpm) {
-        Fail("submit", InvalidArgumentError("--steps applies to --sampler ddim only"));
-      }
-      sampler.steps = *f->steps;
-    }
-    if (f->soft) sampler.soft = *f->soft;
-    Status valid = diffusion::ValidateSamplerOptions(sampler);
-    if (!valid.ok()) Fail("submit", valid.WithContext("--steps/--soft"));
+    // The same flag -> option mapping as `lodge generate` (cli/sampling_flags.h).
+    pipeline::GenerateOptions o;
+    Status valid = ResolveSampling(f->sampling, &o);
+    if (!valid.ok()) Fail("submit", valid);
+    auto genre = pipeline::ParseGenre(f->sampling.genre.empty() ? std::to_string(kDefaultGenre) : f->sampling.genre,
+                                      kFineDanceGenres, "--genre");
+    if (!genre.ok()) Fail("submit", genre.status());
     auto export_formats = ParseExportList(f->exports);
     if (!export_formats.ok()) Fail("submit", export_formats.status());
     std::vector<pipeline::Keyframe> keyframes;
-    if (!f->keyframes.empty()) {
+    if (!f->sampling.keyframes.empty()) {
       // "time" keys use the bundle's fps; every released LODGE bundle has the default (30).
-      auto k = pipeline::LoadKeyframes(f->keyframes, bundle::PipelineConfig().fps);
+      auto k = pipeline::LoadKeyframes(f->sampling.keyframes, bundle::PipelineConfig().fps);
       if (!k.ok()) Fail("submit", k.status());
       keyframes = std::move(*k);
     }
@@ -272,12 +284,12 @@ void RegisterSubmit(CLI::App& app) {
     auto s = Connect(f->conn);
     if (!s.ok()) Fail("submit", s.status());
     v1::JobSpec base;
-    base.set_genre(f->genre);
-    base.set_seed(f->seed);
-    base.set_noise(static_cast<v1::NoiseGenerator>(static_cast<int>(*generator)));
-    base.set_compat(pipeline::CompatModeName(*compat));
-    transport::SamplerOptionsToProto(sampler, base.mutable_sampler());
-    if (f->steps) base.set_global_steps(*f->steps);
+    base.set_genre(*genre);
+    base.set_seed(o.seed);
+    base.set_noise(static_cast<v1::NoiseGenerator>(static_cast<int>(o.generator)));
+    base.set_compat(pipeline::CompatModeName(o.mode));
+    transport::SamplerOptionsToProto(o.local_sampler, base.mutable_sampler());
+    if (f->sampling.steps) base.set_global_steps(o.global_sampler.steps);
     for (const pipeline::Keyframe& k : keyframes) transport::KeyframeToProto(k, base.add_keyframes());
     for (const std::string& e : f->exports) base.add_exports(e);
     base.set_video(f->video);
@@ -292,50 +304,158 @@ void RegisterSubmit(CLI::App& app) {
   });
 }
 
-void RegisterStatusAndList(CLI::App& app) {
-  for (const char* name : {"status", "list"}) {
-    const bool is_status = std::string(name) == "status";
-    auto* cmd = app.add_subcommand(name, is_status ? "show a job (or all jobs)" : "list all jobs");
-    struct Flags {
-      ConnectionFlags conn;
-      std::string job;
-      bool json = false;
-    };
-    auto f = std::make_shared<Flags>();
-    AddConnectionFlags(cmd, &f->conn);
-    if (is_status) cmd->add_option("job", f->job, "job id (default: every job)");
-    cmd->add_flag("--json", f->json, "machine-readable output");
-    cmd->callback([f, name] {
-      auto s = Connect(f->conn);
-      if (!s.ok()) Fail(name, s.status());
-      std::vector<v1::JobInfo> jobs;
-      v1::ClientRequest req;
-      if (!f->job.empty()) req.mutable_status()->set_job_id(f->job);
-      else req.mutable_list();
-      auto reply = (*s)->client->Call(req);
-      if (!reply.ok()) Fail(name, reply.status());
-      if (!f->job.empty()) jobs.push_back(reply->status().job());
-      else jobs.assign(reply->list().jobs().begin(), reply->list().jobs().end());
-      if (f->json) {
-        nlohmann::json arr = nlohmann::json::array();
-        for (const auto& j : jobs) arr.push_back(JobJson(j));
-        std::printf("%s\n", (f->job.empty() ? nlohmann::json({{"jobs", arr}}) : arr[0]).dump(2).c_str());
-      } else {
-        PrintJobTable(jobs);
-      }
-    });
+// Shows `fetch()`'s jobs as a table or JSON; with `watch`, again after every `wait()` until
+// `fetch` says to stop (kubectl get -w: redrawn in place on a terminal, appended otherwise).
+void ShowJobs(const std::string& cmd, bool json, bool watch, bool as_list,
+              const std::function<StatusOr<std::vector<v1::JobInfo>>()>& fetch,
+              const std::function<void()>& wait) {
+  const bool tty = ::isatty(STDOUT_FILENO) == 1;
+  for (bool first = true;; first = false) {
+    auto jobs = fetch();
+    if (!jobs.ok()) Fail(cmd, jobs.status());
+    if (watch && tty && !first) std::printf("\033[H\033[2J");  // home, clear: redraw
+    if (json) {
+      nlohmann::json arr = nlohmann::json::array();
+      for (const auto& j : *jobs) arr.push_back(JobJson(j));
+      const nlohmann::json out = as_list ? nlohmann::json({{"jobs", arr}}) : (arr.size() == 1 ? arr[0] : arr);
+      std::printf("%s\n", out.dump(watch ? -1 : 2).c_str());
+    } else if (jobs->empty()) {
+      std::printf("no jobs\n");
+    } else {
+      PrintJobTable(*jobs);
+    }
+    std::fflush(stdout);
+    const bool all_done = std::all_of(jobs->begin(), jobs->end(), [](const v1::JobInfo& j) { return IsTerminal(j.state()); });
+    if (!watch || (!as_list && all_done)) return;
+    wait();
   }
 }
 
+StatusOr<v1::JobState> ParseStateName(const std::string& name) {
+  for (const v1::JobState s : {v1::JOB_QUEUED, v1::JOB_RUNNING, v1::JOB_SUCCEEDED, v1::JOB_FAILED, v1::JOB_CANCELLED}) {
+    std::string lower = StateName(s);
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (name == lower || name == StateName(s)) return s;
+  }
+  return InvalidArgumentError("--state " + name + ": expected queued, running, succeeded, failed or cancelled");
+}
+
+void RegisterStatus(CLI::App& app) {
+  auto* cmd = app.add_subcommand("status", "show the given jobs (`lodge list` shows every job)");
+  struct Flags {
+    ConnectionFlags conn;
+    std::vector<std::string> jobs;
+    bool json = false;
+    bool watch = false;
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_option("jobs", f->jobs, "job ids (one or more)")->group(kGroupInput);
+  cmd->add_flag("--json", f->json, "machine-readable output (one object; an array for several ids)")
+      ->group(kGroupOutputs);
+  cmd->add_flag("-w,--watch", f->watch, "redraw on every change until all the jobs have ended")->group(kGroupOutputs);
+  cmd->callback([f] {
+    if (f->jobs.empty()) {
+      Fail("status", InvalidArgumentError("give one or more job ids (`lodge list` shows every job)"));
+    }
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("status", s.status());
+    std::vector<v1::JobInfo> last;
+    auto fetch = [&]() -> StatusOr<std::vector<v1::JobInfo>> {
+      last.clear();
+      for (const std::string& id : f->jobs) {
+        v1::ClientRequest req;
+        req.mutable_status()->set_job_id(id);
+        LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, (*s)->client->Call(req));
+        last.push_back(reply.status().job());
+      }
+      return last;
+    };
+    auto wait = [&] {
+      // Long-poll the first job still running: the reply comes on its next change (state or
+      // windows), or after one slice.
+      for (const v1::JobInfo& j : last) {
+        if (IsTerminal(j.state())) continue;
+        v1::ClientRequest req;
+        req.mutable_status()->set_job_id(j.job_id());
+        req.mutable_status()->set_wait_ms(kWatchSliceMs);
+        req.mutable_status()->set_known_state(j.state());
+        req.mutable_status()->set_known_windows_done(j.windows_done());
+        (void)(*s)->client->Call(req);
+        return;
+      }
+    };
+    ShowJobs("status", f->json, f->watch, /*as_list=*/false, fetch, wait);
+  });
+}
+
+void RegisterList(CLI::App& app) {
+  auto* cmd = app.add_subcommand("list", "list the coordinator's jobs, oldest first");
+  struct Flags {
+    ConnectionFlags conn;
+    std::vector<std::string> states;
+    int64_t since_ms = 0;
+    int limit = 0;
+    bool json = false;
+    bool watch = false;
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_option("--state", f->states, "only jobs in these states (comma-separated)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"queued", "running", "succeeded", "failed", "cancelled"}, CLI::ignore_case))
+      ->group(kGroupInput);
+  cmd->add_option("--since", f->since_ms, "only jobs submitted within this long (1h, 30m, ...)")
+      ->transform(DurationMs())
+      ->type_name("DURATION")
+      ->group(kGroupInput);
+  cmd->add_option("--limit", f->limit, "only the newest N jobs (0: all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber)
+      ->group(kGroupInput);
+  cmd->add_flag("--json", f->json, "machine-readable output: {\"jobs\": [...]}")->group(kGroupOutputs);
+  cmd->add_flag("-w,--watch", f->watch, "redraw every 2 s until interrupted")->group(kGroupOutputs);
+  cmd->callback([f] {
+    std::vector<v1::JobState> states;
+    for (const std::string& name : f->states) {
+      std::string lower = name;
+      std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+      auto st = ParseStateName(lower);
+      if (!st.ok()) Fail("list", st.status());
+      states.push_back(*st);
+    }
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("list", s.status());
+    auto fetch = [&]() -> StatusOr<std::vector<v1::JobInfo>> {
+      v1::ClientRequest req;
+      req.mutable_list();
+      LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, (*s)->client->Call(req));
+      const double now = NowUnix();
+      std::vector<v1::JobInfo> out;
+      for (const v1::JobInfo& j : reply.list().jobs()) {
+        if (!states.empty() && std::find(states.begin(), states.end(), j.state()) == states.end()) continue;
+        if (f->since_ms > 0 && now - j.created_unix() > f->since_ms / 1000.0) continue;
+        out.push_back(j);
+      }
+      if (f->limit > 0 && out.size() > static_cast<size_t>(f->limit)) {
+        out.erase(out.begin(), out.end() - f->limit);  // the list is oldest first: keep the newest
+      }
+      return out;
+    };
+    auto wait = [] { std::this_thread::sleep_for(kWatchInterval); };
+    ShowJobs("list", f->json, f->watch, /*as_list=*/true, fetch, wait);
+  });
+}
+
 void RegisterWorkers(CLI::App& app) {
-  auto* cmd = app.add_subcommand("workers", "list the connected workers");
+  auto* cmd = app.add_subcommand("workers", "list the connected workers, sorted by name");
   struct Flags {
     ConnectionFlags conn;
     bool json = false;
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
-  cmd->add_flag("--json", f->json, "machine-readable output");
+  cmd->add_flag("--json", f->json, "machine-readable output")->group(kGroupOutputs);
   cmd->callback([f] {
     auto s = Connect(f->conn);
     if (!s.ok()) Fail("workers", s.status());
@@ -344,40 +464,67 @@ void RegisterWorkers(CLI::App& app) {
     auto reply = (*s)->client->Call(req);
     if (!reply.ok()) Fail("workers", reply.status());
     const auto& ws = reply->workers();
+    std::vector<v1::WorkerInfo> workers(ws.workers().begin(), ws.workers().end());
+    std::sort(workers.begin(), workers.end(),
+              [](const v1::WorkerInfo& a, const v1::WorkerInfo& b) { return a.name() < b.name(); });
+    // "idle" or "busy k/n" (k of the worker's n segment slots in use).
+    const auto state = [](const v1::WorkerInfo& w) {
+      return w.busy() == 0 ? std::string("idle")
+                           : "busy " + std::to_string(w.busy()) + "/" + std::to_string(w.capacity());
+    };
     if (f->json) {
       nlohmann::json arr = nlohmann::json::array();
-      for (const auto& w : ws.workers()) {
+      for (const auto& w : workers) {
         arr.push_back({{"name", w.name()}, {"model_hash", w.model_hash()}, {"capacity", w.capacity()},
-                       {"threads", w.threads()}, {"busy", w.busy()}, {"segments_done", w.segments_done()},
+                       {"threads", w.threads()}, {"busy", w.busy()}, {"state", state(w)},
+                       {"segments_done", w.segments_done()},
                        {"last_seen_seconds_ago", w.last_seen_seconds_ago()}});
       }
       std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
       return;
     }
-    std::printf("%-28s %-14s %8s %7s %5s %6s %9s\n", "WORKER", "MODEL", "CAPACITY", "THREADS", "BUSY",
-                "DONE", "LAST-SEEN");
-    for (const auto& w : ws.workers()) {
-      std::printf("%-28s %-14s %8d %7d %5d %6d %8.1fs\n", w.name().c_str(),
-                  w.model_hash().substr(0, 12).c_str(), w.capacity(), w.threads(), w.busy(),
-                  w.segments_done(), w.last_seen_seconds_ago());
+    if (workers.empty()) {
+      std::printf("no workers\n");
+      return;
     }
+    std::vector<std::vector<std::string>> rows = {{"WORKER", "STATE", "THREADS", "DONE", "MODEL", "HEARTBEAT"}};
+    for (const auto& w : workers) {
+      char beat[32];
+      std::snprintf(beat, sizeof beat, "%.1fs ago", w.last_seen_seconds_ago());
+      rows.push_back({w.name(), state(w), std::to_string(w.threads()), std::to_string(w.segments_done()),
+                      w.model_hash().substr(0, 12), beat});
+    }
+    PrintTable(rows);
   });
 }
 
 void RegisterCancel(CLI::App& app) {
-  auto* cmd = app.add_subcommand("cancel", "cancel a job");
+  auto* cmd = app.add_subcommand("cancel", "cancel a queued or running job");
   auto conn = std::make_shared<ConnectionFlags>();
   auto job = std::make_shared<std::string>();
   AddConnectionFlags(cmd, conn.get());
-  cmd->add_option("job", *job, "job id")->required();
+  cmd->add_option("job", *job, "job id")->required()->group(kGroupInput);
   cmd->callback([conn, job] {
     auto s = Connect(*conn);
     if (!s.ok()) Fail("cancel", s.status());
+    v1::ClientRequest status;
+    status.mutable_status()->set_job_id(*job);
+    auto before = (*s)->client->Call(status);
+    if (!before.ok()) Fail("cancel", before.status());
+    const v1::JobState was = before->status().job().state();
+    if (IsTerminal(was)) {
+      Fail("cancel", FailedPreconditionError("job " + *job + " has already ended (" + StateName(was) +
+                                             "); nothing to cancel"));
+    }
     v1::ClientRequest req;
     req.mutable_cancel()->set_job_id(*job);
     auto reply = (*s)->client->Call(req);
     if (!reply.ok()) Fail("cancel", reply.status());
-    std::printf("%s %s\n", job->c_str(), StateName(reply->cancel().job().state()));
+    const v1::JobState now = reply->cancel().job().state();
+    if (now != v1::JOB_CANCELLED) {
+      Fail("cancel", FailedPreconditionError("job " + *job + " ended (" + StateName(now) + ") before it could be cancelled"));
+    }
+    std::printf("%s %s\n", job->c_str(), StateName(now));
   });
 }
 
@@ -396,13 +543,21 @@ void RegisterWait(CLI::App& app) {
   struct Flags {
     ConnectionFlags conn;
     std::string job;
-    double timeout_s = 0;
+    int64_t timeout_ms = 0;
+    double old_timeout_s = 0;  // --timeout-s, deprecated
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
-  cmd->add_option("job", f->job, "job id")->required();
-  cmd->add_option("--timeout-s", f->timeout_s, "give up after this long (0 = never)")->capture_default_str();
+  cmd->add_option("job", f->job, "job id")->required()->group(kGroupInput);
+  cmd->add_option("--timeout", f->timeout_ms, "give up after this long (30s, 10m, ...; 0 = never)")
+      ->transform(DurationMs())
+      ->type_name("DURATION")
+      ->default_str("0")
+      ->group(kGroupCluster);
+  AddDeprecatedAlias(cmd, "--timeout-s", "--timeout DURATION", &f->old_timeout_s);
   cmd->callback([f] {
+    if (f->old_timeout_s > 0) f->timeout_ms = static_cast<int64_t>(f->old_timeout_s * 1000);
+    const double timeout_s = f->timeout_ms / 1000.0;
     auto s = Connect(f->conn);
     if (!s.ok()) Fail("wait", s.status());
     const bool tty = isatty(STDERR_FILENO) != 0;
@@ -420,11 +575,11 @@ void RegisterWait(CLI::App& app) {
       info = reply->status().job();
       if (tty) PrintProgress(info);
       if (IsTerminal(info.state())) break;
-      if (f->timeout_s > 0 &&
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > f->timeout_s) {
+      if (timeout_s > 0 &&
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > timeout_s) {
         if (tty) std::fprintf(stderr, "\n");
-        Fail("wait", DeadlineExceededError("job " + f->job + " still " + StateName(info.state()) +
-                                           " after " + std::to_string(f->timeout_s) + " s"));
+        Fail("wait", DeadlineExceededError("job " + f->job + " still " + StateName(info.state()) + " after " +
+                                           FormatDuration(std::chrono::milliseconds(f->timeout_ms))));
       }
     }
     if (tty) std::fprintf(stderr, "\n");
@@ -432,8 +587,8 @@ void RegisterWait(CLI::App& app) {
     if (info.state() == v1::JOB_FAILED) {
       // Always kExitFailure, whatever the job's error code (kExitUnavailable means "no
       // coordinator", not "a worker was unavailable").
-      std::fprintf(stderr, "lodge wait: job %s FAILED: %s: %s\n", f->job.c_str(),
-                   v1::ErrorCode_Name(info.error().code()).c_str(), info.error().message().c_str());
+      GetLogger("cli")->debug("job {} error code {}", f->job, v1::ErrorCode_Name(info.error().code()));
+      std::fprintf(stderr, "lodge wait: job %s FAILED: %s\n", f->job.c_str(), info.error().message().c_str());
       throw CLI::RuntimeError(kExitFailure);
     }
     if (info.state() == v1::JOB_CANCELLED) Fail("wait", CancelledError("job " + f->job + " was cancelled"));
@@ -442,7 +597,7 @@ void RegisterWait(CLI::App& app) {
 
 void RegisterGet(CLI::App& app) {
   auto* cmd = app.add_subcommand(
-      "get", "download a finished job's motion into a directory (+ exports, video: common/motion/job_outputs.h)");
+      "get", "download a finished job's motion into a directory (+ exports, video)");
   struct Flags {
     ConnectionFlags conn;
     std::string job;
@@ -451,21 +606,30 @@ void RegisterGet(CLI::App& app) {
     bool video = false;
     bool gif = false;
     std::string song;
+    std::string up = motion::UpAxisName(motion::ExportOptions().up);
     SkeletonFlags skeleton;
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
-  cmd->add_option("job", f->job, "job id")->required();
-  cmd->add_option("-o,--output", f->out_dir, "directory for <song>.npy (and the files below)")->required();
-  cmd->add_option("--export", f->exports, "also write these: bvh, smplx-npz, joints (comma-separated)")
-      ->delimiter(',');
-  cmd->add_flag("--video", f->video, "also render <song>.mp4 (with --song: its audio; needs ffmpeg)");
-  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <song>.gif preview");
-  cmd->add_option("--song", f->song, "the job's song file, muxed into the --video");
+  cmd->add_option("job", f->job, "job id")->required()->group(kGroupInput);
+  cmd->add_option("--song", f->song, "the job's song file, muxed into the --video")->group(kGroupInput);
+  cmd->add_option("-o,--output", f->out_dir, "directory for <song>.npy (and the files below)")
+      ->required()
+      ->group(kGroupOutputs);
+  cmd->add_option("--export", f->exports, "also write these (comma-separated; `lodge export --help`)")
+      ->delimiter(',')
+      ->check(ExportFormatValidator())
+      ->group(kGroupOutputs);
+  AddUpAxisFlag(cmd, &f->up);
+  cmd->add_flag("--video", f->video, "also render <song>.mp4 (with --song: its audio; needs ffmpeg)")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <song>.gif preview")->group(kGroupOutputs);
   AddSkeletonFlags(cmd, &f->skeleton);
   cmd->callback([f] {
     auto formats = ParseExportList(f->exports);
     if (!formats.ok()) Fail("get", formats.status());
+    auto up = motion::ParseUpAxis(f->up);
+    if (!up.ok()) Fail("get", up.status());
     if (f->gif && !f->video) Fail("get", InvalidArgumentError("--gif needs --video"));
     auto s = Connect(f->conn);
     if (!s.ok()) Fail("get", s.status());
@@ -478,14 +642,12 @@ void RegisterGet(CLI::App& app) {
     motion::JobOutputOptions out;
     out.basename = stem.empty() ? f->job : stem;
     out.formats = *formats;
+    out.exports.up = *up;
     out.video = f->video;
     out.gif = f->gif;
     out.render.audio_path = f->song;
-    // The sidecar: the coordinator's record of the job (lodge.v1.JobInfo as JSON).
-    google::protobuf::util::JsonPrintOptions jopt;
-    jopt.add_whitespace = true;
-    jopt.preserve_proto_field_names = true;
-    if (!google::protobuf::util::MessageToJsonString(info, &out.sidecar_json, jopt).ok()) out.sidecar_json.clear();
+    // The sidecar: the coordinator's record of the job, as `lodge status --json` shows it.
+    out.sidecar_json = JobJson(info).dump(2) + "\n";
     const std::string& bytes = reply->fetch().motion_npy();
     auto npy = ParseNpy(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), "motion of job " + f->job);
     if (!npy.ok()) Fail("get", npy.status());
@@ -501,9 +663,10 @@ void RegisterGet(CLI::App& app) {
       if (!skel.ok()) Fail("get", skel.status());
       skeleton = *skel;
     }
+    WarnAboutMotion(m, "job " + f->job);
     auto files = motion::WriteJobOutputs(f->out_dir, m, skeleton, out);
     if (!files.ok()) Fail("get", files.status());
-    for (const std::string& p : files->all) std::printf("%s\n", p.c_str());
+    for (const std::string& p : files->all) std::printf("%s\n", std::filesystem::absolute(p).string().c_str());
   });
 }
 
@@ -524,12 +687,16 @@ void RegisterKeygen(CLI::App& app) {
 
 void RegisterJobCommands(CLI::App& app) {
   RegisterSubmit(app);
-  RegisterStatusAndList(app);
+  RegisterStatus(app);
+  RegisterList(app);
   RegisterWorkers(app);
   RegisterCancel(app);
   RegisterWait(app);
   RegisterGet(app);
   RegisterKeygen(app);
+  CLI::App* keygen = app.get_subcommand("keygen");
+  keygen->group(kCommandsCluster);
+  keygen->get_option("-o")->group(kGroupOutputs);
 }
 
 }  // namespace lodge::cli

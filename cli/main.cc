@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
 #include "common/base/logging.h"
 
 namespace lodge::cli {
@@ -17,7 +18,9 @@ int ExitCodeFor(const Status& status) {
 }
 
 void Fail(const std::string& command, const Status& status) {
-  std::fprintf(stderr, "lodge %s: %s\n", command.c_str(), status.ToString().c_str());
+  // People read the message; the status code name stays in the log (and in --json output).
+  GetLogger("cli")->debug("lodge {}: {}", command, status.ToString());
+  std::fprintf(stderr, "lodge %s: %s\n", command.c_str(), status.message().c_str());
   throw CLI::RuntimeError(ExitCodeFor(status));
 }
 
@@ -27,11 +30,23 @@ int main(int argc, char** argv) {
   CLI::App app{"lodge: long, full-body dance from any song with LODGE (CVPR 2024)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", LODGE_VERSION);
+  // Global flags are accepted anywhere, also after a subcommand and its arguments (inherited by
+  // every subcommand added below).
+  app.fallthrough();
   std::string log_level = "info";
-  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
+  app.add_option("--log-level", log_level, "log verbosity")
       ->envname("LODGE_LOG_LEVEL")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
-  app.parse_complete_callback([&] { lodge::InitLogging(lodge::ParseLogLevel(log_level)); });
+  app.parse_complete_callback([&] {
+    const lodge::LogLevel level = lodge::ParseLogLevel(log_level);
+    lodge::InitLogging(level);
+    // A short pattern on a user's terminal ("warning: ..."); the full one (time, logger,
+    // thread) from --log-level debug on.
+    if (level != lodge::LogLevel::kTrace && level != lodge::LogLevel::kDebug) {
+      spdlog::set_pattern("%^%l%$: %v");
+    }
+  });
 
   lodge::cli::RegisterConvertCommand(app);
   lodge::cli::RegisterFeaturesCommand(app);
@@ -43,9 +58,19 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {
     return e.get_exit_code();
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : lodge::cli::kExitUsage;
+    // "lodge <cmd>: <what>", like the errors of the commands themselves.
+    std::string cmd;
+    for (const CLI::App* sub : app.get_subcommands()) cmd = " " + sub->get_name();
+    std::fprintf(stderr, "lodge%s: %s\nRun 'lodge%s --help' for the flags.\n", cmd.c_str(), e.what(),
+                 cmd.c_str());
+    return lodge::cli::kExitUsage;
   }
   return 0;
 }

@@ -1,14 +1,19 @@
 #include "cli/skeleton_flags.h"
 
+#include "cli/flag_conventions.h"
 #include "common/base/logging.h"
 #include "common/bundle/bundle.h"
+#include "common/motion/motion_checks.h"
 
 namespace lodge::cli {
 
 void AddSkeletonFlags(CLI::App* cmd, SkeletonFlags* f) {
   cmd->add_option("--skeleton", f->skeleton_path,
-                  "rest joints .npy, shape (55,3)/(52,3)/(22,3), metres (e.g. smplx_neu_J_1.npy)");
-  cmd->add_option("--model", f->model_path, "model bundle whose skeleton.rest_joints to use");
+                  "rest joints .npy, shape (55,3)/(52,3)/(22,3), metres (e.g. smplx_neu_J_1.npy); "
+                  "default: the --model bundle's, else the built-in SMPL-X neutral skeleton")
+      ->group(kGroupModel);
+  cmd->add_option("-m,--model", f->model_path, "model bundle whose skeleton.rest_joints to use")
+      ->group(kGroupModel);
 }
 
 StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
@@ -37,11 +42,29 @@ StatusOr<std::vector<motion::ExportFormat>> ParseExportList(const std::vector<st
   for (const std::string& n : names) {
     StatusOr<motion::ExportFormat> format = motion::ParseExportFormat(n);
     if (!format.ok()) {
-      return InvalidArgumentError("--export: unknown export format '" + n + "' (expected bvh, smplx-npz or joints)");
+      return InvalidArgumentError("--export: unknown export format '" + n +
+                                  "' (expected bvh, smplx-npz or joints)");
     }
     out.push_back(*format);
   }
   return out;
+}
+
+CLI::Validator ExportFormatValidator() {
+  return CLI::IsMember({motion::ExportFormatName(motion::ExportFormat::kBvh),
+                        motion::ExportFormatName(motion::ExportFormat::kSmplxNpz),
+                        motion::ExportFormatName(motion::ExportFormat::kJoints)});
+}
+
+void AddUpAxisFlag(CLI::App* cmd, std::string* up) {
+  cmd->add_option("--up", *up, "up axis of the smplx-npz export (z: AMASS; BVH and joints stay y-up)")
+      ->check(CLI::IsMember({motion::UpAxisName(motion::UpAxis::kY), motion::UpAxisName(motion::UpAxis::kZ)}))
+      ->capture_default_str()
+      ->group(kGroupOutputs);
+}
+
+void WarnAboutMotion(const motion::Motion& m, const std::string& what) {
+  for (const std::string& w : motion::MotionWarnings(m, what)) GetLogger("cli")->warn("{}", w);
 }
 
 }  // namespace lodge::cli

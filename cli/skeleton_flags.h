@@ -1,7 +1,7 @@
 // The skeleton flags of the commands that export or render a motion (`lodge export`, `lodge
 // render`, `lodge get --export/--video`): --skeleton (a rest-joints .npy, e.g. the user's
 // smplx_neu_J_1.npy), else --model (the bundle's skeleton.rest_joints), else the documented
-// default skeleton (common/motion/skeleton.h), with a warning. Also the --export list parser
+// default skeleton (common/motion/skeleton.h), with a warning. -m is short for --model everywhere. Also the --export list parser
 // shared by `lodge generate` and `lodge get`.
 #ifndef LODGE_CLI_SKELETON_FLAGS_H_
 #define LODGE_CLI_SKELETON_FLAGS_H_
@@ -13,6 +13,7 @@
 
 #include "common/base/status.h"
 #include "common/motion/export.h"
+#include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
 
 namespace lodge::cli {
@@ -22,7 +23,7 @@ struct SkeletonFlags {
   std::string model_path;
 };
 
-// Adds --skeleton and --model (the bundle) to `cmd`.
+// Adds --skeleton and -m/--model (the bundle) to `cmd`, in the Model help group.
 void AddSkeletonFlags(CLI::App* cmd, SkeletonFlags* f);
 
 // The skeleton the flags name; errors name --skeleton / --model.
@@ -30,6 +31,15 @@ StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f);
 
 // "bvh", "smplx-npz", "joints" (each entry one name) -> formats; InvalidArgument naming --export.
 StatusOr<std::vector<motion::ExportFormat>> ParseExportList(const std::vector<std::string>& names);
+
+// The CLI11 check of an export format name (bvh | smplx-npz | joints), listed in the help.
+CLI::Validator ExportFormatValidator();
+
+// Adds --up y|z (the up axis of the smplx-npz export) to `cmd`.
+void AddUpAxisFlag(CLI::App* cmd, std::string* up);
+
+// Logs motion::MotionWarnings (all-zero motion, degenerate 6D, absurd root) as warnings.
+void WarnAboutMotion(const motion::Motion& m, const std::string& what);
 
 }  // namespace lodge::cli
 

@@ -17,10 +17,18 @@ constexpr double kGimbalEps = 1e-9;
 constexpr double kHeadTopLength = 0.10;
 constexpr double kHandLength = 0.08;
 constexpr double kToeLength = 0.04;
+// OFFSET values are bone vectors in metres rounded to this (1 micrometre) before the scale to
+// centimetres, so that float32 noise shows as -40.000000, not -40.000004 (bvh.h).
+constexpr double kOffsetQuantumMetres = 1e-6;
 
+// `a, b, c` in metres.
 void AppendOffset(std::string* out, const std::string& indent, double a, double b, double c) {
+  const auto cm = [](double metres) {
+    const double v = std::round(metres / kOffsetQuantumMetres) * kOffsetQuantumMetres * kBvhCentimetresPerMetre;
+    return v == 0 ? 0.0 : v;  // no "-0.000000"
+  };
   char buf[160];
-  std::snprintf(buf, sizeof buf, "%sOFFSET %.6f %.6f %.6f\n", indent.c_str(), a, b, c);
+  std::snprintf(buf, sizeof buf, "%sOFFSET %.6f %.6f %.6f\n", indent.c_str(), cm(a), cm(b), cm(c));
   *out += buf;
 }
 
@@ -41,10 +49,8 @@ void WriteJoint(const Skeleton& s, const std::vector<std::vector<int>>& children
     *out += "  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
   } else {
     *out += ind + "JOINT " + std::string(BodyJointNames()[j]) + "\n" + ind + "{\n";
-    AppendOffset(out, ind + "  ",
-           (double(s.rest[3 * j]) - s.rest[3 * p]) * kBvhCentimetresPerMetre,
-           (double(s.rest[3 * j + 1]) - s.rest[3 * p + 1]) * kBvhCentimetresPerMetre,
-           (double(s.rest[3 * j + 2]) - s.rest[3 * p + 2]) * kBvhCentimetresPerMetre);
+    AppendOffset(out, ind + "  ", double(s.rest[3 * j]) - s.rest[3 * p],
+                 double(s.rest[3 * j + 1]) - s.rest[3 * p + 1], double(s.rest[3 * j + 2]) - s.rest[3 * p + 2]);
     *out += ind + "  CHANNELS 3 Zrotation Yrotation Xrotation\n";
   }
   if (children[j].empty()) {
@@ -58,8 +64,7 @@ void WriteJoint(const Skeleton& s, const std::vector<std::vector<int>>& children
       len = BodyJointNames()[j].find("wrist") != std::string_view::npos ? kHandLength : kToeLength;
     }
     *out += ind + "  End Site\n" + ind + "  {\n";
-    AppendOffset(out, ind + "    ", d[0] * len * kBvhCentimetresPerMetre,
-           d[1] * len * kBvhCentimetresPerMetre, d[2] * len * kBvhCentimetresPerMetre);
+    AppendOffset(out, ind + "    ", d[0] * len, d[1] * len, d[2] * len);
     *out += ind + "  }\n";
   }
   for (int c : children[j]) WriteJoint(s, children, c, depth + 1, out, order);

@@ -30,6 +30,7 @@ namespace lodge::motion {
 struct JobOutputOptions {
   std::string basename = "dance";
   std::vector<ExportFormat> formats;  // any subset, in any order
+  ExportOptions exports;              // the smplx-npz up axis
   std::string sidecar_json;           // empty: no sidecar
   bool video = false;
   bool gif = false;                   // with video: also <basename>.gif

@@ -19,6 +19,14 @@ namespace lodge::motion {
 // Members in order; names without the ".npy" suffix. Errors name the path.
 Status WriteNpz(const std::string& path,
                 const std::vector<std::pair<std::string, NpyArray>>& members);
+// The same with members already serialised as .npy bytes (e.g. SerializeNpyUnicodeScalar).
+Status WriteNpzSerialized(const std::string& path,
+                          const std::vector<std::pair<std::string, std::vector<uint8_t>>>& members);
+
+// A 0-d NumPy unicode array ('<U<n>', UTF-32LE, n = text.size()) as .npy v1.0 bytes: what
+// np.savez writes for a Python str such as gender='neutral'. REQUIRES: `text` is ASCII.
+// (NpyArray holds numbers only, hence this separate writer.)
+std::vector<uint8_t> SerializeNpyUnicodeScalar(const std::string& text);
 
 }  // namespace lodge::motion
 

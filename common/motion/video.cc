@@ -115,9 +115,9 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
   if (!options.audio_path.empty()) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(options.audio_path, ec))
-      return NotFoundError("--audio " + options.audio_path + ": no such file");
+      return NotFoundError("song " + options.audio_path + ": no such file");
     if (::access(options.audio_path.c_str(), R_OK) != 0)
-      return ErrnoToStatus(errno, "--audio " + options.audio_path);
+      return ErrnoToStatus(errno, "song " + options.audio_path);
   }
 
   std::string video_tmp, gif_tmp, log_path;
@@ -168,6 +168,9 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
   if (rc != 0) {
     ::close(sv[0]);
     cleanup();
+    // posix_spawnp searches PATH only for a name without '/'.
+    if (rc == ENOENT && options.ffmpeg.find('/') != std::string::npos)
+      return FailedPreconditionError("render: ffmpeg '" + options.ffmpeg + "' does not exist");
     if (rc == ENOENT)
       return FailedPreconditionError("render: '" + options.ffmpeg +
                                      "' not found on PATH; install the Debian package ffmpeg");

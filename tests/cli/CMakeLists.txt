@@ -15,10 +15,19 @@ add_test(NAME cli.features.writes_npy_and_json
           sh $<TARGET_FILE:lodge> ${CMAKE_CURRENT_BINARY_DIR}/click120_features ${_lodge_feat_clip})
 add_test(NAME cli.features.missing_file_fails COMMAND lodge features /nonexistent/song.wav -o ${CMAKE_CURRENT_BINARY_DIR}/x.npy)
 set_tests_properties(cli.features.missing_file_fails PROPERTIES
-  PASS_REGULAR_EXPRESSION "NOT_FOUND: .*/nonexistent/song.wav")
+  PASS_REGULAR_EXPRESSION "lodge features: .*/nonexistent/song.wav")
 add_test(NAME cli.features.bad_librosa_compat_fails
   COMMAND lodge features ${_lodge_feat_clip} -o ${CMAKE_CURRENT_BINARY_DIR}/y.npy --librosa-compat 0.10.2)
 set_tests_properties(cli.features.bad_librosa_compat_fails PROPERTIES
-  PASS_REGULAR_EXPRESSION "--librosa-compat 0.10.2")
+  PASS_REGULAR_EXPRESSION "--librosa-compat: 0.10.2 not in")
 set_tests_properties(cli.features.writes_npy_and_json cli.features.missing_file_fails
   cli.features.bad_librosa_compat_fails PROPERTIES LABELS unit)
+
+# The user surface (issue #15): --help of every subcommand, global flags anywhere, old spellings,
+# durations, messages. Runs the built `lodge`; no coordinator, no model.
+lodge_test(NAME cli_surface_test
+  SOURCES cli_surface_test.cc
+  LIBS lodge::base
+  LABELS unit)
+target_compile_definitions(cli_surface_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>")
+add_dependencies(cli_surface_test lodge)

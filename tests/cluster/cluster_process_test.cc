@@ -259,6 +259,9 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
   EXPECT_EQ(j["windows_total"], 6);
   EXPECT_EQ(j["retries"], 0);
 
+  EXPECT_TRUE(j["created_unix"].is_number()) << out;
+  EXPECT_TRUE(j["finished_unix"].is_number()) << out;
+
   std::tie(rc, out) = Lodge({"list", "--json"}, env);
   ASSERT_EQ(rc, 0);
   j = nlohmann::json::parse(out);
@@ -266,24 +269,55 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
   EXPECT_EQ(j["jobs"][2]["state"], "FAILED");
   EXPECT_EQ(j["jobs"][2]["error"]["code"], "FAILED_PRECONDITION");
 
-  std::tie(rc, out) = Lodge({"status"}, env);
+  // Filters: by state (names as in the table), and the newest N.
+  std::tie(rc, out) = Lodge({"list", "--json", "--state", "failed,cancelled"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["jobs"].size(), 2u) << out;
+  EXPECT_EQ(j["jobs"][0]["job"], cancelled);
+  EXPECT_EQ(j["jobs"][1]["job"], failed);
+  std::tie(rc, out) = Lodge({"list", "--json", "--limit", "1", "--since", "1h"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["jobs"].size(), 1u) << out;
+  EXPECT_EQ(j["jobs"][0]["job"], failed);
+  // Several ids: a JSON array in the order given.
+  std::tie(rc, out) = Lodge({"status", good, cancelled, "--json"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  j = nlohmann::json::parse(out);
+  ASSERT_EQ(j.size(), 2u) << out;
+  EXPECT_EQ(j[0]["state"], "SUCCEEDED");
+  EXPECT_EQ(j[1]["state"], "CANCELLED");
+  // Cancelling a job that has ended says so and fails.
+  {
+    Subprocess cancel({LODGE_CLI_BIN, "cancel", good}, dir_ + "/cancel_stderr.txt", env);
+    EXPECT_EQ(cancel.Wait(20000), 1);
+    auto err_text = ReadFileString(dir_ + "/cancel_stderr.txt");
+    const std::string err = err_text.ok() ? *err_text : "";
+    EXPECT_NE(err.find("lodge cancel: job " + good + " has already ended (SUCCEEDED); nothing to cancel"),
+              std::string::npos)
+        << err;
+  }
+
+  std::tie(rc, out) = Lodge({"list"}, env);
   ASSERT_EQ(rc, 0);
   std::istringstream lines(out);
   std::string header, row;
   std::getline(lines, header);
   std::istringstream hs(header);
   std::vector<std::string> cols{std::istream_iterator<std::string>(hs), {}};
-  EXPECT_EQ(cols, (std::vector<std::string>{"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "ETA"}));
+  EXPECT_EQ(cols,
+            (std::vector<std::string>{"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "DURATION", "ETA"}));
   int rows = 0;
   while (std::getline(lines, row)) {
     ++rows;
     std::istringstream rs(row);
     std::vector<std::string> f{std::istream_iterator<std::string>(rs), {}};
-    ASSERT_EQ(f.size(), 7u) << row;
+    ASSERT_EQ(f.size(), 8u) << row;
     if (f[0] == good) {
       EXPECT_EQ(f[2], "SUCCEEDED");
       EXPECT_EQ(f[3], "6/6");
-      EXPECT_EQ(f[6], "-");
+      EXPECT_EQ(f[7], "-");
     }
     if (f[0] == cancelled) {
       EXPECT_EQ(f[2], "CANCELLED");
@@ -297,7 +331,7 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
 
   std::tie(rc, out) = Lodge({"status", "jnope"}, env);
   EXPECT_EQ(rc, 1);
-  std::tie(rc, out) = Lodge({"list", "--coordinator", "tcp://127.0.0.1:1", "--timeout-ms", "300"});
+  std::tie(rc, out) = Lodge({"list", "--coordinator", "tcp://127.0.0.1:1", "--request-timeout", "300ms"});
   EXPECT_EQ(rc, 4);  // kExitUnavailable
   std::tie(rc, out) = Lodge({"list"}, {"LODGE_COORDINATOR="});
   EXPECT_EQ(rc, 2);  // no address: usage

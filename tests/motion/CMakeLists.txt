@@ -1,5 +1,6 @@
 lodge_test(NAME motion_test
   SOURCES rotation_test.cc fk_test.cc bvh_test.cc bvh_reader.cc export_test.cc render_test.cc job_outputs_test.cc
+          motion_checks_test.cc
   LIBS lodge::motion nlohmann_json::nlohmann_json
   LABELS unit)
 
@@ -33,7 +34,7 @@ add_test(NAME motion.cli.export_unwritable_fails
   COMMAND ${_fail} 1 "/nonexistent-dir/x.npz"
           $<TARGET_FILE:lodge> export "${_motion_data}/dance_104.npy" --format smplx-npz -o /nonexistent-dir/x.npz)
 add_test(NAME motion.cli.export_bad_format_fails
-  COMMAND ${_fail} 2 "unknown export format 'fbx'"
+  COMMAND ${_fail} 2 "lodge export: --format: fbx not in \\{bvh,smplx-npz,joints\\}"
           $<TARGET_FILE:lodge> export "${_motion_data}/dance_104.npy" --format fbx -o "${_motion_out}/x.fbx")
 add_test(NAME motion.cli.export_bad_skeleton_fails
   COMMAND ${_fail} 2 "--skeleton: .*rest joints must have shape"
@@ -43,9 +44,9 @@ add_test(NAME motion.cli.render_nan_fails
   COMMAND ${_fail} 2 "non-finite value"
           $<TARGET_FILE:lodge> render "${_motion_data}/nan_rotation.npy" -o "${_motion_out}/x.mp4")
 add_test(NAME motion.cli.render_missing_audio_fails
-  COMMAND ${_fail} 1 "--audio .*none.wav: no such file"
+  COMMAND ${_fail} 1 "lodge render: song .*none.wav: no such file"
           $<TARGET_FILE:lodge> render "${_motion_data}/dance_104.npy" -o "${_motion_out}/x.mp4"
-          --audio "${_motion_out}/none.wav")
+          --song "${_motion_out}/none.wav")
 add_test(NAME motion.cli.render_no_ffmpeg_fails
   COMMAND ${_fail} 1 "lodge-no-such-ffmpeg' not found"
           $<TARGET_FILE:lodge> render "${_motion_data}/dance_104.npy" -o "${_motion_out}/x.mp4"
@@ -61,7 +62,7 @@ set_tests_properties(motion.cli.export_bvh motion.cli.export_with_skeleton_file
 
 # `lodge render` end to end with a generated song (integration: runs ffmpeg).
 add_test(NAME motion.cli.render_with_audio_and_gif
-  COMMAND sh -c "ffmpeg -hide_banner -loglevel error -y -f lavfi -i sine=frequency=440:duration=2 \"$1/song.wav\" && \"$2\" render \"$3\" --audio \"$1/song.wav\" --gif --width 160 --height 90 -o \"$1/dance.mp4\" && test -s \"$1/dance.mp4\" && test -s \"$1/dance.gif\""
+  COMMAND sh -c "ffmpeg -hide_banner -loglevel error -y -f lavfi -i sine=frequency=440:duration=2 \"$1/song.wav\" && \"$2\" render \"$3\" --song \"$1/song.wav\" --gif --width 160 --height 90 -o \"$1/dance.mp4\" && test -s \"$1/dance.mp4\" && test -s \"$1/dance.gif\""
           sh "${_motion_out}" $<TARGET_FILE:lodge> "${_motion_data}/dance_104.npy")
 set_tests_properties(motion.cli.render_with_audio_and_gif PROPERTIES LABELS integration)
 
@@ -77,3 +78,14 @@ add_test(NAME motion.cli.export_missing_model_fails
           --model "${_motion_out}/no-such-bundle.safetensors")
 set_tests_properties(motion.cli.export_skeleton_from_bundle motion.cli.export_missing_model_fails
   PROPERTIES LABELS unit)
+
+# The smplx-npz file against the contract of smplx / AMASS readers (numpy: Debian's
+# /usr/bin/python3 with python3-numpy, as export_test), and, where the `smplx` package is
+# importable (not in Debian), the smplx call itself with a stand-in model: SKIPPED (exit 77)
+# otherwise.
+foreach(_mode contract smplx)
+  add_test(NAME motion.smplx_npz.${_mode}
+    COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/smplx_npz_contract.py" ${_mode} $<TARGET_FILE:lodge>
+            "${_motion_data}/dance_104.npy" "${_golden}/fk/rest_joints.npy" "${_motion_out}/smplx_${_mode}")
+  set_tests_properties(motion.smplx_npz.${_mode} PROPERTIES LABELS unit SKIP_RETURN_CODE 77)
+endforeach()

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "common/base/file_util.h"
@@ -158,6 +159,30 @@ TEST(Bvh, UnwritablePathIsAClearError) {
   const Status s = WriteBvh("/nonexistent-dir/x/dance.bvh", DefaultSkeleton(), GoldenOutputMotion(0));
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("/nonexistent-dir/x/dance.bvh"), std::string::npos) << s.message();
+}
+
+}  // namespace
+}  // namespace lodge::motion
+
+namespace lodge::motion {
+namespace {
+
+// OFFSETs are whole micrometres (1e-4 cm): float32 noise such as -40.000004 is rounded away.
+TEST(Bvh, OffsetsAreRoundedToOneMicrometre) {
+  const NpyArray j = ::lodge::testing::LoadNpy("golden/fk/rest_joints.npy");
+  const Skeleton skel = *SkeletonFromRestJoints(j.data<float>(), j.shape, "rest_joints");
+  const std::string text = BvhText(skel, GoldenOutputMotion(0));
+  int offsets = 0;
+  for (size_t p = text.find("OFFSET "); p != std::string::npos; p = text.find("OFFSET ", p + 1)) {
+    double v[3];
+    ASSERT_EQ(std::sscanf(text.c_str() + p, "OFFSET %lf %lf %lf", &v[0], &v[1], &v[2]), 3);
+    for (double cm : v) {
+      const double micrometres = cm * 1e4;
+      EXPECT_NEAR(micrometres, std::round(micrometres), 1e-6) << text.substr(p, 40);
+    }
+    ++offsets;
+  }
+  EXPECT_EQ(offsets, 22 + 5);  // every joint + the 5 End Sites
 }
 
 }  // namespace

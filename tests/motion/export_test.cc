@@ -35,14 +35,16 @@ TEST(SmplxNpz, NumpyReadsKeysShapesAndValues) {
   const std::string dir = ::lodge::testing::ScratchDir();
   const Motion m = RealMotion();
   const std::string npz = dir + "/dance.npz";
-  ASSERT_TRUE(WriteSmplxNpz(npz, m).ok());
+  ASSERT_TRUE(WriteSmplxNpz(npz, DefaultSkeleton(), m).ok());
   // numpy opens the archive, lists its keys with shapes/dtypes, and re-saves each member as a
   // plain .npy that we compare value by value.
   const std::string script =
       "import numpy as np, json, sys\n"
       "z = np.load(sys.argv[1])\n"
-      "info = {k: [list(z[k].shape), z[k].dtype.str] for k in z.files}\n"
-      "for k in z.files: np.save(sys.argv[2] + '/' + k + '.npy', z[k])\n"
+      "info = {k: [list(z[k].shape), z[k].dtype.str] + ([str(z[k])] if z[k].dtype.kind == 'U' else [])\n"
+      "        for k in z.files}\n"
+      "for k in z.files:\n"
+      "    if z[k].dtype.kind != 'U': np.save(sys.argv[2] + '/' + k + '.npy', z[k])\n"
       "open(sys.argv[2] + '/info.json', 'w').write(json.dumps(info))\n";
   std::ofstream(dir + "/read.py") << script;
   const std::string cmd = std::string(kPython) + " " + dir + "/read.py " + npz + " " + dir;
@@ -51,16 +53,22 @@ TEST(SmplxNpz, NumpyReadsKeysShapesAndValues) {
   ASSERT_TRUE(info_text.ok());
   const auto info = nlohmann::json::parse(*info_text);
   const int64_t T = m.frames;
-  EXPECT_EQ(info.size(), 5u) << info.dump();
+  EXPECT_EQ(info.size(), 10u) << info.dump();
   EXPECT_EQ(info["transl"], nlohmann::json::parse("[[" + std::to_string(T) + ", 3], \"<f4\"]"));
   EXPECT_EQ(info["global_orient"], nlohmann::json::parse("[[" + std::to_string(T) + ", 3], \"<f4\"]"));
   EXPECT_EQ(info["body_pose"], nlohmann::json::parse("[[" + std::to_string(T) + ", 63], \"<f4\"]"));
-  EXPECT_EQ(info["betas"], nlohmann::json::parse("[[10], \"<f4\"]"));
+  EXPECT_EQ(info["betas"], nlohmann::json::parse("[[1, 10], \"<f4\"]"));
+  EXPECT_EQ(info["gender"], nlohmann::json::parse("[[], \"<U7\", \"neutral\"]"));
+  EXPECT_EQ(info["surface_model_type"], nlohmann::json::parse("[[], \"<U5\", \"smplx\"]"));
   EXPECT_EQ(info["mocap_framerate"], nlohmann::json::parse("[[], \"<f8\"]"));
+  EXPECT_EQ(info["poses"], nlohmann::json::parse("[[" + std::to_string(T) + ", 165], \"<f4\"]"));
+  EXPECT_EQ(info["trans"], nlohmann::json::parse("[[" + std::to_string(T) + ", 3], \"<f4\"]"));
+  EXPECT_EQ(info["mocap_frame_rate"], nlohmann::json::parse("[[], \"<f8\"]"));
 
   auto load = [&](const char* k) { return *ReadNpy(dir + "/" + k + ".npy"); };
   const NpyArray transl = load("transl"), go = load("global_orient"), bp = load("body_pose"),
-                 betas = load("betas"), fps = load("mocap_framerate");
+                 betas = load("betas"), fps = load("mocap_framerate"), poses = load("poses"),
+                 trans = load("trans");
   EXPECT_EQ(fps.data<double>()[0], 30.0);
   for (int i = 0; i < 10; ++i) EXPECT_EQ(betas.data<float>()[i], 0.0f);
   for (int64_t t = 0; t < T; ++t) {
@@ -70,7 +78,11 @@ TEST(SmplxNpz, NumpyReadsKeysShapesAndValues) {
       Rot6dToAxisAngle(m.rot6d(t, j), aa);
       const float* got = j == 0 ? go.data<float>() + 3 * t : bp.data<float>() + 63 * t + 3 * (j - 1);
       for (int c = 0; c < 3; ++c) ASSERT_EQ(got[c], aa[c]) << "frame " << t << " joint " << j;
+      // AMASS poses: the same axis-angles first, then zeros (jaw, eyes, hands).
+      for (int c = 0; c < 3; ++c) ASSERT_EQ(poses.data<float>()[165 * t + 3 * j + c], aa[c]);
     }
+    for (int k = 66; k < 165; ++k) ASSERT_EQ(poses.data<float>()[165 * t + k], 0.0f);
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(trans.data<float>()[3 * t + c], m.root(t)[c]);
   }
   // The axis-angle is a real pose, not zeros.
   double sum = 0;

@@ -45,7 +45,7 @@ lodge_generate_cli_test(keyframe_outside nonzero "keyframe #1: frame 5000 is out
                         --features ${GEN_DATA}/features_300.npy --keyframes ${GEN_DATA}/keyframes_outside.json)
 lodge_generate_cli_test(official_short_song nonzero "--compat official needs at least 1024"
                         --features ${GEN_DATA}/features_300.npy --compat official)
-lodge_generate_cli_test(unknown_sampler 2 "--sampler: unknown sampler" --features ${GEN_DATA}/features_300.npy
+lodge_generate_cli_test(unknown_sampler 2 "--sampler: euler not in [{]ddim,ddpm[}]" --features ${GEN_DATA}/features_300.npy
                         --sampler euler)
 lodge_generate_cli_test(no_input 2 "exactly one of a song file or --features")
 lodge_generate_cli_test(missing_features_file nonzero "nope.npy" --features ${GEN_DATA}/nope.npy)
@@ -54,7 +54,7 @@ set(GEN_EXTRA "-DEXPECT_FILE=${GEN_DIR}/exports/features_300.npy|${GEN_DIR}/expo
 lodge_generate_cli_test(exports 0 "wrote .*features_300.bvh" --features ${GEN_DATA}/features_300.npy
                         --export bvh,joints)
 set(GEN_EXTRA "")
-lodge_generate_cli_test(unknown_export 2 "--export: unknown export format 'fbx'" --features ${GEN_DATA}/features_300.npy
+lodge_generate_cli_test(unknown_export 2 "--export: fbx not in [{]bvh,smplx-npz,joints[}]" --features ${GEN_DATA}/features_300.npy
                         --export bvh,fbx)
 lodge_generate_cli_test(gif_without_video 2 "--gif needs --video" --features ${GEN_DATA}/features_300.npy --gif)
 set(GEN_EXTRA -DEXPECT_FILE=${GEN_DIR}/song_input/battle.npy)
@@ -70,5 +70,5 @@ set_tests_properties(cli.submit.bad_keyframes PROPERTIES LABELS integration)
 # --video with a song: <name>.mp4 with its audio (+ the GIF preview); ffmpeg is a dependency.
 set(GEN_EXTRA "-DEXPECT_FILE=${GEN_DIR}/video/battle.npy|${GEN_DIR}/video/battle.mp4|${GEN_DIR}/video/battle.gif")
 lodge_generate_cli_test(video 0 "wrote .*battle.mp4" ${LODGE_TEST_DATA_DIR}/golden/features/audio/battle.wav
-                        --video --gif --video-width 160 --video-height 90)
+                        --video --gif --width 160 --height 90)
 set(GEN_EXTRA "")

@@ -1,0 +1,372 @@
+// The `lodge` command line as a user meets it (issue #15): every subcommand's --help (grouped
+// flags, allowed values listed, required flags marked, no source-file paths), global flags after
+// the arguments, the old spelling of every renamed flag (a deprecation warning or a clear
+// error), durations, error lines "lodge <cmd>: <what>" without status code names, and the
+// motion warnings. Each case pins the exit code (cli/command.h) and the message.
+#include <gtest/gtest.h>
+
+#include <stdlib.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "common/base/file_util.h"
+#include "common/base/npy.h"
+#include "tests/util/test_util.h"
+
+namespace lodge {
+namespace {
+
+using ::lodge::testing::ScratchDir;
+using ::lodge::testing::ShellQuote;
+using ::lodge::testing::TestDataPath;
+
+constexpr int kOk = 0, kFailure = 1, kUsage = 2, kUnavailable = 4;  // cli/command.h
+// A port nothing listens on: the client's connect gives up after --request-timeout.
+constexpr const char* kNoCoordinator = "tcp://127.0.0.1:1";
+
+struct Result {
+  int rc = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs `lodge <args>` (each argument quoted) with stdout and stderr apart.
+Result Lodge(const std::vector<std::string>& args) {
+  // Not in ScratchDir(), which empties the test's directory on every call.
+  std::string err_path = (std::filesystem::temp_directory_path() / "lodge_cli_stderr_XXXXXX").string();
+  const int fd = ::mkstemp(err_path.data());
+  if (fd < 0) return Result{};
+  ::close(fd);
+  std::string cmd = ShellQuote(LODGE_CLI_PATH);
+  for (const std::string& a : args) cmd += " " + ShellQuote(a);
+  cmd += " 2>" + ShellQuote(err_path);
+  Result out;
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return out;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.out.append(buf, n);
+  const int status = ::pclose(p);
+  out.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  auto err = ReadFileString(err_path);
+  if (err.ok()) out.err = *err;
+  std::filesystem::remove(err_path);
+  return out;
+}
+
+std::string Describe(const Result& r) {
+  return "exit " + std::to_string(r.rc) + "\n--- stdout:\n" + r.out + "\n--- stderr:\n" + r.err;
+}
+
+int Count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + what.size()))
+    ++n;
+  return n;
+}
+
+// The subcommands `lodge --help` lists (lines "  name   description" under a heading).
+std::vector<std::string> Subcommands(const std::string& help) {
+  std::vector<std::string> out;
+  std::istringstream lines(help);
+  std::string line;
+  bool in_commands = false;
+  const std::regex row("^  ([a-z][a-z0-9-]*)( .*)?$");
+  while (std::getline(lines, line)) {
+    if (!line.empty() && line[0] != ' ')
+      in_commands =
+          line.find("work") != std::string::npos || line.find("Subcommands") != std::string::npos;
+    std::smatch m;
+    if (in_commands && std::regex_match(line, m, row)) out.push_back(m[1]);
+  }
+  return out;
+}
+
+TEST(CliHelp, TopLevelGroupsLocalAndClusterWork) {
+  const Result r = Lodge({"--help"});
+  ASSERT_EQ(r.rc, kOk) << Describe(r);
+  const size_t local = r.out.find("Local work (this machine):");
+  const size_t cluster = r.out.find("Cluster work (a lodge-coordinator):");
+  ASSERT_NE(local, std::string::npos) << r.out;
+  ASSERT_NE(cluster, std::string::npos) << r.out;
+  for (const char* cmd : {"convert", "features", "generate", "export", "render"}) {
+    const size_t at = r.out.find(std::string("\n  ") + cmd + " ");
+    ASSERT_NE(at, std::string::npos) << cmd;
+    EXPECT_TRUE(local < cluster ? (at > local && at < cluster) : at > local)
+        << cmd << " is not under local work";
+  }
+  for (const char* cmd :
+       {"submit", "status", "list", "workers", "cancel", "wait", "get", "keygen"}) {
+    const size_t at = r.out.find(std::string("\n  ") + cmd + " ");
+    ASSERT_NE(at, std::string::npos) << cmd;
+    EXPECT_TRUE(cluster < local ? (at > cluster && at < local) : at > cluster)
+        << cmd << " is not under cluster work";
+  }
+  EXPECT_NE(r.out.find("--log-level TEXT:{trace,debug,info,warn,error,off}"), std::string::npos)
+      << r.out;
+}
+
+TEST(CliHelp, EverySubcommandHasGroupedFlagsAndNoSourcePaths) {
+  const std::vector<std::string> commands = Subcommands(Lodge({"--help"}).out);
+  ASSERT_GE(commands.size(), 13u);
+  // A path into the source tree: "common/pipeline/keyframes.h", "cli/main.cc", ...
+  const std::regex source_path(R"([A-Za-z_]+/[A-Za-z_/]+\.(h|cc|cpp|py)\b)");
+  for (const std::string& cmd : commands) {
+    const Result r = Lodge({cmd, "--help"});
+    ASSERT_EQ(r.rc, kOk) << cmd << ": " << Describe(r);
+    EXPECT_FALSE(std::regex_search(r.out, source_path))
+        << cmd << " --help points into the source:\n"
+        << r.out;
+    // Flags sit in named groups, not in one "Options:" list (only -h and globals are there).
+    int groups = 0;
+    for (const char* g : {"\nInput:", "\nModel:", "\nSampling:", "\nOutputs:", "\nCluster:",
+                          "\nAnalysis:", "\nOfficial checkpoints:"}) {
+      groups += r.out.find(g) != std::string::npos;
+    }
+    EXPECT_GE(groups, 1) << cmd << " --help has no flag groups:\n" << r.out;
+  }
+}
+
+TEST(CliHelp, AllowedValuesDefaultsAndRequiredAreShown) {
+  const Result gen = Lodge({"generate", "--help"});
+  ASSERT_EQ(gen.rc, kOk);
+  for (const char* want :
+       {"--sampler TEXT:{ddim,ddpm}=ddim", "--compat TEXT:{improved,official}=improved",
+        "--noise TEXT:{philox,ctrnorm1}=philox", "--steps INT:INT in [1 - 1000]=50",
+        "--soft FLOAT:FLOAT in [0 - 1]=1.0", "--up TEXT:{y,z}=y", "REQUIRED", "-m,--model",
+        "--width", "--height", "\"keyframes\":", "Popping"}) {
+    EXPECT_NE(gen.out.find(want), std::string::npos) << "generate --help lacks '" << want << "':\n"
+                                                     << gen.out;
+  }
+  EXPECT_EQ(gen.out.find("--video-width"), std::string::npos) << "a deprecated spelling is shown";
+  const Result sub = Lodge({"submit", "--help"});
+  for (const char* want : {"--sampler TEXT:{ddim,ddpm}", "--genre TEXT:{Breaking,",
+                           "--request-timeout DURATION=10s"}) {
+    EXPECT_NE(sub.out.find(want), std::string::npos) << "submit --help lacks '" << want << "':\n"
+                                                     << sub.out;
+  }
+  for (const char* cmd : {"export", "render", "get"}) {
+    EXPECT_NE(Lodge({cmd, "--help"}).out.find("-m,--model"), std::string::npos)
+        << cmd << " takes no -m";
+  }
+  const Result ex = Lodge({"export", "--help"});
+  EXPECT_NE(ex.out.find("--format TEXT:{bvh,smplx-npz,joints} REQUIRED"), std::string::npos)
+      << ex.out;
+  EXPECT_NE(ex.out.find("Update Scene FPS"), std::string::npos) << ex.out;
+  EXPECT_NE(Lodge({"list", "--help"})
+                .out.find("--state TEXT:{queued,running,succeeded,failed,cancelled}"),
+            std::string::npos);
+}
+
+// ---- global flags ----
+
+TEST(CliGlobalFlags, LogLevelAfterTheSubcommandAndItsArguments) {
+  // The issue's example: a global flag last. The parse succeeds; the command fails on its input.
+  const std::string dir = ScratchDir();
+  const Result r = Lodge({"generate", dir + "/missing.ogg", "-m", dir + "/m.safetensors", "-o",
+                          dir + "/out", "--log-level", "debug"});
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_EQ(r.err.find("not expected"), std::string::npos) << Describe(r);
+  EXPECT_NE(r.err.find("lodge generate: "), std::string::npos) << Describe(r);
+  EXPECT_NE(r.err.find("missing.ogg"), std::string::npos) << Describe(r);
+}
+
+TEST(CliGlobalFlags, UnknownLogLevelIsAnError) {
+  const Result r = Lodge({"list", "--log-level", "loud"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge list: --log-level: loud not in {trace,debug,info,warn,error,off}"),
+            std::string::npos)
+      << Describe(r);
+}
+
+// ---- old spellings ----
+
+TEST(CliOldSpellings, RenderAudioIsDeprecatedForSong) {
+  const std::string dir = ScratchDir();
+  const Result r = Lodge({"render", TestDataPath("motion/dance_104.npy"), "-o", dir + "/x.mp4",
+                          "--audio", dir + "/song.wav", "--ffmpeg", "/nonexistent/bin/ffmpeg"});
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_NE(r.err.find("lodge render: warning: --audio is deprecated; use --song"),
+            std::string::npos)
+      << Describe(r);
+  EXPECT_EQ(Count(r.err, "deprecated"), 1) << Describe(r);
+  // The value went to --song: the missing song is what fails.
+  EXPECT_NE(r.err.find("lodge render: song " + dir + "/song.wav: no such file"), std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliOldSpellings, AbsoluteFfmpegPathThatDoesNotExistIsReportedAsSuch) {
+  const std::string dir = ScratchDir();
+  const Result r = Lodge({"render", TestDataPath("motion/dance_104.npy"), "-o", dir + "/x.mp4",
+                          "--ffmpeg", "/nonexistent/bin/ffmpeg"});
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_NE(r.err.find("lodge render: render: ffmpeg '/nonexistent/bin/ffmpeg' does not exist"),
+            std::string::npos)
+      << Describe(r);
+  EXPECT_EQ(r.err.find("PATH"), std::string::npos) << Describe(r);
+}
+
+TEST(CliOldSpellings, GenerateVideoWidthIsDeprecatedForWidth) {
+  const std::string dir = ScratchDir();
+  const Result r = Lodge({"generate", dir + "/missing.ogg", "-m", dir + "/m.safetensors", "-o",
+                          dir + "/out", "--video-width", "160", "--video-height", "90"});
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_NE(r.err.find("lodge generate: warning: --video-width is deprecated; use --width"),
+            std::string::npos)
+      << Describe(r);
+  EXPECT_NE(r.err.find("lodge generate: warning: --video-height is deprecated; use --height"),
+            std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliOldSpellings, FeaturesJsonPathNamesSidecar) {
+  const std::string dir = ScratchDir();
+  const Result r = Lodge({"features", TestDataPath("golden/features/audio/click120.wav"), "-o",
+                          dir + "/f.npy", "--json", dir + "/f.json"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge features: --json is a switch now (prints the sidecar JSON); write "
+                       "the sidecar to a "
+                       "path with --sidecar " +
+                       dir + "/f.json"),
+            std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliOldSpellings, TimeoutMsIsDeprecatedForRequestTimeout) {
+  const Result r = Lodge({"list", "--coordinator", kNoCoordinator, "--timeout-ms", "300"});
+  EXPECT_EQ(r.rc, kUnavailable) << Describe(r);
+  EXPECT_NE(
+      r.err.find("lodge list: warning: --timeout-ms is deprecated; use --request-timeout DURATION"),
+      std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliOldSpellings, WaitTimeoutSIsDeprecatedForTimeout) {
+  const Result r = Lodge({"wait", "j1", "--coordinator", kNoCoordinator, "--request-timeout",
+                          "300ms", "--timeout-s", "1"});
+  EXPECT_EQ(r.rc, kUnavailable) << Describe(r);
+  EXPECT_NE(r.err.find("lodge wait: warning: --timeout-s is deprecated; use --timeout DURATION"),
+            std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliOldSpellings, StatusWithoutIdPointsToList) {
+  const Result r = Lodge({"status", "--coordinator", kNoCoordinator});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge status: give one or more job ids (`lodge list` shows every job)"),
+            std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliOldSpellings, NoiseDefaultIsNowPhilox) {
+  const Result r =
+      Lodge({"submit", "x.npy", "--coordinator", kNoCoordinator, "--noise", "default"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge submit: --noise: default not in {philox,ctrnorm1}"),
+            std::string::npos)
+      << Describe(r);
+}
+
+// ---- one name, one meaning ----
+
+TEST(CliNames, SubmitGenreTakesNamesAndIds) {
+  const std::string features = TestDataPath("pipeline/features_300.npy");
+  Result r = Lodge({"submit", features, "--coordinator", kNoCoordinator, "--request-timeout",
+                    "300ms", "--genre", "Popping"});
+  EXPECT_EQ(r.rc, kUnavailable) << Describe(r);  // accepted; then no coordinator
+  r = Lodge({"submit", features, "--coordinator", kNoCoordinator, "--request-timeout", "300ms",
+             "--genre", "3"});
+  EXPECT_EQ(r.rc, kUnavailable) << Describe(r);
+  r = Lodge({"submit", features, "--coordinator", kNoCoordinator, "--genre", "Polka"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge submit: --genre: unknown genre 'Polka'"), std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliNames, DurationsNeedAUnit) {
+  Result r = Lodge({"list", "--coordinator", kNoCoordinator, "--request-timeout", "300"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge list: --request-timeout: expected a duration such as 30s, 500ms, 2m "
+                       "or 1h, got '300'"),
+            std::string::npos)
+      << Describe(r);
+  r = Lodge({"list", "--coordinator", kNoCoordinator, "--since", "2 days"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  r = Lodge({"list", "--coordinator", kNoCoordinator, "--request-timeout", "0.3s"});
+  EXPECT_EQ(r.rc, kUnavailable) << Describe(r);
+}
+
+TEST(CliNames, ListStateIsValidated) {
+  const Result r = Lodge({"list", "--coordinator", kNoCoordinator, "--state", "done"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(
+      r.err.find("lodge list: --state: done not in {queued,running,succeeded,failed,cancelled}"),
+      std::string::npos)
+      << Describe(r);
+}
+
+// ---- messages ----
+
+TEST(CliMessages, ErrorsNameTheCommandAndKeepCodeNamesOut) {
+  const Result r =
+      Lodge({"export", "/nonexistent/dance.npy", "--format", "bvh", "-o", ScratchDir() + "/x.bvh"});
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_EQ(r.err.rfind("lodge export: ", 0), 0u) << Describe(r);
+  EXPECT_NE(r.err.find("/nonexistent/dance.npy"), std::string::npos) << Describe(r);
+  EXPECT_EQ(r.err.find("NOT_FOUND"), std::string::npos) << Describe(r);
+  // With --log-level debug the code name is in the log.
+  const Result d = Lodge({"export", "/nonexistent/dance.npy", "--format", "bvh", "-o",
+                          ScratchDir() + "/x.bvh", "--log-level", "debug"});
+  EXPECT_NE(d.err.find("NOT_FOUND"), std::string::npos) << Describe(d);
+}
+
+TEST(CliMessages, ParseErrorsNameTheCommand) {
+  const Result r =
+      Lodge({"export", TestDataPath("motion/dance_104.npy"), "--format", "fbx", "-o", "x.fbx"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge export: --format: fbx not in {bvh,smplx-npz,joints}"),
+            std::string::npos)
+      << Describe(r);
+  EXPECT_NE(r.err.find("Run 'lodge export --help' for the flags."), std::string::npos)
+      << Describe(r);
+}
+
+TEST(CliMessages, ShortLogPatternUnlessDebug) {
+  const std::string dir = ScratchDir();
+  const std::string motion = TestDataPath("motion/dance_104.npy");
+  // No --skeleton / --model: one warning, in the short pattern.
+  Result r = Lodge({"export", motion, "--format", "bvh", "-o", dir + "/a.bvh"});
+  ASSERT_EQ(r.rc, kOk) << Describe(r);
+  EXPECT_EQ(r.err.rfind("warning: no --skeleton or --model: using the ", 0), 0u) << Describe(r);
+  EXPECT_EQ(Count(r.err, "warning:"), 1) << Describe(r);
+  EXPECT_FALSE(std::regex_search(r.err, std::regex(R"(\[\d{4}-\d\d-\d\d )"))) << Describe(r);
+  r = Lodge({"export", motion, "--format", "bvh", "-o", dir + "/b.bvh", "--log-level", "debug"});
+  ASSERT_EQ(r.rc, kOk) << Describe(r);
+  EXPECT_TRUE(
+      std::regex_search(r.err, std::regex(R"(\[\d{4}-\d\d-\d\d [^\]]+\] \[cli\] \[warning\])")))
+      << Describe(r);
+}
+
+TEST(CliMessages, AllZeroMotionIsWarnedAbout) {
+  const std::string dir = ScratchDir();
+  const std::vector<float> zeros(10 * 139, 0.0f);
+  ASSERT_TRUE(WriteNpy(dir + "/zeros.npy", MakeNpyFloat32({10, 139}, zeros.data())).ok());
+  const Result r =
+      Lodge({"export", dir + "/zeros.npy", "--format", "joints", "-o", dir + "/z.npy"});
+  EXPECT_EQ(r.rc, kOk) << Describe(r);
+  EXPECT_NE(r.err.find("warning: " + dir + "/zeros.npy: the motion is all zeros"),
+            std::string::npos)
+      << Describe(r);
+}
+
+}  // namespace
+}  // namespace lodge
