@@ -62,7 +62,10 @@ TEST(ConvertCli, BadInputsExitNonZeroNamingTheFile) {
   CommandResult r = RunLodge(base + " --local " + Q(dir + "/cut.ckpt"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("cut.ckpt"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("DATA_LOSS"), std::string::npos) << r.output;
+  // "lodge convert: <what>": the status code name is for logs (--log-level debug), not people.
+  EXPECT_NE(r.output.find("lodge convert: "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("truncated"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("DATA_LOSS"), std::string::npos) << r.output;
 
   r = RunLodge(base + " --local " + Golden("tiny_global/epoch=2999.ckpt"));  // wrong kind
   EXPECT_NE(r.exit_code, 0) << r.output;
