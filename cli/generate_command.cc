@@ -330,7 +330,11 @@ Status RunGenerate(const GenerateFlags& f) {
   }
   motion::Skeleton skeleton = motion::DefaultSkeleton();
   if (!out.formats.empty() || out.video) {
-    LODGE_ASSIGN_OR_RETURN(skeleton, ResolveSkeleton(SkeletonFlags{f.skeleton, f.model}));
+    if (f.skeleton.empty()) {
+      LODGE_ASSIGN_OR_RETURN(skeleton, SkeletonOfBundle(model->bundle(), f.model));
+    } else {
+      LODGE_ASSIGN_OR_RETURN(skeleton, ResolveSkeleton(SkeletonFlags{f.skeleton, ""}));
+    }
   }
   WarnAboutMotion(result, name);
   LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files, motion::WriteJobOutputs(f.output_dir, result, skeleton, out));

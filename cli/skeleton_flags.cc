@@ -16,6 +16,17 @@ void AddSkeletonFlags(CLI::App* cmd, SkeletonFlags* f) {
       ->group(kGroupModel);
 }
 
+StatusOr<motion::Skeleton> SkeletonOfBundle(const bundle::Bundle& b, const std::string& path) {
+  const std::string name(motion::kRestJointsTensor);
+  if (b.Has(name)) {
+    LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t, b.Tensor(name, {motion::kNumSmplxJoints, 3}));
+    return motion::SkeletonFromRestJoints(t.data, t.shape, path + ":" + name);
+  }
+  GetLogger("cli")->warn("--model {}: the bundle has no {}; using the {}", path, name,
+                         motion::DefaultSkeleton().source);
+  return motion::DefaultSkeleton();
+}
+
 StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
   if (!f.skeleton_path.empty()) {
     auto s = motion::SkeletonFromNpy(f.skeleton_path);
@@ -25,13 +36,7 @@ StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
   if (!f.model_path.empty()) {
     auto b = bundle::Bundle::Open(f.model_path);
     if (!b.ok()) return b.status().WithContext("--model");
-    const std::string name(motion::kRestJointsTensor);
-    if ((*b)->Has(name)) {
-      LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t, (*b)->Tensor(name, {motion::kNumSmplxJoints, 3}));
-      return motion::SkeletonFromRestJoints(t.data, t.shape, f.model_path + ":" + name);
-    }
-    GetLogger("cli")->warn("--model {}: the bundle has no {}; using the default skeleton",
-                           f.model_path, name);
+    return SkeletonOfBundle(**b, f.model_path);
   }
   GetLogger("cli")->warn("no --skeleton or --model: using the {}", motion::DefaultSkeleton().source);
   return motion::DefaultSkeleton();

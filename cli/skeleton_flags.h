@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/base/status.h"
+#include "common/bundle/bundle.h"
 #include "common/motion/export.h"
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
@@ -28,6 +29,10 @@ void AddSkeletonFlags(CLI::App* cmd, SkeletonFlags* f);
 
 // The skeleton the flags name; errors name --skeleton / --model.
 StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f);
+// The skeleton.rest_joints of an open bundle (`path` names it), else the default skeleton with
+// one warning. For a command that has the bundle open already (opening it again would repeat
+// the bundle's own warnings).
+StatusOr<motion::Skeleton> SkeletonOfBundle(const bundle::Bundle& b, const std::string& path);
 
 // "bvh", "smplx-npz", "joints" (each entry one name) -> formats; InvalidArgument naming --export.
 StatusOr<std::vector<motion::ExportFormat>> ParseExportList(const std::vector<std::string>& names);

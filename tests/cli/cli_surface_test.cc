@@ -4,7 +4,6 @@
 // error), durations, error lines "lodge <cmd>: <what>" without status code names, and the
 // motion warnings. Each case pins the exit code (cli/command.h) and the message.
 #include <gtest/gtest.h>
-
 #include <stdlib.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -42,7 +41,8 @@ struct Result {
 // Runs `lodge <args>` (each argument quoted) with stdout and stderr apart.
 Result Lodge(const std::vector<std::string>& args) {
   // Not in ScratchDir(), which empties the test's directory on every call.
-  std::string err_path = (std::filesystem::temp_directory_path() / "lodge_cli_stderr_XXXXXX").string();
+  std::string err_path =
+      (std::filesystem::temp_directory_path() / "lodge_cli_stderr_XXXXXX").string();
   const int fd = ::mkstemp(err_path.data());
   if (fd < 0) return Result{};
   ::close(fd);
@@ -366,6 +366,20 @@ TEST(CliMessages, AllZeroMotionIsWarnedAbout) {
   EXPECT_NE(r.err.find("warning: " + dir + "/zeros.npy: the motion is all zeros"),
             std::string::npos)
       << Describe(r);
+}
+
+TEST(CliMessages, UntrainedBundleWarningIsPrintedOnce) {
+  const std::string dir = ScratchDir();
+  Result r = Lodge({"convert", "--random", "--preset", "tiny", "-o", dir + "/tiny.safetensors"});
+  ASSERT_EQ(r.rc, kOk) << Describe(r);
+  r = Lodge({"generate", "--features", TestDataPath("pipeline/features_300.npy"), "-m",
+             dir + "/tiny.safetensors", "--steps", "2", "-o", dir + "/out", "--export", "bvh"});
+  ASSERT_EQ(r.rc, kOk) << Describe(r);
+  EXPECT_EQ(Count(r.err, "UNTRAINED"), 1) << Describe(r);
+  // The bundle has no skeleton: one warning saying so, not also "no --skeleton or --model".
+  EXPECT_EQ(Count(r.err, "the bundle has no skeleton.rest_joints; using the default"), 1)
+      << Describe(r);
+  EXPECT_EQ(Count(r.err, "no --skeleton or --model"), 0) << Describe(r);
 }
 
 }  // namespace
