@@ -17,9 +17,11 @@ constexpr double kGimbalEps = 1e-9;
 constexpr double kHeadTopLength = 0.10;
 constexpr double kHandLength = 0.08;
 constexpr double kToeLength = 0.04;
-// OFFSET values are bone vectors in metres rounded to this (1 micrometre) before the scale to
-// centimetres, so that float32 noise shows as -40.000000, not -40.000004 (bvh.h).
-constexpr double kOffsetQuantumMetres = 1e-6;
+// OFFSET values are bone vectors in metres rounded to this (0.1 micrometre) before the scale to
+// centimetres, so that float32 noise (<= 6e-8 m below 1 m) shows as -40.000000, not -40.000004
+// (bvh.h). 1e-6 m would move a real SMPL-X joint by up to 5e-7 m per bone, which adds up along
+// a chain of 7 bones to more than the 2e-6 m the exports agree within.
+constexpr double kOffsetQuantumMetres = 1e-7;
 
 // `a, b, c` in metres.
 void AppendOffset(std::string* out, const std::string& indent, double a, double b, double c) {

@@ -37,8 +37,8 @@ inline constexpr double kBvhCentimetresPerMetre = 100.0;
 void MatrixToEulerZYX(const float R[9], double zyx_degrees[3]);
 
 // The whole BVH text for a validated motion. OFFSETs are the rest bone vectors rounded to
-// 1e-6 m (then in centimetres, %.6f), which removes float32 noise (-40.000004 -> -40.000000)
-// and moves no joint by more than 5e-7 m per bone.
+// 1e-7 m (then in centimetres, %.6f), which removes float32 noise (-40.000004 -> -40.000000)
+// and moves no joint by more than 5e-8 m per bone and coordinate.
 std::string BvhText(const Skeleton& skeleton, const Motion& motion);
 // Writes it atomically; errors name the path.
 Status WriteBvh(const std::string& path, const Skeleton& skeleton, const Motion& motion);

@@ -167,8 +167,9 @@ TEST(Bvh, UnwritablePathIsAClearError) {
 namespace lodge::motion {
 namespace {
 
-// OFFSETs are whole micrometres (1e-4 cm): float32 noise such as -40.000004 is rounded away.
-TEST(Bvh, OffsetsAreRoundedToOneMicrometre) {
+// OFFSETs are whole tenths of a micrometre (1e-5 cm): float32 noise such as -40.000004 is
+// rounded away, and the default skeleton (whole centimetres) gives whole centimetres.
+TEST(Bvh, OffsetsAreRoundedToATenthOfAMicrometre) {
   const NpyArray j = ::lodge::testing::LoadNpy("golden/fk/rest_joints.npy");
   const Skeleton skel = *SkeletonFromRestJoints(j.data<float>(), j.shape, "rest_joints");
   const std::string text = BvhText(skel, GoldenOutputMotion(0));
@@ -177,12 +178,15 @@ TEST(Bvh, OffsetsAreRoundedToOneMicrometre) {
     double v[3];
     ASSERT_EQ(std::sscanf(text.c_str() + p, "OFFSET %lf %lf %lf", &v[0], &v[1], &v[2]), 3);
     for (double cm : v) {
-      const double micrometres = cm * 1e4;
-      EXPECT_NEAR(micrometres, std::round(micrometres), 1e-6) << text.substr(p, 40);
+      const double tenths = cm * 1e5;
+      EXPECT_NEAR(tenths, std::round(tenths), 1e-6) << text.substr(p, 40);
     }
     ++offsets;
   }
   EXPECT_EQ(offsets, 22 + 5);  // every joint + the 5 End Sites
+  const std::string by_default = BvhText(DefaultSkeleton(), GoldenOutputMotion(0));
+  EXPECT_EQ(by_default.find("0000004"), std::string::npos) << by_default.substr(0, 2000);
+  EXPECT_EQ(by_default.find("9999996"), std::string::npos) << by_default.substr(0, 2000);
 }
 
 }  // namespace
