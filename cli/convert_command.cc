@@ -76,21 +76,27 @@ void RegisterConvertCommand(CLI::App& app) {
   cmd->group(kCommandsLocal);
   constexpr const char* kCheckpoints = "Official checkpoints";
   constexpr const char* kRandom = "Random bundle (development)";
-  cmd->add_option("--global", flags->convert.global_checkpoint, "global model checkpoint (epoch=2999.ckpt)")
+  cmd->add_option("--global", flags->convert.global_checkpoint,
+                  "global model checkpoint (epoch=2999.ckpt)")
       ->group(kCheckpoints);
-  cmd->add_option("--local", flags->convert.local_checkpoint, "local model checkpoint (epoch=299.ckpt)")
+  cmd->add_option("--local", flags->convert.local_checkpoint,
+                  "local model checkpoint (epoch=299.ckpt)")
       ->group(kCheckpoints);
   cmd->add_option("--normalizer", flags->convert.normalizer, "Normalizer.pth")->group(kCheckpoints);
-  cmd->add_option("--skeleton", flags->convert.skeleton, "rest joints smplx_neu_J_1.npy (55, 3); optional")
+  cmd->add_option("--skeleton", flags->convert.skeleton,
+                  "rest joints smplx_neu_J_1.npy (55, 3); optional")
       ->group(kCheckpoints);
-  cmd->add_flag("--random", flags->random, "write random, untrained weights instead")->group(kRandom);
+  cmd->add_flag("--random", flags->random, "write random, untrained weights instead")
+      ->group(kRandom);
   cmd->add_option("--preset", flags->preset, "with --random: the network sizes")
       ->check(CLI::IsMember({"tiny", "full"}))
       ->group(kRandom);
   auto* seed = cmd->add_option("--seed", flags->seed, "with --random: the weights' seed")
-      ->capture_default_str()
-      ->group(kRandom);
-  cmd->add_option("-o,--output", flags->output, "output bundle (.safetensors)")->required()->group(kGroupOutputs);
+                   ->capture_default_str()
+                   ->group(kRandom);
+  cmd->add_option("-o,--output", flags->output, "output bundle (.safetensors)")
+      ->required()
+      ->group(kGroupOutputs);
   cmd->callback([flags, seed] {
     flags->seed_given = seed->count() > 0;
     const Status status = RunConvert(*flags);

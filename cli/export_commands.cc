@@ -46,7 +46,9 @@ void RegisterExportCommands(CLI::App& app) {
     SkeletonFlags skeleton;
   };
   auto ea = std::make_shared<ExportArgs>();
-  ex->add_option("motion", ea->motion, "motion .npy, shape (T,139)")->required()->group(kGroupInput);
+  ex->add_option("motion", ea->motion, "motion .npy, shape (T,139)")
+      ->required()
+      ->group(kGroupInput);
   ex->add_option("--format", ea->format, "export format (see Formats below)")
       ->required()
       ->check(ExportFormatValidator())
@@ -81,8 +83,11 @@ void RegisterExportCommands(CLI::App& app) {
     SkeletonFlags skeleton;
   };
   auto ra = std::make_shared<RenderArgs>();
-  rd->add_option("motion", ra->motion, "motion .npy, shape (T,139)")->required()->group(kGroupInput);
-  rd->add_option("--song", ra->song, "song to mux in (any format ffmpeg reads; padded/trimmed to the motion)")
+  rd->add_option("motion", ra->motion, "motion .npy, shape (T,139)")
+      ->required()
+      ->group(kGroupInput);
+  rd->add_option("--song", ra->song,
+                 "song to mux in (any format ffmpeg reads; padded/trimmed to the motion)")
       ->group(kGroupInput);
   AddDeprecatedAlias(rd, "--audio", "--song", &ra->song);
   rd->add_option("-o,--output", ra->output, "output .mp4")->required()->group(kGroupOutputs);

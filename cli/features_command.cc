@@ -6,10 +6,9 @@
 // onset-peak frames, rates, duration, source file + SHA-256, librosa-compat version). Prints a
 // one-line summary, or with --json (a switch, as everywhere) the sidecar JSON.
 // `--json PATH` was the sidecar path before --sidecar: that spelling is an error naming it.
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -26,8 +25,8 @@ namespace {
 struct FeaturesArgs {
   std::string song;
   std::string output;
-  std::string json_output;  // --sidecar; default: output with extension .json
-  bool json = false;        // print the sidecar to stdout instead of the summary
+  std::string json_output;         // --sidecar; default: output with extension .json
+  bool json = false;               // print the sidecar to stdout instead of the summary
   std::vector<std::string> extra;  // a path after --json: the old spelling of --sidecar
   std::string librosa_compat = "0.7.2";
   double start_bpm = 0;
@@ -43,9 +42,11 @@ std::string SidecarPath(const std::string& npy_path) {
 
 Status RunFeatures(const FeaturesArgs& args) {
   if (!args.extra.empty()) {
-    return InvalidArgumentError(args.json ? "--json is a switch now (prints the sidecar JSON); write the sidecar "
-                                            "to a path with --sidecar " + args.extra[0]
-                                          : "unexpected argument " + args.extra[0]);
+    return InvalidArgumentError(
+        args.json ? "--json is a switch now (prints the sidecar JSON); write the sidecar "
+                    "to a path with --sidecar " +
+                        args.extra[0]
+                  : "unexpected argument " + args.extra[0]);
   }
   LODGE_ASSIGN_OR_RETURN(features::LibrosaCompat compat,
                          features::ParseLibrosaCompat(args.librosa_compat));
@@ -113,11 +114,16 @@ void RegisterFeaturesCommand(CLI::App& app) {
       ->group(kGroupInput);
   // Hidden: catches the path of the old `--json PATH` for a clear message.
   cmd->add_option("extra", args->extra, "")->group("");
-  cmd->add_option("-o,--output", args->output, "output .npy, (T, 35) float32")->required()->group(kGroupOutputs);
-  cmd->add_option("--sidecar", args->json_output, "sidecar JSON path (default: the output with .json)")
+  cmd->add_option("-o,--output", args->output, "output .npy, (T, 35) float32")
+      ->required()
       ->group(kGroupOutputs);
-  cmd->add_flag("--json", args->json, "print the sidecar JSON instead of the summary line")->group(kGroupOutputs);
-  cmd->add_option("--librosa-compat", args->librosa_compat, "librosa version whose numbers to reproduce")
+  cmd->add_option("--sidecar", args->json_output,
+                  "sidecar JSON path (default: the output with .json)")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--json", args->json, "print the sidecar JSON instead of the summary line")
+      ->group(kGroupOutputs);
+  cmd->add_option("--librosa-compat", args->librosa_compat,
+                  "librosa version whose numbers to reproduce")
       ->check(CLI::IsMember({"0.7.2"}))
       ->capture_default_str()
       ->group(kGroupAnalysis);

@@ -17,10 +17,8 @@
 // own copy of the output goes to a temp dir OUTDIR/.lodge-generate-XXXXXX that is removed
 // afterwards, so nothing but the files above is left. Flags map onto GenerateOptions /
 // JobSpec (defaults live in common/pipeline/generate.h and diffusion/sampler_options.h).
-#include <nlohmann/json.hpp>
-#include <unistd.h>
-
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -29,6 +27,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,8 +42,8 @@
 #include "common/features/music_features.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
-#include "common/pipeline/step_progress.h"
 #include "common/pipeline/genre.h"
+#include "common/pipeline/step_progress.h"
 #include "common/pipeline/thread_pool.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
@@ -221,13 +220,15 @@ Status RunGenerate(const GenerateFlags& f) {
   // (An untrained bundle is announced once, by Bundle::Open.)
   o.genre = 0;
   if (!f.sampling.genre.empty()) {
-    LODGE_ASSIGN_OR_RETURN(o.genre,
-                           pipeline::ParseGenre(f.sampling.genre, model->config().local.num_genres, "--genre"));
+    LODGE_ASSIGN_OR_RETURN(
+        o.genre,
+        pipeline::ParseGenre(f.sampling.genre, model->config().local.num_genres, "--genre"));
   }
   LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(feats.data(), frames, dims, model->config().global.cond_dim)
                             .WithContext(f.features.empty() ? f.song : "--features " + f.features));
   if (!f.sampling.keyframes.empty()) {
-    LODGE_ASSIGN_OR_RETURN(o.keyframes, pipeline::LoadKeyframes(f.sampling.keyframes, model->config().pipeline.fps));
+    LODGE_ASSIGN_OR_RETURN(
+        o.keyframes, pipeline::LoadKeyframes(f.sampling.keyframes, model->config().pipeline.fps));
   }
   // Checked here (before the global stage) with the messages `pipeline::Generate` gives.
   LODGE_ASSIGN_OR_RETURN(const pipeline::SongPlan plan, pipeline::PlanSong(frames, model->config().pipeline, o.mode));
@@ -296,24 +297,25 @@ Status RunGenerate(const GenerateFlags& f) {
   j["model"] = {{"path", f.model}, {"hash", model->bundle().model_hash()}, {"untrained", model->bundle().untrained()}};
   if (model->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
   j["seed"] = o.seed;
-  j["options"] = {{"compat", pipeline::CompatModeName(o.mode)},
-                  {"noise", random::NoiseGeneratorName(o.generator)},
-                  {"sampler", diffusion::SamplerKindName(o.local_sampler.kind)},
-                  {"steps", o.local_sampler.kind == diffusion::SamplerKind::kDdim
-                                ? o.local_sampler.steps
-                                : model->local_schedule().num_timesteps},
-                  {"global_steps", o.global_sampler.steps},
-                  {"soft", o.local_sampler.soft},
-                  {"guidance_weight", o.local_sampler.guidance_weight},
-                  {"genre", o.genre},
-                  {"genre_name", pipeline::GenreName(o.genre)},
-                  {"keyframes", f.sampling.keyframes.empty() ? nlohmann::json(nullptr)
-                                                             : nlohmann::json(f.sampling.keyframes)},
-                  {"num_keyframes", o.keyframes.size()},
-                  {"threads", slots},
-                  {"exports", f.exports},
-                  {"up", f.up},
-                  {"video", f.video}};
+  j["options"] = {
+      {"compat", pipeline::CompatModeName(o.mode)},
+      {"noise", random::NoiseGeneratorName(o.generator)},
+      {"sampler", diffusion::SamplerKindName(o.local_sampler.kind)},
+      {"steps", o.local_sampler.kind == diffusion::SamplerKind::kDdim
+                    ? o.local_sampler.steps
+                    : model->local_schedule().num_timesteps},
+      {"global_steps", o.global_sampler.steps},
+      {"soft", o.local_sampler.soft},
+      {"guidance_weight", o.local_sampler.guidance_weight},
+      {"genre", o.genre},
+      {"genre_name", pipeline::GenreName(o.genre)},
+      {"keyframes", f.sampling.keyframes.empty() ? nlohmann::json(nullptr)
+                                                 : nlohmann::json(f.sampling.keyframes)},
+      {"num_keyframes", o.keyframes.size()},
+      {"threads", slots},
+      {"exports", f.exports},
+      {"up", f.up},
+      {"video", f.video}};
   j["plan"] = {{"song_frames", plan.song_frames}, {"output_frames", plan.output_frames},
                {"local_windows", plan.local_num}, {"global_windows", plan.global_num}, {"flag", plan.flag}};
   j["timings_s"] = {{"model_load", load_seconds}, {"global_stage", progress.global_seconds()},
@@ -352,28 +354,36 @@ void RegisterGenerateCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("generate", "generate a long dance for a song with LODGE");
   cmd->group(kCommandsLocal);
   cmd->footer(std::string(kKeyframesHelp) + "\nExport formats: `lodge export --help`.");
-  auto* song = cmd->add_option("song", f->song, "song audio file (WAV, FLAC, OGG, MP3, ...)")->group(kGroupInput);
-  cmd->add_option("--features", f->features, "precomputed (T, 35) music features .npy (`lodge features`)")
+  auto* song = cmd->add_option("song", f->song, "song audio file (WAV, FLAC, OGG, MP3, ...)")
+                   ->group(kGroupInput);
+  cmd->add_option("--features", f->features,
+                  "precomputed (T, 35) music features .npy (`lodge features`)")
       ->excludes(song)
       ->group(kGroupInput);
   cmd->add_option("-m,--model", f->model, "model bundle (.safetensors from `lodge convert`)")
       ->envname("LODGE_MODEL")
       ->required()
       ->group(kGroupModel);
-  cmd->add_option("--threads", f->threads, "in-process worker slots, one thread each (0: all cores)")
+  cmd->add_option("--threads", f->threads,
+                  "in-process worker slots, one thread each (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber)
       ->group(kGroupModel);
   AddSamplingFlags(cmd, &f->sampling);
-  cmd->add_option("-o,--output", f->output_dir, "output directory")->required()->group(kGroupOutputs);
-  cmd->add_option("--name", f->name, "output file stem (default: the input's stem)")->group(kGroupOutputs);
+  cmd->add_option("-o,--output", f->output_dir, "output directory")
+      ->required()
+      ->group(kGroupOutputs);
+  cmd->add_option("--name", f->name, "output file stem (default: the input's stem)")
+      ->group(kGroupOutputs);
   cmd->add_option("--export", f->exports, "also write these (comma-separated)")
       ->delimiter(',')
       ->check(ExportFormatValidator())
       ->group(kGroupOutputs);
   AddUpAxisFlag(cmd, &f->up);
-  cmd->add_flag("--video", f->video, "also render <name>.mp4 with the song (needs ffmpeg)")->group(kGroupOutputs);
-  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <name>.gif preview")->group(kGroupOutputs);
+  cmd->add_flag("--video", f->video, "also render <name>.mp4 with the song (needs ffmpeg)")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <name>.gif preview")
+      ->group(kGroupOutputs);
   cmd->add_option("--width", f->video_width, "video frame width (even)")
       ->capture_default_str()
       ->check(CLI::Range(2, 7680))
@@ -384,7 +394,8 @@ void RegisterGenerateCommand(CLI::App& app) {
       ->group(kGroupOutputs);
   AddDeprecatedAlias(cmd, "--video-width", "--width", &f->video_width);
   AddDeprecatedAlias(cmd, "--video-height", "--height", &f->video_height);
-  cmd->add_option("--skeleton", f->skeleton, "rest joints .npy for --export/--video (default: the bundle's)")
+  cmd->add_option("--skeleton", f->skeleton,
+                  "rest joints .npy for --export/--video (default: the bundle's)")
       ->group(kGroupModel);
   cmd->callback([f] {
     const Status status = RunGenerate(*f);

@@ -4,13 +4,14 @@
 // Tables follow kubectl/squeue (one row per job, fixed columns, no borders); --json prints the
 // same data for scripts, with the table's state names and null for a time not known yet.
 // `lodge status ID...` shows the given jobs, `lodge list [--state S] [--since D] [--limit N]`
-// the coordinator's jobs; both take --watch (redraw on a terminal, as kubectl get -w). `lodge wait` exits kExitOk on SUCCEEDED, kExitFailure on FAILED and
-// kExitCancelled on CANCELLED (cli/command.h); an unreachable coordinator is kExitUnavailable.
+// the coordinator's jobs; both take --watch (redraw on a terminal, as kubectl get -w). `lodge wait`
+// exits kExitOk on SUCCEEDED, kExitFailure on FAILED and kExitCancelled on CANCELLED
+// (cli/command.h); an unreachable coordinator is kExitUnavailable.
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -18,8 +19,8 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -60,7 +61,8 @@ struct ConnectionFlags {
 
 void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
   cmd->group(kCommandsCluster);
-  cmd->add_option("--coordinator,-c", f->coordinator, "coordinator client endpoint (tcp://host:5556)")
+  cmd->add_option("--coordinator,-c", f->coordinator,
+                  "coordinator client endpoint (tcp://host:5556)")
       ->envname("LODGE_COORDINATOR")
       ->group(kGroupCluster);
   cmd->add_option("--server-key", f->server_key, "CURVE: the coordinator's public key file (.pub)")
@@ -75,8 +77,11 @@ void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
       ->default_str(FormatDuration(std::chrono::milliseconds(f->timeout_ms)))
       ->group(kGroupCluster);
   AddDeprecatedAlias(cmd, "--timeout-ms", "--request-timeout DURATION", &f->timeout_ms);
-  cmd->add_option("--max-message-mb", f->max_message_mb, "largest message sent or accepted (as the coordinator's)")
-      ->capture_default_str()->check(CLI::PositiveNumber)->group(kGroupCluster);
+  cmd->add_option("--max-message-mb", f->max_message_mb,
+                  "largest message sent or accepted (as the coordinator's)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber)
+      ->group(kGroupCluster);
 }
 
 struct Session {
@@ -87,7 +92,8 @@ struct Session {
 StatusOr<std::unique_ptr<Session>> Connect(const ConnectionFlags& f) {
   transport::ClientOptions opt;
   opt.endpoint = f.coordinator;
-  opt.timeout_ms = static_cast<int>(std::min<int64_t>(f.timeout_ms, std::numeric_limits<int>::max()));
+  opt.timeout_ms =
+      static_cast<int>(std::min<int64_t>(f.timeout_ms, std::numeric_limits<int>::max()));
   opt.max_message_bytes = static_cast<size_t>(f.max_message_mb * (1 << 20));
   if (f.server_key.empty() != f.key.empty()) {
     return InvalidArgumentError("--server-key and --key go together");
@@ -136,16 +142,18 @@ double NowUnix() {
 nlohmann::json UnixOrNull(double t) { return t > 0 ? nlohmann::json(t) : nlohmann::json(); }
 
 nlohmann::json JobJson(const v1::JobInfo& j) {
-  nlohmann::json o = {{"job", j.job_id()},
-                      {"song", j.song()},
-                      {"state", StateName(j.state())},
-                      {"windows_done", j.windows_done()},
-                      {"windows_total", j.windows_total()},
-                      {"retries", j.retries()},
-                      {"created_unix", UnixOrNull(j.created_unix())},
-                      {"finished_unix", UnixOrNull(j.finished_unix())},
-                      {"eta_seconds", j.eta_seconds() < 0 ? nlohmann::json() : nlohmann::json(j.eta_seconds())},
-                      {"output_path", j.output_path().empty() ? nlohmann::json() : nlohmann::json(j.output_path())}};
+  nlohmann::json o = {
+      {"job", j.job_id()},
+      {"song", j.song()},
+      {"state", StateName(j.state())},
+      {"windows_done", j.windows_done()},
+      {"windows_total", j.windows_total()},
+      {"retries", j.retries()},
+      {"created_unix", UnixOrNull(j.created_unix())},
+      {"finished_unix", UnixOrNull(j.finished_unix())},
+      {"eta_seconds", j.eta_seconds() < 0 ? nlohmann::json() : nlohmann::json(j.eta_seconds())},
+      {"output_path",
+       j.output_path().empty() ? nlohmann::json() : nlohmann::json(j.output_path())}};
   if (j.has_error() && j.error().code() != v1::OK) {
     o["error"] = {{"code", v1::ErrorCode_Name(j.error().code())}, {"message", j.error().message()}};
   }
@@ -231,10 +239,12 @@ void RegisterSubmit(CLI::App& app) {
   };
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
-  cmd->add_option("inputs", f->inputs, "songs: audio files, .npy feature files, or directories (a batch)")
+  cmd->add_option("inputs", f->inputs,
+                  "songs: audio files, .npy feature files, or directories (a batch)")
       ->required()
       ->group(kGroupInput);
-  cmd->add_flag("--shared-path", f->shared, "send the path (storage shared with the coordinator), not the bytes")
+  cmd->add_flag("--shared-path", f->shared,
+                "send the path (storage shared with the coordinator), not the bytes")
       ->group(kGroupInput);
   AddSamplingFlags(cmd, &f->sampling);
   cmd->add_option("--export", f->exports,
@@ -243,16 +253,19 @@ void RegisterSubmit(CLI::App& app) {
       ->check(ExportFormatValidator())
       ->group(kGroupOutputs);
   cmd->add_flag("--video", f->video,
-                "the coordinator also renders <song>.mp4 (with the song's audio if --shared-path and an audio input)")
+                "the coordinator also renders <song>.mp4 (with the song's audio if --shared-path "
+                "and an audio input)")
       ->group(kGroupOutputs);
-  cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line")->group(kGroupOutputs);
+  cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line")
+      ->group(kGroupOutputs);
   cmd->callback([f] {
     // The same flag -> option mapping as `lodge generate` (cli/sampling_flags.h).
     pipeline::GenerateOptions o;
     Status valid = ResolveSampling(f->sampling, &o);
     if (!valid.ok()) Fail("submit", valid);
-    auto genre = pipeline::ParseGenre(f->sampling.genre.empty() ? std::to_string(kDefaultGenre) : f->sampling.genre,
-                                      kFineDanceGenres, "--genre");
+    auto genre = pipeline::ParseGenre(
+        f->sampling.genre.empty() ? std::to_string(kDefaultGenre) : f->sampling.genre,
+        kFineDanceGenres, "--genre");
     if (!genre.ok()) Fail("submit", genre.status());
     auto export_formats = ParseExportList(f->exports);
     if (!export_formats.ok()) Fail("submit", export_formats.status());
@@ -275,7 +288,10 @@ void RegisterSubmit(CLI::App& app) {
           }
         }
         std::sort(batch.begin(), batch.end());
-        if (batch.empty()) Fail("submit", InvalidArgumentError("directory " + in + " holds no songs (.npy features, .wav/.flac/.ogg/.mp3 audio)"));
+        if (batch.empty())
+          Fail("submit",
+               InvalidArgumentError("directory " + in +
+                                    " holds no songs (.npy features, .wav/.flac/.ogg/.mp3 audio)"));
         files.insert(files.end(), batch.begin(), batch.end());
       } else {
         files.push_back(in);
@@ -290,15 +306,18 @@ void RegisterSubmit(CLI::App& app) {
     base.set_compat(pipeline::CompatModeName(o.mode));
     transport::SamplerOptionsToProto(o.local_sampler, base.mutable_sampler());
     if (f->sampling.steps) base.set_global_steps(o.global_sampler.steps);
-    for (const pipeline::Keyframe& k : keyframes) transport::KeyframeToProto(k, base.add_keyframes());
+    for (const pipeline::Keyframe& k : keyframes)
+      transport::KeyframeToProto(k, base.add_keyframes());
     for (const std::string& e : f->exports) base.add_exports(e);
     base.set_video(f->video);
     nlohmann::json out = nlohmann::json::array();
     for (const std::string& file : files) {
       auto id = SubmitOne(**s, file, base, f->shared);
       if (!id.ok()) Fail("submit", id.status().WithContext(file));
-      if (f->json) out.push_back({{"job", *id}, {"song", file}});
-      else std::printf("%s\n", id->c_str());
+      if (f->json)
+        out.push_back({{"job", *id}, {"song", file}});
+      else
+        std::printf("%s\n", id->c_str());
     }
     if (f->json) std::printf("%s\n", nlohmann::json({{"jobs", out}}).dump(2).c_str());
   });
@@ -317,7 +336,8 @@ void ShowJobs(const std::string& cmd, bool json, bool watch, bool as_list,
     if (json) {
       nlohmann::json arr = nlohmann::json::array();
       for (const auto& j : *jobs) arr.push_back(JobJson(j));
-      const nlohmann::json out = as_list ? nlohmann::json({{"jobs", arr}}) : (arr.size() == 1 ? arr[0] : arr);
+      const nlohmann::json out =
+          as_list ? nlohmann::json({{"jobs", arr}}) : (arr.size() == 1 ? arr[0] : arr);
       std::printf("%s\n", out.dump(watch ? -1 : 2).c_str());
     } else if (jobs->empty()) {
       std::printf("no jobs\n");
@@ -325,19 +345,23 @@ void ShowJobs(const std::string& cmd, bool json, bool watch, bool as_list,
       PrintJobTable(*jobs);
     }
     std::fflush(stdout);
-    const bool all_done = std::all_of(jobs->begin(), jobs->end(), [](const v1::JobInfo& j) { return IsTerminal(j.state()); });
+    const bool all_done = std::all_of(jobs->begin(), jobs->end(),
+                                      [](const v1::JobInfo& j) { return IsTerminal(j.state()); });
     if (!watch || (!as_list && all_done)) return;
     wait();
   }
 }
 
 StatusOr<v1::JobState> ParseStateName(const std::string& name) {
-  for (const v1::JobState s : {v1::JOB_QUEUED, v1::JOB_RUNNING, v1::JOB_SUCCEEDED, v1::JOB_FAILED, v1::JOB_CANCELLED}) {
+  for (const v1::JobState s :
+       {v1::JOB_QUEUED, v1::JOB_RUNNING, v1::JOB_SUCCEEDED, v1::JOB_FAILED, v1::JOB_CANCELLED}) {
     std::string lower = StateName(s);
-    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+    std::transform(lower.begin(), lower.end(), lower.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
     if (name == lower || name == StateName(s)) return s;
   }
-  return InvalidArgumentError("--state " + name + ": expected queued, running, succeeded, failed or cancelled");
+  return InvalidArgumentError("--state " + name +
+                              ": expected queued, running, succeeded, failed or cancelled");
 }
 
 void RegisterStatus(CLI::App& app) {
@@ -353,10 +377,12 @@ void RegisterStatus(CLI::App& app) {
   cmd->add_option("jobs", f->jobs, "job ids (one or more)")->group(kGroupInput);
   cmd->add_flag("--json", f->json, "machine-readable output (one object; an array for several ids)")
       ->group(kGroupOutputs);
-  cmd->add_flag("-w,--watch", f->watch, "redraw on every change until all the jobs have ended")->group(kGroupOutputs);
+  cmd->add_flag("-w,--watch", f->watch, "redraw on every change until all the jobs have ended")
+      ->group(kGroupOutputs);
   cmd->callback([f] {
     if (f->jobs.empty()) {
-      Fail("status", InvalidArgumentError("give one or more job ids (`lodge list` shows every job)"));
+      Fail("status",
+           InvalidArgumentError("give one or more job ids (`lodge list` shows every job)"));
     }
     auto s = Connect(f->conn);
     if (!s.ok()) Fail("status", s.status());
@@ -403,7 +429,8 @@ void RegisterList(CLI::App& app) {
   AddConnectionFlags(cmd, &f->conn);
   cmd->add_option("--state", f->states, "only jobs in these states (comma-separated)")
       ->delimiter(',')
-      ->check(CLI::IsMember({"queued", "running", "succeeded", "failed", "cancelled"}, CLI::ignore_case))
+      ->check(CLI::IsMember({"queued", "running", "succeeded", "failed", "cancelled"},
+                            CLI::ignore_case))
       ->group(kGroupInput);
   cmd->add_option("--since", f->since_ms, "only jobs submitted within this long (1h, 30m, ...)")
       ->transform(DurationMs())
@@ -413,13 +440,15 @@ void RegisterList(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber)
       ->group(kGroupInput);
-  cmd->add_flag("--json", f->json, "machine-readable output: {\"jobs\": [...]}")->group(kGroupOutputs);
+  cmd->add_flag("--json", f->json, "machine-readable output: {\"jobs\": [...]}")
+      ->group(kGroupOutputs);
   cmd->add_flag("-w,--watch", f->watch, "redraw every 2 s until interrupted")->group(kGroupOutputs);
   cmd->callback([f] {
     std::vector<v1::JobState> states;
     for (const std::string& name : f->states) {
       std::string lower = name;
-      std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+      std::transform(lower.begin(), lower.end(), lower.begin(),
+                     [](unsigned char c) { return std::tolower(c); });
       auto st = ParseStateName(lower);
       if (!st.ok()) Fail("list", st.status());
       states.push_back(*st);
@@ -433,7 +462,8 @@ void RegisterList(CLI::App& app) {
       const double now = NowUnix();
       std::vector<v1::JobInfo> out;
       for (const v1::JobInfo& j : reply.list().jobs()) {
-        if (!states.empty() && std::find(states.begin(), states.end(), j.state()) == states.end()) continue;
+        if (!states.empty() && std::find(states.begin(), states.end(), j.state()) == states.end())
+          continue;
         if (f->since_ms > 0 && now - j.created_unix() > f->since_ms / 1000.0) continue;
         out.push_back(j);
       }
@@ -469,14 +499,19 @@ void RegisterWorkers(CLI::App& app) {
               [](const v1::WorkerInfo& a, const v1::WorkerInfo& b) { return a.name() < b.name(); });
     // "idle" or "busy k/n" (k of the worker's n segment slots in use).
     const auto state = [](const v1::WorkerInfo& w) {
-      return w.busy() == 0 ? std::string("idle")
-                           : "busy " + std::to_string(w.busy()) + "/" + std::to_string(w.capacity());
+      return w.busy() == 0
+                 ? std::string("idle")
+                 : "busy " + std::to_string(w.busy()) + "/" + std::to_string(w.capacity());
     };
     if (f->json) {
       nlohmann::json arr = nlohmann::json::array();
       for (const auto& w : workers) {
-        arr.push_back({{"name", w.name()}, {"model_hash", w.model_hash()}, {"capacity", w.capacity()},
-                       {"threads", w.threads()}, {"busy", w.busy()}, {"state", state(w)},
+        arr.push_back({{"name", w.name()},
+                       {"model_hash", w.model_hash()},
+                       {"capacity", w.capacity()},
+                       {"threads", w.threads()},
+                       {"busy", w.busy()},
+                       {"state", state(w)},
                        {"segments_done", w.segments_done()},
                        {"last_seen_seconds_ago", w.last_seen_seconds_ago()}});
       }
@@ -487,12 +522,13 @@ void RegisterWorkers(CLI::App& app) {
       std::printf("no workers\n");
       return;
     }
-    std::vector<std::vector<std::string>> rows = {{"WORKER", "STATE", "THREADS", "DONE", "MODEL", "HEARTBEAT"}};
+    std::vector<std::vector<std::string>> rows = {
+        {"WORKER", "STATE", "THREADS", "DONE", "MODEL", "HEARTBEAT"}};
     for (const auto& w : workers) {
       char beat[32];
       std::snprintf(beat, sizeof beat, "%.1fs ago", w.last_seen_seconds_ago());
-      rows.push_back({w.name(), state(w), std::to_string(w.threads()), std::to_string(w.segments_done()),
-                      w.model_hash().substr(0, 12), beat});
+      rows.push_back({w.name(), state(w), std::to_string(w.threads()),
+                      std::to_string(w.segments_done()), w.model_hash().substr(0, 12), beat});
     }
     PrintTable(rows);
   });
@@ -513,8 +549,8 @@ void RegisterCancel(CLI::App& app) {
     if (!before.ok()) Fail("cancel", before.status());
     const v1::JobState was = before->status().job().state();
     if (IsTerminal(was)) {
-      Fail("cancel", FailedPreconditionError("job " + *job + " has already ended (" + StateName(was) +
-                                             "); nothing to cancel"));
+      Fail("cancel", FailedPreconditionError("job " + *job + " has already ended (" +
+                                             StateName(was) + "); nothing to cancel"));
     }
     v1::ClientRequest req;
     req.mutable_cancel()->set_job_id(*job);
@@ -522,7 +558,8 @@ void RegisterCancel(CLI::App& app) {
     if (!reply.ok()) Fail("cancel", reply.status());
     const v1::JobState now = reply->cancel().job().state();
     if (now != v1::JOB_CANCELLED) {
-      Fail("cancel", FailedPreconditionError("job " + *job + " ended (" + StateName(now) + ") before it could be cancelled"));
+      Fail("cancel", FailedPreconditionError("job " + *job + " ended (" + StateName(now) +
+                                             ") before it could be cancelled"));
     }
     std::printf("%s %s\n", job->c_str(), StateName(now));
   });
@@ -576,10 +613,12 @@ void RegisterWait(CLI::App& app) {
       if (tty) PrintProgress(info);
       if (IsTerminal(info.state())) break;
       if (timeout_s > 0 &&
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > timeout_s) {
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
+              timeout_s) {
         if (tty) std::fprintf(stderr, "\n");
-        Fail("wait", DeadlineExceededError("job " + f->job + " still " + StateName(info.state()) + " after " +
-                                           FormatDuration(std::chrono::milliseconds(f->timeout_ms))));
+        Fail("wait", DeadlineExceededError(
+                         "job " + f->job + " still " + StateName(info.state()) + " after " +
+                         FormatDuration(std::chrono::milliseconds(f->timeout_ms))));
       }
     }
     if (tty) std::fprintf(stderr, "\n");
@@ -587,11 +626,14 @@ void RegisterWait(CLI::App& app) {
     if (info.state() == v1::JOB_FAILED) {
       // Always kExitFailure, whatever the job's error code (kExitUnavailable means "no
       // coordinator", not "a worker was unavailable").
-      GetLogger("cli")->debug("job {} error code {}", f->job, v1::ErrorCode_Name(info.error().code()));
-      std::fprintf(stderr, "lodge wait: job %s FAILED: %s\n", f->job.c_str(), info.error().message().c_str());
+      GetLogger("cli")->debug("job {} error code {}", f->job,
+                              v1::ErrorCode_Name(info.error().code()));
+      std::fprintf(stderr, "lodge wait: job %s FAILED: %s\n", f->job.c_str(),
+                   info.error().message().c_str());
       throw CLI::RuntimeError(kExitFailure);
     }
-    if (info.state() == v1::JOB_CANCELLED) Fail("wait", CancelledError("job " + f->job + " was cancelled"));
+    if (info.state() == v1::JOB_CANCELLED)
+      Fail("wait", CancelledError("job " + f->job + " was cancelled"));
   });
 }
 
@@ -612,18 +654,22 @@ void RegisterGet(CLI::App& app) {
   auto f = std::make_shared<Flags>();
   AddConnectionFlags(cmd, &f->conn);
   cmd->add_option("job", f->job, "job id")->required()->group(kGroupInput);
-  cmd->add_option("--song", f->song, "the job's song file, muxed into the --video")->group(kGroupInput);
+  cmd->add_option("--song", f->song, "the job's song file, muxed into the --video")
+      ->group(kGroupInput);
   cmd->add_option("-o,--output", f->out_dir, "directory for <song>.npy (and the files below)")
       ->required()
       ->group(kGroupOutputs);
-  cmd->add_option("--export", f->exports, "also write these (comma-separated; `lodge export --help`)")
+  cmd->add_option("--export", f->exports,
+                  "also write these (comma-separated; `lodge export --help`)")
       ->delimiter(',')
       ->check(ExportFormatValidator())
       ->group(kGroupOutputs);
   AddUpAxisFlag(cmd, &f->up);
-  cmd->add_flag("--video", f->video, "also render <song>.mp4 (with --song: its audio; needs ffmpeg)")
+  cmd->add_flag("--video", f->video,
+                "also render <song>.mp4 (with --song: its audio; needs ffmpeg)")
       ->group(kGroupOutputs);
-  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <song>.gif preview")->group(kGroupOutputs);
+  cmd->add_flag("--gif", f->gif, "with --video: also a small looping <song>.gif preview")
+      ->group(kGroupOutputs);
   AddSkeletonFlags(cmd, &f->skeleton);
   cmd->callback([f] {
     auto formats = ParseExportList(f->exports);
@@ -666,7 +712,8 @@ void RegisterGet(CLI::App& app) {
     WarnAboutMotion(m, "job " + f->job);
     auto files = motion::WriteJobOutputs(f->out_dir, m, skeleton, out);
     if (!files.ok()) Fail("get", files.status());
-    for (const std::string& p : files->all) std::printf("%s\n", std::filesystem::absolute(p).string().c_str());
+    for (const std::string& p : files->all)
+      std::printf("%s\n", std::filesystem::absolute(p).string().c_str());
   });
 }
 

@@ -68,8 +68,8 @@ int main(int argc, char** argv) {
     // "lodge <cmd>: <what>", like the errors of the commands themselves.
     std::string cmd;
     for (const CLI::App* sub : app.get_subcommands()) cmd = " " + sub->get_name();
-    std::fprintf(stderr, "lodge%s: %s\nRun 'lodge%s --help' for the flags.\n", cmd.c_str(), e.what(),
-                 cmd.c_str());
+    std::fprintf(stderr, "lodge%s: %s\nRun 'lodge%s --help' for the flags.\n", cmd.c_str(),
+                 e.what(), cmd.c_str());
     return lodge::cli::kExitUsage;
   }
   return 0;

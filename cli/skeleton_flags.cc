@@ -62,8 +62,10 @@ CLI::Validator ExportFormatValidator() {
 }
 
 void AddUpAxisFlag(CLI::App* cmd, std::string* up) {
-  cmd->add_option("--up", *up, "up axis of the smplx-npz export (z: AMASS; BVH and joints stay y-up)")
-      ->check(CLI::IsMember({motion::UpAxisName(motion::UpAxis::kY), motion::UpAxisName(motion::UpAxis::kZ)}))
+  cmd->add_option("--up", *up,
+                  "up axis of the smplx-npz export (z: AMASS; BVH and joints stay y-up)")
+      ->check(CLI::IsMember(
+          {motion::UpAxisName(motion::UpAxis::kY), motion::UpAxisName(motion::UpAxis::kZ)}))
       ->capture_default_str()
       ->group(kGroupOutputs);
 }

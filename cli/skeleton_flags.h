@@ -1,13 +1,12 @@
 // The skeleton flags of the commands that export or render a motion (`lodge export`, `lodge
 // render`, `lodge get --export/--video`): --skeleton (a rest-joints .npy, e.g. the user's
 // smplx_neu_J_1.npy), else --model (the bundle's skeleton.rest_joints), else the documented
-// default skeleton (common/motion/skeleton.h), with a warning. -m is short for --model everywhere. Also the --export list parser
-// shared by `lodge generate` and `lodge get`.
+// default skeleton (common/motion/skeleton.h), with a warning. -m is short for --model everywhere.
+// Also the --export list parser shared by `lodge generate` and `lodge get`.
 #ifndef LODGE_CLI_SKELETON_FLAGS_H_
 #define LODGE_CLI_SKELETON_FLAGS_H_
 
 #include <CLI/CLI.hpp>
-
 #include <string>
 #include <vector>
 

@@ -26,7 +26,8 @@ constexpr double kOffsetQuantumMetres = 1e-7;
 // `a, b, c` in metres.
 void AppendOffset(std::string* out, const std::string& indent, double a, double b, double c) {
   const auto cm = [](double metres) {
-    const double v = std::round(metres / kOffsetQuantumMetres) * kOffsetQuantumMetres * kBvhCentimetresPerMetre;
+    const double v =
+        std::round(metres / kOffsetQuantumMetres) * kOffsetQuantumMetres * kBvhCentimetresPerMetre;
     return v == 0 ? 0.0 : v;  // no "-0.000000"
   };
   char buf[160];
@@ -52,7 +53,8 @@ void WriteJoint(const Skeleton& s, const std::vector<std::vector<int>>& children
   } else {
     *out += ind + "JOINT " + std::string(BodyJointNames()[j]) + "\n" + ind + "{\n";
     AppendOffset(out, ind + "  ", double(s.rest[3 * j]) - s.rest[3 * p],
-                 double(s.rest[3 * j + 1]) - s.rest[3 * p + 1], double(s.rest[3 * j + 2]) - s.rest[3 * p + 2]);
+                 double(s.rest[3 * j + 1]) - s.rest[3 * p + 1],
+                 double(s.rest[3 * j + 2]) - s.rest[3 * p + 2]);
     *out += ind + "  CHANNELS 3 Zrotation Yrotation Xrotation\n";
   }
   if (children[j].empty()) {

@@ -21,7 +21,8 @@ StatusOr<JobOutputFiles> WriteJobOutputs(const std::string& dir, const Motion& m
 
   for (ExportFormat f : options.formats) {
     const std::string path = f == ExportFormat::kJoints ? base + "_joints.npy" : base + ExportFormatExtension(f);
-    LODGE_ASSIGN_OR_RETURN(std::vector<std::string> written, ExportMotion(f, path, skeleton, motion, options.exports));
+    LODGE_ASSIGN_OR_RETURN(std::vector<std::string> written,
+                           ExportMotion(f, path, skeleton, motion, options.exports));
     for (auto& w : written) {
       files.exports.push_back(w);
       files.all.push_back(w);

@@ -21,8 +21,8 @@ std::vector<uint8_t> SerializeNpyUnicodeScalar(const std::string& text) {
   constexpr char kMagic[] = "\x93NUMPY\x01\x00";
   constexpr size_t kPreamble = 10;  // magic 6 + version 2 + header length 2
   constexpr size_t kAlign = 64;
-  std::string header = "{'descr': '<U" + std::to_string(text.size()) +
-                       "', 'fortran_order': False, 'shape': (), }";
+  std::string header =
+      "{'descr': '<U" + std::to_string(text.size()) + "', 'fortran_order': False, 'shape': (), }";
   const size_t total = (kPreamble + header.size() + 1 + kAlign - 1) / kAlign * kAlign;
   header.append(total - kPreamble - header.size() - 1, ' ');
   header += '\n';
@@ -45,8 +45,9 @@ Status WriteNpz(const std::string& path,
   return WriteNpzSerialized(path, serialized);
 }
 
-Status WriteNpzSerialized(const std::string& path,
-                          const std::vector<std::pair<std::string, std::vector<uint8_t>>>& members) {
+Status WriteNpzSerialized(
+    const std::string& path,
+    const std::vector<std::pair<std::string, std::vector<uint8_t>>>& members) {
   // The serialised members (held by the caller) outlive zip_close, when libzip reads them.
   std::vector<const std::vector<uint8_t>*> blobs;
   for (const auto& m : members) blobs.push_back(&m.second);

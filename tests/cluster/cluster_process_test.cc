@@ -294,8 +294,9 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
     EXPECT_EQ(cancel.Wait(20000), 1);
     auto err_text = ReadFileString(dir_ + "/cancel_stderr.txt");
     const std::string err = err_text.ok() ? *err_text : "";
-    EXPECT_NE(err.find("lodge cancel: job " + good + " has already ended (SUCCEEDED); nothing to cancel"),
-              std::string::npos)
+    EXPECT_NE(
+        err.find("lodge cancel: job " + good + " has already ended (SUCCEEDED); nothing to cancel"),
+        std::string::npos)
         << err;
   }
 
@@ -306,8 +307,8 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
   std::getline(lines, header);
   std::istringstream hs(header);
   std::vector<std::string> cols{std::istream_iterator<std::string>(hs), {}};
-  EXPECT_EQ(cols,
-            (std::vector<std::string>{"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "DURATION", "ETA"}));
+  EXPECT_EQ(cols, (std::vector<std::string>{"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE",
+                                            "DURATION", "ETA"}));
   int rows = 0;
   while (std::getline(lines, row)) {
     ++rows;
@@ -331,7 +332,8 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
 
   std::tie(rc, out) = Lodge({"status", "jnope"}, env);
   EXPECT_EQ(rc, 1);
-  std::tie(rc, out) = Lodge({"list", "--coordinator", "tcp://127.0.0.1:1", "--request-timeout", "300ms"});
+  std::tie(rc, out) =
+      Lodge({"list", "--coordinator", "tcp://127.0.0.1:1", "--request-timeout", "300ms"});
   EXPECT_EQ(rc, 4);  // kExitUnavailable
   std::tie(rc, out) = Lodge({"list"}, {"LODGE_COORDINATOR="});
   EXPECT_EQ(rc, 2);  // no address: usage

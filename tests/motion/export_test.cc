@@ -41,7 +41,8 @@ TEST(SmplxNpz, NumpyReadsKeysShapesAndValues) {
   const std::string script =
       "import numpy as np, json, sys\n"
       "z = np.load(sys.argv[1])\n"
-      "info = {k: [list(z[k].shape), z[k].dtype.str] + ([str(z[k])] if z[k].dtype.kind == 'U' else [])\n"
+      "info = {k: [list(z[k].shape), z[k].dtype.str] + ([str(z[k])] if z[k].dtype.kind == 'U' else "
+      "[])\n"
       "        for k in z.files}\n"
       "for k in z.files:\n"
       "    if z[k].dtype.kind != 'U': np.save(sys.argv[2] + '/' + k + '.npy', z[k])\n"
