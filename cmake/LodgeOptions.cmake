@@ -10,12 +10,28 @@ target_compile_options(lodge_warnings INTERFACE
   -Wimplicit-fallthrough -Wformat=2
   # GCC 12 reports hundreds of false "may be used uninitialized" inside Eigen's AVX-512 packet
   # code (Eigen/src/Core/arch/AVX512) with -march=native; they hide real warnings.
-  -Wno-maybe-uninitialized)
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(LODGE_WARNINGS_AS_ERRORS)
   target_compile_options(lodge_warnings INTERFACE -Werror)
 endif()
 
 add_library(lodge_options INTERFACE)
+if(LODGE_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LODGE_BUILD_FUZZERS needs clang (libFuzzer): CC=clang CXX=clang++")
+  endif()
+  # Every library gets coverage instrumentation; the fuzz executables link the libFuzzer main.
+  set(LODGE_ENABLE_ASAN ON)
+  set(LODGE_ENABLE_UBSAN ON)
+  target_compile_options(lodge_options INTERFACE -fsanitize=fuzzer-no-link)
+endif()
+if(LODGE_ENABLE_TSAN)
+  if(LODGE_ENABLE_ASAN)
+    message(FATAL_ERROR "LODGE_ENABLE_TSAN and LODGE_ENABLE_ASAN cannot be combined")
+  endif()
+  target_compile_options(lodge_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(lodge_options INTERFACE -fsanitize=thread)
+endif()
 if(LODGE_NATIVE)
   target_compile_options(lodge_options INTERFACE -march=native)
 endif()
@@ -41,7 +57,7 @@ function(lodge_library)
     PUBLIC ${ARG_PUBLIC_DEPS}
     PRIVATE lodge_warnings lodge_options ${ARG_PRIVATE_DEPS})
   # Sanitizer flags must reach dependents' link lines too.
-  if(LODGE_ENABLE_ASAN OR LODGE_ENABLE_UBSAN)
+  if(LODGE_ENABLE_ASAN OR LODGE_ENABLE_UBSAN OR LODGE_ENABLE_TSAN OR LODGE_BUILD_FUZZERS)
     target_link_libraries(lodge_${ARG_NAME} PUBLIC lodge_options)
   endif()
 endfunction()

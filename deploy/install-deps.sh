@@ -15,3 +15,5 @@ apt-get install -y -q --no-install-recommends \
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler \
   libgtest-dev libgmock-dev libbenchmark-dev \
   ffmpeg python3 python3-numpy
+# libFuzzer and the sanitizer runtimes for .ci/run's fuzz stage (tests/fuzz; Debian's clang 14).
+apt-get install -y -q --no-install-recommends clang-14 clang libclang-rt-14-dev

@@ -6,4 +6,5 @@ lodge_library(NAME audio
 # The kernels reproduce numpy/numba float64 arithmetic operation by operation: no FMA contraction.
 target_compile_options(lodge_audio PRIVATE -ffp-contract=off)
 # Complex products without the C99 Annex G inf/NaN recovery call (finite results unchanged; fft.h).
-set_source_files_properties(fft.cc PROPERTIES COMPILE_OPTIONS -fcx-limited-range)
+# (GCC only: clang 14 has no such flag; the fuzz build does not check numerics.)
+set_source_files_properties(fft.cc PROPERTIES COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-fcx-limited-range>)

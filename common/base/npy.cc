@@ -188,19 +188,30 @@ StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string&
   if (!known) return InvalidArgumentError(name + ": unsupported .npy dtype '" + descr + "'");
   if (fortran != "False" && fortran != "True") return DataLossError(name + ": malformed .npy fortran_order " + fortran);
   // shape "(a, b, )"
+  if (shape.size() < 2 || shape.front() != '(' || shape.back() != ')')
+    return DataLossError(name + ": malformed .npy shape '" + shape + "'");
   std::string inner = shape.substr(1, shape.size() - 2);
   size_t p = 0;
+  int64_t count = 1;  // elements so far; checked for overflow (hostile headers)
   while (p < inner.size()) {
     while (p < inner.size() && (inner[p] == ' ' || inner[p] == ',')) ++p;
     if (p >= inner.size()) break;
     size_t q = p;
     while (q < inner.size() && inner[q] >= '0' && inner[q] <= '9') ++q;
     if (q == p) return DataLossError(name + ": malformed .npy shape " + shape);
-    out.shape.push_back(std::stoll(inner.substr(p, q - p)));
+    // At most 18 digits always fits int64_t (std::stoll would throw beyond).
+    constexpr size_t kMaxDimDigits = 18;
+    if (q - p > kMaxDimDigits) return DataLossError(name + ": .npy shape " + shape + " is too large");
+    const int64_t dim = std::stoll(inner.substr(p, q - p));
+    if (__builtin_mul_overflow(count, dim, &count))
+      return DataLossError(name + ": .npy shape " + shape + " is too large");
+    out.shape.push_back(dim);
     p = q;
   }
   const size_t payload = header_start + header_len;
-  const uint64_t need = static_cast<uint64_t>(out.num_elements()) * NpyDtypeSize(out.dtype);
+  uint64_t need = 0;
+  if (__builtin_mul_overflow(static_cast<uint64_t>(count), NpyDtypeSize(out.dtype), &need))
+    return DataLossError(name + ": .npy shape " + shape + " is too large");
   if (size - payload < need)
     return DataLossError(name + ": truncated .npy data (" + std::to_string(size - payload) +
                          " bytes, shape " + out.ShapeString() + " needs " + std::to_string(need) + ")");

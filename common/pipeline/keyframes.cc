@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
 #include "common/base/file_util.h"
 #include "common/motion/motion.h"
@@ -25,6 +26,9 @@ std::vector<float> RestPose() {
 }
 
 namespace {
+
+// |time * fps| above this is refused: 2^53, where doubles stop being exact integers.
+constexpr double kMaxExactFrame = 9007199254740992.0;
 
 StatusOr<std::vector<float>> PoseFromNpyRow(const std::string& spec, const std::string& base_dir,
                                             const std::string& where) {
@@ -76,7 +80,12 @@ StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& text, const st
     } else {
       if (!k["time"].is_number() || !std::isfinite(k["time"].get<double>()))
         return InvalidArgumentError(where + ": \"time\" must be a number of seconds");
-      kf.frame = static_cast<int64_t>(std::llround(k["time"].get<double>() * fps));
+      // Bounded before llround (whose result is unspecified outside int64_t); any song frame
+      // is far below 2^53.
+      const double frame = k["time"].get<double>() * fps;
+      if (std::fabs(frame) > kMaxExactFrame)
+        return InvalidArgumentError(where + ": \"time\" is outside any song");
+      kf.frame = static_cast<int64_t>(std::llround(frame));
     }
     if (!k.contains("pose")) return InvalidArgumentError(where + ": missing \"pose\"");
     const auto& pose = k["pose"];
@@ -89,7 +98,11 @@ StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& text, const st
         return InvalidArgumentError(where + ": pose has " + std::to_string(pose.size()) + " numbers, expected 139");
       for (const auto& v : pose) {
         if (!v.is_number()) return InvalidArgumentError(where + ": pose entries must be numbers");
-        kf.pose.push_back(v.get<float>());
+        // Range-checked in double: a float conversion of a value beyond FLT_MAX is undefined.
+        const double x = v.get<double>();
+        if (!std::isfinite(x) || std::fabs(x) > std::numeric_limits<float>::max())
+          return InvalidArgumentError(where + ": pose contains a non-finite value");
+        kf.pose.push_back(static_cast<float>(x));
       }
     } else {
       return InvalidArgumentError(where + ": \"pose\" must be \"rest\", \"file.npy:row\" or 139 numbers");
