@@ -99,8 +99,12 @@ void SendProto(zmq::socket_t& s, const std::string* identity, const google::prot
 bool Receive(zmq::socket_t& s, std::chrono::milliseconds timeout, std::vector<zmq::message_t>* parts) {
   parts->clear();
   zmq::pollitem_t item{s.handle(), 0, ZMQ_POLLIN, 0};
-  if (zmq::poll(&item, 1, timeout) <= 0) return false;
-  return zmq::recv_multipart(s, std::back_inserter(*parts), zmq::recv_flags::dontwait).has_value();
+  try {
+    if (zmq::poll(&item, 1, timeout) <= 0) return false;
+    return zmq::recv_multipart(s, std::back_inserter(*parts), zmq::recv_flags::dontwait).has_value();
+  } catch (const zmq::error_t&) {
+    return false;  // EINTR: libFuzzer's -timeout alarm; the caller polls again
+  }
 }
 
 std::string UniqueEndpoint(const void* self, const char* what) {

@@ -3,6 +3,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "common/base/logging.h"
 #include "tests/fuzz/fuzz_targets.h"
 
@@ -13,6 +15,7 @@
 extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
   // Every rejected input is logged by the code under test; at fuzzing speed that is noise.
   lodge::InitLogging(lodge::LogLevel::kOff);
+  google::protobuf::SetLogHandler(nullptr);  // "invalid UTF-8" on every mutated string field
   return 0;
 }
 
