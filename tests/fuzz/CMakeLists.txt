@@ -52,7 +52,6 @@ if(LODGE_BUILD_FUZZERS)
               -malloc_limit_mb=512 -timeout=20 -print_final_stats=1
               -artifact_prefix=${_artifacts}/${name}- "${_work}" "${_fuzz_dir}/corpus/${name}")
     set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz
-      TIMEOUT 600
-      ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;LSAN_OPTIONS=suppressions=${_fuzz_dir}/lsan.supp")
+      TIMEOUT 600 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1")
   endforeach()
 endif()

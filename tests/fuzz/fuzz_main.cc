@@ -7,6 +7,7 @@
 
 #include "common/base/logging.h"
 #include "tests/fuzz/fuzz_targets.h"
+#include "tests/fuzz/lsan_suppressions.h"
 
 #ifndef LODGE_FUZZ_TARGET
 #error "define LODGE_FUZZ_TARGET to a function of tests/fuzz/fuzz_targets.h"

@@ -13,6 +13,7 @@
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
 #include "tests/fuzz/fuzz_targets.h"
+#include "tests/fuzz/lsan_suppressions.h"
 
 namespace lodge::fuzz {
 namespace {
@@ -65,8 +66,8 @@ TEST_P(FuzzReplay, RegressionInputsGiveCleanErrors) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Targets, FuzzReplay, ::testing::ValuesIn(AllTargets()),
-                         [](const ::testing::TestParamInfo<Target>& info) {
-                           return std::string(info.param.name);
+                         [](const ::testing::TestParamInfo<Target>& target) {
+                           return std::string(target.param.name);
                          });
 
 }  // namespace
