@@ -30,3 +30,4 @@ endforeach()
 add_subdirectory(eval)  # lodge eval: dance metrics (issue 13)
 # Deployment: metrics endpoint, Prometheus, Slurm, container/Kubernetes manifests (issue 12).
 add_subdirectory(deploy)
+add_subdirectory(fuzz)  # fuzz targets' replay test (and the fuzzers with LODGE_BUILD_FUZZERS)
