@@ -29,6 +29,7 @@
 #include "common/pipeline/generate.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
+#include "common/transport/job_spec_check.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 
@@ -178,6 +179,21 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
   } else {
     LODGE_ASSIGN_OR_RETURN(std::string bytes, ReadFileString(path));
     spec.set_features_npy(std::move(bytes));
+  }
+  // The checks `lodge generate` makes, before the job is queued (the coordinator repeats them
+  // with its model's config). A shared path is checked here only if it is a plain file this
+  // client can read; the coordinator checks it in any case.
+  std::error_code ec;
+  if (!spec.features_npy().empty()) {
+    LODGE_RETURN_IF_ERROR(transport::CheckJobSpecFeatures(
+        spec, spec.features_npy(), bundle::PipelineConfig(), bundle::NetworkConfig().cond_dim, "features"));
+  } else if (std::filesystem::is_regular_file(p, ec) &&
+             std::filesystem::file_size(p, ec) <= transport::kDefaultMaxMessageBytes) {
+    auto bytes = ReadFileString(path);
+    if (bytes.ok()) {
+      LODGE_RETURN_IF_ERROR(transport::CheckJobSpecFeatures(
+          spec, *bytes, bundle::PipelineConfig(), bundle::NetworkConfig().cond_dim, "features"));
+    }
   }
   v1::ClientRequest req;
   *req.mutable_submit()->mutable_spec() = spec;

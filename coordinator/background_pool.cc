@@ -1,7 +1,10 @@
 #include "coordinator/background_pool.h"
 
 #include <algorithm>
+#include <exception>
 #include <utility>
+
+#include "common/base/logging.h"
 
 namespace lodge::coordinator {
 
@@ -49,7 +52,17 @@ void BackgroundPool::Run() {
       task = std::move(queue_.front());
       queue_.pop_front();
     }
-    Completion completion = task();
+    Completion completion;
+    try {
+      completion = task();
+    } catch (const std::exception& e) {
+      // Tasks catch their own exceptions (they know the job); this is the last line of defence,
+      // so that nothing escapes the thread (std::terminate would abort the coordinator).
+      GetLogger("coordinator")->error("background task failed: {}", e.what());
+    } catch (...) {
+      GetLogger("coordinator")->error("background task failed with a non-standard exception");
+    }
+    if (!completion) continue;
     {
       std::lock_guard<std::mutex> lock(mu_);
       done_.push_back(std::move(completion));

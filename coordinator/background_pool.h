@@ -8,6 +8,9 @@
 // socket connected to `notify_endpoint` and sends a one-byte wake-up there after it queued a
 // completion; the server thread (which owns the PULL end) then calls RunCompletions().
 //
+// A task that throws is logged and yields no completion: tasks catch their own exceptions
+// (turning them into a job's failure); the pool's catch only keeps the thread alive.
+//
 // Thread safety: Post() may be called from any thread, RunCompletions() from one thread.
 #ifndef LODGE_COORDINATOR_BACKGROUND_POOL_H_
 #define LODGE_COORDINATOR_BACKGROUND_POOL_H_

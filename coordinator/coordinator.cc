@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <exception>
+#include <map>
 #include <memory>
+#include <new>
 
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
@@ -11,6 +14,8 @@
 #include "coordinator/job_store.h"
 #include "coordinator/background_pool.h"
 #include "coordinator/finish_job.h"
+#include "coordinator/shared_input.h"
+#include "coordinator/store_lock.h"
 #include "coordinator/worker_registry.h"
 #include "lodge/v1/worker.pb.h"
 
@@ -18,7 +23,26 @@ namespace lodge::coordinator {
 namespace {
 
 constexpr int kMaxCapacity = 1024;   // sanity bound on a worker's READY capacity
-constexpr size_t kMaxWatches = 4096;  // parked `status --wait` requests
+constexpr size_t kMaxWatches = 4096;  // parked `status --wait` requests, all clients
+// One client (routing id) parks at most this many; a further one answers its oldest at once,
+// so a client can only exhaust its own watches (`lodge wait` parks one at a time).
+constexpr size_t kMaxWatchesPerClient = 16;
+// A watch is answered within this at the latest, whatever wait_ms asked for.
+constexpr uint32_t kMaxWatchMs = 60000;
+constexpr int kMaxMessagesPerTurn = 256;  // per socket per loop turn
+
+// What an exception on a thread boundary means as a Status (nothing escapes a thread).
+Status FromException(const std::string& what) {
+  try {
+    throw;
+  } catch (const std::bad_alloc&) {
+    return ResourceExhaustedError(what + ": out of memory");
+  } catch (const std::exception& e) {
+    return InternalError(what + ": " + e.what());
+  } catch (...) {
+    return InternalError(what + ": unknown exception");
+  }
+}
 
 std::string UniqueInproc(const void* self, const char* what) {
   char buf[64];
@@ -46,16 +70,25 @@ class Coordinator::Server {
   const CoordinatorOptions& opt() const { return owner_->options_; }
   Status ConfigureRouter(zmq::socket_t& s, std::string_view zap_domain, const std::string& endpoint,
                          std::string* bound);
-  void HandleWorkerMessage();
-  void HandleClientMessage();
+  // Each handles one message; false when there was none.
+  bool HandleWorkerMessage();
+  bool HandleClientMessage();
+  void HandleWorkerEnvelope(const std::string& id, const std::string& body);
+  void HandleClientEnvelope(const std::string& id, const std::string& body);
   void HandleReady(const std::string& id, const v1::Ready& ready);
   void RejectWorker(const std::string& id, const Status& why, bool disconnect);
   void SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg);
   void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
-  // Long work on pool_: a song's global stage; the outputs of jobs whose windows are all done.
+  // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
+  // whose windows are all done on finish_pool_, so that no plan (however slow, or stuck on a
+  // path) delays a finished job.
   void PostPlan(const std::string& job_id, v1::JobSpec spec);
+  // Runs on plan_pool_: reads a shared features path (shared_input.h), then the global stage.
+  StatusOr<PlannedJob> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                                     const std::atomic<bool>& cancelled) const;
   void PostFinishes();
-  void Housekeeping();
+  // Evictions only when may_evict (every queued worker message has been read).
+  void Housekeeping(bool may_evict);
   void AnswerWatches(bool all);
 
   struct Watch {
@@ -65,15 +98,22 @@ class Coordinator::Server {
     transport::Clock::TimePoint deadline;
   };
   std::vector<Watch> watches_;
+  void AnswerWatch(const Watch& w);
+  // The coordinator's own stalls (the loop did not turn for over a heartbeat interval: SIGSTOP,
+  // swapping): when the last one ended, and when the loop last turned.
+  transport::Clock::TimePoint last_stall_end_{}, last_turn_{};
 
   Coordinator* owner_;
   std::shared_ptr<spdlog::logger> log_;
   zmq::socket_t workers_, clients_, control_;
   std::unique_ptr<transport::ZapHandler> zap_;
+  std::unique_ptr<StoreLock> store_lock_;  // held while the store is open (store_lock.h)
   std::unique_ptr<JobStore> store_;
   WorkerRegistry registry_;
   std::unique_ptr<Scheduler> scheduler_;
-  std::unique_ptr<BackgroundPool> pool_;
+  std::unique_ptr<BackgroundPool> plan_pool_, finish_pool_;
+  // QUEUED jobs whose global stage is posted: set on cancel, so the stage is skipped.
+  std::map<std::string, std::shared_ptr<std::atomic<bool>>> plan_cancelled_;
 };
 
 Status Coordinator::Server::ConfigureRouter(zmq::socket_t& s, std::string_view zap_domain,
@@ -100,6 +140,9 @@ Status Coordinator::Server::Setup() {
                                                    opt().allowed_clients);
     LODGE_RETURN_IF_ERROR(zap_->Start());
   }
+  if (opt().store_path != ":memory:") {
+    LODGE_ASSIGN_OR_RETURN(store_lock_, StoreLock::Acquire(opt().store_path));
+  }
   LODGE_ASSIGN_OR_RETURN(store_, JobStore::Open(opt().store_path));
   LODGE_RETURN_IF_ERROR(MakeDirectories(opt().scheduler.output_dir));
   scheduler_ = std::make_unique<Scheduler>(store_.get(), owner_->backend_, owner_->clock_,
@@ -115,7 +158,10 @@ Status Coordinator::Server::Setup() {
                                         opt().worker_endpoint, &owner_->bound_worker_endpoint_));
   LODGE_RETURN_IF_ERROR(ConfigureRouter(clients_, transport::kZapDomainClients,
                                         opt().client_endpoint, &owner_->bound_client_endpoint_));
-  pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads, owner_->control_endpoint_);
+  plan_pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads,
+                                                owner_->control_endpoint_);
+  finish_pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads,
+                                                  owner_->control_endpoint_);
   for (const std::string& id : to_plan) {
     auto spec = scheduler_->SpecOf(id);
     if (spec.ok()) PostPlan(id, *std::move(spec));
@@ -186,16 +232,22 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   SendToWorker(id, hb);
 }
 
-void Coordinator::Server::HandleWorkerMessage() {
+bool Coordinator::Server::HandleWorkerMessage() {
   std::string id;
   auto env = transport::ReceiveEnvelope(workers_, /*from_router=*/true, opt().max_message_bytes, &id);
   if (!env.ok()) {
-    if (env.status().code() == StatusCode::kUnavailable) return;  // nothing there
+    if (env.status().code() == StatusCode::kUnavailable) return false;  // nothing there
     registry_.Touch(id);
-    return RejectWorker(id, env.status(), env.status().code() == StatusCode::kUnimplemented);
+    RejectWorker(id, env.status(), env.status().code() == StatusCode::kUnimplemented);
+    return true;
   }
+  HandleWorkerEnvelope(id, env->body);
+  return true;
+}
+
+void Coordinator::Server::HandleWorkerEnvelope(const std::string& id, const std::string& body) {
   v1::WorkerToCoordinator msg;
-  Status st = transport::ParseEnvelopeBody(env->body, &msg, "worker peer " + transport::PeerName(id));
+  Status st = transport::ParseEnvelopeBody(body, &msg, "worker peer " + transport::PeerName(id));
   if (!st.ok()) return RejectWorker(id, st, false);
   if (msg.kind_case() == v1::WorkerToCoordinator::KIND_NOT_SET) {
     return RejectWorker(id, UnimplementedError("unknown worker message type"), false);
@@ -217,9 +269,18 @@ void Coordinator::Server::HandleWorkerMessage() {
   switch (msg.kind_case()) {
     case v1::WorkerToCoordinator::kHeartbeat:
       break;
-    case v1::WorkerToCoordinator::kResult:
-      scheduler_->OnResult(id, registry_, msg.result());
+    case v1::WorkerToCoordinator::kResult: {
+      Status honest = scheduler_->OnResult(id, registry_, msg.result());
+      if (!honest.ok()) {
+        // A worker that lies about its work gets no more: disconnected, its windows requeued.
+        const std::string name = worker->name;
+        log_->error("disconnecting worker {}: {}", name, honest.ToString());
+        RejectWorker(id, honest, /*disconnect=*/true);
+        registry_.Remove(id);
+        scheduler_->OnWorkerLost(id, "lost", "worker " + name + " disconnected: " + honest.message());
+      }
       break;
+    }
     case v1::WorkerToCoordinator::kDisconnect: {
       const std::string name = worker->name;
       log_->info("worker {} disconnected: {} ({} segments handed back)", name,
@@ -249,18 +310,25 @@ void Coordinator::Server::ReplyClient(const std::string& id, v1::ClientReply& re
   if (!sent.ok()) log_->warn("reply to client {}: {}", transport::PeerName(id), sent.ToString());
 }
 
-void Coordinator::Server::HandleClientMessage() {
+bool Coordinator::Server::HandleClientMessage() {
   std::string id;
   auto env = transport::ReceiveEnvelope(clients_, /*from_router=*/true, opt().max_message_bytes, &id);
-  v1::ClientReply reply;
   if (!env.ok()) {
-    if (env.status().code() == StatusCode::kUnavailable) return;
+    if (env.status().code() == StatusCode::kUnavailable) return false;
     log_->warn("rejected message from client peer {}: {}", transport::PeerName(id),
                env.status().ToString());
-    return ReplyClient(id, reply, env.status());
+    v1::ClientReply reply;
+    ReplyClient(id, reply, env.status());
+    return true;
   }
+  HandleClientEnvelope(id, env->body);
+  return true;
+}
+
+void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std::string& body) {
+  v1::ClientReply reply;
   v1::ClientRequest req;
-  Status st = transport::ParseEnvelopeBody(env->body, &req, "client peer " + transport::PeerName(id));
+  Status st = transport::ParseEnvelopeBody(body, &req, "client peer " + transport::PeerName(id));
   if (st.ok() && req.kind_case() == v1::ClientRequest::KIND_NOT_SET) {
     st = UnimplementedError("unknown client request type");
   }
@@ -272,7 +340,17 @@ void Coordinator::Server::HandleClientMessage() {
   const int capacity = registry_.TotalCapacity();
   switch (req.kind_case()) {
     case v1::ClientRequest::kSubmit: {
-      auto job_id = scheduler_->Submit(req.submit().spec());
+      const v1::JobSpec& spec = req.submit().spec();
+      if (!spec.features_path().empty()) {
+        // Cheap (open O_NONBLOCK + fstat): a FIFO, device or oversized file is refused now.
+        Status shared = CheckSharedFile(spec.features_path(), opt().max_message_bytes,
+                                        "job features_path");
+        if (!shared.ok()) return ReplyClient(id, reply, shared);
+      }
+      // Refused now with the reason, rather than queued to fail later.
+      Status valid = owner_->backend_->ValidateSpec(spec);
+      if (!valid.ok()) return ReplyClient(id, reply, valid.WithContext("submit"));
+      auto job_id = scheduler_->Submit(spec);
       if (!job_id.ok()) return ReplyClient(id, reply, job_id.status());
       PostPlan(*job_id, req.submit().spec());
       reply.mutable_submit()->set_job_id(*job_id);
@@ -283,12 +361,25 @@ void Coordinator::Server::HandleClientMessage() {
       if (!info.ok()) return ReplyClient(id, reply, info.status());
       const auto& sr = req.status();
       if (sr.wait_ms() > 0 && info->state() == sr.known_state() &&
-          info->windows_done() == sr.known_windows_done() && watches_.size() < kMaxWatches &&
+          info->windows_done() == sr.known_windows_done() &&
           info->state() != v1::JOB_SUCCEEDED && info->state() != v1::JOB_FAILED &&
           info->state() != v1::JOB_CANCELLED) {
-        watches_.push_back({id, req.request_id(), sr,
-                            owner_->clock_->Now() + std::chrono::milliseconds(sr.wait_ms())});
-        return;
+        size_t mine = 0;
+        auto oldest = watches_.end();
+        for (auto it = watches_.begin(); it != watches_.end(); ++it) {
+          if (it->client != id) continue;
+          if (mine++ == 0) oldest = it;
+        }
+        if (mine >= kMaxWatchesPerClient) {
+          AnswerWatch(*oldest);
+          watches_.erase(oldest);
+        }
+        if (watches_.size() < kMaxWatches) {
+          const uint32_t wait_ms = std::min(sr.wait_ms(), kMaxWatchMs);
+          watches_.push_back({id, req.request_id(), sr,
+                              owner_->clock_->Now() + std::chrono::milliseconds(wait_ms)});
+          return;
+        }
       }
       *reply.mutable_status()->mutable_job() = *info;
       break;
@@ -299,6 +390,9 @@ void Coordinator::Server::HandleClientMessage() {
     case v1::ClientRequest::kCancel: {
       auto info = scheduler_->Cancel(req.cancel().job_id(), registry_);
       if (!info.ok()) return ReplyClient(id, reply, info.status());
+      if (auto it = plan_cancelled_.find(req.cancel().job_id()); it != plan_cancelled_.end()) {
+        *it->second = true;  // its global stage, if not started yet, is skipped
+      }
       log_->info("job {} cancelled by a client", req.cancel().job_id());
       *reply.mutable_cancel()->mutable_job() = *info;
       break;
@@ -344,18 +438,48 @@ void Coordinator::Server::HandleClientMessage() {
   ReplyClient(id, reply, OkStatus());
 }
 
-void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
-  pool_->Post([this, job_id, spec = std::move(spec)]() -> BackgroundPool::Completion {
+StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                                                        const std::atomic<bool>& cancelled) const {
+  if (cancelled) return CancelledError("job " + job_id + " was cancelled before its global stage");
+  try {
+    if (!spec.features_path().empty()) {
+      LODGE_ASSIGN_OR_RETURN(std::string bytes,
+                             ReadSharedFile(spec.features_path(), opt().max_message_bytes,
+                                            "features of job " + job_id));
+      spec.clear_features_path();
+      spec.set_features_npy(std::move(bytes));
+    }
     log_->info("job {}: global stage started", job_id);
-    auto planned = std::make_shared<StatusOr<PlannedJob>>(owner_->backend_->Plan(spec));
-    return [this, job_id, planned] { scheduler_->OnPlanned(job_id, std::move(*planned)); };
+    return owner_->backend_->Plan(spec);
+  } catch (...) {
+    return FromException("global stage of job " + job_id);
+  }
+}
+
+void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+  // Counted before it starts: a crash during the stage is counted too (max_plan_attempts).
+  Status counted = store_->CountPlanAttempt(job_id);
+  if (!counted.ok()) log_->error("{}", counted.ToString());
+  auto cancelled = std::make_shared<std::atomic<bool>>(false);
+  plan_cancelled_[job_id] = cancelled;
+  plan_pool_->Post([this, job_id, cancelled, spec = std::move(spec)]() -> BackgroundPool::Completion {
+    auto planned = std::make_shared<StatusOr<PlannedJob>>(PlanOffThread(job_id, spec, *cancelled));
+    return [this, job_id, planned] {
+      plan_cancelled_.erase(job_id);
+      scheduler_->OnPlanned(job_id, std::move(*planned));
+    };
   });
 }
 
 void Coordinator::Server::PostFinishes() {
   for (FinishRequest& request : scheduler_->TakeFinishes()) {
-    pool_->Post([this, request = std::move(request)]() -> BackgroundPool::Completion {
-      StatusOr<std::string> path = WriteFinishedJob(*owner_->backend_, request);
+    finish_pool_->Post([this, request = std::move(request)]() -> BackgroundPool::Completion {
+      StatusOr<std::string> path = InternalError("unset");
+      try {
+        path = WriteFinishedJob(*owner_->backend_, request);
+      } catch (...) {
+        path = FromException("outputs of job " + request.job_id);
+      }
       return [this, job_id = request.job_id, path = std::move(path)] { scheduler_->OnFinished(job_id, path); };
     });
   }
@@ -373,23 +497,37 @@ void Coordinator::Server::AnswerWatches(bool all) {
       keep.push_back(std::move(w));
       continue;
     }
-    v1::ClientReply reply;
-    reply.set_request_id(w.request_id);
-    if (info.ok()) *reply.mutable_status()->mutable_job() = *info;
-    ReplyClient(w.client, reply, info.ok() ? OkStatus() : info.status());
+    AnswerWatch(w);
   }
   watches_ = std::move(keep);
 }
 
-void Coordinator::Server::Housekeeping() {
-  for (const std::string& id : registry_.Expired()) {
-    const std::string name = registry_.Find(id)->name;
+void Coordinator::Server::AnswerWatch(const Watch& w) {
+  auto info = scheduler_->Info(w.request.job_id(), registry_.TotalCapacity());
+  v1::ClientReply reply;
+  reply.set_request_id(w.request_id);
+  if (info.ok()) *reply.mutable_status()->mutable_job() = *info;
+  ReplyClient(w.client, reply, info.ok() ? OkStatus() : info.status());
+}
+
+void Coordinator::Server::Housekeeping(bool may_evict) {
+  for (const std::string& id : may_evict ? registry_.Expired() : std::vector<std::string>{}) {
+    const WorkerEntry* w = registry_.Find(id);
+    const std::string name = w->name;
     const auto silent_ms = opt().heartbeat_interval.count() * opt().liveness;
-    log_->warn("evicting worker {}: no message for over {} ms", name, silent_ms);
+    // Within two liveness periods of the coordinator's own stall, a worker's silence may be
+    // ours (it heard no heartbeat during the stall and reconnected on a new socket), so its
+    // windows are requeued without counting a failure (proto/README.md §5.5).
+    const bool our_stall = last_stall_end_ != transport::Clock::TimePoint{} &&
+                           owner_->clock_->Now() - last_stall_end_ <=
+                               2 * opt().liveness * opt().heartbeat_interval;
+    log_->warn("evicting worker {}: no message for over {} ms{}", name, silent_ms,
+               our_stall ? " (since the coordinator stalled)" : "");
     registry_.Remove(id);
-    scheduler_->OnWorkerLost(id, "lost",
+    scheduler_->OnWorkerLost(id, our_stall ? "interrupted" : "lost",
                              "worker " + name + " evicted after " + std::to_string(silent_ms) +
-                                 " ms of silence");
+                                 " ms of silence" +
+                                 (our_stall ? " following a coordinator stall" : ""));
   }
   scheduler_->ExpireDeadlines();
   for (Dispatch& d : scheduler_->AssignWork(registry_)) {
@@ -429,17 +567,41 @@ Status Coordinator::Server::Loop() {
       if (e.num() == ETERM) return OkStatus();
       if (e.num() != EINTR) return InternalError(std::string("poll: ") + e.what());
     }
-    if (items[0].revents & ZMQ_POLLIN) HandleWorkerMessage();
-    if (items[1].revents & ZMQ_POLLIN) HandleClientMessage();
-    if (items[2].revents & ZMQ_POLLIN) {
-      zmq::message_t m;
-      while (control_.recv(m, zmq::recv_flags::dontwait)) {
+    try {
+      const auto turn = owner_->clock_->Now();
+      if (last_turn_ != transport::Clock::TimePoint{} &&
+          turn - last_turn_ > opt().heartbeat_interval) {
+        log_->warn("the coordinator stalled for {} ms; workers silent since are not blamed",
+                   std::chrono::duration_cast<std::chrono::milliseconds>(turn - last_turn_).count());
+        last_stall_end_ = turn;
       }
+      last_turn_ = turn;
+      // Read what is queued (heartbeats above all) before judging anyone silent; a bounded
+      // batch per turn so neither socket starves the other.
+      bool workers_drained = true;
+      if (items[0].revents & ZMQ_POLLIN) {
+        int n = 0;
+        while (n < kMaxMessagesPerTurn && HandleWorkerMessage()) ++n;
+        workers_drained = n < kMaxMessagesPerTurn;
+      }
+      if (items[1].revents & ZMQ_POLLIN) {
+        for (int n = 0; n < kMaxMessagesPerTurn && HandleClientMessage(); ++n) {
+        }
+      }
+      if (items[2].revents & ZMQ_POLLIN) {
+        zmq::message_t m;
+        while (control_.recv(m, zmq::recv_flags::dontwait)) {
+        }
+      }
+      finish_pool_->RunCompletions();
+      plan_pool_->RunCompletions();
+      Housekeeping(workers_drained);
+      PostFinishes();
+      AnswerWatches(/*all=*/false);
+    } catch (...) {
+      // Nothing escapes the server thread: the coordinator keeps serving.
+      log_->error("{}", FromException("server loop").ToString());
     }
-    pool_->RunCompletions();
-    Housekeeping();
-    PostFinishes();
-    AnswerWatches(/*all=*/false);
   }
   AnswerWatches(/*all=*/true);
   // Tell the workers, so they reconnect to the next coordinator without waiting for liveness.
@@ -448,7 +610,8 @@ Status Coordinator::Server::Loop() {
     bye.mutable_disconnect()->set_reason("coordinator shutting down");
     (void)transport::SendEnvelope(workers_, &id, bye, opt().max_message_bytes);
   }
-  pool_.reset();
+  plan_pool_.reset();
+  finish_pool_.reset();
   return OkStatus();
 }
 
@@ -467,8 +630,14 @@ Coordinator::~Coordinator() {
 
 Status Coordinator::Start() {
   thread_ = std::thread([this] {
-    Server server(this);
-    Status st = server.Setup();
+    std::unique_ptr<Server> server;
+    Status st;
+    try {
+      server = std::make_unique<Server>(this);
+      st = server->Setup();
+    } catch (...) {
+      st = FromException("coordinator start-up");
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
       started_ = true;
@@ -479,7 +648,11 @@ Status Coordinator::Start() {
       run_status_ = st;
       return;
     }
-    run_status_ = server.Loop();
+    try {
+      run_status_ = server->Loop();
+    } catch (...) {
+      run_status_ = FromException("coordinator");
+    }
   });
   std::unique_lock<std::mutex> lock(mu_);
   cv_.wait(lock, [&] { return started_; });

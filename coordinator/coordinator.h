@@ -5,13 +5,18 @@
 // exports, video) run on the BackgroundPool, never on the server thread; with CURVE keys a
 // ZapHandler thread admits only listed worker and client keys.
 //
-// Per loop: poll (timeout <= heartbeat interval / 2) -> handle messages -> run the pool's
-// completions (plans in, jobs finished) -> evict workers silent for interval * liveness (their
-// segments are requeued) -> expire segment deadlines -> dispatch pending windows -> send cancels
+// Per loop: poll (timeout <= heartbeat interval / 2) -> read every queued message (bounded per
+// turn) -> run the pools' completions (jobs finished first, then plans in) -> evict workers
+// silent for interval * liveness (their segments are requeued; not counted as failures right
+// after a stall of the coordinator itself) -> expire segment deadlines -> dispatch pending windows -> send cancels
 // and heartbeats -> post finished jobs' outputs to the pool. Every rejected message
 // (malformed frames, unknown protocol version, unknown message type, oversize, wrong model
 // hash) is logged with its reason and, where a reply is possible, answered with an Error; the
-// coordinator keeps serving.
+// coordinator keeps serving. No exception escapes the server thread or a pool thread: each is
+// caught at the boundary and becomes the failure of the job concerned, or a logged error. The
+// global stage runs on one BackgroundPool and finished jobs' outputs on another, so no plan
+// (however slow) delays a finished job; a shared features path is read with limits
+// (shared_input.h); the store is locked against a second coordinator (store_lock.h).
 //
 // Lifetime: Start() spawns the server thread and returns once the sockets are bound (endpoints
 // readable, `tcp://host:*` resolved) and the store recovered; Stop() (any thread) ends the loop;

@@ -9,6 +9,9 @@
 //   Stitch(plan, w) the window results, in window order -> the song's (T, 139) .npy bytes.
 //   WriteOutputs    after the .npy is written to <dir>/<stem>.npy: the job's other files
 //                   (JobSpec exports/video + a sidecar JSON). Default: nothing.
+//   ValidateSpec    at submit, on the server thread, before the job is queued: what can be
+//                   checked cheaply without the global stage (options; inline features'
+//                   dtype, shape, values, length; keyframes). Default: nothing.
 //
 // Thread safety: implementations are immutable after construction; Plan() is called from the
 // coordinator's background pool (several threads at once), and so are Stitch() and
@@ -39,6 +42,10 @@ class JobBackend {
   virtual StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const = 0;
   virtual StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                                 const std::vector<v1::Tensor>& windows) const = 0;
+  virtual Status ValidateSpec(const v1::JobSpec& spec) const {
+    (void)spec;
+    return OkStatus();
+  }
   virtual Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
                               const std::vector<uint8_t>& motion_npy) const {
     (void)spec, (void)dir, (void)stem, (void)motion_npy;

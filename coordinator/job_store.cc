@@ -7,7 +7,7 @@
 namespace lodge::coordinator {
 namespace {
 
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;
 constexpr int kBusyTimeoutMs = 5000;
 
 constexpr char kSchema[] = R"sql(
@@ -15,7 +15,8 @@ CREATE TABLE IF NOT EXISTS jobs(
   id TEXT PRIMARY KEY, song TEXT NOT NULL, state INTEGER NOT NULL, spec BLOB NOT NULL,
   plan BLOB, num_windows INTEGER NOT NULL DEFAULT 0, error_code INTEGER NOT NULL DEFAULT 0,
   error_message TEXT NOT NULL DEFAULT '', created_unix REAL NOT NULL,
-  finished_unix REAL NOT NULL DEFAULT 0, output_path TEXT NOT NULL DEFAULT '');
+  finished_unix REAL NOT NULL DEFAULT 0, output_path TEXT NOT NULL DEFAULT '',
+  plan_attempts INTEGER NOT NULL DEFAULT 0);
 CREATE TABLE IF NOT EXISTS windows(
   job_id TEXT NOT NULL, idx INTEGER NOT NULL, task BLOB NOT NULL, done INTEGER NOT NULL DEFAULT 0,
   PRIMARY KEY(job_id, idx));
@@ -74,12 +75,13 @@ JobRow ReadJob(const Stmt& s) {
   j.created_unix = s.Real(8);
   j.finished_unix = s.Real(9);
   j.output_path = s.Text(10);
+  j.plan_attempts = static_cast<int>(s.Int(11));
   return j;
 }
 
 constexpr char kJobColumns[] =
     "id, song, state, spec, plan, num_windows, error_code, error_message, created_unix, "
-    "finished_unix, output_path";
+    "finished_unix, output_path, plan_attempts";
 
 }  // namespace
 
@@ -102,18 +104,23 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   sqlite3_busy_timeout(db, kBusyTimeoutMs);
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
-  LODGE_RETURN_IF_ERROR(store->Exec(kSchema));
+  int64_t version = 0;
   {
     Stmt s(db, "PRAGMA user_version");
     if (!s.ok() || s.Step() != SQLITE_ROW) return store->Error("read schema version");
-    const int64_t v = s.Int(0);
-    if (v != 0 && v != kSchemaVersion) {
+    version = s.Int(0);
+    if (version != 0 && version != 1 && version != kSchemaVersion) {
       return FailedPreconditionError("job store " + path + " has schema version " +
-                                     std::to_string(v) + ", this build reads " +
+                                     std::to_string(version) + ", this build reads " +
                                      std::to_string(kSchemaVersion));
     }
   }
-  LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA user_version=1"));
+  LODGE_RETURN_IF_ERROR(store->Exec(kSchema));
+  if (version == 1) {
+    LODGE_RETURN_IF_ERROR(
+        store->Exec("ALTER TABLE jobs ADD COLUMN plan_attempts INTEGER NOT NULL DEFAULT 0"));
+  }
+  LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA user_version=2"));
   return store;
 }
 
@@ -229,9 +236,18 @@ Status JobStore::SaveResult(const std::string& job_id, int idx, int attempt,
 }
 
 Status JobStore::CloseRunningAttempts(const std::string& reason, double now_unix) {
-  Stmt s(db_, "UPDATE attempts SET outcome='lost', reason=?, finished_unix=? WHERE outcome='running'");
+  Stmt s(db_,
+         "UPDATE attempts SET outcome='interrupted', reason=?, finished_unix=? "
+         "WHERE outcome='running'");
   s.Bind(1, reason).Bind(2, now_unix);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("close running attempts");
+  return OkStatus();
+}
+
+Status JobStore::CountPlanAttempt(const std::string& job_id) {
+  Stmt s(db_, "UPDATE jobs SET plan_attempts=plan_attempts+1 WHERE id=?");
+  s.Bind(1, job_id);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("count plan attempt of " + job_id);
   return OkStatus();
 }
 

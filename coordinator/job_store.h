@@ -1,12 +1,15 @@
 // JobStore: the coordinator's durable record of jobs, windows, attempts and results in SQLite
 // (WAL journal, synchronous=FULL: a committed result survives kill -9 and power loss).
 //
-// Schema (version 1, created on first open):
+// Schema (version 2, created on first open; a version-1 store gains plan_attempts):
 //   jobs(id PK, song, state, spec BLOB, plan BLOB, num_windows, error_code, error_message,
-//        created_unix, finished_unix, output_path)
+//        created_unix, finished_unix, output_path, plan_attempts)
 //   windows(job_id, idx, task BLOB, done, PK(job_id, idx))
 //   attempts(job_id, idx, attempt, worker, started_unix, finished_unix, outcome, reason,
-//            compute_seconds, PK(job_id, idx, attempt))   outcome: running|ok|failed|lost|timeout|cancelled
+//            compute_seconds, PK(job_id, idx, attempt))
+//            outcome: running|ok|failed|lost|timeout|cancelled|handed_back|interrupted
+//            (interrupted: ended by the coordinator itself -- a restart or a stall -- and, like
+//            handed_back, not counted against the window's max_attempts)
 //   results(job_id, idx, motion BLOB (serialized lodge.v1.Tensor), PK(job_id, idx))
 // A result and its window's done flag and attempt outcome are written in one transaction, so
 // after a crash a window is either done with its result or not done.
@@ -43,6 +46,7 @@ struct JobRow {
   double created_unix = 0;
   double finished_unix = 0;
   std::string output_path;
+  int plan_attempts = 0;  // global stages started (a crash mid-stage leaves it counted)
 };
 
 struct WindowRow {
@@ -83,8 +87,11 @@ class JobStore {
   // One transaction: results row, window done, attempt ok.
   Status SaveResult(const std::string& job_id, int idx, int attempt, const std::string& motion,
                     double compute_seconds, double now_unix);
-  // Marks every attempt still 'running' as 'lost' (called once at start-up).
+  // Marks every attempt still 'running' as 'interrupted' (called once at start-up).
   Status CloseRunningAttempts(const std::string& reason, double now_unix);
+  // Counts one more global-stage start of a QUEUED job (before it starts, so a crash during
+  // it is counted too).
+  Status CountPlanAttempt(const std::string& job_id);
 
   StatusOr<std::vector<JobRow>> LoadJobs(bool unfinished_only);
   StatusOr<JobRow> LoadJob(const std::string& job_id);

@@ -6,6 +6,7 @@
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/plan.h"
+#include "common/transport/job_spec_check.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 
@@ -62,6 +63,14 @@ StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& s
 StatusOr<std::unique_ptr<PipelineBackend>> PipelineBackend::Load(const std::string& bundle_path, int threads) {
   LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(bundle_path));
   return std::make_unique<PipelineBackend>(std::move(model), threads);
+}
+
+Status PipelineBackend::ValidateSpec(const v1::JobSpec& spec) const {
+  LODGE_RETURN_IF_ERROR(GenerateOptionsFromSpec(spec, *model_).status());
+  if (spec.features_npy().empty()) return OkStatus();  // a shared path: checked when planned
+  return transport::CheckJobSpecFeatures(spec, spec.features_npy(), model_->config().pipeline,
+                                         model_->config().global.cond_dim,
+                                         "features of song " + spec.song());
 }
 
 StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {

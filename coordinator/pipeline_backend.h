@@ -40,6 +40,9 @@ class PipelineBackend final : public JobBackend {
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
   StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const override;
+  // The options as GenerateOptionsFromSpec reads them, and inline features as
+  // transport::CheckJobSpecFeatures checks them (job_spec_check.h) with the model's config.
+  Status ValidateSpec(const v1::JobSpec& spec) const override;
   StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                         const std::vector<v1::Tensor>& windows) const override;
   // <dir>/<stem>.json (the sidecar: model hash, seed, options) and the spec's exports /

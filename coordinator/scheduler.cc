@@ -6,6 +6,7 @@
 
 #include "common/base/logging.h"
 #include "common/motion/export.h"
+#include "common/transport/envelope.h"
 #include "common/transport/status_convert.h"
 #include "common/transport/tensor_convert.h"
 
@@ -64,13 +65,17 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
   LODGE_RETURN_IF_ERROR(store_->CloseRunningAttempts("coordinator restarted", clock_->WallSeconds()));
   LODGE_ASSIGN_OR_RETURN(std::vector<JobRow> rows, store_->LoadJobs(/*unfinished_only=*/false));
   std::vector<std::string> to_plan;
-  std::vector<std::string> complete;
+  std::vector<std::string> complete, interrupted_plans;
   for (JobRow& row : rows) {
     Job job;
     job.row = std::move(row);
     const std::string id = job.row.id;
     if (job.row.state == StoredJobState::kQueued) {
-      to_plan.push_back(id);
+      if (job.row.plan_attempts >= options_.max_plan_attempts) {
+        interrupted_plans.push_back(id);
+      } else {
+        to_plan.push_back(id);
+      }
     } else if (job.row.state == StoredJobState::kRunning) {
       LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
       LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
@@ -103,6 +108,13 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
     jobs_.emplace(id, std::move(job));
   }
   for (const std::string& id : complete) FinishJob(jobs_.at(id));
+  for (const std::string& id : interrupted_plans) {
+    Job& job = jobs_.at(id);
+    FailJob(job, AbortedError("the global stage was started " +
+                              std::to_string(job.row.plan_attempts) +
+                              " times and never ended (the coordinator stopped during it); "
+                              "not started again"));
+  }
   return to_plan;
 }
 
@@ -204,7 +216,7 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
     w.worker = worker->identity;
     w.started = clock_->Now();
     w.deadline = w.started + options_.segment_deadline;
-    ++worker->busy;
+    WorkerRegistry::AddOutstanding(*worker, AttemptKey(job_id, idx, w.attempt));
     LogStoreError(store_->StartAttempt(job_id, idx, w.attempt, worker->name, clock_->WallSeconds()));
     Dispatch d;
     d.worker_identity = worker->identity;
@@ -221,51 +233,60 @@ void Scheduler::Release(Window& w) {
   w.worker.clear();
 }
 
-void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
-                         const v1::SegmentResult& result) {
+Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
+                           const v1::SegmentResult& result) {
   auto log = GetLogger("coordinator");
-  // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
-  // frees the worker's slot.
-  if (WorkerEntry* worker = registry.Find(identity)) worker->busy = std::max(0, worker->busy - 1);
-  Job* job = FindActive(result.job_id());
   const int idx = result.window_index();
+  WorkerEntry* worker = registry.Find(identity);
+  const std::string what = "job " + result.job_id() + " window " + std::to_string(idx) +
+                           " attempt " + std::to_string(result.attempt());
+  // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
+  // frees that worker's slot; nothing else does.
+  if (worker == nullptr ||
+      !WorkerRegistry::TakeOutstanding(*worker, AttemptKey(result.job_id(), idx, result.attempt()))) {
+    return PermissionDeniedError("worker " + (worker ? worker->name : transport::PeerName(identity)) +
+                                 " sent a result for " + what + ", which was not sent to it");
+  }
+  Job* job = FindActive(result.job_id());
   if (job == nullptr || idx < 0 || static_cast<size_t>(idx) >= job->windows.size()) {
-    log->info("dropping result for job {} window {}: no such active window", result.job_id(), idx);
-    return;
+    log->info("dropping result for {}: no such active window", what);
+    return OkStatus();
   }
   Window& w = job->windows[static_cast<size_t>(idx)];
   const bool current = w.running && w.worker == identity && w.attempt == result.attempt();
-  if (w.done) return;  // a duplicate
-  if (result.attempt() < 1 || result.attempt() > w.attempts) {
-    log->warn("dropping result for job {} window {}: unknown attempt {}", job->row.id, idx,
-              result.attempt());
-    return;
-  }
+  if (w.done) return OkStatus();  // a late answer of an abandoned attempt
   const double now_unix = clock_->WallSeconds();
   const Status worker_status = transport::StatusFromProto(result.error());
   if (!worker_status.ok()) {
-    if (!current) return;
+    if (!current) return OkStatus();
     Release(w);
     AttemptFailed(*job, idx, "failed", worker_status.WithContext("worker"),
                   IsRetryable(worker_status.code()));
-    return;
+    return OkStatus();
   }
   v1::SegmentTask task;
   task.ParseFromString(w.task);
   auto values = transport::TensorFromProto(result.motion(), {task.frames(), task.nfeats()},
                                            "result motion of job " + job->row.id + " window " +
                                                std::to_string(idx));
+  const bool wrong_shape = !values.ok();
   Status bad = values.ok() ? OkStatus() : values.status();
   if (bad.ok() && !transport::AllFinite(*values)) {
     bad = InternalError("result of job " + job->row.id + " window " + std::to_string(idx) +
                         " holds NaN or Inf");
   }
   if (!bad.ok()) {
-    log->warn("rejecting result from {}: {}", identity, bad.ToString());
-    if (!current) return;
-    Release(w);
-    AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
-    return;
+    log->warn("rejecting result from worker {}: {}", worker->name, bad.ToString());
+    if (current) {
+      Release(w);
+      AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
+    }
+    // A result of another shape than its task's is no computation of that task: a lie.
+    if (wrong_shape) {
+      return PermissionDeniedError("worker " + worker->name + " sent a malformed result for " +
+                                   what + ": " + bad.message());
+    }
+    return OkStatus();
   }
   std::string motion;
   result.motion().SerializeToString(&motion);
@@ -277,7 +298,7 @@ void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
       Release(w);
       AttemptFailed(*job, idx, "failed", st, /*retryable=*/true);
     }
-    return;
+    return OkStatus();
   }
   if (w.running && !current) {
     // Another attempt is still out for this window; it is no longer needed.
@@ -293,8 +314,9 @@ void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
   ++job->done;
   job->compute_seconds_sum += std::chrono::duration<double>(clock_->Now() - w.started).count();
   ++job->compute_count;
-  if (WorkerEntry* worker = registry.Find(identity)) ++worker->segments_done;
+  ++worker->segments_done;
   if (job->done == static_cast<int>(job->windows.size())) FinishJob(*job);
+  return OkStatus();
 }
 
 void Scheduler::AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
@@ -322,8 +344,9 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
       Window& w = job.windows[i];
       if (!w.running || w.worker != identity) continue;
       Release(w);
-      if (outcome == "handed_back") {
-        // Not the segment's fault: requeue without counting a failure.
+      if (outcome == "handed_back" || outcome == "interrupted") {
+        // Not the segment's fault (a hand-back, or the coordinator's own restart or stall):
+        // requeue without counting a failure (proto/README.md §5.5).
         LogStoreError(store_->EndAttempt(id, static_cast<int>(i), w.attempts, outcome, reason,
                                          clock_->WallSeconds()));
         pending_.emplace_front(id, static_cast<int>(i));

@@ -10,8 +10,12 @@
 //                     (or the job FAILS once max_attempts attempts have failed)
 //
 // Windows are dispatched in submission order (job, then window index) to the least-busy
-// worker whose model hash equals the backend's. A result is accepted for a window that is not
-// done yet, from any attempt (results are deterministic); duplicates are dropped. Every
+// worker whose model hash equals the backend's. A result is accepted only from the worker its
+// attempt was sent to, for an attempt still outstanding on it (worker_registry.h); then for a
+// window that is not done yet, from any of its attempts (results are deterministic), and a
+// duplicate of a done window is dropped. A result for an attempt the sender was never sent, or
+// a result of the wrong shape, is a lie: OnResult returns PERMISSION_DENIED and the server
+// disconnects that worker (its outstanding windows are requeued). Every
 // attempt gets a row in the store; Recover() resumes every unfinished job after a restart and
 // never re-runs a done window. Messages the server must send as a consequence (cancel a
 // segment on a worker) are queued in TakeCancels(); jobs whose windows are all done are queued
@@ -49,6 +53,10 @@ struct SchedulerOptions {
   int max_attempts = 3;
   // Stitched outputs go to <output_dir>/<job_id>/<song>.npy.
   std::string output_dir = "lodge-output";
+  // A QUEUED job whose global stage was started this many times without ending (the
+  // coordinator died during it, e.g. killed for memory) is FAILED at start-up, not planned
+  // again: no crash loop.
+  int max_plan_attempts = 3;
 };
 
 struct Dispatch {
@@ -73,9 +81,12 @@ class Scheduler {
 
   // Assigns pending windows to free workers; records the attempts.
   std::vector<Dispatch> AssignWork(WorkerRegistry& registry);
-  void OnResult(const std::string& identity, WorkerRegistry& registry,
-                const v1::SegmentResult& result);
+  // OK, or PERMISSION_DENIED naming the worker and the attempt when it lied (see above).
+  Status OnResult(const std::string& identity, WorkerRegistry& registry,
+                  const v1::SegmentResult& result);
   // The worker is gone (evicted, disconnected, handed back everything): requeue its windows.
+  // `outcome` "handed_back" or "interrupted" (the coordinator's own stall) counts no failure;
+  // "lost" counts one per window against max_attempts.
   void OnWorkerLost(const std::string& identity, const std::string& outcome,
                     const std::string& reason);
   // Abandons running windows past their deadline (cancel messages are queued).

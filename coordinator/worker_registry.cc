@@ -2,6 +2,21 @@
 
 namespace lodge::coordinator {
 
+std::string AttemptKey(const std::string& job_id, int window_index, int attempt) {
+  return job_id + "/" + std::to_string(window_index) + "/" + std::to_string(attempt);
+}
+
+void WorkerRegistry::AddOutstanding(WorkerEntry& worker, const std::string& key) {
+  worker.outstanding.insert(key);
+  worker.busy = static_cast<int>(worker.outstanding.size());
+}
+
+bool WorkerRegistry::TakeOutstanding(WorkerEntry& worker, const std::string& key) {
+  const bool was = worker.outstanding.erase(key) == 1;
+  worker.busy = static_cast<int>(worker.outstanding.size());
+  return was;
+}
+
 void WorkerRegistry::Add(WorkerEntry entry) {
   entry.last_seen = entry.last_sent = clock_->Now();
   const std::string id = entry.identity;

@@ -3,8 +3,10 @@
 // A worker is registered by READY (after the coordinator checked its protocol version and
 // model hash), refreshed by any message from it, and presumed dead once it has been silent for
 // heartbeat_interval * liveness; Expired() returns those, and the coordinator evicts them and
-// requeues their segments. Busy counts track capacity: a worker gets a segment only while
-// busy < capacity.
+// requeues their segments. Capacity is counted per attempt: every segment sent to a worker is
+// recorded as outstanding on it until that worker answers that very (job, window, attempt), so
+// a worker gets a segment only while it has fewer than `capacity` outstanding, and an answer
+// for an attempt it was never sent (a forged or repeated result) frees nothing.
 //
 // Thread safety: not thread-safe; owned by the coordinator's server thread.
 #ifndef LODGE_COORDINATOR_WORKER_REGISTRY_H_
@@ -12,6 +14,7 @@
 
 #include <chrono>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -25,11 +28,15 @@ struct WorkerEntry {
   std::string model_hash;
   int capacity = 1;
   int threads = 1;
-  int busy = 0;
+  int busy = 0;  // outstanding.size()
+  std::set<std::string> outstanding;  // AttemptKey()s sent to it and not answered yet
   int segments_done = 0;
   transport::Clock::TimePoint last_seen;
   transport::Clock::TimePoint last_sent;
 };
+
+// The key of one dispatched attempt.
+std::string AttemptKey(const std::string& job_id, int window_index, int attempt);
 
 class WorkerRegistry {
  public:
@@ -50,6 +57,10 @@ class WorkerRegistry {
   void MarkSent(const std::string& identity);
   // A worker with free capacity and the given model hash, least busy first; nullptr if none.
   WorkerEntry* PickFree(const std::string& model_hash);
+  // Records a segment sent to the worker.
+  static void AddOutstanding(WorkerEntry& worker, const std::string& key);
+  // The worker answered attempt `key`: true if it was outstanding on it (and frees its slot).
+  static bool TakeOutstanding(WorkerEntry& worker, const std::string& key);
   int TotalCapacity() const;
   const std::map<std::string, WorkerEntry>& workers() const { return workers_; }
 

@@ -5,10 +5,13 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <exception>
+#include <new>
 #include <zmq_addon.hpp>
 
 #include "common/base/logging.h"
 #include "common/transport/envelope.h"
+#include "common/transport/handshake_monitor.h"
 #include "common/transport/status_convert.h"
 #include "lodge/v1/worker.pb.h"
 
@@ -25,6 +28,12 @@ std::string DefaultName() {
 void Cancel(std::atomic<bool>& flag) {
   flag.store(true);
   flag.notify_all();
+}
+
+// Error codes with which a coordinator refuses a READY for good (proto/README.md §5.1).
+bool IsPermanentRejection(v1::ErrorCode code) {
+  return code == v1::FAILED_PRECONDITION || code == v1::UNIMPLEMENTED ||
+         code == v1::INVALID_ARGUMENT || code == v1::PERMISSION_DENIED;
 }
 
 std::string Key(const std::string& job, int idx, int attempt) {
@@ -58,7 +67,14 @@ Status Worker::Start() {
   if (!options_.server_public_key.empty() && !options_.client_keys) {
     return InvalidArgumentError("a coordinator CURVE key needs a worker key pair (--key)");
   }
-  socket_thread_ = std::thread([this] { SocketLoop(); });
+  socket_thread_ = std::thread([this] {
+    try {
+      SocketLoop();
+    } catch (const std::exception& e) {  // nothing escapes a thread
+      run_status_ = InternalError(std::string("worker socket thread: ") + e.what());
+      GetLogger("worker")->error("{}", run_status_.ToString());
+    }
+  });
   for (int i = 0; i < options_.capacity; ++i) compute_threads_.emplace_back([this] { ComputeLoop(); });
   return OkStatus();
 }
@@ -107,9 +123,18 @@ void Worker::ComputeLoop() {
     r->set_window_index(t.task.window_index());
     r->set_attempt(t.task.attempt());
     const auto t0 = std::chrono::steady_clock::now();
-    StatusOr<v1::Tensor> motion = t.cancelled->load()
-                                      ? StatusOr<v1::Tensor>(CancelledError("segment cancelled"))
-                                      : executor_->Run(t.task, options_.threads, *t.cancelled);
+    StatusOr<v1::Tensor> motion = CancelledError("segment cancelled");
+    if (!t.cancelled->load()) {
+      try {
+        motion = executor_->Run(t.task, options_.threads, *t.cancelled);
+      } catch (const std::bad_alloc&) {
+        motion = ResourceExhaustedError("segment: out of memory");
+      } catch (const std::exception& e) {
+        motion = InternalError(std::string("segment: ") + e.what());
+      } catch (...) {
+        motion = InternalError("segment: unknown exception");
+      }
+    }
     r->set_compute_seconds(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (motion.ok() && t.cancelled->load()) motion = CancelledError("segment cancelled");
     if (motion.ok()) {
@@ -141,6 +166,8 @@ void Worker::SocketLoop() {
 
   uint64_t generation = 0;
   std::optional<zmq::socket_t> dealer;
+  std::unique_ptr<transport::HandshakeMonitor> monitor;  // of `dealer`; reset before it
+  bool accepted = false;  // the coordinator answered READY on this connection (not with an error)
   // In-flight segments of the current connection: key -> cancel flag.
   std::map<std::string, std::pair<v1::SegmentRef, std::shared_ptr<std::atomic<bool>>>> in_flight;
   int liveness = options_.liveness;
@@ -169,7 +196,9 @@ void Worker::SocketLoop() {
     // Segments of this connection have been (or will be) requeued by the coordinator.
     for (auto& [key, ref_flag] : in_flight) Cancel(*ref_flag.second);
     in_flight.clear();
+    monitor.reset();
     dealer.reset();
+    accepted = false;
     ++generation;
     log->warn("{}; reconnecting to {} in {} ms", why, options_.coordinator_endpoint, backoff.count());
     reconnect_at = clock_->Now() + backoff;
@@ -187,6 +216,10 @@ void Worker::SocketLoop() {
       }
       s.connect(options_.coordinator_endpoint);
       dealer.emplace(std::move(s));
+      if (!options_.server_public_key.empty()) {
+        LODGE_ASSIGN_OR_RETURN(monitor, transport::HandshakeMonitor::Attach(
+                                            context_, *dealer, "worker-" + std::to_string(generation)));
+      }
     } catch (const zmq::error_t& e) {
       return InvalidArgumentError("coordinator endpoint '" + options_.coordinator_endpoint +
                                   "': " + e.what());
@@ -205,7 +238,8 @@ void Worker::SocketLoop() {
     return OkStatus();
   };
 
-  while (!stop_) {
+  bool fatal = false;
+  while (!stop_ && !fatal) {
     if (!dealer && reconnect_at && clock_->Now() >= *reconnect_at) {
       reconnect_at.reset();
       Status st = connect();
@@ -222,6 +256,7 @@ void Worker::SocketLoop() {
     }
     std::vector<zmq::pollitem_t> items = {{results.handle(), 0, ZMQ_POLLIN, 0}};
     if (dealer) items.push_back({dealer->handle(), 0, ZMQ_POLLIN, 0});
+    if (monitor) items.push_back({monitor->socket().handle(), 0, ZMQ_POLLIN, 0});
     try {
       zmq::poll(items.data(), items.size(), wait);
     } catch (const zmq::error_t& e) {
@@ -245,6 +280,21 @@ void Worker::SocketLoop() {
         parts.clear();
       }
     }
+    if (monitor && items.size() > 2 && (items[2].revents & ZMQ_POLLIN)) {
+      for (const transport::HandshakeFailure& f : monitor->Drain()) {
+        if (f.authentication) {
+          // The coordinator's allow-list refuses our key: no retry can change that.
+          run_status_ = PermissionDeniedError(
+              "coordinator " + options_.coordinator_endpoint + " refused this worker: " + f.what +
+              "; add this worker's public key to its --allow-workers. Not retrying");
+          log->error("{}", run_status_.ToString());
+          fatal = true;
+        } else {
+          log->warn("handshake with {} failed: {}", options_.coordinator_endpoint, f.what);
+        }
+      }
+      if (fatal) break;
+    }
     if (dealer && items.size() > 1 && (items[1].revents & ZMQ_POLLIN)) {
       for (;;) {
         auto env = transport::ReceiveEnvelope(*dealer, /*from_router=*/false, options_.max_message_bytes);
@@ -261,7 +311,20 @@ void Worker::SocketLoop() {
         }
         liveness = options_.liveness;
         last_heard = clock_->Now();
-        backoff = options_.reconnect_initial;
+        if (msg.has_error() && !accepted && IsPermanentRejection(msg.error().code())) {
+          // READY refused for a reason a reconnect cannot change (a model hash or protocol
+          // version mismatch, a bad capacity): stop with the reason instead of retrying.
+          run_status_ = transport::StatusFromProto(msg.error())
+                            .WithContext("coordinator " + options_.coordinator_endpoint +
+                                         " refused this worker; not retrying");
+          log->error("{}", run_status_.ToString());
+          fatal = true;
+          break;
+        }
+        if (msg.has_heartbeat() || msg.has_segment() || msg.has_cancel()) {
+          accepted = true;
+          backoff = options_.reconnect_initial;  // only a working connection resets the backoff
+        }
         if (msg.has_segment()) {
           const v1::SegmentTask& t = msg.segment();
           auto flag = std::make_shared<std::atomic<bool>>(false);

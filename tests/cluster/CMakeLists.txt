@@ -20,16 +20,26 @@ lodge_test(NAME cluster_inprocess_test
   LABELS integration TIMEOUT 120)
 
 lodge_test(NAME cluster_process_test
-  SOURCES cluster_process_test.cc subprocess.cc
+  SOURCES cluster_process_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
   LABELS integration TIMEOUT 120)
-add_dependencies(cluster_process_test lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
-target_compile_definitions(cluster_process_test PRIVATE
-  LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
-  LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
-  LODGE_CLI_BIN="$<TARGET_FILE:lodge>"
-  LODGE_COORDINATOR_BIN="$<TARGET_FILE:lodge-coordinator>"
-  LODGE_WORKER_BIN="$<TARGET_FILE:lodge-worker>")
+
+# The fault suite (label faults): every defect of issue 11 with real processes (or real
+# sockets in one process), each case ending byte-identical or FAILED with a clear reason.
+lodge_test(NAME cluster_fault_test
+  SOURCES cluster_fault_test.cc process_cluster.cc subprocess.cc
+  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
+  LABELS faults TIMEOUT 240)
+
+foreach(t cluster_process_test cluster_fault_test)
+  add_dependencies(${t} lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
+  target_compile_definitions(${t} PRIVATE
+    LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
+    LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
+    LODGE_CLI_BIN="$<TARGET_FILE:lodge>"
+    LODGE_COORDINATOR_BIN="$<TARGET_FILE:lodge-coordinator>"
+    LODGE_WORKER_BIN="$<TARGET_FILE:lodge-worker>")
+endforeach()
 
 # The real pipeline in the cluster (tiny golden networks): byte-identical to Generate.
 lodge_test(NAME cluster_pipeline_test

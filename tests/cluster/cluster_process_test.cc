@@ -19,130 +19,14 @@
 #include "common/transport/segment_convert.h"
 #include "coordinator/job_store.h"
 #include "tests/cluster/fake_pipeline.h"
+#include "tests/cluster/process_cluster.h"
 #include "tests/cluster/subprocess.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::testing {
 namespace {
 
-constexpr int kHeartbeatMs = 200;  // eviction after 600 ms: robust on a loaded machine
-constexpr int kSongFrames = 6 * 256 + 17;
-constexpr int kStartMs = 10000;
-
-struct Endpoints {
-  std::string workers, clients;
-};
-
-class ClusterProcessTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = ScratchDir();
-    store_ = dir_ + "/jobs.db";
-    song_ = dir_ + "/dance_song.npy";
-    const auto npy = FakeFeaturesNpy(kSongFrames, 77);
-    ASSERT_TRUE(WriteFileAtomically(song_, npy.data(), npy.size()).ok());
-  }
-
-  // Starts a coordinator; binds tcp://127.0.0.1:* unless endpoints are given.
-  std::unique_ptr<Subprocess> StartCoordinator(Endpoints* ep, const std::string& tag) {
-    const std::string wb = ep->workers.empty() ? "tcp://127.0.0.1:*" : ep->workers;
-    const std::string cb = ep->clients.empty() ? "tcp://127.0.0.1:*" : ep->clients;
-    auto p = std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_FAKE_COORDINATOR_BIN, "--model", "model-a", "--workers-bind", wb,
-                                 "--clients-bind", cb, "--store", store_, "--output-dir", dir_ + "/out",
-                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--liveness", "3"},
-        dir_ + "/coordinator-" + tag + ".log");
-    auto line = p->ReadLineStartingWith("LISTENING ", kStartMs);
-    EXPECT_TRUE(line.has_value()) << "coordinator did not start; see " << dir_;
-    if (line) {
-      const auto w = line->find("workers="), c = line->find(" clients=");
-      ep->workers = line->substr(w + 8, c - w - 8);
-      ep->clients = line->substr(c + 9);
-    }
-    return p;
-  }
-
-  std::unique_ptr<Subprocess> StartWorker(const Endpoints& ep, const std::string& name, int block_window = -1,
-                                          const std::string& model = "model-a") {
-    std::vector<std::string> env;
-    if (block_window >= 0) env.push_back("LODGE_FAKE_BLOCK_WINDOW=" + std::to_string(block_window));
-    return std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_FAKE_WORKER_BIN, "--connect", ep.workers, "--model", model, "--name", name,
-                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--reconnect-ms", "100",
-                                 "--reconnect-max-ms", "400"},
-        dir_ + "/worker-" + name + ".log", env);
-  }
-
-  std::pair<int, std::string> Lodge(std::vector<std::string> args, std::vector<std::string> env = {}) {
-    args.insert(args.begin(), LODGE_CLI_BIN);
-    return RunCommand(std::move(args), std::move(env));
-  }
-
-  std::string SubmitSong(const Endpoints& ep) {
-    auto [rc, out] = Lodge({"submit", song_, "--coordinator", ep.clients, "--seed", "42", "--genre", "5"});
-    EXPECT_EQ(rc, 0) << out;
-    while (!out.empty() && out.back() == '\n') out.pop_back();
-    return out;
-  }
-
-  // The JobSpec `lodge submit song_ --seed 42 --genre 5` sends.
-  v1::JobSpec SubmittedSpec() {
-    v1::JobSpec spec;
-    spec.set_song("dance_song");
-    auto bytes = ReadFileString(song_);
-    spec.set_features_npy(*bytes);
-    spec.set_genre(5);
-    spec.set_seed(42);
-    spec.set_noise(v1::NOISE_PHILOX);
-    spec.set_compat("improved");
-    transport::SamplerOptionsToProto(pipeline::DefaultLocalSamplerOptions(), spec.mutable_sampler());
-    return spec;
-  }
-
-  StatusOr<v1::JobInfo> WaitTerminal(const Endpoints& ep, const std::string& job, int timeout_ms = 20000) {
-    zmq::context_t ctx;
-    transport::ClientOptions opt;
-    opt.endpoint = ep.clients;
-    opt.timeout_ms = 3000;
-    LODGE_ASSIGN_OR_RETURN(auto client, transport::CoordinatorClient::Connect(ctx, opt));
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-    v1::JobInfo info;
-    info.set_windows_done(-1);
-    while (std::chrono::steady_clock::now() < deadline) {
-      v1::ClientRequest req;
-      req.mutable_status()->set_job_id(job);
-      req.mutable_status()->set_wait_ms(1000);
-      req.mutable_status()->set_known_state(info.state());
-      req.mutable_status()->set_known_windows_done(info.windows_done());
-      auto reply = client->Call(req);
-      if (!reply.ok()) continue;  // e.g. a coordinator restarting
-      info = reply->status().job();
-      if (info.state() == v1::JOB_SUCCEEDED || info.state() == v1::JOB_FAILED ||
-          info.state() == v1::JOB_CANCELLED) {
-        return info;
-      }
-    }
-    return DeadlineExceededError("job " + job + " did not finish");
-  }
-
-  void ExpectOutputMatchesSingleProcessRun(const v1::JobInfo& info) {
-    auto ref = FakeReference(SubmittedSpec(), "fake:model-a");
-    ASSERT_TRUE(ref.ok()) << ref.status().ToString();
-    auto out = ReadFileBytes(info.output_path());
-    ASSERT_TRUE(out.ok()) << out.status().ToString();
-    EXPECT_EQ(*out, *ref) << "cluster output differs from the single-process run";
-  }
-
-  std::vector<coordinator::AttemptRow> Attempts(const std::string& job) {
-    auto store = coordinator::JobStore::Open(store_);
-    EXPECT_TRUE(store.ok());
-    auto a = (*store)->LoadAttempts(job);
-    EXPECT_TRUE(a.ok());
-    return a.ok() ? *a : std::vector<coordinator::AttemptRow>{};
-  }
-
-  std::string dir_, store_, song_;
-};
+class ClusterProcessTest : public ProcessClusterTest {};
 
 TEST_F(ClusterProcessTest, KillDashNineWorkerMidSegmentIsRequeuedAndOutputIsByteIdentical) {
   Endpoints ep;
@@ -218,7 +102,7 @@ TEST_F(ClusterProcessTest, KillDashNineCoordinatorThenRestartFinishesWithoutReco
   for (int w : {0, 1, 2, 4, 5}) {
     EXPECT_EQ(per_window[w], std::vector<std::string>{"ok"}) << "window " << w << " was recomputed";
   }
-  EXPECT_EQ(per_window[3], (std::vector<std::string>{"lost", "ok"}));
+  EXPECT_EQ(per_window[3], (std::vector<std::string>{"interrupted", "ok"}));
 }
 
 TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
@@ -239,13 +123,15 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find(good + " SUCCEEDED"), std::string::npos) << out;
 
-  // A song shorter than one window fails; wait exits kExitFailure (1).
-  const std::string short_song = dir_ + "/short.npy";
+  // A song shorter than one window: `lodge submit` refuses it (cluster_fault_test); sent
+  // anyway (the fake coordinator does not check at submit), it fails: wait exits 1.
+  v1::ClientRequest short_req;
+  *short_req.mutable_submit()->mutable_spec() = SubmittedSpec();
   const auto npy = FakeFeaturesNpy(100, 1);
-  ASSERT_TRUE(WriteFileAtomically(short_song, npy.data(), npy.size()).ok());
-  std::tie(rc, out) = Lodge({"submit", short_song}, env);
-  ASSERT_EQ(rc, 0);
-  const std::string failed = out.substr(0, out.find('\n'));
+  short_req.mutable_submit()->mutable_spec()->set_features_npy(std::string(npy.begin(), npy.end()));
+  auto short_reply = Call(ep, short_req);
+  ASSERT_TRUE(short_reply.ok() && !short_reply->submit().job_id().empty());
+  const std::string failed = short_reply->submit().job_id();
   std::tie(rc, out) = Lodge({"wait", failed}, env);
   EXPECT_EQ(rc, 1) << out;
 

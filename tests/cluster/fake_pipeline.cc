@@ -30,6 +30,7 @@ v1::JobSpec FakeSpec(const std::string& song, int frames, uint64_t seed) {
 }
 
 StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) const {
+  if (on_plan) on_plan(spec);
   NpyArray features;
   if (!spec.features_path().empty()) {
     LODGE_ASSIGN_OR_RETURN(features, ReadNpy(spec.features_path()));
@@ -104,6 +105,7 @@ StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*thread
   if (on_start) on_start(task);
   if (task.window_index() == block_window && (!block_first_attempt_only || task.attempt() == 1)) {
     cancelled.wait(false);  // until the worker cancels (hand-back) or the process dies
+    if (on_cancelled) on_cancelled(task);
     return CancelledError("segment cancelled");
   }
   if (task.window_index() == fail_window) {

@@ -39,6 +39,8 @@ class FakeBackend : public coordinator::JobBackend {
                       const std::vector<uint8_t>& motion_npy) const override;
 
   std::function<void()> on_write_outputs;  // set before the coordinator starts
+  // Called first in Plan (on the coordinator's background pool): may block, throw or kill.
+  std::function<void(const v1::JobSpec&)> on_plan;
 
  private:
   std::string hash_;
@@ -52,6 +54,8 @@ class FakeExecutor : public worker::SegmentExecutor {
                            const std::atomic<bool>& cancelled) const override;
 
   std::function<void(const v1::SegmentTask&)> on_start;
+  // Called when a blocked window returns because it was cancelled.
+  std::function<void(const v1::SegmentTask&)> on_cancelled;
   int block_window = -1;
   bool block_first_attempt_only = false;  // block_window blocks attempt 1 only
   int fail_window = -1;

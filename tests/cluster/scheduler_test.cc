@@ -71,7 +71,9 @@ class SchedulerTest : public ::testing::Test {
     AddWorker("a");
     auto d = scheduler_->AssignWork(registry_);
     EXPECT_EQ(d.size(), 1u);
-    if (d.size() == 1) scheduler_->OnResult("a", registry_, Compute(d[0].task));
+    if (d.size() == 1) {
+      EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d[0].task)).ok());
+    }
     *requests = scheduler_->TakeFinishes();
     return job;
   }
@@ -121,7 +123,7 @@ TEST_F(SchedulerTest, WorkerWithOtherModelHashGetsNoSegment) {
 TEST_F(SchedulerTest, ResultsCompleteTheJobAndWriteTheOutput) {
   const std::string job = SubmitPlanned(3);
   AddWorker("a", kHash, 3);
-  for (auto& d : scheduler_->AssignWork(registry_)) scheduler_->OnResult("a", registry_, Compute(d.task));
+  for (auto& d : scheduler_->AssignWork(registry_)) EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d.task)).ok());
   // All windows done: still running until the outputs are written (off the server thread).
   EXPECT_EQ(scheduler_->Info(job, 3)->state(), v1::JOB_RUNNING);
   EXPECT_EQ(FinishJobs(), 1);
@@ -158,7 +160,7 @@ TEST_F(SchedulerTest, MissedDeadlineIsRetriedThenFailsTheJobWithAReason) {
     r.set_job_id(job);
     r.set_attempt(attempt);
     r.mutable_error()->set_code(v1::CANCELLED);
-    scheduler_->OnResult("a", registry_, r);
+    EXPECT_TRUE(scheduler_->OnResult("a", registry_, r).ok());
   }
   auto info = scheduler_->Info(job, 1);
   ASSERT_TRUE(info.ok());
@@ -180,7 +182,7 @@ TEST_F(SchedulerTest, NonRetryableWorkerErrorFailsAtOnce) {
   r.set_attempt(1);
   r.mutable_error()->set_code(v1::INVALID_ARGUMENT);
   r.mutable_error()->set_message("genre 99 out of range");
-  scheduler_->OnResult("a", registry_, r);
+  EXPECT_TRUE(scheduler_->OnResult("a", registry_, r).ok());
   auto info = scheduler_->Info(job, 1);
   EXPECT_EQ(info->state(), v1::JOB_FAILED);
   EXPECT_NE(info->error().message().find("genre 99"), std::string::npos);
@@ -196,17 +198,18 @@ TEST_F(SchedulerTest, ResultWithWrongShapeOrNanIsRejectedAndRetried) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::memcpy(data.data(), &nan, sizeof nan);
   r.mutable_motion()->set_data(data);
-  scheduler_->OnResult("a", registry_, r);
+  EXPECT_TRUE(scheduler_->OnResult("a", registry_, r).ok());
   EXPECT_EQ(scheduler_->Info(job, 1)->state(), v1::JOB_RUNNING);
   d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].task.attempt(), 2);
   r = Compute(d[0].task);
   r.mutable_motion()->set_shape(0, 255);
-  scheduler_->OnResult("a", registry_, r);
+  // A result of another shape than its task's is a lie: the server disconnects the worker.
+  EXPECT_EQ(scheduler_->OnResult("a", registry_, r).code(), StatusCode::kPermissionDenied);
   d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 1u);
-  scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d[0].task)).ok());
   EXPECT_EQ(FinishJobs(), 1);
   EXPECT_EQ(scheduler_->Info(job, 1)->state(), v1::JOB_SUCCEEDED);
 }
@@ -221,7 +224,7 @@ TEST_F(SchedulerTest, LostWorkerSegmentsAreRequeuedToAnother) {
   auto d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 2u);
   EXPECT_EQ(d[0].task.attempt(), 2);
-  for (auto& x : d) scheduler_->OnResult("b", registry_, Compute(x.task));
+  for (auto& x : d) EXPECT_TRUE(scheduler_->OnResult("b", registry_, Compute(x.task)).ok());
   EXPECT_EQ(FinishJobs(), 1);
   EXPECT_EQ(scheduler_->Info(job, 2)->state(), v1::JOB_SUCCEEDED);
   auto attempts = store_->LoadAttempts(job);
@@ -272,8 +275,8 @@ TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
   AddWorker("a", kHash, 3);
   auto d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 3u);
-  scheduler_->OnResult("a", registry_, Compute(d[0].task));
-  scheduler_->OnResult("a", registry_, Compute(d[1].task));
+  EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d[0].task)).ok());
+  EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d[1].task)).ok());
   // "Crash": reopen the store with a fresh scheduler; window 2 was running.
   Open(path);
   auto to_plan = scheduler_->Recover();
@@ -291,13 +294,13 @@ TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
   EXPECT_EQ(again[0].task.attempt(), 2);
   EXPECT_EQ(again[1].task.window_index(), 3);
   EXPECT_EQ(again[1].task.attempt(), 1);
-  for (auto& x : again) scheduler_->OnResult("b", fresh, Compute(x.task));
+  for (auto& x : again) EXPECT_TRUE(scheduler_->OnResult("b", fresh, Compute(x.task)).ok());
   EXPECT_EQ(FinishJobs(), 1);
   auto info = scheduler_->Info(job, 4);
   EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED);
   auto attempts = store_->LoadAttempts(job);
   ASSERT_EQ(attempts->size(), 5u);  // windows 0, 1 once; window 2 lost + ok; window 3 once
-  EXPECT_EQ((*attempts)[2].outcome, "lost");
+  EXPECT_EQ((*attempts)[2].outcome, "interrupted");
   EXPECT_EQ((*attempts)[2].reason, "coordinator restarted");
   auto bytes = ReadFileBytes(info->output_path());
   auto ref = lodge::testing::FakeReference(FakeSpec("song", 4 * 256, 7), kHash);
@@ -310,7 +313,7 @@ TEST_F(SchedulerTest, ACrashWhileOutputsAreWrittenRewritesThemAfterRecover) {
   Open(path);
   const std::string job = SubmitPlanned(2);
   AddWorker("a", kHash, 2);
-  for (auto& d : scheduler_->AssignWork(registry_)) scheduler_->OnResult("a", registry_, Compute(d.task));
+  for (auto& d : scheduler_->AssignWork(registry_)) EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d.task)).ok());
   ASSERT_EQ(scheduler_->TakeFinishes().size(), 1u);  // handed to the pool; the process dies
   Open(path);
   auto to_plan = scheduler_->Recover();
