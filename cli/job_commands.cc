@@ -526,11 +526,13 @@ void RegisterGet(CLI::App& app) {
 void RegisterKeygen(CLI::App& app) {
   auto* cmd = app.add_subcommand("keygen", "write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
   auto prefix = std::make_shared<std::string>();
+  auto force = std::make_shared<bool>(false);
   cmd->add_option("-o,--output", *prefix, "file prefix")->required();
-  cmd->callback([prefix] {
+  cmd->add_flag("--force", *force, "replace an existing PREFIX.key / PREFIX.pub");
+  cmd->callback([prefix, force] {
     auto keys = transport::GenerateCurveKeyPair();
     if (!keys.ok()) Fail("keygen", keys.status());
-    Status st = transport::WriteCurveKeyFiles(*prefix, *keys);
+    Status st = transport::WriteCurveKeyFiles(*prefix, *keys, *force);
     if (!st.ok()) Fail("keygen", st);
     std::printf("%s\n", keys->public_key.c_str());
   });

@@ -10,6 +10,7 @@
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
 #include "common/transport/envelope.h"
+#include "common/transport/handshake_monitor.h"
 #include "common/transport/status_convert.h"
 #include "coordinator/job_store.h"
 #include "coordinator/background_pool.h"
@@ -30,6 +31,12 @@ constexpr size_t kMaxWatchesPerClient = 16;
 // A watch is answered within this at the latest, whatever wait_ms asked for.
 constexpr uint32_t kMaxWatchMs = 60000;
 constexpr int kMaxMessagesPerTurn = 256;  // per socket per loop turn
+// Rejection logging per peer: 5 lines a minute, reasons cut to 200 characters, at most 10000
+// peers remembered (then forgotten at once).
+constexpr int kRejectionLogsPerWindow = 5;
+constexpr std::chrono::seconds kRejectionLogWindow{60};
+constexpr size_t kMaxLoggedReasonChars = 200;
+constexpr size_t kMaxRateLimitedPeers = 10000;
 
 // What an exception on a thread boundary means as a Status (nothing escapes a thread).
 Status FromException(const std::string& what) {
@@ -63,6 +70,12 @@ class Coordinator::Server {
         control_(owner->context_, zmq::socket_type::pull),
         registry_(owner->clock_, owner->options_.heartbeat_interval, owner->options_.liveness) {}
 
+  ~Server() {
+    // Before the sockets they monitor.
+    worker_monitor_.reset();
+    client_monitor_.reset();
+  }
+
   Status Setup();
   Status Loop();
 
@@ -77,6 +90,19 @@ class Coordinator::Server {
   void HandleClientEnvelope(const std::string& id, const std::string& body);
   void HandleReady(const std::string& id, const v1::Ready& ready);
   void RejectWorker(const std::string& id, const Status& why, bool disconnect);
+  // Rejections are logged at most kRejectionLogsPerWindow per peer per window (then counted,
+  // and the count logged): junk from one peer cannot flood the log.
+  bool MayLogRejection(const std::string& peer);
+  struct RejectionLog {
+    transport::Clock::TimePoint window_start{};
+    int logged = 0;
+    int suppressed = 0;
+  };
+  std::map<std::string, RejectionLog> rejection_log_;
+  // Handshake failures of the ROUTERs (CURVE: a non-CURVE peer, a wrong server key, a ZAP
+  // refusal), logged as rejections (proto/README.md §8).
+  std::unique_ptr<transport::HandshakeMonitor> worker_monitor_, client_monitor_;
+  void LogHandshakeFailures(transport::HandshakeMonitor& monitor, const char* side);
   void SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg);
   void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
   // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
@@ -158,6 +184,12 @@ Status Coordinator::Server::Setup() {
                                         opt().worker_endpoint, &owner_->bound_worker_endpoint_));
   LODGE_RETURN_IF_ERROR(ConfigureRouter(clients_, transport::kZapDomainClients,
                                         opt().client_endpoint, &owner_->bound_client_endpoint_));
+  if (opt().curve_keys) {
+    LODGE_ASSIGN_OR_RETURN(worker_monitor_,
+                           transport::HandshakeMonitor::Attach(owner_->context_, workers_, "workers"));
+    LODGE_ASSIGN_OR_RETURN(client_monitor_,
+                           transport::HandshakeMonitor::Attach(owner_->context_, clients_, "clients"));
+  }
   plan_pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads,
                                                 owner_->control_endpoint_);
   finish_pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads,
@@ -180,8 +212,30 @@ void Coordinator::Server::SendToWorker(const std::string& id, const v1::Coordina
   registry_.MarkSent(id);
 }
 
+bool Coordinator::Server::MayLogRejection(const std::string& peer) {
+  const auto now = owner_->clock_->Now();
+  if (rejection_log_.size() > kMaxRateLimitedPeers) rejection_log_.clear();
+  RejectionLog& r = rejection_log_[peer];
+  if (now - r.window_start >= kRejectionLogWindow) {
+    if (r.suppressed > 0) {
+      log_->warn("{} more rejected messages from peer {} were not logged", r.suppressed, peer);
+    }
+    r = RejectionLog{now, 0, 0};
+  }
+  if (r.logged < kRejectionLogsPerWindow) {
+    ++r.logged;
+    return true;
+  }
+  ++r.suppressed;
+  return false;
+}
+
 void Coordinator::Server::RejectWorker(const std::string& id, const Status& why, bool disconnect) {
-  log_->warn("rejected message from worker peer {}: {}", transport::PeerName(id), why.ToString());
+  const std::string peer = transport::PeerName(id);
+  if (MayLogRejection(peer)) {
+    log_->warn("rejected message from worker peer {}: {}", peer,
+               transport::Printable(why.ToString(), kMaxLoggedReasonChars));
+  }
   v1::CoordinatorToWorker msg;
   transport::StatusToProto(why, msg.mutable_error());
   (void)transport::SendEnvelope(workers_, &id, msg, opt().max_message_bytes);
@@ -189,6 +243,13 @@ void Coordinator::Server::RejectWorker(const std::string& id, const Status& why,
     v1::CoordinatorToWorker bye;
     bye.mutable_disconnect()->set_reason(why.message());
     (void)transport::SendEnvelope(workers_, &id, bye, opt().max_message_bytes);
+  }
+}
+
+void Coordinator::Server::LogHandshakeFailures(transport::HandshakeMonitor& monitor, const char* side) {
+  for (const transport::HandshakeFailure& f : monitor.Drain()) {
+    // libzmq names the local endpoint, not the peer: the budget is per endpoint and kind.
+    if (MayLogRejection(f.endpoint + " " + f.what)) log_->warn("rejected {} connection on {}: {}", side, f.endpoint, f.what);
   }
 }
 
@@ -221,7 +282,7 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   }
   WorkerEntry entry;
   entry.identity = id;
-  entry.name = ready.name().empty() ? transport::PeerName(id) : ready.name();
+  entry.name = ready.name().empty() ? transport::PeerName(id) : transport::Printable(ready.name());
   entry.model_hash = ready.model_hash();
   entry.capacity = ready.capacity();
   entry.threads = ready.threads();
@@ -315,8 +376,10 @@ bool Coordinator::Server::HandleClientMessage() {
   auto env = transport::ReceiveEnvelope(clients_, /*from_router=*/true, opt().max_message_bytes, &id);
   if (!env.ok()) {
     if (env.status().code() == StatusCode::kUnavailable) return false;
-    log_->warn("rejected message from client peer {}: {}", transport::PeerName(id),
-               env.status().ToString());
+    if (MayLogRejection(transport::PeerName(id))) {
+      log_->warn("rejected message from client peer {}: {}", transport::PeerName(id),
+                 transport::Printable(env.status().ToString(), kMaxLoggedReasonChars));
+    }
     v1::ClientReply reply;
     ReplyClient(id, reply, env.status());
     return true;
@@ -334,7 +397,10 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
   }
   reply.set_request_id(req.request_id());
   if (!st.ok()) {
-    log_->warn("rejected message from client peer {}: {}", transport::PeerName(id), st.ToString());
+    if (MayLogRejection(transport::PeerName(id))) {
+      log_->warn("rejected message from client peer {}: {}", transport::PeerName(id),
+                 transport::Printable(st.ToString(), kMaxLoggedReasonChars));
+    }
     return ReplyClient(id, reply, st);
   }
   const int capacity = registry_.TotalCapacity();
@@ -560,9 +626,13 @@ Status Coordinator::Server::Loop() {
     }
     zmq::pollitem_t items[] = {{workers_.handle(), 0, ZMQ_POLLIN, 0},
                                {clients_.handle(), 0, ZMQ_POLLIN, 0},
-                               {control_.handle(), 0, ZMQ_POLLIN, 0}};
+                               {control_.handle(), 0, ZMQ_POLLIN, 0},
+                               {worker_monitor_ ? worker_monitor_->socket().handle() : nullptr, 0,
+                                ZMQ_POLLIN, 0},
+                               {client_monitor_ ? client_monitor_->socket().handle() : nullptr, 0,
+                                ZMQ_POLLIN, 0}};
     try {
-      zmq::poll(items, 3, wait);
+      zmq::poll(items, worker_monitor_ ? 5 : 3, wait);
     } catch (const zmq::error_t& e) {
       if (e.num() == ETERM) return OkStatus();
       if (e.num() != EINTR) return InternalError(std::string("poll: ") + e.what());
@@ -593,6 +663,12 @@ Status Coordinator::Server::Loop() {
         while (control_.recv(m, zmq::recv_flags::dontwait)) {
         }
       }
+      if (worker_monitor_ && (items[3].revents & ZMQ_POLLIN)) {
+        LogHandshakeFailures(*worker_monitor_, "worker");
+      }
+      if (client_monitor_ && (items[4].revents & ZMQ_POLLIN)) {
+        LogHandshakeFailures(*client_monitor_, "client");
+      }
       finish_pool_->RunCompletions();
       plan_pool_->RunCompletions();
       Housekeeping(workers_drained);
@@ -612,6 +688,8 @@ Status Coordinator::Server::Loop() {
   }
   plan_pool_.reset();
   finish_pool_.reset();
+  worker_monitor_.reset();
+  client_monitor_.reset();
   return OkStatus();
 }
 

@@ -76,12 +76,16 @@ JobRow ReadJob(const Stmt& s) {
   j.finished_unix = s.Real(9);
   j.output_path = s.Text(10);
   j.plan_attempts = static_cast<int>(s.Int(11));
+  j.windows_done = static_cast<int>(s.Int(12));
+  j.retries = static_cast<int>(s.Int(13));
   return j;
 }
 
 constexpr char kJobColumns[] =
     "id, song, state, spec, plan, num_windows, error_code, error_message, created_unix, "
-    "finished_unix, output_path, plan_attempts";
+    "finished_unix, output_path, plan_attempts, "
+    "(SELECT COUNT(*) FROM windows w WHERE w.job_id = jobs.id AND w.done = 1), "
+    "(SELECT COUNT(*) - COUNT(DISTINCT a.idx) FROM attempts a WHERE a.job_id = jobs.id)";
 
 }  // namespace
 
@@ -102,9 +106,23 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   }
   std::unique_ptr<JobStore> store(new JobStore(db, path));
   sqlite3_busy_timeout(db, kBusyTimeoutMs);
+  int64_t version = 0;
+  {
+    // Read-only questions first: a foreign database is refused untouched (no WAL switch, no
+    // tables created).
+    Stmt tables(db, "SELECT group_concat(name, ', '), count(*) FROM sqlite_master WHERE type='table'");
+    if (!tables.ok() || tables.Step() != SQLITE_ROW) return store->Error("read the schema");
+    Stmt v(db, "PRAGMA user_version");
+    if (!v.ok() || v.Step() != SQLITE_ROW) return store->Error("read schema version");
+    Stmt jobs(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name='jobs'");
+    if (!jobs.ok() || jobs.Step() != SQLITE_ROW) return store->Error("read the schema");
+    if (tables.Int(1) > 0 && (v.Int(0) == 0 || jobs.Int(0) == 0)) {
+      return FailedPreconditionError("--store " + path + " is an SQLite database but not a lodge job store "
+                                     "(tables: " + tables.Text(0) + "); it was not modified");
+    }
+  }
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
-  int64_t version = 0;
   {
     Stmt s(db, "PRAGMA user_version");
     if (!s.ok() || s.Step() != SQLITE_ROW) return store->Error("read schema version");

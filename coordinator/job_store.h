@@ -47,6 +47,10 @@ struct JobRow {
   double finished_unix = 0;
   std::string output_path;
   int plan_attempts = 0;  // global stages started (a crash mid-stage leaves it counted)
+  // Counted by LoadJobs from the windows and attempts tables (for jobs whose windows are not
+  // loaded into memory after a restart: their status still shows them).
+  int windows_done = 0;
+  int retries = 0;  // attempts beyond the first, summed over windows
 };
 
 struct WindowRow {
@@ -66,7 +70,9 @@ struct AttemptRow {
 
 class JobStore {
  public:
-  // Opens or creates the database at `path` (":memory:" for a throwaway store).
+  // Opens or creates the database at `path` (":memory:" for a throwaway store). A file that
+  // is an SQLite database but not a lodge job store (tables of its own, no lodge schema
+  // version) is refused with FAILED_PRECONDITION before anything in it is changed.
   static StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path);
   ~JobStore();
   JobStore(const JobStore&) = delete;

@@ -66,46 +66,43 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
   LODGE_ASSIGN_OR_RETURN(std::vector<JobRow> rows, store_->LoadJobs(/*unfinished_only=*/false));
   std::vector<std::string> to_plan;
   std::vector<std::string> complete, interrupted_plans;
+  std::vector<std::pair<std::string, Status>> broken;  // one bad row fails its job only
   for (JobRow& row : rows) {
     Job job;
     job.row = std::move(row);
     const std::string id = job.row.id;
-    if (job.row.state == StoredJobState::kQueued) {
+    const int state = static_cast<int>(job.row.state);
+    if (state < static_cast<int>(StoredJobState::kQueued) ||
+        state > static_cast<int>(StoredJobState::kCancelled)) {
+      broken.emplace_back(id, DataLossError("job store " + store_->path() + ": job " + id +
+                                            " has state " + std::to_string(state)));
+      job.row.state = StoredJobState::kQueued;
+    } else if (job.row.state == StoredJobState::kQueued) {
       if (job.row.plan_attempts >= options_.max_plan_attempts) {
         interrupted_plans.push_back(id);
       } else {
         to_plan.push_back(id);
       }
     } else if (job.row.state == StoredJobState::kRunning) {
-      LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
-      LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
-      job.windows.resize(wins.size());
-      for (const WindowRow& w : wins) {
-        if (w.idx < 0 || static_cast<size_t>(w.idx) >= wins.size()) {
-          return DataLossError("job store " + store_->path() + ": job " + id + " window index " +
-                               std::to_string(w.idx) + " out of range");
+      Status loaded = LoadRunningJob(job);
+      if (!loaded.ok()) {
+        broken.emplace_back(id, loaded);
+        job.windows.clear();
+        job.done = 0;
+      } else {
+        for (size_t i = 0; i < job.windows.size(); ++i) {
+          if (!job.windows[i].done) pending_.emplace_back(id, static_cast<int>(i));
         }
-        Window& win = job.windows[static_cast<size_t>(w.idx)];
-        win.task = w.task;
-        win.done = w.done;
-        win.attempts = w.attempts;
-        if (w.done) ++job.done;
+        log->info("resuming job {} ({}): {}/{} windows done", id, job.row.song, job.done,
+                  job.windows.size());
+        if (job.done == static_cast<int>(job.windows.size())) complete.push_back(id);
       }
-      for (const AttemptRow& a : attempts) {
-        if (a.outcome == "failed" || a.outcome == "timeout" || a.outcome == "lost") {
-          if (a.idx >= 0 && static_cast<size_t>(a.idx) < job.windows.size()) {
-            ++job.windows[static_cast<size_t>(a.idx)].failures;
-          }
-        }
-      }
-      for (size_t i = 0; i < job.windows.size(); ++i) {
-        if (!job.windows[i].done) pending_.emplace_back(id, static_cast<int>(i));
-      }
-      log->info("resuming job {} ({}): {}/{} windows done", id, job.row.song, job.done,
-                job.windows.size());
-      if (job.done == static_cast<int>(job.windows.size())) complete.push_back(id);
     }
     jobs_.emplace(id, std::move(job));
+  }
+  for (const auto& [id, why] : broken) {
+    log->error("job {} cannot be resumed: {}", id, why.ToString());
+    FailJob(jobs_.at(id), why);
   }
   for (const std::string& id : complete) FinishJob(jobs_.at(id));
   for (const std::string& id : interrupted_plans) {
@@ -116,6 +113,33 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
                               "not started again"));
   }
   return to_plan;
+}
+
+Status Scheduler::LoadRunningJob(Job& job) {
+  const std::string& id = job.row.id;
+  LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
+  LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
+  if (wins.empty()) return DataLossError("job store " + store_->path() + ": job " + id + " has no windows");
+  job.windows.resize(wins.size());
+  for (const WindowRow& w : wins) {
+    if (w.idx < 0 || static_cast<size_t>(w.idx) >= wins.size()) {
+      return DataLossError("job store " + store_->path() + ": job " + id + " window index " +
+                           std::to_string(w.idx) + " out of range");
+    }
+    Window& win = job.windows[static_cast<size_t>(w.idx)];
+    win.task = w.task;
+    win.done = w.done;
+    win.attempts = w.attempts;
+    if (w.done) ++job.done;
+  }
+  for (const AttemptRow& a : attempts) {
+    if (a.outcome == "failed" || a.outcome == "timeout" || a.outcome == "lost") {
+      if (a.idx >= 0 && static_cast<size_t>(a.idx) < job.windows.size()) {
+        ++job.windows[static_cast<size_t>(a.idx)].failures;
+      }
+    }
+  }
+  return OkStatus();
 }
 
 StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
@@ -139,7 +163,7 @@ StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
   if (!spec.SerializeToString(&job.row.spec)) return InternalError("could not serialize the job spec");
   LODGE_RETURN_IF_ERROR(store_->CreateJob(job.row));
   const std::string id = job.row.id;
-  GetLogger("coordinator")->info("job {} submitted: song '{}'", id, job.row.song);
+  GetLogger("coordinator")->info("job {} submitted: song '{}'", id, transport::Printable(job.row.song));
   jobs_.emplace(id, std::move(job));
   return id;
 }
@@ -473,13 +497,14 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
   info.set_job_id(job.row.id);
   info.set_song(job.row.song);
   info.set_state(ToProtoState(job.row.state));
+  // Windows are in memory for jobs planned or resumed by this process; for the others (ended
+  // before a restart) the counts come from the store.
   const bool loaded = !job.windows.empty();
   info.set_windows_total(loaded ? static_cast<int>(job.windows.size()) : job.row.num_windows);
-  info.set_windows_done(loaded ? job.done
-                               : (job.row.state == StoredJobState::kSucceeded ? job.row.num_windows : 0));
+  info.set_windows_done(loaded ? job.done : job.row.windows_done);
   int retries = 0;
   for (const Window& w : job.windows) retries += std::max(0, w.attempts - 1);
-  info.set_retries(retries);
+  info.set_retries(loaded ? retries : job.row.retries);
   info.set_created_unix(job.row.created_unix);
   info.set_finished_unix(job.row.finished_unix);
   double eta = -1;

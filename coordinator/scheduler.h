@@ -71,6 +71,8 @@ class Scheduler {
             SchedulerOptions options);
 
   // Loads every job from the store; returns the ids of jobs that still need the global stage.
+  // A job whose rows are bad (unknown state, window index out of range) is FAILED with the
+  // reason (DATA_LOSS); the other jobs resume.
   StatusOr<std::vector<std::string>> Recover();
 
   // Validates and records a new job (QUEUED); the caller runs the global stage on it.
@@ -126,6 +128,8 @@ class Scheduler {
   };
 
   Job* FindActive(const std::string& job_id);
+  // A RUNNING job's windows and failure counts from the store; DATA_LOSS for a bad row.
+  Status LoadRunningJob(Job& job);
   void Release(Window& w);
   // An attempt of window `idx` ended badly; requeue or fail the job.
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,

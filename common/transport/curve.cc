@@ -1,6 +1,8 @@
 #include "common/transport/curve.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 #include <zmq.h>
 
 #include <sstream>
@@ -41,12 +43,54 @@ StatusOr<CurveKeyPair> GenerateCurveKeyPair() {
   return CurveKeyPair{pub, sec};
 }
 
-Status WriteCurveKeyFiles(const std::string& prefix, const CurveKeyPair& keys) {
+namespace {
+
+// Writes `text` to `path` with `mode` from the first byte (a mkostemp temp file is 0600 and is
+// fchmod-ed to `mode` before anything is written), fsyncs, and moves it into place: rename
+// when overwriting, link() otherwise, which fails with EEXIST instead of replacing a file.
+Status WriteKeyFile(const std::string& path, const std::string& text, mode_t mode, bool overwrite) {
+  std::string tmp = path + ".tmp.XXXXXX";
+  UniqueFd fd(::mkostemp(tmp.data(), O_CLOEXEC));
+  if (fd.get() < 0) return ErrnoToStatus(errno, "cannot create " + path);
+  auto fail = [&](int err, const std::string& what) {
+    ::unlink(tmp.c_str());
+    return ErrnoToStatus(err, what + path);
+  };
+  if (::fchmod(fd.get(), mode) != 0) return fail(errno, "cannot chmod ");
+  if (::write(fd.get(), text.data(), text.size()) != static_cast<ssize_t>(text.size())) {
+    return fail(errno, "cannot write ");
+  }
+  if (::fsync(fd.get()) != 0 || ::close(fd.Release()) != 0) return fail(errno, "cannot write ");
+  if (overwrite) {
+    if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, "cannot rename into ");
+    return OkStatus();
+  }
+  if (::link(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    if (err == EEXIST) return AlreadyExistsError(path + " exists; not overwritten (--force replaces it)");
+    return ErrnoToStatus(err, "cannot create " + path);
+  }
+  ::unlink(tmp.c_str());
+  return OkStatus();
+}
+
+}  // namespace
+
+Status WriteCurveKeyFiles(const std::string& prefix, const CurveKeyPair& keys, bool overwrite) {
   const std::string key_path = prefix + ".key", pub_path = prefix + ".pub";
-  LODGE_RETURN_IF_ERROR(WriteFileAtomically(
-      key_path, "public-key = " + keys.public_key + "\nsecret-key = " + keys.secret_key + "\n"));
-  if (chmod(key_path.c_str(), 0600) != 0) return ErrnoToStatus(errno, "chmod " + key_path);
-  return WriteFileAtomically(pub_path, "public-key = " + keys.public_key + "\n");
+  if (!overwrite) {
+    for (const std::string& p : {key_path, pub_path}) {
+      struct stat st {};
+      if (::lstat(p.c_str(), &st) == 0) {
+        return AlreadyExistsError(p + " exists; not overwritten (--force replaces it)");
+      }
+    }
+  }
+  LODGE_RETURN_IF_ERROR(WriteKeyFile(
+      key_path, "public-key = " + keys.public_key + "\nsecret-key = " + keys.secret_key + "\n", 0600,
+      overwrite));
+  return WriteKeyFile(pub_path, "public-key = " + keys.public_key + "\n", 0644, overwrite);
 }
 
 StatusOr<CurveKeyPair> ReadCurveKeyFile(const std::string& path, bool public_only) {

@@ -34,8 +34,11 @@ struct CurveKeyPair {
 };
 
 StatusOr<CurveKeyPair> GenerateCurveKeyPair();
-// Writes PREFIX.key (0600) and PREFIX.pub atomically.
-Status WriteCurveKeyFiles(const std::string& prefix, const CurveKeyPair& keys);
+// Writes PREFIX.key (0600 from its first byte: never readable by others, not even before its
+// rename) and PREFIX.pub (0644), each atomically. ALREADY_EXISTS naming the file, and nothing
+// written, if either exists, unless `overwrite`.
+Status WriteCurveKeyFiles(const std::string& prefix, const CurveKeyPair& keys,
+                          bool overwrite = false);
 // Reads a .key file (both keys) or, with public_only, a .pub or .key file's public key.
 StatusOr<CurveKeyPair> ReadCurveKeyFile(const std::string& path, bool public_only = false);
 StatusOr<std::set<std::string>> ReadCurveAllowList(const std::string& path);

@@ -7,6 +7,18 @@
 
 namespace lodge::transport {
 
+std::string Printable(const std::string& text, size_t max_chars) {
+  std::string out;
+  for (unsigned char c : text) {
+    if (out.size() >= max_chars) {
+      out += "...";
+      break;
+    }
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  return out;
+}
+
 std::string PeerName(const std::string& identity) {
   static constexpr char kHex[] = "0123456789abcdef";
   std::string s;

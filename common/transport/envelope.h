@@ -32,6 +32,9 @@ struct Envelope {
 
 // A printable name for a ROUTER identity (hex), for logs and errors.
 std::string PeerName(const std::string& identity);
+// A peer-supplied text (a worker's name, a song name) made safe for one log line: bytes
+// outside printable ASCII become '?', and it is cut to `max_chars` (with "...").
+std::string Printable(const std::string& text, size_t max_chars = 64);
 
 // Receives one message without blocking (call when the poller says the socket is readable).
 // Returns NotFound-free results: Unavailable if nothing was there (EAGAIN). On a validation

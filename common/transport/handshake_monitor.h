@@ -23,7 +23,7 @@ namespace lodge::transport {
 struct HandshakeFailure {
   bool authentication = false;  // ZAP refused the peer (value: the ZAP status code)
   int value = 0;
-  std::string endpoint;  // the peer's address as libzmq reports it
+  std::string endpoint;  // as libzmq reports it: the local endpoint the handshake was on
   std::string what;      // e.g. "CURVE authentication refused (ZAP status 400)"
 };
 

@@ -28,10 +28,17 @@ lodge_test(NAME cluster_process_test
 # sockets in one process), each case ending byte-identical or FAILED with a clear reason.
 lodge_test(NAME cluster_fault_test
   SOURCES cluster_fault_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
+  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json SQLite::SQLite3
   LABELS faults TIMEOUT 240)
 
-foreach(t cluster_process_test cluster_fault_test)
+# Load: 200 jobs, 4 clients, 2 workers, tiny random bundle (labels heavy + load: out of the
+# default suite; run with `ctest --test-dir build -L load`).
+lodge_test(NAME cluster_load_test
+  SOURCES cluster_load_test.cc process_cluster.cc subprocess.cc
+  LIBS lodge_cluster_fakes
+  LABELS heavy load TIMEOUT 900)
+
+foreach(t cluster_process_test cluster_fault_test cluster_load_test)
   add_dependencies(${t} lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
   target_compile_definitions(${t} PRIVATE
     LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"

@@ -4,6 +4,7 @@
 // case ends byte-identical to the fault-free run, or FAILED with a clear reason, and the
 // coordinator keeps serving. No sleeps: waits are on stdout lines, process exits and watches.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <fcntl.h>
 #include <signal.h>
@@ -21,9 +22,11 @@
 #include "common/transport/envelope.h"
 #include "common/transport/protocol.h"
 #include "common/transport/tensor_convert.h"
+#include <zmq_addon.hpp>
 #include "lodge/v1/worker.pb.h"
 #include "tests/cluster/cluster_harness.h"
 #include "tests/cluster/fake_pipeline.h"
+#include "tests/cluster/log_capture.h"
 #include "tests/cluster/process_cluster.h"
 #include "tests/util/test_util.h"
 
@@ -77,6 +80,34 @@ class RogueWorker {
   zmq::socket_t socket_;
 };
 
+// Waits (watch) until the job is in `state` or terminal; returns its state.
+v1::JobState WaitState(transport::CoordinatorClient& client, const std::string& job, v1::JobState state) {
+  v1::JobInfo info;
+  info.set_windows_done(-1);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (std::chrono::steady_clock::now() < deadline) {
+    v1::ClientRequest req;
+    req.mutable_status()->set_job_id(job);
+    req.mutable_status()->set_wait_ms(1000);
+    req.mutable_status()->set_known_state(info.state());
+    req.mutable_status()->set_known_windows_done(info.windows_done());
+    auto reply = client.Call(req);
+    if (!reply.ok()) break;
+    info = reply->status().job();
+    if (info.state() == state || info.state() >= v1::JOB_SUCCEEDED) break;
+  }
+  return info.state();
+}
+
+std::string Submit(transport::CoordinatorClient& client, const v1::JobSpec& spec) {
+  v1::ClientRequest req;
+  *req.mutable_submit()->mutable_spec() = spec;
+  auto reply = client.Call(req);
+  EXPECT_TRUE(reply.ok()) << reply.status().ToString();
+  EXPECT_FALSE(reply.ok() && reply->has_error() && reply->error().code() != v1::OK) << reply->DebugString();
+  return reply.ok() ? reply->submit().job_id() : std::string();
+}
+
 class FaultTest : public ProcessClusterTest {
  protected:
   v1::ClientRequest SubmitPath(const std::string& path) {
@@ -86,6 +117,18 @@ class FaultTest : public ProcessClusterTest {
     spec.set_features_path(path);
     *req.mutable_submit()->mutable_spec() = spec;
     return req;
+  }
+  // Submits to a coordinator whose global stage kills it (LODGE_FAKE_PLAN_KILL): the reply may
+  // never come, so the job id is read from the store once the process is gone.
+  std::string SubmitToDoomedCoordinator(const Endpoints& ep, const v1::ClientRequest& req, Subprocess& c) {
+    (void)Call(ep, req, 500);
+    EXPECT_EQ(c.Wait(kExitMs), 128 + SIGKILL);
+    auto store = coordinator::JobStore::Open(store_);
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    if (!store.ok()) return "";
+    auto jobs = (*store)->LoadJobs(false);
+    EXPECT_TRUE(jobs.ok() && jobs->size() == 1u);
+    return jobs.ok() && jobs->size() == 1u ? (*jobs)[0].id : std::string();
   }
   // A fault-free job on the same coordinator still ends byte-identical: it keeps serving.
   void ExpectStillServing(const Endpoints& ep) {
@@ -175,15 +218,10 @@ TEST_F(FaultTest, CoordinatorKilledInGlobalStageFailsTheJobInsteadOfACrashLoop) 
     if (start == 1) {
       v1::ClientRequest req;
       *req.mutable_submit()->mutable_spec() = SubmittedSpec();
-      (void)Call(ep, req, 500);  // the stage may kill the coordinator before it replies
-    }
-    EXPECT_EQ(c->Wait(kExitMs), 128 + SIGKILL) << "start " << start;
-    if (start == 1) {
-      auto store = coordinator::JobStore::Open(store_);
-      ASSERT_TRUE(store.ok()) << store.status().ToString();
-      auto jobs = (*store)->LoadJobs(false);
-      ASSERT_TRUE(jobs.ok() && jobs->size() == 1u);
-      job = (*jobs)[0].id;
+      job = SubmitToDoomedCoordinator(ep, req, *c);
+      ASSERT_FALSE(job.empty());
+    } else {
+      EXPECT_EQ(c->Wait(kExitMs), 128 + SIGKILL) << "start " << start;
     }
   }
   auto c = StartCoordinator(&ep, "after");
@@ -226,11 +264,8 @@ TEST_F(FaultTest, SharedPathSwappedForAFifoAfterSubmitFailsThatJobOnly) {
   // Not guaranteed, so the FIFO is put in place before the coordinator starts planning: the
   // job is submitted to a coordinator that is then killed, and replanned by the next one.
   auto c1 = StartCoordinator(&ep, "1", {}, {"LODGE_FAKE_PLAN_KILL=1"});
-  auto reply = Call(ep, SubmitPath(path));
-  ASSERT_TRUE(reply.ok()) << reply.status().ToString();
-  const std::string job = reply->submit().job_id();
-  ASSERT_FALSE(job.empty()) << reply->DebugString();
-  EXPECT_EQ(c1->Wait(kExitMs), 128 + SIGKILL);
+  const std::string job = SubmitToDoomedCoordinator(ep, SubmitPath(path), *c1);
+  ASSERT_FALSE(job.empty());
   ASSERT_EQ(::unlink(path.c_str()), 0);
   ASSERT_EQ(::mkfifo(path.c_str(), 0600), 0);
   auto c2 = StartCoordinator(&ep, "2");
@@ -453,6 +488,178 @@ TEST_F(FaultTest, WorkerRefusedByCurveStopsWithTheReason) {
   EXPECT_NE(FileText(dir_ + "/coordinator-1.log").find("rejected"), std::string::npos);
 }
 
+// Defect 12: `lodge keygen` overwrote an existing key pair, and the secret key file was 0644
+// until its rename.
+TEST_F(FaultTest, KeygenRefusesToOverwriteAndTheSecretKeyIsPrivate) {
+  const std::string prefix = dir_ + "/node";
+  auto [rc, out] = Lodge({"keygen", "-o", prefix});
+  ASSERT_EQ(rc, 0) << out;
+  const std::string first = FileText(prefix + ".key");
+  struct stat st {};
+  ASSERT_EQ(::stat((prefix + ".key").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  ASSERT_EQ(::stat((prefix + ".pub").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0644u);
+  auto [rc2, err] = LodgeStderr({"keygen", "-o", prefix});
+  EXPECT_EQ(rc2, 1);
+  EXPECT_NE(err.find("lodge keygen: ALREADY_EXISTS: " + prefix + ".key exists; not overwritten (--force replaces it)"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(FileText(prefix + ".key"), first);
+  std::tie(rc, out) = Lodge({"keygen", "-o", prefix, "--force"});
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(FileText(prefix + ".key"), first);
+  ASSERT_EQ(::stat((prefix + ".key").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+}
+
+// Defect 12: a foreign SQLite file passed as --store was modified (WAL, lodge tables) before it
+// was refused.
+TEST_F(FaultTest, ForeignSqliteStoreIsRefusedUnmodified) {
+  const std::string foreign = dir_ + "/foreign.db";
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(foreign.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE invoices(id INTEGER); INSERT INTO invoices VALUES(7);", nullptr,
+                           nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  const std::string before = FileText(foreign);
+  Endpoints ep;
+  store_ = foreign;
+  auto c = StartCoordinator(&ep, "1", {}, {}, /*expect_listening=*/false);
+  EXPECT_EQ(c->Wait(kExitMs), 1);
+  const std::string err = FileText(dir_ + "/coordinator-1.log");
+  EXPECT_NE(err.find("--store " + foreign + " is an SQLite database but not a lodge job store (tables: invoices); "
+                     "it was not modified"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(FileText(foreign), before);
+  EXPECT_FALSE(std::filesystem::exists(foreign + "-wal"));
+}
+
+// Defect 12: non-CURVE peers and a wrong server key were refused silently; every rejection is
+// logged (proto/README.md §8).
+TEST_F(FaultTest, NonCurvePeerAndWrongServerKeyAreLoggedAsRejections) {
+  for (const char* k : {"coord", "allowed", "stranger"}) {
+    auto [rc, out] = Lodge({"keygen", "-o", dir_ + "/" + k});
+    ASSERT_EQ(rc, 0) << out;
+  }
+  Endpoints ep;
+  auto c = StartCoordinator(&ep, "1", {"--curve-key", dir_ + "/coord.key", "--allow-workers", dir_ + "/allowed.pub",
+                                       "--allow-clients", dir_ + "/allowed.pub"});
+  auto [rc, out] = Lodge({"list", "--coordinator", ep.clients, "--timeout-ms", "1000"});
+  EXPECT_EQ(rc, 4) << out;  // kExitUnavailable: refused before the application
+  std::tie(rc, out) = Lodge({"list", "--coordinator", ep.clients, "--timeout-ms", "1000", "--server-key",
+                             dir_ + "/stranger.pub", "--key", dir_ + "/allowed.key"});
+  EXPECT_EQ(rc, 4) << out;
+  c->Signal(SIGTERM);
+  EXPECT_EQ(c->Wait(kExitMs), 0);
+  const std::string log = FileText(dir_ + "/coordinator-1.log");
+  // libzmq reports a NULL-mechanism peer as a failed handshake without detail, a wrong server
+  // key as an undecryptable one; each is a logged rejection.
+  const size_t plain = log.find("rejected client connection on ");
+  ASSERT_NE(plain, std::string::npos) << log;
+  EXPECT_NE(log.find("handshake failed", plain), std::string::npos) << log;
+  EXPECT_NE(log.find("malformed or undecryptable handshake (a wrong server key?)"), std::string::npos) << log;
+}
+
+// Defect 12: after a restart an ended job's RETRIES and windows_done read 0.
+TEST(FaultInProcessTest, EndedJobsKeepTheirCountsAcrossARestart) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  cluster.AddWorker()->fail_window = 2;  // retryable failures: FAILED after 3 attempts
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  ASSERT_NE(client, nullptr);
+  const std::string job = Submit(*client, FakeSpec("song", 4 * kFakeFrames, 1));
+  auto before = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(before.ok()) << before.status().ToString();
+  ASSERT_EQ(before->state(), v1::JOB_FAILED);
+  EXPECT_EQ(before->retries(), 2);
+  ASSERT_TRUE(cluster.RestartCoordinator().ok());
+  client = cluster.Client();
+  v1::ClientRequest req;
+  req.mutable_status()->set_job_id(job);
+  auto after = client->Call(req);
+  ASSERT_TRUE(after.ok()) << after.status().ToString();
+  EXPECT_EQ(after->status().job().state(), v1::JOB_FAILED);
+  EXPECT_EQ(after->status().job().windows_done(), before->windows_done());
+  EXPECT_EQ(after->status().job().windows_total(), 4);
+  EXPECT_EQ(after->status().job().retries(), 2);
+}
+
+// Defect 12: one bad row in the store stopped the whole coordinator from starting. Now that
+// job is FAILED (DATA_LOSS, with the reason) and the others resume.
+TEST(FaultInProcessTest, OneBadRowInTheStoreFailsThatJobOnly) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  auto client = cluster.Client();
+  ASSERT_NE(client, nullptr);
+  const v1::JobSpec good_spec = FakeSpec("good", 2 * kFakeFrames, 1);
+  const std::string bad = Submit(*client, FakeSpec("bad", 2 * kFakeFrames, 2));
+  const std::string good = Submit(*client, good_spec);
+  ASSERT_EQ(WaitState(*client, bad, v1::JOB_RUNNING), v1::JOB_RUNNING);
+  ASSERT_EQ(WaitState(*client, good, v1::JOB_RUNNING), v1::JOB_RUNNING);
+  cluster.coordinator().Stop();
+  ASSERT_TRUE(cluster.coordinator().Wait().ok());
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(cluster.options().store_path.c_str(), &db), SQLITE_OK);
+    const std::string sql = "UPDATE windows SET idx = 99 WHERE job_id = '" + bad + "' AND idx = 0";
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  ASSERT_TRUE(cluster.StartCoordinator().ok()) << "one bad row stopped the coordinator";
+  client = cluster.Client();
+  auto info = cluster.WaitTerminal(*client, bad);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_EQ(info->error().code(), v1::DATA_LOSS);
+  EXPECT_NE(info->error().message().find("job " + bad + " window index 99 out of range"), std::string::npos)
+      << info->error().message();
+  cluster.AddWorker();
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  info = cluster.WaitTerminal(*client, good);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  EXPECT_EQ(*ReadFileBytes(info->output_path()), *FakeReference(good_spec, kFakeHash));
+}
+
+// Defect 12: 64 KiB of junk from one peer made 338 log lines; rejections are rate-limited per
+// peer (5 a minute), and peers are named in hex.
+TEST(FaultInProcessTest, JunkFromOnePeerIsLoggedAFewTimesOnly) {
+  LogCapture logs;
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  zmq::socket_t junk(cluster.context(), zmq::socket_type::dealer);
+  junk.set(zmq::sockopt::linger, 0);
+  junk.set(zmq::sockopt::sndhwm, 0);
+  junk.connect(cluster.coordinator().client_endpoint());
+  std::string garbage(200, '\x01');
+  for (int i = 0; i < 300; ++i) junk.send(zmq::buffer(garbage), zmq::send_flags::none);
+  // Each junk message is answered with an error; read them all back, so all were handled.
+  int answered = 0;
+  zmq::pollitem_t item{junk.handle(), 0, ZMQ_POLLIN, 0};
+  while (answered < 300 && zmq::poll(&item, 1, std::chrono::milliseconds(10000)) > 0) {
+    std::vector<zmq::message_t> parts;
+    (void)zmq::recv_multipart(junk, std::back_inserter(parts));
+    ++answered;
+  }
+  EXPECT_EQ(answered, 300);
+  cluster.coordinator().Stop();
+  (void)cluster.coordinator().Wait();
+  const std::string text = logs.text();
+  size_t lines = 0;
+  for (size_t p = text.find("rejected message from client peer"); p != std::string::npos;
+       p = text.find("rejected message from client peer", p + 1)) {
+    ++lines;
+  }
+  EXPECT_EQ(lines, 5u) << text.substr(0, 2000);
+  EXPECT_EQ(text.find('\x01'), std::string::npos) << "raw peer bytes in the log";
+}
+
 // Defect 4: the coordinator accepted a result for any window and attempt from any registered
 // worker (a rogue's zeros were recorded as the honest worker's attempt and the job SUCCEEDED
 // with a wrong output), and every result freed a slot (a capacity-1 rogue was sent more).
@@ -509,34 +716,6 @@ TEST(FaultInProcessTest, ForgedResultIsRefusedItsSenderDisconnectedAndTheOutputE
   auto ref = FakeReference(spec, kFakeHash);
   ASSERT_TRUE(out.ok() && ref.ok());
   EXPECT_EQ(*out, *ref) << "a forged window reached the output";
-}
-
-// Waits (watch) until the job is in `state` or terminal; returns its state.
-v1::JobState WaitState(transport::CoordinatorClient& client, const std::string& job, v1::JobState state) {
-  v1::JobInfo info;
-  info.set_windows_done(-1);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (std::chrono::steady_clock::now() < deadline) {
-    v1::ClientRequest req;
-    req.mutable_status()->set_job_id(job);
-    req.mutable_status()->set_wait_ms(1000);
-    req.mutable_status()->set_known_state(info.state());
-    req.mutable_status()->set_known_windows_done(info.windows_done());
-    auto reply = client.Call(req);
-    if (!reply.ok()) break;
-    info = reply->status().job();
-    if (info.state() == state || info.state() >= v1::JOB_SUCCEEDED) break;
-  }
-  return info.state();
-}
-
-std::string Submit(transport::CoordinatorClient& client, const v1::JobSpec& spec) {
-  v1::ClientRequest req;
-  *req.mutable_submit()->mutable_spec() = spec;
-  auto reply = client.Call(req);
-  EXPECT_TRUE(reply.ok()) << reply.status().ToString();
-  EXPECT_FALSE(reply.ok() && reply->has_error() && reply->error().code() != v1::OK) << reply->DebugString();
-  return reply.ok() ? reply->submit().job_id() : std::string();
 }
 
 // Defect 7: stitching waited behind every queued global stage (head-of-line blocking), and a
