@@ -1,4 +1,4 @@
-// lodge submit/status/list/workers/cancel/wait/get/keygen: the job CLI over the lodge.v1
+// lodge submit/status/list/workers/cancel/retry/wait/get/keygen: the job CLI over the lodge.v1
 // client protocol (proto/README.md). The coordinator address comes from --coordinator or
 // LODGE_COORDINATOR; CURVE keys from --server-key/--key or LODGE_SERVER_KEY/LODGE_KEY.
 // Tables follow kubectl/squeue (one row per job, fixed columns, no borders); --json prints the
@@ -397,6 +397,23 @@ void RegisterCancel(CLI::App& app) {
   });
 }
 
+void RegisterRetry(CLI::App& app) {
+  auto* cmd = app.add_subcommand("retry", "run a FAILED job again, keeping its finished windows");
+  auto conn = std::make_shared<ConnectionFlags>();
+  auto job = std::make_shared<std::string>();
+  AddConnectionFlags(cmd, conn.get());
+  cmd->add_option("job", *job, "job id")->required();
+  cmd->callback([conn, job] {
+    auto s = Connect(*conn);
+    if (!s.ok()) Fail("retry", s.status());
+    v1::ClientRequest req;
+    req.mutable_retry()->set_job_id(*job);
+    auto reply = (*s)->client->Call(req);
+    if (!reply.ok()) Fail("retry", reply.status());
+    std::printf("%s %s\n", job->c_str(), StateName(reply->retry().job().state()));
+  });
+}
+
 void PrintProgress(const v1::JobInfo& j) {
   const int total = std::max(1, j.windows_total());
   const int filled = kProgressBarWidth * j.windows_done() / total;
@@ -545,6 +562,7 @@ void RegisterJobCommands(CLI::App& app) {
   RegisterStatusAndList(app);
   RegisterWorkers(app);
   RegisterCancel(app);
+  RegisterRetry(app);
   RegisterWait(app);
   RegisterGet(app);
   RegisterKeygen(app);

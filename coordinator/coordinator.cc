@@ -482,6 +482,20 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       reply.mutable_fetch()->set_motion_npy(*std::move(bytes));
       break;
     }
+    case v1::ClientRequest::kRetry: {
+      auto replan = scheduler_->Retry(req.retry().job_id());
+      if (!replan.ok()) return ReplyClient(id, reply, replan.status());
+      if (*replan) {
+        auto spec = scheduler_->SpecOf(req.retry().job_id());
+        if (spec.ok()) PostPlan(req.retry().job_id(), *std::move(spec));
+        else scheduler_->OnPlanned(req.retry().job_id(), spec.status());
+      }
+      auto info = scheduler_->Info(req.retry().job_id(), capacity);
+      if (!info.ok()) return ReplyClient(id, reply, info.status());
+      log_->info("job {} retried by a client", req.retry().job_id());
+      *reply.mutable_retry()->mutable_job() = *info;
+      break;
+    }
     case v1::ClientRequest::kWorkers: {
       const auto now = owner_->clock_->Now();
       auto* out = reply.mutable_workers();

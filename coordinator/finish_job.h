@@ -26,7 +26,8 @@ struct FinishRequest {
 };
 
 // The .npy path on success. Errors carry the context "stitching" or "job outputs" and name the
-// path they could not write.
+// path they could not write; the job's partial files are removed then (the window results stay
+// in the store, so `lodge retry` writes them again once the cause is fixed).
 StatusOr<std::string> WriteFinishedJob(const JobBackend& backend, const FinishRequest& request);
 
 }  // namespace lodge::coordinator

@@ -269,6 +269,13 @@ Status JobStore::CountPlanAttempt(const std::string& job_id) {
   return OkStatus();
 }
 
+Status JobStore::ResetPlanAttempts(const std::string& job_id) {
+  Stmt s(db_, "UPDATE jobs SET plan_attempts=0 WHERE id=?");
+  s.Bind(1, job_id);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("reset plan attempts of " + job_id);
+  return OkStatus();
+}
+
 StatusOr<std::vector<JobRow>> JobStore::LoadJobs(bool unfinished_only) {
   const std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs" +
                           (unfinished_only ? " WHERE state IN (1, 2)" : "") +

@@ -98,6 +98,7 @@ class JobStore {
   // Counts one more global-stage start of a QUEUED job (before it starts, so a crash during
   // it is counted too).
   Status CountPlanAttempt(const std::string& job_id);
+  Status ResetPlanAttempts(const std::string& job_id);
 
   StatusOr<std::vector<JobRow>> LoadJobs(bool unfinished_only);
   StatusOr<JobRow> LoadJob(const std::string& job_id);

@@ -424,6 +424,41 @@ StatusOr<v1::JobInfo> Scheduler::Cancel(const std::string& job_id, WorkerRegistr
   return ToInfo(job, registry.TotalCapacity());
 }
 
+StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return NotFoundError("no job " + job_id);
+  Job& job = it->second;
+  if (job.row.state != StoredJobState::kFailed) {
+    return FailedPreconditionError("job " + job_id + " is " +
+                                   v1::JobState_Name(ToProtoState(job.row.state)) +
+                                   "; only a FAILED job can be retried");
+  }
+  job.windows.clear();
+  job.done = 0;
+  job.finishing = false;
+  job.row.error_code = 0;
+  job.row.error_message.clear();
+  job.row.finished_unix = 0;
+  if (job.row.plan.empty()) {
+    job.row.state = StoredJobState::kQueued;
+    LODGE_RETURN_IF_ERROR(store_->ResetPlanAttempts(job_id));
+    LODGE_RETURN_IF_ERROR(store_->SetJobState(job_id, job.row.state, 0, "", 0, ""));
+    GetLogger("coordinator")->info("job {} retried: global stage again", job_id);
+    return true;
+  }
+  LODGE_RETURN_IF_ERROR(LoadRunningJob(job));
+  for (Window& w : job.windows) w.failures = 0;
+  job.row.state = StoredJobState::kRunning;
+  LODGE_RETURN_IF_ERROR(store_->SetJobState(job_id, job.row.state, 0, "", 0, ""));
+  for (size_t i = 0; i < job.windows.size(); ++i) {
+    if (!job.windows[i].done) pending_.emplace_back(job_id, static_cast<int>(i));
+  }
+  GetLogger("coordinator")->info("job {} retried: {}/{} windows kept", job_id, job.done,
+                                 job.windows.size());
+  if (job.done == static_cast<int>(job.windows.size())) FinishJob(job);
+  return false;
+}
+
 void Scheduler::FailJob(Job& job, const Status& why) {
   for (size_t i = 0; i < job.windows.size(); ++i) {
     Window& w = job.windows[i];

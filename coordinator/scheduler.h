@@ -94,6 +94,11 @@ class Scheduler {
   // Abandons running windows past their deadline (cancel messages are queued).
   void ExpireDeadlines();
   StatusOr<v1::JobInfo> Cancel(const std::string& job_id, WorkerRegistry& registry);
+  // `lodge retry`: a FAILED job runs again from what the store holds -- windows with a result
+  // are kept, the others are requeued with fresh budgets, and a job whose windows are all done
+  // only has its outputs written (a full disk, since freed). True when the job was never
+  // planned (QUEUED again: the caller runs the global stage). FAILED_PRECONDITION otherwise.
+  StatusOr<bool> Retry(const std::string& job_id);
 
   StatusOr<v1::JobInfo> Info(const std::string& job_id, int total_capacity) const;
   std::vector<v1::JobInfo> List(int total_capacity) const;

@@ -660,6 +660,38 @@ TEST(FaultInProcessTest, JunkFromOnePeerIsLoggedAFewTimesOnly) {
   EXPECT_EQ(text.find('\x01'), std::string::npos) << "raw peer bytes in the log";
 }
 
+// Defect 8: a job whose outputs could not be written (disk full) was FAILED for good although
+// every window result was in the store, and partial files stayed. Now the partial files are
+// removed and `lodge retry` writes the outputs from the stored results, recomputing nothing.
+TEST_F(FaultTest, JobWhoseOutputsFailedIsRetriedWithoutRecomputing) {
+  Endpoints ep;
+  auto c = StartCoordinator(&ep, "1", {}, {"LODGE_FAKE_FAIL_WRITE_OUTPUTS=1"});
+  auto w = StartWorker(ep, "w");
+  const std::string job = SubmitSong(ep);
+  auto info = WaitTerminal(ep, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_EQ(info->error().code(), v1::RESOURCE_EXHAUSTED);
+  EXPECT_NE(info->error().message().find("No space left on device"), std::string::npos) << info->error().message();
+  const std::string job_dir = dir_ + "/out/" + job;
+  EXPECT_FALSE(std::filesystem::exists(job_dir + "/dance_song.npy")) << "a partial output was left";
+  auto [rc, out] = Lodge({"retry", job, "--coordinator", ep.clients});
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(out, job + " RUNNING\n");
+  info = WaitTerminal(ep, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  ExpectOutputMatchesSingleProcessRun(*info);
+  for (const auto& at : Attempts(job)) {
+    EXPECT_EQ(at.attempt, 1) << "window " << at.idx << " was recomputed";
+  }
+  auto [rc2, err] = LodgeStderr({"retry", job, "--coordinator", ep.clients});
+  EXPECT_EQ(rc2, 1);
+  EXPECT_NE(err.find("lodge retry: FAILED_PRECONDITION: job " + job + " is JOB_SUCCEEDED; only a FAILED job can be retried"),
+            std::string::npos)
+      << err;
+}
+
 // Defect 4: the coordinator accepted a result for any window and attempt from any registered
 // worker (a rogue's zeros were recorded as the honest worker's attempt and the job SUCCEEDED
 // with a wrong output), and every result freed a slot (a capacity-1 rogue was sent more).

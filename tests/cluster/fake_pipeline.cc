@@ -83,6 +83,10 @@ Status FakeBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir
                                  const std::vector<uint8_t>& motion_npy) const {
   (void)spec, (void)dir, (void)stem, (void)motion_npy;
   if (on_write_outputs) on_write_outputs();
+  if (fail_write_outputs.fetch_sub(1) > 0) {
+    return ResourceExhaustedError("cannot write " + dir + "/" + stem + ".bvh: No space left on device");
+  }
+  fail_write_outputs = 0;
   return OkStatus();
 }
 

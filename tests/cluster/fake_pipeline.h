@@ -14,6 +14,7 @@
 #ifndef LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_
 #define LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_
 
+#include <atomic>
 #include <functional>
 #include <string>
 #include <vector>
@@ -39,6 +40,8 @@ class FakeBackend : public coordinator::JobBackend {
                       const std::vector<uint8_t>& motion_npy) const override;
 
   std::function<void()> on_write_outputs;  // set before the coordinator starts
+  // The next this-many WriteOutputs calls fail (RESOURCE_EXHAUSTED: a full disk).
+  mutable std::atomic<int> fail_write_outputs{0};
   // Called first in Plan (on the coordinator's background pool): may block, throw or kill.
   std::function<void(const v1::JobSpec&)> on_plan;
 
