@@ -595,12 +595,12 @@ void Coordinator::Server::Housekeeping(bool may_evict) {
     const WorkerEntry* w = registry_.Find(id);
     const std::string name = w->name;
     const auto silent_ms = opt().heartbeat_interval.count() * opt().liveness;
-    // Within two liveness periods of the coordinator's own stall, a worker's silence may be
-    // ours (it heard no heartbeat during the stall and reconnected on a new socket), so its
-    // windows are requeued without counting a failure (proto/README.md §5.5).
+    // Within one liveness period (+ an interval) of the coordinator's own stall, a worker's
+    // silence may be ours (it heard no heartbeat during the stall and reconnected on a new
+    // socket), so its windows are requeued without counting a failure (proto/README.md §5.5).
     const bool our_stall = last_stall_end_ != transport::Clock::TimePoint{} &&
                            owner_->clock_->Now() - last_stall_end_ <=
-                               2 * opt().liveness * opt().heartbeat_interval;
+                               (opt().liveness + 1) * opt().heartbeat_interval;
     log_->warn("evicting worker {}: no message for over {} ms{}", name, silent_ms,
                our_stall ? " (since the coordinator stalled)" : "");
     registry_.Remove(id);
@@ -653,8 +653,11 @@ Status Coordinator::Server::Loop() {
     }
     try {
       const auto turn = owner_->clock_->Now();
-      if (last_turn_ != transport::Clock::TimePoint{} &&
-          turn - last_turn_ > opt().heartbeat_interval) {
+      // A stall long enough for a worker to give up on us: it hears nothing for the stall plus
+      // up to one interval, and gives up after interval * liveness.
+      const auto stall = std::max(opt().heartbeat_interval,
+                                  opt().heartbeat_interval * (opt().liveness - 1));
+      if (last_turn_ != transport::Clock::TimePoint{} && turn - last_turn_ >= stall) {
         log_->warn("the coordinator stalled for {} ms; workers silent since are not blamed",
                    std::chrono::duration_cast<std::chrono::milliseconds>(turn - last_turn_).count());
         last_stall_end_ = turn;

@@ -50,6 +50,17 @@ bool IsRetryable(StatusCode code) {
 
 v1::JobState ToProtoState(StoredJobState s) { return static_cast<v1::JobState>(static_cast<int>(s)); }
 
+// The spec without its inline features: what a planned job still needs in memory (its
+// exports and options). The store keeps the full spec.
+std::string WithoutFeatures(const std::string& spec_bytes) {
+  v1::JobSpec spec;
+  if (!spec.ParseFromString(spec_bytes) || spec.features_npy().empty()) return spec_bytes;
+  spec.clear_features_npy();
+  std::string out;
+  spec.SerializeToString(&out);
+  return out;
+}
+
 void LogStoreError(const Status& st) {
   if (!st.ok()) GetLogger("coordinator")->error("{}", st.ToString());
 }
@@ -70,6 +81,7 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
   for (JobRow& row : rows) {
     Job job;
     job.row = std::move(row);
+    if (!job.row.plan.empty()) job.row.spec = WithoutFeatures(job.row.spec);
     const std::string id = job.row.id;
     const int state = static_cast<int>(job.row.state);
     if (state < static_cast<int>(StoredJobState::kQueued) ||
@@ -211,6 +223,7 @@ void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planne
     return;
   }
   job->row.plan = std::move(planned->plan);
+  job->row.spec = WithoutFeatures(job->row.spec);  // the features are in the tasks now
   job->row.num_windows = static_cast<int>(tasks.size());
   job->row.state = StoredJobState::kRunning;
   job->windows.resize(tasks.size());
@@ -440,6 +453,8 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
   job.row.error_message.clear();
   job.row.finished_unix = 0;
   if (job.row.plan.empty()) {
+    LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
+    job.row.spec = std::move(stored.spec);  // with its features again, for the global stage
     job.row.state = StoredJobState::kQueued;
     LODGE_RETURN_IF_ERROR(store_->ResetPlanAttempts(job_id));
     LODGE_RETURN_IF_ERROR(store_->SetJobState(job_id, job.row.state, 0, "", 0, ""));
@@ -523,8 +538,10 @@ void Scheduler::EndJob(Job& job, StoredJobState state, const Status& why,
   job.row.output_path = output;
   LogStoreError(store_->SetJobState(job.row.id, state, job.row.error_code, job.row.error_message,
                                     job.row.finished_unix, output));
-  // Windows stay for Info(); their task bytes are no longer needed.
+  // Windows stay for Info(); their task bytes and the inline features are no longer needed
+  // (`lodge retry` reloads what it needs from the store).
   for (Window& w : job.windows) w.task.clear();
+  job.row.spec = WithoutFeatures(job.row.spec);
 }
 
 v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
