@@ -1,4 +1,4 @@
-// lodge submit/status/list/workers/cancel/wait/get/keygen: the job CLI over the lodge.v1
+// lodge submit/status/list/workers/cancel/retry/wait/get/keygen: the job CLI over the lodge.v1
 // client protocol (proto/README.md). The coordinator address comes from --coordinator or
 // LODGE_COORDINATOR; CURVE keys from --server-key/--key or LODGE_SERVER_KEY/LODGE_KEY.
 // Tables follow kubectl/squeue (one row per job, fixed columns, no borders); --json prints the
@@ -40,6 +40,7 @@
 #include "common/pipeline/genre.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
+#include "common/transport/job_spec_check.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 
@@ -218,6 +219,21 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
   } else {
     LODGE_ASSIGN_OR_RETURN(std::string bytes, ReadFileString(path));
     spec.set_features_npy(std::move(bytes));
+  }
+  // The checks `lodge generate` makes, before the job is queued (the coordinator repeats them
+  // with its model's config). A shared path is checked here only if it is a plain file this
+  // client can read; the coordinator checks it in any case.
+  std::error_code ec;
+  if (!spec.features_npy().empty()) {
+    LODGE_RETURN_IF_ERROR(transport::CheckJobSpecFeatures(
+        spec, spec.features_npy(), bundle::PipelineConfig(), bundle::NetworkConfig().cond_dim, "features"));
+  } else if (std::filesystem::is_regular_file(p, ec) &&
+             std::filesystem::file_size(p, ec) <= transport::kDefaultMaxMessageBytes) {
+    auto bytes = ReadFileString(path);
+    if (bytes.ok()) {
+      LODGE_RETURN_IF_ERROR(transport::CheckJobSpecFeatures(
+          spec, *bytes, bundle::PipelineConfig(), bundle::NetworkConfig().cond_dim, "features"));
+    }
   }
   v1::ClientRequest req;
   *req.mutable_submit()->mutable_spec() = spec;
@@ -565,6 +581,23 @@ void RegisterCancel(CLI::App& app) {
   });
 }
 
+void RegisterRetry(CLI::App& app) {
+  auto* cmd = app.add_subcommand("retry", "run a FAILED job again, keeping its finished windows");
+  auto conn = std::make_shared<ConnectionFlags>();
+  auto job = std::make_shared<std::string>();
+  AddConnectionFlags(cmd, conn.get());
+  cmd->add_option("job", *job, "job id")->required();
+  cmd->callback([conn, job] {
+    auto s = Connect(*conn);
+    if (!s.ok()) Fail("retry", s.status());
+    v1::ClientRequest req;
+    req.mutable_retry()->set_job_id(*job);
+    auto reply = (*s)->client->Call(req);
+    if (!reply.ok()) Fail("retry", reply.status());
+    std::printf("%s %s\n", job->c_str(), StateName(reply->retry().job().state()));
+  });
+}
+
 void PrintProgress(const v1::JobInfo& j) {
   const int total = std::max(1, j.windows_total());
   const int filled = kProgressBarWidth * j.windows_done() / total;
@@ -720,11 +753,13 @@ void RegisterGet(CLI::App& app) {
 void RegisterKeygen(CLI::App& app) {
   auto* cmd = app.add_subcommand("keygen", "write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
   auto prefix = std::make_shared<std::string>();
+  auto force = std::make_shared<bool>(false);
   cmd->add_option("-o,--output", *prefix, "file prefix")->required();
-  cmd->callback([prefix] {
+  cmd->add_flag("--force", *force, "replace an existing PREFIX.key / PREFIX.pub");
+  cmd->callback([prefix, force] {
     auto keys = transport::GenerateCurveKeyPair();
     if (!keys.ok()) Fail("keygen", keys.status());
-    Status st = transport::WriteCurveKeyFiles(*prefix, *keys);
+    Status st = transport::WriteCurveKeyFiles(*prefix, *keys, *force);
     if (!st.ok()) Fail("keygen", st);
     std::printf("%s\n", keys->public_key.c_str());
   });
@@ -738,6 +773,7 @@ void RegisterJobCommands(CLI::App& app) {
   RegisterList(app);
   RegisterWorkers(app);
   RegisterCancel(app);
+  RegisterRetry(app);
   RegisterWait(app);
   RegisterGet(app);
   RegisterKeygen(app);

@@ -6,6 +6,7 @@
 
 #include "common/base/logging.h"
 #include "common/motion/export.h"
+#include "common/transport/envelope.h"
 #include "common/transport/status_convert.h"
 #include "common/transport/tensor_convert.h"
 
@@ -49,6 +50,17 @@ bool IsRetryable(StatusCode code) {
 
 v1::JobState ToProtoState(StoredJobState s) { return static_cast<v1::JobState>(static_cast<int>(s)); }
 
+// The spec without its inline features: what a planned job still needs in memory (its
+// exports and options). The store keeps the full spec.
+std::string WithoutFeatures(const std::string& spec_bytes) {
+  v1::JobSpec spec;
+  if (!spec.ParseFromString(spec_bytes) || spec.features_npy().empty()) return spec_bytes;
+  spec.clear_features_npy();
+  std::string out;
+  spec.SerializeToString(&out);
+  return out;
+}
+
 void LogStoreError(const Status& st) {
   if (!st.ok()) GetLogger("coordinator")->error("{}", st.ToString());
 }
@@ -64,46 +76,82 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
   LODGE_RETURN_IF_ERROR(store_->CloseRunningAttempts("coordinator restarted", clock_->WallSeconds()));
   LODGE_ASSIGN_OR_RETURN(std::vector<JobRow> rows, store_->LoadJobs(/*unfinished_only=*/false));
   std::vector<std::string> to_plan;
-  std::vector<std::string> complete;
+  std::vector<std::string> complete, interrupted_plans;
+  std::vector<std::pair<std::string, Status>> broken;  // one bad row fails its job only
   for (JobRow& row : rows) {
     Job job;
     job.row = std::move(row);
+    if (!job.row.plan.empty()) job.row.spec = WithoutFeatures(job.row.spec);
     const std::string id = job.row.id;
-    if (job.row.state == StoredJobState::kQueued) {
-      to_plan.push_back(id);
+    const int state = static_cast<int>(job.row.state);
+    if (state < static_cast<int>(StoredJobState::kQueued) ||
+        state > static_cast<int>(StoredJobState::kCancelled)) {
+      broken.emplace_back(id, DataLossError("job store " + store_->path() + ": job " + id +
+                                            " has state " + std::to_string(state)));
+      job.row.state = StoredJobState::kQueued;
+    } else if (job.row.state == StoredJobState::kQueued) {
+      if (job.row.plan_attempts >= options_.max_plan_attempts) {
+        interrupted_plans.push_back(id);
+      } else {
+        to_plan.push_back(id);
+      }
     } else if (job.row.state == StoredJobState::kRunning) {
-      LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
-      LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
-      job.windows.resize(wins.size());
-      for (const WindowRow& w : wins) {
-        if (w.idx < 0 || static_cast<size_t>(w.idx) >= wins.size()) {
-          return DataLossError("job store " + store_->path() + ": job " + id + " window index " +
-                               std::to_string(w.idx) + " out of range");
+      Status loaded = LoadRunningJob(job);
+      if (!loaded.ok()) {
+        broken.emplace_back(id, loaded);
+        job.windows.clear();
+        job.done = 0;
+      } else {
+        for (size_t i = 0; i < job.windows.size(); ++i) {
+          if (!job.windows[i].done) pending_.emplace_back(id, static_cast<int>(i));
         }
-        Window& win = job.windows[static_cast<size_t>(w.idx)];
-        win.task = w.task;
-        win.done = w.done;
-        win.attempts = w.attempts;
-        if (w.done) ++job.done;
+        log->info("resuming job {} ({}): {}/{} windows done", id, job.row.song, job.done,
+                  job.windows.size());
+        if (job.done == static_cast<int>(job.windows.size())) complete.push_back(id);
       }
-      for (const AttemptRow& a : attempts) {
-        if (a.outcome == "failed" || a.outcome == "timeout" || a.outcome == "lost") {
-          if (a.idx >= 0 && static_cast<size_t>(a.idx) < job.windows.size()) {
-            ++job.windows[static_cast<size_t>(a.idx)].failures;
-          }
-        }
-      }
-      for (size_t i = 0; i < job.windows.size(); ++i) {
-        if (!job.windows[i].done) pending_.emplace_back(id, static_cast<int>(i));
-      }
-      log->info("resuming job {} ({}): {}/{} windows done", id, job.row.song, job.done,
-                job.windows.size());
-      if (job.done == static_cast<int>(job.windows.size())) complete.push_back(id);
     }
     jobs_.emplace(id, std::move(job));
   }
+  for (const auto& [id, why] : broken) {
+    log->error("job {} cannot be resumed: {}", id, why.ToString());
+    FailJob(jobs_.at(id), why);
+  }
   for (const std::string& id : complete) FinishJob(jobs_.at(id));
+  for (const std::string& id : interrupted_plans) {
+    Job& job = jobs_.at(id);
+    FailJob(job, AbortedError("the global stage was started " +
+                              std::to_string(job.row.plan_attempts) +
+                              " times and never ended (the coordinator stopped during it); "
+                              "not started again"));
+  }
   return to_plan;
+}
+
+Status Scheduler::LoadRunningJob(Job& job) {
+  const std::string& id = job.row.id;
+  LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
+  LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
+  if (wins.empty()) return DataLossError("job store " + store_->path() + ": job " + id + " has no windows");
+  job.windows.resize(wins.size());
+  for (const WindowRow& w : wins) {
+    if (w.idx < 0 || static_cast<size_t>(w.idx) >= wins.size()) {
+      return DataLossError("job store " + store_->path() + ": job " + id + " window index " +
+                           std::to_string(w.idx) + " out of range");
+    }
+    Window& win = job.windows[static_cast<size_t>(w.idx)];
+    win.task = w.task;
+    win.done = w.done;
+    win.attempts = w.attempts;
+    if (w.done) ++job.done;
+  }
+  for (const AttemptRow& a : attempts) {
+    if (a.outcome == "failed" || a.outcome == "timeout" || a.outcome == "lost") {
+      if (a.idx >= 0 && static_cast<size_t>(a.idx) < job.windows.size()) {
+        ++job.windows[static_cast<size_t>(a.idx)].failures;
+      }
+    }
+  }
+  return OkStatus();
 }
 
 StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
@@ -127,7 +175,7 @@ StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
   if (!spec.SerializeToString(&job.row.spec)) return InternalError("could not serialize the job spec");
   LODGE_RETURN_IF_ERROR(store_->CreateJob(job.row));
   const std::string id = job.row.id;
-  GetLogger("coordinator")->info("job {} submitted: song '{}'", id, job.row.song);
+  GetLogger("coordinator")->info("job {} submitted: song '{}'", id, transport::Printable(job.row.song));
   jobs_.emplace(id, std::move(job));
   return id;
 }
@@ -175,6 +223,7 @@ void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planne
     return;
   }
   job->row.plan = std::move(planned->plan);
+  job->row.spec = WithoutFeatures(job->row.spec);  // the features are in the tasks now
   job->row.num_windows = static_cast<int>(tasks.size());
   job->row.state = StoredJobState::kRunning;
   job->windows.resize(tasks.size());
@@ -204,7 +253,7 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
     w.worker = worker->identity;
     w.started = clock_->Now();
     w.deadline = w.started + options_.segment_deadline;
-    ++worker->busy;
+    WorkerRegistry::AddOutstanding(*worker, AttemptKey(job_id, idx, w.attempt));
     LogStoreError(store_->StartAttempt(job_id, idx, w.attempt, worker->name, clock_->WallSeconds()));
     Dispatch d;
     d.worker_identity = worker->identity;
@@ -221,51 +270,60 @@ void Scheduler::Release(Window& w) {
   w.worker.clear();
 }
 
-void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
-                         const v1::SegmentResult& result) {
+Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
+                           const v1::SegmentResult& result) {
   auto log = GetLogger("coordinator");
-  // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
-  // frees the worker's slot.
-  if (WorkerEntry* worker = registry.Find(identity)) worker->busy = std::max(0, worker->busy - 1);
-  Job* job = FindActive(result.job_id());
   const int idx = result.window_index();
+  WorkerEntry* worker = registry.Find(identity);
+  const std::string what = "job " + result.job_id() + " window " + std::to_string(idx) +
+                           " attempt " + std::to_string(result.attempt());
+  // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
+  // frees that worker's slot; nothing else does.
+  if (worker == nullptr ||
+      !WorkerRegistry::TakeOutstanding(*worker, AttemptKey(result.job_id(), idx, result.attempt()))) {
+    return PermissionDeniedError("worker " + (worker ? worker->name : transport::PeerName(identity)) +
+                                 " sent a result for " + what + ", which was not sent to it");
+  }
+  Job* job = FindActive(result.job_id());
   if (job == nullptr || idx < 0 || static_cast<size_t>(idx) >= job->windows.size()) {
-    log->info("dropping result for job {} window {}: no such active window", result.job_id(), idx);
-    return;
+    log->info("dropping result for {}: no such active window", what);
+    return OkStatus();
   }
   Window& w = job->windows[static_cast<size_t>(idx)];
   const bool current = w.running && w.worker == identity && w.attempt == result.attempt();
-  if (w.done) return;  // a duplicate
-  if (result.attempt() < 1 || result.attempt() > w.attempts) {
-    log->warn("dropping result for job {} window {}: unknown attempt {}", job->row.id, idx,
-              result.attempt());
-    return;
-  }
+  if (w.done) return OkStatus();  // a late answer of an abandoned attempt
   const double now_unix = clock_->WallSeconds();
   const Status worker_status = transport::StatusFromProto(result.error());
   if (!worker_status.ok()) {
-    if (!current) return;
+    if (!current) return OkStatus();
     Release(w);
     AttemptFailed(*job, idx, "failed", worker_status.WithContext("worker"),
                   IsRetryable(worker_status.code()));
-    return;
+    return OkStatus();
   }
   v1::SegmentTask task;
   task.ParseFromString(w.task);
   auto values = transport::TensorFromProto(result.motion(), {task.frames(), task.nfeats()},
                                            "result motion of job " + job->row.id + " window " +
                                                std::to_string(idx));
+  const bool wrong_shape = !values.ok();
   Status bad = values.ok() ? OkStatus() : values.status();
   if (bad.ok() && !transport::AllFinite(*values)) {
     bad = InternalError("result of job " + job->row.id + " window " + std::to_string(idx) +
                         " holds NaN or Inf");
   }
   if (!bad.ok()) {
-    log->warn("rejecting result from {}: {}", identity, bad.ToString());
-    if (!current) return;
-    Release(w);
-    AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
-    return;
+    log->warn("rejecting result from worker {}: {}", worker->name, bad.ToString());
+    if (current) {
+      Release(w);
+      AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
+    }
+    // A result of another shape than its task's is no computation of that task: a lie.
+    if (wrong_shape) {
+      return PermissionDeniedError("worker " + worker->name + " sent a malformed result for " +
+                                   what + ": " + bad.message());
+    }
+    return OkStatus();
   }
   std::string motion;
   result.motion().SerializeToString(&motion);
@@ -277,7 +335,7 @@ void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
       Release(w);
       AttemptFailed(*job, idx, "failed", st, /*retryable=*/true);
     }
-    return;
+    return OkStatus();
   }
   if (w.running && !current) {
     // Another attempt is still out for this window; it is no longer needed.
@@ -293,8 +351,9 @@ void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
   ++job->done;
   job->compute_seconds_sum += std::chrono::duration<double>(clock_->Now() - w.started).count();
   ++job->compute_count;
-  if (WorkerEntry* worker = registry.Find(identity)) ++worker->segments_done;
+  ++worker->segments_done;
   if (job->done == static_cast<int>(job->windows.size())) FinishJob(*job);
+  return OkStatus();
 }
 
 void Scheduler::AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
@@ -322,8 +381,9 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
       Window& w = job.windows[i];
       if (!w.running || w.worker != identity) continue;
       Release(w);
-      if (outcome == "handed_back") {
-        // Not the segment's fault: requeue without counting a failure.
+      if (outcome == "handed_back" || outcome == "interrupted") {
+        // Not the segment's fault (a hand-back, or the coordinator's own restart or stall):
+        // requeue without counting a failure (proto/README.md §5.5).
         LogStoreError(store_->EndAttempt(id, static_cast<int>(i), w.attempts, outcome, reason,
                                          clock_->WallSeconds()));
         pending_.emplace_front(id, static_cast<int>(i));
@@ -375,6 +435,43 @@ StatusOr<v1::JobInfo> Scheduler::Cancel(const std::string& job_id, WorkerRegistr
     EndJob(job, StoredJobState::kCancelled, CancelledError("cancelled by the user"), "");
   }
   return ToInfo(job, registry.TotalCapacity());
+}
+
+StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return NotFoundError("no job " + job_id);
+  Job& job = it->second;
+  if (job.row.state != StoredJobState::kFailed) {
+    return FailedPreconditionError("job " + job_id + " is " +
+                                   v1::JobState_Name(ToProtoState(job.row.state)) +
+                                   "; only a FAILED job can be retried");
+  }
+  job.windows.clear();
+  job.done = 0;
+  job.finishing = false;
+  job.row.error_code = 0;
+  job.row.error_message.clear();
+  job.row.finished_unix = 0;
+  if (job.row.plan.empty()) {
+    LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
+    job.row.spec = std::move(stored.spec);  // with its features again, for the global stage
+    job.row.state = StoredJobState::kQueued;
+    LODGE_RETURN_IF_ERROR(store_->ResetPlanAttempts(job_id));
+    LODGE_RETURN_IF_ERROR(store_->SetJobState(job_id, job.row.state, 0, "", 0, ""));
+    GetLogger("coordinator")->info("job {} retried: global stage again", job_id);
+    return true;
+  }
+  LODGE_RETURN_IF_ERROR(LoadRunningJob(job));
+  for (Window& w : job.windows) w.failures = 0;
+  job.row.state = StoredJobState::kRunning;
+  LODGE_RETURN_IF_ERROR(store_->SetJobState(job_id, job.row.state, 0, "", 0, ""));
+  for (size_t i = 0; i < job.windows.size(); ++i) {
+    if (!job.windows[i].done) pending_.emplace_back(job_id, static_cast<int>(i));
+  }
+  GetLogger("coordinator")->info("job {} retried: {}/{} windows kept", job_id, job.done,
+                                 job.windows.size());
+  if (job.done == static_cast<int>(job.windows.size())) FinishJob(job);
+  return false;
 }
 
 void Scheduler::FailJob(Job& job, const Status& why) {
@@ -441,8 +538,10 @@ void Scheduler::EndJob(Job& job, StoredJobState state, const Status& why,
   job.row.output_path = output;
   LogStoreError(store_->SetJobState(job.row.id, state, job.row.error_code, job.row.error_message,
                                     job.row.finished_unix, output));
-  // Windows stay for Info(); their task bytes are no longer needed.
+  // Windows stay for Info(); their task bytes and the inline features are no longer needed
+  // (`lodge retry` reloads what it needs from the store).
   for (Window& w : job.windows) w.task.clear();
+  job.row.spec = WithoutFeatures(job.row.spec);
 }
 
 v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
@@ -450,13 +549,14 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
   info.set_job_id(job.row.id);
   info.set_song(job.row.song);
   info.set_state(ToProtoState(job.row.state));
+  // Windows are in memory for jobs planned or resumed by this process; for the others (ended
+  // before a restart) the counts come from the store.
   const bool loaded = !job.windows.empty();
   info.set_windows_total(loaded ? static_cast<int>(job.windows.size()) : job.row.num_windows);
-  info.set_windows_done(loaded ? job.done
-                               : (job.row.state == StoredJobState::kSucceeded ? job.row.num_windows : 0));
+  info.set_windows_done(loaded ? job.done : job.row.windows_done);
   int retries = 0;
   for (const Window& w : job.windows) retries += std::max(0, w.attempts - 1);
-  info.set_retries(retries);
+  info.set_retries(loaded ? retries : job.row.retries);
   info.set_created_unix(job.row.created_unix);
   info.set_finished_unix(job.row.finished_unix);
   double eta = -1;

@@ -10,8 +10,12 @@
 //                     (or the job FAILS once max_attempts attempts have failed)
 //
 // Windows are dispatched in submission order (job, then window index) to the least-busy
-// worker whose model hash equals the backend's. A result is accepted for a window that is not
-// done yet, from any attempt (results are deterministic); duplicates are dropped. Every
+// worker whose model hash equals the backend's. A result is accepted only from the worker its
+// attempt was sent to, for an attempt still outstanding on it (worker_registry.h); then for a
+// window that is not done yet, from any of its attempts (results are deterministic), and a
+// duplicate of a done window is dropped. A result for an attempt the sender was never sent, or
+// a result of the wrong shape, is a lie: OnResult returns PERMISSION_DENIED and the server
+// disconnects that worker (its outstanding windows are requeued). Every
 // attempt gets a row in the store; Recover() resumes every unfinished job after a restart and
 // never re-runs a done window. Messages the server must send as a consequence (cancel a
 // segment on a worker) are queued in TakeCancels(); jobs whose windows are all done are queued
@@ -51,6 +55,10 @@ struct SchedulerOptions {
   int max_attempts = 3;
   // Stitched outputs go to <output_dir>/<job_id>/<song>.npy.
   std::string output_dir = "lodge-output";
+  // A QUEUED job whose global stage was started this many times without ending (the
+  // coordinator died during it, e.g. killed for memory) is FAILED at start-up, not planned
+  // again: no crash loop.
+  int max_plan_attempts = 3;
 };
 
 // Counts for the metrics endpoint (coordinator/metrics.h): jobs by StoredJobState (index
@@ -72,6 +80,8 @@ class Scheduler {
             SchedulerOptions options);
 
   // Loads every job from the store; returns the ids of jobs that still need the global stage.
+  // A job whose rows are bad (unknown state, window index out of range) is FAILED with the
+  // reason (DATA_LOSS); the other jobs resume.
   StatusOr<std::vector<std::string>> Recover();
 
   // Validates and records a new job (QUEUED); the caller runs the global stage on it.
@@ -82,14 +92,22 @@ class Scheduler {
 
   // Assigns pending windows to free workers; records the attempts.
   std::vector<Dispatch> AssignWork(WorkerRegistry& registry);
-  void OnResult(const std::string& identity, WorkerRegistry& registry,
-                const v1::SegmentResult& result);
+  // OK, or PERMISSION_DENIED naming the worker and the attempt when it lied (see above).
+  Status OnResult(const std::string& identity, WorkerRegistry& registry,
+                  const v1::SegmentResult& result);
   // The worker is gone (evicted, disconnected, handed back everything): requeue its windows.
+  // `outcome` "handed_back" or "interrupted" (the coordinator's own stall) counts no failure;
+  // "lost" counts one per window against max_attempts.
   void OnWorkerLost(const std::string& identity, const std::string& outcome,
                     const std::string& reason);
   // Abandons running windows past their deadline (cancel messages are queued).
   void ExpireDeadlines();
   StatusOr<v1::JobInfo> Cancel(const std::string& job_id, WorkerRegistry& registry);
+  // `lodge retry`: a FAILED job runs again from what the store holds -- windows with a result
+  // are kept, the others are requeued with fresh budgets, and a job whose windows are all done
+  // only has its outputs written (a full disk, since freed). True when the job was never
+  // planned (QUEUED again: the caller runs the global stage). FAILED_PRECONDITION otherwise.
+  StatusOr<bool> Retry(const std::string& job_id);
 
   StatusOr<v1::JobInfo> Info(const std::string& job_id, int total_capacity) const;
   std::vector<v1::JobInfo> List(int total_capacity) const;
@@ -126,6 +144,8 @@ class Scheduler {
   };
 
   Job* FindActive(const std::string& job_id);
+  // A RUNNING job's windows and failure counts from the store; DATA_LOSS for a bad row.
+  Status LoadRunningJob(Job& job);
   void Release(Window& w);
   // An attempt of window `idx` ended badly; requeue or fail the job.
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
