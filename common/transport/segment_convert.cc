@@ -18,6 +18,10 @@ static_assert(static_cast<int>(random::NoiseGenerator::kCtrNorm1) == v1::NOISE_C
 
 constexpr int kMaxFrames = 1 << 16;
 constexpr int kMaxChannels = 4096;
+// The dense constraint a task expands to (frames x channels floats) is allocated from two
+// integers, not from data the message carries, so it is bounded by itself: 16 MiB, against
+// 256 x 139 = 35,584 floats for a full-size local window.
+constexpr size_t kMaxConstraintFloats = size_t{1} << 22;
 
 Status CheckIndices(const google::protobuf::RepeatedField<int32_t>& v, int limit, const char* what) {
   for (int i = 0; i < v.size(); ++i) {
@@ -128,6 +132,11 @@ StatusOr<pipeline::SegmentJob> SegmentJobFromProto(const v1::SegmentTask& task) 
     return InvalidArgumentError("segment task constraint is " + std::to_string(pc.frames()) + " x " +
                                 std::to_string(pc.channels()) + " for a window of " + std::to_string(job.frames) +
                                 " frames");
+  }
+  if (static_cast<size_t>(pc.frames()) * static_cast<size_t>(pc.channels()) > kMaxConstraintFloats) {
+    return InvalidArgumentError("segment task constraint of " + std::to_string(pc.frames()) + " x " +
+                                std::to_string(pc.channels()) + " exceeds " +
+                                std::to_string(kMaxConstraintFloats) + " values");
   }
   c.frames = pc.frames();
   c.channels = pc.channels();

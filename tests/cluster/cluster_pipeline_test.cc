@@ -15,6 +15,7 @@
 #include "common/pipeline/step_progress.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
+#include "common/transport/tensor_convert.h"
 #include "coordinator/pipeline_backend.h"
 #include "local_cluster/local_cluster.h"
 #include "tests/pipeline/tiny_model.h"
@@ -226,6 +227,25 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
   bad = planned->tasks[0];
   bad.mutable_noise()->set_batch_index(9);
   EXPECT_FALSE(transport::SegmentJobFromProto(bad).ok());
+  // A small task whose constraint would expand to 16384 x 4096 floats (256 MiB) is refused
+  // before anything is allocated for it.
+  bad = planned->tasks[0];
+  constexpr int kLongFrames = 16384;
+  const std::vector<float> one_channel(kLongFrames, 0.0f);
+  bad.set_frames(kLongFrames);
+  bad.set_music_dims(1);
+  transport::TensorToProto(one_channel.data(), {kLongFrames, 1}, bad.mutable_music());
+  v1::Constraint* wide = bad.mutable_constraint();
+  wide->set_frames(kLongFrames);
+  wide->set_channels(4096);
+  wide->clear_hard_rows();
+  wide->clear_soft_rows();
+  wide->clear_dims();
+  wide->clear_pinned_rows();
+  transport::TensorToProto(one_channel.data(), {0, 4096}, wide->mutable_values());
+  job = transport::SegmentJobFromProto(bad);
+  EXPECT_EQ(job.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(job.status().message().find("exceeds"), std::string::npos) << job.status().ToString();
 }
 
 }  // namespace
