@@ -7,7 +7,9 @@ option(LODGE_BUILD_BENCHMARKS "lodge: build the benchmarks" ${PROJECT_IS_TOP_LEV
 option(LODGE_WARNINGS_AS_ERRORS "lodge: treat compiler warnings as errors" OFF)
 option(LODGE_ENABLE_ASAN "lodge: build with AddressSanitizer" OFF)
 option(LODGE_ENABLE_UBSAN "lodge: build with UndefinedBehaviorSanitizer" OFF)
-option(LODGE_NATIVE "lodge: tune for the build machine's CPU (-march=native)" ON)
+# OFF: -march=x86-64-v2, so one binary runs on every node of a cluster (and in Docker images
+# built elsewhere); hand-written SIMD kernels pick AVX2 / AVX-512 at run time (common/base/cpu.h).
+option(LODGE_NATIVE "lodge: tune for the build machine's CPU (-march=native)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

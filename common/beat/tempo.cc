@@ -6,6 +6,8 @@
 #include <limits>
 #include <string>
 
+#include "common/base/simd.h"
+
 namespace lodge::beat {
 namespace {
 
@@ -35,6 +37,37 @@ Status CheckEnvelope(std::span<const float> onset_env, double sr, int hop, const
     }
   }
   return OkStatus();
+}
+
+// Frames of the tempogram, one per SIMD lane. GCC aligns a 64-byte vector to 64 bytes only where
+// AVX-512 is enabled, so vectors that baseline code allocates may sit on 16-byte boundaries: the
+// kernels read and write them through V8dU, aligned to 16 at every level.
+typedef double V8d __attribute__((vector_size(64)));
+typedef double V8dU __attribute__((vector_size(64), aligned(16)));
+constexpr int kLanes = 8;
+
+// The lane kernel, one copy per SIMD level, and the copy this CPU runs.
+namespace baseline {
+#include "common/beat/tempo_lanes.inc"
+}  // namespace baseline
+LODGE_SIMD_BEGIN_AVX2
+namespace avx2 {
+#include "common/beat/tempo_lanes.inc"
+}  // namespace avx2
+LODGE_SIMD_END
+LODGE_SIMD_BEGIN_AVX512
+namespace avx512 {
+#include "common/beat/tempo_lanes.inc"
+}  // namespace avx512
+LODGE_SIMD_END
+
+decltype(&baseline::LaneAutocorrelation) Autocorrelation() {
+  switch (ActiveSimdLevel()) {
+    case SimdLevel::kAvx512: return avx512::LaneAutocorrelation;
+    case SimdLevel::kAvx2: return avx2::LaneAutocorrelation;
+    case SimdLevel::kBaseline: break;
+  }
+  return baseline::LaneAutocorrelation;
 }
 
 }  // namespace
@@ -72,8 +105,6 @@ StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, do
   // Frame t covers padded[t, t + win) (util.frame with hop 1, truncated to the first n frames),
   // times the window. kLanes frames at a time, one per SIMD lane: lane l of f[i] is sample i of
   // frame t0 + l (no operation mixes lanes, so a frame's values do not depend on its lane).
-  typedef double V8d __attribute__((vector_size(64)));
-  constexpr int kLanes = 8;
   std::vector<V8d> f(static_cast<size_t>(win)), ac(static_cast<size_t>(win));
   std::vector<double> sum(static_cast<size_t>(win), 0.0);
   const double tiny = std::numeric_limits<double>::min();
@@ -82,30 +113,8 @@ StatusOr<std::vector<double>> MeanTempogram(std::span<const float> onset_env, do
     for (int i = 0; i < win; ++i) {
       for (int l = 0; l < kLanes; ++l) f[i][l] = l < lanes ? padded[t0 + l + i] * window[i] : 0.0;
     }
-    // Lags in blocks of kLagBlock sharing the loads of f[i]; each lag's products are summed
-    // in order of i.
-    constexpr int kLagBlock = 8;
-    const V8d* a = f.data();
-    for (int k0 = 0; k0 < win; k0 += kLagBlock) {
-      const int kb = std::min(kLagBlock, win - k0);
-      V8d acc[kLagBlock] = {};
-      const int common = win - (k0 + kb - 1);  // every lag of the block has these i
-      if (kb == kLagBlock) {
-        for (int i = 0; i < common; ++i) {
-          const V8d ai = a[i];
-          const V8d* b = a + i + k0;
-          for (int j = 0; j < kLagBlock; ++j) acc[j] += ai * b[j];
-        }
-      } else {
-        for (int i = 0; i < common; ++i) {
-          for (int j = 0; j < kb; ++j) acc[j] += a[i] * a[i + k0 + j];
-        }
-      }
-      for (int j = 0; j < kb; ++j) {
-        for (int i = common; i < win - k0 - j; ++i) acc[j] += a[i] * a[i + k0 + j];
-        ac[k0 + j] = acc[j];
-      }
-    }
+    Autocorrelation()(reinterpret_cast<const V8dU*>(f.data()), win,
+                      reinterpret_cast<V8dU*>(ac.data()));
     // util.normalize(norm=inf, axis=0): divide by max |r|; frames below tiny stay unscaled.
     for (int l = 0; l < lanes; ++l) {
       double peak = 0;

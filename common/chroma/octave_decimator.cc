@@ -6,11 +6,10 @@
 #include <cstdint>
 #include <string>
 
-#include "common/audio/resample.h"
-
-#if defined(__AVX__)
 #include <immintrin.h>
-#endif
+
+#include "common/audio/resample.h"
+#include "common/base/simd.h"
 
 namespace lodge::chroma {
 namespace {
@@ -81,9 +80,10 @@ void BlockScalar(const HalvingTaps& k, const float* even, const float* odd, int6
   for (int l = 0; l < kLanes; ++l) out[l] = acc[l];
 }
 
-#if defined(__AVX__)
-// The same with AVX: kLanes / 4 independent chains of 4 lanes hide the add/convert latency.
-// Each accumulator holds float32 values exactly in double; every tap rounds back to float.
+// The same with AVX (compiled for AVX2, run when the CPU has it: common/base/simd.h): kLanes / 4
+// independent chains of 4 lanes hide the add/convert latency. Each accumulator holds float32
+// values exactly in double; every tap rounds back to float.
+LODGE_SIMD_BEGIN_AVX2
 void BlockAvx(const HalvingTaps& k, const float* even, const float* odd, int64_t t, float* out) {
   constexpr int kChains = kLanes / 4;
   __m256d acc[kChains];
@@ -99,30 +99,27 @@ void BlockAvx(const HalvingTaps& k, const float* even, const float* odd, int64_t
   for (int i = 0; i < k.n_right; ++i) tap(k.w[i + 1], RightSource(even, odd, t, i));
   for (int c = 0; c < kChains; ++c) _mm_storeu_ps(out + 4 * c, _mm256_cvtpd_ps(acc[c]));
 }
-#endif
+LODGE_SIMD_END
 
 }  // namespace
 
 StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y,
                                              [[maybe_unused]] int num_threads) {
-#if defined(__AVX512F__)
   // With AVX-512 the general resampler's exact-phase kernel (resample.h) is about 2x faster than
   // the blocks below on this ratio, and bit-identical (tested).
-  if (y.size() >= 2) {
+  if (ActiveSimdLevel() >= SimdLevel::kAvx512 && y.size() >= 2) {
     audio::ResampleOptions o;
     o.filter = audio::ResampleFilter::kKaiserFast;
     o.num_threads = num_threads;
     return audio::LibrosaResample(y.data(), static_cast<int64_t>(y.size()), 2.0, 1.0,
                                   /*scale=*/true, o);
   }
-#endif
-  return internal::HalveKaiserFastWith(y, /*use_simd=*/true);
+  return internal::HalveKaiserFastWith(y, /*use_simd=*/ActiveSimdLevel() >= SimdLevel::kAvx2);
 }
 
 namespace internal {
 
-StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y,
-                                                 [[maybe_unused]] bool use_simd) {
+StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y, bool use_simd) {
   const auto n = static_cast<int64_t>(y.size());
   if (n < 2) {
     return InvalidArgumentError("octave halving: input signal length=" + std::to_string(n) +
@@ -133,6 +130,7 @@ StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y,
   const int64_t n_fixed = (n + 1) / 2;    // librosa fix_length: ceil(n * 0.5)
   std::vector<float> out(n_fixed, 0.0f);
   const float* x = y.data();
+  const bool avx = use_simd && ActiveSimdLevel() >= SimdLevel::kAvx2;
 
   // Deinterleaved input: even[m] = x[2m], odd[m] = x[2m + 1].
   std::vector<float> even((n + 1) / 2), odd(n / 2);
@@ -150,12 +148,10 @@ StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y,
   for (int64_t t = 0; t < t_lo; ++t) out[t] = OneOutput(k, x, n, t);
   int64_t t = t_lo;
   for (; t + kLanes <= t_hi; t += kLanes) {
-#if defined(__AVX__)
-    if (use_simd) {
+    if (avx) {
       BlockAvx(k, even.data(), odd.data(), t, out.data() + t);
       continue;
     }
-#endif
     BlockScalar(k, even.data(), odd.data(), t, out.data() + t);
   }
   for (; t < n_out; ++t) out[t] = OneOutput(k, x, n, t);

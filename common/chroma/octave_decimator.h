@@ -25,15 +25,17 @@
 
 namespace lodge::chroma {
 
-// ceil(n/2) samples. InvalidArgument for n < 2 (resampy's output would be empty). Where AVX-512
-// is compiled in, this is lodge::audio::LibrosaResample's exact-phase kernel (faster on 2:1
-// than the blocks here); otherwise the AVX/scalar blocks below. All bit-identical (tested).
+// ceil(n/2) samples. InvalidArgument for n < 2 (resampy's output would be empty). Where the CPU
+// runs AVX-512 (ActiveSimdLevel(), common/base/simd.h), this is lodge::audio::LibrosaResample's
+// exact-phase kernel (faster on 2:1 than the blocks here); otherwise the AVX/scalar blocks
+// below. All bit-identical (tested).
 // num_threads: split over threads where the exact-phase kernel is used (same result).
 StatusOr<std::vector<float>> HalveKaiserFast(std::span<const float> y, int num_threads = 1);
 
 namespace internal {
-// The same with the AVX block kernel (where compiled in) or the portable scalar block kernel;
-// HalveKaiserFast uses the AVX one when available. Exposed so tests cover both.
+// The same with the AVX block kernel (use_simd, honoured only where the CPU runs AVX2) or the
+// portable scalar block kernel; HalveKaiserFast uses the AVX one when available. Exposed so
+// tests cover both.
 StatusOr<std::vector<float>> HalveKaiserFastWith(std::span<const float> y, bool use_simd);
 }  // namespace internal
 
