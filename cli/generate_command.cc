@@ -43,6 +43,7 @@
 #include "common/features/music_features.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
+#include "common/pipeline/numerics.h"
 #include "common/pipeline/step_progress.h"
 #include "common/pipeline/genre.h"
 #include "common/pipeline/thread_pool.h"
@@ -314,6 +315,9 @@ Status RunGenerate(const GenerateFlags& f) {
   j["model"] = {{"path", f.model}, {"hash", model->bundle().model_hash()}, {"untrained", model->bundle().untrained()}};
   if (model->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
   j["seed"] = f.seed;
+  // What decides the output's last bits here (common/pipeline/numerics.h).
+  const pipeline::Numerics numerics = pipeline::LocalNumerics();
+  j["numerics"] = {{"canonical", numerics.ToString()}, {"fingerprint", numerics.Fingerprint()}};
   j["options"] = {{"compat", pipeline::CompatModeName(o.mode)},
                   {"noise", random::NoiseGeneratorName(o.generator)},
                   {"sampler", diffusion::SamplerKindName(o.local_sampler.kind)},

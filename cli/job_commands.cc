@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <set>
 #include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -27,6 +28,7 @@
 #include "common/features/music_features.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
+#include "common/pipeline/numerics.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
 #include "common/transport/keyframe_convert.h"
@@ -126,6 +128,10 @@ nlohmann::json JobJson(const v1::JobInfo& j) {
   if (j.has_error() && j.error().code() != v1::OK) {
     o["error"] = {{"code", v1::ErrorCode_Name(j.error().code())}, {"message", j.error().message()}};
   }
+  // Canonical numerics (common/pipeline/numerics.h): the windows' workers', the coordinator's.
+  o["numerics"] = {{"windows", std::vector<std::string>(j.window_numerics().begin(), j.window_numerics().end())},
+                   {"global", j.global_numerics()}};
+  if (!j.waiting().empty()) o["waiting"] = j.waiting();
   return o;
 }
 
@@ -156,6 +162,7 @@ void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
     if (j.state() == v1::JOB_FAILED) {
       std::fprintf(stderr, "%s: %s\n", j.job_id().c_str(), j.error().message().c_str());
     }
+    if (!j.waiting().empty()) std::fprintf(stderr, "%s: waiting: %s\n", j.job_id().c_str(), j.waiting().c_str());
   }
 }
 
@@ -349,17 +356,27 @@ void RegisterWorkers(CLI::App& app) {
       for (const auto& w : ws.workers()) {
         arr.push_back({{"name", w.name()}, {"model_hash", w.model_hash()}, {"capacity", w.capacity()},
                        {"threads", w.threads()}, {"busy", w.busy()}, {"segments_done", w.segments_done()},
-                       {"last_seen_seconds_ago", w.last_seen_seconds_ago()}});
+                       {"last_seen_seconds_ago", w.last_seen_seconds_ago()},
+                       {"numerics", w.numerics()},
+                       {"numerics_fingerprint", pipeline::NumericsFingerprint(w.numerics())}});
       }
       std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
       return;
     }
-    std::printf("%-28s %-14s %8s %7s %5s %6s %9s\n", "WORKER", "MODEL", "CAPACITY", "THREADS", "BUSY",
-                "DONE", "LAST-SEEN");
+    std::printf("%-28s %-14s %8s %7s %5s %6s %9s  %-13s\n", "WORKER", "MODEL", "CAPACITY", "THREADS",
+                "BUSY", "DONE", "LAST-SEEN", "NUMERICS");
     for (const auto& w : ws.workers()) {
-      std::printf("%-28s %-14s %8d %7d %5d %6d %8.1fs\n", w.name().c_str(),
+      std::printf("%-28s %-14s %8d %7d %5d %6d %8.1fs  %-13s\n", w.name().c_str(),
                   w.model_hash().substr(0, 12).c_str(), w.capacity(), w.threads(), w.busy(),
-                  w.segments_done(), w.last_seen_seconds_ago());
+                  w.segments_done(), w.last_seen_seconds_ago(),
+                  pipeline::NumericsFingerprint(w.numerics()).c_str());
+    }
+    // The fingerprints' canonical forms, once each (a mixed cluster shows several).
+    std::set<std::string> numerics;
+    for (const auto& w : ws.workers()) numerics.insert(w.numerics());
+    for (const std::string& n : numerics) {
+      std::printf("numerics %s: %s\n", pipeline::NumericsFingerprint(n).c_str(),
+                  n.empty() ? "(not reported: a worker older than numerics fingerprints)" : n.c_str());
     }
   });
 }

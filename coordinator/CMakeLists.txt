@@ -2,7 +2,7 @@
 # pipeline backend; lodge-coordinator the executable.
 lodge_library(NAME coordinator
   SOURCES job_store.cc worker_registry.cc scheduler.cc finish_job.cc background_pool.cc coordinator.cc
-    coordinator_main.cc pipeline_backend.cc
+    coordinator_main.cc pipeline_backend.cc numerics_pin.cc
   PUBLIC_DEPS lodge::transport lodge::pipeline lodge::motion CLI11::CLI11
   PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)
 

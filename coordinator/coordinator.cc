@@ -6,6 +6,7 @@
 
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
+#include "common/pipeline/numerics.h"
 #include "common/transport/envelope.h"
 #include "common/transport/status_convert.h"
 #include "coordinator/job_store.h"
@@ -179,7 +180,10 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   entry.model_hash = ready.model_hash();
   entry.capacity = ready.capacity();
   entry.threads = ready.threads();
-  log_->info("worker {} ready: capacity {}, {} threads", entry.name, entry.capacity, entry.threads);
+  entry.numerics = ready.numerics();
+  log_->info("worker {} ready: capacity {}, {} threads, numerics {} ({})", entry.name, entry.capacity,
+             entry.threads, pipeline::NumericsFingerprint(entry.numerics),
+             entry.numerics.empty() ? "none reported" : entry.numerics);
   registry_.Add(std::move(entry));
   v1::CoordinatorToWorker hb;
   hb.mutable_heartbeat();
@@ -335,6 +339,7 @@ void Coordinator::Server::HandleClientMessage() {
         info->set_busy(w.busy);
         info->set_segments_done(w.segments_done);
         info->set_last_seen_seconds_ago(std::chrono::duration<double>(now - w.last_seen).count());
+        info->set_numerics(w.numerics);
       }
       break;
     }

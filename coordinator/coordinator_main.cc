@@ -46,6 +46,14 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--allow-clients", allow_clients, "CURVE: file of client public keys let in");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
       ->envname("LODGE_LOG_LEVEL")->capture_default_str();
+  // Numerics (coordinator/numerics_pin.h): one worker fingerprint per job unless allowed.
+  double numerics_wait_s = std::chrono::duration<double>(opt.scheduler.numerics_wait).count();
+  app.add_flag("--allow-mixed-numerics", opt.scheduler.allow_mixed_numerics,
+               "let one job's windows run on workers with different numerics fingerprints "
+               "(their outputs may then differ in the last bits from a one-worker run)");
+  app.add_option("--numerics-wait-s", numerics_wait_s,
+                 "seconds a job waits for a worker with its numerics before its status says so")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -61,6 +69,8 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
+  opt.scheduler.numerics_wait =
+      std::chrono::milliseconds(static_cast<int64_t>(numerics_wait_s * 1000));
   opt.scheduler.segment_deadline =
       std::chrono::milliseconds(static_cast<int64_t>(deadline_s * 1000));
   opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));

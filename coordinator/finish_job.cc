@@ -11,7 +11,8 @@ StatusOr<std::string> WriteFinishedJob(const JobBackend& backend, const FinishRe
   Status st = MakeDirectories(request.dir);
   if (st.ok()) st = WriteFileAtomically(path, bytes->data(), bytes->size());
   if (!st.ok()) return st.WithContext("stitching");
-  st = backend.WriteOutputs(request.spec, request.dir, request.stem, *bytes);
+  st = backend.WriteOutputs(request.spec, request.dir, request.stem, *bytes,
+                            request.window_numerics);
   if (!st.ok()) return st.WithContext("job outputs");
   return path;
 }

@@ -23,6 +23,7 @@ struct FinishRequest {
   v1::JobSpec spec;
   std::string dir;                  // <output_dir>/<job_id>
   std::string stem;                 // file stem from the song name
+  std::vector<std::string> window_numerics;  // of the workers that computed the windows
 };
 
 // The .npy path on success. Errors carry the context "stitching" or "job outputs" and name the

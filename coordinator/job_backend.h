@@ -8,7 +8,10 @@
 //                   re-running the global stage.
 //   Stitch(plan, w) the window results, in window order -> the song's (T, 139) .npy bytes.
 //   WriteOutputs    after the .npy is written to <dir>/<stem>.npy: the job's other files
-//                   (JobSpec exports/video + a sidecar JSON). Default: nothing.
+//                   (JobSpec exports/video + a sidecar JSON recording the numerics of the
+//                   windows' workers and the backend's own). Default: nothing.
+//   numerics()      the canonical numerics fingerprint of the backend's process (the global
+//                   stage runs here; common/pipeline/numerics.h). Default: "" (unknown).
 //
 // Thread safety: implementations are immutable after construction; Plan() is called from the
 // coordinator's background pool (several threads at once), and so are Stitch() and
@@ -40,10 +43,12 @@ class JobBackend {
   virtual StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                                 const std::vector<v1::Tensor>& windows) const = 0;
   virtual Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                              const std::vector<uint8_t>& motion_npy) const {
-    (void)spec, (void)dir, (void)stem, (void)motion_npy;
+                              const std::vector<uint8_t>& motion_npy,
+                              const std::vector<std::string>& window_numerics) const {
+    (void)spec, (void)dir, (void)stem, (void)motion_npy, (void)window_numerics;
     return OkStatus();
   }
+  virtual std::string numerics() const { return {}; }
 };
 
 }  // namespace lodge::coordinator

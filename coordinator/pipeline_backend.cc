@@ -122,7 +122,8 @@ StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_t
 }
 
 Status PipelineBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                                     const std::vector<uint8_t>& motion_npy) const {
+                                     const std::vector<uint8_t>& motion_npy,
+                                     const std::vector<std::string>& window_numerics) const {
   motion::JobOutputOptions out;
   out.basename = stem;
   for (const std::string& e : spec.exports()) {
@@ -141,6 +142,8 @@ Status PipelineBackend::WriteOutputs(const v1::JobSpec& spec, const std::string&
   j["model"] = {{"hash", model_->bundle().model_hash()}, {"untrained", model_->bundle().untrained()}};
   if (model_->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
   j["seed"] = spec.seed();
+  // Canonical numerics (common/pipeline/numerics.h; "" = a worker that reported none).
+  j["numerics"] = {{"global", numerics_}, {"windows", window_numerics}};
   j["options"] = {{"compat", spec.compat().empty() ? "improved" : spec.compat()},
                   {"noise", v1::NoiseGenerator_Name(spec.noise())},
                   {"genre", spec.genre()},

@@ -20,6 +20,7 @@
 
 #include "common/pipeline/generate.h"
 #include "common/pipeline/model.h"
+#include "common/pipeline/numerics.h"
 #include "common/pipeline/step_progress.h"
 #include "coordinator/job_backend.h"
 
@@ -45,13 +46,18 @@ class PipelineBackend final : public JobBackend {
   // <dir>/<stem>.json (the sidecar: model hash, seed, options) and the spec's exports /
   // video via motion::WriteJobOutputs; the skeleton is the bundle's skeleton.rest_joints if it
   // has one, else motion::DefaultSkeleton().
+  // The sidecar's "numerics": {"global": numerics(), "windows": window_numerics}.
   Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                      const std::vector<uint8_t>& motion_npy) const override;
+                      const std::vector<uint8_t>& motion_npy,
+                      const std::vector<std::string>& window_numerics) const override;
+  // pipeline::LocalNumerics() of this process, canonical.
+  std::string numerics() const override { return numerics_; }
 
  private:
   std::shared_ptr<const pipeline::LodgeModel> model_;
   int threads_;
   pipeline::StepProgress* progress_;
+  std::string numerics_ = pipeline::LocalNumerics().ToString();
 };
 
 }  // namespace lodge::coordinator

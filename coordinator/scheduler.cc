@@ -185,19 +185,31 @@ void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planne
   GetLogger("coordinator")->info("job {}: global stage done, {} windows", job_id, tasks.size());
 }
 
+WorkerEntry* Scheduler::PickWorker(Job& job, WorkerRegistry& registry) {
+  const bool idle = job.done == 0 && std::none_of(job.windows.begin(), job.windows.end(),
+                                                  [](const Window& w) { return w.running; });
+  return job.numerics.Pick(registry, backend_->model_hash(), options_.allow_mixed_numerics, idle,
+                           clock_->Now());
+}
+
 std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
   std::vector<Dispatch> out;
-  while (!pending_.empty()) {
-    auto [job_id, idx] = pending_.front();
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    const auto [job_id, idx] = *it;
     Job* job = FindActive(job_id);
     if (job == nullptr || job->windows[static_cast<size_t>(idx)].done ||
         job->windows[static_cast<size_t>(idx)].running) {
-      pending_.pop_front();
+      it = pending_.erase(it);
       continue;
     }
-    WorkerEntry* worker = registry.PickFree(backend_->model_hash());
-    if (worker == nullptr) break;
-    pending_.pop_front();
+    WorkerEntry* worker = PickWorker(*job, registry);
+    if (worker == nullptr) {
+      if (registry.PickFree(backend_->model_hash()) == nullptr) break;  // every worker is busy
+      ++it;  // free workers have other numerics than this job's: later jobs may use them
+      continue;
+    }
+    it = pending_.erase(it);
+    job->numerics.Dispatched(*worker, options_.allow_mixed_numerics);
     Window& w = job->windows[static_cast<size_t>(idx)];
     w.running = true;
     w.attempt = ++w.attempts;
@@ -293,7 +305,10 @@ void Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
   ++job->done;
   job->compute_seconds_sum += std::chrono::duration<double>(clock_->Now() - w.started).count();
   ++job->compute_count;
-  if (WorkerEntry* worker = registry.Find(identity)) ++worker->segments_done;
+  if (WorkerEntry* worker = registry.Find(identity)) {
+    ++worker->segments_done;
+    job->numerics.Computed(worker->numerics);
+  }
   if (job->done == static_cast<int>(job->windows.size())) FinishJob(*job);
 }
 
@@ -417,6 +432,7 @@ void Scheduler::FinishJob(Job& job) {
   }
   request.dir = options_.output_dir + "/" + job.row.id;
   request.stem = SafeFileStem(job.row.song);
+  request.window_numerics = job.numerics.computed();
   job.finishing = true;
   finishes_.push_back(std::move(request));
 }
@@ -471,6 +487,11 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
     info.mutable_error()->set_message(job.row.error_message);
   }
   info.set_output_path(job.row.output_path);
+  for (const std::string& n : job.numerics.computed()) info.add_window_numerics(n);
+  info.set_global_numerics(backend_->numerics());
+  if (!IsTerminal(job.row.state)) {
+    info.set_waiting(job.numerics.Waiting(clock_->Now(), options_.numerics_wait));
+  }
   return info;
 }
 

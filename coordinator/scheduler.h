@@ -35,6 +35,7 @@
 #include "coordinator/job_backend.h"
 #include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
+#include "coordinator/numerics_pin.h"
 #include "coordinator/worker_registry.h"
 #include "lodge/v1/client.pb.h"
 #include "lodge/v1/worker.pb.h"
@@ -49,6 +50,10 @@ struct SchedulerOptions {
   int max_attempts = 3;
   // Stitched outputs go to <output_dir>/<job_id>/<song>.npy.
   std::string output_dir = "lodge-output";
+  // Numerics (numerics_pin.h): a job's windows stay on one worker numerics fingerprint unless
+  // allow_mixed_numerics; a job that waited this long for such a worker says so in its status.
+  bool allow_mixed_numerics = false;
+  std::chrono::milliseconds numerics_wait{std::chrono::seconds(60)};
 };
 
 struct Dispatch {
@@ -112,9 +117,12 @@ class Scheduler {
     bool finishing = false;  // queued in finishes_ / its outputs being written
     double compute_seconds_sum = 0;
     int compute_count = 0;
+    NumericsPin numerics;  // which workers may take its windows; the numerics of its results
   };
 
   Job* FindActive(const std::string& job_id);
+  // A free worker for the next window of `job` (its numerics pin), or nullptr.
+  WorkerEntry* PickWorker(Job& job, WorkerRegistry& registry);
   void Release(Window& w);
   // An attempt of window `idx` ended badly; requeue or fail the job.
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,

@@ -41,14 +41,22 @@ void WorkerRegistry::MarkSent(const std::string& identity) {
   if (auto* w = Find(identity)) w->last_sent = clock_->Now();
 }
 
-WorkerEntry* WorkerRegistry::PickFree(const std::string& model_hash) {
+WorkerEntry* WorkerRegistry::PickFree(const std::string& model_hash, const std::string* numerics) {
   WorkerEntry* best = nullptr;
   for (auto& [id, w] : workers_) {
     if (w.model_hash != model_hash || w.busy >= w.capacity) continue;
+    if (numerics != nullptr && w.numerics != *numerics) continue;
     // Least loaded (fraction of capacity), ties by identity order: spreads segments.
     if (best == nullptr || w.busy * best->capacity < best->busy * w.capacity) best = &w;
   }
   return best;
+}
+
+bool WorkerRegistry::Has(const std::string& model_hash, const std::string& numerics) const {
+  for (const auto& [id, w] : workers_) {
+    if (w.model_hash == model_hash && w.numerics == numerics) return true;
+  }
+  return false;
 }
 
 int WorkerRegistry::TotalCapacity() const {

@@ -23,6 +23,7 @@ struct WorkerEntry {
   std::string identity;  // ROUTER routing id
   std::string name;      // from READY (host:pid)
   std::string model_hash;
+  std::string numerics;  // READY's canonical numerics fingerprint; "" = the worker sent none
   int capacity = 1;
   int threads = 1;
   int busy = 0;
@@ -48,8 +49,11 @@ class WorkerRegistry {
   // Workers to which nothing was sent for an interval (they get a HEARTBEAT).
   std::vector<std::string> DueForHeartbeat() const;
   void MarkSent(const std::string& identity);
-  // A worker with free capacity and the given model hash, least busy first; nullptr if none.
-  WorkerEntry* PickFree(const std::string& model_hash);
+  // A worker with free capacity and the given model hash (and numerics, if given), least busy
+  // first; nullptr if none.
+  WorkerEntry* PickFree(const std::string& model_hash, const std::string* numerics = nullptr);
+  // Whether any worker (busy or not) has this model hash and numerics.
+  bool Has(const std::string& model_hash, const std::string& numerics) const;
   int TotalCapacity() const;
   const std::map<std::string, WorkerEntry>& workers() const { return workers_; }
 

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "common/pipeline/model.h"
+#include "common/pipeline/numerics.h"
 #include "common/pipeline/segment.h"
 #include "common/pipeline/step_progress.h"
 #include "worker/segment_executor.h"
@@ -34,6 +35,8 @@ class PipelineExecutor final : public SegmentExecutor {
   static StatusOr<std::unique_ptr<PipelineExecutor>> Load(const std::string& bundle_path);
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
+  // pipeline::LocalNumerics() of this process, canonical.
+  std::string numerics() const override { return numerics_; }
   StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
                            const std::atomic<bool>& cancelled) const override;
 
@@ -42,6 +45,7 @@ class PipelineExecutor final : public SegmentExecutor {
   pipeline::StepProgress* progress_;
   mutable std::mutex mu_;
   mutable std::vector<pipeline::SegmentWorkspacePtr> free_;  // guarded by mu_
+  std::string numerics_ = pipeline::LocalNumerics().ToString();
 };
 
 }  // namespace lodge::worker

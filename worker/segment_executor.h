@@ -22,6 +22,9 @@ class SegmentExecutor {
   virtual ~SegmentExecutor() = default;
   // Bundle::model_hash() of the worker's model (sent in READY).
   virtual const std::string& model_hash() const = 0;
+  // The canonical numerics fingerprint of the executor's arithmetic (sent in READY;
+  // common/pipeline/numerics.h). Default: "" (the coordinator's "unknown").
+  virtual std::string numerics() const { return {}; }
   // The (frames, nfeats) unnormalized window of `task`, using up to `threads` threads.
   virtual StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
                                    const std::atomic<bool>& cancelled) const = 0;

@@ -197,6 +197,7 @@ void Worker::SocketLoop() {
     ready.mutable_ready()->set_capacity(options_.capacity);
     ready.mutable_ready()->set_threads(options_.threads);
     ready.mutable_ready()->set_name(options_.name);
+    ready.mutable_ready()->set_numerics(executor_->numerics());
     send(ready);
     liveness = options_.liveness;
     last_heard = clock_->Now();

@@ -9,6 +9,7 @@
 #include <future>
 #include <map>
 #include <mutex>
+#include <set>
 #include <zmq_addon.hpp>
 
 #include "common/base/file_util.h"
@@ -96,6 +97,56 @@ TEST_P(ClusterWorkersTest, OutputIsByteIdenticalToTheSingleProcessRun) {
 }
 
 INSTANTIATE_TEST_SUITE_P(OneTwoThree, ClusterWorkersTest, ::testing::Values(1, 2, 3));
+
+// Numerics fingerprints (coordinator/numerics_pin.h): each worker's READY numerics are shown
+// by `workers`; a job's windows come from one fingerprint unless the coordinator allows mixing;
+// the job records the fingerprints it used and the coordinator's own.
+class ClusterNumericsTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(ClusterNumericsTest, WorkersShowTheirNumericsAndJobsRecordThem) {
+  const bool allow_mixed = GetParam();
+  InProcessCluster cluster;
+  coordinator::CoordinatorOptions tweak;
+  tweak.scheduler.allow_mixed_numerics = allow_mixed;
+  ASSERT_TRUE(cluster.StartCoordinator(&tweak).ok());
+  const std::string kNew = "isa=avx2+fma;precision=fp32;libs=test";
+  cluster.AddWorker(kFakeHash, /*capacity=*/1)->numerics_value = kNew;
+  cluster.AddWorker(kFakeHash, /*capacity=*/1)->numerics_value = "";  // an older worker
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  // Both READYs in (bounded: each call is one round trip; the harness never sleeps).
+  v1::ClientRequest req;
+  req.mutable_workers();
+  StatusOr<v1::ClientReply> listed = client->Call(req);
+  for (int i = 0; i < 2000 && listed.ok() && listed->workers().workers_size() < 2; ++i) {
+    listed = client->Call(req);
+  }
+  ASSERT_TRUE(listed.ok()) << listed.status().ToString();
+  ASSERT_EQ(listed->workers().workers_size(), 2);
+  std::multiset<std::string> shown;
+  for (const auto& w : listed->workers().workers()) shown.insert(w.numerics());
+  EXPECT_EQ(shown, (std::multiset<std::string>{"", kNew}));
+
+  const v1::JobSpec spec = FakeSpec("song", kSongFrames, 99);
+  const std::string job = Submit(*client, spec);
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_SUCCEEDED) << info->error().message();
+  // Both workers were free when the plan came in: with the flag they both took windows; without
+  // it the second one's fingerprint differs from the first dispatch's, so it took none.
+  const std::set<std::string> used(info->window_numerics().begin(), info->window_numerics().end());
+  if (allow_mixed) {
+    EXPECT_EQ(used, (std::set<std::string>{"", kNew}));
+  } else {
+    EXPECT_EQ(used.size(), 1u);
+  }
+  EXPECT_EQ(info->global_numerics(), cluster.backend().numerics());
+  auto ref = FakeReference(spec, kFakeHash);
+  ASSERT_TRUE(ref.ok());
+  EXPECT_EQ(Fetch(*client, job), *ref);
+}
+
+INSTANTIATE_TEST_SUITE_P(MixedOrNot, ClusterNumericsTest, ::testing::Bool());
 
 TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   InProcessCluster cluster;

@@ -79,8 +79,9 @@ StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) con
 }
 
 Status FakeBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                                 const std::vector<uint8_t>& motion_npy) const {
-  (void)spec, (void)dir, (void)stem, (void)motion_npy;
+                                 const std::vector<uint8_t>& motion_npy,
+                                 const std::vector<std::string>& window_numerics) const {
+  (void)spec, (void)dir, (void)stem, (void)motion_npy, (void)window_numerics;
   if (on_write_outputs) on_write_outputs();
   return OkStatus();
 }

@@ -36,7 +36,9 @@ class FakeBackend : public coordinator::JobBackend {
                                         const std::vector<v1::Tensor>& windows) const override;
   // Calls on_write_outputs (if set; runs on the coordinator's background pool) and succeeds.
   Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                      const std::vector<uint8_t>& motion_npy) const override;
+                      const std::vector<uint8_t>& motion_npy,
+                      const std::vector<std::string>& window_numerics) const override;
+  std::string numerics() const override { return "isa=fake;precision=fp32;libs=coordinator"; }
 
   std::function<void()> on_write_outputs;  // set before the coordinator starts
 
@@ -48,6 +50,7 @@ class FakeExecutor : public worker::SegmentExecutor {
  public:
   explicit FakeExecutor(std::string model_hash) : hash_(std::move(model_hash)) {}
   const std::string& model_hash() const override { return hash_; }
+  std::string numerics() const override { return numerics_value; }
   StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
                            const std::atomic<bool>& cancelled) const override;
 
@@ -55,6 +58,7 @@ class FakeExecutor : public worker::SegmentExecutor {
   int block_window = -1;
   bool block_first_attempt_only = false;  // block_window blocks attempt 1 only
   int fail_window = -1;
+  std::string numerics_value = "isa=fake;precision=fp32;libs=worker";  // "" = an old worker
 
  private:
   std::string hash_;

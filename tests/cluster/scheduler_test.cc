@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "common/base/file_util.h"
+#include "common/pipeline/numerics.h"
 #include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
 #include "coordinator/scheduler.h"
@@ -31,7 +32,7 @@ class SchedulerTest : public ::testing::Test {
     scratch_ = lodge::testing::ScratchDir();  // (ScratchDir() empties the directory)
     Open(":memory:");
   }
-  void Open(const std::string& path) {
+  void Open(const std::string& path, bool allow_mixed_numerics = false) {
     scheduler_.reset();
     store_.reset();
     auto store = JobStore::Open(path);
@@ -41,6 +42,8 @@ class SchedulerTest : public ::testing::Test {
     opt.segment_deadline = milliseconds(1000);
     opt.max_attempts = 3;
     opt.output_dir = scratch_ + "/out";
+    opt.allow_mixed_numerics = allow_mixed_numerics;
+    opt.numerics_wait = milliseconds(5000);
     scheduler_ = std::make_unique<Scheduler>(store_.get(), &backend_, &clock_, opt);
   }
   std::string SubmitPlanned(int windows) {
@@ -50,12 +53,14 @@ class SchedulerTest : public ::testing::Test {
     scheduler_->OnPlanned(*id, backend_.Plan(spec));
     return *id;
   }
-  void AddWorker(const std::string& id, const std::string& hash = kHash, int capacity = 1) {
+  void AddWorker(const std::string& id, const std::string& hash = kHash, int capacity = 1,
+                 const std::string& numerics = "") {
     WorkerEntry e;
     e.identity = id;
     e.name = id;
     e.model_hash = hash;
     e.capacity = capacity;
+    e.numerics = numerics;
     registry_.Add(e);
   }
   // What the coordinator's background pool does with TakeFinishes(); returns how many.
@@ -407,6 +412,113 @@ TEST(JobStoreTest, ReopensWithEverythingAndRejectsAForeignFile) {
   auto bad = JobStore::Open(junk);
   EXPECT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find(junk), std::string::npos) << bad.status().ToString();
+}
+
+// ---- Numerics fingerprints (coordinator/numerics_pin.h) ------------------------------------
+
+constexpr char kNumericsA[] = "isa=avx512f+avx2+fma;precision=fp32;libs=a";
+constexpr char kNumericsB[] = "isa=sse4.2;precision=fp32;libs=a";
+
+// The dispatches' worker identities.
+std::vector<std::string> Workers(const std::vector<Dispatch>& d) {
+  std::vector<std::string> out;
+  for (const Dispatch& x : d) out.push_back(x.worker_identity);
+  return out;
+}
+
+TEST_F(SchedulerTest, OneJobsWindowsStayOnTheFirstWorkersNumerics) {
+  const std::string job = SubmitPlanned(4);
+  AddWorker("a", kHash, 1, kNumericsA);
+  AddWorker("b", kHash, 2, kNumericsB);
+  // Window 0 goes to a (equally free, first by identity) and pins the job to A: b's free
+  // slots take none of its windows, each next window waits for a.
+  for (int i = 0; i < 4; ++i) {
+    auto d = scheduler_->AssignWork(registry_);
+    ASSERT_EQ(Workers(d), std::vector<std::string>{"a"}) << "window " << i;
+    EXPECT_EQ(d[0].task.window_index(), i);
+    scheduler_->OnResult("a", registry_, Compute(d[0].task));
+  }
+  auto info = scheduler_->Info(job, registry_.TotalCapacity());
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->windows_done(), 4);
+  // Recorded: the workers' numerics, and the coordinator's (the backend's) for the global stage.
+  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(), info->window_numerics().end()),
+            std::vector<std::string>{kNumericsA});
+  EXPECT_EQ(info->global_numerics(), backend_.numerics());
+  EXPECT_EQ(registry_.Find("b")->segments_done, 0);
+}
+
+TEST_F(SchedulerTest, AnotherJobUsesWorkersThePinnedJobCannot) {
+  const std::string first = SubmitPlanned(3);
+  AddWorker("a", kHash, 1, kNumericsA);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(Workers(d), std::vector<std::string>{"a"});  // first is pinned to A
+  const std::string second = SubmitPlanned(1);
+  AddWorker("b", kHash, 1, kNumericsB);
+  d = scheduler_->AssignWork(registry_);
+  // first's window 1 waits for A; second's window is not blocked behind it.
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].worker_identity, "b");
+  EXPECT_EQ(d[0].task.job_id(), second);
+}
+
+TEST_F(SchedulerTest, MixedNumericsOnlyWithTheFlag) {
+  Open(":memory:", /*allow_mixed_numerics=*/true);
+  const std::string job = SubmitPlanned(2);
+  AddWorker("a", kHash, 1, kNumericsA);
+  AddWorker("b", kHash, 1, kNumericsB);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_NE(d[0].worker_identity, d[1].worker_identity);
+  for (const Dispatch& x : d) scheduler_->OnResult(x.worker_identity, registry_, Compute(x.task));
+  auto info = scheduler_->Info(job, registry_.TotalCapacity());
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(), info->window_numerics().end()),
+            (std::vector<std::string>{kNumericsA, kNumericsB}));  // sorted
+}
+
+TEST_F(SchedulerTest, WorkerWithoutNumericsIsItsOwnUnknownFingerprint) {
+  SubmitPlanned(2);
+  AddWorker("old", kHash, 1, "");
+  AddWorker("new", kHash, 1, kNumericsA);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);  // "" and A are different fingerprints: one of them waits
+  EXPECT_EQ(d[0].worker_identity, "new");  // least busy, then identity order
+  EXPECT_TRUE(scheduler_->AssignWork(registry_).empty());
+}
+
+TEST_F(SchedulerTest, JobWaitingForItsNumericsSaysSoAfterTheWait) {
+  const std::string job = SubmitPlanned(2);
+  AddWorker("a", kHash, 1, kNumericsA);
+  auto d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(d.size(), 1u);
+  scheduler_->OnResult("a", registry_, Compute(d[0].task));  // window 0 computed on A
+  registry_.Remove("a");
+  scheduler_->OnWorkerLost("a", "lost", "worker a evicted");
+  AddWorker("b", kHash, 1, kNumericsB);
+  EXPECT_TRUE(scheduler_->AssignWork(registry_).empty());  // window 1 must not run on B
+  clock_.Advance(milliseconds(4999));
+  EXPECT_EQ(scheduler_->Info(job, 1)->waiting(), "");
+  clock_.Advance(milliseconds(2));
+  const std::string waiting = scheduler_->Info(job, 1)->waiting();
+  EXPECT_NE(waiting.find("no connected worker has numerics " +
+                         pipeline::NumericsFingerprint(kNumericsA)), std::string::npos) << waiting;
+  EXPECT_NE(waiting.find("--allow-mixed-numerics"), std::string::npos) << waiting;
+  // A worker with A's numerics comes back: the job runs on and the note goes.
+  AddWorker("a2", kHash, 1, kNumericsA);
+  d = scheduler_->AssignWork(registry_);
+  ASSERT_EQ(Workers(d), std::vector<std::string>{"a2"});
+  EXPECT_EQ(scheduler_->Info(job, 2)->waiting(), "");
+}
+
+TEST_F(SchedulerTest, PinIsReleasedWhenNothingOfTheJobWasComputed) {
+  SubmitPlanned(2);
+  AddWorker("a", kHash, 1, kNumericsA);
+  ASSERT_EQ(scheduler_->AssignWork(registry_).size(), 1u);
+  registry_.Remove("a");
+  scheduler_->OnWorkerLost("a", "lost", "worker a evicted");  // before delivering anything
+  AddWorker("b", kHash, 2, kNumericsB);
+  EXPECT_EQ(Workers(scheduler_->AssignWork(registry_)), (std::vector<std::string>{"b", "b"}));
 }
 
 }  // namespace

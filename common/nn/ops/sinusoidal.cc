@@ -1,6 +1,17 @@
 #include "common/nn/ops/sinusoidal.h"
 
+// sleef.h declares its FMA variants (Sleef_*_u10purecfma) only where the compiler targets FMA
+// (FP_FAST_FMA, from -mavx2). The portable build (-march=x86-64-v2) calls them only after
+// DetectTimestepMath() found AVX2 + FMA at run time, so they are declared regardless.
+#ifndef FP_FAST_FMA
+#define FP_FAST_FMA
+#define LODGE_SLEEF_FMA_DECLARED_HERE
+#endif
 #include <sleef.h>
+#ifdef LODGE_SLEEF_FMA_DECLARED_HERE
+#undef FP_FAST_FMA
+#undef LODGE_SLEEF_FMA_DECLARED_HERE
+#endif
 
 #include <cmath>
 
