@@ -129,8 +129,8 @@ nlohmann::json JobJson(const v1::JobInfo& j) {
     o["error"] = {{"code", v1::ErrorCode_Name(j.error().code())}, {"message", j.error().message()}};
   }
   // Canonical numerics (common/pipeline/numerics.h): the windows' workers', the coordinator's.
-  o["numerics"] = {{"windows", std::vector<std::string>(j.window_numerics().begin(), j.window_numerics().end())},
-                   {"global", j.global_numerics()}};
+  const std::vector<std::string> windows(j.window_numerics().begin(), j.window_numerics().end());
+  o["numerics"] = {{"windows", windows}, {"global", j.global_numerics()}};
   if (!j.waiting().empty()) o["waiting"] = j.waiting();
   return o;
 }
@@ -162,7 +162,9 @@ void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
     if (j.state() == v1::JOB_FAILED) {
       std::fprintf(stderr, "%s: %s\n", j.job_id().c_str(), j.error().message().c_str());
     }
-    if (!j.waiting().empty()) std::fprintf(stderr, "%s: waiting: %s\n", j.job_id().c_str(), j.waiting().c_str());
+    if (!j.waiting().empty()) {
+      std::fprintf(stderr, "%s: waiting: %s\n", j.job_id().c_str(), j.waiting().c_str());
+    }
   }
 }
 
@@ -363,8 +365,8 @@ void RegisterWorkers(CLI::App& app) {
       std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
       return;
     }
-    std::printf("%-28s %-14s %8s %7s %5s %6s %9s  %-13s\n", "WORKER", "MODEL", "CAPACITY", "THREADS",
-                "BUSY", "DONE", "LAST-SEEN", "NUMERICS");
+    std::printf("%-28s %-14s %8s %7s %5s %6s %9s  %-13s\n", "WORKER", "MODEL", "CAPACITY",
+                "THREADS", "BUSY", "DONE", "LAST-SEEN", "NUMERICS");
     for (const auto& w : ws.workers()) {
       std::printf("%-28s %-14s %8d %7d %5d %6d %8.1fs  %-13s\n", w.name().c_str(),
                   w.model_hash().substr(0, 12).c_str(), w.capacity(), w.threads(), w.busy(),
@@ -375,8 +377,9 @@ void RegisterWorkers(CLI::App& app) {
     std::set<std::string> numerics;
     for (const auto& w : ws.workers()) numerics.insert(w.numerics());
     for (const std::string& n : numerics) {
-      std::printf("numerics %s: %s\n", pipeline::NumericsFingerprint(n).c_str(),
-                  n.empty() ? "(not reported: a worker older than numerics fingerprints)" : n.c_str());
+      const char* text = n.empty() ? "(not reported: a worker older than numerics fingerprints)"
+                                   : n.c_str();
+      std::printf("numerics %s: %s\n", pipeline::NumericsFingerprint(n).c_str(), text);
     }
   });
 }

@@ -181,8 +181,8 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   entry.capacity = ready.capacity();
   entry.threads = ready.threads();
   entry.numerics = ready.numerics();
-  log_->info("worker {} ready: capacity {}, {} threads, numerics {} ({})", entry.name, entry.capacity,
-             entry.threads, pipeline::NumericsFingerprint(entry.numerics),
+  log_->info("worker {} ready: capacity {}, {} threads, numerics {} ({})", entry.name,
+             entry.capacity, entry.threads, pipeline::NumericsFingerprint(entry.numerics),
              entry.numerics.empty() ? "none reported" : entry.numerics);
   registry_.Add(std::move(entry));
   v1::CoordinatorToWorker hb;

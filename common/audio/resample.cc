@@ -371,7 +371,8 @@ struct LaneKernels {
 const LaneKernels& Lanes() {
   static const LaneKernels kernels = [] {
     switch (ActiveSimdLevel()) {
-      case SimdLevel::kAvx512: return LaneKernels{avx512::RunSuperBlock, avx512::RunExactSuperBlock};
+      case SimdLevel::kAvx512:
+        return LaneKernels{avx512::RunSuperBlock, avx512::RunExactSuperBlock};
       case SimdLevel::kAvx2: return LaneKernels{avx2::RunSuperBlock, avx2::RunExactSuperBlock};
       case SimdLevel::kBaseline: break;
     }

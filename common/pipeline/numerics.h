@@ -13,9 +13,9 @@
 //              x86-64-v2 build, "avx512f+avx2+fma" for a -DLODGE_NATIVE=ON build on an AVX-512
 //              machine). A GEMM library that picks kernels at run time appends its own ISA here.
 //   precision  "fp32" (the only precision today) | "bf16".
-//   libraries  "name version[:variant]" of everything else in the arithmetic: the compiler, Eigen,
-//              glibc's libm (":fma" where the CPU makes glibc pick its FMA variants), SLEEF with the
-//              timestep-embedding variant this CPU uses (nn/ops/sinusoidal.h).
+//   libraries  "name version[:variant]" of everything else in the arithmetic: the compiler,
+//              Eigen, glibc's libm (":fma" where the CPU makes glibc pick its FMA variants),
+//              SLEEF with the timestep-embedding variant this CPU uses (nn/ops/sinusoidal.h).
 //
 // ToString() is the canonical form sent on the wire and compared for equality:
 //   "isa=<isa>;precision=<p>;libs=<lib1>,<lib2>,..." (libraries sorted; ';' and ',' in a value

@@ -442,7 +442,8 @@ TEST_F(SchedulerTest, OneJobsWindowsStayOnTheFirstWorkersNumerics) {
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->windows_done(), 4);
   // Recorded: the workers' numerics, and the coordinator's (the backend's) for the global stage.
-  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(), info->window_numerics().end()),
+  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(),
+                                     info->window_numerics().end()),
             std::vector<std::string>{kNumericsA});
   EXPECT_EQ(info->global_numerics(), backend_.numerics());
   EXPECT_EQ(registry_.Find("b")->segments_done, 0);
@@ -473,7 +474,8 @@ TEST_F(SchedulerTest, MixedNumericsOnlyWithTheFlag) {
   for (const Dispatch& x : d) scheduler_->OnResult(x.worker_identity, registry_, Compute(x.task));
   auto info = scheduler_->Info(job, registry_.TotalCapacity());
   ASSERT_TRUE(info.ok());
-  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(), info->window_numerics().end()),
+  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(),
+                                     info->window_numerics().end()),
             (std::vector<std::string>{kNumericsA, kNumericsB}));  // sorted
 }
 
