@@ -19,6 +19,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -38,6 +39,7 @@
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/genre.h"
+#include "common/pipeline/numerics.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
 #include "common/transport/job_spec_check.h"
@@ -158,6 +160,10 @@ nlohmann::json JobJson(const v1::JobInfo& j) {
   if (j.has_error() && j.error().code() != v1::OK) {
     o["error"] = {{"code", v1::ErrorCode_Name(j.error().code())}, {"message", j.error().message()}};
   }
+  // Canonical numerics (common/pipeline/numerics.h): the windows' workers', the coordinator's.
+  const std::vector<std::string> windows(j.window_numerics().begin(), j.window_numerics().end());
+  o["numerics"] = {{"windows", windows}, {"global", j.global_numerics()}};
+  if (!j.waiting().empty()) o["waiting"] = j.waiting();
   return o;
 }
 
@@ -196,6 +202,9 @@ void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
   for (const auto& j : jobs) {
     if (j.state() == v1::JOB_FAILED) {
       std::fprintf(stderr, "%s: %s\n", j.job_id().c_str(), j.error().message().c_str());
+    }
+    if (!j.waiting().empty()) {
+      std::fprintf(stderr, "%s: waiting: %s\n", j.job_id().c_str(), j.waiting().c_str());
     }
   }
 }
@@ -529,7 +538,9 @@ void RegisterWorkers(CLI::App& app) {
                        {"busy", w.busy()},
                        {"state", state(w)},
                        {"segments_done", w.segments_done()},
-                       {"last_seen_seconds_ago", w.last_seen_seconds_ago()}});
+                       {"last_seen_seconds_ago", w.last_seen_seconds_ago()},
+                       {"numerics", w.numerics()},
+                       {"numerics_fingerprint", pipeline::NumericsFingerprint(w.numerics())}});
       }
       std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
       return;
@@ -539,14 +550,24 @@ void RegisterWorkers(CLI::App& app) {
       return;
     }
     std::vector<std::vector<std::string>> rows = {
-        {"WORKER", "STATE", "THREADS", "DONE", "MODEL", "HEARTBEAT"}};
+        {"WORKER", "STATE", "THREADS", "DONE", "MODEL", "NUMERICS", "HEARTBEAT"}};
     for (const auto& w : workers) {
       char beat[32];
       std::snprintf(beat, sizeof beat, "%.1fs ago", w.last_seen_seconds_ago());
       rows.push_back({w.name(), state(w), std::to_string(w.threads()),
-                      std::to_string(w.segments_done()), w.model_hash().substr(0, 12), beat});
+                      std::to_string(w.segments_done()), w.model_hash().substr(0, 12),
+                      pipeline::NumericsFingerprint(w.numerics()), beat});
     }
     PrintTable(rows);
+    // The fingerprints' canonical forms, once each (a mixed cluster shows several).
+    std::set<std::string> numerics;
+    for (const auto& w : workers) numerics.insert(w.numerics());
+    for (const std::string& n : numerics) {
+      const char* text = n.empty() ? "(not reported: a worker older than numerics fingerprints)"
+                                   : n.c_str();
+      std::printf("numerics %s: %s
+", pipeline::NumericsFingerprint(n).c_str(), text);
+    }
   });
 }
 

@@ -34,7 +34,8 @@ StatusOr<std::string> WriteFinishedJob(const JobBackend& backend, const FinishRe
     RemovePartialOutputs(request);
     return st.WithContext("stitching");
   }
-  st = backend.WriteOutputs(request.spec, request.dir, request.stem, *bytes);
+  st = backend.WriteOutputs(request.spec, request.dir, request.stem, *bytes,
+                            request.window_numerics);
   if (!st.ok()) {
     RemovePartialOutputs(request);
     return st.WithContext("job outputs");

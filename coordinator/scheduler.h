@@ -41,6 +41,7 @@
 #include "coordinator/job_backend.h"
 #include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
+#include "coordinator/numerics_pin.h"
 #include "coordinator/worker_registry.h"
 #include "lodge/v1/client.pb.h"
 #include "lodge/v1/worker.pb.h"
@@ -59,6 +60,10 @@ struct SchedulerOptions {
   // coordinator died during it, e.g. killed for memory) is FAILED at start-up, not planned
   // again: no crash loop.
   int max_plan_attempts = 3;
+  // Numerics (numerics_pin.h): a job's windows stay on one worker numerics fingerprint unless
+  // allow_mixed_numerics; a job that waited this long for such a worker says so in its status.
+  bool allow_mixed_numerics = false;
+  std::chrono::milliseconds numerics_wait{std::chrono::seconds(60)};
 };
 
 // Counts for the metrics endpoint (coordinator/metrics.h): jobs by StoredJobState (index
@@ -141,11 +146,14 @@ class Scheduler {
     bool finishing = false;  // queued in finishes_ / its outputs being written
     double compute_seconds_sum = 0;
     int compute_count = 0;
+    NumericsPin numerics;  // which workers may take its windows; the numerics of its results
   };
 
   Job* FindActive(const std::string& job_id);
   // A RUNNING job's windows and failure counts from the store; DATA_LOSS for a bad row.
   Status LoadRunningJob(Job& job);
+  // A free worker for the next window of `job` (its numerics pin), or nullptr.
+  WorkerEntry* PickWorker(Job& job, WorkerRegistry& registry);
   void Release(Window& w);
   // An attempt of window `idx` ended badly; requeue or fail the job.
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
