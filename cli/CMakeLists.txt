@@ -5,7 +5,8 @@ add_executable(lodge
   generate_command.cc   # lodge generate
   export_commands.cc    # lodge export, lodge render
   skeleton_flags.cc     # --skeleton/--model/--export, shared
-  job_commands.cc)      # lodge submit/status/list/workers/cancel/wait/get/keygen
+  job_commands.cc       # lodge submit/status/list/workers/cancel/wait/get/keygen
+  bench_command.cc)     # lodge bench
 target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(lodge PRIVATE

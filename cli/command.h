@@ -33,6 +33,7 @@ void RegisterFeaturesCommand(CLI::App& app);   // lodge features
 void RegisterGenerateCommand(CLI::App& app);   // lodge generate
 void RegisterExportCommands(CLI::App& app);    // lodge export, lodge render
 void RegisterJobCommands(CLI::App& app);       // lodge submit/status/list/workers/cancel/wait/get/keygen
+void RegisterBenchCommand(CLI::App& app);      // lodge bench
 
 }  // namespace lodge::cli
 

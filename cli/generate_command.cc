@@ -14,8 +14,9 @@
 //
 // The song runs through the cluster code in this process (issue #4 "single machine"):
 // local_cluster::RunInProcess = a Coordinator with the PipelineBackend (global stage, stitching)
-// and N in-process Workers with the PipelineExecutor (one local window each at a time; N =
-// --threads, 0: all cores) over inproc://. The job store is SQLite ":memory:"; the coordinator's
+// and N in-process Workers with the PipelineExecutor (one local window each at a time) over
+// inproc://; --threads cores (0: all) are split between N = min(cores, local windows) workers and
+// cores / N intra-op threads per window (pipeline::SplitThreads). The job store is SQLite ":memory:"; the coordinator's
 // own copy of the output goes to a temp dir OUTDIR/.lodge-generate-XXXXXX that is removed
 // afterwards, so nothing but the files above is left. Flags map onto GenerateOptions /
 // JobSpec (defaults live in common/pipeline/generate.h and diffusion/sampler_options.h).
@@ -70,6 +71,7 @@ struct GenerateFlags {
   std::string keyframes;
   std::string noise = random::NoiseGeneratorName(pipeline::GenerateOptions().generator);
   int threads = pipeline::GenerateOptions().threads;
+  std::string precision = "fp32";  // nn::ops::Precision of the networks' GEMMs
   std::vector<std::string> exports;  // bvh | smplx-npz | joints
   bool video = false;
   bool gif = false;
@@ -234,7 +236,10 @@ Status RunGenerate(const GenerateFlags& f) {
 
   auto log = GetLogger("cli");
   const auto t_load = std::chrono::steady_clock::now();
-  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(f.model));
+  const StatusOr<nn::ops::Precision> precision = nn::ops::ParsePrecision(f.precision);
+  if (!precision.ok()) return precision.status().WithContext("--precision");
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         pipeline::LodgeModel::Load(f.model, *precision));
   const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
   if (model->bundle().untrained())
     log->warn("{}: this bundle is RANDOM and UNTRAINED; the output is not a dance", f.model);
@@ -278,8 +283,12 @@ Status RunGenerate(const GenerateFlags& f) {
   LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
   LODGE_ASSIGN_OR_RETURN(std::unique_ptr<ScratchDir> scratch, ScratchDir::Create(f.output_dir));
   local_cluster::LocalClusterOptions lopt;
-  lopt.workers = slots;  // one in-process worker slot per thread
+  // The cores are split between local windows side by side and each window's intra-op threads
+  // (the global stage does the same with its windows in the backend).
+  const pipeline::ThreadSplit split = pipeline::SplitThreads(slots, plan.local_num);
+  lopt.workers = split.windows;
   lopt.capacity = 1;
+  lopt.threads = split.per_window;
   lopt.output_dir = scratch->path();
   // In-process workers cannot be lost silently (heartbeats still run); a full-size DDPM window
   // (1000 steps) on a slow machine must not hit the cluster's 30-minute per-segment deadline.
@@ -328,6 +337,7 @@ Status RunGenerate(const GenerateFlags& f) {
                   {"keyframes", f.keyframes.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.keyframes)},
                   {"num_keyframes", o.keyframes.size()},
                   {"threads", slots},
+                  {"precision", f.precision},
                   {"exports", f.exports},
                   {"video", f.video}};
   j["plan"] = {{"song_frames", plan.song_frames}, {"output_frames", plan.output_frames},
@@ -375,7 +385,10 @@ void RegisterGenerateCommand(CLI::App& app) {
   cmd->add_option("--keyframes", f->keyframes, "JSON file of poses to pin (see common/pipeline/keyframes.h)");
   cmd->add_option("--noise", f->noise, "default (Philox + Box-Muller) | ctrnorm1 (golden parity)")
       ->capture_default_str();
-  cmd->add_option("--threads", f->threads, "in-process worker slots, one thread each (0: all cores)")
+  cmd->add_option("--threads", f->threads,
+                  "cores to use, split between windows and threads inside a window (0: all cores)")
+      ->capture_default_str();
+  cmd->add_option("--precision", f->precision, "GEMM precision of the networks: fp32|bf16")
       ->capture_default_str();
   cmd->add_option("--export", f->exports, "also write these: bvh, smplx-npz, joints (comma-separated)")
       ->delimiter(',');

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   lodge::cli::RegisterGenerateCommand(app);
   lodge::cli::RegisterExportCommands(app);
   lodge::cli::RegisterJobCommands(app);
+  lodge::cli::RegisterBenchCommand(app);
 
   try {
     app.parse(argc, argv);

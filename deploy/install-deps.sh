@@ -8,6 +8,7 @@ apt-get update -q
 apt-get install -y -q --no-install-recommends \
   build-essential cmake ninja-build pkg-config git ca-certificates \
   libeigen3-dev libopenblas-dev libsleef-dev \
+  libdnnl-dev \
   libsndfile1-dev libsoxr-dev \
   libspdlog-dev libfmt-dev \
   libcli11-dev nlohmann-json3-dev \

@@ -36,6 +36,7 @@ StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backe
     worker::WorkerOptions wopt;
     wopt.coordinator_endpoint = coordinator.worker_endpoint();
     wopt.capacity = options.capacity;
+    wopt.threads = options.threads;
     wopt.heartbeat_interval = options.heartbeat_interval;
     wopt.name = "local-" + std::to_string(i);
     workers.push_back(std::make_unique<worker::Worker>(context, &executor, &clock, wopt));

@@ -26,7 +26,8 @@ namespace lodge::local_cluster {
 
 struct LocalClusterOptions {
   int workers = 1;                  // K in-process workers
-  int capacity = 1;                 // segments per worker at once (one thread each)
+  int capacity = 1;                 // segments per worker at once
+  int threads = 1;                  // intra-op threads per segment (lodge-worker --threads)
   std::string output_dir;           // required: <output_dir>/<job>/<song>.npy is written
   std::chrono::milliseconds heartbeat_interval{1000};
   std::chrono::milliseconds segment_deadline{std::chrono::minutes(30)};

@@ -4,10 +4,11 @@
 #include "worker/worker_main.h"
 
 int main(int argc, char** argv) {
-  return lodge::worker::WorkerMain(argc, argv, [](const std::string& model)
-                                       -> lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>> {
-    auto executor = lodge::worker::PipelineExecutor::Load(model);
+  return lodge::worker::WorkerMain(argc, argv, lodge::worker::PrecisionExecutorFactory(
+      [](const std::string& model, lodge::nn::ops::Precision precision)
+          -> lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>> {
+    auto executor = lodge::worker::PipelineExecutor::Load(model, precision);
     if (!executor.ok()) return executor.status();
     return std::unique_ptr<lodge::worker::SegmentExecutor>(*std::move(executor));
-  });
+  }));
 }

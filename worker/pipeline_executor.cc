@@ -1,27 +1,36 @@
 #include "worker/pipeline_executor.h"
 
+#include <algorithm>
+#include <cstddef>
+
 #include "common/transport/segment_convert.h"
 
 namespace lodge::worker {
 
-StatusOr<std::unique_ptr<PipelineExecutor>> PipelineExecutor::Load(const std::string& bundle_path) {
-  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(bundle_path));
+StatusOr<std::unique_ptr<PipelineExecutor>> PipelineExecutor::Load(const std::string& bundle_path,
+                                                                   nn::ops::Precision precision) {
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         pipeline::LodgeModel::Load(bundle_path, precision));
   return std::make_unique<PipelineExecutor>(std::move(model));
 }
 
-StatusOr<v1::Tensor> PipelineExecutor::Run(const v1::SegmentTask& task, int /*threads*/,
+StatusOr<v1::Tensor> PipelineExecutor::Run(const v1::SegmentTask& task, int threads,
                                            const std::atomic<bool>& cancelled) const {
   LODGE_ASSIGN_OR_RETURN(pipeline::SegmentJob job, transport::SegmentJobFromProto(task));
   LODGE_RETURN_IF_ERROR(pipeline::ValidateSegmentJob(*model_, job));
   pipeline::SegmentWorkspacePtr ws;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    if (!free_.empty()) {
-      ws = std::move(free_.back());
-      free_.pop_back();
+    threads = std::max(1, threads);
+    for (size_t i = 0; i < free_.size(); ++i) {
+      if (pipeline::SegmentWorkspaceThreads(*free_[i]) == threads) {
+        ws = std::move(free_[i]);
+        free_.erase(free_.begin() + static_cast<std::ptrdiff_t>(i));
+        break;
+      }
     }
   }
-  if (!ws) ws = pipeline::MakeSegmentWorkspace(*model_);
+  if (!ws) ws = pipeline::MakeSegmentWorkspace(*model_, threads);
   auto result = pipeline::RunSegment(*model_, job, ws.get(), [&](int, int) {
     if (progress_ != nullptr) progress_->local_steps.fetch_add(1, std::memory_order_relaxed);
     return !cancelled.load();

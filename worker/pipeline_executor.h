@@ -5,8 +5,10 @@
 // once per compute thread and reused for every segment it runs (a free list, at most
 // `capacity` of them).
 //
-// `threads` (WorkerOptions.threads) is accepted for the protocol; RunSegment computes one
-// window on one thread, so a worker's parallelism is its capacity.
+// `threads` (WorkerOptions.threads, `lodge-worker --threads`) is the number of intra-op threads
+// of one segment's network passes (GEMM tiles and attention heads split over them; the result is
+// byte-identical for any value); a worker's window parallelism is its capacity, so it uses
+// capacity x threads cores.
 //
 // Thread safety: Run() may be called from several threads at once.
 #ifndef LODGE_WORKER_PIPELINE_EXECUTOR_H_
@@ -31,7 +33,8 @@ class PipelineExecutor final : public SegmentExecutor {
   explicit PipelineExecutor(std::shared_ptr<const pipeline::LodgeModel> model,
                             pipeline::StepProgress* progress = nullptr)
       : model_(std::move(model)), progress_(progress) {}
-  static StatusOr<std::unique_ptr<PipelineExecutor>> Load(const std::string& bundle_path);
+  static StatusOr<std::unique_ptr<PipelineExecutor>> Load(
+      const std::string& bundle_path, nn::ops::Precision precision = nn::ops::Precision::kFp32);
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
   StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,

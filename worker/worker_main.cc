@@ -13,9 +13,16 @@
 namespace lodge::worker {
 
 int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
+  return WorkerMain(argc, argv,
+                    PrecisionExecutorFactory([&](const std::string& model, nn::ops::Precision) {
+                      return make_executor(model);
+                    }));
+}
+
+int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_executor) {
   WorkerOptions opt;
   CLI::App app{"lodge-worker: samples LODGE segments for a coordinator"};
-  std::string model, server_key, key, log_level = "info";
+  std::string model, server_key, key, log_level = "info", precision = "fp32";
   int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
   int reconnect_ms = static_cast<int>(opt.reconnect_initial.count());
   int reconnect_max_ms = static_cast<int>(opt.reconnect_max.count());
@@ -24,8 +31,12 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
       ->required()->envname("LODGE_COORDINATOR_WORKERS");
   app.add_option("--model", model, "model bundle (.safetensors); its hash must match the coordinator's")
       ->required()->envname("LODGE_MODEL");
-  app.add_option("--threads", opt.threads, "compute threads per segment")->capture_default_str()
+  app.add_option("--threads", opt.threads,
+                 "threads inside one segment (its GEMMs and attention heads; same output for any)")
+      ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_option("--precision", precision, "GEMM precision of the networks: fp32|bf16")
+      ->capture_default_str();
   app.add_option("--capacity", opt.capacity, "segments computed at once")->capture_default_str()
       ->check(CLI::Range(1, 1024));
   app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")->capture_default_str()
@@ -71,7 +82,9 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
     opt.server_public_key = pub->public_key;
     opt.client_keys = *keys;
   }
-  auto executor = make_executor(model);
+  auto parsed_precision = nn::ops::ParsePrecision(precision);
+  if (!parsed_precision.ok()) return fail(parsed_precision.status().WithContext("--precision"));
+  auto executor = make_executor(model, *parsed_precision);
   if (!executor.ok()) return fail(executor.status().WithContext("--model " + model));
 
   transport::SystemClock clock;

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "common/base/status.h"
+#include "common/nn/ops/gemm.h"
 #include "worker/segment_executor.h"
 
 namespace lodge::worker {
@@ -18,6 +19,11 @@ using ExecutorFactory =
     std::function<StatusOr<std::unique_ptr<SegmentExecutor>>(const std::string& model_path)>;
 
 int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor);
+
+// The product's factory also gets `--precision fp32|bf16` (the networks' GEMM precision).
+using PrecisionExecutorFactory = std::function<StatusOr<std::unique_ptr<SegmentExecutor>>(
+    const std::string& model_path, nn::ops::Precision precision)>;
+int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_executor);
 
 }  // namespace lodge::worker
 

@@ -1,6 +1,9 @@
 // Bundle::Open: the mmap-backed loader (see bundle.h).
 #include "common/bundle/bundle.h"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <cstdint>
 #include <map>
 #include <mutex>
@@ -30,10 +33,24 @@ class MappedBundle final : public Bundle {
 
   const BundleConfig& config() const override { return config_; }
   bool untrained() const override { return untrained_; }
-  // Computed on first use (a full bundle takes ~1 s to hash), once, thread-safely.
+  // Computed on first use (a full bundle takes ~1 s to hash), once, thread-safely. Reading the
+  // whole file pages it in; the pages are released afterwards so that hashing does not count
+  // in resident memory (tensors in use are read back from the page cache).
   const std::string& model_hash() const override {
-    std::call_once(hash_once_, [this] { hash_ = Sha256Hex(file_.data(), file_.size()); });
+    std::call_once(hash_once_, [this] {
+      hash_ = Sha256Hex(file_.data(), file_.size());
+      ReleasePages(file_.data(), file_.size());
+    });
     return hash_;
+  }
+  void ReleasePages(const void* data, size_t bytes) const override {
+    const uintptr_t page = static_cast<uintptr_t>(sysconf(_SC_PAGESIZE));
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(data) + page - 1) / page * page;
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(data) + bytes) / page * page;
+    const uintptr_t file_begin = reinterpret_cast<uintptr_t>(file_.data());
+    if (end <= begin || begin < file_begin || end > file_begin + file_.size()) return;
+    // Advisory: a read-only private file mapping reads dropped pages back from the file.
+    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_DONTNEED);
   }
   const std::string& path() const override { return file_.path(); }
   const std::string& provenance() const override { return provenance_; }

@@ -91,6 +91,14 @@ class Bundle {
   virtual StatusOr<ConstTensor> Tensor(const std::string& name,
                                        const std::vector<int64_t>& shape) const = 0;
   virtual std::vector<std::string> TensorNames() const = 0;
+  // Tells the OS that the bytes [data, data + bytes) of a tensor will not be read for a while
+  // (a network that converted them, e.g. to bf16): a file-mapped bundle drops those whole pages
+  // from resident memory (they are read back from the file if touched again); in-memory bundles
+  // keep them. Never changes what the tensor reads.
+  virtual void ReleasePages(const void* data, size_t bytes) const {
+    (void)data;
+    (void)bytes;
+  }
 };
 
 }  // namespace lodge::bundle

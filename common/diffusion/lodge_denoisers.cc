@@ -2,8 +2,8 @@
 
 namespace lodge::diffusion {
 
-GlobalDenoiser::GlobalDenoiser(const nn::GlobalDecoder& net, int frames)
-    : net_(net), frames_(frames), scratch_(net.NewScratch(frames)) {}
+GlobalDenoiser::GlobalDenoiser(const nn::GlobalDecoder& net, int frames, int threads)
+    : net_(net), frames_(frames), scratch_(net.NewScratch(frames, threads)) {}
 
 void GlobalDenoiser::SetMusic(const float* music) {
   music_ = net_.EncodeMusic(ConstMatrixMap(music, net_.config().seq_len, net_.config().cond_dim));
@@ -15,8 +15,8 @@ void GlobalDenoiser::Predict(const float* x_t, int t, bool conditional, const fl
                MatrixMap(out, frames_, c));
 }
 
-LocalDenoiser::LocalDenoiser(const nn::LocalDecoder& net, int frames)
-    : net_(net), frames_(frames), scratch_(net.NewScratch(frames)) {}
+LocalDenoiser::LocalDenoiser(const nn::LocalDecoder& net, int frames, int threads)
+    : net_(net), frames_(frames), scratch_(net.NewScratch(frames, threads)) {}
 
 void LocalDenoiser::SetWindow(const float* music, int genre) {
   music_ = net_.EncodeMusic(ConstMatrixMap(music, net_.config().seq_len, net_.config().cond_dim));

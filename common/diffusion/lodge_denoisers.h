@@ -5,7 +5,8 @@
 // of that window reuses it. The unconditional pass uses the network's null context.
 //
 // Buffers: the network scratch is allocated once by the constructor for `frames` rows and
-// reused for every window and step. A music context is built per window (SetMusic).
+// reused for every window and step. A music context is built per window (SetMusic). `threads`:
+// the intra-op threads of one Predict (nn::DecoderScratch; the result does not depend on it).
 //
 // Thread safety: one adapter per thread; the wrapped network is shared and immutable.
 #ifndef LODGE_COMMON_DIFFUSION_LODGE_DENOISERS_H_
@@ -19,7 +20,7 @@ namespace lodge::diffusion {
 
 class GlobalDenoiser final : public Denoiser {
  public:
-  GlobalDenoiser(const nn::GlobalDecoder& net, int frames);
+  GlobalDenoiser(const nn::GlobalDecoder& net, int frames, int threads = 1);
   // music: (config().seq_len, config().cond_dim) row-major.
   void SetMusic(const float* music);
   int frames() const override { return frames_; }
@@ -36,7 +37,7 @@ class GlobalDenoiser final : public Denoiser {
 
 class LocalDenoiser final : public Denoiser {
  public:
-  LocalDenoiser(const nn::LocalDecoder& net, int frames);
+  LocalDenoiser(const nn::LocalDecoder& net, int frames, int threads = 1);
   // music: (config().seq_len, config().cond_dim); genre in [0, num_genres).
   void SetWindow(const float* music, int genre);
   int frames() const override { return frames_; }

@@ -56,9 +56,10 @@ StatusOr<std::vector<SegmentJob>> BuildSegmentJobs(const LodgeModel& model, cons
 StatusOr<std::vector<SegmentResult>> RunSegments(const LodgeModel& model, const std::vector<SegmentJob>& jobs,
                                                  int threads, const std::function<void(const Progress&)>& on_progress) {
   const int num = static_cast<int>(jobs.size());
-  threads = std::max(1, std::min(ResolveThreads(threads), num));
+  const ThreadSplit split = SplitThreads(ResolveThreads(threads), num);
+  threads = split.windows;
   std::vector<SegmentWorkspacePtr> spaces;
-  for (int t = 0; t < threads; ++t) spaces.push_back(MakeSegmentWorkspace(model));
+  for (int t = 0; t < threads; ++t) spaces.push_back(MakeSegmentWorkspace(model, split.per_window));
   std::vector<SegmentResult> results(jobs.size());
   std::mutex mu;
   Progress progress{"local", 0, num, 0, 0};

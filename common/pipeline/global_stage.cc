@@ -41,12 +41,13 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
   result.windows = plan.global_num;
   result.rows = S;
   result.normalized.assign(static_cast<size_t>(plan.global_num) * S * C, 0.0f);
-  const int threads = std::max(1, std::min(ResolveThreads(options.threads), plan.global_num));
+  const ThreadSplit split = SplitThreads(ResolveThreads(options.threads), plan.global_num);
+  const int threads = split.windows;
   // One denoiser + sampler per worker thread, allocated once.
   std::vector<std::unique_ptr<diffusion::GlobalDenoiser>> nets;
   std::vector<std::unique_ptr<diffusion::Sampler>> samplers;
   for (int w = 0; w < threads; ++w) {
-    nets.push_back(std::make_unique<diffusion::GlobalDenoiser>(model.global_net(), S));
+    nets.push_back(std::make_unique<diffusion::GlobalDenoiser>(model.global_net(), S, split.per_window));
     samplers.push_back(std::make_unique<diffusion::Sampler>(S, C, 0));
   }
   const diffusion::SamplerOptions& sampler_options = options.sampler;

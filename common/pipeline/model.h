@@ -21,8 +21,12 @@ namespace lodge::pipeline {
 
 class LodgeModel {
  public:
-  static StatusOr<std::shared_ptr<const LodgeModel>> Load(const std::string& bundle_path);
-  static StatusOr<std::shared_ptr<const LodgeModel>> FromBundle(std::shared_ptr<const bundle::Bundle> bundle);
+  // precision: of the networks' GEMMs (nn::ops::Precision; kBf16 converts the weights at load).
+  static StatusOr<std::shared_ptr<const LodgeModel>> Load(
+      const std::string& bundle_path, nn::ops::Precision precision = nn::ops::Precision::kFp32);
+  static StatusOr<std::shared_ptr<const LodgeModel>> FromBundle(
+      std::shared_ptr<const bundle::Bundle> bundle,
+      nn::ops::Precision precision = nn::ops::Precision::kFp32);
 
   const bundle::Bundle& bundle() const { return *bundle_; }
   const bundle::BundleConfig& config() const { return bundle_->config(); }
@@ -31,6 +35,7 @@ class LodgeModel {
   const diffusion::DiffusionSchedule& global_schedule() const { return global_schedule_; }
   const diffusion::DiffusionSchedule& local_schedule() const { return local_schedule_; }
   const Normalizer& normalizer() const { return normalizer_; }
+  nn::ops::Precision precision() const { return precision_; }
 
  private:
   LodgeModel() = default;
@@ -39,6 +44,7 @@ class LodgeModel {
   std::shared_ptr<const nn::LocalDecoder> local_;
   diffusion::DiffusionSchedule global_schedule_, local_schedule_;
   Normalizer normalizer_;
+  nn::ops::Precision precision_ = nn::ops::Precision::kFp32;
 };
 
 }  // namespace lodge::pipeline

@@ -13,12 +13,14 @@ namespace lodge::pipeline {
 
 class SegmentWorkspace {
  public:
-  explicit SegmentWorkspace(const LodgeModel& m)
+  SegmentWorkspace(const LodgeModel& m, int threads)
       : model(&m),
+        threads(threads),
         frames(m.config().pipeline.local_window),
-        net(m.local_net(), frames),
+        net(m.local_net(), frames, threads),
         sampler(frames, m.config().local.nfeats, m.config().local.style_dim) {}
   const LodgeModel* model;
+  int threads;
   int frames;
   diffusion::LocalDenoiser net;
   diffusion::Sampler sampler;
@@ -26,8 +28,10 @@ class SegmentWorkspace {
 
 void SegmentWorkspaceDeleter::operator()(SegmentWorkspace* w) const { delete w; }
 
-SegmentWorkspacePtr MakeSegmentWorkspace(const LodgeModel& model) {
-  return SegmentWorkspacePtr(new SegmentWorkspace(model));
+int SegmentWorkspaceThreads(const SegmentWorkspace& w) { return w.threads; }
+
+SegmentWorkspacePtr MakeSegmentWorkspace(const LodgeModel& model, int threads) {
+  return SegmentWorkspacePtr(new SegmentWorkspace(model, std::max(1, threads)));
 }
 
 Status ValidateSegmentJob(const LodgeModel& model, const SegmentJob& job) {

@@ -73,7 +73,10 @@ struct SegmentWorkspaceDeleter {
   void operator()(SegmentWorkspace* w) const;
 };
 using SegmentWorkspacePtr = std::unique_ptr<SegmentWorkspace, SegmentWorkspaceDeleter>;
-SegmentWorkspacePtr MakeSegmentWorkspace(const LodgeModel& model);
+// threads: the intra-op threads of the window's network passes (>= 1; the result is
+// byte-identical for any value).
+SegmentWorkspacePtr MakeSegmentWorkspace(const LodgeModel& model, int threads = 1);
+int SegmentWorkspaceThreads(const SegmentWorkspace& workspace);
 
 // Assembles the song motion (plan.output_frames, 139) from one result per local window (any
 // order; every window exactly once). Official: plain concatenation. Improved: root x/z offsets

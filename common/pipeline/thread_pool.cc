@@ -13,6 +13,13 @@ int ResolveThreads(int threads) {
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
+ThreadSplit SplitThreads(int threads, int windows) {
+  ThreadSplit s;
+  s.windows = std::max(1, std::min(threads, windows));
+  s.per_window = std::max(1, threads / s.windows);
+  return s;
+}
+
 Status ParallelFor(int num_tasks, int threads, const std::function<Status(int, int)>& fn) {
   threads = std::max(1, std::min(ResolveThreads(threads), num_tasks));
   std::atomic<int> next{0};

@@ -17,6 +17,15 @@ namespace lodge::pipeline {
 // threads <= 0 means std::thread::hardware_concurrency().
 int ResolveThreads(int threads);
 
+// How `threads` cores are shared by `windows` independent windows: windows run side by side
+// (the cheaper parallelism) and the cores left over go to each window's intra-op threads:
+// windows = min(threads, windows), per_window = threads / windows (>= 1).
+struct ThreadSplit {
+  int windows = 1;
+  int per_window = 1;
+};
+ThreadSplit SplitThreads(int threads, int windows);
+
 Status ParallelFor(int num_tasks, int threads, const std::function<Status(int task, int worker)>& fn);
 
 }  // namespace lodge::pipeline

@@ -13,6 +13,10 @@ class MallocCounter {
   MallocCounter();   // starts counting from 0
   ~MallocCounter();  // stops counting
   long count() const;
+  // Allocations of at least kLargeBytes: buffers (activations, packing, scratchpads), as opposed
+  // to the few small argument maps oneDNN's primitive execute builds per call.
+  static constexpr unsigned long kLargeBytes = 1024;
+  long large_count() const;
 };
 
 }  // namespace lodge::nn_testing

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/base/check.h"
 #include "common/base/tensor.h"
 #include "common/nn/models/global_decoder.h"
 #include "common/nn/models/local_decoder.h"
@@ -22,6 +23,8 @@ namespace {
 
 constexpr double kRelTol = 1e-5;
 constexpr double kRelTolLibmTimeCond = 2e-5;  // only without AVX2 + FMA (below)
+// bf16 GEMMs vs the official fp32 outputs (README "Exactness", bf16 row).
+constexpr double kBf16RelTol = 1e-2;  // observed <= 5.3e-3
 constexpr int kBatch = 2;  // golden batch size
 
 using Captures = std::map<std::string, std::vector<float>>;
@@ -106,17 +109,18 @@ void CheckAll(const std::string& dir, const GoldenRun& run, bool local) {
   ExpectOutput(dir, "out_cond", run.out_cond);
 }
 
-TEST(GlobalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
+// The golden global run (both passes of every batch row) with `precision` GEMMs.
+GoldenRun RunGlobal(ops::Precision precision) {
   const std::string dir = "golden/forward_global";
   auto bundle = lodge::nn_testing::TinyBundle();
-  ASSERT_TRUE(bundle.ok()) << bundle.status().ToString();
-  auto decoder = GlobalDecoder::Load(*bundle);
-  ASSERT_TRUE(decoder.ok()) << decoder.status().ToString();
+  LODGE_CHECK(bundle.ok(), "%s", bundle.status().ToString().c_str());
+  auto decoder = GlobalDecoder::Load(*bundle, precision);
+  LODGE_CHECK(decoder.ok(), "%s", decoder.status().ToString().c_str());
   const GlobalDecoder& net = **decoder;
   const NpyArray x = lodge::testing::LoadNpy(dir + "/x_t.npy");
   const NpyArray t = lodge::testing::LoadNpy(dir + "/t.npy");
   const NpyArray music = lodge::testing::LoadNpy(dir + "/cond.npy");
-  ASSERT_EQ(x.shape.size(), 3u);
+  LODGE_CHECK(x.shape.size() == 3u, "x_t rank");
   const int rows = static_cast<int>(x.shape[1]);
   const int nfeats = static_cast<int>(x.shape[2]);
   const int lc = static_cast<int>(music.shape[1]);
@@ -140,15 +144,16 @@ TEST(GlobalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
     net.Forward(xb, tb, &ctx, scratch, MatrixMap(out.data(), rows, nfeats));
     run.out_cond.insert(run.out_cond.end(), out.begin(), out.end());
   }
-  CheckAll(dir, run, /*local=*/false);
+  return run;
 }
 
-TEST(LocalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
+// The golden local run with `precision` GEMMs.
+GoldenRun RunLocal(ops::Precision precision) {
   const std::string dir = "golden/forward_local";
   auto bundle = lodge::nn_testing::TinyBundle();
-  ASSERT_TRUE(bundle.ok()) << bundle.status().ToString();
-  auto decoder = LocalDecoder::Load(*bundle);
-  ASSERT_TRUE(decoder.ok()) << decoder.status().ToString();
+  LODGE_CHECK(bundle.ok(), "%s", bundle.status().ToString().c_str());
+  auto decoder = LocalDecoder::Load(*bundle, precision);
+  LODGE_CHECK(decoder.ok(), "%s", decoder.status().ToString().c_str());
   const LocalDecoder& net = **decoder;
   const NpyArray x = lodge::testing::LoadNpy(dir + "/x_t.npy");
   const NpyArray t = lodge::testing::LoadNpy(dir + "/t.npy");
@@ -156,13 +161,13 @@ TEST(LocalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
   const NpyArray genre = lodge::testing::LoadNpy(dir + "/genre.npy");
   const NpyArray z_uncond = lodge::testing::LoadNpy(dir + "/z_uncond.npy");
   const NpyArray z_cond = lodge::testing::LoadNpy(dir + "/z_cond.npy");
-  ASSERT_EQ(x.shape.size(), 3u);
+  LODGE_CHECK(x.shape.size() == 3u, "x_t rank");
   const int rows = static_cast<int>(x.shape[1]);
   const int nfeats = static_cast<int>(x.shape[2]);
   const int lc = static_cast<int>(music.shape[1]);
   const int cond_dim = static_cast<int>(music.shape[2]);
   const int style_dim = static_cast<int>(z_cond.shape[1]);
-  ASSERT_EQ(style_dim, net.config().style_dim);
+  LODGE_CHECK(style_dim == net.config().style_dim, "style_dim");
 
   GoldenRun run;
   DecoderScratch scratch = net.NewScratch(rows);
@@ -185,7 +190,39 @@ TEST(LocalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
                 MatrixMap(out.data(), rows, nfeats));
     run.out_cond.insert(run.out_cond.end(), out.begin(), out.end());
   }
-  CheckAll(dir, run, /*local=*/true);
+  return run;
+}
+
+TEST(GlobalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
+  CheckAll("golden/forward_global", RunGlobal(ops::Precision::kFp32), /*local=*/false);
+}
+
+TEST(LocalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
+  CheckAll("golden/forward_local", RunLocal(ops::Precision::kFp32), /*local=*/true);
+}
+
+// bf16 GEMMs (inputs rounded to 8 significant bits, fp32 accumulation) against the official
+// fp32 outputs: the error is stated in the README and held here by kBf16RelTol.
+void ExpectBf16Close(const std::string& dir, const GoldenRun& run) {
+  for (const auto& [file, actual] : {std::pair{"out_uncond", &run.out_uncond},
+                                     std::pair{"out_cond", &run.out_cond}}) {
+    const NpyArray ref = lodge::testing::LoadNpy(dir + "/" + file + ".npy");
+    ASSERT_EQ(static_cast<int64_t>(actual->size()), ref.num_elements()) << file;
+    const lodge::testing::CompareResult r =
+        lodge::testing::Compare(actual->data(), ref.data<float>(), ref.num_elements());
+    std::printf("  bf16     %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", file,
+                r.rel_err(), r.max_abs_err, r.max_abs_ref);
+    EXPECT_LT(r.rel_err(), kBf16RelTol) << dir << " " << file;
+    EXPECT_GT(r.max_abs_err, 0.0) << "bf16 run equals fp32: bf16 not in use";
+  }
+}
+
+TEST(GlobalDecoderGolden, Bf16ForwardWithinStatedError) {
+  ExpectBf16Close("golden/forward_global", RunGlobal(ops::Precision::kBf16));
+}
+
+TEST(LocalDecoderGolden, Bf16ForwardWithinStatedError) {
+  ExpectBf16Close("golden/forward_local", RunLocal(ops::Precision::kBf16));
 }
 
 }  // namespace

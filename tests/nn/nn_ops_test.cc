@@ -160,5 +160,98 @@ TEST(Rotary, InterleavedPairsAndPositionOffset) {
   }
 }
 
+
+// Threads never change a product: tiles have fixed column boundaries and each is one
+// single-threaded library call (ops/gemm.h), so 1..5 threads give the same bits.
+TEST(Gemm, ThreadCountInvariance) {
+  for (const Shape s : {Shape{256, 1536, 512}, Shape{256, 139, 512}, Shape{104, 1026, 64},
+                        Shape{3, 512, 512}, Shape{256, 512, 1024}}) {
+    const MatrixRM a = RandomMatrix(s.m, s.k, 11), b = RandomMatrix(s.n, s.k, 12);
+    const MatrixRM bias = RandomMatrix(1, s.n, 13);
+    const ops::DenseWeight w{b.data(), nullptr, s.n, s.k};
+    std::vector<MatrixRM> plain, dense;
+    for (int threads : {1, 2, 3, 5}) {
+      ops::GemmWorkspace ws(threads);
+      ASSERT_EQ(ws.threads(), threads);
+      MatrixRM c(s.m, s.n), y(s.m, s.n);
+      ops::GemmABt(a.data(), s.k, b.data(), s.k, c.data(), s.n, s.m, s.n, s.k, false, ws);
+      ops::Dense(a.data(), s.k, w, bias.data(), true, ops::Precision::kFp32, y.data(), s.n, s.m,
+                 ws);
+      plain.push_back(c);
+      dense.push_back(y);
+    }
+    for (size_t i = 1; i < plain.size(); ++i) {
+      EXPECT_TRUE((plain[i].array() == plain[0].array()).all()) << s.m << "x" << s.n << " #" << i;
+      EXPECT_TRUE((dense[i].array() == dense[0].array()).all()) << s.m << "x" << s.n << " #" << i;
+    }
+  }
+}
+
+// The fused epilogue is bias then GELU(erf), as Linear + GeluInPlace, on every backend.
+TEST(Gemm, DenseWithBiasAndGeluOnEveryBackend) {
+  const int m = 256, n = 300, k = 512;
+  const MatrixRM x = RandomMatrix(m, k, 21), wt = RandomMatrix(n, k, 22),
+                 bias = RandomMatrix(1, n, 23);
+  MatrixRMd ref = x.cast<double>() * wt.cast<double>().transpose();
+  ref.rowwise() += bias.cast<double>().row(0);
+  for (Eigen::Index i = 0; i < ref.size(); ++i) {
+    const double v = ref.data()[i];
+    ref.data()[i] = 0.5 * v * (1.0 + std::erf(v / std::sqrt(2.0)));
+  }
+  const ops::DenseWeight w{wt.data(), nullptr, n, k};
+  for (const ops::GemmBackend backend :
+       {ops::GemmBackend::kOneDnn, ops::GemmBackend::kOpenBlas, ops::GemmBackend::kEigen}) {
+    ops::GemmWorkspace ws(2, backend);
+    MatrixRM y(m, n);
+    ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kFp32, y.data(), n, m, ws);
+    EXPECT_LT(MaxRelDiff(y, ref.cast<float>()), 1e-5) << ops::GemmBackendName(backend);
+  }
+}
+
+TEST(Gemm, Bf16RoundsToNearestEven) {
+  const float in[] = {1.0f, 1.0f + 0x1p-8f, 1.0f + 3 * 0x1p-8f, -2.5f, INFINITY, NAN, 0x1p-130f};
+  ops::Bf16 out[7];
+  ops::ConvertToBf16(in, 7, out);
+  EXPECT_EQ(out[0], 0x3f80);  // exact
+  EXPECT_EQ(out[1], 0x3f80);  // halfway: to even
+  EXPECT_EQ(out[2], 0x3f82);  // halfway: to even (up)
+  EXPECT_EQ(out[3], 0xc020);
+  EXPECT_EQ(out[4], 0x7f80);
+  EXPECT_EQ(out[5] & 0x7fc0, 0x7fc0);  // still a (quiet) NaN
+  EXPECT_EQ(out[6], 0x0008);           // subnormal: 2^-130 = 8 units of 2^-133
+}
+
+// bf16 inputs (8 significant bits), fp32 accumulation: the product of unit-range operands
+// over k = 512 stays within 1 % of the fp32 product's range; the same thread invariance holds.
+TEST(Gemm, Bf16DenseIsCloseToFp32AndThreadInvariant) {
+  const int m = 256, n = 512, k = 512;
+  const MatrixRM x = RandomMatrix(m, k, 31), wt = RandomMatrix(n, k, 32),
+                 bias = RandomMatrix(1, n, 33);
+  std::vector<ops::Bf16> wb(static_cast<size_t>(n) * k);
+  ops::ConvertToBf16(wt.data(), n * k, wb.data());
+  const ops::DenseWeight w{wt.data(), wb.data(), n, k};
+  MatrixRM ref(m, n), y1(m, n), y3(m, n);
+  ops::GemmWorkspace ws1(1), ws3(3);
+  ops::Dense(x.data(), k, w, bias.data(), false, ops::Precision::kFp32, ref.data(), n, m, ws1);
+  ops::Dense(x.data(), k, w, bias.data(), false, ops::Precision::kBf16, y1.data(), n, m, ws1);
+  ops::Dense(x.data(), k, w, bias.data(), false, ops::Precision::kBf16, y3.data(), n, m, ws3);
+  const double rel = MaxRelDiff(y1, ref);
+  EXPECT_LT(rel, 1e-2);
+  EXPECT_GT(rel, 0.0);  // it really ran in bf16
+  EXPECT_TRUE((y1.array() == y3.array()).all());
+}
+
+TEST(Gemm, FingerprintNamesLibraryIsaAndPrecision) {
+  const ops::GemmInfo info = ops::DescribeGemm(ops::Precision::kBf16);
+  EXPECT_EQ(info.backend, "onednn");
+  EXPECT_FALSE(info.version.empty());
+  EXPECT_FALSE(info.isa.empty());
+  EXPECT_EQ(info.precision, "bf16");
+  EXPECT_EQ(ops::GemmFingerprint(ops::Precision::kFp32),
+            "onednn-" + info.version + "/" + info.isa + "/fp32");
+  EXPECT_FALSE(ops::ParsePrecision("fp16").ok());
+  EXPECT_EQ(*ops::ParsePrecision("bf16"), ops::Precision::kBf16);
+}
+
 }  // namespace
 }  // namespace lodge::nn

@@ -35,6 +35,8 @@ using ::lodge::testing::CornerPerturbations;
 using ::lodge::testing::LoadNpy;
 constexpr int kD = 139;
 constexpr double kTol = 1e-4;
+// bf16 GEMMs: max |err| of the final motion (official layout) vs fp32 (README "Exactness").
+constexpr double kBf16MotionTol = 0.25;  // observed 0.13
 
 void Report(const std::string& what, const float* a, const NpyArray& b, double tol) {
   const auto r = Compare(a, b.data<float>(), b.num_elements());
@@ -177,6 +179,37 @@ TEST(PipelineGolden, T2600OfficialModeReproducesEveryIntermediate) {
                                                     static_cast<int64_t>(golden_local.size())).max_abs_err);
   ExpectConditionedClose("final concat", song->data(), LoadNpy("golden/pipeline_T2600/final_concat.npy"),
                          Sensitivity(round_trip, golden_local, local_delta), kTol);
+}
+
+// bf16 GEMMs on the same golden run: the final motion against the official fp32 output and
+// against our fp32 run (README "Exactness", bf16 rows; held by kBf16MotionTol).
+TEST(PipelineGolden, T2600Bf16FinalMotionWithinStatedError) {
+  GenerateOptions o;
+  o.mode = CompatMode::kOfficial;
+  o.seed = 51;
+  o.generator = random::NoiseGenerator::kCtrNorm1;
+  o.genre = *ParseGenre("Popping", 16, "genre");
+  o.local_sampler.soft = 1.0f;
+  o.threads = 0;
+  const std::vector<float> F = pipeline_testing::MusicRows(0, 2600);
+  std::vector<float> motion[2];
+  for (const nn::ops::Precision p : {nn::ops::Precision::kFp32, nn::ops::Precision::kBf16}) {
+    auto model = pipeline_testing::TinyModel(p);
+    ASSERT_TRUE(model.ok()) << model.status().ToString();
+    auto r = Generate(**model, F.data(), 2600, 35, o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    motion[p == nn::ops::Precision::kBf16] = r->motion;
+  }
+  const NpyArray golden = LoadNpy("golden/pipeline_T2600/final_concat.npy");
+  ASSERT_EQ(static_cast<int64_t>(motion[1].size()), golden.num_elements());
+  const auto vs_golden = Compare(motion[1].data(), golden.data<float>(), golden.num_elements());
+  const auto vs_fp32 = Compare(motion[1].data(), motion[0].data(),
+                               static_cast<int64_t>(motion[0].size()));
+  std::printf("[ observed ] bf16 final motion: max |err| vs official %.3g, vs our fp32 %.3g\n",
+              vs_golden.max_abs_err, vs_fp32.max_abs_err);
+  EXPECT_LT(vs_golden.max_abs_err, kBf16MotionTol);
+  EXPECT_LT(vs_fp32.max_abs_err, kBf16MotionTol);
+  EXPECT_GT(vs_fp32.max_abs_err, 0.0) << "bf16 run equals fp32: bf16 not in use";
 }
 
 }  // namespace

@@ -25,9 +25,9 @@ StatusOr<std::string> TinyBundlePath() {
   return path;
 }
 
-StatusOr<std::shared_ptr<const pipeline::LodgeModel>> TinyModel() {
+StatusOr<std::shared_ptr<const pipeline::LodgeModel>> TinyModel(nn::ops::Precision precision) {
   LODGE_ASSIGN_OR_RETURN(const std::string path, TinyBundlePath());
-  return pipeline::LodgeModel::Load(path);
+  return pipeline::LodgeModel::Load(path, precision);
 }
 
 std::vector<float> MusicRows(int64_t begin, int64_t end) {

@@ -15,7 +15,8 @@ namespace lodge::pipeline_testing {
 
 // The converted bundle's path (created on first call).
 StatusOr<std::string> TinyBundlePath();
-StatusOr<std::shared_ptr<const pipeline::LodgeModel>> TinyModel();
+StatusOr<std::shared_ptr<const pipeline::LodgeModel>> TinyModel(
+    nn::ops::Precision precision = nn::ops::Precision::kFp32);
 
 // Rows [begin, end) of tests/data/golden/music_F.npy as float32 (the official code casts).
 std::vector<float> MusicRows(int64_t begin, int64_t end);

@@ -26,8 +26,9 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   attn.resize(rows, dim);
   sub.resize(rows, dim);
   ff.resize(rows, ff_size);
-  self_scores.resize(rows, rows);
-  cross_scores.resize(rows, memory_rows);
+  // One score block per pool slot: the heads run in parallel (ops/attention.h).
+  self_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows, rows);
+  cross_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows, memory_rows);
   tail_k.resize(tail_rows, dim);
   tail_v.resize(tail_rows, dim);
   film.resize(2 * dim);

@@ -40,11 +40,11 @@ struct LayerBuffers {
   MatrixRM attn;          // (rows, D) attention heads before out_proj
   MatrixRM sub;           // (rows, D) sublayer output
   MatrixRM ff;            // (rows, FF)
-  MatrixRM self_scores;   // (rows, rows)
-  MatrixRM cross_scores;  // (rows, memory rows)
+  MatrixRM self_scores;   // (threads * rows, rows)
+  MatrixRM cross_scores;  // (threads * rows, memory rows)
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
   RowVectorF film;        // (2D)
-  ops::GemmWorkspace gemm;  // packing buffers of every GEMM (grows in the first pass)
+  ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
 };
 

@@ -21,8 +21,7 @@ void EncoderLayer::Forward(MatrixRef x, const RotaryTable& rotary, LayerBuffers&
   SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
   x += buf.sub;
   norm2.Apply(x, buf.xn);
-  linear1.Apply(buf.xn, buf.ff, buf.gemm);
-  ops::GeluInPlace(buf.ff.data(), buf.ff.size());
+  linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM
   linear2.Apply(buf.ff, buf.sub, buf.gemm);
   x += buf.sub;
 }

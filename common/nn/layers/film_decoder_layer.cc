@@ -79,8 +79,7 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const ConstRowVectorMap&
   FilmResidual(1, film_in, h, buf);
   // Feed-forward.
   norm3.Apply(h, buf.xn);
-  linear1.Apply(buf.xn, buf.ff, buf.gemm);
-  ops::GeluInPlace(buf.ff.data(), buf.ff.size());
+  linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM
   linear2.Apply(buf.ff, buf.sub, buf.gemm);
   FilmResidual(2, film_in, h, buf);
 }

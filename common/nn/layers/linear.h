@@ -1,5 +1,5 @@
 // Parameter views of the basic layers, read from a bundle (no copies: pointers into the mapped
-// file), and their application with Eigen.
+// file), and their application (ops/gemm.h for the products).
 //   Linear     "<name>.weight" (out, in), "<name>.bias" (out): y = x W^T + b  (torch nn.Linear)
 //   LayerNorm  "<name>.weight" (dim), "<name>.bias" (dim), eps 1e-5 (spec §2.1)
 // x, y are (rows, ·) row-major. Immutable after loading; thread-safe.
@@ -25,6 +25,9 @@ struct Linear {
   const float* bias = nullptr;    // (out)
   int out = 0;
   int in = 0;
+  // (out, in) bf16 copy of weight, owned by the network (DecoderCore::ConvertWeights); when set,
+  // Apply multiplies in bf16 (fp32 accumulation), else in fp32.
+  const ops::Bf16* weight_bf16 = nullptr;
 
   static StatusOr<Linear> Load(const bundle::Bundle& bundle, const std::string& name, int out,
                                int in);
@@ -32,11 +35,17 @@ struct Linear {
   ConstRowVectorMap b() const { return ConstRowVectorMap(bias, out); }
   // A view of output rows [first, first + count) (e.g. the Q, K or V part of in_proj).
   Linear Rows(int first, int count) const {
-    return Linear{weight + static_cast<int64_t>(first) * in, bias + first, count, in};
+    const int64_t off = static_cast<int64_t>(first) * in;
+    return Linear{weight + off, bias + first, count, in,
+                  weight_bf16 != nullptr ? weight_bf16 + off : nullptr};
   }
-  // y = x W^T + b (bias first, then the product accumulated, as torch addmm); y must not alias
-  // x. ws: packing workspace of the GEMM (ops/gemm.h).
-  void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws) const;
+  ops::Precision precision() const {
+    return weight_bf16 != nullptr ? ops::Precision::kBf16 : ops::Precision::kFp32;
+  }
+  // y = x W^T + b, then GELU (erf) if `gelu` (one fused library call); y must not alias x.
+  // ws: the window's GEMM workspace (ops/gemm.h).
+  void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws,
+             bool gelu = false) const;
 };
 
 struct LayerNorm {

@@ -44,7 +44,8 @@ void Observe(const Observer* observer, std::string_view name, const float* data,
 }  // namespace
 
 Status DecoderCore::Load(const bundle::Bundle& bundle, Kind kind,
-                         std::shared_ptr<const bundle::Bundle> keep_alive) {
+                         std::shared_ptr<const bundle::Bundle> keep_alive,
+                         ops::Precision precision) {
   kind_ = kind;
   const bool local = kind == Kind::kLocal;
   const std::string net = local ? "local" : "global";
@@ -107,6 +108,8 @@ Status DecoderCore::Load(const bundle::Bundle& bundle, Kind kind,
                            Linear::Load(bundle, p + "refine_final_layer1", c.nfeats, d));
   }
 
+  if (precision == ops::Precision::kBf16) ConvertWeightsToBf16(bundle);
+
   // The unconditional context: null_cond_embed as the music tokens, null_cond_hidden as the
   // FiLM addend (the pooled projection of null_cond_embed is kept for the observer only).
   LODGE_ASSIGN_OR_RETURN(const float* null_embed,
@@ -117,6 +120,36 @@ Status DecoderCore::Load(const bundle::Bundle& bundle, Kind kind,
   FillContext(null_tokens, null_context_);
   null_context_.film_hidden_ = ConstRowVectorMap(null_hidden, d);
   return OkStatus();
+}
+
+void DecoderCore::ConvertWeightsToBf16(const bundle::Bundle& bundle) {
+  std::vector<Linear*> dense = {&input_projection_, &cond_projection_, &final_layer_};
+  if (kind_ == Kind::kLocal) {
+    dense.push_back(&refine_input_);
+    dense.push_back(&refine_final_);
+  }
+  for (EncoderLayer& l : encoder_) {
+    for (Linear* x : {&l.self_attn.in_proj, &l.self_attn.out_proj, &l.linear1, &l.linear2}) {
+      dense.push_back(x);
+    }
+  }
+  for (FilmDecoderLayer& l : decoder_) {
+    for (Linear* x : {&l.self_attn.in_proj, &l.self_attn.out_proj, &l.cross_attn.in_proj,
+                      &l.cross_attn.out_proj, &l.linear1, &l.linear2}) {
+      dense.push_back(x);
+    }
+  }
+  size_t total = 0;
+  for (const Linear* x : dense) total += static_cast<size_t>(x->out) * x->in;
+  bf16_weights_.assign(total, 0);
+  size_t offset = 0;
+  for (Linear* x : dense) {
+    const size_t n = static_cast<size_t>(x->out) * x->in;
+    ops::ConvertToBf16(x->weight, static_cast<int64_t>(n), bf16_weights_.data() + offset);
+    bundle.ReleasePages(x->weight, n * sizeof(float));
+    x->weight_bf16 = bf16_weights_.data() + offset;
+    offset += n;
+  }
 }
 
 void DecoderCore::FillContext(const MatrixRM& tokens, MusicContext& ctx) const {
@@ -162,7 +195,7 @@ MusicContext DecoderCore::EncodeMusic(ConstMatrixMap music, const Observer* obse
   return ctx;
 }
 
-DecoderScratch DecoderCore::NewScratch(int rows) const {
+DecoderScratch DecoderCore::NewScratch(int rows, int threads, ops::GemmBackend backend) const {
   const bundle::NetworkConfig& c = config_;
   LODGE_CHECK(rows >= 1 && rows <= c.seq_len, "%s NewScratch: rows %d not in [1, %d]",
               prefix_.c_str(), rows, c.seq_len);
@@ -171,6 +204,7 @@ DecoderScratch DecoderCore::NewScratch(int rows) const {
   DecoderScratch s;
   s.rows_ = rows;
   s.h_.resize(rows, d);
+  s.layer_.gemm = ops::GemmWorkspace(std::max(1, threads), backend);
   s.layer_.Resize(rows, d, c.ff_size, c.seq_len + tail, tail);
   s.tail_raw_.resize(tail, d);
   s.tail_.resize(tail, d);
@@ -185,17 +219,6 @@ DecoderScratch DecoderCore::NewScratch(int rows) const {
   s.style_b_.resize(d);
   s.y_.resize(rows, c.nfeats);
   s.refine_.resize(kind_ == Kind::kLocal ? rows : 0, d);
-  // Reserve the GEMM packing workspace for every product of Forward, so that no call allocates.
-  const int dh = d / c.num_heads;
-  const int64_t shapes[][3] = {
-      {rows, d, c.nfeats},          {rows, 2 * d, d},      {rows, d, d},
-      {rows, rows, dh},             {rows, dh, rows},      {tail, d, d},
-      {rows, c.seq_len, dh},        {rows, tail, dh},      {rows, dh, c.seq_len},
-      {rows, dh, tail},             {rows, c.ff_size, d},  {rows, d, c.ff_size},
-      {rows, c.nfeats, d}};
-  size_t floats = 0;
-  for (const auto& sh : shapes) floats = std::max(floats, ops::GemmWorkspaceFloats(sh[0], sh[1], sh[2]));
-  s.layer_.gemm.Get(floats);
   return s;
 }
 

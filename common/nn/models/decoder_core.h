@@ -44,13 +44,19 @@ class DecoderCore {
   DecoderCore() = default;
   // Reads the "global." (kGlobal) or "local." (kLocal) tensors; keep_alive (may be null) is held
   // for the decoder's lifetime. Errors name the offending tensor or config field.
+  // precision kBf16: the weights of every multi-row product (input/output projections,
+  // attention in/out projections, feed-forward) get a bf16 copy owned here, and their fp32
+  // pages in the mapped bundle are released (Bundle::ReleasePages) so that resident memory does
+  // not hold both; FiLM, time and style MLPs (one-row products) stay fp32.
   Status Load(const bundle::Bundle& bundle, Kind kind,
-              std::shared_ptr<const bundle::Bundle> keep_alive);
+              std::shared_ptr<const bundle::Bundle> keep_alive,
+              ops::Precision precision = ops::Precision::kFp32);
 
   const bundle::NetworkConfig& config() const { return config_; }
   int num_tail() const { return kind_ == Kind::kLocal ? kNumTimeTokens + 1 : kNumTimeTokens; }
 
-  DecoderScratch NewScratch(int rows) const;
+  DecoderScratch NewScratch(int rows, int threads = 1,
+                            ops::GemmBackend backend = ops::GemmBackend::kOneDnn) const;
   MusicContext EncodeMusic(ConstMatrixMap music, const Observer* observer) const;
   const MusicContext& null_context() const { return null_context_; }
   void Forward(ConstMatrixMap x_t, int t, const MusicContext* music, const float* style_noise,
@@ -63,6 +69,7 @@ class DecoderCore {
   // From the music-token rows (Lc, D) (encoder output or null_cond_embed): pooled projection,
   // LN_cond rows and per-layer K/V.
   void FillContext(const MatrixRM& tokens, MusicContext& ctx) const;
+  void ConvertWeightsToBf16(const bundle::Bundle& bundle);
 
   Kind kind_ = Kind::kGlobal;
   std::string prefix_;
@@ -82,6 +89,7 @@ class DecoderCore {
   Linear refine_input_, refine_final_;
 
   MusicContext null_context_;
+  std::vector<ops::Bf16> bf16_weights_;  // the bf16 copies (kBf16), Linear::weight_bf16 views
 };
 
 }  // namespace lodge::nn

@@ -14,9 +14,11 @@
 //   config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 10 MB, global 36 MB).
 //
 // DecoderScratch: the mutable buffers of one Forward call, sized once for (rows, seq_len) by
-//   Decoder::NewScratch(rows) (which also reserves the GEMM packing workspace, ops/gemm.h) and
-//   reused for every step of a request; Forward performs no heap allocation, the first call
-//   included (tests/nn: malloc counter). Move-only. Not thread-safe: one scratch per thread.
+//   Decoder::NewScratch(rows, threads) (which also makes the window's GEMM workspace and its
+//   intra-op threads, ops/gemm.h) and reused for every step of a request. The first Forward
+//   creates the GEMM primitives of its shapes (once per scratch); later calls allocate no buffer
+//   (tests/nn: malloc counter; oneDNN's execute makes a few < 1 KiB argument maps). Move-only.
+//   Not thread-safe: one scratch per window.
 //
 // Observer: optional debug hook receiving named intermediates as (rows, cols) row-major views,
 //   valid only during the callback. Names are those of the golden READMEs (module paths of the

@@ -36,15 +36,23 @@ namespace lodge::nn {
 class GlobalDecoder {
  public:
   // Errors (NotFound / InvalidArgument) name the missing or mis-shaped tensor.
+  // precision kBf16: the large GEMM weights are converted to bf16 at load (ops/gemm.h).
   static StatusOr<std::shared_ptr<const GlobalDecoder>> Load(
-      std::shared_ptr<const bundle::Bundle> bundle);
-  static StatusOr<std::shared_ptr<const GlobalDecoder>> Load(const bundle::Bundle& bundle);
+      std::shared_ptr<const bundle::Bundle> bundle,
+      ops::Precision precision = ops::Precision::kFp32);
+  static StatusOr<std::shared_ptr<const GlobalDecoder>> Load(
+      const bundle::Bundle& bundle, ops::Precision precision = ops::Precision::kFp32);
 
   const bundle::NetworkConfig& config() const { return core_.config(); }
 
   // Per-request buffers for Forward on `rows` frames (1 <= rows <= config().seq_len; the
   // global stage uses 104).
-  DecoderScratch NewScratch(int rows) const { return core_.NewScratch(rows); }
+  // threads: the window's intra-op threads (ops/intra_op_pool.h; results do not depend on it).
+  // backend: the GEMM library (ops/gemm.h; other than oneDNN only for `lodge bench`).
+  DecoderScratch NewScratch(int rows, int threads = 1,
+                            ops::GemmBackend backend = ops::GemmBackend::kOneDnn) const {
+    return core_.NewScratch(rows, threads, backend);
+  }
 
   // Step-invariant music encoding of one window. music: (seq_len, cond_dim). The observer, if
   // given, receives "cond_encoder" and "non_attn_cond_projection".

@@ -29,12 +29,20 @@ namespace lodge::nn {
 
 class LocalDecoder {
  public:
+  // precision kBf16: the large GEMM weights are converted to bf16 at load (ops/gemm.h).
   static StatusOr<std::shared_ptr<const LocalDecoder>> Load(
-      std::shared_ptr<const bundle::Bundle> bundle);
-  static StatusOr<std::shared_ptr<const LocalDecoder>> Load(const bundle::Bundle& bundle);
+      std::shared_ptr<const bundle::Bundle> bundle,
+      ops::Precision precision = ops::Precision::kFp32);
+  static StatusOr<std::shared_ptr<const LocalDecoder>> Load(
+      const bundle::Bundle& bundle, ops::Precision precision = ops::Precision::kFp32);
 
   const bundle::NetworkConfig& config() const { return core_.config(); }
-  DecoderScratch NewScratch(int rows) const { return core_.NewScratch(rows); }
+  // threads: the window's intra-op threads (ops/intra_op_pool.h; results do not depend on it).
+  // backend: the GEMM library (ops/gemm.h; other than oneDNN only for `lodge bench`).
+  DecoderScratch NewScratch(int rows, int threads = 1,
+                            ops::GemmBackend backend = ops::GemmBackend::kOneDnn) const {
+    return core_.NewScratch(rows, threads, backend);
+  }
   MusicContext EncodeMusic(ConstMatrixMap music, const Observer* observer = nullptr) const {
     return core_.EncodeMusic(music, observer);
   }

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/base/check.h"
+#include "common/nn/ops/intra_op_pool.h"
 
 namespace lodge::nn::ops {
 
@@ -26,30 +27,33 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
   LODGE_CHECK(k1.cols() == d && v1.cols() == d && v1.rows() == l1 && v2.rows() == l2 &&
                   (l2 == 0 || (k2.cols() == d && v2.cols() == d)),
               "attention K/V shapes");
-  LODGE_CHECK(scores.rows() == q.rows() && scores.cols() == l1 + l2, "attention scores shape");
+  const Eigen::Index lq = q.rows();
+  LODGE_CHECK(scores.rows() >= ws.threads() * lq && scores.cols() == l1 + l2,
+              "attention scores shape");
   LODGE_CHECK(out.rows() == q.rows() && out.cols() == d, "attention output shape");
   const Eigen::Index dh = d / num_heads;
   // torch: q = q / math.sqrt(E) before bmm(q, k^T).
   q *= static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
-  for (int h = 0; h < num_heads; ++h) {
+  ws.pool().Run(num_heads, [&](int h, int slot) {
     const Eigen::Index c = h * dh;
     const float* qh = q.data() + c;
-    float* s = scores.data();
-    const Eigen::Index lq = q.rows();
     const Eigen::Index lds = scores.outerStride();
-    GemmABt(qh, q.outerStride(), k1.data() + c, k1.outerStride(), s, lds, lq, l1, dh, false, ws);
+    float* s = scores.data() + slot * lq * lds;
+    const Eigen::Index ldq = q.outerStride();
+    GemmABtInSlot(qh, ldq, k1.data() + c, k1.outerStride(), s, lds, lq, l1, dh, false, ws, slot);
     if (l2 > 0) {
-      GemmABt(qh, q.outerStride(), k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh,
-              false, ws);
+      GemmABtInSlot(qh, ldq, k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh, false,
+                    ws, slot);
     }
-    SoftmaxRowsInPlace(scores);
+    SoftmaxRowsInPlace(scores.middleRows(slot * lq, lq));
     float* oh = out.data() + c;
-    GemmAB(s, lds, v1.data() + c, v1.outerStride(), oh, out.outerStride(), lq, dh, l1, false, ws);
+    const Eigen::Index ldo = out.outerStride();
+    GemmABInSlot(s, lds, v1.data() + c, v1.outerStride(), oh, ldo, lq, dh, l1, false, ws, slot);
     if (l2 > 0) {
-      GemmAB(s + l1, lds, v2.data() + c, v2.outerStride(), oh, out.outerStride(), lq, dh, l2,
-             true, ws);
+      GemmABInSlot(s + l1, lds, v2.data() + c, v2.outerStride(), oh, ldo, lq, dh, l2, true, ws,
+                   slot);
     }
-  }
+  });
 }
 
 }  // namespace lodge::nn::ops

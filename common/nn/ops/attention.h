@@ -5,9 +5,11 @@
 // The keys/values may come in two row blocks (K1;K2), (V1;V2) that are logically concatenated
 // (the step-invariant music rows of the cross-attention memory, cached per window, and the
 // per-step time/style rows); pass k2/v2 with zero rows for a single block.
-// Shapes: q (Lq, D); k1, v1 (L1, D); k2, v2 (L2, D); scores (Lq, L1 + L2) caller-owned work
-// buffer; out (Lq, D). q is scaled in place by 1/sqrt(dh). Performs no heap allocation of its
-// own (Eigen's GEMM may use its blocking workspace). Thread-safe for distinct buffers.
+// Shapes: q (Lq, D); k1, v1 (L1, D); k2, v2 (L2, D); scores (ws.threads() * Lq, L1 + L2)
+// caller-owned work buffer (one (Lq, L1 + L2) block per pool slot); out (Lq, D). q is scaled in
+// place by 1/sqrt(dh). The heads run in parallel on ws's pool, one head per task (each head's
+// numbers do not depend on the thread count). Performs no heap allocation of its own.
+// Thread-safe for distinct buffers.
 #ifndef LODGE_COMMON_NN_OPS_ATTENTION_H_
 #define LODGE_COMMON_NN_OPS_ATTENTION_H_
 

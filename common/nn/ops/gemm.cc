@@ -1,114 +1,435 @@
 #include "common/nn/ops/gemm.h"
 
+#include <omp.h>
+
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
 #include <new>
 #include <utility>
+#include <vector>
 
 #include <Eigen/Core>
+#include <cblas.h>
+#include <oneapi/dnnl/dnnl.hpp>
 
 #include "common/base/check.h"
+#include "common/nn/ops/activations.h"
+#include "common/nn/ops/intra_op_pool.h"
 
 namespace lodge::nn::ops {
 namespace {
 
 using Eigen::Index;
-constexpr size_t kAlignFloats = 16;  // 64 bytes
 
-// Eigen's blocking sizes for a col-major product (rows, cols, depth) and the packed panel sizes
-// general_matrix_matrix_product::run uses: kc * min(rows, mc) and kc * min(cols, nc).
-struct BlockSizes {
-  Index mc, nc, kc;
-  size_t padded_a, size_b;
-};
-BlockSizes ComputeBlockSizes(Index rows, Index cols, Index depth) {
-  BlockSizes s{rows, cols, depth, 0, 0};
-  Eigen::internal::computeProductBlockingSizes<float, float, 1, Index>(s.kc, s.mc, s.nc, 1);
-  const size_t size_a = static_cast<size_t>(s.kc) * std::min(rows, s.mc);
-  s.size_b = static_cast<size_t>(s.kc) * std::min(cols, s.nc);
-  s.padded_a = (size_a + kAlignFloats - 1) / kAlignFloats * kAlignFloats;
-  return s;
-}
-
-// Eigen's level-3 blocking with buffers supplied by the workspace.
-class WorkspaceBlocking : public Eigen::internal::level3_blocking<float, float> {
+// ---- aligned growable buffer ----------------------------------------------------------------
+class AlignedBuffer {
  public:
-  WorkspaceBlocking(Index rows, Index cols, Index depth, GemmWorkspace& ws) {
-    const BlockSizes s = ComputeBlockSizes(rows, cols, depth);
-    this->m_mc = s.mc;
-    this->m_nc = s.nc;
-    this->m_kc = s.kc;
-    float* base = ws.Get(s.padded_a + s.size_b);
+  AlignedBuffer() = default;
+  AlignedBuffer(const AlignedBuffer&) = delete;
+  AlignedBuffer& operator=(const AlignedBuffer&) = delete;
+  ~AlignedBuffer() { std::free(data_); }
+  void* Get(size_t bytes) {
+    if (bytes > capacity_) {
+      const size_t rounded = (bytes + 63) / 64 * 64;
+      void* p = std::aligned_alloc(64, rounded);
+      if (p == nullptr) throw std::bad_alloc();
+      std::free(data_);
+      data_ = p;
+      capacity_ = rounded;
+    }
+    return data_;
+  }
+
+ private:
+  void* data_ = nullptr;
+  size_t capacity_ = 0;
+};
+
+// ---- Eigen backend: Eigen's own GEMM kernel with the blocking buffers of a slot --------------
+class EigenBlocking : public Eigen::internal::level3_blocking<float, float> {
+ public:
+  EigenBlocking(Index rows, Index cols, Index depth, AlignedBuffer& buf) {
+    this->m_mc = rows;
+    this->m_nc = cols;
+    this->m_kc = depth;
+    Eigen::internal::computeProductBlockingSizes<float, float, 1, Index>(this->m_kc, this->m_mc,
+                                                                         this->m_nc, 1);
+    const size_t size_a = static_cast<size_t>(this->m_kc) * std::min(rows, this->m_mc);
+    const size_t padded_a = (size_a + 15) / 16 * 16;
+    const size_t size_b = static_cast<size_t>(this->m_kc) * std::min(cols, this->m_nc);
+    float* base = static_cast<float*>(buf.Get((padded_a + size_b) * sizeof(float)));
     this->m_blockA = base;
-    this->m_blockB = base + s.padded_a;
+    this->m_blockB = base + padded_a;
   }
 };
 
-// Col-major view: C^T (n, m) = Lhs (n, k) * Rhs (k, m).
-template <int LhsOrder, int RhsOrder>
-void Run(const float* lhs, Index lhs_stride, const float* rhs, Index rhs_stride, float* c,
-         Index ldc, Index n, Index m, Index k, GemmWorkspace& ws) {
-  WorkspaceBlocking blocking(n, m, k, ws);
-  Eigen::internal::general_matrix_matrix_product<Index, float, LhsOrder, false, float, RhsOrder,
-                                                 false, Eigen::ColMajor, 1>::run(
-      n, m, k, lhs, lhs_stride, rhs, rhs_stride, c, 1, ldc, 1.0f, blocking, nullptr);
+// C (m, n) += A B^T (b_trans) or A B; col-major view C^T (n, m) = B^T-ish * A^T.
+void EigenTile(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_trans, float* c,
+               int64_t ldc, int64_t m, int64_t n, int64_t k, AlignedBuffer& buf) {
+  EigenBlocking blocking(n, m, k, buf);
+  if (b_trans) {
+    Eigen::internal::general_matrix_matrix_product<Index, float, Eigen::RowMajor, false, float,
+                                                   Eigen::ColMajor, false, Eigen::ColMajor,
+                                                   1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc,
+                                                           1.0f, blocking, nullptr);
+  } else {
+    Eigen::internal::general_matrix_matrix_product<Index, float, Eigen::ColMajor, false, float,
+                                                   Eigen::ColMajor, false, Eigen::ColMajor,
+                                                   1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc,
+                                                           1.0f, blocking, nullptr);
+  }
 }
+
+// ---- oneDNN backend -------------------------------------------------------------------------
+struct TileKey {
+  int64_t m, n, k, lda, ldb, ldc;
+  bool b_trans, bf16, accumulate, bias, gelu;
+  bool operator==(const TileKey&) const = default;
+};
+
+// One matmul primitive (created once per key) and, per pool slot, its memory objects.
+struct OneDnnEntry {
+  TileKey key;
+  dnnl::matmul::primitive_desc pd;
+  dnnl::matmul prim;
+  size_t scratch_bytes = 0;
+  struct Slot {
+    bool ready = false;
+    dnnl::memory src, wei, dst, bias, scratch;
+  };
+  std::vector<Slot> slots;
+};
+
+}  // namespace
+
+struct GemmWorkspace::Impl {
+  Impl(int threads, GemmBackend b)
+      : backend(b), pool(threads), engine(dnnl::engine::kind::cpu, 0),
+        slot_buffers(threads), slot_scratch(threads) {
+    for (int s = 0; s < threads; ++s) streams.emplace_back(engine);
+    entries.reserve(64);
+  }
+  GemmBackend backend;
+  IntraOpPool pool;
+  dnnl::engine engine;
+  std::vector<dnnl::stream> streams;              // one per slot
+  std::vector<AlignedBuffer> slot_buffers;        // Eigen packing buffers, one per slot
+  std::vector<AlignedBuffer> slot_scratch;        // oneDNN scratchpads, one per slot
+  AlignedBuffer bf16_x;                           // X rounded to bf16 (Dense, kBf16)
+  std::vector<std::unique_ptr<OneDnnEntry>> entries;  // guarded: creation only on slot 0 ...
+  std::mutex entries_mu;                          // ... or under this mutex
+
+  OneDnnEntry& Entry(const TileKey& key) {
+    std::lock_guard<std::mutex> lock(entries_mu);
+    for (auto& e : entries) {
+      if (e->key == key) return *e;
+    }
+    entries.push_back(Create(key));
+    return *entries.back();
+  }
+
+  std::unique_ptr<OneDnnEntry> Create(const TileKey& key) {
+    using dt = dnnl::memory::data_type;
+    const dt in = key.bf16 ? dt::bf16 : dt::f32;
+    const dnnl::memory::desc a({key.m, key.k}, in, {key.lda, 1});
+    const dnnl::memory::desc b = key.b_trans
+                                     ? dnnl::memory::desc({key.k, key.n}, in, {1, key.ldb})
+                                     : dnnl::memory::desc({key.k, key.n}, in, {key.ldb, 1});
+    const dnnl::memory::desc c({key.m, key.n}, dt::f32, {key.ldc, 1});
+    dnnl::primitive_attr attr;
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    dnnl::post_ops po;
+    if (key.accumulate) po.append_sum(1.0f);
+    if (key.gelu) po.append_eltwise(1.0f, dnnl::algorithm::eltwise_gelu_erf, 0.0f, 0.0f);
+    attr.set_post_ops(po);
+    auto e = std::make_unique<OneDnnEntry>();
+    e->key = key;
+    dnnl::matmul::primitive_desc pd;
+    if (key.bias) {
+      const dnnl::memory::desc bias({1, key.n}, dt::f32, {key.n, 1});
+      pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, bias, c), attr, engine);
+    } else {
+      pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, c), attr, engine);
+    }
+    e->prim = dnnl::matmul(pd);
+    e->scratch_bytes = pd.scratchpad_desc().get_size();
+    e->pd = pd;
+    e->slots.resize(streams.size());
+    return e;
+  }
+
+  void Run(const TileKey& key, const void* a, const void* b, float* c, const float* bias,
+           int slot) {
+    OneDnnEntry& e = Entry(key);
+    OneDnnEntry::Slot& s = e.slots[slot];
+    if (!s.ready) {
+      const dnnl::matmul::primitive_desc& pd = e.pd;
+      s.src = dnnl::memory(pd.src_desc(), engine, DNNL_MEMORY_NONE);
+      s.wei = dnnl::memory(pd.weights_desc(), engine, DNNL_MEMORY_NONE);
+      s.dst = dnnl::memory(pd.dst_desc(), engine, DNNL_MEMORY_NONE);
+      if (key.bias) s.bias = dnnl::memory(pd.bias_desc(), engine, DNNL_MEMORY_NONE);
+      s.scratch = dnnl::memory(pd.scratchpad_desc(), engine, DNNL_MEMORY_NONE);
+      s.ready = true;
+    }
+    s.src.set_data_handle(const_cast<void*>(a));
+    s.wei.set_data_handle(const_cast<void*>(b));
+    s.dst.set_data_handle(c);
+    s.scratch.set_data_handle(slot_scratch[slot].Get(std::max<size_t>(e.scratch_bytes, 64)));
+    dnnl_exec_arg_t args[5] = {{DNNL_ARG_SRC, s.src.get()},
+                               {DNNL_ARG_WEIGHTS, s.wei.get()},
+                               {DNNL_ARG_DST, s.dst.get()},
+                               {DNNL_ARG_SCRATCHPAD, s.scratch.get()},
+                               {DNNL_ARG_BIAS, nullptr}};
+    int nargs = 4;
+    if (key.bias) {
+      s.bias.set_data_handle(const_cast<float*>(bias));
+      args[4].memory = s.bias.get();
+      nargs = 5;
+    }
+    const dnnl_status_t st = dnnl_primitive_execute(e.prim.get(), streams[slot].get(), nargs, args);
+    LODGE_CHECK(st == dnnl_success, "oneDNN matmul %ldx%ldx%ld failed: status %d",
+                static_cast<long>(key.m), static_cast<long>(key.n), static_cast<long>(key.k),
+                static_cast<int>(st));
+  }
+};
+
+namespace {
+
+// One column tile [n0, n0 + nt) of C (+)= A op(B) [+ bias] [GELU] on `slot`.
+struct TileJob {
+  const void* a;
+  int64_t lda;
+  const void* b;
+  int64_t ldb;
+  bool b_trans, bf16;
+  float* c;
+  int64_t ldc, m, n, k;
+  bool accumulate;
+  const float* bias;
+  bool gelu;
+};
 
 void ZeroRows(float* c, int64_t ldc, int64_t m, int64_t n) {
   for (int64_t r = 0; r < m; ++r) std::memset(c + r * ldc, 0, sizeof(float) * n);
 }
 
+void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot) {
+  const int64_t n0 = tile * kTileCols;
+  const int64_t nt = std::min(kTileCols, j.n - n0);
+  const size_t es = j.bf16 ? sizeof(Bf16) : sizeof(float);
+  const char* b = static_cast<const char*>(j.b) + es * (j.b_trans ? n0 * j.ldb : n0);
+  float* c = j.c + n0;
+  const float* bias = j.bias != nullptr ? j.bias + n0 : nullptr;
+  if (impl.backend == GemmBackend::kOneDnn) {
+    const TileKey key{j.m, nt, j.k, j.lda, j.ldb, j.ldc, j.b_trans, j.bf16, j.accumulate,
+                      bias != nullptr, j.gelu};
+    impl.Run(key, j.a, b, c, bias, slot);
+    return;
+  }
+  LODGE_CHECK(!j.bf16, "bf16 GEMM needs the oneDNN backend");
+  // Eigen / OpenBLAS: C = bias rows (or 0) unless accumulating, then C += A op(B), then GELU.
+  if (!j.accumulate) {
+    if (bias != nullptr) {
+      for (int64_t r = 0; r < j.m; ++r) std::memcpy(c + r * j.ldc, bias, sizeof(float) * nt);
+    } else {
+      ZeroRows(c, j.ldc, j.m, nt);
+    }
+  } else {
+    LODGE_CHECK(bias == nullptr, "accumulate with bias");
+  }
+  const float* a = static_cast<const float*>(j.a);
+  const float* bf = reinterpret_cast<const float*>(b);
+  if (impl.backend == GemmBackend::kEigen) {
+    EigenTile(a, j.lda, bf, j.ldb, j.b_trans, c, j.ldc, j.m, nt, j.k, impl.slot_buffers[slot]);
+  } else {
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, j.b_trans ? CblasTrans : CblasNoTrans,
+                static_cast<blasint>(j.m), static_cast<blasint>(nt), static_cast<blasint>(j.k),
+                1.0f, a, static_cast<blasint>(j.lda), bf, static_cast<blasint>(j.ldb), 1.0f, c,
+                static_cast<blasint>(j.ldc));
+  }
+  if (j.gelu) {
+    for (int64_t r = 0; r < j.m; ++r) GeluInPlace(c + r * j.ldc, nt);
+  }
+}
+
+int64_t NumTiles(int64_t n) { return (n + kTileCols - 1) / kTileCols; }
+
+void RunJob(const TileJob& j, GemmWorkspace& ws, int slot /* -1: spread over the pool */) {
+  if (j.m == 0 || j.n == 0) return;
+  if (j.k == 0) {
+    if (!j.accumulate) ZeroRows(j.c, j.ldc, j.m, j.n);
+    return;
+  }
+  GemmWorkspace::Impl& impl = ws.impl();
+  const int64_t tiles = NumTiles(j.n);
+  if (slot >= 0) {
+    for (int64_t t = 0; t < tiles; ++t) RunTile(j, t, impl, slot);
+    return;
+  }
+  impl.pool.Run(static_cast<int>(tiles), [&](int t, int s) { RunTile(j, t, impl, s); });
+}
+
+TileJob Plain(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_trans, float* c,
+              int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate) {
+  return TileJob{a, lda, b, ldb, b_trans, false, c, ldc, m, n, k, accumulate, nullptr, false};
+}
+
+void CheckDims(int64_t lda, int64_t ldb, int64_t ldc, int64_t m, int64_t n, int64_t k,
+               bool b_trans) {
+  LODGE_CHECK(m >= 0 && n >= 0 && k >= 0 && lda >= k && ldb >= (b_trans ? k : n) && ldc >= n,
+              "GEMM dims m=%ld n=%ld k=%ld lda=%ld ldb=%ld ldc=%ld", static_cast<long>(m),
+              static_cast<long>(n), static_cast<long>(k), static_cast<long>(lda),
+              static_cast<long>(ldb), static_cast<long>(ldc));
+}
+
 }  // namespace
 
-size_t GemmWorkspaceFloats(int64_t m, int64_t n, int64_t k) {
-  if (m <= 0 || n <= 0 || k <= 0) return 0;
-  const BlockSizes s = ComputeBlockSizes(n, m, k);  // both products run as C^T (n, m)
-  return s.padded_a + s.size_b;
+const char* PrecisionName(Precision p) { return p == Precision::kBf16 ? "bf16" : "fp32"; }
+
+StatusOr<Precision> ParsePrecision(const std::string& name) {
+  if (name == "fp32") return Precision::kFp32;
+  if (name == "bf16") return Precision::kBf16;
+  return InvalidArgumentError("precision '" + name + "' is not fp32 or bf16");
 }
 
-GemmWorkspace::GemmWorkspace(GemmWorkspace&& other) noexcept
-    : data_(std::exchange(other.data_, nullptr)), capacity_(std::exchange(other.capacity_, 0)) {}
-
-GemmWorkspace& GemmWorkspace::operator=(GemmWorkspace&& other) noexcept {
-  if (this != &other) {
-    std::free(data_);
-    data_ = std::exchange(other.data_, nullptr);
-    capacity_ = std::exchange(other.capacity_, 0);
+const char* GemmBackendName(GemmBackend b) {
+  switch (b) {
+    case GemmBackend::kOneDnn: return "onednn";
+    case GemmBackend::kOpenBlas: return "openblas";
+    case GemmBackend::kEigen: return "eigen";
   }
-  return *this;
+  return "?";
 }
 
-GemmWorkspace::~GemmWorkspace() { std::free(data_); }
+StatusOr<GemmBackend> ParseGemmBackend(const std::string& name) {
+  if (name == "onednn") return GemmBackend::kOneDnn;
+  if (name == "openblas") return GemmBackend::kOpenBlas;
+  if (name == "eigen") return GemmBackend::kEigen;
+  return InvalidArgumentError("GEMM backend '" + name + "' is not onednn, openblas or eigen");
+}
 
-float* GemmWorkspace::Get(size_t floats) {
-  if (floats > capacity_) {
-    const size_t bytes = (floats * sizeof(float) + 63) / 64 * 64;
-    void* p = std::aligned_alloc(64, bytes);
-    if (p == nullptr) throw std::bad_alloc();
-    std::free(data_);
-    data_ = static_cast<float*>(p);
-    capacity_ = bytes / sizeof(float);
+namespace {
+const char* OneDnnIsaName(dnnl_cpu_isa_t isa) {
+  switch (isa) {
+    case dnnl_cpu_isa_sse41: return "sse41";
+    case dnnl_cpu_isa_avx: return "avx";
+    case dnnl_cpu_isa_avx2: return "avx2";
+    case dnnl_cpu_isa_avx2_vnni: return "avx2_vnni";
+    case dnnl_cpu_isa_avx512_core: return "avx512_core";
+    case dnnl_cpu_isa_avx512_core_vnni: return "avx512_core_vnni";
+    case dnnl_cpu_isa_avx512_core_bf16: return "avx512_core_bf16";
+    case dnnl_cpu_isa_avx512_core_amx: return "avx512_core_amx";
+    default: return "other";
   }
-  return data_;
 }
+}  // namespace
+
+GemmInfo DescribeGemm(Precision precision, GemmBackend backend) {
+  GemmInfo info;
+  info.backend = GemmBackendName(backend);
+  info.precision = PrecisionName(precision);
+  switch (backend) {
+    case GemmBackend::kOneDnn: {
+      const dnnl_version_t* v = dnnl_version();
+      info.version = std::to_string(v->major) + "." + std::to_string(v->minor) + "." +
+                     std::to_string(v->patch);
+      info.isa = OneDnnIsaName(dnnl_get_effective_cpu_isa());
+      break;
+    }
+    case GemmBackend::kOpenBlas:
+      info.version = OPENBLAS_VERSION;  // " OpenBLAS 0.3.21 "
+      info.version.erase(0, info.version.find_first_of("0123456789"));
+      info.version.erase(info.version.find_last_not_of(' ') + 1);
+      info.isa = openblas_get_corename();
+      break;
+    case GemmBackend::kEigen:
+      info.version = std::to_string(EIGEN_WORLD_VERSION) + "." +
+                     std::to_string(EIGEN_MAJOR_VERSION) + "." +
+                     std::to_string(EIGEN_MINOR_VERSION);
+      info.isa = Eigen::SimdInstructionSetsInUse();
+      break;
+  }
+  return info;
+}
+
+std::string GemmFingerprint(Precision precision, GemmBackend backend) {
+  const GemmInfo i = DescribeGemm(precision, backend);
+  return i.backend + "-" + i.version + "/" + i.isa + "/" + i.precision;
+}
+
+void PinLibraryThreadsToOne() {
+  omp_set_num_threads(1);
+  openblas_set_num_threads(1);
+}
+
+void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
+  for (int64_t i = 0; i < n; ++i) {
+    uint32_t u;
+    std::memcpy(&u, &x[i], sizeof(u));
+    if ((u & 0x7fffffffu) > 0x7f800000u) {
+      out[i] = static_cast<Bf16>((u >> 16) | 0x40u);  // quiet NaN
+    } else {
+      out[i] = static_cast<Bf16>((u + 0x7fffu + ((u >> 16) & 1u)) >> 16);
+    }
+  }
+}
+
+GemmWorkspace::GemmWorkspace(int threads, GemmBackend backend)
+    : impl_(std::make_unique<Impl>(std::max(1, threads), backend)) {
+  PinLibraryThreadsToOne();
+}
+GemmWorkspace::GemmWorkspace(GemmWorkspace&& other) noexcept = default;
+GemmWorkspace& GemmWorkspace::operator=(GemmWorkspace&& other) noexcept = default;
+GemmWorkspace::~GemmWorkspace() = default;
+int GemmWorkspace::threads() const { return impl_->pool.threads(); }
+GemmBackend GemmWorkspace::backend() const { return impl_->backend; }
+IntraOpPool& GemmWorkspace::pool() { return impl_->pool; }
 
 void GemmABt(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
              int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws) {
-  LODGE_CHECK(m >= 0 && n >= 0 && k >= 0 && lda >= k && ldb >= k && ldc >= n, "GemmABt dims");
-  if (!accumulate) ZeroRows(c, ldc, m, n);
-  if (m == 0 || n == 0 || k == 0) return;
-  // C^T = B * A^T: B row-major (n, k); A^T is col-major (k, m) with stride lda.
-  Run<Eigen::RowMajor, Eigen::ColMajor>(b, ldb, a, lda, c, ldc, n, m, k, ws);
+  CheckDims(lda, ldb, ldc, m, n, k, true);
+  RunJob(Plain(a, lda, b, ldb, true, c, ldc, m, n, k, accumulate), ws, -1);
 }
 
 void GemmAB(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
             int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws) {
-  LODGE_CHECK(m >= 0 && n >= 0 && k >= 0 && lda >= k && ldb >= n && ldc >= n, "GemmAB dims");
-  if (!accumulate) ZeroRows(c, ldc, m, n);
-  if (m == 0 || n == 0 || k == 0) return;
-  // C^T = B^T * A^T: B^T is col-major (n, k) with stride ldb; A^T col-major (k, m), stride lda.
-  Run<Eigen::ColMajor, Eigen::ColMajor>(b, ldb, a, lda, c, ldc, n, m, k, ws);
+  CheckDims(lda, ldb, ldc, m, n, k, false);
+  RunJob(Plain(a, lda, b, ldb, false, c, ldc, m, n, k, accumulate), ws, -1);
+}
+
+void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                   int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
+                   GemmWorkspace& ws, int slot) {
+  CheckDims(lda, ldb, ldc, m, n, k, true);
+  RunJob(Plain(a, lda, b, ldb, true, c, ldc, m, n, k, accumulate), ws, slot);
+}
+
+void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                  int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
+                  GemmWorkspace& ws, int slot) {
+  CheckDims(lda, ldb, ldc, m, n, k, false);
+  RunJob(Plain(a, lda, b, ldb, false, c, ldc, m, n, k, accumulate), ws, slot);
+}
+
+void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
+           Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws) {
+  CheckDims(ldx, w.in, ldy, m, w.out, w.in, true);
+  const bool bf16 = precision == Precision::kBf16;
+  const void* a = x;
+  int64_t lda = ldx;
+  const void* b = w.f32;
+  if (bf16) {
+    LODGE_CHECK(w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
+    Bf16* xb = static_cast<Bf16*>(ws.impl().bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
+    for (int64_t r = 0; r < m; ++r) ConvertToBf16(x + r * ldx, w.in, xb + r * w.in);
+    a = xb;
+    lda = w.in;
+    b = w.bf16;
+  }
+  RunJob(TileJob{a, lda, b, w.in, true, bf16, y, ldy, m, w.out, w.in, false, bias, gelu}, ws, -1);
 }
 
 }  // namespace lodge::nn::ops

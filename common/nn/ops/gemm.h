@@ -1,54 +1,119 @@
-// Single-precision GEMM on row-major operands with a caller-owned packing workspace.
+// The GEMMs of the two LODGE networks, on row-major operands, through a GEMM library chosen at
+// run time (GemmBackend; default oneDNN, which picks its kernels for the running CPU itself, so
+// speed does not depend on -march):
 //
-//   GemmABt: C (m, n) (+)= A (m, k) * B^T, B stored (n, k)   (x W^T of a Linear, Q K^T)
+//   GemmABt: C (m, n) (+)= A (m, k) * B^T, B stored (n, k)   (Q K^T)
 //   GemmAB:  C (m, n) (+)= A (m, k) * B,   B stored (k, n)   (P V of attention)
+//   Dense:   Y (m, n)  = X (m, k) * W^T + bias [then GELU(erf)], W (n, k) fp32 or bf16
+//            (a Linear layer; bias and GELU are fused into the library call, oneDNN post-ops)
 // All row-major with leading dimensions lda/ldb/ldc (>= row length). With accumulate == false C
-// is overwritten, otherwise the product is added to it (so C = bias rows, then accumulate, is
-// torch's addmm order).
+// is overwritten, otherwise the product is added to it.
 //
-// Why not a plain Eigen product expression: Eigen's GEMM packs operand panels into a blocking
-// workspace it allocates on every call when the panels exceed EIGEN_STACK_ALLOCATION_LIMIT
-// (128 KiB) - for this model's FF and projection products that is a heap allocation (and fresh
-// pages) per GEMM per layer. This calls the very same Eigen kernel
-// (internal::general_matrix_matrix_product, Eigen 3.4) with blocking buffers taken from a
-// GemmWorkspace (reserved once per request with GemmWorkspaceFloats, grown if ever too small),
-// so the numbers are Eigen's and Forward calls allocate nothing.
+// Threads and determinism: every product is cut into column tiles of kTileCols (the last one
+// narrower) whose boundaries depend only on n; each tile is one single-threaded library call, so
+// every output element is summed over k by one kernel in one order whatever the thread count.
+// The tiles of one product are spread over the workspace's IntraOpPool (GemmABt/GemmAB/Dense);
+// the *InSlot variants run all tiles on the calling pool slot (for callers that already split
+// work over the pool, e.g. attention heads). No library call splits k (oneDNN gets one thread
+// per call: PinLibraryThreadsToOne), so results are bit-identical for 1..N threads
+// (tests/nn/nn_ops_test.cc: ThreadCountInvariance).
 //
-// GemmWorkspace is per request (one per DecoderScratch); not thread-safe.
+// Precision: kBf16 multiplies bf16 inputs (X rounded to bf16 per call, W converted once at load)
+// with fp32 accumulation and fp32 output; oneDNN uses AVX512-BF16 / AMX where the CPU has them
+// and a portable path elsewhere. Only the oneDNN backend has bf16.
+//
+// GemmWorkspace: per request (one per DecoderScratch). It owns the pool and the library's
+// primitives, created once per (shape, strides, epilogue) on first use and reused for every later
+// step, and their scratch buffers; a later call with a cached shape allocates no buffer (oneDNN's
+// execute makes a few < 1 KiB argument maps). Not thread-safe; one per window.
+//
+// The numerics fingerprint (GemmFingerprint) names what decides the last bits: library, version,
+// kernel ISA actually dispatched on this CPU, precision.
 #ifndef LODGE_COMMON_NN_OPS_GEMM_H_
 #define LODGE_COMMON_NN_OPS_GEMM_H_
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <string>
+
+#include "common/base/status.h"
 
 namespace lodge::nn::ops {
 
+class IntraOpPool;
+
+enum class Precision { kFp32, kBf16 };
+enum class GemmBackend { kOneDnn, kOpenBlas, kEigen };
+
+const char* PrecisionName(Precision p);           // "fp32" | "bf16"
+StatusOr<Precision> ParsePrecision(const std::string& name);  // error names the value
+const char* GemmBackendName(GemmBackend b);       // "onednn" | "openblas" | "eigen"
+StatusOr<GemmBackend> ParseGemmBackend(const std::string& name);
+
+// What the fingerprint records. isa: the kernel ISA the library dispatches to on this CPU
+// (oneDNN: dnnl_get_effective_cpu_isa, e.g. "avx512_core_bf16"; OpenBLAS: its core name;
+// Eigen: the compile-time SIMD of this binary).
+struct GemmInfo {
+  std::string backend;    // "onednn"
+  std::string version;    // "2.6.3"
+  std::string isa;        // "avx512_core_bf16"
+  std::string precision;  // "fp32" | "bf16"
+};
+GemmInfo DescribeGemm(Precision precision, GemmBackend backend = GemmBackend::kOneDnn);
+// One line for READY / `lodge workers` / job JSON: "onednn-2.6.3/avx512_core_bf16/fp32".
+std::string GemmFingerprint(Precision precision, GemmBackend backend = GemmBackend::kOneDnn);
+
+// The GEMM library runs single-threaded on the calling thread (oneDNN's OpenMP team of 1).
+// Called by every IntraOpPool thread and by GemmWorkspace for its creating thread.
+void PinLibraryThreadsToOne();
+
+// Output columns per library call (see "Threads and determinism").
+inline constexpr int64_t kTileCols = 128;
+
+// bf16 storage: the upper 16 bits of an IEEE float, rounded to nearest even (NaN kept quiet).
+using Bf16 = uint16_t;
+void ConvertToBf16(const float* x, int64_t n, Bf16* out);
+
+// A dense layer's weight: (out, in) row-major, fp32 (bundle view) and, for kBf16, a bf16 copy.
+struct DenseWeight {
+  const float* f32 = nullptr;
+  const Bf16* bf16 = nullptr;
+  int64_t out = 0, in = 0;
+};
+
 class GemmWorkspace {
  public:
-  GemmWorkspace() = default;
-  GemmWorkspace(const GemmWorkspace&) = delete;
-  GemmWorkspace& operator=(const GemmWorkspace&) = delete;
+  explicit GemmWorkspace(int threads = 1, GemmBackend backend = GemmBackend::kOneDnn);
   GemmWorkspace(GemmWorkspace&& other) noexcept;
   GemmWorkspace& operator=(GemmWorkspace&& other) noexcept;
   ~GemmWorkspace();
 
-  // 64-byte aligned buffer of at least `floats` floats (grows, never shrinks).
-  float* Get(size_t floats);
-  size_t capacity() const { return capacity_; }
+  int threads() const;
+  GemmBackend backend() const;
+  IntraOpPool& pool();
+  struct Impl;
+  Impl& impl() { return *impl_; }
 
  private:
-  float* data_ = nullptr;
-  size_t capacity_ = 0;
+  std::unique_ptr<Impl> impl_;
 };
-
-// Workspace floats a GemmABt / GemmAB call of this (m, n, k) needs (Eigen's blocking sizes);
-// reserving the maximum over a pass's products up front makes even the first pass allocation-free.
-size_t GemmWorkspaceFloats(int64_t m, int64_t n, int64_t k);
 
 void GemmABt(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
              int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws);
 void GemmAB(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
             int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws);
+void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                   int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
+                   GemmWorkspace& ws, int slot);
+void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                  int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
+                  GemmWorkspace& ws, int slot);
+
+// y (m, w.out) = x (m, w.in) W^T + bias (w.out) [GELU]; bf16 when `precision` is kBf16 (then
+// w.bf16 must be set). y must not alias x.
+void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
+           Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws);
 
 }  // namespace lodge::nn::ops
 

@@ -1,0 +1,449 @@
+// `lodge bench`: how fast this machine makes dances (in the spirit of llama-bench).
+//
+//   lodge bench [-m M.safetensors] [--threads N] [--precision fp32|bf16]
+//               [--backend onednn|openblas|eigen] [--json] [--skip-dance] [--iters K]
+//
+// Without -m a random full-size bundle (`lodge convert --random --preset full`) is written to a
+// temp dir and removed at the end. Prints a markdown table (or, with --json, one JSON object):
+//   gemm_ceiling   the GEMM library alone on the dense products of one local forward (the
+//                  model's shapes and counts, same threads, precision and backend)
+//   local_forward, global_forward   one network pass (uncond + cond of one step, averaged),
+//                  GFLOP/s and share of the ceiling
+//   local_window   one local window, DDIM steps of the default sampler (50), all threads on it
+//   dance          a 1024-frame (34.1 s) song end to end (pipeline::Generate: global stage +
+//                  4 local windows, the compute of `lodge generate` without its in-process
+//                  cluster), real-time factor and dances per core-hour
+//   features       the 35-dim music features of a synthesised 3-minute 44.1 kHz song
+//   peak_rss       peak RSS of the process that loaded the model and ran the dance (the
+//                  global and the local stage: an upper bound of a worker's), and its ratio to
+//                  the bundle size
+// The dance and the window run in a child process (fork before any thread exists) so that its
+// peak RSS is its own. --backend changes the ceiling and the forwards (the dance always uses
+// oneDNN, the product backend).
+//
+// FLOPs (multiply-add = 2) come from the shapes (ForwardFlops below): per decoder layer of a
+// pass with L query rows, D = latent_dim, F = ff_size, Lc music rows, n tail rows:
+//   self-attention  2L(2D)D (Q|K) + 2LDD (V) + 2LLD (scores) + 2LLD (PV) + 2LDD (out)
+//   cross-attention 2LDD (Q) + 2*2nDD (tail K, V) + 2L(Lc+n)D (scores) + 2L(Lc+n)D (PV) + 2LDD
+//   feed-forward    2LFD + 2LDF
+// plus input/final projections 2*L*nfeats*D each (local: the refine pair, 2 more) and the
+// one-row products (time MLP, FiLM 3 x 2(2D)D per layer, style mapping).
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/command.h"
+#include "common/base/logging.h"
+#include "common/bundle/config.h"
+#include "common/bundle/random_bundle.h"
+#include "common/features/music_features.h"
+#include "common/nn/ops/gemm.h"
+#include "common/pipeline/generate.h"
+#include "common/pipeline/model.h"
+#include "common/pipeline/thread_pool.h"
+
+namespace lodge::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+double Since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+constexpr int kDanceFrames = 1024;        // 34.1 s at 30 fps: one global window, 4 local
+constexpr double kFps = 30.0;
+constexpr double kSongSeconds = 180.0;    // the features benchmark song
+constexpr int kSongRate = 44100;
+
+struct BenchFlags {
+  std::string model;
+  int threads = 0;
+  std::string precision = "fp32";
+  std::string backend = "onednn";
+  bool json = false;
+  bool skip_dance = false;
+  int iters = 3;
+};
+
+// One dense product of a pass: (rows, out, in) and how many times a pass runs it.
+struct DenseShape {
+  int64_t m, n, k, count;
+};
+
+// The multi-row dense products of one pass (what the GEMM library runs with weights).
+std::vector<DenseShape> DenseShapes(const bundle::NetworkConfig& c, int64_t rows, bool local) {
+  const int64_t d = c.latent_dim, f = c.ff_size, layers = c.num_layers;
+  std::vector<DenseShape> s = {
+      {rows, 2 * d, d, layers},  // self Q|K
+      {rows, d, d, 4 * layers},  // self V, self out, cross Q, cross out
+      {rows, f, d, layers},      // linear1
+      {rows, d, f, layers},      // linear2
+      {rows, d, c.nfeats, 1},    // input_projection
+      {rows, c.nfeats, d, 1},    // final_layer
+  };
+  if (local) {
+    s.push_back({rows, d, c.nfeats, 1});  // refine_input_projection1
+    s.push_back({rows, c.nfeats, d, 1});  // refine_final_layer1
+  }
+  return s;
+}
+
+double DenseFlops(const std::vector<DenseShape>& shapes) {
+  double f = 0;
+  for (const DenseShape& s : shapes) f += 2.0 * s.m * s.n * s.k * s.count;
+  return f;
+}
+
+// Every FLOP of one pass (see the header).
+double ForwardFlops(const bundle::NetworkConfig& c, int64_t rows, bool local) {
+  const double d = c.latent_dim, lq = static_cast<double>(rows), lc = c.seq_len;
+  const double tail = local ? 3 : 2;
+  double per_layer = 2 * lq * lq * d * 2                   // self scores + PV
+                     + 2 * 2 * tail * d * d                // cross tail K, V
+                     + 2 * lq * (lc + tail) * d * 2        // cross scores + PV
+                     + 3 * 2 * (2 * d) * d;                // FiLM (one row)
+  double f = DenseFlops(DenseShapes(c, rows, local)) + per_layer * c.num_layers;
+  f += 2 * d * 4 * d + 2 * 4 * d * d + 2 * 4 * d * 2 * d;  // time MLP, to_time_cond/tokens
+  if (local) f += 2 * c.style_dim * d + 3 * 2 * d * d;     // style mapping
+  return f;
+}
+
+MatrixRM RandomMatrix(int64_t rows, int64_t cols, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  MatrixRM m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
+  return m;
+}
+
+// The GEMM library alone on `shapes` (random operands), best of `iters` rounds: GFLOP/s.
+double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::Precision p,
+                   nn::ops::GemmBackend backend, int iters) {
+  nn::ops::GemmWorkspace ws(threads, backend);
+  struct Operands {
+    MatrixRM x, w, bias, y;
+    std::vector<nn::ops::Bf16> wb;
+  };
+  std::vector<Operands> ops(shapes.size());
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    const DenseShape& s = shapes[i];
+    ops[i].x = RandomMatrix(s.m, s.k, 1 + static_cast<uint32_t>(i));
+    ops[i].w = RandomMatrix(s.n, s.k, 100 + static_cast<uint32_t>(i));
+    ops[i].bias = RandomMatrix(1, s.n, 200 + static_cast<uint32_t>(i));
+    ops[i].y.resize(s.m, s.n);
+    ops[i].wb.resize(static_cast<size_t>(s.n * s.k));
+    nn::ops::ConvertToBf16(ops[i].w.data(), s.n * s.k, ops[i].wb.data());
+  }
+  auto round = [&] {
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      const DenseShape& s = shapes[i];
+      const nn::ops::DenseWeight w{ops[i].w.data(), ops[i].wb.data(), s.n, s.k};
+      for (int64_t r = 0; r < s.count; ++r) {
+        nn::ops::Dense(ops[i].x.data(), s.k, w, ops[i].bias.data(), false, p, ops[i].y.data(),
+                       s.n, s.m, ws);
+      }
+    }
+  };
+  round();  // creates the primitives
+  double best = 1e30;
+  for (int it = 0; it < iters; ++it) {
+    const auto t = Clock::now();
+    round();
+    best = std::min(best, Since(t));
+  }
+  return DenseFlops(shapes) / best / 1e9;
+}
+
+// Seconds per pass (best of `iters` steps of uncond + cond).
+template <typename Net, typename RunPass>
+double PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBackend backend,
+                   int iters, const RunPass& run_pass) {
+  const auto& c = net.config();
+  const MatrixRM x = RandomMatrix(rows, c.nfeats, 7);
+  const MatrixRM music = RandomMatrix(c.seq_len, c.cond_dim, 8);
+  const nn::MusicContext ctx = net.EncodeMusic(ConstMatrixMap(music.data(), c.seq_len, c.cond_dim));
+  nn::DecoderScratch s = net.NewScratch(static_cast<int>(rows), threads, backend);
+  MatrixRM out(rows, c.nfeats);
+  const ConstMatrixMap xv(x.data(), rows, c.nfeats);
+  auto step = [&] {
+    run_pass(xv, nullptr, s, MatrixMap(out.data(), rows, c.nfeats));
+    run_pass(xv, &ctx, s, MatrixMap(out.data(), rows, c.nfeats));
+  };
+  step();  // creates the primitives
+  double best = 1e30;
+  for (int it = 0; it < iters; ++it) {
+    const auto t = Clock::now();
+    step();
+    best = std::min(best, Since(t));
+  }
+  return best / 2;
+}
+
+// A synthetic 3-minute song: a 120 bpm click track over two detuned chords (onsets, beats
+// and chroma all have something to find).
+std::vector<float> SynthSong() {
+  const int64_t n = static_cast<int64_t>(kSongSeconds * kSongRate);
+  std::vector<float> y(static_cast<size_t>(n));
+  const double beat = 0.5;  // s
+  for (int64_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) / kSongRate;
+    const double chord = std::fmod(t, 8.0) < 4.0 ? 220.0 : 196.0;
+    double v = 0.15 * std::sin(2 * M_PI * chord * t) + 0.1 * std::sin(2 * M_PI * chord * 1.5 * t);
+    const double since_beat = std::fmod(t, beat);
+    v += 0.5 * std::exp(-since_beat * 40.0) * std::sin(2 * M_PI * 1000.0 * since_beat);
+    y[static_cast<size_t>(i)] = static_cast<float>(v);
+  }
+  return y;
+}
+
+// The dance (+ one window on all threads) in this process; returns its JSON.
+json RunDance(const std::string& bundle_path, int threads, nn::ops::Precision precision) {
+  json j;
+  const auto t_load = Clock::now();
+  auto model = pipeline::LodgeModel::Load(bundle_path, precision);
+  if (!model.ok()) return json{{"error", model.status().ToString()}};
+  (*model)->bundle().model_hash();  // as a worker's READY does
+  j["load_s"] = Since(t_load);
+  const auto& cfg = (*model)->config();
+  const MatrixRM features = RandomMatrix(kDanceFrames, cfg.local.cond_dim, 9);
+  pipeline::GenerateOptions o;
+  o.threads = threads;
+  const auto t = Clock::now();
+  auto r = pipeline::Generate(**model, features.data(), kDanceFrames, cfg.local.cond_dim, o);
+  if (!r.ok()) return json{{"error", r.status().ToString()}};
+  j["dance_s"] = Since(t);
+  j["global_s"] = r->global_seconds;
+  j["local_s"] = r->local_seconds;
+  j["local_windows"] = r->plan.local_num;
+  j["steps"] = o.local_sampler.steps;
+  // One window with every thread inside it.
+  auto w = pipeline::RunSegments(**model, {r->jobs.front()}, threads, nullptr);
+  if (!w.ok()) return json{{"error", w.status().ToString()}};
+  j["window_s"] = w->front().seconds;
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  j["peak_rss_mib"] = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  return j;
+}
+
+// Runs RunDance in a child process (its own peak RSS); the JSON comes back through a pipe.
+StatusOr<json> RunDanceInChild(const std::string& bundle_path, int threads,
+                               nn::ops::Precision precision) {
+  int fds[2];
+  if (pipe(fds) != 0) return InternalError("lodge bench: pipe failed");
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) return InternalError("lodge bench: fork failed");
+  if (pid == 0) {
+    close(fds[0]);
+    std::string out;
+    try {
+      out = RunDance(bundle_path, threads, precision).dump();
+    } catch (const std::exception& e) {
+      out = json{{"error", std::string("exception: ") + e.what()}}.dump();
+    }
+    size_t done = 0;
+    while (done < out.size()) {
+      const ssize_t n = write(fds[1], out.data() + done, out.size() - done);
+      if (n <= 0) break;
+      done += static_cast<size_t>(n);
+    }
+    close(fds[1]);
+    _exit(0);
+  }
+  close(fds[1]);
+  std::string text;
+  char buf[4096];
+  for (;;) {
+    const ssize_t n = read(fds[0], buf, sizeof buf);
+    if (n <= 0) break;
+    text.append(buf, static_cast<size_t>(n));
+  }
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || text.empty()) {
+    return InternalError("lodge bench: the dance process failed (status " +
+                         std::to_string(status) + ")");
+  }
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return InternalError("lodge bench: unreadable result of the dance");
+  if (j.contains("error")) return InternalError("lodge bench: dance: " + j["error"].get<std::string>());
+  return j;
+}
+
+// A temp dir removed at scope exit.
+struct TempDir {
+  std::string path;
+  ~TempDir() {
+    if (path.empty()) return;
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
+std::string Fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+Status RunBench(const BenchFlags& f) {
+  if (f.threads < 0) return InvalidArgumentError("--threads must be >= 0 (0: all cores)");
+  if (f.iters < 1) return InvalidArgumentError("--iters must be >= 1");
+  const StatusOr<nn::ops::Precision> precision = nn::ops::ParsePrecision(f.precision);
+  if (!precision.ok()) return precision.status().WithContext("--precision");
+  const StatusOr<nn::ops::GemmBackend> backend = nn::ops::ParseGemmBackend(f.backend);
+  if (!backend.ok()) return backend.status().WithContext("--backend");
+  if (*precision == nn::ops::Precision::kBf16 && *backend != nn::ops::GemmBackend::kOneDnn) {
+    return InvalidArgumentError("--precision bf16 needs --backend onednn");
+  }
+  const int threads = pipeline::ResolveThreads(f.threads);
+
+  TempDir tmp;
+  std::string bundle_path = f.model;
+  if (bundle_path.empty()) {
+    const char* base = std::getenv("TMPDIR");
+    std::string dir = std::string(base != nullptr ? base : "/tmp") + "/lodge-bench-XXXXXX";
+    if (mkdtemp(dir.data()) == nullptr) return InternalError("lodge bench: mkdtemp failed");
+    tmp.path = dir;
+    bundle_path = dir + "/random-full.safetensors";
+    LODGE_RETURN_IF_ERROR(bundle::WriteRandomBundle(bundle_path, bundle::PresetConfig(bundle::Preset::kFull), 0));
+  }
+  const double bundle_mib =
+      static_cast<double>(std::filesystem::file_size(bundle_path)) / (1024.0 * 1024.0);
+
+  json j;
+  j["threads"] = threads;
+  j["precision"] = f.precision;
+  j["backend"] = f.backend;
+  j["gemm"] = nn::ops::GemmFingerprint(*precision, *backend);
+  j["bundle_mib"] = bundle_mib;
+
+  // The dance first, in a child forked while this process has no thread yet.
+  if (!f.skip_dance) {
+    LODGE_ASSIGN_OR_RETURN(json d, RunDanceInChild(bundle_path, threads, *precision));
+    const double dance_s = d["dance_s"].get<double>();
+    const double song_s = kDanceFrames / kFps;
+    d["song_s"] = song_s;
+    d["real_time_factor"] = song_s / dance_s;
+    d["dances_per_core_hour"] = 3600.0 / (dance_s * threads);
+    d["peak_rss_over_bundle"] = d["peak_rss_mib"].get<double>() / bundle_mib;
+    j["dance"] = d;
+  }
+
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         pipeline::LodgeModel::Load(bundle_path, *precision));
+  const auto& cfg = model->config();
+  const int64_t local_rows = cfg.pipeline.local_window;
+  const int64_t global_rows = cfg.pipeline.global_sample_len;
+  const auto local_shapes = DenseShapes(cfg.local, local_rows, true);
+  const double ceiling = GemmCeiling(local_shapes, threads, *precision, *backend, f.iters);
+  j["gemm_ceiling_gflops"] = ceiling;
+  j["global_gemm_ceiling_gflops"] =
+      GemmCeiling(DenseShapes(cfg.global, global_rows, false), threads, *precision, *backend,
+                  f.iters);
+
+  const double local_s = PassSeconds(
+      model->local_net(), local_rows, threads, *backend, f.iters,
+      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
+        static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
+        model->local_net().Forward(x, 499, ctx, 0, z.data(), s, out);
+      });
+  const double global_s = PassSeconds(
+      model->global_net(), global_rows, threads, *backend, f.iters,
+      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
+        model->global_net().Forward(x, 499, ctx, s, out);
+      });
+  const double local_gflop = ForwardFlops(cfg.local, local_rows, true) / 1e9;
+  const double global_gflop = ForwardFlops(cfg.global, global_rows, false) / 1e9;
+  j["local_forward"] = {{"ms", local_s * 1e3},
+                        {"gflop", local_gflop},
+                        {"gflops", local_gflop / local_s},
+                        {"share_of_ceiling", local_gflop / local_s / ceiling}};
+  j["global_forward"] = {{"ms", global_s * 1e3},
+                         {"gflop", global_gflop},
+                         {"gflops", global_gflop / global_s},
+                         {"share_of_ceiling", global_gflop / global_s /
+                                                  j["global_gemm_ceiling_gflops"].get<double>()}};
+
+  {  // Music features of a 3-minute song.
+    const std::vector<float> song = SynthSong();
+    features::MusicFeatureOptions fo;
+    fo.num_threads = std::max(1, std::min(threads, 2));  // the features use at most 2
+    fo.aist_name_rule = false;
+    const auto t = Clock::now();
+    auto mf = features::ComputeMusicFeaturesFromSamples(song, kSongRate, "bench-song.wav", fo);
+    if (!mf.ok()) return mf.status().WithContext("lodge bench: features");
+    j["features"] = {{"song_s", kSongSeconds}, {"s", Since(t)}, {"frames", mf->num_frames()}};
+  }
+
+  if (f.json) {
+    std::printf("%s\n", j.dump(2).c_str());
+    return OkStatus();
+  }
+  std::printf("lodge bench: %d threads, %s, %s, bundle %.0f MiB\n\n", threads,
+              f.precision.c_str(), j["gemm"].get<std::string>().c_str(), bundle_mib);
+  std::printf("| test | time | GFLOP/s | share of ceiling / notes |\n|---|---|---|---|\n");
+  std::printf("| GEMM ceiling, local dense shapes | | %.1f | the library alone |\n", ceiling);
+  const json& lf = j["local_forward"];
+  const json& gf = j["global_forward"];
+  std::printf("| local forward (%ld rows) | %.1f ms | %.1f | %.0f %% |\n",
+              static_cast<long>(local_rows), lf["ms"].get<double>(), lf["gflops"].get<double>(),
+              100 * lf["share_of_ceiling"].get<double>());
+  std::printf("| global forward (%ld rows) | %.1f ms | %.1f | %.0f %% of %.1f |\n",
+              static_cast<long>(global_rows), gf["ms"].get<double>(), gf["gflops"].get<double>(),
+              100 * gf["share_of_ceiling"].get<double>(),
+              j["global_gemm_ceiling_gflops"].get<double>());
+  if (j.contains("dance")) {
+    const json& d = j["dance"];
+    std::printf("| local window (%d steps) | %.2f s | | all %d threads on one window |\n",
+                d["steps"].get<int>(), d["window_s"].get<double>(), threads);
+    std::printf("| dance, %d frames (%.1f s) | %.2f s | | real time x%.2f, %s dances/core-hour "
+                "(global %.2f s, local %.2f s) |\n",
+                kDanceFrames, d["song_s"].get<double>(), d["dance_s"].get<double>(),
+                d["real_time_factor"].get<double>(),
+                Fmt("%.1f", d["dances_per_core_hour"].get<double>()).c_str(),
+                d["global_s"].get<double>(), d["local_s"].get<double>());
+    std::printf("| peak RSS (dance process) | %.0f MiB | | %.2fx the bundle |\n",
+                d["peak_rss_mib"].get<double>(), d["peak_rss_over_bundle"].get<double>());
+  }
+  std::printf("| music features, 3-minute song | %.2f s | | |\n",
+              j["features"]["s"].get<double>());
+  return OkStatus();
+}
+
+}  // namespace
+
+void RegisterBenchCommand(CLI::App& app) {
+  auto f = std::make_shared<BenchFlags>();
+  CLI::App* cmd = app.add_subcommand("bench", "measure GEMM ceiling, forwards, a dance, features");
+  cmd->add_option("-m,--model", f->model, "model bundle (default: a random full-size bundle)");
+  cmd->add_option("--threads", f->threads, "cores to use (0: all)")->capture_default_str();
+  cmd->add_option("--precision", f->precision, "fp32|bf16")->capture_default_str();
+  cmd->add_option("--backend", f->backend, "GEMM library of the ceiling and forwards: "
+                  "onednn|openblas|eigen")->capture_default_str();
+  cmd->add_flag("--json", f->json, "print one JSON object instead of the table");
+  cmd->add_flag("--skip-dance", f->skip_dance, "skip the window, the dance and the RSS");
+  cmd->add_option("--iters", f->iters, "timed repetitions (best of)")->capture_default_str();
+  cmd->callback([f] {
+    const Status s = RunBench(*f);
+    if (!s.ok()) Fail("bench", s);
+  });
+}
+
+}  // namespace lodge::cli

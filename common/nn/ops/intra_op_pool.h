@@ -1,0 +1,68 @@
+// IntraOpPool: the threads that share one window's work (GEMM tiles, attention heads, row
+// blocks). The caller of Run is slot 0; slots 1..threads-1 are persistent threads owned by the
+// pool, so a pass starts no thread and allocates nothing.
+//
+//   pool.Run(num_tasks, fn): calls fn(task, slot) for every task in [0, num_tasks) and returns
+//   when all are done; slot in [0, threads()) names the thread, so fn may use per-slot buffers.
+//
+// Determinism contract: callers split work into tasks whose boundaries depend only on the
+// shapes, never on threads(); every output element is computed by one task in a fixed order,
+// so results are bit-identical for any thread count (tests/nn: ThreadCountInvariance).
+// fn must not throw. Run is not re-entrant (one window, one pool); the pool is not shared
+// between windows. std::function is avoided so that Run never allocates.
+#ifndef LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
+#define LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
+
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+#include <type_traits>
+#include <vector>
+
+namespace lodge::nn::ops {
+
+class IntraOpPool {
+ public:
+  // threads >= 1 (1: no extra thread, Run calls fn inline).
+  explicit IntraOpPool(int threads);
+  IntraOpPool(const IntraOpPool&) = delete;
+  IntraOpPool& operator=(const IntraOpPool&) = delete;
+  ~IntraOpPool();
+
+  int threads() const { return static_cast<int>(workers_.size()) + 1; }
+
+  template <typename Fn>
+  void Run(int num_tasks, Fn&& fn) {
+    using F = std::remove_reference_t<Fn>;
+    if (num_tasks <= 0) return;
+    if (workers_.empty() || num_tasks == 1) {
+      for (int t = 0; t < num_tasks; ++t) fn(t, 0);
+      return;
+    }
+    RunErased(num_tasks, [](void* ctx, int task, int slot) { (*static_cast<F*>(ctx))(task, slot); },
+              const_cast<void*>(static_cast<const void*>(&fn)));
+  }
+
+ private:
+  using Trampoline = void (*)(void* ctx, int task, int slot);
+  void RunErased(int num_tasks, Trampoline fn, void* ctx);
+  void WorkerLoop(int slot);
+  void Drain(int slot);
+
+  std::vector<std::thread> workers_;
+  std::mutex mu_;
+  std::condition_variable wake_, done_;
+  // The current job (written under mu_ before generation_ is bumped).
+  Trampoline fn_ = nullptr;
+  void* ctx_ = nullptr;
+  int num_tasks_ = 0;
+  std::atomic<int> next_{0};
+  int active_ = 0;  // workers still inside the current job (guarded by mu_)
+  long generation_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace lodge::nn::ops
+
+#endif  // LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
