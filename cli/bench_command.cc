@@ -1,7 +1,7 @@
 // `lodge bench`: how fast this machine makes dances (in the spirit of llama-bench).
 //
 //   lodge bench [-m M.safetensors] [--threads N] [--precision fp32|bf16]
-//               [--backend onednn|openblas|eigen] [--json] [--skip-dance] [--iters K]
+//               [--backend onednn|eigen] [--json] [--skip-dance] [--iters K]
 //
 // Without -m a random full-size bundle (`lodge convert --random --preset full`) is written to a
 // temp dir and removed at the end. Prints a markdown table (or, with --json, one JSON object):
@@ -436,7 +436,7 @@ void RegisterBenchCommand(CLI::App& app) {
   cmd->add_option("--threads", f->threads, "cores to use (0: all)")->capture_default_str();
   cmd->add_option("--precision", f->precision, "fp32|bf16")->capture_default_str();
   cmd->add_option("--backend", f->backend, "GEMM library of the ceiling and forwards: "
-                  "onednn|openblas|eigen")->capture_default_str();
+                  "onednn|eigen")->capture_default_str();
   cmd->add_flag("--json", f->json, "print one JSON object instead of the table");
   cmd->add_flag("--skip-dance", f->skip_dance, "skip the window, the dance and the RSS");
   cmd->add_option("--iters", f->iters, "timed repetitions (best of)")->capture_default_str();

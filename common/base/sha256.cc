@@ -2,6 +2,7 @@
 
 #include <openssl/evp.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <memory>
@@ -30,6 +31,23 @@ std::string Sha256Hex(const void* data, size_t size) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned len = 0;
   LODGE_CHECK(EVP_Digest(data, size, digest, &len, EVP_sha256(), nullptr) == 1, "EVP_Digest failed");
+  return ToHex(digest, len);
+}
+
+std::string Sha256HexChunked(const void* data, size_t size, size_t chunk,
+                             const std::function<void(const void*, size_t)>& after_chunk) {
+  std::unique_ptr<EVP_MD_CTX, CtxDeleter> ctx(EVP_MD_CTX_new());
+  LODGE_CHECK(ctx && EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) == 1, "EVP init failed");
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t done = 0; done < size;) {
+    const size_t n = std::min(chunk, size - done);
+    EVP_DigestUpdate(ctx.get(), p + done, n);
+    if (after_chunk) after_chunk(p + done, n);
+    done += n;
+  }
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned len = 0;
+  EVP_DigestFinal_ex(ctx.get(), digest, &len);
   return ToHex(digest, len);
 }
 

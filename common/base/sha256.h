@@ -4,6 +4,7 @@
 #define LODGE_COMMON_BASE_SHA256_H_
 
 #include <cstddef>
+#include <functional>
 #include <string>
 
 #include "common/base/status.h"
@@ -11,6 +12,10 @@
 namespace lodge {
 
 std::string Sha256Hex(const void* data, size_t size);
+// The same digest, fed `chunk` bytes at a time; after_chunk(p, n) is called after each chunk
+// (e.g. to release the pages of a mapped file that were just read).
+std::string Sha256HexChunked(const void* data, size_t size, size_t chunk,
+                             const std::function<void(const void*, size_t)>& after_chunk);
 StatusOr<std::string> Sha256HexOfFile(const std::string& path);
 
 }  // namespace lodge

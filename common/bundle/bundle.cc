@@ -34,12 +34,13 @@ class MappedBundle final : public Bundle {
   const BundleConfig& config() const override { return config_; }
   bool untrained() const override { return untrained_; }
   // Computed on first use (a full bundle takes ~1 s to hash), once, thread-safely. Reading the
-  // whole file pages it in; the pages are released afterwards so that hashing does not count
-  // in resident memory (tensors in use are read back from the page cache).
+  // file pages it in; each 16 MiB is released after it is hashed so that hashing does not
+  // count in resident memory (tensors in use are read back from the page cache).
   const std::string& model_hash() const override {
     std::call_once(hash_once_, [this] {
-      hash_ = Sha256Hex(file_.data(), file_.size());
-      ReleasePages(file_.data(), file_.size());
+      constexpr size_t kChunk = size_t{16} << 20;  // at most 16 MiB of it resident at once
+      hash_ = Sha256HexChunked(file_.data(), file_.size(), kChunk,
+                               [this](const void* p, size_t n) { ReleasePages(p, n); });
     });
     return hash_;
   }

@@ -1,10 +1,9 @@
 # lodge_nn: the two LODGE networks in float32 (or bf16 GEMMs); ops -> layers -> models (includes
 # run one way: models include layers include ops). See common/nn/models/global_decoder.h.
 # GEMM libraries (ops/gemm.h): oneDNN (default; kernels dispatched at run time, single-threaded
-# per call through its OpenMP runtime), OpenBLAS and Eigen (for `lodge bench --backend`).
+# per call through its OpenMP runtime) and Eigen (for `lodge bench --backend`).
 find_package(OpenMP REQUIRED)
 find_library(LODGE_DNNL_LIBRARY dnnl REQUIRED)                       # Debian libdnnl-dev
-pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)       # Debian libopenblas-dev
 lodge_library(NAME nn
   SOURCES
     ops/activations.cc
@@ -22,4 +21,4 @@ lodge_library(NAME nn
     models/global_decoder.cc
     models/local_decoder.cc
   PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen
-  PRIVATE_DEPS PkgConfig::SLEEF ${LODGE_DNNL_LIBRARY} PkgConfig::OPENBLAS OpenMP::OpenMP_CXX)
+  PRIVATE_DEPS PkgConfig::SLEEF ${LODGE_DNNL_LIBRARY} OpenMP::OpenMP_CXX)

@@ -200,7 +200,7 @@ TEST(Gemm, DenseWithBiasAndGeluOnEveryBackend) {
   }
   const ops::DenseWeight w{wt.data(), nullptr, n, k};
   for (const ops::GemmBackend backend :
-       {ops::GemmBackend::kOneDnn, ops::GemmBackend::kOpenBlas, ops::GemmBackend::kEigen}) {
+       {ops::GemmBackend::kOneDnn, ops::GemmBackend::kEigen}) {
     ops::GemmWorkspace ws(2, backend);
     MatrixRM y(m, n);
     ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kFp32, y.data(), n, m, ws);

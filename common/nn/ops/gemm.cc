@@ -12,7 +12,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <cblas.h>
 #include <oneapi/dnnl/dnnl.hpp>
 
 #include "common/base/check.h"
@@ -230,7 +229,7 @@ void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot
     return;
   }
   LODGE_CHECK(!j.bf16, "bf16 GEMM needs the oneDNN backend");
-  // Eigen / OpenBLAS: C = bias rows (or 0) unless accumulating, then C += A op(B), then GELU.
+  // Eigen: C = bias rows (or 0) unless accumulating, then C += A op(B), then GELU.
   if (!j.accumulate) {
     if (bias != nullptr) {
       for (int64_t r = 0; r < j.m; ++r) std::memcpy(c + r * j.ldc, bias, sizeof(float) * nt);
@@ -242,14 +241,7 @@ void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot
   }
   const float* a = static_cast<const float*>(j.a);
   const float* bf = reinterpret_cast<const float*>(b);
-  if (impl.backend == GemmBackend::kEigen) {
-    EigenTile(a, j.lda, bf, j.ldb, j.b_trans, c, j.ldc, j.m, nt, j.k, impl.slot_buffers[slot]);
-  } else {
-    cblas_sgemm(CblasRowMajor, CblasNoTrans, j.b_trans ? CblasTrans : CblasNoTrans,
-                static_cast<blasint>(j.m), static_cast<blasint>(nt), static_cast<blasint>(j.k),
-                1.0f, a, static_cast<blasint>(j.lda), bf, static_cast<blasint>(j.ldb), 1.0f, c,
-                static_cast<blasint>(j.ldc));
-  }
+  EigenTile(a, j.lda, bf, j.ldb, j.b_trans, c, j.ldc, j.m, nt, j.k, impl.slot_buffers[slot]);
   if (j.gelu) {
     for (int64_t r = 0; r < j.m; ++r) GeluInPlace(c + r * j.ldc, nt);
   }
@@ -298,7 +290,6 @@ StatusOr<Precision> ParsePrecision(const std::string& name) {
 const char* GemmBackendName(GemmBackend b) {
   switch (b) {
     case GemmBackend::kOneDnn: return "onednn";
-    case GemmBackend::kOpenBlas: return "openblas";
     case GemmBackend::kEigen: return "eigen";
   }
   return "?";
@@ -306,9 +297,8 @@ const char* GemmBackendName(GemmBackend b) {
 
 StatusOr<GemmBackend> ParseGemmBackend(const std::string& name) {
   if (name == "onednn") return GemmBackend::kOneDnn;
-  if (name == "openblas") return GemmBackend::kOpenBlas;
   if (name == "eigen") return GemmBackend::kEigen;
-  return InvalidArgumentError("GEMM backend '" + name + "' is not onednn, openblas or eigen");
+  return InvalidArgumentError("GEMM backend '" + name + "' is not onednn or eigen");
 }
 
 namespace {
@@ -339,12 +329,6 @@ GemmInfo DescribeGemm(Precision precision, GemmBackend backend) {
       info.isa = OneDnnIsaName(dnnl_get_effective_cpu_isa());
       break;
     }
-    case GemmBackend::kOpenBlas:
-      info.version = OPENBLAS_VERSION;  // " OpenBLAS 0.3.21 "
-      info.version.erase(0, info.version.find_first_of("0123456789"));
-      info.version.erase(info.version.find_last_not_of(' ') + 1);
-      info.isa = openblas_get_corename();
-      break;
     case GemmBackend::kEigen:
       info.version = std::to_string(EIGEN_WORLD_VERSION) + "." +
                      std::to_string(EIGEN_MAJOR_VERSION) + "." +
@@ -362,7 +346,6 @@ std::string GemmFingerprint(Precision precision, GemmBackend backend) {
 
 void PinLibraryThreadsToOne() {
   omp_set_num_threads(1);
-  openblas_set_num_threads(1);
 }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) {

@@ -44,16 +44,18 @@ namespace lodge::nn::ops {
 class IntraOpPool;
 
 enum class Precision { kFp32, kBf16 };
-enum class GemmBackend { kOneDnn, kOpenBlas, kEigen };
+// OpenBLAS was measured too but is not linked: its pthread build starts threads from a library
+// constructor, before a process can block SIGTERM for its signal thread.
+enum class GemmBackend { kOneDnn, kEigen };
 
 const char* PrecisionName(Precision p);           // "fp32" | "bf16"
 StatusOr<Precision> ParsePrecision(const std::string& name);  // error names the value
-const char* GemmBackendName(GemmBackend b);       // "onednn" | "openblas" | "eigen"
+const char* GemmBackendName(GemmBackend b);       // "onednn" | "eigen"
 StatusOr<GemmBackend> ParseGemmBackend(const std::string& name);
 
 // What the fingerprint records. isa: the kernel ISA the library dispatches to on this CPU
-// (oneDNN: dnnl_get_effective_cpu_isa, e.g. "avx512_core_bf16"; OpenBLAS: its core name;
-// Eigen: the compile-time SIMD of this binary).
+// (oneDNN: dnnl_get_effective_cpu_isa, e.g. "avx512_core_bf16"; Eigen: the compile-time SIMD
+// of this binary).
 struct GemmInfo {
   std::string backend;    // "onednn"
   std::string version;    // "2.6.3"
