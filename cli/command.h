@@ -34,6 +34,7 @@ void RegisterGenerateCommand(CLI::App& app);   // lodge generate
 void RegisterExportCommands(CLI::App& app);    // lodge export, lodge render
 void RegisterJobCommands(CLI::App& app);       // lodge submit/status/list/workers/cancel/wait/get/keygen
 void RegisterEvalCommand(CLI::App& app);       // lodge eval (eval_command.cc)
+void RegisterBenchCommand(CLI::App& app);      // lodge bench
 
 }  // namespace lodge::cli
 

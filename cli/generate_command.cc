@@ -12,8 +12,9 @@
 //
 // The song runs through the cluster code in this process (issue #4 "single machine"):
 // local_cluster::RunInProcess = a Coordinator with the PipelineBackend (global stage, stitching)
-// and N in-process Workers with the PipelineExecutor (one local window each at a time; N =
-// --threads, 0: all cores) over inproc://. The job store is SQLite ":memory:"; the coordinator's
+// and N in-process Workers with the PipelineExecutor (one local window each at a time) over
+// inproc://; --threads cores (0: all) are split between N = min(cores, local windows) workers and
+// cores / N intra-op threads per window (pipeline::SplitThreads). The job store is SQLite ":memory:"; the coordinator's
 // own copy of the output goes to a temp dir OUTDIR/.lodge-generate-XXXXXX that is removed
 // afterwards, so nothing but the files above is left. Flags map onto GenerateOptions /
 // JobSpec (defaults live in common/pipeline/generate.h and diffusion/sampler_options.h).
@@ -63,6 +64,7 @@ struct GenerateFlags {
   std::string name;
   SamplingFlags sampling;
   int threads = pipeline::GenerateOptions().threads;
+  std::string precision = "fp32";  // nn::ops::Precision of the networks' GEMMs
   std::vector<std::string> exports;  // bvh | smplx-npz | joints
   std::string up = motion::UpAxisName(motion::ExportOptions().up);
   bool video = false;
@@ -216,7 +218,10 @@ Status RunGenerate(const GenerateFlags& f) {
 
   auto log = GetLogger("cli");
   const auto t_load = std::chrono::steady_clock::now();
-  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(f.model));
+  const StatusOr<nn::ops::Precision> precision = nn::ops::ParsePrecision(f.precision);
+  if (!precision.ok()) return precision.status().WithContext("--precision");
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         pipeline::LodgeModel::Load(f.model, *precision));
   const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
   // (An untrained bundle is announced once, by Bundle::Open.)
   o.genre = 0;
@@ -262,8 +267,12 @@ Status RunGenerate(const GenerateFlags& f) {
   LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
   LODGE_ASSIGN_OR_RETURN(std::unique_ptr<ScratchDir> scratch, ScratchDir::Create(f.output_dir));
   local_cluster::LocalClusterOptions lopt;
-  lopt.workers = slots;  // one in-process worker slot per thread
+  // The cores are split between local windows side by side and each window's intra-op threads
+  // (the global stage does the same with its windows in the backend).
+  const pipeline::ThreadSplit split = pipeline::SplitThreads(slots, plan.local_num);
+  lopt.workers = split.windows;
   lopt.capacity = 1;
+  lopt.threads = split.per_window;
   lopt.output_dir = scratch->path();
   // In-process workers cannot be lost silently (heartbeats still run); a full-size DDPM window
   // (1000 steps) on a slow machine must not hit the cluster's 30-minute per-segment deadline.
@@ -317,6 +326,7 @@ Status RunGenerate(const GenerateFlags& f) {
                                                  : nlohmann::json(f.sampling.keyframes)},
       {"num_keyframes", o.keyframes.size()},
       {"threads", slots},
+      {"precision", f.precision},
       {"exports", f.exports},
       {"up", f.up},
       {"video", f.video}};
@@ -369,9 +379,13 @@ void RegisterGenerateCommand(CLI::App& app) {
       ->required()
       ->group(kGroupModel);
   cmd->add_option("--threads", f->threads,
-                  "in-process worker slots, one thread each (0: all cores)")
+                  "cores to use, split between windows and threads inside a window (0: all)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber)
+      ->group(kGroupModel);
+  cmd->add_option("--precision", f->precision, "GEMM precision of the networks")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"fp32", "bf16"}))
       ->group(kGroupModel);
   AddSamplingFlags(cmd, &f->sampling);
   cmd->add_option("-o,--output", f->output_dir, "output directory")

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   lodge::cli::RegisterExportCommands(app);
   lodge::cli::RegisterJobCommands(app);
   lodge::cli::RegisterEvalCommand(app);
+  lodge::cli::RegisterBenchCommand(app);
 
   try {
     app.parse(argc, argv);
