@@ -308,7 +308,7 @@ Status RunGenerate(const GenerateFlags& f) {
   if (model->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
   j["seed"] = o.seed;
   // What decides the output's last bits here (common/pipeline/numerics.h).
-  const pipeline::Numerics numerics = pipeline::LocalNumerics();
+  const pipeline::Numerics numerics = pipeline::LocalNumerics(model->precision());
   j["numerics"] = {{"canonical", numerics.ToString()}, {"fingerprint", numerics.Fingerprint()}};
   j["options"] = {
       {"compat", pipeline::CompatModeName(o.mode)},

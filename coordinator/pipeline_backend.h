@@ -60,7 +60,8 @@ class PipelineBackend final : public JobBackend {
   std::shared_ptr<const pipeline::LodgeModel> model_;
   int threads_;
   pipeline::StepProgress* progress_;
-  std::string numerics_ = pipeline::LocalNumerics().ToString();
+  // At the model's precision.
+  std::string numerics_ = pipeline::LocalNumerics(model_->precision()).ToString();
 };
 
 }  // namespace lodge::coordinator

@@ -455,8 +455,10 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
   if (it == jobs_.end()) return NotFoundError("no job " + job_id);
   Job& job = it->second;
   if (job.row.state != StoredJobState::kFailed) {
-    return FailedPreconditionError("job " + job_id + " is " +
-                                   v1::JobState_Name(ToProtoState(job.row.state)) +
+    // The state as `lodge list` shows it ("SUCCEEDED", not the enum's "JOB_SUCCEEDED").
+    std::string state = v1::JobState_Name(ToProtoState(job.row.state));
+    if (state.rfind("JOB_", 0) == 0) state.erase(0, 4);
+    return FailedPreconditionError("job " + job_id + " is " + state +
                                    "; only a FAILED job can be retried");
   }
   job.windows.clear();

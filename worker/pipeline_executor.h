@@ -33,12 +33,14 @@ class PipelineExecutor final : public SegmentExecutor {
   // progress display.
   explicit PipelineExecutor(std::shared_ptr<const pipeline::LodgeModel> model,
                             pipeline::StepProgress* progress = nullptr)
-      : model_(std::move(model)), progress_(progress) {}
+      : model_(std::move(model)),
+        progress_(progress),
+        numerics_(pipeline::LocalNumerics(model_->precision()).ToString()) {}
   static StatusOr<std::unique_ptr<PipelineExecutor>> Load(
       const std::string& bundle_path, nn::ops::Precision precision = nn::ops::Precision::kFp32);
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
-  // pipeline::LocalNumerics() of this process, canonical.
+  // pipeline::LocalNumerics() of this process at the model's precision, canonical.
   std::string numerics() const override { return numerics_; }
   StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
                            const std::atomic<bool>& cancelled) const override;
@@ -48,7 +50,7 @@ class PipelineExecutor final : public SegmentExecutor {
   pipeline::StepProgress* progress_;
   mutable std::mutex mu_;
   mutable std::vector<pipeline::SegmentWorkspacePtr> free_;  // guarded by mu_
-  std::string numerics_ = pipeline::LocalNumerics().ToString();
+  std::string numerics_;
 };
 
 }  // namespace lodge::worker

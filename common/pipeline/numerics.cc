@@ -63,10 +63,12 @@ std::string NumericsFingerprint(std::string_view canonical) {
   return "n" + Sha256Hex(canonical.data(), canonical.size()).substr(0, 12);
 }
 
-Numerics LocalNumerics() {
+Numerics LocalNumerics(nn::ops::Precision precision) {
   Numerics n;
-  n.isa = CompiledIsa();
-  n.precision = "fp32";
+  const nn::ops::GemmInfo gemm = nn::ops::DescribeGemm(precision);
+  n.isa = CompiledIsa() + "+" + gemm.backend + ":" + gemm.isa;
+  n.precision = gemm.precision;
+  n.libraries.push_back(gemm.backend + " " + gemm.version);
 #if defined(__clang__)
   n.libraries.push_back("clang " __clang_version__);
 #elif defined(__GNUC__)

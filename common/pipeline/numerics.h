@@ -12,7 +12,7 @@
 //              (Eigen's packet kernels) is fixed at compile time ("sse4.2" for the default
 //              x86-64-v2 build, "avx512f+avx2+fma" for a -DLODGE_NATIVE=ON build on an AVX-512
 //              machine). A GEMM library that picks kernels at run time appends its own ISA here.
-//   precision  "fp32" (the only precision today) | "bf16".
+//   precision  "fp32" | "bf16" (nn::ops::Precision of the networks' GEMMs).
 //   libraries  "name version[:variant]" of everything else in the arithmetic: the compiler,
 //              Eigen, glibc's libm (":fma" where the CPU makes glibc pick its FMA variants),
 //              SLEEF with the timestep-embedding variant this CPU uses (nn/ops/sinusoidal.h).
@@ -29,6 +29,8 @@
 #include <string_view>
 #include <vector>
 
+#include "common/nn/ops/gemm.h"
+
 namespace lodge::pipeline {
 
 struct Numerics {
@@ -40,8 +42,10 @@ struct Numerics {
   std::string Fingerprint() const;
 };
 
-// The fingerprint of this process's numerics (a pure function of the build and the CPU).
-Numerics LocalNumerics();
+// The fingerprint of this process's numerics at a GEMM precision (a pure function of the build,
+// the CPU and the precision). The GEMM library's dispatched ISA (nn::ops::DescribeGemm) is
+// appended to `isa`, its name and version to `libraries`.
+Numerics LocalNumerics(nn::ops::Precision precision = nn::ops::Precision::kFp32);
 
 // Fingerprint() of a canonical string; "unknown" for an empty one (a peer that sent none).
 std::string NumericsFingerprint(std::string_view canonical);

@@ -502,7 +502,7 @@ TEST_F(FaultTest, KeygenRefusesToOverwriteAndTheSecretKeyIsPrivate) {
   EXPECT_EQ(st.st_mode & 0777, 0644u);
   auto [rc2, err] = LodgeStderr({"keygen", "-o", prefix});
   EXPECT_EQ(rc2, 1);
-  EXPECT_NE(err.find("lodge keygen: ALREADY_EXISTS: " + prefix + ".key exists; not overwritten (--force replaces it)"),
+  EXPECT_NE(err.find("lodge keygen: " + prefix + ".key exists; not overwritten (--force replaces it)"),
             std::string::npos)
       << err;
   EXPECT_EQ(FileText(prefix + ".key"), first);
@@ -687,7 +687,7 @@ TEST_F(FaultTest, JobWhoseOutputsFailedIsRetriedWithoutRecomputing) {
   }
   auto [rc2, err] = LodgeStderr({"retry", job, "--coordinator", ep.clients});
   EXPECT_EQ(rc2, 1);
-  EXPECT_NE(err.find("lodge retry: FAILED_PRECONDITION: job " + job + " is JOB_SUCCEEDED; only a FAILED job can be retried"),
+  EXPECT_NE(err.find("lodge retry: job " + job + " is SUCCEEDED; only a FAILED job can be retried"),
             std::string::npos)
       << err;
 }
