@@ -45,6 +45,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
 #include "common/base/logging.h"
 #include "common/bundle/config.h"
 #include "common/bundle/random_bundle.h"
@@ -432,14 +433,29 @@ Status RunBench(const BenchFlags& f) {
 void RegisterBenchCommand(CLI::App& app) {
   auto f = std::make_shared<BenchFlags>();
   CLI::App* cmd = app.add_subcommand("bench", "measure GEMM ceiling, forwards, a dance, features");
-  cmd->add_option("-m,--model", f->model, "model bundle (default: a random full-size bundle)");
-  cmd->add_option("--threads", f->threads, "cores to use (0: all)")->capture_default_str();
-  cmd->add_option("--precision", f->precision, "fp32|bf16")->capture_default_str();
-  cmd->add_option("--backend", f->backend, "GEMM library of the ceiling and forwards: "
-                  "onednn|eigen")->capture_default_str();
-  cmd->add_flag("--json", f->json, "print one JSON object instead of the table");
-  cmd->add_flag("--skip-dance", f->skip_dance, "skip the window, the dance and the RSS");
-  cmd->add_option("--iters", f->iters, "timed repetitions (best of)")->capture_default_str();
+  cmd->group(kCommandsLocal);
+  cmd->add_option("-m,--model", f->model, "model bundle (default: a random full-size bundle)")
+      ->group(kGroupModel);
+  cmd->add_option("--threads", f->threads, "cores to use (0: all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber)
+      ->group(kGroupModel);
+  cmd->add_option("--precision", f->precision, "GEMM precision of the networks")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"fp32", "bf16"}))
+      ->group(kGroupModel);
+  cmd->add_option("--backend", f->backend, "GEMM library of the ceiling and forwards")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"onednn", "eigen"}))
+      ->group(kGroupModel);
+  cmd->add_flag("--json", f->json, "print one JSON object instead of the table")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--skip-dance", f->skip_dance, "skip the window, the dance and the RSS")
+      ->group(kGroupAnalysis);
+  cmd->add_option("--iters", f->iters, "timed repetitions (best of)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber)
+      ->group(kGroupAnalysis);
   cmd->callback([f] {
     const Status s = RunBench(*f);
     if (!s.ok()) Fail("bench", s);

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "cli/command.h"
+#include "cli/flag_conventions.h"
 #include "cli/skeleton_flags.h"
 #include "common/base/logging.h"
 #include "common/bundle/bundle.h"
@@ -223,19 +224,33 @@ void RegisterEvalCommand(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand(
       "eval", "score dances with LODGE's metrics (FID_k, FID_g, FSR, Div_k, Div_g, BAS, PFC)");
-  cmd->add_option("--pred", args->pred, "predicted motions: a folder of .npy or files");
-  cmd->add_option("--compare", args->compare, "several prediction sets (folders), side by side");
-  cmd->add_option("--gt", args->gt, "ground-truth motions: a folder of .npy or files")->required();
+  cmd->group(kCommandsLocal);
+  cmd->add_option("--pred", args->pred, "predicted motions: a folder of .npy or files")
+      ->group(kGroupInput);
+  cmd->add_option("--compare", args->compare, "several prediction sets (folders), side by side")
+      ->group(kGroupInput);
+  cmd->add_option("--gt", args->gt, "ground-truth motions: a folder of .npy or files")
+      ->required()
+      ->group(kGroupInput);
   cmd->add_option("--music", args->music,
                   "folder of songs (<name>.wav/.flac/.ogg/.mp3) or 35-dim features (<name>.npy)"
-                  " for BAS, paired by file name");
+                  " for BAS, paired by file name")
+      ->group(kGroupInput);
   cmd->add_option("--frames", args->frames, "frames scored by the features (LODGE: 1024)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber)
+      ->group(kGroupAnalysis);
   AddSkeletonFlags(cmd, &args->skeleton);
-  cmd->add_flag("--json", args->json, "print JSON with per-file values instead of the table");
-  cmd->add_option("--cache-dir", args->cache_dir, "where the ground truth's features are cached");
-  cmd->add_flag("--no-cache", args->no_cache, "do not read or write the ground-truth cache");
-  cmd->add_option("--threads", args->threads, "threads (0 = all cores)")->capture_default_str();
+  cmd->add_flag("--json", args->json, "print JSON with per-file values instead of the table")
+      ->group(kGroupOutputs);
+  cmd->add_option("--cache-dir", args->cache_dir, "where the ground truth's features are cached")
+      ->group(kGroupOutputs);
+  cmd->add_flag("--no-cache", args->no_cache, "do not read or write the ground-truth cache")
+      ->group(kGroupOutputs);
+  cmd->add_option("--threads", args->threads, "threads (0 = all cores)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber)
+      ->group(kGroupAnalysis);
   cmd->callback([args] {
     const Status s = RunEval(*args);
     if (!s.ok()) Fail("eval", s);

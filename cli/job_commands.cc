@@ -565,8 +565,7 @@ void RegisterWorkers(CLI::App& app) {
     for (const std::string& n : numerics) {
       const char* text = n.empty() ? "(not reported: a worker older than numerics fingerprints)"
                                    : n.c_str();
-      std::printf("numerics %s: %s
-", pipeline::NumericsFingerprint(n).c_str(), text);
+      std::printf("numerics %s: %s\n", pipeline::NumericsFingerprint(n).c_str(), text);
     }
   });
 }

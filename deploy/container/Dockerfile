@@ -29,7 +29,8 @@ ARG RUNTIME_EXTRA=ffmpeg
 # checks this list against the built binaries.
 RUN apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
-      libfmt9 libprotobuf32 libsleef3 libsndfile1 libspdlog1.10 libsqlite3-0 libssl3 \
+      libdnnl2 libfmt9 libgomp1 libprotobuf32 libsleef3 libsndfile1 libspdlog1.10 libsqlite3-0 \
+      libssl3 \
       libyaml-0-2 libzip4 libzmq5 \
       ca-certificates ${RUNTIME_EXTRA} \
  && rm -rf /var/lib/apt/lists/* \

@@ -48,6 +48,8 @@ class RogueWorker {
     ready.mutable_ready()->set_capacity(capacity);
     ready.mutable_ready()->set_threads(1);
     ready.mutable_ready()->set_name("rogue");
+    // A forger claims the honest fake workers' numerics, so the job's numerics pin lets it in.
+    ready.mutable_ready()->set_numerics(FakeExecutor(kFakeHash).numerics_value);
     Send(ready);
   }
   void Send(const v1::WorkerToCoordinator& msg) {
