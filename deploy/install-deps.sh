@@ -24,5 +24,5 @@ apt-get install -y -q --no-install-recommends python3-yaml
 if [ "${1:-}" = "--deploy-tests" ]; then
   apt-get install -y -q --no-install-recommends slurm-wlm munge prometheus
 fi
-# libFuzzer and the sanitizer runtimes for .ci/run's fuzz stage (tests/fuzz; Debian's clang 14).
+# libFuzzer and the sanitizer runtimes for .ci/sanitize (tests/fuzz; Debian's clang 14).
 apt-get install -y -q --no-install-recommends clang-14 clang libclang-rt-14-dev
