@@ -440,10 +440,7 @@ void RegisterBenchCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber)
       ->group(kGroupModel);
-  cmd->add_option("--precision", f->precision, "GEMM precision of the networks")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"fp32", "bf16"}))
-      ->group(kGroupModel);
+  AddPrecisionFlag(cmd, &f->precision);
   cmd->add_option("--backend", f->backend, "GEMM library of the ceiling and forwards")
       ->capture_default_str()
       ->check(CLI::IsMember({"onednn", "eigen"}))

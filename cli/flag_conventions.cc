@@ -89,4 +89,11 @@ CLI::Option* AddRemovedOption(CLI::App* cmd, const std::string& old_name,
   return opt;
 }
 
+CLI::Option* AddPrecisionFlag(CLI::App* cmd, std::string* precision) {
+  return cmd->add_option("--precision", *precision, "GEMM precision of the networks")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"fp32", "bf16"}))
+      ->group(kGroupModel);
+}
+
 }  // namespace lodge::cli

@@ -57,6 +57,10 @@ CLI::Option* AddDeprecatedAlias(CLI::App* cmd, const std::string& old_name,
 CLI::Option* AddRemovedOption(CLI::App* cmd, const std::string& old_name,
                               const std::string& message);
 
+// --precision fp32|bf16 (nn::ops::Precision of the networks' GEMMs), in the Model group; shared
+// by generate and bench (lodge-worker has its own flag set).
+CLI::Option* AddPrecisionFlag(CLI::App* cmd, std::string* precision);
+
 // Prints the deprecation warning (used by AddDeprecatedAlias).
 void WarnDeprecated(const CLI::App* cmd, const std::string& old_name, const std::string& new_name);
 

@@ -383,10 +383,7 @@ void RegisterGenerateCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber)
       ->group(kGroupModel);
-  cmd->add_option("--precision", f->precision, "GEMM precision of the networks")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"fp32", "bf16"}))
-      ->group(kGroupModel);
+  AddPrecisionFlag(cmd, &f->precision);
   AddSamplingFlags(cmd, &f->sampling);
   cmd->add_option("-o,--output", f->output_dir, "output directory")
       ->required()
