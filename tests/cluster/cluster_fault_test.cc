@@ -579,7 +579,9 @@ TEST(FaultInProcessTest, EndedJobsKeepTheirCountsAcrossARestart) {
   auto before = cluster.WaitTerminal(*client, job);
   ASSERT_TRUE(before.ok()) << before.status().ToString();
   ASSERT_EQ(before->state(), v1::JOB_FAILED);
-  EXPECT_EQ(before->retries(), 2);
+  // Window 2's three attempts; on a loaded machine a heartbeat gap (300 ms) may also evict the
+  // worker once and add an attempt elsewhere, so at least 2 (flaked once as 3 under load).
+  EXPECT_GE(before->retries(), 2);
   ASSERT_TRUE(cluster.RestartCoordinator().ok());
   client = cluster.Client();
   v1::ClientRequest req;
@@ -589,7 +591,7 @@ TEST(FaultInProcessTest, EndedJobsKeepTheirCountsAcrossARestart) {
   EXPECT_EQ(after->status().job().state(), v1::JOB_FAILED);
   EXPECT_EQ(after->status().job().windows_done(), before->windows_done());
   EXPECT_EQ(after->status().job().windows_total(), 4);
-  EXPECT_EQ(after->status().job().retries(), 2);
+  EXPECT_EQ(after->status().job().retries(), before->retries());
 }
 
 // Defect 12: one bad row in the store stopped the whole coordinator from starting. Now that

@@ -78,13 +78,25 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
   lopt.heartbeat_interval = std::chrono::milliseconds(100);
   lopt.progress_interval = std::chrono::milliseconds(50);
   v1::JobState last = v1::JOB_STATE_UNSPECIFIED;
-  lopt.on_progress = [&](const v1::JobInfo& info) { last = info.state(); };
+  int retries = 0;
+  lopt.on_progress = [&](const v1::JobInfo& info) {
+    last = info.state();
+    retries = info.retries();
+  };
   auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
   ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
   EXPECT_EQ(*bytes, expected) << workers << " worker(s)";
   EXPECT_EQ(last, v1::JOB_SUCCEEDED);
   EXPECT_EQ(steps.global_steps.load(), single->plan.global_num * 2);  // 2 DDIM steps per window
-  EXPECT_EQ(steps.local_steps.load(), single->plan.local_num * 2);
+  // Exact unless a window ran again: on a loaded machine a worker may miss its 300 ms heartbeat
+  // window and be evicted, and the repeated attempt (and the abandoned one, up to its cancel)
+  // counts its steps too -- the flake "14 local steps instead of 12" of ClusterPipelineTest.(3,1).
+  if (retries == 0) {
+    EXPECT_EQ(steps.local_steps.load(), single->plan.local_num * 2);
+  } else {
+    EXPECT_GE(steps.local_steps.load(), single->plan.local_num * 2);
+    EXPECT_LE(steps.local_steps.load(), (single->plan.local_num + retries) * 2);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
