@@ -4,42 +4,14 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "common/base/duration.h"
 #include "common/pipeline/genre.h"
 
 namespace lodge::cli {
-namespace {
-
-struct Unit {
-  const char* suffix;
-  double ms;
-};
-// Longest suffix first ("ms" before "m", "s").
-constexpr Unit kUnits[] = {{"ms", 1}, {"s", 1000}, {"m", 60000}, {"h", 3600000}};
-
-}  // namespace
 
 StatusOr<std::chrono::milliseconds> ParseDuration(const std::string& text,
                                                   const std::string& flag) {
-  const auto bad = [&] {
-    return InvalidArgumentError(flag + " " + text +
-                                ": expected a duration such as 30s, 500ms, 2m or 1h");
-  };
-  if (text == "0") return std::chrono::milliseconds(0);
-  for (const Unit& u : kUnits) {
-    const std::string suffix(u.suffix);
-    if (text.size() <= suffix.size() ||
-        text.compare(text.size() - suffix.size(), suffix.size(), suffix) != 0) {
-      continue;
-    }
-    const std::string number = text.substr(0, text.size() - suffix.size());
-    char* end = nullptr;
-    const double v = std::strtod(number.c_str(), &end);
-    if (end != number.c_str() + number.size() || !std::isfinite(v) || v < 0) return bad();
-    const double ms = v * u.ms;
-    if (ms > 1e15) return bad();
-    return std::chrono::milliseconds(static_cast<int64_t>(std::llround(ms)));
-  }
-  return bad();
+  return lodge::ParseDuration(text, flag);  // common/base/duration.h: one parser everywhere
 }
 
 std::string FormatDuration(std::chrono::milliseconds d) {

@@ -32,7 +32,8 @@ inline constexpr const char* kGroupCluster = "Cluster";
 inline constexpr const char* kCommandsLocal = "Local work (this machine)";
 inline constexpr const char* kCommandsCluster = "Cluster work (a lodge-coordinator)";
 
-// "30s", "500ms", "1.5s", "2m", "1h"; "0" alone means zero. A unit is required otherwise.
+// "30s", "500ms", "1.5s", "2m", "1h", "7d"; "0" alone means zero. A unit is required otherwise
+// (common/base/duration.h).
 // InvalidArgument naming `flag`.
 StatusOr<std::chrono::milliseconds> ParseDuration(const std::string& text, const std::string& flag);
 // "10s", "1500ms", "2m" (the shortest exact spelling).

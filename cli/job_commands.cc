@@ -1,5 +1,5 @@
-// lodge submit/status/list/workers/cancel/retry/wait/get/keygen: the job CLI over the lodge.v1
-// client protocol (proto/README.md). The coordinator address comes from --coordinator or
+// lodge submit/status/list/workers/cancel/retry/delete/prune/wait/get/keygen: the job CLI over the
+// lodge.v1 client protocol (proto/README.md). The coordinator address comes from --coordinator or
 // LODGE_COORDINATOR; CURVE keys from --server-key/--key or LODGE_SERVER_KEY/LODGE_KEY.
 // Tables follow kubectl/squeue (one row per job, fixed columns, no borders); --json prints the
 // same data for scripts, with the table's state names and null for a time not known yet.
@@ -618,6 +618,78 @@ void RegisterRetry(CLI::App& app) {
   });
 }
 
+// Retention (proto/README.md "Retention"): `lodge delete JOB...` removes ended jobs (one
+// request each: every id is tried, the exit code is the first failure's); `lodge prune` the
+// ended jobs beyond --older-than and --keep. Each deleted job is printed as "<id> deleted".
+void RegisterDelete(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "delete", "delete ended jobs: their record, window results and outputs on the coordinator");
+  auto conn = std::make_shared<ConnectionFlags>();
+  auto jobs = std::make_shared<std::vector<std::string>>();
+  AddConnectionFlags(cmd, conn.get());
+  cmd->add_option("job", *jobs, "job ids (a QUEUED or RUNNING job is refused: cancel it first)")
+      ->required()
+      ->group(kGroupInput);
+  cmd->callback([conn, jobs] {
+    auto s = Connect(*conn);
+    if (!s.ok()) Fail("delete", s.status());
+    Status first;
+    for (const std::string& job : *jobs) {
+      v1::ClientRequest req;
+      req.mutable_delete_job()->set_job_id(job);
+      auto reply = (*s)->client->Call(req);
+      if (!reply.ok() && reply.status().code() == StatusCode::kUnavailable) {
+        Fail("delete", reply.status());
+      }
+      if (!reply.ok()) {
+        std::fprintf(stderr, "lodge delete: %s\n", reply.status().message().c_str());
+        if (first.ok()) first = reply.status();
+        continue;
+      }
+      std::printf("%s deleted\n", job.c_str());
+    }
+    std::fflush(stdout);
+    if (!first.ok()) throw CLI::RuntimeError(ExitCodeFor(first));
+  });
+}
+
+void RegisterPrune(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "prune", "delete the ended jobs older than --older-than and beyond the --keep newest");
+  struct Flags {
+    ConnectionFlags conn;
+    int64_t older_than_ms = -1;
+    int keep = -1;
+  };
+  auto f = std::make_shared<Flags>();
+  AddConnectionFlags(cmd, &f->conn);
+  cmd->add_option("--older-than", f->older_than_ms, "jobs that ended at least this long ago (7d)")
+      ->transform(DurationMs())
+      ->type_name("DURATION")
+      ->group(kGroupInput);
+  cmd->add_option("--keep", f->keep, "keep this many most recently ended jobs")
+      ->check(CLI::NonNegativeNumber)
+      ->group(kGroupInput);
+  cmd->callback([f] {
+    if (f->older_than_ms < 0 && f->keep < 0) {
+      Fail("prune", InvalidArgumentError("give --older-than DURATION, --keep N or both "
+                                         "(--keep 0 deletes every ended job)"));
+    }
+    auto s = Connect(f->conn);
+    if (!s.ok()) Fail("prune", s.status());
+    v1::ClientRequest req;
+    if (f->older_than_ms >= 0) {
+      req.mutable_prune()->set_older_than_seconds(static_cast<double>(f->older_than_ms) / 1000);
+    }
+    if (f->keep >= 0) req.mutable_prune()->set_keep(f->keep);
+    auto reply = (*s)->client->Call(req);
+    if (!reply.ok()) Fail("prune", reply.status());
+    for (const std::string& job : reply->prune().job_ids())
+      std::printf("%s deleted\n", job.c_str());
+    std::fprintf(stderr, "pruned %d job(s)\n", reply->prune().job_ids_size());
+  });
+}
+
 void PrintProgress(const v1::JobInfo& j) {
   const int total = std::max(1, j.windows_total());
   const int filled = kProgressBarWidth * j.windows_done() / total;
@@ -794,6 +866,8 @@ void RegisterJobCommands(CLI::App& app) {
   RegisterWorkers(app);
   RegisterCancel(app);
   RegisterRetry(app);
+  RegisterDelete(app);  // retention
+  RegisterPrune(app);
   RegisterWait(app);
   RegisterGet(app);
   RegisterKeygen(app);

@@ -505,6 +505,22 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       *reply.mutable_retry()->mutable_job() = *info;
       break;
     }
+    case v1::ClientRequest::kDeleteJob: {  // retention (retention.cc)
+      Status deleted = scheduler_->Delete(req.delete_job().job_id());
+      if (!deleted.ok()) return ReplyClient(id, reply, deleted);
+      reply.mutable_delete_job()->set_job_id(req.delete_job().job_id());
+      break;
+    }
+    case v1::ClientRequest::kPrune: {
+      const v1::PruneRequest& pr = req.prune();
+      auto pruned = scheduler_->Prune(pr.has_older_than_seconds()
+                                          ? std::optional<double>(pr.older_than_seconds())
+                                          : std::nullopt,
+                                      pr.has_keep() ? std::optional<int>(pr.keep()) : std::nullopt);
+      if (!pruned.ok()) return ReplyClient(id, reply, pruned.status());
+      for (const std::string& j : *pruned) reply.mutable_prune()->add_job_ids(j);
+      break;
+    }
     case v1::ClientRequest::kWorkers: {
       const auto now = owner_->clock_->Now();
       auto* out = reply.mutable_workers();
@@ -643,6 +659,7 @@ void Coordinator::Server::Housekeeping(bool may_evict) {
     hb.mutable_heartbeat();
     SendToWorker(id, hb);
   }
+  scheduler_->ApplyRetention();  // --keep-finished, and a bounded step of store shrinking
 }
 
 Status Coordinator::Server::Loop() {

@@ -1,11 +1,13 @@
 #include "coordinator/coordinator_main.h"
 
 #include <CLI/CLI.hpp>
-
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <functional>
 #include <mutex>
 
+#include "common/base/duration.h"
 #include "common/base/logging.h"
 #include "common/transport/signal_waiter.h"
 #include "coordinator/coordinator.h"
@@ -13,6 +15,24 @@
 #include "coordinator/metrics_server.h"
 
 namespace lodge::coordinator {
+
+Status ParseKeepFinished(const std::string& text, SchedulerOptions* options) {
+  if (!text.empty() &&
+      std::all_of(text.begin(), text.end(), [](unsigned char c) { return std::isdigit(c) != 0; })) {
+    constexpr size_t kMaxCountDigits = 9;  // fits an int
+    if (text.size() > kMaxCountDigits) {
+      return InvalidArgumentError("--keep-finished " + text + ": a count must be under 1e9");
+    }
+    options->keep_finished_count = std::stoi(text);
+    return OkStatus();
+  }
+  auto d = ParseDuration(text, "--keep-finished");
+  if (!d.ok()) {
+    return InvalidArgumentError(d.status().message() + " (or a count of jobs such as 1000)");
+  }
+  options->keep_finished_for = *d;
+  return OkStatus();
+}
 
 int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   CoordinatorOptions opt;
@@ -59,6 +79,12 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--numerics-wait-s", numerics_wait_s,
                  "seconds a job waits for a worker with its numerics before its status says so")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  // Retention (retention.cc): "7d" (a duration, common/base/duration.h) or "100" (a count).
+  std::string keep_finished;
+  app.add_option("--keep-finished", keep_finished,
+                 "delete ended jobs (store rows and outputs) once they ended this long ago "
+                 "(e.g. 7d, 12h) or beyond this many most recent (e.g. 1000); default: keep all")
+      ->type_name("DURATION|N");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -73,6 +99,10 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
     std::fprintf(stderr, "lodge-coordinator: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
+  if (!keep_finished.empty()) {
+    Status kept = ParseKeepFinished(keep_finished, &opt.scheduler);
+    if (!kept.ok()) return fail(kept);
+  }
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
   opt.scheduler.numerics_wait =
       std::chrono::milliseconds(static_cast<int64_t>(numerics_wait_s * 1000));

@@ -13,10 +13,16 @@
 
 #include "common/base/status.h"
 #include "coordinator/job_backend.h"
+#include "coordinator/scheduler.h"
 
 namespace lodge::coordinator {
 
 using BackendFactory = std::function<StatusOr<std::unique_ptr<JobBackend>>(const std::string& model_path)>;
+
+// --keep-finished: all digits is a count of ended jobs kept (keep_finished_count), anything else
+// a duration (common/base/duration.h: "7d", "12h"; keep_finished_for). InvalidArgument naming
+// the flag otherwise.
+Status ParseKeepFinished(const std::string& text, SchedulerOptions* options);
 
 int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend);
 

@@ -29,6 +29,13 @@ CREATE TABLE IF NOT EXISTS results(
   job_id TEXT NOT NULL, idx INTEGER NOT NULL, motion BLOB NOT NULL, PRIMARY KEY(job_id, idx));
 )sql";
 
+// Tables of retention and the numerics pin, created after kSchema (job_store.h).
+constexpr char kNumericsSchema[] = R"sql(
+CREATE TABLE IF NOT EXISTS job_numerics(
+  job_id TEXT NOT NULL, numerics TEXT NOT NULL, PRIMARY KEY(job_id, numerics));
+)sql";
+constexpr int64_t kAutoVacuumIncremental = 2;  // PRAGMA auto_vacuum value (sqlite.org/pragma)
+
 // RAII prepared statement with positional binding helpers.
 class Stmt {
  public:
@@ -121,6 +128,8 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
                                      "(tables: " + tables.Text(0) + "); it was not modified");
     }
   }
+  // Before the first table exists (a new store); an older store is converted below.
+  LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA auto_vacuum=INCREMENTAL"));
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
   {
@@ -138,7 +147,9 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
     LODGE_RETURN_IF_ERROR(
         store->Exec("ALTER TABLE jobs ADD COLUMN plan_attempts INTEGER NOT NULL DEFAULT 0"));
   }
+  LODGE_RETURN_IF_ERROR(store->Exec(kNumericsSchema));
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA user_version=2"));
+  LODGE_RETURN_IF_ERROR(store->EnsureIncrementalVacuum());
   return store;
 }
 
@@ -341,6 +352,68 @@ StatusOr<std::vector<AttemptRow>> JobStore::LoadAttempts(const std::string& job_
                    s.Text(4)});
   }
   if (rc != SQLITE_DONE) return Error("load attempts of " + job_id);
+  return out;
+}
+
+// --- Retention and the numerics pin ---------------------------------------------------------
+
+Status JobStore::EnsureIncrementalVacuum() {
+  Stmt s(db_, "PRAGMA auto_vacuum");
+  if (!s.ok() || s.Step() != SQLITE_ROW) return Error("read auto_vacuum");
+  if (s.Int(0) == kAutoVacuumIncremental) return OkStatus();
+  // A store created before retention: one VACUUM makes the setting take effect (at open,
+  // before the coordinator serves anyone).
+  return Exec("VACUUM");
+}
+
+Status JobStore::DeleteJobs(const std::vector<std::string>& job_ids) {
+  if (job_ids.empty()) return OkStatus();
+  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  static constexpr const char* kDeletes[] = {
+      "DELETE FROM results WHERE job_id=?", "DELETE FROM attempts WHERE job_id=?",
+      "DELETE FROM windows WHERE job_id=?", "DELETE FROM job_numerics WHERE job_id=?",
+      "DELETE FROM jobs WHERE id=?"};
+  for (const std::string& id : job_ids) {
+    for (const char* sql : kDeletes) {
+      Stmt s(db_, sql);
+      s.Bind(1, id);
+      if (!s.ok() || s.Step() != SQLITE_DONE) {
+        Status st = Error("delete job " + id);
+        (void)Exec("ROLLBACK");
+        return st;
+      }
+    }
+  }
+  return Exec("COMMIT");
+}
+
+StatusOr<int64_t> JobStore::IncrementalVacuum(int max_pages) {
+  const std::string sql = "PRAGMA incremental_vacuum(" + std::to_string(max_pages) + ")";
+  LODGE_RETURN_IF_ERROR(Exec(sql.c_str()));
+  int64_t left = 0;
+  {
+    Stmt s(db_, "PRAGMA freelist_count");
+    if (!s.ok() || s.Step() != SQLITE_ROW) return Error("read freelist_count");
+    left = s.Int(0);
+  }  // finalized: a checkpoint needs no statement of this connection running
+  if (left == 0) LODGE_RETURN_IF_ERROR(Exec("PRAGMA wal_checkpoint(TRUNCATE)"));
+  return left;
+}
+
+Status JobStore::RecordNumerics(const std::string& job_id, const std::string& numerics) {
+  Stmt s(db_, "INSERT OR IGNORE INTO job_numerics(job_id, numerics) VALUES(?,?)");
+  s.Bind(1, job_id).Bind(2, numerics);
+  if (!s.ok() || s.Step() != SQLITE_DONE) return Error("record numerics of " + job_id);
+  return OkStatus();
+}
+
+StatusOr<std::vector<std::string>> JobStore::LoadNumerics(const std::string& job_id) {
+  Stmt s(db_, "SELECT numerics FROM job_numerics WHERE job_id=? ORDER BY numerics");
+  s.Bind(1, job_id);
+  std::vector<std::string> out;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) out.push_back(s.Text(0));
+  if (rc != SQLITE_DONE) return Error("load numerics of " + job_id);
   return out;
 }
 

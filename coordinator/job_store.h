@@ -11,6 +11,11 @@
 //            (interrupted: ended by the coordinator itself -- a restart or a stall -- and, like
 //            handed_back, not counted against the window's max_attempts)
 //   results(job_id, idx, motion BLOB (serialized lodge.v1.Tensor), PK(job_id, idx))
+//   job_numerics(job_id, numerics, PK(job_id, numerics)): the numerics fingerprints of the
+//            workers whose results were accepted (numerics_pin.h: the pin survives a restart)
+// Retention: auto_vacuum=INCREMENTAL (an older store is converted by one VACUUM at open), so
+// DeleteJobs frees pages that IncrementalVacuum then returns to the file system a bounded
+// number at a time (the caller's loop is never blocked for long).
 // A result and its window's done flag and attempt outcome are written in one transaction, so
 // after a crash a window is either done with its result or not done.
 //
@@ -106,12 +111,23 @@ class JobStore {
   StatusOr<std::vector<std::string>> LoadResults(const std::string& job_id);  // window order
   StatusOr<std::vector<AttemptRow>> LoadAttempts(const std::string& job_id);
 
+  // Retention (coordinator --keep-finished, lodge prune/delete): every row of the jobs, in
+  // one transaction.
+  Status DeleteJobs(const std::vector<std::string>& job_ids);
+  // Returns at most `max_pages` free pages to the file system; once none are left, checkpoints
+  // and truncates the WAL. Returns the free pages still left (0: the files are at their size).
+  StatusOr<int64_t> IncrementalVacuum(int max_pages);
+  // The numerics of a job's accepted results (job_numerics; numerics_pin.h).
+  Status RecordNumerics(const std::string& job_id, const std::string& numerics);
+  StatusOr<std::vector<std::string>> LoadNumerics(const std::string& job_id);
+
   const std::string& path() const { return path_; }
 
  private:
   JobStore(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
   Status Exec(const char* sql);
   Status Error(const std::string& what) const;
+  Status EnsureIncrementalVacuum();
 
   sqlite3* db_;
   std::string path_;

@@ -27,6 +27,14 @@ void NumericsPin::Dispatched(const WorkerEntry& worker, bool allow_mixed) {
   starved_since_.reset();
 }
 
+void NumericsPin::Restore(const std::vector<std::string>& computed) {
+  computed_.insert(computed.begin(), computed.end());
+  if (computed.empty()) return;
+  pinned_ = true;
+  numerics_ = computed.front();
+  starved_since_.reset();
+}
+
 std::string NumericsPin::Waiting(transport::Clock::TimePoint now,
                                  std::chrono::milliseconds wait) const {
   if (!pinned_ || !starved_since_ || now - *starved_since_ < wait) return {};

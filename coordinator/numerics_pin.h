@@ -11,8 +11,9 @@
 // With allow_mixed (coordinator --allow-mixed-numerics) any worker may take any window.
 // Every accepted result's numerics are recorded (JobInfo.window_numerics, the job's JSON).
 //
-// The pin is not persisted: after a coordinator restart a job is pinned again by its next
-// dispatch (its earlier windows' numerics are not in the job store).
+// The pin survives a coordinator restart: the scheduler records each accepted result's
+// numerics in the job store (job_numerics, before the result itself) and Restore()s them when
+// it resumes the job, so its remaining windows go only to workers with those numerics.
 //
 // Thread safety: not thread-safe; owned by the scheduler (the coordinator's server thread).
 #ifndef LODGE_COORDINATOR_NUMERICS_PIN_H_
@@ -40,6 +41,10 @@ class NumericsPin {
   void Dispatched(const WorkerEntry& worker, bool allow_mixed);
   // A result from a worker with `numerics` was accepted.
   void Computed(const std::string& numerics) { computed_.insert(numerics); }
+  bool HasComputed(const std::string& numerics) const { return computed_.count(numerics) != 0; }
+  // After a restart: the numerics of the results accepted before it (JobStore::LoadNumerics,
+  // sorted). A job with any pins to the first (the only one unless mixing was allowed).
+  void Restore(const std::vector<std::string>& computed);
   // The numerics of the accepted results, sorted.
   std::vector<std::string> computed() const { return {computed_.begin(), computed_.end()}; }
   // JobInfo.waiting: non-empty once no worker with the pinned numerics was connected for `wait`.

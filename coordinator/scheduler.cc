@@ -84,6 +84,12 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
     if (!job.row.plan.empty()) job.row.spec = WithoutFeatures(job.row.spec);
     const std::string id = job.row.id;
     const int state = static_cast<int>(job.row.state);
+    // The numerics of its accepted results: the pin of a resumed job, window_numerics of all.
+    if (auto numerics = store_->LoadNumerics(id); numerics.ok()) {
+      job.numerics.Restore(*numerics);
+    } else {
+      broken.emplace_back(id, numerics.status());
+    }
     if (state < static_cast<int>(StoredJobState::kQueued) ||
         state > static_cast<int>(StoredJobState::kCancelled)) {
       broken.emplace_back(id, DataLossError("job store " + store_->path() + ": job " + id +
@@ -339,8 +345,15 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
   }
   std::string motion;
   result.motion().SerializeToString(&motion);
-  Status st = store_->SaveResult(job->row.id, idx, result.attempt(), motion,
-                                 result.compute_seconds(), now_unix);
+  // The numerics first (once per job and fingerprint), so a restart cannot lose the pin of a
+  // window already done (numerics_pin.h).
+  Status st = job->numerics.HasComputed(worker->numerics)
+                  ? OkStatus()
+                  : store_->RecordNumerics(job->row.id, worker->numerics);
+  if (st.ok()) {
+    st = store_->SaveResult(job->row.id, idx, result.attempt(), motion, result.compute_seconds(),
+                            now_unix);
+  }
   if (!st.ok()) {
     log->error("{}", st.ToString());
     if (current) {
@@ -467,8 +480,10 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
   job.row.error_code = 0;
   job.row.error_message.clear();
   job.row.finished_unix = 0;
+  // An ended job keeps neither its plan nor its features in memory (EndJob): from the store.
+  LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
+  job.row.plan = std::move(stored.plan);
   if (job.row.plan.empty()) {
-    LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
     job.row.spec = std::move(stored.spec);  // with its features again, for the global stage
     job.row.state = StoredJobState::kQueued;
     LODGE_RETURN_IF_ERROR(store_->ResetPlanAttempts(job_id));
@@ -537,9 +552,11 @@ void Scheduler::FinishJob(Job& job) {
 std::vector<FinishRequest> Scheduler::TakeFinishes() { return std::exchange(finishes_, {}); }
 
 void Scheduler::OnFinished(const std::string& job_id, const StatusOr<std::string>& output_path) {
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end() || !it->second.finishing) return;
+  it->second.finishing = false;  // also when cancelled meanwhile: it may be deleted now
   Job* job = FindActive(job_id);
-  if (job == nullptr || !job->finishing) return;  // cancelled meanwhile
-  job->finishing = false;
+  if (job == nullptr) return;  // cancelled meanwhile
   if (!output_path.ok()) return FailJob(*job, output_path.status());
   GetLogger("coordinator")->info("job {} succeeded: {}", job_id, *output_path);
   EndJob(*job, StoredJobState::kSucceeded, OkStatus(), *output_path);
@@ -554,10 +571,22 @@ void Scheduler::EndJob(Job& job, StoredJobState state, const Status& why,
   job.row.output_path = output;
   LogStoreError(store_->SetJobState(job.row.id, state, job.row.error_code, job.row.error_message,
                                     job.row.finished_unix, output));
-  // Windows stay for Info(); their task bytes and the inline features are no longer needed
-  // (`lodge retry` reloads what it needs from the store).
-  for (Window& w : job.windows) w.task.clear();
+  // Issue 11 defect 6: an ended job keeps only its record -- its counts move into the row
+  // (as for a job loaded ended after a restart) and its windows (tasks with their constraints),
+  // plan and inline features are dropped; `lodge retry` reloads what it needs from the store.
+  if (!job.windows.empty()) {
+    int retries = 0;
+    for (const Window& w : job.windows) retries += std::max(0, w.attempts - 1);
+    job.row.num_windows = static_cast<int>(job.windows.size());
+    job.row.windows_done = job.done;
+    job.row.retries = retries;
+  }
+  std::vector<Window>().swap(job.windows);
+  job.done = 0;
+  std::string().swap(job.row.plan);
   job.row.spec = WithoutFeatures(job.row.spec);
+  job.row.spec.shrink_to_fit();
+  job_ended_since_sweep_ = true;
 }
 
 v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {

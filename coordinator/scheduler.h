@@ -32,14 +32,15 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "common/base/status.h"
 #include "common/transport/clock.h"
-#include "coordinator/job_backend.h"
 #include "coordinator/finish_job.h"
+#include "coordinator/job_backend.h"
 #include "coordinator/job_store.h"
 #include "coordinator/numerics_pin.h"
 #include "coordinator/worker_registry.h"
@@ -64,6 +65,11 @@ struct SchedulerOptions {
   // allow_mixed_numerics; a job that waited this long for such a worker says so in its status.
   bool allow_mixed_numerics = false;
   std::chrono::milliseconds numerics_wait{std::chrono::seconds(60)};
+  // Retention (coordinator --keep-finished; retention.cc): ended jobs are deleted -- store rows
+  // and output directory -- once they ended this long ago, or beyond this many most recently
+  // ended ones. Unset: kept until `lodge prune` / `lodge delete`.
+  std::optional<std::chrono::milliseconds> keep_finished_for;
+  std::optional<int> keep_finished_count;
 };
 
 // Counts for the metrics endpoint (coordinator/metrics.h): jobs by StoredJobState (index
@@ -123,6 +129,19 @@ class Scheduler {
   std::vector<FinishRequest> TakeFinishes();
   // WriteFinishedJob's outcome for `job_id`: SUCCEEDED with the .npy path, or FAILED.
   void OnFinished(const std::string& job_id, const StatusOr<std::string>& output_path);
+  // Retention (retention.cc; proto/README.md "Retention"). Delete: an ended job's store rows
+  // and output directory; NOT_FOUND for an unknown id, FAILED_PRECONDITION for a job that has
+  // not ended (cancel it first) or is still writing its outputs.
+  Status Delete(const std::string& job_id);
+  // Deletes the ended jobs that ended at least `older_than_s` ago and are not among the `keep`
+  // most recently ended (an unset limit does not restrict; both unset: INVALID_ARGUMENT).
+  // Returns their ids, oldest first.
+  StatusOr<std::vector<std::string>> Prune(std::optional<double> older_than_s,
+                                           std::optional<int> keep);
+  // Once per server-loop turn: the --keep-finished policy (a sweep when a job ended, at most
+  // once a second, and every kRetentionSweep), and a bounded step of store shrinking after
+  // deletions (JobStore::IncrementalVacuum).
+  void ApplyRetention();
   // The earliest running-window deadline, for the server's poll timeout.
   transport::Clock::TimePoint NextDeadline() const;
   // O(jobs + windows of running jobs); scheduler_counts.cc.
@@ -162,6 +181,8 @@ class Scheduler {
   // Queues the job's FinishRequest (or fails it if its stored results are incomplete).
   void FinishJob(Job& job);
   void EndJob(Job& job, StoredJobState state, const Status& why, const std::string& output);
+  // Deletes ended jobs (store rows in batches, output directories, memory); retention.cc.
+  Status DeleteEnded(const std::vector<std::string>& job_ids);
   v1::JobInfo ToInfo(const Job& job, int total_capacity) const;
 
   JobStore* store_;
@@ -172,6 +193,10 @@ class Scheduler {
   std::deque<std::pair<std::string, int>> pending_;
   std::vector<std::pair<std::string, v1::SegmentRef>> cancels_;
   std::vector<FinishRequest> finishes_;
+  // Retention state (retention.cc).
+  bool job_ended_since_sweep_ = false;
+  bool store_has_free_pages_ = false;
+  transport::Clock::TimePoint last_sweep_{};
 };
 
 }  // namespace lodge::coordinator

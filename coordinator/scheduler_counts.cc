@@ -8,7 +8,7 @@ SchedulerCounts Scheduler::Counts() const {
   for (const auto& [id, job] : jobs_) {
     const int state = static_cast<int>(job.row.state);
     if (state >= 1 && state <= static_cast<int>(c.jobs.size())) ++c.jobs[state - 1];
-    c.windows_done += job.done;
+    c.windows_done += job.windows.empty() ? job.row.windows_done : job.done;  // ended: the row
     if (job.row.state != StoredJobState::kRunning) continue;
     for (const Window& w : job.windows) {
       if (w.done) continue;

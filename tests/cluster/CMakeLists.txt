@@ -31,6 +31,20 @@ lodge_test(NAME cluster_fault_test
   LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json SQLite::SQLite3
   LABELS faults TIMEOUT 240)
 
+# Retention (lodge delete/prune, --keep-finished, store shrinking, memory per finished job) and
+# the durable numerics pin: part of the fault suite.
+lodge_test(NAME cluster_retention_test
+  SOURCES cluster_retention_test.cc process_cluster.cc subprocess.cc
+  LIBS lodge_cluster_fakes SQLite::SQLite3
+  LABELS faults TIMEOUT 240)
+
+# System faults: a network cut (network namespaces + veth) and full disks (tmpfs) for the
+# outputs and the store; root only -- elsewhere each case is reported SKIPPED with the reason.
+lodge_test(NAME cluster_system_fault_test
+  SOURCES cluster_system_fault_test.cc process_cluster.cc subprocess.cc
+  LIBS lodge_cluster_fakes
+  LABELS faults TIMEOUT 240)
+
 # Load: 200 jobs, 4 clients, 2 workers, tiny random bundle (labels heavy + load: out of the
 # default suite; run with `ctest --test-dir build -L load`).
 lodge_test(NAME cluster_load_test
@@ -38,7 +52,8 @@ lodge_test(NAME cluster_load_test
   LIBS lodge_cluster_fakes
   LABELS heavy load TIMEOUT 900)
 
-foreach(t cluster_process_test cluster_fault_test cluster_load_test)
+foreach(t cluster_process_test cluster_fault_test cluster_load_test cluster_retention_test
+    cluster_system_fault_test)
   add_dependencies(${t} lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
   target_compile_definitions(${t} PRIVATE
     LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"

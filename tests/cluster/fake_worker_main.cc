@@ -2,7 +2,8 @@
 // FakeExecutor. Prints "STARTED <job> <window> <attempt>" on stdout when a segment starts and
 // "CANCELLED <job> <window> <attempt>" when a blocked one is cancelled, so a test can act
 // mid-segment without sleeping. LODGE_FAKE_BLOCK_WINDOW=i makes window i block until
-// cancelled (LODGE_FAKE_BLOCK_FIRST_ONLY=1: its first attempt only).
+// cancelled (LODGE_FAKE_BLOCK_FIRST_ONLY=1: its first attempt only). LODGE_FAKE_NUMERICS=s
+// makes it report numerics s (another CPU or build) instead of the fake default.
 #include <cstdio>
 #include <cstdlib>
 
@@ -12,16 +13,22 @@
 int main(int argc, char** argv) {
   const char* block = std::getenv("LODGE_FAKE_BLOCK_WINDOW");
   const bool first_only = std::getenv("LODGE_FAKE_BLOCK_FIRST_ONLY") != nullptr;
-  return lodge::worker::WorkerMain(argc, argv, [block, first_only](const std::string& model) {
-    auto executor = std::make_unique<lodge::testing::FakeExecutor>("fake:" + model);
-    if (block != nullptr) executor->block_window = std::atoi(block);
-    executor->block_first_attempt_only = first_only;
-    auto print = [](const char* what, const lodge::v1::SegmentTask& t) {
-      std::printf("%s %s %d %d\n", what, t.job_id().c_str(), t.window_index(), t.attempt());
-      std::fflush(stdout);
-    };
-    executor->on_start = [print](const lodge::v1::SegmentTask& t) { print("STARTED", t); };
-    executor->on_cancelled = [print](const lodge::v1::SegmentTask& t) { print("CANCELLED", t); };
-    return lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>>(std::move(executor));
-  });
+  const char* numerics = std::getenv("LODGE_FAKE_NUMERICS");
+  return lodge::worker::WorkerMain(
+      argc, argv, [block, first_only, numerics](const std::string& model) {
+        auto executor = std::make_unique<lodge::testing::FakeExecutor>("fake:" + model);
+        if (numerics != nullptr) executor->numerics_value = numerics;
+        if (block != nullptr) executor->block_window = std::atoi(block);
+        executor->block_first_attempt_only = first_only;
+        auto print = [](const char* what, const lodge::v1::SegmentTask& t) {
+          std::printf("%s %s %d %d\n", what, t.job_id().c_str(), t.window_index(), t.attempt());
+          std::fflush(stdout);
+        };
+        executor->on_start = [print](const lodge::v1::SegmentTask& t) { print("STARTED", t); };
+        executor->on_cancelled = [print](const lodge::v1::SegmentTask& t) {
+          print("CANCELLED", t);
+        };
+        return lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>>(
+            std::move(executor));
+      });
 }
