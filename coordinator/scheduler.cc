@@ -88,7 +88,9 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
     if (auto numerics = store_->LoadNumerics(id); numerics.ok()) {
       job.numerics.Restore(*numerics);
     } else {
-      broken.emplace_back(id, numerics.status());
+      broken.emplace_back(id, numerics.status());  // neither planned nor resumed
+      jobs_.emplace(id, std::move(job));
+      continue;
     }
     if (state < static_cast<int>(StoredJobState::kQueued) ||
         state > static_cast<int>(StoredJobState::kCancelled)) {
@@ -474,14 +476,14 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
     return FailedPreconditionError("job " + job_id + " is " + state +
                                    "; only a FAILED job can be retried");
   }
+  // An ended job keeps neither its plan nor its features in memory (EndJob): from the store.
+  LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
   job.windows.clear();
   job.done = 0;
   job.finishing = false;
   job.row.error_code = 0;
   job.row.error_message.clear();
   job.row.finished_unix = 0;
-  // An ended job keeps neither its plan nor its features in memory (EndJob): from the store.
-  LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
   job.row.plan = std::move(stored.plan);
   if (job.row.plan.empty()) {
     job.row.spec = std::move(stored.spec);  // with its features again, for the global stage

@@ -158,22 +158,32 @@ TEST_F(RetentionTest, DeleteAndPruneRemoveRowsAndOutputsAndTheStoreShrinks) {
   EXPECT_NE(err.find("lodge delete: no job " + doomed), std::string::npos) << err;
   EXPECT_GT(CountRows(store_, "results", jobs[2]), 0);
 
-  // prune --keep 1: every ended job but the most recent one.
-  auto [prc, pout] = Lodge({"prune", "--keep", "1", "--coordinator", ep.clients});
-  EXPECT_EQ(prc, 0) << pout;
-  std::string expected;
-  for (size_t i = 0; i + 1 < jobs.size(); ++i) {
-    if (jobs[i] != doomed) expected += jobs[i] + " deleted\n";
-  }
-  EXPECT_EQ(pout, expected);
+  // prune --older-than 1h: none ended that long ago.
+  auto [orc, oout] = Lodge({"prune", "--older-than", "1h", "--coordinator", ep.clients});
+  EXPECT_EQ(orc, 0) << oout;
+  EXPECT_EQ(oout, "");
+  // prune --keep 1 (any age): every ended job but the most recently ended one.
   v1::ClientRequest list;
   list.mutable_list();
   auto listed = Call(ep, list);
   ASSERT_TRUE(listed.ok()) << listed.status().ToString();
+  std::vector<std::pair<double, std::string>> ended;  // (finished, id)
+  for (const auto& j : listed->list().jobs()) ended.emplace_back(j.finished_unix(), j.job_id());
+  std::sort(ended.begin(), ended.end());
+  ASSERT_EQ(ended.size(), jobs.size() - 1);
+  const std::string keeper = ended.back().second;
+  std::string expected;  // oldest first
+  for (size_t i = 0; i + 1 < ended.size(); ++i) expected += ended[i].second + " deleted\n";
+  auto [prc, pout] =
+      Lodge({"prune", "--keep", "1", "--older-than", "0", "--coordinator", ep.clients});
+  EXPECT_EQ(prc, 0) << pout;
+  EXPECT_EQ(pout, expected);
+  listed = Call(ep, list);
+  ASSERT_TRUE(listed.ok()) << listed.status().ToString();
   ASSERT_EQ(listed->list().jobs_size(), 1);
-  EXPECT_EQ(listed->list().jobs(0).job_id(), jobs.back());
-  EXPECT_EQ(CountRows(store_, "results", jobs[0]), 0);
-  auto kept = WaitTerminal(ep, jobs.back());
+  EXPECT_EQ(listed->list().jobs(0).job_id(), keeper);
+  EXPECT_EQ(CountRows(store_, "results", ended.front().second), 0);
+  auto kept = WaitTerminal(ep, keeper);
   ASSERT_TRUE(kept.ok());
   ExpectOutputMatchesSingleProcessRun(*kept);
 
