@@ -668,7 +668,7 @@ void RegisterPrune(CLI::App& app) {
       ->type_name("DURATION")
       ->group(kGroupInput);
   cmd->add_option("--keep", f->keep, "keep this many most recently ended jobs")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->group(kGroupInput);
   cmd->callback([f] {
     if (f->older_than_ms < 0 && f->keep < 0) {

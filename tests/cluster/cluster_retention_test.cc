@@ -126,6 +126,11 @@ TEST_F(RetentionTest, DeleteAndPruneRemoveRowsAndOutputsAndTheStoreShrinks) {
   EXPECT_NE(err.find("lodge prune: give --older-than DURATION, --keep N or both"),
             std::string::npos)
       << err;
+  std::tie(rc, err) = LodgeStderr({"prune", "--keep", "-1", "--coordinator", ep.clients});
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(err.find("lodge prune: --keep: Value -1 not in range 0 to 2147483647"),
+            std::string::npos)
+      << err;
 
   auto w = StartWorker(ep, "w");
   std::vector<std::string> jobs = {running};
