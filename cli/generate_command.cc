@@ -5,19 +5,24 @@
 //       [--video [--gif] [--width W --height H]] [--skeleton J.npy] -o OUTDIR
 //
 // Writes OUTDIR/<name>.npy, (T, 139) float32 in the official layout (improved: T = song frames;
-// official: floor(T/256)*256), OUTDIR/<name>.json (model hash, seed, options, plan, timings,
-// an untrained warning for random bundles), the chosen exports and, with --video, <name>.mp4
-// with the song (common/motion/job_outputs.h). Progress: a bar on a terminal (stage, windows,
-// sampler steps, ETA), plain log lines otherwise.
+// official: floor(T/256)*256), the job record OUTDIR/<name>.json (docs/job-record.md), the
+// chosen exports and, with --video, <name>.mp4 with the song (common/motion/job_outputs.h).
+// Progress: a bar on a terminal (stage, windows, sampler steps, ETA), plain log lines
+// otherwise.
 //
-// The song runs through the cluster code in this process (issue #4 "single machine"):
-// local_cluster::RunInProcess = a Coordinator with the PipelineBackend (global stage, stitching)
-// and N in-process Workers with the PipelineExecutor (one local window each at a time) over
-// inproc://; --threads cores (0: all) are split between N = min(cores, local windows) workers and
-// cores / N intra-op threads per window (pipeline::SplitThreads). The job store is SQLite ":memory:"; the coordinator's
-// own copy of the output goes to a temp dir OUTDIR/.lodge-generate-XXXXXX that is removed
-// afterwards, so nothing but the files above is left. Flags map onto GenerateOptions /
-// JobSpec (defaults live in common/pipeline/generate.h and diffusion/sampler_options.h).
+// RunGenerate, top to bottom: CheckFlags -> LoadFeatures -> LoadModel -> DescribeSong (the
+// options from the flags shared with `lodge submit` (ResolveSampling), the plan, the JobSpec
+// (transport::GenerateOptionsToJobSpec)) -> RunSong -> WriteOutputs.
+//
+// RunSong runs the job through the cluster code in this process: local_cluster::RunInProcess
+// = a Coordinator with the PipelineBackend (global stage, stitching, the job record) and N
+// in-process Workers with the PipelineExecutor (one local window each at a time) over
+// inproc://; --threads cores (0: all) are split between N = min(cores, local windows) workers
+// and cores / N intra-op threads per window (pipeline::SplitThreads). The job store is SQLite
+// ":memory:"; the coordinator's own copy of the output goes to a temp dir
+// OUTDIR/.lodge-generate-XXXXXX that is removed afterwards, so nothing but the files above is
+// left. WriteOutputs writes the coordinator's record with this copy's "outputs" and "run"
+// (pipeline::AmendJobRecord), as `lodge get` does with the cluster's.
 #include <stdlib.h>
 #include <unistd.h>
 
@@ -28,7 +33,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,12 +47,10 @@
 #include "common/features/music_features.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
-#include "common/pipeline/numerics.h"
-#include "common/pipeline/genre.h"
+#include "common/pipeline/job_record.h"
 #include "common/pipeline/step_progress.h"
 #include "common/pipeline/thread_pool.h"
-#include "common/transport/keyframe_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/transport/job_spec_convert.h"
 #include "coordinator/pipeline_backend.h"
 #include "local_cluster/local_cluster.h"
 #include "worker/pipeline_executor.h"
@@ -74,7 +76,7 @@ struct GenerateFlags {
   std::string skeleton;  // rest joints .npy for exports/video (default: the bundle's)
 };
 
-// Features from --features (T, 35) .npy (float32 or float64) or from the song.
+// Step 2: features from --features (T, 35) .npy (float32 or float64) or from the song.
 Status LoadFeatures(const GenerateFlags& f, std::vector<float>* out, int64_t* frames, int* dims) {
   if (!f.features.empty()) {
     LODGE_ASSIGN_OR_RETURN(NpyArray a, ReadNpy(f.features));
@@ -194,82 +196,118 @@ class ScratchDir {
   std::string path_;
 };
 
-Status RunGenerate(const GenerateFlags& f) {
+// Step 1: the flags that need no file; the output options they give (basename and record
+// are set later).
+StatusOr<motion::JobOutputOptions> CheckFlags(const GenerateFlags& f) {
   if (f.song.empty() == f.features.empty())
     return InvalidArgumentError("give exactly one of a song file or --features F.npy");
   if (f.model.empty()) return InvalidArgumentError("--model is required (a bundle from `lodge convert`)");
   if (f.output_dir.empty()) return InvalidArgumentError("-o/--output is required (an output directory)");
   if (f.threads < 0) return InvalidArgumentError("--threads must be >= 0 (0: all cores)");
-  motion::JobOutputOptions out;
-  LODGE_ASSIGN_OR_RETURN(out.formats, ParseExportList(f.exports));
   if (f.gif && !f.video) return InvalidArgumentError("--gif needs --video");
   if (f.name.find('/') != std::string::npos)
     return InvalidArgumentError("--name " + f.name + ": must be a file name without '/'");
-
+  motion::JobOutputOptions out;
+  LODGE_ASSIGN_OR_RETURN(out.formats, ParseExportList(f.exports));
   LODGE_ASSIGN_OR_RETURN(out.exports.up, motion::ParseUpAxis(f.up));
-  pipeline::GenerateOptions o;
-  LODGE_RETURN_IF_ERROR(ResolveSampling(f.sampling, &o));
-  o.threads = f.threads;
+  out.video = f.video;
+  out.gif = f.gif;
+  if (f.video) {
+    if (f.song.empty())
+      GetLogger("cli")->warn("--video with --features: no song file, the video is silent");
+    out.render.audio_path = f.song;
+    out.render.scene.width = f.video_width;
+    out.render.scene.height = f.video_height;
+  }
+  return out;
+}
 
-  std::vector<float> feats;
-  int64_t frames = 0;
-  int dims = 0;
-  LODGE_RETURN_IF_ERROR(LoadFeatures(f, &feats, &frames, &dims));
-
-  auto log = GetLogger("cli");
-  const auto t_load = std::chrono::steady_clock::now();
+// Step 3: the model, timed for the record. (An untrained bundle is announced once, by
+// Bundle::Open.)
+StatusOr<std::shared_ptr<const pipeline::LodgeModel>> LoadModel(const GenerateFlags& f,
+                                                                double* seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
   const StatusOr<nn::ops::Precision> precision = nn::ops::ParsePrecision(f.precision);
   if (!precision.ok()) return precision.status().WithContext("--precision");
   LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
                          pipeline::LodgeModel::Load(f.model, *precision));
-  const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
-  // (An untrained bundle is announced once, by Bundle::Open.)
-  o.genre = 0;
-  if (!f.sampling.genre.empty()) {
-    LODGE_ASSIGN_OR_RETURN(
-        o.genre,
-        pipeline::ParseGenre(f.sampling.genre, model->config().local.num_genres, "--genre"));
-  }
-  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(feats.data(), frames, dims, model->config().global.cond_dim)
-                            .WithContext(f.features.empty() ? f.song : "--features " + f.features));
-  if (!f.sampling.keyframes.empty()) {
-    LODGE_ASSIGN_OR_RETURN(
-        o.keyframes, pipeline::LoadKeyframes(f.sampling.keyframes, model->config().pipeline.fps));
-  }
-  // Checked here (before the global stage) with the messages `pipeline::Generate` gives.
-  LODGE_ASSIGN_OR_RETURN(const pipeline::SongPlan plan, pipeline::PlanSong(frames, model->config().pipeline, o.mode));
-  LODGE_RETURN_IF_ERROR(pipeline::ValidateKeyframes(plan, o.keyframes));
+  *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return model;
+}
 
-  const std::string source = f.features.empty() ? f.song : f.features;
-  const std::string name = f.name.empty() ? std::filesystem::path(source).stem().string() : f.name;
+// One song described once: the options the flags give, its plan, and the JobSpec the
+// in-process coordinator runs (the one `lodge submit` with the same flags sends).
+struct SongJob {
+  std::string name;    // output stem
+  std::string source;  // the song or --features file
+  pipeline::GenerateOptions options;
+  pipeline::SongPlan plan;
   v1::JobSpec spec;
-  spec.set_song(name);
-  const std::vector<uint8_t> feat_npy = SerializeNpy(MakeNpyFloat32({frames, dims}, feats.data()));
-  spec.set_features_npy(std::string(feat_npy.begin(), feat_npy.end()));
-  spec.set_genre(o.genre);
-  spec.set_seed(o.seed);
-  spec.set_noise(static_cast<v1::NoiseGenerator>(static_cast<int>(o.generator)));
-  spec.set_compat(pipeline::CompatModeName(o.mode));
-  transport::SamplerOptionsToProto(o.local_sampler, spec.mutable_sampler());
-  spec.set_global_steps(o.global_sampler.steps);
-  for (const pipeline::Keyframe& k : o.keyframes) transport::KeyframeToProto(k, spec.add_keyframes());
+};
 
+// The song's music features, (frames, dims) row-major.
+struct Features {
+  std::vector<float> data;
+  int64_t frames = 0;
+  int dims = 0;
+};
+
+// Step 4: the features -> options, plan and spec; the checks `pipeline::Generate` makes, with
+// its messages, before the global stage.
+StatusOr<SongJob> DescribeSong(const GenerateFlags& f, const pipeline::LodgeModel& model,
+                               const Features& features) {
+  const std::vector<float>& feats = features.data;
+  const int64_t frames = features.frames;
+  const int dims = features.dims;
+  const bundle::BundleConfig& config = model.config();
+  SongJob job;
+  LODGE_ASSIGN_OR_RETURN(job.options,
+                         ResolveSampling(f.sampling, config.local.num_genres, config.pipeline.fps));
+  job.options.threads = f.threads;
+  LODGE_RETURN_IF_ERROR(
+      pipeline::ValidateFeatures(feats.data(), frames, dims, config.global.cond_dim)
+          .WithContext(f.features.empty() ? f.song : "--features " + f.features));
+  LODGE_ASSIGN_OR_RETURN(job.plan, pipeline::PlanSong(frames, config.pipeline, job.options.mode));
+  LODGE_RETURN_IF_ERROR(pipeline::ValidateKeyframes(job.plan, job.options.keyframes));
+  job.source = f.features.empty() ? f.song : f.features;
+  job.name = f.name.empty() ? std::filesystem::path(job.source).stem().string() : f.name;
+  job.spec.set_song(job.name);
+  const std::vector<uint8_t> npy = SerializeNpy(MakeNpyFloat32({frames, dims}, feats.data()));
+  job.spec.set_features_npy(std::string(npy.begin(), npy.end()));
+  transport::GenerateOptionsToJobSpec(job.options, &job.spec);
+  return job;
+}
+
+// What the in-process cluster gives back.
+struct SongRun {
+  motion::Motion motion;
+  std::string record_json;  // the coordinator's job record (docs/job-record.md)
+  int threads = 0;
+  double global_seconds = 0, local_seconds = 0;
+};
+
+// Step 5: the job through the cluster code in this process (the file comment), with the
+// progress display; the coordinator's copy goes to a temp dir under -o, removed here.
+StatusOr<SongRun> RunSong(const GenerateFlags& f,
+                          const std::shared_ptr<const pipeline::LodgeModel>& model,
+                          const SongJob& job) {
   // The in-process cluster's info lines (workers connecting, job submitted, ...) are internals
   // of `lodge generate`: only its warnings and errors show, unless --log-level asks for debug.
   for (const char* logger_name : {"coordinator", "worker"}) {
     auto l = GetLogger(logger_name);
     if (l->level() == spdlog::level::info) l->set_level(spdlog::level::warn);
   }
-  const int slots = pipeline::ResolveThreads(o.threads);
+  SongRun run;
+  run.threads = pipeline::ResolveThreads(job.options.threads);
   pipeline::StepProgress steps;
-  coordinator::PipelineBackend backend(model, slots, &steps);
+  coordinator::PipelineBackend backend(model, run.threads, &steps);
   worker::PipelineExecutor executor(model, &steps);
   LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
   LODGE_ASSIGN_OR_RETURN(std::unique_ptr<ScratchDir> scratch, ScratchDir::Create(f.output_dir));
   local_cluster::LocalClusterOptions lopt;
   // The cores are split between local windows side by side and each window's intra-op threads
   // (the global stage does the same with its windows in the backend).
-  const pipeline::ThreadSplit split = pipeline::SplitThreads(slots, plan.local_num);
+  const pipeline::ThreadSplit split = pipeline::SplitThreads(run.threads, job.plan.local_num);
   lopt.workers = split.windows;
   lopt.capacity = 1;
   lopt.threads = split.per_window;
@@ -277,88 +315,83 @@ Status RunGenerate(const GenerateFlags& f) {
   // In-process workers cannot be lost silently (heartbeats still run); a full-size DDPM window
   // (1000 steps) on a slow machine must not hit the cluster's 30-minute per-segment deadline.
   lopt.segment_deadline = std::chrono::hours(24);
-  const int local_steps = o.local_sampler.kind == diffusion::SamplerKind::kDdim ? o.local_sampler.steps
-                                                                                 : model->local_schedule().num_timesteps;
-  ProgressReporter progress(&steps, static_cast<int64_t>(plan.global_num) * o.global_sampler.steps, local_steps);
+  const diffusion::SamplerOptions& local = job.options.local_sampler;
+  const int local_steps = local.kind == diffusion::SamplerKind::kDdim
+                              ? local.steps
+                              : model->local_schedule().num_timesteps;
+  ProgressReporter progress(
+      &steps, static_cast<int64_t>(job.plan.global_num) * job.options.global_sampler.steps,
+      local_steps);
   lopt.on_progress = [&progress](const v1::JobInfo& info) { progress(info); };
   lopt.progress_interval = std::chrono::milliseconds(1000);
-  auto bytes = local_cluster::RunInProcess(backend, executor, spec, lopt);
+  lopt.record_json = &run.record_json;
+  auto bytes = local_cluster::RunInProcess(backend, executor, job.spec, lopt);
   progress.Finish();
   scratch.reset();
   if (!bytes.ok()) return bytes.status();
-  LODGE_ASSIGN_OR_RETURN(NpyArray stitched, ParseNpy(bytes->data(), bytes->size(), "stitched motion of " + name));
-  if (stitched.shape != std::vector<int64_t>{plan.output_frames, 139} || stitched.dtype != NpyDtype::kFloat32) {
-    return InternalError("stitched motion of " + name + " is " + stitched.ShapeString() + ", expected (" +
-                         std::to_string(plan.output_frames) + ", 139) float32");
+  const std::string what = "stitched motion of " + job.name;
+  LODGE_ASSIGN_OR_RETURN(NpyArray stitched, ParseNpy(bytes->data(), bytes->size(), what));
+  const int64_t frames = job.plan.output_frames;
+  if (stitched.shape != std::vector<int64_t>{frames, motion::kMotionDims} ||
+      stitched.dtype != NpyDtype::kFloat32) {
+    return InternalError(what + " is " + stitched.ShapeString() + ", expected (" +
+                         std::to_string(frames) + ", 139) float32");
   }
-  motion::Motion result;
-  result.frames = plan.output_frames;
-  result.data = stitched.ToFloat();
+  run.motion.frames = frames;
+  run.motion.data = stitched.ToFloat();
+  run.global_seconds = progress.global_seconds();
+  run.local_seconds = progress.local_seconds();
+  return run;
+}
 
-  nlohmann::json j;
-  j["format"] = "lodge-motion";
-  j["format_version"] = 1;
-  j["lodge_version"] = LODGE_VERSION;
-  j["motion_file"] = name + ".npy";
-  j["shape"] = {plan.output_frames, 139};
-  j["layout"] = "contact 4 | root x,y,z 3 | 22 joints x 6D 132 (official LODGE layout, unnormalized)";
-  j["fps"] = model->config().pipeline.fps;
-  j["source"] = source;
-  j["model"] = {{"path", f.model}, {"hash", model->bundle().model_hash()}, {"untrained", model->bundle().untrained()}};
-  if (model->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
-  j["seed"] = o.seed;
-  // What decides the output's last bits here (common/pipeline/numerics.h).
-  const pipeline::Numerics numerics = pipeline::LocalNumerics(model->precision());
-  j["numerics"] = {{"canonical", numerics.ToString()}, {"fingerprint", numerics.Fingerprint()}};
-  j["options"] = {
-      {"compat", pipeline::CompatModeName(o.mode)},
-      {"noise", random::NoiseGeneratorName(o.generator)},
-      {"sampler", diffusion::SamplerKindName(o.local_sampler.kind)},
-      {"steps", o.local_sampler.kind == diffusion::SamplerKind::kDdim
-                    ? o.local_sampler.steps
-                    : model->local_schedule().num_timesteps},
-      {"global_steps", o.global_sampler.steps},
-      {"soft", o.local_sampler.soft},
-      {"guidance_weight", o.local_sampler.guidance_weight},
-      {"genre", o.genre},
-      {"genre_name", pipeline::GenreName(o.genre)},
-      {"keyframes", f.sampling.keyframes.empty() ? nlohmann::json(nullptr)
-                                                 : nlohmann::json(f.sampling.keyframes)},
-      {"num_keyframes", o.keyframes.size()},
-      {"threads", slots},
-      {"precision", f.precision},
-      {"exports", f.exports},
-      {"up", f.up},
-      {"video", f.video}};
-  j["plan"] = {{"song_frames", plan.song_frames}, {"output_frames", plan.output_frames},
-               {"local_windows", plan.local_num}, {"global_windows", plan.global_num}, {"flag", plan.flag}};
-  j["timings_s"] = {{"model_load", load_seconds}, {"global_stage", progress.global_seconds()},
-                    {"local_stage", progress.local_seconds()}};
-  out.basename = name;
-  out.sidecar_json = j.dump(2) + "\n";
-  out.video = f.video;
-  out.gif = f.gif;
-  if (f.video) {
-    if (f.song.empty()) log->warn("--video with --features: no song file, the video is silent");
-    out.render.audio_path = f.song;
-    out.render.scene.width = f.video_width;
-    out.render.scene.height = f.video_height;
-  }
+// Step 6: <name>.npy, the record (the coordinator's, with this copy's outputs and run) and
+// the exports / video.
+Status WriteOutputs(const GenerateFlags& f, const pipeline::LodgeModel& model, const SongJob& job,
+                    const SongRun& run, double load_seconds, motion::JobOutputOptions out) {
+  pipeline::JobRecordRun record_run;
+  record_run.by = "lodge generate";
+  record_run.source = job.source;
+  record_run.model_path = f.model;
+  record_run.keyframes = f.sampling.keyframes;
+  record_run.threads = run.threads;
+  record_run.timings_s = {{"model_load", load_seconds},
+                          {"global_stage", run.global_seconds},
+                          {"local_stage", run.local_seconds}};
+  LODGE_ASSIGN_OR_RETURN(
+      out.sidecar_json,
+      pipeline::AmendJobRecord(run.record_json, RecordOutputsOf(f.exports, f.up, f.video),
+                               &record_run, "job record of " + job.name));
+  out.basename = job.name;
   motion::Skeleton skeleton = motion::DefaultSkeleton();
   if (!out.formats.empty() || out.video) {
     if (f.skeleton.empty()) {
-      LODGE_ASSIGN_OR_RETURN(skeleton, SkeletonOfBundle(model->bundle(), f.model));
+      LODGE_ASSIGN_OR_RETURN(skeleton, SkeletonOfBundle(model.bundle(), f.model));
     } else {
       LODGE_ASSIGN_OR_RETURN(skeleton, ResolveSkeleton(SkeletonFlags{f.skeleton, ""}));
     }
   }
-  WarnAboutMotion(result, name);
-  LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files, motion::WriteJobOutputs(f.output_dir, result, skeleton, out));
+  WarnAboutMotion(run.motion, job.name);
+  LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files,
+                         motion::WriteJobOutputs(f.output_dir, run.motion, skeleton, out));
+  auto log = GetLogger("cli");
+  const double fps = model.config().pipeline.fps;
   log->info("{}: {} frames ({:.1f} s) in {:.1f} s (global {:.1f} s, local {:.1f} s)", files.motion,
-            plan.output_frames, plan.output_frames / static_cast<double>(model->config().pipeline.fps),
-            progress.global_seconds() + progress.local_seconds(), progress.global_seconds(), progress.local_seconds());
+            run.motion.frames, static_cast<double>(run.motion.frames) / fps,
+            run.global_seconds + run.local_seconds, run.global_seconds, run.local_seconds);
   for (size_t i = 1; i < files.all.size(); ++i) log->info("wrote {}", files.all[i]);
   return OkStatus();
+}
+
+Status RunGenerate(const GenerateFlags& f) {
+  LODGE_ASSIGN_OR_RETURN(motion::JobOutputOptions out, CheckFlags(f));
+  Features features;
+  LODGE_RETURN_IF_ERROR(LoadFeatures(f, &features.data, &features.frames, &features.dims));
+  double load_seconds = 0;
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         LoadModel(f, &load_seconds));
+  LODGE_ASSIGN_OR_RETURN(const SongJob job, DescribeSong(f, *model, features));
+  LODGE_ASSIGN_OR_RETURN(const SongRun run, RunSong(f, model, job));
+  return WriteOutputs(f, *model, job, run, load_seconds, std::move(out));
 }
 
 }  // namespace

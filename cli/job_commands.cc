@@ -7,10 +7,13 @@
 // the coordinator's jobs; both take --watch (redraw on a terminal, as kubectl get -w). `lodge wait`
 // exits kExitOk on SUCCEEDED, kExitFailure on FAILED and kExitCancelled on CANCELLED
 // (cli/command.h); an unreachable coordinator is kExitUnavailable.
+#include <poll.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -19,9 +22,9 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <set>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -39,17 +42,16 @@
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/genre.h"
+#include "common/pipeline/job_record.h"
 #include "common/pipeline/numerics.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
 #include "common/transport/job_spec_check.h"
-#include "common/transport/keyframe_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/transport/job_spec_convert.h"
 
 namespace lodge::cli {
 namespace {
 
-constexpr int kDefaultGenre = 0;
 constexpr int kWatchSliceMs = 2000;   // one `status --wait` long-poll
 constexpr int kProgressBarWidth = 30;
 constexpr auto kWatchInterval = std::chrono::seconds(2);  // `list --watch` refresh
@@ -144,17 +146,43 @@ double NowUnix() {
 // A time in seconds since the epoch, or null where the coordinator has none (0).
 nlohmann::json UnixOrNull(double t) { return t > 0 ? nlohmann::json(t) : nlohmann::json(); }
 
+// Seconds the job has run: from its global stage's start to its end (or now); -1 unknown
+// (not started yet, or started by an earlier coordinator process).
+double RunSeconds(const v1::JobInfo& j, double now) {
+  if (j.started_unix() <= 0) return -1;
+  return std::max(0.0, (j.finished_unix() > 0 ? j.finished_unix() : now) - j.started_unix());
+}
+
+// "3/6" windows; for a QUEUED job its global stage's steps, "global:120/400" ("global" before
+// the stage reports a total).
+std::string ProgressText(const v1::JobInfo& j) {
+  if (j.state() == v1::JOB_QUEUED) {
+    if (j.global_steps_total() <= 0) return "global";
+    return "global:" + std::to_string(j.global_steps_done()) + "/" +
+           std::to_string(j.global_steps_total());
+  }
+  return std::to_string(j.windows_done()) + "/" + std::to_string(j.windows_total());
+}
+
 nlohmann::json JobJson(const v1::JobInfo& j) {
+  const double run = RunSeconds(j, NowUnix());
   nlohmann::json o = {
       {"job", j.job_id()},
       {"song", j.song()},
       {"state", StateName(j.state())},
       {"windows_done", j.windows_done()},
       {"windows_total", j.windows_total()},
+      {"global_steps_done",
+       j.global_steps_total() > 0 ? nlohmann::json(j.global_steps_done()) : nlohmann::json()},
+      {"global_steps_total",
+       j.global_steps_total() > 0 ? nlohmann::json(j.global_steps_total()) : nlohmann::json()},
       {"retries", j.retries()},
       {"created_unix", UnixOrNull(j.created_unix())},
+      {"started_unix", UnixOrNull(j.started_unix())},
       {"finished_unix", UnixOrNull(j.finished_unix())},
+      {"run_seconds", run < 0 ? nlohmann::json() : nlohmann::json(run)},
       {"eta_seconds", j.eta_seconds() < 0 ? nlohmann::json() : nlohmann::json(j.eta_seconds())},
+      // Absolute (the coordinator's --output-dir is made absolute), on the coordinator's host.
       {"output_path",
        j.output_path().empty() ? nlohmann::json() : nlohmann::json(j.output_path())}};
   if (j.has_error() && j.error().code() != v1::OK) {
@@ -183,19 +211,17 @@ void PrintTable(const std::vector<std::vector<std::string>>& rows) {
   }
 }
 
-// AGE: since submit. DURATION: submit to end (or to now while running; the queue wait is
-// included, as the coordinator reports no start time), "-" while queued.
+// AGE: since submit. RUNTIME: since the job's global stage started, to its end or now ("-"
+// before it started or when the coordinator does not know: RunSeconds). PROGRESS:
+// ProgressText.
 void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
   const double now = NowUnix();
   std::vector<std::vector<std::string>> rows = {
-      {"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE", "DURATION", "ETA"}};
+      {"JOB", "SONG", "STATE", "PROGRESS", "RETRIES", "AGE", "RUNTIME", "ETA"}};
   for (const auto& j : jobs) {
-    const double end = j.finished_unix() > 0 ? j.finished_unix() : now;
-    const bool queued = j.state() == v1::JOB_QUEUED;
-    rows.push_back({j.job_id(), j.song(), StateName(j.state()),
-                    std::to_string(j.windows_done()) + "/" + std::to_string(j.windows_total()),
+    rows.push_back({j.job_id(), j.song(), StateName(j.state()), ProgressText(j),
                     std::to_string(j.retries()), ShortDuration(now - j.created_unix()),
-                    queued ? "-" : ShortDuration(end - j.created_unix()),
+                    ShortDuration(RunSeconds(j, now)),
                     IsTerminal(j.state()) ? "-" : ShortDuration(j.eta_seconds())});
   }
   PrintTable(rows);
@@ -250,19 +276,82 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
   return reply.submit().job_id();
 }
 
+struct SubmitFlags {
+  ConnectionFlags conn;
+  std::vector<std::string> inputs;
+  SamplingFlags sampling;
+  bool shared = false;
+  bool json = false;
+  std::vector<std::string> exports;
+  bool video = false;
+};
+
+// The JobSpec every input of one `lodge submit` shares: the options the sampling flags give
+// (ResolveSampling, the mapping `lodge generate` uses; genre names and ids of the released
+// bundles, "time" keyframes at their fps: every released LODGE bundle has the default, 30;
+// the coordinator checks again with its model) and the outputs.
+StatusOr<v1::JobSpec> BaseSpecOf(const SubmitFlags& f) {
+  LODGE_ASSIGN_OR_RETURN(
+      pipeline::GenerateOptions o,
+      ResolveSampling(f.sampling, kFineDanceGenres, bundle::PipelineConfig().fps));
+  LODGE_RETURN_IF_ERROR(ParseExportList(f.exports).status());
+  v1::JobSpec base;
+  transport::GenerateOptionsToJobSpec(o, &base);
+  for (const std::string& e : f.exports) base.add_exports(e);
+  base.set_video(f.video);
+  return base;
+}
+
+// The songs of the inputs: files as given, each directory's songs (.npy features,
+// .wav/.flac/.ogg/.mp3 audio) in name order; a directory without any is an error.
+StatusOr<std::vector<std::string>> ExpandInputs(const std::vector<std::string>& inputs) {
+  std::vector<std::string> files;
+  for (const std::string& in : inputs) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(in, ec)) {
+      files.push_back(in);
+      continue;
+    }
+    std::vector<std::string> batch;
+    for (const auto& e : std::filesystem::directory_iterator(in, ec)) {
+      const std::string ext = e.path().extension().string();
+      if (ext == ".npy" || ext == ".wav" || ext == ".flac" || ext == ".ogg" || ext == ".mp3") {
+        batch.push_back(e.path().string());
+      }
+    }
+    std::sort(batch.begin(), batch.end());
+    if (batch.empty()) {
+      return InvalidArgumentError("directory " + in +
+                                  " holds no songs (.npy features, .wav/.flac/.ogg/.mp3 audio)");
+    }
+    files.insert(files.end(), batch.begin(), batch.end());
+  }
+  return files;
+}
+
+// Checks the flags and inputs, then submits each song: one id per line, or {"jobs": [...]}.
+Status RunSubmit(const SubmitFlags& f) {
+  LODGE_ASSIGN_OR_RETURN(const v1::JobSpec base, BaseSpecOf(f));
+  LODGE_ASSIGN_OR_RETURN(const std::vector<std::string> files, ExpandInputs(f.inputs));
+  LODGE_ASSIGN_OR_RETURN(std::unique_ptr<Session> s, Connect(f.conn));
+  nlohmann::json out = nlohmann::json::array();
+  for (const std::string& file : files) {
+    auto id = SubmitOne(*s, file, base, f.shared);
+    if (!id.ok()) return id.status().WithContext(file);
+    if (f.json) {
+      out.push_back({{"job", *id}, {"song", file}});
+    } else {
+      std::printf("%s\n", id->c_str());
+    }
+  }
+  if (f.json) std::printf("%s\n", nlohmann::json({{"jobs", out}}).dump(2).c_str());
+  return OkStatus();
+}
+
 void RegisterSubmit(CLI::App& app) {
   auto* cmd = app.add_subcommand("submit", "submit songs (audio, features .npy, or directories of them: a batch)");
   cmd->footer(kKeyframesHelp);
-  struct Flags {
-    ConnectionFlags conn;
-    std::vector<std::string> inputs;
-    SamplingFlags sampling;
-    bool shared = false;
-    bool json = false;
-    std::vector<std::string> exports;
-    bool video = false;
-  };
-  auto f = std::make_shared<Flags>();
+  auto f = std::make_shared<SubmitFlags>();
   AddConnectionFlags(cmd, &f->conn);
   cmd->add_option("inputs", f->inputs,
                   "songs: audio files, .npy feature files, or directories (a batch)")
@@ -284,75 +373,40 @@ void RegisterSubmit(CLI::App& app) {
   cmd->add_flag("--json", f->json, "print {\"jobs\": [...]} instead of one id per line")
       ->group(kGroupOutputs);
   cmd->callback([f] {
-    // The same flag -> option mapping as `lodge generate` (cli/sampling_flags.h).
-    pipeline::GenerateOptions o;
-    Status valid = ResolveSampling(f->sampling, &o);
-    if (!valid.ok()) Fail("submit", valid);
-    auto genre = pipeline::ParseGenre(
-        f->sampling.genre.empty() ? std::to_string(kDefaultGenre) : f->sampling.genre,
-        kFineDanceGenres, "--genre");
-    if (!genre.ok()) Fail("submit", genre.status());
-    auto export_formats = ParseExportList(f->exports);
-    if (!export_formats.ok()) Fail("submit", export_formats.status());
-    std::vector<pipeline::Keyframe> keyframes;
-    if (!f->sampling.keyframes.empty()) {
-      // "time" keys use the bundle's fps; every released LODGE bundle has the default (30).
-      auto k = pipeline::LoadKeyframes(f->sampling.keyframes, bundle::PipelineConfig().fps);
-      if (!k.ok()) Fail("submit", k.status());
-      keyframes = std::move(*k);
-    }
-    std::vector<std::string> files;
-    for (const std::string& in : f->inputs) {
-      std::error_code ec;
-      if (std::filesystem::is_directory(in, ec)) {
-        std::vector<std::string> batch;
-        for (const auto& e : std::filesystem::directory_iterator(in, ec)) {
-          const std::string ext = e.path().extension().string();
-          if (ext == ".npy" || ext == ".wav" || ext == ".flac" || ext == ".ogg" || ext == ".mp3") {
-            batch.push_back(e.path().string());
-          }
-        }
-        std::sort(batch.begin(), batch.end());
-        if (batch.empty())
-          Fail("submit",
-               InvalidArgumentError("directory " + in +
-                                    " holds no songs (.npy features, .wav/.flac/.ogg/.mp3 audio)"));
-        files.insert(files.end(), batch.begin(), batch.end());
-      } else {
-        files.push_back(in);
-      }
-    }
-    auto s = Connect(f->conn);
-    if (!s.ok()) Fail("submit", s.status());
-    v1::JobSpec base;
-    base.set_genre(*genre);
-    base.set_seed(o.seed);
-    base.set_noise(static_cast<v1::NoiseGenerator>(static_cast<int>(o.generator)));
-    base.set_compat(pipeline::CompatModeName(o.mode));
-    transport::SamplerOptionsToProto(o.local_sampler, base.mutable_sampler());
-    if (f->sampling.steps) base.set_global_steps(o.global_sampler.steps);
-    for (const pipeline::Keyframe& k : keyframes)
-      transport::KeyframeToProto(k, base.add_keyframes());
-    for (const std::string& e : f->exports) base.add_exports(e);
-    base.set_video(f->video);
-    nlohmann::json out = nlohmann::json::array();
-    for (const std::string& file : files) {
-      auto id = SubmitOne(**s, file, base, f->shared);
-      if (!id.ok()) Fail("submit", id.status().WithContext(file));
-      if (f->json)
-        out.push_back({{"job", *id}, {"song", file}});
-      else
-        std::printf("%s\n", id->c_str());
-    }
-    if (f->json) std::printf("%s\n", nlohmann::json({{"jobs", out}}).dump(2).c_str());
+    const Status st = RunSubmit(*f);
+    if (!st.ok()) Fail("submit", st);
   });
 }
 
+// Waits `interval`; false once stdin is a pipe and it has been closed, which ends a `--watch`
+// (scripts and tests stop one so: exit 0). A terminal, /dev/null or a file never ends it.
+bool WaitUnlessStdinClosed(std::chrono::milliseconds interval) {
+  struct stat st {};
+  if (::fstat(STDIN_FILENO, &st) != 0 || !S_ISFIFO(st.st_mode)) {
+    std::this_thread::sleep_for(interval);
+    return true;
+  }
+  const auto deadline = std::chrono::steady_clock::now() + interval;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return true;
+    pollfd p{STDIN_FILENO, POLLIN, 0};
+    const int r = ::poll(&p, 1, static_cast<int>(left.count()));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) return true;
+    char buf[256];
+    const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);  // input is ignored
+    if (n == 0 || (n < 0 && errno != EINTR && errno != EAGAIN)) return false;
+  }
+}
+
 // Shows `fetch()`'s jobs as a table or JSON; with `watch`, again after every `wait()` until
-// `fetch` says to stop (kubectl get -w: redrawn in place on a terminal, appended otherwise).
+// `wait()` returns false or `fetch` says to stop (kubectl get -w: redrawn in place on a terminal,
+// appended otherwise).
 void ShowJobs(const std::string& cmd, bool json, bool watch, bool as_list,
               const std::function<StatusOr<std::vector<v1::JobInfo>>()>& fetch,
-              const std::function<void()>& wait) {
+              const std::function<bool()>& wait) {
   const bool tty = ::isatty(STDOUT_FILENO) == 1;
   for (bool first = true;; first = false) {
     auto jobs = fetch();
@@ -373,7 +427,7 @@ void ShowJobs(const std::string& cmd, bool json, bool watch, bool as_list,
     const bool all_done = std::all_of(jobs->begin(), jobs->end(),
                                       [](const v1::JobInfo& j) { return IsTerminal(j.state()); });
     if (!watch || (!as_list && all_done)) return;
-    wait();
+    if (!wait()) return;
   }
 }
 
@@ -422,7 +476,7 @@ void RegisterStatus(CLI::App& app) {
       }
       return last;
     };
-    auto wait = [&] {
+    auto wait = [&]() -> bool {
       // Long-poll the first job still running: the reply comes on its next change (state or
       // windows), or after one slice.
       for (const v1::JobInfo& j : last) {
@@ -433,8 +487,9 @@ void RegisterStatus(CLI::App& app) {
         req.mutable_status()->set_known_state(j.state());
         req.mutable_status()->set_known_windows_done(j.windows_done());
         (void)(*s)->client->Call(req);
-        return;
+        return true;
       }
+      return true;
     };
     ShowJobs("status", f->json, f->watch, /*as_list=*/false, fetch, wait);
   });
@@ -467,7 +522,9 @@ void RegisterList(CLI::App& app) {
       ->group(kGroupInput);
   cmd->add_flag("--json", f->json, "machine-readable output: {\"jobs\": [...]}")
       ->group(kGroupOutputs);
-  cmd->add_flag("-w,--watch", f->watch, "redraw every 2 s until interrupted")->group(kGroupOutputs);
+  cmd->add_flag("-w,--watch", f->watch,
+                "redraw every 2 s until interrupted (or until stdin, if a pipe, is closed)")
+      ->group(kGroupOutputs);
   cmd->callback([f] {
     std::vector<v1::JobState> states;
     for (const std::string& name : f->states) {
@@ -497,7 +554,7 @@ void RegisterList(CLI::App& app) {
       }
       return out;
     };
-    auto wait = [] { std::this_thread::sleep_for(kWatchInterval); };
+    auto wait = [] { return WaitUnlessStdinClosed(kWatchInterval); };
     ShowJobs("list", f->json, f->watch, /*as_list=*/true, fetch, wait);
   });
 }
@@ -531,16 +588,18 @@ void RegisterWorkers(CLI::App& app) {
     if (f->json) {
       nlohmann::json arr = nlohmann::json::array();
       for (const auto& w : workers) {
-        arr.push_back({{"name", w.name()},
-                       {"model_hash", w.model_hash()},
-                       {"capacity", w.capacity()},
-                       {"threads", w.threads()},
-                       {"busy", w.busy()},
-                       {"state", state(w)},
-                       {"segments_done", w.segments_done()},
-                       {"last_seen_seconds_ago", w.last_seen_seconds_ago()},
-                       {"numerics", w.numerics()},
-                       {"numerics_fingerprint", pipeline::NumericsFingerprint(w.numerics())}});
+        arr.push_back(
+            {{"name", w.name()},
+             {"address", w.address().empty() ? nlohmann::json() : nlohmann::json(w.address())},
+             {"model_hash", w.model_hash()},
+             {"capacity", w.capacity()},
+             {"threads", w.threads()},
+             {"busy", w.busy()},
+             {"state", state(w)},
+             {"segments_done", w.segments_done()},
+             {"last_seen_seconds_ago", w.last_seen_seconds_ago()},
+             {"numerics", w.numerics()},
+             {"numerics_fingerprint", pipeline::NumericsFingerprint(w.numerics())}});
       }
       std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
       return;
@@ -550,13 +609,14 @@ void RegisterWorkers(CLI::App& app) {
       return;
     }
     std::vector<std::vector<std::string>> rows = {
-        {"WORKER", "STATE", "THREADS", "DONE", "MODEL", "NUMERICS", "HEARTBEAT"}};
+        {"WORKER", "ADDRESS", "STATE", "THREADS", "DONE", "MODEL", "NUMERICS", "HEARTBEAT"}};
     for (const auto& w : workers) {
       char beat[32];
       std::snprintf(beat, sizeof beat, "%.1fs ago", w.last_seen_seconds_ago());
-      rows.push_back({w.name(), state(w), std::to_string(w.threads()),
-                      std::to_string(w.segments_done()), w.model_hash().substr(0, 12),
-                      pipeline::NumericsFingerprint(w.numerics()), beat});
+      rows.push_back({w.name(), w.address().empty() ? "-" : w.address(), state(w),
+                      std::to_string(w.threads()), std::to_string(w.segments_done()),
+                      w.model_hash().substr(0, 12), pipeline::NumericsFingerprint(w.numerics()),
+                      beat});
     }
     PrintTable(rows);
     // The fingerprints' canonical forms, once each (a mixed cluster shows several).
@@ -745,8 +805,18 @@ void RegisterGet(CLI::App& app) {
     out.video = f->video;
     out.gif = f->gif;
     out.render.audio_path = f->song;
-    // The sidecar: the coordinator's record of the job, as `lodge status --json` shows it.
-    out.sidecar_json = JobJson(info).dump(2) + "\n";
+    // The job record the coordinator wrote (docs/job-record.md), with this copy's outputs;
+    // the same file `lodge generate` writes for the same job, apart from "run".
+    const std::string& record = reply->fetch().record_json();
+    if (record.empty()) {
+      GetLogger("cli")->warn("the coordinator sent no job record for job {}: no {}.json", f->job,
+                             out.basename);
+    } else {
+      auto amended = pipeline::AmendJobRecord(record, RecordOutputsOf(f->exports, f->up, f->video),
+                                              nullptr, "job record of " + f->job);
+      if (!amended.ok()) Fail("get", amended.status());
+      out.sidecar_json = *std::move(amended);
+    }
     const std::string& bytes = reply->fetch().motion_npy();
     auto npy = ParseNpy(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), "motion of job " + f->job);
     if (!npy.ok()) Fail("get", npy.status());

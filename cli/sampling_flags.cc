@@ -2,6 +2,7 @@
 
 #include "cli/flag_conventions.h"
 #include "common/diffusion/sampler_options.h"
+#include "common/pipeline/genre.h"
 #include "common/random/noise.h"
 
 namespace lodge::cli {
@@ -55,28 +56,35 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
       ->group(kGroupSampling);
 }
 
-Status ResolveSampling(const SamplingFlags& f, pipeline::GenerateOptions* o) {
-  LODGE_ASSIGN_OR_RETURN(o->mode, pipeline::ParseCompatMode(f.compat, "--compat"));
-  LODGE_ASSIGN_OR_RETURN(o->generator, random::ParseNoiseGenerator(f.noise, "--noise"));
-  o->local_sampler = pipeline::DefaultLocalSamplerOptions();
-  LODGE_ASSIGN_OR_RETURN(o->local_sampler.kind,
-                         diffusion::ParseSamplerKind(f.sampler, "--sampler"));
-  if (o->local_sampler.kind == diffusion::SamplerKind::kDdpm) {
-    o->local_sampler.guidance = diffusion::GuidanceSchedule::kDdpmClip;  // p_mean_variance
+StatusOr<pipeline::GenerateOptions> ResolveSampling(const SamplingFlags& f, int num_genres,
+                                                    int fps) {
+  pipeline::GenerateOptions o;
+  LODGE_ASSIGN_OR_RETURN(o.mode, pipeline::ParseCompatMode(f.compat, "--compat"));
+  LODGE_ASSIGN_OR_RETURN(o.generator, random::ParseNoiseGenerator(f.noise, "--noise"));
+  o.seed = f.seed;
+  if (!f.genre.empty()) {
+    LODGE_ASSIGN_OR_RETURN(o.genre, pipeline::ParseGenre(f.genre, num_genres, "--genre"));
+  }
+  o.local_sampler = pipeline::DefaultLocalSamplerOptions();
+  LODGE_ASSIGN_OR_RETURN(o.local_sampler.kind, diffusion::ParseSamplerKind(f.sampler, "--sampler"));
+  if (o.local_sampler.kind == diffusion::SamplerKind::kDdpm) {
+    o.local_sampler.guidance = diffusion::GuidanceSchedule::kDdpmClip;  // p_mean_variance
   }
   if (f.steps) {
-    if (o->local_sampler.kind == diffusion::SamplerKind::kDdpm) {
+    if (o.local_sampler.kind == diffusion::SamplerKind::kDdpm) {
       return InvalidArgumentError(
           "--steps applies to --sampler ddim only (DDPM runs the schedule's 1000 steps)");
     }
-    o->local_sampler.steps = *f.steps;
-    o->global_sampler.steps = *f.steps;  // both stages are DDIM with the same step count
+    o.local_sampler.steps = *f.steps;
+    o.global_sampler.steps = *f.steps;  // both stages are DDIM with the same step count
   }
-  if (f.soft) o->local_sampler.soft = *f.soft;
+  if (f.soft) o.local_sampler.soft = *f.soft;
   LODGE_RETURN_IF_ERROR(
-      diffusion::ValidateSamplerOptions(o->local_sampler).WithContext("--steps/--soft"));
-  o->seed = f.seed;
-  return OkStatus();
+      diffusion::ValidateSamplerOptions(o.local_sampler).WithContext("--steps/--soft"));
+  if (!f.keyframes.empty()) {
+    LODGE_ASSIGN_OR_RETURN(o.keyframes, pipeline::LoadKeyframes(f.keyframes, fps));
+  }
+  return o;
 }
 
 }  // namespace lodge::cli

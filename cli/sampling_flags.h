@@ -33,10 +33,13 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f);
 // The keyframe file format, for a command's help footer.
 extern const char* const kKeyframesHelp;
 
-// Fills o->mode, generator, seed, local_sampler and global_sampler.steps (--steps sets both
-// stages; DDPM takes no --steps). Genre and keyframes need the bundle: the caller resolves
-// them. InvalidArgument naming the flag.
-Status ResolveSampling(const SamplingFlags& f, pipeline::GenerateOptions* o);
+// The one flag -> options mapping of `lodge generate` and `lodge submit`: the options the
+// flags describe (mode, generator, seed, genre: a name or an id below `num_genres`, local
+// sampler, global steps: --steps sets both stages, DDPM takes no --steps, keyframes: the file
+// read with "time" keys at `fps`); threads and on_progress stay at their defaults. The JobSpec
+// is then transport::GenerateOptionsToJobSpec of it. InvalidArgument naming the flag.
+StatusOr<pipeline::GenerateOptions> ResolveSampling(const SamplingFlags& f, int num_genres,
+                                                    int fps);
 
 }  // namespace lodge::cli
 

@@ -74,4 +74,13 @@ void WarnAboutMotion(const motion::Motion& m, const std::string& what) {
   for (const std::string& w : motion::MotionWarnings(m, what)) GetLogger("cli")->warn("{}", w);
 }
 
+pipeline::JobRecordOutputs RecordOutputsOf(const std::vector<std::string>& exports,
+                                           const std::string& up, bool video) {
+  pipeline::JobRecordOutputs o;
+  o.exports = exports;
+  o.up = up;
+  o.video = video;
+  return o;
+}
+
 }  // namespace lodge::cli

@@ -15,6 +15,7 @@
 #include "common/motion/export.h"
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
+#include "common/pipeline/job_record.h"
 
 namespace lodge::cli {
 
@@ -41,6 +42,11 @@ CLI::Validator ExportFormatValidator();
 
 // Adds --up y|z (the up axis of the smplx-npz export) to `cmd`.
 void AddUpAxisFlag(CLI::App* cmd, std::string* up);
+
+// The job record's "outputs" section (common/pipeline/job_record.h) for these --export,
+// --up and --video values: what `lodge generate` and `lodge get` write next to the motion.
+pipeline::JobRecordOutputs RecordOutputsOf(const std::vector<std::string>& exports,
+                                           const std::string& up, bool video);
 
 // Logs motion::MotionWarnings (all-zero motion, degenerate 6D, absurd root) as warnings.
 void WarnAboutMotion(const motion::Motion& m, const std::string& what);

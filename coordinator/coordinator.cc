@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <new>
@@ -13,9 +14,9 @@
 #include "common/transport/envelope.h"
 #include "common/transport/handshake_monitor.h"
 #include "common/transport/status_convert.h"
-#include "coordinator/job_store.h"
 #include "coordinator/background_pool.h"
 #include "coordinator/finish_job.h"
+#include "coordinator/job_store.h"
 #include "coordinator/metrics.h"
 #include "coordinator/shared_input.h"
 #include "coordinator/store_lock.h"
@@ -26,6 +27,7 @@ namespace lodge::coordinator {
 namespace {
 
 constexpr int kMaxCapacity = 1024;   // sanity bound on a worker's READY capacity
+constexpr size_t kMaxRecordBytes = 1 << 20;  // a job record is a few kB (docs/job-record.md)
 constexpr size_t kMaxWatches = 4096;  // parked `status --wait` requests, all clients
 // One client (routing id) parks at most this many; a further one answers its oldest at once,
 // so a client can only exhaust its own watches (`lodge wait` parks one at a time).
@@ -88,9 +90,11 @@ class Coordinator::Server {
   // Each handles one message; false when there was none.
   bool HandleWorkerMessage();
   bool HandleClientMessage();
-  void HandleWorkerEnvelope(const std::string& id, const std::string& body);
+  // peer_address: Envelope::peer_address of the message ("" unknown).
+  void HandleWorkerEnvelope(const std::string& id, const std::string& body,
+                            const std::string& peer_address = "");
   void HandleClientEnvelope(const std::string& id, const std::string& body);
-  void HandleReady(const std::string& id, const v1::Ready& ready);
+  void HandleReady(const std::string& id, const v1::Ready& ready, const std::string& peer_address);
   void RejectWorker(const std::string& id, const Status& why, bool disconnect);
   // Rejections are logged at most kRejectionLogsPerWindow per peer per window (then counted,
   // and the count logged): junk from one peer cannot flood the log.
@@ -113,6 +117,7 @@ class Coordinator::Server {
   void PostPlan(const std::string& job_id, v1::JobSpec spec);
   // Runs on plan_pool_: reads a shared features path (shared_input.h), then the global stage.
   StatusOr<PlannedJob> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                                     PlanProgress* progress,
                                      const std::atomic<bool>& cancelled) const;
   void PostFinishes();
   // Evictions only when may_evict (every queued worker message has been read).
@@ -142,6 +147,13 @@ class Coordinator::Server {
   std::unique_ptr<BackgroundPool> plan_pool_, finish_pool_;
   // QUEUED jobs whose global stage is posted: set on cancel, so the stage is skipped.
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> plan_cancelled_;
+  // Jobs whose global stage is posted: its progress (erased when planned); and when this
+  // process started each job's latest global stage (JobInfo.started_unix).
+  std::map<std::string, std::shared_ptr<PlanProgress>> plan_progress_;
+  std::map<std::string, double> started_unix_;
+  // scheduler_->Info / List plus what only the server knows: started_unix, global progress.
+  StatusOr<v1::JobInfo> JobInfoOf(const std::string& job_id, int capacity) const;
+  void AddServerFields(v1::JobInfo* info) const;
   std::unique_ptr<MetricsHook> metrics_hook_;  // when opt().metrics is set
 };
 
@@ -257,7 +269,8 @@ void Coordinator::Server::LogHandshakeFailures(transport::HandshakeMonitor& moni
   }
 }
 
-void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& ready) {
+void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& ready,
+                                      const std::string& peer_address) {
   if (ready.protocol_version() != transport::kProtocolVersion) {
     return RejectWorker(id,
                         UnimplementedError("worker " + ready.name() + " speaks protocol version " +
@@ -291,6 +304,7 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   entry.capacity = ready.capacity();
   entry.threads = ready.threads();
   entry.numerics = ready.numerics();
+  entry.address = transport::Printable(peer_address);
   log_->info("worker {} ready: capacity {}, {} threads, numerics {} ({})", entry.name,
              entry.capacity, entry.threads, pipeline::NumericsFingerprint(entry.numerics),
              entry.numerics.empty() ? "none reported" : entry.numerics);
@@ -309,18 +323,19 @@ bool Coordinator::Server::HandleWorkerMessage() {
     RejectWorker(id, env.status(), env.status().code() == StatusCode::kUnimplemented);
     return true;
   }
-  HandleWorkerEnvelope(id, env->body);
+  HandleWorkerEnvelope(id, env->body, env->peer_address);
   return true;
 }
 
-void Coordinator::Server::HandleWorkerEnvelope(const std::string& id, const std::string& body) {
+void Coordinator::Server::HandleWorkerEnvelope(const std::string& id, const std::string& body,
+                                               const std::string& peer_address) {
   v1::WorkerToCoordinator msg;
   Status st = transport::ParseEnvelopeBody(body, &msg, "worker peer " + transport::PeerName(id));
   if (!st.ok()) return RejectWorker(id, st, false);
   if (msg.kind_case() == v1::WorkerToCoordinator::KIND_NOT_SET) {
     return RejectWorker(id, UnimplementedError("unknown worker message type"), false);
   }
-  if (msg.has_ready()) return HandleReady(id, msg.ready());
+  if (msg.has_ready()) return HandleReady(id, msg.ready(), peer_address);
   WorkerEntry* worker = registry_.Find(id);
   if (worker == nullptr) {
     if (msg.has_disconnect()) return;
@@ -432,7 +447,7 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       break;
     }
     case v1::ClientRequest::kStatus: {
-      auto info = scheduler_->Info(req.status().job_id(), capacity);
+      auto info = JobInfoOf(req.status().job_id(), capacity);
       if (!info.ok()) return ReplyClient(id, reply, info.status());
       const auto& sr = req.status();
       if (sr.wait_ms() > 0 && info->state() == sr.known_state() &&
@@ -460,7 +475,10 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       break;
     }
     case v1::ClientRequest::kList:
-      for (auto& info : scheduler_->List(capacity)) *reply.mutable_list()->add_jobs() = info;
+      for (auto& info : scheduler_->List(capacity)) {
+        AddServerFields(&info);
+        *reply.mutable_list()->add_jobs() = std::move(info);
+      }
       break;
     case v1::ClientRequest::kCancel: {
       auto info = scheduler_->Cancel(req.cancel().job_id(), registry_);
@@ -473,7 +491,7 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       break;
     }
     case v1::ClientRequest::kFetch: {
-      auto info = scheduler_->Info(req.fetch().job_id(), capacity);
+      auto info = JobInfoOf(req.fetch().job_id(), capacity);
       if (!info.ok()) return ReplyClient(id, reply, info.status());
       auto path = scheduler_->OutputPath(req.fetch().job_id());
       if (!path.ok()) return ReplyClient(id, reply, path.status());
@@ -489,6 +507,14 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       }
       *reply.mutable_fetch()->mutable_job() = *info;
       reply.mutable_fetch()->set_motion_npy(*std::move(bytes));
+      // The job record next to it (<song>.json), if the backend wrote one.
+      const std::string record = std::filesystem::path(*path).replace_extension(".json").string();
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(record, ec) &&
+          std::filesystem::file_size(record, ec) <= kMaxRecordBytes) {
+        auto text = ReadFileString(record);
+        if (text.ok()) reply.mutable_fetch()->set_record_json(*std::move(text));
+      }
       break;
     }
     case v1::ClientRequest::kRetry: {
@@ -499,7 +525,7 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
         if (spec.ok()) PostPlan(req.retry().job_id(), *std::move(spec));
         else scheduler_->OnPlanned(req.retry().job_id(), spec.status());
       }
-      auto info = scheduler_->Info(req.retry().job_id(), capacity);
+      auto info = JobInfoOf(req.retry().job_id(), capacity);
       if (!info.ok()) return ReplyClient(id, reply, info.status());
       log_->info("job {} retried by a client", req.retry().job_id());
       *reply.mutable_retry()->mutable_job() = *info;
@@ -519,6 +545,7 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
         info->set_segments_done(w.segments_done);
         info->set_last_seen_seconds_ago(std::chrono::duration<double>(now - w.last_seen).count());
         info->set_numerics(w.numerics);
+        info->set_address(w.address);
       }
       break;
     }
@@ -528,7 +555,26 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
   ReplyClient(id, reply, OkStatus());
 }
 
+void Coordinator::Server::AddServerFields(v1::JobInfo* info) const {
+  if (auto it = started_unix_.find(info->job_id()); it != started_unix_.end()) {
+    info->set_started_unix(it->second);
+  }
+  auto it = plan_progress_.find(info->job_id());
+  if (it == plan_progress_.end()) return;
+  if (it->second->started_unix > 0) info->set_started_unix(it->second->started_unix);
+  info->set_global_steps_done(it->second->steps_done);
+  info->set_global_steps_total(it->second->steps_total);
+}
+
+StatusOr<v1::JobInfo> Coordinator::Server::JobInfoOf(const std::string& job_id,
+                                                     int capacity) const {
+  LODGE_ASSIGN_OR_RETURN(v1::JobInfo info, scheduler_->Info(job_id, capacity));
+  AddServerFields(&info);
+  return info;
+}
+
 StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                                                        PlanProgress* progress,
                                                         const std::atomic<bool>& cancelled) const {
   if (cancelled) return CancelledError("job " + job_id + " was cancelled before its global stage");
   try {
@@ -541,7 +587,7 @@ StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_i
     }
     log_->info("job {}: global stage started", job_id);
     const auto t0 = std::chrono::steady_clock::now();
-    StatusOr<PlannedJob> planned = owner_->backend_->Plan(spec);
+    StatusOr<PlannedJob> planned = owner_->backend_->PlanWithProgress(spec, progress);
     if (opt().metrics) {
       opt().metrics->ObserveGlobalStage(
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -558,13 +604,22 @@ void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) 
   if (!counted.ok()) log_->error("{}", counted.ToString());
   auto cancelled = std::make_shared<std::atomic<bool>>(false);
   plan_cancelled_[job_id] = cancelled;
-  plan_pool_->Post([this, job_id, cancelled, spec = std::move(spec)]() -> BackgroundPool::Completion {
-    auto planned = std::make_shared<StatusOr<PlannedJob>>(PlanOffThread(job_id, spec, *cancelled));
-    return [this, job_id, planned] {
-      plan_cancelled_.erase(job_id);
-      scheduler_->OnPlanned(job_id, std::move(*planned));
-    };
-  });
+  auto progress = std::make_shared<PlanProgress>();
+  // Read here, on the server thread (the clock is the server's): the stage starts now unless
+  // the plan pool is busy with other songs.
+  progress->started_unix = owner_->clock_->WallSeconds();
+  plan_progress_[job_id] = progress;
+  plan_pool_->Post(
+      [this, job_id, cancelled, progress, spec = std::move(spec)]() -> BackgroundPool::Completion {
+        auto planned = std::make_shared<StatusOr<PlannedJob>>(
+            PlanOffThread(job_id, spec, progress.get(), *cancelled));
+        return [this, job_id, planned, progress] {
+          plan_cancelled_.erase(job_id);
+          if (progress->started_unix > 0) started_unix_[job_id] = progress->started_unix;
+          plan_progress_.erase(job_id);
+          scheduler_->OnPlanned(job_id, std::move(*planned));
+        };
+      });
 }
 
 void Coordinator::Server::PostFinishes() {
@@ -586,7 +641,7 @@ void Coordinator::Server::AnswerWatches(bool all) {
   const int capacity = registry_.TotalCapacity();
   std::vector<Watch> keep;
   for (Watch& w : watches_) {
-    auto info = scheduler_->Info(w.request.job_id(), capacity);
+    auto info = JobInfoOf(w.request.job_id(), capacity);
     const bool changed = !info.ok() || info->state() != w.request.known_state() ||
                          info->windows_done() != w.request.known_windows_done();
     if (!all && !changed && now < w.deadline) {
@@ -599,7 +654,7 @@ void Coordinator::Server::AnswerWatches(bool all) {
 }
 
 void Coordinator::Server::AnswerWatch(const Watch& w) {
-  auto info = scheduler_->Info(w.request.job_id(), registry_.TotalCapacity());
+  auto info = JobInfoOf(w.request.job_id(), registry_.TotalCapacity());
   v1::ClientReply reply;
   reply.set_request_id(w.request_id);
   if (info.ok()) *reply.mutable_status()->mutable_job() = *info;

@@ -1,8 +1,8 @@
 #include "coordinator/coordinator_main.h"
 
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <mutex>
 
@@ -79,6 +79,12 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   opt.scheduler.segment_deadline =
       std::chrono::milliseconds(static_cast<int64_t>(deadline_s * 1000));
   opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));
+  // Absolute, so JobInfo.output_path names the file wherever the client runs.
+  {
+    std::error_code ec;
+    const std::filesystem::path abs = std::filesystem::absolute(opt.scheduler.output_dir, ec);
+    if (!ec) opt.scheduler.output_dir = abs.lexically_normal().string();
+  }
   if (!curve_key.empty()) {
     auto keys = transport::ReadCurveKeyFile(curve_key);
     if (!keys.ok()) return fail(keys.status());

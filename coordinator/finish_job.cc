@@ -34,8 +34,7 @@ StatusOr<std::string> WriteFinishedJob(const JobBackend& backend, const FinishRe
     RemovePartialOutputs(request);
     return st.WithContext("stitching");
   }
-  st = backend.WriteOutputs(request.spec, request.dir, request.stem, *bytes,
-                            request.window_numerics);
+  st = backend.WriteOutputs(request, *bytes);
   if (!st.ok()) {
     RemovePartialOutputs(request);
     return st.WithContext("job outputs");

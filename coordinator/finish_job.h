@@ -16,15 +16,7 @@
 
 namespace lodge::coordinator {
 
-struct FinishRequest {
-  std::string job_id;
-  std::string plan;                 // the plan the job store holds for the job
-  std::vector<v1::Tensor> windows;  // the window results, in window order
-  v1::JobSpec spec;
-  std::string dir;                  // <output_dir>/<job_id>
-  std::string stem;                 // file stem from the song name
-  std::vector<std::string> window_numerics;  // of the workers that computed the windows
-};
+// FinishRequest: job_backend.h.
 
 // The .npy path on success. Errors carry the context "stitching" or "job outputs" and name the
 // path they could not write; the job's partial files are removed then (the window results stay

@@ -2,14 +2,16 @@
 // (pipeline_backend.h) runs lodge::pipeline's global stage and stitching, the same stages
 // `lodge generate` runs; tests use a deterministic fake.
 //
-//   Plan(spec)      the global stage: the song's features -> one SegmentTask per local
-//                   window (job_id/attempt left empty; the coordinator fills them) plus an
+//   Plan(spec)      the global stage (PlanWithProgress: the same, counting its steps): the
+//                   song's features -> one SegmentTask per local window (job_id/attempt left
+//                   empty; the coordinator fills them) plus an
 //                   opaque `plan` the store persists so Stitch works after a restart without
 //                   re-running the global stage.
 //   Stitch(plan, w) the window results, in window order -> the song's (T, 139) .npy bytes.
 //   WriteOutputs    after the .npy is written to <dir>/<stem>.npy: the job's other files
-//                   (JobSpec exports/video + a sidecar JSON recording the numerics of the
-//                   windows' workers and the backend's own). Default: nothing.
+//                   (JobSpec exports/video + the job record <stem>.json, docs/job-record.md,
+//                   with the request's plan and the numerics of the windows' workers and the
+//                   backend's own). Default: nothing.
 //   ValidateSpec    at submit, on the server thread, before the job is queued: what can be
 //                   checked cheaply without the global stage (options; inline features'
 //                   dtype, shape, values, length; keyframes). Default: nothing.
@@ -22,6 +24,7 @@
 #ifndef LODGE_COORDINATOR_JOB_BACKEND_H_
 #define LODGE_COORDINATOR_JOB_BACKEND_H_
 
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -37,22 +40,47 @@ struct PlannedJob {
   std::vector<v1::SegmentTask> tasks;   // one per window, window_index = position
 };
 
+// The global stage's progress, written by the planning thread and read by the server thread
+// (JobInfo.global_steps_done/total): sampler steps over all the song's global windows.
+struct PlanProgress {
+  std::atomic<int64_t> steps_done{0};
+  std::atomic<int64_t> steps_total{0};
+  std::atomic<double> started_unix{0};  // when the stage was posted (the caller sets it)
+};
+
+// A job whose windows are all done, to be written (finish_job.h).
+struct FinishRequest {
+  std::string job_id;
+  std::string plan;                 // the plan the job store holds for the job
+  std::vector<v1::Tensor> windows;  // the window results, in window order
+  v1::JobSpec spec;
+  std::string dir;                           // <output_dir>/<job_id>
+  std::string stem;                          // file stem from the song name
+  std::vector<std::string> window_numerics;  // of the workers that computed the windows
+};
+
 class JobBackend {
  public:
   virtual ~JobBackend() = default;
   // Bundle::model_hash() of the coordinator's model; only workers reporting it get segments.
   virtual const std::string& model_hash() const = 0;
   virtual StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const = 0;
+  // Plan(spec), counting its steps into `progress` (may be null). Default: Plan(spec), no counts.
+  virtual StatusOr<PlannedJob> PlanWithProgress(const v1::JobSpec& spec,
+                                                PlanProgress* progress) const {
+    (void)progress;
+    return Plan(spec);
+  }
   virtual StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                                 const std::vector<v1::Tensor>& windows) const = 0;
   virtual Status ValidateSpec(const v1::JobSpec& spec) const {
     (void)spec;
     return OkStatus();
   }
-  virtual Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                              const std::vector<uint8_t>& motion_npy,
-                              const std::vector<std::string>& window_numerics) const {
-    (void)spec, (void)dir, (void)stem, (void)motion_npy, (void)window_numerics;
+  // `request.windows` may already be released; `motion_npy` is Stitch()'s result.
+  virtual Status WriteOutputs(const FinishRequest& request,
+                              const std::vector<uint8_t>& motion_npy) const {
+    (void)request, (void)motion_npy;
     return OkStatus();
   }
   virtual std::string numerics() const { return {}; }

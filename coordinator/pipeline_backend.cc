@@ -5,8 +5,10 @@
 #include "common/base/npy.h"
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/global_stage.h"
+#include "common/pipeline/job_record.h"
 #include "common/pipeline/plan.h"
 #include "common/transport/job_spec_check.h"
+#include "common/transport/job_spec_convert.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 
@@ -33,36 +35,48 @@ StatusOr<std::vector<float>> LoadFeatures(const v1::JobSpec& spec, int64_t* fram
   return a.ToFloat();
 }
 
+// The persisted plan: PlanSong's inputs (song_frames, mode; Stitch plans again from them) and
+// the sizes the job record shows, so the record needs no PlanSong.
+std::string PlanJson(const pipeline::SongPlan& plan) {
+  return nlohmann::json({{"song_frames", plan.song_frames},
+                         {"mode", pipeline::CompatModeName(plan.mode)},
+                         {"output_frames", plan.output_frames},
+                         {"local_windows", plan.local_num},
+                         {"global_windows", plan.global_num},
+                         {"flag", plan.flag}})
+      .dump();
+}
+
+// The sizes of a persisted plan (0 where a plan stored by an older version lacks them).
+StatusOr<pipeline::JobRecordPlan> PlanSummaryOf(const std::string& text) {
+  const auto j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) {
+    return DataLossError("stored plan is not JSON: " + text.substr(0, 80));
+  }
+  auto integer = [&j](const char* key) -> int64_t {
+    return j.contains(key) && j[key].is_number_integer() ? j[key].get<int64_t>() : 0;
+  };
+  pipeline::JobRecordPlan p;
+  p.song_frames = integer("song_frames");
+  p.output_frames = integer("output_frames");
+  p.local_windows = static_cast<int>(integer("local_windows"));
+  p.global_windows = static_cast<int>(integer("global_windows"));
+  p.flag = static_cast<int>(integer("flag"));
+  return p;
+}
+
 }  // namespace
 
 StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& spec,
                                                             const pipeline::LodgeModel& model) {
-  pipeline::GenerateOptions o;
-  if (!spec.compat().empty()) {
-    LODGE_ASSIGN_OR_RETURN(o.mode, pipeline::ParseCompatMode(spec.compat(), "job compat"));
-  }
-  if (!v1::NoiseGenerator_IsValid(spec.noise())) return InvalidArgumentError("job noise generator unknown");
-  o.generator = static_cast<random::NoiseGenerator>(static_cast<int>(spec.noise()));
-  o.seed = spec.seed();
-  o.genre = spec.genre();
-  if (o.genre < 0 || o.genre >= model.config().local.num_genres) {
-    return InvalidArgumentError("job genre " + std::to_string(o.genre) + " outside [0, " +
-                                std::to_string(model.config().local.num_genres) + ")");
-  }
-  if (spec.has_sampler()) {
-    LODGE_ASSIGN_OR_RETURN(o.local_sampler, transport::SamplerOptionsFromProto(spec.sampler()));
-  } else {
-    o.local_sampler = pipeline::DefaultLocalSamplerOptions();
-  }
-  if (spec.global_steps() < 0) return InvalidArgumentError("job global_steps must be >= 0");
-  if (spec.global_steps() > 0) o.global_sampler.steps = spec.global_steps();
-  LODGE_ASSIGN_OR_RETURN(o.keyframes, transport::KeyframesFromProto(spec.keyframes()));
-  return o;
+  return transport::GenerateOptionsFromJobSpec(spec, model.config().local.num_genres);
 }
 
 StatusOr<std::unique_ptr<PipelineBackend>> PipelineBackend::Load(const std::string& bundle_path, int threads) {
   LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(bundle_path));
-  return std::make_unique<PipelineBackend>(std::move(model), threads);
+  auto backend = std::make_unique<PipelineBackend>(std::move(model), threads);
+  backend->model_path_ = bundle_path;
+  return backend;
 }
 
 Status PipelineBackend::ValidateSpec(const v1::JobSpec& spec) const {
@@ -74,6 +88,11 @@ Status PipelineBackend::ValidateSpec(const v1::JobSpec& spec) const {
 }
 
 StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
+  return PlanWithProgress(spec, nullptr);
+}
+
+StatusOr<PlannedJob> PipelineBackend::PlanWithProgress(const v1::JobSpec& spec,
+                                                       PlanProgress* job_progress) const {
   const pipeline::LodgeModel& model = *model_;
   LODGE_ASSIGN_OR_RETURN(pipeline::GenerateOptions o, GenerateOptionsFromSpec(spec, model));
   o.threads = threads_;
@@ -90,9 +109,13 @@ StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
   gopt.seed = o.seed;
   gopt.generator = o.generator;
   gopt.threads = o.threads;
-  if (progress_ != nullptr) {
-    gopt.observer = [progress = progress_](int, const diffusion::StepInfo&) {
-      progress->global_steps.fetch_add(1, std::memory_order_relaxed);
+  if (job_progress != nullptr) {
+    job_progress->steps_total = static_cast<int64_t>(plan.global_num) * gopt.sampler.steps;
+  }
+  if (progress_ != nullptr || job_progress != nullptr) {
+    gopt.observer = [progress = progress_, job_progress](int, const diffusion::StepInfo&) {
+      if (progress != nullptr) progress->global_steps.fetch_add(1, std::memory_order_relaxed);
+      if (job_progress != nullptr) job_progress->steps_done.fetch_add(1, std::memory_order_relaxed);
       return true;
     };
   }
@@ -100,7 +123,7 @@ StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
   LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::SegmentJob> jobs,
                          pipeline::BuildSegmentJobs(model, plan, music, global, o, nullptr));
   PlannedJob planned;
-  planned.plan = nlohmann::json({{"song_frames", frames}, {"mode", pipeline::CompatModeName(o.mode)}}).dump();
+  planned.plan = PlanJson(plan);
   planned.tasks.resize(jobs.size());
   for (size_t i = 0; i < jobs.size(); ++i) {
     transport::SegmentJobToProto(jobs[i], kMotionChannels, &planned.tasks[i]);
@@ -130,40 +153,27 @@ StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_t
   return SerializeNpy(MakeNpyFloat32({plan.output_frames, kMotionChannels}, motion.data()));
 }
 
-Status PipelineBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                                     const std::vector<uint8_t>& motion_npy,
-                                     const std::vector<std::string>& window_numerics) const {
+Status PipelineBackend::WriteOutputs(const FinishRequest& request,
+                                     const std::vector<uint8_t>& motion_npy) const {
+  const v1::JobSpec& spec = request.spec;
   motion::JobOutputOptions out;
-  out.basename = stem;
+  out.basename = request.stem;
+  pipeline::JobRecordOutputs outputs;
+  outputs.up = motion::UpAxisName(out.exports.up);
   for (const std::string& e : spec.exports()) {
     LODGE_ASSIGN_OR_RETURN(motion::ExportFormat f, motion::ParseExportFormat(e));
     out.formats.push_back(f);
+    outputs.exports.push_back(e);
   }
-  out.video = spec.video();
+  out.video = outputs.video = spec.video();
   out.render.audio_path = spec.audio_path();
-  nlohmann::json j;
-  j["format"] = "lodge-motion";
-  j["format_version"] = 1;
-  j["motion_file"] = stem + ".npy";
-  j["layout"] = "contact 4 | root x,y,z 3 | 22 joints x 6D 132 (official LODGE layout, unnormalized)";
-  j["fps"] = model_->config().pipeline.fps;
-  j["song"] = spec.song();
-  j["model"] = {{"hash", model_->bundle().model_hash()}, {"untrained", model_->bundle().untrained()}};
-  if (model_->bundle().untrained()) j["warning"] = "random, untrained bundle: the output is not a dance";
-  j["seed"] = spec.seed();
-  // Canonical numerics (common/pipeline/numerics.h; "" = a worker that reported none).
-  j["numerics"] = {{"global", numerics_}, {"windows", window_numerics}};
-  j["options"] = {{"compat", spec.compat().empty() ? "improved" : spec.compat()},
-                  {"noise", v1::NoiseGenerator_Name(spec.noise())},
-                  {"genre", spec.genre()},
-                  {"global_steps", spec.global_steps()},
-                  {"num_keyframes", spec.keyframes_size()},
-                  {"exports", std::vector<std::string>(spec.exports().begin(), spec.exports().end())},
-                  {"video", spec.video()}};
-  out.sidecar_json = j.dump(2) + "\n";
-  LODGE_ASSIGN_OR_RETURN(NpyArray a, ParseNpy(motion_npy.data(), motion_npy.size(), "stitched motion of " + stem));
+  LODGE_ASSIGN_OR_RETURN(pipeline::JobRecord record, RecordOf(request));
+  record.outputs = outputs;
+  out.sidecar_json = pipeline::JobRecordJson(record);
+  LODGE_ASSIGN_OR_RETURN(NpyArray a, ParseNpy(motion_npy.data(), motion_npy.size(),
+                                              "stitched motion of " + request.stem));
   if (a.shape.size() != 2 || a.shape[1] != kMotionChannels) {
-    return InternalError("stitched motion of " + stem + " is " + a.ShapeString());
+    return InternalError("stitched motion of " + request.stem + " is " + a.ShapeString());
   }
   motion::Motion m;
   m.frames = a.shape[0];
@@ -171,12 +181,34 @@ Status PipelineBackend::WriteOutputs(const v1::JobSpec& spec, const std::string&
   motion::Skeleton skeleton = motion::DefaultSkeleton();
   const std::string rest(motion::kRestJointsTensor);
   if ((!out.formats.empty() || out.video) && model_->bundle().Has(rest)) {
-    LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t, model_->bundle().Tensor(rest, {motion::kNumSmplxJoints, 3}));
-    LODGE_ASSIGN_OR_RETURN(skeleton, motion::SkeletonFromRestJoints(t.data, t.shape, "model " + rest));
+    LODGE_ASSIGN_OR_RETURN(bundle::ConstTensor t,
+                           model_->bundle().Tensor(rest, {motion::kNumSmplxJoints, 3}));
+    LODGE_ASSIGN_OR_RETURN(skeleton,
+                           motion::SkeletonFromRestJoints(t.data, t.shape, "model " + rest));
   }
-  LODGE_ASSIGN_OR_RETURN(motion::JobOutputFiles files, motion::WriteJobOutputs(dir, m, skeleton, out));
-  (void)files;
-  return OkStatus();
+  return motion::WriteJobOutputs(request.dir, m, skeleton, out).status();
+}
+
+StatusOr<pipeline::JobRecord> PipelineBackend::RecordOf(const FinishRequest& request) const {
+  pipeline::JobRecord r;
+  r.song = request.stem;
+  r.fps = model_->config().pipeline.fps;
+  r.model_hash = model_->bundle().model_hash();
+  r.untrained = model_->bundle().untrained();
+  r.precision = nn::ops::PrecisionName(model_->precision());
+  LODGE_ASSIGN_OR_RETURN(r.options, GenerateOptionsFromSpec(request.spec, *model_));
+  r.local_steps = r.options.local_sampler.kind == diffusion::SamplerKind::kDdim
+                      ? r.options.local_sampler.steps
+                      : model_->local_schedule().num_timesteps;
+  LODGE_ASSIGN_OR_RETURN(r.plan, PlanSummaryOf(request.plan));
+  r.numerics = numerics_;
+  r.window_numerics = request.window_numerics;
+  r.run.by = "lodge-coordinator";
+  r.run.job_id = request.job_id;
+  r.run.source = request.spec.features_path();
+  r.run.model_path = model_path_;
+  r.run.threads = threads_;
+  return r;
 }
 
 }  // namespace lodge::coordinator

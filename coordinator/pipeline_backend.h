@@ -2,8 +2,9 @@
 // runs before the local stage (pipeline::PlanSong, PlanMusic, RunGlobalStage,
 // BuildSegmentJobs with the same GenerateOptions) and converts each SegmentJob to a
 // lodge.v1.SegmentTask; Stitch() is pipeline::Stitch on the returned windows, serialized as the
-// same .npy `lodge generate` writes. The persisted plan is {"song_frames", "mode"} (JSON):
-// PlanSong is a pure function of them, so stitching after a restart needs no global stage.
+// same .npy `lodge generate` writes. The persisted plan is {"song_frames", "mode"} (JSON;
+// PlanSong is a pure function of them, so stitching after a restart needs no global stage)
+// plus the plan's sizes for the job record (output_frames, local/global windows, flag).
 //
 // User keyframes travel in JobSpec.keyframes (resolved on the client, keyframe_convert.h) and
 // enter BuildSegmentJobs exactly as in `lodge generate --keyframes`.
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "common/pipeline/generate.h"
+#include "common/pipeline/job_record.h"
 #include "common/pipeline/model.h"
 #include "common/pipeline/numerics.h"
 #include "common/pipeline/step_progress.h"
@@ -26,7 +28,8 @@
 
 namespace lodge::coordinator {
 
-// The GenerateOptions a JobSpec means (what `lodge generate` with the same flags uses).
+// The GenerateOptions a JobSpec means (what `lodge generate` with the same flags uses):
+// transport::GenerateOptionsFromJobSpec with the model's genre count.
 StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& spec,
                                                             const pipeline::LodgeModel& model);
 
@@ -41,23 +44,29 @@ class PipelineBackend final : public JobBackend {
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
   StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const override;
+  // Counts the global stage's steps into `progress` (steps_total once the song is planned).
+  StatusOr<PlannedJob> PlanWithProgress(const v1::JobSpec& spec,
+                                        PlanProgress* progress) const override;
   // The options as GenerateOptionsFromSpec reads them, and inline features as
   // transport::CheckJobSpecFeatures checks them (job_spec_check.h) with the model's config.
   Status ValidateSpec(const v1::JobSpec& spec) const override;
   StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                         const std::vector<v1::Tensor>& windows) const override;
-  // <dir>/<stem>.json (the sidecar: model hash, seed, options) and the spec's exports /
-  // video via motion::WriteJobOutputs; the skeleton is the bundle's skeleton.rest_joints if it
-  // has one, else motion::DefaultSkeleton().
-  // The sidecar's "numerics": {"global": numerics(), "windows": window_numerics}.
-  Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                      const std::vector<uint8_t>& motion_npy,
-                      const std::vector<std::string>& window_numerics) const override;
+  // <dir>/<stem>.json (the job record RecordOf(request) with the spec's outputs) and the
+  // spec's exports / video via motion::WriteJobOutputs; the skeleton is the bundle's
+  // skeleton.rest_joints if it has one, else motion::DefaultSkeleton().
+  Status WriteOutputs(const FinishRequest& request,
+                      const std::vector<uint8_t>& motion_npy) const override;
+  // The job record of a finished job (docs/job-record.md) without "outputs": options from
+  // the spec, the plan's sizes from the persisted plan, numerics {numerics(), the windows'},
+  // run {"lodge-coordinator", job id, shared features path, model path, threads}.
+  StatusOr<pipeline::JobRecord> RecordOf(const FinishRequest& request) const;
   // pipeline::LocalNumerics() of this process, canonical.
   std::string numerics() const override { return numerics_; }
 
  private:
   std::shared_ptr<const pipeline::LodgeModel> model_;
+  std::string model_path_;  // set by Load(); "" otherwise
   int threads_;
   pipeline::StepProgress* progress_;
   // At the model's precision.

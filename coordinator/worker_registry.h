@@ -27,6 +27,7 @@ struct WorkerEntry {
   std::string name;      // from READY (host:pid)
   std::string model_hash;
   std::string numerics;  // READY's canonical numerics fingerprint; "" = the worker sent none
+  std::string address;   // the peer's address as seen here (WorkerInfo.address); "" unknown
   int capacity = 1;
   int threads = 1;
   int busy = 0;  // outstanding.size()

@@ -78,6 +78,7 @@ StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backe
   fetch.mutable_fetch()->set_job_id(job);
   LODGE_ASSIGN_OR_RETURN(v1::ClientReply fetched, client->Call(fetch));
   const std::string& bytes = fetched.fetch().motion_npy();
+  if (options.record_json != nullptr) *options.record_json = fetched.fetch().record_json();
   for (auto& w : workers) w->Stop();
   return std::vector<uint8_t>(bytes.begin(), bytes.end());
 }

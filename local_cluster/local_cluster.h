@@ -36,6 +36,9 @@ struct LocalClusterOptions {
   // progress_interval > 0 also at least that often (for a live display of step counters).
   std::function<void(const v1::JobInfo&)> on_progress;
   std::chrono::milliseconds progress_interval{0};
+  // When set: receives the job record the coordinator wrote (FetchReply.record_json; "" if the
+  // backend writes none).
+  std::string* record_json = nullptr;
 };
 
 // Returns the stitched (T, 139) .npy bytes (also written under output_dir).

@@ -2,5 +2,5 @@
 # lodge.v1 <-> pipeline struct conversions (pipeline itself never links ZeroMQ/protobuf).
 lodge_library(NAME transport
   SOURCES envelope.cc status_convert.cc tensor_convert.cc curve.cc client.cc segment_convert.cc keyframe_convert.cc
-    job_spec_check.cc handshake_monitor.cc
+    job_spec_check.cc job_spec_convert.cc handshake_monitor.cc
   PUBLIC_DEPS lodge::base lodge::proto lodge::pipeline cppzmq Threads::Threads)

@@ -46,6 +46,13 @@ StatusOr<Envelope> ReceiveEnvelope(zmq::socket_t& socket, bool from_router, size
     env.identity = parts[0].to_string();
     if (identity_out) *identity_out = env.identity;
     first = 1;
+    if (parts.size() > 1) {
+      try {
+        env.peer_address = parts[1].gets("Peer-Address");
+      } catch (const zmq::error_t&) {
+        // No such property on this transport (inproc, ipc): left empty.
+      }
+    }
   }
   for (const auto& p : parts) env.total_bytes += p.size();
   const std::string peer = "peer " + PeerName(env.identity);

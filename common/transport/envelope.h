@@ -26,6 +26,9 @@ namespace lodge::transport {
 
 struct Envelope {
   std::string identity;  // ROUTER only: the peer's routing id (binary)
+  // ROUTER only: the peer's ZMQ "Peer-Address" metadata (the remote IP for tcp://); "" where
+  // the transport has none (inproc://, ipc://).
+  std::string peer_address;
   std::string body;      // serialized protobuf
   size_t total_bytes = 0;
 };

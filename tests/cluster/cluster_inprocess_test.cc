@@ -148,6 +148,52 @@ TEST_P(ClusterNumericsTest, WorkersShowTheirNumericsAndJobsRecordThem) {
 
 INSTANTIATE_TEST_SUITE_P(MixedOrNot, ClusterNumericsTest, ::testing::Bool());
 
+// JobInfo's server fields (issue 15): a QUEUED job shows its global stage's progress (not
+// 0/0) and when the stage started; a finished job keeps its start, so its run time
+// (finished - started) is known apart from its age (since created).
+TEST(ClusterTest, QueuedJobShowsItsGlobalStageProgressAndItsStart) {
+  InProcessCluster cluster;
+  std::promise<void> planning, release;
+  std::shared_future<void> released = release.get_future().share();
+  cluster.backend().on_plan = [&planning, released](const v1::JobSpec&) {
+    planning.set_value();
+    released.wait_for(std::chrono::seconds(30));  // bounded: a failing test still ends
+  };
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  cluster.AddWorker();
+  ASSERT_TRUE(cluster.StartWorkers().ok());
+  auto client = cluster.Client();
+  const std::string job = Submit(*client, FakeSpec("s", 2 * 256, 4));
+  planning.get_future().wait();
+  v1::ClientRequest status;
+  status.mutable_status()->set_job_id(job);
+  auto queued = client->Call(status);
+  ASSERT_TRUE(queued.ok()) << queued.status().ToString();
+  const v1::JobInfo& q = queued->status().job();
+  EXPECT_EQ(q.state(), v1::JOB_QUEUED);
+  EXPECT_EQ(q.global_steps_total(), FakeBackend::kFakePlanSteps);
+  EXPECT_EQ(q.global_steps_done(), FakeBackend::kFakePlanSteps / 2);
+  EXPECT_GE(q.started_unix(), q.created_unix());
+  EXPECT_GT(q.started_unix(), 0);
+  v1::ClientRequest list;
+  list.mutable_list();
+  auto listed = client->Call(list);
+  ASSERT_TRUE(listed.ok() && listed->list().jobs_size() == 1);
+  EXPECT_EQ(listed->list().jobs(0).global_steps_total(), FakeBackend::kFakePlanSteps);
+  release.set_value();
+  auto done = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(done.ok()) << done.status().ToString();
+  EXPECT_EQ(done->state(), v1::JOB_SUCCEEDED) << done->error().message();
+  EXPECT_EQ(done->started_unix(), q.started_unix());
+  EXPECT_EQ(done->global_steps_total(), 0) << "only a QUEUED job reports global progress";
+  // Workers: a tcp:// peer's address as the coordinator sees it.
+  v1::ClientRequest workers;
+  workers.mutable_workers();
+  auto w = client->Call(workers);
+  ASSERT_TRUE(w.ok() && w->workers().workers_size() == 1);
+  EXPECT_EQ(w->workers().workers(0).address(), "127.0.0.1");
+}
+
 TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());

@@ -13,6 +13,7 @@
 #include "common/motion/export.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/step_progress.h"
+#include "common/transport/job_spec_convert.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 #include "common/transport/tensor_convert.h"
@@ -90,6 +91,60 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
 INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
                          ::testing::Combine(::testing::Values(1, 2, 3),
                                             ::testing::Values(v1::NOISE_PHILOX, v1::NOISE_CTRNORM1)));
+
+// The global stage counts its steps into the job's PlanProgress (JobInfo.global_steps_*):
+// every step of every global window, and the total known from the plan.
+TEST_F(ClusterPipelineTest, PlanWithProgressCountsEveryGlobalStep) {
+  const v1::JobSpec spec = Spec(v1::NOISE_PHILOX);
+  coordinator::PipelineBackend backend(*model_, /*threads=*/1);
+  coordinator::PlanProgress progress;
+  auto planned = backend.PlanWithProgress(spec, &progress);
+  ASSERT_TRUE(planned.ok()) << planned.status().ToString();
+  EXPECT_EQ(progress.steps_total.load(), 2 * 2);  // 2 global windows x 2 DDIM steps (kFrames)
+  EXPECT_EQ(progress.steps_done.load(), progress.steps_total.load());
+  EXPECT_EQ(planned->tasks.size(), 6u);
+}
+
+// One JobSpec <-> options mapping (job_spec_convert.h): options -> spec -> options is the
+// identity on every mapped field, and the spec the CLI builds from options reads back as them.
+TEST_F(ClusterPipelineTest, JobSpecAndOptionsMapBothWays) {
+  pipeline::GenerateOptions o;
+  o.mode = pipeline::CompatMode::kOfficial;
+  o.generator = random::NoiseGenerator::kCtrNorm1;
+  o.seed = 77;
+  o.genre = 5;
+  o.local_sampler.steps = 7;
+  o.local_sampler.soft = 0.25f;
+  o.global_sampler.steps = 9;
+  pipeline::Keyframe k;
+  k.frame = 12;
+  k.pose.assign(139, 0.5f);
+  k.source = "k.json keyframe #0";
+  o.keyframes = {k};
+  v1::JobSpec spec;
+  transport::GenerateOptionsToJobSpec(o, &spec);
+  EXPECT_EQ(spec.compat(), "official");
+  EXPECT_EQ(spec.noise(), v1::NOISE_CTRNORM1);
+  EXPECT_EQ(spec.global_steps(), 9);
+  auto back = transport::GenerateOptionsFromJobSpec(spec, 16);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->mode, o.mode);
+  EXPECT_EQ(back->generator, o.generator);
+  EXPECT_EQ(back->seed, o.seed);
+  EXPECT_EQ(back->genre, o.genre);
+  EXPECT_EQ(back->local_sampler.steps, 7);
+  EXPECT_EQ(back->local_sampler.soft, 0.25f);
+  EXPECT_EQ(back->local_sampler.kind, o.local_sampler.kind);
+  EXPECT_EQ(back->local_sampler.guidance_weight, o.local_sampler.guidance_weight);
+  EXPECT_EQ(back->global_sampler.steps, 9);
+  ASSERT_EQ(back->keyframes.size(), 1u);
+  EXPECT_EQ(back->keyframes[0].frame, 12);
+  EXPECT_EQ(back->keyframes[0].pose, k.pose);
+  spec.set_genre(16);
+  auto bad = transport::GenerateOptionsFromJobSpec(spec, 16);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message(), "job genre 16 outside [0, 16)");
+}
 
 // `lodge submit --keyframes K.json` == `lodge generate --keyframes K.json`: the keyframes parsed
 // from the JSON (as both CLIs do) go into the JobSpec; the cluster's output is byte-identical to

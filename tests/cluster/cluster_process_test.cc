@@ -5,16 +5,15 @@
 // the job CLI (`status --json`, the table, `wait` exit codes). Waits are on stdout lines
 // (poll with deadlines) and the coordinator's status watch; no sleeps.
 #include <gtest/gtest.h>
-
 #include <signal.h>
 
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/pipeline/generate.h"
+#include "common/pipeline/genre.h"
 #include "common/transport/client.h"
 #include "common/transport/segment_convert.h"
 #include "coordinator/job_store.h"
@@ -147,6 +146,39 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
 
   EXPECT_TRUE(j["created_unix"].is_number()) << out;
   EXPECT_TRUE(j["finished_unix"].is_number()) << out;
+  // The run time is its own field (from the global stage's start), apart from the age.
+  ASSERT_TRUE(j["started_unix"].is_number()) << out;
+  EXPECT_GE(j["started_unix"].get<double>(), j["created_unix"].get<double>()) << out;
+  ASSERT_TRUE(j["run_seconds"].is_number()) << out;
+  EXPECT_NEAR(j["run_seconds"].get<double>(),
+              j["finished_unix"].get<double>() - j["started_unix"].get<double>(), 1e-3);
+  EXPECT_TRUE(j["global_steps_total"].is_null()) << "only QUEUED jobs report global steps";
+  // Absolute (the coordinator makes its --output-dir absolute).
+  ASSERT_TRUE(j["output_path"].is_string()) << out;
+  EXPECT_TRUE(std::filesystem::path(j["output_path"].get<std::string>()).is_absolute()) << out;
+
+  // Workers: sorted rows with the address the coordinator sees (loopback here).
+  std::tie(rc, out) = Lodge({"workers", "--json"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["workers"].size(), 1u) << out;
+  EXPECT_EQ(j["workers"][0]["address"], "127.0.0.1") << out;
+  std::tie(rc, out) = Lodge({"workers"}, env);
+  ASSERT_EQ(rc, 0) << out;
+  {
+    std::istringstream table(out);
+    std::string head, first;
+    std::getline(table, head);
+    std::getline(table, first);
+    std::istringstream hs(head), rs(first);
+    std::vector<std::string> h{std::istream_iterator<std::string>(hs), {}};
+    std::vector<std::string> r{std::istream_iterator<std::string>(rs), {}};
+    EXPECT_EQ(h, (std::vector<std::string>{"WORKER", "ADDRESS", "STATE", "THREADS", "DONE", "MODEL",
+                                           "NUMERICS", "HEARTBEAT"}));
+    ASSERT_GE(r.size(), 3u) << out;
+    EXPECT_EQ(r[1], "127.0.0.1") << out;
+    EXPECT_EQ(r[2], "idle") << out;
+  }
 
   std::tie(rc, out) = Lodge({"list", "--json"}, env);
   ASSERT_EQ(rc, 0);
@@ -193,8 +225,8 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
   std::getline(lines, header);
   std::istringstream hs(header);
   std::vector<std::string> cols{std::istream_iterator<std::string>(hs), {}};
-  EXPECT_EQ(cols, (std::vector<std::string>{"JOB", "SONG", "STATE", "WINDOWS", "RETRIES", "AGE",
-                                            "DURATION", "ETA"}));
+  EXPECT_EQ(cols, (std::vector<std::string>{"JOB", "SONG", "STATE", "PROGRESS", "RETRIES", "AGE",
+                                            "RUNTIME", "ETA"}));
   int rows = 0;
   while (std::getline(lines, row)) {
     ++rows;
@@ -226,6 +258,35 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
   std::tie(rc, out) = Lodge({"keygen", "-o", dir_ + "/k"});
   EXPECT_EQ(rc, 0);
   EXPECT_EQ(out.size(), 41u);  // 40 Z85 characters + newline
+}
+
+// `lodge list --watch` (kubectl get -w): the table again every 2 s, appended when stdout is
+// not a terminal, so a job's transitions show as rows; the watch ends, exit 0, when its stdin
+// pipe closes.
+TEST_F(ClusterProcessTest, ListWatchRedrawsStateTransitionsAndEndsWhenStdinCloses) {
+  Endpoints ep;
+  auto coordinator = StartCoordinator(&ep, "watch");
+  const std::string job = SubmitSong(ep);  // no worker yet: the job cannot finish
+  Subprocess watch({LODGE_CLI_BIN, "list", "--watch", "--coordinator", ep.clients},
+                   dir_ + "/watch_stderr.txt");
+  auto row = watch.ReadLineStartingWith(job + " ", 20000);
+  ASSERT_TRUE(row.has_value()) << watch.output();
+  EXPECT_EQ(row->find("SUCCEEDED"), std::string::npos) << *row;
+  auto w = StartWorker(ep, "w");
+  bool succeeded = false;
+  for (int i = 0; i < 30 && !succeeded; ++i) {
+    row = watch.ReadLineStartingWith(job + " ", 20000);
+    if (!row) break;
+    succeeded = row->find(" SUCCEEDED ") != std::string::npos;
+  }
+  EXPECT_TRUE(succeeded) << watch.output();
+  size_t headers = 0;
+  std::istringstream lines(watch.output());
+  for (std::string line; std::getline(lines, line);) headers += line.rfind("JOB ", 0) == 0;
+  EXPECT_GE(headers, 2u) << "the table was not redrawn:\n" << watch.output();
+  watch.CloseStdin();
+  EXPECT_EQ(watch.Wait(10000), 0) << FileText(dir_ + "/watch_stderr.txt");
+  EXPECT_EQ(FileText(dir_ + "/watch_stderr.txt"), "");
 }
 
 // The product executables with a random tiny bundle (`lodge convert --random --preset tiny`):
@@ -299,7 +360,10 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   const std::string keys = dir_ + "/keys.json";
   const std::string keys_json = R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 20.0, "pose": "rest"}]})";
   ASSERT_TRUE(WriteFileAtomically(keys, keys_json).ok());
-  const std::vector<std::string> flags = {"--steps", "2", "--seed", "9", "--keyframes", keys};
+  // The sampling flags generate and submit share (cli/sampling_flags.h), genre by name.
+  const std::vector<std::string> flags = {"--steps", "2",       "--seed",      "9",
+                                          "--genre", "Popping", "--soft",      "0.5",
+                                          "--noise", "philox",  "--keyframes", keys};
   auto generate = [&](const std::string& out_dir, const std::vector<std::string>& extra) {
     std::vector<std::string> args = {"generate", "--features", features, "-m", bundle, "-o", out_dir};
     args.insert(args.end(), extra.begin(), extra.end());
@@ -323,7 +387,8 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   std::tie(rc, out) = generate(dir_ + "/gen1", one_thread);
   ASSERT_EQ(rc, 0) << out;
   EXPECT_EQ(*ReadFileBytes(dir_ + "/gen1/song1300.npy"), *expected) << "--threads changed the output";
-  std::tie(rc, out) = generate(dir_ + "/gen_plain", {"--steps", "2", "--seed", "9"});
+  std::tie(rc, out) = generate(
+      dir_ + "/gen_plain", {"--steps", "2", "--seed", "9", "--genre", "Popping", "--soft", "0.5"});
   ASSERT_EQ(rc, 0) << out;
   EXPECT_NE(*ReadFileBytes(dir_ + "/gen_plain/song1300.npy"), *expected) << "the keyframes changed nothing";
 
@@ -333,7 +398,11 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
     ASSERT_TRUE(model.ok()) << model.status().ToString();
     pipeline::GenerateOptions o;
     o.seed = 9;
+    auto genre = pipeline::ParseGenre("Popping", (*model)->config().local.num_genres, "genre");
+    ASSERT_TRUE(genre.ok()) << genre.status().ToString();
+    o.genre = *genre;
     o.local_sampler.steps = 2;
+    o.local_sampler.soft = 0.5f;
     o.global_sampler.steps = 2;
     auto k = pipeline::LoadKeyframes(keys, (*model)->config().pipeline.fps);
     ASSERT_TRUE(k.ok()) << k.status().ToString();
@@ -375,9 +444,32 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
                              "bvh,joints", "--model", bundle});
   ASSERT_EQ(rc, 0) << out;
   EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.npy"), *expected) << "keyframed cluster job differs";
-  EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
-  EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300.json"));
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.bvh"),
+            *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300_joints.npy"));
+  // One job record (docs/job-record.md): `lodge get` and `lodge generate` of the same job with
+  // the same flags write the same <song>.json apart from "run" (program, job id, paths,
+  // threads, timings).
+  {
+    auto gen_text = ReadFileString(dir_ + "/gen2/song1300.json");
+    auto got_text = ReadFileString(dir_ + "/got-keys/song1300.json");
+    ASSERT_TRUE(gen_text.ok() && got_text.ok());
+    nlohmann::json gen = nlohmann::json::parse(*gen_text), got = nlohmann::json::parse(*got_text);
+    EXPECT_EQ(gen["format_version"], 2);
+    EXPECT_EQ(gen["run"]["by"], "lodge generate");
+    EXPECT_TRUE(gen["run"]["job_id"].is_null());
+    EXPECT_EQ(gen["run"]["threads"], 2);
+    EXPECT_TRUE(gen["run"]["timings_s"]["local_stage"].is_number());
+    EXPECT_EQ(got["run"]["by"], "lodge-coordinator");
+    EXPECT_EQ(got["run"]["job_id"], job);
+    EXPECT_EQ(gen["options"]["genre_name"], "Popping");
+    EXPECT_EQ(gen["options"]["soft"], 0.5);
+    EXPECT_EQ(gen["options"]["num_keyframes"], 2);
+    EXPECT_EQ(gen["outputs"]["exports"], nlohmann::json({"bvh", "joints"}));
+    gen.erase("run");
+    got.erase("run");
+    EXPECT_EQ(gen, got) << "generate:\n" << gen.dump(2) << "\nget:\n" << got.dump(2);
+  }
   // `submit --export bvh`: the coordinator wrote it (and a sidecar) into the job's directory.
   EXPECT_EQ(*ReadFileBytes(dir_ + "/keys-out/" + job + "/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/keys-out/" + job + "/song1300.json"));

@@ -79,13 +79,24 @@ StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) con
   return planned;
 }
 
-Status FakeBackend::WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                                 const std::vector<uint8_t>& motion_npy,
-                                 const std::vector<std::string>& window_numerics) const {
-  (void)spec, (void)dir, (void)stem, (void)motion_npy, (void)window_numerics;
+StatusOr<coordinator::PlannedJob> FakeBackend::PlanWithProgress(
+    const v1::JobSpec& spec, coordinator::PlanProgress* progress) const {
+  if (progress != nullptr) {
+    progress->steps_total = kFakePlanSteps;
+    progress->steps_done = kFakePlanSteps / 2;
+  }
+  auto planned = Plan(spec);
+  if (progress != nullptr) progress->steps_done = kFakePlanSteps;
+  return planned;
+}
+
+Status FakeBackend::WriteOutputs(const coordinator::FinishRequest& request,
+                                 const std::vector<uint8_t>& motion_npy) const {
+  (void)motion_npy;
   if (on_write_outputs) on_write_outputs();
   if (fail_write_outputs.fetch_sub(1) > 0) {
-    return ResourceExhaustedError("cannot write " + dir + "/" + stem + ".bvh: No space left on device");
+    return ResourceExhaustedError("cannot write " + request.dir + "/" + request.stem +
+                                  ".bvh: No space left on device");
   }
   fail_write_outputs = 0;
   return OkStatus();

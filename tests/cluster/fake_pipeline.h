@@ -33,12 +33,16 @@ class FakeBackend : public coordinator::JobBackend {
   explicit FakeBackend(std::string model_hash) : hash_(std::move(model_hash)) {}
   const std::string& model_hash() const override { return hash_; }
   StatusOr<coordinator::PlannedJob> Plan(const v1::JobSpec& spec) const override;
+  // Reports kFakePlanSteps in all, half of them done before Plan() (so a test blocking in
+  // on_plan sees 5/10), all after.
+  StatusOr<coordinator::PlannedJob> PlanWithProgress(
+      const v1::JobSpec& spec, coordinator::PlanProgress* progress) const override;
+  static constexpr int64_t kFakePlanSteps = 10;
   StatusOr<std::vector<uint8_t>> Stitch(const std::string& plan,
                                         const std::vector<v1::Tensor>& windows) const override;
   // Calls on_write_outputs (if set; runs on the coordinator's background pool) and succeeds.
-  Status WriteOutputs(const v1::JobSpec& spec, const std::string& dir, const std::string& stem,
-                      const std::vector<uint8_t>& motion_npy,
-                      const std::vector<std::string>& window_numerics) const override;
+  Status WriteOutputs(const coordinator::FinishRequest& request,
+                      const std::vector<uint8_t>& motion_npy) const override;
   std::string numerics() const override { return "isa=fake;precision=fp32;libs=coordinator"; }
 
   std::function<void()> on_write_outputs;  // set before the coordinator starts

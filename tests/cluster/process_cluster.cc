@@ -85,6 +85,8 @@ v1::JobSpec ProcessClusterTest::SubmittedSpec() {
   spec.set_noise(v1::NOISE_PHILOX);
   spec.set_compat("improved");
   transport::SamplerOptionsToProto(pipeline::DefaultLocalSamplerOptions(), spec.mutable_sampler());
+  spec.set_global_steps(
+      pipeline::GlobalSamplerOptions().steps);  // always sent (job_spec_convert.h)
   return spec;
 }
 

@@ -30,11 +30,17 @@ int DecodeStatus(int status) {
 
 Subprocess::Subprocess(std::vector<std::string> argv, const std::string& stderr_path,
                        std::vector<std::string> env) {
-  int pipefd[2];
+  int pipefd[2], infd[2];
   if (pipe2(pipefd, O_CLOEXEC) != 0) return;
+  if (pipe2(infd, O_CLOEXEC) != 0) {
+    close(pipefd[0]);
+    close(pipefd[1]);
+    return;
+  }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, infd[0], STDIN_FILENO);
   posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, stderr_path.c_str(),
                                    O_WRONLY | O_CREAT | O_APPEND, 0644);
   std::vector<char*> args;
@@ -49,7 +55,14 @@ Subprocess::Subprocess(std::vector<std::string> argv, const std::string& stderr_
   if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), envp.data()) != 0) pid_ = -1;
   posix_spawn_file_actions_destroy(&actions);
   close(pipefd[1]);
+  close(infd[0]);
   out_fd_ = pipefd[0];
+  in_fd_ = infd[1];
+}
+
+void Subprocess::CloseStdin() {
+  if (in_fd_ >= 0) close(in_fd_);
+  in_fd_ = -1;
 }
 
 Subprocess::~Subprocess() {
@@ -60,6 +73,7 @@ Subprocess::~Subprocess() {
     waitpid(pid_, &st, 0);
   }
   if (out_fd_ >= 0) close(out_fd_);
+  CloseStdin();
 }
 
 std::optional<std::string> Subprocess::ReadLineStartingWith(const std::string& prefix, int timeout_ms) {

@@ -1,5 +1,6 @@
 // Subprocess: spawns a test executable with its stdout on a pipe (read line by line with a
-// poll() deadline, so tests wait on events, never sleep) and its stderr in a log file.
+// poll() deadline, so tests wait on events, never sleep), its stderr in a log file and its
+// stdin on a pipe that stays open until CloseStdin() (or the destructor).
 #ifndef LODGE_TESTS_CLUSTER_SUBPROCESS_H_
 #define LODGE_TESTS_CLUSTER_SUBPROCESS_H_
 
@@ -26,6 +27,8 @@ class Subprocess {
   // after timeout_ms.
   std::optional<std::string> ReadLineStartingWith(const std::string& prefix, int timeout_ms);
   void Signal(int sig);
+  // Closes the child's stdin (it reads end of file).
+  void CloseStdin();
   // Waits for exit; returns the exit status (128 + signal if killed), or -1 after timeout_ms.
   int Wait(int timeout_ms);
   // Everything read from stdout so far.
@@ -34,6 +37,7 @@ class Subprocess {
  private:
   pid_t pid_ = -1;
   int out_fd_ = -1;
+  int in_fd_ = -1;
   std::string buffer_, seen_;
   std::optional<int> exit_status_;
 };

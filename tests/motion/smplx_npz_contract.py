@@ -139,8 +139,11 @@ def call_smplx(lodge, motion, rest, outdir):
         import smplx  # noqa: F401
         import torch
     except ImportError as e:
-        print("SKIPPED: the smplx package is not importable here (%s); it is not packaged in "
-              "Debian (pip install smplx torch)" % e)
+        print("SKIPPED: smplx.create(...)(**arrays) was not called: the smplx package is not "
+              "importable here (%s). It is not packaged in Debian, so CI cannot install it "
+              "(elsewhere: pip install smplx torch). The file's contract for that call (keys, "
+              "shapes, dtypes, the (1, 10) betas broadcast) is checked with numpy alone by "
+              "motion.smplx_npz.contract." % e)
         return SKIP
     npz, joints = os.path.join(outdir, "dance.npz"), os.path.join(outdir, "dance_joints.npy")
     export(lodge, motion, rest, npz, "smplx-npz")
