@@ -13,6 +13,7 @@
 #include "common/pipeline/generate.h"
 #include "common/pipeline/genre.h"
 #include "common/pipeline/global_stage.h"
+#include "common/pipeline/job_record.h"
 #include "common/pipeline/keyframes.h"
 #include "common/pipeline/plan.h"
 #include "common/pipeline/segment.h"
@@ -282,6 +283,51 @@ TEST(ValidateFeatures, RejectsWrongWidthAndNonFinite) {
   const Status s = ValidateFeatures(f.data(), 10, 35, 35);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("frame 3 dim 7"), std::string::npos) << s.message();
+}
+
+// The job record (docs/job-record.md): the one writer's sections, and AmendJobRecord replacing
+// only "outputs" / "run" (byte for byte the writer's output otherwise) and refusing other
+// versions.
+TEST(JobRecord, AmendReplacesOnlyOutputsAndRunAndRefusesOtherVersions) {
+  JobRecord r;
+  r.song = "s";
+  r.model_hash = "h";
+  r.precision = "fp32";
+  r.options.seed = 3;
+  r.options.genre = 1;
+  r.local_steps = 50;
+  r.plan = {300, 300, 2, 1, 2};
+  r.numerics = "isa=x;precision=fp32;libs=y";
+  r.window_numerics = {r.numerics};
+  r.run.by = "lodge-coordinator";
+  r.run.job_id = "j1";
+  const std::string text = JobRecordJson(r);
+  EXPECT_NE(text.find("\"format_version\": 2"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"genre_name\": \"Popping\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"job_id\": \"j1\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"source\": null"), std::string::npos) << text;
+  JobRecordOutputs outputs;
+  outputs.exports = {"bvh"};
+  JobRecordRun run;
+  run.by = "lodge generate";
+  run.threads = 4;
+  auto amended = AmendJobRecord(text, outputs, &run, "record");
+  ASSERT_TRUE(amended.ok()) << amended.status().ToString();
+  JobRecord expected = r;
+  expected.outputs = outputs;
+  expected.run = run;
+  EXPECT_EQ(*amended, JobRecordJson(expected));
+  auto kept_run = AmendJobRecord(text, outputs, nullptr, "record");
+  ASSERT_TRUE(kept_run.ok());
+  expected.run = r.run;
+  EXPECT_EQ(*kept_run, JobRecordJson(expected));
+  auto old = AmendJobRecord(R"({"format": "lodge-motion", "format_version": 1})", outputs, nullptr,
+                            "job record of j1");
+  ASSERT_FALSE(old.ok());
+  EXPECT_EQ(old.status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(old.status().message(),
+            "job record of j1 is not a lodge-motion record of version 2: "
+            R"({"format": "lodge-motion", "format_version": 1})");
 }
 
 }  // namespace
