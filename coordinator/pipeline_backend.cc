@@ -131,6 +131,31 @@ StatusOr<PlannedJob> PipelineBackend::PlanWithProgress(const v1::JobSpec& spec,
   return planned;
 }
 
+StatusOr<pipeline::SongPlan> PipelineBackend::StitchPlanOf(const std::string& plan_text,
+                                                           pipeline::CompatMode mode) const {
+  LODGE_ASSIGN_OR_RETURN(const pipeline::JobRecordPlan sizes, PlanSummaryOf(plan_text));
+  const bundle::PipelineConfig& layout = model_->config().pipeline;
+  if (sizes.local_windows <= 0) {
+    // A plan stored before the sizes were carried: plan again from song_frames and mode.
+    return pipeline::PlanSong(sizes.song_frames, layout, mode);
+  }
+  if (sizes.output_frames <= 0 ||
+      sizes.output_frames > static_cast<int64_t>(sizes.local_windows) * layout.local_window) {
+    return DataLossError("stored plan has " + std::to_string(sizes.output_frames) +
+                         " output frames for " + std::to_string(sizes.local_windows) +
+                         " windows: " + plan_text.substr(0, 80));
+  }
+  pipeline::SongPlan plan;
+  plan.mode = mode;
+  plan.layout = layout;
+  plan.song_frames = sizes.song_frames;
+  plan.output_frames = sizes.output_frames;
+  plan.local_num = sizes.local_windows;
+  plan.global_num = sizes.global_windows;
+  plan.flag = sizes.flag;
+  return plan;
+}
+
 StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_text,
                                                        const std::vector<v1::Tensor>& windows) const {
   auto j = nlohmann::json::parse(plan_text, nullptr, /*allow_exceptions=*/false);
@@ -139,8 +164,7 @@ StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_t
     return DataLossError("stored plan is not {\"song_frames\", \"mode\"} JSON: " + plan_text.substr(0, 80));
   }
   LODGE_ASSIGN_OR_RETURN(pipeline::CompatMode mode, pipeline::ParseCompatMode(j["mode"].get<std::string>(), "plan mode"));
-  LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan,
-                         pipeline::PlanSong(j["song_frames"].get<int64_t>(), model_->config().pipeline, mode));
+  LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan, StitchPlanOf(plan_text, mode));
   std::vector<pipeline::SegmentResult> results;
   results.reserve(windows.size());
   for (size_t i = 0; i < windows.size(); ++i) {

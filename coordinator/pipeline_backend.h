@@ -2,9 +2,11 @@
 // runs before the local stage (pipeline::PlanSong, PlanMusic, RunGlobalStage,
 // BuildSegmentJobs with the same GenerateOptions) and converts each SegmentJob to a
 // lodge.v1.SegmentTask; Stitch() is pipeline::Stitch on the returned windows, serialized as the
-// same .npy `lodge generate` writes. The persisted plan is {"song_frames", "mode"} (JSON;
-// PlanSong is a pure function of them, so stitching after a restart needs no global stage)
-// plus the plan's sizes for the job record (output_frames, local/global windows, flag).
+// same .npy `lodge generate` writes. The plan is made once, in Plan(), and carried: the
+// persisted plan is {"song_frames", "mode", "output_frames", "local_windows", "global_windows",
+// "flag"} (JSON), which is all Stitch() (pipeline::Stitch reads mode, layout.local_window,
+// local_num and output_frames) and the job record need, so stitching after a restart needs no
+// global stage and no PlanSong (a plan stored with only song_frames and mode is planned again).
 //
 // User keyframes travel in JobSpec.keyframes (resolved on the client, keyframe_convert.h) and
 // enter BuildSegmentJobs exactly as in `lodge generate --keyframes`.
@@ -65,6 +67,10 @@ class PipelineBackend final : public JobBackend {
   std::string numerics() const override { return numerics_; }
 
  private:
+  // The SongPlan Stitch() needs, from the persisted plan.
+  StatusOr<pipeline::SongPlan> StitchPlanOf(const std::string& plan_text,
+                                            pipeline::CompatMode mode) const;
+
   std::shared_ptr<const pipeline::LodgeModel> model_;
   std::string model_path_;  // set by Load(); "" otherwise
   int threads_;

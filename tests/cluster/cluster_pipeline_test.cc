@@ -5,6 +5,7 @@
 // SegmentJob survives the wire (SegmentJobToProto/FromProto) sampling to the same bytes.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstring>
 #include <filesystem>
 
@@ -103,6 +104,29 @@ TEST_F(ClusterPipelineTest, PlanWithProgressCountsEveryGlobalStep) {
   EXPECT_EQ(progress.steps_total.load(), 2 * 2);  // 2 global windows x 2 DDIM steps (kFrames)
   EXPECT_EQ(progress.steps_done.load(), progress.steps_total.load());
   EXPECT_EQ(planned->tasks.size(), 6u);
+
+  // The plan is carried: Stitch reads the persisted sizes (no PlanSong); a plan stored with only
+  // {song_frames, mode} is planned again, to the same bytes; inconsistent sizes are DATA_LOSS.
+  worker::PipelineExecutor executor(*model_);
+  std::vector<v1::Tensor> windows;
+  const std::atomic<bool> never{false};
+  for (const v1::SegmentTask& t : planned->tasks) {
+    auto w = executor.Run(t, 1, never);
+    ASSERT_TRUE(w.ok()) << w.status().ToString();
+    windows.push_back(*std::move(w));
+  }
+  auto carried = backend.Stitch(planned->plan, windows);
+  ASSERT_TRUE(carried.ok()) << carried.status().ToString();
+  auto replanned = backend.Stitch(R"({"song_frames": 1300, "mode": "improved"})", windows);
+  ASSERT_TRUE(replanned.ok()) << replanned.status().ToString();
+  EXPECT_EQ(*carried, *replanned);
+  const std::string bad =
+      R"({"song_frames": 1300, "mode": "improved", "output_frames": 9999, "local_windows": 6})";
+  auto refused = backend.Stitch(bad, windows);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(refused.status().message(), "stored plan has 9999 output frames for 6 windows: " +
+                                              bad.substr(0, 80));
 }
 
 // One JobSpec <-> options mapping (job_spec_convert.h): options -> spec -> options is the
