@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <functional>
 #include <map>
 #include <memory>
 #include <new>
@@ -110,10 +111,20 @@ class Coordinator::Server {
   // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
   // whose windows are all done on finish_pool_, so that no plan (however slow, or stuck on a
   // path) delays a finished job.
+  // With --global-stage workers: PlanGlobal off the thread, the windows then go to workers.
   void PostPlan(const std::string& job_id, v1::JobSpec spec);
-  // Runs on plan_pool_: reads a shared features path (shared_input.h), then the global stage.
-  StatusOr<PlannedJob> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
-                                     const std::atomic<bool>& cancelled) const;
+  // Jobs whose global windows are all done: PlanFromGlobal off the thread, then OnPlanned.
+  void PostGlobalBuilds();
+  // Runs `stage` on plan_pool_ (counted as a plan attempt, skipped once cancelled), `done`
+  // with its outcome on the server thread.
+  template <typename T>
+  void PostOffThread(const std::string& job_id, v1::JobSpec spec,
+                     std::function<StatusOr<T>(const v1::JobSpec&)> stage,
+                     std::function<void(StatusOr<T>)> done);
+  // Runs on plan_pool_: reads a shared features path (shared_input.h), then `stage`.
+  template <typename T>
+  StatusOr<T> PlanOffThread(const std::string& job_id, v1::JobSpec spec, const std::atomic<bool>& cancelled,
+                            const std::function<StatusOr<T>(const v1::JobSpec&)>& stage) const;
   void PostFinishes();
   // Evictions only when may_evict (every queued worker message has been read).
   void Housekeeping(bool may_evict);
@@ -291,6 +302,8 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   entry.capacity = ready.capacity();
   entry.threads = ready.threads();
   entry.numerics = ready.numerics();
+  entry.global_tasks = std::find(ready.capabilities().begin(), ready.capabilities().end(),
+                                 transport::kCapabilityGlobalTask) != ready.capabilities().end();
   log_->info("worker {} ready: capacity {}, {} threads, numerics {} ({})", entry.name,
              entry.capacity, entry.threads, pipeline::NumericsFingerprint(entry.numerics),
              entry.numerics.empty() ? "none reported" : entry.numerics);
@@ -337,10 +350,13 @@ void Coordinator::Server::HandleWorkerEnvelope(const std::string& id, const std:
   switch (msg.kind_case()) {
     case v1::WorkerToCoordinator::kHeartbeat:
       break;
-    case v1::WorkerToCoordinator::kResult: {
-      Status honest = scheduler_->OnResult(id, registry_, msg.result());
+    case v1::WorkerToCoordinator::kResult:
+    case v1::WorkerToCoordinator::kGlobalResult: {
+      const bool global = msg.has_global_result();
+      Status honest = global ? scheduler_->OnGlobalResult(id, registry_, msg.global_result())
+                             : scheduler_->OnResult(id, registry_, msg.result());
       if (honest.ok()) {
-        if (metrics_hook_) metrics_hook_->OnResult(msg.result());
+        if (metrics_hook_ && !global) metrics_hook_->OnResult(msg.result());
       } else {
         // A worker that lies about its work gets no more: disconnected, its windows requeued.
         const std::string name = worker->name;
@@ -528,8 +544,10 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
   ReplyClient(id, reply, OkStatus());
 }
 
-StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
-                                                        const std::atomic<bool>& cancelled) const {
+template <typename T>
+StatusOr<T> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                                               const std::atomic<bool>& cancelled,
+                                               const std::function<StatusOr<T>(const v1::JobSpec&)>& stage) const {
   if (cancelled) return CancelledError("job " + job_id + " was cancelled before its global stage");
   try {
     if (!spec.features_path().empty()) {
@@ -539,32 +557,72 @@ StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_i
       spec.clear_features_path();
       spec.set_features_npy(std::move(bytes));
     }
-    log_->info("job {}: global stage started", job_id);
-    const auto t0 = std::chrono::steady_clock::now();
-    StatusOr<PlannedJob> planned = owner_->backend_->Plan(spec);
-    if (opt().metrics) {
-      opt().metrics->ObserveGlobalStage(
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    }
-    return planned;
+    return stage(spec);
   } catch (...) {
     return FromException("global stage of job " + job_id);
   }
 }
 
-void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+template <typename T>
+void Coordinator::Server::PostOffThread(const std::string& job_id, v1::JobSpec spec,
+                                        std::function<StatusOr<T>(const v1::JobSpec&)> stage,
+                                        std::function<void(StatusOr<T>)> done) {
   // Counted before it starts: a crash during the stage is counted too (max_plan_attempts).
   Status counted = store_->CountPlanAttempt(job_id);
   if (!counted.ok()) log_->error("{}", counted.ToString());
   auto cancelled = std::make_shared<std::atomic<bool>>(false);
   plan_cancelled_[job_id] = cancelled;
-  plan_pool_->Post([this, job_id, cancelled, spec = std::move(spec)]() -> BackgroundPool::Completion {
-    auto planned = std::make_shared<StatusOr<PlannedJob>>(PlanOffThread(job_id, spec, *cancelled));
-    return [this, job_id, planned] {
+  plan_pool_->Post([this, job_id, cancelled, spec = std::move(spec), stage = std::move(stage),
+                    done = std::move(done)]() -> BackgroundPool::Completion {
+    auto out = std::make_shared<StatusOr<T>>(PlanOffThread<T>(job_id, spec, *cancelled, stage));
+    return [this, job_id, out, done] {
       plan_cancelled_.erase(job_id);
-      scheduler_->OnPlanned(job_id, std::move(*planned));
+      done(std::move(*out));
     };
   });
+}
+
+void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+  const JobBackend* backend = owner_->backend_;
+  if (opt().scheduler.global_on_workers) {
+    // Only the plan here; the windows are sampled by workers (proto/README.md §5.7).
+    PostOffThread<std::vector<v1::GlobalTask>>(
+        job_id, std::move(spec),
+        [this, job_id, backend](const v1::JobSpec& s) {
+          log_->info("job {}: planning its global windows for workers", job_id);
+          return backend->PlanGlobal(s);
+        },
+        [this, job_id](StatusOr<std::vector<v1::GlobalTask>> tasks) {
+          scheduler_->OnGlobalPlanned(job_id, std::move(tasks));
+        });
+    return;
+  }
+  PostOffThread<PlannedJob>(
+      job_id, std::move(spec),
+      [this, job_id, backend](const v1::JobSpec& s) {
+        log_->info("job {}: global stage started", job_id);
+        const auto t0 = std::chrono::steady_clock::now();
+        StatusOr<PlannedJob> planned = backend->Plan(s);
+        if (opt().metrics) {
+          opt().metrics->ObserveGlobalStage(
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        return planned;
+      },
+      [this, job_id](StatusOr<PlannedJob> planned) { scheduler_->OnPlanned(job_id, std::move(planned)); });
+}
+
+void Coordinator::Server::PostGlobalBuilds() {
+  const JobBackend* backend = owner_->backend_;
+  for (GlobalBuild& b : scheduler_->TakeGlobalBuilds()) {
+    auto motions = std::make_shared<const std::vector<v1::Tensor>>(std::move(b.motions));
+    PostOffThread<PlannedJob>(
+        b.job_id, std::move(b.spec),
+        [backend, motions](const v1::JobSpec& s) { return backend->PlanFromGlobal(s, *motions); },
+        [this, job_id = b.job_id](StatusOr<PlannedJob> planned) {
+          scheduler_->OnPlanned(job_id, std::move(planned));
+        });
+  }
 }
 
 void Coordinator::Server::PostFinishes() {
@@ -628,8 +686,12 @@ void Coordinator::Server::Housekeeping(bool may_evict) {
   scheduler_->ExpireDeadlines();
   for (Dispatch& d : scheduler_->AssignWork(registry_)) {
     v1::CoordinatorToWorker msg;
-    if (metrics_hook_) metrics_hook_->OnDispatch(d.task);
-    *msg.mutable_segment() = std::move(d.task);
+    if (d.global) {
+      *msg.mutable_global() = std::move(*d.global);
+    } else {
+      if (metrics_hook_) metrics_hook_->OnDispatch(d.task);
+      *msg.mutable_segment() = std::move(d.task);
+    }
     SendToWorker(d.worker_identity, msg);
   }
   for (auto& [id, ref] : scheduler_->TakeCancels()) {
@@ -707,6 +769,7 @@ Status Coordinator::Server::Loop() {
       plan_pool_->RunCompletions();
       Housekeeping(workers_drained);
       PostFinishes();
+      PostGlobalBuilds();
       AnswerWatches(/*all=*/false);
       if (metrics_hook_) metrics_hook_->MaybePublish(*scheduler_, registry_, /*force=*/false);
     } catch (...) {

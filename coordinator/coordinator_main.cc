@@ -59,6 +59,12 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--numerics-wait-s", numerics_wait_s,
                  "seconds a job waits for a worker with its numerics before its status says so")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  // Where the global stage runs (proto/README.md §5.7).
+  std::string global_stage = "coordinator";
+  app.add_option("--global-stage", global_stage,
+                 "where global windows are sampled: coordinator (its background threads) or "
+                 "workers (as tasks, to workers that offer them; the coordinator only plans and stitches)")
+      ->capture_default_str()->check(CLI::IsMember({"coordinator", "workers"}));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -73,6 +79,7 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
     std::fprintf(stderr, "lodge-coordinator: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
+  opt.scheduler.global_on_workers = global_stage == "workers";
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
   opt.scheduler.numerics_wait =
       std::chrono::milliseconds(static_cast<int64_t>(numerics_wait_s * 1000));

@@ -13,6 +13,11 @@
 //   ValidateSpec    at submit, on the server thread, before the job is queued: what can be
 //                   checked cheaply without the global stage (options; inline features'
 //                   dtype, shape, values, length; keyframes). Default: nothing.
+//   PlanGlobal(spec)      `--global-stage workers`: the song's features -> one GlobalTask per
+//                   global window (job_id/attempt left empty), nothing sampled here.
+//   PlanFromGlobal(spec, g) the global windows' results (GlobalResult.motion, window order)
+//                   -> what Plan() returns for the same spec, byte for byte.
+//   Defaults of both: UNIMPLEMENTED (a backend that only runs the global stage itself).
 //   numerics()      the canonical numerics fingerprint of the backend's process (the global
 //                   stage runs here; common/pipeline/numerics.h). Default: "" (unknown).
 //
@@ -28,6 +33,7 @@
 
 #include "common/base/status.h"
 #include "lodge/v1/client.pb.h"
+#include "lodge/v1/global.pb.h"
 #include "lodge/v1/segment.pb.h"
 
 namespace lodge::coordinator {
@@ -56,6 +62,15 @@ class JobBackend {
     return OkStatus();
   }
   virtual std::string numerics() const { return {}; }
+  virtual StatusOr<std::vector<v1::GlobalTask>> PlanGlobal(const v1::JobSpec& spec) const {
+    (void)spec;
+    return UnimplementedError("this coordinator backend runs the global stage itself");
+  }
+  virtual StatusOr<PlannedJob> PlanFromGlobal(const v1::JobSpec& spec,
+                                              const std::vector<v1::Tensor>& global_motions) const {
+    (void)spec, (void)global_motions;
+    return UnimplementedError("this coordinator backend runs the global stage itself");
+  }
 };
 
 }  // namespace lodge::coordinator

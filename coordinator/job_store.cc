@@ -27,6 +27,9 @@ CREATE TABLE IF NOT EXISTS attempts(
   compute_seconds REAL NOT NULL DEFAULT 0, PRIMARY KEY(job_id, idx, attempt));
 CREATE TABLE IF NOT EXISTS results(
   job_id TEXT NOT NULL, idx INTEGER NOT NULL, motion BLOB NOT NULL, PRIMARY KEY(job_id, idx));
+CREATE TABLE IF NOT EXISTS global_windows(
+  job_id TEXT NOT NULL, idx INTEGER NOT NULL, task BLOB NOT NULL, done INTEGER NOT NULL DEFAULT 0,
+  motion BLOB, PRIMARY KEY(job_id, idx));
 )sql";
 
 // RAII prepared statement with positional binding helpers.
@@ -341,6 +344,71 @@ StatusOr<std::vector<AttemptRow>> JobStore::LoadAttempts(const std::string& job_
                    s.Text(4)});
   }
   if (rc != SQLITE_DONE) return Error("load attempts of " + job_id);
+  return out;
+}
+
+Status JobStore::SaveGlobalTasks(const std::string& job_id, const std::vector<std::string>& tasks) {
+  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  for (size_t g = 0; g < tasks.size(); ++g) {
+    Stmt s(db_, "INSERT OR IGNORE INTO global_windows(job_id, idx, task, done) VALUES(?,?,?,0)");
+    s.Bind(1, job_id).Bind(2, static_cast<int>(g)).BindBlob(3, tasks[g]);
+    if (!s.ok() || s.Step() != SQLITE_DONE) {
+      Status st = Error("save global window of " + job_id);
+      (void)Exec("ROLLBACK");
+      return st;
+    }
+  }
+  return Exec("COMMIT");
+}
+
+Status JobStore::SaveGlobalResult(const std::string& job_id, int g, int attempt, const std::string& motion,
+                                  double compute_seconds, double now_unix) {
+  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  Stmt w(db_, "UPDATE global_windows SET done=1, motion=? WHERE job_id=? AND idx=?");
+  w.BindBlob(1, motion).Bind(2, job_id).Bind(3, g);
+  Stmt a(db_,
+         "UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
+         "WHERE job_id=? AND idx=? AND attempt=?");
+  a.Bind(1, now_unix).Bind(2, compute_seconds).Bind(3, job_id).Bind(4, GlobalAttemptIdx(g)).Bind(5, attempt);
+  if (!w.ok() || w.Step() != SQLITE_DONE || !a.ok() || a.Step() != SQLITE_DONE) {
+    Status st = Error("save global result of " + job_id);
+    (void)Exec("ROLLBACK");
+    return st;
+  }
+  return Exec("COMMIT");
+}
+
+StatusOr<std::vector<GlobalWindowRow>> JobStore::LoadGlobalWindows(const std::string& job_id) {
+  Stmt s(db_,
+         "SELECT w.idx, w.task, w.done, "
+         "(SELECT COUNT(*) FROM attempts a WHERE a.job_id=w.job_id AND a.idx=-1-w.idx), "
+         "(SELECT COUNT(*) FROM attempts a WHERE a.job_id=w.job_id AND a.idx=-1-w.idx "
+         "AND a.outcome IN ('failed', 'timeout', 'lost')) "
+         "FROM global_windows w WHERE w.job_id=? ORDER BY w.idx");
+  s.Bind(1, job_id);
+  std::vector<GlobalWindowRow> rows;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) {
+    rows.push_back({static_cast<int>(s.Int(0)), s.Text(1), s.Int(2) != 0, static_cast<int>(s.Int(3)),
+                    static_cast<int>(s.Int(4))});
+  }
+  if (rc != SQLITE_DONE) return Error("load global windows of " + job_id);
+  return rows;
+}
+
+StatusOr<std::vector<std::string>> JobStore::LoadGlobalResults(const std::string& job_id) {
+  Stmt s(db_, "SELECT idx, done, motion FROM global_windows WHERE job_id=? ORDER BY idx");
+  s.Bind(1, job_id);
+  std::vector<std::string> out;
+  int rc;
+  while ((rc = s.Step()) == SQLITE_ROW) {
+    if (s.Int(0) != static_cast<int64_t>(out.size()) || s.Int(1) == 0) {
+      return DataLossError("job store " + path_ + ": job " + job_id + " misses the result of global window " +
+                           std::to_string(out.size()));
+    }
+    out.push_back(s.Text(2));
+  }
+  if (rc != SQLITE_DONE) return Error("load global results of " + job_id);
   return out;
 }
 

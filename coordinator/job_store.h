@@ -11,6 +11,10 @@
 //            (interrupted: ended by the coordinator itself -- a restart or a stall -- and, like
 //            handed_back, not counted against the window's max_attempts)
 //   results(job_id, idx, motion BLOB (serialized lodge.v1.Tensor), PK(job_id, idx))
+//   global_windows(job_id, idx, task BLOB (lodge.v1.GlobalTask), done, motion BLOB, PK(job_id,
+//            idx)): the global windows of a QUEUED job under `--global-stage workers`; their
+//            attempts are rows of `attempts` with idx = GlobalAttemptIdx(g) = -1 - g. (Added
+//            to version 2 by CREATE IF NOT EXISTS: older builds ignore it.)
 // A result and its window's done flag and attempt outcome are written in one transaction, so
 // after a crash a window is either done with its result or not done.
 //
@@ -60,6 +64,17 @@ struct WindowRow {
   int attempts = 0;  // attempts started so far
 };
 
+// The attempts-table idx of global window g (negative: apart from the local windows').
+inline int GlobalAttemptIdx(int g) { return -1 - g; }
+
+struct GlobalWindowRow {
+  int idx = 0;
+  std::string task;  // serialized lodge.v1.GlobalTask (without attempt)
+  bool done = false;
+  int attempts = 0;  // attempts started so far
+  int failures = 0;  // of them failed | timeout | lost
+};
+
 struct AttemptRow {
   int idx = 0;
   int attempt = 0;
@@ -99,6 +114,16 @@ class JobStore {
   // it is counted too).
   Status CountPlanAttempt(const std::string& job_id);
   Status ResetPlanAttempts(const std::string& job_id);
+
+  // `--global-stage workers`: the global tasks of a QUEUED job. Rows already stored (a restart
+  // or a retry planning it again) are kept with their results.
+  Status SaveGlobalTasks(const std::string& job_id, const std::vector<std::string>& tasks);
+  // One transaction: the window's motion and done flag, its attempt (GlobalAttemptIdx) ok.
+  Status SaveGlobalResult(const std::string& job_id, int g, int attempt, const std::string& motion,
+                          double compute_seconds, double now_unix);
+  StatusOr<std::vector<GlobalWindowRow>> LoadGlobalWindows(const std::string& job_id);
+  // The stored motions (serialized lodge.v1.Tensor) in window order; DATA_LOSS if one misses.
+  StatusOr<std::vector<std::string>> LoadGlobalResults(const std::string& job_id);
 
   StatusOr<std::vector<JobRow>> LoadJobs(bool unfinished_only);
   StatusOr<JobRow> LoadJob(const std::string& job_id);

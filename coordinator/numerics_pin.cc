@@ -5,14 +5,15 @@
 namespace lodge::coordinator {
 
 WorkerEntry* NumericsPin::Pick(WorkerRegistry& registry, const std::string& model_hash,
-                               bool allow_mixed, bool idle, transport::Clock::TimePoint now) {
+                               bool allow_mixed, bool idle, transport::Clock::TimePoint now,
+                               bool need_global) {
   if (pinned_ && idle) {
     pinned_ = false;
     starved_since_.reset();
   }
-  if (allow_mixed || !pinned_) return registry.PickFree(model_hash);
-  WorkerEntry* worker = registry.PickFree(model_hash, &numerics_);
-  if (worker != nullptr || registry.Has(model_hash, numerics_)) {
+  if (allow_mixed || !pinned_) return registry.PickFree(model_hash, nullptr, need_global);
+  WorkerEntry* worker = registry.PickFree(model_hash, &numerics_, need_global);
+  if (worker != nullptr || registry.Has(model_hash, numerics_, need_global)) {
     starved_since_.reset();  // a matching worker exists (perhaps busy): not starving
   } else if (!starved_since_) {
     starved_since_ = now;

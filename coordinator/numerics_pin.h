@@ -33,9 +33,10 @@ namespace lodge::coordinator {
 class NumericsPin {
  public:
   // A free worker (model `model_hash`) for the job's next window, or nullptr. `idle`: nothing
-  // of the job is computed or running (releases the pin).
+  // of the job is computed or running (releases the pin). need_global: a global window (only
+  // workers with the global-task capability; the same pin covers the job's segments).
   WorkerEntry* Pick(WorkerRegistry& registry, const std::string& model_hash, bool allow_mixed,
-                    bool idle, transport::Clock::TimePoint now);
+                    bool idle, transport::Clock::TimePoint now, bool need_global = false);
   // A window of the job was dispatched to `worker` (pins the job unless allow_mixed).
   void Dispatched(const WorkerEntry& worker, bool allow_mixed);
   // A result from a worker with `numerics` was accepted.

@@ -8,7 +8,9 @@
 #include "common/pipeline/plan.h"
 #include "common/transport/job_spec_check.h"
 #include "common/transport/keyframe_convert.h"
+#include "common/transport/global_convert.h"
 #include "common/transport/segment_convert.h"
+#include "common/transport/tensor_convert.h"
 
 namespace lodge::coordinator {
 namespace {
@@ -73,39 +75,77 @@ Status PipelineBackend::ValidateSpec(const v1::JobSpec& spec) const {
                                          "features of song " + spec.song());
 }
 
-StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
+StatusOr<PipelineBackend::PreparedSong> PipelineBackend::Prepare(const v1::JobSpec& spec) const {
   const pipeline::LodgeModel& model = *model_;
-  LODGE_ASSIGN_OR_RETURN(pipeline::GenerateOptions o, GenerateOptionsFromSpec(spec, model));
-  o.threads = threads_;
-  int64_t frames = 0;
+  PreparedSong song;
+  LODGE_ASSIGN_OR_RETURN(song.options, GenerateOptionsFromSpec(spec, model));
+  song.options.threads = threads_;
   int dims = 0;
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> features, LoadFeatures(spec, &frames, &dims));
-  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(features.data(), frames, dims, model.config().global.cond_dim)
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> features, LoadFeatures(spec, &song.frames, &dims));
+  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(features.data(), song.frames, dims, model.config().global.cond_dim)
                             .WithContext("song " + spec.song()));
   // The stages of pipeline::Generate up to the local stage, with the same options.
-  LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan, pipeline::PlanSong(frames, model.config().pipeline, o.mode));
-  const std::vector<float> music = pipeline::PlanMusic(plan, features.data(), dims);
-  pipeline::GlobalStageOptions gopt;
-  gopt.sampler = o.global_sampler;
-  gopt.seed = o.seed;
-  gopt.generator = o.generator;
-  gopt.threads = o.threads;
-  if (progress_ != nullptr) {
-    gopt.observer = [progress = progress_](int, const diffusion::StepInfo&) {
-      progress->global_steps.fetch_add(1, std::memory_order_relaxed);
-      return true;
-    };
-  }
-  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global, pipeline::RunGlobalStage(model, plan, music, gopt));
+  LODGE_ASSIGN_OR_RETURN(song.plan, pipeline::PlanSong(song.frames, model.config().pipeline, song.options.mode));
+  song.music = pipeline::PlanMusic(song.plan, features.data(), dims);
+  song.global.sampler = song.options.global_sampler;
+  song.global.seed = song.options.seed;
+  song.global.generator = song.options.generator;
+  song.global.threads = song.options.threads;
+  return song;
+}
+
+StatusOr<PlannedJob> PipelineBackend::SegmentTasks(const PreparedSong& song,
+                                                   const pipeline::GlobalStageResult& global) const {
   LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::SegmentJob> jobs,
-                         pipeline::BuildSegmentJobs(model, plan, music, global, o, nullptr));
+                         pipeline::BuildSegmentJobs(*model_, song.plan, song.music, global, song.options, nullptr));
   PlannedJob planned;
-  planned.plan = nlohmann::json({{"song_frames", frames}, {"mode", pipeline::CompatModeName(o.mode)}}).dump();
+  planned.plan =
+      nlohmann::json({{"song_frames", song.frames}, {"mode", pipeline::CompatModeName(song.options.mode)}}).dump();
   planned.tasks.resize(jobs.size());
   for (size_t i = 0; i < jobs.size(); ++i) {
     transport::SegmentJobToProto(jobs[i], kMotionChannels, &planned.tasks[i]);
   }
   return planned;
+}
+
+StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
+  LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
+  if (progress_ != nullptr) {
+    song.global.observer = [progress = progress_](int, const diffusion::StepInfo&) {
+      progress->global_steps.fetch_add(1, std::memory_order_relaxed);
+      return true;
+    };
+  }
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global,
+                         pipeline::RunGlobalStage(*model_, song.plan, song.music, song.global));
+  return SegmentTasks(song, global);
+}
+
+StatusOr<std::vector<v1::GlobalTask>> PipelineBackend::PlanGlobal(const v1::JobSpec& spec) const {
+  LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
+  LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::GlobalWindowJob> jobs,
+                         pipeline::BuildGlobalWindowJobs(*model_, song.plan, song.music, song.global));
+  std::vector<v1::GlobalTask> tasks(jobs.size());
+  for (size_t g = 0; g < jobs.size(); ++g) {
+    transport::GlobalWindowJobToProto(jobs[g], song.plan.layout.global_sample_len, kMotionChannels, &tasks[g]);
+  }
+  return tasks;
+}
+
+StatusOr<PlannedJob> PipelineBackend::PlanFromGlobal(const v1::JobSpec& spec,
+                                                     const std::vector<v1::Tensor>& global_motions) const {
+  LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
+  std::vector<std::vector<float>> motions;
+  for (size_t g = 0; g < global_motions.size(); ++g) {
+    LODGE_ASSIGN_OR_RETURN(motions.emplace_back(),
+                           transport::TensorFromProto(global_motions[g],
+                                                      {song.plan.layout.global_sample_len, kMotionChannels},
+                                                      "global window " + std::to_string(g) + " of song " +
+                                                          spec.song()));
+  }
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global,
+                         pipeline::GlobalStageFromWindows(song.plan, std::move(motions)));
+  return SegmentTasks(song, global);
 }
 
 StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_text,

@@ -55,8 +55,25 @@ class PipelineBackend final : public JobBackend {
                       const std::vector<std::string>& window_numerics) const override;
   // pipeline::LocalNumerics() of this process, canonical.
   std::string numerics() const override { return numerics_; }
+  // `--global-stage workers`: the same plan and options as Plan(), one GlobalTask per global
+  // window (pipeline::BuildGlobalWindowJobs), and from the windows' motions
+  // (pipeline::GlobalStageFromWindows) the very segment tasks Plan() returns.
+  StatusOr<std::vector<v1::GlobalTask>> PlanGlobal(const v1::JobSpec& spec) const override;
+  StatusOr<PlannedJob> PlanFromGlobal(const v1::JobSpec& spec,
+                                      const std::vector<v1::Tensor>& global_motions) const override;
 
  private:
+  // A spec's options, features, plan and plan music (what every Plan* starts with).
+  struct PreparedSong {
+    pipeline::GenerateOptions options;
+    int64_t frames = 0;
+    pipeline::SongPlan plan;
+    std::vector<float> music;
+    pipeline::GlobalStageOptions global;
+  };
+  StatusOr<PreparedSong> Prepare(const v1::JobSpec& spec) const;
+  StatusOr<PlannedJob> SegmentTasks(const PreparedSong& song, const pipeline::GlobalStageResult& global) const;
+
   std::shared_ptr<const pipeline::LodgeModel> model_;
   int threads_;
   pipeline::StepProgress* progress_;

@@ -226,7 +226,11 @@ void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planne
   job->row.spec = WithoutFeatures(job->row.spec);  // the features are in the tasks now
   job->row.num_windows = static_cast<int>(tasks.size());
   job->row.state = StoredJobState::kRunning;
-  job->windows.resize(tasks.size());
+  // Fresh windows (a global stage on workers leaves its global windows here).
+  job->windows.assign(tasks.size(), Window{});
+  job->done = 0;
+  job->global_stage = false;
+  job->global_build_queued = false;
   for (size_t i = 0; i < tasks.size(); ++i) {
     job->windows[i].task = std::move(tasks[i]);
     pending_.emplace_back(job_id, static_cast<int>(i));
@@ -235,10 +239,11 @@ void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planne
 }
 
 WorkerEntry* Scheduler::PickWorker(Job& job, WorkerRegistry& registry) {
-  const bool idle = job.done == 0 && std::none_of(job.windows.begin(), job.windows.end(),
-                                                  [](const Window& w) { return w.running; });
+  const bool idle = job.done == 0 && !job.global_computed &&
+                    std::none_of(job.windows.begin(), job.windows.end(),
+                                 [](const Window& w) { return w.running; });
   return job.numerics.Pick(registry, backend_->model_hash(), options_.allow_mixed_numerics, idle,
-                           clock_->Now());
+                           clock_->Now(), job.global_stage);
 }
 
 std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
@@ -265,12 +270,19 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
     w.worker = worker->identity;
     w.started = clock_->Now();
     w.deadline = w.started + options_.segment_deadline;
-    WorkerRegistry::AddOutstanding(*worker, AttemptKey(job_id, idx, w.attempt));
-    LogStoreError(store_->StartAttempt(job_id, idx, w.attempt, worker->name, clock_->WallSeconds()));
+    WorkerRegistry::AddOutstanding(*worker, KeyOf(*job, idx, w.attempt));
+    LogStoreError(store_->StartAttempt(job_id, StoreIdx(*job, idx), w.attempt, worker->name,
+                                       clock_->WallSeconds()));
     Dispatch d;
     d.worker_identity = worker->identity;
-    d.task.ParseFromString(w.task);
-    d.task.set_attempt(w.attempt);
+    if (job->global_stage) {
+      d.global.emplace();
+      d.global->ParseFromString(w.task);
+      d.global->set_attempt(w.attempt);
+    } else {
+      d.task.ParseFromString(w.task);
+      d.task.set_attempt(w.attempt);
+    }
     out.push_back(std::move(d));
   }
   return out;
@@ -284,28 +296,75 @@ void Scheduler::Release(Window& w) {
 
 Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry,
                            const v1::SegmentResult& result) {
+  return AcceptResult(identity, registry,
+                      {false, result.job_id(), result.window_index(), result.attempt()},
+                      result.motion(), result.error(), result.compute_seconds());
+}
+
+int Scheduler::StoreIdx(const Job& job, int idx) {
+  return job.global_stage ? GlobalAttemptIdx(idx) : idx;
+}
+
+std::string Scheduler::KeyOf(const Job& job, int idx, int attempt) {
+  return AttemptKey(job.row.id, StoreIdx(job, idx), attempt);
+}
+
+void Scheduler::QueueCancel(const Job& job, int idx, const Window& w) {
+  v1::SegmentRef ref;
+  ref.set_job_id(job.row.id);
+  ref.set_window_index(idx);
+  ref.set_attempt(w.attempt);
+  if (job.global_stage) ref.set_kind(v1::TASK_GLOBAL);
+  cancels_.emplace_back(w.worker, std::move(ref));
+}
+
+StatusOr<std::vector<float>> Scheduler::ResultValues(const Job& job, int idx,
+                                                     const v1::Tensor& motion) const {
+  const std::string& bytes = job.windows[static_cast<size_t>(idx)].task;
+  std::vector<int64_t> shape;
+  if (job.global_stage) {
+    v1::GlobalTask task;
+    task.ParseFromString(bytes);
+    shape = {task.rows(), task.nfeats()};
+  } else {
+    v1::SegmentTask task;
+    task.ParseFromString(bytes);
+    shape = {task.frames(), task.nfeats()};
+  }
+  return transport::TensorFromProto(motion, shape,
+                                    std::string(job.global_stage ? "global " : "") +
+                                        "result motion of job " + job.row.id + " window " +
+                                        std::to_string(idx));
+}
+
+Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& registry,
+                               const ResultRef& ref, const v1::Tensor& motion,
+                               const v1::Error& error, double compute_seconds) {
   auto log = GetLogger("coordinator");
-  const int idx = result.window_index();
+  const int idx = ref.idx;
   WorkerEntry* worker = registry.Find(identity);
-  const std::string what = "job " + result.job_id() + " window " + std::to_string(idx) +
-                           " attempt " + std::to_string(result.attempt());
+  const std::string what = std::string(ref.global ? "global task of " : "") + "job " +
+                           ref.job_id + " window " + std::to_string(idx) + " attempt " +
+                           std::to_string(ref.attempt);
   // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
-  // frees that worker's slot; nothing else does.
-  if (worker == nullptr ||
-      !WorkerRegistry::TakeOutstanding(*worker, AttemptKey(result.job_id(), idx, result.attempt()))) {
+  // frees that worker's slot; nothing else does. The key names the task kind too.
+  const std::string key =
+      AttemptKey(ref.job_id, ref.global ? GlobalAttemptIdx(idx) : idx, ref.attempt);
+  if (worker == nullptr || idx < 0 || !WorkerRegistry::TakeOutstanding(*worker, key)) {
     return PermissionDeniedError("worker " + (worker ? worker->name : transport::PeerName(identity)) +
                                  " sent a result for " + what + ", which was not sent to it");
   }
-  Job* job = FindActive(result.job_id());
-  if (job == nullptr || idx < 0 || static_cast<size_t>(idx) >= job->windows.size()) {
+  Job* job = FindActive(ref.job_id);
+  if (job == nullptr || job->global_stage != ref.global ||
+      static_cast<size_t>(idx) >= job->windows.size()) {
     log->info("dropping result for {}: no such active window", what);
     return OkStatus();
   }
   Window& w = job->windows[static_cast<size_t>(idx)];
-  const bool current = w.running && w.worker == identity && w.attempt == result.attempt();
+  const bool current = w.running && w.worker == identity && w.attempt == ref.attempt;
   if (w.done) return OkStatus();  // a late answer of an abandoned attempt
   const double now_unix = clock_->WallSeconds();
-  const Status worker_status = transport::StatusFromProto(result.error());
+  const Status worker_status = transport::StatusFromProto(error);
   if (!worker_status.ok()) {
     if (!current) return OkStatus();
     Release(w);
@@ -313,16 +372,11 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
                   IsRetryable(worker_status.code()));
     return OkStatus();
   }
-  v1::SegmentTask task;
-  task.ParseFromString(w.task);
-  auto values = transport::TensorFromProto(result.motion(), {task.frames(), task.nfeats()},
-                                           "result motion of job " + job->row.id + " window " +
-                                               std::to_string(idx));
+  auto values = ResultValues(*job, idx, motion);
   const bool wrong_shape = !values.ok();
   Status bad = values.ok() ? OkStatus() : values.status();
   if (bad.ok() && !transport::AllFinite(*values)) {
-    bad = InternalError("result of job " + job->row.id + " window " + std::to_string(idx) +
-                        " holds NaN or Inf");
+    bad = InternalError("result of " + what + " holds NaN or Inf");
   }
   if (!bad.ok()) {
     log->warn("rejecting result from worker {}: {}", worker->name, bad.ToString());
@@ -337,10 +391,12 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
     }
     return OkStatus();
   }
-  std::string motion;
-  result.motion().SerializeToString(&motion);
-  Status st = store_->SaveResult(job->row.id, idx, result.attempt(), motion,
-                                 result.compute_seconds(), now_unix);
+  std::string bytes;
+  motion.SerializeToString(&bytes);
+  Status st = ref.global ? store_->SaveGlobalResult(job->row.id, idx, ref.attempt, bytes,
+                                                    compute_seconds, now_unix)
+                         : store_->SaveResult(job->row.id, idx, ref.attempt, bytes,
+                                              compute_seconds, now_unix);
   if (!st.ok()) {
     log->error("{}", st.ToString());
     if (current) {
@@ -351,19 +407,22 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
   }
   if (w.running && !current) {
     // Another attempt is still out for this window; it is no longer needed.
-    cancels_.push_back({w.worker, {}});
-    cancels_.back().second.set_job_id(job->row.id);
-    cancels_.back().second.set_window_index(idx);
-    cancels_.back().second.set_attempt(w.attempt);
-    LogStoreError(store_->EndAttempt(job->row.id, idx, w.attempt, "cancelled",
+    QueueCancel(*job, idx, w);
+    LogStoreError(store_->EndAttempt(job->row.id, StoreIdx(*job, idx), w.attempt, "cancelled",
                                      "an earlier attempt delivered", now_unix));
   }
   Release(w);
   w.done = true;
   ++job->done;
+  ++worker->segments_done;
+  if (ref.global) {
+    job->global_computed = true;
+    job->global_numerics = worker->numerics;
+    if (job->done == static_cast<int>(job->windows.size())) QueueGlobalBuild(*job);
+    return OkStatus();
+  }
   job->compute_seconds_sum += std::chrono::duration<double>(clock_->Now() - w.started).count();
   ++job->compute_count;
-  ++worker->segments_done;
   job->numerics.Computed(worker->numerics);
   if (job->done == static_cast<int>(job->windows.size())) FinishJob(*job);
   return OkStatus();
@@ -372,8 +431,8 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
 void Scheduler::AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
                               bool retryable) {
   Window& w = job.windows[static_cast<size_t>(idx)];
-  LogStoreError(store_->EndAttempt(job.row.id, idx, w.attempts, outcome, why.ToString(),
-                                   clock_->WallSeconds()));
+  LogStoreError(store_->EndAttempt(job.row.id, StoreIdx(job, idx), w.attempts, outcome,
+                                   why.ToString(), clock_->WallSeconds()));
   ++w.failures;
   if (!retryable || w.failures >= options_.max_attempts) {
     FailJob(job, Status(why.code(), "window " + std::to_string(idx) + " failed after " +
@@ -397,8 +456,8 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
       if (outcome == "handed_back" || outcome == "interrupted") {
         // Not the segment's fault (a hand-back, or the coordinator's own restart or stall):
         // requeue without counting a failure (proto/README.md §5.5).
-        LogStoreError(store_->EndAttempt(id, static_cast<int>(i), w.attempts, outcome, reason,
-                                         clock_->WallSeconds()));
+        LogStoreError(store_->EndAttempt(id, StoreIdx(job, static_cast<int>(i)), w.attempts,
+                                         outcome, reason, clock_->WallSeconds()));
         pending_.emplace_front(id, static_cast<int>(i));
       } else {
         AttemptFailed(job, static_cast<int>(i), outcome, UnavailableError(reason), true);
@@ -415,10 +474,7 @@ void Scheduler::ExpireDeadlines() {
     for (size_t i = 0; i < job.windows.size(); ++i) {
       Window& w = job.windows[i];
       if (!w.running || now < w.deadline) continue;
-      cancels_.push_back({w.worker, {}});
-      cancels_.back().second.set_job_id(id);
-      cancels_.back().second.set_window_index(static_cast<int>(i));
-      cancels_.back().second.set_attempt(w.attempt);
+      QueueCancel(job, static_cast<int>(i), w);
       Release(w);
       AttemptFailed(job, static_cast<int>(i), "timeout",
                     DeadlineExceededError("no result within " +
@@ -437,12 +493,9 @@ StatusOr<v1::JobInfo> Scheduler::Cancel(const std::string& job_id, WorkerRegistr
     for (size_t i = 0; i < job.windows.size(); ++i) {
       Window& w = job.windows[i];
       if (!w.running) continue;
-      cancels_.push_back({w.worker, {}});
-      cancels_.back().second.set_job_id(job_id);
-      cancels_.back().second.set_window_index(static_cast<int>(i));
-      cancels_.back().second.set_attempt(w.attempt);
-      LogStoreError(store_->EndAttempt(job_id, static_cast<int>(i), w.attempt, "cancelled",
-                                       "job cancelled", clock_->WallSeconds()));
+      QueueCancel(job, static_cast<int>(i), w);
+      LogStoreError(store_->EndAttempt(job_id, StoreIdx(job, static_cast<int>(i)), w.attempt,
+                                       "cancelled", "job cancelled", clock_->WallSeconds()));
       Release(w);
     }
     EndJob(job, StoredJobState::kCancelled, CancelledError("cancelled by the user"), "");
@@ -467,7 +520,11 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
   job.row.error_code = 0;
   job.row.error_message.clear();
   job.row.finished_unix = 0;
+  job.global_build_queued = false;
   if (job.row.plan.empty()) {
+    // A global stage on workers keeps its stored window results, with fresh budgets.
+    job.fresh_global_budgets = true;
+    job.global_stage = false;
     LODGE_ASSIGN_OR_RETURN(JobRow stored, store_->LoadJob(job_id));
     job.row.spec = std::move(stored.spec);  // with its features again, for the global stage
     job.row.state = StoredJobState::kQueued;
@@ -493,12 +550,9 @@ void Scheduler::FailJob(Job& job, const Status& why) {
   for (size_t i = 0; i < job.windows.size(); ++i) {
     Window& w = job.windows[i];
     if (!w.running) continue;
-    cancels_.push_back({w.worker, {}});
-    cancels_.back().second.set_job_id(job.row.id);
-    cancels_.back().second.set_window_index(static_cast<int>(i));
-    cancels_.back().second.set_attempt(w.attempt);
-    LogStoreError(store_->EndAttempt(job.row.id, static_cast<int>(i), w.attempt, "cancelled",
-                                     "job failed", clock_->WallSeconds()));
+    QueueCancel(job, static_cast<int>(i), w);
+    LogStoreError(store_->EndAttempt(job.row.id, StoreIdx(job, static_cast<int>(i)), w.attempt,
+                                     "cancelled", "job failed", clock_->WallSeconds()));
     // The worker's slot is freed when its (dropped) result or its eviction arrives.
     w.running = false;
   }
@@ -567,7 +621,7 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
   info.set_state(ToProtoState(job.row.state));
   // Windows are in memory for jobs planned or resumed by this process; for the others (ended
   // before a restart) the counts come from the store.
-  const bool loaded = !job.windows.empty();
+  const bool loaded = !job.windows.empty() && !job.global_stage;
   info.set_windows_total(loaded ? static_cast<int>(job.windows.size()) : job.row.num_windows);
   info.set_windows_done(loaded ? job.done : job.row.windows_done);
   int retries = 0;
@@ -588,7 +642,7 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
   }
   info.set_output_path(job.row.output_path);
   for (const std::string& n : job.numerics.computed()) info.add_window_numerics(n);
-  info.set_global_numerics(backend_->numerics());
+  info.set_global_numerics(job.global_numerics ? *job.global_numerics : backend_->numerics());
   if (!IsTerminal(job.row.state)) {
     info.set_waiting(job.numerics.Waiting(clock_->Now(), options_.numerics_wait));
   }

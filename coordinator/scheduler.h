@@ -22,6 +22,14 @@
 // in TakeFinishes() for the server to stitch and write off its thread (finish_job.h), and
 // OnFinished() ends them. A job cancelled meanwhile stays cancelled.
 //
+// Global stage on workers (SchedulerOptions.global_on_workers, proto/README.md §5.7): a QUEUED
+// job first holds its global windows in `windows` (global_stage = true), dispatched only to
+// workers with the global-task capability and otherwise handled by the same code (attempts,
+// deadlines, retries, cancels, capacity, lies; attempts stored at GlobalAttemptIdx). Once all
+// are done, TakeGlobalBuilds() hands their motions to the server, which runs
+// JobBackend::PlanFromGlobal off its thread and calls OnPlanned(): the windows are then the
+// local windows, as after an ordinary global stage. One NumericsPin covers both stages.
+//
 // Thread safety: not thread-safe; owned by the coordinator's server thread.
 #ifndef LODGE_COORDINATOR_SCHEDULER_H_
 #define LODGE_COORDINATOR_SCHEDULER_H_
@@ -32,6 +40,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -64,6 +73,8 @@ struct SchedulerOptions {
   // allow_mixed_numerics; a job that waited this long for such a worker says so in its status.
   bool allow_mixed_numerics = false;
   std::chrono::milliseconds numerics_wait{std::chrono::seconds(60)};
+  // `lodge-coordinator --global-stage workers`: global windows become worker tasks.
+  bool global_on_workers = false;
 };
 
 // Counts for the metrics endpoint (coordinator/metrics.h): jobs by StoredJobState (index
@@ -76,6 +87,15 @@ struct SchedulerCounts {
 struct Dispatch {
   std::string worker_identity;
   v1::SegmentTask task;
+  std::optional<v1::GlobalTask> global;  // set: send this global task instead of `task`
+};
+
+// A job whose global windows are all done (global stage on workers): the inputs of
+// JobBackend::PlanFromGlobal.
+struct GlobalBuild {
+  std::string job_id;
+  v1::JobSpec spec;                   // with its features
+  std::vector<v1::Tensor> motions;    // GlobalResult.motion per global window, in order
 };
 
 class Scheduler {
@@ -94,6 +114,14 @@ class Scheduler {
   StatusOr<v1::JobSpec> SpecOf(const std::string& job_id) const;
   // The global stage finished (or failed) for `job_id`.
   void OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planned);
+  // Global stage on workers: JobBackend::PlanGlobal's tasks (or error) for a QUEUED job. Stored
+  // global windows (a restart, a retry) keep their results; the others are queued.
+  void OnGlobalPlanned(const std::string& job_id, StatusOr<std::vector<v1::GlobalTask>> tasks);
+  // As OnResult, for a GlobalResult.
+  Status OnGlobalResult(const std::string& identity, WorkerRegistry& registry,
+                        const v1::GlobalResult& result);
+  // Jobs whose global windows are all done, for PlanFromGlobal off the server thread.
+  std::vector<GlobalBuild> TakeGlobalBuilds();
 
   // Assigns pending windows to free workers; records the attempts.
   std::vector<Dispatch> AssignWork(WorkerRegistry& registry);
@@ -147,7 +175,32 @@ class Scheduler {
     double compute_seconds_sum = 0;
     int compute_count = 0;
     NumericsPin numerics;  // which workers may take its windows; the numerics of its results
+    // Global stage on workers: `windows` are the global windows (until OnPlanned).
+    bool global_stage = false;
+    bool global_build_queued = false;  // in global_builds_ / PlanFromGlobal running
+    bool global_computed = false;      // a global result was accepted (keeps the pin)
+    bool fresh_global_budgets = false; // `lodge retry`: stored global failures are forgiven
+    std::optional<std::string> global_numerics;  // of the workers whose global results were accepted
   };
+  // The identity of an attempt the scheduler sends: task kind, job, window, attempt.
+  struct ResultRef {
+    bool global = false;
+    std::string job_id;
+    int idx = 0;
+    int attempt = 0;
+  };
+  // OnResult / OnGlobalResult: the shared acceptance rules (see the class comment).
+  Status AcceptResult(const std::string& identity, WorkerRegistry& registry, const ResultRef& ref,
+                      const v1::Tensor& motion, const v1::Error& error, double compute_seconds);
+  // The window's task shape and its result values, or why not (wrong_shape: a lie).
+  StatusOr<std::vector<float>> ResultValues(const Job& job, int idx, const v1::Tensor& motion) const;
+  // The attempts-table index of window `idx` (GlobalAttemptIdx in the global stage).
+  static int StoreIdx(const Job& job, int idx);
+  static std::string KeyOf(const Job& job, int idx, int attempt);
+  // Queues a cancel of window idx's running attempt on its worker.
+  void QueueCancel(const Job& job, int idx, const Window& w);
+  // All global windows done: queue the job's GlobalBuild (or fail it).
+  void QueueGlobalBuild(Job& job);
 
   Job* FindActive(const std::string& job_id);
   // A RUNNING job's windows and failure counts from the store; DATA_LOSS for a bad row.
@@ -172,6 +225,7 @@ class Scheduler {
   std::deque<std::pair<std::string, int>> pending_;
   std::vector<std::pair<std::string, v1::SegmentRef>> cancels_;
   std::vector<FinishRequest> finishes_;
+  std::vector<GlobalBuild> global_builds_;
 };
 
 }  // namespace lodge::coordinator

@@ -56,10 +56,12 @@ void WorkerRegistry::MarkSent(const std::string& identity) {
   if (auto* w = Find(identity)) w->last_sent = clock_->Now();
 }
 
-WorkerEntry* WorkerRegistry::PickFree(const std::string& model_hash, const std::string* numerics) {
+WorkerEntry* WorkerRegistry::PickFree(const std::string& model_hash, const std::string* numerics,
+                                      bool need_global) {
   WorkerEntry* best = nullptr;
   for (auto& [id, w] : workers_) {
     if (w.model_hash != model_hash || w.busy >= w.capacity) continue;
+    if (need_global && !w.global_tasks) continue;
     if (numerics != nullptr && w.numerics != *numerics) continue;
     // Least loaded (fraction of capacity), ties by identity order: spreads segments.
     if (best == nullptr || w.busy * best->capacity < best->busy * w.capacity) best = &w;
@@ -67,8 +69,10 @@ WorkerEntry* WorkerRegistry::PickFree(const std::string& model_hash, const std::
   return best;
 }
 
-bool WorkerRegistry::Has(const std::string& model_hash, const std::string& numerics) const {
+bool WorkerRegistry::Has(const std::string& model_hash, const std::string& numerics,
+                         bool need_global) const {
   for (const auto& [id, w] : workers_) {
+    if (need_global && !w.global_tasks) continue;
     if (w.model_hash == model_hash && w.numerics == numerics) return true;
   }
   return false;

@@ -29,6 +29,7 @@ struct WorkerEntry {
   std::string numerics;  // READY's canonical numerics fingerprint; "" = the worker sent none
   int capacity = 1;
   int threads = 1;
+  bool global_tasks = false;  // READY listed "global-task" (proto/README.md §5.7)
   int busy = 0;  // outstanding.size()
   std::set<std::string> outstanding;  // AttemptKey()s sent to it and not answered yet
   int segments_done = 0;
@@ -56,11 +57,12 @@ class WorkerRegistry {
   // Workers to which nothing was sent for an interval (they get a HEARTBEAT).
   std::vector<std::string> DueForHeartbeat() const;
   void MarkSent(const std::string& identity);
-  // A worker with free capacity and the given model hash (and numerics, if given), least busy
-  // first; nullptr if none.
-  WorkerEntry* PickFree(const std::string& model_hash, const std::string* numerics = nullptr);
-  // Whether any worker (busy or not) has this model hash and numerics.
-  bool Has(const std::string& model_hash, const std::string& numerics) const;
+  // A worker with free capacity and the given model hash (and numerics, if given; and the
+  // global-task capability, if need_global), least busy first; nullptr if none.
+  WorkerEntry* PickFree(const std::string& model_hash, const std::string* numerics = nullptr,
+                        bool need_global = false);
+  // Whether any worker (busy or not) has this model hash and numerics (and the capability).
+  bool Has(const std::string& model_hash, const std::string& numerics, bool need_global = false) const;
   // Records a segment sent to the worker.
   static void AddOutstanding(WorkerEntry& worker, const std::string& key);
   // The worker answered attempt `key`: true if it was outstanding on it (and frees its slot).

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cstddef>
 
+#include "common/pipeline/global_stage.h"
+#include "common/transport/global_convert.h"
 #include "common/transport/segment_convert.h"
+#include "common/transport/tensor_convert.h"
 
 namespace lodge::worker {
 
@@ -43,6 +46,22 @@ StatusOr<v1::Tensor> PipelineExecutor::Run(const v1::SegmentTask& task, int thre
   v1::Tensor motion;
   transport::SegmentResultToProto(*result, task.nfeats(), &motion, nullptr);
   return motion;
+}
+
+StatusOr<v1::Tensor> PipelineExecutor::RunGlobal(const v1::GlobalTask& task, int threads,
+                                                 const std::atomic<bool>& cancelled) const {
+  const auto& cfg = model_->config();
+  const transport::GlobalTaskLimits limits{cfg.global.seq_len, cfg.global.cond_dim,
+                                           cfg.pipeline.global_sample_len, cfg.global.nfeats};
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalWindowJob job, transport::GlobalWindowJobFromProto(task, limits));
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> motion,
+                         pipeline::RunGlobalWindow(*model_, job, threads, [&](const diffusion::StepInfo&) {
+                           if (progress_ != nullptr) progress_->global_steps.fetch_add(1, std::memory_order_relaxed);
+                           return !cancelled.load();
+                         }));
+  v1::Tensor out;
+  transport::TensorToProto(motion.data(), {limits.rows, limits.nfeats}, &out);
+  return out;
 }
 
 }  // namespace lodge::worker

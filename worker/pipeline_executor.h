@@ -7,7 +7,7 @@
 //
 // `threads` (WorkerOptions.threads, `lodge-worker --threads`) is the number of intra-op threads
 // of one segment's network passes (GEMM tiles and attention heads split over them; the result is
-// byte-identical for any value); a worker's window parallelism is its capacity, so it uses
+// byte-identical for any value; the same for global tasks); a worker's window parallelism is its capacity, so it uses
 // capacity x threads cores.
 //
 // Thread safety: Run() may be called from several threads at once.
@@ -44,6 +44,12 @@ class PipelineExecutor final : public SegmentExecutor {
   std::string numerics() const override { return numerics_; }
   StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
                            const std::atomic<bool>& cancelled) const override;
+  // A global window: transport::GlobalWindowJobFromProto (sizes checked against this model
+  // before anything is allocated), then pipeline::RunGlobalWindow on the same loaded model at
+  // the same precision, `threads` intra-op threads; cancellation is checked after every step.
+  bool runs_global() const override { return true; }
+  StatusOr<v1::Tensor> RunGlobal(const v1::GlobalTask& task, int threads,
+                                 const std::atomic<bool>& cancelled) const override;
 
  private:
   std::shared_ptr<const pipeline::LodgeModel> model_;

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "common/base/status.h"
+#include "lodge/v1/global.pb.h"
 #include "lodge/v1/segment.pb.h"
 
 namespace lodge::worker {
@@ -28,6 +29,15 @@ class SegmentExecutor {
   // The (frames, nfeats) unnormalized window of `task`, using up to `threads` threads.
   virtual StatusOr<v1::Tensor> Run(const v1::SegmentTask& task, int threads,
                                    const std::atomic<bool>& cancelled) const = 0;
+  // Whether RunGlobal is implemented: the worker then lists the "global-task" capability in
+  // READY (proto/README.md §5.7). Default: no (segments only, as older workers).
+  virtual bool runs_global() const { return false; }
+  // The (rows, nfeats) unnormalized sample of a global window, using up to `threads` threads.
+  virtual StatusOr<v1::Tensor> RunGlobal(const v1::GlobalTask& task, int threads,
+                                         const std::atomic<bool>& cancelled) const {
+    (void)task, (void)threads, (void)cancelled;
+    return UnimplementedError("this worker does not run global tasks");
+  }
 };
 
 }  // namespace lodge::worker

@@ -36,8 +36,53 @@ bool IsPermanentRejection(v1::ErrorCode code) {
          code == v1::INVALID_ARGUMENT || code == v1::PERMISSION_DENIED;
 }
 
-std::string Key(const std::string& job, int idx, int attempt) {
-  return job + "/" + std::to_string(idx) + "/" + std::to_string(attempt);
+std::string Key(const std::string& job, int idx, int attempt, v1::TaskKind kind) {
+  return job + (kind == v1::TASK_GLOBAL ? "/g" : "/") + std::to_string(idx) + "/" + std::to_string(attempt);
+}
+
+// The (job, window, attempt, kind) a task or result names.
+template <typename M>
+v1::SegmentRef RefOf(const M& m, v1::TaskKind kind) {
+  v1::SegmentRef ref;
+  ref.set_job_id(m.job_id());
+  ref.set_window_index(m.window_index());
+  ref.set_attempt(m.attempt());
+  ref.set_kind(kind);
+  return ref;
+}
+
+std::string Key(const v1::SegmentRef& r) { return Key(r.job_id(), r.window_index(), r.attempt(), r.kind()); }
+
+// A result envelope for `ref`: SegmentResult or GlobalResult (the same fields).
+template <typename R>
+void FillResult(const v1::SegmentRef& ref, StatusOr<v1::Tensor> motion, double seconds, R* r) {
+  r->set_job_id(ref.job_id());
+  r->set_window_index(ref.window_index());
+  r->set_attempt(ref.attempt());
+  r->set_compute_seconds(seconds);
+  if (motion.ok()) {
+    *r->mutable_motion() = *std::move(motion);
+  } else {
+    transport::StatusToProto(motion.status(), r->mutable_error());
+  }
+}
+
+v1::WorkerToCoordinator ResultMessage(const v1::SegmentRef& ref, StatusOr<v1::Tensor> motion, double seconds) {
+  v1::WorkerToCoordinator msg;
+  if (ref.kind() == v1::TASK_GLOBAL) {
+    FillResult(ref, std::move(motion), seconds, msg.mutable_global_result());
+  } else {
+    FillResult(ref, std::move(motion), seconds, msg.mutable_result());
+  }
+  return msg;
+}
+
+// The task a result envelope answers (kind included); false for other messages.
+bool ResultRef(const v1::WorkerToCoordinator& m, v1::SegmentRef* ref) {
+  if (m.has_result()) *ref = RefOf(m.result(), v1::TASK_SEGMENT);
+  else if (m.has_global_result()) *ref = RefOf(m.global_result(), v1::TASK_GLOBAL);
+  else return false;
+  return true;
 }
 
 }  // namespace
@@ -117,16 +162,13 @@ void Worker::ComputeLoop() {
       t = std::move(queue_.front());
       queue_.pop_front();
     }
-    v1::WorkerToCoordinator msg;
-    v1::SegmentResult* r = msg.mutable_result();
-    r->set_job_id(t.task.job_id());
-    r->set_window_index(t.task.window_index());
-    r->set_attempt(t.task.attempt());
+    const v1::SegmentRef ref = t.global ? RefOf(*t.global, v1::TASK_GLOBAL) : RefOf(t.task, v1::TASK_SEGMENT);
     const auto t0 = std::chrono::steady_clock::now();
     StatusOr<v1::Tensor> motion = CancelledError("segment cancelled");
     if (!t.cancelled->load()) {
       try {
-        motion = executor_->Run(t.task, options_.threads, *t.cancelled);
+        motion = t.global ? executor_->RunGlobal(*t.global, options_.threads, *t.cancelled)
+                          : executor_->Run(t.task, options_.threads, *t.cancelled);
       } catch (const std::bad_alloc&) {
         motion = ResourceExhaustedError("segment: out of memory");
       } catch (const std::exception& e) {
@@ -135,13 +177,9 @@ void Worker::ComputeLoop() {
         motion = InternalError("segment: unknown exception");
       }
     }
-    r->set_compute_seconds(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (motion.ok() && t.cancelled->load()) motion = CancelledError("segment cancelled");
-    if (motion.ok()) {
-      *r->mutable_motion() = *std::move(motion);
-    } else {
-      transport::StatusToProto(motion.status(), r->mutable_error());
-    }
+    const v1::WorkerToCoordinator msg = ResultMessage(
+        ref, std::move(motion), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     std::string body;
     msg.SerializeToString(&body);
     std::array<zmq::const_buffer, 2> parts = {zmq::buffer(&t.generation, sizeof t.generation),
@@ -150,7 +188,7 @@ void Worker::ComputeLoop() {
       // Never block: once the socket thread has ended (shutdown) nobody reads the result.
       if (!zmq::send_multipart(out, parts, zmq::send_flags::dontwait)) {
         GetLogger("worker")->info("result of job {} window {} dropped: worker stopping",
-                                  r->job_id(), r->window_index());
+                                  ref.job_id(), ref.window_index());
       }
     } catch (const zmq::error_t&) {
       return;  // context terminating
@@ -178,15 +216,11 @@ void Worker::SocketLoop() {
   auto send = [&](const v1::WorkerToCoordinator& m) {
     if (!dealer) return;
     Status st = transport::SendEnvelope(*dealer, nullptr, m, options_.max_message_bytes);
-    if (st.code() == StatusCode::kResourceExhausted && m.has_result()) {
+    v1::SegmentRef ref;
+    if (st.code() == StatusCode::kResourceExhausted && ResultRef(m, &ref)) {
       // A result the coordinator would drop unseen: report why instead, so the window fails
       // with a reason rather than waiting for its deadline.
-      v1::WorkerToCoordinator error;
-      v1::SegmentResult* r = error.mutable_result();
-      r->set_job_id(m.result().job_id());
-      r->set_window_index(m.result().window_index());
-      r->set_attempt(m.result().attempt());
-      transport::StatusToProto(st.WithContext("segment result"), r->mutable_error());
+      const v1::WorkerToCoordinator error = ResultMessage(ref, st.WithContext("segment result"), 0);
       st = transport::SendEnvelope(*dealer, nullptr, error, options_.max_message_bytes);
     }
     if (!st.ok()) log->warn("send to {}: {}", options_.coordinator_endpoint, st.ToString());
@@ -231,6 +265,9 @@ void Worker::SocketLoop() {
     ready.mutable_ready()->set_threads(options_.threads);
     ready.mutable_ready()->set_name(options_.name);
     ready.mutable_ready()->set_numerics(executor_->numerics());
+    if (options_.global_tasks && executor_->runs_global()) {
+      ready.mutable_ready()->add_capabilities(std::string(transport::kCapabilityGlobalTask));
+    }
     send(ready);
     liveness = options_.liveness;
     last_heard = clock_->Now();
@@ -271,10 +308,12 @@ void Worker::SocketLoop() {
           uint64_t gen;
           std::memcpy(&gen, parts[0].data(), sizeof gen);
           v1::WorkerToCoordinator msg;
-          if (gen == generation && dealer && msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size()))) {
-            const auto& r = msg.result();
-            in_flight.erase(Key(r.job_id(), r.window_index(), r.attempt()));
-            if (!r.has_error()) ++segments_done_;
+          v1::SegmentRef ref;
+          if (gen == generation && dealer && msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size())) &&
+              ResultRef(msg, &ref)) {
+            in_flight.erase(Key(ref));
+            const bool failed = msg.has_result() ? msg.result().has_error() : msg.global_result().has_error();
+            if (!failed) ++segments_done_;
             send(msg);
           }
         }
@@ -322,26 +361,31 @@ void Worker::SocketLoop() {
           fatal = true;
           break;
         }
-        if (msg.has_heartbeat() || msg.has_segment() || msg.has_cancel()) {
+        if (msg.has_heartbeat() || msg.has_segment() || msg.has_cancel() || msg.has_global()) {
           accepted = true;
           backoff = options_.reconnect_initial;  // only a working connection resets the backoff
         }
-        if (msg.has_segment()) {
-          const v1::SegmentTask& t = msg.segment();
+        if (msg.has_segment() || msg.has_global()) {
           auto flag = std::make_shared<std::atomic<bool>>(false);
+          Task task{{}, std::nullopt, generation, flag};
           v1::SegmentRef ref;
-          ref.set_job_id(t.job_id());
-          ref.set_window_index(t.window_index());
-          ref.set_attempt(t.attempt());
-          in_flight[Key(t.job_id(), t.window_index(), t.attempt())] = {ref, flag};
+          if (msg.has_global()) {
+            // A worker that did not advertise the capability answers UNIMPLEMENTED (the
+            // executor's default), so the coordinator fails the window with the reason.
+            ref = RefOf(msg.global(), v1::TASK_GLOBAL);
+            task.global = std::move(*msg.mutable_global());
+          } else {
+            ref = RefOf(msg.segment(), v1::TASK_SEGMENT);
+            task.task = std::move(*msg.mutable_segment());
+          }
+          in_flight[Key(ref)] = {ref, flag};
           {
             std::lock_guard<std::mutex> lock(mu_);
-            queue_.push_back({t, generation, flag});
+            queue_.push_back(std::move(task));
           }
           cv_.notify_one();
         } else if (msg.has_cancel()) {
-          const auto& s = msg.cancel().segment();
-          auto it = in_flight.find(Key(s.job_id(), s.window_index(), s.attempt()));
+          auto it = in_flight.find(Key(msg.cancel().segment()));
           if (it != in_flight.end()) Cancel(*it->second.second);
         } else if (msg.has_error()) {
           log->error("coordinator: {}", transport::StatusFromProto(msg.error()).ToString());

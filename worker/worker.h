@@ -3,11 +3,12 @@
 // Threads: one socket thread owns the DEALER to the coordinator and an inproc PULL; k compute
 // threads (k = capacity) each own an inproc PUSH to that PULL and run SegmentExecutor::Run, so
 // heartbeats keep flowing while a long segment computes. The socket thread sends READY
-// (protocol version, model hash, capacity, threads), then a HEARTBEAT whenever it has sent
+// (protocol version, model hash, capacity, threads, capabilities), then a HEARTBEAT whenever it has sent
 // nothing for an interval; each interval with nothing from the coordinator costs one liveness
 // point, and at zero (or on DISCONNECT) it closes the socket, waits the backoff (doubling from
 // reconnect_initial to reconnect_max, reset by any message from the coordinator) and reconnects
-// with a fresh socket and READY. Results of segments received on an earlier connection are
+// with a fresh socket and READY. Global tasks (proto/README.md §5.7) share the compute threads
+// and every rule of segments (capacity, cancel, hand-back) when the executor runs them. Results of segments received on an earlier connection are
 // dropped (the coordinator has requeued them). Stop() hands back the in-flight segments in a
 // DISCONNECT, cancels them on the compute threads and ends.
 //
@@ -47,6 +48,9 @@ struct WorkerOptions {
   std::chrono::milliseconds reconnect_max{transport::kDefaultReconnectMaxMs};
   size_t max_message_bytes = transport::kDefaultMaxMessageBytes;
   std::string name;                  // shown by `lodge workers`; default host:pid
+  // Advertise the "global-task" capability when the executor runs global windows (false:
+  // segments only, like a worker older than global tasks; proto/README.md §5.7).
+  bool global_tasks = true;
   std::string server_public_key;     // CURVE: the coordinator's public key (Z85); empty = off
   std::optional<transport::CurveKeyPair> client_keys;
 };
@@ -67,6 +71,7 @@ class Worker {
  private:
   struct Task {
     v1::SegmentTask task;
+    std::optional<v1::GlobalTask> global;  // set: a global task (`task` unused)
     uint64_t generation;  // connection the task came on
     std::shared_ptr<std::atomic<bool>> cancelled;
   };

@@ -48,6 +48,9 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   app.add_option("--reconnect-max-ms", reconnect_max_ms, "largest reconnect delay")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--name", opt.name, "name shown by `lodge workers` (default host:pid)");
+  bool no_global_tasks = false;
+  app.add_flag("--no-global-tasks", no_global_tasks,
+               "do not offer to run global windows (lodge-coordinator --global-stage workers)");
   app.add_option("--max-message-mb", max_message_mb, "largest message sent or accepted (as the coordinator's)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--server-key", server_key, "CURVE: the coordinator's public key file (.pub)");
@@ -67,6 +70,7 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
     std::fprintf(stderr, "lodge-worker: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
+  opt.global_tasks = !no_global_tasks;
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
   opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));
   opt.reconnect_initial = std::chrono::milliseconds(reconnect_ms);

@@ -52,6 +52,35 @@ struct GlobalStageResult {
 StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPlan& plan,
                                            const std::vector<float>& music, const GlobalStageOptions& options);
 
+// One global window as a unit of work: what a cluster worker's lodge.v1.GlobalTask carries
+// (common/transport/global_convert.h; `lodge-coordinator --global-stage workers`).
+// RunGlobalWindow(job g) gives exactly row g of RunGlobalStage's `motion`, bytes included: the
+// same sampler, options and noise key (invocation 0, batch_index g, batch_size global_num).
+struct GlobalWindowJob {
+  int window_index = 0;       // g
+  int frames = 0;             // N (global_window)
+  int music_dims = 35;        // cond_dim
+  std::vector<float> music;   // (frames, music_dims) raw features: the plan music from music_begin
+  diffusion::SamplerOptions sampler = GlobalSamplerOptions();
+  random::NoiseKey noise;
+};
+
+// One job per global window of the plan, in window order (options: sampler, seed, generator).
+StatusOr<std::vector<GlobalWindowJob>> BuildGlobalWindowJobs(const LodgeModel& model, const SongPlan& plan,
+                                                             const std::vector<float>& music,
+                                                             const GlobalStageOptions& options);
+// InvalidArgument naming the field for sizes other than the model's (frames = seq_len N,
+// music_dims = cond_dim, music = frames x music_dims), a non-DDIM sampler, non-finite music.
+Status ValidateGlobalWindowJob(const LodgeModel& model, const GlobalWindowJob& job);
+// Samples one global window with `threads` intra-op threads (byte-identical for any value):
+// (global_sample_len, 139) unnormalized + 6D round trip. `observer` (may be null) sees every
+// step; returning false cancels (Cancelled).
+StatusOr<std::vector<float>> RunGlobalWindow(const LodgeModel& model, const GlobalWindowJob& job, int threads,
+                                             const diffusion::StepObserver& observer = nullptr);
+// The stage result KeyMotions reads, from one (rows, 139) motion per window (window order);
+// `normalized` stays empty. InvalidArgument for a count or size other than the plan's.
+StatusOr<GlobalStageResult> GlobalStageFromWindows(const SongPlan& plan, std::vector<std::vector<float>> motions);
+
 // The 24 (3 * primitive_len) unnormalized key rows of local window `window`, copied from the
 // global motion: rows 3Pk + P/2 + m of window g's sample, except that the first local window
 // of every g > 0 takes the rows falling in chunk 3k from the previous window's last chunk

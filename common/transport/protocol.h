@@ -31,6 +31,9 @@ inline constexpr int kDefaultLiveness = 3;
 inline constexpr int kDefaultReconnectInitialMs = 1000;
 inline constexpr int kDefaultReconnectMaxMs = 32000;
 
+// READY capability of a worker that runs lodge.v1.GlobalTask (proto/README.md §5.7).
+inline constexpr std::string_view kCapabilityGlobalTask = "global-task";
+
 // ZAP domains that tell the ZAP handler which allow-list applies.
 inline constexpr std::string_view kZapDomainWorkers = "lodge-workers";
 inline constexpr std::string_view kZapDomainClients = "lodge-clients";

@@ -10,7 +10,7 @@ add_executable(lodge_fake_worker fake_worker_main.cc)
 target_link_libraries(lodge_fake_worker PRIVATE lodge_cluster_fakes lodge_warnings lodge_options)
 
 lodge_test(NAME cluster_unit_test
-  SOURCES scheduler_test.cc transport_test.cc
+  SOURCES scheduler_test.cc scheduler_global_test.cc transport_test.cc
   LIBS lodge_cluster_fakes
   LABELS unit)
 
@@ -23,6 +23,12 @@ lodge_test(NAME cluster_process_test
   SOURCES cluster_process_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
   LABELS integration TIMEOUT 120)
+
+# `--global-stage workers` (proto/README.md §5.7): real and fake processes.
+lodge_test(NAME cluster_global_test
+  SOURCES cluster_global_test.cc process_cluster.cc subprocess.cc
+  LIBS lodge_cluster_fakes
+  LABELS integration TIMEOUT 240)
 
 # The fault suite (label faults): every defect of issue 11 with real processes (or real
 # sockets in one process), each case ending byte-identical or FAILED with a clear reason.
@@ -38,7 +44,7 @@ lodge_test(NAME cluster_load_test
   LIBS lodge_cluster_fakes
   LABELS heavy load TIMEOUT 900)
 
-foreach(t cluster_process_test cluster_fault_test cluster_load_test)
+foreach(t cluster_process_test cluster_fault_test cluster_load_test cluster_global_test)
   add_dependencies(${t} lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
   target_compile_definitions(${t} PRIVATE
     LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"

@@ -1,5 +1,6 @@
 #include "tests/cluster/fake_pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -29,8 +30,9 @@ v1::JobSpec FakeSpec(const std::string& song, int frames, uint64_t seed) {
   return spec;
 }
 
-StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) const {
-  if (on_plan) on_plan(spec);
+namespace {
+
+StatusOr<NpyArray> FakeFeatures(const v1::JobSpec& spec) {
   NpyArray features;
   if (!spec.features_path().empty()) {
     LODGE_ASSIGN_OR_RETURN(features, ReadNpy(spec.features_path()));
@@ -43,6 +45,58 @@ StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) con
     return InvalidArgumentError("features of " + spec.song() + " have shape " +
                                 features.ShapeString() + ", expected (T, 35)");
   }
+  return features;
+}
+
+}  // namespace
+
+StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) const {
+  if (on_plan) on_plan(spec);
+  return PlanSegments(spec, nullptr);
+}
+
+StatusOr<std::vector<v1::GlobalTask>> FakeBackend::PlanGlobal(const v1::JobSpec& spec) const {
+  if (on_plan) on_plan(spec);
+  LODGE_ASSIGN_OR_RETURN(NpyArray features, FakeFeatures(spec));
+  const std::vector<float> music = features.ToFloat();
+  const int64_t frames = features.shape[0];
+  const int windows = static_cast<int>((frames + kFakeGlobalFrames - 1) / kFakeGlobalFrames);
+  std::vector<v1::GlobalTask> tasks(static_cast<size_t>(windows));
+  for (int g = 0; g < windows; ++g) {
+    std::vector<float> m(static_cast<size_t>(kFakeGlobalFrames) * kFakeMusicDims);
+    for (size_t k = 0; k < m.size(); ++k) {
+      m[k] = music[(static_cast<size_t>(g) * kFakeGlobalFrames * kFakeMusicDims + k) % music.size()];
+    }
+    v1::GlobalTask& t = tasks[static_cast<size_t>(g)];
+    t.set_frames(kFakeGlobalFrames);
+    t.set_music_dims(kFakeMusicDims);
+    transport::TensorToProto(m.data(), {kFakeGlobalFrames, kFakeMusicDims}, t.mutable_music());
+    t.set_rows(kFakeGlobalRows);
+    t.set_nfeats(kFakeNfeats);
+    t.mutable_sampler()->set_steps(spec.global_steps());
+    t.mutable_noise()->set_generator(spec.noise());
+    t.mutable_noise()->set_seed(spec.seed());
+    t.mutable_noise()->set_batch_index(g);
+    t.mutable_noise()->set_batch_size(windows);
+  }
+  return tasks;
+}
+
+StatusOr<coordinator::PlannedJob> FakeBackend::PlanFromGlobal(const v1::JobSpec& spec,
+                                                              const std::vector<v1::Tensor>& global_motions) const {
+  if (global_motions.empty()) return InvalidArgumentError("no global window results");
+  std::vector<std::vector<float>> global;
+  for (size_t g = 0; g < global_motions.size(); ++g) {
+    LODGE_ASSIGN_OR_RETURN(global.emplace_back(),
+                           transport::TensorFromProto(global_motions[g], {kFakeGlobalRows, kFakeNfeats},
+                                                      "global window " + std::to_string(g)));
+  }
+  return PlanSegments(spec, &global);
+}
+
+StatusOr<coordinator::PlannedJob> FakeBackend::PlanSegments(const v1::JobSpec& spec,
+                                                            const std::vector<std::vector<float>>* global) const {
+  LODGE_ASSIGN_OR_RETURN(NpyArray features, FakeFeatures(spec));
   const std::vector<float> music = features.ToFloat();
   const int n = static_cast<int>(features.shape[0] / kFakeFrames);
   if (n == 0) return FailedPreconditionError("song " + spec.song() + " is shorter than 256 frames");
@@ -66,6 +120,11 @@ StatusOr<coordinator::PlannedJob> FakeBackend::Plan(const v1::JobSpec& spec) con
     }
     std::vector<float> values(16 * kFakeNfeats);
     for (size_t k = 0; k < values.size(); ++k) values[k] = 0.001f * static_cast<float>(k % 97) + 0.1f * i;
+    if (global != nullptr) {
+      const size_t g = std::min(static_cast<size_t>(i) * kFakeFrames / kFakeGlobalFrames, global->size() - 1);
+      const std::vector<float>& gm = (*global)[g];
+      for (size_t k = 0; k < values.size(); ++k) values[k] += 0.01f * gm[k % gm.size()];
+    }
     transport::TensorToProto(values.data(), {16, kFakeNfeats}, c->mutable_values());
     t.set_genre(spec.genre());
     *t.mutable_sampler() = spec.sampler();
@@ -143,6 +202,44 @@ StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*thread
   v1::Tensor t;
   transport::TensorToProto(out.data(), {kFakeFrames, kFakeNfeats}, &t);
   return t;
+}
+
+StatusOr<v1::Tensor> FakeExecutor::RunGlobal(const v1::GlobalTask& task, int /*threads*/,
+                                             const std::atomic<bool>& cancelled) const {
+  if (on_global_start) on_global_start(task);
+  if (task.window_index() == block_global_window && (!block_first_attempt_only || task.attempt() == 1)) {
+    cancelled.wait(false);  // until the worker cancels (hand-back) or the process dies
+    return CancelledError("global task cancelled");
+  }
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> music,
+                         transport::TensorFromProto(task.music(), {kFakeGlobalFrames, kFakeMusicDims}, "music"));
+  std::vector<float> out(static_cast<size_t>(kFakeGlobalRows) * kFakeNfeats);
+  for (size_t k = 0; k < out.size(); ++k) {
+    out[k] = static_cast<float>(std::cos(0.01 * static_cast<double>(task.noise().seed()) +
+                                         0.7 * task.noise().batch_index() + 0.003 * static_cast<double>(k)) +
+                                music[(k * 131) % music.size()]);
+  }
+  v1::Tensor t;
+  transport::TensorToProto(out.data(), {kFakeGlobalRows, kFakeNfeats}, &t);
+  return t;
+}
+
+StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec, const std::string& hash) {
+  FakeBackend backend(hash);
+  FakeExecutor executor(hash);
+  std::atomic<bool> never{false};
+  LODGE_ASSIGN_OR_RETURN(std::vector<v1::GlobalTask> globals, backend.PlanGlobal(spec));
+  std::vector<v1::Tensor> motions;
+  for (const auto& t : globals) {
+    LODGE_ASSIGN_OR_RETURN(motions.emplace_back(), executor.RunGlobal(t, 1, never));
+  }
+  LODGE_ASSIGN_OR_RETURN(coordinator::PlannedJob planned, backend.PlanFromGlobal(spec, motions));
+  std::vector<v1::Tensor> windows;
+  for (const auto& t : planned.tasks) {
+    LODGE_ASSIGN_OR_RETURN(v1::Tensor w, executor.Run(t, 1, never));
+    windows.push_back(std::move(w));
+  }
+  return backend.Stitch(planned.plan, windows);
 }
 
 StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std::string& hash) {

@@ -27,6 +27,11 @@ namespace lodge::testing {
 inline constexpr int kFakeFrames = 256;
 inline constexpr int kFakeMusicDims = 35;
 inline constexpr int kFakeNfeats = 139;
+// The fake global stage (`--global-stage workers`): one global window per 1024 frames (the
+// last one padded by wrapping), each a (kFakeGlobalRows, 139) motion that shifts the constraint
+// values of the segments it covers (4 per global window).
+inline constexpr int kFakeGlobalFrames = 1024;
+inline constexpr int kFakeGlobalRows = 8;
 
 class FakeBackend : public coordinator::JobBackend {
  public:
@@ -40,6 +45,10 @@ class FakeBackend : public coordinator::JobBackend {
                       const std::vector<uint8_t>& motion_npy,
                       const std::vector<std::string>& window_numerics) const override;
   std::string numerics() const override { return "isa=fake;precision=fp32;libs=coordinator"; }
+  StatusOr<std::vector<v1::GlobalTask>> PlanGlobal(const v1::JobSpec& spec) const override;
+  // Plan()'s tasks with every segment's constraint values shifted by its global motion.
+  StatusOr<coordinator::PlannedJob> PlanFromGlobal(const v1::JobSpec& spec,
+                                                   const std::vector<v1::Tensor>& global_motions) const override;
 
   std::function<void()> on_write_outputs;  // set before the coordinator starts
   // The next this-many WriteOutputs calls fail (RESOURCE_EXHAUSTED: a full disk).
@@ -48,6 +57,8 @@ class FakeBackend : public coordinator::JobBackend {
   std::function<void(const v1::JobSpec&)> on_plan;
 
  private:
+  StatusOr<coordinator::PlannedJob> PlanSegments(const v1::JobSpec& spec,
+                                                 const std::vector<std::vector<float>>* global) const;
   std::string hash_;
 };
 
@@ -66,6 +77,14 @@ class FakeExecutor : public worker::SegmentExecutor {
   bool block_first_attempt_only = false;  // block_window blocks attempt 1 only
   int fail_window = -1;
   std::string numerics_value = "isa=fake;precision=fp32;libs=worker";  // "" = an old worker
+  // Global tasks: a fixed function of the task; on_global_start / block_global_window as the
+  // segment hooks (block_first_attempt_only applies too). runs_global = false: an old worker.
+  bool runs_global() const override { return runs_global_value; }
+  StatusOr<v1::Tensor> RunGlobal(const v1::GlobalTask& task, int threads,
+                                 const std::atomic<bool>& cancelled) const override;
+  std::function<void(const v1::GlobalTask&)> on_global_start;
+  int block_global_window = -1;
+  bool runs_global_value = true;
 
  private:
   std::string hash_;
@@ -76,6 +95,9 @@ std::vector<uint8_t> FakeFeaturesNpy(int frames, uint32_t seed);
 v1::JobSpec FakeSpec(const std::string& song, int frames, uint64_t seed);
 // Plan + Run every window in order + Stitch, in this process.
 StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std::string& hash);
+// The same with the global stage: PlanGlobal + RunGlobal every window + PlanFromGlobal + Run +
+// Stitch, in this process (what a `--global-stage workers` cluster must return).
+StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec, const std::string& hash);
 
 }  // namespace lodge::testing
 

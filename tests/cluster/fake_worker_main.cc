@@ -2,7 +2,8 @@
 // FakeExecutor. Prints "STARTED <job> <window> <attempt>" on stdout when a segment starts and
 // "CANCELLED <job> <window> <attempt>" when a blocked one is cancelled, so a test can act
 // mid-segment without sleeping. LODGE_FAKE_BLOCK_WINDOW=i makes window i block until
-// cancelled (LODGE_FAKE_BLOCK_FIRST_ONLY=1: its first attempt only).
+// cancelled (LODGE_FAKE_BLOCK_FIRST_ONLY=1: its first attempt only). Global tasks print
+// "GLOBAL-STARTED <job> <window> <attempt>"; LODGE_FAKE_BLOCK_GLOBAL=g blocks global window g.
 #include <cstdio>
 #include <cstdlib>
 
@@ -12,7 +13,8 @@
 int main(int argc, char** argv) {
   const char* block = std::getenv("LODGE_FAKE_BLOCK_WINDOW");
   const bool first_only = std::getenv("LODGE_FAKE_BLOCK_FIRST_ONLY") != nullptr;
-  return lodge::worker::WorkerMain(argc, argv, [block, first_only](const std::string& model) {
+  const char* block_global = std::getenv("LODGE_FAKE_BLOCK_GLOBAL");
+  return lodge::worker::WorkerMain(argc, argv, [block, first_only, block_global](const std::string& model) {
     auto executor = std::make_unique<lodge::testing::FakeExecutor>("fake:" + model);
     if (block != nullptr) executor->block_window = std::atoi(block);
     executor->block_first_attempt_only = first_only;
@@ -22,6 +24,11 @@ int main(int argc, char** argv) {
     };
     executor->on_start = [print](const lodge::v1::SegmentTask& t) { print("STARTED", t); };
     executor->on_cancelled = [print](const lodge::v1::SegmentTask& t) { print("CANCELLED", t); };
+    if (block_global != nullptr) executor->block_global_window = std::atoi(block_global);
+    executor->on_global_start = [](const lodge::v1::GlobalTask& t) {
+      std::printf("GLOBAL-STARTED %s %d %d\n", t.job_id().c_str(), t.window_index(), t.attempt());
+      std::fflush(stdout);
+    };
     return lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>>(std::move(executor));
   });
 }
