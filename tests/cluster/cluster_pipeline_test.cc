@@ -13,6 +13,7 @@
 #include "common/motion/export.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/step_progress.h"
+#include "common/transport/global_convert.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
 #include "common/transport/tensor_convert.h"
@@ -177,6 +178,69 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(bad.status().message().find("keyframe #0"), std::string::npos) << bad.status().ToString();
   EXPECT_NE(bad.status().message().find("138 values"), std::string::npos) << bad.status().ToString();
+}
+
+// `--global-stage workers` (proto/README.md §5.7): each GlobalTask run by a worker's executor
+// (any --threads) gives exactly its row of the coordinator's global stage, and PlanFromGlobal
+// on those results gives Plan()'s segment tasks byte for byte; bad tasks are refused by size.
+TEST_F(ClusterPipelineTest, GlobalTasksOnWorkersGiveTheCoordinatorsPlan) {
+  for (v1::NoiseGenerator gen : {v1::NOISE_PHILOX, v1::NOISE_CTRNORM1}) {
+    SCOPED_TRACE(v1::NoiseGenerator_Name(gen));
+    const v1::JobSpec spec = Spec(gen);
+    coordinator::PipelineBackend backend(*model_, 1);
+    auto planned = backend.Plan(spec);
+    ASSERT_TRUE(planned.ok()) << planned.status().ToString();
+    auto globals = backend.PlanGlobal(spec);
+    ASSERT_TRUE(globals.ok()) << globals.status().ToString();
+    ASSERT_EQ(globals->size(), 2u);  // 1300 frames: 2 global windows
+    auto options = coordinator::GenerateOptionsFromSpec(spec, **model_);
+    const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
+    auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, *options);
+    ASSERT_TRUE(single.ok());
+    worker::PipelineExecutor executor(*model_);
+    std::atomic<bool> never{false};
+    std::vector<v1::Tensor> motions;
+    for (size_t g = 0; g < globals->size(); ++g) {
+      v1::GlobalTask wire;
+      ASSERT_TRUE(wire.ParseFromString((*globals)[g].SerializeAsString()));
+      EXPECT_EQ(wire.noise().batch_index(), static_cast<int64_t>(g));
+      EXPECT_EQ(wire.noise().invocation(), 0u);
+      auto motion = executor.RunGlobal(wire, static_cast<int>(g) + 1, never);  // 1 and 2 threads
+      ASSERT_TRUE(motion.ok()) << motion.status().ToString();
+      auto values = transport::TensorFromProto(*motion, {single->global.rows, 139}, "global motion");
+      ASSERT_TRUE(values.ok()) << values.status().ToString();
+      EXPECT_EQ(0, std::memcmp(values->data(), single->global.motion.data() + g * values->size(),
+                               values->size() * sizeof(float)))
+          << "global window " << g;
+      motions.push_back(*motion);
+    }
+    auto rebuilt = backend.PlanFromGlobal(spec, motions);
+    ASSERT_TRUE(rebuilt.ok()) << rebuilt.status().ToString();
+    EXPECT_EQ(rebuilt->plan, planned->plan);
+    ASSERT_EQ(rebuilt->tasks.size(), planned->tasks.size());
+    for (size_t i = 0; i < planned->tasks.size(); ++i) {
+      EXPECT_EQ(rebuilt->tasks[i].SerializeAsString(), planned->tasks[i].SerializeAsString()) << "window " << i;
+    }
+  }
+  // Size-limited before anything is allocated: a task for another model, a lying tensor.
+  coordinator::PipelineBackend backend(*model_, 1);
+  auto globals = backend.PlanGlobal(Spec(v1::NOISE_PHILOX));
+  ASSERT_TRUE(globals.ok());
+  worker::PipelineExecutor executor(*model_);
+  std::atomic<bool> never{false};
+  v1::GlobalTask bad = (*globals)[0];
+  bad.set_frames(1 << 30);
+  auto r = executor.RunGlobal(bad, 1, never);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("global task frames is 1073741824"), std::string::npos) << r.status().ToString();
+  bad = (*globals)[0];
+  bad.mutable_music()->mutable_data()->resize(100);
+  r = executor.RunGlobal(bad, 1, never);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("global task music"), std::string::npos) << r.status().ToString();
+  bad = (*globals)[0];
+  bad.set_rows(7);
+  EXPECT_EQ(executor.RunGlobal(bad, 1, never).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
