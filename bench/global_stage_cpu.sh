@@ -59,6 +59,12 @@ done
 until [ "$("$build/cli/lodge" workers --coordinator "$cep" --json | grep -o '"name"' | wc -l)" -ge "$nworkers" ]; do
   sleep 0.5
 done
+# The coordinator's idle cost (heartbeats, its poll loop, ZeroMQ's I/O thread), which grows with
+# wall time, not with compute: IDLE_S seconds with the workers connected and no job.
+idle_s=${IDLE_S:-30}
+i0=$(cpu "$cpid")
+sleep "$idle_s"
+i1=$(cpu "$cpid")
 c0=$(cpu "$cpid")
 w0=0; for p in "${wpids[@]}"; do w0=$((w0 + $(cpu "$p"))); done
 t0=$(date +%s.%N)
@@ -68,10 +74,20 @@ t1=$(date +%s.%N)
 c1=$(cpu "$cpid")
 w1=0; for p in "${wpids[@]}"; do w1=$((w1 + $(cpu "$p"))); done
 
-awk -v c=$((c1 - c0)) -v w=$((w1 - w0)) -v hz="$ticks" -v wall="$(echo "$t1 - $t0" | bc)" \
-    -v pl="$placement" -v n="$nworkers" -v f="$frames" 'BEGIN {
+awk -v c=$((c1 - c0)) -v w=$((w1 - w0)) -v hz="$ticks" -v t0="$t0" -v t1="$t1" \
+    -v idle=$((i1 - i0)) -v idle_s="$idle_s" -v pl="$placement" -v n="$nworkers" -v f="$frames" 'BEGIN {
   total = c + w
+  wall = t1 - t0
+  share = (total > 0) ? 100 * c / total : 0
+  rate = idle / hz / idle_s
+  fixed = c / hz - rate * wall
   printf "global-stage=%s workers=%d frames=%d wall=%.1f s\n", pl, n, f, wall
   printf "coordinator CPU %.2f s, workers CPU %.2f s, total %.2f s\n", c / hz, w / hz, total / hz
-  printf "coordinator share of the song's compute: %.3f %%\n", total > 0 ? 100 * c / total : 0
+  printf "coordinator share of the song compute: %.3f %%\n", share
+  printf "coordinator idle cost %.2f ms/s (%d s measured); per-song work beyond it %.2f s = %.3f %%\n",
+         1000 * rate, idle_s, fixed, (total > 0) ? 100 * fixed * hz / total : 0
 }'
+# Per coordinator thread (ZeroMQ names its own; the others are the server and pool threads).
+for t in /proc/"$cpid"/task/*; do
+  printf "  thread %-16s %6.2f s since start\n" "$(cat "$t/comm")" "$(awk -v hz="$ticks" '{print ($14 + $15) / hz}' "$t/stat")"
+done

@@ -123,7 +123,8 @@ class Coordinator::Server {
                      std::function<void(StatusOr<T>)> done);
   // Runs on plan_pool_: reads a shared features path (shared_input.h), then `stage`.
   template <typename T>
-  StatusOr<T> PlanOffThread(const std::string& job_id, v1::JobSpec spec, const std::atomic<bool>& cancelled,
+  StatusOr<T> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                            const std::atomic<bool>& cancelled,
                             const std::function<StatusOr<T>(const v1::JobSpec&)>& stage) const;
   void PostFinishes();
   // Evictions only when may_evict (every queued worker message has been read).
@@ -545,9 +546,9 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
 }
 
 template <typename T>
-StatusOr<T> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
-                                               const std::atomic<bool>& cancelled,
-                                               const std::function<StatusOr<T>(const v1::JobSpec&)>& stage) const {
+StatusOr<T> Coordinator::Server::PlanOffThread(
+    const std::string& job_id, v1::JobSpec spec, const std::atomic<bool>& cancelled,
+    const std::function<StatusOr<T>(const v1::JobSpec&)>& stage) const {
   if (cancelled) return CancelledError("job " + job_id + " was cancelled before its global stage");
   try {
     if (!spec.features_path().empty()) {
@@ -609,7 +610,9 @@ void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) 
         }
         return planned;
       },
-      [this, job_id](StatusOr<PlannedJob> planned) { scheduler_->OnPlanned(job_id, std::move(planned)); });
+      [this, job_id](StatusOr<PlannedJob> planned) {
+        scheduler_->OnPlanned(job_id, std::move(planned));
+      });
 }
 
 void Coordinator::Server::PostGlobalBuilds() {

@@ -61,10 +61,12 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   // Where the global stage runs (proto/README.md §5.7).
   std::string global_stage = "coordinator";
-  app.add_option("--global-stage", global_stage,
-                 "where global windows are sampled: coordinator (its background threads) or "
-                 "workers (as tasks, to workers that offer them; the coordinator only plans and stitches)")
-      ->capture_default_str()->check(CLI::IsMember({"coordinator", "workers"}));
+  app.add_option(
+         "--global-stage", global_stage,
+         "where global windows are sampled: coordinator (its background threads) or "
+         "workers (as tasks, to workers that offer them; the coordinator only plans and stitches)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"coordinator", "workers"}));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -361,15 +361,20 @@ Status JobStore::SaveGlobalTasks(const std::string& job_id, const std::vector<st
   return Exec("COMMIT");
 }
 
-Status JobStore::SaveGlobalResult(const std::string& job_id, int g, int attempt, const std::string& motion,
-                                  double compute_seconds, double now_unix) {
+Status JobStore::SaveGlobalResult(const std::string& job_id, int g, int attempt,
+                                  const std::string& motion, double compute_seconds,
+                                  double now_unix) {
   LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
   Stmt w(db_, "UPDATE global_windows SET done=1, motion=? WHERE job_id=? AND idx=?");
   w.BindBlob(1, motion).Bind(2, job_id).Bind(3, g);
   Stmt a(db_,
          "UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
          "WHERE job_id=? AND idx=? AND attempt=?");
-  a.Bind(1, now_unix).Bind(2, compute_seconds).Bind(3, job_id).Bind(4, GlobalAttemptIdx(g)).Bind(5, attempt);
+  a.Bind(1, now_unix)
+      .Bind(2, compute_seconds)
+      .Bind(3, job_id)
+      .Bind(4, GlobalAttemptIdx(g))
+      .Bind(5, attempt);
   if (!w.ok() || w.Step() != SQLITE_DONE || !a.ok() || a.Step() != SQLITE_DONE) {
     Status st = Error("save global result of " + job_id);
     (void)Exec("ROLLBACK");
@@ -389,8 +394,8 @@ StatusOr<std::vector<GlobalWindowRow>> JobStore::LoadGlobalWindows(const std::st
   std::vector<GlobalWindowRow> rows;
   int rc;
   while ((rc = s.Step()) == SQLITE_ROW) {
-    rows.push_back({static_cast<int>(s.Int(0)), s.Text(1), s.Int(2) != 0, static_cast<int>(s.Int(3)),
-                    static_cast<int>(s.Int(4))});
+    rows.push_back({static_cast<int>(s.Int(0)), s.Text(1), s.Int(2) != 0,
+                    static_cast<int>(s.Int(3)), static_cast<int>(s.Int(4))});
   }
   if (rc != SQLITE_DONE) return Error("load global windows of " + job_id);
   return rows;
@@ -403,8 +408,8 @@ StatusOr<std::vector<std::string>> JobStore::LoadGlobalResults(const std::string
   int rc;
   while ((rc = s.Step()) == SQLITE_ROW) {
     if (s.Int(0) != static_cast<int64_t>(out.size()) || s.Int(1) == 0) {
-      return DataLossError("job store " + path_ + ": job " + job_id + " misses the result of global window " +
-                           std::to_string(out.size()));
+      return DataLossError("job store " + path_ + ": job " + job_id +
+                           " misses the result of global window " + std::to_string(out.size()));
     }
     out.push_back(s.Text(2));
   }

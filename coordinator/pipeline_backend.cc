@@ -6,9 +6,9 @@
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/plan.h"
+#include "common/transport/global_convert.h"
 #include "common/transport/job_spec_check.h"
 #include "common/transport/keyframe_convert.h"
-#include "common/transport/global_convert.h"
 #include "common/transport/segment_convert.h"
 #include "common/transport/tensor_convert.h"
 
@@ -82,10 +82,12 @@ StatusOr<PipelineBackend::PreparedSong> PipelineBackend::Prepare(const v1::JobSp
   song.options.threads = threads_;
   int dims = 0;
   LODGE_ASSIGN_OR_RETURN(std::vector<float> features, LoadFeatures(spec, &song.frames, &dims));
-  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(features.data(), song.frames, dims, model.config().global.cond_dim)
-                            .WithContext("song " + spec.song()));
+  LODGE_RETURN_IF_ERROR(
+      pipeline::ValidateFeatures(features.data(), song.frames, dims, model.config().global.cond_dim)
+          .WithContext("song " + spec.song()));
   // The stages of pipeline::Generate up to the local stage, with the same options.
-  LODGE_ASSIGN_OR_RETURN(song.plan, pipeline::PlanSong(song.frames, model.config().pipeline, song.options.mode));
+  LODGE_ASSIGN_OR_RETURN(
+      song.plan, pipeline::PlanSong(song.frames, model.config().pipeline, song.options.mode));
   song.music = pipeline::PlanMusic(song.plan, features.data(), dims);
   song.global.sampler = song.options.global_sampler;
   song.global.seed = song.options.seed;
@@ -94,13 +96,15 @@ StatusOr<PipelineBackend::PreparedSong> PipelineBackend::Prepare(const v1::JobSp
   return song;
 }
 
-StatusOr<PlannedJob> PipelineBackend::SegmentTasks(const PreparedSong& song,
-                                                   const pipeline::GlobalStageResult& global) const {
-  LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::SegmentJob> jobs,
-                         pipeline::BuildSegmentJobs(*model_, song.plan, song.music, global, song.options, nullptr));
+StatusOr<PlannedJob> PipelineBackend::SegmentTasks(
+    const PreparedSong& song, const pipeline::GlobalStageResult& global) const {
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<pipeline::SegmentJob> jobs,
+      pipeline::BuildSegmentJobs(*model_, song.plan, song.music, global, song.options, nullptr));
   PlannedJob planned;
-  planned.plan =
-      nlohmann::json({{"song_frames", song.frames}, {"mode", pipeline::CompatModeName(song.options.mode)}}).dump();
+  planned.plan = nlohmann::json({{"song_frames", song.frames},
+                                 {"mode", pipeline::CompatModeName(song.options.mode)}})
+                     .dump();
   planned.tasks.resize(jobs.size());
   for (size_t i = 0; i < jobs.size(); ++i) {
     transport::SegmentJobToProto(jobs[i], kMotionChannels, &planned.tasks[i]);
@@ -123,25 +127,27 @@ StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
 
 StatusOr<std::vector<v1::GlobalTask>> PipelineBackend::PlanGlobal(const v1::JobSpec& spec) const {
   LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
-  LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::GlobalWindowJob> jobs,
-                         pipeline::BuildGlobalWindowJobs(*model_, song.plan, song.music, song.global));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<pipeline::GlobalWindowJob> jobs,
+      pipeline::BuildGlobalWindowJobs(*model_, song.plan, song.music, song.global));
   std::vector<v1::GlobalTask> tasks(jobs.size());
   for (size_t g = 0; g < jobs.size(); ++g) {
-    transport::GlobalWindowJobToProto(jobs[g], song.plan.layout.global_sample_len, kMotionChannels, &tasks[g]);
+    transport::GlobalWindowJobToProto(jobs[g], song.plan.layout.global_sample_len, kMotionChannels,
+                                      &tasks[g]);
   }
   return tasks;
 }
 
-StatusOr<PlannedJob> PipelineBackend::PlanFromGlobal(const v1::JobSpec& spec,
-                                                     const std::vector<v1::Tensor>& global_motions) const {
+StatusOr<PlannedJob> PipelineBackend::PlanFromGlobal(
+    const v1::JobSpec& spec, const std::vector<v1::Tensor>& global_motions) const {
   LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
   std::vector<std::vector<float>> motions;
   for (size_t g = 0; g < global_motions.size(); ++g) {
-    LODGE_ASSIGN_OR_RETURN(motions.emplace_back(),
-                           transport::TensorFromProto(global_motions[g],
-                                                      {song.plan.layout.global_sample_len, kMotionChannels},
-                                                      "global window " + std::to_string(g) + " of song " +
-                                                          spec.song()));
+    LODGE_ASSIGN_OR_RETURN(
+        motions.emplace_back(),
+        transport::TensorFromProto(
+            global_motions[g], {song.plan.layout.global_sample_len, kMotionChannels},
+            "global window " + std::to_string(g) + " of song " + spec.song()));
   }
   LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global,
                          pipeline::GlobalStageFromWindows(song.plan, std::move(motions)));

@@ -72,7 +72,8 @@ class PipelineBackend final : public JobBackend {
     pipeline::GlobalStageOptions global;
   };
   StatusOr<PreparedSong> Prepare(const v1::JobSpec& spec) const;
-  StatusOr<PlannedJob> SegmentTasks(const PreparedSong& song, const pipeline::GlobalStageResult& global) const;
+  StatusOr<PlannedJob> SegmentTasks(const PreparedSong& song,
+                                    const pipeline::GlobalStageResult& global) const;
 
   std::shared_ptr<const pipeline::LodgeModel> model_;
   int threads_;

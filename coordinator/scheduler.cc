@@ -343,8 +343,8 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   auto log = GetLogger("coordinator");
   const int idx = ref.idx;
   WorkerEntry* worker = registry.Find(identity);
-  const std::string what = std::string(ref.global ? "global task of " : "") + "job " +
-                           ref.job_id + " window " + std::to_string(idx) + " attempt " +
+  const std::string what = std::string(ref.global ? "global task of " : "") + "job " + ref.job_id +
+                           " window " + std::to_string(idx) + " attempt " +
                            std::to_string(ref.attempt);
   // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
   // frees that worker's slot; nothing else does. The key names the task kind too.
@@ -395,8 +395,8 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   motion.SerializeToString(&bytes);
   Status st = ref.global ? store_->SaveGlobalResult(job->row.id, idx, ref.attempt, bytes,
                                                     compute_seconds, now_unix)
-                         : store_->SaveResult(job->row.id, idx, ref.attempt, bytes,
-                                              compute_seconds, now_unix);
+                         : store_->SaveResult(job->row.id, idx, ref.attempt, bytes, compute_seconds,
+                                              now_unix);
   if (!st.ok()) {
     log->error("{}", st.ToString());
     if (current) {

@@ -47,8 +47,8 @@
 
 #include "common/base/status.h"
 #include "common/transport/clock.h"
-#include "coordinator/job_backend.h"
 #include "coordinator/finish_job.h"
+#include "coordinator/job_backend.h"
 #include "coordinator/job_store.h"
 #include "coordinator/numerics_pin.h"
 #include "coordinator/worker_registry.h"
@@ -94,8 +94,8 @@ struct Dispatch {
 // JobBackend::PlanFromGlobal.
 struct GlobalBuild {
   std::string job_id;
-  v1::JobSpec spec;                   // with its features
-  std::vector<v1::Tensor> motions;    // GlobalResult.motion per global window, in order
+  v1::JobSpec spec;                 // with its features
+  std::vector<v1::Tensor> motions;  // GlobalResult.motion per global window, in order
 };
 
 class Scheduler {
@@ -177,10 +177,11 @@ class Scheduler {
     NumericsPin numerics;  // which workers may take its windows; the numerics of its results
     // Global stage on workers: `windows` are the global windows (until OnPlanned).
     bool global_stage = false;
-    bool global_build_queued = false;  // in global_builds_ / PlanFromGlobal running
-    bool global_computed = false;      // a global result was accepted (keeps the pin)
-    bool fresh_global_budgets = false; // `lodge retry`: stored global failures are forgiven
-    std::optional<std::string> global_numerics;  // of the workers whose global results were accepted
+    bool global_build_queued = false;   // in global_builds_ / PlanFromGlobal running
+    bool global_computed = false;       // a global result was accepted (keeps the pin)
+    bool fresh_global_budgets = false;  // `lodge retry`: stored global failures are forgiven
+    std::optional<std::string>
+        global_numerics;  // of the workers whose global results were accepted
   };
   // The identity of an attempt the scheduler sends: task kind, job, window, attempt.
   struct ResultRef {
@@ -193,7 +194,8 @@ class Scheduler {
   Status AcceptResult(const std::string& identity, WorkerRegistry& registry, const ResultRef& ref,
                       const v1::Tensor& motion, const v1::Error& error, double compute_seconds);
   // The window's task shape and its result values, or why not (wrong_shape: a lie).
-  StatusOr<std::vector<float>> ResultValues(const Job& job, int idx, const v1::Tensor& motion) const;
+  StatusOr<std::vector<float>> ResultValues(const Job& job, int idx,
+                                            const v1::Tensor& motion) const;
   // The attempts-table index of window `idx` (GlobalAttemptIdx in the global stage).
   static int StoreIdx(const Job& job, int idx);
   static std::string KeyOf(const Job& job, int idx, int attempt);

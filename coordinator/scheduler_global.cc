@@ -12,7 +12,8 @@ void Scheduler::OnGlobalPlanned(const std::string& job_id,
   Job* job = FindActive(job_id);
   if (job == nullptr || job->row.state != StoredJobState::kQueued || job->global_stage) return;
   if (!tasks.ok()) return FailJob(*job, tasks.status().WithContext("global stage"));
-  if (tasks->empty()) return FailJob(*job, FailedPreconditionError("the song has no global windows"));
+  if (tasks->empty())
+    return FailJob(*job, FailedPreconditionError("the song has no global windows"));
   std::vector<std::string> bytes(tasks->size());
   for (size_t g = 0; g < tasks->size(); ++g) {
     v1::GlobalTask& t = (*tasks)[g];
@@ -41,9 +42,9 @@ void Scheduler::OnGlobalPlanned(const std::string& job_id,
     if (row.idx != static_cast<int>(g)) {
       job->global_stage = false;
       job->windows.clear();
-      return FailJob(*job, DataLossError("job store " + store_->path() + ": job " + job_id +
-                                         " global window " + std::to_string(row.idx) +
-                                         " out of order"));
+      return FailJob(*job,
+                     DataLossError("job store " + store_->path() + ": job " + job_id +
+                                   " global window " + std::to_string(row.idx) + " out of order"));
     }
     Window& w = job->windows[g];
     w.task = row.task;
@@ -57,8 +58,9 @@ void Scheduler::OnGlobalPlanned(const std::string& job_id,
     }
   }
   job->fresh_global_budgets = false;
-  GetLogger("coordinator")->info("job {}: {} global windows for workers ({} stored)", job_id,
-                                 job->windows.size(), job->done);
+  GetLogger("coordinator")
+      ->info("job {}: {} global windows for workers ({} stored)", job_id, job->windows.size(),
+             job->done);
   if (job->done == static_cast<int>(job->windows.size())) QueueGlobalBuild(*job);
 }
 

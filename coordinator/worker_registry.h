@@ -62,7 +62,8 @@ class WorkerRegistry {
   WorkerEntry* PickFree(const std::string& model_hash, const std::string* numerics = nullptr,
                         bool need_global = false);
   // Whether any worker (busy or not) has this model hash and numerics (and the capability).
-  bool Has(const std::string& model_hash, const std::string& numerics, bool need_global = false) const;
+  bool Has(const std::string& model_hash, const std::string& numerics,
+           bool need_global = false) const;
   // Records a segment sent to the worker.
   static void AddOutstanding(WorkerEntry& worker, const std::string& key);
   // The worker answered attempt `key`: true if it was outstanding on it (and frees its slot).

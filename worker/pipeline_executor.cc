@@ -53,12 +53,14 @@ StatusOr<v1::Tensor> PipelineExecutor::RunGlobal(const v1::GlobalTask& task, int
   const auto& cfg = model_->config();
   const transport::GlobalTaskLimits limits{cfg.global.seq_len, cfg.global.cond_dim,
                                            cfg.pipeline.global_sample_len, cfg.global.nfeats};
-  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalWindowJob job, transport::GlobalWindowJobFromProto(task, limits));
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> motion,
-                         pipeline::RunGlobalWindow(*model_, job, threads, [&](const diffusion::StepInfo&) {
-                           if (progress_ != nullptr) progress_->global_steps.fetch_add(1, std::memory_order_relaxed);
-                           return !cancelled.load();
-                         }));
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalWindowJob job,
+                         transport::GlobalWindowJobFromProto(task, limits));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<float> motion,
+      pipeline::RunGlobalWindow(*model_, job, threads, [&](const diffusion::StepInfo&) {
+        if (progress_ != nullptr) progress_->global_steps.fetch_add(1, std::memory_order_relaxed);
+        return !cancelled.load();
+      }));
   v1::Tensor out;
   transport::TensorToProto(motion.data(), {limits.rows, limits.nfeats}, &out);
   return out;

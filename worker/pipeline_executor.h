@@ -7,8 +7,8 @@
 //
 // `threads` (WorkerOptions.threads, `lodge-worker --threads`) is the number of intra-op threads
 // of one segment's network passes (GEMM tiles and attention heads split over them; the result is
-// byte-identical for any value; the same for global tasks); a worker's window parallelism is its capacity, so it uses
-// capacity x threads cores.
+// byte-identical for any value; the same for global tasks); a worker's window parallelism is its
+// capacity, so it uses capacity x threads cores.
 //
 // Thread safety: Run() may be called from several threads at once.
 #ifndef LODGE_WORKER_PIPELINE_EXECUTOR_H_

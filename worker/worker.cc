@@ -37,7 +37,8 @@ bool IsPermanentRejection(v1::ErrorCode code) {
 }
 
 std::string Key(const std::string& job, int idx, int attempt, v1::TaskKind kind) {
-  return job + (kind == v1::TASK_GLOBAL ? "/g" : "/") + std::to_string(idx) + "/" + std::to_string(attempt);
+  return job + (kind == v1::TASK_GLOBAL ? "/g" : "/") + std::to_string(idx) + "/" +
+         std::to_string(attempt);
 }
 
 // The (job, window, attempt, kind) a task or result names.
@@ -51,7 +52,9 @@ v1::SegmentRef RefOf(const M& m, v1::TaskKind kind) {
   return ref;
 }
 
-std::string Key(const v1::SegmentRef& r) { return Key(r.job_id(), r.window_index(), r.attempt(), r.kind()); }
+std::string Key(const v1::SegmentRef& r) {
+  return Key(r.job_id(), r.window_index(), r.attempt(), r.kind());
+}
 
 // A result envelope for `ref`: SegmentResult or GlobalResult (the same fields).
 template <typename R>
@@ -67,7 +70,8 @@ void FillResult(const v1::SegmentRef& ref, StatusOr<v1::Tensor> motion, double s
   }
 }
 
-v1::WorkerToCoordinator ResultMessage(const v1::SegmentRef& ref, StatusOr<v1::Tensor> motion, double seconds) {
+v1::WorkerToCoordinator ResultMessage(const v1::SegmentRef& ref, StatusOr<v1::Tensor> motion,
+                                      double seconds) {
   v1::WorkerToCoordinator msg;
   if (ref.kind() == v1::TASK_GLOBAL) {
     FillResult(ref, std::move(motion), seconds, msg.mutable_global_result());
@@ -79,9 +83,12 @@ v1::WorkerToCoordinator ResultMessage(const v1::SegmentRef& ref, StatusOr<v1::Te
 
 // The task a result envelope answers (kind included); false for other messages.
 bool ResultRef(const v1::WorkerToCoordinator& m, v1::SegmentRef* ref) {
-  if (m.has_result()) *ref = RefOf(m.result(), v1::TASK_SEGMENT);
-  else if (m.has_global_result()) *ref = RefOf(m.global_result(), v1::TASK_GLOBAL);
-  else return false;
+  if (m.has_result())
+    *ref = RefOf(m.result(), v1::TASK_SEGMENT);
+  else if (m.has_global_result())
+    *ref = RefOf(m.global_result(), v1::TASK_GLOBAL);
+  else
+    return false;
   return true;
 }
 
@@ -162,7 +169,8 @@ void Worker::ComputeLoop() {
       t = std::move(queue_.front());
       queue_.pop_front();
     }
-    const v1::SegmentRef ref = t.global ? RefOf(*t.global, v1::TASK_GLOBAL) : RefOf(t.task, v1::TASK_SEGMENT);
+    const v1::SegmentRef ref =
+        t.global ? RefOf(*t.global, v1::TASK_GLOBAL) : RefOf(t.task, v1::TASK_SEGMENT);
     const auto t0 = std::chrono::steady_clock::now();
     StatusOr<v1::Tensor> motion = CancelledError("segment cancelled");
     if (!t.cancelled->load()) {
@@ -178,8 +186,9 @@ void Worker::ComputeLoop() {
       }
     }
     if (motion.ok() && t.cancelled->load()) motion = CancelledError("segment cancelled");
-    const v1::WorkerToCoordinator msg = ResultMessage(
-        ref, std::move(motion), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    const v1::WorkerToCoordinator msg =
+        ResultMessage(ref, std::move(motion),
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     std::string body;
     msg.SerializeToString(&body);
     std::array<zmq::const_buffer, 2> parts = {zmq::buffer(&t.generation, sizeof t.generation),
@@ -309,10 +318,12 @@ void Worker::SocketLoop() {
           std::memcpy(&gen, parts[0].data(), sizeof gen);
           v1::WorkerToCoordinator msg;
           v1::SegmentRef ref;
-          if (gen == generation && dealer && msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size())) &&
+          if (gen == generation && dealer &&
+              msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size())) &&
               ResultRef(msg, &ref)) {
             in_flight.erase(Key(ref));
-            const bool failed = msg.has_result() ? msg.result().has_error() : msg.global_result().has_error();
+            const bool failed =
+                msg.has_result() ? msg.result().has_error() : msg.global_result().has_error();
             if (!failed) ++segments_done_;
             send(msg);
           }

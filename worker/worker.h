@@ -3,14 +3,15 @@
 // Threads: one socket thread owns the DEALER to the coordinator and an inproc PULL; k compute
 // threads (k = capacity) each own an inproc PUSH to that PULL and run SegmentExecutor::Run, so
 // heartbeats keep flowing while a long segment computes. The socket thread sends READY
-// (protocol version, model hash, capacity, threads, capabilities), then a HEARTBEAT whenever it has sent
-// nothing for an interval; each interval with nothing from the coordinator costs one liveness
+// (protocol version, model hash, capacity, threads, capabilities), then a HEARTBEAT whenever it has
+// sent nothing for an interval; each interval with nothing from the coordinator costs one liveness
 // point, and at zero (or on DISCONNECT) it closes the socket, waits the backoff (doubling from
 // reconnect_initial to reconnect_max, reset by any message from the coordinator) and reconnects
 // with a fresh socket and READY. Global tasks (proto/README.md §5.7) share the compute threads
-// and every rule of segments (capacity, cancel, hand-back) when the executor runs them. Results of segments received on an earlier connection are
-// dropped (the coordinator has requeued them). Stop() hands back the in-flight segments in a
-// DISCONNECT, cancels them on the compute threads and ends.
+// and every rule of segments (capacity, cancel, hand-back) when the executor runs them. Results of
+// segments received on an earlier connection are dropped (the coordinator has requeued them).
+// Stop() hands back the in-flight segments in a DISCONNECT, cancels them on the compute threads and
+// ends.
 //
 // Lifetime: Start() spawns the threads; Stop() (any thread, e.g. a signal thread) ends them;
 // Wait() joins; the destructor stops and joins. The context, executor and clock must outlive it.

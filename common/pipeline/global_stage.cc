@@ -31,18 +31,21 @@ namespace {
 
 // One window's sample into out (S, C normalized): the body RunGlobalStage and RunGlobalWindow
 // share, so both placements run one code path.
-Status SampleGlobalWindow(const LodgeModel& model, diffusion::GlobalDenoiser& net, diffusion::Sampler& sampler,
-                          const float* music, const diffusion::SamplerOptions& options,
-                          const random::NoiseKey& key, float* out, const diffusion::StepObserver& obs) {
+Status SampleGlobalWindow(const LodgeModel& model, diffusion::GlobalDenoiser& net,
+                          diffusion::Sampler& sampler, const float* music,
+                          const diffusion::SamplerOptions& options, const random::NoiseKey& key,
+                          float* out, const diffusion::StepObserver& obs) {
   if (options.kind != diffusion::SamplerKind::kDdim)
-    return InvalidArgumentError("global stage: only DDIM is defined for the global network (ddim_sample)");
+    return InvalidArgumentError(
+        "global stage: only DDIM is defined for the global network (ddim_sample)");
   net.SetMusic(music);
   return sampler.Run(model.global_schedule(), net, options, nullptr, key, out, obs);
 }
 
 }  // namespace
 
-StatusOr<std::vector<GlobalWindowJob>> BuildGlobalWindowJobs(const LodgeModel& model, const SongPlan& plan,
+StatusOr<std::vector<GlobalWindowJob>> BuildGlobalWindowJobs(const LodgeModel& model,
+                                                             const SongPlan& plan,
                                                              const std::vector<float>& music,
                                                              const GlobalStageOptions& options) {
   const int N = plan.layout.global_window;
@@ -67,23 +70,26 @@ StatusOr<std::vector<GlobalWindowJob>> BuildGlobalWindowJobs(const LodgeModel& m
 Status ValidateGlobalWindowJob(const LodgeModel& model, const GlobalWindowJob& job) {
   const auto& cfg = model.config().global;
   if (job.frames != cfg.seq_len)
-    return InvalidArgumentError("global task: frames " + std::to_string(job.frames) + ", the model's global window is " +
-                                std::to_string(cfg.seq_len));
+    return InvalidArgumentError("global task: frames " + std::to_string(job.frames) +
+                                ", the model's global window is " + std::to_string(cfg.seq_len));
   if (job.music_dims != cfg.cond_dim)
-    return InvalidArgumentError("global task: music_dims " + std::to_string(job.music_dims) + ", the model expects " +
-                                std::to_string(cfg.cond_dim));
+    return InvalidArgumentError("global task: music_dims " + std::to_string(job.music_dims) +
+                                ", the model expects " + std::to_string(cfg.cond_dim));
   if (job.music.size() != static_cast<size_t>(job.frames) * job.music_dims)
-    return InvalidArgumentError("global task: music holds " + std::to_string(job.music.size()) + " values, expected " +
+    return InvalidArgumentError("global task: music holds " + std::to_string(job.music.size()) +
+                                " values, expected " +
                                 std::to_string(static_cast<int64_t>(job.frames) * job.music_dims));
   if (job.sampler.kind != diffusion::SamplerKind::kDdim)
-    return InvalidArgumentError("global task: only DDIM is defined for the global network (ddim_sample)");
+    return InvalidArgumentError(
+        "global task: only DDIM is defined for the global network (ddim_sample)");
   for (float v : job.music)
-    if (!std::isfinite(v)) return InvalidArgumentError("global task: music holds a non-finite value");
+    if (!std::isfinite(v))
+      return InvalidArgumentError("global task: music holds a non-finite value");
   return OkStatus();
 }
 
-StatusOr<std::vector<float>> RunGlobalWindow(const LodgeModel& model, const GlobalWindowJob& job, int threads,
-                                             const diffusion::StepObserver& observer) {
+StatusOr<std::vector<float>> RunGlobalWindow(const LodgeModel& model, const GlobalWindowJob& job,
+                                             int threads, const diffusion::StepObserver& observer) {
   LODGE_RETURN_IF_ERROR(ValidateGlobalWindowJob(model, job));
   const int S = model.config().pipeline.global_sample_len;
   const int C = model.config().global.nfeats;
@@ -91,19 +97,21 @@ StatusOr<std::vector<float>> RunGlobalWindow(const LodgeModel& model, const Glob
   diffusion::GlobalDenoiser net(model.global_net(), S, std::max(1, threads));
   diffusion::Sampler sampler(S, C, 0);
   std::vector<float> out(static_cast<size_t>(S) * C);
-  LODGE_RETURN_IF_ERROR(
-      SampleGlobalWindow(model, net, sampler, job.music.data(), job.sampler, job.noise, out.data(), observer));
+  LODGE_RETURN_IF_ERROR(SampleGlobalWindow(model, net, sampler, job.music.data(), job.sampler,
+                                           job.noise, out.data(), observer));
   for (float v : out)
-    if (!std::isfinite(v)) return InternalError("global stage: the sampler produced a non-finite value");
+    if (!std::isfinite(v))
+      return InternalError("global stage: the sampler produced a non-finite value");
   ToOutputMotion(model.normalizer(), out.data(), S);
   return out;
 }
 
-StatusOr<GlobalStageResult> GlobalStageFromWindows(const SongPlan& plan, std::vector<std::vector<float>> motions) {
+StatusOr<GlobalStageResult> GlobalStageFromWindows(const SongPlan& plan,
+                                                   std::vector<std::vector<float>> motions) {
   const int S = plan.layout.global_sample_len;
   if (static_cast<int>(motions.size()) != plan.global_num)
-    return InvalidArgumentError("global stage: " + std::to_string(motions.size()) + " window results, the plan has " +
-                                std::to_string(plan.global_num));
+    return InvalidArgumentError("global stage: " + std::to_string(motions.size()) +
+                                " window results, the plan has " + std::to_string(plan.global_num));
   GlobalStageResult result;
   result.windows = plan.global_num;
   result.rows = S;
@@ -149,11 +157,12 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
   const Status sampled = ParallelFor(plan.global_num, threads, [&](int g, int worker) -> Status {
     const random::NoiseKey key{options.seed, kGlobalInvocation, g, plan.global_num, options.generator};
     diffusion::StepObserver obs;
-    if (options.observer) obs = [&, g](const diffusion::StepInfo& s) { return options.observer(g, s); };
+    if (options.observer)
+      obs = [&, g](const diffusion::StepInfo& s) { return options.observer(g, s); };
     LODGE_RETURN_IF_ERROR(SampleGlobalWindow(
         model, *nets[worker], *samplers[worker],
-        music.data() + plan.global_windows[static_cast<size_t>(g)].music_begin * dims, sampler_options, key,
-        result.normalized.data() + static_cast<int64_t>(g) * S * C, obs));
+        music.data() + plan.global_windows[static_cast<size_t>(g)].music_begin * dims,
+        sampler_options, key, result.normalized.data() + static_cast<int64_t>(g) * S * C, obs));
     if (options.on_window) {
       std::lock_guard<std::mutex> lock(progress_mu);
       options.on_window(++done, plan.global_num);

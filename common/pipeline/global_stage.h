@@ -57,16 +57,17 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
 // RunGlobalWindow(job g) gives exactly row g of RunGlobalStage's `motion`, bytes included: the
 // same sampler, options and noise key (invocation 0, batch_index g, batch_size global_num).
 struct GlobalWindowJob {
-  int window_index = 0;       // g
-  int frames = 0;             // N (global_window)
-  int music_dims = 35;        // cond_dim
-  std::vector<float> music;   // (frames, music_dims) raw features: the plan music from music_begin
+  int window_index = 0;      // g
+  int frames = 0;            // N (global_window)
+  int music_dims = 35;       // cond_dim
+  std::vector<float> music;  // (frames, music_dims) raw features: the plan music from music_begin
   diffusion::SamplerOptions sampler = GlobalSamplerOptions();
   random::NoiseKey noise;
 };
 
 // One job per global window of the plan, in window order (options: sampler, seed, generator).
-StatusOr<std::vector<GlobalWindowJob>> BuildGlobalWindowJobs(const LodgeModel& model, const SongPlan& plan,
+StatusOr<std::vector<GlobalWindowJob>> BuildGlobalWindowJobs(const LodgeModel& model,
+                                                             const SongPlan& plan,
                                                              const std::vector<float>& music,
                                                              const GlobalStageOptions& options);
 // InvalidArgument naming the field for sizes other than the model's (frames = seq_len N,
@@ -75,11 +76,13 @@ Status ValidateGlobalWindowJob(const LodgeModel& model, const GlobalWindowJob& j
 // Samples one global window with `threads` intra-op threads (byte-identical for any value):
 // (global_sample_len, 139) unnormalized + 6D round trip. `observer` (may be null) sees every
 // step; returning false cancels (Cancelled).
-StatusOr<std::vector<float>> RunGlobalWindow(const LodgeModel& model, const GlobalWindowJob& job, int threads,
+StatusOr<std::vector<float>> RunGlobalWindow(const LodgeModel& model, const GlobalWindowJob& job,
+                                             int threads,
                                              const diffusion::StepObserver& observer = nullptr);
 // The stage result KeyMotions reads, from one (rows, 139) motion per window (window order);
 // `normalized` stays empty. InvalidArgument for a count or size other than the plan's.
-StatusOr<GlobalStageResult> GlobalStageFromWindows(const SongPlan& plan, std::vector<std::vector<float>> motions);
+StatusOr<GlobalStageResult> GlobalStageFromWindows(const SongPlan& plan,
+                                                   std::vector<std::vector<float>> motions);
 
 // The 24 (3 * primitive_len) unnormalized key rows of local window `window`, copied from the
 // global motion: rows 3Pk + P/2 + m of window g's sample, except that the first local window

@@ -16,7 +16,8 @@ Status CheckEqual(int64_t got, int64_t want, const char* field) {
 
 }  // namespace
 
-void GlobalWindowJobToProto(const pipeline::GlobalWindowJob& job, int rows, int nfeats, v1::GlobalTask* out) {
+void GlobalWindowJobToProto(const pipeline::GlobalWindowJob& job, int rows, int nfeats,
+                            v1::GlobalTask* out) {
   out->set_window_index(job.window_index);
   out->set_frames(job.frames);
   out->set_music_dims(job.music_dims);
@@ -39,8 +40,9 @@ StatusOr<pipeline::GlobalWindowJob> GlobalWindowJobFromProto(const v1::GlobalTas
   job.window_index = task.window_index();
   job.frames = task.frames();
   job.music_dims = task.music_dims();
-  LODGE_ASSIGN_OR_RETURN(job.music, TensorFromProto(task.music(), {task.frames(), task.music_dims()},
-                                                    "global task music"));
+  LODGE_ASSIGN_OR_RETURN(
+      job.music,
+      TensorFromProto(task.music(), {task.frames(), task.music_dims()}, "global task music"));
   LODGE_ASSIGN_OR_RETURN(job.sampler, SamplerOptionsFromProto(task.sampler()));
   LODGE_ASSIGN_OR_RETURN(job.noise, NoiseKeyFromProto(task.noise()));
   return job;

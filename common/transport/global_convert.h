@@ -24,7 +24,8 @@ struct GlobalTaskLimits {
   int nfeats = 0;      // 139
 };
 
-void GlobalWindowJobToProto(const pipeline::GlobalWindowJob& job, int rows, int nfeats, v1::GlobalTask* out);
+void GlobalWindowJobToProto(const pipeline::GlobalWindowJob& job, int rows, int nfeats,
+                            v1::GlobalTask* out);
 StatusOr<pipeline::GlobalWindowJob> GlobalWindowJobFromProto(const v1::GlobalTask& task,
                                                              const GlobalTaskLimits& limits);
 

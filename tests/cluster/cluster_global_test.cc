@@ -5,7 +5,6 @@
 // mid-global-stage and an old-style worker (no capability). Waits are on stdout lines and the
 // coordinator's status watch; no sleeps.
 #include <gtest/gtest.h>
-
 #include <signal.h>
 
 #include <map>
@@ -46,8 +45,8 @@ TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
   const std::string features = dir_ + "/song1300.npy";
   const auto npy = FakeFeaturesNpy(1300, 3);
   ASSERT_TRUE(WriteFileAtomically(features, npy.data(), npy.size()).ok());
-  std::tie(rc, out) = Lodge({"generate", "--features", features, "-m", bundle, "--steps", "2", "--seed", "9", "-o",
-                             dir_ + "/generated"});
+  std::tie(rc, out) = Lodge({"generate", "--features", features, "-m", bundle, "--steps", "2",
+                             "--seed", "9", "-o", dir_ + "/generated"});
   ASSERT_EQ(rc, 0) << out;
   auto expected = ReadFileBytes(dir_ + "/generated/song1300.npy");
   ASSERT_TRUE(expected.ok()) << expected.status().ToString();
@@ -56,10 +55,11 @@ TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
     SCOPED_TRACE("--global-stage " + placement);
     const std::string db = dir_ + "/real-" + placement + ".db";
     auto coordinator = std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
-                                 "--clients-bind", "tcp://127.0.0.1:*", "--store", db, "--output-dir",
-                                 dir_ + "/out-" + placement, "--heartbeat-ms", std::to_string(kHeartbeatMs),
-                                 "--global-stage", placement},
+        std::vector<std::string>{LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind",
+                                 "tcp://127.0.0.1:*", "--clients-bind", "tcp://127.0.0.1:*",
+                                 "--store", db, "--output-dir", dir_ + "/out-" + placement,
+                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--global-stage",
+                                 placement},
         dir_ + "/real-coordinator-" + placement + ".log");
     auto line = coordinator->ReadLineStartingWith("LISTENING ", 30000);
     ASSERT_TRUE(line.has_value());
@@ -68,17 +68,19 @@ TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
     std::vector<std::unique_ptr<Subprocess>> procs;
     for (int i = 0; i < 2; ++i) {
       procs.push_back(std::make_unique<Subprocess>(
-          std::vector<std::string>{LODGE_WORKER_BIN, "--connect", workers, "--model", bundle, "--heartbeat-ms",
-                                   std::to_string(kHeartbeatMs), "--threads", std::to_string(i + 1), "--name",
-                                   "r" + std::to_string(i)},
+          std::vector<std::string>{LODGE_WORKER_BIN, "--connect", workers, "--model", bundle,
+                                   "--heartbeat-ms", std::to_string(kHeartbeatMs), "--threads",
+                                   std::to_string(i + 1), "--name", "r" + std::to_string(i)},
           dir_ + "/real-worker-" + placement + ".log"));
     }
-    std::tie(rc, out) = Lodge({"submit", features, "--coordinator", clients, "--steps", "2", "--seed", "9"});
+    std::tie(rc, out) =
+        Lodge({"submit", features, "--coordinator", clients, "--steps", "2", "--seed", "9"});
     ASSERT_EQ(rc, 0) << out;
     const std::string job = out.substr(0, out.find('\n'));
     std::tie(rc, out) = Lodge({"wait", job, "--coordinator", clients});
     ASSERT_EQ(rc, 0) << out;
-    std::tie(rc, out) = Lodge({"get", job, "-o", dir_ + "/got-" + placement, "--coordinator", clients});
+    std::tie(rc, out) =
+        Lodge({"get", job, "-o", dir_ + "/got-" + placement, "--coordinator", clients});
     ASSERT_EQ(rc, 0) << out;
     auto got = ReadFileBytes(dir_ + "/got-" + placement + "/song1300.npy");
     ASSERT_TRUE(got.ok()) << got.status().ToString();
@@ -115,7 +117,8 @@ TEST_F(ClusterGlobalTest, WorkerKilledDuringAGlobalTaskIsRetriedElsewhere) {
   auto outcomes = Outcomes(job);
   EXPECT_EQ(outcomes[coordinator::GlobalAttemptIdx(0)], (std::vector<std::string>{"lost", "ok"}));
   EXPECT_EQ(outcomes[coordinator::GlobalAttemptIdx(1)], std::vector<std::string>{"ok"});
-  for (int w = 0; w < 6; ++w) EXPECT_EQ(outcomes[w], std::vector<std::string>{"ok"}) << "window " << w;
+  for (int w = 0; w < 6; ++w)
+    EXPECT_EQ(outcomes[w], std::vector<std::string>{"ok"}) << "window " << w;
 }
 
 TEST_F(ClusterGlobalTest, CoordinatorKilledMidGlobalStageResumesWithoutRecomputing) {
@@ -139,7 +142,8 @@ TEST_F(ClusterGlobalTest, CoordinatorKilledMidGlobalStageResumesWithoutRecomputi
   auto outcomes = Outcomes(job);
   EXPECT_EQ(outcomes[coordinator::GlobalAttemptIdx(0)], std::vector<std::string>{"ok"})
       << "a stored global window was recomputed";
-  EXPECT_EQ(outcomes[coordinator::GlobalAttemptIdx(1)], (std::vector<std::string>{"interrupted", "ok"}));
+  EXPECT_EQ(outcomes[coordinator::GlobalAttemptIdx(1)],
+            (std::vector<std::string>{"interrupted", "ok"}));
 }
 
 TEST_F(ClusterGlobalTest, OldStyleWorkerIsNeverSentAGlobalTask) {

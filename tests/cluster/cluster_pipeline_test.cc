@@ -207,7 +207,8 @@ TEST_F(ClusterPipelineTest, GlobalTasksOnWorkersGiveTheCoordinatorsPlan) {
       EXPECT_EQ(wire.noise().invocation(), 0u);
       auto motion = executor.RunGlobal(wire, static_cast<int>(g) + 1, never);  // 1 and 2 threads
       ASSERT_TRUE(motion.ok()) << motion.status().ToString();
-      auto values = transport::TensorFromProto(*motion, {single->global.rows, 139}, "global motion");
+      auto values =
+          transport::TensorFromProto(*motion, {single->global.rows, 139}, "global motion");
       ASSERT_TRUE(values.ok()) << values.status().ToString();
       EXPECT_EQ(0, std::memcmp(values->data(), single->global.motion.data() + g * values->size(),
                                values->size() * sizeof(float)))
@@ -219,7 +220,8 @@ TEST_F(ClusterPipelineTest, GlobalTasksOnWorkersGiveTheCoordinatorsPlan) {
     EXPECT_EQ(rebuilt->plan, planned->plan);
     ASSERT_EQ(rebuilt->tasks.size(), planned->tasks.size());
     for (size_t i = 0; i < planned->tasks.size(); ++i) {
-      EXPECT_EQ(rebuilt->tasks[i].SerializeAsString(), planned->tasks[i].SerializeAsString()) << "window " << i;
+      EXPECT_EQ(rebuilt->tasks[i].SerializeAsString(), planned->tasks[i].SerializeAsString())
+          << "window " << i;
     }
   }
   // Size-limited before anything is allocated: a task for another model, a lying tensor.
@@ -232,12 +234,14 @@ TEST_F(ClusterPipelineTest, GlobalTasksOnWorkersGiveTheCoordinatorsPlan) {
   bad.set_frames(1 << 30);
   auto r = executor.RunGlobal(bad, 1, never);
   EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("global task frames is 1073741824"), std::string::npos) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("global task frames is 1073741824"), std::string::npos)
+      << r.status().ToString();
   bad = (*globals)[0];
   bad.mutable_music()->mutable_data()->resize(100);
   r = executor.RunGlobal(bad, 1, never);
   EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("global task music"), std::string::npos) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("global task music"), std::string::npos)
+      << r.status().ToString();
   bad = (*globals)[0];
   bad.set_rows(7);
   EXPECT_EQ(executor.RunGlobal(bad, 1, never).status().code(), StatusCode::kInvalidArgument);

@@ -65,7 +65,8 @@ StatusOr<std::vector<v1::GlobalTask>> FakeBackend::PlanGlobal(const v1::JobSpec&
   for (int g = 0; g < windows; ++g) {
     std::vector<float> m(static_cast<size_t>(kFakeGlobalFrames) * kFakeMusicDims);
     for (size_t k = 0; k < m.size(); ++k) {
-      m[k] = music[(static_cast<size_t>(g) * kFakeGlobalFrames * kFakeMusicDims + k) % music.size()];
+      m[k] =
+          music[(static_cast<size_t>(g) * kFakeGlobalFrames * kFakeMusicDims + k) % music.size()];
     }
     v1::GlobalTask& t = tasks[static_cast<size_t>(g)];
     t.set_frames(kFakeGlobalFrames);
@@ -82,20 +83,21 @@ StatusOr<std::vector<v1::GlobalTask>> FakeBackend::PlanGlobal(const v1::JobSpec&
   return tasks;
 }
 
-StatusOr<coordinator::PlannedJob> FakeBackend::PlanFromGlobal(const v1::JobSpec& spec,
-                                                              const std::vector<v1::Tensor>& global_motions) const {
+StatusOr<coordinator::PlannedJob> FakeBackend::PlanFromGlobal(
+    const v1::JobSpec& spec, const std::vector<v1::Tensor>& global_motions) const {
   if (global_motions.empty()) return InvalidArgumentError("no global window results");
   std::vector<std::vector<float>> global;
   for (size_t g = 0; g < global_motions.size(); ++g) {
-    LODGE_ASSIGN_OR_RETURN(global.emplace_back(),
-                           transport::TensorFromProto(global_motions[g], {kFakeGlobalRows, kFakeNfeats},
-                                                      "global window " + std::to_string(g)));
+    LODGE_ASSIGN_OR_RETURN(
+        global.emplace_back(),
+        transport::TensorFromProto(global_motions[g], {kFakeGlobalRows, kFakeNfeats},
+                                   "global window " + std::to_string(g)));
   }
   return PlanSegments(spec, &global);
 }
 
-StatusOr<coordinator::PlannedJob> FakeBackend::PlanSegments(const v1::JobSpec& spec,
-                                                            const std::vector<std::vector<float>>* global) const {
+StatusOr<coordinator::PlannedJob> FakeBackend::PlanSegments(
+    const v1::JobSpec& spec, const std::vector<std::vector<float>>* global) const {
   LODGE_ASSIGN_OR_RETURN(NpyArray features, FakeFeatures(spec));
   const std::vector<float> music = features.ToFloat();
   const int n = static_cast<int>(features.shape[0] / kFakeFrames);
@@ -121,7 +123,8 @@ StatusOr<coordinator::PlannedJob> FakeBackend::PlanSegments(const v1::JobSpec& s
     std::vector<float> values(16 * kFakeNfeats);
     for (size_t k = 0; k < values.size(); ++k) values[k] = 0.001f * static_cast<float>(k % 97) + 0.1f * i;
     if (global != nullptr) {
-      const size_t g = std::min(static_cast<size_t>(i) * kFakeFrames / kFakeGlobalFrames, global->size() - 1);
+      const size_t g =
+          std::min(static_cast<size_t>(i) * kFakeFrames / kFakeGlobalFrames, global->size() - 1);
       const std::vector<float>& gm = (*global)[g];
       for (size_t k = 0; k < values.size(); ++k) values[k] += 0.01f * gm[k % gm.size()];
     }
@@ -207,16 +210,19 @@ StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*thread
 StatusOr<v1::Tensor> FakeExecutor::RunGlobal(const v1::GlobalTask& task, int /*threads*/,
                                              const std::atomic<bool>& cancelled) const {
   if (on_global_start) on_global_start(task);
-  if (task.window_index() == block_global_window && (!block_first_attempt_only || task.attempt() == 1)) {
+  if (task.window_index() == block_global_window &&
+      (!block_first_attempt_only || task.attempt() == 1)) {
     cancelled.wait(false);  // until the worker cancels (hand-back) or the process dies
     return CancelledError("global task cancelled");
   }
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> music,
-                         transport::TensorFromProto(task.music(), {kFakeGlobalFrames, kFakeMusicDims}, "music"));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<float> music,
+      transport::TensorFromProto(task.music(), {kFakeGlobalFrames, kFakeMusicDims}, "music"));
   std::vector<float> out(static_cast<size_t>(kFakeGlobalRows) * kFakeNfeats);
   for (size_t k = 0; k < out.size(); ++k) {
     out[k] = static_cast<float>(std::cos(0.01 * static_cast<double>(task.noise().seed()) +
-                                         0.7 * task.noise().batch_index() + 0.003 * static_cast<double>(k)) +
+                                         0.7 * task.noise().batch_index() +
+                                         0.003 * static_cast<double>(k)) +
                                 music[(k * 131) % music.size()]);
   }
   v1::Tensor t;
@@ -224,7 +230,8 @@ StatusOr<v1::Tensor> FakeExecutor::RunGlobal(const v1::GlobalTask& task, int /*t
   return t;
 }
 
-StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec, const std::string& hash) {
+StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec,
+                                                   const std::string& hash) {
   FakeBackend backend(hash);
   FakeExecutor executor(hash);
   std::atomic<bool> never{false};

@@ -47,8 +47,8 @@ class FakeBackend : public coordinator::JobBackend {
   std::string numerics() const override { return "isa=fake;precision=fp32;libs=coordinator"; }
   StatusOr<std::vector<v1::GlobalTask>> PlanGlobal(const v1::JobSpec& spec) const override;
   // Plan()'s tasks with every segment's constraint values shifted by its global motion.
-  StatusOr<coordinator::PlannedJob> PlanFromGlobal(const v1::JobSpec& spec,
-                                                   const std::vector<v1::Tensor>& global_motions) const override;
+  StatusOr<coordinator::PlannedJob> PlanFromGlobal(
+      const v1::JobSpec& spec, const std::vector<v1::Tensor>& global_motions) const override;
 
   std::function<void()> on_write_outputs;  // set before the coordinator starts
   // The next this-many WriteOutputs calls fail (RESOURCE_EXHAUSTED: a full disk).
@@ -57,8 +57,8 @@ class FakeBackend : public coordinator::JobBackend {
   std::function<void(const v1::JobSpec&)> on_plan;
 
  private:
-  StatusOr<coordinator::PlannedJob> PlanSegments(const v1::JobSpec& spec,
-                                                 const std::vector<std::vector<float>>* global) const;
+  StatusOr<coordinator::PlannedJob> PlanSegments(
+      const v1::JobSpec& spec, const std::vector<std::vector<float>>* global) const;
   std::string hash_;
 };
 
@@ -97,7 +97,8 @@ v1::JobSpec FakeSpec(const std::string& song, int frames, uint64_t seed);
 StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std::string& hash);
 // The same with the global stage: PlanGlobal + RunGlobal every window + PlanFromGlobal + Run +
 // Stitch, in this process (what a `--global-stage workers` cluster must return).
-StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec, const std::string& hash);
+StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec,
+                                                   const std::string& hash);
 
 }  // namespace lodge::testing
 

@@ -14,21 +14,26 @@ int main(int argc, char** argv) {
   const char* block = std::getenv("LODGE_FAKE_BLOCK_WINDOW");
   const bool first_only = std::getenv("LODGE_FAKE_BLOCK_FIRST_ONLY") != nullptr;
   const char* block_global = std::getenv("LODGE_FAKE_BLOCK_GLOBAL");
-  return lodge::worker::WorkerMain(argc, argv, [block, first_only, block_global](const std::string& model) {
-    auto executor = std::make_unique<lodge::testing::FakeExecutor>("fake:" + model);
-    if (block != nullptr) executor->block_window = std::atoi(block);
-    executor->block_first_attempt_only = first_only;
-    auto print = [](const char* what, const lodge::v1::SegmentTask& t) {
-      std::printf("%s %s %d %d\n", what, t.job_id().c_str(), t.window_index(), t.attempt());
-      std::fflush(stdout);
-    };
-    executor->on_start = [print](const lodge::v1::SegmentTask& t) { print("STARTED", t); };
-    executor->on_cancelled = [print](const lodge::v1::SegmentTask& t) { print("CANCELLED", t); };
-    if (block_global != nullptr) executor->block_global_window = std::atoi(block_global);
-    executor->on_global_start = [](const lodge::v1::GlobalTask& t) {
-      std::printf("GLOBAL-STARTED %s %d %d\n", t.job_id().c_str(), t.window_index(), t.attempt());
-      std::fflush(stdout);
-    };
-    return lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>>(std::move(executor));
-  });
+  return lodge::worker::WorkerMain(
+      argc, argv, [block, first_only, block_global](const std::string& model) {
+        auto executor = std::make_unique<lodge::testing::FakeExecutor>("fake:" + model);
+        if (block != nullptr) executor->block_window = std::atoi(block);
+        executor->block_first_attempt_only = first_only;
+        auto print = [](const char* what, const lodge::v1::SegmentTask& t) {
+          std::printf("%s %s %d %d\n", what, t.job_id().c_str(), t.window_index(), t.attempt());
+          std::fflush(stdout);
+        };
+        executor->on_start = [print](const lodge::v1::SegmentTask& t) { print("STARTED", t); };
+        executor->on_cancelled = [print](const lodge::v1::SegmentTask& t) {
+          print("CANCELLED", t);
+        };
+        if (block_global != nullptr) executor->block_global_window = std::atoi(block_global);
+        executor->on_global_start = [](const lodge::v1::GlobalTask& t) {
+          std::printf("GLOBAL-STARTED %s %d %d\n", t.job_id().c_str(), t.window_index(),
+                      t.attempt());
+          std::fflush(stdout);
+        };
+        return lodge::StatusOr<std::unique_ptr<lodge::worker::SegmentExecutor>>(
+            std::move(executor));
+      });
 }

@@ -87,7 +87,8 @@ class GlobalSchedulerTest : public ::testing::Test {
   // What the server's plan pool does with TakeGlobalBuilds(); returns how many.
   int BuildSegments() {
     auto builds = scheduler_->TakeGlobalBuilds();
-    for (const GlobalBuild& b : builds) scheduler_->OnPlanned(b.job_id, backend_.PlanFromGlobal(b.spec, b.motions));
+    for (const GlobalBuild& b : builds)
+      scheduler_->OnPlanned(b.job_id, backend_.PlanFromGlobal(b.spec, b.motions));
     return static_cast<int>(builds.size());
   }
   // Runs every dispatch on its worker until nothing is left; then writes the outputs.
@@ -97,7 +98,8 @@ class GlobalSchedulerTest : public ::testing::Test {
       const int built = BuildSegments();
       if (work.empty() && built == 0) break;
       for (Dispatch& d : work) {
-        Status st = d.global ? scheduler_->OnGlobalResult(d.worker_identity, registry, ComputeGlobal(*d.global))
+        Status st = d.global ? scheduler_->OnGlobalResult(d.worker_identity, registry,
+                                                          ComputeGlobal(*d.global))
                              : scheduler_->OnResult(d.worker_identity, registry, Compute(d.task));
         EXPECT_TRUE(st.ok()) << st.ToString();
       }
@@ -158,8 +160,10 @@ TEST_F(GlobalSchedulerTest, GlobalWindowsGoOnlyToWorkersWithTheCapability) {
   std::set<std::string> segment_workers;
   const std::vector<AttemptRow> attempts = *store_->LoadAttempts(job);
   for (const AttemptRow& a : attempts) {
-    if (a.idx < 0) EXPECT_EQ(a.worker, "new");
-    else segment_workers.insert(a.worker);
+    if (a.idx < 0)
+      EXPECT_EQ(a.worker, "new");
+    else
+      segment_workers.insert(a.worker);
   }
   EXPECT_EQ(segment_workers, (std::set<std::string>{"new", "old"}));
   ExpectMatchesReference(job);
@@ -177,11 +181,13 @@ TEST_F(GlobalSchedulerTest, ForgedOrMalformedGlobalResultsAreLies) {
   // From the wrong worker: b was not sent a's attempt.
   Status forged = scheduler_->OnGlobalResult("b", registry_, good);
   EXPECT_EQ(forged.code(), StatusCode::kPermissionDenied);
-  EXPECT_NE(forged.message().find("which was not sent to it"), std::string::npos) << forged.ToString();
+  EXPECT_NE(forged.message().find("which was not sent to it"), std::string::npos)
+      << forged.ToString();
   // The right worker, a wrong attempt number.
   v1::GlobalResult other_attempt = good;
   other_attempt.set_attempt(7);
-  EXPECT_EQ(scheduler_->OnGlobalResult("a", registry_, other_attempt).code(), StatusCode::kPermissionDenied);
+  EXPECT_EQ(scheduler_->OnGlobalResult("a", registry_, other_attempt).code(),
+            StatusCode::kPermissionDenied);
   // A segment result naming the global attempt: another task kind, never sent.
   v1::SegmentResult as_segment;
   as_segment.set_job_id(job);
@@ -194,7 +200,8 @@ TEST_F(GlobalSchedulerTest, ForgedOrMalformedGlobalResultsAreLies) {
   wrong_shape.mutable_motion()->set_shape(0, 9);
   Status malformed = scheduler_->OnGlobalResult("a", registry_, wrong_shape);
   EXPECT_EQ(malformed.code(), StatusCode::kPermissionDenied);
-  EXPECT_NE(malformed.message().find("global result motion"), std::string::npos) << malformed.ToString();
+  EXPECT_NE(malformed.message().find("global result motion"), std::string::npos)
+      << malformed.ToString();
   // The window was requeued (attempt 2) and the job finishes with the reference bytes.
   auto g = GlobalAttempts(job, to_a.global->window_index());
   ASSERT_EQ(g.size(), 1u);
