@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <new>
@@ -114,11 +115,24 @@ class Coordinator::Server {
   // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
   // whose windows are all done on finish_pool_, so that no plan (however slow, or stuck on a
   // path) delays a finished job.
+  // With --global-stage workers: PlanGlobal off the thread, the windows then go to workers.
   void PostPlan(const std::string& job_id, v1::JobSpec spec);
-  // Runs on plan_pool_: reads a shared features path (shared_input.h), then the global stage.
-  StatusOr<PlannedJob> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
-                                     PlanProgress* progress,
-                                     const std::atomic<bool>& cancelled) const;
+  // Jobs whose global windows are all done: PlanFromGlobal off the thread, then OnPlanned.
+  void PostGlobalBuilds();
+  // The stage a job runs off the server thread; it may count its steps into the progress.
+  template <typename T>
+  using OffThreadStage = std::function<StatusOr<T>(const v1::JobSpec&, PlanProgress*)>;
+  // Runs `stage` on plan_pool_ (counted as a plan attempt, skipped once cancelled), `done`
+  // with its outcome on the server thread. The job's status shows the stage's progress and
+  // its first stage's start (started_unix) meanwhile.
+  template <typename T>
+  void PostOffThread(const std::string& job_id, v1::JobSpec spec, OffThreadStage<T> stage,
+                     std::function<void(StatusOr<T>)> done);
+  // Runs on plan_pool_: reads a shared features path (shared_input.h), then `stage`.
+  template <typename T>
+  StatusOr<T> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                            const std::atomic<bool>& cancelled, PlanProgress* progress,
+                            const OffThreadStage<T>& stage) const;
   void PostFinishes();
   // Evictions only when may_evict (every queued worker message has been read).
   void Housekeeping(bool may_evict);
@@ -305,6 +319,8 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
   entry.threads = ready.threads();
   entry.numerics = ready.numerics();
   entry.address = transport::Printable(peer_address);
+  entry.global_tasks = std::find(ready.capabilities().begin(), ready.capabilities().end(),
+                                 transport::kCapabilityGlobalTask) != ready.capabilities().end();
   log_->info("worker {} ready: capacity {}, {} threads, numerics {} ({})", entry.name,
              entry.capacity, entry.threads, pipeline::NumericsFingerprint(entry.numerics),
              entry.numerics.empty() ? "none reported" : entry.numerics);
@@ -352,10 +368,13 @@ void Coordinator::Server::HandleWorkerEnvelope(const std::string& id, const std:
   switch (msg.kind_case()) {
     case v1::WorkerToCoordinator::kHeartbeat:
       break;
-    case v1::WorkerToCoordinator::kResult: {
-      Status honest = scheduler_->OnResult(id, registry_, msg.result());
+    case v1::WorkerToCoordinator::kResult:
+    case v1::WorkerToCoordinator::kGlobalResult: {
+      const bool global = msg.has_global_result();
+      Status honest = global ? scheduler_->OnGlobalResult(id, registry_, msg.global_result())
+                             : scheduler_->OnResult(id, registry_, msg.result());
       if (honest.ok()) {
-        if (metrics_hook_) metrics_hook_->OnResult(msg.result());
+        if (metrics_hook_ && !global) metrics_hook_->OnResult(msg.result());
       } else {
         // A worker that lies about its work gets no more: disconnected, its windows requeued.
         const std::string name = worker->name;
@@ -589,9 +608,11 @@ StatusOr<v1::JobInfo> Coordinator::Server::JobInfoOf(const std::string& job_id,
   return info;
 }
 
-StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
-                                                        PlanProgress* progress,
-                                                        const std::atomic<bool>& cancelled) const {
+template <typename T>
+StatusOr<T> Coordinator::Server::PlanOffThread(const std::string& job_id, v1::JobSpec spec,
+                                               const std::atomic<bool>& cancelled,
+                                               PlanProgress* progress,
+                                               const OffThreadStage<T>& stage) const {
   if (cancelled) return CancelledError("job " + job_id + " was cancelled before its global stage");
   try {
     if (!spec.features_path().empty()) {
@@ -601,20 +622,16 @@ StatusOr<PlannedJob> Coordinator::Server::PlanOffThread(const std::string& job_i
       spec.clear_features_path();
       spec.set_features_npy(std::move(bytes));
     }
-    log_->info("job {}: global stage started", job_id);
-    const auto t0 = std::chrono::steady_clock::now();
-    StatusOr<PlannedJob> planned = owner_->backend_->PlanWithProgress(spec, progress);
-    if (opt().metrics) {
-      opt().metrics->ObserveGlobalStage(
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    }
-    return planned;
+    return stage(spec, progress);
   } catch (...) {
     return FromException("global stage of job " + job_id);
   }
 }
 
-void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+template <typename T>
+void Coordinator::Server::PostOffThread(const std::string& job_id, v1::JobSpec spec,
+                                        OffThreadStage<T> stage,
+                                        std::function<void(StatusOr<T>)> done) {
   // Counted before it starts: a crash during the stage is counted too (max_plan_attempts).
   Status counted = store_->CountPlanAttempt(job_id);
   if (!counted.ok()) log_->error("{}", counted.ToString());
@@ -625,17 +642,65 @@ void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) 
   // the plan pool is busy with other songs.
   progress->started_unix = owner_->clock_->WallSeconds();
   plan_progress_[job_id] = progress;
-  plan_pool_->Post(
-      [this, job_id, cancelled, progress, spec = std::move(spec)]() -> BackgroundPool::Completion {
-        auto planned = std::make_shared<StatusOr<PlannedJob>>(
-            PlanOffThread(job_id, spec, progress.get(), *cancelled));
-        return [this, job_id, planned, progress] {
-          plan_cancelled_.erase(job_id);
-          if (progress->started_unix > 0) started_unix_[job_id] = progress->started_unix;
-          plan_progress_.erase(job_id);
-          scheduler_->OnPlanned(job_id, std::move(*planned));
-        };
+  plan_pool_->Post([this, job_id, cancelled, progress, spec = std::move(spec),
+                    stage = std::move(stage), done = std::move(done)]() -> BackgroundPool::Completion {
+    auto out = std::make_shared<StatusOr<T>>(
+        PlanOffThread<T>(job_id, spec, *cancelled, progress.get(), stage));
+    return [this, job_id, out, progress, done] {
+      plan_cancelled_.erase(job_id);
+      // The first stage's start is the job's (a global stage on workers has two stages).
+      if (progress->started_unix > 0) started_unix_.emplace(job_id, progress->started_unix);
+      plan_progress_.erase(job_id);
+      done(std::move(*out));
+    };
+  });
+}
+
+void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+  const JobBackend* backend = owner_->backend_;
+  if (opt().scheduler.global_on_workers) {
+    // Only the plan here; the windows are sampled by workers (proto/README.md §5.7).
+    PostOffThread<std::vector<v1::GlobalTask>>(
+        job_id, std::move(spec),
+        [this, job_id, backend](const v1::JobSpec& s, PlanProgress*) {
+          log_->info("job {}: planning its global windows for workers", job_id);
+          return backend->PlanGlobal(s);
+        },
+        [this, job_id](StatusOr<std::vector<v1::GlobalTask>> tasks) {
+          scheduler_->OnGlobalPlanned(job_id, std::move(tasks));
+        });
+    return;
+  }
+  PostOffThread<PlannedJob>(
+      job_id, std::move(spec),
+      [this, job_id, backend](const v1::JobSpec& s, PlanProgress* progress) {
+        log_->info("job {}: global stage started", job_id);
+        const auto t0 = std::chrono::steady_clock::now();
+        StatusOr<PlannedJob> planned = backend->PlanWithProgress(s, progress);
+        if (opt().metrics) {
+          opt().metrics->ObserveGlobalStage(
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        return planned;
+      },
+      [this, job_id](StatusOr<PlannedJob> planned) {
+        scheduler_->OnPlanned(job_id, std::move(planned));
       });
+}
+
+void Coordinator::Server::PostGlobalBuilds() {
+  const JobBackend* backend = owner_->backend_;
+  for (GlobalBuild& b : scheduler_->TakeGlobalBuilds()) {
+    auto motions = std::make_shared<const std::vector<v1::Tensor>>(std::move(b.motions));
+    PostOffThread<PlannedJob>(
+        b.job_id, std::move(b.spec),
+        [backend, motions](const v1::JobSpec& s, PlanProgress*) {
+          return backend->PlanFromGlobal(s, *motions);
+        },
+        [this, job_id = b.job_id](StatusOr<PlannedJob> planned) {
+          scheduler_->OnPlanned(job_id, std::move(planned));
+        });
+  }
 }
 
 void Coordinator::Server::PostFinishes() {
@@ -699,8 +764,12 @@ void Coordinator::Server::Housekeeping(bool may_evict) {
   scheduler_->ExpireDeadlines();
   for (Dispatch& d : scheduler_->AssignWork(registry_)) {
     v1::CoordinatorToWorker msg;
-    if (metrics_hook_) metrics_hook_->OnDispatch(d.task);
-    *msg.mutable_segment() = std::move(d.task);
+    if (d.global) {
+      *msg.mutable_global() = std::move(*d.global);
+    } else {
+      if (metrics_hook_) metrics_hook_->OnDispatch(d.task);
+      *msg.mutable_segment() = std::move(d.task);
+    }
     SendToWorker(d.worker_identity, msg);
   }
   for (auto& [id, ref] : scheduler_->TakeCancels()) {
@@ -779,6 +848,7 @@ Status Coordinator::Server::Loop() {
       plan_pool_->RunCompletions();
       Housekeeping(workers_drained);
       PostFinishes();
+      PostGlobalBuilds();
       AnswerWatches(/*all=*/false);
       if (metrics_hook_) metrics_hook_->MaybePublish(*scheduler_, registry_, /*force=*/false);
     } catch (...) {

@@ -86,6 +86,14 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
                  "delete ended jobs (store rows and outputs) once they ended this long ago "
                  "(e.g. 7d, 12h) or beyond this many most recent (e.g. 1000); default: keep all")
       ->type_name("DURATION|N");
+  // Where the global stage runs (proto/README.md §5.7).
+  std::string global_stage = "coordinator";
+  app.add_option(
+         "--global-stage", global_stage,
+         "where global windows are sampled: coordinator (its background threads) or "
+         "workers (as tasks, to workers that offer them; the coordinator only plans and stitches)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"coordinator", "workers"}));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -104,6 +112,7 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
     Status kept = ParseKeepFinished(keep_finished, &opt.scheduler);
     if (!kept.ok()) return fail(kept);
   }
+  opt.scheduler.global_on_workers = global_stage == "workers";
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
   opt.scheduler.numerics_wait =
       std::chrono::milliseconds(static_cast<int64_t>(numerics_wait_s * 1000));

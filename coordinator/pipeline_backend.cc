@@ -7,10 +7,12 @@
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/job_record.h"
 #include "common/pipeline/plan.h"
+#include "common/transport/global_convert.h"
 #include "common/transport/job_spec_check.h"
 #include "common/transport/job_spec_convert.h"
 #include "common/transport/keyframe_convert.h"
 #include "common/transport/segment_convert.h"
+#include "common/transport/tensor_convert.h"
 
 namespace lodge::coordinator {
 namespace {
@@ -87,48 +89,90 @@ Status PipelineBackend::ValidateSpec(const v1::JobSpec& spec) const {
                                          "features of song " + spec.song());
 }
 
+StatusOr<PipelineBackend::PreparedSong> PipelineBackend::Prepare(const v1::JobSpec& spec) const {
+  const pipeline::LodgeModel& model = *model_;
+  PreparedSong song;
+  LODGE_ASSIGN_OR_RETURN(song.options, GenerateOptionsFromSpec(spec, model));
+  song.options.threads = threads_;
+  int dims = 0;
+  LODGE_ASSIGN_OR_RETURN(std::vector<float> features, LoadFeatures(spec, &song.frames, &dims));
+  LODGE_RETURN_IF_ERROR(
+      pipeline::ValidateFeatures(features.data(), song.frames, dims, model.config().global.cond_dim)
+          .WithContext("song " + spec.song()));
+  // The stages of pipeline::Generate up to the local stage, with the same options.
+  LODGE_ASSIGN_OR_RETURN(
+      song.plan, pipeline::PlanSong(song.frames, model.config().pipeline, song.options.mode));
+  song.music = pipeline::PlanMusic(song.plan, features.data(), dims);
+  song.global.sampler = song.options.global_sampler;
+  song.global.seed = song.options.seed;
+  song.global.generator = song.options.generator;
+  song.global.threads = song.options.threads;
+  return song;
+}
+
+StatusOr<PlannedJob> PipelineBackend::SegmentTasks(
+    const PreparedSong& song, const pipeline::GlobalStageResult& global) const {
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<pipeline::SegmentJob> jobs,
+      pipeline::BuildSegmentJobs(*model_, song.plan, song.music, global, song.options, nullptr));
+  PlannedJob planned;
+  planned.plan = PlanJson(song.plan);
+  planned.tasks.resize(jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    transport::SegmentJobToProto(jobs[i], kMotionChannels, &planned.tasks[i]);
+  }
+  return planned;
+}
+
 StatusOr<PlannedJob> PipelineBackend::Plan(const v1::JobSpec& spec) const {
   return PlanWithProgress(spec, nullptr);
 }
 
 StatusOr<PlannedJob> PipelineBackend::PlanWithProgress(const v1::JobSpec& spec,
                                                        PlanProgress* job_progress) const {
-  const pipeline::LodgeModel& model = *model_;
-  LODGE_ASSIGN_OR_RETURN(pipeline::GenerateOptions o, GenerateOptionsFromSpec(spec, model));
-  o.threads = threads_;
-  int64_t frames = 0;
-  int dims = 0;
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> features, LoadFeatures(spec, &frames, &dims));
-  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(features.data(), frames, dims, model.config().global.cond_dim)
-                            .WithContext("song " + spec.song()));
-  // The stages of pipeline::Generate up to the local stage, with the same options.
-  LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan, pipeline::PlanSong(frames, model.config().pipeline, o.mode));
-  const std::vector<float> music = pipeline::PlanMusic(plan, features.data(), dims);
-  pipeline::GlobalStageOptions gopt;
-  gopt.sampler = o.global_sampler;
-  gopt.seed = o.seed;
-  gopt.generator = o.generator;
-  gopt.threads = o.threads;
+  LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
   if (job_progress != nullptr) {
-    job_progress->steps_total = static_cast<int64_t>(plan.global_num) * gopt.sampler.steps;
+    job_progress->steps_total = static_cast<int64_t>(song.plan.global_num) * song.global.sampler.steps;
   }
   if (progress_ != nullptr || job_progress != nullptr) {
-    gopt.observer = [progress = progress_, job_progress](int, const diffusion::StepInfo&) {
+    song.global.observer = [progress = progress_, job_progress](int, const diffusion::StepInfo&) {
       if (progress != nullptr) progress->global_steps.fetch_add(1, std::memory_order_relaxed);
       if (job_progress != nullptr) job_progress->steps_done.fetch_add(1, std::memory_order_relaxed);
       return true;
     };
   }
-  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global, pipeline::RunGlobalStage(model, plan, music, gopt));
-  LODGE_ASSIGN_OR_RETURN(std::vector<pipeline::SegmentJob> jobs,
-                         pipeline::BuildSegmentJobs(model, plan, music, global, o, nullptr));
-  PlannedJob planned;
-  planned.plan = PlanJson(plan);
-  planned.tasks.resize(jobs.size());
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    transport::SegmentJobToProto(jobs[i], kMotionChannels, &planned.tasks[i]);
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global,
+                         pipeline::RunGlobalStage(*model_, song.plan, song.music, song.global));
+  return SegmentTasks(song, global);
+}
+
+StatusOr<std::vector<v1::GlobalTask>> PipelineBackend::PlanGlobal(const v1::JobSpec& spec) const {
+  LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<pipeline::GlobalWindowJob> jobs,
+      pipeline::BuildGlobalWindowJobs(*model_, song.plan, song.music, song.global));
+  std::vector<v1::GlobalTask> tasks(jobs.size());
+  for (size_t g = 0; g < jobs.size(); ++g) {
+    transport::GlobalWindowJobToProto(jobs[g], song.plan.layout.global_sample_len, kMotionChannels,
+                                      &tasks[g]);
   }
-  return planned;
+  return tasks;
+}
+
+StatusOr<PlannedJob> PipelineBackend::PlanFromGlobal(
+    const v1::JobSpec& spec, const std::vector<v1::Tensor>& global_motions) const {
+  LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
+  std::vector<std::vector<float>> motions;
+  for (size_t g = 0; g < global_motions.size(); ++g) {
+    LODGE_ASSIGN_OR_RETURN(
+        motions.emplace_back(),
+        transport::TensorFromProto(
+            global_motions[g], {song.plan.layout.global_sample_len, kMotionChannels},
+            "global window " + std::to_string(g) + " of song " + spec.song()));
+  }
+  LODGE_ASSIGN_OR_RETURN(pipeline::GlobalStageResult global,
+                         pipeline::GlobalStageFromWindows(song.plan, std::move(motions)));
+  return SegmentTasks(song, global);
 }
 
 StatusOr<pipeline::SongPlan> PipelineBackend::StitchPlanOf(const std::string& plan_text,
