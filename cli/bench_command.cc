@@ -169,7 +169,10 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
   return DenseFlops(shapes) / best / 1e9;
 }
 
-// Seconds per pass (best of `iters` steps of uncond + cond).
+// The timestep of the forward benchmarks (mid-schedule; the cost does not depend on it).
+constexpr int kBenchTimestep = 499;
+
+// Seconds per pass (best of `iters` steps of uncond + cond at kBenchTimestep, prepared).
 template <typename Net, typename RunPass>
 double PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBackend backend,
                    int iters, const RunPass& run_pass) {
@@ -178,6 +181,7 @@ double PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBacke
   const MatrixRM music = RandomMatrix(c.seq_len, c.cond_dim, 8);
   const nn::MusicContext ctx = net.EncodeMusic(ConstMatrixMap(music.data(), c.seq_len, c.cond_dim));
   nn::DecoderScratch s = net.NewScratch(static_cast<int>(rows), threads, backend);
+  net.PrepareSteps({kBenchTimestep}, {nullptr, &ctx}, s);  // as the sampler does per window
   MatrixRM out(rows, c.nfeats);
   const ConstMatrixMap xv(x.data(), rows, c.nfeats);
   auto step = [&] {
@@ -363,12 +367,12 @@ Status RunBench(const BenchFlags& f) {
       model->local_net(), local_rows, threads, *backend, f.iters,
       [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
         static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
-        model->local_net().Forward(x, 499, ctx, 0, z.data(), s, out);
+        model->local_net().Forward(x, kBenchTimestep, ctx, 0, z.data(), s, out);
       });
   const double global_s = PassSeconds(
       model->global_net(), global_rows, threads, *backend, f.iters,
       [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
-        model->global_net().Forward(x, 499, ctx, s, out);
+        model->global_net().Forward(x, kBenchTimestep, ctx, s, out);
       });
   const double local_gflop = ForwardFlops(cfg.local, local_rows, true) / 1e9;
   const double global_gflop = ForwardFlops(cfg.global, global_rows, false) / 1e9;

@@ -10,6 +10,8 @@
 #ifndef LODGE_COMMON_DIFFUSION_DENOISER_H_
 #define LODGE_COMMON_DIFFUSION_DENOISER_H_
 
+#include <vector>
+
 namespace lodge::diffusion {
 
 class Denoiser {
@@ -22,6 +24,10 @@ class Denoiser {
   // cond_drop_prob = 1 pass: null_cond_embed / null_cond_hidden; the local genre is kept).
   virtual void Predict(const float* x_t, int t, bool conditional, const float* style_noise,
                        float* out) = 0;
+  // Announces the timesteps of the coming Predict calls (both passes) so that an adapter can
+  // compute their step-invariant work in one batch (nn::DecoderCore::PrepareSteps). Optional:
+  // Predict stays correct without it. Valid until the window changes.
+  virtual void PrepareSteps(const std::vector<int>& /*timesteps*/) {}
 };
 
 }  // namespace lodge::diffusion

@@ -29,4 +29,12 @@ void LocalDenoiser::Predict(const float* x_t, int t, bool conditional, const flo
                MatrixMap(out, frames_, c));
 }
 
+void GlobalDenoiser::PrepareSteps(const std::vector<int>& timesteps) {
+  net_.PrepareSteps(timesteps, {nullptr, &music_}, scratch_);
+}
+
+void LocalDenoiser::PrepareSteps(const std::vector<int>& timesteps) {
+  net_.PrepareSteps(timesteps, {nullptr, &music_}, scratch_);
+}
+
 }  // namespace lodge::diffusion

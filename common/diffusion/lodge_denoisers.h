@@ -27,6 +27,7 @@ class GlobalDenoiser final : public Denoiser {
   int channels() const override { return net_.config().nfeats; }
   int style_dim() const override { return 0; }
   void Predict(const float* x_t, int t, bool conditional, const float* style_noise, float* out) override;
+  void PrepareSteps(const std::vector<int>& timesteps) override;
 
  private:
   const nn::GlobalDecoder& net_;
@@ -44,6 +45,7 @@ class LocalDenoiser final : public Denoiser {
   int channels() const override { return net_.config().nfeats; }
   int style_dim() const override { return net_.config().style_dim; }
   void Predict(const float* x_t, int t, bool conditional, const float* style_noise, float* out) override;
+  void PrepareSteps(const std::vector<int>& timesteps) override;
 
  private:
   const nn::LocalDecoder& net_;

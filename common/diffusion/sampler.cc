@@ -12,6 +12,10 @@ constexpr double kDdpmLowGuidanceFraction = 0.1;
 constexpr double kDdimSoftThresholdScale = 50.0;
 // inpaint_soft_ddim ramps w over linspace(0, 2 * guidance_weight, K), clipped at guidance_weight.
 constexpr double kRampEndFactor = 2.0;
+// Up to this many steps the sampler announces its timesteps (Denoiser::PrepareSteps: two
+// contexts per step within nn::DecoderCore::kMaxStepCacheEntries = 256). DDPM's 1000 steps
+// run unprepared.
+constexpr int kMaxPreparedSteps = 128;
 
 }  // namespace
 
@@ -107,6 +111,8 @@ Status Sampler::RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOp
                         const random::NoiseKey& noise, float* out, const StepObserver& observer) {
   const std::vector<int> times = DdimTimesteps(o.steps, s.num_timesteps);
   const double soft_threshold = kDdimSoftThresholdScale * (1.0 - static_cast<double>(o.soft));
+  // The cond and uncond passes of every step: their step-invariant work in one batch.
+  if (o.steps <= kMaxPreparedSteps) d.PrepareSteps({times.begin(), times.begin() + o.steps});
   for (int k = 0; k < o.steps; ++k) {
     const int t = times[static_cast<size_t>(k)], t_next = times[static_cast<size_t>(k) + 1];
     const float w = GuidanceWeight(o, k, o.steps, t, s.num_timesteps);

@@ -137,6 +137,42 @@ TEST_F(LocalDecoderTest, ThreadCountDoesNotChangeTheOutput) {
   }
 }
 
+// The step cache (PrepareSteps) holds the time tokens and FiLM vectors of (t, context) pairs,
+// computed as one batch: a prepared pass agrees with an unprepared one to rounding, is
+// thread-count invariant, allocates nothing, and a (t, context) not prepared (another window's
+// context, another t) takes the unprepared path bit for bit.
+TEST_F(LocalDecoderTest, PreparedStepsMatchUnpreparedAndStayThreadInvariant) {
+  const MusicContext ctx = net_->EncodeMusic(CView(music_));
+  const MusicContext ctx2 = net_->EncodeMusic(CView(music2_));
+  DecoderScratch plain = net_->NewScratch(rows_, 1);
+  const MatrixRM ref_c = Run(&ctx, plain), ref_u = Run(nullptr, plain);
+  const MatrixRM ref_other = Run(&ctx2, plain), ref_t = Run(&ctx, plain, 19);
+  MatrixRM first_c, first_u;
+  for (int threads : {1, 3}) {
+    DecoderScratch s = net_->NewScratch(rows_, threads);
+    net_->PrepareSteps({999, 499, 259}, {nullptr, &ctx}, s);
+    // Not prepared: the unprepared path (this also creates the pass's GEMM primitives).
+    EXPECT_TRUE((Run(&ctx2, s).array() == ref_other.array()).all()) << "unprepared context";
+    MatrixRM c, u;
+    {
+      nn_testing::MallocCounter counter;
+      c = Run(&ctx, s);
+      u = Run(nullptr, s);
+      EXPECT_LE(counter.large_count(), 2) << threads << " threads";  // the two results
+    }
+    const double scale = ref_c.cwiseAbs().maxCoeff();
+    EXPECT_LE((c - ref_c).cwiseAbs().maxCoeff(), 1e-5 * scale) << threads << " threads";
+    EXPECT_LE((u - ref_u).cwiseAbs().maxCoeff(), 1e-5 * scale) << threads << " threads";
+    if (first_c.size() == 0) {
+      first_c = c;
+      first_u = u;
+    }
+    EXPECT_TRUE((c.array() == first_c.array()).all()) << threads << " threads";
+    EXPECT_TRUE((u.array() == first_u.array()).all()) << threads << " threads";
+    EXPECT_TRUE((Run(&ctx, s, 19).array() == ref_t.array()).all()) << "unprepared t";
+  }
+}
+
 TEST_F(LocalDecoderTest, UnconditionalPassIsTheNullContext) {
   DecoderScratch s = net_->NewScratch(rows_);
   const MatrixRM a = Run(nullptr, s);

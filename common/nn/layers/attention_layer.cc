@@ -2,6 +2,7 @@
 
 #include "common/base/check.h"
 #include "common/nn/ops/attention.h"
+#include "common/nn/ops/intra_op_pool.h"
 
 namespace lodge::nn {
 
@@ -31,14 +32,19 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   cross_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows, memory_rows);
   tail_k.resize(tail_rows, dim);
   tail_v.resize(tail_rows, dim);
-  film.resize(2 * dim);
 }
 
 void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
                    const ConstMatrixRef& xn, LayerBuffers& buf) {
   const int d = w.out_proj.out;
   const int rows = static_cast<int>(xn.rows());
-  rotary.Apply(xn.data(), xn.outerStride(), rows, 0, buf.rot.data(), buf.rot.outerStride());
+  const float* x = xn.data();
+  const int64_t xs = xn.outerStride(), rs = buf.rot.outerStride();
+  float* rot = buf.rot.data();
+  buf.gemm.pool().ForRowBlocks(rows, kRowBlock, [&](int64_t r0, int64_t r1, int) {
+    rotary.Apply(x + r0 * xs, xs, static_cast<int>(r1 - r0), static_cast<int>(r0), rot + r0 * rs,
+                 rs);
+  });
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
   w.v().Apply(xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v,

@@ -43,7 +43,6 @@ struct LayerBuffers {
   MatrixRM self_scores;   // (threads * rows, rows)
   MatrixRM cross_scores;  // (threads * rows, memory rows)
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
-  RowVectorF film;        // (2D)
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
 };

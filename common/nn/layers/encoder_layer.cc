@@ -17,10 +17,10 @@ StatusOr<EncoderLayer> EncoderLayer::Load(const bundle::Bundle& bundle, const st
 }
 
 void EncoderLayer::Forward(MatrixRef x, const RotaryTable& rotary, LayerBuffers& buf) const {
-  norm1.Apply(x, buf.xn);
+  norm1.Apply(x, buf.xn, buf.gemm);
   SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
   x += buf.sub;
-  norm2.Apply(x, buf.xn);
+  norm2.Apply(x, buf.xn, buf.gemm);
   linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM
   linear2.Apply(buf.ff, buf.sub, buf.gemm);
   x += buf.sub;

@@ -3,6 +3,7 @@
 #include "common/base/check.h"
 #include "common/nn/ops/activations.h"
 #include "common/nn/ops/attention.h"
+#include "common/nn/ops/intra_op_pool.h"
 
 namespace lodge::nn {
 
@@ -40,54 +41,73 @@ void FilmDecoderLayer::MusicKeysValues(const MatrixRM& memory_music, const Rotar
   cross_attn.v().Apply(memory_music, values, ws);
 }
 
+void FilmDecoderLayer::FilmVectors(const ConstMatrixRef& film_in, MatrixRef out,
+                                   ops::GemmWorkspace& ws) const {
+  const int d2 = film[0].out;
+  for (int k = 0; k < 3; ++k) film[k].Apply(film_in, out.middleCols(k * d2, d2), ws);
+}
+
 void FilmDecoderLayer::SelfAttentionPart(MatrixRef h, const RotaryTable& rotary,
                                          LayerBuffers& buf) const {
-  norm1.Apply(h, buf.xn);
+  norm1.Apply(h, buf.xn, buf.gemm);
   SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
 }
 
-// h += (1 + scale_k) * buf.sub + shift_k, (scale_k, shift_k) = film_k(film_in).
-void FilmDecoderLayer::FilmResidual(int k, const ConstRowVectorMap& film_in, MatrixRef h,
-                                    LayerBuffers& buf) const {
-  const Linear& f = film[k];
-  const int d = f.in;
-  buf.film.noalias() = film_in * f.W().transpose();
-  buf.film += f.b();
-  const float* scale = buf.film.data();
-  const float* shift = buf.film.data() + d;
-  for (Eigen::Index r = 0; r < h.rows(); ++r) {
+namespace {
+
+// Rows [r0, r1): h += (1 + scale) * sub + shift (the FiLM residual of block k, film = the
+// block's [scale | shift]); then, if `norm` is set, xn = norm(h) and, if `rotary` is set,
+// rot = rotary(xn) at positions r0.. (the next sublayer's inputs, while the rows are in cache).
+void FilmRowsThen(const float* film, const LayerNorm* norm, const RotaryTable* rotary,
+                  int64_t r0, int64_t r1, MatrixRef h, LayerBuffers& buf) {
+  const int64_t d = h.cols();
+  const float* scale = film;
+  const float* shift = film + d;
+  for (int64_t r = r0; r < r1; ++r) {
     float* hr = h.row(r).data();
     const float* yr = buf.sub.row(r).data();
-    for (int i = 0; i < d; ++i) hr[i] += (scale[i] + 1.0f) * yr[i] + shift[i];
+    for (int64_t i = 0; i < d; ++i) hr[i] += (scale[i] + 1.0f) * yr[i] + shift[i];
   }
+  if (norm == nullptr) return;
+  norm->ApplyRows(h.row(r0).data(), h.outerStride(), r1 - r0, buf.xn.row(r0).data(),
+                  buf.xn.outerStride());
+  if (rotary == nullptr) return;
+  rotary->Apply(buf.xn.row(r0).data(), buf.xn.outerStride(), static_cast<int>(r1 - r0),
+                static_cast<int>(r0), buf.rot.row(r0).data(), buf.rot.outerStride());
 }
 
-void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const ConstRowVectorMap& film_in,
+void FilmThen(const float* film, const LayerNorm* norm, const RotaryTable* rotary, MatrixRef h,
+              LayerBuffers& buf) {
+  buf.gemm.pool().ForRowBlocks(h.rows(), kRowBlock, [&](int64_t r0, int64_t r1, int) {
+    FilmRowsThen(film, norm, rotary, r0, r1, h, buf);
+  });
+}
+
+}  // namespace
+
+void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const float* film_vectors,
                                            const CrossMemory& mem, const RotaryTable& rotary,
                                            LayerBuffers& buf) const {
-  const int rows = static_cast<int>(h.rows());
-  // Cross-attention: q = rot(LN2 h), memory K/V = [cached music rows; tail rows].
-  norm2.Apply(h, buf.xn);
-  rotary.Apply(buf.xn.data(), buf.xn.outerStride(), rows, 0, buf.rot.data(),
-               buf.rot.outerStride());
+  const int d2 = film[0].out;  // 2D: [scale | shift] of one FiLM block
+  // FiLM 1, then the cross-attention input q = rot(LN2 h).
+  FilmThen(film_vectors, &norm2, &rotary, h, buf);
+  // Cross-attention: memory K/V = [cached music rows; tail rows].
   cross_attn.q().Apply(buf.rot, buf.q, buf.gemm);
   cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
   cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
   ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
                           num_heads, buf.cross_scores, buf.attn, buf.gemm);
   cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
-  FilmResidual(1, film_in, h, buf);
+  FilmThen(film_vectors + d2, &norm3, nullptr, h, buf);
   // Feed-forward.
-  norm3.Apply(h, buf.xn);
   linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM
   linear2.Apply(buf.ff, buf.sub, buf.gemm);
-  FilmResidual(2, film_in, h, buf);
+  FilmThen(film_vectors + 2 * d2, nullptr, nullptr, h, buf);
 }
 
-void FilmDecoderLayer::Forward(MatrixRef h, const ConstRowVectorMap& film_in,
-                               const CrossMemory& mem, const RotaryTable& rotary,
-                               LayerBuffers& buf) const {
-  Forward(h, film_in, mem, rotary, buf, [](const char*, const MatrixRM&) {});
+void FilmDecoderLayer::Forward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
+                               const RotaryTable& rotary, LayerBuffers& buf) const {
+  Forward(h, film_vectors, mem, rotary, buf, [](const char*, const MatrixRM&) {});
 }
 
 }  // namespace lodge::nn

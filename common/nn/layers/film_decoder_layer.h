@@ -1,6 +1,7 @@
 // FilmDecoderLayer: one layer of `seqTransDecoder.stack.{i}` (the official
 // FiLMTransformerDecoderLayer; spec §2.1), pre-norm, dropout inactive, no masks:
 //   (s_k, b_k) = split(film_k.block.1(Mish(f)))                 k = 1, 2, 3; scale first
+//   (computed by the caller for all layers at once, DecoderCore; passed as `film`)
 //   x = x + ((1+s1) SA(LN1 x) + b1)
 //   x = x + ((1+s2) CA(LN2 x, mem) + b2)
 //   x = x + ((1+s3) FF(LN3 x) + b3)
@@ -13,7 +14,8 @@
 // The cross-attention memory comes in two parts (see ops/attention.h): the music rows' K/V,
 // cached per window (MusicContext, MusicKeysValues), and the few tail rows (time tokens, style
 // token) whose K/V are computed per pass here. Weights are immutable views; buffers are
-// caller-owned.
+// caller-owned. The row-wise work (FiLM residual, the next LayerNorm and rotary, fused per row)
+// is split over the workspace's pool in fixed row blocks (kRowBlock).
 #ifndef LODGE_COMMON_NN_LAYERS_FILM_DECODER_LAYER_H_
 #define LODGE_COMMON_NN_LAYERS_FILM_DECODER_LAYER_H_
 
@@ -47,30 +49,31 @@ struct FilmDecoderLayer {
   // Step-invariant cross-attention K/V of the music memory rows (positions 0..Lc-1).
   void MusicKeysValues(const MatrixRM& memory_music, const RotaryTable& rotary, MatrixRM& keys,
                        MatrixRM& values, ops::GemmWorkspace& ws) const;
-  // h (rows, D) updated in place; film_in = Mish(t_vec + c_hid) (D). `observe`, if set, is
-  // called with ("self_attn.query_rotated" | "self_attn.out", view).
+  // FiLM vectors of this layer for film_in = Mish(t_vec + c_hid): (1, 2D) rows of
+  // film_k.block.1(film_in) = [scale_k | shift_k] for k = 0, 1, 2, contiguous (6D floats).
+  void FilmVectors(const ConstMatrixRef& film_in, MatrixRef out, ops::GemmWorkspace& ws) const;
+  // h (rows, D) updated in place; film_vectors: the 6D floats of FilmVectors. `observe`, if
+  // set, is called with ("self_attn.query_rotated" | "self_attn.out", view).
   template <typename ObserveFn>
-  void Forward(MatrixRef h, const ConstRowVectorMap& film_in, const CrossMemory& mem,
+  void Forward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
                const RotaryTable& rotary, LayerBuffers& buf, ObserveFn&& observe) const;
-  void Forward(MatrixRef h, const ConstRowVectorMap& film_in, const CrossMemory& mem,
+  void Forward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
                const RotaryTable& rotary, LayerBuffers& buf) const;
 
  private:
   void SelfAttentionPart(MatrixRef h, const RotaryTable& rotary, LayerBuffers& buf) const;
-  void FilmResidual(int k, const ConstRowVectorMap& film_in, MatrixRef h, LayerBuffers& buf) const;
-  void CrossAndFeedForward(MatrixRef h, const ConstRowVectorMap& film_in, const CrossMemory& mem,
+  void CrossAndFeedForward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
                            const RotaryTable& rotary, LayerBuffers& buf) const;
 };
 
 template <typename ObserveFn>
-void FilmDecoderLayer::Forward(MatrixRef h, const ConstRowVectorMap& film_in,
-                               const CrossMemory& mem, const RotaryTable& rotary,
-                               LayerBuffers& buf, ObserveFn&& observe) const {
+void FilmDecoderLayer::Forward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
+                               const RotaryTable& rotary, LayerBuffers& buf,
+                               ObserveFn&& observe) const {
   SelfAttentionPart(h, rotary, buf);
   observe("self_attn.query_rotated", buf.rot);
   observe("self_attn.out", buf.sub);
-  FilmResidual(0, film_in, h, buf);
-  CrossAndFeedForward(h, film_in, mem, rotary, buf);
+  CrossAndFeedForward(h, film_vectors, mem, rotary, buf);
 }
 
 }  // namespace lodge::nn

@@ -1,6 +1,7 @@
 #include "common/nn/layers/linear.h"
 
 #include "common/base/check.h"
+#include "common/nn/ops/intra_op_pool.h"
 #include "common/nn/ops/layer_norm.h"
 
 namespace lodge::nn {
@@ -46,6 +47,21 @@ void LayerNorm::Apply(const ConstMatrixRef& x, MatrixRef y) const {
   LODGE_CHECK(x.cols() == dim && y.cols() == dim && y.rows() == x.rows(), "LayerNorm shapes");
   ops::LayerNormRows(x.data(), x.outerStride(), x.rows(), dim, gamma, beta, y.data(),
                      y.outerStride());
+}
+
+void LayerNorm::ApplyRows(const float* x, int64_t x_stride, int64_t rows, float* y,
+                          int64_t y_stride) const {
+  ops::LayerNormRows(x, x_stride, rows, dim, gamma, beta, y, y_stride);
+}
+
+void LayerNorm::Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws) const {
+  LODGE_CHECK(x.cols() == dim && y.cols() == dim && y.rows() == x.rows(), "LayerNorm shapes");
+  const float* xd = x.data();
+  float* yd = y.data();
+  const int64_t xs = x.outerStride(), ys = y.outerStride();
+  ws.pool().ForRowBlocks(x.rows(), kRowBlock, [&](int64_t r0, int64_t r1, int) {
+    ApplyRows(xd + r0 * xs, xs, r1 - r0, yd + r0 * ys, ys);
+  });
 }
 
 }  // namespace lodge::nn

@@ -20,6 +20,10 @@ namespace lodge::nn {
 using MatrixRef = Eigen::Ref<MatrixRM>;
 using ConstMatrixRef = Eigen::Ref<const MatrixRM>;
 
+// Rows per pool task of the row-wise ops (LayerNorm, rotary, FiLM): small enough to spread a
+// 256-row pass over 16 threads, large enough that a task outweighs its hand-off.
+inline constexpr int64_t kRowBlock = 16;
+
 struct Linear {
   const float* weight = nullptr;  // (out, in) row-major
   const float* bias = nullptr;    // (out)
@@ -56,6 +60,11 @@ struct LayerNorm {
   static StatusOr<LayerNorm> Load(const bundle::Bundle& bundle, const std::string& name, int dim);
   // y may equal x.
   void Apply(const ConstMatrixRef& x, MatrixRef y) const;
+  // `rows` rows of x (x_stride floats apart) into y (y_stride); y may equal x.
+  void ApplyRows(const float* x, int64_t x_stride, int64_t rows, float* y,
+                 int64_t y_stride) const;
+  // As Apply, the rows split over ws's pool in blocks of kRowBlock (ops/intra_op_pool.h).
+  void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws) const;
 };
 
 // Reads one float tensor of exactly `shape`; errors name the tensor.

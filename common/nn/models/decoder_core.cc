@@ -1,6 +1,7 @@
 #include "common/nn/models/decoder_core.h"
 
 #include <algorithm>
+#include <atomic>
 #include <string>
 #include <utility>
 
@@ -153,6 +154,8 @@ void DecoderCore::ConvertWeightsToBf16(const bundle::Bundle& bundle) {
 }
 
 void DecoderCore::FillContext(const MatrixRM& tokens, MusicContext& ctx) const {
+  static std::atomic<uint64_t> next_id{1};  // process-unique context ids (the step cache key)
+  ctx.id_ = next_id.fetch_add(1, std::memory_order_relaxed);
   const int d = config_.latent_dim;
   const int lc = static_cast<int>(tokens.rows());
   // c_hid = Linear(SiLU(Linear(LN(mean over tokens)))).
@@ -195,6 +198,53 @@ MusicContext DecoderCore::EncodeMusic(ConstMatrixMap music, const Observer* obse
   return ctx;
 }
 
+void DecoderCore::TimeRows(const int* ts, int m, MatrixRM& emb, MatrixRM& hidden,
+                           MatrixRM& vec, MatrixRM& tokens, ops::GemmWorkspace& ws) const {
+  const int d = config_.latent_dim;
+  for (int r = 0; r < m; ++r) ops::SinusoidalTimestepEmbedding(ts[r], d, emb.row(r).data());
+  time_mlp_.Apply(emb, hidden, ws);
+  ops::MishInPlace(hidden.data(), hidden.size());
+  to_time_cond_.Apply(hidden, vec, ws);
+  to_time_tokens_.Apply(hidden, tokens, ws);
+}
+
+void DecoderCore::FilmRows(const MatrixRM& vec, const MusicContext& ctx, MatrixRM& film_in,
+                           MatrixRef film, ops::GemmWorkspace& ws) const {
+  const int d = config_.latent_dim;
+  film_in = vec.rowwise() + ctx.film_hidden_;
+  ops::MishInPlace(film_in.data(), film_in.size());
+  for (size_t i = 0; i < decoder_.size(); ++i) {
+    decoder_[i].FilmVectors(film_in, film.middleCols(static_cast<Eigen::Index>(i) * 6 * d, 6 * d),
+                            ws);
+  }
+}
+
+void DecoderCore::PrepareSteps(const std::vector<int>& timesteps,
+                               const std::vector<const MusicContext*>& contexts,
+                               DecoderScratch& s) const {
+  const int m = static_cast<int>(timesteps.size());
+  const int nc = static_cast<int>(contexts.size());
+  LODGE_CHECK(static_cast<int64_t>(m) * nc <= kMaxStepCacheEntries,
+              "%s PrepareSteps: %d timesteps x %d contexts > %d entries", prefix_.c_str(), m, nc,
+              kMaxStepCacheEntries);
+  s.step_keys_.clear();
+  if (m == 0 || nc == 0) return;
+  const int d = config_.latent_dim;
+  ops::GemmWorkspace& ws = s.layer_.gemm;
+  MatrixRM emb(m, d), hidden(m, 4 * d), vec(m, d), tokens(m, kNumTimeTokens * d), film_in(m, d);
+  TimeRows(timesteps.data(), m, emb, hidden, vec, tokens, ws);
+  s.step_tokens_.resize(static_cast<Eigen::Index>(m) * nc, kNumTimeTokens * d);
+  s.step_film_.resize(static_cast<Eigen::Index>(m) * nc, s.film_.cols());
+  for (int c = 0; c < nc; ++c) {
+    const MusicContext& ctx = contexts[c] != nullptr ? *contexts[c] : null_context_;
+    LODGE_CHECK(ctx.seq_len() == config_.seq_len, "%s PrepareSteps: context from another network",
+                prefix_.c_str());
+    FilmRows(vec, ctx, film_in, s.step_film_.middleRows(static_cast<Eigen::Index>(c) * m, m), ws);
+    s.step_tokens_.middleRows(static_cast<Eigen::Index>(c) * m, m) = tokens;
+    for (int r = 0; r < m; ++r) s.step_keys_.push_back({timesteps[r], ctx.id_});
+  }
+}
+
 DecoderScratch DecoderCore::NewScratch(int rows, int threads, ops::GemmBackend backend) const {
   const bundle::NetworkConfig& c = config_;
   LODGE_CHECK(rows >= 1 && rows <= c.seq_len, "%s NewScratch: rows %d not in [1, %d]",
@@ -210,11 +260,12 @@ DecoderScratch DecoderCore::NewScratch(int rows, int threads, ops::GemmBackend b
   s.tail_.resize(tail, d);
   s.tail_rot_.resize(tail, d);
   s.full_memory_.resize(c.seq_len + tail, d);
-  s.t_emb_.resize(d);
-  s.t_hidden_.resize(4 * d);
-  s.t_vec_.resize(d);
-  s.t_tokens_.resize(kNumTimeTokens * d);
-  s.film_in_.resize(d);
+  s.t_emb_.resize(1, d);
+  s.t_hidden_.resize(1, 4 * d);
+  s.t_vec_.resize(1, d);
+  s.t_tokens_.resize(1, kNumTimeTokens * d);
+  s.film_in_.resize(1, d);
+  s.film_.resize(1, static_cast<Eigen::Index>(decoder_.size()) * 6 * d);
   s.style_a_.resize(d);
   s.style_b_.resize(d);
   s.y_.resize(rows, c.nfeats);
@@ -245,26 +296,34 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
   input_projection_.Apply(x_t, s.h_, ws);
   Observe(obs, "input_projection", s.h_);
 
-  // Time: h_t = Mish(time_mlp.1(sinusoid(t))); t_vec; two time tokens.
-  ops::SinusoidalTimestepEmbedding(t, d, s.t_emb_.data());
-  s.t_hidden_.noalias() = s.t_emb_ * time_mlp_.W().transpose();
-  s.t_hidden_ += time_mlp_.b();
-  ops::MishInPlace(s.t_hidden_.data(), s.t_hidden_.size());
-  Observe(obs, "time_mlp", s.t_hidden_.data(), 1, 4 * d);
-  s.t_vec_.noalias() = s.t_hidden_ * to_time_cond_.W().transpose();
-  s.t_vec_ += to_time_cond_.b();
-  Observe(obs, "to_time_cond", s.t_vec_.data(), 1, d);
-  s.t_tokens_.noalias() = s.t_hidden_ * to_time_tokens_.W().transpose();
-  s.t_tokens_ += to_time_tokens_.b();
-  Observe(obs, "to_time_tokens", s.t_tokens_.data(), kNumTimeTokens, d);
+  // Time: h_t = Mish(time_mlp.1(sinusoid(t))); t_vec; two time tokens; FiLM input
+  // Mish(t_vec + c_hid) and every layer's FiLM vectors: from the step cache when prepared.
+  const float* t_tokens = nullptr;
+  const float* film = nullptr;
+  if (obs == nullptr) {
+    for (size_t e = 0; e < s.step_keys_.size(); ++e) {
+      if (s.step_keys_[e].t == t && s.step_keys_[e].context == ctx.id_) {
+        t_tokens = s.step_tokens_.row(static_cast<Eigen::Index>(e)).data();
+        film = s.step_film_.row(static_cast<Eigen::Index>(e)).data();
+        break;
+      }
+    }
+  }
+  if (film == nullptr) {
+    TimeRows(&t, 1, s.t_emb_, s.t_hidden_, s.t_vec_, s.t_tokens_, ws);
+    Observe(obs, "time_mlp", s.t_hidden_);
+    Observe(obs, "to_time_cond", s.t_vec_);
+    Observe(obs, "to_time_tokens", s.t_tokens_.data(), kNumTimeTokens, d);
+    FilmRows(s.t_vec_, ctx, s.film_in_, s.film_, ws);
+    t_tokens = s.t_tokens_.data();
+    film = s.film_.data();
+  }
   Observe(obs, "non_attn_cond_projection", ctx.pooled_projection_.data(), 1, d);
 
-  // FiLM input Mish(t_vec + c_hid), shared by every layer's three FiLM blocks.
-  s.film_in_ = s.t_vec_ + ctx.film_hidden_;
-  ops::MishInPlace(s.film_in_.data(), s.film_in_.size());
-
   // Memory tail rows: time tokens (| style token head_genre(shared(z))).
-  for (int r = 0; r < kNumTimeTokens; ++r) s.tail_raw_.row(r) = s.t_tokens_.segment(r * d, d);
+  for (int r = 0; r < kNumTimeTokens; ++r) {
+    s.tail_raw_.row(r) = ConstRowVectorMap(t_tokens + static_cast<ptrdiff_t>(r) * d, d);
+  }
   if (local) {
     const ConstRowVectorMap z(style_noise, c.style_dim);
     s.style_a_.noalias() = z * mapping_shared0_.W().transpose();
@@ -290,14 +349,14 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
     Observe(obs, "norm_cond", s.full_memory_);
   }
 
-  const ConstRowVectorMap film_in(s.film_in_.data(), d);
   for (size_t i = 0; i < decoder_.size(); ++i) {
     const CrossMemory mem{&ctx.keys_[i], &ctx.values_[i], &s.tail_, &s.tail_rot_};
+    const float* layer_film = film + i * 6 * static_cast<size_t>(d);
     if (obs == nullptr) {
-      decoder_[i].Forward(s.h_, film_in, mem, rotary_, s.layer_);
+      decoder_[i].Forward(s.h_, layer_film, mem, rotary_, s.layer_);
     } else {
       const std::string layer = "seqTransDecoder.stack." + std::to_string(i);
-      decoder_[i].Forward(s.h_, film_in, mem, rotary_, s.layer_,
+      decoder_[i].Forward(s.h_, layer_film, mem, rotary_, s.layer_,
                           [&](const char* what, const MatrixRM& m) {
                             Observe(obs, layer + "." + what, m);
                           });

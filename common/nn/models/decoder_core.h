@@ -59,6 +59,13 @@ class DecoderCore {
                             ops::GemmBackend backend = ops::GemmBackend::kOneDnn) const;
   MusicContext EncodeMusic(ConstMatrixMap music, const Observer* observer) const;
   const MusicContext& null_context() const { return null_context_; }
+  // Fills the scratch's step cache (decoder_state.h) for every (t, context) pair of
+  // timesteps x contexts (nullptr: the unconditional context), replacing earlier entries. At
+  // most kMaxStepCacheEntries pairs (more is a contract violation; samplers with more steps
+  // do not prepare). Allocates (once per window, before the step loop).
+  static constexpr int kMaxStepCacheEntries = 256;
+  void PrepareSteps(const std::vector<int>& timesteps,
+                    const std::vector<const MusicContext*>& contexts, DecoderScratch& s) const;
   void Forward(ConstMatrixMap x_t, int t, const MusicContext* music, const float* style_noise,
                int genre, DecoderScratch& scratch, MatrixMap out) const;
 
@@ -69,6 +76,14 @@ class DecoderCore {
   // From the music-token rows (Lc, D) (encoder output or null_cond_embed): pooled projection,
   // LN_cond rows and per-layer K/V.
   void FillContext(const MatrixRM& tokens, MusicContext& ctx) const;
+  // Time path for m timesteps (rows): emb (m, D) sinusoids -> hidden = Mish(time_mlp) (m, 4D)
+  // -> vec = to_time_cond (m, D), tokens = to_time_tokens (m, 2D).
+  void TimeRows(const int* ts, int m, MatrixRM& emb, MatrixRM& hidden, MatrixRM& vec,
+                MatrixRM& tokens, ops::GemmWorkspace& ws) const;
+  // film_in (m, D) = Mish(vec + film_hidden); film (m, num_layers * 6D): every layer's FiLM
+  // vectors (FilmDecoderLayer::FilmVectors), layer i at columns [6Di, 6D(i+1)).
+  void FilmRows(const MatrixRM& vec, const MusicContext& ctx, MatrixRM& film_in,
+                MatrixRef film, ops::GemmWorkspace& ws) const;
   void ConvertWeightsToBf16(const bundle::Bundle& bundle);
 
   Kind kind_ = Kind::kGlobal;

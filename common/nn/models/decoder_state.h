@@ -10,7 +10,8 @@
 //     keys[i], values[i] (Lc, D) decoder layer i's cross-attention K = rot(memory_music) W_k^T + b_k
 //                            (rotary positions 0..Lc-1) and V = memory_music W_v^T + b_v
 //   The unconditional context (from null_cond_embed / null_cond_hidden) is built once per model.
-//   Immutable after construction; may be shared between threads. Lc = config.seq_len, D =
+//   id(): a process-unique number given at construction (copies share it), the key of the
+//   scratch's step cache. Immutable after construction; may be shared between threads. Lc = config.seq_len, D =
 //   config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 10 MB, global 36 MB).
 //
 // DecoderScratch: the mutable buffers of one Forward call, sized once for (rows, seq_len) by
@@ -19,6 +20,17 @@
 //   creates the GEMM primitives of its shapes (once per scratch); later calls allocate no buffer
 //   (tests/nn: malloc counter; oneDNN's execute makes a few < 1 KiB argument maps). Move-only.
 //   Not thread-safe: one scratch per window.
+//
+// Step cache (DecoderCore::PrepareSteps): the per-step products that depend only on (t, music
+//   context), not on x_t or the style noise: the two time tokens (2D) and every layer's three
+//   FiLM (scale | shift) vectors (num_layers * 3 * 2D). A sampler knows its timesteps before the
+//   first step, so it computes them for all (t, context) pairs of a window in one batched GEMM
+//   per weight (each one-row weight read once per window instead of once per pass: 113 MB per
+//   local pass at full size). Forward uses an entry when (t, context id) matches, else computes
+//   the same values for its one row. Both use the same Dense call, but with a different row
+//   count, so a cached and an uncached pass may differ in the last bits (each is deterministic
+//   and thread-count invariant; the samplers always prepare). Memory: entries * (2 + 6 *
+//   num_layers) * D floats (local DDIM-50, cond + uncond: 11 MB).
 //
 // Observer: optional debug hook receiving named intermediates as (rows, cols) row-major views,
 //   valid only during the callback. Names are those of the golden READMEs (module paths of the
@@ -31,6 +43,7 @@
 #ifndef LODGE_COMMON_NN_MODELS_DECODER_STATE_H_
 #define LODGE_COMMON_NN_MODELS_DECODER_STATE_H_
 
+#include <cstdint>
 #include <functional>
 #include <string_view>
 #include <vector>
@@ -52,9 +65,11 @@ class MusicContext {
   const MatrixRM& memory_music() const { return memory_music_; }
   const RowVectorF& pooled_projection() const { return pooled_projection_; }
   const RowVectorF& film_hidden() const { return film_hidden_; }
+  uint64_t id() const { return id_; }
 
  private:
   friend class DecoderCore;
+  uint64_t id_ = 0;
   MatrixRM memory_music_;
   RowVectorF pooled_projection_;
   RowVectorF film_hidden_;
@@ -79,9 +94,18 @@ class DecoderScratch {
   // Tail of the memory (2 time tokens (+ style token)): raw, normalized, rotated (n_tail, D).
   MatrixRM tail_raw_, tail_, tail_rot_;
   MatrixRM full_memory_;   // (Lc + n_tail, D), filled only for the observer
-  // Timestep embedding (D), time MLP (4D), t_vec (D), time tokens (2D), FiLM input (D).
-  RowVectorF t_emb_, t_hidden_, t_vec_, t_tokens_, film_in_;
+  // Timestep embedding (D), time MLP (4D), t_vec (D), time tokens (2D), FiLM input (D): (1, ·).
+  MatrixRM t_emb_, t_hidden_, t_vec_, t_tokens_, film_in_;
   RowVectorF style_a_, style_b_;  // MappingNet hidden (D)
+  // FiLM vectors of an uncached pass (1, num_layers * 3 * 2D): layer i, block k at (3i + k) 2D.
+  MatrixRM film_;
+  // Step cache: keys (t, context id) and their rows of time tokens (2D) and FiLM vectors.
+  struct StepKey {
+    int t;
+    uint64_t context;
+  };
+  std::vector<StepKey> step_keys_;
+  MatrixRM step_tokens_, step_film_;
   // Output head: final layer (rows, nfeats), refine projection (rows, D).
   MatrixRM y_, refine_;
 };

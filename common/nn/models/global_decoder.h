@@ -24,6 +24,7 @@
 #define LODGE_COMMON_NN_MODELS_GLOBAL_DECODER_H_
 
 #include <memory>
+#include <vector>
 
 #include "common/base/status.h"
 #include "common/base/tensor.h"
@@ -61,6 +62,12 @@ class GlobalDecoder {
   }
   // The unconditional context (null_cond_embed / null_cond_hidden), built once at Load.
   const MusicContext& null_context() const { return core_.null_context(); }
+  // Step cache for the coming passes at `timesteps` with each context (nullptr: unconditional);
+  // see DecoderCore::PrepareSteps and decoder_state.h.
+  void PrepareSteps(const std::vector<int>& timesteps,
+                    const std::vector<const MusicContext*>& contexts, DecoderScratch& s) const {
+    core_.PrepareSteps(timesteps, contexts, s);
+  }
 
   // One pass. x_t: (rows, nfeats) with rows == scratch.rows(); t: integer timestep (0..999);
   // music == nullptr -> unconditional pass; out: (rows, nfeats) = predicted x0 (unclamped).

@@ -18,6 +18,7 @@
 #define LODGE_COMMON_NN_MODELS_LOCAL_DECODER_H_
 
 #include <memory>
+#include <vector>
 
 #include "common/base/status.h"
 #include "common/base/tensor.h"
@@ -47,6 +48,12 @@ class LocalDecoder {
     return core_.EncodeMusic(music, observer);
   }
   const MusicContext& null_context() const { return core_.null_context(); }
+  // Step cache for the coming passes at `timesteps` with each context (nullptr: unconditional);
+  // see DecoderCore::PrepareSteps and decoder_state.h.
+  void PrepareSteps(const std::vector<int>& timesteps,
+                    const std::vector<const MusicContext*>& contexts, DecoderScratch& s) const {
+    core_.PrepareSteps(timesteps, contexts, s);
+  }
 
   // One pass. As GlobalDecoder::Forward, plus genre in [0, num_genres) and style_noise: the
   // style_dim (256) values z of this pass (official: a fresh torch.randn(B, 256) per forward,

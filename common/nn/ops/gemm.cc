@@ -247,6 +247,9 @@ void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot
   }
 }
 
+// Rows per pool task of Dense's bf16 input conversion.
+constexpr int64_t kConvertRowBlock = 32;
+
 int64_t NumTiles(int64_t n) { return (n + kTileCols - 1) / kTileCols; }
 
 void RunJob(const TileJob& j, GemmWorkspace& ws, int slot /* -1: spread over the pool */) {
@@ -349,14 +352,13 @@ void PinLibraryThreadsToOne() {
 }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
+  // Branch-free so that the compiler vectorizes it (it runs on every bf16 GEMM's input).
   for (int64_t i = 0; i < n; ++i) {
     uint32_t u;
     std::memcpy(&u, &x[i], sizeof(u));
-    if ((u & 0x7fffffffu) > 0x7f800000u) {
-      out[i] = static_cast<Bf16>((u >> 16) | 0x40u);  // quiet NaN
-    } else {
-      out[i] = static_cast<Bf16>((u + 0x7fffu + ((u >> 16) & 1u)) >> 16);
-    }
+    const bool nan = static_cast<int32_t>(u & 0x7fffffffu) > 0x7f800000;
+    const uint32_t rounded = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+    out[i] = static_cast<Bf16>(nan ? (u >> 16) | 0x40u : rounded);  // NaN stays quiet
   }
 }
 
@@ -407,7 +409,10 @@ void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
   if (bf16) {
     LODGE_CHECK(w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
     Bf16* xb = static_cast<Bf16*>(ws.impl().bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
-    for (int64_t r = 0; r < m; ++r) ConvertToBf16(x + r * ldx, w.in, xb + r * w.in);
+    const int64_t in = w.in;
+    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, xb + r * in);
+    });
     a = xb;
     lda = w.in;
     b = w.bf16;

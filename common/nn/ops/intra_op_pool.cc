@@ -14,11 +14,21 @@ IntraOpPool::IntraOpPool(int threads) {
 IntraOpPool::~IntraOpPool() {
   {
     std::lock_guard<std::mutex> lock(mu_);
-    stop_ = true;
+    stop_.store(true, std::memory_order_release);
   }
   wake_.notify_all();
   for (std::thread& t : workers_) t.join();
 }
+
+namespace {
+inline void CpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#else
+  std::this_thread::yield();
+#endif
+}
+}  // namespace
 
 void IntraOpPool::Drain(int slot) {
   for (;;) {
@@ -29,35 +39,43 @@ void IntraOpPool::Drain(int slot) {
 }
 
 void IntraOpPool::RunErased(int num_tasks, Trampoline fn, void* ctx) {
+  fn_ = fn;
+  ctx_ = ctx;
+  num_tasks_ = num_tasks;
+  next_.store(0, std::memory_order_relaxed);
+  active_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
   {
     std::lock_guard<std::mutex> lock(mu_);
-    fn_ = fn;
-    ctx_ = ctx;
-    num_tasks_ = num_tasks;
-    next_.store(0, std::memory_order_relaxed);
-    active_ = static_cast<int>(workers_.size());
-    ++generation_;
+    generation_.fetch_add(1, std::memory_order_release);
   }
   wake_.notify_all();
   Drain(0);
-  std::unique_lock<std::mutex> lock(mu_);
-  done_.wait(lock, [this] { return active_ == 0; });
+  for (int i = 0; i < kSpinIters && active_.load(std::memory_order_acquire) != 0; ++i) CpuRelax();
+  if (active_.load(std::memory_order_acquire) != 0) {
+    std::unique_lock<std::mutex> lock(mu_);
+    done_.wait(lock, [this] { return active_.load(std::memory_order_acquire) == 0; });
+  }
 }
 
 void IntraOpPool::WorkerLoop(int slot) {
   PinLibraryThreadsToOne();  // the GEMM library must not start threads of its own here
   long seen = 0;
+  auto pending = [&] {
+    return stop_.load(std::memory_order_acquire) ||
+           generation_.load(std::memory_order_acquire) != seen;
+  };
   for (;;) {
-    {
+    for (int i = 0; i < kSpinIters && !pending(); ++i) CpuRelax();
+    if (!pending()) {
       std::unique_lock<std::mutex> lock(mu_);
-      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
-      seen = generation_;
+      wake_.wait(lock, pending);
     }
+    if (stop_.load(std::memory_order_acquire)) return;
+    seen = generation_.load(std::memory_order_acquire);
     Drain(slot);
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      if (--active_ == 0) done_.notify_one();
+    if (active_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+      std::lock_guard<std::mutex> lock(mu_);  // the caller checks active_ under mu_
+      done_.notify_one();
     }
   }
 }

@@ -10,11 +10,17 @@
 // so results are bit-identical for any thread count (tests/nn: ThreadCountInvariance).
 // fn must not throw. Run is not re-entrant (one window, one pool); the pool is not shared
 // between windows. std::function is avoided so that Run never allocates.
+//
+// Hand-off: a pass runs ~150 Runs (GEMMs, attention, row-wise ops), so the barrier is on the
+// hot path. Idle workers and the waiting caller first spin on atomics for up to kSpinIters
+// pauses (a few tens of microseconds, about the gap between two Runs of a pass), then block
+// on a condition variable, so an idle pool costs no CPU between windows.
 #ifndef LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
 #define LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
 
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <mutex>
 #include <thread>
 #include <type_traits>
@@ -31,6 +37,18 @@ class IntraOpPool {
   ~IntraOpPool();
 
   int threads() const { return static_cast<int>(workers_.size()) + 1; }
+
+  // Rows [0, rows) cut into blocks of `block` rows (the last one shorter): fn(r0, r1, slot)
+  // once per block [r0, r1). The blocks depend only on rows and block (determinism contract).
+  template <typename Fn>
+  void ForRowBlocks(int64_t rows, int64_t block, Fn&& fn) {
+    if (rows <= 0) return;
+    const int64_t n = (rows + block - 1) / block;
+    Run(static_cast<int>(n), [&](int task, int slot) {
+      const int64_t r0 = task * block;
+      fn(r0, r0 + block < rows ? r0 + block : rows, slot);
+    });
+  }
 
   template <typename Fn>
   void Run(int num_tasks, Fn&& fn) {
@@ -50,17 +68,19 @@ class IntraOpPool {
   void WorkerLoop(int slot);
   void Drain(int slot);
 
+  static constexpr int kSpinIters = 4000;
+
   std::vector<std::thread> workers_;
   std::mutex mu_;
   std::condition_variable wake_, done_;
-  // The current job (written under mu_ before generation_ is bumped).
+  // The current job (written before generation_ is bumped with release order).
   Trampoline fn_ = nullptr;
   void* ctx_ = nullptr;
   int num_tasks_ = 0;
   std::atomic<int> next_{0};
-  int active_ = 0;  // workers still inside the current job (guarded by mu_)
-  long generation_ = 0;
-  bool stop_ = false;
+  std::atomic<int> active_{0};  // workers still inside the current job
+  std::atomic<long> generation_{0};  // bumped under mu_
+  std::atomic<bool> stop_{false};    // set under mu_
 };
 
 }  // namespace lodge::nn::ops
