@@ -183,6 +183,7 @@ int main(int argc, char** argv) {
     const double enc = Median(iters, [&] {
       ctx = net.EncodeMusic(lodge::ConstMatrixMap(music.data(), music.rows(), music.cols()));
     });
+    net.PrepareSteps({499}, {nullptr, &ctx}, scratch);  // as the sampler does per window
     const lodge::ConstMatrixMap xv(x.data(), rows, c.nfeats);
     auto step = [&] {
       net.Forward(xv, 499, nullptr, 3, z.data(), scratch,
@@ -215,6 +216,7 @@ int main(int argc, char** argv) {
     const double enc = Median(iters, [&] {
       ctx = net.EncodeMusic(lodge::ConstMatrixMap(music.data(), music.rows(), music.cols()));
     });
+    net.PrepareSteps({499}, {nullptr, &ctx}, scratch);  // as the sampler does per window
     const lodge::ConstMatrixMap xv(x.data(), rows, c.nfeats);
     auto step = [&] {
       net.Forward(xv, 499, nullptr, scratch, lodge::MatrixMap(unc.data(), rows, c.nfeats));

@@ -30,6 +30,7 @@
 // one-row products (time MLP, FiLM 3 x 2(2D)D per layer, style mapping).
 #include <sys/resource.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -172,10 +173,23 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
 // The timestep of the forward benchmarks (mid-schedule; the cost does not depend on it).
 constexpr int kBenchTimestep = 499;
 
-// Seconds per pass (best of `iters` steps of uncond + cond at kBenchTimestep, prepared).
+// Process CPU seconds (all threads; spinning counts too).
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Per pass: wall seconds and CPU seconds (each the best of `iters` steps of uncond + cond at
+// kBenchTimestep, prepared as the sampler does). On a shared machine the CPU time is the
+// steadier of the two.
+struct PassTime {
+  double wall_s, cpu_s;
+};
+
 template <typename Net, typename RunPass>
-double PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBackend backend,
-                   int iters, const RunPass& run_pass) {
+PassTime PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBackend backend,
+                     int iters, const RunPass& run_pass) {
   const auto& c = net.config();
   const MatrixRM x = RandomMatrix(rows, c.nfeats, 7);
   const MatrixRM music = RandomMatrix(c.seq_len, c.cond_dim, 8);
@@ -189,13 +203,15 @@ double PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBacke
     run_pass(xv, &ctx, s, MatrixMap(out.data(), rows, c.nfeats));
   };
   step();  // creates the primitives
-  double best = 1e30;
+  PassTime best{1e30, 1e30};
   for (int it = 0; it < iters; ++it) {
     const auto t = Clock::now();
+    const double cpu = CpuSeconds();
     step();
-    best = std::min(best, Since(t));
+    best.cpu_s = std::min(best.cpu_s, (CpuSeconds() - cpu) / 2);
+    best.wall_s = std::min(best.wall_s, Since(t) / 2);
   }
-  return best / 2;
+  return best;
 }
 
 // A synthetic 3-minute song: a 120 bpm click track over two detuned chords (onsets, beats
@@ -363,24 +379,27 @@ Status RunBench(const BenchFlags& f) {
       GemmCeiling(DenseShapes(cfg.global, global_rows, false), threads, *precision, *backend,
                   f.iters);
 
-  const double local_s = PassSeconds(
+  const PassTime local_t = PassSeconds(
       model->local_net(), local_rows, threads, *backend, f.iters,
       [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
         static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
         model->local_net().Forward(x, kBenchTimestep, ctx, 0, z.data(), s, out);
       });
-  const double global_s = PassSeconds(
+  const PassTime global_t = PassSeconds(
       model->global_net(), global_rows, threads, *backend, f.iters,
       [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
         model->global_net().Forward(x, kBenchTimestep, ctx, s, out);
       });
+  const double local_s = local_t.wall_s, global_s = global_t.wall_s;
   const double local_gflop = ForwardFlops(cfg.local, local_rows, true) / 1e9;
   const double global_gflop = ForwardFlops(cfg.global, global_rows, false) / 1e9;
   j["local_forward"] = {{"ms", local_s * 1e3},
+                        {"cpu_ms", local_t.cpu_s * 1e3},
                         {"gflop", local_gflop},
                         {"gflops", local_gflop / local_s},
                         {"share_of_ceiling", local_gflop / local_s / ceiling}};
   j["global_forward"] = {{"ms", global_s * 1e3},
+                         {"cpu_ms", global_t.cpu_s * 1e3},
                          {"gflop", global_gflop},
                          {"gflops", global_gflop / global_s},
                          {"share_of_ceiling", global_gflop / global_s /

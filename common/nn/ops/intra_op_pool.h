@@ -13,8 +13,11 @@
 //
 // Hand-off: a pass runs ~150 Runs (GEMMs, attention, row-wise ops), so the barrier is on the
 // hot path. Idle workers and the waiting caller first spin on atomics for up to kSpinIters
-// pauses (a few tens of microseconds, about the gap between two Runs of a pass), then block
-// on a condition variable, so an idle pool costs no CPU between windows.
+// pauses (a few microseconds: the usual gap between two Runs, or between the caller's and a
+// worker's last task), then block on a condition variable. The spin is kept short because a
+// long one (OpenMP-style) burns CPU on oversubscribed machines: with 4000 pauses a
+// `lodge bench --threads 2` on the shared 2-vCPU dev VM (load 15) took 14-25 % more CPU time
+// than the blocking pool before it (that run also had the other changes of its commit).
 #ifndef LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
 #define LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
 
@@ -68,7 +71,7 @@ class IntraOpPool {
   void WorkerLoop(int slot);
   void Drain(int slot);
 
-  static constexpr int kSpinIters = 4000;
+  static constexpr int kSpinIters = 256;
 
   std::vector<std::thread> workers_;
   std::mutex mu_;
