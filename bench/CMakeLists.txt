@@ -39,3 +39,7 @@ target_link_libraries(cluster_overhead_bench PRIVATE lodge::coordinator lodge::b
 # eval_bench: `lodge eval` scoring of 1000 motions x 1024 frames (branch eval).
 add_executable(eval_bench eval_bench.cc)
 target_link_libraries(eval_bench PRIVATE lodge::eval lodge::motion lodge_warnings lodge_options)
+# cluster_sim: one real coordinator (child process) against N simulated workers in one poll
+# loop: sustained segments/s, scaling efficiency, coordinator CPU and RSS (issue 16).
+add_executable(cluster_sim cluster_sim.cc)
+target_link_libraries(cluster_sim PRIVATE lodge::coordinator lodge::bundle lodge_warnings lodge_options)

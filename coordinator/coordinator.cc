@@ -115,8 +115,13 @@ class Coordinator::Server {
   StatusOr<PlannedJob> PlanOffThread(const std::string& job_id, v1::JobSpec spec,
                                      const std::atomic<bool>& cancelled) const;
   void PostFinishes();
-  // Evictions only when may_evict (every queued worker message has been read).
-  void Housekeeping(bool may_evict);
+  // Evictions only when may_evict (every queued worker message has been read), deadlines, and
+  // the windows to dispatch (store writes only: the caller commits, then SendWork sends).
+  std::vector<Dispatch> Housekeeping(bool may_evict);
+  // Sends the dispatches, then the scheduler's cancels and the heartbeats due.
+  void SendWork(std::vector<Dispatch> dispatches);
+  // Commits one loop tick's store writes (JobStore::Batch); a failure is logged (job_store.h).
+  void CommitTick(JobStore::Batch& batch);
   void AnswerWatches(bool all);
 
   struct Watch {
@@ -208,6 +213,11 @@ Status Coordinator::Server::Setup() {
              owner_->backend_->model_hash().substr(0, 12), opt().store_path,
              opt().curve_keys ? ", CURVE" : "");
   return OkStatus();
+}
+
+void Coordinator::Server::CommitTick(JobStore::Batch& batch) {
+  Status st = batch.Commit();
+  if (!st.ok()) log_->error("job store: one loop tick's writes were lost: {}", st.ToString());
 }
 
 void Coordinator::Server::SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg) {
@@ -606,7 +616,7 @@ void Coordinator::Server::AnswerWatch(const Watch& w) {
   ReplyClient(w.client, reply, info.ok() ? OkStatus() : info.status());
 }
 
-void Coordinator::Server::Housekeeping(bool may_evict) {
+std::vector<Dispatch> Coordinator::Server::Housekeeping(bool may_evict) {
   for (const std::string& id : may_evict ? registry_.Expired() : std::vector<std::string>{}) {
     const WorkerEntry* w = registry_.Find(id);
     const std::string name = w->name;
@@ -626,7 +636,11 @@ void Coordinator::Server::Housekeeping(bool may_evict) {
                                  (our_stall ? " following a coordinator stall" : ""));
   }
   scheduler_->ExpireDeadlines();
-  for (Dispatch& d : scheduler_->AssignWork(registry_)) {
+  return scheduler_->AssignWork(registry_);
+}
+
+void Coordinator::Server::SendWork(std::vector<Dispatch> dispatches) {
+  for (Dispatch& d : dispatches) {
     v1::CoordinatorToWorker msg;
     if (metrics_hook_) metrics_hook_->OnDispatch(d.task);
     *msg.mutable_segment() = std::move(d.task);
@@ -684,9 +698,13 @@ Status Coordinator::Server::Loop() {
       // batch per turn so neither socket starves the other.
       bool workers_drained = true;
       if (items[0].revents & ZMQ_POLLIN) {
+        // The batch's results are committed before anything of them is visible: the status
+        // replies and dispatches below come after.
+        JobStore::Batch batch(store_.get());
         int n = 0;
         while (n < kMaxMessagesPerTurn && HandleWorkerMessage()) ++n;
         workers_drained = n < kMaxMessagesPerTurn;
+        CommitTick(batch);
       }
       if (items[1].revents & ZMQ_POLLIN) {
         for (int n = 0; n < kMaxMessagesPerTurn && HandleClientMessage(); ++n) {
@@ -703,9 +721,16 @@ Status Coordinator::Server::Loop() {
       if (client_monitor_ && (items[4].revents & ZMQ_POLLIN)) {
         LogHandshakeFailures(*client_monitor_, "client");
       }
-      finish_pool_->RunCompletions();
-      plan_pool_->RunCompletions();
-      Housekeeping(workers_drained);
+      std::vector<Dispatch> dispatches;
+      {
+        // One commit for the tick's plans, ends, evictions and attempts, before any is sent.
+        JobStore::Batch batch(store_.get());
+        finish_pool_->RunCompletions();
+        plan_pool_->RunCompletions();
+        dispatches = Housekeeping(workers_drained);
+        CommitTick(batch);
+      }
+      SendWork(std::move(dispatches));
       PostFinishes();
       AnswerWatches(/*all=*/false);
       if (metrics_hook_) metrics_hook_->MaybePublish(*scheduler_, registry_, /*force=*/false);

@@ -29,11 +29,21 @@ CREATE TABLE IF NOT EXISTS results(
   job_id TEXT NOT NULL, idx INTEGER NOT NULL, motion BLOB NOT NULL, PRIMARY KEY(job_id, idx));
 )sql";
 
-// RAII prepared statement with positional binding helpers.
+// RAII prepared statement with positional binding helpers. Stmt(db, sql) prepares and
+// finalizes its own; Stmt(cached) borrows one of JobStore::Prepared() and resets it (and its
+// bindings) when done, so the hot statements are compiled once per store.
 class Stmt {
  public:
   Stmt(sqlite3* db, const char* sql) { rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr); }
-  ~Stmt() { sqlite3_finalize(stmt_); }
+  explicit Stmt(sqlite3_stmt* cached) : stmt_(cached), rc_(cached ? SQLITE_OK : SQLITE_ERROR), owned_(false) {}
+  ~Stmt() {
+    if (owned_) {
+      sqlite3_finalize(stmt_);
+    } else if (stmt_ != nullptr) {
+      sqlite3_reset(stmt_);
+      sqlite3_clear_bindings(stmt_);
+    }
+  }
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
   bool ok() const { return rc_ == SQLITE_OK; }
@@ -60,6 +70,7 @@ class Stmt {
  private:
   sqlite3_stmt* stmt_ = nullptr;
   int rc_ = SQLITE_ERROR;
+  bool owned_ = true;
 };
 
 JobRow ReadJob(const Stmt& s) {
@@ -142,7 +153,66 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   return store;
 }
 
-JobStore::~JobStore() { sqlite3_close(db_); }
+JobStore::~JobStore() {
+  for (auto& [sql, stmt] : prepared_) sqlite3_finalize(stmt);
+  sqlite3_close(db_);
+}
+
+sqlite3_stmt* JobStore::Prepared(const char* sql) {
+  auto it = prepared_.find(sql);
+  if (it != prepared_.end()) return it->second;
+  sqlite3_stmt* stmt = nullptr;
+  if (sqlite3_prepare_v2(db_, sql, -1, &stmt, nullptr) != SQLITE_OK) {
+    sqlite3_finalize(stmt);
+    return nullptr;  // Stmt(nullptr).ok() is false; Error() names the statement
+  }
+  prepared_.emplace(sql, stmt);
+  return stmt;
+}
+
+JobStore::Transaction::Transaction(JobStore* store) : store_(store) {
+  // Inside a batch (or any open transaction) a savepoint: its rollback undoes this write only.
+  nested_ = !sqlite3_get_autocommit(store_->db_);
+  status_ = store_->Exec(nested_ ? "SAVEPOINT lodge_write" : "BEGIN IMMEDIATE");
+}
+
+Status JobStore::Transaction::Commit() {
+  LODGE_RETURN_IF_ERROR(status_);
+  done_ = true;
+  Status st = store_->Exec(nested_ ? "RELEASE lodge_write" : "COMMIT");
+  if (!st.ok()) store_->RollbackIfOpen(nested_);
+  return st;
+}
+
+JobStore::Transaction::~Transaction() {
+  if (done_ || !status_.ok()) return;
+  store_->RollbackIfOpen(nested_);
+}
+
+void JobStore::RollbackIfOpen(bool nested) {
+  if (sqlite3_get_autocommit(db_)) return;  // SQLite rolled back already
+  if (nested) {
+    (void)Exec("ROLLBACK TO lodge_write");
+    (void)Exec("RELEASE lodge_write");
+  } else {
+    (void)Exec("ROLLBACK");
+  }
+}
+
+JobStore::Batch::Batch(JobStore* store) : store_(store) {
+  if (!sqlite3_get_autocommit(store_->db_)) return;  // already in one: the outer one commits
+  open_ = store_->Exec("BEGIN IMMEDIATE").ok();  // if not, the writes commit one by one
+}
+
+Status JobStore::Batch::Commit() {
+  if (!open_) return OkStatus();
+  open_ = false;
+  Status st = store_->Exec("COMMIT");
+  if (!st.ok()) store_->RollbackIfOpen(/*nested=*/false);
+  return st;
+}
+
+JobStore::Batch::~Batch() { (void)Commit(); }
 
 Status JobStore::Error(const std::string& what) const {
   const int code = sqlite3_errcode(db_);
@@ -163,7 +233,7 @@ Status JobStore::Exec(const char* sql) {
 }
 
 Status JobStore::CreateJob(const JobRow& job) {
-  Stmt s(db_, "INSERT INTO jobs(id, song, state, spec, created_unix) VALUES(?,?,?,?,?)");
+  Stmt s(Prepared("INSERT INTO jobs(id, song, state, spec, created_unix) VALUES(?,?,?,?,?)"));
   s.Bind(1, job.id).Bind(2, job.song).Bind(3, static_cast<int>(job.state)).BindBlob(4, job.spec)
       .Bind(5, job.created_unix);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("insert job " + job.id);
@@ -172,32 +242,28 @@ Status JobStore::CreateJob(const JobRow& job) {
 
 Status JobStore::SavePlan(const std::string& job_id, const std::string& plan,
                           const std::vector<std::string>& tasks) {
-  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
-  auto fail = [&](const std::string& what) {
-    Status st = Error(what);
-    (void)Exec("ROLLBACK");
-    return st;
-  };
+  Transaction txn(this);
+  LODGE_RETURN_IF_ERROR(txn.status());
+  auto fail = [&](const std::string& what) { return Error(what); };  // txn rolls back
   {
-    Stmt s(db_, "UPDATE jobs SET plan=?, num_windows=?, state=? WHERE id=?");
+    Stmt s(Prepared("UPDATE jobs SET plan=?, num_windows=?, state=? WHERE id=?"));
     s.BindBlob(1, plan).Bind(2, static_cast<int>(tasks.size()))
         .Bind(3, static_cast<int>(StoredJobState::kRunning)).Bind(4, job_id);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save plan of " + job_id);
   }
   for (size_t i = 0; i < tasks.size(); ++i) {
-    Stmt s(db_, "INSERT OR REPLACE INTO windows(job_id, idx, task, done) VALUES(?,?,?,0)");
+    Stmt s(Prepared("INSERT OR REPLACE INTO windows(job_id, idx, task, done) VALUES(?,?,?,0)"));
     s.Bind(1, job_id).Bind(2, static_cast<int>(i)).BindBlob(3, tasks[i]);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save window of " + job_id);
   }
-  return Exec("COMMIT");
+  return txn.Commit();
 }
 
 Status JobStore::SetJobState(const std::string& job_id, StoredJobState state, int error_code,
                              const std::string& error_message, double finished_unix,
                              const std::string& output_path) {
-  Stmt s(db_,
-         "UPDATE jobs SET state=?, error_code=?, error_message=?, finished_unix=?, output_path=? "
-         "WHERE id=?");
+  Stmt s(Prepared("UPDATE jobs SET state=?, error_code=?, error_message=?, finished_unix=?, "
+                  "output_path=? WHERE id=?"));
   s.Bind(1, static_cast<int>(state)).Bind(2, error_code).Bind(3, error_message)
       .Bind(4, finished_unix).Bind(5, output_path).Bind(6, job_id);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("update job " + job_id);
@@ -206,8 +272,8 @@ Status JobStore::SetJobState(const std::string& job_id, StoredJobState state, in
 
 Status JobStore::StartAttempt(const std::string& job_id, int idx, int attempt,
                               const std::string& worker, double now_unix) {
-  Stmt s(db_,
-         "INSERT INTO attempts(job_id, idx, attempt, worker, started_unix) VALUES(?,?,?,?,?)");
+  Stmt s(Prepared("INSERT INTO attempts(job_id, idx, attempt, worker, started_unix) "
+                  "VALUES(?,?,?,?,?)"));
   s.Bind(1, job_id).Bind(2, idx).Bind(3, attempt).Bind(4, worker).Bind(5, now_unix);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("start attempt of " + job_id);
   return OkStatus();
@@ -216,9 +282,8 @@ Status JobStore::StartAttempt(const std::string& job_id, int idx, int attempt,
 Status JobStore::EndAttempt(const std::string& job_id, int idx, int attempt,
                             const std::string& outcome, const std::string& reason,
                             double now_unix) {
-  Stmt s(db_,
-         "UPDATE attempts SET outcome=?, reason=?, finished_unix=? "
-         "WHERE job_id=? AND idx=? AND attempt=? AND outcome='running'");
+  Stmt s(Prepared("UPDATE attempts SET outcome=?, reason=?, finished_unix=? "
+                  "WHERE job_id=? AND idx=? AND attempt=? AND outcome='running'"));
   s.Bind(1, outcome).Bind(2, reason).Bind(3, now_unix).Bind(4, job_id).Bind(5, idx)
       .Bind(6, attempt);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("end attempt of " + job_id);
@@ -227,30 +292,26 @@ Status JobStore::EndAttempt(const std::string& job_id, int idx, int attempt,
 
 Status JobStore::SaveResult(const std::string& job_id, int idx, int attempt,
                             const std::string& motion, double compute_seconds, double now_unix) {
-  LODGE_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
-  auto fail = [&](const std::string& what) {
-    Status st = Error(what);
-    (void)Exec("ROLLBACK");
-    return st;
-  };
+  Transaction txn(this);
+  LODGE_RETURN_IF_ERROR(txn.status());
+  auto fail = [&](const std::string& what) { return Error(what); };  // txn rolls back
   {
-    Stmt s(db_, "INSERT OR REPLACE INTO results(job_id, idx, motion) VALUES(?,?,?)");
+    Stmt s(Prepared("INSERT OR REPLACE INTO results(job_id, idx, motion) VALUES(?,?,?)"));
     s.Bind(1, job_id).Bind(2, idx).BindBlob(3, motion);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save result of " + job_id);
   }
   {
-    Stmt s(db_, "UPDATE windows SET done=1 WHERE job_id=? AND idx=?");
+    Stmt s(Prepared("UPDATE windows SET done=1 WHERE job_id=? AND idx=?"));
     s.Bind(1, job_id).Bind(2, idx);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("mark window of " + job_id);
   }
   {
-    Stmt s(db_,
-           "UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
-           "WHERE job_id=? AND idx=? AND attempt=?");
+    Stmt s(Prepared("UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
+                    "WHERE job_id=? AND idx=? AND attempt=?"));
     s.Bind(1, now_unix).Bind(2, compute_seconds).Bind(3, job_id).Bind(4, idx).Bind(5, attempt);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("close attempt of " + job_id);
   }
-  return Exec("COMMIT");
+  return txn.Commit();
 }
 
 Status JobStore::CloseRunningAttempts(const std::string& reason, double now_unix) {
@@ -263,7 +324,7 @@ Status JobStore::CloseRunningAttempts(const std::string& reason, double now_unix
 }
 
 Status JobStore::CountPlanAttempt(const std::string& job_id) {
-  Stmt s(db_, "UPDATE jobs SET plan_attempts=plan_attempts+1 WHERE id=?");
+  Stmt s(Prepared("UPDATE jobs SET plan_attempts=plan_attempts+1 WHERE id=?"));
   s.Bind(1, job_id);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("count plan attempt of " + job_id);
   return OkStatus();
@@ -314,7 +375,7 @@ StatusOr<std::vector<WindowRow>> JobStore::LoadWindows(const std::string& job_id
 }
 
 StatusOr<std::vector<std::string>> JobStore::LoadResults(const std::string& job_id) {
-  Stmt s(db_, "SELECT idx, motion FROM results WHERE job_id=? ORDER BY idx");
+  Stmt s(Prepared("SELECT idx, motion FROM results WHERE job_id=? ORDER BY idx"));
   s.Bind(1, job_id);
   std::vector<std::string> out;
   int rc;

@@ -14,11 +14,23 @@
 // A result and its window's done flag and attempt outcome are written in one transaction, so
 // after a crash a window is either done with its result or not done.
 //
+// Transactions: every multi-statement write is one JobStore::Transaction (BEGIN IMMEDIATE ..
+// COMMIT, rolled back unless committed; inside an open transaction a SAVEPOINT, so it undoes
+// only itself). A JobStore::Batch groups every write until its Commit() into one transaction:
+// the coordinator opens one per loop tick, so a tick's results, attempts and state changes
+// cost one WAL commit (one fsync with synchronous=FULL) instead of one each
+// (bench/cluster_sim). A write that fails inside a batch is rolled back alone and reported as
+// before; a failed batch COMMIT loses that tick's writes (reported by Commit(); the windows
+// they marked done are missing in the store, so their job fails at stitching with DATA_LOSS
+// and `lodge retry` recomputes exactly those). The statements of the per-segment path are
+// prepared once per store (Prepared()).
+//
 // Thread safety: not thread-safe; owned by the coordinator's server thread.
 #ifndef LODGE_COORDINATOR_JOB_STORE_H_
 #define LODGE_COORDINATOR_JOB_STORE_H_
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -108,13 +120,48 @@ class JobStore {
 
   const std::string& path() const { return path_; }
 
+  // One transaction for every write until Commit() (or destruction); nested batches join the
+  // outer one. If BEGIN fails, the writes commit one by one as without a batch.
+  class Batch {
+   public:
+    explicit Batch(JobStore* store);
+    ~Batch();
+    Batch(const Batch&) = delete;
+    Batch& operator=(const Batch&) = delete;
+    Status Commit();
+
+   private:
+    JobStore* store_;
+    bool open_ = false;
+  };
+
  private:
+  // One write transaction (or a savepoint inside an open one): rolled back unless committed.
+  class Transaction {
+   public:
+    explicit Transaction(JobStore* store);
+    ~Transaction();
+    Transaction(const Transaction&) = delete;
+    Transaction& operator=(const Transaction&) = delete;
+    const Status& status() const { return status_; }  // of BEGIN / SAVEPOINT
+    Status Commit();
+
+   private:
+    JobStore* store_;
+    bool nested_ = false, done_ = false;
+    Status status_;
+  };
+
   JobStore(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
   Status Exec(const char* sql);
   Status Error(const std::string& what) const;
+  void RollbackIfOpen(bool nested);
+  // `sql` prepared once per store (nullptr if it does not compile; Stmt then reports it).
+  sqlite3_stmt* Prepared(const char* sql);
 
   sqlite3* db_;
   std::string path_;
+  std::map<std::string, sqlite3_stmt*> prepared_;
 };
 
 }  // namespace lodge::coordinator

@@ -265,7 +265,8 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
     w.worker = worker->identity;
     w.started = clock_->Now();
     w.deadline = w.started + options_.segment_deadline;
-    WorkerRegistry::AddOutstanding(*worker, AttemptKey(job_id, idx, w.attempt));
+    deadlines_.insert({w.deadline, job_id, idx});
+    registry.AddOutstanding(*worker, AttemptKey(job_id, idx, w.attempt));
     LogStoreError(store_->StartAttempt(job_id, idx, w.attempt, worker->name, clock_->WallSeconds()));
     Dispatch d;
     d.worker_identity = worker->identity;
@@ -276,8 +277,9 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
   return out;
 }
 
-void Scheduler::Release(Window& w) {
+void Scheduler::Release(const std::string& job_id, int idx, Window& w) {
   // The worker's busy count drops when its result (or its CANCELLED reply) arrives.
+  if (w.running) deadlines_.erase({w.deadline, job_id, idx});
   w.running = false;
   w.worker.clear();
 }
@@ -292,7 +294,7 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
   // Every dispatch is answered by exactly one result (a cancelled one by CANCELLED), which
   // frees that worker's slot; nothing else does.
   if (worker == nullptr ||
-      !WorkerRegistry::TakeOutstanding(*worker, AttemptKey(result.job_id(), idx, result.attempt()))) {
+      !registry.TakeOutstanding(*worker, AttemptKey(result.job_id(), idx, result.attempt()))) {
     return PermissionDeniedError("worker " + (worker ? worker->name : transport::PeerName(identity)) +
                                  " sent a result for " + what + ", which was not sent to it");
   }
@@ -308,7 +310,7 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
   const Status worker_status = transport::StatusFromProto(result.error());
   if (!worker_status.ok()) {
     if (!current) return OkStatus();
-    Release(w);
+    Release(job->row.id, idx, w);
     AttemptFailed(*job, idx, "failed", worker_status.WithContext("worker"),
                   IsRetryable(worker_status.code()));
     return OkStatus();
@@ -327,7 +329,7 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
   if (!bad.ok()) {
     log->warn("rejecting result from worker {}: {}", worker->name, bad.ToString());
     if (current) {
-      Release(w);
+      Release(job->row.id, idx, w);
       AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
     }
     // A result of another shape than its task's is no computation of that task: a lie.
@@ -344,7 +346,7 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
   if (!st.ok()) {
     log->error("{}", st.ToString());
     if (current) {
-      Release(w);
+      Release(job->row.id, idx, w);
       AttemptFailed(*job, idx, "failed", st, /*retryable=*/true);
     }
     return OkStatus();
@@ -358,7 +360,7 @@ Status Scheduler::OnResult(const std::string& identity, WorkerRegistry& registry
     LogStoreError(store_->EndAttempt(job->row.id, idx, w.attempt, "cancelled",
                                      "an earlier attempt delivered", now_unix));
   }
-  Release(w);
+  Release(job->row.id, idx, w);
   w.done = true;
   ++job->done;
   job->compute_seconds_sum += std::chrono::duration<double>(clock_->Now() - w.started).count();
@@ -393,7 +395,7 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
     for (size_t i = 0; i < job.windows.size(); ++i) {
       Window& w = job.windows[i];
       if (!w.running || w.worker != identity) continue;
-      Release(w);
+      Release(id, static_cast<int>(i), w);
       if (outcome == "handed_back" || outcome == "interrupted") {
         // Not the segment's fault (a hand-back, or the coordinator's own restart or stall):
         // requeue without counting a failure (proto/README.md §5.5).
@@ -410,22 +412,23 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
 
 void Scheduler::ExpireDeadlines() {
   const auto now = clock_->Now();
-  for (auto& [id, job] : jobs_) {
-    if (IsTerminal(job.row.state)) continue;
-    for (size_t i = 0; i < job.windows.size(); ++i) {
-      Window& w = job.windows[i];
-      if (!w.running || now < w.deadline) continue;
-      cancels_.push_back({w.worker, {}});
-      cancels_.back().second.set_job_id(id);
-      cancels_.back().second.set_window_index(static_cast<int>(i));
-      cancels_.back().second.set_attempt(w.attempt);
-      Release(w);
-      AttemptFailed(job, static_cast<int>(i), "timeout",
-                    DeadlineExceededError("no result within " +
-                                          std::to_string(options_.segment_deadline.count()) + " ms"),
-                    true);
-      if (IsTerminal(job.row.state)) break;
+  while (!deadlines_.empty() && std::get<0>(*deadlines_.begin()) <= now) {
+    const auto [deadline, id, idx] = *deadlines_.begin();
+    Job* job = FindActive(id);
+    Window* w = job == nullptr ? nullptr : &job->windows[static_cast<size_t>(idx)];
+    if (w == nullptr || !w->running || w->deadline != deadline) {
+      deadlines_.erase(deadlines_.begin());  // not running any more (never expected)
+      continue;
     }
+    cancels_.push_back({w->worker, {}});
+    cancels_.back().second.set_job_id(id);
+    cancels_.back().second.set_window_index(idx);
+    cancels_.back().second.set_attempt(w->attempt);
+    Release(id, idx, *w);
+    AttemptFailed(*job, idx, "timeout",
+                  DeadlineExceededError("no result within " +
+                                        std::to_string(options_.segment_deadline.count()) + " ms"),
+                  true);
   }
 }
 
@@ -443,7 +446,7 @@ StatusOr<v1::JobInfo> Scheduler::Cancel(const std::string& job_id, WorkerRegistr
       cancels_.back().second.set_attempt(w.attempt);
       LogStoreError(store_->EndAttempt(job_id, static_cast<int>(i), w.attempt, "cancelled",
                                        "job cancelled", clock_->WallSeconds()));
-      Release(w);
+      Release(job_id, static_cast<int>(i), w);
     }
     EndJob(job, StoredJobState::kCancelled, CancelledError("cancelled by the user"), "");
   }
@@ -500,6 +503,7 @@ void Scheduler::FailJob(Job& job, const Status& why) {
     LogStoreError(store_->EndAttempt(job.row.id, static_cast<int>(i), w.attempt, "cancelled",
                                      "job failed", clock_->WallSeconds()));
     // The worker's slot is freed when its (dropped) result or its eviction arrives.
+    deadlines_.erase({w.deadline, job.row.id, static_cast<int>(i)});
     w.running = false;
   }
   GetLogger("coordinator")->error("job {} failed: {}", job.row.id, why.ToString());
@@ -629,14 +633,7 @@ std::vector<std::pair<std::string, v1::SegmentRef>> Scheduler::TakeCancels() {
 }
 
 transport::Clock::TimePoint Scheduler::NextDeadline() const {
-  auto next = transport::Clock::TimePoint::max();
-  for (const auto& [id, job] : jobs_) {
-    if (IsTerminal(job.row.state)) continue;
-    for (const Window& w : job.windows) {
-      if (w.running) next = std::min(next, w.deadline);
-    }
-  }
-  return next;
+  return deadlines_.empty() ? transport::Clock::TimePoint::max() : std::get<0>(*deadlines_.begin());
 }
 
 }  // namespace lodge::coordinator

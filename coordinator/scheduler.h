@@ -32,7 +32,9 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -154,7 +156,8 @@ class Scheduler {
   Status LoadRunningJob(Job& job);
   // A free worker for the next window of `job` (its numerics pin), or nullptr.
   WorkerEntry* PickWorker(Job& job, WorkerRegistry& registry);
-  void Release(Window& w);
+  // The window is no longer running (its deadline entry goes too).
+  void Release(const std::string& job_id, int idx, Window& w);
   // An attempt of window `idx` ended badly; requeue or fail the job.
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
                      bool retryable);
@@ -172,6 +175,9 @@ class Scheduler {
   std::deque<std::pair<std::string, int>> pending_;
   std::vector<std::pair<std::string, v1::SegmentRef>> cancels_;
   std::vector<FinishRequest> finishes_;
+  // Every running window by deadline (deadline, job id, window index): ExpireDeadlines and
+  // NextDeadline cost O(log n) per loop turn instead of a scan of every job's windows.
+  std::set<std::tuple<transport::Clock::TimePoint, std::string, int>> deadlines_;
 };
 
 }  // namespace lodge::coordinator

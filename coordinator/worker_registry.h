@@ -8,6 +8,10 @@
 // a worker gets a segment only while it has fewer than `capacity` outstanding, and an answer
 // for an attempt it was never sent (a forged or repeated result) frees nothing.
 //
+// Cost (bench/cluster_sim, 2,000 workers): every query the server loop makes each turn is
+// O(log N) or O(answer), not O(N): free workers are kept ordered by load, and every worker by
+// last_seen and by last_sent, so Touch / MarkSent / a busy change re-file one entry.
+//
 // Thread safety: not thread-safe; owned by the coordinator's server thread.
 #ifndef LODGE_COORDINATOR_WORKER_REGISTRY_H_
 #define LODGE_COORDINATOR_WORKER_REGISTRY_H_
@@ -15,6 +19,7 @@
 #include <chrono>
 #include <map>
 #include <set>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -61,18 +66,30 @@ class WorkerRegistry {
   WorkerEntry* PickFree(const std::string& model_hash, const std::string* numerics = nullptr);
   // Whether any worker (busy or not) has this model hash and numerics.
   bool Has(const std::string& model_hash, const std::string& numerics) const;
-  // Records a segment sent to the worker.
-  static void AddOutstanding(WorkerEntry& worker, const std::string& key);
+  // Records a segment sent to the worker (a registered entry of this registry).
+  void AddOutstanding(WorkerEntry& worker, const std::string& key);
   // The worker answered attempt `key`: true if it was outstanding on it (and frees its slot).
-  static bool TakeOutstanding(WorkerEntry& worker, const std::string& key);
-  int TotalCapacity() const;
+  bool TakeOutstanding(WorkerEntry& worker, const std::string& key);
+  int TotalCapacity() const { return total_capacity_; }
   const std::map<std::string, WorkerEntry>& workers() const { return workers_; }
 
  private:
+  // Free workers, least loaded (busy / capacity) first, ties by identity: PickFree's order.
+  struct ByLoad {
+    bool operator()(const WorkerEntry* a, const WorkerEntry* b) const;
+  };
+  using TimeIndex = std::set<std::pair<transport::Clock::TimePoint, const WorkerEntry*>>;
+  void Unindex(const WorkerEntry& w);
+  void Index(const WorkerEntry& w);
+
   const transport::Clock* clock_;
   std::chrono::milliseconds interval_;
   int liveness_;
-  std::map<std::string, WorkerEntry> workers_;
+  std::map<std::string, WorkerEntry> workers_;  // nodes are stable: the indexes point in
+  std::set<const WorkerEntry*, ByLoad> free_;
+  TimeIndex by_seen_, by_sent_;
+  std::map<std::pair<std::string, std::string>, int> count_;  // (model hash, numerics) -> workers
+  int total_capacity_ = 0;
 };
 
 }  // namespace lodge::coordinator
