@@ -11,21 +11,25 @@
 //
 // The N workers live in this process: N DEALER sockets in one poll loop with one timer heap
 // (no thread per worker). Each sends the real READY, heartbeats every interval it has sent
-// nothing else, and answers each segment --segment-s later (to within one --tick-ms: the
-// loop polls the N sockets at most once a tick, zmq_poll being O(N)) with the real result of that
-// window (RunSegment of the tiny model, computed once at start-up). Cancels drop the pending
-// answer. A submitter thread keeps at least 2 N + one song's windows queued (JobSpec with a
-// features_path, as on shared storage); a status thread asks `status` of the newest job
-// every 50 ms on its own socket and records the latency.
+// nothing else, and answers each segment after --segment-s (+- --jitter, uniform: the workers'
+// phases spread out as on a real cluster) with the real result of that window (RunSegment of
+// the tiny model, computed once at start-up); the loop polls the N sockets at most once per
+// --tick-ms (zmq_poll is O(N)), and that wait counts as idle worker time. Cancels drop the
+// pending answer. --clients submitter threads (own sockets, one call in flight each) keep
+// 2 N + one song's windows queued (JobSpec with a features_path, as on shared storage); a
+// status thread asks `status` of the newest job every 50 ms on its own socket.
 //
 // Measured over a window of --duration-s after --warmup-s (the load average is printed too):
 //   segments/s       segment-seconds of compute done within the window / segment time / window
 //                    (fractional: a segment half inside the window counts one half)
 //   efficiency       segments/s / (N / segment time) = the workers' busy fraction
-//   coord CPU        utime + stime of the coordinator process (all its threads) / window wall;
-//                    and per segment (CPU seconds / segments): robust to other load
+//   coord CPU        utime + stime of the coordinator process (all its threads) / window wall,
+//                    and per segment (CPU seconds / segments: robust to other load)
+//   server thread    the same for the coordinator's busiest thread (its server thread, which
+//                    owns sockets, scheduler and store: the one that cannot be parallelized)
 //   RSS              VmRSS and VmHWM of the coordinator process at the end
 //   status p50/p99   latency of the status calls within the window
+//   simulator CPU    this process's CPU share (the workers, submitters and status client)
 //
 // Time may be scaled: --speedup K divides the segment time and the global stage time by K
 // (heartbeat interval and everything the coordinator does are unscaled), so K = 10 puts 10x
@@ -34,7 +38,8 @@
 //
 //   cluster_sim [--workers 10,100,500,1000,2000] [--segment-s 16.8] [--speedup 1]
 //               [--duration-s D] [--warmup-s W] [--global-ms 0] [--global-threads 1]
-//               [--dir /tmp/lodge-cluster-sim] [--frames 1024] [--tick-ms 2]
+//               [--dir /tmp/lodge-cluster-sim] [--store-dir DIR] [--frames 1024]
+//               [--tick-ms 2] [--clients 4] [--jitter 0.05]
 // Defaults: --workers 10, D = 3 segment times, W = 1 segment time + 2 s (a short run).
 #include <fcntl.h>
 #include <sys/wait.h>
@@ -47,10 +52,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <mutex>
 #include <queue>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -89,9 +96,12 @@ struct Flags {
   double duration_s = -1, warmup_s = -1;
   double global_ms = 0;
   int global_threads = 1;
-  double tick_ms = 2;  // the simulator's poll period
+  double tick_ms = 2;    // the simulator's poll period
+  int clients = 4;       // submitting clients (threads, one socket each)
+  double jitter = 0.05;  // segment time uniform in [1 - j, 1 + j] x segment_s / speedup
   int frames = 1024;
   std::string dir = "/tmp/lodge-cluster-sim";
+  std::string store_dir;  // the job store's directory (default: dir)
 };
 
 int Fail(const Status& st) {
@@ -159,8 +169,8 @@ int CoordinatorChild(const Flags& f, int ready_fd, const std::string& store) {
   coordinator::PipelineBackend real(*model, 1);
   auto plan = RealPlan(real, FeaturesPath(f));
   if (!plan.ok()) return Fail(plan.status());
-  const auto wait = std::chrono::microseconds(
-      static_cast<int64_t>(f.global_ms * 1000.0 / f.speedup));
+  const auto wait =
+      std::chrono::microseconds(static_cast<int64_t>(f.global_ms * 1000.0 / f.speedup));
   SimBackend backend(&real, *std::move(plan), wait);
   zmq::context_t context;
   transport::SystemClock clock;
@@ -186,8 +196,9 @@ int CoordinatorChild(const Flags& f, int ready_fd, const std::string& store) {
 
 // ---- /proc readings of the child ------------------------------------------------------------
 
-double ProcCpuSeconds(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+// utime + stime of a /proc/.../stat file (a process's, or a task's: /proc/P/task/T/stat).
+double StatCpuSeconds(const std::string& stat_path) {
+  std::ifstream in(stat_path);
   std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const size_t close_paren = s.rfind(')');
   if (close_paren == std::string::npos) return 0;
@@ -199,6 +210,34 @@ double ProcCpuSeconds(pid_t pid) {
     if (i == 15) stime = std::atof(field.c_str());
   }
   return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+double ProcCpuSeconds(pid_t pid) {
+  return StatCpuSeconds("/proc/" + std::to_string(pid) + "/stat");
+}
+
+// CPU seconds of each thread of `pid` (tid -> seconds).
+std::map<std::string, double> ThreadCpuSeconds(pid_t pid) {
+  std::map<std::string, double> out;
+  const std::string dir = "/proc/" + std::to_string(pid) + "/task";
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string tid = e.path().filename().string();
+    out[tid] = StatCpuSeconds(dir + "/" + tid + "/stat");
+  }
+  return out;
+}
+
+// The largest per-thread CPU increase between two readings: the coordinator's server thread
+// (the one thread that owns the sockets, the scheduler and the store).
+double BusiestThreadSeconds(const std::map<std::string, double>& a,
+                            const std::map<std::string, double>& b) {
+  double best = 0;
+  for (const auto& [tid, s] : b) {
+    auto it = a.find(tid);
+    best = std::max(best, s - (it == a.end() ? 0.0 : it->second));
+  }
+  return best;
 }
 
 double ProcStatusMb(pid_t pid, const char* key) {
@@ -240,6 +279,7 @@ struct SimWorker {
 struct RunResult {
   int workers = 0;
   double seg_per_s = 0, efficiency = 0, cpu_share = 0, cpu_ms_per_segment = 0;
+  double server_ms_per_segment = 0, server_share = 0, sim_share = 0;
   double rss_mb = 0, hwm_mb = 0, status_p50_ms = 0, status_p99_ms = 0;
   int64_t status_calls = 0, status_errors = 0, disconnects = 0, errors = 0;
   std::string load;
@@ -254,7 +294,9 @@ double Percentile(std::vector<double> v, double p) {
 class Simulation {
  public:
   Simulation(const Flags& f, int n, std::vector<v1::WorkerToCoordinator> results)
-      : f_(f), n_(n), results_(std::move(results)),
+      : f_(f),
+        n_(n),
+        results_(std::move(results)),
         segment_(std::chrono::duration_cast<Clock::duration>(Seconds(f.segment_s / f.speedup))) {}
 
   StatusOr<RunResult> Run(const std::string& self_exe);
@@ -264,6 +306,14 @@ class Simulation {
   void Send(int i, const v1::WorkerToCoordinator& msg);
   void OnMessage(int i, const v1::CoordinatorToWorker& msg, Clock::time_point now);
   void Fire(const Event& e, Clock::time_point now);
+  // The segment time with a uniform +-jitter (mean unchanged), so the workers' phases spread
+  // out as on a real cluster instead of staying in step from the common start.
+  Clock::duration SegmentTime() {
+    if (f_.jitter <= 0) return segment_;
+    std::uniform_real_distribution<double> d(1 - f_.jitter, 1 + f_.jitter);
+    return std::chrono::duration_cast<Clock::duration>(segment_ * d(rng_));
+  }
+  std::mt19937_64 rng_{16};
   void Account(const SimWorker& w, Clock::time_point end);
   void Submitter(const std::string& endpoint);
   void StatusProbe(const std::string& endpoint);
@@ -278,18 +328,19 @@ class Simulation {
   std::priority_queue<Event, std::vector<Event>, std::greater<Event>> events_;
   Clock::time_point window_start_, window_end_;
   double busy_seconds_ = 0;  // within the window
-  std::atomic<int64_t> completed_{0};
+  std::atomic<int64_t> completed_{0}, submitted_{0};
   std::atomic<bool> done_{false}, measuring_{false};
   std::mutex mu_;
-  std::string newest_job_;           // guarded by mu_
-  std::vector<double> status_ms_;    // guarded by mu_
-  int64_t status_errors_ = 0;        // guarded by mu_
+  std::string newest_job_;         // guarded by mu_
+  std::vector<double> status_ms_;  // guarded by mu_
+  int64_t status_errors_ = 0;      // guarded by mu_
   int64_t disconnects_ = 0, errors_ = 0;
-  std::string submit_error_;         // guarded by mu_
+  std::string submit_error_;  // guarded by mu_
 };
 
 void Simulation::Send(int i, const v1::WorkerToCoordinator& msg) {
-  Status st = transport::SendEnvelope(workers_[static_cast<size_t>(i)].socket, nullptr, msg, kMaxBytes);
+  Status st =
+      transport::SendEnvelope(workers_[static_cast<size_t>(i)].socket, nullptr, msg, kMaxBytes);
   if (!st.ok()) ++errors_;
   workers_[static_cast<size_t>(i)].last_sent = Clock::now();
 }
@@ -321,7 +372,7 @@ void Simulation::OnMessage(int i, const v1::CoordinatorToWorker& msg, Clock::tim
       w.job_id = msg.segment().job_id();
       w.window = msg.segment().window_index();
       w.attempt = msg.segment().attempt();
-      events_.push({now + segment_, i, false, ++w.serial});
+      events_.push({now + SegmentTime(), i, false, ++w.serial});
       break;
     }
     case v1::CoordinatorToWorker::kCancel:
@@ -369,7 +420,7 @@ void Simulation::Fire(const Event& e, Clock::time_point now) {
   v1::WorkerToCoordinator& r = results_[idx];
   r.mutable_result()->set_job_id(w.job_id);
   r.mutable_result()->set_attempt(w.attempt);
-  r.mutable_result()->set_compute_seconds(Seconds(segment_).count());
+  r.mutable_result()->set_compute_seconds(Seconds(now - w.started).count());
   Send(e.worker, r);
   Account(w, now);
   w.busy = false;
@@ -388,13 +439,14 @@ void Simulation::Submitter(const std::string& endpoint) {
     return;
   }
   const int64_t per_job = static_cast<int64_t>(results_.size());
-  int64_t submitted = 0;
   while (!done_) {
-    const int64_t outstanding = submitted * per_job - completed_.load();
+    // Reserve one job's windows, or wait while 2 N + one song's windows are out.
+    const int64_t outstanding = submitted_.load() * per_job - completed_.load();
     if (outstanding >= 2 * n_ + per_job) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       continue;
     }
+    submitted_.fetch_add(1);
     v1::ClientRequest req;
     *req.mutable_submit()->mutable_spec() = MakeSpec(FeaturesPath(f_));
     auto reply = (*client)->Call(req);
@@ -403,7 +455,6 @@ void Simulation::Submitter(const std::string& endpoint) {
       submit_error_ = reply.status().ToString();
       return;
     }
-    ++submitted;
     std::lock_guard<std::mutex> lock(mu_);
     newest_job_ = reply->submit().job_id();
   }
@@ -430,13 +481,16 @@ void Simulation::StatusProbe(const std::string& endpoint) {
     const double ms = Seconds(Clock::now() - t0).count() * 1e3;
     if (!measuring_) continue;
     std::lock_guard<std::mutex> lock(mu_);
-    if (reply.ok()) status_ms_.push_back(ms);
-    else ++status_errors_;
+    if (reply.ok())
+      status_ms_.push_back(ms);
+    else
+      ++status_errors_;
   }
 }
 
 StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
-  const std::string store = f_.dir + "/jobs-" + std::to_string(n_) + ".db";
+  const std::string store =
+      (f_.store_dir.empty() ? f_.dir : f_.store_dir) + "/jobs-" + std::to_string(n_) + ".db";
   for (const char* suffix : {"", "-wal", "-shm", ".lock"}) std::remove((store + suffix).c_str());
   int ready_pipe[2], stop_pipe[2];
   if (pipe(ready_pipe) != 0 || pipe(stop_pipe) != 0) return InternalError("pipe");
@@ -454,10 +508,9 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
     dup2(stop_pipe[0], STDIN_FILENO);
     close(stop_pipe[1]);
     close(ready_pipe[0]);
-    execl(self_exe.c_str(), self_exe.c_str(), "--coordinator-child", dur, "--store",
-          store.c_str(), "--dir", f_.dir.c_str(), "--segment-s", seg, "--speedup", spd,
-          "--global-ms", gms, "--global-threads", gth, "--frames", frm,
-          static_cast<char*>(nullptr));
+    execl(self_exe.c_str(), self_exe.c_str(), "--coordinator-child", dur, "--store", store.c_str(),
+          "--dir", f_.dir.c_str(), "--segment-s", seg, "--speedup", spd, "--global-ms", gms,
+          "--global-threads", gth, "--frames", frm, static_cast<char*>(nullptr));
     _exit(127);
   }
   close(ready_pipe[1]);
@@ -482,16 +535,19 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
   workers_.reserve(static_cast<size_t>(n_));
   const auto interval = std::chrono::milliseconds(transport::kDefaultHeartbeatMs);
   for (int i = 0; i < n_; ++i) {
-    workers_.push_back({zmq::socket_t(context_, zmq::socket_type::dealer), {}, false, 0, {}, {}, 0, 0});
+    workers_.push_back(
+        {zmq::socket_t(context_, zmq::socket_type::dealer), {}, false, 0, {}, {}, 0, 0});
     zmq::socket_t& s = workers_.back().socket;
     s.set(zmq::sockopt::linger, 0);
-    s.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(kMaxBytes) + transport::kZmqMaxMsgSlackBytes);
+    s.set(zmq::sockopt::maxmsgsize,
+          static_cast<int64_t>(kMaxBytes) + transport::kZmqMaxMsgSlackBytes);
     s.connect(worker_ep);
     Ready(i);
     // Heartbeats spread over one interval.
     events_.push({Clock::now() + interval * (i + 1) / n_, i, true, 0});
   }
-  std::thread submitter([&] { Submitter(client_ep); });
+  std::vector<std::thread> submitters;
+  for (int k = 0; k < f_.clients; ++k) submitters.emplace_back([&] { Submitter(client_ep); });
   std::thread prober([&] { StatusProbe(client_ep); });
 
   const double seg_s = f_.segment_s / f_.speedup;
@@ -500,11 +556,13 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
   const auto t0 = Clock::now();
   window_start_ = t0 + std::chrono::duration_cast<Clock::duration>(Seconds(warmup));
   window_end_ = window_start_ + std::chrono::duration_cast<Clock::duration>(Seconds(duration));
-  double cpu0 = 0;
+  double cpu0 = 0, sim_cpu0 = 0;
+  std::map<std::string, double> threads0;
   bool started = false;
   std::vector<zmq::pollitem_t> items(static_cast<size_t>(n_));
   for (int i = 0; i < n_; ++i) {
-    items[static_cast<size_t>(i)] = {workers_[static_cast<size_t>(i)].socket.handle(), 0, ZMQ_POLLIN, 0};
+    items[static_cast<size_t>(i)] = {workers_[static_cast<size_t>(i)].socket.handle(), 0,
+                                     ZMQ_POLLIN, 0};
   }
   v1::CoordinatorToWorker msg;
   // At most one poll of the N sockets per tick (zmq_poll is O(N)): a message or a timer waits
@@ -518,6 +576,8 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
     if (!started && now >= window_start_) {
       started = true;
       cpu0 = ProcCpuSeconds(pid);
+      threads0 = ThreadCpuSeconds(pid);
+      sim_cpu0 = ProcCpuSeconds(getpid());
       measuring_ = true;
     }
     if (now >= window_end_) break;
@@ -530,7 +590,8 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
     for (int i = 0; i < n_; ++i) {
       if (!(items[static_cast<size_t>(i)].revents & ZMQ_POLLIN)) continue;
       for (;;) {
-        auto env = transport::ReceiveEnvelope(workers_[static_cast<size_t>(i)].socket, false, kMaxBytes);
+        auto env =
+            transport::ReceiveEnvelope(workers_[static_cast<size_t>(i)].socket, false, kMaxBytes);
         if (!env.ok()) {
           if (env.status().code() != StatusCode::kUnavailable) ++errors_;
           break;
@@ -549,6 +610,8 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
     }
   }
   const double cpu1 = ProcCpuSeconds(pid);
+  const double server_cpu = BusiestThreadSeconds(threads0, ThreadCpuSeconds(pid));
+  const double sim_cpu = ProcCpuSeconds(getpid()) - sim_cpu0;
   measuring_ = false;
   for (const SimWorker& w : workers_) {
     if (w.busy) Account(w, window_end_);
@@ -559,7 +622,7 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
   r.rss_mb = ProcStatusMb(pid, "VmRSS:");
   r.hwm_mb = ProcStatusMb(pid, "VmHWM:");
   done_ = true;
-  submitter.join();
+  for (std::thread& t : submitters) t.join();
   prober.join();
   workers_.clear();
   close(stop_pipe[1]);
@@ -577,6 +640,9 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
   r.efficiency = r.seg_per_s / (n_ / seg_s);
   r.cpu_share = (cpu1 - cpu0) / duration;
   r.cpu_ms_per_segment = r.seg_per_s > 0 ? (cpu1 - cpu0) / (r.seg_per_s * duration) * 1e3 : 0;
+  r.server_ms_per_segment = r.seg_per_s > 0 ? server_cpu / (r.seg_per_s * duration) * 1e3 : 0;
+  r.server_share = server_cpu / duration;
+  r.sim_share = sim_cpu / duration;
   r.disconnects = disconnects_;
   r.errors = errors_;
   for (const char* suffix : {"", "-wal", "-shm", ".lock"}) std::remove((store + suffix).c_str());
@@ -587,10 +653,11 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
 
 Status Prepare(const Flags& f) {
   LODGE_RETURN_IF_ERROR(MakeDirectories(f.dir));
-  LODGE_RETURN_IF_ERROR(bundle::WriteRandomBundle(BundlePath(f),
-                                                  bundle::PresetConfig(bundle::Preset::kTiny), 1));
+  LODGE_RETURN_IF_ERROR(
+      bundle::WriteRandomBundle(BundlePath(f), bundle::PresetConfig(bundle::Preset::kTiny), 1));
   std::vector<float> feats(static_cast<size_t>(f.frames) * 35);
-  for (size_t i = 0; i < feats.size(); ++i) feats[i] = static_cast<float>(std::sin(0.01 * static_cast<double>(i)));
+  for (size_t i = 0; i < feats.size(); ++i)
+    feats[i] = static_cast<float>(std::sin(0.01 * static_cast<double>(i)));
   const auto npy = SerializeNpy(MakeNpyFloat32({f.frames, 35}, feats.data()));
   return WriteFileAtomically(FeaturesPath(f), npy.data(), npy.size());
 }
@@ -604,11 +671,12 @@ StatusOr<std::vector<v1::WorkerToCoordinator>> PrecomputeResults(const Flags& f)
   auto ws = pipeline::MakeSegmentWorkspace(*model);
   for (size_t i = 0; i < plan.tasks.size(); ++i) {
     LODGE_ASSIGN_OR_RETURN(pipeline::SegmentJob job, transport::SegmentJobFromProto(plan.tasks[i]));
-    LODGE_ASSIGN_OR_RETURN(pipeline::SegmentResult res, pipeline::RunSegment(*model, job, ws.get()));
+    LODGE_ASSIGN_OR_RETURN(pipeline::SegmentResult res,
+                           pipeline::RunSegment(*model, job, ws.get()));
     v1::WorkerToCoordinator msg;
     msg.mutable_result()->set_window_index(static_cast<int>(i));
-    transport::SegmentResultToProto(res, plan.tasks[i].nfeats(), msg.mutable_result()->mutable_motion(),
-                                    nullptr);
+    transport::SegmentResultToProto(res, plan.tasks[i].nfeats(),
+                                    msg.mutable_result()->mutable_motion(), nullptr);
     out.push_back(std::move(msg));
   }
   return out;
@@ -624,7 +692,8 @@ StatusOr<Flags> ParseFlags(int argc, char** argv, int* child_fd, std::string* st
       char* end = nullptr;
       const double d = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(d >= lo)) {
-        return InvalidArgumentError("flag " + a + ": '" + v + "' is not a number >= " + std::to_string(lo));
+        return InvalidArgumentError("flag " + a + ": '" + v +
+                                    "' is not a number >= " + std::to_string(lo));
       }
       return d;
     };
@@ -634,24 +703,42 @@ StatusOr<Flags> ParseFlags(int argc, char** argv, int* child_fd, std::string* st
       std::string item;
       while (std::getline(ss, item, ',')) {
         const int n = std::atoi(item.c_str());
-        if (n < 1 || n > 10000) return InvalidArgumentError("--workers: '" + item + "' is not in [1, 10000]");
+        if (n < 1 || n > 10000)
+          return InvalidArgumentError("--workers: '" + item + "' is not in [1, 10000]");
         f.workers.push_back(n);
       }
-    } else if (a == "--segment-s") { LODGE_ASSIGN_OR_RETURN(f.segment_s, num(1e-3));
-    } else if (a == "--speedup") { LODGE_ASSIGN_OR_RETURN(f.speedup, num(1e-3));
-    } else if (a == "--duration-s") { LODGE_ASSIGN_OR_RETURN(f.duration_s, num(1e-3));
-    } else if (a == "--warmup-s") { LODGE_ASSIGN_OR_RETURN(f.warmup_s, num(0));
-    } else if (a == "--global-ms") { LODGE_ASSIGN_OR_RETURN(f.global_ms, num(0));
+    } else if (a == "--segment-s") {
+      LODGE_ASSIGN_OR_RETURN(f.segment_s, num(1e-3));
+    } else if (a == "--speedup") {
+      LODGE_ASSIGN_OR_RETURN(f.speedup, num(1e-3));
+    } else if (a == "--duration-s") {
+      LODGE_ASSIGN_OR_RETURN(f.duration_s, num(1e-3));
+    } else if (a == "--warmup-s") {
+      LODGE_ASSIGN_OR_RETURN(f.warmup_s, num(0));
+    } else if (a == "--global-ms") {
+      LODGE_ASSIGN_OR_RETURN(f.global_ms, num(0));
     } else if (a == "--global-threads") {
       LODGE_ASSIGN_OR_RETURN(double d, num(1));
       f.global_threads = static_cast<int>(d);
     } else if (a == "--frames") {
       LODGE_ASSIGN_OR_RETURN(double d, num(256));
       f.frames = static_cast<int>(d);
-    } else if (a == "--tick-ms") { LODGE_ASSIGN_OR_RETURN(f.tick_ms, num(0));
-    } else if (a == "--dir") { f.dir = v;
-    } else if (a == "--coordinator-child") { *child_fd = std::atoi(v.c_str());
-    } else if (a == "--store") { *store = v;
+    } else if (a == "--jitter") {
+      LODGE_ASSIGN_OR_RETURN(f.jitter, num(0));
+      if (f.jitter >= 1) return InvalidArgumentError("--jitter must be < 1");
+    } else if (a == "--clients") {
+      LODGE_ASSIGN_OR_RETURN(double d, num(1));
+      f.clients = static_cast<int>(d);
+    } else if (a == "--tick-ms") {
+      LODGE_ASSIGN_OR_RETURN(f.tick_ms, num(0));
+    } else if (a == "--dir") {
+      f.dir = v;
+    } else if (a == "--store-dir") {
+      f.store_dir = v;
+    } else if (a == "--coordinator-child") {
+      *child_fd = std::atoi(v.c_str());
+    } else if (a == "--store") {
+      *store = v;
     } else {
       return InvalidArgumentError("unknown flag " + a);
     }
@@ -675,26 +762,32 @@ int main(int argc, char** argv) {
   const ssize_t len = readlink("/proc/self/exe", self, sizeof self - 1);
   if (len <= 0) return Fail(InternalError("readlink /proc/self/exe"));
   self[len] = '\0';
-  std::printf("segment %.3f s simulated (%.2f s / speedup %g), %zu windows per song, global stage "
-              "%.0f ms on %d thread(s)\n",
-              f.segment_s / f.speedup, f.segment_s, f.speedup, results->size(),
-              f.global_ms / f.speedup, f.global_threads);
-  std::printf("| N | segments/s | ideal | efficiency | coord CPU | coord CPU ms/seg | RSS MB (peak) "
-              "| status p50 / p99 ms | load avg |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "segment %.3f s simulated (%.2f s / speedup %g), %zu windows per song, global stage "
+      "%.0f ms on %d thread(s)\n",
+      f.segment_s / f.speedup, f.segment_s, f.speedup, results->size(), f.global_ms / f.speedup,
+      f.global_threads);
+  std::printf(
+      "| N | segments/s | ideal | efficiency | coord CPU | coord CPU ms/seg | server thread "
+      "CPU, ms/seg | RSS MB (peak) | status p50 / p99 ms | simulator CPU | load avg |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
   for (int n : f.workers) {
     Simulation sim(f, n, *results);
     auto r = sim.Run(self);
     if (!r.ok()) return Fail(r.status());
     const double ideal = n / (f.segment_s / f.speedup);
-    std::printf("| %d | %.2f | %.2f | %.1f %% | %.2f %% | %.3f | %.0f (%.0f) | %.1f / %.1f | %s |\n",
-                n, r->seg_per_s, ideal, 100 * r->efficiency, 100 * r->cpu_share,
-                r->cpu_ms_per_segment, r->rss_mb, r->hwm_mb, r->status_p50_ms, r->status_p99_ms,
-                r->load.c_str());
+    std::printf(
+        "| %d | %.2f | %.2f | %.1f %% | %.1f %% | %.2f | %.1f %%, %.2f | %.0f (%.0f) | "
+        "%.1f / %.1f | %.0f %% | %s |\n",
+        n, r->seg_per_s, ideal, 100 * r->efficiency, 100 * r->cpu_share, r->cpu_ms_per_segment,
+        100 * r->server_share, r->server_ms_per_segment, r->rss_mb, r->hwm_mb, r->status_p50_ms,
+        r->status_p99_ms, 100 * r->sim_share, r->load.c_str());
     if (r->disconnects || r->errors || r->status_errors) {
       std::printf("  (N=%d: %lld disconnects, %lld errors, %lld failed status calls of %lld)\n", n,
                   static_cast<long long>(r->disconnects), static_cast<long long>(r->errors),
-                  static_cast<long long>(r->status_errors), static_cast<long long>(r->status_calls));
+                  static_cast<long long>(r->status_errors),
+                  static_cast<long long>(r->status_calls));
     }
     std::fflush(stdout);
   }

@@ -6,6 +6,8 @@
 #include <map>
 #include <memory>
 #include <new>
+#include <utility>
+#include <vector>
 
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
@@ -106,7 +108,13 @@ class Coordinator::Server {
   std::unique_ptr<transport::HandshakeMonitor> worker_monitor_, client_monitor_;
   void LogHandshakeFailures(transport::HandshakeMonitor& monitor, const char* side);
   void SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg);
+  // Sends the reply (`st` not OK: the error instead), or, while the client messages of a tick
+  // are read, queues it until that tick's store writes are committed (FlushReplies).
   void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
+  void SendReply(const std::string& id, v1::ClientReply& reply);
+  void FlushReplies();
+  bool defer_replies_ = false;
+  std::vector<std::pair<std::string, v1::ClientReply>> deferred_replies_;
   // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
   // whose windows are all done on finish_pool_, so that no plan (however slow, or stuck on a
   // path) delays a finished job.
@@ -380,6 +388,18 @@ void Coordinator::Server::ReplyClient(const std::string& id, v1::ClientReply& re
     reply.clear_kind();
     transport::StatusToProto(st, reply.mutable_error());
   }
+  if (defer_replies_) {
+    deferred_replies_.emplace_back(id, std::move(reply));
+    return;
+  }
+  SendReply(id, reply);
+}
+
+void Coordinator::Server::FlushReplies() {
+  for (auto& [id, reply] : std::exchange(deferred_replies_, {})) SendReply(id, reply);
+}
+
+void Coordinator::Server::SendReply(const std::string& id, v1::ClientReply& reply) {
   Status sent = transport::SendEnvelope(clients_, &id, reply, opt().max_message_bytes);
   if (sent.code() == StatusCode::kResourceExhausted) {
     // E.g. the motion of a very long song in a Fetch: answer with the reason instead.
@@ -707,8 +727,14 @@ Status Coordinator::Server::Loop() {
         CommitTick(batch);
       }
       if (items[1].revents & ZMQ_POLLIN) {
+        // Submits, cancels and retries of one turn: one commit, then the replies.
+        JobStore::Batch batch(store_.get());
+        defer_replies_ = true;
         for (int n = 0; n < kMaxMessagesPerTurn && HandleClientMessage(); ++n) {
         }
+        defer_replies_ = false;
+        CommitTick(batch);
+        FlushReplies();
       }
       if (items[2].revents & ZMQ_POLLIN) {
         zmq::message_t m;
@@ -737,6 +763,8 @@ Status Coordinator::Server::Loop() {
     } catch (...) {
       // Nothing escapes the server thread: the coordinator keeps serving.
       log_->error("{}", FromException("server loop").ToString());
+      defer_replies_ = false;
+      FlushReplies();
     }
   }
   AnswerWatches(/*all=*/true);

@@ -35,7 +35,8 @@ CREATE TABLE IF NOT EXISTS results(
 class Stmt {
  public:
   Stmt(sqlite3* db, const char* sql) { rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr); }
-  explicit Stmt(sqlite3_stmt* cached) : stmt_(cached), rc_(cached ? SQLITE_OK : SQLITE_ERROR), owned_(false) {}
+  explicit Stmt(sqlite3_stmt* cached)
+      : stmt_(cached), rc_(cached ? SQLITE_OK : SQLITE_ERROR), owned_(false) {}
   ~Stmt() {
     if (owned_) {
       sqlite3_finalize(stmt_);
