@@ -19,7 +19,8 @@
 // 2 N + one song's windows queued (JobSpec with a features_path, as on shared storage); a
 // status thread asks `status` of the newest job every 50 ms on its own socket.
 //
-// Measured over a window of --duration-s after --warmup-s (the load average is printed too):
+// Measured over a window of --duration-s that starts --warmup-s after the ramp (every worker
+// has had its first segment; "ramp s" in the table; the load average is printed too):
 //   segments/s       segment-seconds of compute done within the window / segment time / window
 //                    (fractional: a segment half inside the window counts one half)
 //   efficiency       segments/s / (N / segment time) = the workers' busy fraction
@@ -40,7 +41,7 @@
 //               [--duration-s D] [--warmup-s W] [--global-ms 0] [--global-threads 1]
 //               [--dir /tmp/lodge-cluster-sim] [--store-dir DIR] [--frames 1024]
 //               [--tick-ms 2] [--clients 4] [--jitter 0.05]
-// Defaults: --workers 10, D = 3 segment times, W = 1 segment time + 2 s (a short run).
+// Defaults: --workers 10, D = 3 segment times, W = 1 segment time (a short run).
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -86,6 +87,7 @@ using Seconds = std::chrono::duration<double>;
 
 constexpr int kGlobalSteps = 2;  // the one real plan at start-up: its values do not matter
 constexpr int kStatusPeriodMs = 50;
+constexpr auto kMaxRamp = std::chrono::seconds(300);
 constexpr int kZmqMaxSockets = 16384;
 constexpr size_t kMaxBytes = transport::kDefaultMaxMessageBytes;
 
@@ -274,12 +276,13 @@ struct SimWorker {
   Clock::time_point started;
   std::string job_id;
   int window = 0, attempt = 0;
+  bool ever_busy = false;
 };
 
 struct RunResult {
   int workers = 0;
   double seg_per_s = 0, efficiency = 0, cpu_share = 0, cpu_ms_per_segment = 0;
-  double server_ms_per_segment = 0, server_share = 0, sim_share = 0;
+  double server_ms_per_segment = 0, server_share = 0, sim_share = 0, ramp_s = -1;
   double rss_mb = 0, hwm_mb = 0, status_p50_ms = 0, status_p99_ms = 0;
   int64_t status_calls = 0, status_errors = 0, disconnects = 0, errors = 0;
   std::string load;
@@ -328,6 +331,8 @@ class Simulation {
   std::priority_queue<Event, std::vector<Event>, std::greater<Event>> events_;
   Clock::time_point window_start_, window_end_;
   double busy_seconds_ = 0;  // within the window
+  int ever_busy_ = 0;        // workers that got a segment
+  double ramp_s_ = -1;       // until every worker got one
   std::atomic<int64_t> completed_{0}, submitted_{0};
   std::atomic<bool> done_{false}, measuring_{false};
   std::mutex mu_;
@@ -367,6 +372,10 @@ void Simulation::OnMessage(int i, const v1::CoordinatorToWorker& msg, Clock::tim
   switch (msg.kind_case()) {
     case v1::CoordinatorToWorker::kSegment: {
       if (w.busy) Account(w, now);  // a second task replaces the first (capacity 1)
+      if (!w.ever_busy) {
+        w.ever_busy = true;
+        ++ever_busy_;
+      }
       w.busy = true;
       w.started = now;
       w.job_id = msg.segment().job_id();
@@ -551,11 +560,17 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
   std::thread prober([&] { StatusProbe(client_ep); });
 
   const double seg_s = f_.segment_s / f_.speedup;
-  const double warmup = f_.warmup_s >= 0 ? f_.warmup_s : seg_s + 2.0;
+  const double warmup = f_.warmup_s >= 0 ? f_.warmup_s : seg_s;
   const double duration = f_.duration_s > 0 ? f_.duration_s : 3 * seg_s;
   const auto t0 = Clock::now();
-  window_start_ = t0 + std::chrono::duration_cast<Clock::duration>(Seconds(warmup));
-  window_end_ = window_start_ + std::chrono::duration_cast<Clock::duration>(Seconds(duration));
+  auto place_window = [&](Clock::time_point ramped) {
+    window_start_ = ramped + std::chrono::duration_cast<Clock::duration>(Seconds(warmup));
+    window_end_ = window_start_ + std::chrono::duration_cast<Clock::duration>(Seconds(duration));
+  };
+  // The window starts `warmup` after every worker got its first segment (the ramp: READYs,
+  // the first 2 N windows submitted and planned), or after kMaxRamp at the latest.
+  place_window(t0 + kMaxRamp);
+  bool ramped = false;
   double cpu0 = 0, sim_cpu0 = 0;
   std::map<std::string, double> threads0;
   bool started = false;
@@ -573,6 +588,11 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
     if (Clock::now() - last_poll < tick) std::this_thread::sleep_until(last_poll + tick);
     auto now = Clock::now();
     last_poll = now;
+    if (!ramped && ever_busy_ == n_) {
+      ramped = true;
+      ramp_s_ = Seconds(now - t0).count();
+      place_window(now);
+    }
     if (!started && now >= window_start_) {
       started = true;
       cpu0 = ProcCpuSeconds(pid);
@@ -643,6 +663,7 @@ StatusOr<RunResult> Simulation::Run(const std::string& self_exe) {
   r.server_ms_per_segment = r.seg_per_s > 0 ? server_cpu / (r.seg_per_s * duration) * 1e3 : 0;
   r.server_share = server_cpu / duration;
   r.sim_share = sim_cpu / duration;
+  r.ramp_s = ramp_s_;
   r.disconnects = disconnects_;
   r.errors = errors_;
   for (const char* suffix : {"", "-wal", "-shm", ".lock"}) std::remove((store + suffix).c_str());

@@ -42,7 +42,7 @@ TEST(WorkerRegistryIndexTest, PicksTheLeastLoadedFreeWorkerTiesByIdentity) {
   reg.Add(Entry("b", 1));
   reg.Add(Entry("z", 8, "fake:other-model"));
   EXPECT_EQ(reg.TotalCapacity(), 15);
-  EXPECT_EQ(PickedId(reg), "a");  // all idle: identity order
+  EXPECT_EQ(PickedId(reg), "a");                // all idle: identity order
   reg.AddOutstanding(*reg.Find("a"), "j/0/1");  // a 1/2
   EXPECT_EQ(PickedId(reg), "b");                // b, c idle
   reg.AddOutstanding(*reg.Find("b"), "j/1/1");  // b full
