@@ -790,8 +790,8 @@ int main(int argc, char** argv) {
       f.global_threads);
   std::printf(
       "| N | segments/s | ideal | efficiency | coord CPU | coord CPU ms/seg | server thread "
-      "CPU, ms/seg | RSS MB (peak) | status p50 / p99 ms | simulator CPU | load avg |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "CPU, ms/seg | RSS MB (peak) | status p50 / p99 ms | simulator CPU | ramp s | load avg |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
   for (int n : f.workers) {
     Simulation sim(f, n, *results);
@@ -800,10 +800,10 @@ int main(int argc, char** argv) {
     const double ideal = n / (f.segment_s / f.speedup);
     std::printf(
         "| %d | %.2f | %.2f | %.1f %% | %.1f %% | %.2f | %.1f %%, %.2f | %.0f (%.0f) | "
-        "%.1f / %.1f | %.0f %% | %s |\n",
+        "%.1f / %.1f | %.0f %% | %.1f | %s |\n",
         n, r->seg_per_s, ideal, 100 * r->efficiency, 100 * r->cpu_share, r->cpu_ms_per_segment,
         100 * r->server_share, r->server_ms_per_segment, r->rss_mb, r->hwm_mb, r->status_p50_ms,
-        r->status_p99_ms, 100 * r->sim_share, r->load.c_str());
+        r->status_p99_ms, 100 * r->sim_share, r->ramp_s, r->load.c_str());
     if (r->disconnects || r->errors || r->status_errors) {
       std::printf("  (N=%d: %lld disconnects, %lld errors, %lld failed status calls of %lld)\n", n,
                   static_cast<long long>(r->disconnects), static_cast<long long>(r->errors),
