@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 #include <new>
+#include <utility>
+#include <vector>
 
 #include "common/base/file_util.h"
 #include "common/base/logging.h"
@@ -111,7 +113,13 @@ class Coordinator::Server {
   std::unique_ptr<transport::HandshakeMonitor> worker_monitor_, client_monitor_;
   void LogHandshakeFailures(transport::HandshakeMonitor& monitor, const char* side);
   void SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg);
+  // Sends the reply (`st` not OK: the error instead), or, while the client messages of a tick
+  // are read, queues it until that tick's store writes are committed (FlushReplies).
   void ReplyClient(const std::string& id, v1::ClientReply& reply, const Status& st);
+  void SendReply(const std::string& id, v1::ClientReply& reply);
+  void FlushReplies();
+  bool defer_replies_ = false;
+  std::vector<std::pair<std::string, v1::ClientReply>> deferred_replies_;
   // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
   // whose windows are all done on finish_pool_, so that no plan (however slow, or stuck on a
   // path) delays a finished job.
@@ -134,8 +142,13 @@ class Coordinator::Server {
                             const std::atomic<bool>& cancelled, PlanProgress* progress,
                             const OffThreadStage<T>& stage) const;
   void PostFinishes();
-  // Evictions only when may_evict (every queued worker message has been read).
-  void Housekeeping(bool may_evict);
+  // Evictions only when may_evict (every queued worker message has been read), deadlines, and
+  // the windows to dispatch (store writes only: the caller commits, then SendWork sends).
+  std::vector<Dispatch> Housekeeping(bool may_evict);
+  // Sends the dispatches, then the scheduler's cancels and the heartbeats due.
+  void SendWork(std::vector<Dispatch> dispatches);
+  // Commits one loop tick's store writes (JobStore::Batch); a failure is logged (job_store.h).
+  void CommitTick(JobStore::Batch& batch);
   void AnswerWatches(bool all);
 
   struct Watch {
@@ -234,6 +247,11 @@ Status Coordinator::Server::Setup() {
              owner_->backend_->model_hash().substr(0, 12), opt().store_path,
              opt().curve_keys ? ", CURVE" : "");
   return OkStatus();
+}
+
+void Coordinator::Server::CommitTick(JobStore::Batch& batch) {
+  Status st = batch.Commit();
+  if (!st.ok()) log_->error("job store: one loop tick's writes were lost: {}", st.ToString());
 }
 
 void Coordinator::Server::SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg) {
@@ -404,6 +422,18 @@ void Coordinator::Server::ReplyClient(const std::string& id, v1::ClientReply& re
     reply.clear_kind();
     transport::StatusToProto(st, reply.mutable_error());
   }
+  if (defer_replies_) {
+    deferred_replies_.emplace_back(id, std::move(reply));
+    return;
+  }
+  SendReply(id, reply);
+}
+
+void Coordinator::Server::FlushReplies() {
+  for (auto& [id, reply] : std::exchange(deferred_replies_, {})) SendReply(id, reply);
+}
+
+void Coordinator::Server::SendReply(const std::string& id, v1::ClientReply& reply) {
   Status sent = transport::SendEnvelope(clients_, &id, reply, opt().max_message_bytes);
   if (sent.code() == StatusCode::kResourceExhausted) {
     // E.g. the motion of a very long song in a Fetch: answer with the reason instead.
@@ -742,7 +772,7 @@ void Coordinator::Server::AnswerWatch(const Watch& w) {
   ReplyClient(w.client, reply, info.ok() ? OkStatus() : info.status());
 }
 
-void Coordinator::Server::Housekeeping(bool may_evict) {
+std::vector<Dispatch> Coordinator::Server::Housekeeping(bool may_evict) {
   for (const std::string& id : may_evict ? registry_.Expired() : std::vector<std::string>{}) {
     const WorkerEntry* w = registry_.Find(id);
     const std::string name = w->name;
@@ -762,7 +792,11 @@ void Coordinator::Server::Housekeeping(bool may_evict) {
                                  (our_stall ? " following a coordinator stall" : ""));
   }
   scheduler_->ExpireDeadlines();
-  for (Dispatch& d : scheduler_->AssignWork(registry_)) {
+  return scheduler_->AssignWork(registry_);
+}
+
+void Coordinator::Server::SendWork(std::vector<Dispatch> dispatches) {
+  for (Dispatch& d : dispatches) {
     v1::CoordinatorToWorker msg;
     if (d.global) {
       *msg.mutable_global() = std::move(*d.global);
@@ -825,13 +859,23 @@ Status Coordinator::Server::Loop() {
       // batch per turn so neither socket starves the other.
       bool workers_drained = true;
       if (items[0].revents & ZMQ_POLLIN) {
+        // The batch's results are committed before anything of them is visible: the status
+        // replies and dispatches below come after.
+        JobStore::Batch batch(store_.get());
         int n = 0;
         while (n < kMaxMessagesPerTurn && HandleWorkerMessage()) ++n;
         workers_drained = n < kMaxMessagesPerTurn;
+        CommitTick(batch);
       }
       if (items[1].revents & ZMQ_POLLIN) {
+        // Submits, cancels and retries of one turn: one commit, then the replies.
+        JobStore::Batch batch(store_.get());
+        defer_replies_ = true;
         for (int n = 0; n < kMaxMessagesPerTurn && HandleClientMessage(); ++n) {
         }
+        defer_replies_ = false;
+        CommitTick(batch);
+        FlushReplies();
       }
       if (items[2].revents & ZMQ_POLLIN) {
         zmq::message_t m;
@@ -844,9 +888,16 @@ Status Coordinator::Server::Loop() {
       if (client_monitor_ && (items[4].revents & ZMQ_POLLIN)) {
         LogHandshakeFailures(*client_monitor_, "client");
       }
-      finish_pool_->RunCompletions();
-      plan_pool_->RunCompletions();
-      Housekeeping(workers_drained);
+      std::vector<Dispatch> dispatches;
+      {
+        // One commit for the tick's plans, ends, evictions and attempts, before any is sent.
+        JobStore::Batch batch(store_.get());
+        finish_pool_->RunCompletions();
+        plan_pool_->RunCompletions();
+        dispatches = Housekeeping(workers_drained);
+        CommitTick(batch);
+      }
+      SendWork(std::move(dispatches));
       PostFinishes();
       PostGlobalBuilds();
       AnswerWatches(/*all=*/false);
@@ -854,6 +905,8 @@ Status Coordinator::Server::Loop() {
     } catch (...) {
       // Nothing escapes the server thread: the coordinator keeps serving.
       log_->error("{}", FromException("server loop").ToString());
+      defer_replies_ = false;
+      FlushReplies();
     }
   }
   AnswerWatches(/*all=*/true);

@@ -278,7 +278,8 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
     w.worker = worker->identity;
     w.started = clock_->Now();
     w.deadline = w.started + options_.segment_deadline;
-    WorkerRegistry::AddOutstanding(*worker, KeyOf(*job, idx, w.attempt));
+    deadlines_.insert({w.deadline, job_id, idx});
+    registry.AddOutstanding(*worker, KeyOf(*job, idx, w.attempt));
     LogStoreError(store_->StartAttempt(job_id, StoreIdx(*job, idx), w.attempt, worker->name,
                                        clock_->WallSeconds()));
     Dispatch d;
@@ -296,8 +297,9 @@ std::vector<Dispatch> Scheduler::AssignWork(WorkerRegistry& registry) {
   return out;
 }
 
-void Scheduler::Release(Window& w) {
+void Scheduler::Release(const std::string& job_id, int idx, Window& w) {
   // The worker's busy count drops when its result (or its CANCELLED reply) arrives.
+  if (w.running) deadlines_.erase({w.deadline, job_id, idx});
   w.running = false;
   w.worker.clear();
 }
@@ -358,7 +360,7 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   // frees that worker's slot; nothing else does. The key names the task kind too.
   const std::string key =
       AttemptKey(ref.job_id, ref.global ? GlobalAttemptIdx(idx) : idx, ref.attempt);
-  if (worker == nullptr || idx < 0 || !WorkerRegistry::TakeOutstanding(*worker, key)) {
+  if (worker == nullptr || idx < 0 || !registry.TakeOutstanding(*worker, key)) {
     return PermissionDeniedError("worker " + (worker ? worker->name : transport::PeerName(identity)) +
                                  " sent a result for " + what + ", which was not sent to it");
   }
@@ -375,7 +377,7 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   const Status worker_status = transport::StatusFromProto(error);
   if (!worker_status.ok()) {
     if (!current) return OkStatus();
-    Release(w);
+    Release(job->row.id, idx, w);
     AttemptFailed(*job, idx, "failed", worker_status.WithContext("worker"),
                   IsRetryable(worker_status.code()));
     return OkStatus();
@@ -389,7 +391,7 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   if (!bad.ok()) {
     log->warn("rejecting result from worker {}: {}", worker->name, bad.ToString());
     if (current) {
-      Release(w);
+      Release(job->row.id, idx, w);
       AttemptFailed(*job, idx, "failed", bad, /*retryable=*/true);
     }
     // A result of another shape than its task's is no computation of that task: a lie.
@@ -415,7 +417,7 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   if (!st.ok()) {
     log->error("{}", st.ToString());
     if (current) {
-      Release(w);
+      Release(job->row.id, idx, w);
       AttemptFailed(*job, idx, "failed", st, /*retryable=*/true);
     }
     return OkStatus();
@@ -426,7 +428,7 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
     LogStoreError(store_->EndAttempt(job->row.id, StoreIdx(*job, idx), w.attempt, "cancelled",
                                      "an earlier attempt delivered", now_unix));
   }
-  Release(w);
+  Release(job->row.id, idx, w);
   w.done = true;
   ++job->done;
   ++worker->segments_done;
@@ -467,7 +469,7 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
     for (size_t i = 0; i < job.windows.size(); ++i) {
       Window& w = job.windows[i];
       if (!w.running || w.worker != identity) continue;
-      Release(w);
+      Release(id, static_cast<int>(i), w);
       if (outcome == "handed_back" || outcome == "interrupted") {
         // Not the segment's fault (a hand-back, or the coordinator's own restart or stall):
         // requeue without counting a failure (proto/README.md §5.5).
@@ -484,19 +486,22 @@ void Scheduler::OnWorkerLost(const std::string& identity, const std::string& out
 
 void Scheduler::ExpireDeadlines() {
   const auto now = clock_->Now();
-  for (auto& [id, job] : jobs_) {
-    if (IsTerminal(job.row.state)) continue;
-    for (size_t i = 0; i < job.windows.size(); ++i) {
-      Window& w = job.windows[i];
-      if (!w.running || now < w.deadline) continue;
-      QueueCancel(job, static_cast<int>(i), w);
-      Release(w);
-      AttemptFailed(job, static_cast<int>(i), "timeout",
-                    DeadlineExceededError("no result within " +
-                                          std::to_string(options_.segment_deadline.count()) + " ms"),
-                    true);
-      if (IsTerminal(job.row.state)) break;
+  while (!deadlines_.empty() && std::get<0>(*deadlines_.begin()) <= now) {
+    const auto [deadline, id, idx] = *deadlines_.begin();
+    Job* job = FindActive(id);
+    Window* w = job == nullptr || idx < 0 || static_cast<size_t>(idx) >= job->windows.size()
+                    ? nullptr
+                    : &job->windows[static_cast<size_t>(idx)];
+    if (w == nullptr || !w->running || w->deadline != deadline) {
+      deadlines_.erase(deadlines_.begin());  // not running any more (never expected)
+      continue;
     }
+    QueueCancel(*job, idx, *w);
+    Release(id, idx, *w);
+    AttemptFailed(*job, idx, "timeout",
+                  DeadlineExceededError("no result within " +
+                                        std::to_string(options_.segment_deadline.count()) + " ms"),
+                  true);
   }
 }
 
@@ -511,7 +516,7 @@ StatusOr<v1::JobInfo> Scheduler::Cancel(const std::string& job_id, WorkerRegistr
       QueueCancel(job, static_cast<int>(i), w);
       LogStoreError(store_->EndAttempt(job_id, StoreIdx(job, static_cast<int>(i)), w.attempt,
                                        "cancelled", "job cancelled", clock_->WallSeconds()));
-      Release(w);
+      Release(job_id, static_cast<int>(i), w);
     }
     EndJob(job, StoredJobState::kCancelled, CancelledError("cancelled by the user"), "");
   }
@@ -571,6 +576,7 @@ void Scheduler::FailJob(Job& job, const Status& why) {
     LogStoreError(store_->EndAttempt(job.row.id, StoreIdx(job, static_cast<int>(i)), w.attempt,
                                      "cancelled", "job failed", clock_->WallSeconds()));
     // The worker's slot is freed when its (dropped) result or its eviction arrives.
+    deadlines_.erase({w.deadline, job.row.id, static_cast<int>(i)});
     w.running = false;
   }
   GetLogger("coordinator")->error("job {} failed: {}", job.row.id, why.ToString());
@@ -714,14 +720,7 @@ std::vector<std::pair<std::string, v1::SegmentRef>> Scheduler::TakeCancels() {
 }
 
 transport::Clock::TimePoint Scheduler::NextDeadline() const {
-  auto next = transport::Clock::TimePoint::max();
-  for (const auto& [id, job] : jobs_) {
-    if (IsTerminal(job.row.state)) continue;
-    for (const Window& w : job.windows) {
-      if (w.running) next = std::min(next, w.deadline);
-    }
-  }
-  return next;
+  return deadlines_.empty() ? transport::Clock::TimePoint::max() : std::get<0>(*deadlines_.begin());
 }
 
 }  // namespace lodge::coordinator

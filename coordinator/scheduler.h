@@ -41,7 +41,9 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -227,7 +229,8 @@ class Scheduler {
   Status LoadRunningJob(Job& job);
   // A free worker for the next window of `job` (its numerics pin), or nullptr.
   WorkerEntry* PickWorker(Job& job, WorkerRegistry& registry);
-  void Release(Window& w);
+  // The window is no longer running (its deadline entry goes too).
+  void Release(const std::string& job_id, int idx, Window& w);
   // An attempt of window `idx` ended badly; requeue or fail the job.
   void AttemptFailed(Job& job, int idx, const std::string& outcome, const Status& why,
                      bool retryable);
@@ -252,6 +255,9 @@ class Scheduler {
   bool store_has_free_pages_ = false;
   transport::Clock::TimePoint last_sweep_{};
   std::vector<GlobalBuild> global_builds_;
+  // Every running window by deadline (deadline, job id, window index): ExpireDeadlines and
+  // NextDeadline cost O(log n) per loop turn instead of a scan of every job's windows.
+  std::set<std::tuple<transport::Clock::TimePoint, std::string, int>> deadlines_;
 };
 
 }  // namespace lodge::coordinator
