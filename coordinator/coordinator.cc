@@ -119,6 +119,10 @@ class Coordinator::Server {
   void SendReply(const std::string& id, v1::ClientReply& reply);
   void FlushReplies();
   bool defer_replies_ = false;
+  // Plans of a client batch's submits and retries: posted once the batch is committed, so a
+  // global stage that kills the process finds its job and its counted attempt in the store.
+  std::vector<std::pair<std::string, v1::JobSpec>> deferred_plans_;
+  void PostDeferredPlans();
   std::vector<std::pair<std::string, v1::ClientReply>> deferred_replies_;
   // Long work off the server thread: a song's global stage on plan_pool_; the outputs of jobs
   // whose windows are all done on finish_pool_, so that no plan (however slow, or stuck on a
@@ -252,6 +256,7 @@ Status Coordinator::Server::Setup() {
 void Coordinator::Server::CommitTick(JobStore::Batch& batch) {
   Status st = batch.Commit();
   if (!st.ok()) log_->error("job store: one loop tick's writes were lost: {}", st.ToString());
+  scheduler_->OnStoreCommit(st);
 }
 
 void Coordinator::Server::SendToWorker(const std::string& id, const v1::CoordinatorToWorker& msg) {
@@ -686,7 +691,17 @@ void Coordinator::Server::PostOffThread(const std::string& job_id, v1::JobSpec s
   });
 }
 
+void Coordinator::Server::PostDeferredPlans() {
+  auto plans = std::move(deferred_plans_);
+  deferred_plans_.clear();
+  for (auto& [job_id, spec] : plans) PostPlan(job_id, std::move(spec));
+}
+
 void Coordinator::Server::PostPlan(const std::string& job_id, v1::JobSpec spec) {
+  if (defer_replies_) {
+    deferred_plans_.emplace_back(job_id, std::move(spec));
+    return;
+  }
   const JobBackend* backend = owner_->backend_;
   if (opt().scheduler.global_on_workers) {
     // Only the plan here; the windows are sampled by workers (proto/README.md §5.7).
@@ -876,6 +891,7 @@ Status Coordinator::Server::Loop() {
         defer_replies_ = false;
         CommitTick(batch);
         FlushReplies();
+        PostDeferredPlans();
       }
       if (items[2].revents & ZMQ_POLLIN) {
         zmq::message_t m;
@@ -907,6 +923,7 @@ Status Coordinator::Server::Loop() {
       log_->error("{}", FromException("server loop").ToString());
       defer_replies_ = false;
       FlushReplies();
+      PostDeferredPlans();
     }
   }
   AnswerWatches(/*all=*/true);

@@ -230,6 +230,7 @@ void Scheduler::OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planne
     FailJob(*job, st);
     return;
   }
+  written_this_tick_.insert(job_id);
   job->row.plan = std::move(planned->plan);
   job->row.spec = WithoutFeatures(job->row.spec);  // the features are in the tasks now
   job->row.num_windows = static_cast<int>(tasks.size());
@@ -414,6 +415,7 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
                     : store_->SaveResult(job->row.id, idx, ref.attempt, bytes, compute_seconds,
                                          now_unix);
   }
+  if (st.ok()) written_this_tick_.insert(job->row.id);
   if (!st.ok()) {
     log->error("{}", st.ToString());
     if (current) {
@@ -566,6 +568,17 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
                                  job.windows.size());
   if (job.done == static_cast<int>(job.windows.size())) FinishJob(job);
   return false;
+}
+
+void Scheduler::OnStoreCommit(const Status& commit) {
+  std::set<std::string> written;
+  written.swap(written_this_tick_);
+  if (commit.ok()) return;
+  for (const std::string& id : written) {
+    if (Job* job = FindActive(id)) {
+      FailJob(*job, commit.WithContext("saving this job's plan or results"));
+    }
+  }
 }
 
 void Scheduler::FailJob(Job& job, const Status& why) {

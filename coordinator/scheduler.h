@@ -171,6 +171,10 @@ class Scheduler {
   // once a second, and every kRetentionSweep), and a bounded step of store shrinking after
   // deletions (JobStore::IncrementalVacuum).
   void ApplyRetention();
+  // After each loop tick's batch commit (JobStore::Batch): if it failed, the jobs whose plans
+  // or results were written in that tick end FAILED with the store's reason (their in-memory
+  // windows claim what the store lost); `lodge retry` recomputes what the store lacks.
+  void OnStoreCommit(const Status& commit);
   // The earliest running-window deadline, for the server's poll timeout.
   transport::Clock::TimePoint NextDeadline() const;
   // O(jobs + windows of running jobs); scheduler_counts.cc.
@@ -258,6 +262,8 @@ class Scheduler {
   // Every running window by deadline (deadline, job id, window index): ExpireDeadlines and
   // NextDeadline cost O(log n) per loop turn instead of a scan of every job's windows.
   std::set<std::tuple<transport::Clock::TimePoint, std::string, int>> deadlines_;
+  // Jobs whose plan or results were written in the current loop tick (OnStoreCommit).
+  std::set<std::string> written_this_tick_;
 };
 
 }  // namespace lodge::coordinator

@@ -23,6 +23,7 @@ void Scheduler::OnGlobalPlanned(const std::string& job_id,
     t.SerializeToString(&bytes[g]);
   }
   if (Status st = store_->SaveGlobalTasks(job_id, bytes); !st.ok()) return FailJob(*job, st);
+  written_this_tick_.insert(job_id);
   // Planning ended: a restart while workers sample the windows is no crash of the planner.
   if (Status st = store_->ResetPlanAttempts(job_id); !st.ok()) {
     GetLogger("coordinator")->error("{}", st.ToString());

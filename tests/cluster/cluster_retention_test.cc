@@ -265,11 +265,17 @@ TEST_F(RetentionTest, MemoryDoesNotGrowWithFinishedJobs) {
   EXPECT_LT(after_200 - after_50, 4 * 1024) << "coordinator memory grows with finished jobs";
   v1::ClientRequest list;
   list.mutable_list();
-  auto listed = Call(ep, list);
+  // Jobs that ended within the last second wait for the next sweep, which the policy runs
+  // within kRetentionSweep (10 s) at the latest: ask until it has run (no sleep: each ask is
+  // a round trip to the coordinator), bounded by a generous deadline.
+  StatusOr<v1::ClientReply> listed = Call(ep, list);
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (listed.ok() && listed->list().jobs_size() > kKeep &&
+         std::chrono::steady_clock::now() < give_up) {
+    listed = Call(ep, list);
+  }
   ASSERT_TRUE(listed.ok()) << listed.status().ToString();
-  // Jobs that ended within the last second may wait for the next sweep.
-  EXPECT_LE(listed->list().jobs_size(), kKeep + kBatch) << "--keep-finished " << kKeep;
-  EXPECT_GE(listed->list().jobs_size(), kKeep);
+  EXPECT_EQ(listed->list().jobs_size(), kKeep) << "--keep-finished " << kKeep;
   c->Signal(SIGTERM);
   EXPECT_EQ(c->Wait(kExitMs), 0);
   w->Signal(SIGTERM);
