@@ -2,12 +2,12 @@
 # side by side on the same machine.
 find_package(benchmark REQUIRED)
 add_executable(bundle_bench bundle_bench.cc)
-target_link_libraries(bundle_bench PRIVATE lodge::bundle benchmark::benchmark lodge_warnings lodge_options)
+target_link_libraries(bundle_bench PRIVATE lodge::bundle lodge::convert benchmark::benchmark lodge_warnings lodge_options)
 target_compile_definitions(bundle_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
 #   nn_forward_bench: one full-size local window step (uncond + cond Forward) vs a plain Eigen
 #   GEMM of the same FLOP count (see the file header).
 add_executable(nn_forward_bench nn_forward_bench.cc)
-target_link_libraries(nn_forward_bench PRIVATE lodge::nn lodge::bundle lodge_warnings
+target_link_libraries(nn_forward_bench PRIVATE lodge::nn lodge::bundle lodge::convert lodge_warnings
                       lodge_options)
 add_executable(motion_bench motion_bench.cc)
 target_link_libraries(motion_bench PRIVATE lodge::motion lodge_warnings lodge_options)
@@ -32,10 +32,10 @@ target_link_libraries(resample_bench PRIVATE lodge::audio lodge_warnings lodge_o
 # pipeline_bench: the local stage with 1 vs N threads, and the global stage (branch pipeline).
 add_executable(pipeline_bench pipeline_bench.cc)
 target_compile_definitions(pipeline_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
-target_link_libraries(pipeline_bench PRIVATE lodge::pipeline lodge::bundle lodge_warnings lodge_options)
+target_link_libraries(pipeline_bench PRIVATE lodge::pipeline lodge::bundle lodge::convert lodge_warnings lodge_options)
 # cluster_overhead_bench: coordinator cost per segment vs the segment's compute (branch cluster).
 add_executable(cluster_overhead_bench cluster_overhead_bench.cc)
-target_link_libraries(cluster_overhead_bench PRIVATE lodge::coordinator lodge::bundle lodge_warnings lodge_options)
+target_link_libraries(cluster_overhead_bench PRIVATE lodge::coordinator lodge::bundle lodge::convert lodge_warnings lodge_options)
 # eval_bench: `lodge eval` scoring of 1000 motions x 1024 frames (branch eval).
 add_executable(eval_bench eval_bench.cc)
 target_link_libraries(eval_bench PRIVATE lodge::eval lodge::motion lodge_warnings lodge_options)

@@ -7,9 +7,9 @@
 
 #include "common/base/file_util.h"
 #include "common/bundle/bundle.h"
-#include "common/bundle/convert.h"
-#include "common/bundle/pickle.h"
-#include "common/bundle/torch_file.h"
+#include "common/convert/convert.h"
+#include "common/convert/pickle.h"
+#include "common/convert/torch_file.h"
 
 namespace {
 

@@ -17,7 +17,7 @@
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/bundle/config.h"
-#include "common/bundle/random_bundle.h"
+#include "common/convert/random_bundle.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/clock.h"
 #include "common/transport/segment_convert.h"

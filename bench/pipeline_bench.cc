@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "common/bundle/convert.h"
+#include "common/convert/convert.h"
 #include "common/base/npy.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/thread_pool.h"

@@ -48,7 +48,7 @@
 #include "cli/flag_conventions.h"
 #include "common/base/logging.h"
 #include "common/bundle/config.h"
-#include "common/bundle/random_bundle.h"
+#include "common/convert/random_bundle.h"
 #include "common/features/music_features.h"
 #include "common/nn/ops/gemm.h"
 #include "common/pipeline/generate.h"

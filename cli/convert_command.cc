@@ -4,8 +4,8 @@
 //                 --normalizer <Normalizer.pth> [--skeleton <smplx_neu_J_1.npy>] -o <out>
 //   lodge convert --random --preset tiny|full [--seed N] -o <model>.safetensors
 //
-// The first form converts the official LODGE checkpoints (common/bundle/convert.h); the second
-// writes an untrained bundle with random weights for development (common/bundle/random_bundle.h).
+// The first form converts the official LODGE checkpoints (common/convert/convert.h); the second
+// writes an untrained bundle with random weights for development (common/convert/random_bundle.h).
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -16,8 +16,8 @@
 #include "common/base/logging.h"
 #include "common/bundle/bundle.h"
 #include "common/bundle/config.h"
-#include "common/bundle/convert.h"
-#include "common/bundle/random_bundle.h"
+#include "common/convert/convert.h"
+#include "common/convert/random_bundle.h"
 
 namespace lodge::cli {
 namespace {

@@ -1,7 +1,8 @@
 # One library per folder (lodge_<folder>, alias lodge::<folder>). Order follows the link graph.
 add_subdirectory(base)       # status, npy, files, sha256, mmap, logging (no Eigen math, no I/O libs)
 add_subdirectory(random)     # counter-based noise generators (default Philox, parity ctrnorm-1)
-add_subdirectory(bundle)     # torch checkpoint reader, `lodge convert`, safetensors bundle loader
+add_subdirectory(bundle)     # safetensors bundle loader, model config, tensor-name table
+add_subdirectory(convert)    # `lodge convert`: torch checkpoints -> bundles, random bundles
 add_subdirectory(nn)         # ops -> layers -> the two LODGE networks (Eigen, fp32)
 add_subdirectory(audio)      # decoding (libsndfile), resampling (resampy kaiser_best), FFT/STFT
 add_subdirectory(chroma)     # CQT and chroma_cens (librosa 0.7.2)

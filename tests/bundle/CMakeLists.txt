@@ -9,22 +9,22 @@ target_include_directories(lodge_bundle_test_util PUBLIC ${PROJECT_SOURCE_DIR})
 
 lodge_test(NAME bundle_test
   SOURCES bundle_test.cc pickle_test.cc
-  LIBS lodge::bundle lodge_bundle_test_util
+  LIBS lodge::bundle lodge::convert lodge_bundle_test_util
   LABELS unit)
 lodge_test(NAME bundle_golden_test
   SOURCES tensor_names_test.cc convert_test.cc torch_file_golden_test.cc
-  LIBS lodge::bundle lodge_bundle_test_util
+  LIBS lodge::bundle lodge::convert lodge_bundle_test_util
   LABELS golden)
 # Runs the `lodge` binary; the full-size random bundle check reads keys_*.json (golden).
 lodge_test(NAME bundle_cli_test
   SOURCES cli_test.cc
-  LIBS lodge::bundle lodge_bundle_test_util
+  LIBS lodge::bundle lodge::convert lodge_bundle_test_util
   LABELS golden)
 target_compile_definitions(bundle_cli_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>")
 add_dependencies(bundle_cli_test lodge)
 lodge_test(NAME bundle_full_test
   SOURCES cli_full_test.cc
-  LIBS lodge::bundle lodge_bundle_test_util
+  LIBS lodge::bundle lodge::convert lodge_bundle_test_util
   LABELS heavy)
 target_compile_definitions(bundle_full_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>")
 add_dependencies(bundle_full_test lodge)

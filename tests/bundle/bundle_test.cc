@@ -9,7 +9,7 @@
 #include "common/base/file_util.h"
 #include "common/base/sha256.h"
 #include "common/bundle/config.h"
-#include "common/bundle/random_bundle.h"
+#include "common/convert/random_bundle.h"
 #include "common/bundle/safetensors.h"
 #include "common/bundle/schedule_buffers.h"
 #include "common/bundle/tensor_names.h"

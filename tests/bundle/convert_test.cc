@@ -4,7 +4,7 @@
 // every kind of bad input (truncated, corrupted, not a checkpoint, wrong kind, a tensor
 // missing, a wrong shape, a bad normalizer or skeleton) is a clear error naming the file and,
 // where there is one, the tensor.
-#include "common/bundle/convert.h"
+#include "common/convert/convert.h"
 
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 // torch 1.13 uses, strided / offset / 0-d tensor views, shared storages, inert objects, and
 // malformed streams (truncated at every byte, random garbage, forbidden opcodes), which must
 // give DataLoss errors and never crash.
-#include "common/bundle/pickle.h"
+#include "common/convert/pickle.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <cstring>
 #include <random>
 
-#include "common/bundle/torch_file.h"
+#include "common/convert/torch_file.h"
 #include "tests/bundle/torch_test_writer.h"
 #include "tests/util/test_util.h"
 

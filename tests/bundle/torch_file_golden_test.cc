@@ -2,7 +2,7 @@
 // golden README describes it (OrderedDict state_dict with its `_metadata` BUILD state, storages
 // at cuda:0, 0-d tensors incl. inf in the ModelCheckpoint callback state, shared storages
 // between DanceDecoder.* and diffusion.model.* and among the rotary.freqs buffers).
-#include "common/bundle/torch_file.h"
+#include "common/convert/torch_file.h"
 
 #include <gtest/gtest.h>
 

@@ -6,7 +6,7 @@ lodge_library(NAME fuzz_targets
   SOURCES parser_targets.cc cluster_targets.cc
           ../motion/bvh_reader.cc     # the BVH reader under test (tests/motion)
           ../cluster/fake_pipeline.cc  # the coordinator's backend and the worker's seam
-  PUBLIC_DEPS lodge::coordinator lodge::worker lodge::bundle lodge::audio lodge::pipeline)
+  PUBLIC_DEPS lodge::coordinator lodge::worker lodge::bundle lodge::convert lodge::audio lodge::pipeline)
 
 set(_fuzz_dir "${CMAKE_CURRENT_SOURCE_DIR}")
 

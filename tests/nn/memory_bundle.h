@@ -13,7 +13,7 @@
 
 #include "common/base/status.h"
 #include "common/bundle/bundle.h"
-#include "common/bundle/bundle_writer.h"
+#include "common/convert/bundle_writer.h"
 
 namespace lodge::nn_testing {
 

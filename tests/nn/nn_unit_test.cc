@@ -11,7 +11,7 @@
 
 #include "common/base/tensor.h"
 #include "common/bundle/config.h"
-#include "common/bundle/random_bundle.h"
+#include "common/convert/random_bundle.h"
 #include "common/nn/models/global_decoder.h"
 #include "common/nn/models/local_decoder.h"
 #include "tests/nn/malloc_counter.h"

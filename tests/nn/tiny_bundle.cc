@@ -1,6 +1,6 @@
 #include "tests/nn/tiny_bundle.h"
 
-#include "common/bundle/convert.h"
+#include "common/convert/convert.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::nn_testing {

@@ -4,7 +4,7 @@
 #include <mutex>
 #include <unistd.h>
 
-#include "common/bundle/convert.h"
+#include "common/convert/convert.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::pipeline_testing {

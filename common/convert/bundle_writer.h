@@ -5,8 +5,8 @@
 // finite by construction; log(0)-style values would be rejected too).
 //
 // Thread-safety: pure function.
-#ifndef LODGE_COMMON_BUNDLE_BUNDLE_WRITER_H_
-#define LODGE_COMMON_BUNDLE_BUNDLE_WRITER_H_
+#ifndef LODGE_COMMON_CONVERT_BUNDLE_WRITER_H_
+#define LODGE_COMMON_CONVERT_BUNDLE_WRITER_H_
 
 #include <map>
 #include <string>
@@ -31,4 +31,4 @@ Status WriteBundle(const std::string& path, const BundleContents& contents);
 
 }  // namespace lodge::bundle
 
-#endif  // LODGE_COMMON_BUNDLE_BUNDLE_WRITER_H_
+#endif  // LODGE_COMMON_CONVERT_BUNDLE_WRITER_H_

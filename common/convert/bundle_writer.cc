@@ -1,4 +1,4 @@
-#include "common/bundle/bundle_writer.h"
+#include "common/convert/bundle_writer.h"
 
 #include <cmath>
 

@@ -4,8 +4,8 @@
 // for num_heads, which no tensor shape reveals.
 //
 // Thread-safety: pure function.
-#ifndef LODGE_COMMON_BUNDLE_YAML_CONFIG_H_
-#define LODGE_COMMON_BUNDLE_YAML_CONFIG_H_
+#ifndef LODGE_COMMON_CONVERT_YAML_CONFIG_H_
+#define LODGE_COMMON_CONVERT_YAML_CONFIG_H_
 
 #include <string>
 #include <vector>
@@ -20,4 +20,4 @@ StatusOr<int> ReadYamlInt(const std::string& path, const std::vector<std::string
 
 }  // namespace lodge::bundle
 
-#endif  // LODGE_COMMON_BUNDLE_YAML_CONFIG_H_
+#endif  // LODGE_COMMON_CONVERT_YAML_CONFIG_H_

@@ -1,4 +1,4 @@
-#include "common/bundle/random_bundle.h"
+#include "common/convert/random_bundle.h"
 
 #include <cmath>
 #include <numbers>

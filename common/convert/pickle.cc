@@ -1,4 +1,4 @@
-#include "common/bundle/pickle.h"
+#include "common/convert/pickle.h"
 
 #include <cerrno>
 #include <cmath>

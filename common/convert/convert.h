@@ -26,8 +26,8 @@
 // converter version and the UTC conversion date.
 //
 // Thread-safety: pure function (reads its inputs, writes `output`).
-#ifndef LODGE_COMMON_BUNDLE_CONVERT_H_
-#define LODGE_COMMON_BUNDLE_CONVERT_H_
+#ifndef LODGE_COMMON_CONVERT_CONVERT_H_
+#define LODGE_COMMON_CONVERT_CONVERT_H_
 
 #include <string>
 
@@ -58,4 +58,4 @@ StatusOr<ConvertReport> ConvertCheckpoints(const ConvertOptions& options,
 
 }  // namespace lodge::bundle
 
-#endif  // LODGE_COMMON_BUNDLE_CONVERT_H_
+#endif  // LODGE_COMMON_CONVERT_CONVERT_H_

@@ -1,4 +1,4 @@
-#include "common/bundle/convert.h"
+#include "common/convert/convert.h"
 
 #include <chrono>
 #include <ctime>
@@ -11,11 +11,11 @@
 #include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/base/sha256.h"
-#include "common/bundle/bundle_writer.h"
+#include "common/convert/bundle_writer.h"
 #include "common/bundle/config.h"
 #include "common/bundle/tensor_names.h"
-#include "common/bundle/torch_file.h"
-#include "common/bundle/yaml_config.h"
+#include "common/convert/torch_file.h"
+#include "common/convert/yaml_config.h"
 
 namespace lodge::bundle {
 namespace {

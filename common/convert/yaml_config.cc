@@ -1,4 +1,4 @@
-#include "common/bundle/yaml_config.h"
+#include "common/convert/yaml_config.h"
 
 #include <yaml.h>
 

@@ -11,8 +11,8 @@
 // records are read lazily, once each, and only for tensors that are asked for.
 //
 // Thread-safety: a TorchFile is not thread-safe (libzip handle, storage cache).
-#ifndef LODGE_COMMON_BUNDLE_TORCH_FILE_H_
-#define LODGE_COMMON_BUNDLE_TORCH_FILE_H_
+#ifndef LODGE_COMMON_CONVERT_TORCH_FILE_H_
+#define LODGE_COMMON_CONVERT_TORCH_FILE_H_
 
 #include <cstdint>
 #include <map>
@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "common/base/status.h"
-#include "common/bundle/pickle.h"
+#include "common/convert/pickle.h"
 
 struct zip;  // libzip's archive handle (zip_t)
 
@@ -61,4 +61,4 @@ class TorchFile {
 
 }  // namespace lodge::bundle
 
-#endif  // LODGE_COMMON_BUNDLE_TORCH_FILE_H_
+#endif  // LODGE_COMMON_CONVERT_TORCH_FILE_H_

@@ -25,8 +25,8 @@
 // Limits: at most `max_values` values per stream (DataLoss beyond; a real checkpoint's data.pkl
 // makes ~10^4-10^5, each ~250 bytes).
 // Thread-safety: a parsed tree is immutable by convention; parsing is a pure function.
-#ifndef LODGE_COMMON_BUNDLE_PICKLE_H_
-#define LODGE_COMMON_BUNDLE_PICKLE_H_
+#ifndef LODGE_COMMON_CONVERT_PICKLE_H_
+#define LODGE_COMMON_CONVERT_PICKLE_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -91,4 +91,4 @@ StatusOr<ValuePtr> Unpickle(const uint8_t* data, size_t size, const std::string&
 
 }  // namespace lodge::bundle::pickle
 
-#endif  // LODGE_COMMON_BUNDLE_PICKLE_H_
+#endif  // LODGE_COMMON_CONVERT_PICKLE_H_

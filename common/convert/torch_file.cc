@@ -1,4 +1,4 @@
-#include "common/bundle/torch_file.h"
+#include "common/convert/torch_file.h"
 
 #include <zip.h>
 

@@ -12,14 +12,14 @@
 // no forward pass, common/nn does).
 //
 // Thread-safety: pure functions.
-#ifndef LODGE_COMMON_BUNDLE_RANDOM_BUNDLE_H_
-#define LODGE_COMMON_BUNDLE_RANDOM_BUNDLE_H_
+#ifndef LODGE_COMMON_CONVERT_RANDOM_BUNDLE_H_
+#define LODGE_COMMON_CONVERT_RANDOM_BUNDLE_H_
 
 #include <cstdint>
 #include <string>
 
 #include "common/base/status.h"
-#include "common/bundle/bundle_writer.h"
+#include "common/convert/bundle_writer.h"
 
 namespace lodge::bundle {
 
@@ -30,4 +30,4 @@ Status WriteRandomBundle(const std::string& path, const BundleConfig& config, ui
 
 }  // namespace lodge::bundle
 
-#endif  // LODGE_COMMON_BUNDLE_RANDOM_BUNDLE_H_
+#endif  // LODGE_COMMON_CONVERT_RANDOM_BUNDLE_H_
