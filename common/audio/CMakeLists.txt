@@ -1,6 +1,6 @@
 # lodge_audio: decoding (libsndfile), resampling (resampy 0.3.1 kaiser_best/kaiser_fast), FFT, STFT.
 lodge_library(NAME audio
-  SOURCES audio_file.cc resample.cc fft.cc stft.cc huge_pages.cc
+  SOURCES audio_file.cc resample.cc fft.cc stft.cc
   PUBLIC_DEPS lodge::base Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::SNDFILE Threads::Threads)
 # The kernels reproduce numpy/numba float64 arithmetic operation by operation: no FMA contraction.

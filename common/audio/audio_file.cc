@@ -11,7 +11,7 @@
 
 #include <thread>
 
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 #include "common/base/logging.h"
 
 namespace lodge::audio {

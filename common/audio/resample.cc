@@ -1,6 +1,6 @@
 #include "common/audio/resample.h"
 
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 #include "common/base/simd.h"
 
 #include <immintrin.h>

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "common/audio/fft.h"
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 
 namespace lodge::audio {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 #include "common/audio/stft.h"
 #include "common/chroma/tuning.h"
 
@@ -147,7 +147,7 @@ StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, in
                             kChromaOctaves * kNumChroma, kNumChroma);
   if (!fb.ok()) return fb.status().WithContext("chroma_cens");
   const int64_t frames = CqtFrames(**fb, static_cast<int64_t>(y.size()));
-  audio::HugeBuffer<double> buf(static_cast<size_t>((*fb)->n_bins() * frames));
+  HugeBuffer<double> buf(static_cast<size_t>((*fb)->n_bins() * frames));
   Eigen::Map<MatrixRMd> mag(buf.data(), (*fb)->n_bins(), frames);
   if (Status s = CqtMagnitudeInto(**fb, y, num_threads, mag); !s.ok()) {
     return s.WithContext("chroma_cens");

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "common/audio/fft.h"
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/chroma/octave_decimator.h"
@@ -303,7 +303,7 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
   const std::vector<int64_t> lens = OctaveLengths(fb, static_cast<int64_t>(y.size()));
   std::vector<int64_t> offset(static_cast<size_t>(n_oct), 0);
   for (int i = 2; i < n_oct; ++i) offset[i] = offset[i - 1] + lens[i - 1];
-  audio::HugeBuffer<float> lower(static_cast<size_t>(n_oct > 1 ? offset[n_oct - 1] + lens[n_oct - 1] : 0));
+  HugeBuffer<float> lower(static_cast<size_t>(n_oct > 1 ? offset[n_oct - 1] + lens[n_oct - 1] : 0));
   auto signal = [&](int i) -> std::span<const float> {
     return i == 0 ? y : std::span<const float>(lower.data() + offset[i], static_cast<size_t>(lens[i]));
   };

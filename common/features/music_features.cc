@@ -5,7 +5,7 @@
 #include <thread>
 
 #include "common/audio/audio_file.h"
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/beat/beat_track.h"
@@ -32,7 +32,7 @@ struct TempoBranch {
 TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate, int num_threads) {
   TempoBranch out;
   const auto n_mono = static_cast<int64_t>(mono.size());
-  audio::HugeBuffer<float> y(static_cast<size_t>(
+  HugeBuffer<float> y(static_cast<size_t>(
       audio::LibrosaResampledLength(n_mono, sample_rate, kTempoSampleRate)));
   if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kTempoSampleRate,
                                              false, {}, y.data());
@@ -145,7 +145,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   const int a_threads = std::max(1, options.num_threads);
   // librosa.load(sr=15360) into huge-page scratch (LibrosaResampleInto: LibrosaResample's values).
   const auto n_mono = static_cast<int64_t>(mono.size());
-  audio::HugeBuffer<float> y_buf(static_cast<size_t>(
+  HugeBuffer<float> y_buf(static_cast<size_t>(
       audio::LibrosaResampledLength(n_mono, sample_rate, kSampleRate)));
   if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kSampleRate, false,
                                              ro, y_buf.data());
@@ -176,8 +176,8 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
       chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
   const int nb = kNFft / 2 + 1;
   const int64_t frames = audio::NumStftFrames(n_y, so);
-  audio::HugeBuffer<float> onset_buf(static_cast<size_t>(frames * onset_mel.n_mels()));
-  audio::HugeBuffer<float> mfcc_buf(static_cast<size_t>(frames * mfcc_mel.n_mels()));
+  HugeBuffer<float> onset_buf(static_cast<size_t>(frames * onset_mel.n_mels()));
+  HugeBuffer<float> mfcc_buf(static_cast<size_t>(frames * mfcc_mel.n_mels()));
   Eigen::Map<MatrixRM> onset_db(onset_buf.data(), frames, onset_mel.n_mels());
   Eigen::Map<MatrixRM> mfcc_db(mfcc_buf.data(), frames, mfcc_mel.n_mels());
   Status st = audio::ForEachMagnitudeBlock(

@@ -6,7 +6,7 @@
 #include <string>
 #include <utility>
 
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 #include "common/audio/stft.h"
 #include "common/features/mel.h"
 #include "common/features/spectral.h"
@@ -48,7 +48,7 @@ StatusOr<std::vector<float>> OnsetStrength(std::span<const float> y, double sr,
   const MelProjector mel(std::move(fb));
   const auto n = static_cast<int64_t>(y.size());
   const int64_t frames = audio::NumStftFrames(n, so);
-  audio::HugeBuffer<float> db_buf(static_cast<size_t>(frames * options.n_mels));
+  HugeBuffer<float> db_buf(static_cast<size_t>(frames * options.n_mels));
   Eigen::Map<MatrixRM> db(db_buf.data(), frames, options.n_mels);
   LODGE_RETURN_IF_ERROR(audio::ForEachMagnitudeBlock(
       y.data(), n, so,

@@ -1,10 +1,10 @@
 // Transparent-huge-page advice for large, freshly allocated buffers.
 //
-// On these machines a first touch of a fresh 4 KiB page costs ~12-15 us (a 64 MB buffer: ~200 ms
-// of CPU), while THP is in "madvise" mode: advising 2 MiB pages before the first touch cuts that
-// ~30x. AdviseHugePages() must run after allocation and before the buffer is written; it only
-// advises the 2 MiB-aligned interior of the range, is a no-op for buffers under 4 MiB, and
-// ignores failure (the advice is an optimisation, never needed for correctness).
+// The first touch of each fresh 4 KiB page is a page fault; with THP in "madvise" mode, advising
+// 2 MiB pages before the first touch replaces 512 of them by one. AdviseHugePages() must run
+// after allocation and before the buffer is written; it only advises the 2 MiB-aligned interior
+// of the range, is a no-op for buffers under 4 MiB, and ignores failure (the advice is an
+// optimisation, never needed for correctness).
 // ReserveHuge(v, n) = v.reserve(n) + advice, for std::vector buffers that are then filled
 // (malloc's large blocks are not 2 MiB-aligned, so up to 2 MiB at each end stays in 4 KiB pages).
 // HugeBuffer<T>: an uninitialised array for internal scratch that is 2 MiB-aligned and advised
@@ -13,8 +13,8 @@
 // reuses freed memory and a whole 2 MiB page would cost more to clear than it saves).
 //
 // Thread safety: reentrant (madvise on memory the caller owns).
-#ifndef LODGE_COMMON_AUDIO_HUGE_PAGES_H_
-#define LODGE_COMMON_AUDIO_HUGE_PAGES_H_
+#ifndef LODGE_COMMON_BASE_HUGE_PAGES_H_
+#define LODGE_COMMON_BASE_HUGE_PAGES_H_
 
 #include <cstddef>
 #include <cstdlib>
@@ -23,7 +23,7 @@
 #include <utility>
 #include <vector>
 
-namespace lodge::audio {
+namespace lodge {
 
 void AdviseHugePages(void* data, size_t bytes);
 
@@ -72,6 +72,6 @@ void ReserveHuge(std::vector<T>& v, size_t n) {
   AdviseHugePages(v.data(), v.capacity() * sizeof(T));
 }
 
-}  // namespace lodge::audio
+}  // namespace lodge
 
-#endif  // LODGE_COMMON_AUDIO_HUGE_PAGES_H_
+#endif  // LODGE_COMMON_BASE_HUGE_PAGES_H_

@@ -1,11 +1,11 @@
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
 
 #include <sys/mman.h>
 
 #include <cstdint>
 #include <cstdlib>
 
-namespace lodge::audio {
+namespace lodge {
 
 void AdviseHugePages(void* data, size_t bytes) {
   constexpr uintptr_t kHuge = uintptr_t{2} << 20;  // x86-64 THP size
@@ -26,4 +26,4 @@ void* AllocateHugeBuffer(size_t bytes) {
   return p;
 }
 
-}  // namespace lodge::audio
+}  // namespace lodge
