@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "common/base/parallel_for.h"
 #include "common/eval/beat_align.h"
 #include "common/eval/evaluate.h"
 #include "common/motion/motion.h"
@@ -64,7 +65,7 @@ int main(int argc, char** argv) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   std::vector<lodge::eval::SequenceScore> scores(2 * count);
-  lodge::Status st = lodge::eval::ParallelFor(2 * count, threads, [&](int64_t i) {
+  lodge::Status st = lodge::ParallelFor(2 * count, threads, [&](int i, int /*worker*/) {
     LoadedJoints l;
     l.joints = lodge::eval::JointsFromMotion(options.skeleton, motions[i]);
     l.joints_in_file = 22;

@@ -9,9 +9,9 @@
 #include <memory>
 #include <sys/stat.h>
 
-#include <thread>
 
 #include "common/base/huge_pages.h"
+#include "common/base/parallel_for.h"
 #include "common/base/logging.h"
 
 namespace lodge::audio {
@@ -136,16 +136,9 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
     ReserveHuge(out.samples, static_cast<size_t>(info.frames * width));
     out.samples.resize(static_cast<size_t>(info.frames * width));
     std::vector<char> ok(static_cast<size_t>(parts), 0);
-    {
-      std::vector<std::jthread> pool;
-      for (int i = 1; i < parts; ++i) {
-        const sf_count_t b = info.frames * i / parts, e = info.frames * (i + 1) / parts;
-        pool.emplace_back([&, i, b, e] {
-          ok[i] = DecodeRange(path, b, e, info.channels, mono, out.samples.data() + b * width);
-        });
-      }
-      ok[0] = DecodeRange(path, 0, info.frames / parts, info.channels, mono, out.samples.data());
-    }
+    ParallelRanges(info.frames, parts, [&](int part, int64_t b, int64_t e) {
+      ok[part] = DecodeRange(path, b, e, info.channels, mono, out.samples.data() + b * width);
+    });
     if (std::all_of(ok.begin(), ok.end(), [](char v) { return v != 0; })) return out;
     // A part came up short (the header's length is wrong, or the stream is damaged): decode
     // sequentially, which reports what really is there.

@@ -1,16 +1,17 @@
 #include "common/audio/resample.h"
 
 #include "common/base/huge_pages.h"
+#include "common/base/parallel_for.h"
 #include "common/base/simd.h"
 
 #include <immintrin.h>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <numbers>
 #include <string>
 #include <numeric>
-#include <thread>
 #include <utility>
 
 
@@ -381,22 +382,10 @@ const LaneKernels& Lanes() {
   return kernels;
 }
 
-// Runs fn(w0, w1) over [0, n_items) split into contiguous ranges, one per thread (the caller's
-// thread when threads <= 1).
-template <typename Fn>
-void RunSplit(int64_t n_items, int num_threads, const Fn& fn) {
-  const int threads = static_cast<int>(std::clamp<int64_t>(num_threads, 1, n_items));
-  if (threads == 1) {
-    fn(0, n_items);
-    return;
-  }
-  std::vector<std::jthread> pool;
-  const int64_t chunk = (n_items + threads - 1) / threads;
-  for (int i = 0; i < threads; ++i) {
-    const int64_t a = i * chunk, b = std::min(n_items, a + chunk);
-    if (a >= b) break;
-    pool.emplace_back([&fn, a, b] { fn(a, b); });
-  }
+// Work items [0, n_items) in contiguous ranges, one per thread (items are independent).
+void RunSplit(int64_t n_items, int num_threads, const std::function<void(int64_t, int64_t)>& fn) {
+  const int parts = static_cast<int>(std::clamp<int64_t>(num_threads, 1, n_items));
+  ParallelRanges(n_items, parts, [&fn](int, int64_t w0, int64_t w1) { fn(w0, w1); });
 }
 
 std::string RateText(double sr) {

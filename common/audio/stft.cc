@@ -4,10 +4,10 @@
 #include <cmath>
 #include <numbers>
 #include <string>
-#include <thread>
 
 #include "common/audio/fft.h"
 #include "common/base/huge_pages.h"
+#include "common/base/parallel_for.h"
 
 namespace lodge::audio {
 
@@ -267,15 +267,7 @@ Status ForEachMagnitudeBlock(const float* y, int64_t n, const StftOptions& o,
       fn(worker, t0, lanes, lanes_buf.data());
     }
   };
-  const int threads = MagnitudeWorkers(n, o, num_threads);
-  {
-    std::vector<std::jthread> pool;
-    for (int i = 1; i < threads; ++i) {
-      const int64_t b0 = n_batches * i / threads, b1 = n_batches * (i + 1) / threads;
-      pool.emplace_back([&run, i, b0, b1] { run(i, b0, b1); });
-    }
-    run(0, 0, n_batches / threads);
-  }
+  ParallelRanges(n_batches, MagnitudeWorkers(n, o, num_threads), run);
   return OkStatus();
 }
 

@@ -4,10 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <thread>
 
 #include "common/audio/fft.h"
 #include "common/base/huge_pages.h"
+#include "common/base/parallel_for.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/chroma/octave_decimator.h"
@@ -328,20 +328,9 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
                                 std::to_string(fb.n_bins()) + "x" +
                                 std::to_string(CqtFrames(fb, static_cast<int64_t>(y.size()))));
   }
-  std::vector<Status> status(static_cast<size_t>(n_oct));
-  const int threads = std::clamp(num_threads, 1, std::max(1, n_oct));
-  auto run = [&](int worker) {
-    for (int i = worker; i < n_oct; i += threads) status[i] = OctaveMagnitude(fb, i, signal(i), mag);
-  };
-  {
-    std::vector<std::jthread> pool;
-    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
-    run(0);
-  }
-  for (const Status& st : status) {
-    if (!st.ok()) return st;
-  }
-  return OkStatus();
+  return ParallelFor(n_oct, std::max(1, num_threads), [&](int i, int /*worker*/) {
+    return OctaveMagnitude(fb, i, signal(i), mag);
+  });
 }
 
 StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float> y,
@@ -372,19 +361,9 @@ StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float>
     lower[i - 1] = std::move(*next);
   }
   std::vector<ComplexMatrixD> responses(n_oct);
-  std::vector<Status> status(static_cast<size_t>(n_oct));
-  const int threads = std::clamp(num_threads, 1, std::max(1, n_oct));
-  auto run = [&](int worker) {
-    for (int i = worker; i < n_oct; i += threads) status[i] = OctaveResponse(fb, i, signal(i), &responses[i]);
-  };
-  {
-    std::vector<std::jthread> pool;
-    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
-    run(0);
-  }
-  for (const Status& st : status) {
-    if (!st.ok()) return st;
-  }
+  LODGE_RETURN_IF_ERROR(ParallelFor(n_oct, std::max(1, num_threads), [&](int i, int /*worker*/) {
+    return OctaveResponse(fb, i, signal(i), &responses[i]);
+  }));
   int64_t n_frames = responses[0].cols();
   for (const auto& r : responses) n_frames = std::min<int64_t>(n_frames, r.cols());
 

@@ -1,17 +1,15 @@
 #include "common/eval/evaluate.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <functional>
 #include <map>
-#include <mutex>
-#include <thread>
 
 #include "common/base/file_util.h"
+#include "common/base/parallel_for.h"
 #include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/base/sha256.h"
@@ -86,29 +84,6 @@ StatusOr<std::string> CacheKey(const std::vector<std::string>& paths, const Eval
 }
 
 }  // namespace
-
-Status ParallelFor(int64_t n, int threads, const std::function<Status(int64_t)>& fn) {
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = static_cast<int>(std::min<int64_t>(threads, std::max<int64_t>(n, 1)));
-  std::vector<Status> errors(n);
-  std::atomic<int64_t> next{0};
-  auto worker = [&] {
-    for (int64_t i = next++; i < n; i = next++) {
-      try {
-        errors[i] = fn(i);
-      } catch (const std::exception& e) {
-        errors[i] = InternalError(std::string("unexpected exception: ") + e.what());
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  for (const Status& s : errors)
-    if (!s.ok()) return s;
-  return OkStatus();
-}
 
 StatusOr<LoadedJoints> LoadJointsFile(const std::string& path, const motion::Skeleton& skeleton,
                                       const std::optional<FaceRest>& face) {
@@ -218,8 +193,8 @@ StatusOr<std::vector<SequenceScore>> ScoreFiles(const std::vector<std::string>& 
                                                 const EvalOptions& options, bool features_only) {
   if (options.frames < 3) return InvalidArgumentError("--frames must be >= 3");
   std::vector<SequenceScore> scores(paths.size());
-  LODGE_RETURN_IF_ERROR(ParallelFor(static_cast<int64_t>(paths.size()), options.num_threads,
-                                    [&](int64_t i) -> Status {
+  LODGE_RETURN_IF_ERROR(ParallelFor(static_cast<int>(paths.size()), options.num_threads,
+                                    [&](int i, int /*worker*/) -> Status {
                                       auto s = ScoreOne(paths[i], options, features_only);
                                       if (!s.ok()) return s.status();
                                       scores[i] = std::move(*s);

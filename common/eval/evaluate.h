@@ -98,10 +98,6 @@ StatusOr<std::vector<SequenceScore>> ScoreFiles(const std::vector<std::string>& 
                                                 const EvalOptions& options,
                                                 bool features_only = false);
 
-// Runs fn(i) for i in [0, n) on up to `threads` threads (0 = all cores); exceptions become
-// Internal errors; the error of the lowest index is returned.
-Status ParallelFor(int64_t n, int threads, const std::function<Status(int64_t)>& fn);
-
 struct GtFeatures {
   FeatureMatrix kinetic;    // (N, 66)
   FeatureMatrix geometric;  // (N, 32)

@@ -1,21 +1,16 @@
-// ParallelFor: runs fn(task, worker) for task in [0, num_tasks) on `threads` threads (the caller
-// is worker 0). Tasks are taken in index order from an atomic counter; the first non-OK Status
-// stops the handing out of new tasks and is returned. `worker` in [0, threads) lets each thread
-// use its own pre-allocated scratch. Results must not depend on which worker ran a task (the
-// pipeline's noise is keyed by window, so they do not).
+// How the pipeline shares its threads between windows (SplitThreads). The loop itself is
+// lodge::ParallelFor (common/base/parallel_for.h), re-exported here for the pipeline's callers.
 //
-// Thread safety: fn is called concurrently from different threads with distinct tasks.
+// Thread safety: pure functions.
 #ifndef LODGE_COMMON_PIPELINE_THREAD_POOL_H_
 #define LODGE_COMMON_PIPELINE_THREAD_POOL_H_
 
-#include <functional>
-
-#include "common/base/status.h"
+#include "common/base/parallel_for.h"
 
 namespace lodge::pipeline {
 
-// threads <= 0 means std::thread::hardware_concurrency().
-int ResolveThreads(int threads);
+using lodge::ParallelFor;
+using lodge::ResolveThreads;
 
 // How `threads` cores are shared by `windows` independent windows: windows run side by side
 // (the cheaper parallelism) and the cores left over go to each window's intra-op threads:
@@ -25,8 +20,6 @@ struct ThreadSplit {
   int per_window = 1;
 };
 ThreadSplit SplitThreads(int threads, int windows);
-
-Status ParallelFor(int num_tasks, int threads, const std::function<Status(int task, int worker)>& fn);
 
 }  // namespace lodge::pipeline
 

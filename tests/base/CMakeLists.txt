@@ -1,1 +1,2 @@
-lodge_test(NAME base_test SOURCES status_test.cc npy_test.cc file_util_test.cc LIBS lodge::base)
+lodge_test(NAME base_test SOURCES status_test.cc npy_test.cc file_util_test.cc parallel_for_test.cc
+  LIBS lodge::base)
