@@ -20,7 +20,7 @@
 #include "common/convert/random_bundle.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/clock.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "coordinator/job_store.h"
 #include "coordinator/pipeline_backend.h"
 #include "coordinator/scheduler.h"

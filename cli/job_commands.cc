@@ -42,9 +42,9 @@
 #include "common/pipeline/numerics.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
-#include "common/transport/job_spec_check.h"
-#include "common/transport/keyframe_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/job_spec_check.h"
+#include "common/pipeline_wire/keyframe_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 
 namespace lodge::cli {
 namespace {

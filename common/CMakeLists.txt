@@ -13,3 +13,4 @@ add_subdirectory(diffusion)  # schedule, DDIM/DDPM samplers with hard/soft guida
 add_subdirectory(eval)       # dance metrics: FID_k/g, Div, BAS, PFC, foot skating (lodge eval)
 add_subdirectory(pipeline)   # windows, key motions -> constraints, stitching (shared by all modes)
 add_subdirectory(transport)  # ZeroMQ + protobuf framing (the only common/ library that links them)
+add_subdirectory(pipeline_wire)  # lodge.v1 <-> pipeline structs (coordinator, worker, CLI)

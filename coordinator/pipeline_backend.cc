@@ -6,9 +6,9 @@
 #include "common/motion/job_outputs.h"
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/plan.h"
-#include "common/transport/job_spec_check.h"
-#include "common/transport/keyframe_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/job_spec_check.h"
+#include "common/pipeline_wire/keyframe_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 
 namespace lodge::coordinator {
 namespace {

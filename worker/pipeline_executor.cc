@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstddef>
 
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 
 namespace lodge::worker {
 

@@ -1,5 +1,5 @@
 // PipelineExecutor: the product SegmentExecutor. Run() converts the task to a
-// pipeline::SegmentJob (common/transport/segment_convert.h), validates it against the model and
+// pipeline::SegmentJob (common/pipeline_wire/segment_convert.h), validates it against the model and
 // calls pipeline::RunSegment, the function `lodge generate` runs per window; cancellation is
 // checked after every sampler step. Workspaces (network scratch, sampler buffers) are allocated
 // once per compute thread and reused for every segment it runs (a free list, at most

@@ -19,7 +19,7 @@
 #include "common/base/file_util.h"
 #include "common/pipeline/generate.h"
 #include "common/transport/client.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/cluster/process_cluster.h"
 

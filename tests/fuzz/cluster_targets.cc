@@ -26,7 +26,7 @@
 #include "common/base/logging.h"
 #include "common/transport/clock.h"
 #include "common/transport/protocol.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "common/transport/status_convert.h"
 #include "coordinator/coordinator.h"
 #include "lodge/v1/client.pb.h"

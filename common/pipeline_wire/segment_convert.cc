@@ -1,4 +1,4 @@
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 
 #include <algorithm>
 #include <string>

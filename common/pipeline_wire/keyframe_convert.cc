@@ -1,4 +1,4 @@
-#include "common/transport/keyframe_convert.h"
+#include "common/pipeline_wire/keyframe_convert.h"
 
 #include <cmath>
 #include <string>

@@ -8,8 +8,8 @@
 // size, enum and index and return InvalidArgument naming the field.
 //
 // Thread safety: pure functions.
-#ifndef LODGE_COMMON_TRANSPORT_SEGMENT_CONVERT_H_
-#define LODGE_COMMON_TRANSPORT_SEGMENT_CONVERT_H_
+#ifndef LODGE_COMMON_PIPELINE_WIRE_SEGMENT_CONVERT_H_
+#define LODGE_COMMON_PIPELINE_WIRE_SEGMENT_CONVERT_H_
 
 #include "common/base/status.h"
 #include "common/diffusion/sampler_options.h"
@@ -38,4 +38,4 @@ StatusOr<pipeline::SegmentResult> SegmentResultFromProto(const v1::Tensor& motio
 
 }  // namespace lodge::transport
 
-#endif  // LODGE_COMMON_TRANSPORT_SEGMENT_CONVERT_H_
+#endif  // LODGE_COMMON_PIPELINE_WIRE_SEGMENT_CONVERT_H_

@@ -5,8 +5,8 @@
 // song's plan (pipeline::ValidateKeyframes, in BuildSegmentJobs), as `lodge generate` does.
 //
 // Thread safety: pure functions.
-#ifndef LODGE_COMMON_TRANSPORT_KEYFRAME_CONVERT_H_
-#define LODGE_COMMON_TRANSPORT_KEYFRAME_CONVERT_H_
+#ifndef LODGE_COMMON_PIPELINE_WIRE_KEYFRAME_CONVERT_H_
+#define LODGE_COMMON_PIPELINE_WIRE_KEYFRAME_CONVERT_H_
 
 #include <vector>
 
@@ -25,4 +25,4 @@ StatusOr<std::vector<pipeline::Keyframe>> KeyframesFromProto(
 
 }  // namespace lodge::transport
 
-#endif  // LODGE_COMMON_TRANSPORT_KEYFRAME_CONVERT_H_
+#endif  // LODGE_COMMON_PIPELINE_WIRE_KEYFRAME_CONVERT_H_

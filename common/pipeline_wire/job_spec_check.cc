@@ -1,4 +1,4 @@
-#include "common/transport/job_spec_check.h"
+#include "common/pipeline_wire/job_spec_check.h"
 
 #include <vector>
 
@@ -6,7 +6,7 @@
 #include "common/pipeline/generate.h"
 #include "common/pipeline/keyframes.h"
 #include "common/pipeline/plan.h"
-#include "common/transport/keyframe_convert.h"
+#include "common/pipeline_wire/keyframe_convert.h"
 
 namespace lodge::transport {
 

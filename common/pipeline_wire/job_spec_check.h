@@ -8,8 +8,8 @@
 // FAILED_PRECONDITION and name `what` (the file or the song).
 //
 // Thread safety: a pure function; any thread.
-#ifndef LODGE_COMMON_TRANSPORT_JOB_SPEC_CHECK_H_
-#define LODGE_COMMON_TRANSPORT_JOB_SPEC_CHECK_H_
+#ifndef LODGE_COMMON_PIPELINE_WIRE_JOB_SPEC_CHECK_H_
+#define LODGE_COMMON_PIPELINE_WIRE_JOB_SPEC_CHECK_H_
 
 #include <cstdint>
 #include <string>
@@ -28,4 +28,4 @@ Status CheckJobSpecFeatures(const v1::JobSpec& spec, const std::string& npy,
 
 }  // namespace lodge::transport
 
-#endif  // LODGE_COMMON_TRANSPORT_JOB_SPEC_CHECK_H_
+#endif  // LODGE_COMMON_PIPELINE_WIRE_JOB_SPEC_CHECK_H_

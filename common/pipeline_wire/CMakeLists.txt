@@ -1,0 +1,7 @@
+# lodge_pipeline_wire: the lodge.v1 <-> pipeline struct conversions (segment jobs and results,
+# keyframes) and the submit-time job checks, for the coordinator, the worker and the CLI. Kept out
+# of lodge_transport so the wire layer depends on base, proto and ZeroMQ only. Namespace
+# lodge::transport (the conversions' callers predate the split).
+lodge_library(NAME pipeline_wire
+  SOURCES segment_convert.cc keyframe_convert.cc job_spec_check.cc
+  PUBLIC_DEPS lodge::transport lodge::pipeline lodge::proto lodge::base)
