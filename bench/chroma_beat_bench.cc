@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
   std::printf("CQT filterbank construction             %8.1f\n", t_filterbank);
   std::printf("  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample, default lanes)\n",
               t_decimate_general);
-  std::printf("  6 halvings, 2:1 fast path (default)   %8.1f  (chroma::HalveKaiserFast)\n",
+  std::printf("  6 halvings, 2:1 fast path (default)   %8.1f  (chroma::KaiserFastOctaveDecimator)\n",
               t_decimate);
   std::printf("CQT magnitude (halvings + responses)    %8.1f\n", t_cqt);
   std::printf("  responses only (halvings cached)      %8.1f\n", t_resp);

@@ -4,8 +4,6 @@
 #include "common/base/parallel_for.h"
 #include "common/base/simd.h"
 
-#include <immintrin.h>
-
 #include <algorithm>
 #include <functional>
 #include <cmath>
@@ -346,7 +344,6 @@ constexpr int kExactChains = 8;
 
 
 // The lane kernels, one copy per SIMD level, and the copy this CPU runs.
-#define LODGE_SIMD_AVX512 0
 namespace baseline {
 #include "common/audio/resample_lanes.inc"
 }  // namespace baseline
@@ -355,14 +352,11 @@ namespace avx2 {
 #include "common/audio/resample_lanes.inc"
 }  // namespace avx2
 LODGE_SIMD_END
-#undef LODGE_SIMD_AVX512
-#define LODGE_SIMD_AVX512 1
 LODGE_SIMD_BEGIN_AVX512
 namespace avx512 {
 #include "common/audio/resample_lanes.inc"
 }  // namespace avx512
 LODGE_SIMD_END
-#undef LODGE_SIMD_AVX512
 
 struct LaneKernels {
   decltype(&baseline::RunSuperBlock) super_block;

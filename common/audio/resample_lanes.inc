@@ -1,6 +1,5 @@
 // The lane kernels of resample.cc, compiled once per SIMD level (common/base/simd.h): included
 // by resample.cc inside a namespace per level, after the types and scalar kernels they use.
-// LODGE_SIMD_AVX512 is 1 in the AVX-512 copy (its intrinsics), 0 elsewhere.
 // NOLINT(build/header_guard): included several times on purpose.
 
 // One super-block starting at output `base` (8 * lock.span outputs). `xt` is scratch.
@@ -126,22 +125,14 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
   Chain c[kExactChains];
   int nc = 0;
   auto flush = [&] {
-    // The same operations either way: float64 product, float64 add, round to float32. With
-    // AVX-512, one zmm register per value (GCC's vector extensions would split them into 256-bit
-    // halves under its default -mprefer-vector-width=256, 1.5x slower here); otherwise GCC's
-    // vector extensions (two AVX2 halves).
+    // float64 product, float64 add, round to float32 (8 lanes; one zmm register per value in
+    // the AVX-512 copy, two halves in the AVX2 one).
     V8f acc[kExactChains];
     for (int g = 0; g < nc; ++g) acc[g] = V8f{};
     auto tap = [&](int g, double w, const double* xrow) {
-#if LODGE_SIMD_AVX512
-      const __m512d prod = _mm512_mul_pd(_mm512_set1_pd(w), _mm512_loadu_pd(xrow));
-      acc[g] = reinterpret_cast<V8f>(
-          _mm512_cvtpd_ps(_mm512_add_pd(_mm512_cvtps_pd(reinterpret_cast<__m256>(acc[g])), prod)));
-#else
       V8d xv;
       __builtin_memcpy(&xv, xrow, sizeof xv);
       acc[g] = __builtin_convertvector(__builtin_convertvector(acc[g], V8d) + w * xv, V8f);
-#endif
     };
     int32_t common_l = INT32_MAX, common_r = INT32_MAX;
     for (int g = 0; g < nc; ++g) {

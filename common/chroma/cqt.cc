@@ -10,7 +10,6 @@
 #include "common/base/parallel_for.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
-#include "common/chroma/octave_decimator.h"
 
 namespace lodge::chroma {
 namespace {
@@ -190,7 +189,13 @@ StatusOr<std::shared_ptr<const CqtFilterbank>> CqtFilterbank::Create(double sr, 
 }
 
 OctaveDecimator KaiserFastOctaveDecimator(int num_threads) {
-  return [num_threads](std::span<const float> y) { return HalveKaiserFast(y, num_threads); };
+  return [num_threads](std::span<const float> y) {
+    audio::ResampleOptions o;
+    o.filter = audio::ResampleFilter::kKaiserFast;
+    o.num_threads = num_threads;
+    return audio::LibrosaResample(y.data(), static_cast<int64_t>(y.size()), 2.0, 1.0,
+                                  /*scale=*/true, o);
+  };
 }
 
 namespace {
@@ -316,7 +321,7 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
                                   " samples is too short for a " + std::to_string(n_oct) +
                                   "-octave CQT");
     }
-    // resample(y, 2, 1, res_type='kaiser_fast', scale=True): HalveKaiserFast's values.
+    // resample(y, 2, 1, res_type='kaiser_fast', scale=True): KaiserFastOctaveDecimator's values.
     const std::span<const float> src = signal(i - 1);
     const Status st = audio::LibrosaResampleInto(src.data(), static_cast<int64_t>(src.size()), 2.0,
                                                  1.0, /*scale=*/true, ro, lower.data() + offset[i]);

@@ -93,9 +93,9 @@ class CqtFilterbank {
 // res_type='kaiser_fast', scale=True)` (resampy kaiser_fast, fix_length to ceil(n/2), divided
 // by sqrt(0.5)).
 using OctaveDecimator = std::function<StatusOr<std::vector<float>>(std::span<const float>)>;
-// The default decimator: HalveKaiserFast (octave_decimator.h), bit-identical to
-// lodge::audio::LibrosaResample(y, 2, 1, scale=true, kaiser_fast); each halving split over
-// num_threads threads (same result).
+// The default decimator: lodge::audio::LibrosaResample(y, 2, 1, scale=true, kaiser_fast), whose
+// exact-phase lane kernel is the 2:1 fast path (resample.h); each halving split over num_threads
+// threads (same result).
 OctaveDecimator KaiserFastOctaveDecimator(int num_threads = 1);
 
 // Filter response of one octave: (bpo, 1 + len(y_oct)/hop_oct) complex, row r = bin

@@ -18,7 +18,6 @@
 #include "common/chroma/chroma_cens.h"
 #include "common/audio/resample.h"
 #include "common/chroma/cqt.h"
-#include "common/chroma/octave_decimator.h"
 #include "common/chroma/tuning.h"
 #include "tests/util/test_util.h"
 
@@ -189,10 +188,15 @@ TEST(Cqt, IntoEqualsCqtMagnitude) {
   EXPECT_EQ(CqtMagnitudeInto(**fb, y, 1, wrong).code(), StatusCode::kInvalidArgument);
 }
 
-// The fast 2:1 path against the general resampy kernel of lodge::audio: bit-identical.
+// The default octave decimator (the resampler's 2:1 fast path) against the plain per-output
+// resampy kernel of lodge::audio: bit-identical.
 TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
-  std::vector<float> music = LoadClip("battle");
-  std::vector<int64_t> lengths = {2, 3, 4, 5, 47, 48, 49, 95, 96, 97, 98, 99, 100, 101, 1000, 1001};
+  const OctaveDecimator halve = KaiserFastOctaveDecimator();
+  audio::ResampleOptions plain;
+  plain.filter = audio::ResampleFilter::kKaiserFast;
+  plain.phase_locked_lanes = false;  // the plain per-output resampy kernel as the reference
+  std::vector<int64_t> lengths = {2, 3, 4, 5, 47, 48, 49, 95, 96, 97, 98, 99, 100, 101, 1000, 1001,
+                                  9000, 20001};
   uint32_t state = 12345;
   for (int64_t n : lengths) {
     std::vector<float> x(n);
@@ -200,36 +204,22 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
       state = state * 1664525u + 1013904223u;
       v = static_cast<float>(state >> 8) / 16777216.0f - 0.5f;
     }
-    audio::ResampleOptions o;
-    o.filter = audio::ResampleFilter::kKaiserFast;
-    o.phase_locked_lanes = false;  // the plain per-output resampy kernel as the reference
-    StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, o);
-    StatusOr<std::vector<float>> got = HalveKaiserFast(x);
-    StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(x, /*use_simd=*/false);
-    StatusOr<std::vector<float>> blocks = internal::HalveKaiserFastWith(x, /*use_simd=*/true);
-    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok() && blocks.ok()) << n;
+    StatusOr<std::vector<float>> ref = audio::LibrosaResample(x.data(), n, 2.0, 1.0, true, plain);
+    StatusOr<std::vector<float>> got = halve(x);
+    ASSERT_TRUE(ref.ok() && got.ok()) << n;
     EXPECT_EQ(*got, *ref) << "n = " << n;
-    EXPECT_EQ(*scalar, *ref) << "scalar path, n = " << n;
-    EXPECT_EQ(*blocks, *ref) << "SIMD block path, n = " << n;
   }
   // Six halvings of a real clip.
-  std::vector<float> cur = music;
+  std::vector<float> cur = LoadClip("battle");
   for (int i = 1; i < 7; ++i) {
-    audio::ResampleOptions o;
-    o.filter = audio::ResampleFilter::kKaiserFast;
-    o.phase_locked_lanes = false;
     StatusOr<std::vector<float>> ref = audio::LibrosaResample(
-        cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, o);
-    StatusOr<std::vector<float>> got = HalveKaiserFast(cur);
-    StatusOr<std::vector<float>> scalar = internal::HalveKaiserFastWith(cur, /*use_simd=*/false);
-    StatusOr<std::vector<float>> blocks = internal::HalveKaiserFastWith(cur, /*use_simd=*/true);
-    ASSERT_TRUE(ref.ok() && got.ok() && scalar.ok() && blocks.ok());
+        cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, plain);
+    StatusOr<std::vector<float>> got = halve(cur);
+    ASSERT_TRUE(ref.ok() && got.ok());
     ASSERT_EQ(*got, *ref) << "octave " << i;
-    ASSERT_EQ(*scalar, *ref) << "scalar path, octave " << i;
-    ASSERT_EQ(*blocks, *ref) << "SIMD block path, octave " << i;
     cur = std::move(*got);
   }
-  EXPECT_FALSE(HalveKaiserFast(std::vector<float>(1, 0.f)).ok());
+  EXPECT_FALSE(halve(std::vector<float>(1, 0.f)).ok());
 }
 
 TEST(FullSong, Cens) {
