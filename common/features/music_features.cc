@@ -95,10 +95,11 @@ std::optional<double> StartBpmFromAistName(std::string_view stem) {
   return std::nullopt;
 }
 
-StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> mono,
-                                                        int sample_rate, const std::string& name,
-                                                        const MusicFeatureOptions& options) {
-  const std::string ctx = "music features of " + name;
+namespace {
+
+// The input checks: a positive rate, samples present and finite, at least min_duration_s long.
+Status CheckSamples(std::span<const float> mono, int sample_rate,
+                    const MusicFeatureOptions& options, const std::string& ctx) {
   if (sample_rate <= 0) {
     return InvalidArgumentError(ctx + ": invalid sample rate " + std::to_string(sample_rate));
   }
@@ -114,63 +115,53 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
                                    " s; at least " + std::to_string(options.min_duration_s) +
                                    " s needed)");
   }
+  return OkStatus();
+}
 
-  MusicFeatures out;
-  out.native_sample_rate = sample_rate;
-  std::optional<double> start_bpm;
+// start_bpm from the option or the AIST++ name rule (nullopt: the 22050 Hz tempo branch decides);
+// sets out->start_bpm_source accordingly.
+std::optional<double> KnownStartBpm(const MusicFeatureOptions& options, const std::string& name,
+                                    MusicFeatures* out) {
   if (options.start_bpm > 0) {
-    start_bpm = options.start_bpm;
-    out.start_bpm_source = "option";
-  } else if (options.aist_name_rule) {
-    start_bpm = StartBpmFromAistName(StemOf(name));
-    if (start_bpm) out.start_bpm_source = "aist_name";
+    out->start_bpm_source = "option";
+    return options.start_bpm;
   }
+  if (!options.aist_name_rule) return std::nullopt;
+  std::optional<double> bpm = StartBpmFromAistName(StemOf(name));
+  if (bpm) out->start_bpm_source = "aist_name";
+  return bpm;
+}
 
-  // Branch B (start_bpm fallback) beside branch A (everything at 15360 Hz).
-  TempoBranch tempo;
-  std::jthread tempo_thread;
-  const bool need_tempo = !start_bpm.has_value();
-  const bool parallel = need_tempo && options.num_threads >= 2;
-  if (parallel) {
-    tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate, options.num_threads); });
-  }
-
+// librosa.load(sr=15360) into huge-page scratch (LibrosaResampleInto: LibrosaResample's values).
+StatusOr<HugeBuffer<float>> LoadAt15360(std::span<const float> mono, int sample_rate,
+                                        int num_threads) {
   audio::ResampleOptions ro;
   ro.filter = audio::ResampleFilter::kKaiserBest;
-  ro.num_threads = parallel ? 1 : std::max(1, options.num_threads);
-  // The data-parallel stages after the two loads (STFT frames of both branches, CQT halvings
-  // and octaves) use all threads even while the other branch runs, so that a core left idle by
-  // one branch works on the other; the scheduler shares the cores (results do not depend on the
-  // split).
-  const int a_threads = std::max(1, options.num_threads);
-  // librosa.load(sr=15360) into huge-page scratch (LibrosaResampleInto: LibrosaResample's values).
+  ro.num_threads = num_threads;
   const auto n_mono = static_cast<int64_t>(mono.size());
-  HugeBuffer<float> y_buf(static_cast<size_t>(
+  HugeBuffer<float> y(static_cast<size_t>(
       audio::LibrosaResampledLength(n_mono, sample_rate, kSampleRate)));
-  if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kSampleRate, false,
-                                             ro, y_buf.data());
-      !st.ok()) {
-    return st.WithContext(ctx + ": load at 15360 Hz");
-  }
-  const std::span<const float> y(y_buf.data(), y_buf.size());
-  out.num_samples = static_cast<int64_t>(y.size());
-  out.duration_s = static_cast<double>(y.size()) / kSampleRate;
+  LODGE_RETURN_IF_ERROR(audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kSampleRate,
+                                                   false, ro, y.data()));
+  return y;
+}
 
+// One |STFT| (n_fft 2048, hop 512) consumed block by block: squared (float32, exactly as
+// PowerSpectrogram(power 2) computes it) for the onset and MFCC mel projections, and as is for
+// chroma_cens's tuning estimate. Sets out->onset_env and out->mfcc; returns the tuning.
+StatusOr<double> SpectralFeatures(std::span<const float> y, int threads, MusicFeatures* out) {
   audio::StftOptions so;
   so.n_fft = kNFft;
   so.hop_length = kHopLength;
-  // |STFT| once, consumed block by block: squared (float32, exactly as PowerSpectrogram(power 2)
-  // computes it) for the two mel projections, and as is for chroma_cens's tuning estimate.
   OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
   MelOptions onset_mo;
   onset_mo.fmax = oo.fmax;
-  auto onset_fb = MelFilterbank(kSampleRate, kNFft, onset_mo);
-  if (!onset_fb.ok()) return onset_fb.status().WithContext(ctx);
-  auto mfcc_fb = MelFilterbank(kSampleRate, kNFft);  // fmax sr/2
-  if (!mfcc_fb.ok()) return mfcc_fb.status().WithContext(ctx);
-  const MelProjector onset_mel(*std::move(onset_fb)), mfcc_mel(*std::move(mfcc_fb));
+  LODGE_ASSIGN_OR_RETURN(MatrixRM onset_fb,
+                         MelFilterbank(kSampleRate, kNFft, onset_mo));
+  LODGE_ASSIGN_OR_RETURN(MatrixRM mfcc_fb, MelFilterbank(kSampleRate, kNFft));  // sr/2
+  const MelProjector onset_mel(std::move(onset_fb)), mfcc_mel(std::move(mfcc_fb));
   const auto n_y = static_cast<int64_t>(y.size());
-  const int stft_threads = audio::MagnitudeWorkers(n_y, so, a_threads);
+  const int stft_threads = audio::MagnitudeWorkers(n_y, so, threads);
   std::vector<chroma::TuningEstimator> tuning(
       static_cast<size_t>(stft_threads),
       chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
@@ -180,24 +171,90 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   HugeBuffer<float> mfcc_buf(static_cast<size_t>(frames * mfcc_mel.n_mels()));
   Eigen::Map<MatrixRM> onset_db(onset_buf.data(), frames, onset_mel.n_mels());
   Eigen::Map<MatrixRM> mfcc_db(mfcc_buf.data(), frames, mfcc_mel.n_mels());
-  Status st = audio::ForEachMagnitudeBlock(
+  LODGE_RETURN_IF_ERROR(audio::ForEachMagnitudeBlock(
       y.data(), n_y, so,
       [&](int worker, int64_t t0, int count, const float* lanes) {
         onset_mel.ApplyLanes(lanes, count, /*square=*/true, onset_db.row(t0).data(),
                              onset_mel.n_mels());
         mfcc_mel.ApplyLanes(lanes, count, /*square=*/true, mfcc_db.row(t0).data(),
                             mfcc_mel.n_mels());
-        for (int l = 0; l < count; ++l) tuning[worker].AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
+        for (int l = 0; l < count; ++l) {
+          tuning[worker].AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
+        }
       },
-      stft_threads);
-  if (!st.ok()) return st.WithContext(ctx);
+      stft_threads));
   for (int w = 1; w < stft_threads; ++w) tuning[0].Merge(tuning[w]);
   PowerToDb(onset_db);
-  out.onset_env = OnsetStrengthFromDb(onset_db, oo);
+  out->onset_env = OnsetStrengthFromDb(onset_db, oo);
   PowerToDb(mfcc_db);
-  out.mfcc = Mfcc(mfcc_db, kNumMfcc);
-  auto chroma =
-      chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, tuning[0].Estimate(), a_threads);
+  out->mfcc = Mfcc(mfcc_db, kNumMfcc);
+  return tuning[0].Estimate();
+}
+
+// The (T, 35) matrix from the blocks (every block has T = 1 + N / hop frames), cut to max_frames.
+Status AssembleFeatures(int64_t max_frames, const std::string& ctx, MusicFeatures* out) {
+  const int64_t t_frames = static_cast<int64_t>(out->onset_env.size());
+  if (out->mfcc.rows() != t_frames || out->chroma.rows() != t_frames ||
+      out->chroma.cols() != kNumChroma) {
+    return InternalError(ctx + ": block frame counts disagree (onset " + std::to_string(t_frames) +
+                         ", mfcc " + std::to_string(out->mfcc.rows()) + ", chroma " +
+                         std::to_string(out->chroma.rows()) + ")");
+  }
+  const int64_t keep = max_frames > 0 ? std::min(max_frames, t_frames) : t_frames;
+  MatrixRMd& feat = out->feat;
+  feat = MatrixRMd::Zero(keep, kFeatureDim);
+  for (int64_t t = 0; t < keep; ++t) {
+    feat(t, kColOnsetEnv) = out->onset_env[t];
+    for (int k = 0; k < kNumMfcc; ++k) feat(t, kColMfcc + k) = out->mfcc(t, k);
+    for (int k = 0; k < kNumChroma; ++k) feat(t, kColChroma + k) = out->chroma(t, k);
+  }
+  for (int64_t f : out->peak_frames)
+    if (f >= 0 && f < keep) feat(f, kColPeak) = 1.0;
+  for (int64_t f : out->beat_frames)
+    if (f >= 0 && f < keep) feat(f, kColBeat) = 1.0;
+  for (Eigen::Index i = 0; i < feat.size(); ++i) {
+    if (!std::isfinite(feat.data()[i])) {
+      return InternalError(ctx + ": non-finite feature value at frame " +
+                           std::to_string(i / kFeatureDim) + ", column " +
+                           std::to_string(i % kFeatureDim));
+    }
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> mono,
+                                                        int sample_rate, const std::string& name,
+                                                        const MusicFeatureOptions& options) {
+  const std::string ctx = "music features of " + name;
+  LODGE_RETURN_IF_ERROR(CheckSamples(mono, sample_rate, options, ctx));
+  MusicFeatures out;
+  out.native_sample_rate = sample_rate;
+  std::optional<double> start_bpm = KnownStartBpm(options, name, &out);
+
+  // Branch B (the start_bpm fallback at 22050 Hz) on its own thread beside branch A (everything
+  // at 15360 Hz). The data-parallel stages after the two loads (STFT frames of both branches,
+  // CQT halvings and octaves) use all threads even while the other branch runs, so that a core
+  // left idle by one branch works on the other (results do not depend on the split).
+  const int threads = std::max(1, options.num_threads);
+  const bool need_tempo = !start_bpm.has_value();
+  const bool parallel = need_tempo && threads >= 2;
+  TempoBranch tempo;
+  std::jthread tempo_thread;
+  if (parallel) {
+    tempo_thread = std::jthread([&] { tempo = RunTempoBranch(mono, sample_rate, threads); });
+  }
+
+  StatusOr<HugeBuffer<float>> y_buf = LoadAt15360(mono, sample_rate, parallel ? 1 : threads);
+  if (!y_buf.ok()) return y_buf.status().WithContext(ctx + ": load at 15360 Hz");
+  const std::span<const float> y(y_buf->data(), y_buf->size());
+  out.num_samples = static_cast<int64_t>(y.size());
+  out.duration_s = static_cast<double>(y.size()) / kSampleRate;
+
+  StatusOr<double> tuning = SpectralFeatures(y, threads, &out);
+  if (!tuning.ok()) return tuning.status().WithContext(ctx);
+  auto chroma = chroma::ChromaCensWithTuning(y, kSampleRate, kHopLength, *tuning, threads);
   if (!chroma.ok()) return chroma.status().WithContext(ctx);
   out.chroma = *std::move(chroma);
   auto peaks = OnsetDetect(out.onset_env, kSampleRate, kHopLength);
@@ -208,7 +265,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
     if (parallel) {
       tempo_thread.join();
     } else {
-      tempo = RunTempoBranch(mono, sample_rate, std::max(1, options.num_threads));
+      tempo = RunTempoBranch(mono, sample_rate, threads);
     }
     if (!tempo.status.ok()) return tempo.status.WithContext(ctx);
     start_bpm = tempo.bpm;
@@ -220,32 +277,7 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
   if (!beats.ok()) return beats.status().WithContext(ctx);
   out.tempo_bpm = beats->tempo;
   out.beat_frames = std::move(beats->beat_frames);
-
-  // Assemble (T, 35); every block has T = 1 + N / hop frames.
-  const int64_t t_frames = static_cast<int64_t>(out.onset_env.size());
-  if (out.mfcc.rows() != t_frames || out.chroma.rows() != t_frames || out.chroma.cols() != kNumChroma) {
-    return InternalError(ctx + ": block frame counts disagree (onset " + std::to_string(t_frames) +
-                         ", mfcc " + std::to_string(out.mfcc.rows()) + ", chroma " +
-                         std::to_string(out.chroma.rows()) + ")");
-  }
-  const int64_t keep = options.max_frames > 0 ? std::min(options.max_frames, t_frames) : t_frames;
-  out.feat = MatrixRMd::Zero(keep, kFeatureDim);
-  for (int64_t t = 0; t < keep; ++t) {
-    out.feat(t, kColOnsetEnv) = out.onset_env[t];
-    for (int k = 0; k < kNumMfcc; ++k) out.feat(t, kColMfcc + k) = out.mfcc(t, k);
-    for (int k = 0; k < kNumChroma; ++k) out.feat(t, kColChroma + k) = out.chroma(t, k);
-  }
-  for (int64_t f : out.peak_frames)
-    if (f >= 0 && f < keep) out.feat(f, kColPeak) = 1.0;
-  for (int64_t f : out.beat_frames)
-    if (f >= 0 && f < keep) out.feat(f, kColBeat) = 1.0;
-  for (Eigen::Index i = 0; i < out.feat.size(); ++i) {
-    if (!std::isfinite(out.feat.data()[i])) {
-      return InternalError(ctx + ": non-finite feature value at frame " +
-                           std::to_string(i / kFeatureDim) + ", column " +
-                           std::to_string(i % kFeatureDim));
-    }
-  }
+  LODGE_RETURN_IF_ERROR(AssembleFeatures(options.max_frames, ctx, &out));
   return out;
 }
 
