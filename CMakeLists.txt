@@ -47,9 +47,10 @@ set(LODGE_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data")
 # ---- Libraries, one per folder; the link graph runs one way ---------------------------------
 #   lodge_base ─ lodge_random, lodge_bundle ─ lodge_nn ─ lodge_diffusion ─┬─ lodge_pipeline
 #   lodge_base ─ lodge_motion ─────────────────────────────────────────────┘
+#   lodge_bundle ─ lodge_convert (`lodge convert`: libzip, libyaml; CLI, tests, benchmarks only)
 #   lodge_base ─ lodge_audio ─ lodge_chroma, lodge_beat ─ lodge_features  (songs -> (T, 35))
-#   lodge_pipeline + lodge_proto ─ lodge_transport ─ lodge_coordinator, lodge_worker
-#                                                     ─ lodge_local_cluster ─ lodge (cli/)
+#   lodge_base + lodge_proto ─ lodge_transport ─┬─ lodge_pipeline_wire ─ lodge_coordinator,
+#   lodge_pipeline ─────────────────────────────┘    lodge_worker ─ lodge_local_cluster ─ lodge
 # Model, diffusion, audio, motion and pipeline code never link ZeroMQ or protobuf
 # (docs/architecture.md has the table).
 add_subdirectory(common)

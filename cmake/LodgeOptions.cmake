@@ -54,6 +54,7 @@ function(lodge_library)
   cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(lodge_${ARG_NAME} STATIC ${ARG_SOURCES})
   add_library(lodge::${ARG_NAME} ALIAS lodge_${ARG_NAME})
+  set_property(GLOBAL APPEND PROPERTY LODGE_LIBRARIES ${ARG_NAME})  # tests/architecture
   target_include_directories(lodge_${ARG_NAME} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}>)
   target_link_libraries(lodge_${ARG_NAME}

@@ -1,5 +1,5 @@
 # One library per folder (lodge_<folder>, alias lodge::<folder>). Order follows the link graph.
-add_subdirectory(base)       # status, npy, files, sha256, mmap, logging (no Eigen math, no I/O libs)
+add_subdirectory(base)       # status, npy, files, mmap, sha256, logging, ParallelFor, Clock
 add_subdirectory(random)     # counter-based noise generators (default Philox, parity ctrnorm-1)
 add_subdirectory(bundle)     # safetensors bundle loader, model config, tensor-name table
 add_subdirectory(convert)    # `lodge convert`: torch checkpoints -> bundles, random bundles
@@ -12,5 +12,5 @@ add_subdirectory(motion)     # rotations (pytorch3d 0.3.0), FK, BVH/SMPL-X/joint
 add_subdirectory(diffusion)  # schedule, DDIM/DDPM samplers with hard/soft guidance
 add_subdirectory(eval)       # dance metrics: FID_k/g, Div, BAS, PFC, foot skating (lodge eval)
 add_subdirectory(pipeline)   # windows, key motions -> constraints, stitching (shared by all modes)
-add_subdirectory(transport)  # ZeroMQ + protobuf framing (the only common/ library that links them)
+add_subdirectory(transport)  # ZeroMQ + protobuf framing (depends on base and proto only)
 add_subdirectory(pipeline_wire)  # lodge.v1 <-> pipeline structs (coordinator, worker, CLI)

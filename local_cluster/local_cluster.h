@@ -1,5 +1,5 @@
-// RunInProcess: one job through the cluster code in a single process (issue #4 "single
-// machine"): a Coordinator and K Workers sharing one zmq::context_t, talking over inproc://
+// RunInProcess: one job through the cluster code in a single process (one machine, no
+// daemons): a Coordinator and K Workers sharing one zmq::context_t, talking over inproc://
 // (no network, no ports), a throwaway in-memory job store, the same scheduler, heartbeats,
 // retries and stitching as `lodge-coordinator` + `lodge-worker`. `lodge generate` runs every
 // song through it (cli/generate_command.cc); with the pipeline backend/executor the output is

@@ -13,8 +13,8 @@
 // before it and the float32 magnitude after it run 8 frames at once with no shuffles; a
 // frame's result does not depend on its lane or batch. The transform itself is the library's:
 // fft.cc is compiled with -fcx-limited-range, which drops the C99 Annex G inf/NaN recovery call
-// after each complex product (the finite results are the same formula, bit for bit) and makes
-// Eigen's kissfft about 1.5x faster here.
+// after each complex product (the finite results are the same formula, bit for bit), a call
+// in kissfft's innermost loop.
 // Layouts: input()[i * kLanes + l] = sample i of frame l; Forward's out[l * num_bins() + k] =
 // bin k of frame l.
 //
