@@ -15,11 +15,12 @@ lodge_test(NAME bundle_golden_test
   SOURCES tensor_names_test.cc convert_test.cc torch_file_golden_test.cc
   LIBS lodge::bundle lodge::convert lodge_bundle_test_util
   LABELS golden)
-# Runs the `lodge` binary; the full-size random bundle check reads keys_*.json (golden).
+# Runs the `lodge` binary (integration); converting the golden checkpoints is also golden.
 lodge_test(NAME bundle_cli_test
   SOURCES cli_test.cc
   LIBS lodge::bundle lodge::convert lodge_bundle_test_util
-  LABELS golden)
+  LABELS integration
+  TEST_LABELS "ConvertCli.ConvertsTheGoldenCheckpoints=golden,integration")
 target_compile_definitions(bundle_cli_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>")
 add_dependencies(bundle_cli_test lodge)
 lodge_test(NAME bundle_full_test

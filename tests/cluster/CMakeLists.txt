@@ -55,9 +55,14 @@ lodge_test(NAME cluster_pipeline_test
   LABELS integration TIMEOUT 300)
 
 # Smoke tests of the product executables' command lines.
-add_test(NAME cluster.lodge-coordinator.has_help COMMAND lodge-coordinator --help)
-add_test(NAME cluster.lodge-worker.has_help COMMAND lodge-worker --help)
-add_test(NAME cluster.lodge-worker.missing_model_fails COMMAND lodge-worker --connect tcp://127.0.0.1:1 --model /nonexistent.safetensors)
-set_tests_properties(cluster.lodge-worker.missing_model_fails PROPERTIES WILL_FAIL TRUE)
+# tests/util/expect_exit.sh: the exit code AND the message.
+set(_expect "${PROJECT_SOURCE_DIR}/tests/util/expect_exit.sh")
+add_test(NAME cluster.lodge-coordinator.has_help
+  COMMAND ${_expect} 0 "--model" $<TARGET_FILE:lodge-coordinator> --help)
+add_test(NAME cluster.lodge-worker.has_help
+  COMMAND ${_expect} 0 "--connect" $<TARGET_FILE:lodge-worker> --help)
+add_test(NAME cluster.lodge-worker.missing_model_fails
+  COMMAND ${_expect} 1 "lodge-worker: NOT_FOUND: --model /nonexistent.safetensors"
+          $<TARGET_FILE:lodge-worker> --connect tcp://127.0.0.1:1 --model /nonexistent.safetensors)
 set_tests_properties(cluster.lodge-coordinator.has_help cluster.lodge-worker.has_help
   cluster.lodge-worker.missing_model_fails PROPERTIES LABELS unit)

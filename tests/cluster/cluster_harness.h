@@ -19,8 +19,10 @@ namespace lodge::testing {
 inline constexpr char kFakeHash[] = "fake:model-a";
 
 struct HarnessOptions {
-  int heartbeat_ms = 100;
-  int liveness = 3;
+  // Eviction after liveness x heartbeat_ms = 1 s of silence: a loaded 2-core machine can stall a
+  // thread for a few hundred ms, which must not evict a live worker.
+  int heartbeat_ms = 250;
+  int liveness = 4;
   int max_attempts = 3;
   int segment_deadline_ms = 20000;
   std::string store_path;  // default: <scratch>/jobs.db

@@ -300,7 +300,8 @@ TEST(ClusterTest, CancelEndsARunningJob) {
 }
 
 TEST(ClusterTest, HeartbeatsFlowWhileASegmentComputesSoTheWorkerIsNotEvicted) {
-  InProcessCluster cluster;  // heartbeat 100 ms, liveness 3: silent for 300 ms = evicted
+  // Silent for liveness x heartbeat = 1 s means evicted; the watch below lasts 2.5 s.
+  InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
   Events events;
   FakeExecutor* a = cluster.AddWorker();
@@ -310,11 +311,11 @@ TEST(ClusterTest, HeartbeatsFlowWhileASegmentComputesSoTheWorkerIsNotEvicted) {
   auto client = cluster.Client();
   const std::string job = Submit(*client, FakeSpec("s", 512, 5));
   ASSERT_TRUE(events.WaitStarted(0));
-  // A watch that cannot fire (nothing changes while window 0 blocks) returns after 1200 ms,
-  // twelve heartbeat intervals, with the job still running.
+  // A watch that cannot fire (nothing changes while window 0 blocks) returns after 2500 ms,
+  // ten heartbeat intervals (2.5 eviction windows), with the job still running.
   v1::ClientRequest watch;
   watch.mutable_status()->set_job_id(job);
-  watch.mutable_status()->set_wait_ms(1200);
+  watch.mutable_status()->set_wait_ms(2500);
   watch.mutable_status()->set_known_state(v1::JOB_RUNNING);
   watch.mutable_status()->set_known_windows_done(0);
   auto reply = client->Call(watch);
@@ -326,7 +327,7 @@ TEST(ClusterTest, HeartbeatsFlowWhileASegmentComputesSoTheWorkerIsNotEvicted) {
   ASSERT_TRUE(workers.ok());
   ASSERT_EQ(workers->workers().workers_size(), 1);
   EXPECT_EQ(workers->workers().workers(0).busy(), 1);
-  EXPECT_LT(workers->workers().workers(0).last_seen_seconds_ago(), 0.3);
+  EXPECT_LT(workers->workers().workers(0).last_seen_seconds_ago(), 1.0);  // < liveness window
   auto store = coordinator::JobStore::Open(cluster.options().store_path);
   ASSERT_TRUE(store.ok());
   auto attempts = (*store)->LoadAttempts(job);

@@ -75,7 +75,7 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
   lopt.workers = workers;
   lopt.capacity = 1;
   lopt.output_dir = ScratchDir();
-  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  lopt.heartbeat_interval = std::chrono::milliseconds(250);  // robust on a loaded machine
   lopt.progress_interval = std::chrono::milliseconds(50);
   v1::JobState last = v1::JOB_STATE_UNSPECIFIED;
   lopt.on_progress = [&](const v1::JobInfo& info) { last = info.state(); };
@@ -121,7 +121,7 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   local_cluster::LocalClusterOptions lopt;
   lopt.workers = 2;
   lopt.output_dir = ScratchDir();
-  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  lopt.heartbeat_interval = std::chrono::milliseconds(250);  // robust on a loaded machine
   // The job's directory also gets the spec's exports and a sidecar (issue #5 item 4).
   spec.add_exports("bvh");
   spec.add_exports("joints");

@@ -4,11 +4,12 @@ target_include_directories(lodge_pipeline_testing PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lodge_pipeline_testing PUBLIC lodge::pipeline lodge::bundle lodge::convert lodge_test_util
                       PRIVATE lodge_warnings lodge_options)
 
-lodge_test(NAME pipeline_unit_test SOURCES pipeline_unit_test.cc LIBS lodge::pipeline LABELS golden)
+lodge_test(NAME pipeline_unit_test SOURCES pipeline_unit_test.cc LIBS lodge::pipeline LABELS golden
+           TEST_LABELS "PlanSong.ShortSongs:Keyframes.ParseRestArrayTimeAndNpyRow:Genre.*:ValidateFeatures.*=unit")
 lodge_test(NAME pipeline_golden_test SOURCES pipeline_golden_test.cc LIBS lodge::pipeline lodge_pipeline_testing
-           LABELS golden TIMEOUT 900)
+           LABELS golden TIMEOUT 300)
 lodge_test(NAME generate_test SOURCES generate_test.cc LIBS lodge::pipeline lodge_pipeline_testing
-           LABELS integration TIMEOUT 600)
+           LABELS integration TIMEOUT 300)
 
 # `lodge generate` end to end through the CLI: a tiny bundle converted once (fixture), then one
 # success and the bad-input cases, each a clear message and a non-zero exit.

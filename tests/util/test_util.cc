@@ -1,11 +1,13 @@
 #include "tests/util/test_util.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
+#include <system_error>
 
 namespace lodge::testing {
 
@@ -28,15 +30,63 @@ std::string TestDataPath(const std::string& relative) {
   return std::string(LODGE_TEST_DATA_DIR) + "/" + relative;
 }
 
+namespace {
+
+std::filesystem::path ProcessScratchRoot() {
+  return std::filesystem::temp_directory_path() / ("lodge_test_" + std::to_string(::getpid()));
+}
+
+// Removes each test's scratch directory when the test ends (kept when it failed), and the
+// process's root when the program ends. Registered by the first ScratchDir() call.
+class ScratchCleaner : public ::testing::EmptyTestEventListener {
+ public:
+  // The directory of the running test (or "scratch" outside a test), created on first use.
+  std::string DirFor(const ::testing::TestInfo* info) {
+    std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "scratch";
+    for (char& c : name)
+      if (c == '/') c = '_';
+    const std::filesystem::path dir = ProcessScratchRoot() / name;
+    if (dir != current_) {
+      std::filesystem::remove_all(dir);  // a stale one from a reused pid
+      std::filesystem::create_directories(dir);
+      current_ = dir;
+    }
+    return dir.string();
+  }
+  void OnTestEnd(const ::testing::TestInfo& info) override {
+    if (current_.empty()) return;
+    if (info.result() != nullptr && info.result()->Failed()) {
+      std::fprintf(stderr, "scratch directory kept: %s\n", current_.c_str());
+    } else {
+      std::error_code ec;
+      std::filesystem::remove_all(current_, ec);
+    }
+    current_.clear();
+  }
+  void OnTestProgramEnd(const ::testing::UnitTest&) override {
+    std::error_code ec;
+    std::filesystem::remove_all(ProcessScratchRoot() / "scratch", ec);
+    std::filesystem::remove(ProcessScratchRoot(), ec);  // only if empty (failed tests' dirs stay)
+  }
+
+ private:
+  std::filesystem::path current_;
+};
+
+ScratchCleaner& Cleaner() {
+  // Owned by gtest's listener list once appended (it deletes its listeners at exit).
+  static ScratchCleaner* cleaner = [] {
+    auto* c = new ScratchCleaner;
+    ::testing::UnitTest::GetInstance()->listeners().Append(c);
+    return c;
+  }();
+  return *cleaner;
+}
+
+}  // namespace
+
 std::string ScratchDir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "scratch";
-  for (char& c : name)
-    if (c == '/') c = '_';
-  const auto dir = std::filesystem::temp_directory_path() / ("lodge_test_" + std::to_string(::getpid())) / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir.string();
+  return Cleaner().DirFor(::testing::UnitTest::GetInstance()->current_test_info());
 }
 
 NpyArray LoadNpy(const std::string& relative) {

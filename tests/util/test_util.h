@@ -15,8 +15,10 @@ namespace lodge::testing {
 
 // <repo>/tests/data/<relative>.
 std::string TestDataPath(const std::string& relative);
-// A scratch directory unique to the running test, created empty; removed by nothing (ctest
-// runs in the build tree).
+// The running test's own scratch directory, <tmp>/lodge_test_<pid>/<Suite>.<Test>: created empty
+// by the test's first call (later calls in the same test return the same directory, contents
+// kept) and removed when the test ends, unless it failed (then kept, and its path printed).
+// Outside a test: <tmp>/lodge_test_<pid>/scratch, removed when the test program ends.
 std::string ScratchDir();
 
 // The outcome of a command run by RunCommand.
