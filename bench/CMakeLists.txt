@@ -1,9 +1,16 @@
 # Benchmarks (LODGE_BUILD_BENCHMARKS). Run by hand, never tests; they report ratios measured
 # side by side on the same machine.
-find_package(benchmark REQUIRED)
-add_executable(bundle_bench bundle_bench.cc)
-target_link_libraries(bundle_bench PRIVATE lodge::bundle lodge::convert benchmark::benchmark lodge_warnings lodge_options)
-target_compile_definitions(bundle_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
+# bundle_bench alone uses Google Benchmark (libbenchmark-dev, not in deploy/install-deps.sh):
+# built only where it is installed.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bundle_bench bundle_bench.cc)
+  target_link_libraries(bundle_bench PRIVATE lodge::bundle lodge::convert benchmark::benchmark
+                        lodge_warnings lodge_options)
+  target_compile_definitions(bundle_bench PRIVATE LODGE_TEST_DATA_DIR="${LODGE_TEST_DATA_DIR}")
+else()
+  message(STATUS "lodge: libbenchmark-dev not found; bench/bundle_bench is not built")
+endif()
 #   nn_forward_bench: one full-size local window step (uncond + cond Forward) vs a plain Eigen
 #   GEMM of the same FLOP count (see the file header).
 add_executable(nn_forward_bench nn_forward_bench.cc)

@@ -10,14 +10,14 @@ export DEBIAN_FRONTEND=noninteractive
 apt-get update -q
 apt-get install -y -q --no-install-recommends \
   build-essential cmake ninja-build pkg-config git ca-certificates \
-  libeigen3-dev libopenblas-dev libsleef-dev \
+  libeigen3-dev libsleef-dev \
   libdnnl-dev \
-  libsndfile1-dev libsoxr-dev \
+  libsndfile1-dev \
   libspdlog-dev libfmt-dev \
   libcli11-dev nlohmann-json3-dev \
   libsqlite3-dev libzip-dev libyaml-dev libssl-dev zlib1g-dev \
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler \
-  libgtest-dev libgmock-dev libbenchmark-dev \
+  libgtest-dev \
   ffmpeg python3 python3-numpy
 # tests/deploy/manifests_test.py parses the Kubernetes/compose YAML.
 apt-get install -y -q --no-install-recommends python3-yaml
