@@ -5,6 +5,7 @@ project(lodge VERSION 0.1.0 DESCRIPTION "LODGE long-dance generation in C++" LAN
 option(LODGE_BUILD_TESTS "lodge: build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
 option(LODGE_BUILD_BENCHMARKS "lodge: build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(LODGE_WARNINGS_AS_ERRORS "lodge: treat compiler warnings as errors" OFF)
+option(LODGE_WERROR "lodge: -Werror (the CI spelling of LODGE_WARNINGS_AS_ERRORS)" OFF)
 option(LODGE_ENABLE_ASAN "lodge: build with AddressSanitizer" OFF)
 option(LODGE_ENABLE_UBSAN "lodge: build with UndefinedBehaviorSanitizer" OFF)
 option(LODGE_ENABLE_TSAN "lodge: build with ThreadSanitizer (not with ASan)" OFF)

@@ -11,7 +11,7 @@ target_compile_options(lodge_warnings INTERFACE
   # GCC 12 reports hundreds of false "may be used uninitialized" inside Eigen's AVX-512 packet
   # code (Eigen/src/Core/arch/AVX512) with -march=native; they hide real warnings.
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
-if(LODGE_WARNINGS_AS_ERRORS)
+if(LODGE_WARNINGS_AS_ERRORS OR LODGE_WERROR)
   target_compile_options(lodge_warnings INTERFACE -Werror)
 endif()
 

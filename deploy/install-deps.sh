@@ -5,6 +5,8 @@
 #   --deploy-tests  also the daemons the deployment tests run for real (tests/deploy: Slurm,
 #                   munge, Prometheus; ~350 MB, so not in a default dev install; .ci/run
 #                   passes it; without them those tests report SKIPPED with the reason).
+#   --ci-tools      also clang-format-14 for .ci/check-format (implied by --deploy-tests, the
+#                   CI path).
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 apt-get update -q
@@ -23,6 +25,9 @@ apt-get install -y -q --no-install-recommends \
 apt-get install -y -q --no-install-recommends python3-yaml
 if [ "${1:-}" = "--deploy-tests" ]; then
   apt-get install -y -q --no-install-recommends slurm-wlm munge prometheus
+fi
+if [ "${1:-}" = "--deploy-tests" ] || [ "${1:-}" = "--ci-tools" ]; then
+  apt-get install -y -q --no-install-recommends clang-format-14  # .ci/check-format
 fi
 # libFuzzer and the sanitizer runtimes for .ci/sanitize (tests/fuzz; Debian's clang 14).
 apt-get install -y -q --no-install-recommends clang-14 clang libclang-rt-14-dev
