@@ -18,29 +18,38 @@ function(lodge_test)
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} lodge_test_util GTest::gtest_main
                         lodge_warnings lodge_options)
-  # gtest_discover_tests forwards PROPERTIES through a list, so a label list must be escaped.
-  set(rest "")
+  set(groups "")
+  set(others "")
   foreach(entry IN LISTS ARG_TEST_LABELS)
     string(REGEX MATCH "^([^=]+)=(.+)$" _ "${entry}")
     if(NOT CMAKE_MATCH_1)
-      message(FATAL_ERROR "lodge_test(${ARG_NAME}): TEST_LABELS entry '${entry}' is not FILTER=LABELS")
+      message(FATAL_ERROR "lodge_test(${ARG_NAME}): TEST_LABELS '${entry}' is not FILTER=LABELS")
     endif()
-    set(filter "${CMAKE_MATCH_1}")
-    string(REPLACE "," "\\;" labels "${CMAKE_MATCH_2}")
-    gtest_discover_tests(${ARG_NAME} TEST_FILTER "${filter}"
-      PROPERTIES LABELS "${labels}" TIMEOUT ${ARG_TIMEOUT} DISCOVERY_TIMEOUT 60)
-    string(APPEND rest ":${filter}")
+    string(REPLACE "," ";" labels "${CMAKE_MATCH_2}")
+    list(LENGTH groups n)
+    _lodge_test_group(${ARG_NAME} g${n} "${CMAKE_MATCH_1}" "${labels}" ${ARG_TIMEOUT})
+    list(APPEND groups g${n})
+    string(APPEND others ":${CMAKE_MATCH_1}")
   endforeach()
-  string(REPLACE ";" "\\;" labels "${ARG_LABELS}")
-  if(rest)
-    string(SUBSTRING "${rest}" 1 -1 rest)
-    set(filter_args TEST_FILTER "-${rest}")
+  if(others)
+    string(SUBSTRING "${others}" 1 -1 others)
+    set(others "-${others}")
   else()
-    set(filter_args "")
+    set(others "*")
   endif()
-  gtest_discover_tests(${ARG_NAME} ${filter_args}
-    PROPERTIES LABELS "${labels}" TIMEOUT ${ARG_TIMEOUT}
-    DISCOVERY_TIMEOUT 60)
+  _lodge_test_group(${ARG_NAME} rest "${others}" "${ARG_LABELS}" ${ARG_TIMEOUT})
+endfunction()
+
+# The tests of `target` that `filter` selects, labelled `labels` (a list). gtest_discover_tests
+# cannot pass a list through PROPERTIES (CMake 3.25 splits it), so the labels are set by a
+# ctest include file run after the discovered tests' own.
+function(_lodge_test_group target group filter labels timeout)
+  set(list_var ${target}_${group}_TESTS)
+  gtest_discover_tests(${target} TEST_FILTER "${filter}" TEST_LIST ${list_var}
+    PROPERTIES TIMEOUT ${timeout} DISCOVERY_TIMEOUT 60)
+  set(file ${CMAKE_CURRENT_BINARY_DIR}/${target}_${group}_labels.cmake)
+  file(WRITE ${file} "if(${list_var})\n  set_tests_properties(\${${list_var}} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${file})
 endfunction()
 
 add_subdirectory(util)
