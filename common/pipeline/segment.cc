@@ -13,11 +13,11 @@ namespace lodge::pipeline {
 
 class SegmentWorkspace {
  public:
-  SegmentWorkspace(const LodgeModel& m, int threads)
+  SegmentWorkspace(const LodgeModel& m, int num_threads)
       : model(&m),
-        threads(threads),
+        threads(num_threads),
         frames(m.config().pipeline.local_window),
-        net(m.local_net(), frames, threads),
+        net(m.local_net(), frames, num_threads),
         sampler(frames, m.config().local.nfeats, m.config().local.style_dim) {}
   const LodgeModel* model;
   int threads;

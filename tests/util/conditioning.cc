@@ -58,7 +58,9 @@ void ExpectConditionedClose(const std::string& what, const float* actual, const 
               static_cast<long long>(n), tol, max_s);
   EXPECT_LE(excess, 0.0) << what << ": element " << worst << " is " << actual[worst] << ", golden " << want[worst]
                          << ", sensitivity " << sensitivity[worst];
-  if (worst_well >= 0) EXPECT_LE(well_err, tol) << what << ": well-conditioned element " << worst_well;
+  if (worst_well >= 0) {
+    EXPECT_LE(well_err, tol) << what << ": well-conditioned element " << worst_well;
+  }
 }
 
 }  // namespace lodge::testing
