@@ -30,9 +30,9 @@
 namespace {
 
 using namespace lodge;
-using Clock = std::chrono::steady_clock;
+using SteadyClock = std::chrono::steady_clock;  // not lodge::Clock (using namespace lodge)
 
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Seconds(SteadyClock::time_point a, SteadyClock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 // Hands out N copies of one real task; stitching is per job, not per segment, and skipped.
 class RepeatBackend final : public coordinator::JobBackend {
@@ -95,9 +95,9 @@ int main(int argc, char** argv) {
   auto job = transport::SegmentJobFromProto(task);
   if (!job.ok()) return fail(job.status());
   auto ws = pipeline::MakeSegmentWorkspace(**model);
-  const auto c0 = Clock::now();
+  const auto c0 = SteadyClock::now();
   auto result = pipeline::RunSegment(**model, *job, ws.get());
-  const auto c1 = Clock::now();
+  const auto c1 = SteadyClock::now();
   if (!result.ok()) return fail(result.status());
   const double compute = Seconds(c0, c1);
   v1::SegmentResult proto_result;
@@ -125,12 +125,12 @@ int main(int argc, char** argv) {
   scheduler.OnPlanned(*id, repeat.Plan(spec));
   double t_assign = 0, t_result = 0, t_worker_wire = 0;
   for (int i = 0; i < segments; ++i) {
-    const auto a0 = Clock::now();
+    const auto a0 = SteadyClock::now();
     auto d = scheduler.AssignWork(registry);
     v1::CoordinatorToWorker out;
     *out.mutable_segment() = std::move(d.at(0).task);
     std::string wire = out.SerializeAsString();
-    const auto a1 = Clock::now();
+    const auto a1 = SteadyClock::now();
     // Worker side of the wire (not coordinator time; reported separately).
     v1::CoordinatorToWorker in;
     in.ParseFromString(wire);
@@ -141,11 +141,11 @@ int main(int argc, char** argv) {
     reply.mutable_result()->set_window_index(in.segment().window_index());
     reply.mutable_result()->set_attempt(in.segment().attempt());
     std::string back = reply.SerializeAsString();
-    const auto a2 = Clock::now();
+    const auto a2 = SteadyClock::now();
     v1::WorkerToCoordinator got;
     got.ParseFromString(back);
     scheduler.OnResult("w", registry, got.result());
-    const auto a3 = Clock::now();
+    const auto a3 = SteadyClock::now();
     if (!wjob.ok()) return fail(wjob.status());
     t_assign += Seconds(a0, a1);
     t_worker_wire += Seconds(a1, a2);
