@@ -40,7 +40,7 @@ struct Result {
 
 // Runs `lodge <args>` (each argument quoted) with stdout and stderr apart.
 Result Lodge(const std::vector<std::string>& args) {
-  // Not in ScratchDir(), which empties the test's directory on every call.
+  // A file of its own (mkstemp), not in the test's ScratchDir(), which the test itself uses.
   std::string err_path =
       (std::filesystem::temp_directory_path() / "lodge_cli_stderr_XXXXXX").string();
   const int fd = ::mkstemp(err_path.data());
