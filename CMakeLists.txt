@@ -5,6 +5,7 @@ project(lodge VERSION 0.1.0 DESCRIPTION "LODGE long-dance generation in C++" LAN
 option(LODGE_BUILD_TESTS "lodge: build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
 option(LODGE_BUILD_BENCHMARKS "lodge: build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(LODGE_WARNINGS_AS_ERRORS "lodge: treat compiler warnings as errors" OFF)
+option(LODGE_WERROR "lodge: -Werror (the CI spelling of LODGE_WARNINGS_AS_ERRORS)" OFF)
 option(LODGE_ENABLE_ASAN "lodge: build with AddressSanitizer" OFF)
 option(LODGE_ENABLE_UBSAN "lodge: build with UndefinedBehaviorSanitizer" OFF)
 option(LODGE_ENABLE_TSAN "lodge: build with ThreadSanitizer (not with ASan)" OFF)
@@ -47,9 +48,10 @@ set(LODGE_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data")
 # ---- Libraries, one per folder; the link graph runs one way ---------------------------------
 #   lodge_base ─ lodge_random, lodge_bundle ─ lodge_nn ─ lodge_diffusion ─┬─ lodge_pipeline
 #   lodge_base ─ lodge_motion ─────────────────────────────────────────────┘
+#   lodge_bundle ─ lodge_convert (`lodge convert`: libzip, libyaml; CLI, tests, benchmarks only)
 #   lodge_base ─ lodge_audio ─ lodge_chroma, lodge_beat ─ lodge_features  (songs -> (T, 35))
-#   lodge_pipeline + lodge_proto ─ lodge_transport ─ lodge_coordinator, lodge_worker
-#                                                     ─ lodge_local_cluster ─ lodge (cli/)
+#   lodge_base + lodge_proto ─ lodge_transport ─┬─ lodge_pipeline_wire ─ lodge_coordinator,
+#   lodge_pipeline ─────────────────────────────┘    lodge_worker ─ lodge_local_cluster ─ lodge
 # Model, diffusion, audio, motion and pipeline code never link ZeroMQ or protobuf
 # (docs/architecture.md has the table).
 add_subdirectory(common)

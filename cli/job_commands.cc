@@ -46,8 +46,10 @@
 #include "common/pipeline/numerics.h"
 #include "common/transport/client.h"
 #include "common/transport/curve.h"
-#include "common/transport/job_spec_check.h"
-#include "common/transport/job_spec_convert.h"
+#include "common/pipeline_wire/job_spec_check.h"
+#include "common/pipeline_wire/job_spec_convert.h"
+#include "common/pipeline_wire/keyframe_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 
 namespace lodge::cli {
 namespace {

@@ -11,7 +11,7 @@ target_compile_options(lodge_warnings INTERFACE
   # GCC 12 reports hundreds of false "may be used uninitialized" inside Eigen's AVX-512 packet
   # code (Eigen/src/Core/arch/AVX512) with -march=native; they hide real warnings.
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
-if(LODGE_WARNINGS_AS_ERRORS)
+if(LODGE_WARNINGS_AS_ERRORS OR LODGE_WERROR)
   target_compile_options(lodge_warnings INTERFACE -Werror)
 endif()
 
@@ -54,6 +54,7 @@ function(lodge_library)
   cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(lodge_${ARG_NAME} STATIC ${ARG_SOURCES})
   add_library(lodge::${ARG_NAME} ALIAS lodge_${ARG_NAME})
+  set_property(GLOBAL APPEND PROPERTY LODGE_LIBRARIES ${ARG_NAME})  # tests/architecture
   target_include_directories(lodge_${ARG_NAME} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}>)
   target_link_libraries(lodge_${ARG_NAME}

@@ -4,8 +4,8 @@
 #include <cstddef>
 
 #include "common/pipeline/global_stage.h"
-#include "common/transport/global_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/global_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "common/transport/tensor_convert.h"
 
 namespace lodge::worker {

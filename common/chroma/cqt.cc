@@ -4,13 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <thread>
 
 #include "common/audio/fft.h"
-#include "common/audio/huge_pages.h"
+#include "common/base/huge_pages.h"
+#include "common/base/parallel_for.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
-#include "common/chroma/octave_decimator.h"
 
 namespace lodge::chroma {
 namespace {
@@ -190,7 +189,13 @@ StatusOr<std::shared_ptr<const CqtFilterbank>> CqtFilterbank::Create(double sr, 
 }
 
 OctaveDecimator KaiserFastOctaveDecimator(int num_threads) {
-  return [num_threads](std::span<const float> y) { return HalveKaiserFast(y, num_threads); };
+  return [num_threads](std::span<const float> y) {
+    audio::ResampleOptions o;
+    o.filter = audio::ResampleFilter::kKaiserFast;
+    o.num_threads = num_threads;
+    return audio::LibrosaResample(y.data(), static_cast<int64_t>(y.size()), 2.0, 1.0,
+                                  /*scale=*/true, o);
+  };
 }
 
 namespace {
@@ -303,7 +308,7 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
   const std::vector<int64_t> lens = OctaveLengths(fb, static_cast<int64_t>(y.size()));
   std::vector<int64_t> offset(static_cast<size_t>(n_oct), 0);
   for (int i = 2; i < n_oct; ++i) offset[i] = offset[i - 1] + lens[i - 1];
-  audio::HugeBuffer<float> lower(static_cast<size_t>(n_oct > 1 ? offset[n_oct - 1] + lens[n_oct - 1] : 0));
+  HugeBuffer<float> lower(static_cast<size_t>(n_oct > 1 ? offset[n_oct - 1] + lens[n_oct - 1] : 0));
   auto signal = [&](int i) -> std::span<const float> {
     return i == 0 ? y : std::span<const float>(lower.data() + offset[i], static_cast<size_t>(lens[i]));
   };
@@ -316,7 +321,7 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
                                   " samples is too short for a " + std::to_string(n_oct) +
                                   "-octave CQT");
     }
-    // resample(y, 2, 1, res_type='kaiser_fast', scale=True): HalveKaiserFast's values.
+    // resample(y, 2, 1, res_type='kaiser_fast', scale=True): KaiserFastOctaveDecimator's values.
     const std::span<const float> src = signal(i - 1);
     const Status st = audio::LibrosaResampleInto(src.data(), static_cast<int64_t>(src.size()), 2.0,
                                                  1.0, /*scale=*/true, ro, lower.data() + offset[i]);
@@ -328,20 +333,9 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
                                 std::to_string(fb.n_bins()) + "x" +
                                 std::to_string(CqtFrames(fb, static_cast<int64_t>(y.size()))));
   }
-  std::vector<Status> status(static_cast<size_t>(n_oct));
-  const int threads = std::clamp(num_threads, 1, std::max(1, n_oct));
-  auto run = [&](int worker) {
-    for (int i = worker; i < n_oct; i += threads) status[i] = OctaveMagnitude(fb, i, signal(i), mag);
-  };
-  {
-    std::vector<std::jthread> pool;
-    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
-    run(0);
-  }
-  for (const Status& st : status) {
-    if (!st.ok()) return st;
-  }
-  return OkStatus();
+  return ParallelFor(n_oct, std::max(1, num_threads), [&](int i, int /*worker*/) {
+    return OctaveMagnitude(fb, i, signal(i), mag);
+  });
 }
 
 StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float> y,
@@ -372,19 +366,9 @@ StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float>
     lower[i - 1] = std::move(*next);
   }
   std::vector<ComplexMatrixD> responses(n_oct);
-  std::vector<Status> status(static_cast<size_t>(n_oct));
-  const int threads = std::clamp(num_threads, 1, std::max(1, n_oct));
-  auto run = [&](int worker) {
-    for (int i = worker; i < n_oct; i += threads) status[i] = OctaveResponse(fb, i, signal(i), &responses[i]);
-  };
-  {
-    std::vector<std::jthread> pool;
-    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
-    run(0);
-  }
-  for (const Status& st : status) {
-    if (!st.ok()) return st;
-  }
+  LODGE_RETURN_IF_ERROR(ParallelFor(n_oct, std::max(1, num_threads), [&](int i, int /*worker*/) {
+    return OctaveResponse(fb, i, signal(i), &responses[i]);
+  }));
   int64_t n_frames = responses[0].cols();
   for (const auto& r : responses) n_frames = std::min<int64_t>(n_frames, r.cols());
 

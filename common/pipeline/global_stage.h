@@ -53,7 +53,7 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
                                            const std::vector<float>& music, const GlobalStageOptions& options);
 
 // One global window as a unit of work: what a cluster worker's lodge.v1.GlobalTask carries
-// (common/transport/global_convert.h; `lodge-coordinator --global-stage workers`).
+// (common/pipeline_wire/global_convert.h; `lodge-coordinator --global-stage workers`).
 // RunGlobalWindow(job g) gives exactly row g of RunGlobalStage's `motion`, bytes included: the
 // same sampler, options and noise key (invocation 0, batch_index g, batch_size global_num).
 struct GlobalWindowJob {

@@ -14,10 +14,10 @@
 #include "common/motion/export.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/step_progress.h"
-#include "common/transport/global_convert.h"
-#include "common/transport/job_spec_convert.h"
-#include "common/transport/keyframe_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/global_convert.h"
+#include "common/pipeline_wire/job_spec_convert.h"
+#include "common/pipeline_wire/keyframe_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "common/transport/tensor_convert.h"
 #include "coordinator/pipeline_backend.h"
 #include "local_cluster/local_cluster.h"
@@ -78,7 +78,7 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
   lopt.workers = workers;
   lopt.capacity = 1;
   lopt.output_dir = ScratchDir();
-  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  lopt.heartbeat_interval = std::chrono::milliseconds(250);  // robust on a loaded machine
   lopt.progress_interval = std::chrono::milliseconds(50);
   v1::JobState last = v1::JOB_STATE_UNSPECIFIED;
   int retries = 0;
@@ -213,7 +213,7 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   local_cluster::LocalClusterOptions lopt;
   lopt.workers = 2;
   lopt.output_dir = ScratchDir();
-  lopt.heartbeat_interval = std::chrono::milliseconds(100);
+  lopt.heartbeat_interval = std::chrono::milliseconds(250);  // robust on a loaded machine
   // The job's directory also gets the spec's exports and a sidecar (issue #5 item 4).
   spec.add_exports("bvh");
   spec.add_exports("joints");

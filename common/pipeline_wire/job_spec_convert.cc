@@ -1,9 +1,9 @@
-#include "common/transport/job_spec_convert.h"
+#include "common/pipeline_wire/job_spec_convert.h"
 
 #include <string>
 
-#include "common/transport/keyframe_convert.h"
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/keyframe_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 
 namespace lodge::transport {
 

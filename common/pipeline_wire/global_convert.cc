@@ -1,8 +1,8 @@
-#include "common/transport/global_convert.h"
+#include "common/pipeline_wire/global_convert.h"
 
 #include <string>
 
-#include "common/transport/segment_convert.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "common/transport/tensor_convert.h"
 
 namespace lodge::transport {
