@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include <gtest/gtest.h>
+
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/transport/tensor_convert.h"
@@ -271,6 +273,18 @@ StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std:
     windows.push_back(std::move(w));
   }
   return backend.Stitch(planned.plan, windows);
+}
+
+v1::SegmentResult ComputeResult(const FakeExecutor& executor, const v1::SegmentTask& task) {
+  std::atomic<bool> no{false};
+  auto motion = executor.Run(task, 1, no);
+  EXPECT_TRUE(motion.ok()) << motion.status().ToString();
+  v1::SegmentResult r;
+  r.set_job_id(task.job_id());
+  r.set_window_index(task.window_index());
+  r.set_attempt(task.attempt());
+  if (motion.ok()) *r.mutable_motion() = *motion;
+  return r;
 }
 
 }  // namespace lodge::testing

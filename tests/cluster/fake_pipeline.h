@@ -104,6 +104,11 @@ StatusOr<std::vector<uint8_t>> FakeReference(const v1::JobSpec& spec, const std:
 StatusOr<std::vector<uint8_t>> FakeGlobalReference(const v1::JobSpec& spec,
                                                    const std::string& hash);
 
+// The worker's answer to `task`: the executor's motion under the task's job, window and
+// attempt (a scheduler test's stand-in for a worker's SegmentResult). Fails the test if the
+// executor refuses the task.
+v1::SegmentResult ComputeResult(const FakeExecutor& executor, const v1::SegmentTask& task);
+
 }  // namespace lodge::testing
 
 #endif  // LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_

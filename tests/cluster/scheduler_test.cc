@@ -83,15 +83,7 @@ class SchedulerTest : public ::testing::Test {
     return job;
   }
   v1::SegmentResult Compute(const v1::SegmentTask& task) {
-    std::atomic<bool> no{false};
-    auto motion = executor_.Run(task, 1, no);
-    EXPECT_TRUE(motion.ok());
-    v1::SegmentResult r;
-    r.set_job_id(task.job_id());
-    r.set_window_index(task.window_index());
-    r.set_attempt(task.attempt());
-    *r.mutable_motion() = *motion;
-    return r;
+    return lodge::testing::ComputeResult(executor_, task);
   }
 
   std::string scratch_;
