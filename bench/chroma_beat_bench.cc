@@ -4,9 +4,9 @@
 // of [reps] runs (default 5) of each stage: thread CPU time in milliseconds.
 // Usage: chroma_beat_bench [reps]
 #include <algorithm>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <functional>
 #include <string>
 #include <vector>
@@ -72,8 +72,9 @@ int main(int argc, char** argv) {
       LoadTiled("golden/features/fullsong/revelation/onset_env.npy", 1 + y.size() / 512);
   const std::vector<float> env22 = LoadTiled(
       "golden/features/fullsong/revelation/onset_env_22050.npy", 1 + kSeconds * 22050 / 512);
-  std::printf("3-minute signal: %zu samples at 15360 Hz, %zu frames; %d reps, median thread CPU ms\n",
-              y.size(), env.size(), reps);
+  std::printf(
+      "3-minute signal: %zu samples at 15360 Hz, %zu frames; %d reps, median thread CPU ms\n",
+      y.size(), env.size(), reps);
 
   const double t_tuning = MedianMs(reps, [&] { Check(lodge::chroma::EstimateTuning(y, 15360)); });
   auto mag = lodge::audio::PowerSpectrogram(y.data(), static_cast<int64_t>(y.size()), {}, 1);
@@ -137,10 +138,12 @@ int main(int argc, char** argv) {
   std::printf("tuning estimate (STFT 2048 + piptrack)  %8.1f\n", t_tuning);
   std::printf("  piptrack + histogram (|STFT| given)   %8.1f\n", t_pip);
   std::printf("CQT filterbank construction             %8.1f\n", t_filterbank);
-  std::printf("  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample, default lanes)\n",
-              t_decimate_general);
-  std::printf("  6 halvings, 2:1 fast path (default)   %8.1f  (chroma::KaiserFastOctaveDecimator)\n",
-              t_decimate);
+  std::printf(
+      "  6 halvings, general resampy kernel    %8.1f  (audio::LibrosaResample, default lanes)\n",
+      t_decimate_general);
+  std::printf(
+      "  6 halvings, 2:1 fast path (default)   %8.1f  (chroma::KaiserFastOctaveDecimator)\n",
+      t_decimate);
   std::printf("CQT magnitude (halvings + responses)    %8.1f\n", t_cqt);
   std::printf("  responses only (halvings cached)      %8.1f\n", t_resp);
   std::printf("chroma_cens total (tuning+fb+CQT+CENS)  %8.1f\n", t_cens);

@@ -19,8 +19,8 @@
 #include "common/bundle/config.h"
 #include "common/convert/random_bundle.h"
 #include "common/pipeline/generate.h"
-#include "common/transport/clock.h"
 #include "common/pipeline_wire/segment_convert.h"
+#include "common/transport/clock.h"
 #include "coordinator/job_store.h"
 #include "coordinator/pipeline_backend.h"
 #include "coordinator/scheduler.h"
@@ -32,12 +32,15 @@ namespace {
 using namespace lodge;
 using SteadyClock = std::chrono::steady_clock;  // not lodge::Clock (using namespace lodge)
 
-double Seconds(SteadyClock::time_point a, SteadyClock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Seconds(SteadyClock::time_point a, SteadyClock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 // Hands out N copies of one real task; stitching is per job, not per segment, and skipped.
 class RepeatBackend final : public coordinator::JobBackend {
  public:
-  RepeatBackend(v1::SegmentTask task, int n, std::string hash) : task_(std::move(task)), n_(n), hash_(std::move(hash)) {}
+  RepeatBackend(v1::SegmentTask task, int n, std::string hash)
+      : task_(std::move(task)), n_(n), hash_(std::move(hash)) {}
   const std::string& model_hash() const override { return hash_; }
   StatusOr<coordinator::PlannedJob> Plan(const v1::JobSpec&) const override {
     coordinator::PlannedJob p;
@@ -45,7 +48,8 @@ class RepeatBackend final : public coordinator::JobBackend {
     p.tasks.assign(static_cast<size_t>(n_), task_);
     return p;
   }
-  StatusOr<std::vector<uint8_t>> Stitch(const std::string&, const std::vector<v1::Tensor>&) const override {
+  StatusOr<std::vector<uint8_t>> Stitch(const std::string&,
+                                        const std::vector<v1::Tensor>&) const override {
     return std::vector<uint8_t>{0};
   }
 
@@ -61,9 +65,12 @@ int main(int argc, char** argv) {
   std::string preset = "full", dir = "/tmp/lodge-cluster-bench";
   int segments = 200;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--preset")) preset = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--segments")) segments = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--dir")) dir = argv[i + 1];
+    if (!std::strcmp(argv[i], "--preset"))
+      preset = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--segments"))
+      segments = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--dir"))
+      dir = argv[i + 1];
   }
   auto fail = [](const Status& st) {
     std::fprintf(stderr, "cluster_overhead_bench: %s\n", st.ToString().c_str());
@@ -73,13 +80,15 @@ int main(int argc, char** argv) {
   auto p = bundle::ParsePreset(preset);
   if (!p.ok()) return fail(p.status());
   const std::string bundle_path = dir + "/random-" + preset + ".safetensors";
-  if (Status st = bundle::WriteRandomBundle(bundle_path, bundle::PresetConfig(*p), 1); !st.ok()) return fail(st);
+  if (Status st = bundle::WriteRandomBundle(bundle_path, bundle::PresetConfig(*p), 1); !st.ok())
+    return fail(st);
   auto model = pipeline::LodgeModel::Load(bundle_path);
   if (!model.ok()) return fail(model.status());
 
   // One real segment task from the global stage.
   std::vector<float> f(1300 * 35);
-  for (size_t i = 0; i < f.size(); ++i) f[i] = static_cast<float>(std::sin(0.01 * static_cast<double>(i)));
+  for (size_t i = 0; i < f.size(); ++i)
+    f[i] = static_cast<float>(std::sin(0.01 * static_cast<double>(i)));
   const auto npy = SerializeNpy(MakeNpyFloat32({1300, 35}, f.data()));
   v1::JobSpec spec;
   spec.set_song("bench");
@@ -152,14 +161,18 @@ int main(int argc, char** argv) {
     t_result += Seconds(a2, a3);
   }
   const double per = (t_assign + t_result) / segments;
-  std::printf("preset %s, one segment: %d frames, %d DDIM steps\n", preset.c_str(), job->frames, job->sampler.steps);
+  std::printf("preset %s, one segment: %d frames, %d DDIM steps\n", preset.c_str(), job->frames,
+              job->sampler.steps);
   std::printf("segment compute (RunSegment, 1 thread):        %10.3f ms\n", compute * 1e3);
-  std::printf("coordinator per segment: dispatch (assign+ser) %10.3f ms\n", t_assign / segments * 1e3);
-  std::printf("coordinator per segment: result (parse+store)  %10.3f ms\n", t_result / segments * 1e3);
-  std::printf("coordinator per segment: total                 %10.3f ms = %.4f %% of compute\n", per * 1e3,
-              100.0 * per / compute);
+  std::printf("coordinator per segment: dispatch (assign+ser) %10.3f ms\n",
+              t_assign / segments * 1e3);
+  std::printf("coordinator per segment: result (parse+store)  %10.3f ms\n",
+              t_result / segments * 1e3);
+  std::printf("coordinator per segment: total                 %10.3f ms = %.4f %% of compute\n",
+              per * 1e3, 100.0 * per / compute);
   std::printf("worker wire per segment (parse task, ser result) %8.3f ms = %.4f %% of compute\n",
               t_worker_wire / segments * 1e3, 100.0 * t_worker_wire / segments / compute);
-  std::printf("(%d segments through the scheduler and an on-disk SQLite store in %s)\n", segments, dir.c_str());
+  std::printf("(%d segments through the scheduler and an on-disk SQLite store in %s)\n", segments,
+              dir.c_str());
   return 0;
 }

@@ -10,16 +10,16 @@
 // chroma_cens, tempo (22050) + beat track.
 // Reference (golden/features/fullsong/summary.json timing_s): librosa 0.7.2 took 6.06 s for the
 // 77.7 s song on the golden machine (loads 2.13 s + 2.07 s).
+#include <sndfile.h>
+
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <sndfile.h>
 
 #include "common/audio/audio_file.h"
 #include "common/audio/resample.h"
@@ -32,7 +32,9 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); }
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
 double CpuSeconds(clockid_t id) {
   timespec ts;
   clock_gettime(id, &ts);
@@ -44,7 +46,8 @@ struct Stage {
   double cpu = CpuSeconds(CLOCK_THREAD_CPUTIME_ID);
   std::string Done() const {
     char b[64];
-    std::snprintf(b, sizeof b, "%.3f (cpu %.3f)", Seconds(wall), CpuSeconds(CLOCK_THREAD_CPUTIME_ID) - cpu);
+    std::snprintf(b, sizeof b, "%.3f (cpu %.3f)", Seconds(wall),
+                  CpuSeconds(CLOCK_THREAD_CPUTIME_ID) - cpu);
     return b;
   }
 };
@@ -64,7 +67,8 @@ std::string MakeSong(const std::string& source, const std::string& out_path, dou
   if (!a.ok()) Die(a.status().ToString());
   const int64_t want = static_cast<int64_t>(seconds * a->sample_rate);
   std::vector<float> looped(static_cast<size_t>(want * a->channels));
-  for (int64_t i = 0; i < static_cast<int64_t>(looped.size()); ++i) looped[i] = a->samples[i % a->samples.size()];
+  for (int64_t i = 0; i < static_cast<int64_t>(looped.size()); ++i)
+    looped[i] = a->samples[i % a->samples.size()];
   SF_INFO info{};
   info.samplerate = a->sample_rate;
   info.channels = a->channels;
@@ -75,7 +79,8 @@ std::string MakeSong(const std::string& source, const std::string& out_path, dou
   constexpr int64_t kChunk = 4096;
   for (int64_t pos = 0; pos < want; pos += kChunk) {
     const int64_t n = std::min(kChunk, want - pos);
-    if (sf_writef_float(f, looped.data() + pos * a->channels, n) != n) Die("short write to " + out_path);
+    if (sf_writef_float(f, looped.data() + pos * a->channels, n) != n)
+      Die("short write to " + out_path);
   }
   sf_close(f);
   return out_path;
@@ -88,18 +93,25 @@ int main(int argc, char** argv) {
   std::string song, write_song;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--repeats" && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--song" && i + 1 < argc) song = argv[++i];
-    else if (a == "--write-song" && i + 1 < argc) write_song = argv[++i];
-    else Die("usage: features_bench [--repeats N] [--song PATH] [--write-song PATH]");
+    if (a == "--repeats" && i + 1 < argc)
+      repeats = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--song" && i + 1 < argc)
+      song = argv[++i];
+    else if (a == "--write-song" && i + 1 < argc)
+      write_song = argv[++i];
+    else
+      Die("usage: features_bench [--repeats N] [--song PATH] [--write-song PATH]");
   }
-  const std::string src = std::string(LODGE_TEST_DATA_DIR) + "/golden/features/fullsong/revelation/revelation.ogg";
+  const std::string src =
+      std::string(LODGE_TEST_DATA_DIR) + "/golden/features/fullsong/revelation/revelation.ogg";
   if (!write_song.empty()) {
     MakeSong(src, write_song, 180.0);
     return 0;
   }
   if (song.empty()) {
-    song = (std::filesystem::temp_directory_path() / ("lodge_features_bench_" + std::to_string(::getpid()) + ".ogg")).string();
+    song = (std::filesystem::temp_directory_path() /
+            ("lodge_features_bench_" + std::to_string(::getpid()) + ".ogg"))
+               .string();
     MakeSong(src, song, 180.0);
   }
 
@@ -117,10 +129,11 @@ int main(int argc, char** argv) {
       if (!f.ok()) Die(f.status().ToString());
       frames = f->num_frames();
     }
-    std::printf("end-to-end, %d thread(s): wall median %.3f s over %d runs (min %.3f), process CPU "
-                "median %.3f s, %lld frames\n",
-                threads, Median(t), repeats, *std::min_element(t.begin(), t.end()), Median(cpu),
-                static_cast<long long>(frames));
+    std::printf(
+        "end-to-end, %d thread(s): wall median %.3f s over %d runs (min %.3f), process CPU "
+        "median %.3f s, %lld frames\n",
+        threads, Median(t), repeats, *std::min_element(t.begin(), t.end()), Median(cpu),
+        static_cast<long long>(frames));
   }
 
   // Stage breakdown, one thread, one run each: wall (thread CPU) seconds.
@@ -129,10 +142,12 @@ int main(int argc, char** argv) {
   if (!mono.ok()) Die(mono.status().ToString());
   const std::string t_decode = st.Done();
   st = Stage();
-  auto y15 = lodge::audio::LibrosaResample(mono->samples.data(), mono->samples.size(), mono->sample_rate, 15360);
+  auto y15 = lodge::audio::LibrosaResample(mono->samples.data(), mono->samples.size(),
+                                           mono->sample_rate, 15360);
   const std::string t_r15 = st.Done();
   st = Stage();
-  auto y22 = lodge::audio::LibrosaResample(mono->samples.data(), mono->samples.size(), mono->sample_rate, 22050);
+  auto y22 = lodge::audio::LibrosaResample(mono->samples.data(), mono->samples.size(),
+                                           mono->sample_rate, 22050);
   const std::string t_r22 = st.Done();
   if (!y15.ok() || !y22.ok()) Die("resample failed");
   st = Stage();
@@ -151,11 +166,12 @@ int main(int argc, char** argv) {
   st = Stage();
   auto beats = lodge::beat::BeatTrack(*env, 15360, 512, bpm.ok() ? *bpm : 120, 100);
   const std::string t_beat = st.Done();
-  std::printf("stages, 1 thread, wall (thread CPU) s:\n  decode %s\n  resample->15360 %s\n"
-              "  resample->22050 %s\n  onset_strength 15360 %s (MFCC shares its STFT)\n"
-              "  chroma_cens %s\n  onset_strength 22050 %s\n  tempo 22050 %s\n  beat_track %s\n",
-              t_decode.c_str(), t_r15.c_str(), t_r22.c_str(), t_onset.c_str(), t_chroma.c_str(),
-              t_onset22.c_str(), t_tempo.c_str(), t_beat.c_str());
+  std::printf(
+      "stages, 1 thread, wall (thread CPU) s:\n  decode %s\n  resample->15360 %s\n"
+      "  resample->22050 %s\n  onset_strength 15360 %s (MFCC shares its STFT)\n"
+      "  chroma_cens %s\n  onset_strength 22050 %s\n  tempo 22050 %s\n  beat_track %s\n",
+      t_decode.c_str(), t_r15.c_str(), t_r22.c_str(), t_onset.c_str(), t_chroma.c_str(),
+      t_onset22.c_str(), t_tempo.c_str(), t_beat.c_str());
   if (song.find("lodge_features_bench_") != std::string::npos) std::filesystem::remove(song);
   return 0;
 }

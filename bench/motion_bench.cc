@@ -25,14 +25,17 @@ lodge::motion::Motion MakeMotion(int64_t frames) {
     float* f = &m.data[t * kMotionDims];
     f[kRootOffset + 1] = 1.28f;
     for (int j = 0; j < kNumBodyJoints; ++j) {
-      const float aa[3] = {0.4f * std::sin(0.05f * t + j), 0.3f * std::cos(0.07f * t + 2 * j), 0.2f * std::sin(0.03f * t)};
+      const float aa[3] = {0.4f * std::sin(0.05f * t + j), 0.3f * std::cos(0.07f * t + 2 * j),
+                           0.2f * std::sin(0.03f * t)};
       AxisAngleToRot6d(aa, f + kRotationOffset + 6 * j);
     }
   }
   return m;
 }
 
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 }  // namespace
 
@@ -56,9 +59,10 @@ int main(int argc, char** argv) {
 
   std::printf("frames %lld (%.1f s of dance)\n", static_cast<long long>(frames), realtime);
   std::printf("FK:     %.4f s  = %.0fx real time\n", Seconds(t0, t1), realtime / Seconds(t0, t1));
-  std::printf("BVH:    %.4f s  = %.0fx real time (%zu bytes)\n", Seconds(t1, t2), realtime / Seconds(t1, t2), bvh.size());
+  std::printf("BVH:    %.4f s  = %.0fx real time (%zu bytes)\n", Seconds(t1, t2),
+              realtime / Seconds(t1, t2), bvh.size());
   const double per_frame = Seconds(t2, t3) / render_frames;
-  std::printf("render: %.2f ms/frame at %dx%d = %.2fx real time (before encoding)\n", 1e3 * per_frame, o.width,
-              o.height, (1.0 / kMotionFps) / per_frame);
+  std::printf("render: %.2f ms/frame at %dx%d = %.2fx real time (before encoding)\n",
+              1e3 * per_frame, o.width, o.height, (1.0 / kMotionFps) / per_frame);
   return fk.joints.empty() ? 1 : 0;
 }

@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -20,8 +21,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
@@ -59,21 +58,21 @@ double ForwardFlops(const lodge::bundle::NetworkConfig& c, int rows, bool local)
   const double L = rows, D = c.latent_dim, F = c.ff_size, nf = c.nfeats;
   const double tail = local ? 3 : 2;
   const double lm = c.seq_len + tail;
-  double f = 2 * L * nf * D;                              // input_projection
-  f += 2 * (D * 4 * D + 4 * D * D + 4 * D * 2 * D);       // time MLP, t_vec, time tokens
-  if (local) f += 2 * (c.style_dim * D + 3 * D * D);      // MappingNet shared + head
+  double f = 2 * L * nf * D;                          // input_projection
+  f += 2 * (D * 4 * D + 4 * D * D + 4 * D * 2 * D);   // time MLP, t_vec, time tokens
+  if (local) f += 2 * (c.style_dim * D + 3 * D * D);  // MappingNet shared + head
   double layer = 0;
-  layer += 3 * 2 * D * 2 * D;                             // 3 FiLM mat-vecs
-  layer += 2 * L * D * 2 * D + 2 * L * D * D;             // self-attn Q|K, V
-  layer += 2 * 2 * L * L * D;                             // scores + P V
-  layer += 2 * L * D * D;                                 // out_proj
-  layer += 2 * L * D * D + 2 * 2 * tail * D * D;          // cross Q, tail K/V
-  layer += 2 * 2 * L * lm * D;                            // cross scores + P V
-  layer += 2 * L * D * D;                                 // out_proj
-  layer += 2 * 2 * L * D * F;                             // feed-forward
+  layer += 3 * 2 * D * 2 * D;                     // 3 FiLM mat-vecs
+  layer += 2 * L * D * 2 * D + 2 * L * D * D;     // self-attn Q|K, V
+  layer += 2 * 2 * L * L * D;                     // scores + P V
+  layer += 2 * L * D * D;                         // out_proj
+  layer += 2 * L * D * D + 2 * 2 * tail * D * D;  // cross Q, tail K/V
+  layer += 2 * 2 * L * lm * D;                    // cross scores + P V
+  layer += 2 * L * D * D;                         // out_proj
+  layer += 2 * 2 * L * D * F;                     // feed-forward
   f += c.num_layers * layer;
-  f += 2 * L * D * nf;                                    // final_layer
-  if (local) f += 2 * 2 * L * nf * D;                     // refine tail
+  f += 2 * L * D * nf;                 // final_layer
+  if (local) f += 2 * 2 * L * nf * D;  // refine tail
   return f;
 }
 
@@ -112,10 +111,12 @@ double GemmSeconds(double flops, int iters) {
   const MatrixRM b = Random(k, n, 12, 1.0f);
   MatrixRM c(m, n);
   double wall = 0;
-  const double s = Median(iters, [&] { c.noalias() = a * b; }, &wall);
-  std::printf("  plain Eigen GEMM (%d x %d) * (%d x %d): %.2f GFLOP, %.1f ms CPU (%.1f ms wall), "
-              "%.1f GFLOP/s\n", m, k, k, n, 2.0 * m * n * k / 1e9, s * 1e3, wall * 1e3,
-              2.0 * m * n * k / s / 1e9);
+  const double s = Median(
+      iters, [&] { c.noalias() = a * b; }, &wall);
+  std::printf(
+      "  plain Eigen GEMM (%d x %d) * (%d x %d): %.2f GFLOP, %.1f ms CPU (%.1f ms wall), "
+      "%.1f GFLOP/s\n",
+      m, k, k, n, 2.0 * m * n * k / 1e9, s * 1e3, wall * 1e3, 2.0 * m * n * k / s / 1e9);
   return s * flops / (2.0 * m * n * k);
 }
 
@@ -197,9 +198,10 @@ int main(int argc, char** argv) {
     const double s = Median(iters, step, &wall);
     const long faults = MinorFaults() - faults0;
     const double flops = 2 * ForwardFlops(c, rows, true);
-    std::printf("local window (256 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
-                "%.2f GFLOP, %.1f GFLOP/s; minor page faults over %d steps: %ld\n",
-                s * 1e3, wall * 1e3, flops / 1e9, flops / s / 1e9, iters + 1, faults);
+    std::printf(
+        "local window (256 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
+        "%.2f GFLOP, %.1f GFLOP/s; minor page faults over %d steps: %ld\n",
+        s * 1e3, wall * 1e3, flops / 1e9, flops / s / 1e9, iters + 1, faults);
     std::printf("  music encoding (once per window): %.1f ms\n", enc * 1e3);
     const double gemm = GemmSeconds(flops, iters);
     std::printf("  ratio forward / same-FLOP GEMM: %.2f\n", s / gemm);
@@ -225,8 +227,10 @@ int main(int argc, char** argv) {
     double wall = 0;
     const double s = Median(iters, step, &wall);
     const double flops = 2 * ForwardFlops(c, rows, false);
-    std::printf("global window (104 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
-                "%.2f GFLOP, %.1f GFLOP/s\n", s * 1e3, wall * 1e3, flops / 1e9, flops / s / 1e9);
+    std::printf(
+        "global window (104 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
+        "%.2f GFLOP, %.1f GFLOP/s\n",
+        s * 1e3, wall * 1e3, flops / 1e9, flops / s / 1e9);
     std::printf("  music encoding (once per window): %.1f ms\n", enc * 1e3);
     const double gemm = GemmSeconds(flops, iters);
     std::printf("  ratio forward / same-FLOP GEMM: %.2f\n", s / gemm);

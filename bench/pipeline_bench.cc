@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "common/convert/convert.h"
 #include "common/base/npy.h"
+#include "common/convert/convert.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/thread_pool.h"
 
@@ -53,15 +53,21 @@ int main(int argc, char** argv) {
   int windows = 8, steps = 10, threads = lodge::pipeline::ResolveThreads(0), repeats = 3;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--model") model_path = argv[i + 1];
-    else if (a == "--windows") windows = std::atoi(argv[i + 1]);
-    else if (a == "--steps") steps = std::atoi(argv[i + 1]);
-    else if (a == "--threads") threads = std::atoi(argv[i + 1]);
-    else if (a == "--repeats") repeats = std::atoi(argv[i + 1]);
+    if (a == "--model")
+      model_path = argv[i + 1];
+    else if (a == "--windows")
+      windows = std::atoi(argv[i + 1]);
+    else if (a == "--steps")
+      steps = std::atoi(argv[i + 1]);
+    else if (a == "--threads")
+      threads = std::atoi(argv[i + 1]);
+    else if (a == "--repeats")
+      repeats = std::atoi(argv[i + 1]);
   }
   if (model_path.empty()) {
     const std::string data = LODGE_TEST_DATA_DIR;
-    model_path = (std::filesystem::temp_directory_path() / "lodge_pipeline_bench_tiny.safetensors").string();
+    model_path =
+        (std::filesystem::temp_directory_path() / "lodge_pipeline_bench_tiny.safetensors").string();
     lodge::bundle::ConvertOptions o;
     o.global_checkpoint = data + "/golden/tiny_global/epoch=2999.ckpt";
     o.local_checkpoint = data + "/golden/tiny_local/epoch=299.ckpt";
@@ -82,7 +88,8 @@ int main(int argc, char** argv) {
   const int64_t T = int64_t{windows} * n;
   // Synthetic, deterministic music features.
   std::vector<float> F(static_cast<size_t>(T) * cfg.global.cond_dim);
-  for (size_t i = 0; i < F.size(); ++i) F[i] = static_cast<float>((i * 2654435761u) % 1000) / 1000.0f;
+  for (size_t i = 0; i < F.size(); ++i)
+    F[i] = static_cast<float>((i * 2654435761u) % 1000) / 1000.0f;
   lodge::pipeline::GenerateOptions o;
   o.local_sampler.steps = steps;
   o.global_sampler.steps = steps;
@@ -92,7 +99,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", base.status().ToString().c_str());
     return 1;
   }
-  std::printf("model %s, %d local windows, %d DDIM steps, %d repeats\n", model_path.c_str(), windows, steps, repeats);
+  std::printf("model %s, %d local windows, %d DDIM steps, %d repeats\n", model_path.c_str(),
+              windows, steps, repeats);
   Timing t1, tn;
   for (int th : {1, threads}) {
     const Timing t = Median(repeats, [&] {
@@ -111,7 +119,7 @@ int main(int argc, char** argv) {
     auto r = lodge::pipeline::RunGlobalStage(**model, base->plan, music, g);
     if (!r.ok()) std::abort();
   });
-  std::printf("global stage (%d windows), 1 thread: wall %.3f s, process CPU %.3f s\n", base->plan.global_num, tg.wall,
-              tg.cpu);
+  std::printf("global stage (%d windows), 1 thread: wall %.3f s, process CPU %.3f s\n",
+              base->plan.global_num, tg.wall, tg.cpu);
   return 0;
 }

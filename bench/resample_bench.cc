@@ -40,8 +40,10 @@ int main(int argc, char** argv) {
       wall[lanes] = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
       if (!y.ok()) return 1;
     }
-    std::printf("44100 -> %.0f, %.0f s input: plain %.3f s CPU (%.3f wall), lanes %.3f s CPU (%.3f wall): %.2fx\n",
-                target, seconds, cpu[0], wall[0], cpu[1], wall[1], cpu[0] / cpu[1]);
+    std::printf(
+        "44100 -> %.0f, %.0f s input: plain %.3f s CPU (%.3f wall), lanes %.3f s CPU (%.3f wall): "
+        "%.2fx\n",
+        target, seconds, cpu[0], wall[0], cpu[1], wall[1], cpu[0] / cpu[1]);
   }
   return 0;
 }

@@ -39,11 +39,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cli/command.h"
 #include "cli/flag_conventions.h"
@@ -66,9 +65,9 @@ double Since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-constexpr int kDanceFrames = 1024;        // 34.1 s at 30 fps: one global window, 4 local
+constexpr int kDanceFrames = 1024;  // 34.1 s at 30 fps: one global window, 4 local
 constexpr double kFps = 30.0;
-constexpr double kSongSeconds = 180.0;    // the features benchmark song
+constexpr double kSongSeconds = 180.0;  // the features benchmark song
 constexpr int kSongRate = 44100;
 
 struct BenchFlags {
@@ -114,10 +113,10 @@ double DenseFlops(const std::vector<DenseShape>& shapes) {
 double ForwardFlops(const bundle::NetworkConfig& c, int64_t rows, bool local) {
   const double d = c.latent_dim, lq = static_cast<double>(rows), lc = c.seq_len;
   const double tail = local ? 3 : 2;
-  double per_layer = 2 * lq * lq * d * 2                   // self scores + PV
-                     + 2 * 2 * tail * d * d                // cross tail K, V
-                     + 2 * lq * (lc + tail) * d * 2        // cross scores + PV
-                     + 3 * 2 * (2 * d) * d;                // FiLM (one row)
+  double per_layer = 2 * lq * lq * d * 2             // self scores + PV
+                     + 2 * 2 * tail * d * d          // cross tail K, V
+                     + 2 * lq * (lc + tail) * d * 2  // cross scores + PV
+                     + 3 * 2 * (2 * d) * d;          // FiLM (one row)
   double f = DenseFlops(DenseShapes(c, rows, local)) + per_layer * c.num_layers;
   f += 2 * d * 4 * d + 2 * 4 * d * d + 2 * 4 * d * 2 * d;  // time MLP, to_time_cond/tokens
   if (local) f += 2 * c.style_dim * d + 3 * 2 * d * d;     // style mapping
@@ -155,8 +154,8 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
       const DenseShape& s = shapes[i];
       const nn::ops::DenseWeight w{ops[i].w.data(), ops[i].wb.data(), s.n, s.k};
       for (int64_t r = 0; r < s.count; ++r) {
-        nn::ops::Dense(ops[i].x.data(), s.k, w, ops[i].bias.data(), false, p, ops[i].y.data(),
-                       s.n, s.m, ws);
+        nn::ops::Dense(ops[i].x.data(), s.k, w, ops[i].bias.data(), false, p, ops[i].y.data(), s.n,
+                       s.m, ws);
       }
     }
   };
@@ -298,12 +297,13 @@ StatusOr<json> RunDanceInChild(const std::string& bundle_path, int threads,
   int status = 0;
   waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || text.empty()) {
-    return InternalError("lodge bench: the dance process failed (status " +
-                         std::to_string(status) + ")");
+    return InternalError("lodge bench: the dance process failed (status " + std::to_string(status) +
+                         ")");
   }
   json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return InternalError("lodge bench: unreadable result of the dance");
-  if (j.contains("error")) return InternalError("lodge bench: dance: " + j["error"].get<std::string>());
+  if (j.contains("error"))
+    return InternalError("lodge bench: dance: " + j["error"].get<std::string>());
   return j;
 }
 
@@ -343,7 +343,8 @@ Status RunBench(const BenchFlags& f) {
     if (mkdtemp(dir.data()) == nullptr) return InternalError("lodge bench: mkdtemp failed");
     tmp.path = dir;
     bundle_path = dir + "/random-full.safetensors";
-    LODGE_RETURN_IF_ERROR(bundle::WriteRandomBundle(bundle_path, bundle::PresetConfig(bundle::Preset::kFull), 0));
+    LODGE_RETURN_IF_ERROR(
+        bundle::WriteRandomBundle(bundle_path, bundle::PresetConfig(bundle::Preset::kFull), 0));
   }
   const double bundle_mib =
       static_cast<double>(std::filesystem::file_size(bundle_path)) / (1024.0 * 1024.0);
@@ -375,9 +376,8 @@ Status RunBench(const BenchFlags& f) {
   const auto local_shapes = DenseShapes(cfg.local, local_rows, true);
   const double ceiling = GemmCeiling(local_shapes, threads, *precision, *backend, f.iters);
   j["gemm_ceiling_gflops"] = ceiling;
-  j["global_gemm_ceiling_gflops"] =
-      GemmCeiling(DenseShapes(cfg.global, global_rows, false), threads, *precision, *backend,
-                  f.iters);
+  j["global_gemm_ceiling_gflops"] = GemmCeiling(DenseShapes(cfg.global, global_rows, false),
+                                                threads, *precision, *backend, f.iters);
 
   const PassTime local_t = PassSeconds(
       model->local_net(), local_rows, threads, *backend, f.iters,
@@ -402,8 +402,8 @@ Status RunBench(const BenchFlags& f) {
                          {"cpu_ms", global_t.cpu_s * 1e3},
                          {"gflop", global_gflop},
                          {"gflops", global_gflop / global_s},
-                         {"share_of_ceiling", global_gflop / global_s /
-                                                  j["global_gemm_ceiling_gflops"].get<double>()}};
+                         {"share_of_ceiling",
+                          global_gflop / global_s / j["global_gemm_ceiling_gflops"].get<double>()}};
 
   {  // Music features of a 3-minute song.
     const std::vector<float> song = SynthSong();
@@ -420,8 +420,8 @@ Status RunBench(const BenchFlags& f) {
     std::printf("%s\n", j.dump(2).c_str());
     return OkStatus();
   }
-  std::printf("lodge bench: %d threads, %s, %s, bundle %.0f MiB\n\n", threads,
-              f.precision.c_str(), j["gemm"].get<std::string>().c_str(), bundle_mib);
+  std::printf("lodge bench: %d threads, %s, %s, bundle %.0f MiB\n\n", threads, f.precision.c_str(),
+              j["gemm"].get<std::string>().c_str(), bundle_mib);
   std::printf("| test | time | GFLOP/s | share of ceiling / notes |\n|---|---|---|---|\n");
   std::printf("| GEMM ceiling, local dense shapes | | %.1f | the library alone |\n", ceiling);
   const json& lf = j["local_forward"];
@@ -437,17 +437,17 @@ Status RunBench(const BenchFlags& f) {
     const json& d = j["dance"];
     std::printf("| local window (%d steps) | %.2f s | | all %d threads on one window |\n",
                 d["steps"].get<int>(), d["window_s"].get<double>(), threads);
-    std::printf("| dance, %d frames (%.1f s) | %.2f s | | real time x%.2f, %s dances/core-hour "
-                "(global %.2f s, local %.2f s) |\n",
-                kDanceFrames, d["song_s"].get<double>(), d["dance_s"].get<double>(),
-                d["real_time_factor"].get<double>(),
-                Fmt("%.1f", d["dances_per_core_hour"].get<double>()).c_str(),
-                d["global_s"].get<double>(), d["local_s"].get<double>());
+    std::printf(
+        "| dance, %d frames (%.1f s) | %.2f s | | real time x%.2f, %s dances/core-hour "
+        "(global %.2f s, local %.2f s) |\n",
+        kDanceFrames, d["song_s"].get<double>(), d["dance_s"].get<double>(),
+        d["real_time_factor"].get<double>(),
+        Fmt("%.1f", d["dances_per_core_hour"].get<double>()).c_str(), d["global_s"].get<double>(),
+        d["local_s"].get<double>());
     std::printf("| peak RSS (dance process) | %.0f MiB | | %.2fx the bundle |\n",
                 d["peak_rss_mib"].get<double>(), d["peak_rss_over_bundle"].get<double>());
   }
-  std::printf("| music features, 3-minute song | %.2f s | | |\n",
-              j["features"]["s"].get<double>());
+  std::printf("| music features, 3-minute song | %.2f s | | |\n", j["features"]["s"].get<double>());
   return OkStatus();
 }
 

@@ -52,10 +52,9 @@ Status RunConvert(const ConvertFlags& f) {
   if (!f.preset.empty() || f.seed_given) {
     return InvalidArgumentError("--preset and --seed only apply with --random");
   }
-  for (const auto& [flag, value] :
-       {std::pair{"--global", &f.convert.global_checkpoint},
-        std::pair{"--local", &f.convert.local_checkpoint},
-        std::pair{"--normalizer", &f.convert.normalizer}}) {
+  for (const auto& [flag, value] : {std::pair{"--global", &f.convert.global_checkpoint},
+                                    std::pair{"--local", &f.convert.local_checkpoint},
+                                    std::pair{"--normalizer", &f.convert.normalizer}}) {
     if (value->empty()) {
       return InvalidArgumentError(std::string(flag) + " is required (or use --random --preset)");
     }

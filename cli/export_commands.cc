@@ -37,7 +37,8 @@ Recipes for Blender, the smplx package and AMASS tools: docs/exports.md.)";
 
 void RegisterExportCommands(CLI::App& app) {
   // ---- lodge export ----
-  auto* ex = app.add_subcommand("export", "export a motion (T,139) .npy as BVH, SMPL-X npz or joints");
+  auto* ex =
+      app.add_subcommand("export", "export a motion (T,139) .npy as BVH, SMPL-X npz or joints");
   ex->group(kCommandsLocal);
   ex->footer(kExportFormatsHelp);
   struct ExportArgs {
@@ -74,7 +75,8 @@ void RegisterExportCommands(CLI::App& app) {
   });
 
   // ---- lodge render ----
-  auto* rd = app.add_subcommand("render", "render a motion (T,139) .npy to an H.264 video with the song");
+  auto* rd =
+      app.add_subcommand("render", "render a motion (T,139) .npy to an H.264 video with the song");
   rd->group(kCommandsLocal);
   struct RenderArgs {
     std::string motion, output, song, ffmpeg = motion::RenderOptions().ffmpeg;

@@ -61,7 +61,8 @@ Status RunFeatures(const FeaturesArgs& args) {
                          features::ComputeMusicFeatures(args.song, options));
 
   const MatrixRM feat = f.ToFloat32();
-  LODGE_RETURN_IF_ERROR(WriteNpy(args.output, MakeNpyFloat32({feat.rows(), feat.cols()}, feat.data())));
+  LODGE_RETURN_IF_ERROR(
+      WriteNpy(args.output, MakeNpyFloat32({feat.rows(), feat.cols()}, feat.data())));
 
   nlohmann::json j;
   j["format"] = "lodge-features";
@@ -86,19 +87,19 @@ Status RunFeatures(const FeaturesArgs& args) {
   j["start_bpm_source"] = f.start_bpm_source;
   j["beat_frames"] = f.beat_frames;
   j["peak_frames"] = f.peak_frames;
-  j["source"] = {{"file", args.song},
-                 {"sha256", sha},
-                 {"native_sample_rate", f.native_sample_rate}};
-  const std::string json_path = args.json_output.empty() ? SidecarPath(args.output) : args.json_output;
+  j["source"] = {
+      {"file", args.song}, {"sha256", sha}, {"native_sample_rate", f.native_sample_rate}};
+  const std::string json_path =
+      args.json_output.empty() ? SidecarPath(args.output) : args.json_output;
   LODGE_RETURN_IF_ERROR(WriteFileAtomically(json_path, j.dump(1) + "\n"));
   if (args.json) {
     std::printf("%s\n", j.dump(1).c_str());
     return OkStatus();
   }
-  std::printf("%s: %lld x %d features (%.2f s at %d fps), tempo %.2f BPM, %zu beats, %zu onset peaks; %s\n",
-              args.output.c_str(), static_cast<long long>(feat.rows()), features::kFeatureDim,
-              f.duration_s, features::kFps, f.tempo_bpm, f.beat_frames.size(), f.peak_frames.size(),
-              json_path.c_str());
+  std::printf(
+      "%s: %lld x %d features (%.2f s at %d fps), tempo %.2f BPM, %zu beats, %zu onset peaks; %s\n",
+      args.output.c_str(), static_cast<long long>(feat.rows()), features::kFeatureDim, f.duration_s,
+      features::kFps, f.tempo_bpm, f.beat_frames.size(), f.peak_frames.size(), json_path.c_str());
   return OkStatus();
 }
 

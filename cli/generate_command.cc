@@ -68,7 +68,7 @@ struct GenerateFlags {
   std::string name;
   SamplingFlags sampling;
   int threads = pipeline::GenerateOptions().threads;
-  std::string precision = "fp32";  // nn::ops::Precision of the networks' GEMMs
+  std::string precision = "fp32";    // nn::ops::Precision of the networks' GEMMs
   std::vector<std::string> exports;  // bvh | smplx-npz | joints
   std::string up = motion::UpAxisName(motion::ExportOptions().up);
   bool video = false;
@@ -83,7 +83,8 @@ Status LoadFeatures(const GenerateFlags& f, std::vector<float>* out, int64_t* fr
   if (!f.features.empty()) {
     LODGE_ASSIGN_OR_RETURN(NpyArray a, ReadNpy(f.features));
     if (a.shape.size() != 2)
-      return InvalidArgumentError("--features " + f.features + ": expected a (T, 35) array, got " + a.ShapeString());
+      return InvalidArgumentError("--features " + f.features + ": expected a (T, 35) array, got " +
+                                  a.ShapeString());
     if (a.dtype != NpyDtype::kFloat32 && a.dtype != NpyDtype::kFloat64)
       return InvalidArgumentError("--features " + f.features + ": expected float32 or float64");
     *out = a.ToFloat();
@@ -108,7 +109,8 @@ class ProgressReporter {
  public:
   // global_total: global windows x global steps; the local total is the job's windows x
   // local_steps_per_window.
-  ProgressReporter(const pipeline::StepProgress* steps, int64_t global_total, int local_steps_per_window)
+  ProgressReporter(const pipeline::StepProgress* steps, int64_t global_total,
+                   int local_steps_per_window)
       : tty_(::isatty(STDERR_FILENO) == 1),
         steps_(steps),
         global_total_(std::max<int64_t>(1, global_total)),
@@ -122,7 +124,8 @@ class ProgressReporter {
       local_start_ = now;
       global_seconds_ = std::chrono::duration<double>(now - start_).count();
     }
-    if (info.state() == v1::JOB_SUCCEEDED) local_seconds_ = std::chrono::duration<double>(now - local_start_).count();
+    if (info.state() == v1::JOB_SUCCEEDED)
+      local_seconds_ = std::chrono::duration<double>(now - local_start_).count();
     const char* stage = local ? "local" : "global";
     const bool new_stage = stage_ != stage;
     if (new_stage) {
@@ -130,10 +133,13 @@ class ProgressReporter {
       if (tty_ && !first_) std::fputc('\n', stderr);
       first_ = false;
     }
-    const int64_t total =
-        local ? std::max<int64_t>(1, static_cast<int64_t>(info.windows_total()) * local_steps_per_window_) : global_total_;
-    const int64_t done = std::min(total, (local ? steps_->local_steps : steps_->global_steps).load());
-    const double elapsed = std::chrono::duration<double>(now - (local ? local_start_ : start_)).count();
+    const int64_t total = local ? std::max<int64_t>(1, static_cast<int64_t>(info.windows_total()) *
+                                                           local_steps_per_window_)
+                                : global_total_;
+    const int64_t done =
+        std::min(total, (local ? steps_->local_steps : steps_->global_steps).load());
+    const double elapsed =
+        std::chrono::duration<double>(now - (local ? local_start_ : start_)).count();
     const double frac = static_cast<double>(done) / static_cast<double>(total);
     const double eta = frac > 0 ? elapsed * (1 - frac) / frac : -1;
     const int windows_done = std::max(0, info.windows_done());
@@ -143,18 +149,24 @@ class ProgressReporter {
       std::string line = std::string("\r") + (local ? "local " : "global") + " [" +
                          std::string(static_cast<size_t>(filled), '#') +
                          std::string(static_cast<size_t>(kWidth - filled), '.') + "]";
-      if (local) line += " windows " + std::to_string(windows_done) + "/" + std::to_string(info.windows_total());
+      if (local)
+        line +=
+            " windows " + std::to_string(windows_done) + "/" + std::to_string(info.windows_total());
       line += " steps " + std::to_string(done) + "/" + std::to_string(total);
       char tail[32];
-      if (eta >= 0) std::snprintf(tail, sizeof tail, "  ETA %4.0fs ", eta);
-      else std::snprintf(tail, sizeof tail, "  ETA    ?s ");
+      if (eta >= 0)
+        std::snprintf(tail, sizeof tail, "  ETA %4.0fs ", eta);
+      else
+        std::snprintf(tail, sizeof tail, "  ETA    ?s ");
       std::fputs((line + tail).c_str(), stderr);
       std::fflush(stderr);
     } else if (new_stage || windows_done != logged_windows_) {
       logged_windows_ = windows_done;
-      if (!local) GetLogger("cli")->info("global stage (key motions of the whole song)...");
-      else GetLogger("cli")->info("local: windows {}/{}, steps {}/{}, ETA {:.0f} s", windows_done,
-                                  info.windows_total(), done, total, std::max(0.0, eta));
+      if (!local)
+        GetLogger("cli")->info("global stage (key motions of the whole song)...");
+      else
+        GetLogger("cli")->info("local: windows {}/{}, steps {}/{}, ETA {:.0f} s", windows_done,
+                               info.windows_total(), done, total, std::max(0.0, eta));
     }
   }
   void Finish() {
@@ -203,8 +215,10 @@ class ScratchDir {
 StatusOr<motion::JobOutputOptions> CheckFlags(const GenerateFlags& f) {
   if (f.song.empty() == f.features.empty())
     return InvalidArgumentError("give exactly one of a song file or --features F.npy");
-  if (f.model.empty()) return InvalidArgumentError("--model is required (a bundle from `lodge convert`)");
-  if (f.output_dir.empty()) return InvalidArgumentError("-o/--output is required (an output directory)");
+  if (f.model.empty())
+    return InvalidArgumentError("--model is required (a bundle from `lodge convert`)");
+  if (f.output_dir.empty())
+    return InvalidArgumentError("-o/--output is required (an output directory)");
   if (f.threads < 0) return InvalidArgumentError("--threads must be >= 0 (0: all cores)");
   if (f.gif && !f.video) return InvalidArgumentError("--gif needs --video");
   if (f.name.find('/') != std::string::npos)

@@ -44,17 +44,17 @@
 #include "common/pipeline/genre.h"
 #include "common/pipeline/job_record.h"
 #include "common/pipeline/numerics.h"
-#include "common/transport/client.h"
-#include "common/transport/curve.h"
 #include "common/pipeline_wire/job_spec_check.h"
 #include "common/pipeline_wire/job_spec_convert.h"
 #include "common/pipeline_wire/keyframe_convert.h"
 #include "common/pipeline_wire/segment_convert.h"
+#include "common/transport/client.h"
+#include "common/transport/curve.h"
 
 namespace lodge::cli {
 namespace {
 
-constexpr int kWatchSliceMs = 2000;   // one `status --wait` long-poll
+constexpr int kWatchSliceMs = 2000;  // one `status --wait` long-poll
 constexpr int kProgressBarWidth = 30;
 constexpr auto kWatchInterval = std::chrono::seconds(2);  // `list --watch` refresh
 
@@ -118,12 +118,18 @@ StatusOr<std::unique_ptr<Session>> Connect(const ConnectionFlags& f) {
 
 const char* StateName(v1::JobState s) {
   switch (s) {
-    case v1::JOB_QUEUED: return "QUEUED";
-    case v1::JOB_RUNNING: return "RUNNING";
-    case v1::JOB_SUCCEEDED: return "SUCCEEDED";
-    case v1::JOB_FAILED: return "FAILED";
-    case v1::JOB_CANCELLED: return "CANCELLED";
-    default: return "UNKNOWN";
+    case v1::JOB_QUEUED:
+      return "QUEUED";
+    case v1::JOB_RUNNING:
+      return "RUNNING";
+    case v1::JOB_SUCCEEDED:
+      return "SUCCEEDED";
+    case v1::JOB_FAILED:
+      return "FAILED";
+    case v1::JOB_CANCELLED:
+      return "CANCELLED";
+    default:
+      return "UNKNOWN";
   }
 }
 
@@ -262,8 +268,9 @@ StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::J
   // client can read; the coordinator checks it in any case.
   std::error_code ec;
   if (!spec.features_npy().empty()) {
-    LODGE_RETURN_IF_ERROR(transport::CheckJobSpecFeatures(
-        spec, spec.features_npy(), bundle::PipelineConfig(), bundle::NetworkConfig().cond_dim, "features"));
+    LODGE_RETURN_IF_ERROR(
+        transport::CheckJobSpecFeatures(spec, spec.features_npy(), bundle::PipelineConfig(),
+                                        bundle::NetworkConfig().cond_dim, "features"));
   } else if (std::filesystem::is_regular_file(p, ec) &&
              std::filesystem::file_size(p, ec) <= transport::kDefaultMaxMessageBytes) {
     auto bytes = ReadFileString(path);
@@ -351,7 +358,8 @@ Status RunSubmit(const SubmitFlags& f) {
 }
 
 void RegisterSubmit(CLI::App& app) {
-  auto* cmd = app.add_subcommand("submit", "submit songs (audio, features .npy, or directories of them: a batch)");
+  auto* cmd = app.add_subcommand(
+      "submit", "submit songs (audio, features .npy, or directories of them: a batch)");
   cmd->footer(kKeyframesHelp);
   auto f = std::make_shared<SubmitFlags>();
   AddConnectionFlags(cmd, &f->conn);
@@ -603,7 +611,9 @@ void RegisterWorkers(CLI::App& app) {
              {"numerics", w.numerics()},
              {"numerics_fingerprint", pipeline::NumericsFingerprint(w.numerics())}});
       }
-      std::printf("%s\n", nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
+      std::printf(
+          "%s\n",
+          nlohmann::json({{"model_hash", ws.model_hash()}, {"workers", arr}}).dump(2).c_str());
       return;
     }
     if (workers.empty()) {
@@ -625,8 +635,8 @@ void RegisterWorkers(CLI::App& app) {
     std::set<std::string> numerics;
     for (const auto& w : workers) numerics.insert(w.numerics());
     for (const std::string& n : numerics) {
-      const char* text = n.empty() ? "(not reported: a worker older than numerics fingerprints)"
-                                   : n.c_str();
+      const char* text =
+          n.empty() ? "(not reported: a worker older than numerics fingerprints)" : n.c_str();
       std::printf("numerics %s: %s\n", pipeline::NumericsFingerprint(n).c_str(), text);
     }
   });
@@ -755,15 +765,16 @@ void RegisterPrune(CLI::App& app) {
 void PrintProgress(const v1::JobInfo& j) {
   const int total = std::max(1, j.windows_total());
   const int filled = kProgressBarWidth * j.windows_done() / total;
-  std::fprintf(stderr, "\r%s %-9s [%s%s] %d/%d  ETA %s   ", j.job_id().c_str(), StateName(j.state()),
-               std::string(static_cast<size_t>(filled), '#').c_str(),
+  std::fprintf(stderr, "\r%s %-9s [%s%s] %d/%d  ETA %s   ", j.job_id().c_str(),
+               StateName(j.state()), std::string(static_cast<size_t>(filled), '#').c_str(),
                std::string(static_cast<size_t>(kProgressBarWidth - filled), '.').c_str(),
                j.windows_done(), j.windows_total(), ShortDuration(j.eta_seconds()).c_str());
   std::fflush(stderr);
 }
 
 void RegisterWait(CLI::App& app) {
-  auto* cmd = app.add_subcommand("wait", "wait until a job ends (exit 0 SUCCEEDED, 1 FAILED, 3 CANCELLED)");
+  auto* cmd =
+      app.add_subcommand("wait", "wait until a job ends (exit 0 SUCCEEDED, 1 FAILED, 3 CANCELLED)");
   struct Flags {
     ConnectionFlags conn;
     std::string job;
@@ -892,10 +903,12 @@ void RegisterGet(CLI::App& app) {
       out.sidecar_json = *std::move(amended);
     }
     const std::string& bytes = reply->fetch().motion_npy();
-    auto npy = ParseNpy(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), "motion of job " + f->job);
+    auto npy = ParseNpy(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(),
+                        "motion of job " + f->job);
     if (!npy.ok()) Fail("get", npy.status());
     if (npy->shape.size() != 2 || npy->shape[1] != motion::kMotionDims) {
-      Fail("get", DataLossError("motion of job " + f->job + " is " + npy->ShapeString() + ", expected (T, 139)"));
+      Fail("get", DataLossError("motion of job " + f->job + " is " + npy->ShapeString() +
+                                ", expected (T, 139)"));
     }
     motion::Motion m;
     m.frames = npy->shape[0];
@@ -915,7 +928,8 @@ void RegisterGet(CLI::App& app) {
 }
 
 void RegisterKeygen(CLI::App& app) {
-  auto* cmd = app.add_subcommand("keygen", "write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
+  auto* cmd = app.add_subcommand(
+      "keygen", "write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
   auto prefix = std::make_shared<std::string>();
   auto force = std::make_shared<bool>(false);
   cmd->add_option("-o,--output", *prefix, "file prefix")->required();

@@ -9,11 +9,16 @@ namespace lodge::cli {
 
 int ExitCodeFor(const Status& status) {
   switch (status.code()) {
-    case StatusCode::kOk: return kExitOk;
-    case StatusCode::kInvalidArgument: return kExitUsage;
-    case StatusCode::kCancelled: return kExitCancelled;
-    case StatusCode::kUnavailable: return kExitUnavailable;
-    default: return kExitFailure;
+    case StatusCode::kOk:
+      return kExitOk;
+    case StatusCode::kInvalidArgument:
+      return kExitUsage;
+    case StatusCode::kCancelled:
+      return kExitCancelled;
+    case StatusCode::kUnavailable:
+      return kExitUnavailable;
+    default:
+      return kExitFailure;
   }
 }
 

@@ -38,7 +38,8 @@ StatusOr<motion::Skeleton> ResolveSkeleton(const SkeletonFlags& f) {
     if (!b.ok()) return b.status().WithContext("--model");
     return SkeletonOfBundle(**b, f.model_path);
   }
-  GetLogger("cli")->warn("no --skeleton or --model: using the {}", motion::DefaultSkeleton().source);
+  GetLogger("cli")->warn("no --skeleton or --model: using the {}",
+                         motion::DefaultSkeleton().source);
   return motion::DefaultSkeleton();
 }
 

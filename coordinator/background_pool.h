@@ -49,9 +49,9 @@ class BackgroundPool {
   const std::string notify_endpoint_;
   std::mutex mu_;
   std::condition_variable cv_;
-  bool stop_ = false;                 // guarded by mu_
-  std::deque<Task> queue_;            // guarded by mu_
-  std::vector<Completion> done_;      // guarded by mu_
+  bool stop_ = false;             // guarded by mu_
+  std::deque<Task> queue_;        // guarded by mu_
+  std::vector<Completion> done_;  // guarded by mu_
   std::vector<std::thread> threads_;
 };
 

@@ -29,9 +29,9 @@
 namespace lodge::coordinator {
 namespace {
 
-constexpr int kMaxCapacity = 1024;   // sanity bound on a worker's READY capacity
+constexpr int kMaxCapacity = 1024;           // sanity bound on a worker's READY capacity
 constexpr size_t kMaxRecordBytes = 1 << 20;  // a job record is a few kB (docs/job-record.md)
-constexpr size_t kMaxWatches = 4096;  // parked `status --wait` requests, all clients
+constexpr size_t kMaxWatches = 4096;         // parked `status --wait` requests, all clients
 // One client (routing id) parks at most this many; a further one answers its oldest at once,
 // so a client can only exhaust its own watches (`lodge wait` parks one at a time).
 constexpr size_t kMaxWatchesPerClient = 16;
@@ -217,8 +217,8 @@ Status Coordinator::Server::Setup() {
   }
   LODGE_ASSIGN_OR_RETURN(store_, JobStore::Open(opt().store_path));
   LODGE_RETURN_IF_ERROR(MakeDirectories(opt().scheduler.output_dir));
-  scheduler_ = std::make_unique<Scheduler>(store_.get(), owner_->backend_, owner_->clock_,
-                                           opt().scheduler);
+  scheduler_ =
+      std::make_unique<Scheduler>(store_.get(), owner_->backend_, owner_->clock_, opt().scheduler);
   LODGE_ASSIGN_OR_RETURN(std::vector<std::string> to_plan, scheduler_->Recover());
   try {
     control_.set(zmq::sockopt::linger, 0);
@@ -232,10 +232,10 @@ Status Coordinator::Server::Setup() {
                                         opt().client_endpoint, &owner_->bound_client_endpoint_));
   if (opt().metrics) metrics_hook_ = std::make_unique<MetricsHook>(opt().metrics, owner_->clock_);
   if (opt().curve_keys) {
-    LODGE_ASSIGN_OR_RETURN(worker_monitor_,
-                           transport::HandshakeMonitor::Attach(owner_->context_, workers_, "workers"));
-    LODGE_ASSIGN_OR_RETURN(client_monitor_,
-                           transport::HandshakeMonitor::Attach(owner_->context_, clients_, "clients"));
+    LODGE_ASSIGN_OR_RETURN(worker_monitor_, transport::HandshakeMonitor::Attach(
+                                                owner_->context_, workers_, "workers"));
+    LODGE_ASSIGN_OR_RETURN(client_monitor_, transport::HandshakeMonitor::Attach(
+                                                owner_->context_, clients_, "clients"));
   }
   plan_pool_ = std::make_unique<BackgroundPool>(owner_->context_, opt().background_threads,
                                                 owner_->control_endpoint_);
@@ -243,8 +243,10 @@ Status Coordinator::Server::Setup() {
                                                   owner_->control_endpoint_);
   for (const std::string& id : to_plan) {
     auto spec = scheduler_->SpecOf(id);
-    if (spec.ok()) PostPlan(id, *std::move(spec));
-    else scheduler_->OnPlanned(id, spec.status());
+    if (spec.ok())
+      PostPlan(id, *std::move(spec));
+    else
+      scheduler_->OnPlanned(id, spec.status());
   }
   log_->info("serving workers on {} and clients on {} (model {}, store {}{})",
              owner_->bound_worker_endpoint_, owner_->bound_client_endpoint_,
@@ -299,29 +301,31 @@ void Coordinator::Server::RejectWorker(const std::string& id, const Status& why,
   }
 }
 
-void Coordinator::Server::LogHandshakeFailures(transport::HandshakeMonitor& monitor, const char* side) {
+void Coordinator::Server::LogHandshakeFailures(transport::HandshakeMonitor& monitor,
+                                               const char* side) {
   for (const transport::HandshakeFailure& f : monitor.Drain()) {
     // libzmq names the local endpoint, not the peer: the budget is per endpoint and kind.
-    if (MayLogRejection(f.endpoint + " " + f.what)) log_->warn("rejected {} connection on {}: {}", side, f.endpoint, f.what);
+    if (MayLogRejection(f.endpoint + " " + f.what))
+      log_->warn("rejected {} connection on {}: {}", side, f.endpoint, f.what);
   }
 }
 
 void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& ready,
                                       const std::string& peer_address) {
   if (ready.protocol_version() != transport::kProtocolVersion) {
-    return RejectWorker(id,
-                        UnimplementedError("worker " + ready.name() + " speaks protocol version " +
-                                           std::to_string(ready.protocol_version()) +
-                                           ", this coordinator " +
-                                           std::to_string(transport::kProtocolVersion)),
-                        true);
+    return RejectWorker(
+        id,
+        UnimplementedError("worker " + ready.name() + " speaks protocol version " +
+                           std::to_string(ready.protocol_version()) + ", this coordinator " +
+                           std::to_string(transport::kProtocolVersion)),
+        true);
   }
   if (ready.model_hash() != owner_->backend_->model_hash()) {
-    return RejectWorker(id,
-                        FailedPreconditionError("worker " + ready.name() + " has model " +
-                                                ready.model_hash() + ", the coordinator " +
-                                                owner_->backend_->model_hash()),
-                        true);
+    return RejectWorker(
+        id,
+        FailedPreconditionError("worker " + ready.name() + " has model " + ready.model_hash() +
+                                ", the coordinator " + owner_->backend_->model_hash()),
+        true);
   }
   if (ready.capacity() < 1 || ready.capacity() > kMaxCapacity || ready.threads() < 1) {
     return RejectWorker(id,
@@ -355,7 +359,8 @@ void Coordinator::Server::HandleReady(const std::string& id, const v1::Ready& re
 
 bool Coordinator::Server::HandleWorkerMessage() {
   std::string id;
-  auto env = transport::ReceiveEnvelope(workers_, /*from_router=*/true, opt().max_message_bytes, &id);
+  auto env =
+      transport::ReceiveEnvelope(workers_, /*from_router=*/true, opt().max_message_bytes, &id);
   if (!env.ok()) {
     if (env.status().code() == StatusCode::kUnavailable) return false;  // nothing there
     registry_.Touch(id);
@@ -404,7 +409,8 @@ void Coordinator::Server::HandleWorkerEnvelope(const std::string& id, const std:
         log_->error("disconnecting worker {}: {}", name, honest.ToString());
         RejectWorker(id, honest, /*disconnect=*/true);
         registry_.Remove(id);
-        scheduler_->OnWorkerLost(id, "lost", "worker " + name + " disconnected: " + honest.message());
+        scheduler_->OnWorkerLost(id, "lost",
+                                 "worker " + name + " disconnected: " + honest.message());
       }
       break;
     }
@@ -451,7 +457,8 @@ void Coordinator::Server::SendReply(const std::string& id, v1::ClientReply& repl
 
 bool Coordinator::Server::HandleClientMessage() {
   std::string id;
-  auto env = transport::ReceiveEnvelope(clients_, /*from_router=*/true, opt().max_message_bytes, &id);
+  auto env =
+      transport::ReceiveEnvelope(clients_, /*from_router=*/true, opt().max_message_bytes, &id);
   if (!env.ok()) {
     if (env.status().code() == StatusCode::kUnavailable) return false;
     if (MayLogRejection(transport::PeerName(id))) {
@@ -487,8 +494,8 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       const v1::JobSpec& spec = req.submit().spec();
       if (!spec.features_path().empty()) {
         // Cheap (open O_NONBLOCK + fstat): a FIFO, device or oversized file is refused now.
-        Status shared = CheckSharedFile(spec.features_path(), opt().max_message_bytes,
-                                        "job features_path");
+        Status shared =
+            CheckSharedFile(spec.features_path(), opt().max_message_bytes, "job features_path");
         if (!shared.ok()) return ReplyClient(id, reply, shared);
       }
       // Refused now with the reason, rather than queued to fail later.
@@ -505,9 +512,8 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       if (!info.ok()) return ReplyClient(id, reply, info.status());
       const auto& sr = req.status();
       if (sr.wait_ms() > 0 && info->state() == sr.known_state() &&
-          info->windows_done() == sr.known_windows_done() &&
-          info->state() != v1::JOB_SUCCEEDED && info->state() != v1::JOB_FAILED &&
-          info->state() != v1::JOB_CANCELLED) {
+          info->windows_done() == sr.known_windows_done() && info->state() != v1::JOB_SUCCEEDED &&
+          info->state() != v1::JOB_FAILED && info->state() != v1::JOB_CANCELLED) {
         size_t mine = 0;
         auto oldest = watches_.end();
         for (auto it = watches_.begin(); it != watches_.end(); ++it) {
@@ -552,12 +558,13 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       auto bytes = ReadFileString(*path);
       if (!bytes.ok()) return ReplyClient(id, reply, bytes.status());
       if (bytes->size() > opt().max_message_bytes) {
-        return ReplyClient(id, reply,
-                           ResourceExhaustedError("output " + *path + " (" + std::to_string(bytes->size()) +
-                                                  " bytes) is over the message limit of " +
-                                                  std::to_string(opt().max_message_bytes) +
-                                                  " bytes (--max-message-mb); read it where the "
-                                                  "coordinator runs"));
+        return ReplyClient(
+            id, reply,
+            ResourceExhaustedError("output " + *path + " (" + std::to_string(bytes->size()) +
+                                   " bytes) is over the message limit of " +
+                                   std::to_string(opt().max_message_bytes) +
+                                   " bytes (--max-message-mb); read it where the "
+                                   "coordinator runs"));
       }
       *reply.mutable_fetch()->mutable_job() = *info;
       reply.mutable_fetch()->set_motion_npy(*std::move(bytes));
@@ -576,8 +583,10 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       if (!replan.ok()) return ReplyClient(id, reply, replan.status());
       if (*replan) {
         auto spec = scheduler_->SpecOf(req.retry().job_id());
-        if (spec.ok()) PostPlan(req.retry().job_id(), *std::move(spec));
-        else scheduler_->OnPlanned(req.retry().job_id(), spec.status());
+        if (spec.ok())
+          PostPlan(req.retry().job_id(), *std::move(spec));
+        else
+          scheduler_->OnPlanned(req.retry().job_id(), spec.status());
       }
       auto info = JobInfoOf(req.retry().job_id(), capacity);
       if (!info.ok()) return ReplyClient(id, reply, info.status());
@@ -678,7 +687,8 @@ void Coordinator::Server::PostOffThread(const std::string& job_id, v1::JobSpec s
   progress->started_unix = owner_->clock_->WallSeconds();
   plan_progress_[job_id] = progress;
   plan_pool_->Post([this, job_id, cancelled, progress, spec = std::move(spec),
-                    stage = std::move(stage), done = std::move(done)]() -> BackgroundPool::Completion {
+                    stage = std::move(stage),
+                    done = std::move(done)]() -> BackgroundPool::Completion {
     auto out = std::make_shared<StatusOr<T>>(
         PlanOffThread<T>(job_id, spec, *cancelled, progress.get(), stage));
     return [this, job_id, out, progress, done] {
@@ -757,7 +767,9 @@ void Coordinator::Server::PostFinishes() {
       } catch (...) {
         path = FromException("outputs of job " + request.job_id);
       }
-      return [this, job_id = request.job_id, path = std::move(path)] { scheduler_->OnFinished(job_id, path); };
+      return [this, job_id = request.job_id, path = std::move(path)] {
+        scheduler_->OnFinished(job_id, path);
+      };
     });
   }
 }
@@ -795,9 +807,9 @@ std::vector<Dispatch> Coordinator::Server::Housekeeping(bool may_evict) {
     // Within one liveness period (+ an interval) of the coordinator's own stall, a worker's
     // silence may be ours (it heard no heartbeat during the stall and reconnected on a new
     // socket), so its windows are requeued without counting a failure (proto/README.md §5.5).
-    const bool our_stall = last_stall_end_ != transport::Clock::TimePoint{} &&
-                           owner_->clock_->Now() - last_stall_end_ <=
-                               (opt().liveness + 1) * opt().heartbeat_interval;
+    const bool our_stall =
+        last_stall_end_ != transport::Clock::TimePoint{} &&
+        owner_->clock_->Now() - last_stall_end_ <= (opt().liveness + 1) * opt().heartbeat_interval;
     log_->warn("evicting worker {}: no message for over {} ms{}", name, silent_ms,
                our_stall ? " (since the coordinator stalled)" : "");
     registry_.Remove(id);
@@ -845,13 +857,12 @@ Status Coordinator::Server::Loop() {
       wait = std::clamp(std::chrono::duration_cast<std::chrono::milliseconds>(next - now),
                         std::chrono::milliseconds(0), max_wait);
     }
-    zmq::pollitem_t items[] = {{workers_.handle(), 0, ZMQ_POLLIN, 0},
-                               {clients_.handle(), 0, ZMQ_POLLIN, 0},
-                               {control_.handle(), 0, ZMQ_POLLIN, 0},
-                               {worker_monitor_ ? worker_monitor_->socket().handle() : nullptr, 0,
-                                ZMQ_POLLIN, 0},
-                               {client_monitor_ ? client_monitor_->socket().handle() : nullptr, 0,
-                                ZMQ_POLLIN, 0}};
+    zmq::pollitem_t items[] = {
+        {workers_.handle(), 0, ZMQ_POLLIN, 0},
+        {clients_.handle(), 0, ZMQ_POLLIN, 0},
+        {control_.handle(), 0, ZMQ_POLLIN, 0},
+        {worker_monitor_ ? worker_monitor_->socket().handle() : nullptr, 0, ZMQ_POLLIN, 0},
+        {client_monitor_ ? client_monitor_->socket().handle() : nullptr, 0, ZMQ_POLLIN, 0}};
     try {
       zmq::poll(items, worker_monitor_ ? 5 : 3, wait);
     } catch (const zmq::error_t& e) {
@@ -862,11 +873,12 @@ Status Coordinator::Server::Loop() {
       const auto turn = owner_->clock_->Now();
       // A stall long enough for a worker to give up on us: it hears nothing for the stall plus
       // up to one interval, and gives up after interval * liveness.
-      const auto stall = std::max(opt().heartbeat_interval,
-                                  opt().heartbeat_interval * (opt().liveness - 1));
+      const auto stall =
+          std::max(opt().heartbeat_interval, opt().heartbeat_interval * (opt().liveness - 1));
       if (last_turn_ != transport::Clock::TimePoint{} && turn - last_turn_ >= stall) {
-        log_->warn("the coordinator stalled for {} ms; workers silent since are not blamed",
-                   std::chrono::duration_cast<std::chrono::milliseconds>(turn - last_turn_).count());
+        log_->warn(
+            "the coordinator stalled for {} ms; workers silent since are not blamed",
+            std::chrono::duration_cast<std::chrono::milliseconds>(turn - last_turn_).count());
         last_stall_end_ = turn;
       }
       last_turn_ = turn;

@@ -8,9 +8,9 @@
 // Per loop: poll (timeout <= heartbeat interval / 2) -> read every queued message (bounded per
 // turn) -> run the pools' completions (jobs finished first, then plans in) -> evict workers
 // silent for interval * liveness (their segments are requeued; not counted as failures right
-// after a stall of the coordinator itself) -> expire segment deadlines -> dispatch pending windows -> send cancels
-// and heartbeats -> post finished jobs' outputs to the pool. The store writes of the worker
-// messages read in one turn are one transaction, and so are those of the completions,
+// after a stall of the coordinator itself) -> expire segment deadlines -> dispatch pending windows
+// -> send cancels and heartbeats -> post finished jobs' outputs to the pool. The store writes of
+// the worker messages read in one turn are one transaction, and so are those of the completions,
 // evictions, deadlines and dispatches; each is committed before anything that depends on it is
 // sent (JobStore::Batch: one fsync per tick, not per result). Every rejected message
 // (malformed frames, unknown protocol version, unknown message type, oversize, wrong model

@@ -37,13 +37,15 @@ Status ParseKeepFinished(const std::string& text, SchedulerOptions* options) {
 
 int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   CoordinatorOptions opt;
-  CLI::App app{"lodge-coordinator: runs the global stage, dispatches segments to workers, stitches"};
+  CLI::App app{
+      "lodge-coordinator: runs the global stage, dispatches segments to workers, stitches"};
   std::string model, curve_key, allow_workers, allow_clients, log_level = "info";
   int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
   double deadline_s = std::chrono::duration<double>(opt.scheduler.segment_deadline).count();
   double max_message_mb = static_cast<double>(opt.max_message_bytes) / (1 << 20);
   app.add_option("--model", model, "model bundle (.safetensors from `lodge convert`)")
-      ->required()->envname("LODGE_MODEL");
+      ->required()
+      ->envname("LODGE_MODEL");
   app.add_option("--workers-bind", opt.worker_endpoint, "endpoint workers connect to")
       ->capture_default_str();
   app.add_option("--clients-bind", opt.client_endpoint, "endpoint `lodge` connects to")
@@ -51,19 +53,26 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--store", opt.store_path, "SQLite job store")->capture_default_str();
   app.add_option("--output-dir", opt.scheduler.output_dir, "where stitched outputs are written")
       ->capture_default_str();
-  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")->capture_default_str()
+  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")
+      ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--liveness", opt.liveness, "missed heartbeats before a worker is evicted")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--segment-deadline-s", deadline_s, "seconds a segment may take before a retry")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--max-attempts", opt.scheduler.max_attempts, "failed attempts before a job fails")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--background-threads,--planner-threads", opt.background_threads,
                  "songs in the global stage or jobs writing their outputs at once")
-      ->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--max-message-mb", max_message_mb, "largest message sent or accepted (workers and clients: the same)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-message-mb", max_message_mb,
+                 "largest message sent or accepted (workers and clients: the same)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--curve-key", curve_key, "CURVE: the coordinator's key pair file (lodge keygen)");
   app.add_option("--allow-workers", allow_workers, "CURVE: file of worker public keys let in");
   app.add_option("--allow-clients", allow_clients, "CURVE: file of client public keys let in");
@@ -71,7 +80,8 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--metrics-bind", metrics_bind,
                  "serve Prometheus /metrics (and /healthz) on HOST:PORT (port 0: any free port)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
-      ->envname("LODGE_LOG_LEVEL")->capture_default_str();
+      ->envname("LODGE_LOG_LEVEL")
+      ->capture_default_str();
   // Numerics (coordinator/numerics_pin.h): one worker fingerprint per job unless allowed.
   double numerics_wait_s = std::chrono::duration<double>(opt.scheduler.numerics_wait).count();
   app.add_flag("--allow-mixed-numerics", opt.scheduler.allow_mixed_numerics,
@@ -79,7 +89,8 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
                "(their outputs may then differ in the last bits from a one-worker run)");
   app.add_option("--numerics-wait-s", numerics_wait_s,
                  "seconds a job waits for a worker with its numerics before its status says so")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   // Retention (retention.cc): "7d" (a duration, common/base/duration.h) or "100" (a count).
   std::string keep_finished;
   app.add_option("--keep-finished", keep_finished,

@@ -17,7 +17,8 @@
 
 namespace lodge::coordinator {
 
-using BackendFactory = std::function<StatusOr<std::unique_ptr<JobBackend>>(const std::string& model_path)>;
+using BackendFactory =
+    std::function<StatusOr<std::unique_ptr<JobBackend>>(const std::string& model_path)>;
 
 // --keep-finished: all digits is a count of ended jobs kept (keep_finished_count), anything else
 // a duration (common/base/duration.h: "7d", "12h"; keep_finished_for). InvalidArgument naming

@@ -42,8 +42,8 @@
 namespace lodge::coordinator {
 
 struct PlannedJob {
-  std::string plan;                     // opaque, persisted with the job
-  std::vector<v1::SegmentTask> tasks;   // one per window, window_index = position
+  std::string plan;                    // opaque, persisted with the job
+  std::vector<v1::SegmentTask> tasks;  // one per window, window_index = position
 };
 
 // The global stage's progress, written by the planning thread and read by the server thread

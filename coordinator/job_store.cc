@@ -66,13 +66,23 @@ class Stmt {
     sqlite3_bind_blob(stmt_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
     return *this;
   }
-  Stmt& Bind(int i, int64_t v) { sqlite3_bind_int64(stmt_, i, v); return *this; }
-  Stmt& Bind(int i, int v) { sqlite3_bind_int64(stmt_, i, v); return *this; }
-  Stmt& Bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); return *this; }
+  Stmt& Bind(int i, int64_t v) {
+    sqlite3_bind_int64(stmt_, i, v);
+    return *this;
+  }
+  Stmt& Bind(int i, int v) {
+    sqlite3_bind_int64(stmt_, i, v);
+    return *this;
+  }
+  Stmt& Bind(int i, double v) {
+    sqlite3_bind_double(stmt_, i, v);
+    return *this;
+  }
   int Step() { return sqlite3_step(stmt_); }
   std::string Text(int c) const {
     const auto* p = sqlite3_column_blob(stmt_, c);
-    return p ? std::string(static_cast<const char*>(p), static_cast<size_t>(sqlite3_column_bytes(stmt_, c)))
+    return p ? std::string(static_cast<const char*>(p),
+                           static_cast<size_t>(sqlite3_column_bytes(stmt_, c)))
              : std::string();
   }
   int64_t Int(int c) const { return sqlite3_column_int64(stmt_, c); }
@@ -118,9 +128,8 @@ bool IsTerminal(StoredJobState s) {
 
 StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   sqlite3* db = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &db,
-                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                                 nullptr);
+  const int rc = sqlite3_open_v2(
+      path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
     sqlite3_close(db);
@@ -132,15 +141,18 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   {
     // Read-only questions first: a foreign database is refused untouched (no WAL switch, no
     // tables created).
-    Stmt tables(db, "SELECT group_concat(name, ', '), count(*) FROM sqlite_master WHERE type='table'");
+    Stmt tables(db,
+                "SELECT group_concat(name, ', '), count(*) FROM sqlite_master WHERE type='table'");
     if (!tables.ok() || tables.Step() != SQLITE_ROW) return store->Error("read the schema");
     Stmt v(db, "PRAGMA user_version");
     if (!v.ok() || v.Step() != SQLITE_ROW) return store->Error("read schema version");
     Stmt jobs(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name='jobs'");
     if (!jobs.ok() || jobs.Step() != SQLITE_ROW) return store->Error("read the schema");
     if (tables.Int(1) > 0 && (v.Int(0) == 0 || jobs.Int(0) == 0)) {
-      return FailedPreconditionError("--store " + path + " is an SQLite database but not a lodge job store "
-                                     "(tables: " + tables.Text(0) + "); it was not modified");
+      return FailedPreconditionError("--store " + path +
+                                     " is an SQLite database but not a lodge job store "
+                                     "(tables: " +
+                                     tables.Text(0) + "); it was not modified");
     }
   }
   // Before the first table exists (a new store); an older store is converted below.
@@ -216,7 +228,7 @@ void JobStore::RollbackIfOpen(bool nested) {
 
 JobStore::Batch::Batch(JobStore* store) : store_(store) {
   if (!sqlite3_get_autocommit(store_->db_)) return;  // already in one: the outer one commits
-  open_ = store_->Exec("BEGIN IMMEDIATE").ok();  // if not, the writes commit one by one
+  open_ = store_->Exec("BEGIN IMMEDIATE").ok();      // if not, the writes commit one by one
 }
 
 Status JobStore::Batch::Commit() {
@@ -249,7 +261,10 @@ Status JobStore::Exec(const char* sql) {
 
 Status JobStore::CreateJob(const JobRow& job) {
   Stmt s(Prepared("INSERT INTO jobs(id, song, state, spec, created_unix) VALUES(?,?,?,?,?)"));
-  s.Bind(1, job.id).Bind(2, job.song).Bind(3, static_cast<int>(job.state)).BindBlob(4, job.spec)
+  s.Bind(1, job.id)
+      .Bind(2, job.song)
+      .Bind(3, static_cast<int>(job.state))
+      .BindBlob(4, job.spec)
       .Bind(5, job.created_unix);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("insert job " + job.id);
   return OkStatus();
@@ -262,8 +277,10 @@ Status JobStore::SavePlan(const std::string& job_id, const std::string& plan,
   auto fail = [&](const std::string& what) { return Error(what); };  // txn rolls back
   {
     Stmt s(Prepared("UPDATE jobs SET plan=?, num_windows=?, state=? WHERE id=?"));
-    s.BindBlob(1, plan).Bind(2, static_cast<int>(tasks.size()))
-        .Bind(3, static_cast<int>(StoredJobState::kRunning)).Bind(4, job_id);
+    s.BindBlob(1, plan)
+        .Bind(2, static_cast<int>(tasks.size()))
+        .Bind(3, static_cast<int>(StoredJobState::kRunning))
+        .Bind(4, job_id);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("save plan of " + job_id);
   }
   for (size_t i = 0; i < tasks.size(); ++i) {
@@ -277,18 +294,24 @@ Status JobStore::SavePlan(const std::string& job_id, const std::string& plan,
 Status JobStore::SetJobState(const std::string& job_id, StoredJobState state, int error_code,
                              const std::string& error_message, double finished_unix,
                              const std::string& output_path) {
-  Stmt s(Prepared("UPDATE jobs SET state=?, error_code=?, error_message=?, finished_unix=?, "
-                  "output_path=? WHERE id=?"));
-  s.Bind(1, static_cast<int>(state)).Bind(2, error_code).Bind(3, error_message)
-      .Bind(4, finished_unix).Bind(5, output_path).Bind(6, job_id);
+  Stmt s(
+      Prepared("UPDATE jobs SET state=?, error_code=?, error_message=?, finished_unix=?, "
+               "output_path=? WHERE id=?"));
+  s.Bind(1, static_cast<int>(state))
+      .Bind(2, error_code)
+      .Bind(3, error_message)
+      .Bind(4, finished_unix)
+      .Bind(5, output_path)
+      .Bind(6, job_id);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("update job " + job_id);
   return OkStatus();
 }
 
 Status JobStore::StartAttempt(const std::string& job_id, int idx, int attempt,
                               const std::string& worker, double now_unix) {
-  Stmt s(Prepared("INSERT INTO attempts(job_id, idx, attempt, worker, started_unix) "
-                  "VALUES(?,?,?,?,?)"));
+  Stmt s(
+      Prepared("INSERT INTO attempts(job_id, idx, attempt, worker, started_unix) "
+               "VALUES(?,?,?,?,?)"));
   s.Bind(1, job_id).Bind(2, idx).Bind(3, attempt).Bind(4, worker).Bind(5, now_unix);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("start attempt of " + job_id);
   return OkStatus();
@@ -297,9 +320,14 @@ Status JobStore::StartAttempt(const std::string& job_id, int idx, int attempt,
 Status JobStore::EndAttempt(const std::string& job_id, int idx, int attempt,
                             const std::string& outcome, const std::string& reason,
                             double now_unix) {
-  Stmt s(Prepared("UPDATE attempts SET outcome=?, reason=?, finished_unix=? "
-                  "WHERE job_id=? AND idx=? AND attempt=? AND outcome='running'"));
-  s.Bind(1, outcome).Bind(2, reason).Bind(3, now_unix).Bind(4, job_id).Bind(5, idx)
+  Stmt s(
+      Prepared("UPDATE attempts SET outcome=?, reason=?, finished_unix=? "
+               "WHERE job_id=? AND idx=? AND attempt=? AND outcome='running'"));
+  s.Bind(1, outcome)
+      .Bind(2, reason)
+      .Bind(3, now_unix)
+      .Bind(4, job_id)
+      .Bind(5, idx)
       .Bind(6, attempt);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("end attempt of " + job_id);
   return OkStatus();
@@ -321,8 +349,9 @@ Status JobStore::SaveResult(const std::string& job_id, int idx, int attempt,
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("mark window of " + job_id);
   }
   {
-    Stmt s(Prepared("UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
-                    "WHERE job_id=? AND idx=? AND attempt=?"));
+    Stmt s(
+        Prepared("UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
+                 "WHERE job_id=? AND idx=? AND attempt=?"));
     s.Bind(1, now_unix).Bind(2, compute_seconds).Bind(3, job_id).Bind(4, idx).Bind(5, attempt);
     if (!s.ok() || s.Step() != SQLITE_DONE) return fail("close attempt of " + job_id);
   }
@@ -383,7 +412,8 @@ StatusOr<std::vector<WindowRow>> JobStore::LoadWindows(const std::string& job_id
   std::vector<WindowRow> rows;
   int rc;
   while ((rc = s.Step()) == SQLITE_ROW) {
-    rows.push_back({static_cast<int>(s.Int(0)), s.Text(1), s.Int(2) != 0, static_cast<int>(s.Int(3))});
+    rows.push_back(
+        {static_cast<int>(s.Int(0)), s.Text(1), s.Int(2) != 0, static_cast<int>(s.Int(3))});
   }
   if (rc != SQLITE_DONE) return Error("load windows of " + job_id);
   return rows;
@@ -396,8 +426,8 @@ StatusOr<std::vector<std::string>> JobStore::LoadResults(const std::string& job_
   int rc;
   while ((rc = s.Step()) == SQLITE_ROW) {
     if (s.Int(0) != static_cast<int64_t>(out.size())) {
-      return DataLossError("job store " + path_ + ": job " + job_id + " misses the result of window " +
-                           std::to_string(out.size()));
+      return DataLossError("job store " + path_ + ": job " + job_id +
+                           " misses the result of window " + std::to_string(out.size()));
     }
     out.push_back(s.Text(1));
   }
@@ -413,8 +443,8 @@ StatusOr<std::vector<AttemptRow>> JobStore::LoadAttempts(const std::string& job_
   std::vector<AttemptRow> out;
   int rc;
   while ((rc = s.Step()) == SQLITE_ROW) {
-    out.push_back({static_cast<int>(s.Int(0)), static_cast<int>(s.Int(1)), s.Text(2), s.Text(3),
-                   s.Text(4)});
+    out.push_back(
+        {static_cast<int>(s.Int(0)), static_cast<int>(s.Int(1)), s.Text(2), s.Text(3), s.Text(4)});
   }
   if (rc != SQLITE_DONE) return Error("load attempts of " + job_id);
   return out;
@@ -436,10 +466,9 @@ Status JobStore::DeleteJobs(const std::vector<std::string>& job_ids) {
   Transaction txn(this);
   LODGE_RETURN_IF_ERROR(txn.status());
   static constexpr const char* kDeletes[] = {
-      "DELETE FROM results WHERE job_id=?", "DELETE FROM attempts WHERE job_id=?",
-      "DELETE FROM windows WHERE job_id=?", "DELETE FROM global_windows WHERE job_id=?",
-      "DELETE FROM job_numerics WHERE job_id=?",
-      "DELETE FROM jobs WHERE id=?"};
+      "DELETE FROM results WHERE job_id=?",      "DELETE FROM attempts WHERE job_id=?",
+      "DELETE FROM windows WHERE job_id=?",      "DELETE FROM global_windows WHERE job_id=?",
+      "DELETE FROM job_numerics WHERE job_id=?", "DELETE FROM jobs WHERE id=?"};
   for (const std::string& id : job_ids) {
     for (const char* sql : kDeletes) {
       Stmt s(Prepared(sql));
@@ -486,7 +515,8 @@ Status JobStore::SaveGlobalTasks(const std::string& job_id, const std::vector<st
   Transaction txn(this);
   LODGE_RETURN_IF_ERROR(txn.status());
   for (size_t g = 0; g < tasks.size(); ++g) {
-    Stmt s(Prepared("INSERT OR IGNORE INTO global_windows(job_id, idx, task, done) VALUES(?,?,?,0)"));
+    Stmt s(
+        Prepared("INSERT OR IGNORE INTO global_windows(job_id, idx, task, done) VALUES(?,?,?,0)"));
     s.Bind(1, job_id).Bind(2, static_cast<int>(g)).BindBlob(3, tasks[g]);
     // txn rolls back
     if (!s.ok() || s.Step() != SQLITE_DONE) return Error("save global window of " + job_id);
@@ -502,8 +532,9 @@ Status JobStore::SaveGlobalResult(const std::string& job_id, int g, int attempt,
   Stmt w(Prepared("UPDATE global_windows SET done=1, motion=? WHERE job_id=? AND idx=?"));
   w.BindBlob(1, motion).Bind(2, job_id).Bind(3, g);
   if (!w.ok() || w.Step() != SQLITE_DONE) return Error("save global result of " + job_id);
-  Stmt a(Prepared("UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
-                  "WHERE job_id=? AND idx=? AND attempt=?"));
+  Stmt a(
+      Prepared("UPDATE attempts SET outcome='ok', finished_unix=?, compute_seconds=? "
+               "WHERE job_id=? AND idx=? AND attempt=?"));
   a.Bind(1, now_unix)
       .Bind(2, compute_seconds)
       .Bind(3, job_id)

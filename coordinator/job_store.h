@@ -52,15 +52,21 @@ struct sqlite3_stmt;
 namespace lodge::coordinator {
 
 // Job states as stored (the names of lodge.v1.JobState without the prefix).
-enum class StoredJobState { kQueued = 1, kRunning = 2, kSucceeded = 3, kFailed = 4, kCancelled = 5 };
+enum class StoredJobState {
+  kQueued = 1,
+  kRunning = 2,
+  kSucceeded = 3,
+  kFailed = 4,
+  kCancelled = 5
+};
 bool IsTerminal(StoredJobState s);
 
 struct JobRow {
   std::string id;
   std::string song;
   StoredJobState state = StoredJobState::kQueued;
-  std::string spec;   // serialized lodge.v1.JobSpec
-  std::string plan;   // JobBackend plan; empty until planned
+  std::string spec;  // serialized lodge.v1.JobSpec
+  std::string plan;  // JobBackend plan; empty until planned
   int num_windows = 0;
   int error_code = 0;
   std::string error_message;

@@ -29,8 +29,8 @@ StatusOr<std::vector<float>> LoadFeatures(const v1::JobSpec& spec, int64_t* fram
                                        "features of song " + spec.song()));
   }
   if (a.shape.size() != 2 || (a.dtype != NpyDtype::kFloat32 && a.dtype != NpyDtype::kFloat64)) {
-    return InvalidArgumentError("features of song " + spec.song() + ": expected a (T, 35) float array, got " +
-                                a.ShapeString());
+    return InvalidArgumentError("features of song " + spec.song() +
+                                ": expected a (T, 35) float array, got " + a.ShapeString());
   }
   *frames = a.shape[0];
   *dims = static_cast<int>(a.shape[1]);
@@ -74,8 +74,10 @@ StatusOr<pipeline::GenerateOptions> GenerateOptionsFromSpec(const v1::JobSpec& s
   return transport::GenerateOptionsFromJobSpec(spec, model.config().local.num_genres);
 }
 
-StatusOr<std::unique_ptr<PipelineBackend>> PipelineBackend::Load(const std::string& bundle_path, int threads) {
-  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model, pipeline::LodgeModel::Load(bundle_path));
+StatusOr<std::unique_ptr<PipelineBackend>> PipelineBackend::Load(const std::string& bundle_path,
+                                                                 int threads) {
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         pipeline::LodgeModel::Load(bundle_path));
   auto backend = std::make_unique<PipelineBackend>(std::move(model), threads);
   backend->model_path_ = bundle_path;
   return backend;
@@ -132,7 +134,8 @@ StatusOr<PlannedJob> PipelineBackend::PlanWithProgress(const v1::JobSpec& spec,
                                                        PlanProgress* job_progress) const {
   LODGE_ASSIGN_OR_RETURN(PreparedSong song, Prepare(spec));
   if (job_progress != nullptr) {
-    job_progress->steps_total = static_cast<int64_t>(song.plan.global_num) * song.global.sampler.steps;
+    job_progress->steps_total =
+        static_cast<int64_t>(song.plan.global_num) * song.global.sampler.steps;
   }
   if (progress_ != nullptr || job_progress != nullptr) {
     song.global.observer = [progress = progress_, job_progress](int, const diffusion::StepInfo&) {
@@ -200,21 +203,24 @@ StatusOr<pipeline::SongPlan> PipelineBackend::StitchPlanOf(const std::string& pl
   return plan;
 }
 
-StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(const std::string& plan_text,
-                                                       const std::vector<v1::Tensor>& windows) const {
+StatusOr<std::vector<uint8_t>> PipelineBackend::Stitch(
+    const std::string& plan_text, const std::vector<v1::Tensor>& windows) const {
   auto j = nlohmann::json::parse(plan_text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.contains("song_frames") || !j.contains("mode") || !j["song_frames"].is_number_integer() ||
-      !j["mode"].is_string()) {
-    return DataLossError("stored plan is not {\"song_frames\", \"mode\"} JSON: " + plan_text.substr(0, 80));
+  if (j.is_discarded() || !j.contains("song_frames") || !j.contains("mode") ||
+      !j["song_frames"].is_number_integer() || !j["mode"].is_string()) {
+    return DataLossError("stored plan is not {\"song_frames\", \"mode\"} JSON: " +
+                         plan_text.substr(0, 80));
   }
-  LODGE_ASSIGN_OR_RETURN(pipeline::CompatMode mode, pipeline::ParseCompatMode(j["mode"].get<std::string>(), "plan mode"));
+  LODGE_ASSIGN_OR_RETURN(pipeline::CompatMode mode,
+                         pipeline::ParseCompatMode(j["mode"].get<std::string>(), "plan mode"));
   LODGE_ASSIGN_OR_RETURN(pipeline::SongPlan plan, StitchPlanOf(plan_text, mode));
   std::vector<pipeline::SegmentResult> results;
   results.reserve(windows.size());
   for (size_t i = 0; i < windows.size(); ++i) {
-    LODGE_ASSIGN_OR_RETURN(pipeline::SegmentResult r,
-                           transport::SegmentResultFromProto(windows[i], static_cast<int>(i),
-                                                             plan.layout.local_window, kMotionChannels));
+    LODGE_ASSIGN_OR_RETURN(
+        pipeline::SegmentResult r,
+        transport::SegmentResultFromProto(windows[i], static_cast<int>(i), plan.layout.local_window,
+                                          kMotionChannels));
     results.push_back(std::move(r));
   }
   LODGE_ASSIGN_OR_RETURN(std::vector<float> motion, pipeline::Stitch(plan, results));

@@ -42,7 +42,8 @@ class PipelineBackend final : public JobBackend {
   PipelineBackend(std::shared_ptr<const pipeline::LodgeModel> model, int threads,
                   pipeline::StepProgress* progress = nullptr)
       : model_(std::move(model)), threads_(threads), progress_(progress) {}
-  static StatusOr<std::unique_ptr<PipelineBackend>> Load(const std::string& bundle_path, int threads);
+  static StatusOr<std::unique_ptr<PipelineBackend>> Load(const std::string& bundle_path,
+                                                         int threads);
 
   const std::string& model_hash() const override { return model_->bundle().model_hash(); }
   StatusOr<PlannedJob> Plan(const v1::JobSpec& spec) const override;

@@ -13,7 +13,7 @@
 namespace lodge::coordinator {
 namespace {
 
-constexpr int kMaxGenre = 16;        // spec §2.3: 16 FineDance genres
+constexpr int kMaxGenre = 16;  // spec §2.3: 16 FineDance genres
 constexpr size_t kJobIdHexChars = 8;
 
 std::string NewJobId() {
@@ -48,7 +48,9 @@ bool IsRetryable(StatusCode code) {
   }
 }
 
-v1::JobState ToProtoState(StoredJobState s) { return static_cast<v1::JobState>(static_cast<int>(s)); }
+v1::JobState ToProtoState(StoredJobState s) {
+  return static_cast<v1::JobState>(static_cast<int>(s));
+}
 
 // The spec without its inline features: what a planned job still needs in memory (its
 // exports and options). The store keeps the full spec.
@@ -73,7 +75,8 @@ Scheduler::Scheduler(JobStore* store, const JobBackend* backend, const transport
 
 StatusOr<std::vector<std::string>> Scheduler::Recover() {
   auto log = GetLogger("coordinator");
-  LODGE_RETURN_IF_ERROR(store_->CloseRunningAttempts("coordinator restarted", clock_->WallSeconds()));
+  LODGE_RETURN_IF_ERROR(
+      store_->CloseRunningAttempts("coordinator restarted", clock_->WallSeconds()));
   LODGE_ASSIGN_OR_RETURN(std::vector<JobRow> rows, store_->LoadJobs(/*unfinished_only=*/false));
   std::vector<std::string> to_plan;
   std::vector<std::string> complete, interrupted_plans;
@@ -127,10 +130,10 @@ StatusOr<std::vector<std::string>> Scheduler::Recover() {
   for (const std::string& id : complete) FinishJob(jobs_.at(id));
   for (const std::string& id : interrupted_plans) {
     Job& job = jobs_.at(id);
-    FailJob(job, AbortedError("the global stage was started " +
-                              std::to_string(job.row.plan_attempts) +
-                              " times and never ended (the coordinator stopped during it); "
-                              "not started again"));
+    FailJob(job,
+            AbortedError("the global stage was started " + std::to_string(job.row.plan_attempts) +
+                         " times and never ended (the coordinator stopped during it); "
+                         "not started again"));
   }
   return to_plan;
 }
@@ -139,7 +142,8 @@ Status Scheduler::LoadRunningJob(Job& job) {
   const std::string& id = job.row.id;
   LODGE_ASSIGN_OR_RETURN(std::vector<WindowRow> wins, store_->LoadWindows(id));
   LODGE_ASSIGN_OR_RETURN(std::vector<AttemptRow> attempts, store_->LoadAttempts(id));
-  if (wins.empty()) return DataLossError("job store " + store_->path() + ": job " + id + " has no windows");
+  if (wins.empty())
+    return DataLossError("job store " + store_->path() + ": job " + id + " has no windows");
   job.windows.resize(wins.size());
   for (const WindowRow& w : wins) {
     if (w.idx < 0 || static_cast<size_t>(w.idx) >= wins.size()) {
@@ -180,10 +184,12 @@ StatusOr<std::string> Scheduler::Submit(const v1::JobSpec& spec) {
   job.row.song = spec.song().empty() ? std::string("song") : spec.song();
   job.row.state = StoredJobState::kQueued;
   job.row.created_unix = clock_->WallSeconds();
-  if (!spec.SerializeToString(&job.row.spec)) return InternalError("could not serialize the job spec");
+  if (!spec.SerializeToString(&job.row.spec))
+    return InternalError("could not serialize the job spec");
   LODGE_RETURN_IF_ERROR(store_->CreateJob(job.row));
   const std::string id = job.row.id;
-  GetLogger("coordinator")->info("job {} submitted: song '{}'", id, transport::Printable(job.row.song));
+  GetLogger("coordinator")
+      ->info("job {} submitted: song '{}'", id, transport::Printable(job.row.song));
   jobs_.emplace(id, std::move(job));
   return id;
 }
@@ -362,7 +368,8 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
   const std::string key =
       AttemptKey(ref.job_id, ref.global ? GlobalAttemptIdx(idx) : idx, ref.attempt);
   if (worker == nullptr || idx < 0 || !registry.TakeOutstanding(*worker, key)) {
-    return PermissionDeniedError("worker " + (worker ? worker->name : transport::PeerName(identity)) +
+    return PermissionDeniedError("worker " +
+                                 (worker ? worker->name : transport::PeerName(identity)) +
                                  " sent a result for " + what + ", which was not sent to it");
   }
   Job* job = FindActive(ref.job_id);
@@ -410,10 +417,10 @@ Status Scheduler::AcceptResult(const std::string& identity, WorkerRegistry& regi
                   ? OkStatus()
                   : store_->RecordNumerics(job->row.id, worker->numerics);
   if (st.ok()) {
-    st = ref.global ? store_->SaveGlobalResult(job->row.id, idx, ref.attempt, bytes,
-                                               compute_seconds, now_unix)
-                    : store_->SaveResult(job->row.id, idx, ref.attempt, bytes, compute_seconds,
-                                         now_unix);
+    st = ref.global
+             ? store_->SaveGlobalResult(job->row.id, idx, ref.attempt, bytes, compute_seconds,
+                                        now_unix)
+             : store_->SaveResult(job->row.id, idx, ref.attempt, bytes, compute_seconds, now_unix);
   }
   if (st.ok()) written_this_tick_.insert(job->row.id);
   if (!st.ok()) {
@@ -454,13 +461,14 @@ void Scheduler::AttemptFailed(Job& job, int idx, const std::string& outcome, con
                                    why.ToString(), clock_->WallSeconds()));
   ++w.failures;
   if (!retryable || w.failures >= options_.max_attempts) {
-    FailJob(job, Status(why.code(), "window " + std::to_string(idx) + " failed after " +
-                                        std::to_string(w.attempts) + " attempt(s): " +
-                                        why.message()));
+    FailJob(job,
+            Status(why.code(), "window " + std::to_string(idx) + " failed after " +
+                                   std::to_string(w.attempts) + " attempt(s): " + why.message()));
     return;
   }
-  GetLogger("coordinator")->warn("job {} window {} attempt {} {}: {}; requeued", job.row.id, idx,
-                                 w.attempts, outcome, why.ToString());
+  GetLogger("coordinator")
+      ->warn("job {} window {} attempt {} {}: {}; requeued", job.row.id, idx, w.attempts, outcome,
+             why.ToString());
   pending_.emplace_front(job.row.id, idx);  // retried first
 }
 
@@ -564,8 +572,8 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
   for (size_t i = 0; i < job.windows.size(); ++i) {
     if (!job.windows[i].done) pending_.emplace_back(job_id, static_cast<int>(i));
   }
-  GetLogger("coordinator")->info("job {} retried: {}/{} windows kept", job_id, job.done,
-                                 job.windows.size());
+  GetLogger("coordinator")
+      ->info("job {} retried: {}/{} windows kept", job_id, job.done, job.windows.size());
   if (job.done == static_cast<int>(job.windows.size())) FinishJob(job);
   return false;
 }

@@ -185,10 +185,10 @@ class Scheduler {
     std::string task;  // serialized SegmentTask (job_id and window_index set, attempt 0)
     bool done = false;
     bool running = false;
-    int attempts = 0;   // attempts started (numbering continues across restarts)
-    int failures = 0;   // attempts that failed (counted against max_attempts)
-    int attempt = 0;    // the running attempt
-    std::string worker; // its worker identity
+    int attempts = 0;    // attempts started (numbering continues across restarts)
+    int failures = 0;    // attempts that failed (counted against max_attempts)
+    int attempt = 0;     // the running attempt
+    std::string worker;  // its worker identity
     transport::Clock::TimePoint started, deadline;
   };
   struct Job {

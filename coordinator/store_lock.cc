@@ -20,8 +20,8 @@ StatusOr<std::unique_ptr<StoreLock>> StoreLock::Acquire(const std::string& store
     std::string holder = n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("?");
     while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
     return FailedPreconditionError("job store " + store_path +
-                                   " is in use by another coordinator (pid " + holder +
-                                   ", lock " + path + "); stop it or use another --store");
+                                   " is in use by another coordinator (pid " + holder + ", lock " +
+                                   path + "); stop it or use another --store");
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
   if (::ftruncate(fd.get(), 0) != 0 ||

@@ -19,8 +19,8 @@
 #include <chrono>
 #include <map>
 #include <set>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/transport/clock.h"
@@ -35,8 +35,8 @@ struct WorkerEntry {
   std::string address;   // the peer's address as seen here (WorkerInfo.address); "" unknown
   int capacity = 1;
   int threads = 1;
-  bool global_tasks = false;  // READY listed "global-task" (proto/README.md §5.7)
-  int busy = 0;  // outstanding.size()
+  bool global_tasks = false;          // READY listed "global-task" (proto/README.md §5.7)
+  int busy = 0;                       // outstanding.size()
   std::set<std::string> outstanding;  // AttemptKey()s sent to it and not answered yet
   int segments_done = 0;
   transport::Clock::TimePoint last_seen;

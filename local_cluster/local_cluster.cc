@@ -12,12 +12,14 @@
 namespace lodge::local_cluster {
 
 StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backend,
-                                            const worker::SegmentExecutor& executor, const v1::JobSpec& spec,
+                                            const worker::SegmentExecutor& executor,
+                                            const v1::JobSpec& spec,
                                             const LocalClusterOptions& options) {
   if (options.workers < 1 || options.capacity < 1) {
     return InvalidArgumentError("in-process cluster needs workers >= 1 and capacity >= 1");
   }
-  if (options.output_dir.empty()) return InvalidArgumentError("in-process cluster needs an output directory");
+  if (options.output_dir.empty())
+    return InvalidArgumentError("in-process cluster needs an output directory");
   char prefix[64];
   std::snprintf(prefix, sizeof prefix, "inproc://lodge-local-%p", static_cast<const void*>(&spec));
   transport::SystemClock clock;
@@ -51,11 +53,13 @@ StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backe
   const std::string job = submitted.submit().job_id();
   v1::JobInfo info;
   info.set_windows_done(-1);
-  while (info.state() != v1::JOB_SUCCEEDED && info.state() != v1::JOB_FAILED && info.state() != v1::JOB_CANCELLED) {
+  while (info.state() != v1::JOB_SUCCEEDED && info.state() != v1::JOB_FAILED &&
+         info.state() != v1::JOB_CANCELLED) {
     v1::ClientRequest watch;
     watch.mutable_status()->set_job_id(job);
     int64_t wait_ms = client_opt.timeout_ms / 2;
-    if (options.progress_interval.count() > 0) wait_ms = std::min<int64_t>(wait_ms, options.progress_interval.count());
+    if (options.progress_interval.count() > 0)
+      wait_ms = std::min<int64_t>(wait_ms, options.progress_interval.count());
     watch.mutable_status()->set_wait_ms(static_cast<uint32_t>(wait_ms));
     watch.mutable_status()->set_known_state(info.state());
     watch.mutable_status()->set_known_windows_done(info.windows_done());
@@ -63,12 +67,14 @@ StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backe
     const bool changed = reply.status().job().state() != info.state() ||
                          reply.status().job().windows_done() != info.windows_done();
     info = reply.status().job();
-    if ((changed || options.progress_interval.count() > 0) && options.on_progress) options.on_progress(info);
+    if ((changed || options.progress_interval.count() > 0) && options.on_progress)
+      options.on_progress(info);
   }
   if (info.state() != v1::JOB_SUCCEEDED) {
     for (auto& w : workers) w->Stop();
-    const StatusCode code =
-        info.error().code() == v1::OK ? StatusCode::kUnknown : static_cast<StatusCode>(info.error().code());
+    const StatusCode code = info.error().code() == v1::OK
+                                ? StatusCode::kUnknown
+                                : static_cast<StatusCode>(info.error().code());
     if (info.error().message().empty()) {
       return Status(code, "in-process job " + job + " " + v1::JobState_Name(info.state()));
     }

@@ -25,10 +25,10 @@
 namespace lodge::local_cluster {
 
 struct LocalClusterOptions {
-  int workers = 1;                  // K in-process workers
-  int capacity = 1;                 // segments per worker at once
-  int threads = 1;                  // intra-op threads per segment (lodge-worker --threads)
-  std::string output_dir;           // required: <output_dir>/<job>/<song>.npy is written
+  int workers = 1;         // K in-process workers
+  int capacity = 1;        // segments per worker at once
+  int threads = 1;         // intra-op threads per segment (lodge-worker --threads)
+  std::string output_dir;  // required: <output_dir>/<job>/<song>.npy is written
   std::chrono::milliseconds heartbeat_interval{1000};
   std::chrono::milliseconds segment_deadline{std::chrono::minutes(30)};
   // Called on the calling thread with the job's info whenever its state or windows_done
@@ -43,7 +43,8 @@ struct LocalClusterOptions {
 
 // Returns the stitched (T, 139) .npy bytes (also written under output_dir).
 StatusOr<std::vector<uint8_t>> RunInProcess(const coordinator::JobBackend& backend,
-                                            const worker::SegmentExecutor& executor, const v1::JobSpec& spec,
+                                            const worker::SegmentExecutor& executor,
+                                            const v1::JobSpec& spec,
                                             const LocalClusterOptions& options);
 
 }  // namespace lodge::local_cluster

@@ -96,10 +96,14 @@ bool ResultRef(const v1::WorkerToCoordinator& m, v1::SegmentRef* ref) {
 
 Worker::Worker(zmq::context_t& context, const SegmentExecutor* executor,
                const transport::Clock* clock, WorkerOptions options)
-    : context_(context), executor_(executor), clock_(clock), options_(std::move(options)),
+    : context_(context),
+      executor_(executor),
+      clock_(clock),
+      options_(std::move(options)),
       results_endpoint_([this] {
         char buf[64];
-        std::snprintf(buf, sizeof buf, "inproc://lodge-worker-%p-results", static_cast<void*>(this));
+        std::snprintf(buf, sizeof buf, "inproc://lodge-worker-%p-results",
+                      static_cast<void*>(this));
         return std::string(buf);
       }()) {
   if (options_.name.empty()) options_.name = DefaultName();
@@ -127,7 +131,8 @@ Status Worker::Start() {
       GetLogger("worker")->error("{}", run_status_.ToString());
     }
   });
-  for (int i = 0; i < options_.capacity; ++i) compute_threads_.emplace_back([this] { ComputeLoop(); });
+  for (int i = 0; i < options_.capacity; ++i)
+    compute_threads_.emplace_back([this] { ComputeLoop(); });
   return OkStatus();
 }
 
@@ -243,7 +248,8 @@ void Worker::SocketLoop() {
     dealer.reset();
     accepted = false;
     ++generation;
-    log->warn("{}; reconnecting to {} in {} ms", why, options_.coordinator_endpoint, backoff.count());
+    log->warn("{}; reconnecting to {} in {} ms", why, options_.coordinator_endpoint,
+              backoff.count());
     reconnect_at = clock_->Now() + backoff;
     backoff = std::min(backoff * 2, options_.reconnect_max);
   };
@@ -260,8 +266,9 @@ void Worker::SocketLoop() {
       s.connect(options_.coordinator_endpoint);
       dealer.emplace(std::move(s));
       if (!options_.server_public_key.empty()) {
-        LODGE_ASSIGN_OR_RETURN(monitor, transport::HandshakeMonitor::Attach(
-                                            context_, *dealer, "worker-" + std::to_string(generation)));
+        LODGE_ASSIGN_OR_RETURN(
+            monitor, transport::HandshakeMonitor::Attach(context_, *dealer,
+                                                         "worker-" + std::to_string(generation)));
       }
     } catch (const zmq::error_t& e) {
       return InvalidArgumentError("coordinator endpoint '" + options_.coordinator_endpoint +
@@ -298,8 +305,9 @@ void Worker::SocketLoop() {
     }
     auto wait = options_.heartbeat_interval;
     if (!dealer && reconnect_at) {
-      wait = std::clamp(std::chrono::duration_cast<std::chrono::milliseconds>(*reconnect_at - clock_->Now()),
-                        std::chrono::milliseconds(0), options_.heartbeat_interval);
+      wait = std::clamp(
+          std::chrono::duration_cast<std::chrono::milliseconds>(*reconnect_at - clock_->Now()),
+          std::chrono::milliseconds(0), options_.heartbeat_interval);
     }
     std::vector<zmq::pollitem_t> items = {{results.handle(), 0, ZMQ_POLLIN, 0}};
     if (dealer) items.push_back({dealer->handle(), 0, ZMQ_POLLIN, 0});
@@ -348,7 +356,8 @@ void Worker::SocketLoop() {
     }
     if (dealer && items.size() > 1 && (items[1].revents & ZMQ_POLLIN)) {
       for (;;) {
-        auto env = transport::ReceiveEnvelope(*dealer, /*from_router=*/false, options_.max_message_bytes);
+        auto env =
+            transport::ReceiveEnvelope(*dealer, /*from_router=*/false, options_.max_message_bytes);
         if (!env.ok()) {
           if (env.status().code() == StatusCode::kUnavailable) break;
           log->warn("rejected message from coordinator: {}", env.status().ToString());
@@ -414,7 +423,8 @@ void Worker::SocketLoop() {
         last_heard = now;
         if (--liveness <= 0) {
           drop_connection("coordinator silent for " +
-                          std::to_string(options_.heartbeat_interval.count() * options_.liveness) + " ms");
+                          std::to_string(options_.heartbeat_interval.count() * options_.liveness) +
+                          " ms");
           continue;
         }
       }

@@ -48,11 +48,11 @@ struct WorkerOptions {
   std::chrono::milliseconds reconnect_initial{transport::kDefaultReconnectInitialMs};
   std::chrono::milliseconds reconnect_max{transport::kDefaultReconnectMaxMs};
   size_t max_message_bytes = transport::kDefaultMaxMessageBytes;
-  std::string name;                  // shown by `lodge workers`; default host:pid
+  std::string name;  // shown by `lodge workers`; default host:pid
   // Advertise the "global-task" capability when the executor runs global windows (false:
   // segments only, like a worker older than global tasks; proto/README.md §5.7).
   bool global_tasks = true;
-  std::string server_public_key;     // CURVE: the coordinator's public key (Z85); empty = off
+  std::string server_public_key;  // CURVE: the coordinator's public key (Z85); empty = off
   std::optional<transport::CurveKeyPair> client_keys;
 };
 
@@ -73,7 +73,7 @@ class Worker {
   struct Task {
     v1::SegmentTask task;
     std::optional<v1::GlobalTask> global;  // set: a global task (`task` unused)
-    uint64_t generation;  // connection the task came on
+    uint64_t generation;                   // connection the task came on
     std::shared_ptr<std::atomic<bool>> cancelled;
   };
   void SocketLoop();
@@ -88,7 +88,7 @@ class Worker {
   std::atomic<int> segments_done_{0};
   std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<Task> queue_;   // guarded by mu_
+  std::deque<Task> queue_;     // guarded by mu_
   bool compute_stop_ = false;  // guarded by mu_
   std::thread socket_thread_;
   std::vector<std::thread> compute_threads_;

@@ -1,7 +1,6 @@
 #include "worker/worker_main.h"
 
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <functional>
 #include <mutex>
@@ -28,35 +27,46 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   int reconnect_max_ms = static_cast<int>(opt.reconnect_max.count());
   double max_message_mb = static_cast<double>(opt.max_message_bytes) / (1 << 20);
   app.add_option("--connect", opt.coordinator_endpoint, "coordinator worker endpoint")
-      ->required()->envname("LODGE_COORDINATOR_WORKERS");
-  app.add_option("--model", model, "model bundle (.safetensors); its hash must match the coordinator's")
-      ->required()->envname("LODGE_MODEL");
+      ->required()
+      ->envname("LODGE_COORDINATOR_WORKERS");
+  app.add_option("--model", model,
+                 "model bundle (.safetensors); its hash must match the coordinator's")
+      ->required()
+      ->envname("LODGE_MODEL");
   app.add_option("--threads", opt.threads,
                  "threads inside one segment (its GEMMs and attention heads; same output for any)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--precision", precision, "GEMM precision of the networks: fp32|bf16")
       ->capture_default_str();
-  app.add_option("--capacity", opt.capacity, "segments computed at once")->capture_default_str()
+  app.add_option("--capacity", opt.capacity, "segments computed at once")
+      ->capture_default_str()
       ->check(CLI::Range(1, 1024));
-  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")->capture_default_str()
+  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")
+      ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--liveness", opt.liveness, "missed heartbeats before reconnecting")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--reconnect-ms", reconnect_ms, "first reconnect delay (doubles)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--reconnect-max-ms", reconnect_max_ms, "largest reconnect delay")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--name", opt.name, "name shown by `lodge workers` (default host:pid)");
   bool no_global_tasks = false;
   app.add_flag("--no-global-tasks", no_global_tasks,
                "do not offer to run global windows (lodge-coordinator --global-stage workers)");
-  app.add_option("--max-message-mb", max_message_mb, "largest message sent or accepted (as the coordinator's)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--max-message-mb", max_message_mb,
+                 "largest message sent or accepted (as the coordinator's)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--server-key", server_key, "CURVE: the coordinator's public key file (.pub)");
   app.add_option("--key", key, "CURVE: this worker's key pair file (lodge keygen)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
-      ->envname("LODGE_LOG_LEVEL")->capture_default_str();
+      ->envname("LODGE_LOG_LEVEL")
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -65,7 +75,8 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   InitLogging(ParseLogLevel(log_level));
   // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
   // waiter sees them; what to stop is armed once it exists.
-  transport::StopOnSignal signals([&](int sig) { GetLogger("worker")->info("signal {}: handing back and stopping", sig); });
+  transport::StopOnSignal signals(
+      [&](int sig) { GetLogger("worker")->info("signal {}: handing back and stopping", sig); });
   auto fail = [&](const Status& st) {
     std::fprintf(stderr, "lodge-worker: %s\n", st.ToString().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;

@@ -1,18 +1,17 @@
 #include "common/audio/audio_file.h"
 
 #include <sndfile.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <memory>
-#include <sys/stat.h>
-
 
 #include "common/base/huge_pages.h"
-#include "common/base/parallel_for.h"
 #include "common/base/logging.h"
+#include "common/base/parallel_for.h"
 
 namespace lodge::audio {
 namespace {
@@ -55,15 +54,15 @@ void MixFrames(const float* in, int64_t frames, int c, float* out) {
     const float* frame = in + f * c;
     float sum = frame[0];
     for (int k = 1; k < c; ++k) sum += frame[k];  // float32, channel order (numpy reduce)
-    out[f] = sum / count;                          // float32 true_divide
+    out[f] = sum / count;                         // float32 true_divide
   }
 }
 
 // Decodes frames [begin, end) of `path` into dst: interleaved, or mixed to mono (dst then
 // holds one value per frame) through a chunk buffer. True iff exactly that many frames were
 // read without a decoder error.
-bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int channels,
-                 bool mono, float* dst) {
+bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int channels, bool mono,
+                 float* dst) {
   SF_INFO info;
   std::memset(&info, 0, sizeof info);
   SndfilePtr file(sf_open(path.c_str(), SFM_READ, &info));
@@ -72,7 +71,8 @@ bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int 
   std::vector<float> chunk(mono ? static_cast<size_t>(kMonoChunkFrames) * channels : 0);
   sf_count_t pos = begin;
   while (pos < end) {
-    const sf_count_t want = std::min<sf_count_t>(mono ? kMonoChunkFrames : kReadChunkFrames, end - pos);
+    const sf_count_t want =
+        std::min<sf_count_t>(mono ? kMonoChunkFrames : kReadChunkFrames, end - pos);
     if (mono) {
       const sf_count_t got = sf_readf_float(file.get(), chunk.data(), want);
       if (got != want) return false;
@@ -126,9 +126,9 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
   const int64_t width = mono ? 1 : info.channels;  // stored values per frame
   const bool known_length = info.frames > 0 && info.frames < SF_COUNT_MAX;
   if (known_length && info.frames > options.max_frames) {
-    return ResourceExhaustedError("audio file " + path + " is too long: " +
-                                  std::to_string(info.frames) + " frames > limit " +
-                                  std::to_string(options.max_frames));
+    return ResourceExhaustedError("audio file " + path +
+                                  " is too long: " + std::to_string(info.frames) +
+                                  " frames > limit " + std::to_string(options.max_frames));
   }
   if (known_length && options.num_threads > 1 && info.seekable && SeekIsExact(info.format) &&
       info.frames >= kMinParallelFrames) {
@@ -172,8 +172,9 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
   }
   if (total == 0) return DataLossError("audio file " + path + " contains no audio samples");
   if (known_length && total < info.frames) {
-    GetLogger("features")->warn("audio file {}: stream ended after {} of {} frames (truncated?)",
-                                path, total, static_cast<int64_t>(info.frames));
+    GetLogger("features")
+        ->warn("audio file {}: stream ended after {} of {} frames (truncated?)", path, total,
+               static_cast<int64_t>(info.frames));
   }
   return out;
 }
@@ -216,9 +217,11 @@ Status WriteWavFile(const std::string& path, const float* samples, int64_t frame
   std::memset(&info, 0, sizeof info);
   info.samplerate = sample_rate;
   info.channels = channels;
-  info.format = SF_FORMAT_WAV | (subtype == WavSubtype::kPcm16 ? SF_FORMAT_PCM_16 : SF_FORMAT_FLOAT);
+  info.format =
+      SF_FORMAT_WAV | (subtype == WavSubtype::kPcm16 ? SF_FORMAT_PCM_16 : SF_FORMAT_FLOAT);
   SndfilePtr file(sf_open(path.c_str(), SFM_WRITE, &info));
-  if (!file) return PermissionDeniedError("cannot write WAV file " + path + ": " + sf_strerror(nullptr));
+  if (!file)
+    return PermissionDeniedError("cannot write WAV file " + path + ": " + sf_strerror(nullptr));
   if (subtype == WavSubtype::kPcm16) {
     // soundfile.write clips float input to int16 (libsndfile's float->int conversion with
     // SFC_SET_CLIPPING on); turn it on so out-of-range samples saturate instead of wrapping.
@@ -226,8 +229,8 @@ Status WriteWavFile(const std::string& path, const float* samples, int64_t frame
   }
   const sf_count_t wrote = sf_writef_float(file.get(), samples, frames);
   if (wrote != frames) {
-    return ResourceExhaustedError("writing WAV file " + path + " failed: " +
-                                  sf_strerror(file.get()));
+    return ResourceExhaustedError("writing WAV file " + path +
+                                  " failed: " + sf_strerror(file.get()));
   }
   return OkStatus();
 }

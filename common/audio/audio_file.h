@@ -31,14 +31,18 @@ struct AudioBuffer {
   int sample_rate = 0;
   int channels = 0;
   std::vector<float> samples;  // frames() * channels, interleaved
-  int64_t frames() const { return channels > 0 ? static_cast<int64_t>(samples.size()) / channels : 0; }
+  int64_t frames() const {
+    return channels > 0 ? static_cast<int64_t>(samples.size()) / channels : 0;
+  }
 };
 
 // A mono signal and its rate.
 struct MonoAudio {
   int sample_rate = 0;
   std::vector<float> samples;
-  double duration_s() const { return sample_rate > 0 ? static_cast<double>(samples.size()) / sample_rate : 0; }
+  double duration_s() const {
+    return sample_rate > 0 ? static_cast<double>(samples.size()) / sample_rate : 0;
+  }
 };
 
 struct DecodeOptions {

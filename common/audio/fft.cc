@@ -1,8 +1,7 @@
 #include "common/audio/fft.h"
 
-#include <unsupported/Eigen/FFT>
-
 #include <algorithm>
+#include <unsupported/Eigen/FFT>
 
 #if defined(__AVX512F__)
 #include <immintrin.h>
@@ -67,11 +66,11 @@ static_assert(RealFftBatch::kLanes == 8);
 }  // namespace
 
 struct RealFftBatch::Impl {
-  Eigen::FFT<double> fft;          // HalfSpectrum: n/2 + 1 bins per frame
-  std::vector<double> in;          // n * 8 (lane layout)
-  std::vector<double> frame;       // one lane, contiguous
+  Eigen::FFT<double> fft;     // HalfSpectrum: n/2 + 1 bins per frame
+  std::vector<double> in;     // n * 8 (lane layout)
+  std::vector<double> frame;  // one lane, contiguous
   std::vector<std::complex<double>> bins;
-  std::vector<V8d> re, im;         // n/2 + 1 rows of 8 lanes
+  std::vector<V8d> re, im;  // n/2 + 1 rows of 8 lanes
 };
 
 RealFftBatch::RealFftBatch(int n) : n_(n), impl_(std::make_unique<Impl>()) {
@@ -93,7 +92,8 @@ void RealFftBatch::Transform() {
   Impl& p = *impl_;
   const int nb = num_bins();
   for (int l = 0; l < kLanes; ++l) {
-    for (int i = 0; i < n_; ++i) p.frame[static_cast<size_t>(i)] = p.in[static_cast<size_t>(i) * kLanes + l];
+    for (int i = 0; i < n_; ++i)
+      p.frame[static_cast<size_t>(i)] = p.in[static_cast<size_t>(i) * kLanes + l];
     p.fft.fwd(p.bins, p.frame);
     for (int k = 0; k < nb; ++k) {
       p.re[static_cast<size_t>(k)][l] = p.bins[static_cast<size_t>(k)].real();
@@ -104,7 +104,8 @@ void RealFftBatch::Transform() {
 
 template <typename Emit>
 void RealFftBatch::Split(Emit&& emit) {
-  for (int k = 0; k < num_bins(); ++k) emit(k, impl_->re[static_cast<size_t>(k)], impl_->im[static_cast<size_t>(k)]);
+  for (int k = 0; k < num_bins(); ++k)
+    emit(k, impl_->re[static_cast<size_t>(k)], impl_->im[static_cast<size_t>(k)]);
 }
 
 void RealFftBatch::Forward(std::complex<double>* out) {

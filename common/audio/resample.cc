@@ -1,17 +1,16 @@
 #include "common/audio/resample.h"
 
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <numbers>
+#include <numeric>
+#include <string>
+#include <utility>
+
 #include "common/base/huge_pages.h"
 #include "common/base/parallel_for.h"
 #include "common/base/simd.h"
-
-#include <algorithm>
-#include <functional>
-#include <cmath>
-#include <numbers>
-#include <string>
-#include <numeric>
-#include <utility>
-
 
 namespace lodge::audio {
 namespace {
@@ -20,16 +19,16 @@ namespace {
 // same Cephes code). I0(x) = exp(x) * chbevl(x/2 - 2, A) for x <= 8, else
 // exp(x) * chbevl(32/x - 2, B) / sqrt(x).
 constexpr double kI0A[] = {
-    -4.41534164647933937950E-18, 3.33079451882223809783E-17, -2.43127984654795469359E-16,
+    -4.41534164647933937950E-18, 3.33079451882223809783E-17,  -2.43127984654795469359E-16,
     1.71539128555513303061E-15,  -1.16853328779934516808E-14, 7.67618549860493561688E-14,
-    -4.85644678311192946090E-13, 2.95505266312963983461E-12, -1.72682629144155570723E-11,
+    -4.85644678311192946090E-13, 2.95505266312963983461E-12,  -1.72682629144155570723E-11,
     9.67580903537323691224E-11,  -5.18979560163526290666E-10, 2.65982372468238665035E-9,
-    -1.30002500998624804212E-8,  6.04699502254191894932E-8,  -2.67079385394061173391E-7,
-    1.11738753912010371815E-6,   -4.41673835845875056359E-6, 1.64484480707288970893E-5,
-    -5.75419501008210370398E-5,  1.88502885095841655729E-4,  -5.76375574538582365885E-4,
-    1.63947561694133579842E-3,   -4.32430999505057594430E-3, 1.05464603945949983183E-2,
-    -2.37374148058994688156E-2,  4.93052842396707084878E-2,  -9.49010970480476444210E-2,
-    1.71620901522208775349E-1,   -3.04682672343198398683E-1, 6.76795274409476084995E-1};
+    -1.30002500998624804212E-8,  6.04699502254191894932E-8,   -2.67079385394061173391E-7,
+    1.11738753912010371815E-6,   -4.41673835845875056359E-6,  1.64484480707288970893E-5,
+    -5.75419501008210370398E-5,  1.88502885095841655729E-4,   -5.76375574538582365885E-4,
+    1.63947561694133579842E-3,   -4.32430999505057594430E-3,  1.05464603945949983183E-2,
+    -2.37374148058994688156E-2,  4.93052842396707084878E-2,   -9.49010970480476444210E-2,
+    1.71620901522208775349E-1,   -3.04682672343198398683E-1,  6.76795274409476084995E-1};
 constexpr double kI0B[] = {
     -7.23318048787475395456E-18, -4.83050448594418207126E-18, 4.46562142029675999901E-17,
     3.46122286769746109310E-17,  -2.82762398051658348494E-16, -3.42548561967721913462E-16,
@@ -99,10 +98,10 @@ SincFilter BuildSincFilter(const FilterParams& p) {
 struct Kernel {
   const float* x;
   int64_t n_orig;
-  const double* wd;    // interleaved (interp_win[k], interp_delta[k])
+  const double* wd;  // interleaved (interp_win[k], interp_delta[k])
   int64_t nwin;
   int64_t index_step;
-  double scale;        // float32-rounded min(1, ratio)
+  double scale;  // float32-rounded min(1, ratio)
   double num_table;
 };
 
@@ -181,14 +180,14 @@ void RunKernel(const Kernel& k, const double* tr, int64_t t0, int64_t t1, float*
   for (; t < t1; ++t) {
     const Taps p = TapsAt(k, tr[t - t0]);
     float acc = 0.0f;
-    for (int64_t i = 0; i < p.count_l; ++i) acc = Tap(acc, wd, p.off_l + i * st, p.eta_l, x[p.n - i]);
+    for (int64_t i = 0; i < p.count_l; ++i)
+      acc = Tap(acc, wd, p.off_l + i * st, p.eta_l, x[p.n - i]);
     for (int64_t i = 0; i < p.count_r; ++i) {
       acc = Tap(acc, wd, p.off_r + i * st, p.eta_r, x[p.n + i + 1]);
     }
     y[t] = acc;
   }
 }
-
 
 // ---- Phase-locked lanes ----------------------------------------------------------------------
 // For a rational ratio p/q (integer rates), outputs t and t + S (S a multiple of p) sit at the
@@ -212,15 +211,18 @@ void RunOne(const Kernel& k, double time_register, float* out) {
   const Taps p = TapsAt(k, time_register);
   const int64_t st = k.index_step;
   float acc = 0.0f;
-  for (int64_t i = 0; i < p.count_l; ++i) acc = Tap(acc, k.wd, p.off_l + i * st, p.eta_l, k.x[p.n - i]);
-  for (int64_t i = 0; i < p.count_r; ++i) acc = Tap(acc, k.wd, p.off_r + i * st, p.eta_r, k.x[p.n + i + 1]);
+  for (int64_t i = 0; i < p.count_l; ++i)
+    acc = Tap(acc, k.wd, p.off_l + i * st, p.eta_l, k.x[p.n - i]);
+  for (int64_t i = 0; i < p.count_r; ++i)
+    acc = Tap(acc, k.wd, p.off_r + i * st, p.eta_r, k.x[p.n + i + 1]);
   *out = acc;
 }
 
 // S for integer rates with a small enough period p; span 0 = not applicable.
 PhaseLock PlanPhaseLock(double sr_orig, double sr_new, int64_t n_out) {
   PhaseLock lock;
-  if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 || sr_new > 1e9) {
+  if (sr_orig != std::floor(sr_orig) || sr_new != std::floor(sr_new) || sr_orig > 1e9 ||
+      sr_new > 1e9) {
     return lock;
   }
   const int64_t a = static_cast<int64_t>(sr_new), b = static_cast<int64_t>(sr_orig);
@@ -247,10 +249,10 @@ PhaseLock PlanPhaseLock(double sr_orig, double sr_new, int64_t n_out) {
 // Outputs whose taps reach a signal edge use the scalar kernel.
 struct PhaseTable {
   int64_t p = 0, q = 0;
-  int64_t max_l = 0, max_r = 0;      // most taps of any phase, per wing
-  std::vector<int64_t> n0;           // floor(ph q / p)
+  int64_t max_l = 0, max_r = 0;           // most taps of any phase, per wing
+  std::vector<int64_t> n0;                // floor(ph q / p)
   std::vector<int32_t> count_l, count_r;  // interior tap counts of each phase
-  std::vector<double> wl, wr;        // [ph * max_l + i], [ph * max_r + i]
+  std::vector<double> wl, wr;             // [ph * max_l + i], [ph * max_r + i]
 };
 
 constexpr int64_t kExactMaxPeriod = 4096;  // bounds the per-request weight table (p * taps)
@@ -342,7 +344,6 @@ void ExactOne(const PhaseTable& pt, const float* x, int64_t n_orig, int64_t t, f
 
 constexpr int kExactChains = 8;
 
-
 // The lane kernels, one copy per SIMD level, and the copy this CPU runs.
 namespace baseline {
 #include "common/audio/resample_lanes.inc"
@@ -368,8 +369,10 @@ const LaneKernels& Lanes() {
     switch (ActiveSimdLevel()) {
       case SimdLevel::kAvx512:
         return LaneKernels{avx512::RunSuperBlock, avx512::RunExactSuperBlock};
-      case SimdLevel::kAvx2: return LaneKernels{avx2::RunSuperBlock, avx2::RunExactSuperBlock};
-      case SimdLevel::kBaseline: break;
+      case SimdLevel::kAvx2:
+        return LaneKernels{avx2::RunSuperBlock, avx2::RunExactSuperBlock};
+      case SimdLevel::kBaseline:
+        break;
     }
     return LaneKernels{baseline::RunSuperBlock, baseline::RunExactSuperBlock};
   }();
@@ -462,7 +465,8 @@ void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
       const int64_t max_rows = (span / p) * q + pt.max_l + pt.max_r + 4;
       // Work item w < n_blocks: super-block w; w == n_blocks: the tail, one output at a time.
       RunSplit(n_blocks + 1, options.num_threads, [&](int64_t w0, int64_t w1) {
-        HugeBuffer<double> xd(w0 < std::min(w1, n_blocks) ? static_cast<size_t>(max_rows * kLanes) : 0);  // ~0.1 MB: heap
+        HugeBuffer<double> xd(w0 < std::min(w1, n_blocks) ? static_cast<size_t>(max_rows * kLanes)
+                                                          : 0);  // ~0.1 MB: heap
         for (int64_t w = w0; w < w1; ++w) {
           if (w < n_blocks) {
             Lanes().exact_super_block(k, pt, w * block, span, xd.data(), y);
@@ -474,7 +478,8 @@ void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
       return;
     }
   }
-  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win), 0-padded.
+  // interp_win (scaled by the ratio when downsampling) and interp_delta = diff(interp_win),
+  // 0-padded.
   HugeBuffer<double> wd(static_cast<size_t>(2 * nwin));
   for (int64_t i = 0; i < nwin; ++i) {
     wd[2 * i] = down ? filter.half_window[i] * ratio : filter.half_window[i];
@@ -489,7 +494,8 @@ void ResampleInto(const float* x, int64_t n, double sr_orig, double sr_new,
     tr[t] = reg;
     reg += time_increment;
   }
-  const PhaseLock lock = options.phase_locked_lanes ? PlanPhaseLock(sr_orig, sr_new, n_out) : PhaseLock{};
+  const PhaseLock lock =
+      options.phase_locked_lanes ? PlanPhaseLock(sr_orig, sr_new, n_out) : PhaseLock{};
   const int64_t block = lock.span * kLanes;
   const int64_t n_blocks = lock.span > 0 ? n_out / block : 0;
   const int64_t tail = n_blocks * block;  // outputs [tail, n_out) use the plain kernel

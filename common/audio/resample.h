@@ -50,7 +50,7 @@ struct SincFilter {
   int num_zeros = 0;             // zero crossings per wing
   int samples_per_crossing = 0;  // table resolution (resampy `precision` -> 2^precision)
   double rolloff = 0;
-  double beta = 0;               // Kaiser window shape
+  double beta = 0;                  // Kaiser window shape
   std::vector<double> half_window;  // num_zeros * samples_per_crossing + 1 entries
 };
 

@@ -73,9 +73,9 @@ void RunSuperBlock(const Kernel& k, const double* tr, int64_t base, const PhaseL
     bool locked = true;
     for (int l = 0; l < kLanes; ++l) {
       p[l] = TapsAt(k, tr[base + l * S + j]);
-      if (l > 0 && (p[l].off_l != p[0].off_l || p[l].off_r != p[0].off_r ||
-                    p[l].count_l != p[0].count_l || p[l].count_r != p[0].count_r ||
-                    p[l].n - l * D != p[0].n)) {
+      if (l > 0 &&
+          (p[l].off_l != p[0].off_l || p[l].off_r != p[0].off_r || p[l].count_l != p[0].count_l ||
+           p[l].count_r != p[0].count_r || p[l].n - l * D != p[0].n)) {
         locked = false;
       }
     }
@@ -117,7 +117,7 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
   const double* xb = xd;
   struct Chain {
     int64_t j;
-    const double* x;   // row of the output's input index n
+    const double* x;  // row of the output's input index n
     const double* wl;
     const double* wr;
     int32_t nl, nr;
@@ -169,8 +169,8 @@ void RunExactSuperBlock(const Kernel& k, const PhaseTable& pt, int64_t base, int
   for (int64_t j = 0; j < span; ++j) {
     const int64_t ph = j % p;  // base is a multiple of p
     const int64_t n = n_of(base + j);
-    const bool interior = n + 1 >= pt.count_l[ph] &&
-                          k.n_orig - (n + (kLanes - 1) * lane_in) - 1 >= pt.count_r[ph];
+    const bool interior =
+        n + 1 >= pt.count_l[ph] && k.n_orig - (n + (kLanes - 1) * lane_in) - 1 >= pt.count_r[ph];
     if (!interior) {
       for (int l = 0; l < kLanes; ++l) {
         const int64_t t = base + l * span + j;

@@ -85,9 +85,9 @@ namespace {
 
 Status CheckStftArgs(int64_t n, const StftOptions& o) {
   if (o.n_fft <= 0 || o.hop_length <= 0) {
-    return InvalidArgumentError("stft: n_fft and hop_length must be positive (n_fft=" +
-                                std::to_string(o.n_fft) + ", hop_length=" +
-                                std::to_string(o.hop_length) + ")");
+    return InvalidArgumentError(
+        "stft: n_fft and hop_length must be positive (n_fft=" + std::to_string(o.n_fft) +
+        ", hop_length=" + std::to_string(o.hop_length) + ")");
   }
   if (n <= 0) return InvalidArgumentError("stft: empty signal");
   if (NumStftFrames(n, o) <= 0) {
@@ -124,11 +124,13 @@ const float* PaddedRange(const float* y, int64_t n, const StftOptions& o, int64_
 
 // Frames t0 .. t0 + lanes - 1, multiplied by the float64 window, into RealFftBatch's lane layout
 // (in[i * kLanes + l] = sample i of frame t0 + l); unused lanes are zero.
-void LoadWindowedLanes(const float* y, int64_t n, const StftOptions& o, const std::vector<double>& window,
-                       int64_t t0, int lanes, std::vector<float>& scratch, double* in) {
+void LoadWindowedLanes(const float* y, int64_t n, const StftOptions& o,
+                       const std::vector<double>& window, int64_t t0, int lanes,
+                       std::vector<float>& scratch, double* in) {
   constexpr int kLanes = RealFftBatch::kLanes;
-  const float* base = PaddedRange(y, n, o, t0 * o.hop_length,
-                                  static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
+  const float* base =
+      PaddedRange(y, n, o, t0 * o.hop_length,
+                  static_cast<int64_t>(lanes - 1) * o.hop_length + o.n_fft, scratch);
   for (int i = 0; i < o.n_fft; ++i) {
     const double w = window[i];
     const float* src = base + i;
@@ -215,15 +217,16 @@ StatusOr<MatrixRM> PowerSpectrogram(const float* y, int64_t n, const StftOptions
   const int nb = o.n_fft / 2 + 1;
   MatrixRM out(NumStftFrames(n, o), nb);
   AdviseHugePages(out.data(), sizeof(float) * out.size());
-  LODGE_RETURN_IF_ERROR(ForEachMagnitudeBlock(y, n, o, [&](int, int64_t t0, int count, const float* lanes) {
-    for (int l = 0; l < count; ++l) {
-      float* dst = out.row(t0 + l).data();
-      for (int k = 0; k < nb; ++k) {
-        const float v = lanes[static_cast<int64_t>(k) * kMagnitudeBlock + l];
-        dst[k] = power == 2 ? v * v : v;  // float32 square
-      }
-    }
-  }));
+  LODGE_RETURN_IF_ERROR(
+      ForEachMagnitudeBlock(y, n, o, [&](int, int64_t t0, int count, const float* lanes) {
+        for (int l = 0; l < count; ++l) {
+          float* dst = out.row(t0 + l).data();
+          for (int k = 0; k < nb; ++k) {
+            const float v = lanes[static_cast<int64_t>(k) * kMagnitudeBlock + l];
+            dst[k] = power == 2 ? v * v : v;  // float32 square
+          }
+        }
+      }));
   return out;
 }
 

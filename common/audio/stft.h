@@ -19,12 +19,11 @@
 #ifndef LODGE_COMMON_AUDIO_STFT_H_
 #define LODGE_COMMON_AUDIO_STFT_H_
 
+#include <Eigen/Core>
 #include <complex>
 #include <cstdint>
 #include <functional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "common/base/status.h"
 #include "common/base/tensor.h"
@@ -49,11 +48,11 @@ std::vector<double> GetWindow(WindowType type, int n);
 std::vector<double> Linspace(double start, double stop, int64_t num);
 
 struct StftOptions {
-  int n_fft = 2048;                      // librosa default
-  int hop_length = 512;                  // librosa default n_fft / 4
-  WindowType window = WindowType::kHann; // librosa default 'hann'
-  bool center = true;                    // librosa default
-  PadMode pad_mode = PadMode::kReflect;  // librosa 0.7.2 default 'reflect'
+  int n_fft = 2048;                       // librosa default
+  int hop_length = 512;                   // librosa default n_fft / 4
+  WindowType window = WindowType::kHann;  // librosa default 'hann'
+  bool center = true;                     // librosa default
+  PadMode pad_mode = PadMode::kReflect;   // librosa 0.7.2 default 'reflect'
 };
 
 // 1 + (n_padded - n_fft) / hop, or 0 if the (padded) signal is shorter than n_fft.

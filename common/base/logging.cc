@@ -10,12 +10,18 @@ namespace {
 
 spdlog::level::level_enum ToSpd(LogLevel level) {
   switch (level) {
-    case LogLevel::kTrace: return spdlog::level::trace;
-    case LogLevel::kDebug: return spdlog::level::debug;
-    case LogLevel::kInfo: return spdlog::level::info;
-    case LogLevel::kWarn: return spdlog::level::warn;
-    case LogLevel::kError: return spdlog::level::err;
-    case LogLevel::kOff: return spdlog::level::off;
+    case LogLevel::kTrace:
+      return spdlog::level::trace;
+    case LogLevel::kDebug:
+      return spdlog::level::debug;
+    case LogLevel::kInfo:
+      return spdlog::level::info;
+    case LogLevel::kWarn:
+      return spdlog::level::warn;
+    case LogLevel::kError:
+      return spdlog::level::err;
+    case LogLevel::kOff:
+      return spdlog::level::off;
   }
   return spdlog::level::info;
 }
@@ -41,7 +47,8 @@ std::shared_ptr<spdlog::logger> GetLogger(const std::string& name) {
   std::lock_guard<std::mutex> lock(mu);
   if (auto existing = spdlog::get(name)) return existing;
   auto logger = spdlog::stderr_color_mt(name);
-  if (const char* env = std::getenv("LODGE_LOG_LEVEL")) logger->set_level(ToSpd(ParseLogLevel(env)));
+  if (const char* env = std::getenv("LODGE_LOG_LEVEL"))
+    logger->set_level(ToSpd(ParseLogLevel(env)));
   return logger;
 }
 

@@ -4,10 +4,10 @@
 #ifndef LODGE_COMMON_BASE_LOGGING_H_
 #define LODGE_COMMON_BASE_LOGGING_H_
 
+#include <spdlog/spdlog.h>
+
 #include <memory>
 #include <string>
-
-#include <spdlog/spdlog.h>
 
 namespace lodge {
 

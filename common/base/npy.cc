@@ -69,18 +69,25 @@ int64_t NpyArray::num_elements() const {
 
 template <typename T>
 static constexpr NpyDtype DtypeOf() {
-  if constexpr (std::is_same_v<T, float>) return NpyDtype::kFloat32;
-  else if constexpr (std::is_same_v<T, double>) return NpyDtype::kFloat64;
-  else if constexpr (std::is_same_v<T, int64_t>) return NpyDtype::kInt64;
-  else if constexpr (std::is_same_v<T, int32_t>) return NpyDtype::kInt32;
-  else if constexpr (std::is_same_v<T, uint8_t>) return NpyDtype::kUint8;
-  else if constexpr (std::is_same_v<T, bool>) return NpyDtype::kBool;
+  if constexpr (std::is_same_v<T, float>)
+    return NpyDtype::kFloat32;
+  else if constexpr (std::is_same_v<T, double>)
+    return NpyDtype::kFloat64;
+  else if constexpr (std::is_same_v<T, int64_t>)
+    return NpyDtype::kInt64;
+  else if constexpr (std::is_same_v<T, int32_t>)
+    return NpyDtype::kInt32;
+  else if constexpr (std::is_same_v<T, uint8_t>)
+    return NpyDtype::kUint8;
+  else if constexpr (std::is_same_v<T, bool>)
+    return NpyDtype::kBool;
 }
 
 template <typename T>
 const T* NpyArray::data() const {
-  LODGE_CHECK(dtype == DtypeOf<T>() || (dtype == NpyDtype::kBool && DtypeOf<T>() == NpyDtype::kUint8),
-              "npy dtype %s does not match the requested type", NpyDtypeDescr(dtype));
+  LODGE_CHECK(
+      dtype == DtypeOf<T>() || (dtype == NpyDtype::kBool && DtypeOf<T>() == NpyDtype::kUint8),
+      "npy dtype %s does not match the requested type", NpyDtypeDescr(dtype));
   return reinterpret_cast<const T*>(bytes.data());
 }
 template <typename T>
@@ -104,12 +111,22 @@ static std::vector<Out> Convert(const NpyArray& a) {
   std::vector<Out> out(static_cast<size_t>(n));
   for (int64_t i = 0; i < n; ++i) {
     switch (a.dtype) {
-      case NpyDtype::kFloat32: out[i] = static_cast<Out>(a.data<float>()[i]); break;
-      case NpyDtype::kFloat64: out[i] = static_cast<Out>(a.data<double>()[i]); break;
-      case NpyDtype::kInt64: out[i] = static_cast<Out>(a.data<int64_t>()[i]); break;
-      case NpyDtype::kInt32: out[i] = static_cast<Out>(a.data<int32_t>()[i]); break;
+      case NpyDtype::kFloat32:
+        out[i] = static_cast<Out>(a.data<float>()[i]);
+        break;
+      case NpyDtype::kFloat64:
+        out[i] = static_cast<Out>(a.data<double>()[i]);
+        break;
+      case NpyDtype::kInt64:
+        out[i] = static_cast<Out>(a.data<int64_t>()[i]);
+        break;
+      case NpyDtype::kInt32:
+        out[i] = static_cast<Out>(a.data<int32_t>()[i]);
+        break;
       case NpyDtype::kUint8:
-      case NpyDtype::kBool: out[i] = static_cast<Out>(a.bytes[i]); break;
+      case NpyDtype::kBool:
+        out[i] = static_cast<Out>(a.bytes[i]);
+        break;
     }
   }
   return out;
@@ -131,7 +148,8 @@ namespace {
 
 // Copies a column-major (Fortran-order) array of `shape` into row-major `out`: walks the C
 // order with a multi-index, advancing the Fortran offset by the axis strides.
-void FortranToCOrder(const uint8_t* in, const std::vector<int64_t>& shape, size_t elem, uint8_t* out) {
+void FortranToCOrder(const uint8_t* in, const std::vector<int64_t>& shape, size_t elem,
+                     uint8_t* out) {
   const size_t rank = shape.size();
   std::vector<int64_t> fstride(rank), index(rank, 0);
   int64_t n = 1;
@@ -180,13 +198,15 @@ StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string&
   if (descr.size() >= 2) descr = descr.substr(1, descr.size() - 2);
   bool known = false;
   for (const auto& d : kDtypes) {
-    if (descr == d.descr || (d.size == 1 && descr.size() == 3 && descr.substr(1) == std::string(d.descr).substr(1))) {
+    if (descr == d.descr ||
+        (d.size == 1 && descr.size() == 3 && descr.substr(1) == std::string(d.descr).substr(1))) {
       out.dtype = d.dtype;
       known = true;
     }
   }
   if (!known) return InvalidArgumentError(name + ": unsupported .npy dtype '" + descr + "'");
-  if (fortran != "False" && fortran != "True") return DataLossError(name + ": malformed .npy fortran_order " + fortran);
+  if (fortran != "False" && fortran != "True")
+    return DataLossError(name + ": malformed .npy fortran_order " + fortran);
   // shape "(a, b, )"
   if (shape.size() < 2 || shape.front() != '(' || shape.back() != ')')
     return DataLossError(name + ": malformed .npy shape '" + shape + "'");
@@ -201,7 +221,8 @@ StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string&
     if (q == p) return DataLossError(name + ": malformed .npy shape " + shape);
     // At most 18 digits always fits int64_t (std::stoll would throw beyond).
     constexpr size_t kMaxDimDigits = 18;
-    if (q - p > kMaxDimDigits) return DataLossError(name + ": .npy shape " + shape + " is too large");
+    if (q - p > kMaxDimDigits)
+      return DataLossError(name + ": .npy shape " + shape + " is too large");
     const int64_t dim = std::stoll(inner.substr(p, q - p));
     if (__builtin_mul_overflow(count, dim, &count))
       return DataLossError(name + ": .npy shape " + shape + " is too large");
@@ -214,7 +235,8 @@ StatusOr<NpyArray> ParseNpy(const uint8_t* data, size_t size, const std::string&
     return DataLossError(name + ": .npy shape " + shape + " is too large");
   if (size - payload < need)
     return DataLossError(name + ": truncated .npy data (" + std::to_string(size - payload) +
-                         " bytes, shape " + out.ShapeString() + " needs " + std::to_string(need) + ")");
+                         " bytes, shape " + out.ShapeString() + " needs " + std::to_string(need) +
+                         ")");
   if (fortran == "True" && out.shape.size() > 1) {
     out.bytes.resize(need);
     FortranToCOrder(data + payload, out.shape, NpyDtypeSize(out.dtype), out.bytes.data());
@@ -264,8 +286,14 @@ static NpyArray Make(NpyDtype dtype, std::vector<int64_t> shape, const T* values
   if (n) std::memcpy(a.bytes.data(), values, n);
   return a;
 }
-NpyArray MakeNpyFloat32(std::vector<int64_t> shape, const float* v) { return Make(NpyDtype::kFloat32, std::move(shape), v); }
-NpyArray MakeNpyFloat64(std::vector<int64_t> shape, const double* v) { return Make(NpyDtype::kFloat64, std::move(shape), v); }
-NpyArray MakeNpyInt64(std::vector<int64_t> shape, const int64_t* v) { return Make(NpyDtype::kInt64, std::move(shape), v); }
+NpyArray MakeNpyFloat32(std::vector<int64_t> shape, const float* v) {
+  return Make(NpyDtype::kFloat32, std::move(shape), v);
+}
+NpyArray MakeNpyFloat64(std::vector<int64_t> shape, const double* v) {
+  return Make(NpyDtype::kFloat64, std::move(shape), v);
+}
+NpyArray MakeNpyInt64(std::vector<int64_t> shape, const int64_t* v) {
+  return Make(NpyDtype::kInt64, std::move(shape), v);
+}
 
 }  // namespace lodge

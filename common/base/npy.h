@@ -30,8 +30,10 @@ struct NpyArray {
 
   int64_t num_elements() const;
   // Typed views; LODGE_CHECK that T matches dtype.
-  template <typename T> const T* data() const;
-  template <typename T> T* data();
+  template <typename T>
+  const T* data() const;
+  template <typename T>
+  T* data();
   // Element values converted to float / double (any numeric dtype).
   std::vector<float> ToFloat() const;
   std::vector<double> ToDouble() const;

@@ -30,7 +30,8 @@ struct CtxDeleter {
 std::string Sha256Hex(const void* data, size_t size) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned len = 0;
-  LODGE_CHECK(EVP_Digest(data, size, digest, &len, EVP_sha256(), nullptr) == 1, "EVP_Digest failed");
+  LODGE_CHECK(EVP_Digest(data, size, digest, &len, EVP_sha256(), nullptr) == 1,
+              "EVP_Digest failed");
   return ToHex(digest, len);
 }
 
@@ -58,7 +59,8 @@ StatusOr<std::string> Sha256HexOfFile(const std::string& path) {
   LODGE_CHECK(ctx && EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) == 1, "EVP init failed");
   std::vector<unsigned char> buf(1 << 20);
   size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), f.get())) > 0) EVP_DigestUpdate(ctx.get(), buf.data(), n);
+  while ((n = std::fread(buf.data(), 1, buf.size(), f.get())) > 0)
+    EVP_DigestUpdate(ctx.get(), buf.data(), n);
   if (std::ferror(f.get())) return ErrnoToStatus(errno, "cannot read " + path);
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned len = 0;

@@ -46,8 +46,8 @@ const char* SimdLevelName(SimdLevel level);
 }  // namespace lodge
 
 #define LODGE_SIMD_BEGIN_AVX2 _Pragma("GCC push_options") _Pragma("GCC target(\"avx2\")")
-#define LODGE_SIMD_BEGIN_AVX512                                                           \
-  _Pragma("GCC push_options")                                                             \
+#define LODGE_SIMD_BEGIN_AVX512 \
+  _Pragma("GCC push_options")   \
       _Pragma("GCC target(\"avx2,avx512f,avx512vl,avx512dq,avx512bw,prefer-vector-width=512\")")
 #define LODGE_SIMD_END _Pragma("GCC pop_options")
 

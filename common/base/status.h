@@ -25,21 +25,21 @@ namespace lodge {
 // Values equal to absl::StatusCode / google.rpc.Code. Do not renumber.
 enum class StatusCode : int {
   kOk = 0,
-  kCancelled = 1,           // the caller cancelled (a job cancelled by the user)
+  kCancelled = 1,  // the caller cancelled (a job cancelled by the user)
   kUnknown = 2,
-  kInvalidArgument = 3,     // bad input regardless of system state (bad flag, bad shape)
-  kDeadlineExceeded = 4,    // a segment or request ran past its deadline
-  kNotFound = 5,            // a file, job or tensor that does not exist
+  kInvalidArgument = 3,   // bad input regardless of system state (bad flag, bad shape)
+  kDeadlineExceeded = 4,  // a segment or request ran past its deadline
+  kNotFound = 5,          // a file, job or tensor that does not exist
   kAlreadyExists = 6,
   kPermissionDenied = 7,    // e.g. an unwritable output path, a rejected CURVE key
   kResourceExhausted = 8,   // disk full, message too large, queue full
   kFailedPrecondition = 9,  // system state is wrong (model hash mismatch, song too short)
   kAborted = 10,
-  kOutOfRange = 11,         // a keyframe outside the song, a read past the end
+  kOutOfRange = 11,  // a keyframe outside the song, a read past the end
   kUnimplemented = 12,
   kInternal = 13,
-  kUnavailable = 14,        // a dead worker or coordinator; retrying may help
-  kDataLoss = 15,           // corrupt or truncated file (checkpoint, bundle, audio)
+  kUnavailable = 14,  // a dead worker or coordinator; retrying may help
+  kDataLoss = 15,     // corrupt or truncated file (checkpoint, bundle, audio)
   kUnauthenticated = 16,
 };
 
@@ -88,8 +88,9 @@ Status UnavailableError(std::string message);
 Status DataLossError(std::string message);
 Status UnauthenticatedError(std::string message);
 
-// Maps errno (after a failed POSIX call) to a Status: ENOENT -> NotFound, EACCES -> PermissionDenied,
-// ENOSPC/EDQUOT -> ResourceExhausted, others -> Internal. The message is "<what>: strerror".
+// Maps errno (after a failed POSIX call) to a Status: ENOENT -> NotFound, EACCES ->
+// PermissionDenied, ENOSPC/EDQUOT -> ResourceExhausted, others -> Internal. The message is "<what>:
+// strerror".
 Status ErrnoToStatus(int err, std::string_view what);
 
 // A value or an error. Accessing value() of an error aborts with the error's message.
@@ -105,9 +106,18 @@ class [[nodiscard]] StatusOr {
   [[nodiscard]] bool ok() const { return value_.has_value(); }
   const Status& status() const { return status_; }
 
-  const T& value() const& { CheckOk(); return *value_; }
-  T& value() & { CheckOk(); return *value_; }
-  T&& value() && { CheckOk(); return std::move(*value_); }
+  const T& value() const& {
+    CheckOk();
+    return *value_;
+  }
+  T& value() & {
+    CheckOk();
+    return *value_;
+  }
+  T&& value() && {
+    CheckOk();
+    return std::move(*value_);
+  }
   const T& operator*() const& { return value(); }
   T& operator*() & { return value(); }
   T&& operator*() && { return std::move(*this).value(); }
@@ -116,7 +126,8 @@ class [[nodiscard]] StatusOr {
 
  private:
   void CheckOk() const {
-    LODGE_CHECK(value_.has_value(), "StatusOr::value() on an error: %s", status_.ToString().c_str());
+    LODGE_CHECK(value_.has_value(), "StatusOr::value() on an error: %s",
+                status_.ToString().c_str());
   }
   Status status_;  // OK iff value_ is set
   std::optional<T> value_;
@@ -128,13 +139,14 @@ class [[nodiscard]] StatusOr {
 #define LODGE_STATUS_CONCAT_(a, b) LODGE_STATUS_CONCAT_INNER_(a, b)
 
 // Returns the Status of `expr` from the enclosing function if it is not OK.
-#define LODGE_RETURN_IF_ERROR(expr)                 \
-  do {                                              \
-    ::lodge::Status lodge_status_ = (expr);         \
-    if (!lodge_status_.ok()) return lodge_status_;  \
+#define LODGE_RETURN_IF_ERROR(expr)                \
+  do {                                             \
+    ::lodge::Status lodge_status_ = (expr);        \
+    if (!lodge_status_.ok()) return lodge_status_; \
   } while (0)
 
-// LODGE_ASSIGN_OR_RETURN(auto x, MakeX());  Declares/assigns lhs from a StatusOr or returns its error.
+// LODGE_ASSIGN_OR_RETURN(auto x, MakeX());  Declares/assigns lhs from a StatusOr or returns its
+// error.
 #define LODGE_ASSIGN_OR_RETURN(lhs, expr) \
   LODGE_ASSIGN_OR_RETURN_IMPL_(LODGE_STATUS_CONCAT_(lodge_statusor_, __LINE__), lhs, expr)
 #define LODGE_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr) \

@@ -69,8 +69,7 @@ std::vector<double> LocalScore(std::span<const float> env, int period) {
 }  // namespace
 
 StatusOr<std::vector<int64_t>> TrackBeatsAtTempo(std::span<const float> onset_env, double sr,
-                                                 int hop, double bpm, double tightness,
-                                                 bool trim) {
+                                                 int hop, double bpm, double tightness, bool trim) {
   if (!(bpm > 0) || !std::isfinite(bpm)) {
     return InvalidArgumentError("beat_track: bpm must be positive, got " + std::to_string(bpm));
   }

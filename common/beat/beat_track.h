@@ -42,8 +42,7 @@ StatusOr<BeatTrackResult> BeatTrack(std::span<const float> onset_env, double sr,
 
 // The tracker for a given tempo (librosa's private __beat_tracker), exposed for tests.
 StatusOr<std::vector<int64_t>> TrackBeatsAtTempo(std::span<const float> onset_env, double sr,
-                                                 int hop, double bpm, double tightness,
-                                                 bool trim);
+                                                 int hop, double bpm, double tightness, bool trim);
 
 }  // namespace lodge::beat
 

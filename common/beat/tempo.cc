@@ -63,9 +63,12 @@ LODGE_SIMD_END
 
 decltype(&baseline::LaneAutocorrelation) Autocorrelation() {
   switch (ActiveSimdLevel()) {
-    case SimdLevel::kAvx512: return avx512::LaneAutocorrelation;
-    case SimdLevel::kAvx2: return avx2::LaneAutocorrelation;
-    case SimdLevel::kBaseline: break;
+    case SimdLevel::kAvx512:
+      return avx512::LaneAutocorrelation;
+    case SimdLevel::kAvx2:
+      return avx2::LaneAutocorrelation;
+    case SimdLevel::kBaseline:
+      break;
   }
   return baseline::LaneAutocorrelation;
 }

@@ -24,9 +24,9 @@
 namespace lodge::beat {
 
 // librosa.beat.tempo defaults (0.7.2, spec §2.7).
-inline constexpr double kTempoStdBpm = 1.0;       // std of the log2-BPM prior, octaves
-inline constexpr double kTempoAcSizeSec = 8.0;    // autocorrelation window, seconds
-inline constexpr double kTempoMaxBpm = 320.0;     // lags faster than this are excluded
+inline constexpr double kTempoStdBpm = 1.0;     // std of the log2-BPM prior, octaves
+inline constexpr double kTempoAcSizeSec = 8.0;  // autocorrelation window, seconds
+inline constexpr double kTempoMaxBpm = 320.0;   // lags faster than this are excluded
 inline constexpr double kDefaultStartBpm = 120.0;
 
 // Autocorrelation window length in frames: floor(int(ac_size * sr) / hop) (librosa

@@ -165,9 +165,8 @@ StatusOr<std::shared_ptr<const Bundle>> Bundle::Open(const std::string& path) {
 
   for (const auto& [name, shape] : expected) {
     if (!present.count(name)) {
-      return InvalidArgumentError(path + ": missing tensor '" + name + "' " +
-                                  ShapeToString(shape) + " (" +
-                                  std::to_string(expected.size()) +
+      return InvalidArgumentError(path + ": missing tensor '" + name + "' " + ShapeToString(shape) +
+                                  " (" + std::to_string(expected.size()) +
                                   " required by the bundle config)");
     }
   }

@@ -27,10 +27,10 @@ namespace lodge::bundle {
 
 // Hyperparameters of one network (`global` or `local` in the bundle's config JSON).
 struct NetworkConfig {
-  int nfeats = 139;            // motion dims
-  int latent_dim = 512;        // D
-  int ff_size = 1024;          // feed-forward width
-  int num_layers = 8;          // FiLM decoder layers (local: 9, spec §0.1)
+  int nfeats = 139;      // motion dims
+  int latent_dim = 512;  // D
+  int ff_size = 1024;    // feed-forward width
+  int num_layers = 8;    // FiLM decoder layers (local: 9, spec §0.1)
   int num_heads = 8;
   int num_encoder_layers = 2;  // music encoder layers
   int cond_dim = 35;           // music feature dims

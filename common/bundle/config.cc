@@ -8,14 +8,10 @@ namespace {
 using nlohmann::json;
 
 json NetworkToJson(const NetworkConfig& n, bool local) {
-  json j = {{"nfeats", n.nfeats},
-            {"latent_dim", n.latent_dim},
-            {"ff_size", n.ff_size},
-            {"num_layers", n.num_layers},
-            {"num_heads", n.num_heads},
-            {"num_encoder_layers", n.num_encoder_layers},
-            {"cond_dim", n.cond_dim},
-            {"seq_len", n.seq_len}};
+  json j = {{"nfeats", n.nfeats},       {"latent_dim", n.latent_dim},
+            {"ff_size", n.ff_size},     {"num_layers", n.num_layers},
+            {"num_heads", n.num_heads}, {"num_encoder_layers", n.num_encoder_layers},
+            {"cond_dim", n.cond_dim},   {"seq_len", n.seq_len}};
   if (local) {
     j["num_genres"] = n.num_genres;
     j["style_dim"] = n.style_dim;
@@ -32,8 +28,7 @@ Status ReadInt(const json& object, const std::string& where, const char* key, bo
     return InvalidArgumentError("bundle config: missing field " + where + "." + key);
   }
   if (!it->is_number_integer()) {
-    return InvalidArgumentError("bundle config: field " + where + "." + key +
-                                " is not an integer");
+    return InvalidArgumentError("bundle config: field " + where + "." + key + " is not an integer");
   }
   const auto v = it->get<int64_t>();
   if (v < 0 || v > (int64_t{1} << 30)) {
@@ -111,10 +106,10 @@ BundleConfig PresetConfig(Preset preset) {
   // Released networks (spec §2.2, §2.3; docs/architecture.md config JSON).
   c.global = NetworkConfig{};  // 139, 512, 1024, 8 layers, 8 heads, 2 enc, 35, seq 1024
   c.local = NetworkConfig{};
-  c.local.num_layers = 9;      // seqTransDecoder.stack.0..8 (spec §0.1, §2.3b)
-  c.local.seq_len = 256;       // FINEDANCE.full_seq_len of the released local model (spec §2.3)
-  c.local.num_genres = 16;     // GENRE_NUM
-  c.local.style_dim = 256;     // MappingNet(256, latent_dim, 16)
+  c.local.num_layers = 9;   // seqTransDecoder.stack.0..8 (spec §0.1, §2.3b)
+  c.local.seq_len = 256;    // FINEDANCE.full_seq_len of the released local model (spec §2.3)
+  c.local.num_genres = 16;  // GENRE_NUM
+  c.local.style_dim = 256;  // MappingNet(256, latent_dim, 16)
   c.local.refine_cond_dim = 48;
   if (preset == Preset::kTiny) {
     // ../shared/golden/README.md "Tiny models".
@@ -137,10 +132,9 @@ Status ValidateConfig(const BundleConfig& c) {
   LODGE_RETURN_IF_ERROR(CheckPositive("pipeline.global_sample_len", p.global_sample_len));
   LODGE_RETURN_IF_ERROR(CheckPositive("pipeline.fps", p.fps));
   if (p.global_sample_len % p.primitive_len != 0) {
-    return InvalidArgumentError("bundle config: pipeline.global_sample_len " +
-                                std::to_string(p.global_sample_len) +
-                                " is not a multiple of primitive_len " +
-                                std::to_string(p.primitive_len));
+    return InvalidArgumentError(
+        "bundle config: pipeline.global_sample_len " + std::to_string(p.global_sample_len) +
+        " is not a multiple of primitive_len " + std::to_string(p.primitive_len));
   }
   if (p.global_window != c.global.seq_len) {
     return InvalidArgumentError("bundle config: pipeline.global_window " +

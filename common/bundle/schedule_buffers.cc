@@ -9,8 +9,8 @@
 namespace lodge::bundle {
 namespace {
 
-constexpr double kCosineS = 8e-3;      // make_beta_schedule cosine_s (spec §2.5)
-constexpr double kMaxBeta = 0.999;     // np.clip(betas, 0, 0.999)
+constexpr double kCosineS = 8e-3;                // make_beta_schedule cosine_s (spec §2.5)
+constexpr double kMaxBeta = 0.999;               // np.clip(betas, 0, 0.999)
 constexpr float kMinPosteriorVariance = 1e-20f;  // torch.clamp(posterior_variance, min=1e-20)
 
 }  // namespace

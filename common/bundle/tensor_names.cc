@@ -4,10 +4,10 @@ namespace lodge::bundle {
 namespace {
 
 // Architecture multipliers (spec §2.1, §2.4).
-constexpr int64_t kTimeMlpFactor = 4;    // time_mlp: Linear(D, 4D)
-constexpr int64_t kTimeTokens = 2;       // to_time_tokens: Linear(4D, 2D) -> 2 tokens
-constexpr int64_t kFilmFactor = 2;       // film block: Linear(D, 2D) -> (scale, shift)
-constexpr int64_t kQkv = 3;              // in_proj_weight rows [W_q; W_k; W_v]
+constexpr int64_t kTimeMlpFactor = 4;  // time_mlp: Linear(D, 4D)
+constexpr int64_t kTimeTokens = 2;     // to_time_tokens: Linear(4D, 2D) -> 2 tokens
+constexpr int64_t kFilmFactor = 2;     // film block: Linear(D, 2D) -> (scale, shift)
+constexpr int64_t kQkv = 3;            // in_proj_weight rows [W_q; W_k; W_v]
 
 class SpecList {
  public:
@@ -100,20 +100,20 @@ std::vector<TensorSpec> NetworkTensorSpecs(const NetworkConfig& c, NetworkKind k
 }
 
 const std::vector<std::string>& ScheduleBufferNames() {
-  static const std::vector<std::string>* const kNames = new std::vector<std::string>{
-      "betas",
-      "alphas_cumprod",
-      "alphas_cumprod_prev",
-      "sqrt_alphas_cumprod",
-      "sqrt_one_minus_alphas_cumprod",
-      "log_one_minus_alphas_cumprod",
-      "sqrt_recip_alphas_cumprod",
-      "sqrt_recipm1_alphas_cumprod",
-      "posterior_variance",
-      "posterior_log_variance_clipped",
-      "posterior_mean_coef1",
-      "posterior_mean_coef2",
-      "p2_loss_weight"};
+  static const std::vector<std::string>* const kNames =
+      new std::vector<std::string>{"betas",
+                                   "alphas_cumprod",
+                                   "alphas_cumprod_prev",
+                                   "sqrt_alphas_cumprod",
+                                   "sqrt_one_minus_alphas_cumprod",
+                                   "log_one_minus_alphas_cumprod",
+                                   "sqrt_recip_alphas_cumprod",
+                                   "sqrt_recipm1_alphas_cumprod",
+                                   "posterior_variance",
+                                   "posterior_log_variance_clipped",
+                                   "posterior_mean_coef1",
+                                   "posterior_mean_coef2",
+                                   "p2_loss_weight"};
   return *kNames;
 }
 

@@ -29,11 +29,11 @@ enum class NetworkKind { kGlobal, kLocal };
 
 // How `lodge convert --random` fills a tensor (ignored by the converter and the loader).
 enum class InitKind {
-  kNormal,        // small seeded Gaussian (weights, biases, embeddings)
-  kOnes,          // LayerNorm gain
-  kZeros,         // LayerNorm bias
-  kRotaryFreqs,   // the real rotary buffer 10000^(-2i/D) (spec §2.1 "Rotary")
-  kData,          // schedule / normalizer / skeleton: filled by their own code
+  kNormal,       // small seeded Gaussian (weights, biases, embeddings)
+  kOnes,         // LayerNorm gain
+  kZeros,        // LayerNorm bias
+  kRotaryFreqs,  // the real rotary buffer 10000^(-2i/D) (spec §2.1 "Rotary")
+  kData,         // schedule / normalizer / skeleton: filled by their own code
 };
 
 struct TensorSpec {

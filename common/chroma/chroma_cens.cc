@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "common/base/huge_pages.h"
 #include "common/audio/stft.h"
+#include "common/base/huge_pages.h"
 #include "common/chroma/tuning.h"
 
 namespace lodge::chroma {
@@ -15,8 +15,8 @@ namespace {
 
 // scipy get_window('hann', n, fftbins=False): symmetric, 0.5 + 0.5 cos(linspace(-pi, pi, n)).
 std::vector<double> SymmetricHann(int n) {
-  const std::vector<double> fac = audio::Linspace(-3.14159265358979323846,
-                                                  3.14159265358979323846, n);
+  const std::vector<double> fac =
+      audio::Linspace(-3.14159265358979323846, 3.14159265358979323846, n);
   std::vector<double> w(n);
   for (int i = 0; i < n; ++i) w[i] = 0.5 + 0.5 * std::cos(fac[i]);
   return w;
@@ -142,9 +142,8 @@ StatusOr<MatrixRMd> ChromaCensWithTuning(std::span<const float> y, double sr, in
                                          double tuning, int num_threads) {
   if (Status s = CheckArgs(y, sr, hop); !s.ok()) return s;
   // As FinishFromTuning, with the |CQT| in huge-page scratch (CqtMagnitudeInto: same values).
-  StatusOr<std::shared_ptr<const CqtFilterbank>> fb =
-      CqtFilterbank::Create(sr, hop, TunedFmin(kC1Hz, tuning, kNumChroma),
-                            kChromaOctaves * kNumChroma, kNumChroma);
+  StatusOr<std::shared_ptr<const CqtFilterbank>> fb = CqtFilterbank::Create(
+      sr, hop, TunedFmin(kC1Hz, tuning, kNumChroma), kChromaOctaves * kNumChroma, kNumChroma);
   if (!fb.ok()) return fb.status().WithContext("chroma_cens");
   const int64_t frames = CqtFrames(**fb, static_cast<int64_t>(y.size()));
   HugeBuffer<double> buf(static_cast<size_t>((*fb)->n_bins() * frames));

@@ -43,10 +43,10 @@ MatrixRMd CensFromChroma(const MatrixRMd& chroma);
 
 // Intermediate results, for tests and diagnostics.
 struct ChromaCensResult {
-  double tuning = 0;   // fractions of a bin
-  MatrixRMd cqt_mag;   // (84, T)
-  MatrixRMd chroma;    // raw folded chroma (T, 12)
-  MatrixRMd cens;      // (T, 12)
+  double tuning = 0;  // fractions of a bin
+  MatrixRMd cqt_mag;  // (84, T)
+  MatrixRMd chroma;   // raw folded chroma (T, 12)
+  MatrixRMd cens;     // (T, 12)
 };
 
 // The whole chain with intermediates. `stft_magnitude`, if given, is |STFT| of y with the

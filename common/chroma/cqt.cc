@@ -6,10 +6,10 @@
 #include <string>
 
 #include "common/audio/fft.h"
-#include "common/base/huge_pages.h"
-#include "common/base/parallel_for.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
+#include "common/base/huge_pages.h"
+#include "common/base/parallel_for.h"
 
 namespace lodge::chroma {
 namespace {
@@ -114,7 +114,8 @@ StatusOr<std::shared_ptr<const CqtFilterbank>> CqtFilterbank::Create(double sr, 
   }
   if (!(filter_cutoff < kBwFastest * nyquist)) {
     return UnimplementedError("cqt: top octave needs librosa's kaiser_best stage (sr " +
-                              std::to_string(sr) + "); only the kaiser_fast recursion is "
+                              std::to_string(sr) +
+                              "); only the kaiser_fast recursion is "
                               "implemented");
   }
   const int num_twos = NumTwoFactors(hop);
@@ -166,8 +167,8 @@ StatusOr<std::shared_ptr<const CqtFilterbank>> CqtFilterbank::Create(double sr, 
     for (int j = 0; j < m; ++j) {
       const float re = static_cast<float>(sig[j].real() * inv_l1);
       const float im = static_cast<float>(sig[j].imag() * inv_l1);
-      padded[lpad + j] = std::complex<double>(static_cast<float>(re * scale),
-                                              static_cast<float>(im * scale));
+      padded[lpad + j] =
+          std::complex<double>(static_cast<float>(re * scale), static_cast<float>(im * scale));
     }
     fft.Forward(padded.data(), spectrum.data());
     spectrum.resize(n_half);
@@ -237,7 +238,8 @@ Status OctaveResponse(const CqtFilterbank& fb, int octave, std::span<const float
   out->resize(static_cast<int64_t>(basis.size()), n_frames);
   for (int64_t t = 0; t < n_frames; ++t) {
     const std::complex<float>* frame = d->row(t).data();
-    for (size_t r = 0; r < basis.size(); ++r) (*out)(static_cast<int64_t>(r), t) = SparseDot(basis[r], frame);
+    for (size_t r = 0; r < basis.size(); ++r)
+      (*out)(static_cast<int64_t>(r), t) = SparseDot(basis[r], frame);
   }
   return OkStatus();
 }
@@ -248,7 +250,8 @@ namespace {
 std::vector<int64_t> OctaveLengths(const CqtFilterbank& fb, int64_t n) {
   std::vector<int64_t> lens(static_cast<size_t>(fb.n_octaves()));
   lens[0] = n;
-  for (size_t i = 1; i < lens.size(); ++i) lens[i] = audio::LibrosaResampledLength(lens[i - 1], 2.0, 1.0);
+  for (size_t i = 1; i < lens.size(); ++i)
+    lens[i] = audio::LibrosaResampledLength(lens[i - 1], 2.0, 1.0);
   return lens;
 }
 
@@ -277,7 +280,8 @@ Status OctaveMagnitude(const CqtFilterbank& fb, int octave, std::span<const floa
             if (bin[r] < 0) continue;
             // As OctaveResponse, then CqtMagnitude's scale and magnitude.
             const std::complex<double> acc = SparseDot(basis[r], frame);
-            mag(bin[r], t0 + f) = std::abs(std::complex<double>(acc.real() * inv[r], acc.imag() * inv[r]));
+            mag(bin[r], t0 + f) =
+                std::abs(std::complex<double>(acc.real() * inv[r], acc.imag() * inv[r]));
           }
         }
       });
@@ -310,7 +314,8 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
   for (int i = 2; i < n_oct; ++i) offset[i] = offset[i - 1] + lens[i - 1];
   HugeBuffer<float> lower(static_cast<size_t>(n_oct > 1 ? offset[n_oct - 1] + lens[n_oct - 1] : 0));
   auto signal = [&](int i) -> std::span<const float> {
-    return i == 0 ? y : std::span<const float>(lower.data() + offset[i], static_cast<size_t>(lens[i]));
+    return i == 0 ? y
+                  : std::span<const float>(lower.data() + offset[i], static_cast<size_t>(lens[i]));
   };
   audio::ResampleOptions ro;
   ro.filter = audio::ResampleFilter::kKaiserFast;
@@ -333,9 +338,8 @@ Status CqtMagnitudeInto(const CqtFilterbank& fb, std::span<const float> y, int n
                                 std::to_string(fb.n_bins()) + "x" +
                                 std::to_string(CqtFrames(fb, static_cast<int64_t>(y.size()))));
   }
-  return ParallelFor(n_oct, std::max(1, num_threads), [&](int i, int /*worker*/) {
-    return OctaveMagnitude(fb, i, signal(i), mag);
-  });
+  return ParallelFor(n_oct, std::max(1, num_threads),
+                     [&](int i, int /*worker*/) { return OctaveMagnitude(fb, i, signal(i), mag); });
 }
 
 StatusOr<MatrixRMd> CqtMagnitude(const CqtFilterbank& fb, std::span<const float> y,

@@ -27,6 +27,7 @@
 #ifndef LODGE_COMMON_CHROMA_CQT_H_
 #define LODGE_COMMON_CHROMA_CQT_H_
 
+#include <Eigen/Core>
 #include <complex>
 #include <cstdint>
 #include <functional>
@@ -34,17 +35,15 @@
 #include <span>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "common/base/status.h"
 #include "common/base/tensor.h"
 
 namespace lodge::chroma {
 
 // librosa 0.7.2 cqt defaults used by chroma_cqt/chroma_cens.
-inline constexpr double kCqtSparsity = 0.01;                 // cqt(sparsity=0.01)
-inline constexpr double kHannBandwidth = 1.50018310546875;   // filters.WINDOW_BANDWIDTHS['hann']
-inline constexpr double kC1Hz = 32.703195662574764;          // note_to_hz('C1') = 440*2^(-45/12)
+inline constexpr double kCqtSparsity = 0.01;                // cqt(sparsity=0.01)
+inline constexpr double kHannBandwidth = 1.50018310546875;  // filters.WINDOW_BANDWIDTHS['hann']
+inline constexpr double kC1Hz = 32.703195662574764;         // note_to_hz('C1') = 440*2^(-45/12)
 
 // fmin * 2^(tuning / bins_per_octave) (librosa cqt: tuning in fractions of a bin).
 double TunedFmin(double fmin, double tuning, int bins_per_octave);

@@ -109,7 +109,8 @@ double TuningEstimator::Estimate() const {
 
 double EstimateTuningFromMagnitude(const MatrixRM& S, double sr, int n_fft, int bins_per_octave) {
   TuningEstimator est(sr, n_fft, bins_per_octave);
-  for (Eigen::Index t = 0; t < S.rows(); ++t) est.AddFrame(S.row(t).data(), static_cast<int>(S.cols()));
+  for (Eigen::Index t = 0; t < S.rows(); ++t)
+    est.AddFrame(S.row(t).data(), static_cast<int>(S.cols()));
   return est.Estimate();
 }
 
@@ -132,11 +133,12 @@ StatusOr<double> EstimateTuning(std::span<const float> y, double sr, int bins_pe
   // PowerSpectrogram(power 1)'s values, consumed block by block (no spectrogram is stored).
   TuningEstimator est(sr, kTuningNfft, bins_per_octave);
   const int nb = kTuningNfft / 2 + 1;
-  const Status st = audio::ForEachMagnitudeBlock(
-      y.data(), static_cast<int64_t>(y.size()), options,
-      [&](int, int64_t, int count, const float* lanes) {
-        for (int l = 0; l < count; ++l) est.AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
-      });
+  const Status st =
+      audio::ForEachMagnitudeBlock(y.data(), static_cast<int64_t>(y.size()), options,
+                                   [&](int, int64_t, int count, const float* lanes) {
+                                     for (int l = 0; l < count; ++l)
+                                       est.AddFrame(lanes + l, nb, audio::kMagnitudeBlock);
+                                   });
   if (!st.ok()) return st.WithContext("estimate_tuning");
   return est.Estimate();
 }

@@ -41,8 +41,10 @@ Status WriteBundle(const std::string& path, const BundleContents& contents) {
     }
     for (size_t i = 0; i < it->second.size(); ++i) {
       if (!std::isfinite(it->second[i])) {
-        return InvalidArgumentError("bundle writer: tensor '" + s.name + "' holds a non-finite "
-                                    "value at flat index " + std::to_string(i));
+        return InvalidArgumentError("bundle writer: tensor '" + s.name +
+                                    "' holds a non-finite "
+                                    "value at flat index " +
+                                    std::to_string(i));
       }
     }
     tensors.push_back(Float32Tensor{s.name, s.shape, it->second.data()});

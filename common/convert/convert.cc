@@ -4,16 +4,15 @@
 #include <ctime>
 #include <filesystem>
 #include <map>
-#include <set>
-
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/base/sha256.h"
-#include "common/convert/bundle_writer.h"
 #include "common/bundle/config.h"
 #include "common/bundle/tensor_names.h"
+#include "common/convert/bundle_writer.h"
 #include "common/convert/torch_file.h"
 #include "common/convert/yaml_config.h"
 
@@ -36,14 +35,18 @@ struct NetworkSource {
 const char* KindName(NetworkKind kind) {
   return kind == NetworkKind::kGlobal ? "global (DanceDecoder)" : "local (Refine_DanceDecoder)";
 }
-const char* FlagName(NetworkKind kind) { return kind == NetworkKind::kGlobal ? "--global" : "--local"; }
+const char* FlagName(NetworkKind kind) {
+  return kind == NetworkKind::kGlobal ? "--global" : "--local";
+}
 
 // The state_dict of a Lightning checkpoint.
 StatusOr<const Value*> StateDict(const TorchFile& file) {
   const Value& root = file.root();
   if (root.kind != Kind::kDict) {
-    return InvalidArgumentError(file.path() + ": not a Lightning checkpoint (the pickled object "
-                                "is a " + root.Describe() + ", not a dict with a state_dict)");
+    return InvalidArgumentError(file.path() +
+                                ": not a Lightning checkpoint (the pickled object "
+                                "is a " +
+                                root.Describe() + ", not a dict with a state_dict)");
   }
   const Value* sd = root.Find("state_dict");
   if (!sd || sd->kind != Kind::kDict) {
@@ -116,8 +119,8 @@ int FindNumHeads(const TorchFile& file, NetworkKind kind, json* provenance) {
     GetLogger("model")->warn("{}: {}", yaml, heads.status().ToString());
   }
   (*provenance)["num_heads_from"] = "default";
-  GetLogger("model")->info("{}: num_heads not recorded; using the released default {}",
-                           file.path(), kDefaultNumHeads);
+  GetLogger("model")->info("{}: num_heads not recorded; using the released default {}", file.path(),
+                           kDefaultNumHeads);
   return kDefaultNumHeads;
 }
 
@@ -138,8 +141,10 @@ StatusOr<NetworkSource> LoadNetwork(const std::string& path, NetworkKind kind) {
       return InvalidArgumentError(path + ": state_dict['" + key + "'] is a " + v->Describe() +
                                   ", not a tensor");
     }
-    (is_net ? net : buffers)[key.substr(is_net ? sizeof(kNetworkPrefix) - 1
-                                               : sizeof(kBufferPrefix) - 1)] = &v->tensor;
+    (is_net
+         ? net
+         : buffers)[key.substr(is_net ? sizeof(kNetworkPrefix) - 1 : sizeof(kBufferPrefix) - 1)] =
+        &v->tensor;
   }
   if (net.empty()) {
     return InvalidArgumentError(path + ": state_dict has no '" + kNetworkPrefix +
@@ -147,7 +152,8 @@ StatusOr<NetworkSource> LoadNetwork(const std::string& path, NetworkKind kind) {
   }
 
   // Which network is it? The local one has the MappingNet and the refine tail.
-  const bool looks_local = net.count("mapping.shared.0.weight") || net.count("refine_final_layer1.weight");
+  const bool looks_local =
+      net.count("mapping.shared.0.weight") || net.count("refine_final_layer1.weight");
   const NetworkKind found = looks_local ? NetworkKind::kLocal : NetworkKind::kGlobal;
   if (found != kind) {
     return InvalidArgumentError(path + ": this is a " + KindName(found) +
@@ -199,17 +205,18 @@ StatusOr<NetworkSource> LoadNetwork(const std::string& path, NetworkKind kind) {
                                   std::to_string(c.num_layers) + " decoder layers)");
     }
     if (it->second->size != s.shape) {
-      return InvalidArgumentError(path + ": tensor '" + kNetworkPrefix + s.name + "' has shape " +
-                                  ShapeToString(it->second->size) + ", expected " +
-                                  ShapeToString(s.shape) + " (dims inferred from the other "
-                                  "tensors: latent_dim " + std::to_string(c.latent_dim) +
-                                  ", ff_size " + std::to_string(c.ff_size) + ")");
+      return InvalidArgumentError(
+          path + ": tensor '" + kNetworkPrefix + s.name + "' has shape " +
+          ShapeToString(it->second->size) + ", expected " + ShapeToString(s.shape) +
+          " (dims inferred from the other "
+          "tensors: latent_dim " +
+          std::to_string(c.latent_dim) + ", ff_size " + std::to_string(c.ff_size) + ")");
     }
   }
   for (const auto& [k, t] : net) {
     if (!wanted.count(k)) {
-      return InvalidArgumentError(path + ": unexpected tensor '" + kNetworkPrefix + k +
-                                  "' for a " + KindName(kind));
+      return InvalidArgumentError(path + ": unexpected tensor '" + kNetworkPrefix + k + "' for a " +
+                                  KindName(kind));
     }
   }
   const std::string prefix = std::string(NetworkPrefix(kind)) + ".";
@@ -225,8 +232,8 @@ StatusOr<NetworkSource> LoadNetwork(const std::string& path, NetworkKind kind) {
     }
     if (it->second->size != std::vector<int64_t>{kScheduleSteps}) {
       return InvalidArgumentError(path + ": diffusion buffer '" + kBufferPrefix + b +
-                                  "' has shape " + ShapeToString(it->second->size) +
-                                  ", expected " + ShapeToString({kScheduleSteps}));
+                                  "' has shape " + ShapeToString(it->second->size) + ", expected " +
+                                  ShapeToString({kScheduleSteps}));
     }
     LODGE_ASSIGN_OR_RETURN(src.tensors[prefix + "diffusion." + b],
                            file->ReadFloat32(*it->second, kBufferPrefix + b));
@@ -240,7 +247,8 @@ Status LoadNormalizer(const std::string& path, int nfeats, BundleContents* out) 
   const Value& root = file->root();
   const Value* scaler = root.kind == Kind::kObject ? root.Attribute("scaler") : nullptr;
   if (!scaler || scaler->kind != Kind::kObject) {
-    return InvalidArgumentError(path + ": not a LODGE Normalizer (expected a pickled "
+    return InvalidArgumentError(path +
+                                ": not a LODGE Normalizer (expected a pickled "
                                 "dld.data.utils.preprocess.Normalizer with a 'scaler', found a " +
                                 root.Describe() + ")");
   }
@@ -254,7 +262,8 @@ Status LoadNormalizer(const std::string& path, int nfeats, BundleContents* out) 
                                   ShapeToString(v->tensor.size) + ", expected (" +
                                   std::to_string(nfeats) + ",)");
     }
-    LODGE_ASSIGN_OR_RETURN(out->tensors["normalizer." + field], file->ReadFloat32(v->tensor, field));
+    LODGE_ASSIGN_OR_RETURN(out->tensors["normalizer." + field],
+                           file->ReadFloat32(v->tensor, field));
   }
   for (float s : out->tensors["normalizer.scale_"]) {
     if (!(s != 0.0f)) return InvalidArgumentError(path + ": normalizer scale_ holds a zero");
@@ -335,7 +344,8 @@ StatusOr<ConvertReport> ConvertCheckpoints(const ConvertOptions& options,
   ConvertReport report;
   report.config = contents.config;
   report.num_tensors = static_cast<int>(contents.tensors.size());
-  report.num_global = static_cast<int>(NetworkTensorSpecs(global.config, NetworkKind::kGlobal).size());
+  report.num_global =
+      static_cast<int>(NetworkTensorSpecs(global.config, NetworkKind::kGlobal).size());
   report.num_local = static_cast<int>(NetworkTensorSpecs(local.config, NetworkKind::kLocal).size());
   LODGE_RETURN_IF_ERROR(WriteBundle(output, contents));
   return report;

@@ -11,20 +11,69 @@ namespace {
 
 // Opcodes (CPython Lib/pickletools.py).
 enum Op : uint8_t {
-  kMark = '(', kStop = '.', kPop = '0', kPopMark = '1', kDup = '2', kFloat = 'F', kInt = 'I',
-  kBinInt = 'J', kBinInt1 = 'K', kLong = 'L', kBinInt2 = 'M', kNone = 'N', kPersId = 'P',
-  kBinPersId = 'Q', kReduce = 'R', kString = 'S', kBinString = 'T', kShortBinString = 'U',
-  kUnicode = 'V', kBinUnicode = 'X', kAppend = 'a', kBuild = 'b', kGlobal = 'c', kDict = 'd',
-  kEmptyDict = '}', kAppends = 'e', kGet = 'g', kBinGet = 'h', kInst = 'i', kLongBinGet = 'j',
-  kList = 'l', kEmptyList = ']', kObj = 'o', kPut = 'p', kBinPut = 'q', kLongBinPut = 'r',
-  kSetItem = 's', kTuple = 't', kEmptyTuple = ')', kSetItems = 'u', kBinFloat = 'G',
+  kMark = '(',
+  kStop = '.',
+  kPop = '0',
+  kPopMark = '1',
+  kDup = '2',
+  kFloat = 'F',
+  kInt = 'I',
+  kBinInt = 'J',
+  kBinInt1 = 'K',
+  kLong = 'L',
+  kBinInt2 = 'M',
+  kNone = 'N',
+  kPersId = 'P',
+  kBinPersId = 'Q',
+  kReduce = 'R',
+  kString = 'S',
+  kBinString = 'T',
+  kShortBinString = 'U',
+  kUnicode = 'V',
+  kBinUnicode = 'X',
+  kAppend = 'a',
+  kBuild = 'b',
+  kGlobal = 'c',
+  kDict = 'd',
+  kEmptyDict = '}',
+  kAppends = 'e',
+  kGet = 'g',
+  kBinGet = 'h',
+  kInst = 'i',
+  kLongBinGet = 'j',
+  kList = 'l',
+  kEmptyList = ']',
+  kObj = 'o',
+  kPut = 'p',
+  kBinPut = 'q',
+  kLongBinPut = 'r',
+  kSetItem = 's',
+  kTuple = 't',
+  kEmptyTuple = ')',
+  kSetItems = 'u',
+  kBinFloat = 'G',
   // protocol 2
-  kProto = 0x80, kNewObj = 0x81, kExt1 = 0x82, kExt2 = 0x83, kExt4 = 0x84, kTuple1 = 0x85,
-  kTuple2 = 0x86, kTuple3 = 0x87, kNewTrue = 0x88, kNewFalse = 0x89, kLong1 = 0x8a,
+  kProto = 0x80,
+  kNewObj = 0x81,
+  kExt1 = 0x82,
+  kExt2 = 0x83,
+  kExt4 = 0x84,
+  kTuple1 = 0x85,
+  kTuple2 = 0x86,
+  kTuple3 = 0x87,
+  kNewTrue = 0x88,
+  kNewFalse = 0x89,
+  kLong1 = 0x8a,
   kLong4 = 0x8b,
   // protocol 3-4 (cheap to support)
-  kBinBytes = 'B', kShortBinBytes = 'C', kShortBinUnicode = 0x8c, kBinUnicode8 = 0x8d,
-  kBinBytes8 = 0x8e, kStackGlobal = 0x93, kMemoize = 0x94, kFrame = 0x95,
+  kBinBytes = 'B',
+  kShortBinBytes = 'C',
+  kShortBinUnicode = 0x8c,
+  kBinUnicode8 = 0x8d,
+  kBinBytes8 = 0x8e,
+  kStackGlobal = 0x93,
+  kMemoize = 0x94,
+  kFrame = 0x95,
 };
 
 constexpr uint64_t kMaxMemo = 1u << 26;  // far above any checkpoint (~20k entries)
@@ -48,7 +97,10 @@ struct Document {
 class Unpickler {
  public:
   Unpickler(const uint8_t* data, size_t size, std::string name, size_t max_values)
-      : p_(data), end_(data + size), begin_(data), name_(std::move(name)),
+      : p_(data),
+        end_(data + size),
+        begin_(data),
+        name_(std::move(name)),
         max_values_(max_values) {}
   ~Unpickler() { Document::Unlink(&nodes_); }  // empty after a successful Run()
 
@@ -256,8 +308,8 @@ class Unpickler {
   StatusOr<ValuePtr> PersistentLoad(const ValuePtr& pid) {
     const auto& a = pid->items;
     if (pid->kind != Kind::kTuple || a.size() != 5 || !a[0]->is_str("storage") ||
-        a[1]->kind != Kind::kGlobal || a[2]->kind != Kind::kString ||
-        a[3]->kind != Kind::kString || a[4]->kind != Kind::kInt || a[4]->int_value < 0) {
+        a[1]->kind != Kind::kGlobal || a[2]->kind != Kind::kString || a[3]->kind != Kind::kString ||
+        a[4]->kind != Kind::kInt || a[4]->int_value < 0) {
       return Error("persistent id is not a torch storage ('storage', type, key, location, numel)");
     }
     const std::string& type = a[1]->text;
@@ -275,7 +327,8 @@ class Unpickler {
   Status PushLong(const std::string& bytes) {
     if (bytes.size() > 8) return Error("integer wider than 64 bits");
     uint64_t u = 0;
-    for (size_t i = 0; i < bytes.size(); ++i) u |= static_cast<uint64_t>(static_cast<uint8_t>(bytes[i])) << (8 * i);
+    for (size_t i = 0; i < bytes.size(); ++i)
+      u |= static_cast<uint64_t>(static_cast<uint8_t>(bytes[i])) << (8 * i);
     if (!bytes.empty() && bytes.size() < 8 && (static_cast<uint8_t>(bytes.back()) & 0x80)) {
       u |= ~uint64_t{0} << (8 * bytes.size());  // sign-extend
     }
@@ -557,19 +610,32 @@ const Value* Value::Attribute(const std::string& key) const {
 
 std::string Value::Describe() const {
   switch (kind) {
-    case Kind::kNone: return "None";
-    case Kind::kBool: return "bool";
-    case Kind::kInt: return "int";
-    case Kind::kFloat: return "float";
-    case Kind::kString: return "str";
-    case Kind::kBytes: return "bytes";
-    case Kind::kTuple: return "tuple";
-    case Kind::kList: return "list";
-    case Kind::kDict: return "dict";
-    case Kind::kGlobal: return "global " + text;
-    case Kind::kObject: return "object " + text;
-    case Kind::kTensor: return "tensor";
-    case Kind::kStorage: return "storage";
+    case Kind::kNone:
+      return "None";
+    case Kind::kBool:
+      return "bool";
+    case Kind::kInt:
+      return "int";
+    case Kind::kFloat:
+      return "float";
+    case Kind::kString:
+      return "str";
+    case Kind::kBytes:
+      return "bytes";
+    case Kind::kTuple:
+      return "tuple";
+    case Kind::kList:
+      return "list";
+    case Kind::kDict:
+      return "dict";
+    case Kind::kGlobal:
+      return "global " + text;
+    case Kind::kObject:
+      return "object " + text;
+    case Kind::kTensor:
+      return "tensor";
+    case Kind::kStorage:
+      return "storage";
   }
   return "value";
 }

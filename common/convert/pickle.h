@@ -59,8 +59,19 @@ struct TensorRef {
 };
 
 enum class Kind {
-  kNone, kBool, kInt, kFloat, kString, kBytes, kTuple, kList, kDict, kGlobal, kObject,
-  kTensor, kStorage
+  kNone,
+  kBool,
+  kInt,
+  kFloat,
+  kString,
+  kBytes,
+  kTuple,
+  kList,
+  kDict,
+  kGlobal,
+  kObject,
+  kTensor,
+  kStorage
 };
 
 struct Value {
@@ -68,12 +79,12 @@ struct Value {
   bool bool_value = false;
   int64_t int_value = 0;
   double float_value = 0;
-  std::string text;  // kString, kBytes; kGlobal / kObject: "module.name"
-  std::vector<ValuePtr> items;                          // kTuple, kList; kObject: args
-  std::vector<std::pair<ValuePtr, ValuePtr>> entries;   // kDict (insertion order)
-  ValuePtr state;                                       // BUILD state (kObject, kDict)
-  TensorRef tensor;                                     // kTensor
-  std::shared_ptr<const StorageRef> storage;            // kStorage
+  std::string text;             // kString, kBytes; kGlobal / kObject: "module.name"
+  std::vector<ValuePtr> items;  // kTuple, kList; kObject: args
+  std::vector<std::pair<ValuePtr, ValuePtr>> entries;  // kDict (insertion order)
+  ValuePtr state;                                      // BUILD state (kObject, kDict)
+  TensorRef tensor;                                    // kTensor
+  std::shared_ptr<const StorageRef> storage;           // kStorage
 
   bool is_str(const std::string& s) const { return kind == Kind::kString && text == s; }
   // Dict lookup by string key; nullptr if absent or not a dict.

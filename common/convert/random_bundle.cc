@@ -1,9 +1,8 @@
 #include "common/convert/random_bundle.h"
 
 #include <cmath>
-#include <numbers>
-
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "common/bundle/schedule_buffers.h"
 #include "common/bundle/tensor_names.h"
@@ -60,9 +59,10 @@ BundleContents MakeRandomBundle(const BundleConfig& config, uint64_t seed) {
   BundleContents out;
   out.config = config;
   out.untrained = true;
-  out.provenance_json = nlohmann::json{{"random", true}, {"seed", seed},
-                                       {"weight_std", static_cast<double>(kRandomWeightStd)}}
-                            .dump();
+  out.provenance_json =
+      nlohmann::json{
+          {"random", true}, {"seed", seed}, {"weight_std", static_cast<double>(kRandomWeightStd)}}
+          .dump();
   const auto schedule = CosineScheduleBuffers();
   for (const TensorSpec& s : RequiredBundleTensors(config)) {
     int64_t numel = 1;

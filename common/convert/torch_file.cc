@@ -52,7 +52,8 @@ StatusOr<std::unique_ptr<TorchFile>> TorchFile::Open(const std::string& path) {
     }
   }
   if (pkl.empty()) {
-    return DataLossError(path + ": zip archive without <stem>/data.pkl: not written by "
+    return DataLossError(path +
+                         ": zip archive without <stem>/data.pkl: not written by "
                          "torch.save");
   }
   LODGE_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, f->ReadRecord(pkl));
@@ -108,8 +109,7 @@ StatusOr<const std::vector<uint8_t>*> TorchFile::Storage(const pickle::StorageRe
                                                          const std::string& name) {
   const auto it = storages_.find(storage.key);
   if (it != storages_.end()) return &it->second;
-  LODGE_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes,
-                         ReadRecord(stem_ + "/data/" + storage.key));
+  LODGE_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, ReadRecord(stem_ + "/data/" + storage.key));
   uint64_t expected = 0;
   if (__builtin_mul_overflow(static_cast<uint64_t>(storage.numel), uint64_t{4}, &expected) ||
       bytes.size() != expected) {
@@ -138,15 +138,13 @@ StatusOr<std::vector<float>> TorchFile::ReadFloat32(const pickle::TensorRef& t,
     }
     uint64_t span = 0;
     bad = __builtin_mul_overflow(static_cast<uint64_t>(t.size[i]), numel, &numel) ||
-          (t.size[i] > 0 &&
-           (__builtin_mul_overflow(static_cast<uint64_t>(t.size[i] - 1),
-                                   static_cast<uint64_t>(t.stride[i]), &span) ||
-            __builtin_add_overflow(last, span, &last)));
+          (t.size[i] > 0 && (__builtin_mul_overflow(static_cast<uint64_t>(t.size[i] - 1),
+                                                    static_cast<uint64_t>(t.stride[i]), &span) ||
+                             __builtin_add_overflow(last, span, &last)));
   }
   if (bad || (numel > 0 && last >= static_cast<uint64_t>(t.storage->numel))) {
     return DataLossError(path_ + ": tensor '" + name + "' lies outside its storage " +
-                         t.storage->key + " (" + std::to_string(t.storage->numel) +
-                         " elements)");
+                         t.storage->key + " (" + std::to_string(t.storage->numel) + " elements)");
   }
   LODGE_ASSIGN_OR_RETURN(const std::vector<uint8_t>* bytes, Storage(*t.storage, name));
   std::vector<float> out(static_cast<size_t>(numel));

@@ -12,7 +12,8 @@ Status CheckIndexList(const std::vector<int32_t>& v, int limit, const std::strin
     if (v[i] < 0 || v[i] >= limit)
       return InvalidArgumentError(what + ": index " + std::to_string(v[i]) + " outside [0, " +
                                   std::to_string(limit) + ")");
-    if (i > 0 && v[i] <= v[i - 1]) return InvalidArgumentError(what + ": indices not sorted and unique");
+    if (i > 0 && v[i] <= v[i - 1])
+      return InvalidArgumentError(what + ": indices not sorted and unique");
   }
   return OkStatus();
 }
@@ -23,8 +24,9 @@ Status ValidateConstraint(const Constraint& c, const char* what) {
   const std::string w(what);
   if (c.frames <= 0 || c.channels <= 0) return InvalidArgumentError(w + ": empty window");
   if (c.value.size() != static_cast<size_t>(c.frames) * static_cast<size_t>(c.channels))
-    return InvalidArgumentError(w + ": value has " + std::to_string(c.value.size()) + " floats, expected " +
-                                std::to_string(c.frames) + "x" + std::to_string(c.channels));
+    return InvalidArgumentError(w + ": value has " + std::to_string(c.value.size()) +
+                                " floats, expected " + std::to_string(c.frames) + "x" +
+                                std::to_string(c.channels));
   LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.hard_rows, c.frames, w + " hard rows"));
   LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.soft_rows, c.frames, w + " soft rows"));
   LODGE_RETURN_IF_ERROR(CheckIndexList(c.mask.dims, c.channels, w + " dims"));
@@ -39,8 +41,8 @@ Status ValidateConstraint(const Constraint& c, const char* what) {
     for (int32_t r : *rows)
       for (int32_t d : c.mask.dims)
         if (!std::isfinite(c.value[static_cast<size_t>(r) * c.channels + d]))
-          return InvalidArgumentError(w + ": non-finite value at row " + std::to_string(r) + ", dim " +
-                                      std::to_string(d));
+          return InvalidArgumentError(w + ": non-finite value at row " + std::to_string(r) +
+                                      ", dim " + std::to_string(d));
   return OkStatus();
 }
 
@@ -52,8 +54,8 @@ std::vector<uint8_t> DenseMask(const ConstraintMask& mask, int frames, int chann
   return m;
 }
 
-void PasteRows(const std::vector<int32_t>& rows, const std::vector<int32_t>& dims, const float* value,
-               int channels, float* x) {
+void PasteRows(const std::vector<int32_t>& rows, const std::vector<int32_t>& dims,
+               const float* value, int channels, float* x) {
   for (int32_t r : rows) {
     const int64_t base = int64_t{r} * channels;
     for (int32_t d : dims) x[base + d] = value[base + d];

@@ -29,7 +29,8 @@ struct ConstraintMask {
   std::vector<int32_t> pinned_rows;  // sorted, unique, a subset of hard_rows
   bool empty() const { return dims.empty() || (hard_rows.empty() && soft_rows.empty()); }
   int64_t num_entries() const {
-    return static_cast<int64_t>(hard_rows.size() + soft_rows.size()) * static_cast<int64_t>(dims.size());
+    return static_cast<int64_t>(hard_rows.size() + soft_rows.size()) *
+           static_cast<int64_t>(dims.size());
   }
 };
 

@@ -9,7 +9,8 @@ void GlobalDenoiser::SetMusic(const float* music) {
   music_ = net_.EncodeMusic(ConstMatrixMap(music, net_.config().seq_len, net_.config().cond_dim));
 }
 
-void GlobalDenoiser::Predict(const float* x_t, int t, bool conditional, const float* /*style_noise*/, float* out) {
+void GlobalDenoiser::Predict(const float* x_t, int t, bool conditional,
+                             const float* /*style_noise*/, float* out) {
   const int c = channels();
   net_.Forward(ConstMatrixMap(x_t, frames_, c), t, conditional ? &music_ : nullptr, scratch_,
                MatrixMap(out, frames_, c));
@@ -23,10 +24,11 @@ void LocalDenoiser::SetWindow(const float* music, int genre) {
   genre_ = genre;
 }
 
-void LocalDenoiser::Predict(const float* x_t, int t, bool conditional, const float* style_noise, float* out) {
+void LocalDenoiser::Predict(const float* x_t, int t, bool conditional, const float* style_noise,
+                            float* out) {
   const int c = channels();
-  net_.Forward(ConstMatrixMap(x_t, frames_, c), t, conditional ? &music_ : nullptr, genre_, style_noise, scratch_,
-               MatrixMap(out, frames_, c));
+  net_.Forward(ConstMatrixMap(x_t, frames_, c), t, conditional ? &music_ : nullptr, genre_,
+               style_noise, scratch_, MatrixMap(out, frames_, c));
 }
 
 void GlobalDenoiser::PrepareSteps(const std::vector<int>& timesteps) {

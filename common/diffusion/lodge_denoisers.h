@@ -26,7 +26,8 @@ class GlobalDenoiser final : public Denoiser {
   int frames() const override { return frames_; }
   int channels() const override { return net_.config().nfeats; }
   int style_dim() const override { return 0; }
-  void Predict(const float* x_t, int t, bool conditional, const float* style_noise, float* out) override;
+  void Predict(const float* x_t, int t, bool conditional, const float* style_noise,
+               float* out) override;
   void PrepareSteps(const std::vector<int>& timesteps) override;
 
  private:
@@ -44,7 +45,8 @@ class LocalDenoiser final : public Denoiser {
   int frames() const override { return frames_; }
   int channels() const override { return net_.config().nfeats; }
   int style_dim() const override { return net_.config().style_dim; }
-  void Predict(const float* x_t, int t, bool conditional, const float* style_noise, float* out) override;
+  void Predict(const float* x_t, int t, bool conditional, const float* style_noise,
+               float* out) override;
   void PrepareSteps(const std::vector<int>& timesteps) override;
 
  private:

@@ -41,7 +41,9 @@ float GuidanceWeight(const SamplerOptions& o, int step, int total_steps, int t, 
       // np.linspace(0, 2w, K)[k] = k * (2w / (K - 1)) in float64, clipped at w, then used as a
       // float32 scalar by torch.
       const double end = kRampEndFactor * o.guidance_weight;
-      const double v = total_steps > 1 ? (step == total_steps - 1 ? end : step * (end / (total_steps - 1))) : 0.0;
+      const double v = total_steps > 1
+                           ? (step == total_steps - 1 ? end : step * (end / (total_steps - 1)))
+                           : 0.0;
       return static_cast<float>(std::min<double>(v, o.guidance_weight));
     }
     case GuidanceSchedule::kDdpmClip:
@@ -52,20 +54,28 @@ float GuidanceWeight(const SamplerOptions& o, int step, int total_steps, int t, 
 }
 
 Sampler::Sampler(int frames, int channels, int style_dim)
-    : frames_(frames), channels_(channels), style_dim_(style_dim),
+    : frames_(frames),
+      channels_(channels),
+      style_dim_(style_dim),
       size_(static_cast<int64_t>(frames) * channels),
-      x_(static_cast<size_t>(size_)), x0_(static_cast<size_t>(size_)), unc_(static_cast<size_t>(size_)),
-      cond_(static_cast<size_t>(size_)), z_(static_cast<size_t>(size_)), q_(static_cast<size_t>(size_)),
+      x_(static_cast<size_t>(size_)),
+      x0_(static_cast<size_t>(size_)),
+      unc_(static_cast<size_t>(size_)),
+      cond_(static_cast<size_t>(size_)),
+      z_(static_cast<size_t>(size_)),
+      q_(static_cast<size_t>(size_)),
       style_(static_cast<size_t>(std::max(style_dim, 0))) {}
 
 int Sampler::NumSteps(const SamplerOptions& options, int num_timesteps) {
   return options.kind == SamplerKind::kDdim ? options.steps : num_timesteps;
 }
 
-void Sampler::GuidedX0(Denoiser& d, const random::NoiseKey& noise, int step, int t, float w, bool clip) {
+void Sampler::GuidedX0(Denoiser& d, const random::NoiseKey& noise, int step, int t, float w,
+                       bool clip) {
   const float* style = nullptr;
   if (style_dim_ > 0) {
-    random::FillNoise(noise, random::NoiseStream::kStyle, 2 * int64_t{step}, style_dim_, style_.data());
+    random::FillNoise(noise, random::NoiseStream::kStyle, 2 * int64_t{step}, style_dim_,
+                      style_.data());
     style = style_.data();
   }
   d.Predict(x_.data(), t, /*conditional=*/false, style, unc_.data());
@@ -74,7 +84,8 @@ void Sampler::GuidedX0(Denoiser& d, const random::NoiseKey& noise, int step, int
     std::copy(unc_.begin(), unc_.end(), x0_.begin());
   } else {
     if (style_dim_ > 0) {
-      random::FillNoise(noise, random::NoiseStream::kStyle, 2 * int64_t{step} + 1, style_dim_, style_.data());
+      random::FillNoise(noise, random::NoiseStream::kStyle, 2 * int64_t{step} + 1, style_dim_,
+                        style_.data());
     }
     d.Predict(x_.data(), t, /*conditional=*/true, style, cond_.data());
     for (int64_t i = 0; i < size_; ++i) x0_[i] = unc_[i] + (cond_[i] - unc_[i]) * w;
@@ -83,16 +94,17 @@ void Sampler::GuidedX0(Denoiser& d, const random::NoiseKey& noise, int step, int
     for (float& v : x0_) v = std::clamp(v, -1.0f, 1.0f);
 }
 
-Status Sampler::Run(const DiffusionSchedule& schedule, Denoiser& denoiser, const SamplerOptions& options,
-                    const Constraint* constraint, const random::NoiseKey& noise, float* out,
-                    const StepObserver& observer) {
+Status Sampler::Run(const DiffusionSchedule& schedule, Denoiser& denoiser,
+                    const SamplerOptions& options, const Constraint* constraint,
+                    const random::NoiseKey& noise, float* out, const StepObserver& observer) {
   LODGE_RETURN_IF_ERROR(ValidateSamplerOptions(options));
-  if (denoiser.frames() != frames_ || denoiser.channels() != channels_ || denoiser.style_dim() != style_dim_)
+  if (denoiser.frames() != frames_ || denoiser.channels() != channels_ ||
+      denoiser.style_dim() != style_dim_)
     return InvalidArgumentError("sampler: denoiser shape differs from the sampler's buffers");
   if (constraint != nullptr) {
     if (constraint->frames != frames_ || constraint->channels != channels_)
-      return InvalidArgumentError("sampler: constraint is " + std::to_string(constraint->frames) + "x" +
-                                  std::to_string(constraint->channels) + ", window is " +
+      return InvalidArgumentError("sampler: constraint is " + std::to_string(constraint->frames) +
+                                  "x" + std::to_string(constraint->channels) + ", window is " +
                                   std::to_string(frames_) + "x" + std::to_string(channels_));
     LODGE_RETURN_IF_ERROR(ValidateConstraint(*constraint, "sampler constraint"));
   }
@@ -103,12 +115,14 @@ Status Sampler::Run(const DiffusionSchedule& schedule, Denoiser& denoiser, const
                       : RunDdpm(schedule, denoiser, options, constraint, noise, out, observer);
   LODGE_RETURN_IF_ERROR(status);
   if (constraint != nullptr)
-    PasteRows(constraint->mask.pinned_rows, constraint->mask.dims, constraint->value.data(), channels_, out);
+    PasteRows(constraint->mask.pinned_rows, constraint->mask.dims, constraint->value.data(),
+              channels_, out);
   return OkStatus();
 }
 
-Status Sampler::RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o, const Constraint* c,
-                        const random::NoiseKey& noise, float* out, const StepObserver& observer) {
+Status Sampler::RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o,
+                        const Constraint* c, const random::NoiseKey& noise, float* out,
+                        const StepObserver& observer) {
   const std::vector<int> times = DdimTimesteps(o.steps, s.num_timesteps);
   const double soft_threshold = kDdimSoftThresholdScale * (1.0 - static_cast<double>(o.soft));
   // The cond and uncond passes of every step: their step-invariant work in one batch.
@@ -139,15 +153,17 @@ Status Sampler::RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOp
       x_[i] = x0_[i] * san + cc * eps + sigma * z_[i];
     }
     if (c != nullptr) {
-      if (t > soft_threshold) PasteRows(c->mask.soft_rows, c->mask.dims, c->value.data(), channels_, x_.data());
+      if (t > soft_threshold)
+        PasteRows(c->mask.soft_rows, c->mask.dims, c->value.data(), channels_, x_.data());
       PasteRows(c->mask.hard_rows, c->mask.dims, c->value.data(), channels_, x_.data());
     }
   }
   return InternalError("sampler: DDIM timesteps did not end at -1");
 }
 
-Status Sampler::RunDdpm(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o, const Constraint* c,
-                        const random::NoiseKey& noise, float* out, const StepObserver& observer) {
+Status Sampler::RunDdpm(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o,
+                        const Constraint* c, const random::NoiseKey& noise, float* out,
+                        const StepObserver& observer) {
   const int n = s.num_timesteps;
   const double soft_threshold = static_cast<double>(n) * (1.0 - static_cast<double>(o.soft));
   int64_t q_calls = 0;

@@ -46,14 +46,15 @@ namespace lodge::diffusion {
 std::vector<int> DdimTimesteps(int steps, int num_timesteps);
 
 // The guidance weight of step `step` (0-based) of `total_steps`, at timestep t.
-float GuidanceWeight(const SamplerOptions& options, int step, int total_steps, int t, int num_timesteps);
+float GuidanceWeight(const SamplerOptions& options, int step, int total_steps, int t,
+                     int num_timesteps);
 
 // Passed to the observer after each network evaluation pair.
 struct StepInfo {
-  int step = 0;           // 0-based
-  int total = 0;          // number of steps of this run
-  int t = 0;              // timestep of the network call
-  float weight = 0;       // guidance weight used
+  int step = 0;                 // 0-based
+  int total = 0;                // number of steps of this run
+  int t = 0;                    // timestep of the network call
+  float weight = 0;             // guidance weight used
   const float* x_in = nullptr;  // (frames, channels) the x fed to the network
   const float* x0 = nullptr;    // (frames, channels) clamped guided x0 prediction
 };
@@ -76,11 +77,14 @@ class Sampler {
 
  private:
   // x0 = clamp(unc + (cond - unc) * w); draws the two style noises of this step first.
-  void GuidedX0(Denoiser& denoiser, const random::NoiseKey& noise, int step, int t, float w, bool clip);
-  Status RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o, const Constraint* c,
-                 const random::NoiseKey& noise, float* out, const StepObserver& observer);
-  Status RunDdpm(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o, const Constraint* c,
-                 const random::NoiseKey& noise, float* out, const StepObserver& observer);
+  void GuidedX0(Denoiser& denoiser, const random::NoiseKey& noise, int step, int t, float w,
+                bool clip);
+  Status RunDdim(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o,
+                 const Constraint* c, const random::NoiseKey& noise, float* out,
+                 const StepObserver& observer);
+  Status RunDdpm(const DiffusionSchedule& s, Denoiser& d, const SamplerOptions& o,
+                 const Constraint* c, const random::NoiseKey& noise, float* out,
+                 const StepObserver& observer);
 
   int frames_, channels_, style_dim_;
   int64_t size_;

@@ -10,7 +10,9 @@ StatusOr<SamplerKind> ParseSamplerKind(const std::string& text, const std::strin
   return InvalidArgumentError(flag + ": unknown sampler '" + text + "' (expected ddim|ddpm)");
 }
 
-const char* SamplerKindName(SamplerKind kind) { return kind == SamplerKind::kDdpm ? "ddpm" : "ddim"; }
+const char* SamplerKindName(SamplerKind kind) {
+  return kind == SamplerKind::kDdpm ? "ddpm" : "ddim";
+}
 
 Status ValidateSamplerOptions(const SamplerOptions& o) {
   if (o.kind == SamplerKind::kDdim && (o.steps < 1 || o.steps > 1000))
@@ -19,7 +21,8 @@ Status ValidateSamplerOptions(const SamplerOptions& o) {
     return InvalidArgumentError("sampler soft: " + std::to_string(o.soft) + " outside [0, 1]");
   if (!std::isfinite(o.guidance_weight) || o.guidance_weight < 0.0f)
     return InvalidArgumentError("sampler guidance weight: must be finite and >= 0");
-  if (!std::isfinite(o.eta) || o.eta < 0.0f) return InvalidArgumentError("sampler eta: must be finite and >= 0");
+  if (!std::isfinite(o.eta) || o.eta < 0.0f)
+    return InvalidArgumentError("sampler eta: must be finite and >= 0");
   return OkStatus();
 }
 

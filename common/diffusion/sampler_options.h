@@ -26,7 +26,8 @@ enum class GuidanceSchedule : int {
   kConstant = 0,  // w every step (global ddim_sample: self.guidance_weight)
   kRamp = 1,      // DDIM step k of K: min(linspace(0, 2w, K)[k], w) (inpaint_soft_ddim), k = 0 is
                   // w = 0, purely unconditional
-  kDdpmClip = 2,  // DDPM: w for t >= 0.1*1000, min(w, 1) below (p_mean_variance "guidance clipping")
+  kDdpmClip =
+      2,  // DDPM: w for t >= 0.1*1000, min(w, 1) below (p_mean_variance "guidance clipping")
 };
 
 struct SamplerOptions {
@@ -36,12 +37,13 @@ struct SamplerOptions {
   int steps = 50;
   float eta = 1.0f;              // ddim_sample: eta = 1
   float guidance_weight = 2.0f;  // GaussianDiffusion guidance_weight (configs: 2)
-  GuidanceSchedule guidance = GuidanceSchedule::kRamp;  // local inpaint_soft_ddim; global: kConstant
+  GuidanceSchedule guidance =
+      GuidanceSchedule::kRamp;  // local inpaint_soft_ddim; global: kConstant
   // Fraction of steps with soft-cue pasting (infer_lodge.py --soft; README command 1.0; argparse
   // default 0.0). DDIM: paste soft rows while t > 50*(1 - soft) in timestep units (official
   // quirk); DDPM: paste q_sample(value, i-1) while i > 1000*(1 - soft).
   float soft = 1.0f;
-  bool clip_x0 = true;           // clip_denoised = True: x0 clamped to [-1, 1]
+  bool clip_x0 = true;  // clip_denoised = True: x0 clamped to [-1, 1]
 };
 
 // InvalidArgument naming the option for steps < 1 (DDIM), soft outside [0, 1], non-finite values.

@@ -7,7 +7,8 @@ namespace lodge::diffusion {
 StatusOr<DiffusionSchedule> DiffusionSchedule::FromBundle(const bundle::Bundle& bundle,
                                                           const std::string& prefix) {
   const std::string base = prefix + ".diffusion.";
-  LODGE_ASSIGN_OR_RETURN(const bundle::ConstTensor ac, bundle.Tensor(base + "alphas_cumprod", {kOfficialTimesteps}));
+  LODGE_ASSIGN_OR_RETURN(const bundle::ConstTensor ac,
+                         bundle.Tensor(base + "alphas_cumprod", {kOfficialTimesteps}));
   DiffusionSchedule s;
   s.num_timesteps = static_cast<int>(ac.num_elements());
   const std::pair<const char*, std::vector<float>*> tables[] = {
@@ -31,10 +32,12 @@ StatusOr<DiffusionSchedule> DiffusionSchedule::FromBundle(const bundle::Bundle& 
 
 Status DiffusionSchedule::Validate(const std::string& what) const {
   const size_t n = static_cast<size_t>(num_timesteps);
-  if (num_timesteps < 2) return InvalidArgumentError(what + ": schedule needs at least 2 timesteps");
-  for (const auto* v : {&alphas_cumprod, &sqrt_alphas_cumprod, &sqrt_one_minus_alphas_cumprod,
-                        &sqrt_recip_alphas_cumprod, &sqrt_recipm1_alphas_cumprod, &posterior_mean_coef1,
-                        &posterior_mean_coef2, &posterior_log_variance_clipped}) {
+  if (num_timesteps < 2)
+    return InvalidArgumentError(what + ": schedule needs at least 2 timesteps");
+  for (const auto* v :
+       {&alphas_cumprod, &sqrt_alphas_cumprod, &sqrt_one_minus_alphas_cumprod,
+        &sqrt_recip_alphas_cumprod, &sqrt_recipm1_alphas_cumprod, &posterior_mean_coef1,
+        &posterior_mean_coef2, &posterior_log_variance_clipped}) {
     if (v->size() != n) return InvalidArgumentError(what + ": schedule tables differ in length");
     for (float x : *v)
       if (!std::isfinite(x)) return DataLossError(what + ": non-finite schedule value");

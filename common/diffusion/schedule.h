@@ -36,7 +36,8 @@ struct DiffusionSchedule {
 
   // NotFound / InvalidArgument naming the tensor when a buffer is missing or of the wrong size;
   // DataLoss when alphas_cumprod is not in (0, 1] and non-increasing.
-  static StatusOr<DiffusionSchedule> FromBundle(const bundle::Bundle& bundle, const std::string& prefix);
+  static StatusOr<DiffusionSchedule> FromBundle(const bundle::Bundle& bundle,
+                                                const std::string& prefix);
   // Checks sizes and alphas_cumprod as above; `what` names the source in errors.
   Status Validate(const std::string& what) const;
 };

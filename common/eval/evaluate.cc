@@ -9,9 +9,9 @@
 #include <map>
 
 #include "common/base/file_util.h"
-#include "common/base/parallel_for.h"
 #include "common/base/logging.h"
 #include "common/base/npy.h"
+#include "common/base/parallel_for.h"
 #include "common/base/sha256.h"
 #include "common/eval/beat_align.h"
 #include "common/eval/foot.h"

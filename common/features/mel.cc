@@ -44,8 +44,9 @@ StatusOr<MatrixRM> MelFilterbank(double sr, int n_fft, const MelOptions& options
   }
   const double fmax = options.fmax > 0 ? options.fmax : sr / 2;
   if (!(options.fmin >= 0) || !(options.fmin < fmax)) {
-    return InvalidArgumentError("mel filterbank: need 0 <= fmin < fmax (fmin=" +
-                                std::to_string(options.fmin) + ", fmax=" + std::to_string(fmax) + ")");
+    return InvalidArgumentError(
+        "mel filterbank: need 0 <= fmin < fmax (fmin=" + std::to_string(options.fmin) +
+        ", fmax=" + std::to_string(fmax) + ")");
   }
   const int n_mels = options.n_mels;
   const int n_bins = 1 + n_fft / 2;
@@ -123,7 +124,8 @@ MatrixRM ApplyRows(const MatrixRM& power, const MatrixRM& filterbank, bool squar
               static_cast<long long>(power.cols()), static_cast<long long>(filterbank.cols()));
   const MelProjector mel(filterbank);
   MatrixRM out(power.rows(), filterbank.rows());
-  for (Eigen::Index t = 0; t < power.rows(); ++t) mel.Apply(power.row(t).data(), square, out.row(t).data());
+  for (Eigen::Index t = 0; t < power.rows(); ++t)
+    mel.Apply(power.row(t).data(), square, out.row(t).data());
   return out;
 }
 

@@ -5,9 +5,9 @@
 #include <thread>
 
 #include "common/audio/audio_file.h"
-#include "common/base/huge_pages.h"
 #include "common/audio/resample.h"
 #include "common/audio/stft.h"
+#include "common/base/huge_pages.h"
 #include "common/beat/beat_track.h"
 #include "common/beat/tempo.h"
 #include "common/chroma/chroma_cens.h"
@@ -32,8 +32,8 @@ struct TempoBranch {
 TempoBranch RunTempoBranch(std::span<const float> mono, int sample_rate, int num_threads) {
   TempoBranch out;
   const auto n_mono = static_cast<int64_t>(mono.size());
-  HugeBuffer<float> y(static_cast<size_t>(
-      audio::LibrosaResampledLength(n_mono, sample_rate, kTempoSampleRate)));
+  HugeBuffer<float> y(
+      static_cast<size_t>(audio::LibrosaResampledLength(n_mono, sample_rate, kTempoSampleRate)));
   if (Status st = audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kTempoSampleRate,
                                              false, {}, y.data());
       !st.ok()) {
@@ -66,8 +66,9 @@ StatusOr<LibrosaCompat> ParseLibrosaCompat(std::string_view text) {
   if (text == "0.7.2") return LibrosaCompat::k0_7_2;
   if (text == "0.8.1" || text == "0.9.2" || text == "0.10.1" || text == "0.10.2" ||
       text == "0.10.2.post1" || text == "0.11.0") {
-    return UnimplementedError("--librosa-compat " + std::string(text) +
-                              ": only 0.7.2 (the version LODGE's models were trained with) is implemented");
+    return UnimplementedError(
+        "--librosa-compat " + std::string(text) +
+        ": only 0.7.2 (the version LODGE's models were trained with) is implemented");
   }
   return InvalidArgumentError("--librosa-compat: unknown librosa version '" + std::string(text) +
                               "' (supported: 0.7.2)");
@@ -139,8 +140,8 @@ StatusOr<HugeBuffer<float>> LoadAt15360(std::span<const float> mono, int sample_
   ro.filter = audio::ResampleFilter::kKaiserBest;
   ro.num_threads = num_threads;
   const auto n_mono = static_cast<int64_t>(mono.size());
-  HugeBuffer<float> y(static_cast<size_t>(
-      audio::LibrosaResampledLength(n_mono, sample_rate, kSampleRate)));
+  HugeBuffer<float> y(
+      static_cast<size_t>(audio::LibrosaResampledLength(n_mono, sample_rate, kSampleRate)));
   LODGE_RETURN_IF_ERROR(audio::LibrosaResampleInto(mono.data(), n_mono, sample_rate, kSampleRate,
                                                    false, ro, y.data()));
   return y;
@@ -156,15 +157,13 @@ StatusOr<double> SpectralFeatures(std::span<const float> y, int threads, MusicFe
   OnsetStrengthOptions oo;  // fmax 11025: the 0.7.2 quirk
   MelOptions onset_mo;
   onset_mo.fmax = oo.fmax;
-  LODGE_ASSIGN_OR_RETURN(MatrixRM onset_fb,
-                         MelFilterbank(kSampleRate, kNFft, onset_mo));
+  LODGE_ASSIGN_OR_RETURN(MatrixRM onset_fb, MelFilterbank(kSampleRate, kNFft, onset_mo));
   LODGE_ASSIGN_OR_RETURN(MatrixRM mfcc_fb, MelFilterbank(kSampleRate, kNFft));  // sr/2
   const MelProjector onset_mel(std::move(onset_fb)), mfcc_mel(std::move(mfcc_fb));
   const auto n_y = static_cast<int64_t>(y.size());
   const int stft_threads = audio::MagnitudeWorkers(n_y, so, threads);
   std::vector<chroma::TuningEstimator> tuning(
-      static_cast<size_t>(stft_threads),
-      chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
+      static_cast<size_t>(stft_threads), chroma::TuningEstimator(kSampleRate, kNFft, kNumChroma));
   const int nb = kNFft / 2 + 1;
   const int64_t frames = audio::NumStftFrames(n_y, so);
   HugeBuffer<float> onset_buf(static_cast<size_t>(frames * onset_mel.n_mels()));
@@ -273,7 +272,8 @@ StatusOr<MusicFeatures> ComputeMusicFeaturesFromSamples(std::span<const float> m
     out.onset_env_22050 = std::move(tempo.env);
   }
   out.start_bpm = *start_bpm;
-  auto beats = beat::BeatTrack(out.onset_env, kSampleRate, kHopLength, out.start_bpm, kBeatTightness);
+  auto beats =
+      beat::BeatTrack(out.onset_env, kSampleRate, kHopLength, out.start_bpm, kBeatTightness);
   if (!beats.ok()) return beats.status().WithContext(ctx);
   out.tempo_bpm = beats->tempo;
   out.beat_frames = std::move(beats->beat_frames);

@@ -53,9 +53,9 @@ inline constexpr int kNumMfcc = 20;
 inline constexpr int kNumChroma = 12;
 inline constexpr int kColOnsetEnv = 0;
 inline constexpr int kColMfcc = 1;
-inline constexpr int kColChroma = kColMfcc + kNumMfcc;      // 21
-inline constexpr int kColPeak = kColChroma + kNumChroma;    // 33
-inline constexpr int kColBeat = kColPeak + 1;               // 34
+inline constexpr int kColChroma = kColMfcc + kNumMfcc;    // 21
+inline constexpr int kColPeak = kColChroma + kNumChroma;  // 33
+inline constexpr int kColBeat = kColPeak + 1;             // 34
 // librosa.load default rate (the start_bpm fallback load) and beat_track tightness (LODGE).
 inline constexpr int kTempoSampleRate = 22050;
 inline constexpr double kBeatTightness = 100.0;
@@ -82,19 +82,19 @@ struct MusicFeatureOptions {
 };
 
 struct MusicFeatures {
-  MatrixRMd feat;                 // (T, 35) float64, column layout above
-  std::vector<float> onset_env;   // (T) onset strength at 15360 Hz
-  MatrixRM mfcc;                  // (T, 20)
-  MatrixRMd chroma;               // (T, 12) chroma_cens
+  MatrixRMd feat;                // (T, 35) float64, column layout above
+  std::vector<float> onset_env;  // (T) onset strength at 15360 Hz
+  MatrixRM mfcc;                 // (T, 20)
+  MatrixRMd chroma;              // (T, 12) chroma_cens
   std::vector<int64_t> peak_frames;
   std::vector<int64_t> beat_frames;
-  double tempo_bpm = 0;           // beat_track's tempo at 30 fps
-  double start_bpm = 0;           // the prior centre used for it
-  std::string start_bpm_source;   // "option", "aist_name", "tempo_22050"
+  double tempo_bpm = 0;                // beat_track's tempo at 30 fps
+  double start_bpm = 0;                // the prior centre used for it
+  std::string start_bpm_source;        // "option", "aist_name", "tempo_22050"
   std::vector<float> onset_env_22050;  // the fallback's envelope (empty otherwise)
   int native_sample_rate = 0;
-  int64_t num_samples = 0;        // at 15360 Hz, after librosa's fix_length
-  double duration_s = 0;          // num_samples / 15360
+  int64_t num_samples = 0;  // at 15360 Hz, after librosa's fix_length
+  double duration_s = 0;    // num_samples / 15360
 
   int64_t num_frames() const { return feat.rows(); }
   MatrixRM ToFloat32() const { return feat.cast<float>(); }

@@ -6,8 +6,8 @@
 #include <string>
 #include <utility>
 
-#include "common/base/huge_pages.h"
 #include "common/audio/stft.h"
+#include "common/base/huge_pages.h"
 #include "common/features/mel.h"
 #include "common/features/spectral.h"
 
@@ -118,7 +118,8 @@ StatusOr<std::vector<int64_t>> PeakPick(std::span<const float> x, const PeakPick
   for (int64_t i = 0; i < n; ++i) {
     // Moving max over [i - pre_max, i + post_max), truncated at the ends.
     float mx = x[i];
-    for (int64_t j = std::max<int64_t>(0, i - o.pre_max); j < std::min<int64_t>(n, i + o.post_max); ++j)
+    for (int64_t j = std::max<int64_t>(0, i - o.pre_max); j < std::min<int64_t>(n, i + o.post_max);
+         ++j)
       mx = std::max(mx, x[j]);
     const float v = x[i];
     if (v != mx || v == 0.0f) continue;

@@ -15,16 +15,19 @@ void PowerToDb(MatrixRM* s, const PowerToDbOptions& options) {
 
 void PowerToDb(Eigen::Ref<MatrixRM> s_ref, const PowerToDbOptions& options) {
   Eigen::Ref<MatrixRM>* s = &s_ref;
-  LODGE_CHECK(s_ref.rows() <= 1 || s_ref.outerStride() == s_ref.cols(), "PowerToDb needs a contiguous matrix");
+  LODGE_CHECK(s_ref.rows() <= 1 || s_ref.outerStride() == s_ref.cols(),
+              "PowerToDb needs a contiguous matrix");
   // numpy value-based casting: the python-float constants become float32 against a float32 array.
   const float amin = static_cast<float>(options.amin);
   const float ref_db = static_cast<float>(
-      10.0 * static_cast<float>(std::log10(std::max(static_cast<double>(amin), std::fabs(options.ref)))));
+      10.0 *
+      static_cast<float>(std::log10(std::max(static_cast<double>(amin), std::fabs(options.ref)))));
   float* d = s->data();
   const Eigen::Index n = s->size();
   float max_db = -INFINITY;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const float log10f_v = static_cast<float>(std::log10(static_cast<double>(std::max(amin, d[i]))));
+    const float log10f_v =
+        static_cast<float>(std::log10(static_cast<double>(std::max(amin, d[i]))));
     float v = 10.0f * log10f_v;
     v -= ref_db;
     d[i] = v;

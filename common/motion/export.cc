@@ -37,18 +37,24 @@ StatusOr<ExportFormat> ParseExportFormat(const std::string& text) {
 
 const char* ExportFormatName(ExportFormat format) {
   switch (format) {
-    case ExportFormat::kBvh: return "bvh";
-    case ExportFormat::kSmplxNpz: return "smplx-npz";
-    case ExportFormat::kJoints: return "joints";
+    case ExportFormat::kBvh:
+      return "bvh";
+    case ExportFormat::kSmplxNpz:
+      return "smplx-npz";
+    case ExportFormat::kJoints:
+      return "joints";
   }
   return "?";
 }
 
 const char* ExportFormatExtension(ExportFormat format) {
   switch (format) {
-    case ExportFormat::kBvh: return ".bvh";
-    case ExportFormat::kSmplxNpz: return ".npz";
-    case ExportFormat::kJoints: return ".npy";
+    case ExportFormat::kBvh:
+      return ".bvh";
+    case ExportFormat::kSmplxNpz:
+      return ".npz";
+    case ExportFormat::kJoints:
+      return ".npy";
   }
   return "";
 }
@@ -88,7 +94,8 @@ Status WriteSmplxNpz(const std::string& path, const Skeleton& skeleton, const Mo
       for (int c = 0; c < 3; ++c) transl[3 * t + c] = root[c];
       Rot6dToAxisAngle(motion.rot6d(t, 0), &global_orient[3 * t]);
     }
-    for (int j = 1; j < kNumBodyJoints; ++j) Rot6dToAxisAngle(motion.rot6d(t, j), &body_pose[63 * t + 3 * (j - 1)]);
+    for (int j = 1; j < kNumBodyJoints; ++j)
+      Rot6dToAxisAngle(motion.rot6d(t, j), &body_pose[63 * t + 3 * (j - 1)]);
     float* pose = &poses[kAmassPoseDims * t];
     std::copy_n(&global_orient[3 * t], 3, pose);
     std::copy_n(&body_pose[63 * t], 63, pose + 3);
@@ -131,7 +138,8 @@ std::string JointsJson(const FkResult& fk) {
     for (int k = 0; k < kNumBodyJoints; ++k) {
       nlohmann::json p = nlohmann::json::array();
       for (int c = 0; c < 3; ++c)
-        p.push_back(std::round(fk.joints[(t * kNumBodyJoints + k) * 3 + c] / kJsonQuantum) * kJsonQuantum);
+        p.push_back(std::round(fk.joints[(t * kNumBodyJoints + k) * 3 + c] / kJsonQuantum) *
+                    kJsonQuantum);
       f.push_back(std::move(p));
     }
     frames.push_back(std::move(f));
@@ -147,7 +155,8 @@ StatusOr<std::vector<std::string>> WriteJoints(const std::string& path, const Sk
   const FkResult fk = ForwardKinematics(skeleton, motion);
   const std::string stem = JointsStem(path);
   const std::string npy = stem + ".npy", json = stem + ".json";
-  LODGE_RETURN_IF_ERROR(WriteNpy(npy, MakeNpyFloat32({fk.frames, kNumBodyJoints, 3}, fk.joints.data())));
+  LODGE_RETURN_IF_ERROR(
+      WriteNpy(npy, MakeNpyFloat32({fk.frames, kNumBodyJoints, 3}, fk.joints.data())));
   LODGE_RETURN_IF_ERROR(WriteFileAtomically(json, JointsJson(fk)));
   return std::vector<std::string>{npy, json};
 }

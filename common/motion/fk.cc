@@ -20,7 +20,8 @@ inline void MatMul3(const float* A, const float* B, float* C) {
 }  // namespace
 
 void BatchRodrigues(const float aa[3], float R[9]) {
-  const float s0 = aa[0] + kRodriguesShift, s1 = aa[1] + kRodriguesShift, s2 = aa[2] + kRodriguesShift;
+  const float s0 = aa[0] + kRodriguesShift, s1 = aa[1] + kRodriguesShift,
+              s2 = aa[2] + kRodriguesShift;
   const float angle = std::sqrt(std::fma(s2, s2, std::fma(s1, s1, s0 * s0)));
   const float rx = aa[0] / angle, ry = aa[1] / angle, rz = aa[2] / angle;
   const float c = std::cos(angle), s = std::sin(angle);
@@ -48,10 +49,12 @@ void ChainFrame(const Skeleton& skeleton, const float* local_rot, const float ro
       for (int c = 0; c < 3; ++c) t[j][c] = J[3 * j + c];
       continue;
     }
-    const float rel[3] = {J[3 * j] - J[3 * p], J[3 * j + 1] - J[3 * p + 1], J[3 * j + 2] - J[3 * p + 2]};
+    const float rel[3] = {J[3 * j] - J[3 * p], J[3 * j + 1] - J[3 * p + 1],
+                          J[3 * j + 2] - J[3 * p + 2]};
     MatMul3(G[p], Rl, G[j]);
     for (int c = 0; c < 3; ++c)
-      t[j][c] = ((G[p][3 * c] * rel[0] + G[p][3 * c + 1] * rel[1]) + G[p][3 * c + 2] * rel[2]) + t[p][c];
+      t[j][c] =
+          ((G[p][3 * c] * rel[0] + G[p][3 * c + 1] * rel[1]) + G[p][3 * c + 2] * rel[2]) + t[p][c];
   }
   for (int j = 0; j < kNumBodyJoints; ++j) {
     for (int c = 0; c < 3; ++c) joints[3 * j + c] = t[j][c] + root[c];

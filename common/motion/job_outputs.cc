@@ -6,7 +6,8 @@
 namespace lodge::motion {
 
 StatusOr<JobOutputFiles> WriteJobOutputs(const std::string& dir, const Motion& motion,
-                                         const Skeleton& skeleton, const JobOutputOptions& options) {
+                                         const Skeleton& skeleton,
+                                         const JobOutputOptions& options) {
   if (options.basename.empty() || options.basename.find('/') != std::string::npos)
     return InvalidArgumentError("job outputs: basename '" + options.basename +
                                 "' must be a non-empty file name without '/'");
@@ -16,11 +17,13 @@ StatusOr<JobOutputFiles> WriteJobOutputs(const std::string& dir, const Motion& m
   JobOutputFiles files;
 
   files.motion = base + ".npy";
-  LODGE_RETURN_IF_ERROR(WriteNpy(files.motion, MakeNpyFloat32({motion.frames, kMotionDims}, motion.data.data())));
+  LODGE_RETURN_IF_ERROR(
+      WriteNpy(files.motion, MakeNpyFloat32({motion.frames, kMotionDims}, motion.data.data())));
   files.all.push_back(files.motion);
 
   for (ExportFormat f : options.formats) {
-    const std::string path = f == ExportFormat::kJoints ? base + "_joints.npy" : base + ExportFormatExtension(f);
+    const std::string path =
+        f == ExportFormat::kJoints ? base + "_joints.npy" : base + ExportFormatExtension(f);
     LODGE_ASSIGN_OR_RETURN(std::vector<std::string> written,
                            ExportMotion(f, path, skeleton, motion, options.exports));
     for (auto& w : written) {

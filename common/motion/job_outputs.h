@@ -33,8 +33,8 @@ struct JobOutputOptions {
   ExportOptions exports;              // the smplx-npz up axis
   std::string sidecar_json;           // empty: no sidecar
   bool video = false;
-  bool gif = false;                   // with video: also <basename>.gif
-  RenderOptions render;               // audio_path (the song), size, ffmpeg; gif_path is set here
+  bool gif = false;      // with video: also <basename>.gif
+  RenderOptions render;  // audio_path (the song), size, ffmpeg; gif_path is set here
 };
 
 struct JobOutputFiles {

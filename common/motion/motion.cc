@@ -45,8 +45,10 @@ StatusOr<Motion> LoadMotionNpy(const std::string& path) {
   const bool shape_ok = (a.shape.size() == 2 && a.shape[1] == kMotionDims) ||
                         (a.shape.size() == 3 && a.shape[0] == 1 && a.shape[2] == kMotionDims);
   if (!shape_ok)
-    return InvalidArgumentError(path + ": motion must have shape (T, 139) = [contact 4 | root 3 | "
-                                "22 joints x 6D], got " + a.ShapeString());
+    return InvalidArgumentError(path +
+                                ": motion must have shape (T, 139) = [contact 4 | root 3 | "
+                                "22 joints x 6D], got " +
+                                a.ShapeString());
   const int64_t frames = a.shape[a.shape.size() - 2];
   const std::vector<float> v = a.ToFloat();
   return MotionFromArray(v.data(), frames, path);
@@ -54,7 +56,8 @@ StatusOr<Motion> LoadMotionNpy(const std::string& path) {
 
 void ApplyOutputRoundTrip(float* data, int64_t frames) {
   constexpr int kJoints = (kMotionDims - kRotationOffset) / 6;
-  for (int64_t t = 0; t < frames; ++t) Rot6dRoundTrip(data + t * kMotionDims + kRotationOffset, kJoints);
+  for (int64_t t = 0; t < frames; ++t)
+    Rot6dRoundTrip(data + t * kMotionDims + kRotationOffset, kJoints);
 }
 
 }  // namespace lodge::motion

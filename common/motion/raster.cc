@@ -109,7 +109,8 @@ const std::vector<uint8_t>& GammaTable() {
   static const std::vector<uint8_t> kTable = [] {
     std::vector<uint8_t> t(kGammaTableSize + 1);
     for (int i = 0; i <= kGammaTableSize; ++i)
-      t[i] = static_cast<uint8_t>(std::lround(255.0 * std::pow(double(i) / kGammaTableSize, kGamma)));
+      t[i] =
+          static_cast<uint8_t>(std::lround(255.0 * std::pow(double(i) / kGammaTableSize, kGamma)));
     return t;
   }();
   return kTable;

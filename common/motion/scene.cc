@@ -44,14 +44,15 @@ constexpr int kProgressHeightPx = 4;
 constexpr float kGridSpacing = 1.0f;      // metres
 constexpr float kGridLineWidth = 0.015f;  // metres
 constexpr float kFogStart = 6.0f, kFogEnd = 22.0f;
-constexpr float kShadowRadius = 0.16f;    // metres, per shadow source at the floor
+constexpr float kShadowRadius = 0.16f;  // metres, per shadow source at the floor
 constexpr float kShadowStrength = 0.55f;
-constexpr float kShadowFadeHeight = 1.2f; // shadows vanish for sources this high
-constexpr float kShadowCutoff2 = 4.0f;    // squared metres from the pelvis where shadows are drawn
-constexpr float kShadowMaxQ = 12.0f;      // exp(-12) ~ 6e-6: skip (and avoid expf's slow underflow path)
-constexpr float kPoolGain = 0.6f;         // spotlight pool: 1 + gain * exp(-d^2 * falloff)
+constexpr float kShadowFadeHeight = 1.2f;  // shadows vanish for sources this high
+constexpr float kShadowCutoff2 = 4.0f;     // squared metres from the pelvis where shadows are drawn
+constexpr float kShadowMaxQ =
+    12.0f;                         // exp(-12) ~ 6e-6: skip (and avoid expf's slow underflow path)
+constexpr float kPoolGain = 0.6f;  // spotlight pool: 1 + gain * exp(-d^2 * falloff)
 constexpr float kPoolFalloff = 0.5f;
-constexpr float kPoolCutoff2 = 25.0f;     // beyond 5 m the pool adds < 1e-5
+constexpr float kPoolCutoff2 = 25.0f;  // beyond 5 m the pool adds < 1e-5
 
 // Radii in metres.
 constexpr float kLimbRadius = 0.048f;
@@ -69,7 +70,9 @@ Side SideOf(int j) {
   return Side::kCentre;
 }
 
-Rgb SideColor(Side s) { return s == Side::kLeft ? kLeftColor : s == Side::kRight ? kRightColor : kCentreColor; }
+Rgb SideColor(Side s) {
+  return s == Side::kLeft ? kLeftColor : s == Side::kRight ? kRightColor : kCentreColor;
+}
 
 // Floor shadow sources: pelvis, knees, ankles, toes, wrists.
 constexpr int kShadowJoints[] = {0, 4, 5, 7, 8, 10, 11, 20, 21};
@@ -99,14 +102,16 @@ SceneRenderer::SceneRenderer(const SceneOptions& options, const FkResult& fk)
 SceneRenderer::Camera SceneRenderer::CameraAt(int64_t t) const {
   Camera c;
   const Vec3 target = {track_[t][0], options_.look_at_height, track_[t][1]};
-  const float horizontal = std::sqrt(std::max(0.0f, options_.camera_distance * options_.camera_distance -
-                                                        (options_.camera_height - options_.look_at_height) *
-                                                            (options_.camera_height - options_.look_at_height)));
+  const float horizontal =
+      std::sqrt(std::max(0.0f, options_.camera_distance * options_.camera_distance -
+                                   (options_.camera_height - options_.look_at_height) *
+                                       (options_.camera_height - options_.look_at_height)));
   c.eye = {target[0], options_.camera_height, target[2] + horizontal};
   c.forward = Normalize(Sub(target, c.eye));
   c.right = Normalize(Cross(c.forward, Vec3{0, 1, 0}));
   c.up = Cross(c.right, c.forward);
-  c.focal = 0.5f * options_.height / std::tan(0.5f * options_.fov_y_degrees * static_cast<float>(M_PI) / 180.0f);
+  c.focal = 0.5f * options_.height /
+            std::tan(0.5f * options_.fov_y_degrees * static_cast<float>(M_PI) / 180.0f);
   return c;
 }
 
@@ -206,7 +211,8 @@ void SceneRenderer::DrawFigure(const Camera& cam, int64_t t) {
   // Head sphere centre: above the head joint, along neck -> head.
   const Vec3 neck = {J[36], J[37], J[38]}, head = {J[45], J[46], J[47]};
   const Vec3 up = Normalize(Sub(head, neck));
-  const Screen head_c = project({head[0] + kHeadLift * up[0], head[1] + kHeadLift * up[1], head[2] + kHeadLift * up[2]});
+  const Screen head_c = project(
+      {head[0] + kHeadLift * up[0], head[1] + kHeadLift * up[1], head[2] + kHeadLift * up[2]});
 
   struct Item {
     float depth;
@@ -216,11 +222,13 @@ void SceneRenderer::DrawFigure(const Camera& cam, int64_t t) {
   // 21 bones + 21 joint spheres + the head; fixed-size (no allocation per frame).
   std::array<Item, 2 * kNumBodyJoints - 1> items;
   size_t n = 0;
-  for (int j = 1; j < kNumBodyJoints; ++j) items[n++] = {0.5f * (s[j].z + s[BodyParents()[j]].z), 0, j};
+  for (int j = 1; j < kNumBodyJoints; ++j)
+    items[n++] = {0.5f * (s[j].z + s[BodyParents()[j]].z), 0, j};
   for (int j = 0; j < kNumBodyJoints; ++j)
     if (j != 15) items[n++] = {s[j].z - 0.01f, 1, j};  // just in front of its bones
   items[n++] = {head_c.z, 2, 15};
-  std::sort(items.begin(), items.begin() + n, [](const Item& a, const Item& b) { return a.depth > b.depth; });
+  std::sort(items.begin(), items.begin() + n,
+            [](const Item& a, const Item& b) { return a.depth > b.depth; });
 
   const ShadeLight light;
   auto px = [&](float metres, float z) { return cam.focal * metres / z; };
@@ -229,7 +237,8 @@ void SceneRenderer::DrawFigure(const Camera& cam, int64_t t) {
     if (it.kind == 0) {
       const int p = BodyParents()[it.j];
       const Side side = SideOf(it.j);
-      const bool torso = side == Side::kCentre || it.j == 1 || it.j == 2 || it.j == 13 || it.j == 14;
+      const bool torso =
+          side == Side::kCentre || it.j == 1 || it.j == 2 || it.j == 13 || it.j == 14;
       const float r = torso ? kTorsoRadius : kLimbRadius;
       canvas_.FillCapsule(s[p].x, s[p].y, px(r, s[p].z), s[it.j].x, s[it.j].y, px(r, s[it.j].z),
                           SideColor(side == Side::kCentre ? Side::kCentre : side), light);
@@ -237,7 +246,8 @@ void SceneRenderer::DrawFigure(const Camera& cam, int64_t t) {
       // Foot contacts (motion dims 0..3) light up their joints.
       Rgb c = kJoint;
       for (int k = 0; k < kContactDims; ++k)
-        if (kContactJoints[k] == it.j && fk_.contacts[t * kContactDims + k] > 0.5f) c = kContactJoint;
+        if (kContactJoints[k] == it.j && fk_.contacts[t * kContactDims + k] > 0.5f)
+          c = kContactJoint;
       canvas_.FillSphere(s[it.j].x, s[it.j].y, px(kJointRadius, s[it.j].z), c, light);
     } else {
       canvas_.FillSphere(head_c.x, head_c.y, px(kHeadRadius, head_c.z), kCentreColor, light);

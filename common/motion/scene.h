@@ -24,7 +24,7 @@
 namespace lodge::motion {
 
 struct SceneOptions {
-  int width = 960;   // pixels (even: yuv420p)
+  int width = 960;  // pixels (even: yuv420p)
   int height = 540;
   float fov_y_degrees = 38.0f;
   float camera_distance = 4.2f;  // metres from the look-at point

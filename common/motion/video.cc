@@ -40,7 +40,8 @@ Status CheckWritableParent(const std::string& path, const std::string& what) {
   if (!std::filesystem::is_directory(dir, ec))
     return NotFoundError(what + " " + path + ": directory " + dir.string() + " does not exist");
   if (::access(dir.c_str(), W_OK) != 0)
-    return ErrnoToStatus(errno, what + " " + path + ": directory " + dir.string() + " is not writable");
+    return ErrnoToStatus(errno,
+                         what + " " + path + ": directory " + dir.string() + " is not writable");
   return OkStatus();
 }
 
@@ -85,9 +86,14 @@ bool SendAll(int fd, const uint8_t* data, size_t size) {
 std::vector<std::string> FfmpegArguments(const RenderOptions& o, int64_t frames,
                                          const std::string& video_tmp, const std::string& gif_tmp) {
   const std::string size = std::to_string(o.scene.width) + "x" + std::to_string(o.scene.height);
-  std::vector<std::string> a = {o.ffmpeg, "-hide_banner", "-nostdin", "-loglevel", "error", "-y",
-                                "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size,
-                                "-framerate", std::to_string(kMotionFps), "-i", "pipe:0"};
+  std::vector<std::string> a = {o.ffmpeg,     "-hide_banner",
+                                "-nostdin",   "-loglevel",
+                                "error",      "-y",
+                                "-f",         "rawvideo",
+                                "-pix_fmt",   "rgb24",
+                                "-s",         size,
+                                "-framerate", std::to_string(kMotionFps),
+                                "-i",         "pipe:0"};
   const bool audio = !o.audio_path.empty();
   if (audio) a.insert(a.end(), {"-i", o.audio_path});
   a.insert(a.end(), {"-map", "0:v:0"});
@@ -96,9 +102,11 @@ std::vector<std::string> FfmpegArguments(const RenderOptions& o, int64_t frames,
                      "-pix_fmt", "yuv420p", "-r", std::to_string(kMotionFps), "-movflags",
                      "+faststart", "-t", DurationText(frames), "-f", "mp4", video_tmp});
   if (!gif_tmp.empty()) {
-    const std::string vf = "fps=" + std::to_string(o.gif_fps) + ",scale=" + std::to_string(o.gif_width) +
-                           ":-2:flags=lanczos,split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse";
-    a.insert(a.end(), {"-map", "0:v:0", "-vf", vf, "-loop", "0", "-t", DurationText(frames), "-f", "gif", gif_tmp});
+    const std::string vf =
+        "fps=" + std::to_string(o.gif_fps) + ",scale=" + std::to_string(o.gif_width) +
+        ":-2:flags=lanczos,split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse";
+    a.insert(a.end(), {"-map", "0:v:0", "-vf", vf, "-loop", "0", "-t", DurationText(frames), "-f",
+                       "gif", gif_tmp});
   }
   return a;
 }
@@ -111,7 +119,8 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
                                 std::to_string(so.width) + "x" + std::to_string(so.height));
   LODGE_RETURN_IF_ERROR(ValidateMotion(motion.data.data(), motion.frames, "render motion"));
   LODGE_RETURN_IF_ERROR(CheckWritableParent(output_path, "video output"));
-  if (!options.gif_path.empty()) LODGE_RETURN_IF_ERROR(CheckWritableParent(options.gif_path, "GIF output"));
+  if (!options.gif_path.empty())
+    LODGE_RETURN_IF_ERROR(CheckWritableParent(options.gif_path, "GIF output"));
   if (!options.audio_path.empty()) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(options.audio_path, ec))
@@ -146,7 +155,8 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
     }
   }
   const std::vector<std::string> args = FfmpegArguments(options, motion.frames, video_tmp, gif_tmp);
-  GetLogger("motion")->debug("render: {} frames {}x{} -> {}", motion.frames, so.width, so.height, output_path);
+  GetLogger("motion")->debug("render: {} frames {}x{} -> {}", motion.frames, so.width, so.height,
+                             output_path);
 
   int sv[2];
   if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) {

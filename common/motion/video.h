@@ -25,11 +25,11 @@ namespace lodge::motion {
 
 struct RenderOptions {
   SceneOptions scene;
-  std::string audio_path;    // empty: silent video
-  std::string gif_path;      // empty: no GIF preview
-  int gif_width = 360;       // pixels (height keeps the aspect ratio)
+  std::string audio_path;  // empty: silent video
+  std::string gif_path;    // empty: no GIF preview
+  int gif_width = 360;     // pixels (height keeps the aspect ratio)
   int gif_fps = 15;
-  int crf = 20;              // libx264 quality
+  int crf = 20;                   // libx264 quality
   std::string ffmpeg = "ffmpeg";  // the executable (looked up on PATH)
 };
 

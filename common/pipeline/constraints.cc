@@ -43,14 +43,17 @@ std::vector<int32_t> ConstrainedDims() {
   return dims;
 }
 
-StatusOr<diffusion::Constraint> BuildWindowConstraint(const Normalizer& normalizer, float* key, int n) {
+StatusOr<diffusion::Constraint> BuildWindowConstraint(const Normalizer& normalizer, float* key,
+                                                      int n) {
   if (n != kConstraintWindow)
-    return UnimplementedError("constraints: only the official 256-frame local window layout is implemented (got " +
-                              std::to_string(n) + ")");
+    return UnimplementedError(
+        "constraints: only the official 256-frame local window layout is implemented (got " +
+        std::to_string(n) + ")");
   normalizer.Normalize(key, kKeyRows);
   // Root x/z of each hard cue relative to its first row (mocond_1 / mocond_2 edits, in place).
   for (int first : {0, kKeyRows - kHardCueRows}) {
-    const float x0 = key[first * kMotionDims + kRootOffset], z0 = key[first * kMotionDims + kRootOffset + 2];
+    const float x0 = key[first * kMotionDims + kRootOffset],
+                z0 = key[first * kMotionDims + kRootOffset + 2];
     for (int r = first; r < first + kHardCueRows; ++r) {
       key[r * kMotionDims + kRootOffset] -= x0;
       key[r * kMotionDims + kRootOffset + 2] -= z0;
@@ -66,7 +69,8 @@ StatusOr<diffusion::Constraint> BuildWindowConstraint(const Normalizer& normaliz
   c.channels = kMotionDims;
   c.value.assign(static_cast<size_t>(n) * kMotionDims, 0.0f);
   auto put = [&](int row, const float* src, int rows) {
-    std::copy(src, src + rows * kMotionDims, c.value.begin() + static_cast<int64_t>(row) * kMotionDims);
+    std::copy(src, src + rows * kMotionDims,
+              c.value.begin() + static_cast<int64_t>(row) * kMotionDims);
   };
   put(0, key, kHardCueRows);
   put(n - kHardCueRows, key + (kKeyRows - kHardCueRows) * kMotionDims, kHardCueRows);

@@ -28,13 +28,13 @@ namespace lodge::pipeline {
 
 // The official 256-frame layout (Local_Module.render_sample, `cond.shape[1] == 256` branch).
 inline constexpr int kConstraintWindow = 256;
-inline constexpr int kKeyRows = 24;          // rows of global output handed to one local window
-inline constexpr int kHardCueRows = 4;       // h1 = key rows 0:4, h2 = key rows 20:24
-inline constexpr int kPrimitiveRows = 8;     // one soft primitive
-inline constexpr int kSoftRowA = 28;         // mid[0:8]
-inline constexpr int kMirrorRowA = 60;       // Mmid[0:8]
-inline constexpr int kSoftRowB = 156;        // mid[8:16]
-inline constexpr int kMirrorRowB = 188;      // Mmid[8:16]
+inline constexpr int kKeyRows = 24;       // rows of global output handed to one local window
+inline constexpr int kHardCueRows = 4;    // h1 = key rows 0:4, h2 = key rows 20:24
+inline constexpr int kPrimitiveRows = 8;  // one soft primitive
+inline constexpr int kSoftRowA = 28;      // mid[0:8]
+inline constexpr int kMirrorRowA = 60;    // Mmid[0:8]
+inline constexpr int kSoftRowB = 156;     // mid[8:16]
+inline constexpr int kMirrorRowB = 188;   // Mmid[8:16]
 
 // Swapped by the Mirror (infer_lodge.py swap_left_right, 22-joint case).
 inline constexpr int kRightChain[8] = {2, 5, 8, 11, 14, 17, 19, 21};

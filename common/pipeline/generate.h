@@ -29,10 +29,10 @@
 namespace lodge::pipeline {
 
 struct Progress {
-  const char* stage = "";   // "global" | "local"
+  const char* stage = "";  // "global" | "local"
   int windows_done = 0;
   int windows_total = 0;
-  int64_t steps_done = 0;   // network evaluation pairs done in this stage
+  int64_t steps_done = 0;  // network evaluation pairs done in this stage
   int64_t steps_total = 0;
 };
 
@@ -40,12 +40,12 @@ struct GenerateOptions {
   CompatMode mode = CompatMode::kImproved;  // README "Compatibility modes"
   uint64_t seed = 0;
   random::NoiseGenerator generator = random::NoiseGenerator::kPhilox;
-  int genre = 0;                            // Genres_fd id (genre.h); official runs look it up per song
+  int genre = 0;  // Genres_fd id (genre.h); official runs look it up per song
   // Local stage sampler (defaults: DDIM 50, eta 1, ramp to w = 2, soft 1.0; sampler_options.h).
   diffusion::SamplerOptions local_sampler;
   // Global stage sampler (defaults: DDIM 50, eta 1, constant w = 2; GlobalSamplerOptions()).
   diffusion::SamplerOptions global_sampler = GlobalSamplerOptions();
-  int threads = 0;                          // 0: all cores
+  int threads = 0;  // 0: all cores
   std::vector<Keyframe> keyframes;
   std::function<void(const Progress&)> on_progress;  // from worker threads, serialized
 };
@@ -55,8 +55,8 @@ struct GenerateResult {
   GlobalStageResult global;
   std::vector<std::vector<float>> key_motions;  // per local window, 24x139 unnormalized
   std::vector<SegmentJob> jobs;
-  std::vector<SegmentResult> segments;          // in window order
-  std::vector<float> motion;                    // (plan.output_frames, 139)
+  std::vector<SegmentResult> segments;  // in window order
+  std::vector<float> motion;            // (plan.output_frames, 139)
   double global_seconds = 0, local_seconds = 0;
 };
 
@@ -71,17 +71,19 @@ diffusion::SamplerOptions DefaultLocalSamplerOptions();
 // plan, noise key invocation 1 / batch local_num). key_motions, if not null, receives the
 // unnormalized 24 key rows of every window.
 StatusOr<std::vector<SegmentJob>> BuildSegmentJobs(const LodgeModel& model, const SongPlan& plan,
-                                                   const std::vector<float>& music, const GlobalStageResult& global,
+                                                   const std::vector<float>& music,
+                                                   const GlobalStageResult& global,
                                                    const GenerateOptions& options,
                                                    std::vector<std::vector<float>>* key_motions);
 
 // Runs the jobs on `threads` threads (one workspace per thread); results in job order.
-StatusOr<std::vector<SegmentResult>> RunSegments(const LodgeModel& model, const std::vector<SegmentJob>& jobs,
-                                                 int threads, const std::function<void(const Progress&)>& on_progress);
+StatusOr<std::vector<SegmentResult>> RunSegments(
+    const LodgeModel& model, const std::vector<SegmentJob>& jobs, int threads,
+    const std::function<void(const Progress&)>& on_progress);
 
 // features: (frames, dims) row-major raw music features.
-StatusOr<GenerateResult> Generate(const LodgeModel& model, const float* features, int64_t frames, int dims,
-                                  const GenerateOptions& options);
+StatusOr<GenerateResult> Generate(const LodgeModel& model, const float* features, int64_t frames,
+                                  int dims, const GenerateOptions& options);
 
 }  // namespace lodge::pipeline
 

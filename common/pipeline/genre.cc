@@ -6,10 +6,10 @@ namespace lodge::pipeline {
 
 const std::vector<std::pair<std::string, int>>& GenreTable() {
   static const auto* table = new std::vector<std::pair<std::string, int>>{
-      {"Breaking", 0}, {"Popping", 1}, {"Locking", 2}, {"Hiphop", 3}, {"Urban", 4}, {"Jazz", 5},
-      {"jazz", 5}, {"Tai", 6}, {"Uighur", 7}, {"Hmong", 8}, {"Dai", 6}, {"Wei", 7}, {"Miao", 8},
-      {"HanTang", 9}, {"ShenYun", 10}, {"Kun", 11}, {"DunHuang", 12}, {"Korean", 13},
-      {"Choreography", 14}, {"Chinese", 15}};
+      {"Breaking", 0}, {"Popping", 1},   {"Locking", 2}, {"Hiphop", 3},        {"Urban", 4},
+      {"Jazz", 5},     {"jazz", 5},      {"Tai", 6},     {"Uighur", 7},        {"Hmong", 8},
+      {"Dai", 6},      {"Wei", 7},       {"Miao", 8},    {"HanTang", 9},       {"ShenYun", 10},
+      {"Kun", 11},     {"DunHuang", 12}, {"Korean", 13}, {"Choreography", 14}, {"Chinese", 15}};
   return *table;
 }
 

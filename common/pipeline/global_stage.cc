@@ -24,7 +24,8 @@ diffusion::SamplerOptions GlobalSamplerOptions() {
 void ToOutputMotion(const Normalizer& normalizer, float* rows, int64_t n) {
   normalizer.Unnormalize(rows, n);
   for (int64_t r = 0; r < n; ++r)
-    motion::Rot6dRoundTrip(rows + r * kMotionDims + motion::kRotationOffset, motion::kNumBodyJoints);
+    motion::Rot6dRoundTrip(rows + r * kMotionDims + motion::kRotationOffset,
+                           motion::kNumBodyJoints);
 }
 
 namespace {
@@ -127,7 +128,8 @@ StatusOr<GlobalStageResult> GlobalStageFromWindows(const SongPlan& plan,
 }
 
 StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPlan& plan,
-                                           const std::vector<float>& music, const GlobalStageOptions& options) {
+                                           const std::vector<float>& music,
+                                           const GlobalStageOptions& options) {
   const int S = plan.layout.global_sample_len;
   const int N = plan.layout.global_window;
   const int dims = model.config().global.cond_dim;
@@ -146,16 +148,19 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
   std::vector<std::unique_ptr<diffusion::GlobalDenoiser>> nets;
   std::vector<std::unique_ptr<diffusion::Sampler>> samplers;
   for (int w = 0; w < threads; ++w) {
-    nets.push_back(std::make_unique<diffusion::GlobalDenoiser>(model.global_net(), S, split.per_window));
+    nets.push_back(
+        std::make_unique<diffusion::GlobalDenoiser>(model.global_net(), S, split.per_window));
     samplers.push_back(std::make_unique<diffusion::Sampler>(S, C, 0));
   }
   const diffusion::SamplerOptions& sampler_options = options.sampler;
   if (sampler_options.kind != diffusion::SamplerKind::kDdim)
-    return InvalidArgumentError("global stage: only DDIM is defined for the global network (ddim_sample)");
+    return InvalidArgumentError(
+        "global stage: only DDIM is defined for the global network (ddim_sample)");
   std::mutex progress_mu;
   int done = 0;
   const Status sampled = ParallelFor(plan.global_num, threads, [&](int g, int worker) -> Status {
-    const random::NoiseKey key{options.seed, kGlobalInvocation, g, plan.global_num, options.generator};
+    const random::NoiseKey key{options.seed, kGlobalInvocation, g, plan.global_num,
+                               options.generator};
     diffusion::StepObserver obs;
     if (options.observer)
       obs = [&, g](const diffusion::StepInfo& s) { return options.observer(g, s); };
@@ -171,9 +176,11 @@ StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPl
   });
   LODGE_RETURN_IF_ERROR(sampled);
   for (float v : result.normalized)
-    if (!std::isfinite(v)) return InternalError("global stage: the sampler produced a non-finite value");
+    if (!std::isfinite(v))
+      return InternalError("global stage: the sampler produced a non-finite value");
   result.motion = result.normalized;
-  ToOutputMotion(model.normalizer(), result.motion.data(), static_cast<int64_t>(plan.global_num) * S);
+  ToOutputMotion(model.normalizer(), result.motion.data(),
+                 static_cast<int64_t>(plan.global_num) * S);
   return result;
 }
 
@@ -182,14 +189,16 @@ std::vector<float> KeyMotions(const SongPlan& plan, const GlobalStageResult& glo
   const int P = plan.layout.primitive_len, S = global.rows;
   const int key_rows = 3 * P;
   const int r = plan.locals_per_global();
-  const bool tail = plan.flag != 0 && plan.global_num >= 2 && w.global_window == plan.global_num - 1;
+  const bool tail =
+      plan.flag != 0 && plan.global_num >= 2 && w.global_window == plan.global_num - 1;
   const int first_slot = tail ? r - plan.flag : 0;
   const bool overwrite = w.global_window > 0 && w.slot == first_slot;
   std::vector<float> out(static_cast<size_t>(key_rows) * kMotionDims);
   for (int m = 0; m < key_rows; ++m) {
     const int row = 3 * P * w.slot + P / 2 + m;
     int g = w.global_window, src = row;
-    if (overwrite && row < 3 * P * w.slot + P) {  // inside chunk 3k, replaced by G_{g-1}'s last chunk
+    if (overwrite &&
+        row < 3 * P * w.slot + P) {  // inside chunk 3k, replaced by G_{g-1}'s last chunk
       g -= 1;
       src = S - P + (row - 3 * P * w.slot);
     }

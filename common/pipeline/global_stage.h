@@ -43,14 +43,15 @@ struct GlobalStageOptions {
 
 struct GlobalStageResult {
   int windows = 0;
-  int rows = 0;                    // global_sample_len
-  std::vector<float> normalized;   // (windows, rows, 139) the sampler outputs
-  std::vector<float> motion;       // (windows, rows, 139) unnormalized + 6D round trip
+  int rows = 0;                   // global_sample_len
+  std::vector<float> normalized;  // (windows, rows, 139) the sampler outputs
+  std::vector<float> motion;      // (windows, rows, 139) unnormalized + 6D round trip
 };
 
 // music: the plan's music array (PlanMusic), rows >= every window's music_begin + N.
 StatusOr<GlobalStageResult> RunGlobalStage(const LodgeModel& model, const SongPlan& plan,
-                                           const std::vector<float>& music, const GlobalStageOptions& options);
+                                           const std::vector<float>& music,
+                                           const GlobalStageOptions& options);
 
 // One global window as a unit of work: what a cluster worker's lodge.v1.GlobalTask carries
 // (common/pipeline_wire/global_convert.h; `lodge-coordinator --global-stage workers`).

@@ -1,11 +1,10 @@
 #include "common/pipeline/keyframes.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <nlohmann/json.hpp>
 
 #include "common/base/file_util.h"
 #include "common/motion/motion.h"
@@ -34,7 +33,8 @@ StatusOr<std::vector<float>> PoseFromNpyRow(const std::string& spec, const std::
                                             const std::string& where) {
   const size_t colon = spec.rfind(':');
   if (colon == std::string::npos || colon + 1 >= spec.size())
-    return InvalidArgumentError(where + ": pose \"" + spec + "\" is neither \"rest\" nor \"file.npy:row\"");
+    return InvalidArgumentError(where + ": pose \"" + spec +
+                                "\" is neither \"rest\" nor \"file.npy:row\"");
   std::string file = spec.substr(0, colon);
   int64_t row = 0;
   try {
@@ -44,7 +44,8 @@ StatusOr<std::vector<float>> PoseFromNpyRow(const std::string& spec, const std::
   } catch (const std::exception&) {
     return InvalidArgumentError(where + ": bad row number in \"" + spec + "\"");
   }
-  if (!std::filesystem::path(file).is_absolute()) file = (std::filesystem::path(base_dir) / file).string();
+  if (!std::filesystem::path(file).is_absolute())
+    file = (std::filesystem::path(base_dir) / file).string();
   auto m = motion::LoadMotionNpy(file);
   if (!m.ok()) return m.status().WithContext(where);
   if (row < 0 || row >= m->frames)
@@ -73,9 +74,11 @@ StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& text, const st
     Keyframe kf;
     kf.source = where;
     const bool has_frame = k.contains("frame"), has_time = k.contains("time");
-    if (has_frame == has_time) return InvalidArgumentError(where + ": give exactly one of \"frame\" or \"time\"");
+    if (has_frame == has_time)
+      return InvalidArgumentError(where + ": give exactly one of \"frame\" or \"time\"");
     if (has_frame) {
-      if (!k["frame"].is_number_integer()) return InvalidArgumentError(where + ": \"frame\" must be an integer");
+      if (!k["frame"].is_number_integer())
+        return InvalidArgumentError(where + ": \"frame\" must be an integer");
       kf.frame = k["frame"].get<int64_t>();
     } else {
       if (!k["time"].is_number() || !std::isfinite(k["time"].get<double>()))
@@ -95,7 +98,8 @@ StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& text, const st
       LODGE_ASSIGN_OR_RETURN(kf.pose, PoseFromNpyRow(pose.get<std::string>(), base_dir, where));
     } else if (pose.is_array()) {
       if (pose.size() != static_cast<size_t>(kMotionDims))
-        return InvalidArgumentError(where + ": pose has " + std::to_string(pose.size()) + " numbers, expected 139");
+        return InvalidArgumentError(where + ": pose has " + std::to_string(pose.size()) +
+                                    " numbers, expected 139");
       for (const auto& v : pose) {
         if (!v.is_number()) return InvalidArgumentError(where + ": pose entries must be numbers");
         // Range-checked in double: a float conversion of a value beyond FLT_MAX is undefined.
@@ -105,10 +109,12 @@ StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& text, const st
         kf.pose.push_back(static_cast<float>(x));
       }
     } else {
-      return InvalidArgumentError(where + ": \"pose\" must be \"rest\", \"file.npy:row\" or 139 numbers");
+      return InvalidArgumentError(where +
+                                  ": \"pose\" must be \"rest\", \"file.npy:row\" or 139 numbers");
     }
     for (float v : kf.pose)
-      if (!std::isfinite(v)) return InvalidArgumentError(where + ": pose contains a non-finite value");
+      if (!std::isfinite(v))
+        return InvalidArgumentError(where + ": pose contains a non-finite value");
     out.push_back(std::move(kf));
   }
   return out;
@@ -122,7 +128,8 @@ StatusOr<std::vector<Keyframe>> LoadKeyframes(const std::string& path, int fps) 
 Status ValidateKeyframes(const SongPlan& plan, const std::vector<Keyframe>& keyframes) {
   for (const Keyframe& kf : keyframes) {
     if (kf.frame < 0 || kf.frame >= plan.output_frames) {
-      std::string msg = kf.source + ": frame " + std::to_string(kf.frame) + " is outside the song (frames 0.." +
+      std::string msg = kf.source + ": frame " + std::to_string(kf.frame) +
+                        " is outside the song (frames 0.." +
                         std::to_string(plan.output_frames - 1) + ")";
       if (plan.mode == CompatMode::kOfficial && kf.frame >= 0 && kf.frame < plan.song_frames)
         msg += "; --compat official truncates the output to a multiple of " +
@@ -130,13 +137,14 @@ Status ValidateKeyframes(const SongPlan& plan, const std::vector<Keyframe>& keyf
       return OutOfRangeError(msg);
     }
     if (kf.pose.size() != static_cast<size_t>(kMotionDims))
-      return InvalidArgumentError(kf.source + ": pose has " + std::to_string(kf.pose.size()) + " values, expected 139");
+      return InvalidArgumentError(kf.source + ": pose has " + std::to_string(kf.pose.size()) +
+                                  " values, expected 139");
   }
   return OkStatus();
 }
 
-Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer, const std::vector<Keyframe>& keyframes,
-                      std::vector<SegmentJob>& jobs) {
+Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer,
+                      const std::vector<Keyframe>& keyframes, std::vector<SegmentJob>& jobs) {
   LODGE_RETURN_IF_ERROR(ValidateKeyframes(plan, keyframes));
   const int64_t n = plan.layout.local_window;
   for (const Keyframe& kf : keyframes) {
@@ -150,7 +158,8 @@ Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer, const 
     auto& soft = c.mask.soft_rows;
     soft.erase(std::remove(soft.begin(), soft.end(), row), soft.end());
     for (auto* rows : {&c.mask.hard_rows, &c.mask.pinned_rows})
-      if (!std::binary_search(rows->begin(), rows->end(), row)) rows->insert(std::upper_bound(rows->begin(), rows->end(), row), row);
+      if (!std::binary_search(rows->begin(), rows->end(), row))
+        rows->insert(std::upper_bound(rows->begin(), rows->end(), row), row);
   }
   return OkStatus();
 }

@@ -39,7 +39,8 @@ std::vector<float> RestPose();
 
 // Parses a keyframe file; InvalidArgument / NotFound naming the file and the keyframe index.
 StatusOr<std::vector<Keyframe>> LoadKeyframes(const std::string& path, int fps);
-StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& json_text, const std::string& base_dir,
+StatusOr<std::vector<Keyframe>> ParseKeyframes(const std::string& json_text,
+                                               const std::string& base_dir,
                                                const std::string& name_for_errors, int fps);
 
 // OutOfRange naming the keyframe for a frame outside [0, plan.output_frames) (checked before
@@ -48,8 +49,8 @@ Status ValidateKeyframes(const SongPlan& plan, const std::vector<Keyframe>& keyf
 
 // Enters the keyframes into the jobs (one per local window, job i = window i). OutOfRange naming
 // the keyframe for a frame outside [0, plan.output_frames).
-Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer, const std::vector<Keyframe>& keyframes,
-                      std::vector<SegmentJob>& jobs);
+Status ApplyKeyframes(const SongPlan& plan, const Normalizer& normalizer,
+                      const std::vector<Keyframe>& keyframes, std::vector<SegmentJob>& jobs);
 
 }  // namespace lodge::pipeline
 

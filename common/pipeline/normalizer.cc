@@ -6,9 +6,11 @@
 
 namespace lodge::pipeline {
 
-StatusOr<Normalizer> Normalizer::Create(std::vector<float> scale, std::vector<float> min, const char* what) {
+StatusOr<Normalizer> Normalizer::Create(std::vector<float> scale, std::vector<float> min,
+                                        const char* what) {
   if (scale.empty() || scale.size() != min.size())
-    return InvalidArgumentError(std::string(what) + ": scale_ and min_ must have the same non-zero length");
+    return InvalidArgumentError(std::string(what) +
+                                ": scale_ and min_ must have the same non-zero length");
   for (size_t i = 0; i < scale.size(); ++i)
     if (!std::isfinite(scale[i]) || scale[i] == 0.0f || !std::isfinite(min[i]))
       return InvalidArgumentError(std::string(what) + ": scale_/min_ dim " + std::to_string(i) +
@@ -20,9 +22,12 @@ StatusOr<Normalizer> Normalizer::Create(std::vector<float> scale, std::vector<fl
 }
 
 StatusOr<Normalizer> Normalizer::FromBundle(const bundle::Bundle& bundle, int dims) {
-  LODGE_ASSIGN_OR_RETURN(const bundle::ConstTensor s, bundle.Tensor("normalizer.scale_", {int64_t{dims}}));
-  LODGE_ASSIGN_OR_RETURN(const bundle::ConstTensor m, bundle.Tensor("normalizer.min_", {int64_t{dims}}));
-  return Create(std::vector<float>(s.data, s.data + dims), std::vector<float>(m.data, m.data + dims),
+  LODGE_ASSIGN_OR_RETURN(const bundle::ConstTensor s,
+                         bundle.Tensor("normalizer.scale_", {int64_t{dims}}));
+  LODGE_ASSIGN_OR_RETURN(const bundle::ConstTensor m,
+                         bundle.Tensor("normalizer.min_", {int64_t{dims}}));
+  return Create(std::vector<float>(s.data, s.data + dims),
+                std::vector<float>(m.data, m.data + dims),
                 (bundle.path() + ": normalizer").c_str());
 }
 

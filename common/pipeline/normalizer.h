@@ -21,7 +21,8 @@ namespace lodge::pipeline {
 class Normalizer {
  public:
   // InvalidArgument unless both have `dims` entries, all finite, scale_ non-zero.
-  static StatusOr<Normalizer> Create(std::vector<float> scale, std::vector<float> min, const char* what);
+  static StatusOr<Normalizer> Create(std::vector<float> scale, std::vector<float> min,
+                                     const char* what);
   static StatusOr<Normalizer> FromBundle(const bundle::Bundle& bundle, int dims);
 
   int dims() const { return static_cast<int>(scale_.size()); }

@@ -81,10 +81,9 @@ Numerics LocalNumerics(nn::ops::Precision precision) {
   const bool fma = __builtin_cpu_supports("fma") && __builtin_cpu_supports("avx2");
   n.libraries.push_back(std::string("glibc-libm ") + gnu_get_libc_version() + (fma ? ":fma" : ""));
   const bool sleef_fma = nn::ops::DetectTimestepMath() == nn::ops::TimestepMath::kSleefFma;
-  n.libraries.push_back("sleef " + std::to_string(SLEEF_VERSION_MAJOR) + "." +
-                        std::to_string(SLEEF_VERSION_MINOR) + "." +
-                        std::to_string(SLEEF_VERSION_PATCHLEVEL) +
-                        (sleef_fma ? ":purecfma" : ":unused-libm"));
+  n.libraries.push_back(
+      "sleef " + std::to_string(SLEEF_VERSION_MAJOR) + "." + std::to_string(SLEEF_VERSION_MINOR) +
+      "." + std::to_string(SLEEF_VERSION_PATCHLEVEL) + (sleef_fma ? ":purecfma" : ":unused-libm"));
   return n;
 }
 

@@ -41,22 +41,23 @@ struct GlobalWindow {
 };
 
 struct LocalWindow {
-  int index = 0;                // i, also the row in the official batched local call
-  int global_window = 0;        // g whose sample provides the key rows
-  int slot = 0;                 // k: position among the local windows taken from g
-  int64_t music_begin = 0;      // first frame of the (padded) song fed to this window (n frames)
-  int64_t output_begin = 0;     // first song frame this window covers in the output
+  int index = 0;             // i, also the row in the official batched local call
+  int global_window = 0;     // g whose sample provides the key rows
+  int slot = 0;              // k: position among the local windows taken from g
+  int64_t music_begin = 0;   // first frame of the (padded) song fed to this window (n frames)
+  int64_t output_begin = 0;  // first song frame this window covers in the output
 };
 
 struct SongPlan {
   CompatMode mode = CompatMode::kImproved;
   bundle::PipelineConfig layout;
-  int64_t song_frames = 0;      // T as given
-  int64_t padded_frames = 0;    // frames of the music array the windows index (after truncation or padding)
-  int64_t output_frames = 0;    // rows of the stitched motion
+  int64_t song_frames = 0;  // T as given
+  int64_t padded_frames =
+      0;  // frames of the music array the windows index (after truncation or padding)
+  int64_t output_frames = 0;  // rows of the stitched motion
   int local_num = 0;
   int global_num = 0;
-  int flag = 0;                 // local_num % (N/n): local windows taken from the last, overlapping, global window
+  int flag = 0;  // local_num % (N/n): local windows taken from the last, overlapping, global window
   std::vector<GlobalWindow> global_windows;
   std::vector<LocalWindow> local_windows;
 
@@ -65,7 +66,8 @@ struct SongPlan {
 
 // InvalidArgument for an inconsistent layout; FailedPrecondition (naming the frame counts) for a
 // song too short for the mode.
-StatusOr<SongPlan> PlanSong(int64_t song_frames, const bundle::PipelineConfig& layout, CompatMode mode);
+StatusOr<SongPlan> PlanSong(int64_t song_frames, const bundle::PipelineConfig& layout,
+                            CompatMode mode);
 
 // The music array the plan's windows index: features (T, dims) truncated (official) or padded
 // by repetition (improved) to max(padded_frames, N) rows. Row-major.

@@ -37,12 +37,12 @@ class LodgeModel;        // common/pipeline/model.h: the loaded bundle + both ne
 class SegmentWorkspace;  // per-thread scratch, allocated once, reused across jobs of one model
 
 struct SegmentJob {
-  int window_index = 0;       // i: local window of the song (also the output order)
-  int frames = 0;             // n (bundle pipeline.local_window)
-  int music_dims = 35;        // cond_dim
-  std::vector<float> music;   // (frames, music_dims)
+  int window_index = 0;              // i: local window of the song (also the output order)
+  int frames = 0;                    // n (bundle pipeline.local_window)
+  int music_dims = 35;               // cond_dim
+  std::vector<float> music;          // (frames, music_dims)
   diffusion::Constraint constraint;  // normalized value + compact mask (hard / soft rows x dims)
-  int genre = 0;              // [0, num_genres)
+  int genre = 0;                     // [0, num_genres)
   diffusion::SamplerOptions sampler;
   random::NoiseKey noise;
 };
@@ -82,7 +82,8 @@ int SegmentWorkspaceThreads(const SegmentWorkspace& workspace);
 // order; every window exactly once). Official: plain concatenation. Improved: root x/z offsets
 // accumulated so window k+1 continues from where window k ended (one-frame velocity
 // extrapolation), then cropped to the song length.
-StatusOr<std::vector<float>> Stitch(const SongPlan& plan, const std::vector<SegmentResult>& results);
+StatusOr<std::vector<float>> Stitch(const SongPlan& plan,
+                                    const std::vector<SegmentResult>& results);
 
 }  // namespace lodge::pipeline
 

@@ -9,15 +9,18 @@ namespace lodge::pipeline {
 using motion::kMotionDims;
 using motion::kRootOffset;
 
-StatusOr<std::vector<float>> Stitch(const SongPlan& plan, const std::vector<SegmentResult>& results) {
+StatusOr<std::vector<float>> Stitch(const SongPlan& plan,
+                                    const std::vector<SegmentResult>& results) {
   const int64_t n = plan.layout.local_window;
   std::vector<const SegmentResult*> by_window(static_cast<size_t>(plan.local_num), nullptr);
   for (const SegmentResult& r : results) {
     if (r.window_index < 0 || r.window_index >= plan.local_num)
       return InvalidArgumentError("stitch: result for window " + std::to_string(r.window_index) +
-                                  " outside the plan's " + std::to_string(plan.local_num) + " windows");
+                                  " outside the plan's " + std::to_string(plan.local_num) +
+                                  " windows");
     if (by_window[static_cast<size_t>(r.window_index)] != nullptr)
-      return InvalidArgumentError("stitch: window " + std::to_string(r.window_index) + " given twice");
+      return InvalidArgumentError("stitch: window " + std::to_string(r.window_index) +
+                                  " given twice");
     if (r.frames != n || r.motion.size() != static_cast<size_t>(n) * kMotionDims)
       return InvalidArgumentError("stitch: window " + std::to_string(r.window_index) + " is not " +
                                   std::to_string(n) + "x139");

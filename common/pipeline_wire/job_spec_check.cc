@@ -23,9 +23,9 @@ Status CheckJobSpecFeatures(const v1::JobSpec& spec, const std::string& npy,
     return InvalidArgumentError(what + ": expected float32 or float64 features");
   }
   const std::vector<float> f = a.ToFloat();
-  LODGE_RETURN_IF_ERROR(pipeline::ValidateFeatures(f.data(), a.shape[0], static_cast<int>(a.shape[1]),
-                                                   cond_dim)
-                            .WithContext(what));
+  LODGE_RETURN_IF_ERROR(
+      pipeline::ValidateFeatures(f.data(), a.shape[0], static_cast<int>(a.shape[1]), cond_dim)
+          .WithContext(what));
   pipeline::CompatMode mode = pipeline::CompatMode::kImproved;
   if (!spec.compat().empty()) {
     LODGE_ASSIGN_OR_RETURN(mode, pipeline::ParseCompatMode(spec.compat(), "job compat"));

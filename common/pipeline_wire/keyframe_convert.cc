@@ -24,10 +24,11 @@ StatusOr<std::vector<pipeline::Keyframe>> KeyframesFromProto(
     const v1::Keyframe& k = in.Get(i);
     const std::string name =
         "job keyframe #" + std::to_string(i) + (k.source().empty() ? "" : " (" + k.source() + ")");
-    if (k.frame() < 0) return InvalidArgumentError(name + ": frame " + std::to_string(k.frame()) + " is negative");
+    if (k.frame() < 0)
+      return InvalidArgumentError(name + ": frame " + std::to_string(k.frame()) + " is negative");
     if (k.pose_size() != kPoseChannels) {
-      return InvalidArgumentError(name + ": pose has " + std::to_string(k.pose_size()) + " values, expected " +
-                                  std::to_string(kPoseChannels));
+      return InvalidArgumentError(name + ": pose has " + std::to_string(k.pose_size()) +
+                                  " values, expected " + std::to_string(kPoseChannels));
     }
     pipeline::Keyframe kf;
     kf.frame = k.frame();

@@ -23,11 +23,13 @@ constexpr int kMaxChannels = 4096;
 // 256 x 139 = 35,584 floats for a full-size local window.
 constexpr size_t kMaxConstraintFloats = size_t{1} << 22;
 
-Status CheckIndices(const google::protobuf::RepeatedField<int32_t>& v, int limit, const char* what) {
+Status CheckIndices(const google::protobuf::RepeatedField<int32_t>& v, int limit,
+                    const char* what) {
   for (int i = 0; i < v.size(); ++i) {
     if (v[i] < 0 || v[i] >= limit || (i > 0 && v[i] <= v[i - 1])) {
       return InvalidArgumentError(std::string("segment task constraint.") + what +
-                                  " must be ascending indices in [0, " + std::to_string(limit) + ")");
+                                  " must be ascending indices in [0, " + std::to_string(limit) +
+                                  ")");
     }
   }
   return OkStatus();
@@ -46,7 +48,8 @@ void SamplerOptionsToProto(const diffusion::SamplerOptions& in, v1::SamplerOptio
 }
 
 StatusOr<diffusion::SamplerOptions> SamplerOptionsFromProto(const v1::SamplerOptions& in) {
-  if (!v1::SamplerKind_IsValid(in.kind())) return InvalidArgumentError("sampler.kind " + std::to_string(in.kind()) + " unknown");
+  if (!v1::SamplerKind_IsValid(in.kind()))
+    return InvalidArgumentError("sampler.kind " + std::to_string(in.kind()) + " unknown");
   if (!v1::GuidanceSchedule_IsValid(in.guidance())) {
     return InvalidArgumentError("sampler.guidance " + std::to_string(in.guidance()) + " unknown");
   }
@@ -76,7 +79,8 @@ StatusOr<random::NoiseKey> NoiseKeyFromProto(const v1::NoiseKey& in) {
   }
   if (in.batch_size() < 1 || in.batch_index() < 0 || in.batch_index() >= in.batch_size()) {
     return InvalidArgumentError("noise key batch_index " + std::to_string(in.batch_index()) +
-                                " / batch_size " + std::to_string(in.batch_size()) + " out of range");
+                                " / batch_size " + std::to_string(in.batch_size()) +
+                                " out of range");
   }
   random::NoiseKey k;
   k.generator = static_cast<random::NoiseGenerator>(static_cast<int>(in.generator()));
@@ -110,7 +114,8 @@ void SegmentJobToProto(const pipeline::SegmentJob& job, int nfeats, v1::SegmentT
     const float* row = c.value.data() + static_cast<size_t>(r) * static_cast<size_t>(c.channels);
     values.insert(values.end(), row, row + c.channels);
   }
-  TensorToProto(values.data(), {static_cast<int64_t>(rows.size()), c.channels}, pc->mutable_values());
+  TensorToProto(values.data(), {static_cast<int64_t>(rows.size()), c.channels},
+                pc->mutable_values());
   out->set_genre(job.genre);
   SamplerOptionsToProto(job.sampler, out->mutable_sampler());
   NoiseKeyToProto(job.noise, out->mutable_noise());
@@ -118,24 +123,28 @@ void SegmentJobToProto(const pipeline::SegmentJob& job, int nfeats, v1::SegmentT
 
 StatusOr<pipeline::SegmentJob> SegmentJobFromProto(const v1::SegmentTask& task) {
   pipeline::SegmentJob job;
-  if (task.frames() < 1 || task.frames() > kMaxFrames || task.music_dims() < 1 || task.music_dims() > kMaxChannels) {
-    return InvalidArgumentError("segment task frames " + std::to_string(task.frames()) + " / music_dims " +
-                                std::to_string(task.music_dims()) + " out of range");
+  if (task.frames() < 1 || task.frames() > kMaxFrames || task.music_dims() < 1 ||
+      task.music_dims() > kMaxChannels) {
+    return InvalidArgumentError("segment task frames " + std::to_string(task.frames()) +
+                                " / music_dims " + std::to_string(task.music_dims()) +
+                                " out of range");
   }
   job.window_index = task.window_index();
   job.frames = task.frames();
   job.music_dims = task.music_dims();
-  LODGE_ASSIGN_OR_RETURN(job.music, TensorFromProto(task.music(), {job.frames, job.music_dims}, "segment task music"));
+  LODGE_ASSIGN_OR_RETURN(
+      job.music, TensorFromProto(task.music(), {job.frames, job.music_dims}, "segment task music"));
   const v1::Constraint& pc = task.constraint();
   diffusion::Constraint& c = job.constraint;
   if (pc.frames() != job.frames || pc.channels() < 1 || pc.channels() > kMaxChannels) {
-    return InvalidArgumentError("segment task constraint is " + std::to_string(pc.frames()) + " x " +
-                                std::to_string(pc.channels()) + " for a window of " + std::to_string(job.frames) +
-                                " frames");
+    return InvalidArgumentError("segment task constraint is " + std::to_string(pc.frames()) +
+                                " x " + std::to_string(pc.channels()) + " for a window of " +
+                                std::to_string(job.frames) + " frames");
   }
-  if (static_cast<size_t>(pc.frames()) * static_cast<size_t>(pc.channels()) > kMaxConstraintFloats) {
-    return InvalidArgumentError("segment task constraint of " + std::to_string(pc.frames()) + " x " +
-                                std::to_string(pc.channels()) + " exceeds " +
+  if (static_cast<size_t>(pc.frames()) * static_cast<size_t>(pc.channels()) >
+      kMaxConstraintFloats) {
+    return InvalidArgumentError("segment task constraint of " + std::to_string(pc.frames()) +
+                                " x " + std::to_string(pc.channels()) + " exceeds " +
                                 std::to_string(kMaxConstraintFloats) + " values");
   }
   c.frames = pc.frames();
@@ -151,9 +160,10 @@ StatusOr<pipeline::SegmentJob> SegmentJobFromProto(const v1::SegmentTask& task) 
   std::vector<int32_t> rows = c.mask.hard_rows;
   rows.insert(rows.end(), c.mask.soft_rows.begin(), c.mask.soft_rows.end());
   std::sort(rows.begin(), rows.end());
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> values,
-                         TensorFromProto(pc.values(), {static_cast<int64_t>(rows.size()), c.channels},
-                                         "segment task constraint.values"));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<float> values,
+      TensorFromProto(pc.values(), {static_cast<int64_t>(rows.size()), c.channels},
+                      "segment task constraint.values"));
   c.value.assign(static_cast<size_t>(c.frames) * static_cast<size_t>(c.channels), 0.0f);
   for (size_t k = 0; k < rows.size(); ++k) {
     std::copy_n(values.data() + k * static_cast<size_t>(c.channels), c.channels,
@@ -174,13 +184,14 @@ void SegmentResultToProto(const pipeline::SegmentResult& result, int nfeats, v1:
   }
 }
 
-StatusOr<pipeline::SegmentResult> SegmentResultFromProto(const v1::Tensor& motion, int window_index, int frames,
-                                                         int nfeats) {
+StatusOr<pipeline::SegmentResult> SegmentResultFromProto(const v1::Tensor& motion, int window_index,
+                                                         int frames, int nfeats) {
   pipeline::SegmentResult r;
   r.window_index = window_index;
   r.frames = frames;
-  LODGE_ASSIGN_OR_RETURN(r.motion, TensorFromProto(motion, {frames, nfeats},
-                                                   "motion of window " + std::to_string(window_index)));
+  LODGE_ASSIGN_OR_RETURN(r.motion,
+                         TensorFromProto(motion, {frames, nfeats},
+                                         "motion of window " + std::to_string(window_index)));
   return r;
 }
 

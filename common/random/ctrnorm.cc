@@ -29,8 +29,8 @@ inline float ValueForKey(uint64_t key, uint64_t g) {
          static_cast<int64_t>((w >> 42) & kField);
   }
   // (2S + 12 - 12 * 2^21) / 2^22 is exact in float64; one rounding to float32.
-  return static_cast<float>(static_cast<double>(2 * s + kFieldCount - kFieldCount * (int64_t{1} << 21)) /
-                            kScale);
+  return static_cast<float>(
+      static_cast<double>(2 * s + kFieldCount - kFieldCount * (int64_t{1} << 21)) / kScale);
 }
 
 }  // namespace
@@ -39,8 +39,8 @@ float CtrNorm1(uint64_t seed, uint64_t invocation, uint64_t stream, uint64_t g) 
   return ValueForKey(StreamKey(seed, invocation, stream), g);
 }
 
-void CtrNorm1Fill(uint64_t seed, uint64_t invocation, uint64_t stream, uint64_t offset,
-                  int64_t n, float* out) {
+void CtrNorm1Fill(uint64_t seed, uint64_t invocation, uint64_t stream, uint64_t offset, int64_t n,
+                  float* out) {
   const uint64_t key = StreamKey(seed, invocation, stream);
   for (int64_t i = 0; i < n; ++i) out[i] = ValueForKey(key, offset + static_cast<uint64_t>(i));
 }

@@ -21,8 +21,8 @@ namespace lodge::random {
 float CtrNorm1(uint64_t seed, uint64_t invocation, uint64_t stream, uint64_t g);
 
 // Writes values offset .. offset+n-1 of (seed, invocation, stream) to out[0..n).
-void CtrNorm1Fill(uint64_t seed, uint64_t invocation, uint64_t stream, uint64_t offset,
-                  int64_t n, float* out);
+void CtrNorm1Fill(uint64_t seed, uint64_t invocation, uint64_t stream, uint64_t offset, int64_t n,
+                  float* out);
 
 }  // namespace lodge::random
 

@@ -30,18 +30,19 @@ const char* NoiseGeneratorName(NoiseGenerator generator);  // "philox" | "ctrnor
 
 // Stream ids (golden README, "Noise", table of call sites).
 enum class NoiseStream : uint64_t {
-  kInitial = 0,   // x_T: torch.randn(shape) at the start of every sampler
-  kStep = 1,      // DDIM z (randn_like(x)) / DDPM p_sample noise (drawn at every i, incl. 0)
-  kStyle = 2,     // Refine_DanceDecoder.forward torch.randn(B, 256): uncond pass, then cond pass
-  kQSample = 3,   // DDPM inpainting q_sample(value, i - 1) noise
+  kInitial = 0,  // x_T: torch.randn(shape) at the start of every sampler
+  kStep = 1,     // DDIM z (randn_like(x)) / DDPM p_sample noise (drawn at every i, incl. 0)
+  kStyle = 2,    // Refine_DanceDecoder.forward torch.randn(B, 256): uncond pass, then cond pass
+  kQSample = 3,  // DDPM inpainting q_sample(value, i - 1) noise
 };
 
 // Identifies one window's share of one top-level sampler invocation.
 struct NoiseKey {
   uint64_t seed = 0;
-  uint64_t invocation = 0;   // 0 = first top-level sampler call of a run (official: global), 1 = local
-  int64_t batch_index = 0;   // b: this window's row in the official batched call
-  int64_t batch_size = 1;    // B: rows of that call
+  uint64_t invocation =
+      0;  // 0 = first top-level sampler call of a run (official: global), 1 = local
+  int64_t batch_index = 0;  // b: this window's row in the official batched call
+  int64_t batch_size = 1;   // B: rows of that call
   NoiseGenerator generator = NoiseGenerator::kPhilox;
 };
 

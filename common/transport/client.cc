@@ -35,7 +35,8 @@ StatusOr<std::unique_ptr<CoordinatorClient>> CoordinatorClient::Connect(zmq::con
 StatusOr<v1::ClientReply> CoordinatorClient::Call(v1::ClientRequest request) {
   const uint64_t id = next_request_id_++;
   request.set_request_id(id);
-  LODGE_RETURN_IF_ERROR(SendEnvelope(socket_, nullptr, request, options_.max_message_bytes).WithContext(options_.endpoint));
+  LODGE_RETURN_IF_ERROR(SendEnvelope(socket_, nullptr, request, options_.max_message_bytes)
+                            .WithContext(options_.endpoint));
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.timeout_ms);
   for (;;) {

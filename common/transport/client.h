@@ -23,10 +23,10 @@
 namespace lodge::transport {
 
 struct ClientOptions {
-  std::string endpoint;                 // e.g. tcp://host:5556
-  int timeout_ms = 10000;               // per call
+  std::string endpoint;    // e.g. tcp://host:5556
+  int timeout_ms = 10000;  // per call
   size_t max_message_bytes = kDefaultMaxMessageBytes;
-  std::string server_public_key;        // Z85; empty = no CURVE
+  std::string server_public_key;            // Z85; empty = no CURVE
   std::optional<CurveKeyPair> client_keys;  // required with server_public_key
 };
 

@@ -38,7 +38,8 @@ StatusOr<CurveKeyPair> GenerateCurveKeyPair() {
   char pub[41], sec[41];
   if (zmq_curve_keypair(pub, sec) != 0) {
     return UnimplementedError(std::string("CURVE key generation failed (libzmq built without "
-                                          "CURVE?): ") + zmq_strerror(zmq_errno()));
+                                          "CURVE?): ") +
+                              zmq_strerror(zmq_errno()));
   }
   return CurveKeyPair{pub, sec};
 }
@@ -68,7 +69,8 @@ Status WriteKeyFile(const std::string& path, const std::string& text, mode_t mod
   if (::link(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    if (err == EEXIST) return AlreadyExistsError(path + " exists; not overwritten (--force replaces it)");
+    if (err == EEXIST)
+      return AlreadyExistsError(path + " exists; not overwritten (--force replaces it)");
     return ErrnoToStatus(err, "cannot create " + path);
   }
   ::unlink(tmp.c_str());
@@ -88,8 +90,8 @@ Status WriteCurveKeyFiles(const std::string& prefix, const CurveKeyPair& keys, b
     }
   }
   LODGE_RETURN_IF_ERROR(WriteKeyFile(
-      key_path, "public-key = " + keys.public_key + "\nsecret-key = " + keys.secret_key + "\n", 0600,
-      overwrite));
+      key_path, "public-key = " + keys.public_key + "\nsecret-key = " + keys.secret_key + "\n",
+      0600, overwrite));
   return WriteKeyFile(pub_path, "public-key = " + keys.public_key + "\n", 0644, overwrite);
 }
 
@@ -208,9 +210,9 @@ void ZapHandler::Run(zmq::socket_t socket) {
         char z85[41];
         zmq_z85_encode(z85, static_cast<const uint8_t*>(req[6].data()), 32);
         const std::string key(z85);
-        const std::set<std::string>* allowed =
-            domain == kZapDomainWorkers ? &allowed_workers_
-            : domain == kZapDomainClients ? &allowed_clients_ : nullptr;
+        const std::set<std::string>* allowed = domain == kZapDomainWorkers   ? &allowed_workers_
+                                               : domain == kZapDomainClients ? &allowed_clients_
+                                                                             : nullptr;
         if (allowed != nullptr && allowed->count(key) != 0) {
           status_code = "200";
           status_text = "OK";
@@ -225,9 +227,9 @@ void ZapHandler::Run(zmq::socket_t socket) {
         log->warn("rejected {} connection from {} on domain '{}': CURVE required", mechanism,
                   address, domain);
       }
-      std::vector<zmq::const_buffer> reply = {
-          zmq::buffer(version), zmq::buffer(request_id), zmq::buffer(status_code),
-          zmq::buffer(status_text), zmq::buffer(user_id), zmq::const_buffer()};
+      std::vector<zmq::const_buffer> reply = {zmq::buffer(version),     zmq::buffer(request_id),
+                                              zmq::buffer(status_code), zmq::buffer(status_text),
+                                              zmq::buffer(user_id),     zmq::const_buffer()};
       zmq::send_multipart(socket, reply);
     } catch (const zmq::error_t& e) {
       if (e.num() == ETERM) return;

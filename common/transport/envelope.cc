@@ -34,7 +34,8 @@ StatusOr<Envelope> ReceiveEnvelope(zmq::socket_t& socket, bool from_router, size
                                    std::string* identity_out) {
   std::vector<zmq::message_t> parts;
   try {
-    const auto n = zmq::recv_multipart(socket, std::back_inserter(parts), zmq::recv_flags::dontwait);
+    const auto n =
+        zmq::recv_multipart(socket, std::back_inserter(parts), zmq::recv_flags::dontwait);
     if (!n) return UnavailableError("no message ready");
   } catch (const zmq::error_t& e) {
     return UnavailableError(std::string("receive failed: ") + e.what());
@@ -94,18 +95,21 @@ Status SendEnvelope(zmq::socket_t& socket, const std::string* identity,
   const size_t size = msg.ByteSizeLong();
   if (size > max_bytes) {
     return ResourceExhaustedError(msg.GetTypeName() + " of " + std::to_string(size) +
-                                  " bytes is over the message limit of " + std::to_string(max_bytes) +
-                                  " bytes (--max-message-mb)");
+                                  " bytes is over the message limit of " +
+                                  std::to_string(max_bytes) + " bytes (--max-message-mb)");
   }
   std::string body;
-  if (!msg.SerializeToString(&body)) return InternalError("could not serialize " + msg.GetTypeName());
+  if (!msg.SerializeToString(&body))
+    return InternalError("could not serialize " + msg.GetTypeName());
   try {
     if (identity != nullptr) {
-      if (!socket.send(zmq::buffer(*identity), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+      if (!socket.send(zmq::buffer(*identity),
+                       zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
         return UnavailableError("peer " + PeerName(*identity) + " cannot take messages");
       }
     }
-    if (!socket.send(zmq::buffer(kProtocolHeader), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+    if (!socket.send(zmq::buffer(kProtocolHeader),
+                     zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
       return UnavailableError("socket cannot take messages");
     }
     zmq::message_t payload(body.data(), body.size());
@@ -114,9 +118,10 @@ Status SendEnvelope(zmq::socket_t& socket, const std::string* identity,
     }
   } catch (const zmq::error_t& e) {
     // EHOSTUNREACH with ZMQ_ROUTER_MANDATORY: the peer is gone.
-    return UnavailableError(std::string("send to ") +
-                            (identity ? "peer " + PeerName(*identity) : std::string("coordinator")) +
-                            " failed: " + e.what());
+    return UnavailableError(
+        std::string("send to ") +
+        (identity ? "peer " + PeerName(*identity) : std::string("coordinator")) +
+        " failed: " + e.what());
   }
   return OkStatus();
 }

@@ -29,7 +29,7 @@ struct Envelope {
   // ROUTER only: the peer's ZMQ "Peer-Address" metadata (the remote IP for tcp://); "" where
   // the transport has none (inproc://, ipc://).
   std::string peer_address;
-  std::string body;      // serialized protobuf
+  std::string body;  // serialized protobuf
   size_t total_bytes = 0;
 };
 

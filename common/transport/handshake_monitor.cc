@@ -20,7 +20,8 @@ std::string Describe(uint16_t event, uint32_t value) {
                             : "malformed or undecryptable handshake (a wrong server key?)",
                   value);
   } else {
-    std::snprintf(buf, sizeof buf, "handshake failed (errno %u: %s)", value, std::strerror(static_cast<int>(value)));
+    std::snprintf(buf, sizeof buf, "handshake failed (errno %u: %s)", value,
+                  std::strerror(static_cast<int>(value)));
   }
   return buf;
 }
@@ -34,7 +35,8 @@ StatusOr<std::unique_ptr<HandshakeMonitor>> HandshakeMonitor::Attach(zmq::contex
   std::snprintf(endpoint, sizeof endpoint, "inproc://lodge-monitor-%p-%s",
                 static_cast<void*>(monitored.handle()), tag.c_str());
   if (zmq_socket_monitor(monitored.handle(), endpoint, kEvents) != 0) {
-    return InternalError(std::string("zmq_socket_monitor ") + endpoint + ": " + zmq_strerror(zmq_errno()));
+    return InternalError(std::string("zmq_socket_monitor ") + endpoint + ": " +
+                         zmq_strerror(zmq_errno()));
   }
   try {
     zmq::socket_t pair(context, zmq::socket_type::pair);

@@ -39,7 +39,8 @@ StatusOr<std::vector<float>> TensorFromProto(const v1::Tensor& t,
   for (int i = 0; shape_ok && i < t.shape_size(); ++i) {
     const int64_t d = t.shape(i);
     if (d < 0 || d > (int64_t{1} << 31) ||
-        (expected_shape[static_cast<size_t>(i)] >= 0 && d != expected_shape[static_cast<size_t>(i)])) {
+        (expected_shape[static_cast<size_t>(i)] >= 0 &&
+         d != expected_shape[static_cast<size_t>(i)])) {
       shape_ok = false;
     }
     n *= d;

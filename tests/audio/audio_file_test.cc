@@ -5,9 +5,8 @@
 #include <gtest/gtest.h>
 #include <sndfile.h>
 
-#include <cstring>
-
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -22,8 +21,8 @@ std::vector<float> Sine(int64_t frames, int channels, double sr, double hz) {
   std::vector<float> v(static_cast<size_t>(frames * channels));
   for (int64_t f = 0; f < frames; ++f)
     for (int c = 0; c < channels; ++c)
-      v[f * channels + c] = static_cast<float>(0.25 * (c + 1) / channels *
-                                               std::sin(2 * M_PI * hz * f / sr));
+      v[f * channels + c] =
+          static_cast<float>(0.25 * (c + 1) / channels * std::sin(2 * M_PI * hz * f / sr));
   return v;
 }
 
@@ -83,7 +82,8 @@ TEST(AudioFile, EmptyFileIsDataLoss) {
 
 TEST(AudioFile, TextRenamedWavIsDataLoss) {
   const std::string path = testing::ScratchDir() + "/text.wav";
-  ASSERT_TRUE(WriteFileAtomically(path, std::string_view("this is not audio, just some text\n")).ok());
+  ASSERT_TRUE(
+      WriteFileAtomically(path, std::string_view("this is not audio, just some text\n")).ok());
   const Status s = DecodeFile(path).status();
   ExpectErrorNamingFile(s, path, StatusCode::kDataLoss);
 }
@@ -96,7 +96,8 @@ TEST(AudioFile, DirectoryIsRejected) {
 TEST(AudioFile, TruncatedOggFailsOrReturnsThePrefix) {
   // Cut the golden OGG at 40%: libsndfile either reports an error (DataLoss naming the file) or
   // returns what it decoded; never a crash, never more samples than the full file.
-  auto bytes = ReadFileBytes(testing::TestDataPath("golden/features/fullsong/revelation/revelation.ogg"));
+  auto bytes =
+      ReadFileBytes(testing::TestDataPath("golden/features/fullsong/revelation/revelation.ogg"));
   ASSERT_TRUE(bytes.ok());
   const std::string path = testing::ScratchDir() + "/cut.ogg";
   ASSERT_TRUE(WriteFileAtomically(path, bytes->data(), bytes->size() * 4 / 10).ok());
@@ -144,7 +145,8 @@ TEST(AudioFile, ParallelDecodeOfPcmWavIsIdentical) {
 }
 
 // Writes `v` with libsndfile in `format`; false if this libsndfile cannot write it.
-bool WriteWith(const std::string& path, int format, const std::vector<float>& v, int channels, int sr) {
+bool WriteWith(const std::string& path, int format, const std::vector<float>& v, int channels,
+               int sr) {
   SF_INFO info;
   std::memset(&info, 0, sizeof info);
   info.samplerate = sr;
@@ -166,7 +168,11 @@ bool WriteWith(const std::string& path, int format, const std::vector<float>& v,
 TEST(AudioFile, CompressedFormatsDecode) {
   const int sr = 48000, frames = 96000;
   const auto v = Sine(frames, 2, sr, 440);
-  struct Fmt { const char* name; int format; bool lossless; };
+  struct Fmt {
+    const char* name;
+    int format;
+    bool lossless;
+  };
   const Fmt fmts[] = {{"x.flac", SF_FORMAT_FLAC | SF_FORMAT_PCM_16, true},
                       {"x.ogg", SF_FORMAT_OGG | SF_FORMAT_VORBIS, false},
                       {"x.opus", SF_FORMAT_OGG | SF_FORMAT_OPUS, false},
@@ -183,7 +189,8 @@ TEST(AudioFile, CompressedFormatsDecode) {
       EXPECT_EQ(a->sample_rate, sr) << fmt.name;
       EXPECT_NEAR(static_cast<double>(a->frames()), frames, fmt.lossless ? 0 : 4096) << fmt.name;
       if (fmt.lossless) {
-        for (int i = 0; i < 2 * frames; i += 1013) EXPECT_NEAR(a->samples[i], v[i], 1.0 / 32768) << i;
+        for (int i = 0; i < 2 * frames; i += 1013)
+          EXPECT_NEAR(a->samples[i], v[i], 1.0 / 32768) << i;
       } else {
         // Best correlation over small lags (codec delay) must be high.
         double best = 0;
@@ -191,7 +198,9 @@ TEST(AudioFile, CompressedFormatsDecode) {
           double num = 0, ea = 0, eb = 0;
           for (int f = 10000; f < 80000; f += 7) {
             const double x = v[2 * f], y = a->samples[2 * (f + lag)];
-            num += x * y; ea += x * x; eb += y * y;
+            num += x * y;
+            ea += x * x;
+            eb += y * y;
           }
           best = std::max(best, num / std::sqrt(ea * eb + 1e-30));
         }

@@ -92,14 +92,16 @@ TEST(DecodeGolden, VorbisIsNotClipped) {
 TEST(ResampleGolden, KaiserBestTo15360MatchesLibrosaLoad) {
   ResampleOptions opt;
   opt.num_threads = 2;
-  auto y = LibrosaResample(Native().samples.data(), Native().samples.size(), 44100, 15360, false, opt);
+  auto y =
+      LibrosaResample(Native().samples.data(), Native().samples.size(), 44100, 15360, false, opt);
   ASSERT_TRUE(y.ok()) << y.status().ToString();
   const NpyArray ref = testing::LoadNpy(std::string(kDir) + "y_15360.npy");
   ASSERT_EQ(static_cast<int64_t>(y->size()), ref.num_elements());  // ceil(N * ratio) = 1193692
   EXPECT_EQ(y->back(), 0.0f);  // librosa's fix_length zero pad (resampy gives floor = 1193691)
   const Diff d = DiffOf(y->data(), ref.data<float>(), ref.num_elements());
-  std::printf("[resample 44100->15360 kaiser_best] max |dy| = %.3g, differing samples = %lld of %lld\n",
-              d.max_abs, static_cast<long long>(d.n_diff), static_cast<long long>(ref.num_elements()));
+  std::printf(
+      "[resample 44100->15360 kaiser_best] max |dy| = %.3g, differing samples = %lld of %lld\n",
+      d.max_abs, static_cast<long long>(d.n_diff), static_cast<long long>(ref.num_elements()));
   EXPECT_LE(d.max_abs, 1e-6);
   EXPECT_EQ(Sha256Hex(y->data(), y->size() * sizeof(float)),
             "b7a0a93bb975af44738fe4c513833530420d1463a8d778dbb239c247c20567ff")
@@ -109,7 +111,8 @@ TEST(ResampleGolden, KaiserBestTo15360MatchesLibrosaLoad) {
 TEST(ResampleGolden, KaiserBestTo22050MatchesLibrosaDefaultLoad) {
   ResampleOptions opt;
   opt.num_threads = 2;
-  auto y = LibrosaResample(Native().samples.data(), Native().samples.size(), 44100, 22050, false, opt);
+  auto y =
+      LibrosaResample(Native().samples.data(), Native().samples.size(), 44100, 22050, false, opt);
   ASSERT_TRUE(y.ok()) << y.status().ToString();
   ASSERT_EQ(y->size(), 1713600u);
   // Full signal: sha256 of golden y_22050.npy's float32 data (6.9 MB, not copied); three 3 s

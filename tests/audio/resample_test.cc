@@ -92,7 +92,7 @@ TEST(Resample, PhaseLockedLanesEqualThePlainKernel) {
     v = static_cast<float>(static_cast<int32_t>(state)) * 4.6566e-10f;
   }
   const double rates[][2] = {{44100, 15360}, {44100, 22050}, {15360, 22050}, {8000, 15360},
-                             {48000, 15360}, {2, 1}, {22050, 15360}, {11025, 15360}};
+                             {48000, 15360}, {2, 1},         {22050, 15360}, {11025, 15360}};
   for (ResampleFilter f : {ResampleFilter::kKaiserBest, ResampleFilter::kKaiserFast}) {
     for (const auto& r : rates) {
       ResampleOptions plain, lanes;

@@ -49,7 +49,8 @@ TEST(Stft, LinspaceEndsExactly) {
 TEST(Stft, MatchesDirectDft) {
   const int n = 3000;
   std::vector<float> y(n);
-  for (int i = 0; i < n; ++i) y[i] = static_cast<float>(std::sin(0.05 * i) + 0.3 * std::cos(0.71 * i));
+  for (int i = 0; i < n; ++i)
+    y[i] = static_cast<float>(std::sin(0.05 * i) + 0.3 * std::cos(0.71 * i));
   StftOptions o;
   o.n_fft = 256;
   o.hop_length = 64;
@@ -63,7 +64,8 @@ TEST(Stft, MatchesDirectDft) {
     for (int k : {0, 1, 17, 64, 128}) {
       std::complex<double> acc = 0;
       for (int m = 0; m < 256; ++m)
-        acc += w[m] * static_cast<double>(padded[t * 64 + m]) * std::polar(1.0, -2 * M_PI * k * m / 256);
+        acc += w[m] * static_cast<double>(padded[t * 64 + m]) *
+               std::polar(1.0, -2 * M_PI * k * m / 256);
       EXPECT_NEAR((*s)(t, k).real(), acc.real(), 1e-4) << t << "," << k;
       EXPECT_NEAR((*s)(t, k).imag(), acc.imag(), 1e-4) << t << "," << k;
     }
@@ -99,9 +101,12 @@ TEST(Fft, BatchMatchesDirectDftAndLanesAreIndependent) {
     RealFftBatch f(n);
     const int nb = f.num_bins();
     // Lane l holds frame l; frame 3 is repeated in lane 6 to check lane independence.
-    auto sample = [](int frame, int i) { return std::sin(0.37 * i * (frame + 1) + frame) + 0.1 * frame; };
+    auto sample = [](int frame, int i) {
+      return std::sin(0.37 * i * (frame + 1) + frame) + 0.1 * frame;
+    };
     for (int i = 0; i < n; ++i) {
-      for (int l = 0; l < RealFftBatch::kLanes; ++l) f.input()[i * RealFftBatch::kLanes + l] = sample(l == 6 ? 3 : l, i);
+      for (int l = 0; l < RealFftBatch::kLanes; ++l)
+        f.input()[i * RealFftBatch::kLanes + l] = sample(l == 6 ? 3 : l, i);
     }
     std::vector<std::complex<double>> out(RealFftBatch::kLanes * nb);
     f.Forward(out.data());
@@ -113,10 +118,13 @@ TEST(Fft, BatchMatchesDirectDftAndLanesAreIndependent) {
         std::complex<long double> acc = 0;
         for (int m = 0; m < n; ++m) {
           const long double a = -2.0L * 3.14159265358979323846264338327950288L * k * m / n;
-          acc += static_cast<long double>(sample(frame, m)) * std::complex<long double>(std::cos(a), std::sin(a));
+          acc += static_cast<long double>(sample(frame, m)) *
+                 std::complex<long double>(std::cos(a), std::sin(a));
         }
-        EXPECT_NEAR(out[l * nb + k].real(), static_cast<double>(acc.real()), 1e-14 * scale) << n << " " << l << " " << k;
-        EXPECT_NEAR(out[l * nb + k].imag(), static_cast<double>(acc.imag()), 1e-14 * scale) << n << " " << l << " " << k;
+        EXPECT_NEAR(out[l * nb + k].real(), static_cast<double>(acc.real()), 1e-14 * scale)
+            << n << " " << l << " " << k;
+        EXPECT_NEAR(out[l * nb + k].imag(), static_cast<double>(acc.imag()), 1e-14 * scale)
+            << n << " " << l << " " << k;
       }
     }
     for (int k = 0; k < nb; ++k) ASSERT_EQ(out[6 * nb + k], out[3 * nb + k]) << n << " " << k;

@@ -52,7 +52,8 @@ TEST(Npy, FortranOrderIsReadInCOrder) {
   const int32_t* c = r->data<int32_t>();
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 3; ++j)
-      for (int k = 0; k < 4; ++k) EXPECT_EQ(c[(i * 3 + j) * 4 + k], 100 * i + 10 * j + k) << i << j << k;
+      for (int k = 0; k < 4; ++k)
+        EXPECT_EQ(c[(i * 3 + j) * 4 + k], 100 * i + 10 * j + k) << i << j << k;
 }
 
 TEST(Npy, TruncatedDataIsDataLossNamingTheFile) {

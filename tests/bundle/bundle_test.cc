@@ -9,10 +9,10 @@
 #include "common/base/file_util.h"
 #include "common/base/sha256.h"
 #include "common/bundle/config.h"
-#include "common/convert/random_bundle.h"
 #include "common/bundle/safetensors.h"
 #include "common/bundle/schedule_buffers.h"
 #include "common/bundle/tensor_names.h"
+#include "common/convert/random_bundle.h"
 #include "tests/bundle/bundle_test_util.h"
 #include "tests/util/test_util.h"
 
@@ -158,14 +158,17 @@ TEST_F(BundleRejects, MissingTensor) {
 
 TEST_F(BundleRejects, UnexpectedTensor) {
   ExpectRejected(Edited([](json& h) {
-                   h["global.diffusion.master_model.final_layer.bias"] = h["global.final_layer.bias"];
+                   h["global.diffusion.master_model.final_layer.bias"] =
+                       h["global.final_layer.bias"];
                    h.erase("global.final_layer.bias");
                  }),
                  {"global.diffusion.master_model.final_layer.bias"});
 }
 
 TEST_F(BundleRejects, MisShapedTensor) {
-  ExpectRejected(Edited([](json& h) { h["global.final_layer.weight"]["shape"] = {64, 139}; }),
+  ExpectRejected(Edited([](json& h) {
+                   h["global.final_layer.weight"]["shape"] = {64, 139};
+                 }),
                  {"global.final_layer.weight", "(64, 139)", "(139, 64)"});
 }
 
@@ -234,8 +237,7 @@ TEST_F(BundleRejects, MetadataProblems) {
   ExpectRejected(Edited([](json& h) { h["__metadata__"]["format_version"] = "2"; }),
                  {"format_version"});
   ExpectRejected(Edited([](json& h) { h["__metadata__"].erase("config"); }), {"config"});
-  ExpectRejected(Edited([](json& h) { h["__metadata__"]["untrained"] = "maybe"; }),
-                 {"untrained"});
+  ExpectRejected(Edited([](json& h) { h["__metadata__"]["untrained"] = "maybe"; }), {"untrained"});
   ExpectRejected(Edited([](json& h) {
                    json c = json::parse(h["__metadata__"]["config"].get<std::string>());
                    c["global"]["num_heads"] = 5;  // 64 % 5 != 0

@@ -57,9 +57,10 @@ void RewriteSafetensors(const std::string& src, const std::string& dst,
   ASSERT_TRUE(WriteFileAtomically(dst, out.data(), out.size()).ok());
 }
 
-void WriteSparseSafetensors(const std::string& path,
-                            const std::vector<std::pair<std::string, std::vector<int64_t>>>& tensors,
-                            const std::map<std::string, std::string>& metadata) {
+void WriteSparseSafetensors(
+    const std::string& path,
+    const std::vector<std::pair<std::string, std::vector<int64_t>>>& tensors,
+    const std::map<std::string, std::string>& metadata) {
   nlohmann::json header = nlohmann::json::object();
   uint64_t offset = 0;
   for (const auto& [name, shape] : tensors) {

@@ -6,11 +6,10 @@
 #include <cstdint>
 #include <functional>
 #include <map>
-#include <utility>
-#include <string>
-#include <vector>
-
 #include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace lodge::bundle::testing {
 
@@ -33,15 +32,15 @@ std::vector<GoldenTensor> LoadKeysJson(const std::string& relative);
 // buffer is copied unchanged (offsets in the edited header refer to it). `truncate_data` drops
 // that many bytes from the end.
 void RewriteSafetensors(const std::string& src, const std::string& dst,
-                        const std::function<void(nlohmann::json&)>& edit,
-                        size_t truncate_data = 0);
+                        const std::function<void(nlohmann::json&)>& edit, size_t truncate_data = 0);
 
 // Writes a safetensors file whose header lists `tensors` (F32, laid out contiguously in this
 // order) with `metadata`, and whose data buffer is a sparse hole of the right size (zeros, no
 // disk I/O): lets tests feed full-size key lists to the loader cheaply.
-void WriteSparseSafetensors(const std::string& path,
-                            const std::vector<std::pair<std::string, std::vector<int64_t>>>& tensors,
-                            const std::map<std::string, std::string>& metadata);
+void WriteSparseSafetensors(
+    const std::string& path,
+    const std::vector<std::pair<std::string, std::vector<int64_t>>>& tensors,
+    const std::map<std::string, std::string>& metadata);
 
 }  // namespace lodge::bundle::testing
 

@@ -18,7 +18,9 @@ namespace {
 using ::lodge::testing::CommandResult;
 std::string Q(const std::string& s) { return ::lodge::testing::ShellQuote(s); }
 
-CommandResult RunLodge(const std::string& args) { return ::lodge::testing::RunCommand(LODGE_CLI_PATH, args); }
+CommandResult RunLodge(const std::string& args) {
+  return ::lodge::testing::RunCommand(LODGE_CLI_PATH, args);
+}
 
 // The full-size random bundle has exactly the released networks' tensors (keys_*.json), plus
 // the schedules and the normalizer.

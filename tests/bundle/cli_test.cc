@@ -17,8 +17,12 @@ namespace {
 using ::lodge::testing::CommandResult;
 std::string Q(const std::string& s) { return ::lodge::testing::ShellQuote(s); }
 
-CommandResult RunLodge(const std::string& args) { return ::lodge::testing::RunCommand(LODGE_CLI_PATH, args); }
-std::string Golden(const std::string& rel) { return Q(lodge::testing::TestDataPath("golden/" + rel)); }
+CommandResult RunLodge(const std::string& args) {
+  return ::lodge::testing::RunCommand(LODGE_CLI_PATH, args);
+}
+std::string Golden(const std::string& rel) {
+  return Q(lodge::testing::TestDataPath("golden/" + rel));
+}
 std::string GoldenArgs() {
   return "convert --global " + Golden("tiny_global/epoch=2999.ckpt") + " --local " +
          Golden("tiny_local/epoch=299.ckpt") + " --normalizer " +
@@ -36,7 +40,8 @@ TEST(ConvertCli, ConvertsTheGoldenCheckpoints) {
 
 TEST(ConvertCli, MissingFlagsExitWithUsageError) {
   const std::string out = lodge::testing::ScratchDir() + "/m.safetensors";
-  CommandResult r = RunLodge("convert --global " + Golden("tiny_global/epoch=2999.ckpt") + " -o " + Q(out));
+  CommandResult r =
+      RunLodge("convert --global " + Golden("tiny_global/epoch=2999.ckpt") + " -o " + Q(out));
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("--local"), std::string::npos) << r.output;
   r = RunLodge(GoldenArgs());

@@ -26,9 +26,13 @@ namespace {
 
 using nlohmann::json;
 
-std::string GlobalCkpt() { return lodge::testing::TestDataPath("golden/tiny_global/epoch=2999.ckpt"); }
+std::string GlobalCkpt() {
+  return lodge::testing::TestDataPath("golden/tiny_global/epoch=2999.ckpt");
+}
 std::string LocalCkpt() { return lodge::testing::TestDataPath("golden/tiny_local/epoch=299.ckpt"); }
-std::string NormalizerPth() { return lodge::testing::TestDataPath("golden/normalizer/Normalizer.pth"); }
+std::string NormalizerPth() {
+  return lodge::testing::TestDataPath("golden/normalizer/Normalizer.pth");
+}
 
 ConvertOptions GoldenOptions() { return {GlobalCkpt(), LocalCkpt(), NormalizerPth(), ""}; }
 
@@ -57,7 +61,8 @@ TEST(Convert, GoldenTinyCheckpointsBitForBit) {
   EXPECT_EQ(ConfigToJson(b.config()), ConfigToJson(tiny));
 
   int compared = 0, differs_from_ema = 0;
-  for (const auto& [dir, prefix] : {std::pair{"tiny_global", "global."}, {"tiny_local", "local."}}) {
+  for (const auto& [dir, prefix] :
+       {std::pair{"tiny_global", "global."}, {"tiny_local", "local."}}) {
     const auto golden = testing::LoadTensorsJson(std::string("golden/") + dir + "/tensors.json");
     std::map<std::string, std::string> master_sha;
     for (const auto& g : golden) {
@@ -215,7 +220,8 @@ TEST_F(ConvertRejects, ZipThatIsNotACheckpoint) {
   ExpectError(ConvertCheckpoints(o, dir_ + "/out"), {"notes.zip", "data.pkl"});
   // A torch.save file that is not a Lightning checkpoint (the Normalizer).
   o.global_checkpoint = NormalizerPth();
-  ExpectError(ConvertCheckpoints(o, dir_ + "/out"), {"Normalizer.pth", "not a Lightning checkpoint"});
+  ExpectError(ConvertCheckpoints(o, dir_ + "/out"),
+              {"Normalizer.pth", "not a Lightning checkpoint"});
   // A file that is not a zip at all (a bundle).
   auto bundle = ConvertCheckpoints(GoldenOptions(), dir_ + "/b.safetensors");
   ASSERT_TRUE(bundle.ok());
@@ -249,7 +255,8 @@ TEST_F(ConvertRejects, MissingTensor) {
 
 TEST_F(ConvertRejects, MissingScheduleBuffer) {
   testing::EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
-    testing::ReplaceSameLength(pkl, "diffusion.posterior_mean_coef2", "diffusion.posterior_mean_coefX");
+    testing::ReplaceSameLength(pkl, "diffusion.posterior_mean_coef2",
+                               "diffusion.posterior_mean_coefX");
   });
   ConvertOptions o = GoldenOptions();
   o.global_checkpoint = dir_ + "/epoch=2999.ckpt";
@@ -275,7 +282,8 @@ TEST_F(ConvertRejects, WrongShapes) {
 TEST_F(ConvertRejects, UnexpectedTensor) {
   testing::EditedCopy(GlobalCkpt(), dir_ + "/epoch=2999.ckpt", [](std::string* pkl) {
     // diffusion.model.* -> DanceDecoder.model.* style duplicate: an extra network key.
-    testing::ReplaceSameLength(pkl, "diffusion.model.final_layer.bias", "DanceDecoder.fin_layer_xx.bias__");
+    testing::ReplaceSameLength(pkl, "diffusion.model.final_layer.bias",
+                               "DanceDecoder.fin_layer_xx.bias__");
   });
   ConvertOptions o = GoldenOptions();
   o.global_checkpoint = dir_ + "/epoch=2999.ckpt";

@@ -53,8 +53,8 @@ std::string SyntheticPickle() {
 std::string WriteSyntheticArchive(const std::string& dir, const std::string& pkl,
                                   const std::string& storage) {
   const std::string path = dir + "/synthetic.pth";
-  testing::WriteZip(path, {{"archive/data.pkl", pkl}, {"archive/data/0", storage},
-                           {"archive/version", "3\n"}});
+  testing::WriteZip(
+      path, {{"archive/data.pkl", pkl}, {"archive/data/0", storage}, {"archive/version", "3\n"}});
   return path;
 }
 
@@ -184,8 +184,8 @@ TEST(Pickle, RandomCorruptionNeverCrashes) {
 
 TEST(Pickle, ForbiddenOpcodesAreRejected) {
   for (const std::string& body : {std::string("\x80\x02(ios\nsystem\n."),  // INST/OBJ
-                                  std::string("\x80\x02\x82\x01."),           // EXT1
-                                  std::string("\x80\x02P1\n.")}) {            // text PERSID
+                                  std::string("\x80\x02\x82\x01."),        // EXT1
+                                  std::string("\x80\x02P1\n.")}) {         // text PERSID
     auto r = pickle::Unpickle(reinterpret_cast<const uint8_t*>(body.data()), body.size(), "evil");
     ASSERT_FALSE(r.ok());
     EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
@@ -213,7 +213,10 @@ TEST(Pickle, DeepNestingAndCyclesAreHarmless) {
   auto bad = pickle::Unpickle(reinterpret_cast<const uint8_t*>(deep.data()), deep.size(), "deep");
   EXPECT_EQ(bad.status().code(), StatusCode::kDataLoss);
   // A list appended to itself (EMPTY_LIST, BINPUT 0, BINGET 0, APPEND).
-  const std::string cycle("\x80\x02]q\x00h\x00" "a.", 9);
+  const std::string cycle(
+      "\x80\x02]q\x00h\x00"
+      "a.",
+      9);
   auto c = pickle::Unpickle(reinterpret_cast<const uint8_t*>(cycle.data()), cycle.size(), "cycle");
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   ASSERT_EQ((*c)->items.size(), 1u);
@@ -230,10 +233,13 @@ TEST(Pickle, DeepNestingAndCyclesAreHarmless) {
 
 TEST(Pickle, IntegersOfEveryWidth) {
   // BININT1 255, BININT2 65535, BININT -5, LONG1 2^40, LONG1 -1, text INT 42, text bool True.
-  const std::string s =
-      std::string("\x80\x02(K\xff" "M\xff\xff" "J\xfb\xff\xff\xff", 13) +
-      std::string("\x8a\x06\x00\x00\x00\x00\x00\x01", 8) + std::string("\x8a\x01\xff", 3) +
-      "I42\nI01\nl.";
+  const std::string s = std::string(
+                            "\x80\x02(K\xff"
+                            "M\xff\xff"
+                            "J\xfb\xff\xff\xff",
+                            13) +
+                        std::string("\x8a\x06\x00\x00\x00\x00\x00\x01", 8) +
+                        std::string("\x8a\x01\xff", 3) + "I42\nI01\nl.";
   auto r = pickle::Unpickle(reinterpret_cast<const uint8_t*>(s.data()), s.size(), "ints");
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const auto& it = (*r)->items;

@@ -7,8 +7,8 @@
 
 #include "common/bundle/config.h"
 #include "common/bundle/format.h"
-#include "tests/util/test_util.h"
 #include "tests/bundle/bundle_test_util.h"
+#include "tests/util/test_util.h"
 
 namespace lodge::bundle {
 namespace {
@@ -123,11 +123,14 @@ TEST(TensorNames, LoaderAcceptsTheFullSizeKeyLists) {
       }
     }
   }
-  for (const auto& f : NormalizerFieldNames()) tensors.emplace_back("normalizer." + f, std::vector<int64_t>{139});
+  for (const auto& f : NormalizerFieldNames())
+    tensors.emplace_back("normalizer." + f, std::vector<int64_t>{139});
   ASSERT_EQ(tensors.size(), 249u + 350u + 26u + 5u);
   const std::map<std::string, std::string> metadata = {
-      {kMetaFormat, kFormatName}, {kMetaFormatVersion, kFormatVersion},
-      {kMetaConfig, ConfigToJson(PresetConfig(Preset::kFull))}, {kMetaProvenance, "{}"},
+      {kMetaFormat, kFormatName},
+      {kMetaFormatVersion, kFormatVersion},
+      {kMetaConfig, ConfigToJson(PresetConfig(Preset::kFull))},
+      {kMetaProvenance, "{}"},
       {kMetaUntrained, "true"}};
   const std::string dir = lodge::testing::ScratchDir();
   testing::WriteSparseSafetensors(dir + "/full.safetensors", tensors, metadata);
@@ -141,7 +144,8 @@ TEST(TensorNames, LoaderAcceptsTheFullSizeKeyLists) {
   testing::WriteSparseSafetensors(dir + "/short.safetensors", tensors, metadata);
   auto s = Bundle::Open(dir + "/short.safetensors");
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.status().message().find("missing tensor"), std::string::npos) << s.status().ToString();
+  EXPECT_NE(s.status().message().find("missing tensor"), std::string::npos)
+      << s.status().ToString();
 }
 
 }  // namespace

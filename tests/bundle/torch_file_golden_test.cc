@@ -2,13 +2,12 @@
 // golden README describes it (OrderedDict state_dict with its `_metadata` BUILD state, storages
 // at cuda:0, 0-d tensors incl. inf in the ModelCheckpoint callback state, shared storages
 // between DanceDecoder.* and diffusion.model.* and among the rotary.freqs buffers).
-#include "common/convert/torch_file.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
 
+#include "common/convert/torch_file.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::bundle {
@@ -71,7 +70,8 @@ TEST(TorchFileGolden, SharedStoragesComeOutRight) {
   ASSERT_TRUE(sd);
   auto tensor = [&](const std::string& key) { return &sd->Find(key)->tensor; };
   const std::string w = "final_layer.weight";
-  EXPECT_EQ(tensor("DanceDecoder." + w)->storage->key, tensor("diffusion.model." + w)->storage->key);
+  EXPECT_EQ(tensor("DanceDecoder." + w)->storage->key,
+            tensor("diffusion.model." + w)->storage->key);
   EXPECT_NE(tensor("DanceDecoder." + w)->storage->key,
             tensor("diffusion.master_model." + w)->storage->key);
   auto a = f->ReadFloat32(*tensor("DanceDecoder." + w), w);

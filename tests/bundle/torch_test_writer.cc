@@ -55,8 +55,12 @@ PickleWriter& PickleWriter::Tensor(const std::string& key, int64_t numel, int64_
                                    const std::string& storage_type) {
   Global("torch._utils", "_rebuild_tensor_v2");
   Mark();
-  Mark().Str("storage").Global("torch", storage_type).Str(key).Str("cpu").Int(
-      static_cast<int32_t>(numel));
+  Mark()
+      .Str("storage")
+      .Global("torch", storage_type)
+      .Str(key)
+      .Str("cpu")
+      .Int(static_cast<int32_t>(numel));
   Op('t').Op('Q');  // TUPLE, BINPERSID
   Int(static_cast<int32_t>(offset));
   IntTuple(size);

@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "common/audio/audio_file.h"
+#include "common/audio/resample.h"
 #include "common/audio/stft.h"
 #include "common/base/file_util.h"
 #include "common/chroma/chroma_cens.h"
-#include "common/audio/resample.h"
 #include "common/chroma/cqt.h"
 #include "common/chroma/tuning.h"
 #include "tests/util/test_util.h"
@@ -195,8 +195,8 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
   audio::ResampleOptions plain;
   plain.filter = audio::ResampleFilter::kKaiserFast;
   plain.phase_locked_lanes = false;  // the plain per-output resampy kernel as the reference
-  std::vector<int64_t> lengths = {2, 3, 4, 5, 47, 48, 49, 95, 96, 97, 98, 99, 100, 101, 1000, 1001,
-                                  9000, 20001};
+  std::vector<int64_t> lengths = {2,  3,  4,  5,   47,  48,   49,   95,   96,
+                                  97, 98, 99, 100, 101, 1000, 1001, 9000, 20001};
   uint32_t state = 12345;
   for (int64_t n : lengths) {
     std::vector<float> x(n);
@@ -212,8 +212,8 @@ TEST(OctaveDecimator, BitIdenticalToGeneralResampler) {
   // Six halvings of a real clip.
   std::vector<float> cur = LoadClip("battle");
   for (int i = 1; i < 7; ++i) {
-    StatusOr<std::vector<float>> ref = audio::LibrosaResample(
-        cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, plain);
+    StatusOr<std::vector<float>> ref =
+        audio::LibrosaResample(cur.data(), static_cast<int64_t>(cur.size()), 2.0, 1.0, true, plain);
     StatusOr<std::vector<float>> got = halve(cur);
     ASSERT_TRUE(ref.ok() && got.ok());
     ASSERT_EQ(*got, *ref) << "octave " << i;

@@ -3,11 +3,10 @@
 // test must steer a thread, a real-socket cluster in one process (cluster_harness.h). Each
 // case ends byte-identical to the fault-free run, or FAILED with a clear reason, and the
 // coordinator keeps serving. No sleeps: waits are on stdout lines, process exits and watches.
-#include <gtest/gtest.h>
-#include <sqlite3.h>
-
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -15,6 +14,7 @@
 #include <cmath>
 #include <filesystem>
 #include <future>
+#include <zmq_addon.hpp>
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
@@ -22,7 +22,6 @@
 #include "common/transport/envelope.h"
 #include "common/transport/protocol.h"
 #include "common/transport/tensor_convert.h"
-#include <zmq_addon.hpp>
 #include "lodge/v1/worker.pb.h"
 #include "tests/cluster/cluster_harness.h"
 #include "tests/cluster/fake_pipeline.h"
@@ -53,7 +52,8 @@ class RogueWorker {
     Send(ready);
   }
   void Send(const v1::WorkerToCoordinator& msg) {
-    EXPECT_TRUE(transport::SendEnvelope(socket_, nullptr, msg, transport::kDefaultMaxMessageBytes).ok());
+    EXPECT_TRUE(
+        transport::SendEnvelope(socket_, nullptr, msg, transport::kDefaultMaxMessageBytes).ok());
   }
   // The next message from the coordinator, or nullopt after timeout_ms.
   std::optional<v1::CoordinatorToWorker> Next(int timeout_ms) {
@@ -83,7 +83,8 @@ class RogueWorker {
 };
 
 // Waits (watch) until the job is in `state` or terminal; returns its state.
-v1::JobState WaitState(transport::CoordinatorClient& client, const std::string& job, v1::JobState state) {
+v1::JobState WaitState(transport::CoordinatorClient& client, const std::string& job,
+                       v1::JobState state) {
   v1::JobInfo info;
   info.set_windows_done(-1);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
@@ -106,7 +107,8 @@ std::string Submit(transport::CoordinatorClient& client, const v1::JobSpec& spec
   *req.mutable_submit()->mutable_spec() = spec;
   auto reply = client.Call(req);
   EXPECT_TRUE(reply.ok()) << reply.status().ToString();
-  EXPECT_FALSE(reply.ok() && reply->has_error() && reply->error().code() != v1::OK) << reply->DebugString();
+  EXPECT_FALSE(reply.ok() && reply->has_error() && reply->error().code() != v1::OK)
+      << reply->DebugString();
   return reply.ok() ? reply->submit().job_id() : std::string();
 }
 
@@ -122,7 +124,8 @@ class FaultTest : public ProcessClusterTest {
   }
   // Submits to a coordinator whose global stage kills it (LODGE_FAKE_PLAN_KILL): the reply may
   // never come, so the job id is read from the store once the process is gone.
-  std::string SubmitToDoomedCoordinator(const Endpoints& ep, const v1::ClientRequest& req, Subprocess& c) {
+  std::string SubmitToDoomedCoordinator(const Endpoints& ep, const v1::ClientRequest& req,
+                                        Subprocess& c) {
     (void)Call(ep, req, 500);
     EXPECT_EQ(c.Wait(kExitMs), 128 + SIGKILL);
     auto store = coordinator::JobStore::Open(store_);
@@ -190,7 +193,8 @@ TEST(FaultInProcessTest, GlobalStageThatThrowsFailsItsJobOnceAndIsNotPlannedAgai
   ASSERT_TRUE(info.ok()) << info.status().ToString();
   EXPECT_EQ(info->state(), v1::JOB_FAILED);
   EXPECT_EQ(info->error().code(), v1::RESOURCE_EXHAUSTED);
-  EXPECT_NE(info->error().message().find("out of memory"), std::string::npos) << info->error().message();
+  EXPECT_NE(info->error().message().find("out of memory"), std::string::npos)
+      << info->error().message();
   const std::string good = submit("good");
   info = cluster.WaitTerminal(*client, good);
   ASSERT_TRUE(info.ok()) << info.status().ToString();
@@ -292,7 +296,8 @@ TEST_F(FaultTest, CoordinatorRestartsDoNotUseUpTheRetryBudget) {
   const std::string job = SubmitSong(ep);
   for (int attempt = 1; attempt <= 3; ++attempt) {
     // Capacity 1: windows 0-2 are done before window 3 is dispatched.
-    ASSERT_TRUE(a->ReadLineStartingWith("STARTED " + job + " 3 " + std::to_string(attempt), kStartMs))
+    ASSERT_TRUE(
+        a->ReadLineStartingWith("STARTED " + job + " 3 " + std::to_string(attempt), kStartMs))
         << a->output();
     if (attempt == 3) break;
     c->Signal(SIGKILL);
@@ -332,7 +337,8 @@ TEST_F(FaultTest, CoordinatorStallPastTheHeartbeatTimeoutBlamesNoWorker) {
   ExpectOutputMatchesSingleProcessRun(*info);
   for (const auto& at : Attempts(job)) {
     EXPECT_TRUE(at.outcome == "ok" || at.outcome == "interrupted")
-        << "window " << at.idx << " attempt " << at.attempt << ": " << at.outcome << " " << at.reason;
+        << "window " << at.idx << " attempt " << at.attempt << ": " << at.outcome << " "
+        << at.reason;
   }
 }
 
@@ -381,16 +387,34 @@ std::vector<BadFeatures> BadFeatureCases(const std::string& dir) {
   int32.shape = {kSongFrames, 35};
   int32.bytes.assign(static_cast<size_t>(kSongFrames) * 35 * 4, 0);
   const std::string keys = dir + "/far_keys.json";
-  EXPECT_TRUE(WriteFileAtomically(keys, R"({"keyframes": [{"frame": 5000, "pose": "rest"}]})").ok());
+  EXPECT_TRUE(
+      WriteFileAtomically(keys, R"({"keyframes": [{"frame": 5000, "pose": "rest"}]})").ok());
   return {
-      {"dims34", floats(kSongFrames, 34, 0.5f), {}, "34 dims per frame, the model expects 35",
+      {"dims34",
+       floats(kSongFrames, 34, 0.5f),
+       {},
+       "34 dims per frame, the model expects 35",
        StatusCode::kInvalidArgument},
-      {"nan", floats(kSongFrames, 35, std::nanf("")), {}, "is not finite", StatusCode::kInvalidArgument},
+      {"nan",
+       floats(kSongFrames, 35, std::nanf("")),
+       {},
+       "is not finite",
+       StatusCode::kInvalidArgument},
       {"int32", int32, {}, "expected float32 or float64", StatusCode::kInvalidArgument},
-      {"short", floats(100, 35, 0.5f), {}, "song has 100 feature frames", StatusCode::kFailedPrecondition},
-      {"official600", floats(600, 35, 0.5f), {"--compat", "official"}, "--compat official needs at least 1024",
+      {"short",
+       floats(100, 35, 0.5f),
+       {},
+       "song has 100 feature frames",
        StatusCode::kFailedPrecondition},
-      {"farkey", floats(kSongFrames, 35, 0.5f), {"--keyframes", keys}, "frame 5000 is outside the song",
+      {"official600",
+       floats(600, 35, 0.5f),
+       {"--compat", "official"},
+       "--compat official needs at least 1024",
+       StatusCode::kFailedPrecondition},
+      {"farkey",
+       floats(kSongFrames, 35, 0.5f),
+       {"--keyframes", keys},
+       "frame 5000 is outside the song",
        StatusCode::kOutOfRange},
   };
 }
@@ -422,9 +446,10 @@ TEST_F(FaultTest, ProductCoordinatorRefusesInvalidFeaturesAtSubmit) {
   const std::string bundle = dir_ + "/tiny.safetensors";
   auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", bundle});
   ASSERT_EQ(rc, 0) << out;
-  Subprocess c({LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
-                "--clients-bind", "tcp://127.0.0.1:*", "--store", store_, "--output-dir", dir_ + "/out"},
-               dir_ + "/coordinator.log");
+  Subprocess c(
+      {LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
+       "--clients-bind", "tcp://127.0.0.1:*", "--store", store_, "--output-dir", dir_ + "/out"},
+      dir_ + "/coordinator.log");
   auto line = c.ReadLineStartingWith("LISTENING ", 30000);
   ASSERT_TRUE(line.has_value());
   Endpoints ep;
@@ -445,7 +470,8 @@ TEST_F(FaultTest, ProductCoordinatorRefusesInvalidFeaturesAtSubmit) {
     *req.mutable_submit()->mutable_spec() = spec;
     auto reply = Call(ep, req);
     EXPECT_EQ(reply.status().code(), bad.code) << reply.status().ToString();
-    EXPECT_NE(reply.status().message().find(bad.message), std::string::npos) << reply.status().ToString();
+    EXPECT_NE(reply.status().message().find(bad.message), std::string::npos)
+        << reply.status().ToString();
   }
   v1::ClientRequest list;
   list.mutable_list();
@@ -465,7 +491,8 @@ TEST_F(FaultTest, WorkerWithTheWrongModelStopsWithTheReason) {
   EXPECT_EQ(w->Wait(kExitMs), 1) << "the refused worker kept retrying";
   const std::string err = FileText(dir_ + "/worker-b.log");
   EXPECT_NE(err.find("refused this worker; not retrying"), std::string::npos) << err;
-  EXPECT_NE(err.find("has model fake:model-b, the coordinator fake:model-a"), std::string::npos) << err;
+  EXPECT_NE(err.find("has model fake:model-b, the coordinator fake:model-a"), std::string::npos)
+      << err;
 }
 
 // Defect 11: a worker refused by CURVE (its key not in --allow-workers) retried forever.
@@ -475,13 +502,15 @@ TEST_F(FaultTest, WorkerRefusedByCurveStopsWithTheReason) {
     ASSERT_EQ(rc, 0) << out;
   }
   Endpoints ep;
-  auto c = StartCoordinator(&ep, "1", {"--curve-key", dir_ + "/coord.key", "--allow-workers", dir_ + "/allowed.pub",
-                                       "--allow-clients", dir_ + "/allowed.pub"});
+  auto c = StartCoordinator(&ep, "1",
+                            {"--curve-key", dir_ + "/coord.key", "--allow-workers",
+                             dir_ + "/allowed.pub", "--allow-clients", dir_ + "/allowed.pub"});
   auto w = StartWorker(ep, "s", -1, "model-a", {},
                        {"--server-key", dir_ + "/coord.pub", "--key", dir_ + "/stranger.key"});
   EXPECT_EQ(w->Wait(kExitMs), 1) << "the refused worker kept retrying";
   const std::string err = FileText(dir_ + "/worker-s.log");
-  EXPECT_NE(err.find("refused this worker: CURVE authentication refused (ZAP status 400)"), std::string::npos)
+  EXPECT_NE(err.find("refused this worker: CURVE authentication refused (ZAP status 400)"),
+            std::string::npos)
       << err;
   auto ok = StartWorker(ep, "a", -1, "model-a", {},
                         {"--server-key", dir_ + "/coord.pub", "--key", dir_ + "/allowed.key"});
@@ -504,8 +533,9 @@ TEST_F(FaultTest, KeygenRefusesToOverwriteAndTheSecretKeyIsPrivate) {
   EXPECT_EQ(st.st_mode & 0777, 0644u);
   auto [rc2, err] = LodgeStderr({"keygen", "-o", prefix});
   EXPECT_EQ(rc2, 1);
-  EXPECT_NE(err.find("lodge keygen: " + prefix + ".key exists; not overwritten (--force replaces it)"),
-            std::string::npos)
+  EXPECT_NE(
+      err.find("lodge keygen: " + prefix + ".key exists; not overwritten (--force replaces it)"),
+      std::string::npos)
       << err;
   EXPECT_EQ(FileText(prefix + ".key"), first);
   std::tie(rc, out) = Lodge({"keygen", "-o", prefix, "--force"});
@@ -522,8 +552,8 @@ TEST_F(FaultTest, ForeignSqliteStoreIsRefusedUnmodified) {
   {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(foreign.c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE invoices(id INTEGER); INSERT INTO invoices VALUES(7);", nullptr,
-                           nullptr, nullptr),
+    ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE invoices(id INTEGER); INSERT INTO invoices VALUES(7);",
+                           nullptr, nullptr, nullptr),
               SQLITE_OK);
     sqlite3_close(db);
   }
@@ -533,7 +563,8 @@ TEST_F(FaultTest, ForeignSqliteStoreIsRefusedUnmodified) {
   auto c = StartCoordinator(&ep, "1", {}, {}, /*expect_listening=*/false);
   EXPECT_EQ(c->Wait(kExitMs), 1);
   const std::string err = FileText(dir_ + "/coordinator-1.log");
-  EXPECT_NE(err.find("--store " + foreign + " is an SQLite database but not a lodge job store (tables: invoices); "
+  EXPECT_NE(err.find("--store " + foreign +
+                     " is an SQLite database but not a lodge job store (tables: invoices); "
                      "it was not modified"),
             std::string::npos)
       << err;
@@ -549,12 +580,14 @@ TEST_F(FaultTest, NonCurvePeerAndWrongServerKeyAreLoggedAsRejections) {
     ASSERT_EQ(rc, 0) << out;
   }
   Endpoints ep;
-  auto c = StartCoordinator(&ep, "1", {"--curve-key", dir_ + "/coord.key", "--allow-workers", dir_ + "/allowed.pub",
-                                       "--allow-clients", dir_ + "/allowed.pub"});
+  auto c = StartCoordinator(&ep, "1",
+                            {"--curve-key", dir_ + "/coord.key", "--allow-workers",
+                             dir_ + "/allowed.pub", "--allow-clients", dir_ + "/allowed.pub"});
   auto [rc, out] = Lodge({"list", "--coordinator", ep.clients, "--timeout-ms", "1000"});
   EXPECT_EQ(rc, 4) << out;  // kExitUnavailable: refused before the application
-  std::tie(rc, out) = Lodge({"list", "--coordinator", ep.clients, "--timeout-ms", "1000", "--server-key",
-                             dir_ + "/stranger.pub", "--key", dir_ + "/allowed.key"});
+  std::tie(rc, out) =
+      Lodge({"list", "--coordinator", ep.clients, "--timeout-ms", "1000", "--server-key",
+             dir_ + "/stranger.pub", "--key", dir_ + "/allowed.key"});
   EXPECT_EQ(rc, 4) << out;
   c->Signal(SIGTERM);
   EXPECT_EQ(c->Wait(kExitMs), 0);
@@ -564,7 +597,9 @@ TEST_F(FaultTest, NonCurvePeerAndWrongServerKeyAreLoggedAsRejections) {
   const size_t plain = log.find("rejected client connection on ");
   ASSERT_NE(plain, std::string::npos) << log;
   EXPECT_NE(log.find("handshake failed", plain), std::string::npos) << log;
-  EXPECT_NE(log.find("malformed or undecryptable handshake (a wrong server key?)"), std::string::npos) << log;
+  EXPECT_NE(log.find("malformed or undecryptable handshake (a wrong server key?)"),
+            std::string::npos)
+      << log;
 }
 
 // Defect 12: after a restart an ended job's RETRIES and windows_done read 0.
@@ -621,7 +656,8 @@ TEST(FaultInProcessTest, OneBadRowInTheStoreFailsThatJobOnly) {
   ASSERT_TRUE(info.ok()) << info.status().ToString();
   EXPECT_EQ(info->state(), v1::JOB_FAILED);
   EXPECT_EQ(info->error().code(), v1::DATA_LOSS);
-  EXPECT_NE(info->error().message().find("job " + bad + " window index 99 out of range"), std::string::npos)
+  EXPECT_NE(info->error().message().find("job " + bad + " window index 99 out of range"),
+            std::string::npos)
       << info->error().message();
   cluster.AddWorker();
   ASSERT_TRUE(cluster.StartWorkers().ok());
@@ -676,7 +712,8 @@ TEST_F(FaultTest, JobWhoseOutputsFailedIsRetriedWithoutRecomputing) {
   ASSERT_TRUE(info.ok()) << info.status().ToString();
   ASSERT_EQ(info->state(), v1::JOB_FAILED);
   EXPECT_EQ(info->error().code(), v1::RESOURCE_EXHAUSTED);
-  EXPECT_NE(info->error().message().find("No space left on device"), std::string::npos) << info->error().message();
+  EXPECT_NE(info->error().message().find("No space left on device"), std::string::npos)
+      << info->error().message();
   const std::string job_dir = dir_ + "/out/" + job;
   EXPECT_FALSE(std::filesystem::exists(job_dir + "/dance_song.npy")) << "a partial output was left";
   auto [rc, out] = Lodge({"retry", job, "--coordinator", ep.clients});
@@ -741,8 +778,9 @@ TEST(FaultInProcessTest, ForgedResultIsRefusedItsSenderDisconnectedAndTheOutputE
   std::string errors;
   EXPECT_TRUE(rogue.UntilDisconnect(10000, &segments, &errors)) << "the liar was not disconnected";
   EXPECT_EQ(segments, 1) << "a forged result freed a slot of the capacity-1 rogue";
-  EXPECT_NE(errors.find("sent a result for job " + job + " window 0 attempt 1, which was not sent to it"),
-            std::string::npos)
+  EXPECT_NE(
+      errors.find("sent a result for job " + job + " window 0 attempt 1, which was not sent to it"),
+      std::string::npos)
       << errors;
   release.set_value();
   auto info = cluster.WaitTerminal(*client, job);
@@ -801,13 +839,15 @@ TEST(FaultInProcessTest, FinishingNeverWaitsBehindAGlobalStageAndCancelledStages
 // A client socket that sends without waiting for replies (a client parking watches).
 class RawClient {
  public:
-  RawClient(zmq::context_t& ctx, const std::string& endpoint) : socket_(ctx, zmq::socket_type::dealer) {
+  RawClient(zmq::context_t& ctx, const std::string& endpoint)
+      : socket_(ctx, zmq::socket_type::dealer) {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.set(zmq::sockopt::sndhwm, 0);  // no limit: the hog's 4100 requests all go out
     socket_.connect(endpoint);
   }
   void Send(const v1::ClientRequest& req) {
-    ASSERT_TRUE(transport::SendEnvelope(socket_, nullptr, req, transport::kDefaultMaxMessageBytes).ok());
+    ASSERT_TRUE(
+        transport::SendEnvelope(socket_, nullptr, req, transport::kDefaultMaxMessageBytes).ok());
   }
   std::optional<v1::ClientReply> Next(int timeout_ms) {
     zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};

@@ -76,9 +76,8 @@ void InProcessCluster::StopWorker(size_t i) {
   (void)workers_[i].worker->Wait();
 }
 
-std::unique_ptr<transport::CoordinatorClient> InProcessCluster::Client(const std::string& server_key,
-                                                                       transport::CurveKeyPair* keys,
-                                                                       int timeout_ms) {
+std::unique_ptr<transport::CoordinatorClient> InProcessCluster::Client(
+    const std::string& server_key, transport::CurveKeyPair* keys, int timeout_ms) {
   transport::ClientOptions opt;
   opt.endpoint = coordinator_->client_endpoint();
   opt.timeout_ms = timeout_ms;
@@ -107,7 +106,8 @@ StatusOr<v1::JobInfo> InProcessCluster::WaitTerminal(transport::CoordinatorClien
       return info;
     }
   }
-  return DeadlineExceededError("job " + job + " not terminal within " + std::to_string(timeout_ms) + " ms");
+  return DeadlineExceededError("job " + job + " not terminal within " + std::to_string(timeout_ms) +
+                               " ms");
 }
 
 }  // namespace lodge::testing

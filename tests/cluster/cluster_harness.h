@@ -39,7 +39,8 @@ class InProcessCluster {
   // Adds a worker with its own FakeExecutor (configure it through the returned pointer before
   // the worker gets work: hooks are read on compute threads).
   FakeExecutor* AddWorker(const std::string& model_hash = kFakeHash, int capacity = 1,
-                          transport::CurveKeyPair* keys = nullptr, const std::string& server_key = "");
+                          transport::CurveKeyPair* keys = nullptr,
+                          const std::string& server_key = "");
   Status StartWorkers();
   void StopWorker(size_t i);
 

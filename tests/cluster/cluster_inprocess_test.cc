@@ -283,7 +283,8 @@ TEST(ClusterTest, FetchOverTheMessageLimitIsAnsweredWithTheReason) {
   auto reply = client->Call(req);
   ASSERT_FALSE(reply.ok());
   EXPECT_EQ(reply.status().code(), StatusCode::kResourceExhausted) << reply.status().ToString();
-  EXPECT_NE(reply.status().message().find("--max-message-mb"), std::string::npos) << reply.status().ToString();
+  EXPECT_NE(reply.status().message().find("--max-message-mb"), std::string::npos)
+      << reply.status().ToString();
   EXPECT_TRUE(ListOk(*client).ok());  // the coordinator keeps serving
 }
 
@@ -437,7 +438,8 @@ class RawPeer {
   // The Error of the next reply (ClientReply.error or CoordinatorToWorker.error).
   StatusOr<v1::Error> NextError(bool client) {
     zmq::pollitem_t item{s_.handle(), 0, ZMQ_POLLIN, 0};
-    if (zmq::poll(&item, 1, std::chrono::milliseconds(5000)) == 0) return DeadlineExceededError("no reply");
+    if (zmq::poll(&item, 1, std::chrono::milliseconds(5000)) == 0)
+      return DeadlineExceededError("no reply");
     auto env = transport::ReceiveEnvelope(s_, false, 1 << 20);
     if (!env.ok()) return env.status();
     if (client) {

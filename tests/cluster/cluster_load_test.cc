@@ -5,7 +5,6 @@
 // RSS, store bytes per job -- are printed (and recorded as test properties), not asserted:
 // timings belong to measurements, not to pass/fail. Run: ctest --test-dir build -L load.
 #include <gtest/gtest.h>
-
 #include <signal.h>
 
 #include <algorithm>
@@ -18,8 +17,8 @@
 
 #include "common/base/file_util.h"
 #include "common/pipeline/generate.h"
-#include "common/transport/client.h"
 #include "common/pipeline_wire/segment_convert.h"
+#include "common/transport/client.h"
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/cluster/process_cluster.h"
 
@@ -47,8 +46,8 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
   auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", bundle});
   ASSERT_EQ(rc, 0) << out;
   Subprocess c({LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
-                "--clients-bind", "tcp://127.0.0.1:*", "--store", store_, "--output-dir", dir_ + "/out",
-                "--heartbeat-ms", "1000", "--log-level", "warn"},
+                "--clients-bind", "tcp://127.0.0.1:*", "--store", store_, "--output-dir",
+                dir_ + "/out", "--heartbeat-ms", "1000", "--log-level", "warn"},
                dir_ + "/coordinator.log");
   auto line = c.ReadLineStartingWith("LISTENING ", 30000);
   ASSERT_TRUE(line.has_value());
@@ -59,8 +58,8 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
   std::vector<std::unique_ptr<Subprocess>> workers;
   for (int i = 0; i < 2; ++i) {
     workers.push_back(std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle, "--name",
-                                 "w" + std::to_string(i), "--log-level", "warn"},
+        std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
+                                 "--name", "w" + std::to_string(i), "--log-level", "warn"},
         dir_ + "/worker" + std::to_string(i) + ".log"));
   }
   diffusion::SamplerOptions sampler = pipeline::DefaultLocalSamplerOptions();
@@ -114,7 +113,8 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
       req.mutable_list();
       const auto t0 = std::chrono::steady_clock::now();
       auto reply = (*client)->Call(req);
-      latency_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      latency_ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       if (!reply.ok()) continue;
       int ended = 0;
       for (const auto& j : reply->list().jobs()) ended += j.state() >= v1::JOB_SUCCEEDED ? 1 : 0;
@@ -127,7 +127,8 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
   prober.join();
   EXPECT_EQ(submit_errors.load(), 0);
   ASSERT_EQ(ids.size(), static_cast<size_t>(kClients * kJobsPerClient));
-  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()).size(), ids.size()) << "duplicate job ids";
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()).size(), ids.size())
+      << "duplicate job ids";
   v1::ClientRequest list;
   list.mutable_list();
   auto reply = Call(ep, list, 30000);
@@ -148,10 +149,11 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
     const auto n = std::filesystem::file_size(store_ + suffix, ec);
     if (!ec) store_bytes += n;
   }
-  std::printf("LOAD jobs=%d status_requests=%zu p50_ms=%.2f p99_ms=%.2f coordinator_peak_rss_mib=%.1f "
-              "store_bytes_per_job=%ju\n",
-              kClients * kJobsPerClient, latency_ms.size(), p50, p99, rss / 1024.0,
-              store_bytes / static_cast<uintmax_t>(kClients * kJobsPerClient));
+  std::printf(
+      "LOAD jobs=%d status_requests=%zu p50_ms=%.2f p99_ms=%.2f coordinator_peak_rss_mib=%.1f "
+      "store_bytes_per_job=%ju\n",
+      kClients * kJobsPerClient, latency_ms.size(), p50, p99, rss / 1024.0,
+      store_bytes / static_cast<uintmax_t>(kClients * kJobsPerClient));
   RecordProperty("status_p50_ms", std::to_string(p50));
   RecordProperty("status_p99_ms", std::to_string(p99));
   RecordProperty("coordinator_peak_rss_kib", std::to_string(rss));

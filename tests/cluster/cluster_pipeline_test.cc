@@ -68,7 +68,8 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
   const std::vector<float> f = pipeline_testing::MusicRows(0, kFrames);
   auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, *options);
   ASSERT_TRUE(single.ok()) << single.status().ToString();
-  const auto expected = SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
+  const auto expected =
+      SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
 
   // With the progress counters and a live progress tick, as `lodge generate` runs it.
   pipeline::StepProgress steps;
@@ -104,7 +105,8 @@ TEST_P(ClusterPipelineTest, InProcessClusterIsByteIdenticalToGenerate) {
 
 INSTANTIATE_TEST_SUITE_P(Workers, ClusterPipelineTest,
                          ::testing::Combine(::testing::Values(1, 2, 3),
-                                            ::testing::Values(v1::NOISE_PHILOX, v1::NOISE_CTRNORM1)));
+                                            ::testing::Values(v1::NOISE_PHILOX,
+                                                              v1::NOISE_CTRNORM1)));
 
 // The global stage counts its steps into the job's PlanProgress (JobInfo.global_steps_*):
 // every step of every global window, and the total known from the plan.
@@ -138,8 +140,8 @@ TEST_F(ClusterPipelineTest, PlanWithProgressCountsEveryGlobalStep) {
   auto refused = backend.Stitch(bad, windows);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), StatusCode::kDataLoss);
-  EXPECT_EQ(refused.status().message(), "stored plan has 9999 output frames for 6 windows: " +
-                                              bad.substr(0, 80));
+  EXPECT_EQ(refused.status().message(),
+            "stored plan has 9999 output frames for 6 windows: " + bad.substr(0, 80));
 }
 
 // One JobSpec <-> options mapping (job_spec_convert.h): options -> spec -> options is the
@@ -192,8 +194,8 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   auto base_options = coordinator::GenerateOptionsFromSpec(spec, **model_);
   ASSERT_TRUE(base_options.ok()) << base_options.status().ToString();
   auto keyframes = pipeline::ParseKeyframes(
-      R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 25.0, "pose": "rest"}]})", ScratchDir(), "k.json",
-      (*model_)->config().pipeline.fps);
+      R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 25.0, "pose": "rest"}]})",
+      ScratchDir(), "k.json", (*model_)->config().pipeline.fps);
   ASSERT_TRUE(keyframes.ok()) << keyframes.status().ToString();
   ASSERT_EQ(keyframes->size(), 2u);
   for (const auto& k : *keyframes) transport::KeyframeToProto(k, spec.add_keyframes());
@@ -203,7 +205,8 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   with_keys.keyframes = *keyframes;
   auto single = pipeline::Generate(**model_, f.data(), kFrames, 35, with_keys);
   ASSERT_TRUE(single.ok()) << single.status().ToString();
-  const auto expected = SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
+  const auto expected =
+      SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data()));
   auto plain = pipeline::Generate(**model_, f.data(), kFrames, 35, *base_options);
   ASSERT_TRUE(plain.ok()) << plain.status().ToString();
   ASSERT_NE(plain->motion, single->motion) << "the keyframes changed nothing";
@@ -221,7 +224,8 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   ASSERT_TRUE(bytes.ok()) << bytes.status().ToString();
   EXPECT_EQ(*bytes, expected);
   std::vector<std::filesystem::path> job_dirs;
-  for (const auto& e : std::filesystem::directory_iterator(lopt.output_dir)) job_dirs.push_back(e.path());
+  for (const auto& e : std::filesystem::directory_iterator(lopt.output_dir))
+    job_dirs.push_back(e.path());
   ASSERT_EQ(job_dirs.size(), 1u);
   const std::string job_dir = job_dirs[0].string();
   const std::string rest(motion::kRestJointsTensor);
@@ -245,14 +249,16 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   auto sidecar = ReadFileString(job_dir + "/tiny_song.json");
   ASSERT_TRUE(sidecar.ok()) << sidecar.status().ToString();
   EXPECT_NE(sidecar->find("\"num_keyframes\": 2"), std::string::npos) << *sidecar;
-  EXPECT_EQ(*ReadFileString(job_dir + "/tiny_song.npy"), std::string(expected.begin(), expected.end()));
+  EXPECT_EQ(*ReadFileString(job_dir + "/tiny_song.npy"),
+            std::string(expected.begin(), expected.end()));
   // An unknown export is refused at submit.
   v1::JobSpec bad_export = spec;
   bad_export.add_exports("fbx");
   auto refused = local_cluster::RunInProcess(backend, executor, bad_export, lopt);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument) << refused.status().ToString();
-  EXPECT_NE(refused.status().message().find("fbx"), std::string::npos) << refused.status().ToString();
+  EXPECT_NE(refused.status().message().find("fbx"), std::string::npos)
+      << refused.status().ToString();
 
   // A keyframe outside the song fails the job with the keyframe named, as `lodge generate` does.
   v1::JobSpec outside = spec;
@@ -267,8 +273,10 @@ TEST_F(ClusterPipelineTest, KeyframedJobIsByteIdenticalToGenerate) {
   auto bad = coordinator::GenerateOptionsFromSpec(short_pose, **model_);
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(bad.status().message().find("keyframe #0"), std::string::npos) << bad.status().ToString();
-  EXPECT_NE(bad.status().message().find("138 values"), std::string::npos) << bad.status().ToString();
+  EXPECT_NE(bad.status().message().find("keyframe #0"), std::string::npos)
+      << bad.status().ToString();
+  EXPECT_NE(bad.status().message().find("138 values"), std::string::npos)
+      << bad.status().ToString();
 }
 
 // `--global-stage workers` (proto/README.md §5.7): each GlobalTask run by a worker's executor
@@ -365,7 +373,8 @@ TEST_F(ClusterPipelineTest, SegmentJobSurvivesTheWire) {
     EXPECT_EQ(job->genre, orig.genre);
     auto r = pipeline::RunSegment(**model_, *job);
     ASSERT_TRUE(r.ok()) << r.status().ToString();
-    EXPECT_EQ(0, std::memcmp(r->motion.data(), single->segments[i].motion.data(), r->motion.size() * 4))
+    EXPECT_EQ(
+        0, std::memcmp(r->motion.data(), single->segments[i].motion.data(), r->motion.size() * 4))
         << "window " << i;
   }
   // Keyframe rows (pinned) survive too.

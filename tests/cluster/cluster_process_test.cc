@@ -14,8 +14,8 @@
 #include "common/base/npy.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/genre.h"
-#include "common/transport/client.h"
 #include "common/pipeline_wire/segment_convert.h"
+#include "common/transport/client.h"
 #include "coordinator/job_store.h"
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/cluster/process_cluster.h"
@@ -70,7 +70,8 @@ TEST_F(ClusterProcessTest, HungWorkerIsEvictedAndItsSegmentRunsElsewhere) {
   EXPECT_EQ(j["workers"][0]["name"], "b");
   bool evicted = false;
   for (const auto& at : Attempts(job)) {
-    evicted |= at.idx == 1 && at.outcome == "lost" && at.reason.find("worker a evicted") != std::string::npos;
+    evicted |= at.idx == 1 && at.outcome == "lost" &&
+               at.reason.find("worker a evicted") != std::string::npos;
   }
   EXPECT_TRUE(evicted);
   a->Signal(SIGKILL);
@@ -246,7 +247,8 @@ TEST_F(ClusterProcessTest, CliStatusJsonTableAndWaitExitCodes) {
 
   std::tie(rc, out) = Lodge({"get", good, "-o", dir_ + "/got"}, env);
   ASSERT_EQ(rc, 0) << out;
-  EXPECT_EQ(*ReadFileBytes(dir_ + "/got/dance_song.npy"), *FakeReference(SubmittedSpec(), "fake:model-a"));
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/got/dance_song.npy"),
+            *FakeReference(SubmittedSpec(), "fake:model-a"));
 
   std::tie(rc, out) = Lodge({"status", "jnope"}, env);
   EXPECT_EQ(rc, 1);
@@ -299,8 +301,8 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
   const std::string features = dir_ + "/song1300.npy";
   const auto npy = FakeFeaturesNpy(1300, 3);
   ASSERT_TRUE(WriteFileAtomically(features, npy.data(), npy.size()).ok());
-  std::tie(rc, out) = Lodge({"generate", "--features", features, "-m", bundle, "--steps", "2", "--seed", "9",
-                             "-o", dir_ + "/generated"});
+  std::tie(rc, out) = Lodge({"generate", "--features", features, "-m", bundle, "--steps", "2",
+                             "--seed", "9", "-o", dir_ + "/generated"});
   ASSERT_EQ(rc, 0) << out;
   auto expected = ReadFileBytes(dir_ + "/generated/song1300.npy");
   ASSERT_TRUE(expected.ok()) << expected.status().ToString();
@@ -309,10 +311,11 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
     SCOPED_TRACE(std::to_string(workers) + " worker(s)");
     Endpoints ep;
     auto coordinator = std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
-                                 "--clients-bind", "tcp://127.0.0.1:*", "--store",
-                                 dir_ + "/real" + std::to_string(workers) + ".db", "--output-dir", dir_ + "/real-out",
-                                 "--heartbeat-ms", std::to_string(kHeartbeatMs)},
+        std::vector<std::string>{LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind",
+                                 "tcp://127.0.0.1:*", "--clients-bind", "tcp://127.0.0.1:*",
+                                 "--store", dir_ + "/real" + std::to_string(workers) + ".db",
+                                 "--output-dir", dir_ + "/real-out", "--heartbeat-ms",
+                                 std::to_string(kHeartbeatMs)},
         dir_ + "/real-coordinator.log");
     auto line = coordinator->ReadLineStartingWith("LISTENING ", 30000);
     ASSERT_TRUE(line.has_value());
@@ -322,16 +325,19 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
     std::vector<std::unique_ptr<Subprocess>> procs;
     for (int i = 0; i < workers; ++i) {
       procs.push_back(std::make_unique<Subprocess>(
-          std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle, "--heartbeat-ms",
-                                   std::to_string(kHeartbeatMs), "--name", "r" + std::to_string(i)},
+          std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
+                                   "--heartbeat-ms", std::to_string(kHeartbeatMs), "--name",
+                                   "r" + std::to_string(i)},
           dir_ + "/real-worker.log"));
     }
-    std::tie(rc, out) = Lodge({"submit", features, "--coordinator", ep.clients, "--steps", "2", "--seed", "9"});
+    std::tie(rc, out) =
+        Lodge({"submit", features, "--coordinator", ep.clients, "--steps", "2", "--seed", "9"});
     ASSERT_EQ(rc, 0) << out;
     const std::string job = out.substr(0, out.find('\n'));
     std::tie(rc, out) = Lodge({"wait", job, "--coordinator", ep.clients});
     ASSERT_EQ(rc, 0) << out;
-    std::tie(rc, out) = Lodge({"get", job, "-o", dir_ + "/got" + std::to_string(workers), "--coordinator", ep.clients});
+    std::tie(rc, out) = Lodge(
+        {"get", job, "-o", dir_ + "/got" + std::to_string(workers), "--coordinator", ep.clients});
     ASSERT_EQ(rc, 0) << out;
     auto got = ReadFileBytes(dir_ + "/got" + std::to_string(workers) + "/song1300.npy");
     ASSERT_TRUE(got.ok()) << got.status().ToString();
@@ -358,14 +364,16 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   const auto npy = FakeFeaturesNpy(1300, 3);
   ASSERT_TRUE(WriteFileAtomically(features, npy.data(), npy.size()).ok());
   const std::string keys = dir_ + "/keys.json";
-  const std::string keys_json = R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 20.0, "pose": "rest"}]})";
+  const std::string keys_json =
+      R"({"keyframes": [{"frame": 10, "pose": "rest"}, {"time": 20.0, "pose": "rest"}]})";
   ASSERT_TRUE(WriteFileAtomically(keys, keys_json).ok());
   // The sampling flags generate and submit share (cli/sampling_flags.h), genre by name.
   const std::vector<std::string> flags = {"--steps", "2",       "--seed",      "9",
                                           "--genre", "Popping", "--soft",      "0.5",
                                           "--noise", "philox",  "--keyframes", keys};
   auto generate = [&](const std::string& out_dir, const std::vector<std::string>& extra) {
-    std::vector<std::string> args = {"generate", "--features", features, "-m", bundle, "-o", out_dir};
+    std::vector<std::string> args = {"generate", "--features", features, "-m",
+                                     bundle,     "-o",         out_dir};
     args.insert(args.end(), extra.begin(), extra.end());
     return Lodge(args);
   };
@@ -375,7 +383,8 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   ASSERT_EQ(rc, 0) << out;
   auto expected = ReadFileBytes(dir_ + "/gen2/song1300.npy");
   ASSERT_TRUE(expected.ok()) << expected.status().ToString();
-  for (const char* f : {"song1300.json", "song1300.bvh", "song1300_joints.npy", "song1300_joints.json"}) {
+  for (const char* f :
+       {"song1300.json", "song1300.bvh", "song1300_joints.npy", "song1300_joints.json"}) {
     EXPECT_TRUE(std::filesystem::exists(dir_ + "/gen2/" + f)) << f;
   }
   for (const auto& e : std::filesystem::directory_iterator(dir_ + "/gen2")) {
@@ -386,11 +395,13 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   one_thread.insert(one_thread.end(), {"--threads", "1"});
   std::tie(rc, out) = generate(dir_ + "/gen1", one_thread);
   ASSERT_EQ(rc, 0) << out;
-  EXPECT_EQ(*ReadFileBytes(dir_ + "/gen1/song1300.npy"), *expected) << "--threads changed the output";
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/gen1/song1300.npy"), *expected)
+      << "--threads changed the output";
   std::tie(rc, out) = generate(
       dir_ + "/gen_plain", {"--steps", "2", "--seed", "9", "--genre", "Popping", "--soft", "0.5"});
   ASSERT_EQ(rc, 0) << out;
-  EXPECT_NE(*ReadFileBytes(dir_ + "/gen_plain/song1300.npy"), *expected) << "the keyframes changed nothing";
+  EXPECT_NE(*ReadFileBytes(dir_ + "/gen_plain/song1300.npy"), *expected)
+      << "the keyframes changed nothing";
 
   // The reference: pipeline::Generate with the same options.
   {
@@ -410,17 +421,21 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
     auto feats = ReadNpy(features);
     ASSERT_TRUE(feats.ok());
     const std::vector<float> f = feats->ToFloat();
-    auto single = pipeline::Generate(**model, f.data(), feats->shape[0], static_cast<int>(feats->shape[1]), o);
+    auto single = pipeline::Generate(**model, f.data(), feats->shape[0],
+                                     static_cast<int>(feats->shape[1]), o);
     ASSERT_TRUE(single.ok()) << single.status().ToString();
-    EXPECT_EQ(SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data())), *expected)
+    EXPECT_EQ(
+        SerializeNpy(MakeNpyFloat32({single->plan.output_frames, 139}, single->motion.data())),
+        *expected)
         << "lodge generate differs from pipeline::Generate";
   }
 
   Endpoints ep;
-  Subprocess coordinator({LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
-                          "--clients-bind", "tcp://127.0.0.1:*", "--store", dir_ + "/keys.db", "--output-dir",
-                          dir_ + "/keys-out", "--heartbeat-ms", std::to_string(kHeartbeatMs)},
-                         dir_ + "/keys-coordinator.log");
+  Subprocess coordinator(
+      {LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
+       "--clients-bind", "tcp://127.0.0.1:*", "--store", dir_ + "/keys.db", "--output-dir",
+       dir_ + "/keys-out", "--heartbeat-ms", std::to_string(kHeartbeatMs)},
+      dir_ + "/keys-coordinator.log");
   auto line = coordinator.ReadLineStartingWith("LISTENING ", 30000);
   ASSERT_TRUE(line.has_value());
   const auto w = line->find("workers="), c = line->find(" clients=");
@@ -429,21 +444,24 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   std::vector<std::unique_ptr<Subprocess>> procs;
   for (int i = 0; i < 2; ++i) {
     procs.push_back(std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle, "--heartbeat-ms",
-                                 std::to_string(kHeartbeatMs), "--name", "k" + std::to_string(i)},
+        std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
+                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--name",
+                                 "k" + std::to_string(i)},
         dir_ + "/keys-worker.log"));
   }
-  std::vector<std::string> submit = {"submit", features, "--coordinator", ep.clients, "--export", "bvh"};
+  std::vector<std::string> submit = {"submit",   features,   "--coordinator",
+                                     ep.clients, "--export", "bvh"};
   submit.insert(submit.end(), flags.begin(), flags.end());
   std::tie(rc, out) = Lodge(submit);
   ASSERT_EQ(rc, 0) << out;
   const std::string job = out.substr(0, out.find('\n'));
   std::tie(rc, out) = Lodge({"wait", job, "--coordinator", ep.clients});
   ASSERT_EQ(rc, 0) << out;
-  std::tie(rc, out) = Lodge({"get", job, "-o", dir_ + "/got-keys", "--coordinator", ep.clients, "--export",
-                             "bvh,joints", "--model", bundle});
+  std::tie(rc, out) = Lodge({"get", job, "-o", dir_ + "/got-keys", "--coordinator", ep.clients,
+                             "--export", "bvh,joints", "--model", bundle});
   ASSERT_EQ(rc, 0) << out;
-  EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.npy"), *expected) << "keyframed cluster job differs";
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.npy"), *expected)
+      << "keyframed cluster job differs";
   EXPECT_EQ(*ReadFileBytes(dir_ + "/got-keys/song1300.bvh"),
             *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/got-keys/song1300_joints.npy"));
@@ -471,13 +489,15 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
     EXPECT_EQ(gen, got) << "generate:\n" << gen.dump(2) << "\nget:\n" << got.dump(2);
   }
   // `submit --export bvh`: the coordinator wrote it (and a sidecar) into the job's directory.
-  EXPECT_EQ(*ReadFileBytes(dir_ + "/keys-out/" + job + "/song1300.bvh"), *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
+  EXPECT_EQ(*ReadFileBytes(dir_ + "/keys-out/" + job + "/song1300.bvh"),
+            *ReadFileBytes(dir_ + "/gen2/song1300.bvh"));
   EXPECT_TRUE(std::filesystem::exists(dir_ + "/keys-out/" + job + "/song1300.json"));
   // A keyframe file that does not parse is refused on the client (its message: the CLI test
   // cli.submit.bad_keyframes; a keyframe outside the song: ClusterPipelineTest).
   const std::string bad_keys = dir_ + "/bad_keys.json";
   ASSERT_TRUE(WriteFileAtomically(bad_keys, R"({"keyframes": [{"pose": "rest"}]})").ok());
-  std::tie(rc, out) = Lodge({"submit", features, "--coordinator", ep.clients, "--keyframes", bad_keys});
+  std::tie(rc, out) =
+      Lodge({"submit", features, "--coordinator", ep.clients, "--keyframes", bad_keys});
   EXPECT_EQ(rc, 2);  // kExitUsage
   coordinator.Signal(SIGTERM);
   EXPECT_EQ(coordinator.Wait(10000), 0);

@@ -13,10 +13,11 @@
 int main(int argc, char** argv) {
   const bool kill_in_plan = std::getenv("LODGE_FAKE_PLAN_KILL") != nullptr;
   const char* fail_outputs = std::getenv("LODGE_FAKE_FAIL_WRITE_OUTPUTS");
-  return lodge::coordinator::CoordinatorMain(argc, argv, [kill_in_plan, fail_outputs](const std::string& model) {
-    auto backend = std::make_unique<lodge::testing::FakeBackend>("fake:" + model);
-    if (fail_outputs != nullptr) backend->fail_write_outputs = std::atoi(fail_outputs);
-    if (kill_in_plan) backend->on_plan = [](const lodge::v1::JobSpec&) { ::raise(SIGKILL); };
-    return lodge::StatusOr<std::unique_ptr<lodge::coordinator::JobBackend>>(std::move(backend));
-  });
+  return lodge::coordinator::CoordinatorMain(
+      argc, argv, [kill_in_plan, fail_outputs](const std::string& model) {
+        auto backend = std::make_unique<lodge::testing::FakeBackend>("fake:" + model);
+        if (fail_outputs != nullptr) backend->fail_write_outputs = std::atoi(fail_outputs);
+        if (kill_in_plan) backend->on_plan = [](const lodge::v1::JobSpec&) { ::raise(SIGKILL); };
+        return lodge::StatusOr<std::unique_ptr<lodge::coordinator::JobBackend>>(std::move(backend));
+      });
 }

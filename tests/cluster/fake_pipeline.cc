@@ -1,10 +1,10 @@
 #include "tests/cluster/fake_pipeline.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
@@ -123,7 +123,8 @@ StatusOr<coordinator::PlannedJob> FakeBackend::PlanSegments(
       if (d < 4 || d >= 7) c->add_dims(d);
     }
     std::vector<float> values(16 * kFakeNfeats);
-    for (size_t k = 0; k < values.size(); ++k) values[k] = 0.001f * static_cast<float>(k % 97) + 0.1f * i;
+    for (size_t k = 0; k < values.size(); ++k)
+      values[k] = 0.001f * static_cast<float>(k % 97) + 0.1f * i;
     if (global != nullptr) {
       const size_t g =
           std::min(static_cast<size_t>(i) * kFakeFrames / kFakeGlobalFrames, global->size() - 1);
@@ -177,7 +178,8 @@ StatusOr<std::vector<uint8_t>> FakeBackend::Stitch(const std::string& plan,
                                                       "window " + std::to_string(i)));
     all.insert(all.end(), w.begin(), w.end());
   }
-  return SerializeNpy(MakeNpyFloat32({static_cast<int64_t>(n) * kFakeFrames, kFakeNfeats}, all.data()));
+  return SerializeNpy(
+      MakeNpyFloat32({static_cast<int64_t>(n) * kFakeFrames, kFakeNfeats}, all.data()));
 }
 
 StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*threads*/,
@@ -191,12 +193,14 @@ StatusOr<v1::Tensor> FakeExecutor::Run(const v1::SegmentTask& task, int /*thread
   if (task.window_index() == fail_window) {
     return UnavailableError("fake failure of window " + std::to_string(task.window_index()));
   }
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> music,
-                         transport::TensorFromProto(task.music(), {kFakeFrames, kFakeMusicDims}, "music"));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<float> music,
+      transport::TensorFromProto(task.music(), {kFakeFrames, kFakeMusicDims}, "music"));
   const auto& c = task.constraint();
-  LODGE_ASSIGN_OR_RETURN(std::vector<float> values,
-                         transport::TensorFromProto(c.values(), {c.hard_rows_size() + c.soft_rows_size(), kFakeNfeats},
-                                                    "constraint values"));
+  LODGE_ASSIGN_OR_RETURN(
+      std::vector<float> values,
+      transport::TensorFromProto(c.values(), {c.hard_rows_size() + c.soft_rows_size(), kFakeNfeats},
+                                 "constraint values"));
   std::vector<float> out(static_cast<size_t>(kFakeFrames) * kFakeNfeats);
   const double seed = static_cast<double>(task.noise().seed());
   for (int r = 0; r < kFakeFrames; ++r) {

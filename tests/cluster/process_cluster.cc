@@ -4,8 +4,8 @@
 
 #include "common/base/file_util.h"
 #include "common/pipeline/generate.h"
-#include "common/transport/client.h"
 #include "common/pipeline_wire/segment_convert.h"
+#include "common/transport/client.h"
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/util/test_util.h"
 
@@ -19,15 +19,28 @@ void ProcessClusterTest::SetUp() {
   ASSERT_TRUE(WriteFileAtomically(song_, npy.data(), npy.size()).ok());
 }
 
-std::unique_ptr<Subprocess> ProcessClusterTest::StartCoordinator(Endpoints* ep, const std::string& tag,
+std::unique_ptr<Subprocess> ProcessClusterTest::StartCoordinator(Endpoints* ep,
+                                                                 const std::string& tag,
                                                                  std::vector<std::string> extra,
                                                                  std::vector<std::string> env,
                                                                  bool expect_listening) {
   const std::string wb = ep->workers.empty() ? "tcp://127.0.0.1:*" : ep->workers;
   const std::string cb = ep->clients.empty() ? "tcp://127.0.0.1:*" : ep->clients;
-  std::vector<std::string> argv = {LODGE_FAKE_COORDINATOR_BIN, "--model", "model-a", "--workers-bind", wb,
-                                   "--clients-bind", cb, "--store", store_, "--output-dir", dir_ + "/out",
-                                   "--heartbeat-ms", std::to_string(kHeartbeatMs), "--liveness", "3"};
+  std::vector<std::string> argv = {LODGE_FAKE_COORDINATOR_BIN,
+                                   "--model",
+                                   "model-a",
+                                   "--workers-bind",
+                                   wb,
+                                   "--clients-bind",
+                                   cb,
+                                   "--store",
+                                   store_,
+                                   "--output-dir",
+                                   dir_ + "/out",
+                                   "--heartbeat-ms",
+                                   std::to_string(kHeartbeatMs),
+                                   "--liveness",
+                                   "3"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Subprocess>(argv, dir_ + "/coordinator-" + tag + ".log", env);
   if (!expect_listening) return p;
@@ -41,14 +54,23 @@ std::unique_ptr<Subprocess> ProcessClusterTest::StartCoordinator(Endpoints* ep, 
   return p;
 }
 
-std::unique_ptr<Subprocess> ProcessClusterTest::StartWorker(const Endpoints& ep, const std::string& name,
-                                                            int block_window, const std::string& model,
-                                                            std::vector<std::string> env,
-                                                            std::vector<std::string> extra) {
+std::unique_ptr<Subprocess> ProcessClusterTest::StartWorker(
+    const Endpoints& ep, const std::string& name, int block_window, const std::string& model,
+    std::vector<std::string> env, std::vector<std::string> extra) {
   if (block_window >= 0) env.push_back("LODGE_FAKE_BLOCK_WINDOW=" + std::to_string(block_window));
-  std::vector<std::string> argv = {LODGE_FAKE_WORKER_BIN, "--connect", ep.workers, "--model", model, "--name", name,
-                                   "--heartbeat-ms", std::to_string(kHeartbeatMs), "--reconnect-ms", "100",
-                                   "--reconnect-max-ms", "400"};
+  std::vector<std::string> argv = {LODGE_FAKE_WORKER_BIN,
+                                   "--connect",
+                                   ep.workers,
+                                   "--model",
+                                   model,
+                                   "--name",
+                                   name,
+                                   "--heartbeat-ms",
+                                   std::to_string(kHeartbeatMs),
+                                   "--reconnect-ms",
+                                   "100",
+                                   "--reconnect-max-ms",
+                                   "400"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   return std::make_unique<Subprocess>(argv, dir_ + "/worker-" + name + ".log", env);
 }
@@ -69,7 +91,8 @@ std::pair<int, std::string> ProcessClusterTest::LodgeStderr(std::vector<std::str
 }
 
 std::string ProcessClusterTest::SubmitSong(const Endpoints& ep) {
-  auto [rc, out] = Lodge({"submit", song_, "--coordinator", ep.clients, "--seed", "42", "--genre", "5"});
+  auto [rc, out] =
+      Lodge({"submit", song_, "--coordinator", ep.clients, "--seed", "42", "--genre", "5"});
   EXPECT_EQ(rc, 0) << out;
   while (!out.empty() && out.back() == '\n') out.pop_back();
   return out;
@@ -90,7 +113,8 @@ v1::JobSpec ProcessClusterTest::SubmittedSpec() {
   return spec;
 }
 
-StatusOr<v1::ClientReply> ProcessClusterTest::Call(const Endpoints& ep, const v1::ClientRequest& request,
+StatusOr<v1::ClientReply> ProcessClusterTest::Call(const Endpoints& ep,
+                                                   const v1::ClientRequest& request,
                                                    int timeout_ms) {
   zmq::context_t ctx;
   transport::ClientOptions opt;

@@ -1,5 +1,7 @@
 // Scheduler, WorkerRegistry and JobStore: the coordinator's state machine with a FakeClock and
 // an in-memory or on-disk store; no sockets, no sleeps.
+#include "coordinator/scheduler.h"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -9,7 +11,6 @@
 #include "common/pipeline/numerics.h"
 #include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
-#include "coordinator/scheduler.h"
 #include "coordinator/worker_registry.h"
 #include "tests/cluster/fake_clock.h"
 #include "tests/cluster/fake_pipeline.h"
@@ -66,7 +67,8 @@ class SchedulerTest : public ::testing::Test {
   // What the coordinator's background pool does with TakeFinishes(); returns how many.
   int FinishJobs() {
     auto requests = scheduler_->TakeFinishes();
-    for (const FinishRequest& r : requests) scheduler_->OnFinished(r.job_id, WriteFinishedJob(backend_, r));
+    for (const FinishRequest& r : requests)
+      scheduler_->OnFinished(r.job_id, WriteFinishedJob(backend_, r));
     return static_cast<int>(requests.size());
   }
   // A 1-window job whose window is done, its FinishRequest taken (as the pool would) into
@@ -120,7 +122,8 @@ TEST_F(SchedulerTest, WorkerWithOtherModelHashGetsNoSegment) {
 TEST_F(SchedulerTest, ResultsCompleteTheJobAndWriteTheOutput) {
   const std::string job = SubmitPlanned(3);
   AddWorker("a", kHash, 3);
-  for (auto& d : scheduler_->AssignWork(registry_)) EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d.task)).ok());
+  for (auto& d : scheduler_->AssignWork(registry_))
+    EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d.task)).ok());
   // All windows done: still running until the outputs are written (off the server thread).
   EXPECT_EQ(scheduler_->Info(job, 3)->state(), v1::JOB_RUNNING);
   EXPECT_EQ(FinishJobs(), 1);
@@ -261,8 +264,10 @@ TEST_F(SchedulerTest, OutputWriteErrorFailsTheJobNamingThePath) {
   scheduler_->OnFinished(job, WriteFinishedJob(backend_, requests[0]));
   auto info = scheduler_->Info(job, 1);
   EXPECT_EQ(info->state(), v1::JOB_FAILED);
-  EXPECT_NE(info->error().message().find(requests[0].dir), std::string::npos) << info->error().message();
-  EXPECT_NE(info->error().message().find("stitching"), std::string::npos) << info->error().message();
+  EXPECT_NE(info->error().message().find(requests[0].dir), std::string::npos)
+      << info->error().message();
+  EXPECT_NE(info->error().message().find("stitching"), std::string::npos)
+      << info->error().message();
 }
 
 TEST_F(SchedulerTest, RecoverResumesWithoutRecomputingDoneWindows) {
@@ -310,7 +315,8 @@ TEST_F(SchedulerTest, ACrashWhileOutputsAreWrittenRewritesThemAfterRecover) {
   Open(path);
   const std::string job = SubmitPlanned(2);
   AddWorker("a", kHash, 2);
-  for (auto& d : scheduler_->AssignWork(registry_)) EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d.task)).ok());
+  for (auto& d : scheduler_->AssignWork(registry_))
+    EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d.task)).ok());
   ASSERT_EQ(scheduler_->TakeFinishes().size(), 1u);  // handed to the pool; the process dies
   Open(path);
   auto to_plan = scheduler_->Recover();
@@ -437,9 +443,9 @@ TEST_F(SchedulerTest, OneJobsWindowsStayOnTheFirstWorkersNumerics) {
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->windows_done(), 4);
   // Recorded: the workers' numerics, and the coordinator's (the backend's) for the global stage.
-  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(),
-                                     info->window_numerics().end()),
-            std::vector<std::string>{kNumericsA});
+  EXPECT_EQ(
+      std::vector<std::string>(info->window_numerics().begin(), info->window_numerics().end()),
+      std::vector<std::string>{kNumericsA});
   EXPECT_EQ(info->global_numerics(), backend_.numerics());
   EXPECT_EQ(registry_.Find("b")->segments_done, 0);
 }
@@ -469,9 +475,9 @@ TEST_F(SchedulerTest, MixedNumericsOnlyWithTheFlag) {
   for (const Dispatch& x : d) scheduler_->OnResult(x.worker_identity, registry_, Compute(x.task));
   auto info = scheduler_->Info(job, registry_.TotalCapacity());
   ASSERT_TRUE(info.ok());
-  EXPECT_EQ(std::vector<std::string>(info->window_numerics().begin(),
-                                     info->window_numerics().end()),
-            (std::vector<std::string>{kNumericsA, kNumericsB}));  // sorted
+  EXPECT_EQ(
+      std::vector<std::string>(info->window_numerics().begin(), info->window_numerics().end()),
+      (std::vector<std::string>{kNumericsA, kNumericsB}));  // sorted
 }
 
 TEST_F(SchedulerTest, WorkerWithoutNumericsIsItsOwnUnknownFingerprint) {
@@ -479,7 +485,7 @@ TEST_F(SchedulerTest, WorkerWithoutNumericsIsItsOwnUnknownFingerprint) {
   AddWorker("old", kHash, 1, "");
   AddWorker("new", kHash, 1, kNumericsA);
   auto d = scheduler_->AssignWork(registry_);
-  ASSERT_EQ(d.size(), 1u);  // "" and A are different fingerprints: one of them waits
+  ASSERT_EQ(d.size(), 1u);                 // "" and A are different fingerprints: one of them waits
   EXPECT_EQ(d[0].worker_identity, "new");  // least busy, then identity order
   EXPECT_TRUE(scheduler_->AssignWork(registry_).empty());
 }
@@ -498,8 +504,10 @@ TEST_F(SchedulerTest, JobWaitingForItsNumericsSaysSoAfterTheWait) {
   EXPECT_EQ(scheduler_->Info(job, 1)->waiting(), "");
   clock_.Advance(milliseconds(2));
   const std::string waiting = scheduler_->Info(job, 1)->waiting();
-  EXPECT_NE(waiting.find("no connected worker has numerics " +
-                         pipeline::NumericsFingerprint(kNumericsA)), std::string::npos) << waiting;
+  EXPECT_NE(
+      waiting.find("no connected worker has numerics " + pipeline::NumericsFingerprint(kNumericsA)),
+      std::string::npos)
+      << waiting;
   EXPECT_NE(waiting.find("--allow-mixed-numerics"), std::string::npos) << waiting;
   // A worker with A's numerics comes back: the job runs on and the note goes.
   AddWorker("a2", kHash, 1, kNumericsA);

@@ -17,7 +17,8 @@ namespace {
 
 int ElapsedMs(std::chrono::steady_clock::time_point start) {
   return static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(
-                              std::chrono::steady_clock::now() - start).count());
+                              std::chrono::steady_clock::now() - start)
+                              .count());
 }
 
 int DecodeStatus(int status) {
@@ -76,7 +77,8 @@ Subprocess::~Subprocess() {
   CloseStdin();
 }
 
-std::optional<std::string> Subprocess::ReadLineStartingWith(const std::string& prefix, int timeout_ms) {
+std::optional<std::string> Subprocess::ReadLineStartingWith(const std::string& prefix,
+                                                            int timeout_ms) {
   const auto start = std::chrono::steady_clock::now();
   for (;;) {
     size_t nl;

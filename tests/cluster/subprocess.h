@@ -43,8 +43,8 @@ class Subprocess {
 };
 
 // Runs a command to completion; returns (exit status, stdout).
-std::pair<int, std::string> RunCommand(std::vector<std::string> argv, std::vector<std::string> env = {},
-                                       int timeout_ms = 20000);
+std::pair<int, std::string> RunCommand(std::vector<std::string> argv,
+                                       std::vector<std::string> env = {}, int timeout_ms = 20000);
 
 }  // namespace lodge::testing
 

@@ -1,7 +1,6 @@
 // Transport: Status <-> ErrorCode, tensors, framing validation over a real ROUTER/DEALER pair
 // (inproc), CURVE key files.
 #include <gtest/gtest.h>
-
 #include <sys/stat.h>
 
 #include <zmq_addon.hpp>
@@ -20,7 +19,8 @@ namespace {
 
 TEST(StatusConvertTest, EveryCodeRoundTripsOneToOne) {
   for (int c = 0; c <= static_cast<int>(StatusCode::kUnauthenticated); ++c) {
-    const Status st = c == 0 ? OkStatus() : Status(static_cast<StatusCode>(c), "msg " + std::to_string(c));
+    const Status st =
+        c == 0 ? OkStatus() : Status(static_cast<StatusCode>(c), "msg " + std::to_string(c));
     const v1::Error e = StatusToProto(st);
     EXPECT_EQ(static_cast<int>(e.code()), c);
     EXPECT_EQ(v1::ErrorCode_Name(e.code()), std::string(StatusCodeName(st.code())));

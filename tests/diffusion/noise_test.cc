@@ -1,6 +1,8 @@
 // Noise generators: ctrnorm-1 against the golden README test vectors and the sha256 of whole
 // golden noise streams (manifest.json noise.streams), Philox4x32-10 against the Random123 known
 // answers, and the batch-row addressing of FillNoise.
+#include "common/random/noise.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,7 +11,6 @@
 
 #include "common/base/sha256.h"
 #include "common/random/ctrnorm.h"
-#include "common/random/noise.h"
 #include "common/random/philox.h"
 
 namespace lodge::random {
@@ -20,9 +21,11 @@ TEST(CtrNorm1, MatchesReadmeTestVectors) {
   const double expected[] = {1.0059809684753418, 0.08620357513427734, 1.2203340530395508,
                              0.838280200958252,  1.1300630569458008,  0.8367223739624023,
                              1.6571922302246094, -0.19075918197631836};
-  for (int g = 0; g < 8; ++g) EXPECT_EQ(CtrNorm1(1234, 0, 0, g), static_cast<float>(expected[g])) << g;
+  for (int g = 0; g < 8; ++g)
+    EXPECT_EQ(CtrNorm1(1234, 0, 0, g), static_cast<float>(expected[g])) << g;
   const double expected2[] = {2.7225327491760254, 0.06741142272949219, -0.7996377944946289};
-  for (int g = 0; g < 3; ++g) EXPECT_EQ(CtrNorm1(51, 1, 2, 1000 + g), static_cast<float>(expected2[g]));
+  for (int g = 0; g < 3; ++g)
+    EXPECT_EQ(CtrNorm1(51, 1, 2, 1000 + g), static_cast<float>(expected2[g]));
 }
 
 std::string StreamSha(NoiseGenerator gen, uint64_t seed, uint64_t inv, NoiseStream s, int64_t n) {
@@ -33,14 +36,25 @@ std::string StreamSha(NoiseGenerator gen, uint64_t seed, uint64_t inv, NoiseStre
 
 TEST(CtrNorm1, WholeGoldenStreamsHaveManifestSha256) {
   // manifest.json samplers.*.noise.streams / pipelines.pipeline_T2600.noise.streams.
-  struct Row { uint64_t seed, inv; NoiseStream stream; int64_t n; const char* sha; };
+  struct Row {
+    uint64_t seed, inv;
+    NoiseStream stream;
+    int64_t n;
+    const char* sha;
+  };
   const Row rows[] = {
-      {21, 0, NoiseStream::kInitial, 28912, "ef062164accdfc6515dabe47fdf9c2e4c9832358851df5122d453aa544534e7b"},
-      {21, 0, NoiseStream::kStep, 1416688, "676c21d1b4b2d8532ac3f68f9dffb6ed92784205130da70f45c7b005cbd0b25e"},
-      {31, 0, NoiseStream::kStyle, 51200, "a667871c00e6b6654e7cb220517d068b23aa4d99a5acf090262e68d4c603380e"},
-      {41, 0, NoiseStream::kInitial, 71168, "9574da0d2ea5ebf6a1a3b4131db020a371d1ee99ac88dfd941a3186214ba0ae1"},
-      {51, 1, NoiseStream::kInitial, 355840, "3d554a04b2525f8a7fa66a9a21bafab84fce7b99904d5a0e5b6febaa3422d27d"},
-      {51, 1, NoiseStream::kStyle, 256000, "cf2f3e0d0e4be8c13d9287f9f7314f105c038597b0c936d1ed80d69cb719b422"},
+      {21, 0, NoiseStream::kInitial, 28912,
+       "ef062164accdfc6515dabe47fdf9c2e4c9832358851df5122d453aa544534e7b"},
+      {21, 0, NoiseStream::kStep, 1416688,
+       "676c21d1b4b2d8532ac3f68f9dffb6ed92784205130da70f45c7b005cbd0b25e"},
+      {31, 0, NoiseStream::kStyle, 51200,
+       "a667871c00e6b6654e7cb220517d068b23aa4d99a5acf090262e68d4c603380e"},
+      {41, 0, NoiseStream::kInitial, 71168,
+       "9574da0d2ea5ebf6a1a3b4131db020a371d1ee99ac88dfd941a3186214ba0ae1"},
+      {51, 1, NoiseStream::kInitial, 355840,
+       "3d554a04b2525f8a7fa66a9a21bafab84fce7b99904d5a0e5b6febaa3422d27d"},
+      {51, 1, NoiseStream::kStyle, 256000,
+       "cf2f3e0d0e4be8c13d9287f9f7314f105c038597b0c936d1ed80d69cb719b422"},
   };
   for (const Row& r : rows)
     EXPECT_EQ(StreamSha(NoiseGenerator::kCtrNorm1, r.seed, r.inv, r.stream, r.n), r.sha)
@@ -51,10 +65,12 @@ TEST(Philox4x32, MatchesRandom123KnownAnswers) {
   // Random123 kat_vectors, philox4x32 10 rounds.
   EXPECT_EQ(Philox4x32({0, 0, 0, 0}, {0, 0}),
             (std::array<uint32_t, 4>{0x6627e8d5u, 0xe169c58du, 0xbc57ac4cu, 0x9b00dbd8u}));
-  EXPECT_EQ(Philox4x32({0xffffffffu, 0xffffffffu, 0xffffffffu, 0xffffffffu}, {0xffffffffu, 0xffffffffu}),
-            (std::array<uint32_t, 4>{0x408f276du, 0x41c83b0eu, 0xa20bc7c6u, 0x6d5451fdu}));
-  EXPECT_EQ(Philox4x32({0x243f6a88u, 0x85a308d3u, 0x13198a2eu, 0x03707344u}, {0xa4093822u, 0x299f31d0u}),
-            (std::array<uint32_t, 4>{0xd16cfe09u, 0x94fdccebu, 0x5001e420u, 0x24126ea1u}));
+  EXPECT_EQ(
+      Philox4x32({0xffffffffu, 0xffffffffu, 0xffffffffu, 0xffffffffu}, {0xffffffffu, 0xffffffffu}),
+      (std::array<uint32_t, 4>{0x408f276du, 0x41c83b0eu, 0xa20bc7c6u, 0x6d5451fdu}));
+  EXPECT_EQ(
+      Philox4x32({0x243f6a88u, 0x85a308d3u, 0x13198a2eu, 0x03707344u}, {0xa4093822u, 0x299f31d0u}),
+      (std::array<uint32_t, 4>{0xd16cfe09u, 0x94fdccebu, 0x5001e420u, 0x24126ea1u}));
 }
 
 TEST(PhiloxNormal, IsAStandardGaussian) {
@@ -64,7 +80,9 @@ TEST(PhiloxNormal, IsAStandardGaussian) {
   double sum = 0, sq = 0, quart = 0;
   int64_t beyond3 = 0;
   for (float x : v) {
-    sum += x; sq += double(x) * x; quart += double(x) * x * x * x;
+    sum += x;
+    sq += double(x) * x;
+    quart += double(x) * x * x * x;
     beyond3 += std::abs(x) > 3;
   }
   const double mean = sum / n, var = sq / n - mean * mean;

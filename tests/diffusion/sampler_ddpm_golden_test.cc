@@ -10,7 +10,8 @@ TEST_F(SamplerGolden, LocalDdpmMatchesTheOfficialRun) {
   const NpyArray out_files = LoadNpy("golden/sampler_local_ddpm_soft1/output_files.npy");
   const NpyArray x_in = LoadNpy("golden/sampler_local_ddpm_soft1/ddpm_x_in_b0.npy");
   const NpyArray x_start = LoadNpy("golden/sampler_local_ddpm_soft1/ddpm_x_start_b0.npy");
-  const std::map<int, int> saved = {{999, 0}, {998, 1}, {100, 2}, {99, 3}, {0, 4}};  // ddpm_steps_saved
+  const std::map<int, int> saved = {
+      {999, 0}, {998, 1}, {100, 2}, {99, 3}, {0, 4}};  // ddpm_steps_saved
   SamplerOptions o;
   o.kind = SamplerKind::kDdpm;
   o.guidance = GuidanceSchedule::kDdpmClip;
@@ -21,21 +22,24 @@ TEST_F(SamplerGolden, LocalDdpmMatchesTheOfficialRun) {
     if (b != 0 || it == saved.end()) return;
     ++seen;
     const int j = it->second;
-    EXPECT_TRUE(AbsolutelyClose("DDPM x_in t=" + std::to_string(s.t), s.x_in, x_in.data<float>() + j * 256 * kC,
-                                {256, kC}, kTol));
+    EXPECT_TRUE(AbsolutelyClose("DDPM x_in t=" + std::to_string(s.t), s.x_in,
+                                x_in.data<float>() + j * 256 * kC, {256, kC}, kTol));
     EXPECT_TRUE(AbsolutelyClose("DDPM x_start t=" + std::to_string(s.t), s.x0,
                                 x_start.data<float>() + j * 256 * kC, {256, kC}, kTol));
-    worst_in = std::max(worst_in, Compare(s.x_in, x_in.data<float>() + j * 256 * kC, 256 * kC).max_abs_err);
-    worst_x0 = std::max(worst_x0, Compare(s.x0, x_start.data<float>() + j * 256 * kC, 256 * kC).max_abs_err);
+    worst_in = std::max(worst_in,
+                        Compare(s.x_in, x_in.data<float>() + j * 256 * kC, 256 * kC).max_abs_err);
+    worst_x0 = std::max(worst_x0,
+                        Compare(s.x0, x_start.data<float>() + j * 256 * kC, 256 * kC).max_abs_err);
   });
   EXPECT_EQ(seen, 5);
   double worst = 0;
   for (int b = 0; b < 2; ++b) {
     const float* want = final_.data<float>() + b * 256 * kC;
-    EXPECT_TRUE(AbsolutelyClose("DDPM sample row " + std::to_string(b), run.out[b].data(), want, {256, kC}, kTol));
+    EXPECT_TRUE(AbsolutelyClose("DDPM sample row " + std::to_string(b), run.out[b].data(), want,
+                                {256, kC}, kTol));
     worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-    ExpectOutputFilesClose("DDPM output file row " + std::to_string(b), model().normalizer(), run.out[b], want,
-                           out_files.data<float>() + b * 256 * kC, 256);
+    ExpectOutputFilesClose("DDPM output file row " + std::to_string(b), model().normalizer(),
+                           run.out[b], want, out_files.data<float>() + b * 256 * kC, 256);
   }
   Report("DDPM x_in at saved steps", worst_in);
   Report("DDPM x_start at saved steps", worst_x0);

@@ -23,31 +23,38 @@ TEST_F(SamplerGolden, GlobalDdimMatchesTheOfficialRun) {
     int saved = 0;
     auto obs = [&](const StepInfo& s) {
       if (s.step == 0) {
-        EXPECT_TRUE(std::equal(s.x_in, s.x_in + L * kC, xT.data<float>() + b * L * kC)) << "x_T row " << b;
+        EXPECT_TRUE(std::equal(s.x_in, s.x_in + L * kC, xT.data<float>() + b * L * kC))
+            << "x_T row " << b;
       }
       if (b == 0) {
         const float* want = x0s.data<float>() + s.step * L * kC;
-        EXPECT_TRUE(AbsolutelyClose("global x0 step " + std::to_string(s.step), s.x0, want, {L, kC}, kTol));
+        EXPECT_TRUE(
+            AbsolutelyClose("global x0 step " + std::to_string(s.step), s.x0, want, {L, kC}, kTol));
         worst_x0 = std::max(worst_x0, Compare(s.x0, want, L * kC).max_abs_err);
         ++saved;
       }
       return true;
     };
-    ASSERT_TRUE(sampler.Run(model().global_schedule(), net, pipeline::GlobalSamplerOptions(), nullptr, key,
-                            out.data(), obs).ok());
+    ASSERT_TRUE(sampler
+                    .Run(model().global_schedule(), net, pipeline::GlobalSamplerOptions(), nullptr,
+                         key, out.data(), obs)
+                    .ok());
     EXPECT_EQ(saved, b == 0 ? 50 : 0);
     EXPECT_TRUE(AbsolutelyClose("global sample row " + std::to_string(b), out.data(),
                                 final_.data<float>() + b * L * kC, {L, kC}, kTol));
-    worst_final = std::max(worst_final, Compare(out.data(), final_.data<float>() + b * L * kC, L * kC).max_abs_err);
+    worst_final = std::max(
+        worst_final, Compare(out.data(), final_.data<float>() + b * L * kC, L * kC).max_abs_err);
     ExpectOutputFilesClose("global output file row " + std::to_string(b), model().normalizer(), out,
-                           final_.data<float>() + b * L * kC, out_files.data<float>() + b * L * kC, L);
+                           final_.data<float>() + b * L * kC, out_files.data<float>() + b * L * kC,
+                           L);
   }
   Report("global DDIM x0 per step", worst_x0);
   Report("global DDIM final", worst_final);
 }
 
 TEST_F(SamplerGolden, LocalDdimSoft1MatchesTheOfficialRun) {
-  const NpyArray x0s = LoadNpy("golden/sampler_local_ddim_soft1/x0_steps_0_7_14_21_28_35_42_49_b0.npy");
+  const NpyArray x0s =
+      LoadNpy("golden/sampler_local_ddim_soft1/x0_steps_0_7_14_21_28_35_42_49_b0.npy");
   const NpyArray final_ = LoadNpy("golden/sampler_local_ddim_soft1/sample_normalized.npy");
   const NpyArray out_files = LoadNpy("golden/sampler_local_ddim_soft1/output_files.npy");
   double worst_x0 = 0;
@@ -55,7 +62,8 @@ TEST_F(SamplerGolden, LocalDdimSoft1MatchesTheOfficialRun) {
   LocalRun run = RunLocal(model(), SamplerOptions(), 31, [&](int b, const StepInfo& s) {
     if (b == 0 && saved < 8 && s.step == kSavedSteps[saved]) {
       const float* want = x0s.data<float>() + saved * 256 * kC;
-      EXPECT_TRUE(AbsolutelyClose("local x0 step " + std::to_string(s.step), s.x0, want, {256, kC}, kTol));
+      EXPECT_TRUE(
+          AbsolutelyClose("local x0 step " + std::to_string(s.step), s.x0, want, {256, kC}, kTol));
       worst_x0 = std::max(worst_x0, Compare(s.x0, want, 256 * kC).max_abs_err);
       ++saved;
     }
@@ -64,10 +72,11 @@ TEST_F(SamplerGolden, LocalDdimSoft1MatchesTheOfficialRun) {
   double worst = 0;
   for (int b = 0; b < 2; ++b) {
     const float* want = final_.data<float>() + b * 256 * kC;
-    EXPECT_TRUE(AbsolutelyClose("local sample row " + std::to_string(b), run.out[b].data(), want, {256, kC}, kTol));
+    EXPECT_TRUE(AbsolutelyClose("local sample row " + std::to_string(b), run.out[b].data(), want,
+                                {256, kC}, kTol));
     worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-    ExpectOutputFilesClose("local output file row " + std::to_string(b), model().normalizer(), run.out[b], want,
-                           out_files.data<float>() + b * 256 * kC, 256);
+    ExpectOutputFilesClose("local output file row " + std::to_string(b), model().normalizer(),
+                           run.out[b], want, out_files.data<float>() + b * 256 * kC, 256);
   }
   Report("local DDIM soft 1 x0 per step", worst_x0);
   Report("local DDIM soft 1 final", worst);
@@ -81,7 +90,8 @@ TEST_F(SamplerGolden, LocalDdimSoftHalfMatchesTheOfficialRun) {
   double worst = 0;
   for (int b = 0; b < 2; ++b) {
     const float* want = final_.data<float>() + b * 256 * kC;
-    EXPECT_TRUE(AbsolutelyClose("local soft 0.5 row " + std::to_string(b), run.out[b].data(), want, {256, kC}, kTol));
+    EXPECT_TRUE(AbsolutelyClose("local soft 0.5 row " + std::to_string(b), run.out[b].data(), want,
+                                {256, kC}, kTol));
     worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
   }
   Report("local DDIM soft 0.5 final", worst);

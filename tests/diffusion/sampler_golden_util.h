@@ -61,7 +61,8 @@ inline void ExpectOutputFilesClose(const std::string& what, const pipeline::Norm
     return x;
   };
   ::lodge::testing::ExpectConditionedClose(what, round_trip(sample).data(), golden_files, n,
-                                           ::lodge::testing::Sensitivity(round_trip, golden, delta), kTol);
+                                           ::lodge::testing::Sensitivity(round_trip, golden, delta),
+                                           kTol);
 }
 
 inline void Report(const char* what, double max_abs_err) {
@@ -94,7 +95,7 @@ struct LocalRun {
 };
 
 inline LocalRun RunLocal(const pipeline::LodgeModel& model, const SamplerOptions& o, uint64_t seed,
-                  const std::function<void(int b, const StepInfo&)>& per_step) {
+                         const std::function<void(int b, const StepInfo&)>& per_step) {
   const NpyArray cond = LoadNpy("golden/sampler_local_ddim_soft1/cond.npy");
   const NpyArray genre = LoadNpy("golden/sampler_local_ddim_soft1/genre.npy");
   const NpyArray value = LoadNpy("golden/sampler_local_ddim_soft1/value.npy");
@@ -106,7 +107,8 @@ inline LocalRun RunLocal(const pipeline::LodgeModel& model, const SamplerOptions
     net.SetWindow(cond.data<float>() + b * 256 * 35, static_cast<int>(genre.data<int64_t>()[b]));
     const Constraint c = GoldenConstraint(value, mask, b);
     run.out[b].resize(256 * kC);
-    const Status s = sampler.Run(model.local_schedule(), net, o, &c, {seed, 0, b, 2, random::NoiseGenerator::kCtrNorm1},
+    const Status s = sampler.Run(model.local_schedule(), net, o, &c,
+                                 {seed, 0, b, 2, random::NoiseGenerator::kCtrNorm1},
                                  run.out[b].data(), [&](const StepInfo& i) {
                                    if (per_step) per_step(b, i);
                                    return true;

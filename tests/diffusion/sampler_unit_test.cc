@@ -39,7 +39,8 @@ DiffusionSchedule CosineSchedule() {
     s.posterior_mean_coef2.push_back(float((1 - acp[i]) * std::sqrt(1 - beta) / (1 - ac[i])));
     s.posterior_log_variance_clipped.push_back(float(std::log(std::max(var, 1e-20))));
   }
-  // log variance at 0 is clipped in the official code to posterior_variance[1]'s log; any finite value works here.
+  // log variance at 0 is clipped in the official code to posterior_variance[1]'s log; any finite
+  // value works here.
   return s;
 }
 
@@ -53,8 +54,8 @@ class FakeDenoiser : public Denoiser {
   void Predict(const float* x, int t, bool conditional, const float* z, float* out) override {
     ++calls;
     for (int i = 0; i < kFrames * kChannels; ++i)
-      out[i] = 0.5f * std::tanh(x[i]) + (conditional ? 0.3f * std::sin(float(i)) : 0.0f) + 0.01f * t / 1000.0f +
-               (z ? 0.1f * z[i % style_] : 0.0f);
+      out[i] = 0.5f * std::tanh(x[i]) + (conditional ? 0.3f * std::sin(float(i)) : 0.0f) +
+               0.01f * t / 1000.0f + (z ? 0.1f * z[i % style_] : 0.0f);
   }
   int calls = 0;
 
@@ -84,7 +85,8 @@ TEST(DdimTimesteps, AreTheOfficialList) {
 TEST(GuidanceWeight, LocalRampAndGlobalConstantMatchManifestChecks) {
   SamplerOptions o;
   o.guidance = GuidanceSchedule::kRamp;
-  // manifest.json checks.ddim_t_and_guidance_weight_local: [999, 0.0], [979, 0.0816...], ..., [519, 1.959...], [499, 2.0].
+  // manifest.json checks.ddim_t_and_guidance_weight_local: [999, 0.0], [979, 0.0816...], ...,
+  // [519, 1.959...], [499, 2.0].
   EXPECT_EQ(GuidanceWeight(o, 0, 50, 999, 1000), 0.0f);
   EXPECT_EQ(GuidanceWeight(o, 1, 50, 979, 1000), float(0.08163265306122448));
   EXPECT_EQ(GuidanceWeight(o, 24, 50, 519, 1000), float(1.9591836734693877));
@@ -113,7 +115,8 @@ struct Trace {
   }
 };
 
-bool RowsPasted(const std::vector<float>& x, const Constraint& c, const std::vector<int32_t>& rows) {
+bool RowsPasted(const std::vector<float>& x, const Constraint& c,
+                const std::vector<int32_t>& rows) {
   for (int32_t r : rows)
     for (int32_t d : c.mask.dims)
       if (x[r * kChannels + d] != c.value[r * kChannels + d]) return false;
@@ -133,15 +136,15 @@ TEST(DdimSampler, StartsFromNoisePastesAfterEveryUpdateAndReturnsTheLastX0Unpast
   ASSERT_EQ(tr.x_in.size(), 50u);
   std::vector<float> xT(kFrames * kChannels);
   random::FillNoise(key, random::NoiseStream::kInitial, 0, xT.size(), xT.data());
-  EXPECT_EQ(tr.x_in[0], xT);                      // nothing pasted before the first call
+  EXPECT_EQ(tr.x_in[0], xT);  // nothing pasted before the first call
   EXPECT_FALSE(RowsPasted(tr.x_in[0], c, c.mask.hard_rows));
   for (int k = 1; k < 50; ++k) {
     EXPECT_TRUE(RowsPasted(tr.x_in[k], c, c.mask.hard_rows)) << k;
     EXPECT_TRUE(RowsPasted(tr.x_in[k], c, c.mask.soft_rows)) << k;  // soft 1: every step
   }
-  EXPECT_EQ(out, tr.x0[49]);                      // the t = 19 x0, not pasted
+  EXPECT_EQ(out, tr.x0[49]);  // the t = 19 x0, not pasted
   EXPECT_FALSE(RowsPasted(out, c, c.mask.hard_rows));
-  EXPECT_EQ(net.calls, 99);                       // step 0 has w = 0: the conditional pass is skipped
+  EXPECT_EQ(net.calls, 99);  // step 0 has w = 0: the conditional pass is skipped
   EXPECT_EQ(tr.w[0], 0.0f);
   for (float v : out) EXPECT_LE(std::abs(v), 1.0f);
 }
@@ -195,20 +198,27 @@ TEST(DdimSampler, WindowAloneEqualsItsRowOfTheOfficialBatchedFormula) {
     const int t = times[k], tn = times[k + 1];
     const float w = GuidanceWeight(o, k, 50, t, 1000);
     std::vector<float> zu(B * kStyle), zc(B * kStyle);
-    random::FillStream(gen, seed, inv, random::NoiseStream::kStyle, 2 * k * B * kStyle, B * kStyle, zu.data());
-    random::FillStream(gen, seed, inv, random::NoiseStream::kStyle, (2 * k + 1) * B * kStyle, B * kStyle, zc.data());
+    random::FillStream(gen, seed, inv, random::NoiseStream::kStyle, 2 * k * B * kStyle, B * kStyle,
+                       zu.data());
+    random::FillStream(gen, seed, inv, random::NoiseStream::kStyle, (2 * k + 1) * B * kStyle,
+                       B * kStyle, zc.data());
     for (int b = 0; b < B; ++b) {
       ref.Predict(&x[b * n], t, false, &zu[b * kStyle], unc.data());
       ref.Predict(&x[b * n], t, true, &zc[b * kStyle], cnd.data());
-      for (int i = 0; i < n; ++i) x0[b * n + i] = std::clamp(unc[i] + (cnd[i] - unc[i]) * w, -1.0f, 1.0f);
+      for (int i = 0; i < n; ++i)
+        x0[b * n + i] = std::clamp(unc[i] + (cnd[i] - unc[i]) * w, -1.0f, 1.0f);
     }
-    if (tn < 0) { x = x0; break; }
+    if (tn < 0) {
+      x = x0;
+      break;
+    }
     const float a = sched.alphas_cumprod[t], an = sched.alphas_cumprod[tn];
     const float sigma = std::sqrt((1 - a / an) * (1 - an) / (1 - a));
     const float cc = std::sqrt(1 - an - sigma * sigma);
     random::FillStream(gen, seed, inv, random::NoiseStream::kStep, k * B * n, B * n, z.data());
     for (int i = 0; i < B * n; ++i) {
-      const float eps = (sched.sqrt_recip_alphas_cumprod[t] * x[i] - x0[i]) / sched.sqrt_recipm1_alphas_cumprod[t];
+      const float eps = (sched.sqrt_recip_alphas_cumprod[t] * x[i] - x0[i]) /
+                        sched.sqrt_recipm1_alphas_cumprod[t];
       x[i] = x0[i] * std::sqrt(an) + cc * eps + sigma * z[i];
       const float m = mask[i % n];
       x[i] = c.value[i % n] * m + (1.0f - m) * x[i];
@@ -244,7 +254,8 @@ TEST(DdpmSampler, HardRowsCleanEveryStepSoftRowsNoisedAndNoNoiseAtTheLastStep) {
   for (int32_t r : c.mask.soft_rows)
     for (int32_t d : c.mask.dims) {
       const int i = r * kChannels + d;
-      EXPECT_EQ(tr.x_in[1][i], sched.sqrt_alphas_cumprod[998] * c.value[i] + sched.sqrt_one_minus_alphas_cumprod[998] * q[i]);
+      EXPECT_EQ(tr.x_in[1][i], sched.sqrt_alphas_cumprod[998] * c.value[i] +
+                                   sched.sqrt_one_minus_alphas_cumprod[998] * q[i]);
     }
   for (int k = 1; k < 1000; ++k) ASSERT_TRUE(RowsPasted(tr.x_in[k], c, c.mask.hard_rows)) << k;
   EXPECT_TRUE(RowsPasted(out, c, c.mask.hard_rows));  // DDPM output contains the hard cues
@@ -252,7 +263,8 @@ TEST(DdpmSampler, HardRowsCleanEveryStepSoftRowsNoisedAndNoNoiseAtTheLastStep) {
   for (int i = 0; i < kFrames * kChannels; ++i) {
     const int r = i / kChannels;
     if (r == 0 || r == 1 || r == 14 || r == 15) continue;
-    EXPECT_EQ(out[i], sched.posterior_mean_coef1[0] * tr.x0[999][i] + sched.posterior_mean_coef2[0] * tr.x_in[999][i]);
+    EXPECT_EQ(out[i], sched.posterior_mean_coef1[0] * tr.x0[999][i] +
+                          sched.posterior_mean_coef2[0] * tr.x_in[999][i]);
   }
 }
 
@@ -268,10 +280,14 @@ TEST(DdimSampler, AnyStepCountGivesAFiniteSample) {
     const Constraint c = MakeConstraint();
     std::vector<float> out(kFrames * kChannels);
     bool finite = true;
-    ASSERT_TRUE(sampler.Run(sched, net, o, &c, {5, 1, 0, 1}, out.data(), [&](const StepInfo& s) {
-      for (int i = 0; i < kFrames * kChannels; ++i) finite = finite && std::isfinite(s.x_in[i]);
-      return true;
-    }).ok());
+    ASSERT_TRUE(sampler
+                    .Run(sched, net, o, &c, {5, 1, 0, 1}, out.data(),
+                         [&](const StepInfo& s) {
+                           for (int i = 0; i < kFrames * kChannels; ++i)
+                             finite = finite && std::isfinite(s.x_in[i]);
+                           return true;
+                         })
+                    .ok());
     for (float v : out) finite = finite && std::isfinite(v);
     EXPECT_TRUE(finite) << steps << " steps";
   }
@@ -296,16 +312,20 @@ TEST(Sampler, RejectsBadOptionsAndConstraints) {
   std::vector<float> out(kFrames * kChannels);
   SamplerOptions o;
   o.soft = 1.5f;
-  EXPECT_EQ(sampler.Run(sched, net, o, nullptr, {}, out.data()).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(sampler.Run(sched, net, o, nullptr, {}, out.data()).code(),
+            StatusCode::kInvalidArgument);
   o = SamplerOptions();
   o.steps = 0;
-  EXPECT_EQ(sampler.Run(sched, net, o, nullptr, {}, out.data()).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(sampler.Run(sched, net, o, nullptr, {}, out.data()).code(),
+            StatusCode::kInvalidArgument);
   Constraint c = MakeConstraint();
   c.mask.soft_rows.push_back(1);  // unsorted and overlapping a hard row
-  EXPECT_EQ(sampler.Run(sched, net, SamplerOptions(), &c, {}, out.data()).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(sampler.Run(sched, net, SamplerOptions(), &c, {}, out.data()).code(),
+            StatusCode::kInvalidArgument);
   c = MakeConstraint();
   c.value[0] = NAN;
-  EXPECT_EQ(sampler.Run(sched, net, SamplerOptions(), &c, {}, out.data()).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(sampler.Run(sched, net, SamplerOptions(), &c, {}, out.data()).code(),
+            StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -19,7 +19,8 @@ TEST(Mel, SlaneyScale) {
   EXPECT_NEAR(HzToMel(1000), 15.0, 1e-12);
   EXPECT_NEAR(HzToMel(500), 7.5, 1e-12);
   EXPECT_NEAR(HzToMel(6400), 15 + 27, 1e-9);  // log step ln(6.4)/27
-  for (double hz : {0.0, 123.0, 999.0, 1000.0, 4321.0, 11025.0}) EXPECT_NEAR(MelToHz(HzToMel(hz)), hz, 1e-9);
+  for (double hz : {0.0, 123.0, 999.0, 1000.0, 4321.0, 11025.0})
+    EXPECT_NEAR(MelToHz(HzToMel(hz)), hz, 1e-9);
 }
 
 TEST(Mel, OnsetFmaxQuirkLeavesTwelveEmptyBands) {
@@ -64,7 +65,8 @@ TEST(Mel, LaneProjectionEqualsRowProjection) {
     for (int l = 0; l < 7; ++l) {
       for (int k = 0; k < nb; ++k) row[k] = lanes[k * 8 + l];
       mel.Apply(row.data(), square, want.data());
-      for (int b = 0; b < 128; ++b) ASSERT_EQ(got[l * 128 + b], want[b]) << square << " " << l << " " << b;
+      for (int b = 0; b < 128; ++b)
+        ASSERT_EQ(got[l * 128 + b], want[b]) << square << " " << l << " " << b;
     }
   }
 }
@@ -86,7 +88,8 @@ TEST(Spectral, MfccIsOrthonormalDct) {
   ASSERT_EQ(c.cols(), 20);
   EXPECT_NEAR(c(0, 0), std::sqrt(1.0 / 128), 1e-7);
   for (int k = 1; k < 20; ++k)
-    EXPECT_NEAR(c(0, k), std::sqrt(2.0 / 128) * std::cos(std::numbers::pi * k * 11 / 256), 1e-7) << k;
+    EXPECT_NEAR(c(0, k), std::sqrt(2.0 / 128) * std::cos(std::numbers::pi * k * 11 / 256), 1e-7)
+        << k;
 }
 
 TEST(Onset, EnvelopeShiftAndMean) {

@@ -21,16 +21,16 @@
 namespace lodge::features {
 namespace {
 
-constexpr double kSr = 15360;       // LODGE: FPS 30 * HOP 512
+constexpr double kSr = 15360;  // LODGE: FPS 30 * HOP 512
 constexpr int kHop = 512;
 constexpr double kBlockTol = 1e-4;  // relative to the block's max |value| (task / spec §4)
 
 struct Clip {
   std::string name;
-  std::string golden_dir;                    // under tests/data/
-  std::vector<float> y;                      // mono at 15360
-  std::vector<float> y22050;                 // librosa.load(path) (22050 Hz)
-  int64_t crop = -1;                         // EDGE 5 s slice
+  std::string golden_dir;     // under tests/data/
+  std::vector<float> y;       // mono at 15360
+  std::vector<float> y22050;  // librosa.load(path) (22050 Hz)
+  int64_t crop = -1;          // EDGE 5 s slice
 };
 
 std::vector<float> Load(const std::string& rel, double sr) {
@@ -38,7 +38,8 @@ std::vector<float> Load(const std::string& rel, double sr) {
   LODGE_CHECK(m.ok(), "%s", m.status().ToString().c_str());
   audio::ResampleOptions ro;
   ro.num_threads = 2;
-  auto y = audio::LibrosaResample(m->samples.data(), m->samples.size(), m->sample_rate, sr, false, ro);
+  auto y =
+      audio::LibrosaResample(m->samples.data(), m->samples.size(), m->sample_rate, sr, false, ro);
   LODGE_CHECK(y.ok(), "%s", y.status().ToString().c_str());
   return *std::move(y);
 }
@@ -84,16 +85,16 @@ void CheckBlocks(const std::string& what, const Blocks& b, const std::string& di
   ASSERT_EQ(mfcc.shape, (std::vector<int64_t>{b.mfcc.rows(), 20})) << what;
   const auto ce = testing::Compare(b.env.data(), env.data<float>(), env.num_elements());
   const auto cm = testing::Compare(b.mfcc.data(), mfcc.data<float>(), mfcc.num_elements());
-  std::printf("[%s] onset env: max|d| %.3g (rel %.3g); mfcc: max|d| %.3g (rel %.3g); peaks %zu vs %zu\n",
-              what.c_str(), ce.max_abs_err, ce.rel_err(), cm.max_abs_err, cm.rel_err(),
-              b.peaks.size(), want_peaks.size());
+  std::printf(
+      "[%s] onset env: max|d| %.3g (rel %.3g); mfcc: max|d| %.3g (rel %.3g); peaks %zu vs %zu\n",
+      what.c_str(), ce.max_abs_err, ce.rel_err(), cm.max_abs_err, cm.rel_err(), b.peaks.size(),
+      want_peaks.size());
   EXPECT_TRUE(testing::RelativelyClose(what + " onset_env", b.env.data(), env.data<float>(),
                                        env.shape, kBlockTol));
   EXPECT_TRUE(testing::RelativelyClose(what + " mfcc", b.mfcc.data(), mfcc.data<float>(),
                                        mfcc.shape, kBlockTol));
   EXPECT_EQ(b.peaks, want_peaks) << what;
 }
-
 
 class ClipGolden : public ::testing::TestWithParam<const char*> {};
 
@@ -127,7 +128,8 @@ TEST(ClipGolden22050, StartBpmEnvelopeMatches) {
     const std::vector<float> y = Load("golden/features/audio/" + std::string(clip) + ".wav", 22050);
     auto env = OnsetStrength(y, 22050);
     ASSERT_TRUE(env.ok());
-    const NpyArray ref = testing::LoadNpy("golden/features/0.7.2/" + std::string(clip) + "/onset_env_22050.npy");
+    const NpyArray ref =
+        testing::LoadNpy("golden/features/0.7.2/" + std::string(clip) + "/onset_env_22050.npy");
     ASSERT_EQ(static_cast<int64_t>(env->size()), ref.num_elements()) << clip;
     const auto c = testing::Compare(env->data(), ref.data<float>(), ref.num_elements());
     std::printf("[%s 22050] onset env max|d| %.3g (rel %.3g)\n", clip, c.max_abs_err, c.rel_err());

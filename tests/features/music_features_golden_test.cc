@@ -6,11 +6,10 @@
 //   (reported); start_bpm and tempo equal to 1e-3 BPM.
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -45,7 +44,8 @@ std::pair<double, double> BlockError(const MatrixRMd& a, const MatrixRMd& b, int
 }
 
 // Beats may differ by at most one beat, and only the first or last one.
-::testing::AssertionResult BeatsMatch(const std::vector<int64_t>& got, const std::vector<int64_t>& want) {
+::testing::AssertionResult BeatsMatch(const std::vector<int64_t>& got,
+                                      const std::vector<int64_t>& want) {
   if (got == want) return ::testing::AssertionSuccess();
   auto strip = [](std::vector<int64_t> v, bool front, bool back) {
     if (front && !v.empty()) v.erase(v.begin());
@@ -79,9 +79,11 @@ void CheckAgainst(const std::string& what, const MusicFeatures& f, const std::st
   const auto [e_env, r_env] = BlockError(f.feat, ref, kColOnsetEnv, kColMfcc);
   const auto [e_mfcc, r_mfcc] = BlockError(f.feat, ref, kColMfcc, kColChroma);
   const auto [e_chroma, r_chroma] = BlockError(f.feat, ref, kColChroma, kColPeak);
-  std::printf("[%s] env %.3g (rel %.3g)  mfcc %.3g (rel %.3g)  chroma %.3g  start_bpm %.6f/%.6f "
-              "tempo %.6f/%.6f\n", what.c_str(), e_env, e_env / r_env, e_mfcc, e_mfcc / r_mfcc,
-              e_chroma, f.start_bpm, want_start_bpm, f.tempo_bpm, want_tempo);
+  std::printf(
+      "[%s] env %.3g (rel %.3g)  mfcc %.3g (rel %.3g)  chroma %.3g  start_bpm %.6f/%.6f "
+      "tempo %.6f/%.6f\n",
+      what.c_str(), e_env, e_env / r_env, e_mfcc, e_mfcc / r_mfcc, e_chroma, f.start_bpm,
+      want_start_bpm, f.tempo_bpm, want_tempo);
   EXPECT_LE(e_env, 1e-4 * r_env) << what;
   EXPECT_LE(e_mfcc, 1e-4 * r_mfcc) << what;
   EXPECT_LE(e_chroma, 1e-3) << what;

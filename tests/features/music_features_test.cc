@@ -25,7 +25,8 @@ std::vector<float> Song(int64_t frames, int channels, double sr) {
     const double click = std::fmod(t, 0.5) < 0.02 ? 0.5 : 0.0;
     const double tone = 0.1 * (std::sin(2 * M_PI * 261.63 * t) + std::sin(2 * M_PI * 329.63 * t) +
                                std::sin(2 * M_PI * 392.0 * t));
-    for (int c = 0; c < channels; ++c) v[f * channels + c] = static_cast<float>((click + tone) * (1.0 - 0.1 * c));
+    for (int c = 0; c < channels; ++c)
+      v[f * channels + c] = static_cast<float>((click + tone) * (1.0 - 0.1 * c));
   }
   return v;
 }
@@ -44,7 +45,8 @@ void ExpectValid(const StatusOr<MusicFeatures>& f, int64_t samples_15360) {
   EXPECT_EQ(f->num_samples, samples_15360);
   EXPECT_EQ(f->num_frames(), 1 + samples_15360 / kHopLength);
   EXPECT_EQ(f->feat.cols(), kFeatureDim);
-  for (Eigen::Index i = 0; i < f->feat.size(); ++i) ASSERT_TRUE(std::isfinite(f->feat.data()[i])) << i;
+  for (Eigen::Index i = 0; i < f->feat.size(); ++i)
+    ASSERT_TRUE(std::isfinite(f->feat.data()[i])) << i;
   EXPECT_GT(f->tempo_bpm, 0);
   EXPECT_FALSE(f->beat_frames.empty());
   EXPECT_FALSE(f->peak_frames.empty());
@@ -67,7 +69,8 @@ TEST(MusicFeatures, EightKilohertzIsUpsampled) {
 
 TEST(MusicFeatures, StereoFortyFourKilohertzIsResampled) {
   const std::string path = WriteSong("cd.wav", 4.0, 2, 44100);
-  ExpectValid(ComputeMusicFeatures(path), static_cast<int64_t>(std::ceil(4.0 * 44100 * (15360.0 / 44100))));
+  ExpectValid(ComputeMusicFeatures(path),
+              static_cast<int64_t>(std::ceil(4.0 * 44100 * (15360.0 / 44100))));
 }
 
 TEST(MusicFeatures, TenthOfASecondIsTooShort) {
@@ -117,7 +120,8 @@ TEST(MusicFeatures, TextRenamedWavFails) {
 }
 
 TEST(MusicFeatures, TruncatedOggFailsOrGivesFiniteFeatures) {
-  auto bytes = ReadFileBytes(testing::TestDataPath("golden/features/fullsong/revelation/revelation.ogg"));
+  auto bytes =
+      ReadFileBytes(testing::TestDataPath("golden/features/fullsong/revelation/revelation.ogg"));
   ASSERT_TRUE(bytes.ok());
   const std::string path = testing::ScratchDir() + "/cut.ogg";
   ASSERT_TRUE(WriteFileAtomically(path, bytes->data(), bytes->size() / 10).ok());

@@ -24,9 +24,9 @@
 #include <zmq_addon.hpp>
 
 #include "common/base/logging.h"
+#include "common/pipeline_wire/segment_convert.h"
 #include "common/transport/clock.h"
 #include "common/transport/protocol.h"
-#include "common/pipeline_wire/segment_convert.h"
 #include "common/transport/status_convert.h"
 #include "coordinator/coordinator.h"
 #include "lodge/v1/client.pb.h"
@@ -91,17 +91,20 @@ void SendRecord(zmq::socket_t& s, const std::string* identity, const Record& r) 
   }
 }
 
-void SendProto(zmq::socket_t& s, const std::string* identity, const google::protobuf::MessageLite& m) {
+void SendProto(zmq::socket_t& s, const std::string* identity,
+               const google::protobuf::MessageLite& m) {
   SendRecord(s, identity, {0, m.SerializeAsString()});
 }
 
 // Receives one message (body frame last) within `timeout`; false if none came.
-bool Receive(zmq::socket_t& s, std::chrono::milliseconds timeout, std::vector<zmq::message_t>* parts) {
+bool Receive(zmq::socket_t& s, std::chrono::milliseconds timeout,
+             std::vector<zmq::message_t>* parts) {
   parts->clear();
   zmq::pollitem_t item{s.handle(), 0, ZMQ_POLLIN, 0};
   try {
     if (zmq::poll(&item, 1, timeout) <= 0) return false;
-    return zmq::recv_multipart(s, std::back_inserter(*parts), zmq::recv_flags::dontwait).has_value();
+    return zmq::recv_multipart(s, std::back_inserter(*parts), zmq::recv_flags::dontwait)
+        .has_value();
   } catch (const zmq::error_t&) {
     return false;  // EINTR: libFuzzer's -timeout alarm; the caller polls again
   }
@@ -123,7 +126,8 @@ class CoordinatorRig {
     options.store_path = ":memory:";
     options.scheduler.output_dir = ScratchDir() + "/coordinator-out";
     options.max_message_bytes = size_t{1} << 20;
-    coordinator_ = std::make_unique<coordinator::Coordinator>(context_, &backend_, &clock_, options);
+    coordinator_ =
+        std::make_unique<coordinator::Coordinator>(context_, &backend_, &clock_, options);
     Status st = coordinator_->Start();
     if (!st.ok()) {
       std::fprintf(stderr, "fuzz: coordinator did not start: %s\n", st.ToString().c_str());
@@ -320,11 +324,16 @@ Status FuzzSegmentTask(const uint8_t* data, size_t size) {
 
 const std::vector<Target>& AllTargets() {
   static const std::vector<Target> targets = {
-      {"pickle", FuzzPickle},           {"torch_file", FuzzTorchFile},
-      {"safetensors", FuzzSafetensors}, {"npy", FuzzNpy},
-      {"bvh", FuzzBvh},                 {"keyframes", FuzzKeyframes},
-      {"audio", FuzzAudio},             {"coordinator", FuzzCoordinator},
-      {"worker", FuzzWorker},           {"segment_task", FuzzSegmentTask},
+      {"pickle", FuzzPickle},
+      {"torch_file", FuzzTorchFile},
+      {"safetensors", FuzzSafetensors},
+      {"npy", FuzzNpy},
+      {"bvh", FuzzBvh},
+      {"keyframes", FuzzKeyframes},
+      {"audio", FuzzAudio},
+      {"coordinator", FuzzCoordinator},
+      {"worker", FuzzWorker},
+      {"segment_task", FuzzSegmentTask},
   };
   return targets;
 }

@@ -1,9 +1,9 @@
 // libFuzzer entry point for one target of fuzz_targets.h, chosen at compile time
 // (-DLODGE_FUZZ_TARGET=FuzzPickle, ...; tests/fuzz/CMakeLists.txt builds one executable each).
+#include <google/protobuf/stubs/logging.h>
+
 #include <cstddef>
 #include <cstdint>
-
-#include <google/protobuf/stubs/logging.h>
 
 #include "common/base/logging.h"
 #include "tests/fuzz/fuzz_targets.h"

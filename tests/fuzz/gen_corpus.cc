@@ -80,9 +80,9 @@ void PickleAndTorch() {
   std::vector<float> storage(9);
   for (int i = 0; i < 9; ++i) storage[i] = 0.5f * static_cast<float>(i);
   const std::string tmp = (fs::temp_directory_path() / "lodge-gen-corpus.pt").string();
-  lodge::bundle::testing::WriteZip(tmp, {{"archive/data.pkl", pkl},
-                                 {"archive/data/0", Floats(storage)},
-                                 {"archive/version", "3\n"}});
+  lodge::bundle::testing::WriteZip(
+      tmp,
+      {{"archive/data.pkl", pkl}, {"archive/data/0", Floats(storage)}, {"archive/version", "3\n"}});
   Put("torch_file", "state_dict.pt", FileBytes(tmp));
   fs::remove(tmp);
 }
@@ -92,8 +92,8 @@ void Safetensors() {
   const std::vector<lodge::bundle::Float32Tensor> tensors = {{"a.weight", {2, 3}, a.data()},
                                                              {"b", {1}, b.data()}};
   const std::string tmp = (fs::temp_directory_path() / "lodge-gen-corpus.safetensors").string();
-  const std::string config = lodge::bundle::ConfigToJson(
-      lodge::bundle::PresetConfig(lodge::bundle::Preset::kTiny));
+  const std::string config =
+      lodge::bundle::ConfigToJson(lodge::bundle::PresetConfig(lodge::bundle::Preset::kTiny));
   if (!lodge::bundle::WriteSafetensors(tmp, tensors, {{"config", config}}).ok()) std::exit(1);
   Put("safetensors", "tiny_config.safetensors", FileBytes(tmp));
   if (!lodge::bundle::WriteSafetensors(tmp, tensors, {}).ok()) std::exit(1);
@@ -120,7 +120,8 @@ void Npy() {
   v2.append(reinterpret_cast<const char*>(&len), 4);
   v2 += header + std::string("\x01\x02\x03\x04", 4);
   Put("npy", "u1_fortran_v2.npy", v2);
-  Put("npy", "nan_rotation.npy", FileBytes(std::string(LODGE_TEST_DATA_DIR) + "/motion/nan_rotation.npy"));
+  Put("npy", "nan_rotation.npy",
+      FileBytes(std::string(LODGE_TEST_DATA_DIR) + "/motion/nan_rotation.npy"));
 }
 
 void Bvh() {
@@ -136,7 +137,8 @@ void Bvh() {
 }
 
 void Keyframes() {
-  Put("keyframes", "ok.json", FileBytes(std::string(LODGE_TEST_DATA_DIR) + "/pipeline/keyframes_ok.json"));
+  Put("keyframes", "ok.json",
+      FileBytes(std::string(LODGE_TEST_DATA_DIR) + "/pipeline/keyframes_ok.json"));
   std::string pose = "[";
   for (int k = 0; k < 139; ++k) pose += (k ? ", " : "") + std::string(k < 4 ? "1" : "0.5");
   pose += "]";
@@ -148,18 +150,21 @@ void Keyframes() {
 void Audio() {
   std::vector<float> mono(400), stereo(800);
   for (size_t k = 0; k < mono.size(); ++k) mono[k] = 0.5f * std::sin(0.05f * static_cast<float>(k));
-  for (size_t k = 0; k < stereo.size(); ++k) stereo[k] = 0.25f * std::cos(0.03f * static_cast<float>(k));
+  for (size_t k = 0; k < stereo.size(); ++k)
+    stereo[k] = 0.25f * std::cos(0.03f * static_cast<float>(k));
   const std::string tmp = (fs::temp_directory_path() / "lodge-gen-corpus.audio").string();
   if (!lodge::audio::WriteWavFile(tmp, mono.data(), 400, 1, 8000).ok()) std::exit(1);
   Put("audio", "pcm16_mono.wav", FileBytes(tmp));
-  if (!lodge::audio::WriteWavFile(tmp, stereo.data(), 400, 2, 8000, lodge::audio::WavSubtype::kFloat32).ok()) {
+  if (!lodge::audio::WriteWavFile(tmp, stereo.data(), 400, 2, 8000,
+                                  lodge::audio::WavSubtype::kFloat32)
+           .ok()) {
     std::exit(1);
   }
   Put("audio", "float_stereo.wav", FileBytes(tmp));
-  for (const auto& [name, format] : std::map<std::string, int>{
-           {"pcm16_mono.flac", SF_FORMAT_FLAC | SF_FORMAT_PCM_16},
-           {"vorbis_mono.ogg", SF_FORMAT_OGG | SF_FORMAT_VORBIS},
-           {"pcm16_mono.aiff", SF_FORMAT_AIFF | SF_FORMAT_PCM_16}}) {
+  for (const auto& [name, format] :
+       std::map<std::string, int>{{"pcm16_mono.flac", SF_FORMAT_FLAC | SF_FORMAT_PCM_16},
+                                  {"vorbis_mono.ogg", SF_FORMAT_OGG | SF_FORMAT_VORBIS},
+                                  {"pcm16_mono.aiff", SF_FORMAT_AIFF | SF_FORMAT_PCM_16}}) {
     SF_INFO info{};
     info.samplerate = 8000;
     info.channels = 1;
@@ -255,8 +260,8 @@ void Cluster() {
   Put("coordinator", "submit_status_fetch.bin",
       Record(1, S(submit)) + Record(1, S(status)) + Record(1, S(fetch)) + Record(1, S(cancel)));
   Put("coordinator", "list_workers.bin", Record(1, S(list)) + Record(1, S(workers)));
-  Put("coordinator", "two_workers.bin", Record(0, S(ready)) + Record(3, S(ready)) +
-                                            Record(1, S(submit)) + Record(3, S(result)));
+  Put("coordinator", "two_workers.bin",
+      Record(0, S(ready)) + Record(3, S(ready)) + Record(1, S(submit)) + Record(3, S(result)));
   Put("coordinator", "wrong_model_unregistered.bin", Record(0, S(bad_ready)) + Record(3, S(hb)));
   Put("coordinator", "raw_frames.bin",
       Record(2, "LODGE01") + Record(2 + 4, "LODGE99xyz") + Record(2 + 8, "abc"));

@@ -15,8 +15,8 @@
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
 #include "common/bundle/bundle.h"
-#include "common/convert/pickle.h"
 #include "common/bundle/safetensors.h"
+#include "common/convert/pickle.h"
 #include "common/convert/torch_file.h"
 #include "common/pipeline/keyframes.h"
 #include "tests/fuzz/fuzz_targets.h"
@@ -121,8 +121,10 @@ Status FuzzNpy(const uint8_t* data, size_t size) {
   // Round trip: what we write must parse back to the same array.
   const std::vector<uint8_t> bytes = SerializeNpy(*array);
   auto again = ParseNpy(bytes.data(), bytes.size(), "fuzz.npy (rewritten)");
-  if (!again.ok()) InvariantFailed("npy", "rewritten array does not parse: " + again.status().ToString());
-  if (again->shape != array->shape || again->dtype != array->dtype || again->bytes != array->bytes) {
+  if (!again.ok())
+    InvariantFailed("npy", "rewritten array does not parse: " + again.status().ToString());
+  if (again->shape != array->shape || again->dtype != array->dtype ||
+      again->bytes != array->bytes) {
     InvariantFailed("npy", "round trip changed the array");
   }
   return OkStatus();
@@ -155,7 +157,8 @@ Status FuzzKeyframes(const uint8_t* data, size_t size) {
                                             base_dir, "fuzz.json", kFuzzFps);
   if (!keyframes.ok()) return keyframes.status();
   for (const auto& k : *keyframes) {
-    if (k.pose.size() != 139) InvariantFailed("keyframes", "pose of " + std::to_string(k.pose.size()));
+    if (k.pose.size() != 139)
+      InvariantFailed("keyframes", "pose of " + std::to_string(k.pose.size()));
   }
   return OkStatus();
 }
@@ -172,8 +175,7 @@ Status FuzzAudio(const uint8_t* data, size_t size) {
       InvariantFailed("audio", "DecodeFile ok but DecodeMono " + mono.status().ToString());
     }
   }
-  if (buffer.ok() && mono.ok() &&
-      static_cast<int64_t>(mono->samples.size()) != buffer->frames()) {
+  if (buffer.ok() && mono.ok() && static_cast<int64_t>(mono->samples.size()) != buffer->frames()) {
     InvariantFailed("audio", "DecodeMono and DecodeFile disagree on the length");
   }
   if (!buffer.ok()) return buffer.status();

@@ -115,7 +115,8 @@ class Parser {
       j.channels.push_back(c);
     }
     if (rotations != 3) return msg_ = name + ": needs exactly 3 rotation channels", false;
-    if (!is_root && positions != 0) return msg_ = name + ": position channels on a non-root joint", false;
+    if (!is_root && positions != 0)
+      return msg_ = name + ": position channels on a non-root joint", false;
     if (is_root && positions != 3) return msg_ = name + ": root needs 3 position channels", false;
     j.channel_offset = out_->num_channels;
     out_->num_channels += static_cast<int>(j.channels.size());

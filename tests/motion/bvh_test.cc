@@ -71,11 +71,13 @@ void ExpectRoundTrip(const Skeleton& skel, const Motion& motion) {
     // Offsets in centimetres.
     if (p >= 0) {
       for (int c = 0; c < 3; ++c)
-        EXPECT_NEAR(bvh.joints[k].offset[c], 100.0 * (skel.rest[3 * j + c] - skel.rest[3 * BodyParents()[j] + c]), 1e-4);
+        EXPECT_NEAR(bvh.joints[k].offset[c],
+                    100.0 * (skel.rest[3 * j + c] - skel.rest[3 * BodyParents()[j] + c]), 1e-4);
     }
   }
   EXPECT_EQ(bvh.joints[0].channels,
-            (std::vector<std::string>{"Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation"}));
+            (std::vector<std::string>{"Xposition", "Yposition", "Zposition", "Zrotation",
+                                      "Yrotation", "Xrotation"}));
   EXPECT_EQ(bvh.frames, motion.frames);
   EXPECT_NEAR(bvh.frame_time, 1.0 / 30.0, 1e-7);
   EXPECT_NE(text->find("Frame Time: 0.0333333\n"), std::string::npos);
@@ -95,12 +97,17 @@ void ExpectRoundTrip(const Skeleton& skel, const Motion& motion) {
   // Euler angles are unwrapped: no channel jumps by a whole turn between frames.
   for (int f = 1; f < bvh.frames; ++f)
     for (int c = 3; c < bvh.num_channels; ++c)
-      ASSERT_LT(std::fabs(bvh.values[f][c] - bvh.values[f - 1][c]), 180.0) << "frame " << f << " channel " << c;
+      ASSERT_LT(std::fabs(bvh.values[f][c] - bvh.values[f - 1][c]), 180.0)
+          << "frame " << f << " channel " << c;
   ::testing::Test::RecordProperty("max_err_m", std::to_string(worst));
 }
 
-TEST(Bvh, RoundTripRealMotionDefaultSkeleton) { ExpectRoundTrip(DefaultSkeleton(), GoldenOutputMotion(0)); }
-TEST(Bvh, RoundTripRealMotionGoldenSkeleton) { ExpectRoundTrip(GoldenSkeleton(), GoldenOutputMotion(1)); }
+TEST(Bvh, RoundTripRealMotionDefaultSkeleton) {
+  ExpectRoundTrip(DefaultSkeleton(), GoldenOutputMotion(0));
+}
+TEST(Bvh, RoundTripRealMotionGoldenSkeleton) {
+  ExpectRoundTrip(GoldenSkeleton(), GoldenOutputMotion(1));
+}
 // Raw 6D, near-pi and tiny rotations (Euler gimbal cases too).
 TEST(Bvh, RoundTripEveryRotationCategory) { ExpectRoundTrip(GoldenSkeleton(), GoldenFkMotion()); }
 
@@ -113,9 +120,18 @@ TEST(Bvh, GimbalLockDecomposition) {
   MatrixToEulerZYX(R, e);
   EXPECT_NEAR(e[1], 90.0, 1e-4);
   // Recompose and compare.
-  auto rz = [](double a) { return std::array<double, 9>{std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1}; };
-  auto ry = [](double a) { return std::array<double, 9>{std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a)}; };
-  auto rx = [](double a) { return std::array<double, 9>{1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a)}; };
+  auto rz = [](double a) {
+    return std::array<double, 9>{
+        std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1};
+  };
+  auto ry = [](double a) {
+    return std::array<double, 9>{std::cos(a),  0, std::sin(a), 0, 1, 0,
+                                 -std::sin(a), 0, std::cos(a)};
+  };
+  auto rx = [](double a) {
+    return std::array<double, 9>{1, 0,           0,          0, std::cos(a), -std::sin(a),
+                                 0, std::sin(a), std::cos(a)};
+  };
   auto mul = [](const std::array<double, 9>& A, const std::array<double, 9>& B) {
     std::array<double, 9> C{};
     for (int i = 0; i < 3; ++i)
@@ -156,7 +172,8 @@ TEST(BvhReader, ReadsThirdPartyFileAndRejectsMalformed) {
 }
 
 TEST(Bvh, UnwritablePathIsAClearError) {
-  const Status s = WriteBvh("/nonexistent-dir/x/dance.bvh", DefaultSkeleton(), GoldenOutputMotion(0));
+  const Status s =
+      WriteBvh("/nonexistent-dir/x/dance.bvh", DefaultSkeleton(), GoldenOutputMotion(0));
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("/nonexistent-dir/x/dance.bvh"), std::string::npos) << s.message();
 }

@@ -6,7 +6,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "common/base/file_util.h"
@@ -56,7 +55,8 @@ TEST(SmplxNpz, NumpyReadsKeysShapesAndValues) {
   const int64_t T = m.frames;
   EXPECT_EQ(info.size(), 10u) << info.dump();
   EXPECT_EQ(info["transl"], nlohmann::json::parse("[[" + std::to_string(T) + ", 3], \"<f4\"]"));
-  EXPECT_EQ(info["global_orient"], nlohmann::json::parse("[[" + std::to_string(T) + ", 3], \"<f4\"]"));
+  EXPECT_EQ(info["global_orient"],
+            nlohmann::json::parse("[[" + std::to_string(T) + ", 3], \"<f4\"]"));
   EXPECT_EQ(info["body_pose"], nlohmann::json::parse("[[" + std::to_string(T) + ", 63], \"<f4\"]"));
   EXPECT_EQ(info["betas"], nlohmann::json::parse("[[1, 10], \"<f4\"]"));
   EXPECT_EQ(info["gender"], nlohmann::json::parse("[[], \"<U7\", \"neutral\"]"));
@@ -77,7 +77,8 @@ TEST(SmplxNpz, NumpyReadsKeysShapesAndValues) {
     for (int j = 0; j < kNumBodyJoints; ++j) {
       float aa[3];
       Rot6dToAxisAngle(m.rot6d(t, j), aa);
-      const float* got = j == 0 ? go.data<float>() + 3 * t : bp.data<float>() + 63 * t + 3 * (j - 1);
+      const float* got =
+          j == 0 ? go.data<float>() + 3 * t : bp.data<float>() + 63 * t + 3 * (j - 1);
       for (int c = 0; c < 3; ++c) ASSERT_EQ(got[c], aa[c]) << "frame " << t << " joint " << j;
       // AMASS poses: the same axis-angles first, then zeros (jaw, eyes, hands).
       for (int c = 0; c < 3; ++c) ASSERT_EQ(poses.data<float>()[165 * t + 3 * j + c], aa[c]);
@@ -119,7 +120,8 @@ TEST(Joints, NpyAndJsonHoldTheFkPositions) {
   for (int64_t t = 0; t < m.frames; ++t)
     for (int k = 0; k < 22; ++k)
       for (int c = 0; c < 3; ++c)
-        worst = std::max(worst, std::fabs(j["frames"][t][k][c].get<double>() - fk.joints[(t * 22 + k) * 3 + c]));
+        worst = std::max(
+            worst, std::fabs(j["frames"][t][k][c].get<double>() - fk.joints[(t * 22 + k) * 3 + c]));
   EXPECT_LE(worst, 1e-5);
   EXPECT_EQ(j["contacts"][5][2].get<double>(), m.contacts(5)[2]);
 }
@@ -136,7 +138,8 @@ TEST(Export, FormatsAndErrors) {
     const std::string path = std::string("/nonexistent-dir/out") + ExportFormatExtension(f);
     auto r = ExportMotion(f, path, DefaultSkeleton(), m);
     ASSERT_FALSE(r.ok()) << ExportFormatName(f);
-    EXPECT_NE(r.status().message().find("/nonexistent-dir/out"), std::string::npos) << r.status().message();
+    EXPECT_NE(r.status().message().find("/nonexistent-dir/out"), std::string::npos)
+        << r.status().message();
   }
 }
 

@@ -123,7 +123,7 @@ TEST(Fk, DefaultSkeletonStandsOnTheFloor) {
   EXPECT_NEAR(s.rest[3 * 10 + 1] + kFineDanceRootHeight, 0.0f, 0.02f);
   EXPECT_NEAR(s.rest[3 * 11 + 1] + kFineDanceRootHeight, 0.0f, 0.02f);
   EXPECT_GT(s.rest[3 * 15 + 1] + kFineDanceRootHeight, 1.4f);  // head above 1.4 m
-  EXPECT_GT(s.rest[3 * 1], 0.0f);  // left is +x in SMPL-X
+  EXPECT_GT(s.rest[3 * 1], 0.0f);                              // left is +x in SMPL-X
 }
 
 TEST(Fk, SkeletonRejectsBadShapesAndValues) {
@@ -156,7 +156,9 @@ TEST(Motion, RejectsWrongShapeAndNaN) {
   auto c = LoadMotionNpy(dir + "/missing.npy");
   EXPECT_FALSE(c.ok());
   // (1, T, 139) is accepted.
-  ASSERT_TRUE(WriteNpy(dir + "/b.npy", MakeNpyFloat32({1, 5, kMotionDims}, IdentityMotion(5).data.data())).ok());
+  ASSERT_TRUE(
+      WriteNpy(dir + "/b.npy", MakeNpyFloat32({1, 5, kMotionDims}, IdentityMotion(5).data.data()))
+          .ok());
   auto d = LoadMotionNpy(dir + "/b.npy");
   ASSERT_TRUE(d.ok()) << d.status().ToString();
   EXPECT_EQ(d->frames, 5);

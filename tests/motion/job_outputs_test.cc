@@ -22,8 +22,9 @@ TEST(JobOutputs, WritesMotionExportsAndSidecar) {
   auto files = WriteJobOutputs(dir, m, DefaultSkeleton(), o);
   ASSERT_TRUE(files.ok()) << files.status().ToString();
   EXPECT_EQ(files->motion, dir + "/song.npy");
-  EXPECT_EQ(files->exports, (std::vector<std::string>{dir + "/song.bvh", dir + "/song.npz",
-                                                      dir + "/song_joints.npy", dir + "/song_joints.json"}));
+  EXPECT_EQ(files->exports,
+            (std::vector<std::string>{dir + "/song.bvh", dir + "/song.npz",
+                                      dir + "/song_joints.npy", dir + "/song_joints.json"}));
   EXPECT_EQ(files->sidecar, dir + "/song.json");
   EXPECT_TRUE(files->video.empty());
   EXPECT_EQ(files->all.size(), 6u);

@@ -1,7 +1,5 @@
 // The software renderer (scene.h) and the ffmpeg driver's error handling (video.h). The
 // encode-and-probe test with real ffmpeg runs is in video_integration_test.cc.
-#include "common/motion/video.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,6 +10,7 @@
 #include "common/motion/fk.h"
 #include "common/motion/rotation.h"
 #include "common/motion/scene.h"
+#include "common/motion/video.h"
 #include "tests/motion/test_motions.h"
 #include "tests/util/test_util.h"
 

@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "common/motion/motion.h"
-
 #include "tests/util/test_util.h"
 
 namespace lodge::motion {
@@ -32,7 +31,8 @@ TEST(Rotation, Rot6dToMatrixBitExactOnGoldenFk) {
   std::vector<float> R(T * kJoints * 9);
   for (int64_t t = 0; t < T; ++t)
     for (int j = 0; j < kJoints; ++j)
-      Rot6dToMatrix(motion.data<float>() + t * kDims + kRotOffset + 6 * j, &R[(t * kJoints + j) * 9]);
+      Rot6dToMatrix(motion.data<float>() + t * kDims + kRotOffset + 6 * j,
+                    &R[(t * kJoints + j) * 9]);
   int64_t mismatches = 0;
   for (size_t i = 0; i < R.size(); ++i) mismatches += R[i] != rotmat.data<float>()[i];
   EXPECT_EQ(mismatches, 0) << "entries not bit-equal to rotmat_6d.npy";
@@ -69,13 +69,15 @@ TEST(Rotation, Rot6dToAxisAngleMatchesGolden) {
   std::vector<float> aa(64 * kJoints * 3);
   for (int64_t t = 0; t < 64; ++t)
     for (int j = 0; j < kJoints; ++j)
-      Rot6dToAxisAngle(motion.data<float>() + t * kDims + kRotOffset + 6 * j, &aa[(t * kJoints + j) * 3]);
+      Rot6dToAxisAngle(motion.data<float>() + t * kDims + kRotOffset + 6 * j,
+                       &aa[(t * kJoints + j) * 3]);
   EXPECT_TRUE(AbsolutelyClose("ax_from_6v", aa.data(), aa_ref.data<float>(), aa_ref.shape, 1e-6));
 }
 
 // The official output round trip (render_sample): real sampler output before and after.
 TEST(Rotation, Rot6dRoundTripReproducesOfficialOutputFiles) {
-  const NpyArray before = LoadNpy("golden/sampler_global_ddim/unnormalized_before_6d_roundtrip.npy");
+  const NpyArray before =
+      LoadNpy("golden/sampler_global_ddim/unnormalized_before_6d_roundtrip.npy");
   const NpyArray after = LoadNpy("golden/sampler_global_ddim/output_files.npy");
   ASSERT_EQ(before.shape, (std::vector<int64_t>{2, 104, kDims}));
   ASSERT_EQ(after.shape, before.shape);
@@ -143,7 +145,8 @@ namespace {
 // (rows 60:68 = Mirror(key rows 4:12), rows 188:196 = Mirror(key rows 12:20)). This checks
 // the rotation path on the Mirror's inputs (the Mirror itself belongs to common/pipeline).
 TEST(Rotation, MirrorPathReproducesOfficialConstraintValue) {
-  const NpyArray keys = LoadNpy("golden/sampler_local_ddim_soft1/key_motions_after_render_sample.npy");
+  const NpyArray keys =
+      LoadNpy("golden/sampler_local_ddim_soft1/key_motions_after_render_sample.npy");
   const NpyArray value = LoadNpy("golden/sampler_local_ddim_soft1/value.npy");
   ASSERT_EQ(keys.shape, (std::vector<int64_t>{2, 24, kDims}));
   ASSERT_EQ(value.shape, (std::vector<int64_t>{2, 256, kDims}));

@@ -7,9 +7,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "common/base/file_util.h"
 #include "common/motion/job_outputs.h"
@@ -21,13 +20,16 @@ namespace {
 
 bool Run(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
 
-bool HaveFfmpeg() { return Run("ffmpeg -version >/dev/null 2>&1 && ffprobe -version >/dev/null 2>&1"); }
+bool HaveFfmpeg() {
+  return Run("ffmpeg -version >/dev/null 2>&1 && ffprobe -version >/dev/null 2>&1");
+}
 
 // Stream durations by codec_type from ffprobe's JSON.
 std::map<std::string, double> Durations(const std::string& file, const std::string& dir) {
   const std::string json = dir + "/probe.json";
-  EXPECT_TRUE(Run("ffprobe -v error -show_entries stream=codec_type,duration,codec_name,pix_fmt -of json '" +
-                  file + "' > '" + json + "'"));
+  EXPECT_TRUE(Run(
+      "ffprobe -v error -show_entries stream=codec_type,duration,codec_name,pix_fmt -of json '" +
+      file + "' > '" + json + "'"));
   std::map<std::string, double> d;
   auto text = ReadFileString(json);
   if (!text.ok()) return d;
@@ -52,8 +54,9 @@ void CheckSong(double song_seconds) {
   if (!HaveFfmpeg()) GTEST_SKIP() << "ffmpeg/ffprobe (Debian package ffmpeg) not installed";
   const std::string dir = ::lodge::testing::ScratchDir();
   const std::string song = dir + "/song.wav";
-  ASSERT_TRUE(Run("ffmpeg -hide_banner -loglevel error -y -f lavfi -i sine=frequency=330:duration=" +
-                  std::to_string(song_seconds) + " '" + song + "'"));
+  ASSERT_TRUE(
+      Run("ffmpeg -hide_banner -loglevel error -y -f lavfi -i sine=frequency=330:duration=" +
+          std::to_string(song_seconds) + " '" + song + "'"));
   const Motion m = RealMotion();
   RenderOptions o;
   o.scene.width = 320;
@@ -70,8 +73,10 @@ void CheckSong(double song_seconds) {
   EXPECT_NEAR(d.at("audio"), motion_seconds, frame);
   EXPECT_NEAR(d.at("audio"), d.at("video"), frame);
   // The video has exactly T frames.
-  ASSERT_TRUE(Run("ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames "
-                  "-of csv=p=0 '" + dir + "/dance.mp4' > '" + dir + "/n.txt'"));
+  ASSERT_TRUE(
+      Run("ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames "
+          "-of csv=p=0 '" +
+          dir + "/dance.mp4' > '" + dir + "/n.txt'"));
   EXPECT_EQ(std::stoll(*ReadFileString(dir + "/n.txt")), m.frames);
   // And a GIF preview exists.
   const auto g = Durations(dir + "/dance.gif", dir);

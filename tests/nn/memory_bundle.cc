@@ -24,8 +24,7 @@ StatusOr<bundle::ConstTensor> MemoryBundle::Tensor(const std::string& name,
   if (it == tensors_.end()) return NotFoundError("bundle has no tensor " + name);
   if (it->second.shape != shape) {
     return InvalidArgumentError("bundle tensor " + name + " has shape " +
-                                ShapeString(it->second.shape) + ", expected " +
-                                ShapeString(shape));
+                                ShapeString(it->second.shape) + ", expected " + ShapeString(shape));
   }
   return bundle::ConstTensor{name, it->second.shape, it->second.values.data()};
 }

@@ -1,7 +1,7 @@
 // Test support: an in-memory bundle::Bundle (tensors held in std::vector<float>), so tests can
 // remove or reshape single tensors (error paths) without writing files. Golden tests use
-// bundles produced by the bundle library's converter (tiny_bundle.h). Not thread-safe while tensors are being added; immutable
-// (and shareable) afterwards.
+// bundles produced by the bundle library's converter (tiny_bundle.h). Not thread-safe while tensors
+// are being added; immutable (and shareable) afterwards.
 #ifndef LODGE_TESTS_NN_MEMORY_BUNDLE_H_
 #define LODGE_TESTS_NN_MEMORY_BUNDLE_H_
 

@@ -1,12 +1,12 @@
 // Full-size preset (label heavy): a `lodge convert --random --preset full` bundle
 // (bundle::WriteRandomBundle, the same code path) opens, both networks load with the released
 // dims (spec §2.2-2.4) and run Forward passes (first calls included) without heap allocations.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <memory>
 #include <random>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"

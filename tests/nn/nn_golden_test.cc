@@ -2,13 +2,13 @@
 // intermediates (../shared/golden/README.md, "Forward goldens"; tiny models latent 64, ff 128,
 // 4 heads). Tolerance: max |err| / max |ref| <= 1e-5 for every array (the golden README observes
 // float32-vs-float64 differences of ~1e-6 relative on these arrays).
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "common/base/check.h"
 #include "common/base/tensor.h"
@@ -25,7 +25,7 @@ constexpr double kRelTol = 1e-5;
 constexpr double kRelTolLibmTimeCond = 2e-5;  // only without AVX2 + FMA (below)
 // bf16 GEMMs vs the official fp32 outputs (README "Exactness", bf16 row).
 constexpr double kBf16RelTol = 1e-2;  // observed <= 5.3e-3
-constexpr int kBatch = 2;  // golden batch size
+constexpr int kBatch = 2;             // golden batch size
 
 using Captures = std::map<std::string, std::vector<float>>;
 
@@ -78,9 +78,12 @@ void ExpectOutput(const std::string& dir, const std::string& file,
 
 // Intermediates equal in both passes (golden shared/), per pass (uncond/, cond/).
 const std::vector<std::string>& SharedNames() {
-  static const std::vector<std::string> names = {
-      "input_projection", "time_mlp", "to_time_cond", "to_time_tokens",
-      "seqTransDecoder.stack.0.self_attn.query_rotated", "seqTransDecoder.stack.0.self_attn.out"};
+  static const std::vector<std::string> names = {"input_projection",
+                                                 "time_mlp",
+                                                 "to_time_cond",
+                                                 "to_time_tokens",
+                                                 "seqTransDecoder.stack.0.self_attn.query_rotated",
+                                                 "seqTransDecoder.stack.0.self_attn.out"};
   return names;
 }
 
@@ -131,8 +134,7 @@ GoldenRun RunGlobal(ops::Precision precision) {
   const Observer music_obs = Recorder(run.music);
   std::vector<float> out(static_cast<size_t>(rows) * nfeats);
   for (int b = 0; b < kBatch; ++b) {
-    const ConstMatrixMap xb(x.data<float>() + static_cast<size_t>(b) * rows * nfeats, rows,
-                            nfeats);
+    const ConstMatrixMap xb(x.data<float>() + static_cast<size_t>(b) * rows * nfeats, rows, nfeats);
     const ConstMatrixMap mb(music.data<float>() + static_cast<size_t>(b) * lc * cond_dim, lc,
                             cond_dim);
     const int tb = static_cast<int>(t.data<int64_t>()[b]);
@@ -174,8 +176,7 @@ GoldenRun RunLocal(ops::Precision precision) {
   const Observer music_obs = Recorder(run.music);
   std::vector<float> out(static_cast<size_t>(rows) * nfeats);
   for (int b = 0; b < kBatch; ++b) {
-    const ConstMatrixMap xb(x.data<float>() + static_cast<size_t>(b) * rows * nfeats, rows,
-                            nfeats);
+    const ConstMatrixMap xb(x.data<float>() + static_cast<size_t>(b) * rows * nfeats, rows, nfeats);
     const ConstMatrixMap mb(music.data<float>() + static_cast<size_t>(b) * lc * cond_dim, lc,
                             cond_dim);
     const int tb = static_cast<int>(t.data<int64_t>()[b]);
@@ -204,14 +205,14 @@ TEST(LocalDecoderGolden, ForwardMatchesOfficialCondAndUncond) {
 // bf16 GEMMs (inputs rounded to 8 significant bits, fp32 accumulation) against the official
 // fp32 outputs: the error is stated in the README and held here by kBf16RelTol.
 void ExpectBf16Close(const std::string& dir, const GoldenRun& run) {
-  for (const auto& [file, actual] : {std::pair{"out_uncond", &run.out_uncond},
-                                     std::pair{"out_cond", &run.out_cond}}) {
+  for (const auto& [file, actual] :
+       {std::pair{"out_uncond", &run.out_uncond}, std::pair{"out_cond", &run.out_cond}}) {
     const NpyArray ref = lodge::testing::LoadNpy(dir + "/" + file + ".npy");
     ASSERT_EQ(static_cast<int64_t>(actual->size()), ref.num_elements()) << file;
     const lodge::testing::CompareResult r =
         lodge::testing::Compare(actual->data(), ref.data<float>(), ref.num_elements());
-    std::printf("  bf16     %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", file,
-                r.rel_err(), r.max_abs_err, r.max_abs_ref);
+    std::printf("  bf16     %-48s rel err %.3g (max|err| %.3g, max|ref| %.3g)\n", file, r.rel_err(),
+                r.max_abs_err, r.max_abs_ref);
     EXPECT_LT(r.rel_err(), kBf16RelTol) << dir << " " << file;
     EXPECT_GT(r.max_abs_err, 0.0) << "bf16 run equals fp32: bf16 not in use";
   }

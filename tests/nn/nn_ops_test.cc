@@ -1,11 +1,11 @@
 // Unit tests of the ops layer: the workspace GEMMs against Eigen product expressions (shapes of
 // the full-size model, strided head blocks, depth beyond one cache block), softmax, LayerNorm,
 // activations, the timestep embedding and rotary against their formulas in double.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "common/base/tensor.h"
 #include "common/nn/layers/rotary.h"
@@ -36,9 +36,9 @@ struct Shape {
 
 TEST(Gemm, ABtMatchesEigenProductForModelShapes) {
   ops::GemmWorkspace ws;
-  for (const Shape s : {Shape{256, 1536, 512}, Shape{256, 512, 1024}, Shape{104, 1026, 64},
-                        Shape{3, 512, 512}, Shape{1, 7, 5}, Shape{256, 139, 512},
-                        Shape{300, 700, 2048}}) {
+  for (const Shape s :
+       {Shape{256, 1536, 512}, Shape{256, 512, 1024}, Shape{104, 1026, 64}, Shape{3, 512, 512},
+        Shape{1, 7, 5}, Shape{256, 139, 512}, Shape{300, 700, 2048}}) {
     const MatrixRM a = RandomMatrix(s.m, s.k, 1), b = RandomMatrix(s.n, s.k, 2);
     MatrixRM c = RandomMatrix(s.m, s.n, 3);
     const MatrixRM c0 = c;
@@ -126,7 +126,8 @@ TEST(Sinusoidal, SinFirstThenCosWithEitherMath) {
   const int dim = 512, half = 256;
   std::vector<float> e(dim);
   std::vector<ops::TimestepMath> maths = {ops::TimestepMath::kLibm};
-  if (ops::DetectTimestepMath() == ops::TimestepMath::kSleefFma) maths.push_back(ops::TimestepMath::kSleefFma);
+  if (ops::DetectTimestepMath() == ops::TimestepMath::kSleefFma)
+    maths.push_back(ops::TimestepMath::kSleefFma);
   for (ops::TimestepMath math : maths) {
     const char* name = math == ops::TimestepMath::kLibm ? "libm" : "sleef";
     for (int t : {0, 1, 499, 999}) {
@@ -145,7 +146,8 @@ TEST(Sinusoidal, SinFirstThenCosWithEitherMath) {
 TEST(Rotary, InterleavedPairsAndPositionOffset) {
   const int dim = 8, rows = 3, first = 5;
   std::vector<float> freqs(dim / 2);
-  for (int i = 0; i < dim / 2; ++i) freqs[i] = static_cast<float>(std::pow(10000.0, -2.0 * i / dim));
+  for (int i = 0; i < dim / 2; ++i)
+    freqs[i] = static_cast<float>(std::pow(10000.0, -2.0 * i / dim));
   const RotaryTable table(freqs.data(), dim, 16);
   const MatrixRM x = RandomMatrix(rows, dim, 13);
   MatrixRM y(rows, dim);
@@ -159,7 +161,6 @@ TEST(Rotary, InterleavedPairsAndPositionOffset) {
     }
   }
 }
-
 
 // Threads never change a product: tiles have fixed column boundaries and each is one
 // single-threaded library call (ops/gemm.h), so 1..5 threads give the same bits.
@@ -199,8 +200,7 @@ TEST(Gemm, DenseWithBiasAndGeluOnEveryBackend) {
     ref.data()[i] = 0.5 * v * (1.0 + std::erf(v / std::sqrt(2.0)));
   }
   const ops::DenseWeight w{wt.data(), nullptr, n, k};
-  for (const ops::GemmBackend backend :
-       {ops::GemmBackend::kOneDnn, ops::GemmBackend::kEigen}) {
+  for (const ops::GemmBackend backend : {ops::GemmBackend::kOneDnn, ops::GemmBackend::kEigen}) {
     ops::GemmWorkspace ws(2, backend);
     MatrixRM y(m, n);
     ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kFp32, y.data(), n, m, ws);

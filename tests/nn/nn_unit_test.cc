@@ -1,13 +1,13 @@
 // Unit tests of lodge_nn on random tiny bundles (bundle::MakeRandomBundle, the tiny preset):
 // loading errors, step-invariant caches, scratch reuse, and no heap allocation per Forward.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <memory>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "common/base/tensor.h"
 #include "common/bundle/config.h"
@@ -113,7 +113,7 @@ TEST_F(LocalDecoderTest, ScratchReuseGivesIdenticalResults) {
   const MusicContext ctx2 = net_->EncodeMusic(CView(music2_));
   DecoderScratch s = net_->NewScratch(rows_);
   const MatrixRM first = Run(&ctx, s);
-  const MatrixRM other = Run(&ctx2, s, 19, 11);   // a different window in between
+  const MatrixRM other = Run(&ctx2, s, 19, 11);  // a different window in between
   const MatrixRM uncond = Run(nullptr, s);
   const MatrixRM again = Run(&ctx, s);
   EXPECT_TRUE((first.array() == again.array()).all());

@@ -2,6 +2,8 @@
 // over thread counts and execution orders (both generators), the cluster path (jobs sampled one
 // by one, shuffled) equal to Generate, the improved mode's guarantees (20-second song, root
 // continuity across every window boundary, aligned tail music), and keyframes holding their pose.
+#include "common/pipeline/generate.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,7 +11,6 @@
 #include <random>
 
 #include "common/motion/motion.h"
-#include "common/pipeline/generate.h"
 #include "tests/pipeline/tiny_model.h"
 #include "tests/util/test_util.h"
 
@@ -50,7 +51,8 @@ TEST_F(GenerateTest, SameSeedIsByteIdenticalOnAnyThreadCountAndOrder) {
     ASSERT_TRUE(one.ok()) << one.status().ToString();
     ASSERT_TRUE(many.ok()) << many.status().ToString();
     ASSERT_EQ(one->motion.size(), 1300u * kD);
-    EXPECT_EQ(0, std::memcmp(one->motion.data(), many->motion.data(), one->motion.size() * sizeof(float)))
+    EXPECT_EQ(
+        0, std::memcmp(one->motion.data(), many->motion.data(), one->motion.size() * sizeof(float)))
         << random::NoiseGeneratorName(gen);
     // The cluster path: each job sampled alone, in a shuffled order, then stitched.
     std::vector<SegmentJob> jobs = one->jobs;
@@ -78,12 +80,14 @@ TEST_F(GenerateTest, SameSeedIsByteIdenticalOnAnyThreadCountAndOrder) {
 TEST_F(GenerateTest, ImprovedTwentySecondSongIsCoveredAndRootContinuous) {
   const int64_t T = 600;  // 20 s at 30 fps: shorter than one global window (1024)
   const std::vector<float> F = pipeline_testing::MusicRows(100, 100 + T);
-  auto official = Generate(model(), F.data(), T, 35, Fast(CompatMode::kOfficial, random::NoiseGenerator::kPhilox, 0));
+  auto official = Generate(model(), F.data(), T, 35,
+                           Fast(CompatMode::kOfficial, random::NoiseGenerator::kPhilox, 0));
   ASSERT_FALSE(official.ok());
   EXPECT_EQ(official.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(official.status().message().find("1024"), std::string::npos);
 
-  auto r = Generate(model(), F.data(), T, 35, Fast(CompatMode::kImproved, random::NoiseGenerator::kPhilox, 0));
+  auto r = Generate(model(), F.data(), T, 35,
+                    Fast(CompatMode::kImproved, random::NoiseGenerator::kPhilox, 0));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_EQ(r->motion.size(), static_cast<size_t>(T) * kD);
   for (float v : r->motion) ASSERT_TRUE(std::isfinite(v));
@@ -98,7 +102,8 @@ TEST_F(GenerateTest, ImprovedTwentySecondSongIsCoveredAndRootContinuous) {
 TEST_F(GenerateTest, RootContinuityAtEveryBoundaryAndAlignedTailMusic) {
   const int64_t T = 2600;
   const std::vector<float> F = pipeline_testing::MusicRows(0, T);
-  auto r = Generate(model(), F.data(), T, 35, Fast(CompatMode::kImproved, random::NoiseGenerator::kCtrNorm1, 0));
+  auto r = Generate(model(), F.data(), T, 35,
+                    Fast(CompatMode::kImproved, random::NoiseGenerator::kCtrNorm1, 0));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_EQ(r->plan.local_num, 11);
   ASSERT_EQ(r->motion.size(), static_cast<size_t>(T) * kD);
@@ -117,7 +122,8 @@ TEST_F(GenerateTest, RootContinuityAtEveryBoundaryAndAlignedTailMusic) {
     }
   EXPECT_LT(worst, 1e-4);
   // The official mode restarts the root every window and misaligns windows 8 and 9's music.
-  auto o = Generate(model(), F.data(), T, 35, Fast(CompatMode::kOfficial, random::NoiseGenerator::kCtrNorm1, 0));
+  auto o = Generate(model(), F.data(), T, 35,
+                    Fast(CompatMode::kOfficial, random::NoiseGenerator::kCtrNorm1, 0));
   ASSERT_TRUE(o.ok());
   EXPECT_EQ(o->motion.size(), 2560u * kD);
   EXPECT_NE(o->jobs[8].music, r->jobs[8].music);
@@ -133,15 +139,22 @@ TEST_F(GenerateTest, KeyframesHoldTheirPoseInTheOutput) {
   std::vector<float> bent = RestPose();
   const float c = std::cos(0.7f), s = std::sin(0.7f);
   float* j3 = bent.data() + motion::kRotationOffset + 6 * 3;
-  j3[0] = 1; j3[1] = 0; j3[2] = 0; j3[3] = 0; j3[4] = c; j3[5] = -s;
-  bent[0] = 0; bent[2] = 0;
+  j3[0] = 1;
+  j3[1] = 0;
+  j3[2] = 0;
+  j3[3] = 0;
+  j3[4] = c;
+  j3[5] = -s;
+  bent[0] = 0;
+  bent[2] = 0;
   o.keyframes = {{0, pose, "kf #0"}, {300, bent, "kf #1"}, {T - 1, pose, "kf #2"}};
   auto r = Generate(model(), F.data(), T, 35, o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   for (const Keyframe& k : o.keyframes) {
     const float* got = r->motion.data() + k.frame * kD;
     for (int d = 0; d < kD; ++d) {
-      if (d >= motion::kRootOffset && d < motion::kRotationOffset) continue;  // root is never pinned
+      if (d >= motion::kRootOffset && d < motion::kRotationOffset)
+        continue;  // root is never pinned
       EXPECT_NEAR(got[d], k.pose[d], 1e-5) << k.source << " dim " << d;
     }
   }

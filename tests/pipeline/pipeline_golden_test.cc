@@ -28,11 +28,11 @@ namespace {
 
 using ::lodge::testing::AbsolutelyClose;
 using ::lodge::testing::Compare;
+using ::lodge::testing::CornerPerturbations;
 using ::lodge::testing::ExpectConditionedClose;
+using ::lodge::testing::LoadNpy;
 using ::lodge::testing::Response;
 using ::lodge::testing::Sensitivity;
-using ::lodge::testing::CornerPerturbations;
-using ::lodge::testing::LoadNpy;
 constexpr int kD = 139;
 constexpr double kTol = 1e-4;
 // bf16 GEMMs: max |err| of the final motion (official layout) vs fp32 (README "Exactness").
@@ -66,12 +66,14 @@ GlobalDerived Derive(const LodgeModel& model, const SongPlan& plan, const std::v
     EXPECT_TRUE(BuildWindowConstraint(model.normalizer(), edited.data(), 256).ok());
     d.after.insert(d.after.end(), edited.begin(), edited.end());
     d.cond.insert(d.cond.end(), d.jobs[i].music.begin(), d.jobs[i].music.end());
-    d.value.insert(d.value.end(), d.jobs[i].constraint.value.begin(), d.jobs[i].constraint.value.end());
+    d.value.insert(d.value.end(), d.jobs[i].constraint.value.begin(),
+                   d.jobs[i].constraint.value.end());
   }
   return d;
 }
 
-GlobalStageResult FromNormalized(const LodgeModel& model, std::vector<float> normalized, int windows, int rows) {
+GlobalStageResult FromNormalized(const LodgeModel& model, std::vector<float> normalized,
+                                 int windows, int rows) {
   GlobalStageResult g;
   g.windows = windows;
   g.rows = rows;
@@ -110,17 +112,23 @@ TEST(PipelineGolden, T2600OfficialModeReproducesEveryIntermediate) {
   auto global = RunGlobalStage(model, *plan, music, g);
   ASSERT_TRUE(global.ok()) << global.status().ToString();
   ASSERT_EQ(global->windows, 3);
-  Report("global x0 step 0", x0_step0.data(), LoadNpy("golden/pipeline_T2600/global_x0_step0.npy"), kTol);
-  Report("global sample", global->normalized.data(), LoadNpy("golden/pipeline_T2600/global_sample_normalized.npy"), kTol);
+  Report("global x0 step 0", x0_step0.data(), LoadNpy("golden/pipeline_T2600/global_x0_step0.npy"),
+         kTol);
+  Report("global sample", global->normalized.data(),
+         LoadNpy("golden/pipeline_T2600/global_sample_normalized.npy"), kTol);
 
   // The official functions of the global sample, evaluated at the golden sample and at its
   // 1-ulp perturbations: the golden side reproduces the golden files (tight), the perturbations
   // give each derived element's sensitivity.
-  const std::vector<float> golden_global = LoadNpy("golden/pipeline_T2600/global_sample_normalized.npy").ToFloat();
-  const GlobalDerived at_golden = Derive(model, *plan, music, o, FromNormalized(model, golden_global, 3, 104));
+  const std::vector<float> golden_global =
+      LoadNpy("golden/pipeline_T2600/global_sample_normalized.npy").ToFloat();
+  const GlobalDerived at_golden =
+      Derive(model, *plan, music, o, FromNormalized(model, golden_global, 3, 104));
   // The size of the probe: our global sample's observed error (asserted above to be <= 1e-4).
-  const double global_delta = std::max(1e-7, Compare(global->normalized.data(), golden_global.data(),
-                                                     static_cast<int64_t>(golden_global.size())).max_abs_err);
+  const double global_delta =
+      std::max(1e-7, Compare(global->normalized.data(), golden_global.data(),
+                             static_cast<int64_t>(golden_global.size()))
+                         .max_abs_err);
   std::vector<GlobalDerived> moved;
   for (auto& p : CornerPerturbations(golden_global, global_delta))
     moved.push_back(Derive(model, *plan, music, o, FromNormalized(model, std::move(p), 3, 104)));
@@ -138,15 +146,18 @@ TEST(PipelineGolden, T2600OfficialModeReproducesEveryIntermediate) {
   const GlobalDerived ours = Derive(model, *plan, music, o, *global);
   ASSERT_EQ(ours.jobs.size(), 10u);
   ExpectConditionedClose("global output files", ours.global.motion.data(),
-                    LoadNpy("golden/pipeline_T2600/global_output_files.npy"), motion_response, kTol);
+                         LoadNpy("golden/pipeline_T2600/global_output_files.npy"), motion_response,
+                         kTol);
   ExpectConditionedClose("key motions unnormalized", ours.keys_flat.data(),
-                    LoadNpy("golden/pipeline_T2600/key_motions_unnormalized.npy"), response(&GlobalDerived::keys_flat), kTol);
+                         LoadNpy("golden/pipeline_T2600/key_motions_unnormalized.npy"),
+                         response(&GlobalDerived::keys_flat), kTol);
   ExpectConditionedClose("key motions after render_sample", ours.after.data(),
-                    LoadNpy("golden/pipeline_T2600/key_motions_after_render_sample.npy"),
-                    response(&GlobalDerived::after), kTol);
-  Report("local music (incl. the tail offset)", ours.cond.data(), LoadNpy("golden/pipeline_T2600/local_cond.npy"), 0.0);
+                         LoadNpy("golden/pipeline_T2600/key_motions_after_render_sample.npy"),
+                         response(&GlobalDerived::after), kTol);
+  Report("local music (incl. the tail offset)", ours.cond.data(),
+         LoadNpy("golden/pipeline_T2600/local_cond.npy"), 0.0);
   ExpectConditionedClose("value", ours.value.data(), LoadNpy("golden/pipeline_T2600/value.npy"),
-                    response(&GlobalDerived::value), kTol);
+                         response(&GlobalDerived::value), kTol);
   const NpyArray genre = LoadNpy("golden/pipeline_T2600/local_genre.npy");
   const NpyArray mask = LoadNpy("golden/pipeline_T2600/mask_uint8_one_window.npy");
   for (int i = 0; i < 10; ++i) {
@@ -156,28 +167,34 @@ TEST(PipelineGolden, T2600OfficialModeReproducesEveryIntermediate) {
     EXPECT_EQ(j.noise.batch_size, 10);
     EXPECT_EQ(j.noise.invocation, 1u);
     const std::vector<uint8_t> dense = diffusion::DenseMask(j.constraint.mask, 256, kD);
-    EXPECT_TRUE(std::equal(dense.begin(), dense.end(), mask.data<uint8_t>())) << "mask of window " << i;
+    EXPECT_TRUE(std::equal(dense.begin(), dense.end(), mask.data<uint8_t>()))
+        << "mask of window " << i;
   }
 
   auto segments = RunSegments(model, ours.jobs, 0, nullptr);
   ASSERT_TRUE(segments.ok()) << segments.status().ToString();
   std::vector<float> local;
-  for (const SegmentResult& r : *segments) local.insert(local.end(), r.normalized.begin(), r.normalized.end());
-  Report("local sample", local.data(), LoadNpy("golden/pipeline_T2600/local_sample_normalized.npy"), kTol);
+  for (const SegmentResult& r : *segments)
+    local.insert(local.end(), r.normalized.begin(), r.normalized.end());
+  Report("local sample", local.data(), LoadNpy("golden/pipeline_T2600/local_sample_normalized.npy"),
+         kTol);
   auto song = Stitch(*plan, *segments);
   ASSERT_TRUE(song.ok());
 
   // The final concatenation is the round trip of the local samples, in window order.
-  const std::vector<float> golden_local = LoadNpy("golden/pipeline_T2600/local_sample_normalized.npy").ToFloat();
+  const std::vector<float> golden_local =
+      LoadNpy("golden/pipeline_T2600/local_sample_normalized.npy").ToFloat();
   const auto round_trip = [&](std::vector<float> rows) {
     ToOutputMotion(model.normalizer(), rows.data(), static_cast<int64_t>(rows.size() / kD));
     return rows;
   };
   Report("round trip of the golden local sample", round_trip(golden_local).data(),
          LoadNpy("golden/pipeline_T2600/final_concat.npy"), 1e-5);
-  const double local_delta = std::max(1e-7, Compare(local.data(), golden_local.data(),
-                                                    static_cast<int64_t>(golden_local.size())).max_abs_err);
-  ExpectConditionedClose("final concat", song->data(), LoadNpy("golden/pipeline_T2600/final_concat.npy"),
+  const double local_delta = std::max(
+      1e-7, Compare(local.data(), golden_local.data(), static_cast<int64_t>(golden_local.size()))
+                .max_abs_err);
+  ExpectConditionedClose("final concat", song->data(),
+                         LoadNpy("golden/pipeline_T2600/final_concat.npy"),
                          Sensitivity(round_trip, golden_local, local_delta), kTol);
 }
 
@@ -203,8 +220,8 @@ TEST(PipelineGolden, T2600Bf16FinalMotionWithinStatedError) {
   const NpyArray golden = LoadNpy("golden/pipeline_T2600/final_concat.npy");
   ASSERT_EQ(static_cast<int64_t>(motion[1].size()), golden.num_elements());
   const auto vs_golden = Compare(motion[1].data(), golden.data<float>(), golden.num_elements());
-  const auto vs_fp32 = Compare(motion[1].data(), motion[0].data(),
-                               static_cast<int64_t>(motion[0].size()));
+  const auto vs_fp32 =
+      Compare(motion[1].data(), motion[0].data(), static_cast<int64_t>(motion[0].size()));
   std::printf("[ observed ] bf16 final motion: max |err| vs official %.3g, vs our fp32 %.3g\n",
               vs_golden.max_abs_err, vs_fp32.max_abs_err);
   EXPECT_LT(vs_golden.max_abs_err, kBf16MotionTol);

@@ -27,13 +27,16 @@ using ::lodge::testing::LoadNpy;
 constexpr int kD = motion::kMotionDims;
 
 Normalizer GoldenNormalizer() {
-  const NpyArray s = LoadNpy("golden/normalizer/scale_.npy"), m = LoadNpy("golden/normalizer/min_.npy");
+  const NpyArray s = LoadNpy("golden/normalizer/scale_.npy"),
+                 m = LoadNpy("golden/normalizer/min_.npy");
   auto n = Normalizer::Create(s.ToFloat(), m.ToFloat(), "golden normalizer");
   EXPECT_TRUE(n.ok()) << n.status().ToString();
   return *n;
 }
 
-bundle::PipelineConfig Layout() { return bundle::PipelineConfig(); }  // FineDance: 1024 / 256 / 8 / 104
+bundle::PipelineConfig Layout() {
+  return bundle::PipelineConfig();
+}  // FineDance: 1024 / 256 / 8 / 104
 
 TEST(PlanSong, OfficialT2600MatchesTheGoldenProvenance) {
   auto p = PlanSong(2600, Layout(), CompatMode::kOfficial);
@@ -58,7 +61,7 @@ TEST(PlanSong, OfficialT2600MatchesTheGoldenProvenance) {
 TEST(PlanSong, ImprovedAlignsTheTailMusicAndCoversTheWholeSong) {
   auto p = PlanSong(2600, Layout(), CompatMode::kImproved);
   ASSERT_TRUE(p.ok());
-  EXPECT_EQ(p->local_num, 11);   // ceil(2600 / 256)
+  EXPECT_EQ(p->local_num, 11);  // ceil(2600 / 256)
   EXPECT_EQ(p->global_num, 3);
   EXPECT_EQ(p->flag, 3);
   EXPECT_EQ(p->output_frames, 2600);
@@ -78,7 +81,8 @@ TEST(PlanSong, ShortSongs) {
   EXPECT_EQ(p->global_num, 1);
   EXPECT_EQ(p->output_frames, 600);
   for (int i = 0; i < 3; ++i) EXPECT_EQ(p->local_windows[i].slot, i);
-  EXPECT_EQ(PlanSong(255, Layout(), CompatMode::kImproved).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(PlanSong(255, Layout(), CompatMode::kImproved).status().code(),
+            StatusCode::kFailedPrecondition);
   // Padding repeats the song from its start.
   std::vector<float> f(600 * 2);
   for (size_t i = 0; i < f.size(); ++i) f[i] = float(i);
@@ -107,7 +111,8 @@ TEST(KeyMotions, MapGlobalRowsToLocalWindowsAsTheOfficialCode) {
   for (int i = 0; i < 10; ++i) {
     const std::vector<float> k = KeyMotions(*p, g, i);
     ASSERT_EQ(k.size(), 24u * kD);
-    for (int j = 0; j < 24 * kD; ++j) ASSERT_EQ(k[j], w[i * 24 * kD + j]) << "window " << i << " element " << j;
+    for (int j = 0; j < 24 * kD; ++j)
+      ASSERT_EQ(k[j], w[i * 24 * kD + j]) << "window " << i << " element " << j;
   }
 }
 
@@ -123,15 +128,19 @@ TEST(Constraints, ReproduceKeyMotionEditsValueAndMaskOfThePipelineGolden) {
     std::vector<float> k(keys.data<float>() + i * 24 * kD, keys.data<float>() + (i + 1) * 24 * kD);
     auto c = BuildWindowConstraint(norm, k.data(), 256);
     ASSERT_TRUE(c.ok()) << c.status().ToString();
-    EXPECT_TRUE(AbsolutelyClose("key rows after render_sample, window " + std::to_string(i), k.data(),
-                                after.data<float>() + i * 24 * kD, {24, kD}, 1e-6));
+    EXPECT_TRUE(AbsolutelyClose("key rows after render_sample, window " + std::to_string(i),
+                                k.data(), after.data<float>() + i * 24 * kD, {24, kD}, 1e-6));
     // The Mirror's axis-angle round trip uses libm atan2/sin/cos (rotation.h: <= 1e-6 vs torch).
     auto r = AbsolutelyClose("value, window " + std::to_string(i), c->value.data(),
                              value.data<float>() + i * 256 * kD, {256, kD}, 1e-5);
     EXPECT_TRUE(r) << r.message();
-    worst_value = std::max(worst_value, lodge::testing::Compare(c->value.data(), value.data<float>() + i * 256 * kD, 256 * kD).max_abs_err);
+    worst_value = std::max(
+        worst_value,
+        lodge::testing::Compare(c->value.data(), value.data<float>() + i * 256 * kD, 256 * kD)
+            .max_abs_err);
     const std::vector<uint8_t> dense = DenseMask(c->mask, 256, kD);
-    for (int j = 0; j < 256 * kD; ++j) ASSERT_EQ(dense[j], mask.data<uint8_t>()[j]) << "mask element " << j;
+    for (int j = 0; j < 256 * kD; ++j)
+      ASSERT_EQ(dense[j], mask.data<uint8_t>()[j]) << "mask element " << j;
     EXPECT_EQ(c->mask.num_entries(), 40 * 136);
   }
   std::printf("[ observed ] constraint value max |err| over 10 windows: %.3g\n", worst_value);
@@ -146,7 +155,8 @@ TEST(Constraints, ReproduceTheLocalSamplerGoldenConstraint) {
     std::vector<float> k(keys.data<float>() + i * 24 * kD, keys.data<float>() + (i + 1) * 24 * kD);
     auto c = BuildWindowConstraint(norm, k.data(), 256);
     ASSERT_TRUE(c.ok());
-    EXPECT_TRUE(AbsolutelyClose("value", c->value.data(), value.data<float>() + i * 256 * kD, {256, kD}, 1e-5));
+    EXPECT_TRUE(AbsolutelyClose("value", c->value.data(), value.data<float>() + i * 256 * kD,
+                                {256, kD}, 1e-5));
     const std::vector<uint8_t> dense = DenseMask(c->mask, 256, kD);
     EXPECT_TRUE(std::equal(dense.begin(), dense.end(), mask.data<uint8_t>() + i * 256 * kD));
   }
@@ -163,7 +173,8 @@ TEST(Stitch, OfficialIsTheConcatenationOfTheWindowFiles) {
     SegmentResult r;
     r.window_index = i;
     r.frames = 256;
-    r.normalized.assign(local.data<float>() + i * 256 * kD, local.data<float>() + (i + 1) * 256 * kD);
+    r.normalized.assign(local.data<float>() + i * 256 * kD,
+                        local.data<float>() + (i + 1) * 256 * kD);
     r.motion = r.normalized;
     ToOutputMotion(norm, r.motion.data(), 256);
     results.push_back(r);
@@ -171,8 +182,8 @@ TEST(Stitch, OfficialIsTheConcatenationOfTheWindowFiles) {
   auto song = Stitch(*p, results);
   ASSERT_TRUE(song.ok()) << song.status().ToString();
   ASSERT_EQ(song->size(), 2560u * kD);
-  EXPECT_TRUE(AbsolutelyClose("final concat from golden local samples", song->data(), final_concat.data<float>(),
-                              {2560, kD}, 1e-5));
+  EXPECT_TRUE(AbsolutelyClose("final concat from golden local samples", song->data(),
+                              final_concat.data<float>(), {2560, kD}, 1e-5));
   results.pop_back();
   EXPECT_EQ(Stitch(*p, results).status().code(), StatusCode::kInvalidArgument);  // window 0 missing
 }
@@ -214,8 +225,9 @@ TEST(Keyframes, ParseRestArrayTimeAndNpyRow) {
   std::string arr = "[";
   for (int i = 0; i < kD; ++i) arr += (i ? "," : "") + std::to_string(i == 0 ? 0.5 : 0.0);
   arr += "]";
-  const std::string json = "{\"keyframes\": [{\"frame\": 3, \"pose\": \"rest\"}, {\"time\": 2.0, \"pose\": " + arr +
-                           "}, {\"frame\": 7, \"pose\": \"m.npy:2\"}]}";
+  const std::string json =
+      "{\"keyframes\": [{\"frame\": 3, \"pose\": \"rest\"}, {\"time\": 2.0, \"pose\": " + arr +
+      "}, {\"frame\": 7, \"pose\": \"m.npy:2\"}]}";
   std::ofstream(dir + "/k.json") << json;
   auto k = LoadKeyframes(dir + "/k.json", 30);
   ASSERT_TRUE(k.ok()) << k.status().ToString();

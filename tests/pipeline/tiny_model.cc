@@ -1,8 +1,9 @@
 #include "tests/pipeline/tiny_model.h"
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <mutex>
-#include <unistd.h>
 
 #include "common/convert/convert.h"
 #include "tests/util/test_util.h"
@@ -12,7 +13,8 @@ namespace lodge::pipeline_testing {
 StatusOr<std::string> TinyBundlePath() {
   static std::mutex mu;
   std::lock_guard<std::mutex> lock(mu);
-  const auto dir = std::filesystem::temp_directory_path() / ("lodge_tiny_bundle_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("lodge_tiny_bundle_" + std::to_string(::getpid()));
   const std::string path = (dir / "tiny.safetensors").string();
   if (std::filesystem::exists(path)) return path;
   std::filesystem::create_directories(dir);
@@ -20,7 +22,8 @@ StatusOr<std::string> TinyBundlePath() {
   options.global_checkpoint = lodge::testing::TestDataPath("golden/tiny_global/epoch=2999.ckpt");
   options.local_checkpoint = lodge::testing::TestDataPath("golden/tiny_local/epoch=299.ckpt");
   options.normalizer = lodge::testing::TestDataPath("golden/normalizer/Normalizer.pth");
-  LODGE_ASSIGN_OR_RETURN(const bundle::ConvertReport report, bundle::ConvertCheckpoints(options, path));
+  LODGE_ASSIGN_OR_RETURN(const bundle::ConvertReport report,
+                         bundle::ConvertCheckpoints(options, path));
   (void)report;
   return path;
 }

@@ -21,7 +21,8 @@ std::vector<std::vector<float>> CornerPerturbations(const std::vector<float>& x,
   return p;
 }
 
-std::vector<double> Response(const std::vector<float>& at, const std::vector<std::vector<float>>& images) {
+std::vector<double> Response(const std::vector<float>& at,
+                             const std::vector<std::vector<float>>& images) {
   std::vector<double> r(at.size(), 0.0);
   for (const auto& m : images) {
     EXPECT_EQ(m.size(), at.size());
@@ -38,8 +39,8 @@ std::vector<double> Sensitivity(const std::function<std::vector<float>(std::vect
   return Response(f(x), images);
 }
 
-void ExpectConditionedClose(const std::string& what, const float* actual, const float* want, int64_t n,
-                            const std::vector<double>& sensitivity, double tol) {
+void ExpectConditionedClose(const std::string& what, const float* actual, const float* want,
+                            int64_t n, const std::vector<double>& sensitivity, double tol) {
   ASSERT_EQ(static_cast<int64_t>(sensitivity.size()), n) << what;
   int64_t sensitive = 0, worst = -1, worst_well = -1;
   double excess = -1, well_err = 0, max_err = 0, max_s = 0;
@@ -52,12 +53,14 @@ void ExpectConditionedClose(const std::string& what, const float* actual, const 
     const double over = e - (tol + kMargin * sensitivity[i]);
     if (over > excess) excess = over, worst = i;
   }
-  std::printf("[ observed ] %s: max |err| = %.3g; %.3g where the reference is well-conditioned (sensitivity "
-              "<= %.0e); %lld of %lld elements more sensitive than %.0e allows (sensitivity up to %.3g)\n",
-              what.c_str(), max_err, well_err, kWellConditioned, static_cast<long long>(sensitive),
-              static_cast<long long>(n), tol, max_s);
-  EXPECT_LE(excess, 0.0) << what << ": element " << worst << " is " << actual[worst] << ", golden " << want[worst]
-                         << ", sensitivity " << sensitivity[worst];
+  std::printf(
+      "[ observed ] %s: max |err| = %.3g; %.3g where the reference is well-conditioned "
+      "(sensitivity "
+      "<= %.0e); %lld of %lld elements more sensitive than %.0e allows (sensitivity up to %.3g)\n",
+      what.c_str(), max_err, well_err, kWellConditioned, static_cast<long long>(sensitive),
+      static_cast<long long>(n), tol, max_s);
+  EXPECT_LE(excess, 0.0) << what << ": element " << worst << " is " << actual[worst] << ", golden "
+                         << want[worst] << ", sensitivity " << sensitivity[worst];
   if (worst_well >= 0) {
     EXPECT_LE(well_err, tol) << what << ": well-conditioned element " << worst_well;
   }

@@ -27,7 +27,7 @@
 
 namespace lodge::testing {
 
-inline constexpr int kRowWidth = 139;   // motion rows: [contact 4 | root 3 | 22 x 6D]
+inline constexpr int kRowWidth = 139;  // motion rows: [contact 4 | root 3 | 22 x 6D]
 inline constexpr int kFirstBlock = 7;
 inline constexpr int kBlock = 6;
 inline constexpr int kPatterns = 1 << kBlock;
@@ -39,7 +39,8 @@ inline constexpr double kWellConditioned = 1e-5;
 std::vector<std::vector<float>> CornerPerturbations(const std::vector<float>& x, double delta);
 
 // Per element, the largest |image - at| over the perturbations' images.
-std::vector<double> Response(const std::vector<float>& at, const std::vector<std::vector<float>>& images);
+std::vector<double> Response(const std::vector<float>& at,
+                             const std::vector<std::vector<float>>& images);
 
 // s_i of f at x for probes of size delta (f maps an input array to an output array).
 std::vector<double> Sensitivity(const std::function<std::vector<float>(std::vector<float>)>& f,
@@ -48,11 +49,13 @@ std::vector<double> Sensitivity(const std::function<std::vector<float>(std::vect
 // gtest expectations: every |actual_i - golden_i| <= tol + kMargin * sensitivity_i, and the
 // elements with sensitivity <= kWellConditioned within tol. Prints the observed errors and the
 // number of elements whose sensitivity exceeds what tol allows.
-void ExpectConditionedClose(const std::string& what, const float* actual, const float* golden, int64_t n,
-                            const std::vector<double>& sensitivity, double tol);
-inline void ExpectConditionedClose(const std::string& what, const float* actual, const NpyArray& golden,
-                                   const std::vector<double>& sensitivity, double tol) {
-  ExpectConditionedClose(what, actual, golden.data<float>(), golden.num_elements(), sensitivity, tol);
+void ExpectConditionedClose(const std::string& what, const float* actual, const float* golden,
+                            int64_t n, const std::vector<double>& sensitivity, double tol);
+inline void ExpectConditionedClose(const std::string& what, const float* actual,
+                                   const NpyArray& golden, const std::vector<double>& sensitivity,
+                                   double tol) {
+  ExpectConditionedClose(what, actual, golden.data<float>(), golden.num_elements(), sensitivity,
+                         tol);
 }
 
 }  // namespace lodge::testing

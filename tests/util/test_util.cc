@@ -125,7 +125,8 @@ static std::string MultiIndex(int64_t flat, const std::vector<int64_t>& shape) {
 }
 
 static ::testing::AssertionResult Judge(const std::string& what, const float* a, const float* b,
-                                        const std::vector<int64_t>& shape, double tol, bool relative) {
+                                        const std::vector<int64_t>& shape, double tol,
+                                        bool relative) {
   int64_t n = 1;
   for (auto d : shape) n *= d;
   const CompareResult r = Compare(a, b, n);
@@ -137,8 +138,8 @@ static ::testing::AssertionResult Judge(const std::string& what, const float* a,
     os << ", worst at " << MultiIndex(r.worst_index, shape) << " (actual " << a[r.worst_index]
        << ", expected " << b[r.worst_index] << ")";
   if (err <= tol) return ::testing::AssertionSuccess() << os.str();
-  return ::testing::AssertionFailure() << os.str() << "; tolerance " << tol
-                                       << (relative ? " (relative)" : " (absolute)");
+  return ::testing::AssertionFailure()
+         << os.str() << "; tolerance " << tol << (relative ? " (relative)" : " (absolute)");
 }
 
 ::testing::AssertionResult RelativelyClose(const std::string& what, const float* a, const float* b,

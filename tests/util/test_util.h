@@ -36,9 +36,9 @@ std::string ShellQuote(const std::string& s);
 NpyArray LoadNpy(const std::string& relative);
 
 struct CompareResult {
-  double max_abs_err = 0;     // max |a - b|
-  double max_abs_ref = 0;     // max |b|
-  int64_t worst_index = -1;   // flat index of max |a - b|
+  double max_abs_err = 0;    // max |a - b|
+  double max_abs_ref = 0;    // max |b|
+  int64_t worst_index = -1;  // flat index of max |a - b|
   double rel_err() const { return max_abs_ref > 0 ? max_abs_err / max_abs_ref : max_abs_err; }
 };
 CompareResult Compare(const float* actual, const float* expected, int64_t n);

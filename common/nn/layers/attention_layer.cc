@@ -47,9 +47,8 @@ void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num
   });
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
   w.v().Apply(xn, buf.v, buf.gemm);
-  ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v,
-                          buf.v.topRows(0), buf.v.topRows(0), num_heads, buf.self_scores,
-                          buf.attn, buf.gemm);
+  ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v, buf.v.topRows(0),
+                          buf.v.topRows(0), num_heads, buf.self_scores, buf.attn, buf.gemm);
   w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
 }
 

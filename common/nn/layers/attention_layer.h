@@ -32,16 +32,16 @@ struct AttentionWeights {
 
 // Work buffers for one layer application on `rows` tokens (sized once, reused for every layer).
 struct LayerBuffers {
-  MatrixRM xn;            // (rows, D) LayerNorm output
-  MatrixRM rot;           // (rows, D) rotated
-  MatrixRM qk;            // (rows, 2D) self-attention Q|K
-  MatrixRM q;             // (rows, D) cross-attention Q
-  MatrixRM v;             // (rows, D)
-  MatrixRM attn;          // (rows, D) attention heads before out_proj
-  MatrixRM sub;           // (rows, D) sublayer output
-  MatrixRM ff;            // (rows, FF)
-  MatrixRM self_scores;   // (threads * rows, rows)
-  MatrixRM cross_scores;  // (threads * rows, memory rows)
+  MatrixRM xn;              // (rows, D) LayerNorm output
+  MatrixRM rot;             // (rows, D) rotated
+  MatrixRM qk;              // (rows, 2D) self-attention Q|K
+  MatrixRM q;               // (rows, D) cross-attention Q
+  MatrixRM v;               // (rows, D)
+  MatrixRM attn;            // (rows, D) attention heads before out_proj
+  MatrixRM sub;             // (rows, D) sublayer output
+  MatrixRM ff;              // (rows, FF)
+  MatrixRM self_scores;     // (threads * rows, rows)
+  MatrixRM cross_scores;    // (threads * rows, memory rows)
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
@@ -51,7 +51,6 @@ struct LayerBuffers {
 // in buf.rot (the golden "self_attn.query_rotated"), the result in buf.sub.
 void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
                    const ConstMatrixRef& xn, LayerBuffers& buf);
-
 
 }  // namespace lodge::nn
 

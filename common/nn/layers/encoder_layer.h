@@ -12,9 +12,9 @@
 #include "common/base/status.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
+#include "common/nn/layers/attention_layer.h"
 #include "common/nn/layers/linear.h"
 #include "common/nn/layers/rotary.h"
-#include "common/nn/layers/attention_layer.h"
 
 namespace lodge::nn {
 
@@ -23,8 +23,8 @@ struct EncoderLayer {
   Linear linear1, linear2;
   LayerNorm norm1, norm2;
   int num_heads = 0;
-  static StatusOr<EncoderLayer> Load(const bundle::Bundle& bundle, const std::string& name,
-                                     int dim, int ff_size, int num_heads);
+  static StatusOr<EncoderLayer> Load(const bundle::Bundle& bundle, const std::string& name, int dim,
+                                     int ff_size, int num_heads);
   // x (rows, D) updated in place.
   void Forward(MatrixRef x, const RotaryTable& rotary, LayerBuffers& buf) const;
 };

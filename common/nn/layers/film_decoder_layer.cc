@@ -58,8 +58,8 @@ namespace {
 // Rows [r0, r1): h += (1 + scale) * sub + shift (the FiLM residual of block k, film = the
 // block's [scale | shift]); then, if `norm` is set, xn = norm(h) and, if `rotary` is set,
 // rot = rotary(xn) at positions r0.. (the next sublayer's inputs, while the rows are in cache).
-void FilmRowsThen(const float* film, const LayerNorm* norm, const RotaryTable* rotary,
-                  int64_t r0, int64_t r1, MatrixRef h, LayerBuffers& buf) {
+void FilmRowsThen(const float* film, const LayerNorm* norm, const RotaryTable* rotary, int64_t r0,
+                  int64_t r1, MatrixRef h, LayerBuffers& buf) {
   const int64_t d = h.cols();
   const float* scale = film;
   const float* shift = film + d;

@@ -24,9 +24,9 @@
 #include "common/base/status.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
+#include "common/nn/layers/attention_layer.h"
 #include "common/nn/layers/linear.h"
 #include "common/nn/layers/rotary.h"
-#include "common/nn/layers/attention_layer.h"
 
 namespace lodge::nn {
 

@@ -23,12 +23,11 @@ StatusOr<Linear> Linear::Load(const bundle::Bundle& bundle, const std::string& n
   return l;
 }
 
-void Linear::Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws,
-                   bool gelu) const {
+void Linear::Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws, bool gelu) const {
   LODGE_CHECK(x.cols() == in && y.cols() == out && y.rows() == x.rows(),
               "Linear(%d->%d) applied to (%ld, %ld) -> (%ld, %ld)", in, out,
-              static_cast<long>(x.rows()), static_cast<long>(x.cols()),
-              static_cast<long>(y.rows()), static_cast<long>(y.cols()));
+              static_cast<long>(x.rows()), static_cast<long>(x.cols()), static_cast<long>(y.rows()),
+              static_cast<long>(y.cols()));
   const ops::DenseWeight w{weight, weight_bf16, out, in};
   ops::Dense(x.data(), x.outerStride(), w, bias, gelu, precision(), y.data(), y.outerStride(),
              x.rows(), ws);

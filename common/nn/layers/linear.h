@@ -6,9 +6,8 @@
 #ifndef LODGE_COMMON_NN_LAYERS_LINEAR_H_
 #define LODGE_COMMON_NN_LAYERS_LINEAR_H_
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "common/base/status.h"
 #include "common/base/tensor.h"
@@ -48,8 +47,7 @@ struct Linear {
   }
   // y = x W^T + b, then GELU (erf) if `gelu` (one fused library call); y must not alias x.
   // ws: the window's GEMM workspace (ops/gemm.h).
-  void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws,
-             bool gelu = false) const;
+  void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws, bool gelu = false) const;
 };
 
 struct LayerNorm {
@@ -61,8 +59,7 @@ struct LayerNorm {
   // y may equal x.
   void Apply(const ConstMatrixRef& x, MatrixRef y) const;
   // `rows` rows of x (x_stride floats apart) into y (y_stride); y may equal x.
-  void ApplyRows(const float* x, int64_t x_stride, int64_t rows, float* y,
-                 int64_t y_stride) const;
+  void ApplyRows(const float* x, int64_t x_stride, int64_t rows, float* y, int64_t y_stride) const;
   // As Apply, the rows split over ws's pool in blocks of kRowBlock (ops/intra_op_pool.h).
   void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws) const;
 };

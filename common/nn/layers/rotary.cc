@@ -22,11 +22,11 @@ RotaryTable::RotaryTable(const float* freqs, int dim, int max_positions)
   }
 }
 
-void RotaryTable::Apply(const float* x, int64_t x_stride, int rows, int first_position,
-                        float* out, int64_t out_stride) const {
+void RotaryTable::Apply(const float* x, int64_t x_stride, int rows, int first_position, float* out,
+                        int64_t out_stride) const {
   LODGE_CHECK(first_position >= 0 && first_position + rows <= max_positions_,
-              "rotary positions [%d, %d) beyond table of %d", first_position,
-              first_position + rows, max_positions_);
+              "rotary positions [%d, %d) beyond table of %d", first_position, first_position + rows,
+              max_positions_);
   const int half = dim_ / 2;
   for (int r = 0; r < rows; ++r) {
     const float* xr = x + r * x_stride;

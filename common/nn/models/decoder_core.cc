@@ -35,7 +35,8 @@ Status CheckConfig(const bundle::NetworkConfig& c, const std::string& net, bool 
 }
 
 void Observe(const Observer* observer, std::string_view name, const MatrixRM& m) {
-  if (observer != nullptr && *observer) (*observer)(name, ConstMatrixMap(m.data(), m.rows(), m.cols()));
+  if (observer != nullptr && *observer)
+    (*observer)(name, ConstMatrixMap(m.data(), m.rows(), m.cols()));
 }
 void Observe(const Observer* observer, std::string_view name, const float* data, int rows,
              int cols) {
@@ -198,8 +199,8 @@ MusicContext DecoderCore::EncodeMusic(ConstMatrixMap music, const Observer* obse
   return ctx;
 }
 
-void DecoderCore::TimeRows(const int* ts, int m, MatrixRM& emb, MatrixRM& hidden,
-                           MatrixRM& vec, MatrixRM& tokens, ops::GemmWorkspace& ws) const {
+void DecoderCore::TimeRows(const int* ts, int m, MatrixRM& emb, MatrixRM& hidden, MatrixRM& vec,
+                           MatrixRM& tokens, ops::GemmWorkspace& ws) const {
   const int d = config_.latent_dim;
   for (int r = 0; r < m; ++r) ops::SinusoidalTimestepEmbedding(ts[r], d, emb.row(r).data());
   time_mlp_.Apply(emb, hidden, ws);
@@ -280,10 +281,11 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
   const int d = c.latent_dim;
   const int rows = s.rows_;
   const bool local = kind_ == Kind::kLocal;
-  LODGE_CHECK(x_t.rows() == rows && x_t.cols() == c.nfeats, "%s Forward: x_t (%ld, %ld), need (%d, %d)",
-              prefix_.c_str(), static_cast<long>(x_t.rows()), static_cast<long>(x_t.cols()),
-              rows, c.nfeats);
-  LODGE_CHECK(out.rows() == rows && out.cols() == c.nfeats, "%s Forward: out shape", prefix_.c_str());
+  LODGE_CHECK(x_t.rows() == rows && x_t.cols() == c.nfeats,
+              "%s Forward: x_t (%ld, %ld), need (%d, %d)", prefix_.c_str(),
+              static_cast<long>(x_t.rows()), static_cast<long>(x_t.cols()), rows, c.nfeats);
+  LODGE_CHECK(out.rows() == rows && out.cols() == c.nfeats, "%s Forward: out shape",
+              prefix_.c_str());
   LODGE_CHECK(out.data() != x_t.data(), "%s Forward: out aliases x_t", prefix_.c_str());
   LODGE_CHECK(!local || (style_noise != nullptr && genre >= 0 && genre < c.num_genres),
               "local Forward: genre %d not in [0, %d) or no style noise", genre, c.num_genres);
@@ -356,10 +358,9 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
       decoder_[i].Forward(s.h_, layer_film, mem, rotary_, s.layer_);
     } else {
       const std::string layer = "seqTransDecoder.stack." + std::to_string(i);
-      decoder_[i].Forward(s.h_, layer_film, mem, rotary_, s.layer_,
-                          [&](const char* what, const MatrixRM& m) {
-                            Observe(obs, layer + "." + what, m);
-                          });
+      decoder_[i].Forward(
+          s.h_, layer_film, mem, rotary_, s.layer_,
+          [&](const char* what, const MatrixRM& m) { Observe(obs, layer + "." + what, m); });
       Observe(obs, layer, s.h_);
     }
   }

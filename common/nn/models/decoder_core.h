@@ -27,10 +27,10 @@
 #include "common/base/status.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
-#include "common/nn/layers/linear.h"
-#include "common/nn/layers/rotary.h"
 #include "common/nn/layers/encoder_layer.h"
 #include "common/nn/layers/film_decoder_layer.h"
+#include "common/nn/layers/linear.h"
+#include "common/nn/layers/rotary.h"
 #include "common/nn/models/decoder_state.h"
 
 namespace lodge::nn {
@@ -82,8 +82,8 @@ class DecoderCore {
                 MatrixRM& tokens, ops::GemmWorkspace& ws) const;
   // film_in (m, D) = Mish(vec + film_hidden); film (m, num_layers * 6D): every layer's FiLM
   // vectors (FilmDecoderLayer::FilmVectors), layer i at columns [6Di, 6D(i+1)).
-  void FilmRows(const MatrixRM& vec, const MusicContext& ctx, MatrixRM& film_in,
-                MatrixRef film, ops::GemmWorkspace& ws) const;
+  void FilmRows(const MatrixRM& vec, const MusicContext& ctx, MatrixRM& film_in, MatrixRef film,
+                ops::GemmWorkspace& ws) const;
   void ConvertWeightsToBf16(const bundle::Bundle& bundle);
 
   Kind kind_ = Kind::kGlobal;

@@ -7,12 +7,14 @@
 //                            depend on t or on the style token)
 //     pooled_projection (1, D) non_attn_cond_projection(mean over tokens)  (golden intermediate)
 //     film_hidden   (1, D)   what is added to t_vec: pooled_projection (cond) or null_cond_hidden
-//     keys[i], values[i] (Lc, D) decoder layer i's cross-attention K = rot(memory_music) W_k^T + b_k
+//     keys[i], values[i] (Lc, D) decoder layer i's cross-attention K = rot(memory_music) W_k^T +
+//     b_k
 //                            (rotary positions 0..Lc-1) and V = memory_music W_v^T + b_v
 //   The unconditional context (from null_cond_embed / null_cond_hidden) is built once per model.
 //   id(): a process-unique number given at construction (copies share it), the key of the
-//   scratch's step cache. Immutable after construction; may be shared between threads. Lc = config.seq_len, D =
-//   config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 10 MB, global 36 MB).
+//   scratch's step cache. Immutable after construction; may be shared between threads. Lc =
+//   config.seq_len, D = config.latent_dim. Memory: (2 * num_layers + 1) * Lc * D floats (local 10
+//   MB, global 36 MB).
 //
 // DecoderScratch: the mutable buffers of one Forward call, sized once for (rows, seq_len) by
 //   Decoder::NewScratch(rows, threads) (which also makes the window's GEMM workspace and its
@@ -89,11 +91,11 @@ class DecoderScratch {
   friend class DecoderCore;
   int rows_ = 0;
   Observer observer_;
-  MatrixRM h_;             // (rows, D) token stream
-  LayerBuffers layer_;     // per-layer work buffers
+  MatrixRM h_;          // (rows, D) token stream
+  LayerBuffers layer_;  // per-layer work buffers
   // Tail of the memory (2 time tokens (+ style token)): raw, normalized, rotated (n_tail, D).
   MatrixRM tail_raw_, tail_, tail_rot_;
-  MatrixRM full_memory_;   // (Lc + n_tail, D), filled only for the observer
+  MatrixRM full_memory_;  // (Lc + n_tail, D), filled only for the observer
   // Timestep embedding (D), time MLP (4D), t_vec (D), time tokens (2D), FiLM input (D): (1, ·).
   MatrixRM t_emb_, t_hidden_, t_vec_, t_tokens_, film_in_;
   RowVectorF style_a_, style_b_;  // MappingNet hidden (D)

@@ -42,8 +42,8 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
     const Eigen::Index ldq = q.outerStride();
     GemmABtInSlot(qh, ldq, k1.data() + c, k1.outerStride(), s, lds, lq, l1, dh, false, ws, slot);
     if (l2 > 0) {
-      GemmABtInSlot(qh, ldq, k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh, false,
-                    ws, slot);
+      GemmABtInSlot(qh, ldq, k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh, false, ws,
+                    slot);
     }
     SoftmaxRowsInPlace(scores.middleRows(slot * lq, lq));
     float* oh = out.data() + c;

@@ -2,17 +2,16 @@
 
 #include <omp.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <new>
+#include <oneapi/dnnl/dnnl.hpp>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <oneapi/dnnl/dnnl.hpp>
 
 #include "common/base/check.h"
 #include "common/nn/ops/activations.h"
@@ -72,13 +71,13 @@ void EigenTile(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_
   if (b_trans) {
     Eigen::internal::general_matrix_matrix_product<Index, float, Eigen::RowMajor, false, float,
                                                    Eigen::ColMajor, false, Eigen::ColMajor,
-                                                   1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc,
-                                                           1.0f, blocking, nullptr);
+                                                   1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc, 1.0f,
+                                                           blocking, nullptr);
   } else {
     Eigen::internal::general_matrix_matrix_product<Index, float, Eigen::ColMajor, false, float,
                                                    Eigen::ColMajor, false, Eigen::ColMajor,
-                                                   1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc,
-                                                           1.0f, blocking, nullptr);
+                                                   1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc, 1.0f,
+                                                           blocking, nullptr);
   }
 }
 
@@ -106,20 +105,23 @@ struct OneDnnEntry {
 
 struct GemmWorkspace::Impl {
   Impl(int threads, GemmBackend b)
-      : backend(b), pool(threads), engine(dnnl::engine::kind::cpu, 0),
-        slot_buffers(threads), slot_scratch(threads) {
+      : backend(b),
+        pool(threads),
+        engine(dnnl::engine::kind::cpu, 0),
+        slot_buffers(threads),
+        slot_scratch(threads) {
     for (int s = 0; s < threads; ++s) streams.emplace_back(engine);
     entries.reserve(64);
   }
   GemmBackend backend;
   IntraOpPool pool;
   dnnl::engine engine;
-  std::vector<dnnl::stream> streams;              // one per slot
-  std::vector<AlignedBuffer> slot_buffers;        // Eigen packing buffers, one per slot
-  std::vector<AlignedBuffer> slot_scratch;        // oneDNN scratchpads, one per slot
-  AlignedBuffer bf16_x;                           // X rounded to bf16 (Dense, kBf16)
+  std::vector<dnnl::stream> streams;                  // one per slot
+  std::vector<AlignedBuffer> slot_buffers;            // Eigen packing buffers, one per slot
+  std::vector<AlignedBuffer> slot_scratch;            // oneDNN scratchpads, one per slot
+  AlignedBuffer bf16_x;                               // X rounded to bf16 (Dense, kBf16)
   std::vector<std::unique_ptr<OneDnnEntry>> entries;  // guarded: creation only on slot 0 ...
-  std::mutex entries_mu;                          // ... or under this mutex
+  std::mutex entries_mu;                              // ... or under this mutex
 
   OneDnnEntry& Entry(const TileKey& key) {
     std::lock_guard<std::mutex> lock(entries_mu);
@@ -134,9 +136,8 @@ struct GemmWorkspace::Impl {
     using dt = dnnl::memory::data_type;
     const dt in = key.bf16 ? dt::bf16 : dt::f32;
     const dnnl::memory::desc a({key.m, key.k}, in, {key.lda, 1});
-    const dnnl::memory::desc b = key.b_trans
-                                     ? dnnl::memory::desc({key.k, key.n}, in, {1, key.ldb})
-                                     : dnnl::memory::desc({key.k, key.n}, in, {key.ldb, 1});
+    const dnnl::memory::desc b = key.b_trans ? dnnl::memory::desc({key.k, key.n}, in, {1, key.ldb})
+                                             : dnnl::memory::desc({key.k, key.n}, in, {key.ldb, 1});
     const dnnl::memory::desc c({key.m, key.n}, dt::f32, {key.ldc, 1});
     dnnl::primitive_attr attr;
     attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
@@ -223,8 +224,8 @@ void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot
   float* c = j.c + n0;
   const float* bias = j.bias != nullptr ? j.bias + n0 : nullptr;
   if (impl.backend == GemmBackend::kOneDnn) {
-    const TileKey key{j.m, nt, j.k, j.lda, j.ldb, j.ldc, j.b_trans, j.bf16, j.accumulate,
-                      bias != nullptr, j.gelu};
+    const TileKey key{j.m,       nt,     j.k,          j.lda,           j.ldb, j.ldc,
+                      j.b_trans, j.bf16, j.accumulate, bias != nullptr, j.gelu};
     impl.Run(key, j.a, b, c, bias, slot);
     return;
   }
@@ -292,8 +293,10 @@ StatusOr<Precision> ParsePrecision(const std::string& name) {
 
 const char* GemmBackendName(GemmBackend b) {
   switch (b) {
-    case GemmBackend::kOneDnn: return "onednn";
-    case GemmBackend::kEigen: return "eigen";
+    case GemmBackend::kOneDnn:
+      return "onednn";
+    case GemmBackend::kEigen:
+      return "eigen";
   }
   return "?";
 }
@@ -307,15 +310,24 @@ StatusOr<GemmBackend> ParseGemmBackend(const std::string& name) {
 namespace {
 const char* OneDnnIsaName(dnnl_cpu_isa_t isa) {
   switch (isa) {
-    case dnnl_cpu_isa_sse41: return "sse41";
-    case dnnl_cpu_isa_avx: return "avx";
-    case dnnl_cpu_isa_avx2: return "avx2";
-    case dnnl_cpu_isa_avx2_vnni: return "avx2_vnni";
-    case dnnl_cpu_isa_avx512_core: return "avx512_core";
-    case dnnl_cpu_isa_avx512_core_vnni: return "avx512_core_vnni";
-    case dnnl_cpu_isa_avx512_core_bf16: return "avx512_core_bf16";
-    case dnnl_cpu_isa_avx512_core_amx: return "avx512_core_amx";
-    default: return "other";
+    case dnnl_cpu_isa_sse41:
+      return "sse41";
+    case dnnl_cpu_isa_avx:
+      return "avx";
+    case dnnl_cpu_isa_avx2:
+      return "avx2";
+    case dnnl_cpu_isa_avx2_vnni:
+      return "avx2_vnni";
+    case dnnl_cpu_isa_avx512_core:
+      return "avx512_core";
+    case dnnl_cpu_isa_avx512_core_vnni:
+      return "avx512_core_vnni";
+    case dnnl_cpu_isa_avx512_core_bf16:
+      return "avx512_core_bf16";
+    case dnnl_cpu_isa_avx512_core_amx:
+      return "avx512_core_amx";
+    default:
+      return "other";
   }
 }
 }  // namespace
@@ -347,9 +359,7 @@ std::string GemmFingerprint(Precision precision, GemmBackend backend) {
   return i.backend + "-" + i.version + "/" + i.isa + "/" + i.precision;
 }
 
-void PinLibraryThreadsToOne() {
-  omp_set_num_threads(1);
-}
+void PinLibraryThreadsToOne() { omp_set_num_threads(1); }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
   // Branch-free so that the compiler vectorizes it (it runs on every bf16 GEMM's input).
@@ -385,16 +395,14 @@ void GemmAB(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, 
   RunJob(Plain(a, lda, b, ldb, false, c, ldc, m, n, k, accumulate), ws, -1);
 }
 
-void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
-                   int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
-                   GemmWorkspace& ws, int slot) {
+void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+                   int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot) {
   CheckDims(lda, ldb, ldc, m, n, k, true);
   RunJob(Plain(a, lda, b, ldb, true, c, ldc, m, n, k, accumulate), ws, slot);
 }
 
-void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
-                  int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
-                  GemmWorkspace& ws, int slot) {
+void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+                  int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot) {
   CheckDims(lda, ldb, ldc, m, n, k, false);
   RunJob(Plain(a, lda, b, ldb, false, c, ldc, m, n, k, accumulate), ws, slot);
 }

@@ -48,9 +48,9 @@ enum class Precision { kFp32, kBf16 };
 // constructor, before a process can block SIGTERM for its signal thread.
 enum class GemmBackend { kOneDnn, kEigen };
 
-const char* PrecisionName(Precision p);           // "fp32" | "bf16"
+const char* PrecisionName(Precision p);                       // "fp32" | "bf16"
 StatusOr<Precision> ParsePrecision(const std::string& name);  // error names the value
-const char* GemmBackendName(GemmBackend b);       // "onednn" | "eigen"
+const char* GemmBackendName(GemmBackend b);                   // "onednn" | "eigen"
 StatusOr<GemmBackend> ParseGemmBackend(const std::string& name);
 
 // What the fingerprint records. isa: the kernel ISA the library dispatches to on this CPU
@@ -105,12 +105,10 @@ void GemmABt(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
              int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws);
 void GemmAB(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
             int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws);
-void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
-                   int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
-                   GemmWorkspace& ws, int slot);
-void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
-                  int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate,
-                  GemmWorkspace& ws, int slot);
+void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+                   int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot);
+void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+                  int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot);
 
 // y (m, w.out) = x (m, w.in) W^T + bias (w.out) [GELU]; bf16 when `precision` is kBf16 (then
 // w.bf16 must be set). y must not alias x.

@@ -61,8 +61,9 @@ class IntraOpPool {
       for (int t = 0; t < num_tasks; ++t) fn(t, 0);
       return;
     }
-    RunErased(num_tasks, [](void* ctx, int task, int slot) { (*static_cast<F*>(ctx))(task, slot); },
-              const_cast<void*>(static_cast<const void*>(&fn)));
+    RunErased(
+        num_tasks, [](void* ctx, int task, int slot) { (*static_cast<F*>(ctx))(task, slot); },
+        const_cast<void*>(static_cast<const void*>(&fn)));
   }
 
  private:
@@ -81,7 +82,7 @@ class IntraOpPool {
   void* ctx_ = nullptr;
   int num_tasks_ = 0;
   std::atomic<int> next_{0};
-  std::atomic<int> active_{0};  // workers still inside the current job
+  std::atomic<int> active_{0};       // workers still inside the current job
   std::atomic<long> generation_{0};  // bumped under mu_
   std::atomic<bool> stop_{false};    // set under mu_
 };

@@ -43,9 +43,8 @@ double RowSquaredDeviation(const float* x, int64_t dim, double mean) {
 
 }  // namespace
 
-void LayerNormRows(const float* x, int64_t x_stride, int64_t rows, int64_t dim,
-                   const float* gamma, const float* beta, float* y, int64_t y_stride,
-                   float eps) {
+void LayerNormRows(const float* x, int64_t x_stride, int64_t rows, int64_t dim, const float* gamma,
+                   const float* beta, float* y, int64_t y_stride, float eps) {
   for (int64_t r = 0; r < rows; ++r) {
     const float* xr = x + r * x_stride;
     float* yr = y + r * y_stride;

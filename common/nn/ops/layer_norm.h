@@ -12,9 +12,8 @@ namespace lodge::nn::ops {
 inline constexpr float kLayerNormEps = 1e-5f;  // torch nn.LayerNorm default, spec §2.1
 
 // Rows are `x_stride` / `y_stride` floats apart.
-void LayerNormRows(const float* x, int64_t x_stride, int64_t rows, int64_t dim,
-                   const float* gamma, const float* beta, float* y, int64_t y_stride,
-                   float eps = kLayerNormEps);
+void LayerNormRows(const float* x, int64_t x_stride, int64_t rows, int64_t dim, const float* gamma,
+                   const float* beta, float* y, int64_t y_stride, float eps = kLayerNormEps);
 
 }  // namespace lodge::nn::ops
 

@@ -21,7 +21,7 @@ namespace lodge::nn::ops {
 
 TimestepMath DetectTimestepMath() {
   return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? TimestepMath::kSleefFma
-                                                                          : TimestepMath::kLibm;
+                                                                         : TimestepMath::kLibm;
 }
 
 void SinusoidalTimestepEmbedding(int t, int dim, TimestepMath math, float* out) {
