@@ -135,8 +135,8 @@ class Coordinator::Server {
   template <typename T>
   using OffThreadStage = std::function<StatusOr<T>(const v1::JobSpec&, PlanProgress*)>;
   // Runs `stage` on plan_pool_ (counted as a plan attempt, skipped once cancelled), `done`
-  // with its outcome on the server thread. The job's status shows the stage's progress and
-  // its first stage's start (started_unix) meanwhile.
+  // with its outcome on the server thread. The job's status shows the stage's progress
+  // meanwhile; its first stage's start is stored (Scheduler::PlanStarted).
   template <typename T>
   void PostOffThread(const std::string& job_id, v1::JobSpec spec, OffThreadStage<T> stage,
                      std::function<void(StatusOr<T>)> done);
@@ -178,11 +178,9 @@ class Coordinator::Server {
   std::unique_ptr<BackgroundPool> plan_pool_, finish_pool_;
   // QUEUED jobs whose global stage is posted: set on cancel, so the stage is skipped.
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> plan_cancelled_;
-  // Jobs whose global stage is posted: its progress (erased when planned); and when this
-  // process started each job's latest global stage (JobInfo.started_unix).
+  // Jobs whose global stage is posted: its progress (erased when planned).
   std::map<std::string, std::shared_ptr<PlanProgress>> plan_progress_;
-  std::map<std::string, double> started_unix_;
-  // scheduler_->Info / List plus what only the server knows: started_unix, global progress.
+  // scheduler_->Info / List plus what only the server knows: the global stage's progress.
   StatusOr<v1::JobInfo> JobInfoOf(const std::string& job_id, int capacity) const;
   void AddServerFields(v1::JobInfo* info) const;
   std::unique_ptr<MetricsHook> metrics_hook_;  // when opt().metrics is set
@@ -635,12 +633,8 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
 }
 
 void Coordinator::Server::AddServerFields(v1::JobInfo* info) const {
-  if (auto it = started_unix_.find(info->job_id()); it != started_unix_.end()) {
-    info->set_started_unix(it->second);
-  }
   auto it = plan_progress_.find(info->job_id());
   if (it == plan_progress_.end()) return;
-  if (it->second->started_unix > 0) info->set_started_unix(it->second->started_unix);
   info->set_global_steps_done(it->second->steps_done);
   info->set_global_steps_total(it->second->steps_total);
 }
@@ -677,14 +671,14 @@ void Coordinator::Server::PostOffThread(const std::string& job_id, v1::JobSpec s
                                         OffThreadStage<T> stage,
                                         std::function<void(StatusOr<T>)> done) {
   // Counted before it starts: a crash during the stage is counted too (max_plan_attempts).
-  Status counted = store_->CountPlanAttempt(job_id);
+  // The job's first start is stored with it (JobInfo.started_unix, also after a restart); read
+  // here, on the server thread (the clock is the server's): the stage starts now unless the
+  // plan pool is busy with other songs.
+  Status counted = scheduler_->PlanStarted(job_id, owner_->clock_->WallSeconds());
   if (!counted.ok()) log_->error("{}", counted.ToString());
   auto cancelled = std::make_shared<std::atomic<bool>>(false);
   plan_cancelled_[job_id] = cancelled;
   auto progress = std::make_shared<PlanProgress>();
-  // Read here, on the server thread (the clock is the server's): the stage starts now unless
-  // the plan pool is busy with other songs.
-  progress->started_unix = owner_->clock_->WallSeconds();
   plan_progress_[job_id] = progress;
   plan_pool_->Post([this, job_id, cancelled, progress, spec = std::move(spec),
                     stage = std::move(stage),
@@ -693,8 +687,6 @@ void Coordinator::Server::PostOffThread(const std::string& job_id, v1::JobSpec s
         PlanOffThread<T>(job_id, spec, *cancelled, progress.get(), stage));
     return [this, job_id, out, progress, done] {
       plan_cancelled_.erase(job_id);
-      // The first stage's start is the job's (a global stage on workers has two stages).
-      if (progress->started_unix > 0) started_unix_.emplace(job_id, progress->started_unix);
       plan_progress_.erase(job_id);
       done(std::move(*out));
     };

@@ -51,7 +51,6 @@ struct PlannedJob {
 struct PlanProgress {
   std::atomic<int64_t> steps_done{0};
   std::atomic<int64_t> steps_total{0};
-  std::atomic<double> started_unix{0};  // when the stage was posted (the caller sets it)
 };
 
 // A job whose windows are all done, to be written (finish_job.h).

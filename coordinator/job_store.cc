@@ -16,7 +16,7 @@ CREATE TABLE IF NOT EXISTS jobs(
   plan BLOB, num_windows INTEGER NOT NULL DEFAULT 0, error_code INTEGER NOT NULL DEFAULT 0,
   error_message TEXT NOT NULL DEFAULT '', created_unix REAL NOT NULL,
   finished_unix REAL NOT NULL DEFAULT 0, output_path TEXT NOT NULL DEFAULT '',
-  plan_attempts INTEGER NOT NULL DEFAULT 0);
+  plan_attempts INTEGER NOT NULL DEFAULT 0, started_unix REAL NOT NULL DEFAULT 0);
 CREATE TABLE IF NOT EXISTS windows(
   job_id TEXT NOT NULL, idx INTEGER NOT NULL, task BLOB NOT NULL, done INTEGER NOT NULL DEFAULT 0,
   PRIMARY KEY(job_id, idx));
@@ -108,14 +108,15 @@ JobRow ReadJob(const Stmt& s) {
   j.finished_unix = s.Real(9);
   j.output_path = s.Text(10);
   j.plan_attempts = static_cast<int>(s.Int(11));
-  j.windows_done = static_cast<int>(s.Int(12));
-  j.retries = static_cast<int>(s.Int(13));
+  j.started_unix = s.Real(12);
+  j.windows_done = static_cast<int>(s.Int(13));
+  j.retries = static_cast<int>(s.Int(14));
   return j;
 }
 
 constexpr char kJobColumns[] =
     "id, song, state, spec, plan, num_windows, error_code, error_message, created_unix, "
-    "finished_unix, output_path, plan_attempts, "
+    "finished_unix, output_path, plan_attempts, started_unix, "
     "(SELECT COUNT(*) FROM windows w WHERE w.job_id = jobs.id AND w.done = 1), "
     "(SELECT COUNT(*) - COUNT(DISTINCT a.idx) FROM attempts a WHERE a.job_id = jobs.id)";
 
@@ -173,6 +174,15 @@ StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   if (version == 1) {
     LODGE_RETURN_IF_ERROR(
         store->Exec("ALTER TABLE jobs ADD COLUMN plan_attempts INTEGER NOT NULL DEFAULT 0"));
+  }
+  {
+    // jobs.started_unix, added to version 2 (older builds name their columns: they ignore it).
+    Stmt has(db, "SELECT count(*) FROM pragma_table_info('jobs') WHERE name='started_unix'");
+    if (!has.ok() || has.Step() != SQLITE_ROW) return store->Error("read the jobs columns");
+    if (has.Int(0) == 0) {
+      LODGE_RETURN_IF_ERROR(
+          store->Exec("ALTER TABLE jobs ADD COLUMN started_unix REAL NOT NULL DEFAULT 0"));
+    }
   }
   LODGE_RETURN_IF_ERROR(store->Exec(kNumericsSchema));
   LODGE_RETURN_IF_ERROR(store->Exec("PRAGMA user_version=2"));
@@ -367,9 +377,11 @@ Status JobStore::CloseRunningAttempts(const std::string& reason, double now_unix
   return OkStatus();
 }
 
-Status JobStore::CountPlanAttempt(const std::string& job_id) {
-  Stmt s(Prepared("UPDATE jobs SET plan_attempts=plan_attempts+1 WHERE id=?"));
-  s.Bind(1, job_id);
+Status JobStore::CountPlanAttempt(const std::string& job_id, double now_unix) {
+  Stmt s(
+      Prepared("UPDATE jobs SET plan_attempts=plan_attempts+1, "
+               "started_unix=CASE WHEN started_unix>0 THEN started_unix ELSE ? END WHERE id=?"));
+  s.Bind(1, now_unix).Bind(2, job_id);
   if (!s.ok() || s.Step() != SQLITE_DONE) return Error("count plan attempt of " + job_id);
   return OkStatus();
 }
@@ -453,9 +465,13 @@ StatusOr<std::vector<AttemptRow>> JobStore::LoadAttempts(const std::string& job_
 // --- Retention and the numerics pin ---------------------------------------------------------
 
 Status JobStore::EnsureIncrementalVacuum() {
-  Stmt s(db_, "PRAGMA auto_vacuum");
-  if (!s.ok() || s.Step() != SQLITE_ROW) return Error("read auto_vacuum");
-  if (s.Int(0) == kAutoVacuumIncremental) return OkStatus();
+  int64_t mode = 0;
+  {
+    Stmt s(db_, "PRAGMA auto_vacuum");
+    if (!s.ok() || s.Step() != SQLITE_ROW) return Error("read auto_vacuum");
+    mode = s.Int(0);
+  }  // finalized here: VACUUM fails while any statement is in progress
+  if (mode == kAutoVacuumIncremental) return OkStatus();
   // A store created before retention: one VACUUM makes the setting take effect (at open,
   // before the coordinator serves anyone).
   return Exec("VACUUM");

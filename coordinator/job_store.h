@@ -3,7 +3,7 @@
 //
 // Schema (version 2, created on first open; a version-1 store gains plan_attempts):
 //   jobs(id PK, song, state, spec BLOB, plan BLOB, num_windows, error_code, error_message,
-//        created_unix, finished_unix, output_path, plan_attempts)
+//        created_unix, finished_unix, output_path, plan_attempts, started_unix)
 //   windows(job_id, idx, task BLOB, done, PK(job_id, idx))
 //   attempts(job_id, idx, attempt, worker, started_unix, finished_unix, outcome, reason,
 //            compute_seconds, PK(job_id, idx, attempt))
@@ -20,6 +20,9 @@
 //            idx)): the global windows of a QUEUED job under `--global-stage workers`; their
 //            attempts are rows of `attempts` with idx = GlobalAttemptIdx(g) = -1 - g. (Added
 //            to version 2 by CREATE IF NOT EXISTS: older builds ignore it.)
+//   jobs.started_unix: when the job's first global stage started (JobInfo.started_unix; 0
+//            before). Added to version 2 by ALTER TABLE at open: older builds, which name
+//            their columns, ignore it.
 // A result and its window's done flag and attempt outcome are written in one transaction, so
 // after a crash a window is either done with its result or not done.
 //
@@ -73,7 +76,8 @@ struct JobRow {
   double created_unix = 0;
   double finished_unix = 0;
   std::string output_path;
-  int plan_attempts = 0;  // global stages started (a crash mid-stage leaves it counted)
+  int plan_attempts = 0;    // global stages started (a crash mid-stage leaves it counted)
+  double started_unix = 0;  // the first global stage's start (kept by restarts and retries)
   // Counted by LoadJobs from the windows and attempts tables (for jobs whose windows are not
   // loaded into memory after a restart: their status still shows them).
   int windows_done = 0;
@@ -134,8 +138,8 @@ class JobStore {
   // Marks every attempt still 'running' as 'interrupted' (called once at start-up).
   Status CloseRunningAttempts(const std::string& reason, double now_unix);
   // Counts one more global-stage start of a QUEUED job (before it starts, so a crash during
-  // it is counted too).
-  Status CountPlanAttempt(const std::string& job_id);
+  // it is counted too); the job's started_unix becomes `now_unix` unless already set.
+  Status CountPlanAttempt(const std::string& job_id, double now_unix);
   Status ResetPlanAttempts(const std::string& job_id);
 
   // `--global-stage workers`: the global tasks of a QUEUED job. Rows already stored (a restart

@@ -204,6 +204,13 @@ StatusOr<v1::JobSpec> Scheduler::SpecOf(const std::string& job_id) const {
   return spec;
 }
 
+Status Scheduler::PlanStarted(const std::string& job_id, double now_unix) {
+  LODGE_RETURN_IF_ERROR(store_->CountPlanAttempt(job_id, now_unix));
+  auto it = jobs_.find(job_id);
+  if (it != jobs_.end() && it->second.row.started_unix <= 0) it->second.row.started_unix = now_unix;
+  return OkStatus();
+}
+
 Scheduler::Job* Scheduler::FindActive(const std::string& job_id) {
   auto it = jobs_.find(job_id);
   if (it == jobs_.end() || IsTerminal(it->second.row.state)) return nullptr;
@@ -686,6 +693,7 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
   for (const Window& w : job.windows) retries += std::max(0, w.attempts - 1);
   info.set_retries(loaded ? retries : job.row.retries);
   info.set_created_unix(job.row.created_unix);
+  if (job.row.started_unix > 0) info.set_started_unix(job.row.started_unix);
   info.set_finished_unix(job.row.finished_unix);
   double eta = -1;
   if (job.row.state == StoredJobState::kRunning && job.compute_count > 0 && total_capacity > 0) {

@@ -119,6 +119,10 @@ class Scheduler {
   // Validates and records a new job (QUEUED); the caller runs the global stage on it.
   StatusOr<std::string> Submit(const v1::JobSpec& spec);
   StatusOr<v1::JobSpec> SpecOf(const std::string& job_id) const;
+  // The caller starts a global stage of `job_id` now: counted in the store (max_plan_attempts),
+  // and the job's first start kept as its JobInfo.started_unix (in the store: after a restart
+  // too; removed with the job by Delete / Prune).
+  Status PlanStarted(const std::string& job_id, double now_unix);
   // The global stage finished (or failed) for `job_id`.
   void OnPlanned(const std::string& job_id, StatusOr<PlannedJob> planned);
   // Global stage on workers: JobBackend::PlanGlobal's tasks (or error) for a QUEUED job. Stored

@@ -12,7 +12,7 @@ target_link_libraries(lodge_fake_worker PRIVATE lodge_cluster_fakes lodge_warnin
 lodge_test(NAME cluster_unit_test
   SOURCES scheduler_test.cc scheduler_global_test.cc transport_test.cc
     scale_structures_test.cc
-  LIBS lodge_cluster_fakes
+  LIBS lodge_cluster_fakes SQLite::SQLite3
   LABELS unit)
 
 lodge_test(NAME cluster_inprocess_test

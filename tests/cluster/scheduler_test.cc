@@ -3,6 +3,7 @@
 #include "coordinator/scheduler.h"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <cstring>
 #include <limits>
@@ -331,6 +332,42 @@ TEST_F(SchedulerTest, ACrashWhileOutputsAreWrittenRewritesThemAfterRecover) {
   EXPECT_EQ(*bytes, *ref);
 }
 
+// JobInfo.started_unix: the first global stage's start, kept by a second stage and by a
+// restart (it is in the store), gone with the job.
+TEST_F(SchedulerTest, StartTimeIsStoredKeptAfterARestartAndDeletedWithTheJob) {
+  const std::string path = scratch_ + "/jobs.db";
+  Open(path);
+  auto spec = FakeSpec("song", 2 * 256, 7);
+  auto id = scheduler_->Submit(spec);
+  ASSERT_TRUE(id.ok()) << id.status().ToString();
+  EXPECT_EQ(scheduler_->Info(*id, 1)->started_unix(), 0);  // not started yet
+  clock_.Advance(milliseconds(1500));
+  const double start = clock_.WallSeconds();
+  ASSERT_TRUE(scheduler_->PlanStarted(*id, start).ok());
+  EXPECT_EQ(scheduler_->Info(*id, 1)->started_unix(), start);
+  ASSERT_TRUE(scheduler_->PlanStarted(*id, start + 60).ok());  // a second stage (or retry)
+  EXPECT_EQ(scheduler_->Info(*id, 1)->started_unix(), start);
+  scheduler_->OnPlanned(*id, backend_.Plan(spec));
+  EXPECT_EQ(scheduler_->Info(*id, 1)->state(), v1::JOB_RUNNING);
+  auto row = store_->LoadJob(*id);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  EXPECT_EQ(row->started_unix, start);
+  EXPECT_EQ(row->plan_attempts, 2);
+
+  Open(path);  // a coordinator restart while the job runs
+  ASSERT_TRUE(scheduler_->Recover().ok());
+  auto info = scheduler_->Info(*id, 1);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->state(), v1::JOB_RUNNING);
+  EXPECT_EQ(info->started_unix(), start);
+  EXPECT_GT(info->started_unix(), info->created_unix());
+
+  ASSERT_TRUE(scheduler_->Cancel(*id, registry_).ok());
+  ASSERT_TRUE(scheduler_->Delete(*id).ok());
+  EXPECT_EQ(scheduler_->Info(*id, 1).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(store_->LoadJob(*id).status().code(), StatusCode::kNotFound);
+}
+
 TEST_F(SchedulerTest, RejectsBadSpecs) {
   v1::JobSpec spec;
   EXPECT_EQ(scheduler_->Submit(spec).status().code(), StatusCode::kInvalidArgument);
@@ -413,6 +450,31 @@ TEST(JobStoreTest, ReopensWithEverythingAndRejectsAForeignFile) {
   auto bad = JobStore::Open(junk);
   EXPECT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find(junk), std::string::npos) << bad.status().ToString();
+}
+
+// A version-2 store of an older build has no jobs.started_unix: opening it adds the column.
+TEST(JobStoreTest, AStoreWithoutStartedUnixGainsTheColumn) {
+  const std::string path = lodge::testing::ScratchDir() + "/old.db";
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  const char* old_schema =
+      "CREATE TABLE jobs(id TEXT PRIMARY KEY, song TEXT NOT NULL, state INTEGER NOT NULL, "
+      "spec BLOB NOT NULL, plan BLOB, num_windows INTEGER NOT NULL DEFAULT 0, "
+      "error_code INTEGER NOT NULL DEFAULT 0, error_message TEXT NOT NULL DEFAULT '', "
+      "created_unix REAL NOT NULL, finished_unix REAL NOT NULL DEFAULT 0, "
+      "output_path TEXT NOT NULL DEFAULT '', plan_attempts INTEGER NOT NULL DEFAULT 0);"
+      "INSERT INTO jobs(id, song, state, spec, created_unix) VALUES('j1', 'x', 1, '', 5);"
+      "PRAGMA user_version=2;";
+  EXPECT_EQ(sqlite3_exec(db, old_schema, nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  auto s = JobStore::Open(path);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  auto job = (*s)->LoadJob("j1");
+  ASSERT_TRUE(job.ok()) << job.status().ToString();
+  EXPECT_EQ(job->started_unix, 0);
+  ASSERT_TRUE((*s)->CountPlanAttempt("j1", 9).ok());
+  EXPECT_EQ((*s)->LoadJob("j1")->started_unix, 9);
+  EXPECT_EQ((*s)->LoadJob("j1")->plan_attempts, 1);
 }
 
 // ---- Numerics fingerprints (coordinator/numerics_pin.h) ------------------------------------
