@@ -79,8 +79,9 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   std::string metrics_bind;
   app.add_option("--metrics-bind", metrics_bind,
                  "serve Prometheus /metrics (and /healthz) on HOST:PORT (port 0: any free port)");
-  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
+  app.add_option("--log-level", log_level, "log verbosity")
       ->envname("LODGE_LOG_LEVEL")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
   // Numerics (coordinator/numerics_pin.h): one worker fingerprint per job unless allowed.
   double numerics_wait_s = std::chrono::duration<double>(opt.scheduler.numerics_wait).count();

@@ -64,8 +64,9 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
       ->check(CLI::PositiveNumber);
   app.add_option("--server-key", server_key, "CURVE: the coordinator's public key file (.pub)");
   app.add_option("--key", key, "CURVE: this worker's key pair file (lodge keygen)");
-  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
+  app.add_option("--log-level", log_level, "log verbosity")
       ->envname("LODGE_LOG_LEVEL")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
   try {
     app.parse(argc, argv);

@@ -86,5 +86,16 @@ add_test(NAME cluster.lodge-worker.has_help
 add_test(NAME cluster.lodge-worker.missing_model_fails
   COMMAND ${_expect} 1 "lodge-worker: NOT_FOUND: --model /nonexistent.safetensors"
           $<TARGET_FILE:lodge-worker> --connect tcp://127.0.0.1:1 --model /nonexistent.safetensors)
+# An unknown --log-level is a usage error (2) naming the flag and the allowed values, not a
+# silent info (issue #15); checked before the model is opened.
+set(_bad_level "--log-level: bogus not in \\{trace,debug,info,warn,error,off\\}")
+add_test(NAME cluster.lodge-coordinator.unknown_log_level_fails
+  COMMAND ${_expect} 2 "${_bad_level}"
+          $<TARGET_FILE:lodge-coordinator> --model /nonexistent.safetensors --log-level bogus)
+add_test(NAME cluster.lodge-worker.unknown_log_level_fails
+  COMMAND ${_expect} 2 "${_bad_level}"
+          $<TARGET_FILE:lodge-worker> --connect tcp://127.0.0.1:1 --model /nonexistent.safetensors
+          --log-level bogus)
 set_tests_properties(cluster.lodge-coordinator.has_help cluster.lodge-worker.has_help
-  cluster.lodge-worker.missing_model_fails PROPERTIES LABELS unit)
+  cluster.lodge-worker.missing_model_fails cluster.lodge-coordinator.unknown_log_level_fails
+  cluster.lodge-worker.unknown_log_level_fails PROPERTIES LABELS unit)
