@@ -81,10 +81,11 @@ set_tests_properties(motion.cli.export_skeleton_from_bundle motion.cli.export_mi
   PROPERTIES LABELS unit)
 
 # The smplx-npz file against the contract of smplx / AMASS readers (numpy: Debian's
-# /usr/bin/python3 with python3-numpy, as export_test), and, where the `smplx` package is
-# importable (not in Debian), the smplx call itself with a stand-in model: SKIPPED (exit 77)
-# otherwise.
-foreach(_mode contract smplx)
+# /usr/bin/python3 with python3-numpy, as export_test), and, where the `smplx` package or
+# AMASS's human_body_prior is importable (neither is in Debian: PYTHONPATH=their sources, with
+# python3-torch), the smplx call / AMASS's BodyModel itself with a stand-in model: SKIPPED
+# (exit 77) otherwise.
+foreach(_mode contract smplx amass)
   add_test(NAME motion.smplx_npz.${_mode}
     COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/smplx_npz_contract.py" ${_mode} $<TARGET_FILE:lodge>
             "${_motion_data}/dance_104.npy" "${_golden}/fk/rest_joints.npy" "${_motion_out}/smplx_${_mode}")

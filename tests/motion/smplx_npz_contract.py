@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The smplx-npz export held to the contract of the tools that read it (issue #15).
 
-Usage: smplx_npz_contract.py contract|smplx LODGE MOTION REST_JOINTS OUTDIR
+Usage: smplx_npz_contract.py contract|smplx|amass LODGE MOTION REST_JOINTS OUTDIR
 
 contract: `lodge export --format smplx-npz` (y-up and --up z), read with numpy alone:
   - the smplx keys: transl (T,3), global_orient (T,3), body_pose (T,63) float32, betas (1,10)
@@ -12,13 +12,27 @@ contract: `lodge export --format smplx-npz` (y-up and --up z), read with numpy a
   - --up z is the y-up body turned by Rx(+90 deg) about the origin: J0 + transl_z =
     Rx (J0 + transl_y) and R(global_orient_z) = Rx R(global_orient_y); body_pose unchanged.
 smplx: where the `smplx` package (and torch) can be imported, builds a stand-in SMPL-X model
-  file (SMPLX_NEUTRAL.npz with the real array shapes, rest joints = REST_JOINTS, no shape or
-  pose blend shapes; no SMPL-X data is needed), calls
+  file (SMPLX_NEUTRAL.npz with the arrays and shapes of the released v1.1 file, rest joints =
+  REST_JOINTS, all-zero shape, expression and pose blend shapes; no SMPL-X data is needed),
+  calls
       smplx.create(path, model_type='smplx', num_betas=10, batch_size=T)(**arrays)
   on the file's own float arrays, and compares the body joints with `lodge export --format
-  joints` (our FK). Exits 77 (CTest SKIP_RETURN_CODE) where smplx is not importable: it is not
-  packaged in Debian.
+  joints` (our FK); the same call with the rest pose must miss them (the comparison can fail).
+  Exits 77 (CTest SKIP_RETURN_CODE) where smplx is not importable: it is not packaged in
+  Debian. To run it on Debian 12: `apt-get install python3-torch` and the smplx sources
+  (pure Python; github.com/vchoutas/smplx) on PYTHONPATH:
+      PYTHONPATH=/path/to/smplx-src ctest --test-dir build -R motion.smplx_npz
+  (run so with smplx 0.1.28 at commit 1265df7 and Debian's python3-torch 1.13.1: 1.2e-07 m).
+amass: the same with AMASS's body model loader, human_body_prior's BodyModel (AMASS's
+  tutorials use it; github.com/nghorbani/human_body_prior, pure Python on torch), on the
+  `--up z` file's AMASS keys (poses split as SMPL-X AMASS files are: root 3 | body 63 | jaw 3 |
+  eyes 6 | hands 90) and its (1, 10) betas as they are; the joints against our FK turned by
+  Rx(+90 deg). Exits 77 where human_body_prior is not importable (not in Debian either). Run
+  so with its commit 78c86ea: 4.8e-07 m. Note: AMASS's tutorial repeats `betas[:num_betas]
+  [np.newaxis]` over the frames, which assumes AMASS's 1-D (16,) betas; on our (1, 10) it
+  gives (T, 1, 10), so pass the file's betas as they are (the model broadcasts them).
 """
+import importlib.util
 import os
 import subprocess
 import sys
@@ -124,9 +138,13 @@ def standin_model(path, rest_joints):
     weights[J:, 0] = 1.0
     kintree = np.stack([parents, np.arange(J)]).astype(np.int64)
     kintree[0, 0] = 2 ** 32 - 1  # as the released files store "no parent"
-    np.savez(path, v_template=v_template, f=np.array([[0, 1, 2]] * 8, dtype=np.int64),
+    # shapedirs: 300 shape + 100 expression directions (SMPLX.SHAPE_SPACE_DIM and
+    # EXPRESSION_SPACE_DIM: fewer makes smplx warn and cut num_betas). Zeros compress to nothing.
+    np.savez_compressed(
+             path, v_template=v_template, f=np.array([[0, 1, 2]] * 8, dtype=np.int64),
              J_regressor=J_regressor, weights=weights, kintree_table=kintree,
-             shapedirs=np.zeros((V, 3, 20)), posedirs=np.zeros((V, 3, (J - 1) * 9)),
+             shapedirs=np.zeros((V, 3, 400), dtype=np.float32),
+             posedirs=np.zeros((V, 3, (J - 1) * 9), dtype=np.float32),
              hands_componentsl=np.eye(45), hands_componentsr=np.eye(45),
              hands_meanl=np.zeros(45), hands_meanr=np.zeros(45),
              lmk_faces_idx=np.zeros(51, dtype=np.int64), lmk_bary_coords=np.full((51, 3), 1 / 3),
@@ -134,16 +152,23 @@ def standin_model(path, rest_joints):
              dynamic_lmk_bary_coords=np.full((79, 17, 3), 1 / 3))
 
 
+def importable(name):
+    """Whether `name` can be imported, asked before importing torch (seconds) for nothing."""
+    if importlib.util.find_spec(name) is None:
+        raise ImportError("No module named %r" % name)
+
+
 def call_smplx(lodge, motion, rest, outdir):
     try:
+        importable("smplx")
         import smplx  # noqa: F401
         import torch
     except ImportError as e:
         print("SKIPPED: smplx.create(...)(**arrays) was not called: the smplx package is not "
               "importable here (%s). It is not packaged in Debian, so CI cannot install it "
-              "(elsewhere: pip install smplx torch). The file's contract for that call (keys, "
-              "shapes, dtypes, the (1, 10) betas broadcast) is checked with numpy alone by "
-              "motion.smplx_npz.contract." % e)
+              "(to run it: apt-get install python3-torch, and the smplx sources on PYTHONPATH). "
+              "The file's contract for that call (keys, shapes, dtypes, the (1, 10) betas "
+              "broadcast) is checked with numpy alone by motion.smplx_npz.contract." % e)
         return SKIP
     npz, joints = os.path.join(outdir, "dance.npz"), os.path.join(outdir, "dance_joints.npy")
     export(lodge, motion, rest, npz, "smplx-npz")
@@ -158,18 +183,65 @@ def call_smplx(lodge, motion, rest, outdir):
     T = data["transl"].shape[0]
     # The call of the README recipe: the file's own float arrays, no reshaping.
     arrays = {k: torch.from_numpy(data[k]) for k in ("betas", "global_orient", "body_pose", "transl")}
+    print(">>> model = smplx.create(%r, model_type='smplx', num_betas=10, batch_size=%d)"
+          % (model_path, T))
+    print(">>> model(**{%s})" % ", ".join("%r: %s %s" % (k, tuple(v.shape), v.dtype)
+                                          for k, v in arrays.items()))
     model = smplx.create(model_path, model_type="smplx", num_betas=10, batch_size=T)
     out = model(**arrays)
     got = out.joints[:, :22].detach().numpy().astype(np.float64)
     ours = np.load(joints).astype(np.float64)
+    check(got.shape == ours.shape, "joints %s vs ours %s" % (got.shape, ours.shape))
     err = np.abs(got - ours).max()
-    print("smplx: %d frames, max |smplx joints - lodge FK| = %.3g m" % (T, err))
+    # The control: the same call in the rest pose must not match (else the check is void).
+    rest_pose = dict(arrays, body_pose=torch.zeros_like(arrays["body_pose"]))
+    miss = np.abs(model(**rest_pose).joints[:, :22].detach().numpy() - ours).max()
+    print("smplx from %s (torch %s): %d frames, max |smplx joints - lodge FK| = %.3g m "
+          "(rest-pose control: %.3g m)"
+          % (os.path.dirname(smplx.__file__), torch.__version__, T, err, miss))
     check(err < 1e-5, "smplx joints differ from our FK by %.3g m" % err)
+    check(miss > 1e-2, "the rest pose matches our FK within %.3g m: the check is void" % miss)
+    return 0
+
+
+def call_amass(lodge, motion, rest, outdir):
+    try:
+        importable("human_body_prior")
+        import torch
+        from human_body_prior.body_model.body_model import BodyModel
+    except ImportError as e:
+        print("SKIPPED: human_body_prior's BodyModel (AMASS's loader) was not called: it is not "
+              "importable here (%s); it is not packaged in Debian (to run it: apt-get install "
+              "python3-torch, and the human_body_prior sources on PYTHONPATH). The AMASS keys "
+              "are checked with numpy alone by motion.smplx_npz.contract." % e)
+        return SKIP
+    npz, joints = os.path.join(outdir, "dance_z.npz"), os.path.join(outdir, "dance_joints.npy")
+    export(lodge, motion, rest, npz, "smplx-npz", "--up", "z")
+    export(lodge, motion, rest, joints, "joints")
+    model_path = os.path.join(outdir, "model.npz")
+    standin_model(model_path, np.load(rest).astype(np.float64))
+    d = np.load(npz)
+    p = torch.Tensor(d["poses"])
+    bm = BodyModel(bm_fname=model_path, num_betas=10)
+    check(bm.model_type == "smplx", "BodyModel read the stand-in as %s" % bm.model_type)
+    out = bm(root_orient=p[:, :3], pose_body=p[:, 3:66], pose_jaw=p[:, 66:69],
+             pose_eye=p[:, 69:75], pose_hand=p[:, 75:], trans=torch.Tensor(d["trans"]),
+             betas=torch.Tensor(d["betas"]))
+    got = out.Jtr[:, :22].detach().numpy().astype(np.float64)
+    ours = np.load(joints).astype(np.float64) @ RX.T  # our y-up FK, turned z-up
+    check(got.shape == ours.shape, "joints %s vs ours %s" % (got.shape, ours.shape))
+    err = np.abs(got - ours).max()
+    y_up = np.abs(got - np.load(joints)).max()  # the control: the y-up joints must miss
+    print("human_body_prior BodyModel (torch %s): %d frames at %.0f fps, max |AMASS joints - "
+          "lodge FK (z-up)| = %.3g m (y-up control: %.3g m)"
+          % (torch.__version__, len(d["trans"]), float(d["mocap_frame_rate"]), err, y_up))
+    check(err < 1e-5, "AMASS joints differ from our FK by %.3g m" % err)
+    check(y_up > 1e-2, "the z-up joints match the y-up ones within %.3g m" % y_up)
     return 0
 
 
 def main():
-    if len(sys.argv) != 6 or sys.argv[1] not in ("contract", "smplx"):
+    if len(sys.argv) != 6 or sys.argv[1] not in ("contract", "smplx", "amass"):
         print(__doc__)
         return 2
     mode, lodge, motion, rest, outdir = sys.argv[1:]
@@ -177,7 +249,7 @@ def main():
     if mode == "contract":
         contract(lodge, motion, rest, outdir)
         return 0
-    return call_smplx(lodge, motion, rest, outdir)
+    return (call_smplx if mode == "smplx" else call_amass)(lodge, motion, rest, outdir)
 
 
 if __name__ == "__main__":
