@@ -22,12 +22,27 @@ constexpr double kToeLength = 0.04;
 // (bvh.h). 1e-6 m would move a real SMPL-X joint by up to 5e-7 m per bone, which adds up along
 // a chain of 7 bones to more than the 2e-6 m the exports agree within.
 constexpr double kOffsetQuantumMetres = 1e-7;
+// ... except that a bone coordinate within one float32 step (ulp) of the positions it is the
+// difference of from a whole micrometre is that micrometre: the default skeleton's 1-cm bones,
+// summed into float32 positions near 1.3 m (ulp 1.2e-7 m), come back 1e-7 m off (-5.999990).
+// Such a snap moves nothing by more than the positions' own float32 resolution.
+constexpr double kSnapQuantumMetres = 1e-6;
 
-// `a, b, c` in metres.
+// child - parent (one coordinate of float32 rest positions, metres), rounded as above.
+double BoneCoordinate(float child, float parent) {
+  const double d = double(child) - double(parent);
+  const double ulp =
+      std::max(double(std::nextafter(std::fabs(child), INFINITY)) - std::fabs(child),
+               double(std::nextafter(std::fabs(parent), INFINITY)) - std::fabs(parent));
+  const double snapped = std::round(d / kSnapQuantumMetres) * kSnapQuantumMetres;
+  if (std::fabs(d - snapped) <= ulp) return snapped;
+  return std::round(d / kOffsetQuantumMetres) * kOffsetQuantumMetres;
+}
+
+// `a, b, c` in metres, already rounded.
 void AppendOffset(std::string* out, const std::string& indent, double a, double b, double c) {
   const auto cm = [](double metres) {
-    const double v =
-        std::round(metres / kOffsetQuantumMetres) * kOffsetQuantumMetres * kBvhCentimetresPerMetre;
+    const double v = metres * kBvhCentimetresPerMetre;
     return v == 0 ? 0.0 : v;  // no "-0.000000"
   };
   char buf[160];
@@ -52,9 +67,9 @@ void WriteJoint(const Skeleton& s, const std::vector<std::vector<int>>& children
     *out += "  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n";
   } else {
     *out += ind + "JOINT " + std::string(BodyJointNames()[j]) + "\n" + ind + "{\n";
-    AppendOffset(out, ind + "  ", double(s.rest[3 * j]) - s.rest[3 * p],
-                 double(s.rest[3 * j + 1]) - s.rest[3 * p + 1],
-                 double(s.rest[3 * j + 2]) - s.rest[3 * p + 2]);
+    AppendOffset(out, ind + "  ", BoneCoordinate(s.rest[3 * j], s.rest[3 * p]),
+                 BoneCoordinate(s.rest[3 * j + 1], s.rest[3 * p + 1]),
+                 BoneCoordinate(s.rest[3 * j + 2], s.rest[3 * p + 2]));
     *out += ind + "  CHANNELS 3 Zrotation Yrotation Xrotation\n";
   }
   if (children[j].empty()) {
@@ -68,7 +83,10 @@ void WriteJoint(const Skeleton& s, const std::vector<std::vector<int>>& children
       len = BodyJointNames()[j].find("wrist") != std::string_view::npos ? kHandLength : kToeLength;
     }
     *out += ind + "  End Site\n" + ind + "  {\n";
-    AppendOffset(out, ind + "    ", d[0] * len, d[1] * len, d[2] * len);
+    const auto quantum = [](double m) {
+      return std::round(m / kOffsetQuantumMetres) * kOffsetQuantumMetres;
+    };
+    AppendOffset(out, ind + "    ", quantum(d[0] * len), quantum(d[1] * len), quantum(d[2] * len));
     *out += ind + "  }\n";
   }
   for (int c : children[j]) WriteJoint(s, children, c, depth + 1, out, order);

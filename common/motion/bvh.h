@@ -37,8 +37,10 @@ inline constexpr double kBvhCentimetresPerMetre = 100.0;
 void MatrixToEulerZYX(const float R[9], double zyx_degrees[3]);
 
 // The whole BVH text for a validated motion. OFFSETs are the rest bone vectors rounded to
-// 1e-7 m (then in centimetres, %.6f), which removes float32 noise (-40.000004 -> -40.000000)
-// and moves no joint by more than 5e-8 m per bone and coordinate.
+// 1e-7 m (then in centimetres, %.6f), which removes float32 noise (-40.000004 -> -40.000000),
+// or to 1e-6 m where that is within the positions' float32 step (ulp; the default skeleton's
+// whole centimetres: -5.999990 -> -6.000000); either moves a joint by less than 6e-8 m per bone
+// and coordinate.
 std::string BvhText(const Skeleton& skeleton, const Motion& motion);
 // Writes it atomically; errors name the path.
 Status WriteBvh(const std::string& path, const Skeleton& skeleton, const Motion& motion);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <sstream>
 
 #include "common/base/file_util.h"
 #include "tests/motion/bvh_reader.h"
@@ -201,9 +202,24 @@ TEST(Bvh, OffsetsAreRoundedToATenthOfAMicrometre) {
     ++offsets;
   }
   EXPECT_EQ(offsets, 22 + 5);  // every joint + the 5 End Sites
+  // The default skeleton's bones are whole centimetres, summed into float32 positions: every
+  // joint's OFFSET is a whole centimetre (-5.999990 before the micrometre snap, -40.000004
+  // before any); the End Sites point along the last bone.
   const std::string by_default = BvhText(DefaultSkeleton(), GoldenOutputMotion(0));
-  EXPECT_EQ(by_default.find("0000004"), std::string::npos) << by_default.substr(0, 2000);
-  EXPECT_EQ(by_default.find("9999996"), std::string::npos) << by_default.substr(0, 2000);
+  std::istringstream lines(by_default);
+  int joints = 0;
+  bool end_site = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("End Site") != std::string::npos) end_site = true;
+    double v[3];
+    if (std::sscanf(line.c_str(), " OFFSET %lf %lf %lf", &v[0], &v[1], &v[2]) != 3) continue;
+    if (!end_site) {
+      for (double cm : v) EXPECT_EQ(cm, std::round(cm)) << line;
+      ++joints;
+    }
+    end_site = false;
+  }
+  EXPECT_EQ(joints, 22);
 }
 
 }  // namespace
