@@ -153,8 +153,9 @@ int main(int argc, char** argv) {
     const auto a2 = SteadyClock::now();
     v1::WorkerToCoordinator got;
     got.ParseFromString(back);
-    scheduler.OnResult("w", registry, got.result());
+    const Status stored = scheduler.OnResult("w", registry, got.result());
     const auto a3 = SteadyClock::now();
+    if (!stored.ok()) return fail(stored);
     if (!wjob.ok()) return fail(wjob.status());
     t_assign += Seconds(a0, a1);
     t_worker_wire += Seconds(a1, a2);

@@ -317,12 +317,6 @@ struct TempDir {
   }
 };
 
-std::string Fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
-
 Status RunBench(const BenchFlags& f) {
   if (f.threads < 0) return InvalidArgumentError("--threads must be >= 0 (0: all cores)");
   if (f.iters < 1) return InvalidArgumentError("--iters must be >= 1");
@@ -438,12 +432,11 @@ Status RunBench(const BenchFlags& f) {
     std::printf("| local window (%d steps) | %.2f s | | all %d threads on one window |\n",
                 d["steps"].get<int>(), d["window_s"].get<double>(), threads);
     std::printf(
-        "| dance, %d frames (%.1f s) | %.2f s | | real time x%.2f, %s dances/core-hour "
+        "| dance, %d frames (%.1f s) | %.2f s | | real time x%.2f, %.1f dances/core-hour "
         "(global %.2f s, local %.2f s) |\n",
         kDanceFrames, d["song_s"].get<double>(), d["dance_s"].get<double>(),
-        d["real_time_factor"].get<double>(),
-        Fmt("%.1f", d["dances_per_core_hour"].get<double>()).c_str(), d["global_s"].get<double>(),
-        d["local_s"].get<double>());
+        d["real_time_factor"].get<double>(), d["dances_per_core_hour"].get<double>(),
+        d["global_s"].get<double>(), d["local_s"].get<double>());
     std::printf("| peak RSS (dance process) | %.0f MiB | | %.2fx the bundle |\n",
                 d["peak_rss_mib"].get<double>(), d["peak_rss_over_bundle"].get<double>());
   }

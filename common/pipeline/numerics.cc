@@ -60,7 +60,11 @@ std::string Numerics::Fingerprint() const { return NumericsFingerprint(ToString(
 
 std::string NumericsFingerprint(std::string_view canonical) {
   if (canonical.empty()) return "unknown";
-  return "n" + Sha256Hex(canonical.data(), canonical.size()).substr(0, 12);
+  // Appended rather than "n" + temporary, which GCC 12 flags with a false -Wrestrict (GCC bug
+  // 105329).
+  std::string id = "n";
+  id += Sha256Hex(canonical.data(), canonical.size()).substr(0, 12);
+  return id;
 }
 
 Numerics LocalNumerics(nn::ops::Precision precision) {

@@ -47,7 +47,7 @@ Result Lodge(const std::vector<std::string>& args) {
   if (fd < 0) return Result{};
   ::close(fd);
   std::string cmd = ShellQuote(LODGE_CLI_PATH);
-  for (const std::string& a : args) cmd += " " + ShellQuote(a);
+  for (const std::string& a : args) cmd.append(" ").append(ShellQuote(a));
   cmd += " 2>" + ShellQuote(err_path);
   Result out;
   std::FILE* p = ::popen(cmd.c_str(), "r");

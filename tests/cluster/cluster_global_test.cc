@@ -14,6 +14,7 @@
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/cluster/process_cluster.h"
 #include "tests/cluster/subprocess.h"
+#include "tests/util/test_util.h"
 
 namespace lodge::testing {
 namespace {
@@ -70,7 +71,7 @@ TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
       procs.push_back(std::make_unique<Subprocess>(
           std::vector<std::string>{LODGE_WORKER_BIN, "--connect", workers, "--model", bundle,
                                    "--heartbeat-ms", std::to_string(kHeartbeatMs), "--threads",
-                                   std::to_string(i + 1), "--name", "r" + std::to_string(i)},
+                                   std::to_string(i + 1), "--name", Numbered("r", i)},
           dir_ + "/real-worker-" + placement + ".log"));
     }
     std::tie(rc, out) =

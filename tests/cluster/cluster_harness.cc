@@ -53,7 +53,7 @@ FakeExecutor* InProcessCluster::AddWorker(const std::string& model_hash, int cap
   slot.options.liveness = options_.liveness;
   slot.options.reconnect_initial = std::chrono::milliseconds(options_.heartbeat_ms);
   slot.options.reconnect_max = std::chrono::milliseconds(options_.heartbeat_ms * 4);
-  slot.options.name = "w" + std::to_string(workers_.size());
+  slot.options.name = Numbered("w", static_cast<int64_t>(workers_.size()));
   if (keys != nullptr) {
     slot.options.client_keys = *keys;
     slot.options.server_public_key = server_key;

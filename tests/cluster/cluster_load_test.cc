@@ -21,6 +21,7 @@
 #include "common/transport/client.h"
 #include "tests/cluster/fake_pipeline.h"
 #include "tests/cluster/process_cluster.h"
+#include "tests/util/test_util.h"
 
 namespace lodge::testing {
 namespace {
@@ -59,7 +60,7 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
   for (int i = 0; i < 2; ++i) {
     workers.push_back(std::make_unique<Subprocess>(
         std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
-                                 "--name", "w" + std::to_string(i), "--log-level", "warn"},
+                                 "--name", Numbered("w", i), "--log-level", "warn"},
         dir_ + "/worker" + std::to_string(i) + ".log"));
   }
   diffusion::SamplerOptions sampler = pipeline::DefaultLocalSamplerOptions();

@@ -327,7 +327,7 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
       procs.push_back(std::make_unique<Subprocess>(
           std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
                                    "--heartbeat-ms", std::to_string(kHeartbeatMs), "--name",
-                                   "r" + std::to_string(i)},
+                                   Numbered("r", i)},
           dir_ + "/real-worker.log"));
     }
     std::tie(rc, out) =

@@ -437,7 +437,7 @@ TEST_F(SchedulerTest, OneJobsWindowsStayOnTheFirstWorkersNumerics) {
     auto d = scheduler_->AssignWork(registry_);
     ASSERT_EQ(Workers(d), std::vector<std::string>{"a"}) << "window " << i;
     EXPECT_EQ(d[0].task.window_index(), i);
-    scheduler_->OnResult("a", registry_, Compute(d[0].task));
+    EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d[0].task)).ok());
   }
   auto info = scheduler_->Info(job, registry_.TotalCapacity());
   ASSERT_TRUE(info.ok());
@@ -472,7 +472,9 @@ TEST_F(SchedulerTest, MixedNumericsOnlyWithTheFlag) {
   auto d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 2u);
   EXPECT_NE(d[0].worker_identity, d[1].worker_identity);
-  for (const Dispatch& x : d) scheduler_->OnResult(x.worker_identity, registry_, Compute(x.task));
+  for (const Dispatch& x : d) {
+    EXPECT_TRUE(scheduler_->OnResult(x.worker_identity, registry_, Compute(x.task)).ok());
+  }
   auto info = scheduler_->Info(job, registry_.TotalCapacity());
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(
@@ -495,7 +497,8 @@ TEST_F(SchedulerTest, JobWaitingForItsNumericsSaysSoAfterTheWait) {
   AddWorker("a", kHash, 1, kNumericsA);
   auto d = scheduler_->AssignWork(registry_);
   ASSERT_EQ(d.size(), 1u);
-  scheduler_->OnResult("a", registry_, Compute(d[0].task));  // window 0 computed on A
+  // Window 0 computed on A.
+  EXPECT_TRUE(scheduler_->OnResult("a", registry_, Compute(d[0].task)).ok());
   registry_.Remove("a");
   scheduler_->OnWorkerLost("a", "lost", "worker a evicted");
   AddWorker("b", kHash, 1, kNumericsB);

@@ -71,7 +71,7 @@ TEST(SchedulerCountsTest, FollowsAJobFromQueuedToDone) {
   *r.mutable_motion() = *motion;
   clock.Advance(milliseconds(300));
   hook.OnResult(r);
-  scheduler.OnResult("w1", registry, r);
+  EXPECT_TRUE(scheduler.OnResult("w1", registry, r).ok());
   c = scheduler.Counts();
   EXPECT_EQ(c.windows_pending, 1);
   EXPECT_EQ(c.windows_running, 1);

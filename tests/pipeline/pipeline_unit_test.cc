@@ -223,7 +223,7 @@ TEST(Keyframes, ParseRestArrayTimeAndNpyRow) {
   for (size_t i = 0; i < rows.size(); ++i) rows[i] = 0.001f * i;
   ASSERT_TRUE(WriteNpy(dir + "/m.npy", MakeNpyFloat32({3, kD}, rows.data())).ok());
   std::string arr = "[";
-  for (int i = 0; i < kD; ++i) arr += (i ? "," : "") + std::to_string(i == 0 ? 0.5 : 0.0);
+  for (int i = 0; i < kD; ++i) arr.append(i ? "," : "").append(std::to_string(i == 0 ? 0.5 : 0.0));
   arr += "]";
   const std::string json =
       "{\"keyframes\": [{\"frame\": 3, \"pose\": \"rest\"}, {\"time\": 2.0, \"pose\": " + arr +

@@ -26,6 +26,13 @@ CommandResult RunCommand(const std::string& binary, const std::string& args) {
 
 std::string ShellQuote(const std::string& s) { return "'" + s + "'"; }
 
+// GCC 12 at -O3 reports a false -Wrestrict inside libstdc++ where `"w" + std::to_string(i)` is
+// inlined into a large test body (GCC bug 105329, fixed in GCC 13); the tests build names here.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wrestrict"
+std::string Numbered(const std::string& prefix, int64_t n) { return prefix + std::to_string(n); }
+#pragma GCC diagnostic pop
+
 std::string TestDataPath(const std::string& relative) {
   return std::string(LODGE_TEST_DATA_DIR) + "/" + relative;
 }

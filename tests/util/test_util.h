@@ -31,6 +31,8 @@ struct CommandResult {
 CommandResult RunCommand(const std::string& binary, const std::string& args);
 // s in single quotes for /bin/sh (s must not contain a single quote).
 std::string ShellQuote(const std::string& s);
+// prefix followed by n: process names such as "w0", "r1" (out of line: see test_util.cc).
+std::string Numbered(const std::string& prefix, int64_t n);
 
 // Reads tests/data/<relative> as .npy; fails the test (ADD_FAILURE) and returns empty on error.
 NpyArray LoadNpy(const std::string& relative);
