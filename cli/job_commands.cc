@@ -116,23 +116,6 @@ StatusOr<std::unique_ptr<Session>> Connect(const ConnectionFlags& f) {
   return s;
 }
 
-const char* StateName(v1::JobState s) {
-  switch (s) {
-    case v1::JOB_QUEUED:
-      return "QUEUED";
-    case v1::JOB_RUNNING:
-      return "RUNNING";
-    case v1::JOB_SUCCEEDED:
-      return "SUCCEEDED";
-    case v1::JOB_FAILED:
-      return "FAILED";
-    case v1::JOB_CANCELLED:
-      return "CANCELLED";
-    default:
-      return "UNKNOWN";
-  }
-}
-
 bool IsTerminal(v1::JobState s) {
   return s == v1::JOB_SUCCEEDED || s == v1::JOB_FAILED || s == v1::JOB_CANCELLED;
 }
@@ -177,7 +160,7 @@ nlohmann::json JobJson(const v1::JobInfo& j) {
   nlohmann::json o = {
       {"job", j.job_id()},
       {"song", j.song()},
-      {"state", StateName(j.state())},
+      {"state", transport::JobStateName(j.state())},
       {"windows_done", j.windows_done()},
       {"windows_total", j.windows_total()},
       {"global_steps_done",
@@ -227,7 +210,7 @@ void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
   std::vector<std::vector<std::string>> rows = {
       {"JOB", "SONG", "STATE", "PROGRESS", "RETRIES", "AGE", "RUNTIME", "ETA"}};
   for (const auto& j : jobs) {
-    rows.push_back({j.job_id(), j.song(), StateName(j.state()), ProgressText(j),
+    rows.push_back({j.job_id(), j.song(), transport::JobStateName(j.state()), ProgressText(j),
                     std::to_string(j.retries()), ShortDuration(now - j.created_unix()),
                     ShortDuration(RunSeconds(j, now)),
                     IsTerminal(j.state()) ? "-" : ShortDuration(j.eta_seconds())});
@@ -444,10 +427,10 @@ void ShowJobs(const std::string& cmd, bool json, bool watch, bool as_list,
 StatusOr<v1::JobState> ParseStateName(const std::string& name) {
   for (const v1::JobState s :
        {v1::JOB_QUEUED, v1::JOB_RUNNING, v1::JOB_SUCCEEDED, v1::JOB_FAILED, v1::JOB_CANCELLED}) {
-    std::string lower = StateName(s);
+    std::string lower = transport::JobStateName(s);
     std::transform(lower.begin(), lower.end(), lower.begin(),
                    [](unsigned char c) { return std::tolower(c); });
-    if (name == lower || name == StateName(s)) return s;
+    if (name == lower || name == transport::JobStateName(s)) return s;
   }
   return InvalidArgumentError("--state " + name +
                               ": expected queued, running, succeeded, failed or cancelled");
@@ -657,8 +640,9 @@ void RegisterCancel(CLI::App& app) {
     if (!before.ok()) Fail("cancel", before.status());
     const v1::JobState was = before->status().job().state();
     if (IsTerminal(was)) {
-      Fail("cancel", FailedPreconditionError("job " + *job + " has already ended (" +
-                                             StateName(was) + "); nothing to cancel"));
+      Fail("cancel",
+           FailedPreconditionError("job " + *job + " has already ended (" +
+                                   transport::JobStateName(was) + "); nothing to cancel"));
     }
     v1::ClientRequest req;
     req.mutable_cancel()->set_job_id(*job);
@@ -666,10 +650,11 @@ void RegisterCancel(CLI::App& app) {
     if (!reply.ok()) Fail("cancel", reply.status());
     const v1::JobState now = reply->cancel().job().state();
     if (now != v1::JOB_CANCELLED) {
-      Fail("cancel", FailedPreconditionError("job " + *job + " ended (" + StateName(now) +
-                                             ") before it could be cancelled"));
+      Fail("cancel",
+           FailedPreconditionError("job " + *job + " ended (" + transport::JobStateName(now) +
+                                   ") before it could be cancelled"));
     }
-    std::printf("%s %s\n", job->c_str(), StateName(now));
+    std::printf("%s %s\n", job->c_str(), transport::JobStateName(now));
   });
 }
 
@@ -686,7 +671,7 @@ void RegisterRetry(CLI::App& app) {
     req.mutable_retry()->set_job_id(*job);
     auto reply = (*s)->client->Call(req);
     if (!reply.ok()) Fail("retry", reply.status());
-    std::printf("%s %s\n", job->c_str(), StateName(reply->retry().job().state()));
+    std::printf("%s %s\n", job->c_str(), transport::JobStateName(reply->retry().job().state()));
   });
 }
 
@@ -766,7 +751,8 @@ void PrintProgress(const v1::JobInfo& j) {
   const int total = std::max(1, j.windows_total());
   const int filled = kProgressBarWidth * j.windows_done() / total;
   std::fprintf(stderr, "\r%s %-9s [%s%s] %d/%d  ETA %s   ", j.job_id().c_str(),
-               StateName(j.state()), std::string(static_cast<size_t>(filled), '#').c_str(),
+               transport::JobStateName(j.state()),
+               std::string(static_cast<size_t>(filled), '#').c_str(),
                std::string(static_cast<size_t>(kProgressBarWidth - filled), '.').c_str(),
                j.windows_done(), j.windows_total(), ShortDuration(j.eta_seconds()).c_str());
   std::fflush(stderr);
@@ -815,12 +801,12 @@ void RegisterWait(CLI::App& app) {
               timeout_s) {
         if (tty) std::fprintf(stderr, "\n");
         Fail("wait", DeadlineExceededError(
-                         "job " + f->job + " still " + StateName(info.state()) + " after " +
-                         FormatDuration(std::chrono::milliseconds(f->timeout_ms))));
+                         "job " + f->job + " still " + transport::JobStateName(info.state()) +
+                         " after " + FormatDuration(std::chrono::milliseconds(f->timeout_ms))));
       }
     }
     if (tty) std::fprintf(stderr, "\n");
-    std::printf("%s %s\n", f->job.c_str(), StateName(info.state()));
+    std::printf("%s %s\n", f->job.c_str(), transport::JobStateName(info.state()));
     if (info.state() == v1::JOB_FAILED) {
       // Always kExitFailure, whatever the job's error code (kExitUnavailable means "no
       // coordinator", not "a worker was unavailable").

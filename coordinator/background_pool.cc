@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <exception>
+#include <optional>
 #include <utility>
 
 #include "common/base/logging.h"
@@ -14,21 +15,11 @@ BackgroundPool::BackgroundPool(zmq::context_t& context, int threads, std::string
 }
 
 BackgroundPool::~BackgroundPool() {
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    stop_ = true;
-  }
-  cv_.notify_all();
+  queue_.Close();
   for (auto& t : threads_) t.join();
 }
 
-void BackgroundPool::Post(Task task) {
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    queue_.push_back(std::move(task));
-  }
-  cv_.notify_one();
-}
+void BackgroundPool::Post(Task task) { queue_.Push(std::move(task)); }
 
 void BackgroundPool::RunCompletions() {
   std::vector<Completion> done;
@@ -44,17 +35,11 @@ void BackgroundPool::Run() {
   notify.set(zmq::sockopt::linger, 0);
   notify.connect(notify_endpoint_);
   for (;;) {
-    Task task;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
-      if (stop_) return;
-      task = std::move(queue_.front());
-      queue_.pop_front();
-    }
+    std::optional<Task> task = queue_.Pop();
+    if (!task) return;
     Completion completion;
     try {
-      completion = task();
+      completion = (*task)();
     } catch (const std::exception& e) {
       // Tasks catch their own exceptions (they know the job); this is the last line of defence,
       // so that nothing escapes the thread (std::terminate would abort the coordinator).

@@ -15,14 +15,14 @@
 #ifndef LODGE_COORDINATOR_BACKGROUND_POOL_H_
 #define LODGE_COORDINATOR_BACKGROUND_POOL_H_
 
-#include <condition_variable>
-#include <deque>
 #include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 #include <zmq.hpp>
+
+#include "common/base/work_queue.h"
 
 namespace lodge::coordinator {
 
@@ -47,10 +47,8 @@ class BackgroundPool {
 
   zmq::context_t& context_;
   const std::string notify_endpoint_;
+  WorkQueue<Task> queue_;
   std::mutex mu_;
-  std::condition_variable cv_;
-  bool stop_ = false;             // guarded by mu_
-  std::deque<Task> queue_;        // guarded by mu_
   std::vector<Completion> done_;  // guarded by mu_
   std::vector<std::thread> threads_;
 };

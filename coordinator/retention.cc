@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "common/base/logging.h"
+#include "common/transport/client.h"
 #include "coordinator/scheduler.h"
 
 namespace lodge::coordinator {
@@ -21,20 +22,9 @@ constexpr int kVacuumPagesPerTurn = 512;
 constexpr auto kRetentionMinGap = std::chrono::seconds(1);
 constexpr auto kRetentionSweep = std::chrono::seconds(10);
 
-std::string StateText(StoredJobState s) {
-  switch (s) {
-    case StoredJobState::kQueued:
-      return "QUEUED";
-    case StoredJobState::kRunning:
-      return "RUNNING";
-    case StoredJobState::kSucceeded:
-      return "SUCCEEDED";
-    case StoredJobState::kFailed:
-      return "FAILED";
-    case StoredJobState::kCancelled:
-      return "CANCELLED";
-  }
-  return "UNKNOWN";
+// The state as `lodge list` shows it (StoredJobState values are lodge.v1.JobState's).
+const char* StateText(StoredJobState s) {
+  return transport::JobStateName(static_cast<v1::JobState>(static_cast<int>(s)));
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include "common/base/logging.h"
 #include "common/motion/export.h"
+#include "common/transport/client.h"
 #include "common/transport/envelope.h"
 #include "common/transport/status_convert.h"
 #include "common/transport/tensor_convert.h"
@@ -539,8 +540,7 @@ StatusOr<bool> Scheduler::Retry(const std::string& job_id) {
   Job& job = it->second;
   if (job.row.state != StoredJobState::kFailed) {
     // The state as `lodge list` shows it ("SUCCEEDED", not the enum's "JOB_SUCCEEDED").
-    std::string state = v1::JobState_Name(ToProtoState(job.row.state));
-    if (state.rfind("JOB_", 0) == 0) state.erase(0, 4);
+    const std::string state = transport::JobStateName(ToProtoState(job.row.state));
     return FailedPreconditionError("job " + job_id + " is " + state +
                                    "; only a FAILED job can be retried");
   }

@@ -18,7 +18,5 @@ lodge_library(NAME nn
     layers/encoder_layer.cc
     layers/film_decoder_layer.cc
     models/decoder_core.cc
-    models/global_decoder.cc
-    models/local_decoder.cc
   PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::SLEEF ${LODGE_DNNL_LIBRARY} OpenMP::OpenMP_CXX)

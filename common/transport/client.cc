@@ -7,6 +7,12 @@
 
 namespace lodge::transport {
 
+const char* JobStateName(v1::JobState state) {
+  if (state == v1::JOB_STATE_UNSPECIFIED || !v1::JobState_IsValid(state)) return "UNKNOWN";
+  const std::string& name = v1::JobState_Name(state);  // generated: lives as long as the program
+  return name.c_str() + (name.rfind("JOB_", 0) == 0 ? 4 : 0);
+}
+
 StatusOr<std::unique_ptr<CoordinatorClient>> CoordinatorClient::Connect(zmq::context_t& context,
                                                                         ClientOptions options) {
   if (options.endpoint.empty()) {

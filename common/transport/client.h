@@ -22,6 +22,11 @@
 
 namespace lodge::transport {
 
+// A job state as the `lodge` job commands and the coordinator's messages show it: the
+// lodge.v1.JobState name without "JOB_" ("QUEUED", "RUNNING", "SUCCEEDED", "FAILED",
+// "CANCELLED"), "UNKNOWN" for UNSPECIFIED or a value this build does not know. Static storage.
+const char* JobStateName(v1::JobState state);
+
 struct ClientOptions {
   std::string endpoint;    // e.g. tcp://host:5556
   int timeout_ms = 10000;  // per call

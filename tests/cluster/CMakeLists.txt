@@ -20,55 +20,41 @@ lodge_test(NAME cluster_inprocess_test
   LIBS lodge_cluster_fakes
   LABELS integration TIMEOUT 120)
 
-lodge_test(NAME cluster_process_test
-  SOURCES cluster_process_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
-  LABELS integration TIMEOUT 120)
-
-# `--global-stage workers` (proto/README.md §5.7): real and fake processes.
-lodge_test(NAME cluster_global_test
-  SOURCES cluster_global_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes
-  LABELS integration TIMEOUT 240)
-
-# The fault suite (label faults): every defect of issue 11 with real processes (or real
-# sockets in one process), each case ending byte-identical or FAILED with a clear reason.
-lodge_test(NAME cluster_fault_test
-  SOURCES cluster_fault_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json SQLite::SQLite3
-  LABELS faults TIMEOUT 240)
-
-# Retention (lodge delete/prune, --keep-finished, store shrinking, memory per finished job) and
-# the durable numerics pin: part of the fault suite.
-lodge_test(NAME cluster_retention_test
-  SOURCES cluster_retention_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes SQLite::SQLite3
-  LABELS faults TIMEOUT 240)
-
-# System faults: a network cut (network namespaces + veth) and full disks (tmpfs) for the
-# outputs and the store; root only -- elsewhere each case is reported SKIPPED with the reason.
-lodge_test(NAME cluster_system_fault_test
-  SOURCES cluster_system_fault_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes
-  LABELS faults TIMEOUT 240)
-
-# Load: 200 jobs, 4 clients, 2 workers, tiny random bundle (labels heavy + load: out of the
-# default suite; run with `ctest --test-dir build -L load`).
-lodge_test(NAME cluster_load_test
-  SOURCES cluster_load_test.cc process_cluster.cc subprocess.cc
-  LIBS lodge_cluster_fakes
-  LABELS heavy load TIMEOUT 900)
-
-foreach(t cluster_process_test cluster_fault_test cluster_load_test cluster_retention_test
-    cluster_system_fault_test cluster_global_test)
-  add_dependencies(${t} lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator lodge-worker)
-  target_compile_definitions(${t} PRIVATE
+# cluster_process_test(NAME <name> LABELS ... TIMEOUT <s> [LIBS ...]): <name>.cc with the
+# process harness, run against the real and the fake product executables.
+function(cluster_process_test)
+  cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "LIBS;LABELS" ${ARGN})
+  lodge_test(NAME ${ARG_NAME}
+    SOURCES ${ARG_NAME}.cc process_cluster.cc subprocess.cc
+    LIBS lodge_cluster_fakes ${ARG_LIBS}
+    LABELS ${ARG_LABELS} TIMEOUT ${ARG_TIMEOUT})
+  add_dependencies(${ARG_NAME} lodge_fake_coordinator lodge_fake_worker lodge lodge-coordinator
+    lodge-worker)
+  target_compile_definitions(${ARG_NAME} PRIVATE
     LODGE_FAKE_COORDINATOR_BIN="$<TARGET_FILE:lodge_fake_coordinator>"
     LODGE_FAKE_WORKER_BIN="$<TARGET_FILE:lodge_fake_worker>"
     LODGE_CLI_BIN="$<TARGET_FILE:lodge>"
     LODGE_COORDINATOR_BIN="$<TARGET_FILE:lodge-coordinator>"
     LODGE_WORKER_BIN="$<TARGET_FILE:lodge-worker>")
-endforeach()
+endfunction()
+
+cluster_process_test(NAME cluster_process_test LABELS integration TIMEOUT 120
+  LIBS nlohmann_json::nlohmann_json)
+# `--global-stage workers` (proto/README.md §5.7): real and fake processes.
+cluster_process_test(NAME cluster_global_test LABELS integration TIMEOUT 240)
+# The fault suite (label faults): every defect of issue 11 with real processes (or real
+# sockets in one process), each case ending byte-identical or FAILED with a clear reason.
+cluster_process_test(NAME cluster_fault_test LABELS faults TIMEOUT 240
+  LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
+# Retention (lodge delete/prune, --keep-finished, store shrinking, memory per finished job) and
+# the durable numerics pin: part of the fault suite.
+cluster_process_test(NAME cluster_retention_test LABELS faults TIMEOUT 240 LIBS SQLite::SQLite3)
+# System faults: a network cut (network namespaces + veth) and full disks (tmpfs) for the
+# outputs and the store; root only -- elsewhere each case is reported SKIPPED with the reason.
+cluster_process_test(NAME cluster_system_fault_test LABELS faults TIMEOUT 240)
+# Load: 200 jobs, 4 clients, 2 workers, tiny random bundle (labels heavy + load: out of the
+# default suite; run with `ctest --test-dir build -L load`).
+cluster_process_test(NAME cluster_load_test LABELS heavy load TIMEOUT 900)
 
 # The real pipeline in the cluster (tiny golden networks): byte-identical to Generate.
 lodge_test(NAME cluster_pipeline_test

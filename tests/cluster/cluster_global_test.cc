@@ -40,52 +40,27 @@ class ClusterGlobalTest : public ProcessClusterTest {
 
 // A song of 1300 frames: 2 global windows (1024 each, the last overlapping), 6 local windows.
 TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
-  const std::string bundle = dir_ + "/tiny.safetensors";
-  auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", bundle});
-  ASSERT_EQ(rc, 0) << out;
-  const std::string features = dir_ + "/song1300.npy";
-  const auto npy = FakeFeaturesNpy(1300, 3);
-  ASSERT_TRUE(WriteFileAtomically(features, npy.data(), npy.size()).ok());
-  std::tie(rc, out) = Lodge({"generate", "--features", features, "-m", bundle, "--steps", "2",
-                             "--seed", "9", "-o", dir_ + "/generated"});
-  ASSERT_EQ(rc, 0) << out;
-  auto expected = ReadFileBytes(dir_ + "/generated/song1300.npy");
-  ASSERT_TRUE(expected.ok()) << expected.status().ToString();
-
+  RealSong song;
+  ASSERT_NO_FATAL_FAILURE(MakeRealSong(&song));
   for (const std::string placement : {"coordinator", "workers"}) {
     SCOPED_TRACE("--global-stage " + placement);
     const std::string db = dir_ + "/real-" + placement + ".db";
-    auto coordinator = std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind",
-                                 "tcp://127.0.0.1:*", "--clients-bind", "tcp://127.0.0.1:*",
-                                 "--store", db, "--output-dir", dir_ + "/out-" + placement,
-                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--global-stage",
-                                 placement},
-        dir_ + "/real-coordinator-" + placement + ".log");
-    auto line = coordinator->ReadLineStartingWith("LISTENING ", 30000);
-    ASSERT_TRUE(line.has_value());
-    const auto w = line->find("workers="), c = line->find(" clients=");
-    const std::string workers = line->substr(w + 8, c - w - 8), clients = line->substr(c + 9);
+    Endpoints ep;
+    auto coordinator = StartRealCoordinator(&ep, song, db, dir_ + "/out-" + placement,
+                                            dir_ + "/real-coordinator-" + placement + ".log",
+                                            {"--global-stage", placement});
+    ASSERT_FALSE(ep.clients.empty());
     std::vector<std::unique_ptr<Subprocess>> procs;
     for (int i = 0; i < 2; ++i) {
-      procs.push_back(std::make_unique<Subprocess>(
-          std::vector<std::string>{LODGE_WORKER_BIN, "--connect", workers, "--model", bundle,
-                                   "--heartbeat-ms", std::to_string(kHeartbeatMs), "--threads",
-                                   std::to_string(i + 1), "--name", Numbered("r", i)},
-          dir_ + "/real-worker-" + placement + ".log"));
+      procs.push_back(StartRealWorker(ep, song, Numbered("r", i),
+                                      dir_ + "/real-worker-" + placement + ".log",
+                                      {"--threads", std::to_string(i + 1)}));
     }
-    std::tie(rc, out) =
-        Lodge({"submit", features, "--coordinator", clients, "--steps", "2", "--seed", "9"});
-    ASSERT_EQ(rc, 0) << out;
-    const std::string job = out.substr(0, out.find('\n'));
-    std::tie(rc, out) = Lodge({"wait", job, "--coordinator", clients});
-    ASSERT_EQ(rc, 0) << out;
-    std::tie(rc, out) =
-        Lodge({"get", job, "-o", dir_ + "/got-" + placement, "--coordinator", clients});
-    ASSERT_EQ(rc, 0) << out;
+    const std::string job = SubmitWaitGet(ep, song, dir_ + "/got-" + placement);
+    ASSERT_FALSE(job.empty());
     auto got = ReadFileBytes(dir_ + "/got-" + placement + "/song1300.npy");
     ASSERT_TRUE(got.ok()) << got.status().ToString();
-    EXPECT_EQ(*got, *expected) << "cluster output differs from lodge generate";
+    EXPECT_EQ(*got, song.generated) << "cluster output differs from lodge generate";
     // Where the global windows ran: as worker tasks (attempt rows -1, -2) only with `workers`.
     auto store = coordinator::JobStore::Open(db);
     ASSERT_TRUE(store.ok());

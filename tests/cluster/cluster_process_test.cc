@@ -295,53 +295,24 @@ TEST_F(ClusterProcessTest, ListWatchRedrawsStateTransitionsAndEndsWhenStdinClose
 // `lodge submit` to lodge-coordinator with 1, 2 and 3 lodge-workers gives the bytes
 // `lodge generate` writes for the same song, seed and flags.
 TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
-  const std::string bundle = dir_ + "/tiny.safetensors";
-  auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", bundle});
-  ASSERT_EQ(rc, 0) << out;
-  const std::string features = dir_ + "/song1300.npy";
-  const auto npy = FakeFeaturesNpy(1300, 3);
-  ASSERT_TRUE(WriteFileAtomically(features, npy.data(), npy.size()).ok());
-  std::tie(rc, out) = Lodge({"generate", "--features", features, "-m", bundle, "--steps", "2",
-                             "--seed", "9", "-o", dir_ + "/generated"});
-  ASSERT_EQ(rc, 0) << out;
-  auto expected = ReadFileBytes(dir_ + "/generated/song1300.npy");
-  ASSERT_TRUE(expected.ok()) << expected.status().ToString();
-
+  RealSong song;
+  ASSERT_NO_FATAL_FAILURE(MakeRealSong(&song));
   for (int workers = 1; workers <= 3; ++workers) {
     SCOPED_TRACE(std::to_string(workers) + " worker(s)");
     Endpoints ep;
-    auto coordinator = std::make_unique<Subprocess>(
-        std::vector<std::string>{LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind",
-                                 "tcp://127.0.0.1:*", "--clients-bind", "tcp://127.0.0.1:*",
-                                 "--store", dir_ + "/real" + std::to_string(workers) + ".db",
-                                 "--output-dir", dir_ + "/real-out", "--heartbeat-ms",
-                                 std::to_string(kHeartbeatMs)},
-        dir_ + "/real-coordinator.log");
-    auto line = coordinator->ReadLineStartingWith("LISTENING ", 30000);
-    ASSERT_TRUE(line.has_value());
-    const auto w = line->find("workers="), c = line->find(" clients=");
-    ep.workers = line->substr(w + 8, c - w - 8);
-    ep.clients = line->substr(c + 9);
+    auto coordinator =
+        StartRealCoordinator(&ep, song, dir_ + "/real" + std::to_string(workers) + ".db",
+                             dir_ + "/real-out", dir_ + "/real-coordinator.log");
+    ASSERT_FALSE(ep.clients.empty());
     std::vector<std::unique_ptr<Subprocess>> procs;
     for (int i = 0; i < workers; ++i) {
-      procs.push_back(std::make_unique<Subprocess>(
-          std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
-                                   "--heartbeat-ms", std::to_string(kHeartbeatMs), "--name",
-                                   Numbered("r", i)},
-          dir_ + "/real-worker.log"));
+      procs.push_back(StartRealWorker(ep, song, Numbered("r", i), dir_ + "/real-worker.log"));
     }
-    std::tie(rc, out) =
-        Lodge({"submit", features, "--coordinator", ep.clients, "--steps", "2", "--seed", "9"});
-    ASSERT_EQ(rc, 0) << out;
-    const std::string job = out.substr(0, out.find('\n'));
-    std::tie(rc, out) = Lodge({"wait", job, "--coordinator", ep.clients});
-    ASSERT_EQ(rc, 0) << out;
-    std::tie(rc, out) = Lodge(
-        {"get", job, "-o", dir_ + "/got" + std::to_string(workers), "--coordinator", ep.clients});
-    ASSERT_EQ(rc, 0) << out;
-    auto got = ReadFileBytes(dir_ + "/got" + std::to_string(workers) + "/song1300.npy");
+    const std::string got_dir = dir_ + "/got" + std::to_string(workers);
+    ASSERT_FALSE(SubmitWaitGet(ep, song, got_dir).empty());
+    auto got = ReadFileBytes(got_dir + "/song1300.npy");
     ASSERT_TRUE(got.ok()) << got.status().ToString();
-    EXPECT_EQ(*got, *expected) << "cluster output differs from lodge generate";
+    EXPECT_EQ(*got, song.generated) << "cluster output differs from lodge generate";
     coordinator->Signal(SIGTERM);
     EXPECT_EQ(coordinator->Wait(10000), 0);
     for (auto& p : procs) {

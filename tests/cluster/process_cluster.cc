@@ -10,6 +10,19 @@
 #include "tests/util/test_util.h"
 
 namespace lodge::testing {
+namespace {
+
+// The endpoints of a coordinator's "LISTENING workers=<w> clients=<c>" line.
+void ReadListening(Subprocess& coordinator, Endpoints* ep, const std::string& dir, int timeout_ms) {
+  auto line = coordinator.ReadLineStartingWith("LISTENING ", timeout_ms);
+  EXPECT_TRUE(line.has_value()) << "coordinator did not start; see " << dir;
+  if (!line) return;
+  const auto w = line->find("workers="), c = line->find(" clients=");
+  ep->workers = line->substr(w + 8, c - w - 8);
+  ep->clients = line->substr(c + 9);
+}
+
+}  // namespace
 
 void ProcessClusterTest::SetUp() {
   dir_ = ScratchDir();
@@ -44,13 +57,7 @@ std::unique_ptr<Subprocess> ProcessClusterTest::StartCoordinator(Endpoints* ep,
   argv.insert(argv.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Subprocess>(argv, dir_ + "/coordinator-" + tag + ".log", env);
   if (!expect_listening) return p;
-  auto line = p->ReadLineStartingWith("LISTENING ", kStartMs);
-  EXPECT_TRUE(line.has_value()) << "coordinator did not start; see " << dir_;
-  if (line) {
-    const auto w = line->find("workers="), c = line->find(" clients=");
-    ep->workers = line->substr(w + 8, c - w - 8);
-    ep->clients = line->substr(c + 9);
-  }
+  ReadListening(*p, ep, dir_, kStartMs);
   return p;
 }
 
@@ -171,6 +178,76 @@ std::vector<coordinator::AttemptRow> ProcessClusterTest::Attempts(const std::str
 std::string ProcessClusterTest::FileText(const std::string& path) {
   auto s = ReadFileString(path);
   return s.ok() ? *s : std::string();
+}
+
+void ProcessClusterTest::MakeRealSong(RealSong* song) {
+  song->bundle = dir_ + "/tiny.safetensors";
+  auto [rc, out] = Lodge({"convert", "--random", "--preset", "tiny", "-o", song->bundle});
+  ASSERT_EQ(rc, 0) << out;
+  song->features = dir_ + "/song1300.npy";
+  const auto npy = FakeFeaturesNpy(1300, 3);
+  ASSERT_TRUE(WriteFileAtomically(song->features, npy.data(), npy.size()).ok());
+  std::tie(rc, out) = Lodge({"generate", "--features", song->features, "-m", song->bundle,
+                             "--steps", "2", "--seed", "9", "-o", dir_ + "/generated"});
+  ASSERT_EQ(rc, 0) << out;
+  auto generated = ReadFileBytes(dir_ + "/generated/song1300.npy");
+  ASSERT_TRUE(generated.ok()) << generated.status().ToString();
+  song->generated = *std::move(generated);
+}
+
+std::unique_ptr<Subprocess> ProcessClusterTest::StartRealCoordinator(
+    Endpoints* ep, const RealSong& song, const std::string& db, const std::string& out,
+    const std::string& log, std::vector<std::string> extra) {
+  std::vector<std::string> argv = {LODGE_COORDINATOR_BIN,
+                                   "--model",
+                                   song.bundle,
+                                   "--workers-bind",
+                                   "tcp://127.0.0.1:*",
+                                   "--clients-bind",
+                                   "tcp://127.0.0.1:*",
+                                   "--store",
+                                   db,
+                                   "--output-dir",
+                                   out,
+                                   "--heartbeat-ms",
+                                   std::to_string(kHeartbeatMs)};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  auto p = std::make_unique<Subprocess>(argv, log);
+  // A real coordinator loads and hashes its bundle first.
+  ReadListening(*p, ep, dir_, 30000);
+  return p;
+}
+
+std::unique_ptr<Subprocess> ProcessClusterTest::StartRealWorker(const Endpoints& ep,
+                                                                const RealSong& song,
+                                                                const std::string& name,
+                                                                const std::string& log,
+                                                                std::vector<std::string> extra) {
+  std::vector<std::string> argv = {LODGE_WORKER_BIN,
+                                   "--connect",
+                                   ep.workers,
+                                   "--model",
+                                   song.bundle,
+                                   "--heartbeat-ms",
+                                   std::to_string(kHeartbeatMs),
+                                   "--name",
+                                   name};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  return std::make_unique<Subprocess>(argv, log);
+}
+
+std::string ProcessClusterTest::SubmitWaitGet(const Endpoints& ep, const RealSong& song,
+                                              const std::string& got_dir) {
+  auto [rc, out] =
+      Lodge({"submit", song.features, "--coordinator", ep.clients, "--steps", "2", "--seed", "9"});
+  EXPECT_EQ(rc, 0) << out;
+  if (rc != 0) return "";
+  const std::string job = out.substr(0, out.find('\n'));
+  std::tie(rc, out) = Lodge({"wait", job, "--coordinator", ep.clients});
+  EXPECT_EQ(rc, 0) << out;
+  std::tie(rc, out) = Lodge({"get", job, "-o", got_dir, "--coordinator", ep.clients});
+  EXPECT_EQ(rc, 0) << out;
+  return job;
 }
 
 }  // namespace lodge::testing

@@ -28,6 +28,13 @@ struct Endpoints {
   std::string workers, clients;
 };
 
+// A song for the real product executables (LODGE_COORDINATOR_BIN, LODGE_WORKER_BIN).
+struct RealSong {
+  std::string bundle;              // <dir>/tiny.safetensors: `lodge convert --random --preset tiny`
+  std::string features;            // <dir>/song1300.npy: 2 global windows, 6 local windows
+  std::vector<uint8_t> generated;  // what `lodge generate --steps 2 --seed 9` writes for it
+};
+
 class ProcessClusterTest : public ::testing::Test {
  protected:
   void SetUp() override;
@@ -58,6 +65,21 @@ class ProcessClusterTest : public ::testing::Test {
   StatusOr<v1::JobInfo> WaitTerminal(const Endpoints& ep, const std::string& job,
                                      int timeout_ms = 20000);
   void ExpectOutputMatchesSingleProcessRun(const v1::JobInfo& info);
+
+  // Makes `song` (ASSERTs each step: call it inside ASSERT_NO_FATAL_FAILURE).
+  void MakeRealSong(RealSong* song);
+  // lodge-coordinator --model song.bundle on tcp://127.0.0.1:* with the store `db` and the
+  // output dir `out`, `extra` appended; fills `ep` from its LISTENING line.
+  std::unique_ptr<Subprocess> StartRealCoordinator(Endpoints* ep, const RealSong& song,
+                                                   const std::string& db, const std::string& out,
+                                                   const std::string& log,
+                                                   std::vector<std::string> extra = {});
+  std::unique_ptr<Subprocess> StartRealWorker(const Endpoints& ep, const RealSong& song,
+                                              const std::string& name, const std::string& log,
+                                              std::vector<std::string> extra = {});
+  // `lodge submit song.features --steps 2 --seed 9` (the flags of song.generated), `lodge wait`
+  // and `lodge get -o got_dir`: the job id; a non-zero exit fails the test.
+  std::string SubmitWaitGet(const Endpoints& ep, const RealSong& song, const std::string& got_dir);
   std::vector<coordinator::AttemptRow> Attempts(const std::string& job);
   // The text of a file the test's processes wrote (their stderr logs), "" if none.
   std::string FileText(const std::string& path);

@@ -32,15 +32,7 @@ TEST_F(SamplerGolden, LocalDdpmMatchesTheOfficialRun) {
                         Compare(s.x0, x_start.data<float>() + j * 256 * kC, 256 * kC).max_abs_err);
   });
   EXPECT_EQ(seen, 5);
-  double worst = 0;
-  for (int b = 0; b < 2; ++b) {
-    const float* want = final_.data<float>() + b * 256 * kC;
-    EXPECT_TRUE(AbsolutelyClose("DDPM sample row " + std::to_string(b), run.out[b].data(), want,
-                                {256, kC}, kTol));
-    worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-    ExpectOutputFilesClose("DDPM output file row " + std::to_string(b), model().normalizer(),
-                           run.out[b], want, out_files.data<float>() + b * 256 * kC, 256);
-  }
+  const double worst = ExpectLocalFinalClose("DDPM", model().normalizer(), run, final_, &out_files);
   Report("DDPM x_in at saved steps", worst_in);
   Report("DDPM x_start at saved steps", worst_x0);
   Report("DDPM final", worst);

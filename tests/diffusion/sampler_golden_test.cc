@@ -69,15 +69,8 @@ TEST_F(SamplerGolden, LocalDdimSoft1MatchesTheOfficialRun) {
     }
   });
   EXPECT_EQ(saved, 8);
-  double worst = 0;
-  for (int b = 0; b < 2; ++b) {
-    const float* want = final_.data<float>() + b * 256 * kC;
-    EXPECT_TRUE(AbsolutelyClose("local sample row " + std::to_string(b), run.out[b].data(), want,
-                                {256, kC}, kTol));
-    worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-    ExpectOutputFilesClose("local output file row " + std::to_string(b), model().normalizer(),
-                           run.out[b], want, out_files.data<float>() + b * 256 * kC, 256);
-  }
+  const double worst =
+      ExpectLocalFinalClose("local", model().normalizer(), run, final_, &out_files);
   Report("local DDIM soft 1 x0 per step", worst_x0);
   Report("local DDIM soft 1 final", worst);
 }
@@ -87,13 +80,8 @@ TEST_F(SamplerGolden, LocalDdimSoftHalfMatchesTheOfficialRun) {
   SamplerOptions o;
   o.soft = 0.5f;
   LocalRun run = RunLocal(model(), o, 31, nullptr);
-  double worst = 0;
-  for (int b = 0; b < 2; ++b) {
-    const float* want = final_.data<float>() + b * 256 * kC;
-    EXPECT_TRUE(AbsolutelyClose("local soft 0.5 row " + std::to_string(b), run.out[b].data(), want,
-                                {256, kC}, kTol));
-    worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
-  }
+  const double worst =
+      ExpectLocalFinalClose("local soft 0.5", model().normalizer(), run, final_, nullptr);
   Report("local DDIM soft 0.5 final", worst);
 }
 

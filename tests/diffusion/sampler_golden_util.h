@@ -118,6 +118,24 @@ inline LocalRun RunLocal(const pipeline::LodgeModel& model, const SamplerOptions
   return run;
 }
 
+// Both windows of a local run against the golden final sample (2 x 256 x 139) and, when
+// out_files is given, the golden output files: the worst max |err| of the samples.
+inline double ExpectLocalFinalClose(const std::string& what, const pipeline::Normalizer& normalizer,
+                                    const LocalRun& run, const NpyArray& final_sample,
+                                    const NpyArray* out_files) {
+  double worst = 0;
+  for (int b = 0; b < 2; ++b) {
+    const float* want = final_sample.data<float>() + b * 256 * kC;
+    EXPECT_TRUE(AbsolutelyClose(what + " sample row " + std::to_string(b), run.out[b].data(), want,
+                                {256, kC}, kTol));
+    worst = std::max(worst, Compare(run.out[b].data(), want, 256 * kC).max_abs_err);
+    if (out_files == nullptr) continue;
+    ExpectOutputFilesClose(what + " output file row " + std::to_string(b), normalizer, run.out[b],
+                           want, out_files->data<float>() + b * 256 * kC, 256);
+  }
+  return worst;
+}
+
 }  // namespace lodge::diffusion
 
 #endif  // LODGE_TESTS_DIFFUSION_SAMPLER_GOLDEN_UTIL_H_

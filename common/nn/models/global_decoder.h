@@ -23,52 +23,15 @@
 #ifndef LODGE_COMMON_NN_MODELS_GLOBAL_DECODER_H_
 #define LODGE_COMMON_NN_MODELS_GLOBAL_DECODER_H_
 
-#include <memory>
-#include <vector>
-
-#include "common/base/status.h"
 #include "common/base/tensor.h"
-#include "common/bundle/bundle.h"
 #include "common/nn/models/decoder_core.h"
-#include "common/nn/models/decoder_state.h"
+#include "common/nn/models/decoder_model.h"
 
 namespace lodge::nn {
 
-class GlobalDecoder {
+// Load, config, NewScratch, EncodeMusic, null_context, PrepareSteps: decoder_model.h.
+class GlobalDecoder : public DecoderModel<GlobalDecoder, DecoderCore::Kind::kGlobal> {
  public:
-  // Errors (NotFound / InvalidArgument) name the missing or mis-shaped tensor.
-  // precision kBf16: the large GEMM weights are converted to bf16 at load (ops/gemm.h).
-  static StatusOr<std::shared_ptr<const GlobalDecoder>> Load(
-      std::shared_ptr<const bundle::Bundle> bundle,
-      ops::Precision precision = ops::Precision::kFp32);
-  static StatusOr<std::shared_ptr<const GlobalDecoder>> Load(
-      const bundle::Bundle& bundle, ops::Precision precision = ops::Precision::kFp32);
-
-  const bundle::NetworkConfig& config() const { return core_.config(); }
-
-  // Per-request buffers for Forward on `rows` frames (1 <= rows <= config().seq_len; the
-  // global stage uses 104).
-  // threads: the window's intra-op threads (ops/intra_op_pool.h; results do not depend on it).
-  // backend: the GEMM library (ops/gemm.h; other than oneDNN only for `lodge bench`).
-  DecoderScratch NewScratch(int rows, int threads = 1,
-                            ops::GemmBackend backend = ops::GemmBackend::kOneDnn) const {
-    return core_.NewScratch(rows, threads, backend);
-  }
-
-  // Step-invariant music encoding of one window. music: (seq_len, cond_dim). The observer, if
-  // given, receives "cond_encoder" and "non_attn_cond_projection".
-  MusicContext EncodeMusic(ConstMatrixMap music, const Observer* observer = nullptr) const {
-    return core_.EncodeMusic(music, observer);
-  }
-  // The unconditional context (null_cond_embed / null_cond_hidden), built once at Load.
-  const MusicContext& null_context() const { return core_.null_context(); }
-  // Step cache for the coming passes at `timesteps` with each context (nullptr: unconditional);
-  // see DecoderCore::PrepareSteps and decoder_state.h.
-  void PrepareSteps(const std::vector<int>& timesteps,
-                    const std::vector<const MusicContext*>& contexts, DecoderScratch& s) const {
-    core_.PrepareSteps(timesteps, contexts, s);
-  }
-
   // One pass. x_t: (rows, nfeats) with rows == scratch.rows(); t: integer timestep (0..999);
   // music == nullptr -> unconditional pass; out: (rows, nfeats) = predicted x0 (unclamped).
   // out may not alias x_t. Shape mismatches are contract violations (LODGE_CHECK).
@@ -78,8 +41,8 @@ class GlobalDecoder {
   }
 
  private:
+  friend class DecoderModel<GlobalDecoder, DecoderCore::Kind::kGlobal>;
   GlobalDecoder() = default;
-  DecoderCore core_;
 };
 
 }  // namespace lodge::nn

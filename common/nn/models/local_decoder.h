@@ -17,44 +17,15 @@
 #ifndef LODGE_COMMON_NN_MODELS_LOCAL_DECODER_H_
 #define LODGE_COMMON_NN_MODELS_LOCAL_DECODER_H_
 
-#include <memory>
-#include <vector>
-
-#include "common/base/status.h"
 #include "common/base/tensor.h"
-#include "common/bundle/bundle.h"
 #include "common/nn/models/decoder_core.h"
-#include "common/nn/models/decoder_state.h"
+#include "common/nn/models/decoder_model.h"
 
 namespace lodge::nn {
 
-class LocalDecoder {
+// Load, config, NewScratch, EncodeMusic, null_context, PrepareSteps: decoder_model.h.
+class LocalDecoder : public DecoderModel<LocalDecoder, DecoderCore::Kind::kLocal> {
  public:
-  // precision kBf16: the large GEMM weights are converted to bf16 at load (ops/gemm.h).
-  static StatusOr<std::shared_ptr<const LocalDecoder>> Load(
-      std::shared_ptr<const bundle::Bundle> bundle,
-      ops::Precision precision = ops::Precision::kFp32);
-  static StatusOr<std::shared_ptr<const LocalDecoder>> Load(
-      const bundle::Bundle& bundle, ops::Precision precision = ops::Precision::kFp32);
-
-  const bundle::NetworkConfig& config() const { return core_.config(); }
-  // threads: the window's intra-op threads (ops/intra_op_pool.h; results do not depend on it).
-  // backend: the GEMM library (ops/gemm.h; other than oneDNN only for `lodge bench`).
-  DecoderScratch NewScratch(int rows, int threads = 1,
-                            ops::GemmBackend backend = ops::GemmBackend::kOneDnn) const {
-    return core_.NewScratch(rows, threads, backend);
-  }
-  MusicContext EncodeMusic(ConstMatrixMap music, const Observer* observer = nullptr) const {
-    return core_.EncodeMusic(music, observer);
-  }
-  const MusicContext& null_context() const { return core_.null_context(); }
-  // Step cache for the coming passes at `timesteps` with each context (nullptr: unconditional);
-  // see DecoderCore::PrepareSteps and decoder_state.h.
-  void PrepareSteps(const std::vector<int>& timesteps,
-                    const std::vector<const MusicContext*>& contexts, DecoderScratch& s) const {
-    core_.PrepareSteps(timesteps, contexts, s);
-  }
-
   // One pass. As GlobalDecoder::Forward, plus genre in [0, num_genres) and style_noise: the
   // style_dim (256) values z of this pass (official: a fresh torch.randn(B, 256) per forward,
   // uncond pass first; stream 2 of lodge::random).
@@ -64,8 +35,8 @@ class LocalDecoder {
   }
 
  private:
+  friend class DecoderModel<LocalDecoder, DecoderCore::Kind::kLocal>;
   LocalDecoder() = default;
-  DecoderCore core_;
 };
 
 }  // namespace lodge::nn
