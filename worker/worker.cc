@@ -150,11 +150,7 @@ void Worker::Stop() {
 
 Status Worker::Wait() {
   if (socket_thread_.joinable()) socket_thread_.join();
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    compute_stop_ = true;
-  }
-  cv_.notify_all();
+  queue_.Close();
   for (auto& t : compute_threads_) {
     if (t.joinable()) t.join();
   }
@@ -166,14 +162,9 @@ void Worker::ComputeLoop() {
   out.set(zmq::sockopt::linger, 0);
   out.connect(results_endpoint_);
   for (;;) {
-    Task t;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [&] { return compute_stop_ || !queue_.empty(); });
-      if (compute_stop_) return;
-      t = std::move(queue_.front());
-      queue_.pop_front();
-    }
+    std::optional<Task> next = queue_.Pop();
+    if (!next) return;
+    Task& t = *next;
     const v1::SegmentRef ref =
         t.global ? RefOf(*t.global, v1::TASK_GLOBAL) : RefOf(t.task, v1::TASK_SEGMENT);
     const auto t0 = std::chrono::steady_clock::now();
@@ -210,246 +201,307 @@ void Worker::ComputeLoop() {
   }
 }
 
-void Worker::SocketLoop() {
-  auto log = GetLogger("worker");
-  zmq::socket_t results(context_, zmq::socket_type::pull);
-  results.set(zmq::sockopt::linger, 0);
-  results.bind(results_endpoint_);
+// One coordinator connection at a time and the reconnect cycle between them: the socket
+// thread's state (the DEALER, its handshake monitor, the in-flight tasks, liveness, backoff)
+// and the steps of one loop turn. Lives on the socket thread only.
+class Worker::Connection {
+ public:
+  enum class PollResult { kInput, kInterrupted, kTerminated };
 
-  uint64_t generation = 0;
-  std::optional<zmq::socket_t> dealer;
-  std::unique_ptr<transport::HandshakeMonitor> monitor;  // of `dealer`; reset before it
-  bool accepted = false;  // the coordinator answered READY on this connection (not with an error)
-  // In-flight segments of the current connection: key -> cancel flag.
-  std::map<std::string, std::pair<v1::SegmentRef, std::shared_ptr<std::atomic<bool>>>> in_flight;
-  int liveness = options_.liveness;
-  auto backoff = options_.reconnect_initial;
-  auto last_heard = clock_->Now(), last_sent = clock_->Now();
-  std::optional<transport::Clock::TimePoint> reconnect_at = clock_->Now();  // connect at once
+  explicit Connection(Worker* w)
+      : w_(*w),
+        opt_(w->options_),
+        log_(GetLogger("worker")),
+        liveness_(opt_.liveness),
+        backoff_(opt_.reconnect_initial),
+        last_heard_(w->clock_->Now()),
+        last_sent_(last_heard_),
+        reconnect_at_(last_heard_) {}  // connect at once
 
-  auto send = [&](const v1::WorkerToCoordinator& m) {
-    if (!dealer) return;
-    Status st = transport::SendEnvelope(*dealer, nullptr, m, options_.max_message_bytes);
+  // Connects when no connection is open and the backoff has passed. False (run_status_ set)
+  // when the endpoint or the CURVE setup is unusable.
+  bool ConnectIfDue() {
+    if (dealer_ || !reconnect_at_ || w_.clock_->Now() < *reconnect_at_) return true;
+    reconnect_at_.reset();
+    Status st = Connect();
+    if (st.ok()) return true;
+    w_.run_status_ = st;
+    log_->error("{}", st.ToString());
+    return false;
+  }
+
+  // Waits for input on `results`, the DEALER and the handshake monitor, up to a heartbeat
+  // interval (or until the reconnect time, when disconnected).
+  PollResult Poll(zmq::socket_t& results) {
+    auto wait = opt_.heartbeat_interval;
+    if (!dealer_ && reconnect_at_) {
+      wait = std::clamp(
+          std::chrono::duration_cast<std::chrono::milliseconds>(*reconnect_at_ - w_.clock_->Now()),
+          std::chrono::milliseconds(0), opt_.heartbeat_interval);
+    }
+    items_ = {{results.handle(), 0, ZMQ_POLLIN, 0}};
+    if (dealer_) items_.push_back({dealer_->handle(), 0, ZMQ_POLLIN, 0});
+    if (monitor_) items_.push_back({monitor_->socket().handle(), 0, ZMQ_POLLIN, 0});
+    try {
+      zmq::poll(items_.data(), items_.size(), wait);
+    } catch (const zmq::error_t& e) {
+      return e.num() == ETERM ? PollResult::kTerminated : PollResult::kInterrupted;
+    }
+    return PollResult::kInput;
+  }
+  bool results_ready() const { return (items_[0].revents & ZMQ_POLLIN) != 0; }
+  bool dealer_ready() const {
+    return dealer_ && items_.size() > 1 && (items_[1].revents & ZMQ_POLLIN);
+  }
+  bool monitor_ready() const {
+    return monitor_ && items_.size() > 2 && (items_[2].revents & ZMQ_POLLIN);
+  }
+
+  // The compute threads' results: those of this connection go to the coordinator; those of an
+  // earlier one are dropped (the coordinator has requeued them).
+  void ForwardResults(zmq::socket_t& results) {
+    std::vector<zmq::message_t> parts;
+    while (zmq::recv_multipart(results, std::back_inserter(parts), zmq::recv_flags::dontwait)) {
+      if (parts.size() == 2 && parts[0].size() == sizeof(uint64_t)) {
+        uint64_t gen;
+        std::memcpy(&gen, parts[0].data(), sizeof gen);
+        v1::WorkerToCoordinator msg;
+        v1::SegmentRef ref;
+        if (gen == generation_ && dealer_ &&
+            msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size())) &&
+            ResultRef(msg, &ref)) {
+          in_flight_.erase(Key(ref));
+          const bool failed =
+              msg.has_result() ? msg.result().has_error() : msg.global_result().has_error();
+          if (!failed) ++w_.segments_done_;
+          Send(msg);
+        }
+      }
+      parts.clear();
+    }
+  }
+
+  // CURVE handshake failures. False (run_status_ set) when the coordinator refuses our key.
+  bool CheckHandshakes() {
+    bool fatal = false;
+    for (const transport::HandshakeFailure& f : monitor_->Drain()) {
+      if (f.authentication) {
+        // The coordinator's allow-list refuses our key: no retry can change that.
+        w_.run_status_ = PermissionDeniedError(
+            "coordinator " + opt_.coordinator_endpoint + " refused this worker: " + f.what +
+            "; add this worker's public key to its --allow-workers. Not retrying");
+        log_->error("{}", w_.run_status_.ToString());
+        fatal = true;
+      } else {
+        log_->warn("handshake with {} failed: {}", opt_.coordinator_endpoint, f.what);
+      }
+    }
+    return !fatal;
+  }
+
+  // Every message waiting on the DEALER. False (run_status_ set) when the coordinator refused
+  // READY for good.
+  bool ReceiveMessages() {
+    for (;;) {
+      auto env =
+          transport::ReceiveEnvelope(*dealer_, /*from_router=*/false, opt_.max_message_bytes);
+      if (!env.ok()) {
+        if (env.status().code() == StatusCode::kUnavailable) return true;
+        log_->warn("rejected message from coordinator: {}", env.status().ToString());
+        continue;
+      }
+      v1::CoordinatorToWorker msg;
+      Status st = transport::ParseEnvelopeBody(env->body, &msg, "coordinator");
+      if (!st.ok()) {
+        log_->warn("{}", st.ToString());
+        continue;
+      }
+      liveness_ = opt_.liveness;
+      last_heard_ = w_.clock_->Now();
+      if (msg.has_error() && !accepted_ && IsPermanentRejection(msg.error().code())) {
+        // READY refused for a reason a reconnect cannot change (a model hash or protocol
+        // version mismatch, a bad capacity): stop with the reason instead of retrying.
+        w_.run_status_ = transport::StatusFromProto(msg.error())
+                             .WithContext("coordinator " + opt_.coordinator_endpoint +
+                                          " refused this worker; not retrying");
+        log_->error("{}", w_.run_status_.ToString());
+        return false;
+      }
+      if (msg.has_heartbeat() || msg.has_segment() || msg.has_cancel() || msg.has_global()) {
+        accepted_ = true;
+        backoff_ = opt_.reconnect_initial;  // only a working connection resets the backoff
+      }
+      if (msg.has_segment() || msg.has_global()) {
+        QueueTask(msg);
+      } else if (msg.has_cancel()) {
+        auto it = in_flight_.find(Key(msg.cancel().segment()));
+        if (it != in_flight_.end()) Cancel(*it->second.second);
+      } else if (msg.has_error()) {
+        log_->error("coordinator: {}", transport::StatusFromProto(msg.error()).ToString());
+      } else if (msg.has_disconnect()) {
+        Drop("coordinator disconnected us: " + msg.disconnect().reason());
+        return true;
+      } else if (!msg.has_heartbeat()) {
+        log_->warn("unknown message type from coordinator; ignored");
+      }
+    }
+  }
+
+  // Liveness and heartbeats: an interval with nothing heard costs a point (at zero the
+  // connection is dropped); an interval with nothing sent sends a HEARTBEAT.
+  void KeepAlive() {
+    if (!dealer_) return;
+    const auto now = w_.clock_->Now();
+    if (now - last_heard_ >= opt_.heartbeat_interval) {
+      last_heard_ = now;
+      if (--liveness_ <= 0) {
+        Drop("coordinator silent for " +
+             std::to_string(opt_.heartbeat_interval.count() * opt_.liveness) + " ms");
+        return;
+      }
+    }
+    if (now - last_sent_ >= opt_.heartbeat_interval) {
+      v1::WorkerToCoordinator hb;
+      hb.mutable_heartbeat();
+      Send(hb);
+    }
+  }
+
+  // Shutdown: hands back what is in flight in a DISCONNECT and cancels it locally.
+  void HandBack() {
+    if (!dealer_) return;
+    v1::WorkerToCoordinator bye;
+    bye.mutable_disconnect()->set_reason(w_.stop_ ? "worker shutting down" : "worker failed");
+    for (auto& [key, ref_flag] : in_flight_) {
+      *bye.mutable_disconnect()->add_handed_back() = ref_flag.first;
+      Cancel(*ref_flag.second);
+    }
+    Send(bye);
+    log_->info("worker {} stopped; handed back {} segment(s)", opt_.name, in_flight_.size());
+  }
+
+ private:
+  // A fresh DEALER (and handshake monitor with CURVE) and READY.
+  Status Connect() {
+    try {
+      zmq::socket_t s(w_.context_, zmq::socket_type::dealer);
+      s.set(zmq::sockopt::linger, 0);
+      s.set(zmq::sockopt::maxmsgsize,
+            static_cast<int64_t>(opt_.max_message_bytes) + transport::kZmqMaxMsgSlackBytes);
+      if (!opt_.server_public_key.empty()) {
+        LODGE_RETURN_IF_ERROR(
+            transport::ConfigureCurveClient(s, opt_.server_public_key, *opt_.client_keys));
+      }
+      s.connect(opt_.coordinator_endpoint);
+      dealer_.emplace(std::move(s));
+      if (!opt_.server_public_key.empty()) {
+        LODGE_ASSIGN_OR_RETURN(
+            monitor_, transport::HandshakeMonitor::Attach(w_.context_, *dealer_,
+                                                          "worker-" + std::to_string(generation_)));
+      }
+    } catch (const zmq::error_t& e) {
+      return InvalidArgumentError("coordinator endpoint '" + opt_.coordinator_endpoint +
+                                  "': " + e.what());
+    }
+    const SegmentExecutor& executor = *w_.executor_;
+    v1::WorkerToCoordinator ready;
+    ready.mutable_ready()->set_protocol_version(transport::kProtocolVersion);
+    ready.mutable_ready()->set_model_hash(executor.model_hash());
+    ready.mutable_ready()->set_capacity(opt_.capacity);
+    ready.mutable_ready()->set_threads(opt_.threads);
+    ready.mutable_ready()->set_name(opt_.name);
+    ready.mutable_ready()->set_numerics(executor.numerics());
+    if (opt_.global_tasks && executor.runs_global()) {
+      ready.mutable_ready()->add_capabilities(std::string(transport::kCapabilityGlobalTask));
+    }
+    Send(ready);
+    liveness_ = opt_.liveness;
+    last_heard_ = w_.clock_->Now();
+    log_->info("worker {} connecting to {} (capacity {}, {} threads)", opt_.name,
+               opt_.coordinator_endpoint, opt_.capacity, opt_.threads);
+    return OkStatus();
+  }
+
+  // Closes the connection and schedules the next one after the backoff (doubling).
+  void Drop(const std::string& why) {
+    // Segments of this connection have been (or will be) requeued by the coordinator.
+    for (auto& [key, ref_flag] : in_flight_) Cancel(*ref_flag.second);
+    in_flight_.clear();
+    monitor_.reset();
+    dealer_.reset();
+    accepted_ = false;
+    ++generation_;
+    log_->warn("{}; reconnecting to {} in {} ms", why, opt_.coordinator_endpoint, backoff_.count());
+    reconnect_at_ = w_.clock_->Now() + backoff_;
+    backoff_ = std::min(backoff_ * 2, opt_.reconnect_max);
+  }
+
+  void Send(const v1::WorkerToCoordinator& m) {
+    if (!dealer_) return;
+    Status st = transport::SendEnvelope(*dealer_, nullptr, m, opt_.max_message_bytes);
     v1::SegmentRef ref;
     if (st.code() == StatusCode::kResourceExhausted && ResultRef(m, &ref)) {
       // A result the coordinator would drop unseen: report why instead, so the window fails
       // with a reason rather than waiting for its deadline.
       const v1::WorkerToCoordinator error = ResultMessage(ref, st.WithContext("segment result"), 0);
-      st = transport::SendEnvelope(*dealer, nullptr, error, options_.max_message_bytes);
+      st = transport::SendEnvelope(*dealer_, nullptr, error, opt_.max_message_bytes);
     }
-    if (!st.ok()) log->warn("send to {}: {}", options_.coordinator_endpoint, st.ToString());
-    last_sent = clock_->Now();
-  };
-  auto drop_connection = [&](const std::string& why) {
-    // Segments of this connection have been (or will be) requeued by the coordinator.
-    for (auto& [key, ref_flag] : in_flight) Cancel(*ref_flag.second);
-    in_flight.clear();
-    monitor.reset();
-    dealer.reset();
-    accepted = false;
-    ++generation;
-    log->warn("{}; reconnecting to {} in {} ms", why, options_.coordinator_endpoint,
-              backoff.count());
-    reconnect_at = clock_->Now() + backoff;
-    backoff = std::min(backoff * 2, options_.reconnect_max);
-  };
-  auto connect = [&]() -> Status {
-    try {
-      zmq::socket_t s(context_, zmq::socket_type::dealer);
-      s.set(zmq::sockopt::linger, 0);
-      s.set(zmq::sockopt::maxmsgsize,
-            static_cast<int64_t>(options_.max_message_bytes) + transport::kZmqMaxMsgSlackBytes);
-      if (!options_.server_public_key.empty()) {
-        LODGE_RETURN_IF_ERROR(
-            transport::ConfigureCurveClient(s, options_.server_public_key, *options_.client_keys));
-      }
-      s.connect(options_.coordinator_endpoint);
-      dealer.emplace(std::move(s));
-      if (!options_.server_public_key.empty()) {
-        LODGE_ASSIGN_OR_RETURN(
-            monitor, transport::HandshakeMonitor::Attach(context_, *dealer,
-                                                         "worker-" + std::to_string(generation)));
-      }
-    } catch (const zmq::error_t& e) {
-      return InvalidArgumentError("coordinator endpoint '" + options_.coordinator_endpoint +
-                                  "': " + e.what());
-    }
-    v1::WorkerToCoordinator ready;
-    ready.mutable_ready()->set_protocol_version(transport::kProtocolVersion);
-    ready.mutable_ready()->set_model_hash(executor_->model_hash());
-    ready.mutable_ready()->set_capacity(options_.capacity);
-    ready.mutable_ready()->set_threads(options_.threads);
-    ready.mutable_ready()->set_name(options_.name);
-    ready.mutable_ready()->set_numerics(executor_->numerics());
-    if (options_.global_tasks && executor_->runs_global()) {
-      ready.mutable_ready()->add_capabilities(std::string(transport::kCapabilityGlobalTask));
-    }
-    send(ready);
-    liveness = options_.liveness;
-    last_heard = clock_->Now();
-    log->info("worker {} connecting to {} (capacity {}, {} threads)", options_.name,
-              options_.coordinator_endpoint, options_.capacity, options_.threads);
-    return OkStatus();
-  };
+    if (!st.ok()) log_->warn("send to {}: {}", opt_.coordinator_endpoint, st.ToString());
+    last_sent_ = w_.clock_->Now();
+  }
 
-  bool fatal = false;
-  while (!stop_ && !fatal) {
-    if (!dealer && reconnect_at && clock_->Now() >= *reconnect_at) {
-      reconnect_at.reset();
-      Status st = connect();
-      if (!st.ok()) {
-        run_status_ = st;
-        log->error("{}", st.ToString());
-        break;
-      }
+  // A segment or global task for the compute threads, tracked until its result is sent.
+  void QueueTask(v1::CoordinatorToWorker& msg) {
+    auto flag = std::make_shared<std::atomic<bool>>(false);
+    Task task{{}, std::nullopt, generation_, flag};
+    v1::SegmentRef ref;
+    if (msg.has_global()) {
+      // A worker that did not advertise the capability answers UNIMPLEMENTED (the executor's
+      // default), so the coordinator fails the window with the reason.
+      ref = RefOf(msg.global(), v1::TASK_GLOBAL);
+      task.global = std::move(*msg.mutable_global());
+    } else {
+      ref = RefOf(msg.segment(), v1::TASK_SEGMENT);
+      task.task = std::move(*msg.mutable_segment());
     }
-    auto wait = options_.heartbeat_interval;
-    if (!dealer && reconnect_at) {
-      wait = std::clamp(
-          std::chrono::duration_cast<std::chrono::milliseconds>(*reconnect_at - clock_->Now()),
-          std::chrono::milliseconds(0), options_.heartbeat_interval);
-    }
-    std::vector<zmq::pollitem_t> items = {{results.handle(), 0, ZMQ_POLLIN, 0}};
-    if (dealer) items.push_back({dealer->handle(), 0, ZMQ_POLLIN, 0});
-    if (monitor) items.push_back({monitor->socket().handle(), 0, ZMQ_POLLIN, 0});
-    try {
-      zmq::poll(items.data(), items.size(), wait);
-    } catch (const zmq::error_t& e) {
-      if (e.num() == ETERM) break;
-      continue;
-    }
-    if (items[0].revents & ZMQ_POLLIN) {
-      std::vector<zmq::message_t> parts;
-      while (zmq::recv_multipart(results, std::back_inserter(parts), zmq::recv_flags::dontwait)) {
-        if (parts.size() == 2 && parts[0].size() == sizeof(uint64_t)) {
-          uint64_t gen;
-          std::memcpy(&gen, parts[0].data(), sizeof gen);
-          v1::WorkerToCoordinator msg;
-          v1::SegmentRef ref;
-          if (gen == generation && dealer &&
-              msg.ParseFromArray(parts[1].data(), static_cast<int>(parts[1].size())) &&
-              ResultRef(msg, &ref)) {
-            in_flight.erase(Key(ref));
-            const bool failed =
-                msg.has_result() ? msg.result().has_error() : msg.global_result().has_error();
-            if (!failed) ++segments_done_;
-            send(msg);
-          }
-        }
-        parts.clear();
-      }
-    }
-    if (monitor && items.size() > 2 && (items[2].revents & ZMQ_POLLIN)) {
-      for (const transport::HandshakeFailure& f : monitor->Drain()) {
-        if (f.authentication) {
-          // The coordinator's allow-list refuses our key: no retry can change that.
-          run_status_ = PermissionDeniedError(
-              "coordinator " + options_.coordinator_endpoint + " refused this worker: " + f.what +
-              "; add this worker's public key to its --allow-workers. Not retrying");
-          log->error("{}", run_status_.ToString());
-          fatal = true;
-        } else {
-          log->warn("handshake with {} failed: {}", options_.coordinator_endpoint, f.what);
-        }
-      }
-      if (fatal) break;
-    }
-    if (dealer && items.size() > 1 && (items[1].revents & ZMQ_POLLIN)) {
-      for (;;) {
-        auto env =
-            transport::ReceiveEnvelope(*dealer, /*from_router=*/false, options_.max_message_bytes);
-        if (!env.ok()) {
-          if (env.status().code() == StatusCode::kUnavailable) break;
-          log->warn("rejected message from coordinator: {}", env.status().ToString());
-          continue;
-        }
-        v1::CoordinatorToWorker msg;
-        Status st = transport::ParseEnvelopeBody(env->body, &msg, "coordinator");
-        if (!st.ok()) {
-          log->warn("{}", st.ToString());
-          continue;
-        }
-        liveness = options_.liveness;
-        last_heard = clock_->Now();
-        if (msg.has_error() && !accepted && IsPermanentRejection(msg.error().code())) {
-          // READY refused for a reason a reconnect cannot change (a model hash or protocol
-          // version mismatch, a bad capacity): stop with the reason instead of retrying.
-          run_status_ = transport::StatusFromProto(msg.error())
-                            .WithContext("coordinator " + options_.coordinator_endpoint +
-                                         " refused this worker; not retrying");
-          log->error("{}", run_status_.ToString());
-          fatal = true;
-          break;
-        }
-        if (msg.has_heartbeat() || msg.has_segment() || msg.has_cancel() || msg.has_global()) {
-          accepted = true;
-          backoff = options_.reconnect_initial;  // only a working connection resets the backoff
-        }
-        if (msg.has_segment() || msg.has_global()) {
-          auto flag = std::make_shared<std::atomic<bool>>(false);
-          Task task{{}, std::nullopt, generation, flag};
-          v1::SegmentRef ref;
-          if (msg.has_global()) {
-            // A worker that did not advertise the capability answers UNIMPLEMENTED (the
-            // executor's default), so the coordinator fails the window with the reason.
-            ref = RefOf(msg.global(), v1::TASK_GLOBAL);
-            task.global = std::move(*msg.mutable_global());
-          } else {
-            ref = RefOf(msg.segment(), v1::TASK_SEGMENT);
-            task.task = std::move(*msg.mutable_segment());
-          }
-          in_flight[Key(ref)] = {ref, flag};
-          {
-            std::lock_guard<std::mutex> lock(mu_);
-            queue_.push_back(std::move(task));
-          }
-          cv_.notify_one();
-        } else if (msg.has_cancel()) {
-          auto it = in_flight.find(Key(msg.cancel().segment()));
-          if (it != in_flight.end()) Cancel(*it->second.second);
-        } else if (msg.has_error()) {
-          log->error("coordinator: {}", transport::StatusFromProto(msg.error()).ToString());
-        } else if (msg.has_disconnect()) {
-          drop_connection("coordinator disconnected us: " + msg.disconnect().reason());
-          break;
-        } else if (!msg.has_heartbeat()) {
-          log->warn("unknown message type from coordinator; ignored");
-        }
-      }
-    }
-    if (dealer) {
-      const auto now = clock_->Now();
-      if (now - last_heard >= options_.heartbeat_interval) {
-        last_heard = now;
-        if (--liveness <= 0) {
-          drop_connection("coordinator silent for " +
-                          std::to_string(options_.heartbeat_interval.count() * options_.liveness) +
-                          " ms");
-          continue;
-        }
-      }
-      if (now - last_sent >= options_.heartbeat_interval) {
-        v1::WorkerToCoordinator hb;
-        hb.mutable_heartbeat();
-        send(hb);
-      }
-    }
+    in_flight_[Key(ref)] = {ref, flag};
+    w_.queue_.Push(std::move(task));
   }
-  // Shutdown: hand back what is in flight and cancel it locally.
-  if (dealer) {
-    v1::WorkerToCoordinator bye;
-    bye.mutable_disconnect()->set_reason(stop_ ? "worker shutting down" : "worker failed");
-    for (auto& [key, ref_flag] : in_flight) {
-      *bye.mutable_disconnect()->add_handed_back() = ref_flag.first;
-      Cancel(*ref_flag.second);
-    }
-    send(bye);
-    log->info("worker {} stopped; handed back {} segment(s)", options_.name, in_flight.size());
+
+  Worker& w_;
+  const WorkerOptions& opt_;
+  std::shared_ptr<spdlog::logger> log_;
+  uint64_t generation_ = 0;  // counts connections; a task carries the one it came on
+  std::optional<zmq::socket_t> dealer_;
+  std::unique_ptr<transport::HandshakeMonitor> monitor_;  // of `dealer_`; reset before it
+  bool accepted_ = false;  // the coordinator answered READY on this connection (not an error)
+  // In-flight segments of the current connection: key -> (ref, cancel flag).
+  std::map<std::string, std::pair<v1::SegmentRef, std::shared_ptr<std::atomic<bool>>>> in_flight_;
+  int liveness_;
+  std::chrono::milliseconds backoff_;
+  transport::Clock::TimePoint last_heard_, last_sent_;
+  std::optional<transport::Clock::TimePoint> reconnect_at_;
+  std::vector<zmq::pollitem_t> items_;  // of the last Poll: results, dealer, monitor
+};
+
+void Worker::SocketLoop() {
+  zmq::socket_t results(context_, zmq::socket_type::pull);
+  results.set(zmq::sockopt::linger, 0);
+  results.bind(results_endpoint_);
+  Connection connection(this);
+  while (!stop_) {
+    if (!connection.ConnectIfDue()) break;
+    const Connection::PollResult polled = connection.Poll(results);
+    if (polled == Connection::PollResult::kTerminated) break;
+    if (polled == Connection::PollResult::kInterrupted) continue;
+    if (connection.results_ready()) connection.ForwardResults(results);
+    if (connection.monitor_ready() && !connection.CheckHandshakes()) break;
+    const bool refused = connection.dealer_ready() && !connection.ReceiveMessages();
+    connection.KeepAlive();
+    if (refused) break;
   }
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    for (Task& t : queue_) Cancel(*t.cancelled);
-  }
+  connection.HandBack();
+  queue_.ForEach([](Task& t) { Cancel(*t.cancelled); });
 }
 
 }  // namespace lodge::worker

@@ -20,11 +20,8 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
-#include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -32,6 +29,7 @@
 #include <zmq.hpp>
 
 #include "common/base/status.h"
+#include "common/base/work_queue.h"
 #include "common/transport/clock.h"
 #include "common/transport/curve.h"
 #include "common/transport/protocol.h"
@@ -76,6 +74,7 @@ class Worker {
     uint64_t generation;                   // connection the task came on
     std::shared_ptr<std::atomic<bool>> cancelled;
   };
+  class Connection;  // the socket thread's connection state and steps (worker.cc)
   void SocketLoop();
   void ComputeLoop();
 
@@ -86,10 +85,7 @@ class Worker {
   const std::string results_endpoint_;
   std::atomic<bool> stop_{false};
   std::atomic<int> segments_done_{0};
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<Task> queue_;     // guarded by mu_
-  bool compute_stop_ = false;  // guarded by mu_
+  WorkQueue<Task> queue_;  // closed by Wait(), after the socket thread ended
   std::thread socket_thread_;
   std::vector<std::thread> compute_threads_;
   Status run_status_;
