@@ -15,14 +15,15 @@
 // (transport::GenerateOptionsToJobSpec)) -> RunSong -> WriteOutputs.
 //
 // RunSong runs the job through the cluster code in this process: local_cluster::RunInProcess
-// = a Coordinator with the PipelineBackend (global stage, stitching, the job record) and N
-// in-process Workers with the PipelineExecutor (one local window each at a time) over
-// inproc://; --threads cores (0: all) are split between N = min(cores, local windows) workers
-// and cores / N intra-op threads per window (pipeline::SplitThreads). The job store is SQLite
-// ":memory:"; the coordinator's own copy of the output goes to a temp dir
-// OUTDIR/.lodge-generate-XXXXXX that is removed afterwards, so nothing but the files above is
-// left. WriteOutputs writes the coordinator's record with this copy's "outputs" and "run"
-// (pipeline::AmendJobRecord), as `lodge get` does with the cluster's.
+// = a Coordinator with the PipelineBackend (global stage, stitching, the job record; it is
+// handed DescribeSong's plan, so the song is planned once) and N in-process Workers with the
+// PipelineExecutor (one local window each at a time) over inproc://; --threads cores (0: all)
+// are split between N = min(cores, local windows) workers and cores / N intra-op threads per
+// window (pipeline::SplitThreads). The job store is SQLite ":memory:"; the coordinator's own
+// copy of the output goes to a temp dir OUTDIR/.lodge-generate-XXXXXX that is removed
+// afterwards, so nothing but the files above is left. WriteOutputs writes the coordinator's
+// record with this copy's "outputs" and "run" (pipeline::AmendJobRecord), as `lodge get` does
+// with the cluster's.
 #include <stdlib.h>
 #include <unistd.h>
 
@@ -316,7 +317,7 @@ StatusOr<SongRun> RunSong(const GenerateFlags& f,
   SongRun run;
   run.threads = pipeline::ResolveThreads(job.options.threads);
   pipeline::StepProgress steps;
-  coordinator::PipelineBackend backend(model, run.threads, &steps);
+  coordinator::PipelineBackend backend(model, run.threads, &steps, job.plan);  // planned once
   worker::PipelineExecutor executor(model, &steps);
   LODGE_RETURN_IF_ERROR(MakeDirectories(f.output_dir));
   LODGE_ASSIGN_OR_RETURN(std::unique_ptr<ScratchDir> scratch, ScratchDir::Create(f.output_dir));

@@ -102,8 +102,12 @@ StatusOr<PipelineBackend::PreparedSong> PipelineBackend::Prepare(const v1::JobSp
       pipeline::ValidateFeatures(features.data(), song.frames, dims, model.config().global.cond_dim)
           .WithContext("song " + spec.song()));
   // The stages of pipeline::Generate up to the local stage, with the same options.
-  LODGE_ASSIGN_OR_RETURN(
-      song.plan, pipeline::PlanSong(song.frames, model.config().pipeline, song.options.mode));
+  if (planned_ && planned_->song_frames == song.frames && planned_->mode == song.options.mode) {
+    song.plan = *planned_;  // PlanSong's result for these inputs, made by the caller
+  } else {
+    LODGE_ASSIGN_OR_RETURN(
+        song.plan, pipeline::PlanSong(song.frames, model.config().pipeline, song.options.mode));
+  }
   song.music = pipeline::PlanMusic(song.plan, features.data(), dims);
   song.global.sampler = song.options.global_sampler;
   song.global.seed = song.options.seed;

@@ -18,6 +18,7 @@
 #define LODGE_COORDINATOR_PIPELINE_BACKEND_H_
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,9 +40,16 @@ class PipelineBackend final : public JobBackend {
  public:
   // `threads`: threads of the global stage per song (0: all cores). `progress` (may be null;
   // must outlive the backend) counts the global stage's steps for a progress display.
+  // `planned` (optional): the plan of the song this backend is made for, carried from the
+  // caller (`lodge generate` plans before the cluster starts: it splits its threads by the
+  // window count); a spec with its song_frames and mode uses it instead of planning again.
   PipelineBackend(std::shared_ptr<const pipeline::LodgeModel> model, int threads,
-                  pipeline::StepProgress* progress = nullptr)
-      : model_(std::move(model)), threads_(threads), progress_(progress) {}
+                  pipeline::StepProgress* progress = nullptr,
+                  std::optional<pipeline::SongPlan> planned = std::nullopt)
+      : model_(std::move(model)),
+        threads_(threads),
+        progress_(progress),
+        planned_(std::move(planned)) {}
   static StatusOr<std::unique_ptr<PipelineBackend>> Load(const std::string& bundle_path,
                                                          int threads);
 
@@ -93,6 +101,7 @@ class PipelineBackend final : public JobBackend {
   std::string model_path_;  // set by Load(); "" otherwise
   int threads_;
   pipeline::StepProgress* progress_;
+  std::optional<pipeline::SongPlan> planned_;
   // At the model's precision.
   std::string numerics_ = pipeline::LocalNumerics(model_->precision()).ToString();
 };
