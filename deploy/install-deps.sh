@@ -29,5 +29,8 @@ fi
 if [ "${1:-}" = "--deploy-tests" ] || [ "${1:-}" = "--ci-tools" ]; then
   apt-get install -y -q --no-install-recommends clang-format-14  # .ci/check-format
 fi
-# libFuzzer and the sanitizer runtimes for .ci/sanitize (tests/fuzz; Debian's clang 14).
-apt-get install -y -q --no-install-recommends clang-14 clang libclang-rt-14-dev
+# libFuzzer and the sanitizer runtimes for .ci/sanitize (tests/fuzz; Debian's clang 14);
+# llvm-14 holds llvm-symbolizer-14, which turns sanitizer reports into file:line stacks;
+# libomp-14-dev is clang's OpenMP (common/nn links OpenMP; gcc's libgomp serves gcc only).
+apt-get install -y -q --no-install-recommends clang-14 clang libclang-rt-14-dev llvm-14 \
+  libomp-14-dev

@@ -1,5 +1,7 @@
 # Cluster tests: transport, scheduler/store (FakeClock), in-process cluster, multi-process
 # fault tests (label integration). The fake pipeline is a test seam (fake_pipeline.h).
+# Every cluster suite also carries the label `cluster`: .ci/sanitize runs `-L cluster` under
+# ASan+UBSan and TSan, so a new suite here is covered without editing a name pattern.
 lodge_library(NAME cluster_fakes
   SOURCES fake_pipeline.cc cluster_harness.cc
   PUBLIC_DEPS lodge::coordinator lodge::worker lodge::test_util)
@@ -13,44 +15,44 @@ lodge_test(NAME cluster_unit_test
   SOURCES scheduler_test.cc scheduler_global_test.cc transport_test.cc
     scale_structures_test.cc
   LIBS lodge_cluster_fakes
-  LABELS unit)
+  LABELS unit cluster)
 
 lodge_test(NAME cluster_inprocess_test
   SOURCES cluster_inprocess_test.cc
   LIBS lodge_cluster_fakes
-  LABELS integration TIMEOUT 120)
+  LABELS integration cluster TIMEOUT 120)
 
 lodge_test(NAME cluster_process_test
   SOURCES cluster_process_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json
-  LABELS integration TIMEOUT 120)
+  LABELS integration cluster TIMEOUT 120)
 
 # `--global-stage workers` (proto/README.md §5.7): real and fake processes.
 lodge_test(NAME cluster_global_test
   SOURCES cluster_global_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes
-  LABELS integration TIMEOUT 240)
+  LABELS integration cluster TIMEOUT 240)
 
 # The fault suite (label faults): every defect of issue 11 with real processes (or real
 # sockets in one process), each case ending byte-identical or FAILED with a clear reason.
 lodge_test(NAME cluster_fault_test
   SOURCES cluster_fault_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes nlohmann_json::nlohmann_json SQLite::SQLite3
-  LABELS faults TIMEOUT 240)
+  LABELS faults cluster TIMEOUT 240)
 
 # Retention (lodge delete/prune, --keep-finished, store shrinking, memory per finished job) and
 # the durable numerics pin: part of the fault suite.
 lodge_test(NAME cluster_retention_test
   SOURCES cluster_retention_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes SQLite::SQLite3
-  LABELS faults TIMEOUT 240)
+  LABELS faults cluster TIMEOUT 240)
 
 # System faults: a network cut (network namespaces + veth) and full disks (tmpfs) for the
 # outputs and the store; root only -- elsewhere each case is reported SKIPPED with the reason.
 lodge_test(NAME cluster_system_fault_test
   SOURCES cluster_system_fault_test.cc process_cluster.cc subprocess.cc
   LIBS lodge_cluster_fakes
-  LABELS faults TIMEOUT 240)
+  LABELS faults cluster TIMEOUT 240)
 
 # Load: 200 jobs, 4 clients, 2 workers, tiny random bundle (labels heavy + load: out of the
 # default suite; run with `ctest --test-dir build -L load`).
@@ -74,7 +76,7 @@ endforeach()
 lodge_test(NAME cluster_pipeline_test
   SOURCES cluster_pipeline_test.cc
   LIBS lodge::local_cluster lodge_pipeline_testing
-  LABELS integration TIMEOUT 300)
+  LABELS integration cluster TIMEOUT 300)
 
 # Smoke tests of the product executables' command lines.
 # tests/util/expect_exit.sh: the exit code AND the message.

@@ -26,7 +26,9 @@ namespace {
 
 constexpr int kSongFrames = 6 * 256 + 17;  // 6 windows and a remainder
 
-// Signals from compute threads to the test thread.
+// Signals from compute threads to the test thread. Declare it before the InProcessCluster:
+// worker threads may call Push until the cluster's destructor has joined them (TSan found a
+// Push into a destroyed Events when it was declared after the cluster).
 class Events {
  public:
   void Push(const v1::SegmentTask& t) {
@@ -195,9 +197,9 @@ TEST(ClusterTest, QueuedJobShowsItsGlobalStageProgressAndItsStart) {
 }
 
 TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
+  Events events;  // before the cluster: its workers call Push until it is destroyed
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
-  Events events;
   FakeExecutor* a = cluster.AddWorker();
   a->block_window = 2;
   a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
@@ -289,9 +291,9 @@ TEST(ClusterTest, FetchOverTheMessageLimitIsAnsweredWithTheReason) {
 }
 
 TEST(ClusterTest, WorkerReconnectsToARestartedCoordinatorWhichResumesTheJob) {
+  Events events;  // before the cluster: its workers call Push until it is destroyed
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
-  Events events;
   FakeExecutor* a = cluster.AddWorker();
   a->block_window = 2;
   a->block_first_attempt_only = true;
@@ -323,9 +325,9 @@ TEST(ClusterTest, WorkerReconnectsToARestartedCoordinatorWhichResumesTheJob) {
 }
 
 TEST(ClusterTest, CancelEndsARunningJob) {
+  Events events;  // before the cluster: its workers call Push until it is destroyed
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
-  Events events;
   FakeExecutor* a = cluster.AddWorker();
   a->block_window = 1;
   a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };
@@ -348,9 +350,9 @@ TEST(ClusterTest, CancelEndsARunningJob) {
 
 TEST(ClusterTest, HeartbeatsFlowWhileASegmentComputesSoTheWorkerIsNotEvicted) {
   // Silent for liveness x heartbeat = 1 s means evicted; the watch below lasts 2.5 s.
+  Events events;  // before the cluster: its workers call Push until it is destroyed
   InProcessCluster cluster;
   ASSERT_TRUE(cluster.StartCoordinator().ok());
-  Events events;
   FakeExecutor* a = cluster.AddWorker();
   a->block_window = 0;
   a->on_start = [&](const v1::SegmentTask& t) { events.Push(t); };

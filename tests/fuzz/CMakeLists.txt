@@ -1,12 +1,17 @@
 # Fuzzing (issue #11): the targets of fuzz_targets.h as a library; in the default build a unit
 # test replays the seed corpus and the committed crashers (regressions/); with
-# -DLODGE_BUILD_FUZZERS=ON (clang: CC=clang CXX=clang++, a separate build dir, e.g. build-fuzz)
-# one libFuzzer executable per target and a short run of each under the CTest label `fuzz`.
+# -DLODGE_BUILD_FUZZERS=ON (clang: CC=clang CXX=clang++, a separate build dir; .ci/sanitize's
+# build-asan, whose ASan+UBSan tests share it) one libFuzzer executable per target and a short
+# run of each under the CTest label `fuzz`.
+# fake_pipeline.cc's ComputeResult (for the scheduler tests) uses GoogleTest's EXPECT_*, so the
+# fuzzers link gtest too (without gtest_main; nothing of it runs in a fuzz target).
+find_package(GTest REQUIRED)
 lodge_library(NAME fuzz_targets
   SOURCES parser_targets.cc cluster_targets.cc
           ../motion/bvh_reader.cc     # the BVH reader under test (tests/motion)
           ../cluster/fake_pipeline.cc  # the coordinator's backend and the worker's seam
-  PUBLIC_DEPS lodge::coordinator lodge::worker lodge::bundle lodge::convert lodge::audio lodge::pipeline)
+  PUBLIC_DEPS lodge::coordinator lodge::worker lodge::bundle lodge::convert lodge::audio lodge::pipeline
+              GTest::gtest)
 
 set(_fuzz_dir "${CMAKE_CURRENT_SOURCE_DIR}")
 

@@ -5,6 +5,8 @@
 //   sf_open fails (found by fuzz_audio: regressions/audio/vorbis-leak-in-libvorbis.bin;
 //   upstream xiph/vorbis#125 and libsndfile#1013 are this class). sf_open returns NULL, so
 //   lodge has nothing to close (common/audio/audio_file.cc).
+// lsan_suppressions.txt holds the same list for .ci/sanitize's other test binaries; keep the
+// two equal.
 #ifndef LODGE_TESTS_FUZZ_LSAN_SUPPRESSIONS_H_
 #define LODGE_TESTS_FUZZ_LSAN_SUPPRESSIONS_H_
 

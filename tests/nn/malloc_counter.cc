@@ -3,8 +3,19 @@
 #include <atomic>
 #include <cstddef>
 
-extern "C" void* __libc_malloc(size_t size);
-extern "C" void* __libc_calloc(size_t n, size_t size);
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define LODGE_SANITIZER_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define LODGE_SANITIZER_ALLOCATOR 1
+#endif
+#endif
+#ifndef LODGE_SANITIZER_ALLOCATOR
+#define LODGE_SANITIZER_ALLOCATOR 0
+#endif
+#if LODGE_SANITIZER_ALLOCATOR
+#include <sanitizer/allocator_interface.h>
+#endif
 
 namespace {
 std::atomic<bool> g_counting{false};
@@ -21,6 +32,18 @@ void Count(size_t bytes) {
 }
 }  // namespace
 
+#if LODGE_SANITIZER_ALLOCATOR
+// Under ASan/TSan the sanitizer's allocator is malloc; interposing malloc here would hand it
+// glibc's blocks. It reports every allocation (malloc, calloc, operator new, aligned) to hooks
+// instead (<sanitizer/allocator_interface.h>), installed once by the first MallocCounter.
+namespace {
+void OnMalloc(const volatile void* /*ptr*/, size_t size) { Count(size); }
+void OnFree(const volatile void* /*ptr*/) {}
+}  // namespace
+#else
+extern "C" void* __libc_malloc(size_t size);
+extern "C" void* __libc_calloc(size_t n, size_t size);
+
 extern "C" void* malloc(size_t size) {
   Count(size);
   return __libc_malloc(size);
@@ -32,10 +55,15 @@ extern "C" void* calloc(size_t n, size_t size) {
   Count(n * size);
   return __libc_calloc(n, size);
 }
+#endif  // LODGE_SANITIZER_ALLOCATOR
 
 namespace lodge::nn_testing {
 
 MallocCounter::MallocCounter() {
+#if LODGE_SANITIZER_ALLOCATOR
+  static const int installed = __sanitizer_install_malloc_and_free_hooks(OnMalloc, OnFree);
+  (void)installed;
+#endif
   g_calls = 0;
   g_large = 0;
   g_counting = true;

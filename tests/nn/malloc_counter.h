@@ -2,7 +2,8 @@
 // interposes malloc and counts calls made while a MallocCounter is alive. Eigen's aligned
 // allocations and operator new both end in malloc. A process-wide counter is the only way to
 // observe allocations made deep inside libraries; it is test-only state. Not thread-aware:
-// count on a quiet process.
+// count on a quiet process. Under ASan/TSan (whose allocator is malloc) it counts through the
+// sanitizer's allocation hooks instead of interposing malloc.
 #ifndef LODGE_TESTS_NN_MALLOC_COUNTER_H_
 #define LODGE_TESTS_NN_MALLOC_COUNTER_H_
 
