@@ -1,5 +1,7 @@
 # Cluster tests: transport, scheduler/store (FakeClock), in-process cluster, multi-process
 # fault tests (label integration). The fake pipeline is a test seam (fake_pipeline.h).
+# Every cluster suite also carries the label `cluster`: .ci/sanitize runs `-L cluster` under
+# ASan+UBSan and TSan, so a new suite here is covered without editing a name pattern.
 lodge_library(NAME cluster_fakes
   SOURCES fake_pipeline.cc cluster_harness.cc
   PUBLIC_DEPS lodge::coordinator lodge::worker lodge::test_util)
@@ -13,12 +15,12 @@ lodge_test(NAME cluster_unit_test
   SOURCES scheduler_test.cc scheduler_global_test.cc transport_test.cc
     scale_structures_test.cc
   LIBS lodge_cluster_fakes SQLite::SQLite3
-  LABELS unit)
+  LABELS unit cluster)
 
 lodge_test(NAME cluster_inprocess_test
   SOURCES cluster_inprocess_test.cc
   LIBS lodge_cluster_fakes
-  LABELS integration TIMEOUT 120)
+  LABELS integration cluster TIMEOUT 120)
 
 # cluster_process_test(NAME <name> LABELS ... TIMEOUT <s> [LIBS ...]): <name>.cc with the
 # process harness, run against the real and the fake product executables.
@@ -38,20 +40,21 @@ function(cluster_process_test)
     LODGE_WORKER_BIN="$<TARGET_FILE:lodge-worker>")
 endfunction()
 
-cluster_process_test(NAME cluster_process_test LABELS integration TIMEOUT 120
+cluster_process_test(NAME cluster_process_test LABELS integration cluster TIMEOUT 120
   LIBS nlohmann_json::nlohmann_json)
 # `--global-stage workers` (proto/README.md §5.7): real and fake processes.
-cluster_process_test(NAME cluster_global_test LABELS integration TIMEOUT 240)
+cluster_process_test(NAME cluster_global_test LABELS integration cluster TIMEOUT 240)
 # The fault suite (label faults): every defect of issue 11 with real processes (or real
 # sockets in one process), each case ending byte-identical or FAILED with a clear reason.
-cluster_process_test(NAME cluster_fault_test LABELS faults TIMEOUT 240
+cluster_process_test(NAME cluster_fault_test LABELS faults cluster TIMEOUT 240
   LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
 # Retention (lodge delete/prune, --keep-finished, store shrinking, memory per finished job) and
 # the durable numerics pin: part of the fault suite.
-cluster_process_test(NAME cluster_retention_test LABELS faults TIMEOUT 240 LIBS SQLite::SQLite3)
+cluster_process_test(NAME cluster_retention_test LABELS faults cluster TIMEOUT 240
+  LIBS SQLite::SQLite3)
 # System faults: a network cut (network namespaces + veth) and full disks (tmpfs) for the
 # outputs and the store; root only -- elsewhere each case is reported SKIPPED with the reason.
-cluster_process_test(NAME cluster_system_fault_test LABELS faults TIMEOUT 240)
+cluster_process_test(NAME cluster_system_fault_test LABELS faults cluster TIMEOUT 240)
 # Load: 200 jobs, 4 clients, 2 workers, tiny random bundle (labels heavy + load: out of the
 # default suite; run with `ctest --test-dir build -L load`).
 cluster_process_test(NAME cluster_load_test LABELS heavy load TIMEOUT 900)
@@ -60,7 +63,7 @@ cluster_process_test(NAME cluster_load_test LABELS heavy load TIMEOUT 900)
 lodge_test(NAME cluster_pipeline_test
   SOURCES cluster_pipeline_test.cc
   LIBS lodge::local_cluster lodge_pipeline_testing
-  LABELS integration TIMEOUT 300)
+  LABELS integration cluster TIMEOUT 300)
 
 # Smoke tests of the product executables' command lines.
 # tests/util/expect_exit.sh: the exit code AND the message.
