@@ -17,7 +17,7 @@ add_executable(nn_forward_bench nn_forward_bench.cc)
 target_link_libraries(nn_forward_bench PRIVATE lodge::nn lodge::bundle lodge::convert lodge_warnings
                       lodge_options)
 add_executable(motion_bench motion_bench.cc)
-target_link_libraries(motion_bench PRIVATE lodge::motion lodge_warnings lodge_options)
+target_link_libraries(motion_bench PRIVATE lodge::motion_export lodge_warnings lodge_options)
 
 # chroma_cens + tempo + beat tracking on a 3-minute signal (the full golden song, tiled).
 add_executable(chroma_beat_bench chroma_beat_bench.cc)

@@ -7,10 +7,10 @@
 #include <cstdlib>
 #include <vector>
 
-#include "common/motion/bvh.h"
 #include "common/motion/fk.h"
 #include "common/motion/rotation.h"
-#include "common/motion/scene.h"
+#include "common/motion_export/bvh.h"
+#include "common/motion_export/scene.h"
 
 namespace {
 

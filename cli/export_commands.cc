@@ -10,10 +10,10 @@
 #include "cli/skeleton_flags.h"
 #include "common/base/logging.h"
 #include "common/bundle/bundle.h"
-#include "common/motion/export.h"
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
-#include "common/motion/video.h"
+#include "common/motion_export/export.h"
+#include "common/motion_export/video.h"
 
 namespace lodge::cli {
 

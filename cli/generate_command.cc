@@ -6,7 +6,7 @@
 //
 // Writes OUTDIR/<name>.npy, (T, 139) float32 in the official layout (improved: T = song frames;
 // official: floor(T/256)*256), the job record OUTDIR/<name>.json (docs/job-record.md), the
-// chosen exports and, with --video, <name>.mp4 with the song (common/motion/job_outputs.h).
+// chosen exports and, with --video, <name>.mp4 with the song (common/motion_export/job_outputs.h).
 // Progress: a bar on a terminal (stage, windows, sampler steps, ETA), plain log lines
 // otherwise.
 //
@@ -46,7 +46,7 @@
 #include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/features/music_features.h"
-#include "common/motion/job_outputs.h"
+#include "common/motion_export/job_outputs.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/job_record.h"
 #include "common/pipeline/step_progress.h"

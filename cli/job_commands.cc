@@ -39,7 +39,7 @@
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
 #include "common/features/music_features.h"
-#include "common/motion/job_outputs.h"
+#include "common/motion_export/job_outputs.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/genre.h"
 #include "common/pipeline/job_record.h"

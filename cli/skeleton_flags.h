@@ -12,9 +12,9 @@
 
 #include "common/base/status.h"
 #include "common/bundle/bundle.h"
-#include "common/motion/export.h"
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
+#include "common/motion_export/export.h"
 #include "common/pipeline/job_record.h"
 
 namespace lodge::cli {

@@ -8,7 +8,8 @@ add_subdirectory(audio)      # decoding (libsndfile), resampling (resampy kaiser
 add_subdirectory(chroma)     # CQT and chroma_cens (librosa 0.7.2)
 add_subdirectory(beat)       # tempo estimate and the dynamic-programming beat tracker
 add_subdirectory(features)   # the 35-dim music features
-add_subdirectory(motion)     # rotations (pytorch3d 0.3.0), FK, BVH/SMPL-X/joints export, video
+add_subdirectory(motion)     # rotations (pytorch3d 0.3.0), the motion format, skeleton, FK
+add_subdirectory(motion_export)  # BVH/SMPL-X npz/joints export, video, job outputs (libzip)
 add_subdirectory(diffusion)  # schedule, DDIM/DDPM samplers with hard/soft guidance
 add_subdirectory(eval)       # dance metrics: FID_k/g, Div, BAS, PFC, foot skating (lodge eval)
 add_subdirectory(pipeline)   # windows, key motions -> constraints, stitching (shared by all modes)

@@ -3,7 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/base/npy.h"
-#include "common/motion/job_outputs.h"
+#include "common/motion_export/job_outputs.h"
 #include "common/pipeline/global_stage.h"
 #include "common/pipeline/job_record.h"
 #include "common/pipeline/plan.h"

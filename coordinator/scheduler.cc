@@ -5,7 +5,7 @@
 #include <random>
 
 #include "common/base/logging.h"
-#include "common/motion/export.h"
+#include "common/motion_export/export.h"
 #include "common/transport/client.h"
 #include "common/transport/envelope.h"
 #include "common/transport/status_convert.h"

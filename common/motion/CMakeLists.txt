@@ -1,8 +1,8 @@
-# lodge_motion: rotations (pytorch3d 0.3.0), FK, exporters, video. Links base only (never
-# ZeroMQ or protobuf).
+# lodge_motion: rotations (pytorch3d 0.3.0), the motion format and its checks, skeleton, FK.
+# Links base only (never ZeroMQ, protobuf or libzip): the pipeline, hence every worker, links it.
+# The file writers (BVH, npz, video, job outputs) are lodge_motion_export.
 lodge_library(NAME motion
-  SOURCES rotation.cc skeleton.cc motion.cc motion_checks.cc fk.cc bvh.cc npz.cc export.cc raster.cc scene.cc video.cc job_outputs.cc
-  PUBLIC_DEPS lodge::base
-  PRIVATE_DEPS PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
+  SOURCES rotation.cc skeleton.cc motion.cc motion_checks.cc fk.cc
+  PUBLIC_DEPS lodge::base)
 # Only explicit std::fma calls may fuse: the rotation math reproduces torch's evaluation order.
 target_compile_options(lodge_motion PRIVATE -ffp-contract=off)

@@ -101,6 +101,31 @@ def read_table(path):
     return rows
 
 
+# Executables that must not reach these external libraries through any chain of lodge
+# libraries: a worker runs windows and writes no files, so it links neither the converter's
+# readers nor the exporters' zip writer (docs/architecture.md, common/motion_export).
+FORBIDDEN_TRANSITIVE = {"lodge-worker": {"libzip", "libyaml"}}
+
+
+def transitive_external(graph, name):
+    """The external names `name` reaches through its lodge libraries."""
+    seen, stack, found = set(), [name], set()
+    while stack:
+        node = stack.pop()
+        if node in seen or node not in graph:
+            continue
+        seen.add(node)
+        for item in graph[node][1]:
+            ln = lodge_name(item)
+            if ln is not None:
+                stack.append("lodge::" + ln)
+                continue
+            ext = external_name(item)
+            if ext is not None:
+                found.add(ext)
+    return found
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--graph", required=True)
@@ -157,6 +182,11 @@ def main():
         for dep in doc_lodge:
             if dep in order and order[dep] >= order[short[name]]:
                 errors.append(f"row {name}: depends on {dep}, which is not above it")
+    for exe, forbidden in FORBIDDEN_TRANSITIVE.items():
+        if exe in graph:
+            reached = transitive_external(graph, exe) & forbidden
+            if reached:
+                errors.append(f"{exe} links {sorted(reached)} through its libraries")
     for e in errors:
         print("link_graph_test: " + e)
     if errors:

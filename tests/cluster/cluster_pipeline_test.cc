@@ -11,7 +11,7 @@
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
-#include "common/motion/export.h"
+#include "common/motion_export/export.h"
 #include "common/pipeline/generate.h"
 #include "common/pipeline/step_progress.h"
 #include "common/pipeline_wire/global_convert.h"

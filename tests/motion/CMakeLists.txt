@@ -1,13 +1,13 @@
 lodge_test(NAME motion_test
   SOURCES rotation_test.cc fk_test.cc bvh_test.cc bvh_reader.cc export_test.cc render_test.cc job_outputs_test.cc
           motion_checks_test.cc
-  LIBS lodge::motion nlohmann_json::nlohmann_json
+  LIBS lodge::motion_export nlohmann_json::nlohmann_json
   LABELS unit)
 
 # Encodes real videos with ffmpeg and probes them (a few seconds).
 lodge_test(NAME motion_video_integration_test
   SOURCES video_integration_test.cc
-  LIBS lodge::motion nlohmann_json::nlohmann_json
+  LIBS lodge::motion_export nlohmann_json::nlohmann_json
   LABELS integration)
 
 # `lodge export` / `lodge render` from the command line: success, and bad input giving a clear

@@ -1,5 +1,5 @@
 // Test-only BVH reader with a strict grammar check, written independently of the writer
-// (common/motion/bvh.cc) so that a round trip can catch writer bugs. It reads any BVH
+// (common/motion_export/bvh.cc) so that a round trip can catch writer bugs. It reads any BVH
 // (also third-party files such as tests/data/motion/cmu_standard_tpose.bvh) and computes
 // joint world positions by the BVH rules: world(j) = world(parent) * T(OFFSET_j [+ position
 // channels]) * R(channels in their listed order, intrinsic, degrees), in double.

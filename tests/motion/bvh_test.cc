@@ -1,6 +1,6 @@
 // BVH export: strict grammar, hierarchy, and a round trip through an independent reader whose
 // FK must give our joint positions within 1e-4 m on every frame.
-#include "common/motion/bvh.h"
+#include "common/motion_export/bvh.h"
 
 #include <gtest/gtest.h>
 

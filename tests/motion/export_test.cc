@@ -1,5 +1,5 @@
 // SMPL-X npz (read back by numpy), joints .npy/.json, and the export dispatcher.
-#include "common/motion/export.h"
+#include "common/motion_export/export.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // WriteJobOutputs: the files a finished job's directory holds.
-#include "common/motion/job_outputs.h"
+#include "common/motion_export/job_outputs.h"
 
 #include <gtest/gtest.h>
 

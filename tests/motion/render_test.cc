@@ -9,8 +9,8 @@
 
 #include "common/motion/fk.h"
 #include "common/motion/rotation.h"
-#include "common/motion/scene.h"
-#include "common/motion/video.h"
+#include "common/motion_export/scene.h"
+#include "common/motion_export/video.h"
 #include "tests/motion/test_motions.h"
 #include "tests/util/test_util.h"
 

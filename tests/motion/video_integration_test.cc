@@ -11,8 +11,8 @@
 #include <string>
 
 #include "common/base/file_util.h"
-#include "common/motion/job_outputs.h"
-#include "common/motion/video.h"
+#include "common/motion_export/job_outputs.h"
+#include "common/motion_export/video.h"
 #include "tests/util/test_util.h"
 
 namespace lodge::motion {

@@ -50,7 +50,8 @@ lodge_generate_cli_test(unknown_sampler 2 "--sampler: euler not in [{]ddim,ddpm[
                         --sampler euler)
 lodge_generate_cli_test(no_input 2 "exactly one of a song file or --features")
 lodge_generate_cli_test(missing_features_file nonzero "nope.npy" --features ${GEN_DATA}/nope.npy)
-# Exports next to the motion (common/motion/job_outputs.h), and a clear error for a bad format.
+# Exports next to the motion (common/motion_export/job_outputs.h), and a clear error for a bad
+# format.
 set(GEN_EXTRA "-DEXPECT_FILE=${GEN_DIR}/exports/features_300.npy|${GEN_DIR}/exports/features_300.json|${GEN_DIR}/exports/features_300.bvh|${GEN_DIR}/exports/features_300_joints.npy|${GEN_DIR}/exports/features_300_joints.json")
 lodge_generate_cli_test(exports 0 "wrote .*features_300.bvh" --features ${GEN_DATA}/features_300.npy
                         --export bvh,joints)

@@ -29,8 +29,8 @@
 //   <stem> is the output path without a trailing ".npy" or ".json".
 //
 // Thread safety: pure functions.
-#ifndef LODGE_COMMON_MOTION_EXPORT_H_
-#define LODGE_COMMON_MOTION_EXPORT_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_EXPORT_H_
+#define LODGE_COMMON_MOTION_EXPORT_EXPORT_H_
 
 #include <string>
 #include <vector>
@@ -80,4 +80,4 @@ StatusOr<std::vector<std::string>> ExportMotion(ExportFormat format, const std::
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_EXPORT_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_EXPORT_H_

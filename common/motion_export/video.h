@@ -10,16 +10,16 @@
 // nothing is left behind and the error quotes the end of ffmpeg's stderr.
 //
 // Thread safety: RenderVideo is re-entrant (each call owns its renderer and process).
-#ifndef LODGE_COMMON_MOTION_VIDEO_H_
-#define LODGE_COMMON_MOTION_VIDEO_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_VIDEO_H_
+#define LODGE_COMMON_MOTION_EXPORT_VIDEO_H_
 
 #include <string>
 #include <vector>
 
 #include "common/base/status.h"
 #include "common/motion/motion.h"
-#include "common/motion/scene.h"
 #include "common/motion/skeleton.h"
+#include "common/motion_export/scene.h"
 
 namespace lodge::motion {
 
@@ -45,4 +45,4 @@ Status RenderVideo(const Skeleton& skeleton, const Motion& motion, const std::st
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_VIDEO_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_VIDEO_H_

@@ -1,4 +1,4 @@
-#include "common/motion/video.h"
+#include "common/motion_export/video.h"
 
 #include <fcntl.h>
 #include <spawn.h>

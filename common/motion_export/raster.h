@@ -6,8 +6,8 @@
 //
 // Coordinates are pixels, origin top-left, y down; colours are RGB in [0, 1].
 // Thread safety: a Canvas is mutable per-request state (one per render); not shared.
-#ifndef LODGE_COMMON_MOTION_RASTER_H_
-#define LODGE_COMMON_MOTION_RASTER_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_RASTER_H_
+#define LODGE_COMMON_MOTION_EXPORT_RASTER_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -57,4 +57,4 @@ class Canvas {
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_RASTER_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_RASTER_H_

@@ -1,4 +1,4 @@
-#include "common/motion/export.h"
+#include "common/motion_export/export.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,9 @@
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"
-#include "common/motion/bvh.h"
-#include "common/motion/npz.h"
 #include "common/motion/rotation.h"
+#include "common/motion_export/bvh.h"
+#include "common/motion_export/npz.h"
 
 namespace lodge::motion {
 namespace {

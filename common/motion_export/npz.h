@@ -4,8 +4,8 @@
 // a partial file. .npy serialisation: common/base/npy.h.
 //
 // Thread safety: pure function.
-#ifndef LODGE_COMMON_MOTION_NPZ_H_
-#define LODGE_COMMON_MOTION_NPZ_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_NPZ_H_
+#define LODGE_COMMON_MOTION_EXPORT_NPZ_H_
 
 #include <string>
 #include <utility>
@@ -30,4 +30,4 @@ std::vector<uint8_t> SerializeNpyUnicodeScalar(const std::string& text);
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_NPZ_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_NPZ_H_

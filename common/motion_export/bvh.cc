@@ -1,4 +1,4 @@
-#include "common/motion/bvh.h"
+#include "common/motion_export/bvh.h"
 
 #include <algorithm>
 #include <cmath>

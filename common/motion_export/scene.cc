@@ -1,4 +1,4 @@
-#include "common/motion/scene.h"
+#include "common/motion_export/scene.h"
 
 #include <algorithm>
 #include <cmath>

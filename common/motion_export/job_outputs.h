@@ -13,17 +13,17 @@
 // the function stops and returns it (files already written stay, and are listed nowhere).
 //
 // Thread safety: re-entrant; concurrent calls must use different directories or basenames.
-#ifndef LODGE_COMMON_MOTION_JOB_OUTPUTS_H_
-#define LODGE_COMMON_MOTION_JOB_OUTPUTS_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_JOB_OUTPUTS_H_
+#define LODGE_COMMON_MOTION_EXPORT_JOB_OUTPUTS_H_
 
 #include <string>
 #include <vector>
 
 #include "common/base/status.h"
-#include "common/motion/export.h"
 #include "common/motion/motion.h"
 #include "common/motion/skeleton.h"
-#include "common/motion/video.h"
+#include "common/motion_export/export.h"
+#include "common/motion_export/video.h"
 
 namespace lodge::motion {
 
@@ -52,4 +52,4 @@ StatusOr<JobOutputFiles> WriteJobOutputs(const std::string& dir, const Motion& m
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_JOB_OUTPUTS_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_JOB_OUTPUTS_H_

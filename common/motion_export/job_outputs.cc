@@ -1,4 +1,4 @@
-#include "common/motion/job_outputs.h"
+#include "common/motion_export/job_outputs.h"
 
 #include "common/base/file_util.h"
 #include "common/base/npy.h"

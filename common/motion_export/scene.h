@@ -11,15 +11,15 @@
 //
 // Usage: SceneRenderer r(options, fk); for t: r.RenderFrame(t, rgb).  The renderer owns the
 // canvas (allocated once); one renderer per render request, not thread-safe.
-#ifndef LODGE_COMMON_MOTION_SCENE_H_
-#define LODGE_COMMON_MOTION_SCENE_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_SCENE_H_
+#define LODGE_COMMON_MOTION_EXPORT_SCENE_H_
 
 #include <array>
 #include <cstdint>
 #include <vector>
 
 #include "common/motion/fk.h"
-#include "common/motion/raster.h"
+#include "common/motion_export/raster.h"
 
 namespace lodge::motion {
 
@@ -63,4 +63,4 @@ class SceneRenderer {
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_SCENE_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_SCENE_H_

@@ -1,4 +1,4 @@
-#include "common/motion/raster.h"
+#include "common/motion_export/raster.h"
 
 #include <algorithm>
 #include <cmath>

@@ -18,8 +18,8 @@
 // the FK joint (fk.h) to float rounding (tests/motion/bvh_test.cc re-parses and checks 1e-4 m).
 //
 // Thread safety: pure functions.
-#ifndef LODGE_COMMON_MOTION_BVH_H_
-#define LODGE_COMMON_MOTION_BVH_H_
+#ifndef LODGE_COMMON_MOTION_EXPORT_BVH_H_
+#define LODGE_COMMON_MOTION_EXPORT_BVH_H_
 
 #include <string>
 
@@ -45,4 +45,4 @@ Status WriteBvh(const std::string& path, const Skeleton& skeleton, const Motion&
 
 }  // namespace lodge::motion
 
-#endif  // LODGE_COMMON_MOTION_BVH_H_
+#endif  // LODGE_COMMON_MOTION_EXPORT_BVH_H_

@@ -1,4 +1,4 @@
-#include "common/motion/npz.h"
+#include "common/motion_export/npz.h"
 
 #include <zip.h>
 
