@@ -12,6 +12,7 @@ lodge_library(NAME nn
     ops/intra_op_pool.cc
     ops/layer_norm.cc
     ops/sinusoidal.cc
+    ops/softmax.cc
     layers/linear.cc
     layers/rotary.cc
     layers/attention_layer.cc
@@ -22,3 +23,5 @@ lodge_library(NAME nn
     models/local_decoder.cc
   PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::SLEEF ${LODGE_DNNL_LIBRARY} OpenMP::OpenMP_CXX)
+# The softmax kernel gives the same bits at every SIMD level only without FMA contraction.
+set_source_files_properties(ops/softmax.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "common/nn/ops/gemm.h"
 #include "common/nn/ops/layer_norm.h"
 #include "common/nn/ops/sinusoidal.h"
+#include "common/nn/ops/softmax.h"
 
 namespace lodge::nn {
 namespace {
@@ -88,6 +90,86 @@ TEST(Attention, MatchesSoftmaxFormulaWithSplitMemory) {
     ref.middleCols(h * dh, dh) = s * v.middleCols(h * dh, dh).cast<double>();
   }
   EXPECT_LT((out.cast<double>() - ref).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+// Score rows as attention makes them (row lengths 259 = 16 * 16 + 3 and 7: a tail in the lanes),
+// with a wide spread so that the exp's whole range [-87, 0] is used and some terms underflow.
+MatrixRM SoftmaxInput(int rows, int cols, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0.0f, 12.0f);
+  MatrixRM x(rows, cols);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = n(rng);
+  return x;
+}
+
+// Against the formula in double on the same float differences x - max (the float subtraction
+// is the op's own rounding, as in torch): within 8 ulp of each probability (exp within 2 ulp;
+// the float row sum, 16 lanes of up to 17 terms and a 4-level tree, a few more; reciprocal and
+// product 1 each; observed <= 5), terms that underflow below 1.7e-38 give 0.
+TEST(Softmax, MatchesFormula) {
+  for (const int cols : {259, 256, 7, 1}) {
+    const MatrixRM x = SoftmaxInput(64, cols, 11);
+    MatrixRM p = x;
+    ops::SoftmaxRows(p.data(), p.outerStride(), p.rows(), cols);
+    double worst_ulps = 0;
+    for (Eigen::Index r = 0; r < x.rows(); ++r) {
+      const float mx = x.row(r).maxCoeff();
+      double sum = 0;
+      for (int j = 0; j < cols; ++j) sum += std::exp(double{x(r, j) - mx});
+      for (int j = 0; j < cols; ++j) {
+        const double ref = std::exp(double{x(r, j) - mx}) / sum;
+        if (double{x(r, j) - mx} < -87.0) {
+          EXPECT_EQ(p(r, j), 0.0f);
+          continue;
+        }
+        const double ulp = std::ldexp(1.0, std::ilogb(ref) - 23);
+        worst_ulps = std::max(worst_ulps, std::abs(p(r, j) - ref) / ulp);
+      }
+    }
+    EXPECT_LE(worst_ulps, 8.0) << cols << " columns";
+  }
+}
+
+// Every SIMD copy of the kernel this CPU can run gives the same bits (softmax.h), so the
+// numerics fingerprint need not name the softmax's ISA.
+TEST(Softmax, BitIdenticalAtEverySimdLevel) {
+  if (ActiveSimdLevel() == SimdLevel::kBaseline) GTEST_SKIP() << "this CPU has no AVX2";
+  const MatrixRM x = SoftmaxInput(40, 259, 12);
+  MatrixRM base = x;
+  ops::SoftmaxRowsAtLevel(SimdLevel::kBaseline, base.data(), base.outerStride(), base.rows(),
+                          base.cols());
+  for (const SimdLevel level : {SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+    if (level > ActiveSimdLevel()) continue;
+    MatrixRM p = x;
+    ops::SoftmaxRowsAtLevel(level, p.data(), p.outerStride(), p.rows(), p.cols());
+    EXPECT_EQ(std::memcmp(p.data(), base.data(), sizeof(float) * p.size()), 0)
+        << SimdLevelName(level);
+  }
+}
+
+// bf16 attention (ops/attention.h): Q, K, V and the probabilities rounded to 8 significant
+// bits, fp32 accumulation. Against the fp32 op on unit-range operands at the full-size
+// cross-attention shape: each output is a convex combination of V rows, so the error is a few
+// bf16 roundings of |v| <= 1 (2^-8 each); and the same bits for 1 and 3 threads.
+TEST(Attention, Bf16IsCloseToFp32AndThreadInvariant) {
+  const int lq = 256, l1 = 256, l2 = 3, d = 512, heads = 8;
+  const MatrixRM q0 = RandomMatrix(lq, d, 13), k = RandomMatrix(l1 + l2, d, 14) * 4.0f,
+                 v = RandomMatrix(l1 + l2, d, 15);
+  auto run = [&](int threads, bool bf16) {
+    ops::GemmWorkspace ws(threads);
+    MatrixRM q = q0, scores(threads * lq, l1 + l2), out(lq, d);
+    std::vector<ops::Bf16> qb(lq * d), kb((l1 + l2) * d), vb((l1 + l2) * d),
+        pb(threads * lq * (l1 + l2));
+    const ops::AttentionBf16Buffers b{qb.data(), kb.data(), vb.data(), pb.data()};
+    ops::MultiHeadAttention(q, k.topRows(l1), v.topRows(l1), k.bottomRows(l2), v.bottomRows(l2),
+                            heads, scores, out, ws, bf16 ? &b : nullptr);
+    return out;
+  };
+  const MatrixRM fp32 = run(1, false), bf16 = run(1, true), bf16_3 = run(3, true);
+  const double err = (bf16 - fp32).cwiseAbs().maxCoeff();
+  EXPECT_LT(err, 2e-2);
+  EXPECT_GT(err, 0.0) << "bf16 attention equals fp32: bf16 not in use";
+  EXPECT_EQ(std::memcmp(bf16.data(), bf16_3.data(), sizeof(float) * bf16.size()), 0);
 }
 
 TEST(LayerNorm, MatchesFormula) {

@@ -1,5 +1,7 @@
 #include "common/nn/layers/attention_layer.h"
 
+#include <algorithm>
+
 #include "common/base/check.h"
 #include "common/nn/ops/attention.h"
 #include "common/nn/ops/intra_op_pool.h"
@@ -32,6 +34,17 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   cross_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows, memory_rows);
   tail_k.resize(tail_rows, dim);
   tail_v.resize(tail_rows, dim);
+  const size_t keys = static_cast<size_t>(std::max(rows, memory_rows));
+  q_bf16.assign(static_cast<size_t>(rows) * dim, 0);
+  k_bf16.assign(keys * dim, 0);
+  v_bf16.assign(keys * dim, 0);
+  p_bf16.assign(static_cast<size_t>(gemm.threads()) * rows * keys, 0);
+}
+
+const ops::AttentionBf16Buffers* LayerBuffers::Bf16Attention(ops::Precision precision) {
+  if (precision != ops::Precision::kBf16) return nullptr;
+  bf16_views_ = {q_bf16.data(), k_bf16.data(), v_bf16.data(), p_bf16.data()};
+  return &bf16_views_;
 }
 
 void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
@@ -48,7 +61,8 @@ void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
   w.v().Apply(xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v, buf.v.topRows(0),
-                          buf.v.topRows(0), num_heads, buf.self_scores, buf.attn, buf.gemm);
+                          buf.v.topRows(0), num_heads, buf.self_scores, buf.attn, buf.gemm,
+                          buf.Bf16Attention(w.out_proj.precision()));
   w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
 }
 

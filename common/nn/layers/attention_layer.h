@@ -10,12 +10,14 @@
 #define LODGE_COMMON_NN_LAYERS_ATTENTION_LAYER_H_
 
 #include <string>
+#include <vector>
 
 #include "common/base/status.h"
 #include "common/base/tensor.h"
 #include "common/bundle/bundle.h"
 #include "common/nn/layers/linear.h"
 #include "common/nn/layers/rotary.h"
+#include "common/nn/ops/attention.h"
 
 namespace lodge::nn {
 
@@ -43,8 +45,16 @@ struct LayerBuffers {
   MatrixRM self_scores;     // (threads * rows, rows)
   MatrixRM cross_scores;    // (threads * rows, memory rows)
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
+  // bf16 attention operands (ops/attention.h), used when the layer's weights are bf16: Q
+  // (rows, D), K and V (max(rows, memory rows), D), P (threads * rows, max(rows, memory rows)).
+  std::vector<ops::Bf16> q_bf16, k_bf16, v_bf16, p_bf16;
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
+  // The bf16 buffers for ops::MultiHeadAttention when `precision` is bf16, else nullptr.
+  const ops::AttentionBf16Buffers* Bf16Attention(ops::Precision precision);
+
+ private:
+  ops::AttentionBf16Buffers bf16_views_{};
 };
 
 // One self-attention sublayer body: out = out_proj(MHA(rot(xn), rot(xn), xn)); rot(xn) is left

@@ -4,21 +4,54 @@
 
 #include "common/base/check.h"
 #include "common/nn/ops/intra_op_pool.h"
+#include "common/nn/ops/softmax.h"
 
 namespace lodge::nn::ops {
 
-void SoftmaxRowsInPlace(MatrixRef x) {
-  for (Eigen::Index r = 0; r < x.rows(); ++r) {
-    Eigen::Map<Eigen::ArrayXf> row(x.row(r).data(), x.cols());
-    const float mx = row.maxCoeff();
-    row = (row - mx).exp();  // Eigen's vectorized expf (~1 ulp, as torch's SLEEF expf)
-    row *= 1.0f / row.sum();
-  }
+namespace {
+
+// Rows per pool task of the bf16 roundings.
+constexpr int64_t kConvertRows = 32;
+
+// Rows [0, rows) of x (stride ldx) rounded into out (row length cols), over the pool.
+void RoundRows(const float* x, int64_t ldx, int64_t rows, int64_t cols, Bf16* out,
+               GemmWorkspace& ws) {
+  ws.pool().ForRowBlocks(rows, kConvertRows, [&](int64_t r0, int64_t r1, int) {
+    for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, cols, out + r * cols);
+  });
 }
+
+// The bf16 path of MultiHeadAttention (attention.h); q is already scaled.
+void Bf16Heads(const MatrixRef& q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
+               const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads, MatrixRef& scores,
+               MatrixRef& out, GemmWorkspace& ws, const AttentionBf16Buffers& b) {
+  const int64_t d = q.cols(), lq = q.rows(), l1 = k1.rows(), l2 = k2.rows(), lm = l1 + l2;
+  const int64_t dh = d / num_heads;
+  RoundRows(q.data(), q.outerStride(), lq, d, b.q, ws);
+  RoundRows(k1.data(), k1.outerStride(), l1, d, b.k, ws);
+  RoundRows(v1.data(), v1.outerStride(), l1, d, b.v, ws);
+  if (l2 > 0) {
+    RoundRows(k2.data(), k2.outerStride(), l2, d, b.k + l1 * d, ws);
+    RoundRows(v2.data(), v2.outerStride(), l2, d, b.v + l1 * d, ws);
+  }
+  ws.pool().Run(num_heads, [&](int h, int slot) {
+    const int64_t c = h * dh;
+    const int64_t lds = scores.outerStride();
+    float* s = scores.data() + slot * lq * lds;
+    Bf16* p = b.p + slot * lq * lm;
+    GemmABtInSlot(b.q + c, d, b.k + c, d, s, lds, lq, lm, dh, ws, slot);
+    SoftmaxRows(s, lds, lq, lm);
+    for (int64_t r = 0; r < lq; ++r) ConvertToBf16(s + r * lds, lm, p + r * lm);
+    GemmABInSlot(p, lm, b.v + c, d, out.data() + c, out.outerStride(), lq, dh, lm, ws, slot);
+  });
+}
+
+}  // namespace
 
 void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
                         const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
-                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws) {
+                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws,
+                        const AttentionBf16Buffers* bf16) {
   const Eigen::Index d = q.cols();
   const Eigen::Index l1 = k1.rows();
   const Eigen::Index l2 = k2.rows();
@@ -34,6 +67,10 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
   const Eigen::Index dh = d / num_heads;
   // torch: q = q / math.sqrt(E) before bmm(q, k^T).
   q *= static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
+  if (bf16 != nullptr) {
+    Bf16Heads(q, k1, v1, k2, v2, num_heads, scores, out, ws, *bf16);
+    return;
+  }
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const Eigen::Index c = h * dh;
     const float* qh = q.data() + c;
@@ -45,7 +82,7 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
       GemmABtInSlot(qh, ldq, k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh, false, ws,
                     slot);
     }
-    SoftmaxRowsInPlace(scores.middleRows(slot * lq, lq));
+    SoftmaxRows(s, lds, lq, l1 + l2);
     float* oh = out.data() + c;
     const Eigen::Index ldo = out.outerStride();
     GemmABInSlot(s, lds, v1.data() + c, v1.outerStride(), oh, ldo, lq, dh, l1, false, ws, slot);

@@ -1,7 +1,7 @@
 // Scaled dot-product attention over already projected heads (the math path of torch 1.13
 // nn.MultiheadAttention, no masks, dropout inactive; spec §2.1):
 //   for each head h (columns h*dh .. h*dh+dh-1 of Q, K, V; dh = D / num_heads):
-//     S = (Q_h / sqrt(dh)) K_h^T ; P = softmax_rows(S) ; O_h = P V_h
+//     S = (Q_h / sqrt(dh)) K_h^T ; P = softmax_rows(S) (ops/softmax.h) ; O_h = P V_h
 // The keys/values may come in two row blocks (K1;K2), (V1;V2) that are logically concatenated
 // (the step-invariant music rows of the cross-attention memory, cached per window, and the
 // per-step time/style rows); pass k2/v2 with zero rows for a single block.
@@ -10,6 +10,14 @@
 // place by 1/sqrt(dh). The heads run in parallel on ws's pool, one head per task (each head's
 // numbers do not depend on the thread count). Performs no heap allocation of its own.
 // Thread-safe for distinct buffers.
+//
+// bf16 (bf16 != nullptr; the layers pass it in bf16 precision): the two products of every head
+// take bf16 operands with fp32 accumulation, like the dense layers: Q (scaled), [K1; K2] and
+// [V1; V2] are rounded to bf16 once per call into the caller's buffers (the key/value blocks
+// concatenated, so each head is one GEMM per product), the scores stay fp32 through the softmax
+// and its probabilities are rounded to bf16 for P V. The error is within the bf16 tolerance
+// (README "Speed", tests/nn/nn_golden_test.cc). Shapes: q (Lq, D), k, v (L1 + L2, D),
+// p (ws.threads() * Lq, L1 + L2), all row-major with row length as leading dimension.
 #ifndef LODGE_COMMON_NN_OPS_ATTENTION_H_
 #define LODGE_COMMON_NN_OPS_ATTENTION_H_
 
@@ -23,12 +31,17 @@ namespace lodge::nn::ops {
 using MatrixRef = Eigen::Ref<MatrixRM>;
 using ConstMatrixRef = Eigen::Ref<const MatrixRM>;
 
+struct AttentionBf16Buffers {
+  Bf16* q;
+  Bf16* k;
+  Bf16* v;
+  Bf16* p;
+};
+
 void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
                         const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
-                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws);
-
-// Row-wise softmax in place: exp(x - max) / sum (torch's order of operations).
-void SoftmaxRowsInPlace(MatrixRef x);
+                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws,
+                        const AttentionBf16Buffers* bf16 = nullptr);
 
 }  // namespace lodge::nn::ops
 

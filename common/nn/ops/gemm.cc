@@ -407,6 +407,18 @@ void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, floa
   RunJob(Plain(a, lda, b, ldb, false, c, ldc, m, n, k, accumulate), ws, slot);
 }
 
+void GemmABtInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
+                   int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot) {
+  CheckDims(lda, ldb, ldc, m, n, k, true);
+  RunJob(TileJob{a, lda, b, ldb, true, true, c, ldc, m, n, k, false, nullptr, false}, ws, slot);
+}
+
+void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
+                  int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot) {
+  CheckDims(lda, ldb, ldc, m, n, k, false);
+  RunJob(TileJob{a, lda, b, ldb, false, true, c, ldc, m, n, k, false, nullptr, false}, ws, slot);
+}
+
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
            Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws) {
   CheckDims(ldx, w.in, ldy, m, w.out, w.in, true);

@@ -110,6 +110,13 @@ void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, flo
 void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
                   int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot);
 
+// The same on bf16 operands (fp32 accumulation and output; oneDNN only): attention's products
+// in bf16 precision (ops/attention.h).
+void GemmABtInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
+                   int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot);
+void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
+                  int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot);
+
 // y (m, w.out) = x (m, w.in) W^T + bias (w.out) [GELU]; bf16 when `precision` is kBf16 (then
 // w.bf16 must be set). y must not alias x.
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,

@@ -1,0 +1,35 @@
+// Row-wise softmax of attention scores, in place (torch's order of operations):
+//   p_j = exp(x_j - max_i x_i) * (1 / sum_j exp(x_j - max_i x_i))
+// on `rows` rows of `cols` floats, row r at x + r * ld.
+//
+// Hand-written (no Debian library offers a softmax with a fixed, ISA-independent result; Eigen's
+// vectorized exp gives different bits at each vector width and on unaligned row starts). The
+// kernel (softmax_lanes.inc) works on 16-float lanes (GCC vector extensions, lowered to SSE,
+// AVX2 or AVX-512 ops), compiled once per SIMD level and picked at run time
+// (common/base/simd.h, LODGE_MAX_SIMD). Every operation is lane-wise and the row sum combines
+// the 16 lane sums in a fixed tree, with -ffp-contract=off, so every level gives the same bits.
+//
+// exp: Cephes expf (range reduction x = n ln2 + r with ln2 in two parts, degree-5 polynomial,
+// 2^n from the exponent bits): within 2 ulp of the true exp on [-87, 0], each probability
+// within 8 ulp of the formula in double (tests/nn/nn_ops_test.cc: Softmax.MatchesFormula);
+// inputs below -87 give 0 (exp < 1.7e-38, below float resolution next
+// to the row's largest term, exp(0) = 1). The softmax inputs x - max are <= 0.
+// Stateless and thread-safe; no heap allocation.
+#ifndef LODGE_COMMON_NN_OPS_SOFTMAX_H_
+#define LODGE_COMMON_NN_OPS_SOFTMAX_H_
+
+#include <cstdint>
+
+#include "common/base/simd.h"
+
+namespace lodge::nn::ops {
+
+void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols);
+
+// The copy compiled for `level` (for the tests of bit-identity between levels); level must not
+// exceed the CPU's (ActiveSimdLevel()).
+void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols);
+
+}  // namespace lodge::nn::ops
+
+#endif  // LODGE_COMMON_NN_OPS_SOFTMAX_H_
