@@ -1,7 +1,7 @@
 // `lodge bench`: how fast this machine makes dances (in the spirit of llama-bench).
 //
 //   lodge bench [-m M.safetensors] [--threads N] [--precision fp32|bf16]
-//               [--backend onednn|eigen] [--json] [--skip-dance] [--iters K]
+//               [--backend onednn|eigen] [--json] [--skip-dance] [--must-show] [--iters K]
 //
 // Without -m a random full-size bundle (`lodge convert --random --preset full`) is written to a
 // temp dir and removed at the end. Prints a markdown table (or, with --json, one JSON object):
@@ -17,6 +17,10 @@
 //   peak_rss       peak RSS of the process that loaded the model and ran the dance (the
 //                  global and the local stage: an upper bound of a worker's), and its ratio to
 //                  the bundle size
+//   must_show      (--must-show) issue 10's "must show" items in one object: the dance at fp32
+//                  and bf16 on 1 and 2 threads (each in its own child process), the local
+//                  forward's share of the ceiling at both precisions (--threads threads), the
+//                  largest peak RSS over the bundle, each next to its target
 // The dance and the window run in a child process (fork before any thread exists) so that its
 // peak RSS is its own. --backend changes the ceiling and the forwards (the dance always uses
 // oneDNN, the product backend).
@@ -77,6 +81,7 @@ struct BenchFlags {
   std::string backend = "onednn";
   bool json = false;
   bool skip_dance = false;
+  bool must_show = false;
   int iters = 3;
 };
 
@@ -307,6 +312,93 @@ StatusOr<json> RunDanceInChild(const std::string& bundle_path, int threads,
   return j;
 }
 
+// The GEMM ceilings and the two forwards (see the header) at one precision.
+StatusOr<json> MeasureForwards(const std::string& bundle_path, int threads,
+                               nn::ops::Precision precision, nn::ops::GemmBackend backend,
+                               const BenchFlags& f) {
+  json j;
+  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
+                         pipeline::LodgeModel::Load(bundle_path, precision));
+  const auto& cfg = model->config();
+  const int64_t local_rows = cfg.pipeline.local_window;
+  const int64_t global_rows = cfg.pipeline.global_sample_len;
+  const auto local_shapes = DenseShapes(cfg.local, local_rows, true);
+  const double ceiling = GemmCeiling(local_shapes, threads, precision, backend, f.iters);
+  j["gemm_ceiling_gflops"] = ceiling;
+  j["global_gemm_ceiling_gflops"] = GemmCeiling(DenseShapes(cfg.global, global_rows, false),
+                                                threads, precision, backend, f.iters);
+
+  const PassTime local_t = PassSeconds(
+      model->local_net(), local_rows, threads, backend, f.iters,
+      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
+        static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
+        model->local_net().Forward(x, kBenchTimestep, ctx, 0, z.data(), s, out);
+      });
+  const PassTime global_t = PassSeconds(
+      model->global_net(), global_rows, threads, backend, f.iters,
+      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
+        model->global_net().Forward(x, kBenchTimestep, ctx, s, out);
+      });
+  const double local_s = local_t.wall_s, global_s = global_t.wall_s;
+  const double local_gflop = ForwardFlops(cfg.local, local_rows, true) / 1e9;
+  const double global_gflop = ForwardFlops(cfg.global, global_rows, false) / 1e9;
+  j["local_forward"] = {{"rows", local_rows},
+                        {"ms", local_s * 1e3},
+                        {"cpu_ms", local_t.cpu_s * 1e3},
+                        {"gflop", local_gflop},
+                        {"gflops", local_gflop / local_s},
+                        {"share_of_ceiling", local_gflop / local_s / ceiling}};
+  j["global_forward"] = {{"rows", global_rows},
+                         {"ms", global_s * 1e3},
+                         {"cpu_ms", global_t.cpu_s * 1e3},
+                         {"gflop", global_gflop},
+                         {"gflops", global_gflop / global_s},
+                         {"share_of_ceiling",
+                          global_gflop / global_s / j["global_gemm_ceiling_gflops"].get<double>()}};
+
+  return j;
+}
+
+// issue 10's targets (the "must show" list), in seconds of one 1024-frame dance.
+constexpr double kTargetFp32TwoCoresS = 22.0;
+constexpr double kTargetBf16TwoCoresS = 12.0;
+constexpr double kTargetBf16OneCoreS = 24.0;  // faster than real time (34.1 s of dance)
+constexpr double kTargetForwardShare = 0.8;
+constexpr double kTargetRssOverBundle = 1.5;
+
+StatusOr<json> MustShow(const std::string& bundle_path, double bundle_mib, int threads,
+                        nn::ops::GemmBackend backend, const BenchFlags& f) {
+  json m;
+  double worst_rss = 0;
+  struct Run {
+    nn::ops::Precision precision;
+    int threads;
+    const char* name;
+    double target_s;  // 0: no target
+  };
+  const Run runs[] = {{nn::ops::Precision::kFp32, 2, "fp32_2_threads", kTargetFp32TwoCoresS},
+                      {nn::ops::Precision::kBf16, 2, "bf16_2_threads", kTargetBf16TwoCoresS},
+                      {nn::ops::Precision::kBf16, 1, "bf16_1_thread", kTargetBf16OneCoreS},
+                      {nn::ops::Precision::kFp32, 1, "fp32_1_thread", 0.0}};
+  for (const Run& r : runs) {  // every fork before the forwards below start threads
+    LODGE_ASSIGN_OR_RETURN(json d, RunDanceInChild(bundle_path, r.threads, r.precision));
+    const double dance_s = d["dance_s"].get<double>();
+    m["dance_s"][r.name] = dance_s;
+    if (r.target_s > 0) m["dance_target_s"][r.name] = r.target_s;
+    worst_rss = std::max(worst_rss, d["peak_rss_mib"].get<double>() / bundle_mib);
+  }
+  for (const nn::ops::Precision p : {nn::ops::Precision::kFp32, nn::ops::Precision::kBf16}) {
+    LODGE_ASSIGN_OR_RETURN(json fw, MeasureForwards(bundle_path, threads, p, backend, f));
+    m["local_forward_share_of_ceiling"][nn::ops::PrecisionName(p)] =
+        fw["local_forward"]["share_of_ceiling"];
+  }
+  m["local_forward_threads"] = threads;
+  m["local_forward_share_target"] = kTargetForwardShare;
+  m["peak_rss_over_bundle"] = worst_rss;
+  m["peak_rss_over_bundle_target"] = kTargetRssOverBundle;
+  return m;
+}
+
 // A temp dir removed at scope exit.
 struct TempDir {
   std::string path;
@@ -368,42 +460,12 @@ Status RunBench(const BenchFlags& f) {
     j["dance"] = d;
   }
 
-  LODGE_ASSIGN_OR_RETURN(std::shared_ptr<const pipeline::LodgeModel> model,
-                         pipeline::LodgeModel::Load(bundle_path, *precision));
-  const auto& cfg = model->config();
-  const int64_t local_rows = cfg.pipeline.local_window;
-  const int64_t global_rows = cfg.pipeline.global_sample_len;
-  const auto local_shapes = DenseShapes(cfg.local, local_rows, true);
-  const double ceiling = GemmCeiling(local_shapes, threads, *precision, *backend, f.iters);
-  j["gemm_ceiling_gflops"] = ceiling;
-  j["global_gemm_ceiling_gflops"] = GemmCeiling(DenseShapes(cfg.global, global_rows, false),
-                                                threads, *precision, *backend, f.iters);
-
-  const PassTime local_t = PassSeconds(
-      model->local_net(), local_rows, threads, *backend, f.iters,
-      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
-        static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
-        model->local_net().Forward(x, kBenchTimestep, ctx, 0, z.data(), s, out);
-      });
-  const PassTime global_t = PassSeconds(
-      model->global_net(), global_rows, threads, *backend, f.iters,
-      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
-        model->global_net().Forward(x, kBenchTimestep, ctx, s, out);
-      });
-  const double local_s = local_t.wall_s, global_s = global_t.wall_s;
-  const double local_gflop = ForwardFlops(cfg.local, local_rows, true) / 1e9;
-  const double global_gflop = ForwardFlops(cfg.global, global_rows, false) / 1e9;
-  j["local_forward"] = {{"ms", local_s * 1e3},
-                        {"cpu_ms", local_t.cpu_s * 1e3},
-                        {"gflop", local_gflop},
-                        {"gflops", local_gflop / local_s},
-                        {"share_of_ceiling", local_gflop / local_s / ceiling}};
-  j["global_forward"] = {{"ms", global_s * 1e3},
-                         {"cpu_ms", global_t.cpu_s * 1e3},
-                         {"gflop", global_gflop},
-                         {"gflops", global_gflop / global_s},
-                         {"share_of_ceiling",
-                          global_gflop / global_s / j["global_gemm_ceiling_gflops"].get<double>()}};
+  if (f.must_show) {  // its dances fork too: before this process starts a thread
+    LODGE_ASSIGN_OR_RETURN(j["must_show"], MustShow(bundle_path, bundle_mib, threads, *backend, f));
+  }
+  LODGE_ASSIGN_OR_RETURN(json fw, MeasureForwards(bundle_path, threads, *precision, *backend, f));
+  j.update(fw);
+  const double ceiling = j["gemm_ceiling_gflops"].get<double>();
 
   {  // Music features of a 3-minute song.
     const std::vector<float> song = SynthSong();
@@ -426,11 +488,11 @@ Status RunBench(const BenchFlags& f) {
   std::printf("| GEMM ceiling, local dense shapes | | %.1f | the library alone |\n", ceiling);
   const json& lf = j["local_forward"];
   const json& gf = j["global_forward"];
-  std::printf("| local forward (%ld rows) | %.1f ms | %.1f | %.0f %% |\n",
-              static_cast<long>(local_rows), lf["ms"].get<double>(), lf["gflops"].get<double>(),
+  std::printf("| local forward (%ld rows) | %.1f ms | %.1f | %.0f %% |\n", lf["rows"].get<long>(),
+              lf["ms"].get<double>(), lf["gflops"].get<double>(),
               100 * lf["share_of_ceiling"].get<double>());
   std::printf("| global forward (%ld rows) | %.1f ms | %.1f | %.0f %% of %.1f |\n",
-              static_cast<long>(global_rows), gf["ms"].get<double>(), gf["gflops"].get<double>(),
+              gf["rows"].get<long>(), gf["ms"].get<double>(), gf["gflops"].get<double>(),
               100 * gf["share_of_ceiling"].get<double>(),
               j["global_gemm_ceiling_gflops"].get<double>());
   if (j.contains("dance")) {
@@ -448,6 +510,24 @@ Status RunBench(const BenchFlags& f) {
                 d["peak_rss_mib"].get<double>(), d["peak_rss_over_bundle"].get<double>());
   }
   std::printf("| music features, 3-minute song | %.2f s | | |\n", j["features"]["s"].get<double>());
+  if (j.contains("must_show")) {
+    const json& m = j["must_show"];
+    std::printf("\n| must show (issue 10) | measured | target |\n|---|---|---|\n");
+    for (const auto& [name, v] : m["dance_s"].items()) {
+      const std::string target = m["dance_target_s"].contains(name)
+                                     ? Fmt("<= %.0f s", m["dance_target_s"][name].get<double>())
+                                     : std::string("");
+      std::printf("| dance, %s | %.2f s | %s |\n", name.c_str(), v.get<double>(), target.c_str());
+    }
+    for (const auto& [name, v] : m["local_forward_share_of_ceiling"].items()) {
+      std::printf("| local forward share of ceiling, %s, %d threads | %.0f %% | >= %.0f %% |\n",
+                  name.c_str(), m["local_forward_threads"].get<int>(), 100 * v.get<double>(),
+                  100 * m["local_forward_share_target"].get<double>());
+    }
+    std::printf("| peak RSS / bundle (largest) | %.2fx | <= %.1fx |\n",
+                m["peak_rss_over_bundle"].get<double>(),
+                m["peak_rss_over_bundle_target"].get<double>());
+  }
   return OkStatus();
 }
 
@@ -471,6 +551,10 @@ void RegisterBenchCommand(CLI::App& app) {
   cmd->add_flag("--json", f->json, "print one JSON object instead of the table")
       ->group(kGroupOutputs);
   cmd->add_flag("--skip-dance", f->skip_dance, "skip the window, the dance and the RSS")
+      ->group(kGroupAnalysis);
+  cmd->add_flag("--must-show", f->must_show,
+                "also the dance at fp32/bf16 on 1 and 2 threads and both forwards' shares "
+                "(issue 10's targets; about 4 dances more)")
       ->group(kGroupAnalysis);
   cmd->add_option("--iters", f->iters, "timed repetitions (best of)")
       ->capture_default_str()
