@@ -335,5 +335,23 @@ TEST(Gemm, FingerprintNamesLibraryIsaAndPrecision) {
   EXPECT_EQ(*ops::ParsePrecision("bf16"), ops::Precision::kBf16);
 }
 
+// bf16 where oneDNN has it (AVX-512 and up), else a clear error at load instead of a library
+// exception in the first GEMM (run with ONEDNN_MAX_CPU_ISA=AVX2 to see the error branch).
+TEST(Gemm, PrecisionSupportIsCheckedWithAClearError) {
+  EXPECT_TRUE(ops::CheckPrecisionSupported(ops::Precision::kFp32).ok());
+  EXPECT_TRUE(ops::CheckPrecisionSupported(ops::Precision::kFp32, ops::GemmBackend::kEigen).ok());
+  const Status eigen =
+      ops::CheckPrecisionSupported(ops::Precision::kBf16, ops::GemmBackend::kEigen);
+  EXPECT_FALSE(eigen.ok());
+  EXPECT_NE(eigen.ToString().find("precision bf16 is not available with eigen"), std::string::npos)
+      << eigen.ToString();
+  const std::string isa = ops::DescribeGemm(ops::Precision::kBf16).isa;
+  const Status onednn = ops::CheckPrecisionSupported(ops::Precision::kBf16);
+  EXPECT_EQ(onednn.ok(), isa.rfind("avx512", 0) == 0) << isa << ": " << onednn.ToString();
+  if (!onednn.ok()) {
+    EXPECT_NE(onednn.ToString().find("kernel ISA " + isa), std::string::npos) << onednn.ToString();
+  }
+}
+
 }  // namespace
 }  // namespace lodge::nn

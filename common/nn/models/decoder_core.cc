@@ -110,7 +110,10 @@ Status DecoderCore::Load(const bundle::Bundle& bundle, Kind kind,
                            Linear::Load(bundle, p + "refine_final_layer1", c.nfeats, d));
   }
 
-  if (precision == ops::Precision::kBf16) ConvertWeightsToBf16(bundle);
+  if (precision == ops::Precision::kBf16) {
+    LODGE_RETURN_IF_ERROR(ops::CheckPrecisionSupported(precision));
+    ConvertWeightsToBf16(bundle);
+  }
 
   // The unconditional context: null_cond_embed as the music tokens, null_cond_hidden as the
   // FiLM addend (the pooled projection of null_cond_embed is kept for the observer only).

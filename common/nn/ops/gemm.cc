@@ -359,6 +359,25 @@ std::string GemmFingerprint(Precision precision, GemmBackend backend) {
   return i.backend + "-" + i.version + "/" + i.isa + "/" + i.precision;
 }
 
+Status CheckPrecisionSupported(Precision precision, GemmBackend backend) {
+  if (precision == Precision::kFp32) return OkStatus();
+  const GemmInfo info = DescribeGemm(precision, backend);
+  const std::string what = std::string("precision ") + PrecisionName(precision) + " is not " +
+                           "available with " + info.backend + " " + info.version + " on this " +
+                           "CPU (kernel ISA " + info.isa + ")";
+  if (backend != GemmBackend::kOneDnn) return InvalidArgumentError(what + ": use fp32");
+  try {  // the smallest bf16 matmul: creating its primitive descriptor fails where unsupported
+    using dt = dnnl::memory::data_type;
+    const dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+    const dnnl::memory::desc a({1, 1}, dt::bf16, {1, 1});
+    const dnnl::memory::desc c({1, 1}, dt::f32, {1, 1});
+    const dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(a, a, c), engine);
+  } catch (const dnnl::error&) {
+    return InvalidArgumentError(what + " (oneDNN has no bf16 matmul below AVX-512): use fp32");
+  }
+  return OkStatus();
+}
+
 void PinLibraryThreadsToOne() { omp_set_num_threads(1); }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) {

@@ -66,6 +66,11 @@ GemmInfo DescribeGemm(Precision precision, GemmBackend backend = GemmBackend::kO
 // One line for READY / `lodge workers` / job JSON: "onednn-2.6.3/avx512_core_bf16/fp32".
 std::string GemmFingerprint(Precision precision, GemmBackend backend = GemmBackend::kOneDnn);
 
+// OkStatus when `precision` runs on this CPU with `backend`; else an error naming the precision,
+// the library and the dispatched ISA (oneDNN 2.6.3 has no bf16 matmul below AVX-512; the
+// Eigen backend has no bf16). Checked by the networks' Load before any GEMM runs.
+Status CheckPrecisionSupported(Precision precision, GemmBackend backend = GemmBackend::kOneDnn);
+
 // The GEMM library runs single-threaded on the calling thread (oneDNN's OpenMP team of 1).
 // Called by every IntraOpPool thread and by GemmWorkspace for its creating thread.
 void PinLibraryThreadsToOne();
