@@ -66,6 +66,11 @@ GemmInfo DescribeGemm(Precision precision, GemmBackend backend = GemmBackend::kO
 // One line for READY / `lodge workers` / job JSON: "onednn-2.6.3/avx512_core_bf16/fp32".
 std::string GemmFingerprint(Precision precision, GemmBackend backend = GemmBackend::kOneDnn);
 
+// OkStatus when `precision` runs on this CPU with `backend`; else an error naming the precision,
+// the library and the dispatched ISA (oneDNN 2.6.3 has no bf16 matmul below AVX-512; the
+// Eigen backend has no bf16). Checked by the networks' Load before any GEMM runs.
+Status CheckPrecisionSupported(Precision precision, GemmBackend backend = GemmBackend::kOneDnn);
+
 // The GEMM library runs single-threaded on the calling thread (oneDNN's OpenMP team of 1).
 // Called by every IntraOpPool thread and by GemmWorkspace for its creating thread.
 void PinLibraryThreadsToOne();
@@ -109,6 +114,13 @@ void GemmABtInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, flo
                    int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot);
 void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
                   int64_t m, int64_t n, int64_t k, bool accumulate, GemmWorkspace& ws, int slot);
+
+// The same on bf16 operands (fp32 accumulation and output; oneDNN only): attention's products
+// in bf16 precision (ops/attention.h).
+void GemmABtInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
+                   int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot);
+void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
+                  int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot);
 
 // y (m, w.out) = x (m, w.in) W^T + bias (w.out) [GELU]; bf16 when `precision` is kBf16 (then
 // w.bf16 must be set). y must not alias x.
