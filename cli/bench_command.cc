@@ -507,10 +507,11 @@ Status RunBench(const BenchFlags& f) {
     const json& m = j["must_show"];
     std::printf("\n| must show (issue 10) | measured | target |\n|---|---|---|\n");
     for (const auto& [name, v] : m["dance_s"].items()) {
-      const std::string target = m["dance_target_s"].contains(name)
-                                     ? Fmt("<= %.0f s", m["dance_target_s"][name].get<double>())
-                                     : std::string("");
-      std::printf("| dance, %s | %.2f s | %s |\n", name.c_str(), v.get<double>(), target.c_str());
+      char target[32] = "";
+      if (m["dance_target_s"].contains(name)) {
+        std::snprintf(target, sizeof target, "<= %.0f s", m["dance_target_s"][name].get<double>());
+      }
+      std::printf("| dance, %s | %.2f s | %s |\n", name.c_str(), v.get<double>(), target);
     }
     for (const auto& [name, v] : m["local_forward_share_of_ceiling"].items()) {
       std::printf("| local forward share of ceiling, %s, %d threads | %.0f %% | >= %.0f %% |\n",
