@@ -10,7 +10,8 @@
 // "STARTED <job> <window> <attempt>" on stdout from it); block_window makes the executor wait
 // for cancellation on that window (a worker "mid-segment"); fail_window makes it fail (retryable).
 //
-// Thread safety: immutable after construction, except that hooks run on compute threads.
+// Thread safety: immutable after construction, except that hooks run on compute threads and
+// FakeExecutor::block_window may change at any time.
 #ifndef LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_
 #define LODGE_TESTS_CLUSTER_FAKE_PIPELINE_H_
 
@@ -77,7 +78,8 @@ class FakeExecutor : public worker::SegmentExecutor {
   std::function<void(const v1::SegmentTask&)> on_start;
   // Called when a blocked window returns because it was cancelled.
   std::function<void(const v1::SegmentTask&)> on_cancelled;
-  int block_window = -1;
+  // Atomic: a test may change it while compute threads run (TSan found the race).
+  std::atomic<int> block_window{-1};
   bool block_first_attempt_only = false;  // block_window blocks attempt 1 only
   int fail_window = -1;
   std::string numerics_value = "isa=fake;precision=fp32;libs=worker";  // "" = an old worker
