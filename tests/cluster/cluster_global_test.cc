@@ -56,11 +56,10 @@ TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
                                       dir_ + "/real-worker-" + placement + ".log",
                                       {"--threads", std::to_string(i + 1)}));
     }
-    const std::string job = SubmitWaitGet(ep, song, dir_ + "/got-" + placement);
+    const std::string got_dir = dir_ + "/got-" + placement;
+    const std::string job = SubmitWaitGet(ep, song, got_dir);
     ASSERT_FALSE(job.empty());
-    auto got = ReadFileBytes(dir_ + "/got-" + placement + "/song1300.npy");
-    ASSERT_TRUE(got.ok()) << got.status().ToString();
-    EXPECT_EQ(*got, song.generated) << "cluster output differs from lodge generate";
+    ASSERT_NO_FATAL_FAILURE(ExpectGotMatchesGenerate(song, got_dir));
     // Where the global windows ran: as worker tasks (attempt rows -1, -2) only with `workers`.
     auto store = coordinator::JobStore::Open(db);
     ASSERT_TRUE(store.ok());
@@ -68,12 +67,7 @@ TEST_F(ClusterGlobalTest, BothPlacementsAndLodgeGenerateGiveTheSameBytes) {
     const std::vector<coordinator::AttemptRow> attempts = *(*store)->LoadAttempts(job);
     for (const auto& at : attempts) global_attempts += at.idx < 0 ? 1 : 0;
     EXPECT_EQ(global_attempts, placement == "workers" ? 2 : 0);
-    coordinator->Signal(SIGTERM);
-    EXPECT_EQ(coordinator->Wait(10000), 0);
-    for (auto& p : procs) {
-      p->Signal(SIGTERM);
-      EXPECT_EQ(p->Wait(10000), 0);
-    }
+    StopCleanly(*coordinator, procs);
   }
 }
 

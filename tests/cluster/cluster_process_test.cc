@@ -310,15 +310,8 @@ TEST_F(ClusterProcessTest, ProductClusterMatchesLodgeGenerateByteForByte) {
     }
     const std::string got_dir = dir_ + "/got" + std::to_string(workers);
     ASSERT_FALSE(SubmitWaitGet(ep, song, got_dir).empty());
-    auto got = ReadFileBytes(got_dir + "/song1300.npy");
-    ASSERT_TRUE(got.ok()) << got.status().ToString();
-    EXPECT_EQ(*got, song.generated) << "cluster output differs from lodge generate";
-    coordinator->Signal(SIGTERM);
-    EXPECT_EQ(coordinator->Wait(10000), 0);
-    for (auto& p : procs) {
-      p->Signal(SIGTERM);
-      EXPECT_EQ(p->Wait(10000), 0);
-    }
+    ASSERT_NO_FATAL_FAILURE(ExpectGotMatchesGenerate(song, got_dir));
+    StopCleanly(*coordinator, procs);
   }
 }
 

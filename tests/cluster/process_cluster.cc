@@ -1,6 +1,7 @@
 #include "tests/cluster/process_cluster.h"
 
 #include <chrono>
+#include <csignal>
 
 #include "common/base/file_util.h"
 #include "common/pipeline/generate.h"
@@ -248,6 +249,23 @@ std::string ProcessClusterTest::SubmitWaitGet(const Endpoints& ep, const RealSon
   std::tie(rc, out) = Lodge({"get", job, "-o", got_dir, "--coordinator", ep.clients});
   EXPECT_EQ(rc, 0) << out;
   return job;
+}
+
+void ProcessClusterTest::ExpectGotMatchesGenerate(const RealSong& song,
+                                                  const std::string& got_dir) {
+  auto got = ReadFileBytes(got_dir + "/song1300.npy");
+  ASSERT_TRUE(got.ok()) << got.status().ToString();
+  EXPECT_EQ(*got, song.generated) << "cluster output differs from lodge generate";
+}
+
+void ProcessClusterTest::StopCleanly(Subprocess& coordinator,
+                                     std::vector<std::unique_ptr<Subprocess>>& workers) {
+  coordinator.Signal(SIGTERM);
+  EXPECT_EQ(coordinator.Wait(10000), 0);
+  for (auto& w : workers) {
+    w->Signal(SIGTERM);
+    EXPECT_EQ(w->Wait(10000), 0);
+  }
 }
 
 }  // namespace lodge::testing

@@ -80,6 +80,10 @@ class ProcessClusterTest : public ::testing::Test {
   // `lodge submit song.features --steps 2 --seed 9` (the flags of song.generated), `lodge wait`
   // and `lodge get -o got_dir`: the job id; a non-zero exit fails the test.
   std::string SubmitWaitGet(const Endpoints& ep, const RealSong& song, const std::string& got_dir);
+  // got_dir/song1300.npy (what SubmitWaitGet fetched) equals song.generated, byte for byte.
+  void ExpectGotMatchesGenerate(const RealSong& song, const std::string& got_dir);
+  // SIGTERM to the coordinator, then to each worker; each must exit 0 within 10 s.
+  void StopCleanly(Subprocess& coordinator, std::vector<std::unique_ptr<Subprocess>>& workers);
   std::vector<coordinator::AttemptRow> Attempts(const std::string& job);
   // The text of a file the test's processes wrote (their stderr logs), "" if none.
   std::string FileText(const std::string& path);
