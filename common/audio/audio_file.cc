@@ -21,11 +21,29 @@ struct SndfileCloser {
 };
 using SndfilePtr = std::unique_ptr<SNDFILE, SndfileCloser>;
 
-// Frames read per sf_readf_float call when the header's frame count is unknown or large.
-constexpr sf_count_t kReadChunkFrames = 1 << 16;
-// Frames per chunk when decoding to mono (small: the chunk buffer is fresh memory per part,
+// Values (frames * channels) read per sf_readf_float call when decoding interleaved; a chunk
+// holds at least one frame.
+constexpr sf_count_t kReadChunkValues = 1 << 17;
+// Values per chunk when decoding to mono (small: the chunk buffer is fresh memory per part,
 // and a first-touch 4 KiB page costs ~15 us here).
-constexpr sf_count_t kMonoChunkFrames = 1 << 13;
+constexpr sf_count_t kMonoChunkValues = 1 << 14;
+
+sf_count_t ChunkFrames(bool mono, int channels) {
+  return std::max<sf_count_t>(1, (mono ? kMonoChunkValues : kReadChunkValues) / channels);
+}
+
+// The header's frame count is a claim: a few hostile bytes can announce hours of audio. It is
+// trusted to size buffers only once the stream shows it holds that many frames, i.e. the last
+// claimed frame decodes (one seek; libsndfile's FLAC and Vorbis seeks bisect the stream).
+bool LastFrameDecodes(const std::string& path, sf_count_t frames) {
+  SF_INFO info;
+  std::memset(&info, 0, sizeof info);
+  SndfilePtr file(sf_open(path.c_str(), SFM_READ, &info));
+  if (!file || !info.seekable || info.frames != frames || info.channels <= 0) return false;
+  if (sf_seek(file.get(), frames - 1, SEEK_SET) != frames - 1) return false;
+  std::vector<float> last(static_cast<size_t>(info.channels));
+  return sf_readf_float(file.get(), last.data(), 1) == 1 && sf_error(file.get()) == SF_ERR_NO_ERROR;
+}
 // Below this many frames a parallel decode is not worth a second open.
 constexpr sf_count_t kMinParallelFrames = 1 << 18;
 
@@ -68,11 +86,11 @@ bool DecodeRange(const std::string& path, sf_count_t begin, sf_count_t end, int 
   SndfilePtr file(sf_open(path.c_str(), SFM_READ, &info));
   if (!file || info.channels != channels) return false;
   if (begin > 0 && sf_seek(file.get(), begin, SEEK_SET) != begin) return false;
-  std::vector<float> chunk(mono ? static_cast<size_t>(kMonoChunkFrames) * channels : 0);
+  const sf_count_t chunk_frames = ChunkFrames(mono, channels);
+  std::vector<float> chunk(mono ? static_cast<size_t>(chunk_frames) * channels : 0);
   sf_count_t pos = begin;
   while (pos < end) {
-    const sf_count_t want =
-        std::min<sf_count_t>(mono ? kMonoChunkFrames : kReadChunkFrames, end - pos);
+    const sf_count_t want = std::min<sf_count_t>(chunk_frames, end - pos);
     if (mono) {
       const sf_count_t got = sf_readf_float(file.get(), chunk.data(), want);
       if (got != want) return false;
@@ -113,6 +131,10 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
     return DataLossError("cannot decode audio file " + path + ": " + sf_strerror(nullptr));
   }
   if (info.channels <= 0) return InvalidArgumentError("audio file " + path + " has no channels");
+  if (info.channels > options.max_channels) {
+    return InvalidArgumentError("audio file " + path + " has " + std::to_string(info.channels) +
+                                " channels > limit " + std::to_string(options.max_channels));
+  }
   if (info.samplerate <= 0) {
     return InvalidArgumentError("audio file " + path + " has an invalid sample rate " +
                                 std::to_string(info.samplerate));
@@ -124,12 +146,13 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
   out.channels = mono ? 1 : info.channels;
   if (source_channels != nullptr) *source_channels = info.channels;
   const int64_t width = mono ? 1 : info.channels;  // stored values per frame
-  const bool known_length = info.frames > 0 && info.frames < SF_COUNT_MAX;
-  if (known_length && info.frames > options.max_frames) {
+  const bool claims_length = info.frames > 0 && info.frames < SF_COUNT_MAX;
+  if (claims_length && info.frames > options.max_frames) {
     return ResourceExhaustedError("audio file " + path +
                                   " is too long: " + std::to_string(info.frames) +
                                   " frames > limit " + std::to_string(options.max_frames));
   }
+  const bool known_length = claims_length && LastFrameDecodes(path, info.frames);
   if (known_length && options.num_threads > 1 && info.seekable && SeekIsExact(info.format) &&
       info.frames >= kMinParallelFrames) {
     const int parts = std::min<int>(options.num_threads, 8);
@@ -146,7 +169,7 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
   }
   if (known_length) ReserveHuge(out.samples, static_cast<size_t>(info.frames * width));
 
-  const sf_count_t chunk_frames = mono ? kMonoChunkFrames : kReadChunkFrames;
+  const sf_count_t chunk_frames = ChunkFrames(mono, info.channels);
   std::vector<float> chunk(static_cast<size_t>(chunk_frames) * info.channels);
   int64_t total = 0;
   while (true) {
@@ -171,7 +194,7 @@ StatusOr<AudioBuffer> Decode(const std::string& path, const DecodeOptions& optio
                          " frames: " + sf_error_number(err));
   }
   if (total == 0) return DataLossError("audio file " + path + " contains no audio samples");
-  if (known_length && total < info.frames) {
+  if (claims_length && total < info.frames) {
     GetLogger("features")
         ->warn("audio file {}: stream ended after {} of {} frames (truncated?)", path, total,
                static_cast<int64_t>(info.frames));

@@ -50,6 +50,9 @@ struct DecodeOptions {
   // absurd or corrupt headers and out-of-memory, not a format limit. Default: 1 hour at 96 kHz
   // (a 20-minute 44.1 kHz song is 53M frames).
   int64_t max_frames = int64_t{3600} * 96000;
+  // Refuse files with more channels than this (a song has 1-8; libsndfile accepts up to 1024,
+  // and a 1024-channel header on a few bytes would otherwise size every buffer by it).
+  int max_channels = 64;
   // Decode with this many threads, each opening the file and seeking to its part. Used only
   // for formats whose seeking is sample-exact in libsndfile (WAV/AIFF/CAF PCM and float, FLAC,
   // Ogg/Vorbis: checked bit for bit against the sequential decode in tests); other formats

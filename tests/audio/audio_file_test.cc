@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <sndfile.h>
+#include <sys/resource.h>
 
 #include <cmath>
 #include <cstring>
@@ -161,6 +162,65 @@ bool WriteWith(const std::string& path, int format, const std::vector<float>& v,
   }
   sf_close(f);
   return true;
+}
+
+// Peak resident memory of this process so far, in MiB (a high-water mark).
+double PeakRssMib() {
+  struct rusage u;
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;  // ru_maxrss: KiB on Linux
+}
+
+// A FLAC header is a claim: these 1,000 real frames announce 150M (fuzz.audio found it: the
+// decoder zero-filled 600 MB for the parallel decode before reading a byte of audio). The claim
+// may size buffers only once the last claimed frame decodes; here it does not, so the decode
+// reports the real prefix (or a DataLoss naming the file) and memory stays that of 1,000 frames.
+TEST(AudioFile, HeaderClaimOfHoursOnAFewBytesAllocatesNothingForIt) {
+  const std::string path = testing::ScratchDir() + "/claim.flac";
+  const auto v = Sine(1000, 1, 16000, 440);
+  ASSERT_TRUE(WriteWith(path, SF_FORMAT_FLAC | SF_FORMAT_PCM_16, v, 1, 16000));
+  auto bytes = ReadFileBytes(path);
+  ASSERT_TRUE(bytes.ok());
+  // STREAMINFO (FLAC format spec): "fLaC", a 4-byte block header, then at byte 18 a big-endian
+  // 64-bit field of 20 bits rate, 3 bits channels - 1, 5 bits bits - 1, 36 bits total samples.
+  ASSERT_GT(bytes->size(), 26u);
+  ASSERT_EQ(std::string(reinterpret_cast<const char*>(bytes->data()), 4), "fLaC");
+  uint64_t field = 0;
+  for (int i = 0; i < 8; ++i) field = field << 8 | (*bytes)[18 + i];
+  ASSERT_EQ(field & ((uint64_t{1} << 36) - 1), 1000u);
+  constexpr uint64_t kClaimedFrames = 150000000;
+  field = (field & ~((uint64_t{1} << 36) - 1)) | kClaimedFrames;
+  for (int i = 7; i >= 0; --i, field >>= 8) (*bytes)[18 + i] = static_cast<uint8_t>(field & 0xff);
+  ASSERT_TRUE(WriteFileAtomically(path, bytes->data(), bytes->size()).ok());
+
+  DecodeOptions o;
+  o.num_threads = 2;  // the parallel path sized its buffer by the header
+  const double before = PeakRssMib();
+  auto interleaved = DecodeFile(path, o);
+  if (interleaved.ok()) {
+    EXPECT_EQ(interleaved->frames(), 1000);
+  } else {
+    ExpectErrorNamingFile(interleaved.status(), path, StatusCode::kDataLoss);
+  }
+  auto mono = DecodeMono(path, o);
+  if (mono.ok()) {
+    EXPECT_EQ(mono->samples.size(), 1000u);
+  } else {
+    ExpectErrorNamingFile(mono.status(), path, StatusCode::kDataLoss);
+  }
+  EXPECT_LT(PeakRssMib() - before, 64.0) << "the header's 150M frames were allocated";
+}
+
+TEST(AudioFile, TooManyChannelsIsInvalidArgument) {
+  const std::string path = testing::ScratchDir() + "/wide.wav";
+  const auto v = Sine(100, 65, 8000, 100);
+  ASSERT_TRUE(WriteWavFile(path, v.data(), 100, 65, 8000).ok());
+  const Status st = DecodeFile(path).status();
+  ExpectErrorNamingFile(st, path, StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("65 channels"), std::string::npos) << st.ToString();
+  DecodeOptions o;
+  o.max_channels = 65;
+  EXPECT_TRUE(DecodeFile(path, o).ok());
 }
 
 // Each compressed format libsndfile >= 1.1 handles decodes to about the right length and
