@@ -533,15 +533,19 @@ void RegisterList(CLI::App& app) {
     auto fetch = [&]() -> StatusOr<std::vector<v1::JobInfo>> {
       v1::ClientRequest req;
       req.mutable_list();
-      LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, (*s)->client->Call(req));
       const double now = NowUnix();
       std::vector<v1::JobInfo> out;
-      for (const v1::JobInfo& j : reply.list().jobs()) {
-        if (!states.empty() && std::find(states.begin(), states.end(), j.state()) == states.end())
-          continue;
-        if (f->since_ms > 0 && now - j.created_unix() > f->since_ms / 1000.0) continue;
-        out.push_back(j);
-      }
+      // Every page, oldest first (the coordinator bounds each reply; ListRequest).
+      do {
+        LODGE_ASSIGN_OR_RETURN(v1::ClientReply reply, (*s)->client->Call(req));
+        for (const v1::JobInfo& j : reply.list().jobs()) {
+          if (!states.empty() && std::find(states.begin(), states.end(), j.state()) == states.end())
+            continue;
+          if (f->since_ms > 0 && now - j.created_unix() > f->since_ms / 1000.0) continue;
+          out.push_back(j);
+        }
+        req.mutable_list()->set_page_token(reply.list().next_page_token());
+      } while (!req.list().page_token().empty());
       if (f->limit > 0 && out.size() > static_cast<size_t>(f->limit)) {
         out.erase(out.begin(), out.end() - f->limit);  // the list is oldest first: keep the newest
       }

@@ -20,6 +20,7 @@
 #include "coordinator/background_pool.h"
 #include "coordinator/finish_job.h"
 #include "coordinator/job_store.h"
+#include "coordinator/list_page.h"
 #include "coordinator/metrics.h"
 #include "coordinator/shared_input.h"
 #include "coordinator/store_lock.h"
@@ -532,12 +533,13 @@ void Coordinator::Server::HandleClientEnvelope(const std::string& id, const std:
       *reply.mutable_status()->mutable_job() = *info;
       break;
     }
-    case v1::ClientRequest::kList:
-      for (auto& info : scheduler_->List(capacity)) {
-        AddServerFields(&info);
-        *reply.mutable_list()->add_jobs() = std::move(info);
-      }
+    case v1::ClientRequest::kList: {
+      Status listed = FillListPage(
+          *scheduler_, capacity, req.list(), opt().max_message_bytes,
+          [this](v1::JobInfo* info) { AddServerFields(info); }, reply.mutable_list());
+      if (!listed.ok()) return ReplyClient(id, reply, listed);
       break;
+    }
     case v1::ClientRequest::kCancel: {
       auto info = scheduler_->Cancel(req.cancel().job_id(), registry_);
       if (!info.ok()) return ReplyClient(id, reply, info.status());

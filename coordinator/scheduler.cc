@@ -722,13 +722,34 @@ StatusOr<v1::JobInfo> Scheduler::Info(const std::string& job_id, int total_capac
 }
 
 std::vector<v1::JobInfo> Scheduler::List(int total_capacity) const {
+  bool more = false;
+  return ListPage(total_capacity, std::nullopt, jobs_.size(), &more);
+}
+
+std::vector<v1::JobInfo> Scheduler::ListPage(int total_capacity,
+                                             const std::optional<ListKey>& after, size_t limit,
+                                             bool* more) const {
+  const auto before = [](double ca, const std::string& ia, double cb, const std::string& ib) {
+    return ca != cb ? ca < cb : ia < ib;
+  };
   std::vector<const Job*> jobs;
-  for (const auto& [id, job] : jobs_) jobs.push_back(&job);
-  std::sort(jobs.begin(), jobs.end(), [](const Job* a, const Job* b) {
-    return a->row.created_unix != b->row.created_unix ? a->row.created_unix < b->row.created_unix
-                                                      : a->row.id < b->row.id;
-  });
+  for (const auto& [id, job] : jobs_) {
+    if (after && !before(after->created_unix, after->id, job.row.created_unix, job.row.id))
+      continue;
+    jobs.push_back(&job);
+  }
+  const auto order = [&](const Job* a, const Job* b) {
+    return before(a->row.created_unix, a->row.id, b->row.created_unix, b->row.id);
+  };
+  *more = jobs.size() > limit;
+  if (*more) {
+    std::nth_element(jobs.begin(), jobs.begin() + static_cast<std::ptrdiff_t>(limit), jobs.end(),
+                     order);
+    jobs.resize(limit);
+  }
+  std::sort(jobs.begin(), jobs.end(), order);
   std::vector<v1::JobInfo> out;
+  out.reserve(jobs.size());
   for (const Job* j : jobs) out.push_back(ToInfo(*j, total_capacity));
   return out;
 }

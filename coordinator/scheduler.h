@@ -154,7 +154,16 @@ class Scheduler {
   StatusOr<bool> Retry(const std::string& job_id);
 
   StatusOr<v1::JobInfo> Info(const std::string& job_id, int total_capacity) const;
+  // Every job, oldest first (created_unix, then id).
   std::vector<v1::JobInfo> List(int total_capacity) const;
+  // The same order, a page: at most `limit` jobs that come after the key (created_unix, id)
+  // `after` (nullopt: from the first job). *more: whether jobs remain after the page.
+  struct ListKey {
+    double created_unix = 0;
+    std::string id;
+  };
+  std::vector<v1::JobInfo> ListPage(int total_capacity, const std::optional<ListKey>& after,
+                                    size_t limit, bool* more) const;
   StatusOr<std::string> OutputPath(const std::string& job_id) const;
   // Segment cancellations to send: (worker identity, segment).
   std::vector<std::pair<std::string, v1::SegmentRef>> TakeCancels();

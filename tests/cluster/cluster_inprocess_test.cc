@@ -196,6 +196,71 @@ TEST(ClusterTest, QueuedJobShowsItsGlobalStageProgressAndItsStart) {
   EXPECT_EQ(w->workers().workers(0).address(), "127.0.0.1");
 }
 
+// `lodge list` over more jobs than one reply may carry: before paging, the whole list passed
+// the message limit and the coordinator answered "reply too large" (fuzz.coordinator found it;
+// a studio's coordinator reaches it after months of jobs). Pages are bounded by the limit and by
+// page_size, and walking them yields every job once, oldest first.
+TEST(ClusterTest, ListPagesThroughMoreJobsThanOneReplyHolds) {
+  InProcessCluster cluster;
+  coordinator::CoordinatorOptions tweak;
+  tweak.max_message_bytes = 64 << 10;
+  ASSERT_TRUE(cluster.StartCoordinator(&tweak).ok());
+  auto client = cluster.Client();
+  constexpr int kJobs = 150;
+  std::vector<std::string> submitted;
+  for (int i = 0; i < kJobs; ++i) {
+    // ~1 KiB of song name per job: 150 jobs are ~150 KiB of JobInfo, 64 KiB allowed.
+    const std::string song = "song " + std::to_string(i) + " " + std::string(1000, 'x');
+    submitted.push_back(Submit(*client, FakeSpec(song, 300, 1000 + i)));
+    ASSERT_FALSE(submitted.back().empty());
+  }
+  v1::ClientRequest req;
+  req.mutable_list();
+  std::vector<std::string> listed;
+  int pages = 0;
+  double last_created = 0;
+  do {
+    auto reply = client->Call(req);
+    ASSERT_TRUE(reply.ok()) << reply.status().ToString();
+    ASSERT_TRUE(reply->has_list());
+    EXPECT_LE(reply->ByteSizeLong(), tweak.max_message_bytes);
+    EXPECT_GT(reply->list().jobs_size(), 0);
+    for (const v1::JobInfo& j : reply->list().jobs()) {
+      EXPECT_GE(j.created_unix(), last_created);
+      last_created = j.created_unix();
+      listed.push_back(j.job_id());
+    }
+    ++pages;
+    ASSERT_LT(pages, kJobs) << "the pages do not end";
+    req.mutable_list()->set_page_token(reply->list().next_page_token());
+  } while (!req.list().page_token().empty());
+  EXPECT_GE(pages, 3);
+  std::vector<std::string> sorted_listed = listed, sorted_submitted = submitted;
+  std::sort(sorted_listed.begin(), sorted_listed.end());
+  std::sort(sorted_submitted.begin(), sorted_submitted.end());
+  EXPECT_EQ(sorted_listed, sorted_submitted) << "every job exactly once";
+
+  v1::ClientRequest small;
+  small.mutable_list()->set_page_size(7);
+  auto seven = client->Call(small);
+  ASSERT_TRUE(seven.ok()) << seven.status().ToString();
+  EXPECT_EQ(seven->list().jobs_size(), 7);
+  EXPECT_EQ(seven->list().jobs(0).job_id(), listed[0]);
+  EXPECT_FALSE(seven->list().next_page_token().empty());
+
+  const std::vector<std::string> bad_tokens = {"garbage", "nan:j1", "12:", "1x:j1",
+                                               std::string(300, '1') + ":j1"};
+  for (const std::string& bad : bad_tokens) {
+    v1::ClientRequest r;
+    r.mutable_list()->set_page_token(bad);
+    auto refused = client->Call(r);
+    ASSERT_FALSE(refused.ok()) << bad;
+    EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument) << refused.status().ToString();
+    EXPECT_NE(refused.status().message().find("page_token"), std::string::npos)
+        << refused.status().ToString();
+  }
+}
+
 TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   Events events;  // before the cluster: its workers call Push until it is destroyed
   InProcessCluster cluster;

@@ -184,7 +184,9 @@ class CoordinatorRig {
   void SyncClient(Status* first_error) {
     v1::ClientRequest sync;
     sync.set_request_id(kSyncRequestId);
-    sync.mutable_list();
+    // One job at most: the reply stays small however many jobs the inputs submitted (a full
+    // list of thousands passed the rig's 1 MiB limit and was answered with an error).
+    sync.mutable_list()->set_page_size(1);
     SendProto(client_, nullptr, sync);
     const auto deadline = std::chrono::steady_clock::now() + kSyncTimeout;
     std::vector<zmq::message_t> parts;
