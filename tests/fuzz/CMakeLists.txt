@@ -31,6 +31,9 @@ endif()
 
 if(LODGE_BUILD_FUZZERS)
   set(LODGE_FUZZ_SECONDS 30 CACHE STRING "lodge: seconds per fuzzer in the `fuzz` CTest label")
+  # A fixed seed makes a CI run's inputs the same as a run by hand with the same seed (a finding
+  # reproduces with the command ctest prints); 0 lets libFuzzer pick one (long runs by hand).
+  set(LODGE_FUZZ_SEED 1 CACHE STRING "lodge: libFuzzer -seed of the `fuzz` label (0: random)")
   # name -> entry function (fuzz_targets.h).
   set(_fuzz_targets
     pickle=FuzzPickle torch_file=FuzzTorchFile safetensors=FuzzSafetensors npy=FuzzNpy
@@ -53,7 +56,7 @@ if(LODGE_BUILD_FUZZERS)
     # 2 GiB RSS (libFuzzer's default) and 512 MiB per allocation: a small input that makes a
     # parser allocate more than that is a finding (size-limit before allocating).
     add_test(NAME fuzz.${name}
-      COMMAND fuzz_${name} -max_total_time=${LODGE_FUZZ_SECONDS} -rss_limit_mb=2048
+      COMMAND fuzz_${name} -seed=${LODGE_FUZZ_SEED} -max_total_time=${LODGE_FUZZ_SECONDS} -rss_limit_mb=2048
               -malloc_limit_mb=512 -timeout=20 -print_final_stats=1
               -artifact_prefix=${_artifacts}/${name}- "${_work}" "${_fuzz_dir}/corpus/${name}")
     set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz
