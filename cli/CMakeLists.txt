@@ -13,7 +13,7 @@ target_compile_definitions(lodge PRIVATE LODGE_VERSION="${PROJECT_VERSION}")
 target_include_directories(lodge PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(lodge PRIVATE
   CLI11::CLI11 nlohmann_json::nlohmann_json
-  lodge::base lodge::bundle lodge::convert lodge::features lodge::motion lodge::motion_export lodge::pipeline lodge::transport
+  lodge::base lodge::flags lodge::bundle lodge::convert lodge::features lodge::motion lodge::motion_export lodge::pipeline lodge::transport
   lodge::pipeline_wire
   lodge::local_cluster
   lodge_warnings lodge_options)

@@ -6,7 +6,8 @@
 //     `--json` is always a switch, every timeout is a duration ("30s", "500ms", "2m");
 //   - an old spelling keeps working for one release with a deprecation warning on stderr
 //     (AddDeprecatedAlias) or, where its meaning changed, fails with a message naming the new
-//     spelling (AddRemovedOption);
+//     spelling (AddRemovedOption); lodge-coordinator and lodge-worker follow the same rules
+//     (common/flags/flags.h);
 //   - allowed values are listed in the help and validated by CLI11 before any work starts.
 #ifndef LODGE_CLI_FLAG_CONVENTIONS_H_
 #define LODGE_CLI_FLAG_CONVENTIONS_H_
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "common/base/status.h"
+#include "common/flags/flags.h"
 
 namespace lodge::cli {
 
@@ -36,11 +38,15 @@ inline constexpr const char* kCommandsCluster = "Cluster work (a lodge-coordinat
 // (common/base/duration.h).
 // InvalidArgument naming `flag`.
 StatusOr<std::chrono::milliseconds> ParseDuration(const std::string& text, const std::string& flag);
-// "10s", "1500ms", "2m" (the shortest exact spelling).
-std::string FormatDuration(std::chrono::milliseconds d);
-// A CLI11 validator that turns a duration into its milliseconds count, so that the option can
-// be bound to an int64_t holding milliseconds. Use with ->type_name("DURATION").
-CLI::Validator DurationMs();
+// The shared part (common/flags/flags.h, also used by lodge-coordinator and lodge-worker):
+// FormatDuration, DurationMs (a CLI11 transform to a milliseconds count; use with
+// ->type_name("DURATION")), the deprecated / removed spellings.
+using ::lodge::flags::AddDeprecatedAlias;
+using ::lodge::flags::AddDeprecatedUnitAlias;
+using ::lodge::flags::AddRemovedOption;
+using ::lodge::flags::DurationMs;
+using ::lodge::flags::FormatDuration;
+using ::lodge::flags::WarnDeprecated;
 
 // The FineDance genre count (bundle local.num_genres of every released model); `lodge generate`
 // checks the loaded bundle's own count again.
@@ -49,35 +55,9 @@ inline constexpr int kFineDanceGenres = 16;
 // The genre names of the FineDance table, or an id in [0, 16): validated, kept as text.
 CLI::Validator GenreValidator();
 
-// Hidden `old_name` that sets `*target` like `new_name` does and prints
-// "lodge <cmd>: warning: <old_name> is deprecated; use <new_name>" on stderr once.
-template <typename T>
-CLI::Option* AddDeprecatedAlias(CLI::App* cmd, const std::string& old_name,
-                                const std::string& new_name, T* target);
-// Hidden `old_name` (taking a value) whose use fails with a usage error "<old_name> <message>".
-CLI::Option* AddRemovedOption(CLI::App* cmd, const std::string& old_name,
-                              const std::string& message);
-
 // --precision fp32|bf16 (nn::ops::Precision of the networks' GEMMs), in the Model group; shared
 // by generate and bench (lodge-worker has its own flag set).
 CLI::Option* AddPrecisionFlag(CLI::App* cmd, std::string* precision);
-
-// Prints the deprecation warning (used by AddDeprecatedAlias).
-void WarnDeprecated(const CLI::App* cmd, const std::string& old_name, const std::string& new_name);
-
-template <typename T>
-CLI::Option* AddDeprecatedAlias(CLI::App* cmd, const std::string& old_name,
-                                const std::string& new_name, T* target) {
-  CLI::Option* opt = cmd->add_option(old_name, *target, "deprecated: use " + new_name);
-  opt->group("");  // hidden
-  opt->check(CLI::Validator(
-      [cmd, old_name, new_name](std::string&) {
-        WarnDeprecated(cmd, old_name, new_name);
-        return std::string();
-      },
-      ""));
-  return opt;
-}
 
 }  // namespace lodge::cli
 

@@ -1,5 +1,6 @@
 # One library per folder (lodge_<folder>, alias lodge::<folder>). Order follows the link graph.
 add_subdirectory(base)       # status, npy, files, mmap, sha256, logging, ParallelFor, Clock
+add_subdirectory(flags)      # durations, deprecated spellings: the flags of lodge and the daemons
 add_subdirectory(random)     # counter-based noise generators (default Philox, parity ctrnorm-1)
 add_subdirectory(bundle)     # safetensors bundle loader, model config, tensor-name table
 add_subdirectory(convert)    # `lodge convert`: torch checkpoints -> bundles, random bundles

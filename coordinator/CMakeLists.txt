@@ -5,7 +5,7 @@ lodge_library(NAME coordinator
     coordinator_main.cc pipeline_backend.cc scheduler_counts.cc metrics.cc metrics_server.cc
     shared_input.cc store_lock.cc numerics_pin.cc retention.cc scheduler_global.cc
   PUBLIC_DEPS lodge::transport lodge::pipeline_wire lodge::pipeline lodge::motion_export CLI11::CLI11
-  PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS lodge::flags SQLite::SQLite3 nlohmann_json::nlohmann_json)
 
 add_executable(lodge-coordinator main.cc)
 target_link_libraries(lodge-coordinator PRIVATE lodge::coordinator lodge_warnings lodge_options)

@@ -1,7 +1,7 @@
 // Durations as people type them: "30s", "500ms", "1.5s", "2m", "1h", "7d"; "0" alone is zero,
 // any other value needs a unit. One parser for every flag that takes a time (the `lodge` CLI's
-// timeouts, cli/flag_conventions.h, and lodge-coordinator --keep-finished), so that a spelling
-// means the same everywhere.
+// timeouts and the daemons' heartbeats, deadlines and delays through common/flags/flags.h, and
+// lodge-coordinator --keep-finished), so that a spelling means the same everywhere.
 #ifndef LODGE_COMMON_BASE_DURATION_H_
 #define LODGE_COMMON_BASE_DURATION_H_
 
