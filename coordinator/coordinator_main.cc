@@ -10,6 +10,7 @@
 
 #include "common/base/duration.h"
 #include "common/base/logging.h"
+#include "common/flags/flags.h"
 #include "common/transport/signal_waiter.h"
 #include "coordinator/coordinator.h"
 #include "coordinator/metrics.h"
@@ -37,11 +38,15 @@ Status ParseKeepFinished(const std::string& text, SchedulerOptions* options) {
 
 int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   CoordinatorOptions opt;
-  CLI::App app{
-      "lodge-coordinator: runs the global stage, dispatches segments to workers, stitches"};
+  CLI::App app{"lodge-coordinator: runs the global stage, dispatches segments to workers, stitches",
+               "lodge-coordinator"};
   std::string model, curve_key, allow_workers, allow_clients, log_level = "info";
-  int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
-  double deadline_s = std::chrono::duration<double>(opt.scheduler.segment_deadline).count();
+  // Every time is a DURATION held as milliseconds (common/flags/flags.h); the old "-ms"/"-s"
+  // spellings set the same variables, with a deprecation warning.
+  constexpr std::chrono::milliseconds kMs{1}, kS{1000};
+  int64_t heartbeat_ms = opt.heartbeat_interval.count();
+  int64_t deadline_ms = opt.scheduler.segment_deadline.count();
+  int64_t numerics_wait_ms = opt.scheduler.numerics_wait.count();
   double max_message_mb = static_cast<double>(opt.max_message_bytes) / (1 << 20);
   app.add_option("--model", model, "model bundle (.safetensors from `lodge convert`)")
       ->required()
@@ -53,15 +58,21 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--store", opt.store_path, "SQLite job store")->capture_default_str();
   app.add_option("--output-dir", opt.scheduler.output_dir, "where stitched outputs are written")
       ->capture_default_str();
-  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  app.add_option("--heartbeat", heartbeat_ms, "heartbeat interval (500ms, 2s, ...)")
+      ->transform(flags::PositiveDurationMs())
+      ->type_name("DURATION")
+      ->default_str(flags::FormatDuration(opt.heartbeat_interval));
+  flags::AddDeprecatedUnitAlias(&app, "--heartbeat-ms", "--heartbeat DURATION", kMs, &heartbeat_ms);
   app.add_option("--liveness", opt.liveness, "missed heartbeats before a worker is evicted")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app.add_option("--segment-deadline-s", deadline_s, "seconds a segment may take before a retry")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  app.add_option("--segment-deadline", deadline_ms,
+                 "how long a segment may take before it is retried (10m, 1h, ...)")
+      ->transform(flags::PositiveDurationMs())
+      ->type_name("DURATION")
+      ->default_str(flags::FormatDuration(opt.scheduler.segment_deadline));
+  flags::AddDeprecatedUnitAlias(&app, "--segment-deadline-s", "--segment-deadline DURATION", kS,
+                                &deadline_ms);
   app.add_option("--max-attempts", opt.scheduler.max_attempts, "failed attempts before a job fails")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -84,14 +95,17 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();
   // Numerics (coordinator/numerics_pin.h): one worker fingerprint per job unless allowed.
-  double numerics_wait_s = std::chrono::duration<double>(opt.scheduler.numerics_wait).count();
   app.add_flag("--allow-mixed-numerics", opt.scheduler.allow_mixed_numerics,
                "let one job's windows run on workers with different numerics fingerprints "
                "(their outputs may then differ in the last bits from a one-worker run)");
-  app.add_option("--numerics-wait-s", numerics_wait_s,
-                 "seconds a job waits for a worker with its numerics before its status says so")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  app.add_option("--numerics-wait", numerics_wait_ms,
+                 "how long a job waits for a worker with its numerics before its status says so "
+                 "(30s, 2m, ...)")
+      ->transform(flags::PositiveDurationMs())
+      ->type_name("DURATION")
+      ->default_str(flags::FormatDuration(opt.scheduler.numerics_wait));
+  flags::AddDeprecatedUnitAlias(&app, "--numerics-wait-s", "--numerics-wait DURATION", kS,
+                                &numerics_wait_ms);
   // Retention (retention.cc): "7d" (a duration, common/base/duration.h) or "100" (a count).
   std::string keep_finished;
   app.add_option("--keep-finished", keep_finished,
@@ -126,10 +140,8 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   }
   opt.scheduler.global_on_workers = global_stage == "workers";
   opt.heartbeat_interval = std::chrono::milliseconds(heartbeat_ms);
-  opt.scheduler.numerics_wait =
-      std::chrono::milliseconds(static_cast<int64_t>(numerics_wait_s * 1000));
-  opt.scheduler.segment_deadline =
-      std::chrono::milliseconds(static_cast<int64_t>(deadline_s * 1000));
+  opt.scheduler.numerics_wait = std::chrono::milliseconds(numerics_wait_ms);
+  opt.scheduler.segment_deadline = std::chrono::milliseconds(deadline_ms);
   opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));
   // Absolute, so JobInfo.output_path names the file wherever the client runs.
   {

@@ -1,11 +1,15 @@
 #include "worker/worker_main.h"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <mutex>
 
 #include "common/base/logging.h"
+#include "common/flags/flags.h"
 #include "common/transport/signal_waiter.h"
 #include "worker/worker.h"
 
@@ -20,11 +24,14 @@ int WorkerMain(int argc, char** argv, const ExecutorFactory& make_executor) {
 
 int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_executor) {
   WorkerOptions opt;
-  CLI::App app{"lodge-worker: samples LODGE segments for a coordinator"};
+  CLI::App app{"lodge-worker: samples LODGE segments for a coordinator", "lodge-worker"};
   std::string model, server_key, key, log_level = "info", precision = "fp32";
-  int heartbeat_ms = static_cast<int>(opt.heartbeat_interval.count());
-  int reconnect_ms = static_cast<int>(opt.reconnect_initial.count());
-  int reconnect_max_ms = static_cast<int>(opt.reconnect_max.count());
+  // Every time is a DURATION held as milliseconds (common/flags/flags.h); the old "-ms"
+  // spellings set the same variables, with a deprecation warning.
+  constexpr std::chrono::milliseconds kMs{1};
+  int64_t heartbeat_ms = opt.heartbeat_interval.count();
+  int64_t reconnect_ms = opt.reconnect_initial.count();
+  int64_t reconnect_max_ms = opt.reconnect_max.count();
   double max_message_mb = static_cast<double>(opt.max_message_bytes) / (1 << 20);
   app.add_option("--connect", opt.coordinator_endpoint, "coordinator worker endpoint")
       ->required()
@@ -42,18 +49,26 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   app.add_option("--capacity", opt.capacity, "segments computed at once")
       ->capture_default_str()
       ->check(CLI::Range(1, 1024));
-  app.add_option("--heartbeat-ms", heartbeat_ms, "heartbeat interval")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  app.add_option("--heartbeat", heartbeat_ms, "heartbeat interval (500ms, 2s, ...)")
+      ->transform(flags::PositiveDurationMs())
+      ->type_name("DURATION")
+      ->default_str(flags::FormatDuration(opt.heartbeat_interval));
+  flags::AddDeprecatedUnitAlias(&app, "--heartbeat-ms", "--heartbeat DURATION", kMs, &heartbeat_ms);
   app.add_option("--liveness", opt.liveness, "missed heartbeats before reconnecting")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app.add_option("--reconnect-ms", reconnect_ms, "first reconnect delay (doubles)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  app.add_option("--reconnect-max-ms", reconnect_max_ms, "largest reconnect delay")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  app.add_option("--reconnect", reconnect_ms,
+                 "first reconnect delay; it doubles up to --reconnect-max (500ms, 1s, ...)")
+      ->transform(flags::PositiveDurationMs())
+      ->type_name("DURATION")
+      ->default_str(flags::FormatDuration(opt.reconnect_initial));
+  flags::AddDeprecatedUnitAlias(&app, "--reconnect-ms", "--reconnect DURATION", kMs, &reconnect_ms);
+  app.add_option("--reconnect-max", reconnect_max_ms, "largest reconnect delay (30s, 1m, ...)")
+      ->transform(flags::PositiveDurationMs())
+      ->type_name("DURATION")
+      ->default_str(flags::FormatDuration(opt.reconnect_max));
+  flags::AddDeprecatedUnitAlias(&app, "--reconnect-max-ms", "--reconnect-max DURATION", kMs,
+                                &reconnect_max_ms);
   app.add_option("--name", opt.name, "name shown by `lodge workers` (default host:pid)");
   bool no_global_tasks = false;
   app.add_flag("--no-global-tasks", no_global_tasks,

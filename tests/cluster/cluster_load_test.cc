@@ -48,7 +48,7 @@ TEST_F(LoadTest, TwoHundredJobsFromFourClientsAllFinish) {
   ASSERT_EQ(rc, 0) << out;
   Subprocess c({LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
                 "--clients-bind", "tcp://127.0.0.1:*", "--store", store_, "--output-dir",
-                dir_ + "/out", "--heartbeat-ms", "1000", "--log-level", "warn"},
+                dir_ + "/out", "--heartbeat", "1s", "--log-level", "warn"},
                dir_ + "/coordinator.log");
   auto line = c.ReadLineStartingWith("LISTENING ", 30000);
   ASSERT_TRUE(line.has_value());

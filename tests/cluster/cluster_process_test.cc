@@ -398,7 +398,7 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   Subprocess coordinator(
       {LODGE_COORDINATOR_BIN, "--model", bundle, "--workers-bind", "tcp://127.0.0.1:*",
        "--clients-bind", "tcp://127.0.0.1:*", "--store", dir_ + "/keys.db", "--output-dir",
-       dir_ + "/keys-out", "--heartbeat-ms", std::to_string(kHeartbeatMs)},
+       dir_ + "/keys-out", "--heartbeat", std::to_string(kHeartbeatMs) + "ms"},
       dir_ + "/keys-coordinator.log");
   auto line = coordinator.ReadLineStartingWith("LISTENING ", 30000);
   ASSERT_TRUE(line.has_value());
@@ -409,7 +409,7 @@ TEST_F(ClusterProcessTest, KeyframedSubmitAndGetExportsMatchLodgeGenerate) {
   for (int i = 0; i < 2; ++i) {
     procs.push_back(std::make_unique<Subprocess>(
         std::vector<std::string>{LODGE_WORKER_BIN, "--connect", ep.workers, "--model", bundle,
-                                 "--heartbeat-ms", std::to_string(kHeartbeatMs), "--name",
+                                 "--heartbeat", std::to_string(kHeartbeatMs) + "ms", "--name",
                                  "k" + std::to_string(i)},
         dir_ + "/keys-worker.log"));
   }

@@ -302,7 +302,7 @@ TEST_F(RetentionTest, KeepFinishedNeedsADurationOrACount) {
 // the first windows) finishes it byte-identical.
 TEST_F(RetentionTest, NumericsPinSurvivesACoordinatorRestart) {
   Endpoints ep;
-  auto c = StartCoordinator(&ep, "1", {"--numerics-wait-s", "0.2"});
+  auto c = StartCoordinator(&ep, "1", {"--numerics-wait", "200ms"});
   auto a = StartWorker(ep, "a", /*block_window=*/3);
   const std::string job = SubmitSong(ep);
   // Capacity 1: windows 0-2 are done by a before window 3 is dispatched to it.
@@ -312,7 +312,7 @@ TEST_F(RetentionTest, NumericsPinSurvivesACoordinatorRestart) {
   a->Signal(SIGKILL);
   EXPECT_EQ(a->Wait(kExitMs), 128 + SIGKILL);
   Endpoints same = ep;
-  c = StartCoordinator(&same, "2", {"--numerics-wait-s", "0.2"});
+  c = StartCoordinator(&same, "2", {"--numerics-wait", "200ms"});
   auto b = StartWorker(ep, "b", -1, "model-a",
                        {"LODGE_FAKE_NUMERICS=isa=other;precision=fp32;libs=worker"});
   const v1::JobInfo waiting = WatchUntil(

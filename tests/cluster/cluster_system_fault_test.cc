@@ -129,8 +129,8 @@ TEST_F(SystemFaultTest, NetworkCutBetweenWorkerAndCoordinatorEndsByteIdentical) 
   for (const std::string& a :
        {std::string(LODGE_FAKE_WORKER_BIN), std::string("--connect"), ep.workers,
         std::string("--model"), std::string("model-a"), std::string("--name"), std::string("w"),
-        std::string("--heartbeat-ms"), std::to_string(kHeartbeatMs), std::string("--reconnect-ms"),
-        std::string("100"), std::string("--reconnect-max-ms"), std::string("400")}) {
+        std::string("--heartbeat"), std::to_string(kHeartbeatMs) + "ms", std::string("--reconnect"),
+        std::string("100ms"), std::string("--reconnect-max"), std::string("400ms")}) {
     argv.push_back(a);
   }
   Subprocess w(argv, dir_ + "/worker-w.log",

@@ -51,8 +51,8 @@ std::unique_ptr<Subprocess> ProcessClusterTest::StartCoordinator(Endpoints* ep,
                                    store_,
                                    "--output-dir",
                                    dir_ + "/out",
-                                   "--heartbeat-ms",
-                                   std::to_string(kHeartbeatMs),
+                                   "--heartbeat",
+                                   std::to_string(kHeartbeatMs) + "ms",
                                    "--liveness",
                                    "3"};
   argv.insert(argv.end(), extra.begin(), extra.end());
@@ -73,12 +73,12 @@ std::unique_ptr<Subprocess> ProcessClusterTest::StartWorker(
                                    model,
                                    "--name",
                                    name,
-                                   "--heartbeat-ms",
-                                   std::to_string(kHeartbeatMs),
-                                   "--reconnect-ms",
-                                   "100",
-                                   "--reconnect-max-ms",
-                                   "400"};
+                                   "--heartbeat",
+                                   std::to_string(kHeartbeatMs) + "ms",
+                                   "--reconnect",
+                                   "100ms",
+                                   "--reconnect-max",
+                                   "400ms"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   return std::make_unique<Subprocess>(argv, dir_ + "/worker-" + name + ".log", env);
 }
@@ -210,8 +210,8 @@ std::unique_ptr<Subprocess> ProcessClusterTest::StartRealCoordinator(
                                    db,
                                    "--output-dir",
                                    out,
-                                   "--heartbeat-ms",
-                                   std::to_string(kHeartbeatMs)};
+                                   "--heartbeat",
+                                   std::to_string(kHeartbeatMs) + "ms"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Subprocess>(argv, log);
   // A real coordinator loads and hashes its bundle first.
@@ -229,8 +229,8 @@ std::unique_ptr<Subprocess> ProcessClusterTest::StartRealWorker(const Endpoints&
                                    ep.workers,
                                    "--model",
                                    song.bundle,
-                                   "--heartbeat-ms",
-                                   std::to_string(kHeartbeatMs),
+                                   "--heartbeat",
+                                   std::to_string(kHeartbeatMs) + "ms",
                                    "--name",
                                    name};
   argv.insert(argv.end(), extra.begin(), extra.end());
