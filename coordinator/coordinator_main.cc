@@ -123,15 +123,18 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    return flags::ExitForParseError(app, e);  // "lodge-coordinator: <what>", exit 2
   }
   InitLogging(ParseLogLevel(log_level));
   auto log = GetLogger("coordinator");
   // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
   // waiter sees them; what to stop is armed once it exists.
   transport::StopOnSignal signals([&](int sig) { log->info("signal {}: shutting down", sig); });
+  // "lodge-coordinator: <what>: <cause>", as `lodge` prints its errors: the status code name
+  // stays in the log (--log-level debug).
   auto fail = [&](const Status& st) {
-    std::fprintf(stderr, "lodge-coordinator: %s\n", st.ToString().c_str());
+    log->debug("lodge-coordinator: {}", st.ToString());
+    std::fprintf(stderr, "lodge-coordinator: %s\n", st.message().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
   if (!keep_finished.empty()) {

@@ -86,15 +86,18 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    return flags::ExitForParseError(app, e);  // "lodge-worker: <what>", exit 2
   }
   InitLogging(ParseLogLevel(log_level));
   // Block SIGTERM/SIGINT before any thread exists (model loading may start some), so only the
   // waiter sees them; what to stop is armed once it exists.
   transport::StopOnSignal signals(
       [&](int sig) { GetLogger("worker")->info("signal {}: handing back and stopping", sig); });
+  // "lodge-worker: <what>: <cause>", as `lodge` prints its errors: the status code name stays
+  // in the log (--log-level debug).
   auto fail = [&](const Status& st) {
-    std::fprintf(stderr, "lodge-worker: %s\n", st.ToString().c_str());
+    GetLogger("worker")->debug("lodge-worker: {}", st.ToString());
+    std::fprintf(stderr, "lodge-worker: %s\n", st.message().c_str());
     return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
   };
   opt.global_tasks = !no_global_tasks;

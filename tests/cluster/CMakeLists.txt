@@ -73,7 +73,7 @@ add_test(NAME cluster.lodge-coordinator.has_help
 add_test(NAME cluster.lodge-worker.has_help
   COMMAND ${_expect} 0 "--connect" $<TARGET_FILE:lodge-worker> --help)
 add_test(NAME cluster.lodge-worker.missing_model_fails
-  COMMAND ${_expect} 1 "lodge-worker: NOT_FOUND: --model /nonexistent.safetensors"
+  COMMAND ${_expect} 1 "^lodge-worker: --model /nonexistent.safetensors: "
           $<TARGET_FILE:lodge-worker> --connect tcp://127.0.0.1:1 --model /nonexistent.safetensors)
 # An unknown --log-level is a usage error (2) naming the flag and the allowed values, not a
 # silent info (issue #15); checked before the model is opened.

@@ -30,7 +30,7 @@ add_test(NAME deploy.coordinator.bad_metrics_bind_fails
           $<TARGET_FILE:lodge-coordinator>)
 set_tests_properties(deploy.coordinator.bad_metrics_bind_fails PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION
-    "lodge-coordinator: INVALID_ARGUMENT: --metrics-bind nope: expected HOST:PORT\nrc=2")
+    "lodge-coordinator: --metrics-bind nope: expected HOST:PORT\nrc=2")
 
 # Kubernetes manifests, compose file and Dockerfile against the binaries' --help and a running
 # coordinator's /metrics and /healthz.
