@@ -26,10 +26,13 @@ set_tests_properties(cli.features.writes_npy_and_json cli.features.missing_file_
   cli.features.bad_librosa_compat_fails PROPERTIES LABELS unit)
 
 # The user surface (issue #15): --help of every subcommand, global flags anywhere, old spellings,
-# durations, messages. Runs the built `lodge`; no coordinator, no model.
+# durations, messages. Runs the built `lodge`, and lodge-coordinator / lodge-worker for their
+# flags and messages only (each fails on a missing model before it listens or connects).
 lodge_test(NAME cli_surface_test
   SOURCES cli_surface_test.cc
   LIBS lodge::base
   LABELS unit)
-target_compile_definitions(cli_surface_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>")
-add_dependencies(cli_surface_test lodge)
+target_compile_definitions(cli_surface_test PRIVATE LODGE_CLI_PATH="$<TARGET_FILE:lodge>"
+  LODGE_COORDINATOR_PATH="$<TARGET_FILE:lodge-coordinator>"
+  LODGE_WORKER_PATH="$<TARGET_FILE:lodge-worker>")
+add_dependencies(cli_surface_test lodge lodge-coordinator lodge-worker)

@@ -2,7 +2,9 @@
 // flags, allowed values listed, required flags marked, no source-file paths), global flags after
 // the arguments, the old spelling of every renamed flag (a deprecation warning or a clear
 // error), durations, error lines "lodge <cmd>: <what>" without status code names, and the
-// motion warnings. Each case pins the exit code (cli/command.h) and the message.
+// motion warnings. The daemons (lodge-coordinator, lodge-worker) follow the same rules: time
+// flags are durations, old spellings warn, errors read "lodge-worker: <what>". Each case pins
+// the exit code (cli/command.h) and the message.
 #include <gtest/gtest.h>
 #include <stdlib.h>
 #include <sys/wait.h>
@@ -38,15 +40,15 @@ struct Result {
   std::string err;  // stderr
 };
 
-// Runs `lodge <args>` (each argument quoted) with stdout and stderr apart.
-Result Lodge(const std::vector<std::string>& args) {
+// Runs `<binary> <args>` (each argument quoted) with stdout and stderr apart.
+Result RunBinary(const std::string& binary, const std::vector<std::string>& args) {
   // A file of its own (mkstemp), not in the test's ScratchDir(), which the test itself uses.
   std::string err_path =
       (std::filesystem::temp_directory_path() / "lodge_cli_stderr_XXXXXX").string();
   const int fd = ::mkstemp(err_path.data());
   if (fd < 0) return Result{};
   ::close(fd);
-  std::string cmd = ShellQuote(LODGE_CLI_PATH);
+  std::string cmd = ShellQuote(binary);
   for (const std::string& a : args) cmd.append(" ").append(ShellQuote(a));
   cmd += " 2>" + ShellQuote(err_path);
   Result out;
@@ -62,6 +64,8 @@ Result Lodge(const std::vector<std::string>& args) {
   std::filesystem::remove(err_path);
   return out;
 }
+
+Result Lodge(const std::vector<std::string>& args) { return RunBinary(LODGE_CLI_PATH, args); }
 
 std::string Describe(const Result& r) {
   return "exit " + std::to_string(r.rc) + "\n--- stdout:\n" + r.out + "\n--- stderr:\n" + r.err;
@@ -380,6 +384,183 @@ TEST(CliMessages, UntrainedBundleWarningIsPrintedOnce) {
   EXPECT_EQ(Count(r.err, "the bundle has no skeleton.rest_joints; using the default"), 1)
       << Describe(r);
   EXPECT_EQ(Count(r.err, "no --skeleton or --model"), 0) << Describe(r);
+}
+
+// ---- the daemons: lodge-coordinator and lodge-worker ----
+
+struct Daemon {
+  const char* name;  // as it prints itself
+  const char* path;
+  // The required flags, with a model that does not exist: a run that parses its flags fails
+  // loading the model (exit 1), before anything listens or connects.
+  std::vector<std::string> base;
+};
+
+std::vector<Daemon> Daemons(const std::string& dir) {
+  return {{"lodge-coordinator",
+           LODGE_COORDINATOR_PATH,
+           {"--model", "/nonexistent/m.safetensors", "--store", ":memory:", "--output-dir",
+            dir + "/out", "--workers-bind", "tcp://127.0.0.1:*", "--clients-bind",
+            "tcp://127.0.0.1:*"}},
+          {"lodge-worker",
+           LODGE_WORKER_PATH,
+           {"--connect", kNoCoordinator, "--model", "/nonexistent/m.safetensors"}}};
+}
+
+Result RunDaemon(const Daemon& d, const std::vector<std::string>& extra) {
+  std::vector<std::string> args = d.base;
+  args.insert(args.end(), extra.begin(), extra.end());
+  return RunBinary(d.path, args);
+}
+
+struct TimeFlag {
+  const char* daemon;
+  const char* flag;      // the DURATION flag
+  const char* shown;     // as --help shows it, with the default
+  const char* old_flag;  // the old spelling, a number in ms or s
+  const char* old_unit;  // "ms" or "s"
+};
+// Defaults: transport::kDefaultHeartbeatMs, kDefaultReconnectInitialMs, kDefaultReconnectMaxMs;
+// SchedulerOptions::segment_deadline, numerics_wait.
+constexpr TimeFlag kTimeFlags[] = {
+    {"lodge-coordinator", "--heartbeat", "--heartbeat DURATION=1s", "--heartbeat-ms", "ms"},
+    {"lodge-coordinator", "--segment-deadline", "--segment-deadline DURATION=30m",
+     "--segment-deadline-s", "s"},
+    {"lodge-coordinator", "--numerics-wait", "--numerics-wait DURATION=1m", "--numerics-wait-s",
+     "s"},
+    {"lodge-worker", "--heartbeat", "--heartbeat DURATION=1s", "--heartbeat-ms", "ms"},
+    {"lodge-worker", "--reconnect", "--reconnect DURATION=1s", "--reconnect-ms", "ms"},
+    {"lodge-worker", "--reconnect-max", "--reconnect-max DURATION=32s", "--reconnect-max-ms", "ms"},
+};
+
+const Daemon& Find(const std::vector<Daemon>& daemons, const std::string& name) {
+  for (const Daemon& d : daemons)
+    if (d.name == name) return d;
+  ADD_FAILURE() << "no daemon " << name;
+  return daemons.front();
+}
+
+TEST(DaemonHelp, TimeFlagsAreDurationsWithDefaultsAndNoOldSpellings) {
+  const std::vector<Daemon> daemons = Daemons(ScratchDir());
+  // An old unit-suffixed time flag: "--heartbeat-ms", "--segment-deadline-s".
+  const std::regex old_time_flag(R"(--[a-z-]+-(ms|s)\b)");
+  const std::regex source_path(R"([A-Za-z_]+/[A-Za-z_/]+\.(h|cc|cpp|py)\b)");
+  for (const Daemon& d : daemons) {
+    const Result r = RunBinary(d.path, {"--help"});
+    ASSERT_EQ(r.rc, kOk) << d.name << ": " << Describe(r);
+    EXPECT_NE(r.out.find(std::string("Usage: ") + d.name + " "), std::string::npos) << r.out;
+    EXPECT_FALSE(std::regex_search(r.out, old_time_flag)) << d.name << " --help:\n" << r.out;
+    EXPECT_FALSE(std::regex_search(r.out, source_path)) << d.name << " --help:\n" << r.out;
+    for (const TimeFlag& f : kTimeFlags) {
+      if (f.daemon != std::string(d.name)) continue;
+      EXPECT_NE(r.out.find(f.shown), std::string::npos)
+          << d.name << " --help lacks '" << f.shown << "':\n"
+          << r.out;
+    }
+  }
+}
+
+TEST(DaemonFlags, DurationsAreAcceptedInAnyUnit) {
+  const std::vector<Daemon> daemons = Daemons(ScratchDir());
+  Result r = RunDaemon(Find(daemons, "lodge-coordinator"),
+                       {"--heartbeat", "250ms", "--segment-deadline", "1.5h", "--numerics-wait",
+                        "30s", "--keep-finished", "7d"});
+  // Parsed: what fails is the model.
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_NE(r.err.find("lodge-coordinator: --model /nonexistent/m.safetensors: "),
+            std::string::npos)
+      << Describe(r);
+  r = RunDaemon(Find(daemons, "lodge-worker"),
+                {"--heartbeat", "2s", "--reconnect", "500ms", "--reconnect-max", "1m"});
+  EXPECT_EQ(r.rc, kFailure) << Describe(r);
+  EXPECT_NE(r.err.find("lodge-worker: --model /nonexistent/m.safetensors: "), std::string::npos)
+      << Describe(r);
+  EXPECT_EQ(Count(r.err, "warning"), 0) << Describe(r);
+}
+
+TEST(DaemonFlags, BadDurationsAreUsageErrorsNamingTheFlag) {
+  const std::vector<Daemon> daemons = Daemons(ScratchDir());
+  struct Bad {
+    const char* value;
+    const char* says;
+  };
+  const Bad bad[] = {
+      {"0", "expected a duration above zero such as 1s, got '0'"},
+      {"0.1ms", "expected a duration above zero such as 1s, got '0.1ms'"},
+      {"-2s", "expected a duration such as 30s, 500ms, 2m or 1h, got '-2s'"},
+      {"30", "expected a duration such as 30s, 500ms, 2m or 1h, got '30'"},
+      {"soon", "expected a duration such as 30s, 500ms, 2m or 1h, got 'soon'"},
+      {"31d", "at most 30d, got '31d'"},
+  };
+  for (const TimeFlag& f : kTimeFlags) {
+    const Daemon& d = Find(daemons, f.daemon);
+    for (const Bad& b : bad) {
+      const Result r = RunDaemon(d, {f.flag, b.value});
+      EXPECT_EQ(r.rc, kUsage) << d.name << " " << f.flag << " " << b.value << ": " << Describe(r);
+      EXPECT_NE(r.err.find(std::string(d.name) + ": " + f.flag + ": " + b.says), std::string::npos)
+          << d.name << " " << f.flag << " " << b.value << ": " << Describe(r);
+      EXPECT_NE(r.err.find(std::string("Run '") + d.name + " --help' for the flags."),
+                std::string::npos)
+          << Describe(r);
+    }
+  }
+}
+
+TEST(DaemonOldSpellings, WarnOnceNamingTheNewFlagAndKeepTheirUnit) {
+  const std::vector<Daemon> daemons = Daemons(ScratchDir());
+  for (const TimeFlag& f : kTimeFlags) {
+    const Daemon& d = Find(daemons, f.daemon);
+    const std::string warning = std::string(d.name) + ": warning: " + f.old_flag +
+                                " is deprecated; use " + f.flag + " DURATION";
+    // Accepted: the run goes on to the model.
+    Result r = RunDaemon(d, {f.old_flag, "1500"});
+    EXPECT_EQ(r.rc, kFailure) << f.old_flag << ": " << Describe(r);
+    EXPECT_NE(r.err.find(warning), std::string::npos) << Describe(r);
+    EXPECT_EQ(Count(r.err, "deprecated"), 1) << Describe(r);
+    // The old unit still holds: 3e6 is 50 min in ms but 34.7 days in s, above the 30-day cap.
+    r = RunDaemon(d, {f.old_flag, "3000000"});
+    if (f.old_unit == std::string("s")) {
+      EXPECT_EQ(r.rc, kUsage) << f.old_flag << ": " << Describe(r);
+      EXPECT_NE(
+          r.err.find(std::string(d.name) + ": " + f.old_flag + ": at most 30d, got " + "'3000000'"),
+          std::string::npos)
+          << Describe(r);
+    } else {
+      EXPECT_EQ(r.rc, kFailure) << f.old_flag << ": " << Describe(r);
+    }
+    // Validated as before: zero, negative and non-numbers are usage errors naming the flag.
+    for (const char* v : {"0", "-5", "1s"}) {
+      r = RunDaemon(d, {f.old_flag, v});
+      EXPECT_EQ(r.rc, kUsage) << f.old_flag << " " << v << ": " << Describe(r);
+      EXPECT_NE(r.err.find(std::string(d.name) + ": " + f.old_flag +
+                           ": expected a number above zero, got '" + v + "'"),
+                std::string::npos)
+          << Describe(r);
+    }
+  }
+}
+
+TEST(DaemonMessages, ErrorsNameTheDaemonAndKeepCodeNamesOut) {
+  const std::vector<Daemon> daemons = Daemons(ScratchDir());
+  for (const Daemon& d : daemons) {
+    Result r = RunDaemon(d, {});
+    EXPECT_EQ(r.rc, kFailure) << Describe(r);
+    EXPECT_NE(r.err.find(std::string(d.name) + ": --model /nonexistent/m.safetensors: "),
+              std::string::npos)
+        << Describe(r);
+    EXPECT_EQ(r.err.find("NOT_FOUND"), std::string::npos) << Describe(r);
+    // With --log-level debug the code name is in the log.
+    r = RunDaemon(d, {"--log-level", "debug"});
+    EXPECT_EQ(r.rc, kFailure) << Describe(r);
+    EXPECT_NE(r.err.find("NOT_FOUND"), std::string::npos) << Describe(r);
+  }
+  // A flag error before the model: the flag and the value, no code name.
+  const Result r = RunBinary(LODGE_COORDINATOR_PATH,
+                             {"--model", "/nonexistent/m.safetensors", "--metrics-bind", "nope"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_EQ(r.err.rfind("lodge-coordinator: --metrics-bind nope: expected HOST:PORT", 0), 0u)
+      << Describe(r);
+  EXPECT_EQ(r.err.find("INVALID_ARGUMENT"), std::string::npos) << Describe(r);
 }
 
 }  // namespace
