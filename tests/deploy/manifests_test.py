@@ -16,7 +16,11 @@ Every manifest is parsed (PyYAML). Checked:
   - compose: the same flag checks, the worker connects to the coordinator service's worker
     port, the model and output volumes are mounted, the build uses the Dockerfile;
   - Dockerfile: the build stage runs deploy/install-deps.sh (the script .ci/run runs), the
-    runtime stage runs as a non-root USER, the entrypoint dispatches both daemons.
+    runtime stage runs as a non-root USER, the entrypoint dispatches both daemons;
+  - the Slurm scripts and systemd units (deploy/slurm, deploy/systemd): every `--flag` given to
+    lodge-coordinator / lodge-worker, and in the LODGE_COORDINATOR_ARGS / LODGE_WORKER_ARGS
+    examples of their comments and READMEs, exists in that binary's `--help` (so no script keeps
+    a removed or deprecated spelling such as --heartbeat-ms: deprecated flags are hidden).
 Exits 77 (SKIPPED) without PyYAML.
 """
 import argparse
@@ -355,6 +359,50 @@ def runtime_packages(binaries):
     return pkgs - BASE_IMAGE_PACKAGES
 
 
+def logical_lines(text):
+    """(first line number, line) with shell / systemd backslash continuations joined."""
+    out, start, cur = [], 1, ""
+    for n, line in enumerate(text.splitlines(), 1):
+        if not cur:
+            start = n
+        if line.endswith("\\"):
+            cur += line[:-1] + " "
+            continue
+        out.append((start, cur + line))
+        cur = ""
+    if cur:
+        out.append((start, cur))
+    return out
+
+
+# `lodge-worker" --connect ...`, `/usr/local/bin/lodge-coordinator --model ...`: a daemon run.
+DAEMON_RUN = re.compile(r"lodge-(coordinator|worker)[\"']?\s+(--.*)$")
+# `LODGE_WORKER_ARGS=--capacity 2 ...`, `LODGE_WORKER_ARGS="--server-key ... --key ..."`.
+DAEMON_ARGS = re.compile(r"LODGE_(COORDINATOR|WORKER)_ARGS=[\"']?(--[^\"'`]*)")
+
+
+def check_scripts(src, flags):
+    paths = []
+    for pattern in ("slurm/*.sbatch", "systemd/*.service", "slurm/README.md", "systemd/README.md"):
+        paths += sorted(glob.glob(os.path.join(src, "deploy", pattern)))
+    check(len(paths) >= 5, f"deploy/slurm + deploy/systemd: only {len(paths)} files found")
+    runs = 0
+    for path in paths:
+        rel = os.path.relpath(path, src)
+        with open(path) as f:
+            lines = logical_lines(f.read())
+        for n, line in lines:
+            found = [(m.group(1), m.group(2)) for m in DAEMON_RUN.finditer(line)]
+            found += [(m.group(1).lower(), m.group(2)) for m in DAEMON_ARGS.finditer(line)]
+            for daemon, rest in found:
+                runs += 1
+                for flag in FLAG.findall(rest):
+                    check(flag in flags[daemon], f"{rel}:{n}: lodge-{daemon} has no flag {flag} "
+                          f"(see lodge-{daemon} --help)")
+    check(runs >= 6, f"deploy/slurm + deploy/systemd: only {runs} daemon command lines found")
+    print(f"manifests_test: scripts: {len(paths)} files, {runs} daemon command lines checked")
+
+
 def main():
     ap = argparse.ArgumentParser()
     add_binary_args(ap)
@@ -367,6 +415,7 @@ def main():
     check_k8s(a.source_dir, flags, served, metric_names)
     check_compose(a.source_dir, flags)
     check_dockerfile(a.source_dir, [a.lodge, a.coordinator, a.worker])
+    check_scripts(a.source_dir, flags)
     for e in errors:
         print(f"manifests_test: FAIL: {e}")
     if not errors:
