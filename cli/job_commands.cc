@@ -37,6 +37,7 @@
 #include "common/base/logging.h"
 #include "common/base/npy.h"
 #include "common/base/tensor.h"
+#include "common/base/utf8.h"
 #include "common/bundle/bundle.h"
 #include "common/features/music_features.h"
 #include "common/motion_export/job_outputs.h"
@@ -226,22 +227,39 @@ void PrintJobTable(const std::vector<v1::JobInfo>& jobs) {
   }
 }
 
+// The absolute path the coordinator opens for --shared-path; refused unless it is UTF-8 (a
+// protobuf string field carries it, and a path cannot be repaired like a display name).
+StatusOr<std::string> SharedPathOf(const std::filesystem::path& p) {
+  std::string shared = std::filesystem::absolute(p).string();
+  if (!IsValidUtf8(shared)) {
+    return InvalidArgumentError("--shared-path " + ToValidUtf8(p.string()) +
+                                ": the path is not valid UTF-8, which the coordinator's wire "
+                                "cannot carry; rename the file or submit without --shared-path");
+  }
+  return shared;
+}
+
 // Submits `path`: a features .npy ((T, 35), from `lodge features`) or a song, whose features
 // are computed here (the same features::ComputeMusicFeatures `lodge generate` uses).
 StatusOr<std::string> SubmitOne(Session& s, const std::string& path, const v1::JobSpec& base,
                                 bool by_path) {
   const std::filesystem::path p(path);
   v1::JobSpec spec = base;
-  spec.set_song(p.stem().string());
+  // The song is a display name: a Latin-1 file name is shown with U+FFFD, not refused.
+  spec.set_song(ToValidUtf8(p.stem().string()));
   if (p.extension() != ".npy") {
     LODGE_ASSIGN_OR_RETURN(features::MusicFeatures mf, features::ComputeMusicFeatures(path));
     const MatrixRM feat = mf.ToFloat32();
     const auto npy = SerializeNpy(MakeNpyFloat32({feat.rows(), feat.cols()}, feat.data()));
     spec.set_features_npy(std::string(npy.begin(), npy.end()));
     // The song for --video: only a path on storage shared with the coordinator can be muxed.
-    if (spec.video() && by_path) spec.set_audio_path(std::filesystem::absolute(p).string());
+    if (spec.video() && by_path) {
+      LODGE_ASSIGN_OR_RETURN(std::string shared, SharedPathOf(p));
+      spec.set_audio_path(std::move(shared));
+    }
   } else if (by_path) {
-    spec.set_features_path(std::filesystem::absolute(p).string());
+    LODGE_ASSIGN_OR_RETURN(std::string shared, SharedPathOf(p));
+    spec.set_features_path(std::move(shared));
   } else {
     LODGE_ASSIGN_OR_RETURN(std::string bytes, ReadFileString(path));
     spec.set_features_npy(std::move(bytes));

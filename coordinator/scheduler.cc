@@ -5,6 +5,7 @@
 #include <random>
 
 #include "common/base/logging.h"
+#include "common/base/utf8.h"
 #include "common/motion_export/export.h"
 #include "common/transport/client.h"
 #include "common/transport/envelope.h"
@@ -704,7 +705,7 @@ v1::JobInfo Scheduler::ToInfo(const Job& job, int total_capacity) const {
   info.set_eta_seconds(eta);
   if (job.row.error_code != 0) {
     info.mutable_error()->set_code(static_cast<v1::ErrorCode>(job.row.error_code));
-    info.mutable_error()->set_message(job.row.error_message);
+    info.mutable_error()->set_message(ToValidUtf8(job.row.error_message));
   }
   info.set_output_path(job.row.output_path);
   for (const std::string& n : job.numerics.computed()) info.add_window_numerics(n);

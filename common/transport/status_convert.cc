@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "common/base/utf8.h"
+
 namespace lodge::transport {
 
 static_assert(static_cast<int>(StatusCode::kUnauthenticated) == v1::UNAUTHENTICATED);
@@ -11,7 +13,8 @@ static_assert(v1::ErrorCode_MAX == static_cast<int>(StatusCode::kUnauthenticated
 
 void StatusToProto(const Status& status, v1::Error* out) {
   out->set_code(static_cast<v1::ErrorCode>(static_cast<int>(status.code())));
-  out->set_message(status.message());
+  // A message may quote untrusted bytes (a file header, a path); the field must be UTF-8.
+  out->set_message(ToValidUtf8(status.message()));
 }
 
 v1::Error StatusToProto(const Status& status) {

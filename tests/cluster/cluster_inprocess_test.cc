@@ -261,6 +261,35 @@ TEST(ClusterTest, ListPagesThroughMoreJobsThanOneReplyHolds) {
   }
 }
 
+// A job whose error quotes bytes that are not UTF-8 (here a corrupt .npy header key, as
+// fuzz.coordinator found): a proto3 string must be UTF-8, so before the fix every status and
+// list reply that carried this job failed to parse in the client, and one bad song broke
+// `lodge list` for all. The message now carries U+FFFD in place of the bytes.
+TEST(ClusterTest, AJobErrorQuotingInvalidUtf8StillReachesClients) {
+  InProcessCluster cluster;
+  ASSERT_TRUE(cluster.StartCoordinator().ok());
+  auto client = cluster.Client();
+  v1::JobSpec spec = FakeSpec("latin-1 header", 300, 7);
+  std::string npy = spec.features_npy();
+  const size_t key = npy.find("fortran_order");
+  ASSERT_NE(key, std::string::npos);
+  npy[key + 7] = '\xA1';
+  spec.set_features_npy(npy);
+  const std::string job = Submit(*client, spec);
+  ASSERT_FALSE(job.empty());
+  auto info = cluster.WaitTerminal(*client, job);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  ASSERT_EQ(info->state(), v1::JOB_FAILED);
+  EXPECT_NE(info->error().message().find("fortran\xEF\xBF\xBDorder"), std::string::npos)
+      << info->error().message();
+  v1::ClientRequest list;
+  list.mutable_list();
+  auto listed = client->Call(list);
+  ASSERT_TRUE(listed.ok()) << listed.status().ToString();
+  ASSERT_EQ(listed->list().jobs_size(), 1);
+  EXPECT_EQ(listed->list().jobs(0).error().message(), info->error().message());
+}
+
 TEST(ClusterTest, WorkerShutdownHandsBackItsSegmentWhichAnotherWorkerFinishes) {
   Events events;  // before the cluster: its workers call Push until it is destroyed
   InProcessCluster cluster;
