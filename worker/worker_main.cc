@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "common/base/logging.h"
+#include "common/base/utf8.h"
 #include "common/flags/flags.h"
 #include "common/transport/signal_waiter.h"
 #include "worker/worker.h"
@@ -105,6 +106,11 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   opt.max_message_bytes = static_cast<size_t>(max_message_mb * (1 << 20));
   opt.reconnect_initial = std::chrono::milliseconds(reconnect_ms);
   opt.reconnect_max = std::chrono::milliseconds(std::max(reconnect_ms, reconnect_max_ms));
+  if (!IsValidUtf8(opt.name)) {
+    // READY carries it in a protobuf string, which the coordinator would refuse to parse.
+    return fail(
+        InvalidArgumentError("--name \"" + ToValidUtf8(opt.name) + "\" is not valid UTF-8"));
+  }
   if (server_key.empty() != key.empty()) {
     return fail(InvalidArgumentError("--server-key and --key go together"));
   }

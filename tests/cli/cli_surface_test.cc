@@ -563,5 +563,16 @@ TEST(DaemonMessages, ErrorsNameTheDaemonAndKeepCodeNamesOut) {
   EXPECT_EQ(r.err.find("INVALID_ARGUMENT"), std::string::npos) << Describe(r);
 }
 
+// READY carries the name in a protobuf string; a name that is not UTF-8 made the coordinator
+// refuse every READY as malformed while the worker kept reconnecting. Now a usage error.
+TEST(DaemonFlags, AWorkerNameThatIsNotUtf8IsAUsageError) {
+  const Daemon worker = Daemons(ScratchDir())[1];
+  const Result r = RunDaemon(worker, {"--name", "caf\xE9"});
+  EXPECT_EQ(r.rc, kUsage) << Describe(r);
+  EXPECT_NE(r.err.find("lodge-worker: --name \"caf\xEF\xBF\xBD\" is not valid UTF-8"),
+            std::string::npos)
+      << Describe(r);
+}
+
 }  // namespace
 }  // namespace lodge
