@@ -147,6 +147,37 @@ TEST(Softmax, BitIdenticalAtEverySimdLevel) {
   }
 }
 
+// The bf16 rounding and the softmax straight to bf16 (softmax.h): every SIMD copy gives the
+// bits of the scalar formula (the baseline copy's 7-element tail), and SoftmaxRowsToBf16 equals
+// SoftmaxRows then ConvertToBf16. The input mixes ties, NaN, infinities, subnormals and a
+// length that leaves a tail at every vector width.
+TEST(Softmax, Bf16RoundingBitIdenticalAtEverySimdLevel) {
+  const MatrixRM x = SoftmaxInput(40, 259, 21);
+  std::vector<float> v(x.data(), x.data() + x.size());
+  const float special[] = {1.0f + 0x1p-8f, 1.0f + 3 * 0x1p-8f, -2.5f, INFINITY, -INFINITY, NAN,
+                           0x1p-130f,      -0x1p-140f,         0.0f,  -0.0f,    65504.0f};
+  for (size_t i = 0; i < v.size(); i += 97) v[i] = special[(i / 97) % std::size(special)];
+  const int64_t n = static_cast<int64_t>(v.size()) - 7;
+  std::vector<ops::Bf16> scalar(n);
+  for (int64_t i = 0; i < n; ++i)
+    ops::ConvertToBf16AtLevel(SimdLevel::kBaseline, &v[i], 1,
+                              &scalar[i]);  // tail path only
+  for (const SimdLevel level : {SimdLevel::kBaseline, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+    if (level > ActiveSimdLevel()) continue;
+    std::vector<ops::Bf16> out(n);
+    ops::ConvertToBf16AtLevel(level, v.data(), n, out.data());
+    EXPECT_EQ(out, scalar) << SimdLevelName(level);
+
+    MatrixRM p = x, e = x;
+    ops::SoftmaxRowsAtLevel(level, p.data(), p.outerStride(), p.rows(), p.cols());
+    std::vector<ops::Bf16> ref(p.size()), fused(p.size());
+    ops::ConvertToBf16AtLevel(level, p.data(), p.size(), ref.data());
+    ops::SoftmaxRowsToBf16AtLevel(level, e.data(), e.outerStride(), e.rows(), e.cols(),
+                                  fused.data(), e.cols());
+    EXPECT_EQ(fused, ref) << SimdLevelName(level);
+  }
+}
+
 // bf16 attention (ops/attention.h): Q, K, V and the probabilities rounded to 8 significant
 // bits, fp32 accumulation. Against the fp32 op on unit-range operands at the full-size
 // cross-attention shape: each output is a convex combination of V rows, so the error is a few

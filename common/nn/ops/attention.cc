@@ -40,8 +40,7 @@ void Bf16Heads(const MatrixRef& q, const ConstMatrixRef& k1, const ConstMatrixRe
     float* s = scores.data() + slot * lq * lds;
     Bf16* p = b.p + slot * lq * lm;
     GemmABtInSlot(b.q + c, d, b.k + c, d, s, lds, lq, lm, dh, ws, slot);
-    SoftmaxRows(s, lds, lq, lm);
-    for (int64_t r = 0; r < lq; ++r) ConvertToBf16(s + r * lds, lm, p + r * lm);
+    SoftmaxRowsToBf16(s, lds, lq, lm, p, lm);  // P straight to bf16: one pass over s
     GemmABInSlot(p, lm, b.v + c, d, out.data() + c, out.outerStride(), lq, dh, lm, ws, slot);
   });
 }

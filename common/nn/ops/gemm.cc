@@ -380,17 +380,6 @@ Status CheckPrecisionSupported(Precision precision, GemmBackend backend) {
 
 void PinLibraryThreadsToOne() { omp_set_num_threads(1); }
 
-void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
-  // Branch-free so that the compiler vectorizes it (it runs on every bf16 GEMM's input).
-  for (int64_t i = 0; i < n; ++i) {
-    uint32_t u;
-    std::memcpy(&u, &x[i], sizeof(u));
-    const bool nan = static_cast<int32_t>(u & 0x7fffffffu) > 0x7f800000;
-    const uint32_t rounded = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
-    out[i] = static_cast<Bf16>(nan ? (u >> 16) | 0x40u : rounded);  // NaN stays quiet
-  }
-}
-
 GemmWorkspace::GemmWorkspace(int threads, GemmBackend backend)
     : impl_(std::make_unique<Impl>(std::max(1, threads), backend)) {
   PinLibraryThreadsToOne();

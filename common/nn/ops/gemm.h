@@ -79,6 +79,8 @@ void PinLibraryThreadsToOne();
 inline constexpr int64_t kTileCols = 128;
 
 // bf16 storage: the upper 16 bits of an IEEE float, rounded to nearest even (NaN kept quiet).
+// ConvertToBf16 is compiled once per SIMD level and picked at run time (softmax.cc: the same
+// bits at every level).
 using Bf16 = uint16_t;
 void ConvertToBf16(const float* x, int64_t n, Bf16* out);
 

@@ -19,6 +19,16 @@ constexpr float kLn2Lo = -2.12194440e-4f;
 constexpr float kExpCoeffs[6] = {1.9875691500e-4f, 1.3981999507e-3f, 8.3334519073e-3f,
                                  4.1665795894e-2f, 1.6666665459e-1f, 5.0000001201e-1f};
 
+// bf16 of one float (gemm.h): the upper 16 bits rounded to nearest even; a NaN stays a quiet
+// NaN. Branch-free; the lane kernels' StoreBf16 computes the same integer operations.
+inline Bf16 RoundBf16(float x) {
+  uint32_t u;
+  std::memcpy(&u, &x, sizeof(u));
+  const bool nan = static_cast<int32_t>(u & 0x7fffffffu) > 0x7f800000;
+  const uint32_t rounded = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+  return static_cast<Bf16>(nan ? (u >> 16) | 0x40u : rounded);
+}
+
 namespace baseline {
 typedef float Vf __attribute__((vector_size(16)));
 typedef int32_t Vi __attribute__((vector_size(16)));
@@ -42,31 +52,62 @@ constexpr int kWidth = 16;
 }  // namespace avx512
 LODGE_SIMD_END
 
-using RowsFn = void (*)(float*, int64_t, int64_t, int64_t);
+using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t);
+using ConvertFn = void (*)(const float*, int64_t, Bf16*);
 
-RowsFn RowsAt(SimdLevel level) {
+struct Kernels {
+  RowsFn rows;
+  ConvertFn convert;
+};
+
+Kernels At(SimdLevel level) {
   switch (level) {
     case SimdLevel::kAvx512:
-      return avx512::SoftmaxRows;
+      return {avx512::SoftmaxRows, avx512::ConvertToBf16};
     case SimdLevel::kAvx2:
-      return avx2::SoftmaxRows;
+      return {avx2::SoftmaxRows, avx2::ConvertToBf16};
     case SimdLevel::kBaseline:
       break;
   }
-  return baseline::SoftmaxRows;
+  return {baseline::SoftmaxRows, baseline::ConvertToBf16};
+}
+
+const Kernels& Active() {
+  static const Kernels k = At(ActiveSimdLevel());
+  return k;
+}
+
+void CheckLevel(SimdLevel level) {
+  LODGE_CHECK(level <= ActiveSimdLevel(), "softmax: SIMD level %s above this CPU's %s",
+              SimdLevelName(level), SimdLevelName(ActiveSimdLevel()));
 }
 
 }  // namespace
 
 void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols) {
-  static const RowsFn fn = RowsAt(ActiveSimdLevel());
-  fn(x, ld, rows, cols);
+  Active().rows(x, ld, rows, cols, nullptr, 0);
+}
+
+void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo) {
+  Active().rows(x, ld, rows, cols, out, ldo);
 }
 
 void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols) {
-  LODGE_CHECK(level <= ActiveSimdLevel(), "softmax: SIMD level %s above this CPU's %s",
-              SimdLevelName(level), SimdLevelName(ActiveSimdLevel()));
-  RowsAt(level)(x, ld, rows, cols);
+  CheckLevel(level);
+  At(level).rows(x, ld, rows, cols, nullptr, 0);
+}
+
+void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
+                              Bf16* out, int64_t ldo) {
+  CheckLevel(level);
+  At(level).rows(x, ld, rows, cols, out, ldo);
+}
+
+void ConvertToBf16(const float* x, int64_t n, Bf16* out) { Active().convert(x, n, out); }
+
+void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out) {
+  CheckLevel(level);
+  At(level).convert(x, n, out);
 }
 
 }  // namespace lodge::nn::ops

@@ -15,20 +15,32 @@
 // inputs below -87 give 0 (exp < 1.7e-38, below float resolution next
 // to the row's largest term, exp(0) = 1). The softmax inputs x - max are <= 0.
 // Stateless and thread-safe; no heap allocation.
+//
+// The same file holds the bf16 rounding of activations (gemm.h ConvertToBf16), compiled per
+// SIMD level the same way: integer operations only, so every level gives the same bits, and
+// SoftmaxRowsToBf16, the softmax whose probabilities go straight to bf16 (attention's P operand
+// in bf16 precision: one pass over the scores less than SoftmaxRows + ConvertToBf16, same bits).
 #ifndef LODGE_COMMON_NN_OPS_SOFTMAX_H_
 #define LODGE_COMMON_NN_OPS_SOFTMAX_H_
 
 #include <cstdint>
 
 #include "common/base/simd.h"
+#include "common/nn/ops/gemm.h"
 
 namespace lodge::nn::ops {
 
 void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols);
+// Row r's probabilities rounded to bf16 into out + r * ldo (cols each); x is left holding the
+// unnormalised exponentials. Bit for bit ConvertToBf16 of SoftmaxRows' output.
+void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo);
 
 // The copy compiled for `level` (for the tests of bit-identity between levels); level must not
 // exceed the CPU's (ActiveSimdLevel()).
 void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols);
+void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
+                              Bf16* out, int64_t ldo);
+void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out);
 
 }  // namespace lodge::nn::ops
 

@@ -20,6 +20,26 @@ inline __attribute__((always_inline)) Vf Load(const float* p) {
 
 inline __attribute__((always_inline)) void Store(float* p, Vf v) { std::memcpy(p, &v, sizeof v); }
 
+// bf16 rounding of every lane, bit for bit the scalar RoundBf16 of softmax.cc (nearest even,
+// NaN kept quiet); integer operations only.
+typedef uint32_t Vu __attribute__((vector_size(sizeof(Vf))));
+typedef uint16_t Vh __attribute__((vector_size(sizeof(Vf) / 2)));
+inline __attribute__((always_inline)) void StoreBf16(Bf16* p, Vf x) {
+  Vu u;
+  std::memcpy(&u, &x, sizeof u);
+  const Vi nan = (Vi)(u & 0x7fffffffu) > 0x7f800000;
+  const Vu rounded = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+  const Vu quiet = (u >> 16) | 0x40u;
+  const Vh h = __builtin_convertvector(nan ? quiet : rounded, Vh);
+  std::memcpy(p, &h, sizeof h);
+}
+
+void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
+  int64_t i = 0;
+  for (; i + kWidth <= n; i += kWidth) StoreBf16(out + i, Load(x + i));
+  for (; i < n; ++i) out[i] = RoundBf16(x[i]);
+}
+
 // exp of every lane (softmax.h: Cephes expf; lanes below kExpLo give 0).
 inline __attribute__((always_inline)) Vf Exp(Vf x) {
   const Vf lo = Splat(kExpLo);
@@ -38,7 +58,9 @@ inline __attribute__((always_inline)) Vf Exp(Vf x) {
   return underflow ? Splat(0.0f) : y * scale;
 }
 
-void SoftmaxRow(float* x, int64_t n) {
+// out == nullptr: the probabilities in place; else rounded to bf16 into out (x is left with the
+// unnormalised exponentials).
+void SoftmaxRow(float* x, int64_t n, Bf16* out) {
   const int64_t body = n / kLanes * kLanes;
   Vf vmax = Splat(-INFINITY);
   for (int64_t i = 0; i < body; i += kWidth) {
@@ -75,10 +97,17 @@ void SoftmaxRow(float* x, int64_t n) {
     for (int l = 0; l < half; ++l) lanes[l] = lanes[l] + lanes[l + half];
   }
   const float inv = 1.0f / lanes[0];
+  if (out != nullptr) {
+    for (int64_t i = 0; i < body; i += kWidth) StoreBf16(out + i, Load(x + i) * inv);
+    for (int64_t i = body; i < n; ++i) out[i] = RoundBf16(x[i] * inv);
+    return;
+  }
   for (int64_t i = 0; i < body; i += kWidth) Store(x + i, Load(x + i) * inv);
   for (int64_t i = body; i < n; ++i) x[i] *= inv;
 }
 
-void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols) {
-  for (int64_t r = 0; r < rows; ++r) SoftmaxRow(x + r * ld, cols);
+void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo) {
+  for (int64_t r = 0; r < rows; ++r) {
+    SoftmaxRow(x + r * ld, cols, out != nullptr ? out + r * ldo : nullptr);
+  }
 }
