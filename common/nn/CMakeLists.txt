@@ -22,4 +22,6 @@ lodge_library(NAME nn
   PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::SLEEF ${LODGE_DNNL_LIBRARY} OpenMP::OpenMP_CXX)
 # The softmax kernel gives the same bits at every SIMD level only without FMA contraction.
-set_source_files_properties(ops/softmax.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The same for the other kernels compiled per SIMD level (layer norm, rotary).
+set_source_files_properties(ops/softmax.cc ops/layer_norm.cc layers/rotary.cc
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

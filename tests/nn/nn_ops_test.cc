@@ -220,6 +220,34 @@ TEST(LayerNorm, MatchesFormula) {
   }
 }
 
+// Every SIMD copy of the LayerNorm and rotary kernels gives the baseline's bits (a row length
+// with a tail at every width, strided rows, a large common offset that makes the variance
+// sensitive to the summation order).
+TEST(LayerNorm, AndRotaryBitIdenticalAtEverySimdLevel) {
+  const int rows = 7, dim = 518, stride = 530;
+  const MatrixRM x = (RandomMatrix(rows, stride, 31).array() * 3.0f + 40.0f).matrix();
+  const MatrixRM g = RandomMatrix(1, dim, 32), b = RandomMatrix(1, dim, 33);
+  std::vector<float> freqs(dim / 2);
+  for (int i = 0; i < dim / 2; ++i)
+    freqs[i] = static_cast<float>(std::pow(10000.0, -2.0 * i / dim));
+  const RotaryTable table(freqs.data(), dim, 64);
+  MatrixRM base_ln(rows, dim), base_rot(rows, dim);
+  ops::LayerNormRowsAtLevel(SimdLevel::kBaseline, x.data(), stride, rows, dim, g.data(), b.data(),
+                            base_ln.data(), dim);
+  table.ApplyAtLevel(SimdLevel::kBaseline, x.data(), stride, rows, 50, base_rot.data(), dim);
+  for (const SimdLevel level : {SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+    if (level > ActiveSimdLevel()) continue;
+    MatrixRM ln(rows, dim), rot(rows, dim);
+    ops::LayerNormRowsAtLevel(level, x.data(), stride, rows, dim, g.data(), b.data(), ln.data(),
+                              dim);
+    table.ApplyAtLevel(level, x.data(), stride, rows, 50, rot.data(), dim);
+    EXPECT_EQ(std::memcmp(ln.data(), base_ln.data(), sizeof(float) * ln.size()), 0)
+        << SimdLevelName(level);
+    EXPECT_EQ(std::memcmp(rot.data(), base_rot.data(), sizeof(float) * rot.size()), 0)
+        << SimdLevelName(level);
+  }
+}
+
 TEST(Activations, MatchFormulas) {
   std::vector<float> x = {-30.0f, -5.0f, -1.0f, -0.1f, 0.0f, 0.3f, 2.0f, 9.0f, 30.0f, 100.0f};
   std::vector<float> gelu = x, mish = x, silu = x;

@@ -2,58 +2,55 @@
 
 #include <cmath>
 
+#include "common/base/check.h"
+#include "common/base/simd.h"
+
 namespace lodge::nn::ops {
 namespace {
 
-// Independent partial sums (double) so that the reductions vectorize; combined in a fixed tree,
-// so a row's result depends only on the row.
-constexpr int64_t kLanes = 8;
+namespace baseline {
+#include "common/nn/ops/layer_norm_lanes.inc"
+}  // namespace baseline
+LODGE_SIMD_BEGIN_AVX2
+namespace avx2 {
+#include "common/nn/ops/layer_norm_lanes.inc"
+}  // namespace avx2
+LODGE_SIMD_END
+LODGE_SIMD_BEGIN_AVX512
+namespace avx512 {
+#include "common/nn/ops/layer_norm_lanes.inc"
+}  // namespace avx512
+LODGE_SIMD_END
 
-double Combine(const double* acc) {
-  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-}
+using RowsFn = void (*)(const float*, int64_t, int64_t, int64_t, const float*, const float*, float*,
+                        int64_t, float);
 
-double RowSum(const float* x, int64_t dim) {
-  double acc[kLanes] = {};
-  int64_t i = 0;
-  for (; i + kLanes <= dim; i += kLanes) {
-    for (int64_t j = 0; j < kLanes; ++j) acc[j] += static_cast<double>(x[i + j]);
+RowsFn At(SimdLevel level) {
+  switch (level) {
+    case SimdLevel::kAvx512:
+      return avx512::LayerNormRows;
+    case SimdLevel::kAvx2:
+      return avx2::LayerNormRows;
+    case SimdLevel::kBaseline:
+      break;
   }
-  double sum = Combine(acc);
-  for (; i < dim; ++i) sum += x[i];
-  return sum;
-}
-
-double RowSquaredDeviation(const float* x, int64_t dim, double mean) {
-  double acc[kLanes] = {};
-  int64_t i = 0;
-  for (; i + kLanes <= dim; i += kLanes) {
-    for (int64_t j = 0; j < kLanes; ++j) {
-      const double d = static_cast<double>(x[i + j]) - mean;
-      acc[j] += d * d;
-    }
-  }
-  double sq = Combine(acc);
-  for (; i < dim; ++i) {
-    const double d = x[i] - mean;
-    sq += d * d;
-  }
-  return sq;
+  return baseline::LayerNormRows;
 }
 
 }  // namespace
 
 void LayerNormRows(const float* x, int64_t x_stride, int64_t rows, int64_t dim, const float* gamma,
                    const float* beta, float* y, int64_t y_stride, float eps) {
-  for (int64_t r = 0; r < rows; ++r) {
-    const float* xr = x + r * x_stride;
-    float* yr = y + r * y_stride;
-    const double mean = RowSum(xr, dim) / static_cast<double>(dim);
-    const double var = RowSquaredDeviation(xr, dim, mean) / static_cast<double>(dim);
-    const float inv = static_cast<float>(1.0 / std::sqrt(var + static_cast<double>(eps)));
-    const float m = static_cast<float>(mean);
-    for (int64_t i = 0; i < dim; ++i) yr[i] = (xr[i] - m) * inv * gamma[i] + beta[i];
-  }
+  static const RowsFn fn = At(ActiveSimdLevel());
+  fn(x, x_stride, rows, dim, gamma, beta, y, y_stride, eps);
+}
+
+void LayerNormRowsAtLevel(SimdLevel level, const float* x, int64_t x_stride, int64_t rows,
+                          int64_t dim, const float* gamma, const float* beta, float* y,
+                          int64_t y_stride, float eps) {
+  LODGE_CHECK(level <= ActiveSimdLevel(), "layer norm: SIMD level %s above this CPU's %s",
+              SimdLevelName(level), SimdLevelName(ActiveSimdLevel()));
+  At(level)(x, x_stride, rows, dim, gamma, beta, y, y_stride, eps);
 }
 
 }  // namespace lodge::nn::ops
