@@ -59,11 +59,12 @@ TEST(FullSizePreset, RandomFullBundleLoadsAndRuns) {
     net.Forward(xv, 999, &ctx, 15, z.data(), s, MatrixMap(cond.data(), 256, c.nfeats));
     long mallocs = 0;  // buffer allocations after the first (primitive-creating) pair
     {
+      const int64_t calls = s.gemm_library_calls();
       nn_testing::MallocCounter counter;
       net.Forward(xv, 499, nullptr, 15, z.data(), s, MatrixMap(unc.data(), 256, c.nfeats));
       net.Forward(xv, 499, &ctx, 15, z.data() + c.style_dim, s,
                   MatrixMap(cond.data(), 256, c.nfeats));
-      mallocs = counter.large_count();
+      mallocs = counter.large_beyond_library(s.gemm_library_calls() - calls);
     }
     EXPECT_EQ(mallocs, 0);
     EXPECT_TRUE(unc.allFinite() && cond.allFinite());
@@ -81,10 +82,11 @@ TEST(FullSizePreset, RandomFullBundleLoadsAndRuns) {
     net.Forward(xv, 999, nullptr, s, MatrixMap(unc.data(), 104, c.nfeats));
     long mallocs = 0;  // buffer allocations after the first (primitive-creating) pass
     {
+      const int64_t calls = s.gemm_library_calls();
       nn_testing::MallocCounter counter;
       net.Forward(xv, 499, nullptr, s, MatrixMap(unc.data(), 104, c.nfeats));
       net.Forward(xv, 499, &ctx, s, MatrixMap(cond.data(), 104, c.nfeats));
-      mallocs = counter.large_count();
+      mallocs = counter.large_beyond_library(s.gemm_library_calls() - calls);
     }
     EXPECT_EQ(mallocs, 0);
     EXPECT_TRUE(unc.allFinite() && cond.allFinite());

@@ -155,10 +155,12 @@ TEST_F(LocalDecoderTest, PreparedStepsMatchUnpreparedAndStayThreadInvariant) {
     EXPECT_TRUE((Run(&ctx2, s).array() == ref_other.array()).all()) << "unprepared context";
     MatrixRM c, u;
     {
+      const int64_t calls = s.gemm_library_calls();
       nn_testing::MallocCounter counter;
       c = Run(&ctx, s);
       u = Run(nullptr, s);
-      EXPECT_LE(counter.large_count(), 2) << threads << " threads";  // the two results
+      const long beyond = counter.large_beyond_library(s.gemm_library_calls() - calls);
+      EXPECT_LE(beyond, 2) << threads << " threads";  // the two results
     }
     const double scale = ref_c.cwiseAbs().maxCoeff();
     EXPECT_LE((c - ref_c).cwiseAbs().maxCoeff(), 1e-5 * scale) << threads << " threads";
@@ -192,7 +194,7 @@ TEST_F(LocalDecoderTest, GenreAndStyleNoiseChangeTheOutput) {
 }
 
 // The counter itself must see allocations, or the no-allocation tests could not fail.
-TEST(MallocCounter, SeesEigenAndOperatorNewAllocations) {
+TEST(MallocCounter, SeesEigenOperatorNewAndAlignedAllocations) {
   long eigen = 0, vec = 0;
   {
     nn_testing::MallocCounter counter;
@@ -200,6 +202,21 @@ TEST(MallocCounter, SeesEigenAndOperatorNewAllocations) {
     m.setZero();
     eigen = counter.count();
   }
+  long aligned = 0, aligned_large = 0, large = 0;
+  {  // posix_memalign / aligned_alloc: oneDNN's allocations (ops/gemm.h)
+    nn_testing::MallocCounter counter;
+    void* p = nullptr;
+    ASSERT_EQ(posix_memalign(&p, 64, 73984), 0);
+    void* volatile q = std::aligned_alloc(64, 4096);  // volatile: the pair is not elided
+    aligned = counter.count();
+    aligned_large = counter.aligned_large_count();
+    large = counter.large_count();
+    std::free(q);
+    std::free(p);
+  }
+  EXPECT_EQ(aligned, 2);
+  EXPECT_EQ(aligned_large, 2);
+  EXPECT_EQ(large, 2);
   {
     nn_testing::MallocCounter counter;
     std::vector<float> v(1000, 1.0f);
@@ -217,14 +234,17 @@ TEST_F(LocalDecoderTest, ForwardAllocatesNoBufferAfterTheFirstPass) {
   MatrixRM out(rows_, net_->config().nfeats);
   net_->Forward(CView(x_), 999, nullptr, 1, z_.data(), s, View(out));
   net_->Forward(CView(x_), 999, &ctx, 1, z_.data(), s, View(out));
-  long large = 0;
+  long large = 0, library = 0;
   {
+    const int64_t calls = s.gemm_library_calls();
     nn_testing::MallocCounter counter;
     net_->Forward(CView(x_), 979, nullptr, 3, z_.data(), s, View(out));
     net_->Forward(CView(x_), 979, &ctx, 3, z_.data(), s, View(out));
-    large = counter.large_count();
+    large = counter.large_beyond_library(s.gemm_library_calls() - calls);
+    library = counter.aligned_large_count();
   }
   EXPECT_EQ(large, 0) << "buffer allocations during the second and third Forward pairs";
+  RecordProperty("onednn_call_buffers", static_cast<int>(library));
 }
 
 // Contract violations (bad shapes, genre out of range) abort with a message naming the problem;
@@ -256,10 +276,11 @@ TEST(GlobalDecoder, ShorterQueryThanMusicAndNoAllocation) {
   net.Forward(CView(x), 999, nullptr, s, View(unc));  // creates the GEMM primitives
   long large = 0;
   {
+    const int64_t calls = s.gemm_library_calls();
     nn_testing::MallocCounter counter;
     net.Forward(CView(x), 998, nullptr, s, View(unc));
     net.Forward(CView(x), 998, &ctx, s, View(out));
-    large = counter.large_count();
+    large = counter.large_beyond_library(s.gemm_library_calls() - calls);
   }
   EXPECT_EQ(large, 0) << "buffer allocations after the first Forward";
   EXPECT_TRUE(out.allFinite() && unc.allFinite());

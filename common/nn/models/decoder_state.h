@@ -20,7 +20,9 @@
 //   Decoder::NewScratch(rows, threads) (which also makes the window's GEMM workspace and its
 //   intra-op threads, ops/gemm.h) and reused for every step of a request. The first Forward
 //   creates the GEMM primitives of its shapes (once per scratch); later calls allocate no buffer
-//   (tests/nn: malloc counter; oneDNN's execute makes a few < 1 KiB argument maps). Move-only.
+//   of ours (tests/nn: malloc counter). The GEMM library still does, inside each call: oneDNN
+//   2.6.3's gemm driver takes its packing buffers from posix_memalign (ops/gemm.h), at most one
+//   per library call (gemm_library_calls(); the tests hold that bound). Move-only.
 //   Not thread-safe: one scratch per window.
 //
 // Step cache (DecoderCore::PrepareSteps): the per-step products that depend only on (t, music
@@ -86,6 +88,8 @@ class DecoderScratch {
   // Installs (or, with an empty function, removes) the debug observer for later Forward calls.
   void set_observer(Observer observer) { observer_ = std::move(observer); }
   const Observer& observer() const { return observer_; }
+  // GEMM library calls made through this scratch so far (ops::GemmWorkspace::library_calls).
+  int64_t gemm_library_calls() const { return layer_.gemm.library_calls(); }
 
  private:
   friend class DecoderCore;

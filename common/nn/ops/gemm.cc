@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -114,6 +115,7 @@ struct GemmWorkspace::Impl {
     entries.reserve(64);
   }
   GemmBackend backend;
+  std::atomic<int64_t> library_calls{0};
   IntraOpPool pool;
   dnnl::engine engine;
   std::vector<dnnl::stream> streams;                  // one per slot
@@ -223,6 +225,7 @@ void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot
   const char* b = static_cast<const char*>(j.b) + es * (j.b_trans ? n0 * j.ldb : n0);
   float* c = j.c + n0;
   const float* bias = j.bias != nullptr ? j.bias + n0 : nullptr;
+  impl.library_calls.fetch_add(1, std::memory_order_relaxed);
   if (impl.backend == GemmBackend::kOneDnn) {
     const TileKey key{j.m,       nt,     j.k,          j.lda,           j.ldb, j.ldc,
                       j.b_trans, j.bf16, j.accumulate, bias != nullptr, j.gelu};
@@ -389,6 +392,7 @@ GemmWorkspace& GemmWorkspace::operator=(GemmWorkspace&& other) noexcept = defaul
 GemmWorkspace::~GemmWorkspace() = default;
 int GemmWorkspace::threads() const { return impl_->pool.threads(); }
 GemmBackend GemmWorkspace::backend() const { return impl_->backend; }
+int64_t GemmWorkspace::library_calls() const { return impl_->library_calls.load(); }
 IntraOpPool& GemmWorkspace::pool() { return impl_->pool; }
 
 void GemmABt(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,

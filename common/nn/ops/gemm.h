@@ -24,8 +24,14 @@
 //
 // GemmWorkspace: per request (one per DecoderScratch). It owns the pool and the library's
 // primitives, created once per (shape, strides, epilogue) on first use and reused for every later
-// step, and their scratch buffers; a later call with a cached shape allocates no buffer (oneDNN's
-// execute makes a few < 1 KiB argument maps). Not thread-safe; one per window.
+// step, and their scratch buffers (oneDNN's user scratchpad). A later call with a cached shape
+// allocates nothing of ours, but oneDNN 2.6.3's matmul runs its gemm:jit driver for every shape
+// here (f32 and bf16; its brgemm matmul is not built for them), and that driver allocates its A/B
+// packing buffers with posix_memalign inside every call (about 74 KB; outside the scratchpad, not
+// reachable through the API); execute also makes a few < 1 KiB argument maps. The tests bound
+// the large ones by library_calls(). The scratchpad-only alternative measured, the brgemm inner
+// product with weights packed at load, is 10 % faster in bf16 but 15-25 % slower in fp32 (1 thread,
+// 256x512x512). Not thread-safe; one per window.
 //
 // The numerics fingerprint (GemmFingerprint) names what decides the last bits: library, version,
 // kernel ISA actually dispatched on this CPU, precision.
@@ -100,6 +106,8 @@ class GemmWorkspace {
 
   int threads() const;
   GemmBackend backend() const;
+  // GEMM library calls made so far (every column tile of every product counts one).
+  int64_t library_calls() const;
   IntraOpPool& pool();
   struct Impl;
   Impl& impl() { return *impl_; }
