@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -114,6 +115,7 @@ struct GemmWorkspace::Impl {
     entries.reserve(64);
   }
   GemmBackend backend;
+  std::atomic<int64_t> library_calls{0};
   IntraOpPool pool;
   dnnl::engine engine;
   std::vector<dnnl::stream> streams;                  // one per slot
@@ -223,6 +225,7 @@ void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot
   const char* b = static_cast<const char*>(j.b) + es * (j.b_trans ? n0 * j.ldb : n0);
   float* c = j.c + n0;
   const float* bias = j.bias != nullptr ? j.bias + n0 : nullptr;
+  impl.library_calls.fetch_add(1, std::memory_order_relaxed);
   if (impl.backend == GemmBackend::kOneDnn) {
     const TileKey key{j.m,       nt,     j.k,          j.lda,           j.ldb, j.ldc,
                       j.b_trans, j.bf16, j.accumulate, bias != nullptr, j.gelu};
@@ -380,17 +383,6 @@ Status CheckPrecisionSupported(Precision precision, GemmBackend backend) {
 
 void PinLibraryThreadsToOne() { omp_set_num_threads(1); }
 
-void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
-  // Branch-free so that the compiler vectorizes it (it runs on every bf16 GEMM's input).
-  for (int64_t i = 0; i < n; ++i) {
-    uint32_t u;
-    std::memcpy(&u, &x[i], sizeof(u));
-    const bool nan = static_cast<int32_t>(u & 0x7fffffffu) > 0x7f800000;
-    const uint32_t rounded = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
-    out[i] = static_cast<Bf16>(nan ? (u >> 16) | 0x40u : rounded);  // NaN stays quiet
-  }
-}
-
 GemmWorkspace::GemmWorkspace(int threads, GemmBackend backend)
     : impl_(std::make_unique<Impl>(std::max(1, threads), backend)) {
   PinLibraryThreadsToOne();
@@ -400,6 +392,7 @@ GemmWorkspace& GemmWorkspace::operator=(GemmWorkspace&& other) noexcept = defaul
 GemmWorkspace::~GemmWorkspace() = default;
 int GemmWorkspace::threads() const { return impl_->pool.threads(); }
 GemmBackend GemmWorkspace::backend() const { return impl_->backend; }
+int64_t GemmWorkspace::library_calls() const { return impl_->library_calls.load(); }
 IntraOpPool& GemmWorkspace::pool() { return impl_->pool; }
 
 void GemmABt(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
