@@ -99,5 +99,6 @@ MallocCounter::~MallocCounter() { g_counting = false; }
 long MallocCounter::count() const { return g_calls.load(); }
 long MallocCounter::large_count() const { return g_large.load(); }
 long MallocCounter::aligned_large_count() const { return g_aligned_large.load(); }
+bool MallocCounter::SeesEntryPoints() { return !LODGE_SANITIZER_ALLOCATOR; }
 
 }  // namespace lodge::nn_testing

@@ -22,6 +22,8 @@ class MallocCounter {
   // Of those, the ones through posix_memalign / aligned_alloc / memalign (0 under sanitizers,
   // whose hooks do not name the entry point).
   long aligned_large_count() const;
+  // Whether aligned_large_count() can be non-zero: false in a sanitizer build.
+  static bool SeesEntryPoints();
   // Large allocations beyond what the GEMM library takes inside its calls: oneDNN 2.6.3's gemm
   // driver allocates its packing buffers with posix_memalign in every call (common/nn/ops/gemm.h),
   // so up to one aligned large allocation per library call (`library_calls` made while counting)

@@ -215,7 +215,11 @@ TEST(MallocCounter, SeesEigenOperatorNewAndAlignedAllocations) {
     std::free(p);
   }
   EXPECT_EQ(aligned, 2);
-  EXPECT_EQ(aligned_large, 2);
+  // Under ASan/TSan the counter sees allocations through the sanitizer's hooks, which do not
+  // name the entry point (.ci/sanitize's asan stage runs this test).
+  if (nn_testing::MallocCounter::SeesEntryPoints()) {
+    EXPECT_EQ(aligned_large, 2);
+  }
   EXPECT_EQ(large, 2);
   {
     nn_testing::MallocCounter counter;
