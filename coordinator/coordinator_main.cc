@@ -58,21 +58,14 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_option("--store", opt.store_path, "SQLite job store")->capture_default_str();
   app.add_option("--output-dir", opt.scheduler.output_dir, "where stitched outputs are written")
       ->capture_default_str();
-  app.add_option("--heartbeat", heartbeat_ms, "heartbeat interval (500ms, 2s, ...)")
-      ->transform(flags::PositiveDurationMs())
-      ->type_name("DURATION")
-      ->default_str(flags::FormatDuration(opt.heartbeat_interval));
-  flags::AddDeprecatedUnitAlias(&app, "--heartbeat-ms", "--heartbeat DURATION", kMs, &heartbeat_ms);
+  flags::AddDaemonDuration(&app, "--heartbeat", "heartbeat interval (500ms, 2s, ...)",
+                           &heartbeat_ms, "--heartbeat-ms", kMs);
   app.add_option("--liveness", opt.liveness, "missed heartbeats before a worker is evicted")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app.add_option("--segment-deadline", deadline_ms,
-                 "how long a segment may take before it is retried (10m, 1h, ...)")
-      ->transform(flags::PositiveDurationMs())
-      ->type_name("DURATION")
-      ->default_str(flags::FormatDuration(opt.scheduler.segment_deadline));
-  flags::AddDeprecatedUnitAlias(&app, "--segment-deadline-s", "--segment-deadline DURATION", kS,
-                                &deadline_ms);
+  flags::AddDaemonDuration(&app, "--segment-deadline",
+                           "how long a segment may take before it is retried (10m, 1h, ...)",
+                           &deadline_ms, "--segment-deadline-s", kS);
   app.add_option("--max-attempts", opt.scheduler.max_attempts, "failed attempts before a job fails")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -98,14 +91,10 @@ int CoordinatorMain(int argc, char** argv, const BackendFactory& make_backend) {
   app.add_flag("--allow-mixed-numerics", opt.scheduler.allow_mixed_numerics,
                "let one job's windows run on workers with different numerics fingerprints "
                "(their outputs may then differ in the last bits from a one-worker run)");
-  app.add_option("--numerics-wait", numerics_wait_ms,
-                 "how long a job waits for a worker with its numerics before its status says so "
-                 "(30s, 2m, ...)")
-      ->transform(flags::PositiveDurationMs())
-      ->type_name("DURATION")
-      ->default_str(flags::FormatDuration(opt.scheduler.numerics_wait));
-  flags::AddDeprecatedUnitAlias(&app, "--numerics-wait-s", "--numerics-wait DURATION", kS,
-                                &numerics_wait_ms);
+  flags::AddDaemonDuration(&app, "--numerics-wait",
+                           "how long a job waits for a worker with its numerics before its status "
+                           "says so (30s, 2m, ...)",
+                           &numerics_wait_ms, "--numerics-wait-s", kS);
   // Retention (retention.cc): "7d" (a duration, common/base/duration.h) or "100" (a count).
   std::string keep_finished;
   app.add_option("--keep-finished", keep_finished,

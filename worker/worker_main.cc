@@ -50,26 +50,17 @@ int WorkerMain(int argc, char** argv, const PrecisionExecutorFactory& make_execu
   app.add_option("--capacity", opt.capacity, "segments computed at once")
       ->capture_default_str()
       ->check(CLI::Range(1, 1024));
-  app.add_option("--heartbeat", heartbeat_ms, "heartbeat interval (500ms, 2s, ...)")
-      ->transform(flags::PositiveDurationMs())
-      ->type_name("DURATION")
-      ->default_str(flags::FormatDuration(opt.heartbeat_interval));
-  flags::AddDeprecatedUnitAlias(&app, "--heartbeat-ms", "--heartbeat DURATION", kMs, &heartbeat_ms);
+  flags::AddDaemonDuration(&app, "--heartbeat", "heartbeat interval (500ms, 2s, ...)",
+                           &heartbeat_ms, "--heartbeat-ms", kMs);
   app.add_option("--liveness", opt.liveness, "missed heartbeats before reconnecting")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app.add_option("--reconnect", reconnect_ms,
-                 "first reconnect delay; it doubles up to --reconnect-max (500ms, 1s, ...)")
-      ->transform(flags::PositiveDurationMs())
-      ->type_name("DURATION")
-      ->default_str(flags::FormatDuration(opt.reconnect_initial));
-  flags::AddDeprecatedUnitAlias(&app, "--reconnect-ms", "--reconnect DURATION", kMs, &reconnect_ms);
-  app.add_option("--reconnect-max", reconnect_max_ms, "largest reconnect delay (30s, 1m, ...)")
-      ->transform(flags::PositiveDurationMs())
-      ->type_name("DURATION")
-      ->default_str(flags::FormatDuration(opt.reconnect_max));
-  flags::AddDeprecatedUnitAlias(&app, "--reconnect-max-ms", "--reconnect-max DURATION", kMs,
-                                &reconnect_max_ms);
+  flags::AddDaemonDuration(
+      &app, "--reconnect",
+      "first reconnect delay; it doubles up to --reconnect-max (500ms, 1s, ...)", &reconnect_ms,
+      "--reconnect-ms", kMs);
+  flags::AddDaemonDuration(&app, "--reconnect-max", "largest reconnect delay (30s, 1m, ...)",
+                           &reconnect_max_ms, "--reconnect-max-ms", kMs);
   app.add_option("--name", opt.name, "name shown by `lodge workers` (default host:pid)");
   bool no_global_tasks = false;
   app.add_flag("--no-global-tasks", no_global_tasks,

@@ -75,6 +75,17 @@ void WarnDeprecated(const CLI::App* cmd, const std::string& old_name, const std:
                old_name.c_str(), new_name.c_str());
 }
 
+CLI::Option* AddDaemonDuration(CLI::App* app, const std::string& name,
+                               const std::string& description, int64_t* target_ms,
+                               const std::string& old_name, std::chrono::milliseconds old_unit) {
+  CLI::Option* opt = app->add_option(name, *target_ms, description)
+                         ->transform(PositiveDurationMs())
+                         ->type_name("DURATION")
+                         ->default_str(FormatDuration(std::chrono::milliseconds(*target_ms)));
+  AddDeprecatedUnitAlias(app, old_name, name + " DURATION", old_unit, target_ms);
+  return opt;
+}
+
 CLI::Option* AddDeprecatedUnitAlias(CLI::App* cmd, const std::string& old_name,
                                     const std::string& new_name, std::chrono::milliseconds unit,
                                     int64_t* target_ms, std::chrono::milliseconds max) {

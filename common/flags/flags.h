@@ -52,6 +52,13 @@ CLI::Option* AddDeprecatedUnitAlias(CLI::App* cmd, const std::string& old_name,
                                     int64_t* target_ms,
                                     std::chrono::milliseconds max = kMaxDaemonDuration);
 
+// A daemon's time flag: `name` as a DURATION (PositiveDurationMs) bound to `*target_ms`, whose
+// current value is shown as the default, plus its old spelling `old_name`, a number in
+// `old_unit` (AddDeprecatedUnitAlias). Returns the new option.
+CLI::Option* AddDaemonDuration(CLI::App* app, const std::string& name,
+                               const std::string& description, int64_t* target_ms,
+                               const std::string& old_name, std::chrono::milliseconds old_unit);
+
 // Hidden `old_name` (taking a value) whose use fails with a usage error "<old_name>: <message>".
 CLI::Option* AddRemovedOption(CLI::App* cmd, const std::string& old_name,
                               const std::string& message);
