@@ -365,17 +365,10 @@ struct LaneKernels {
 };
 
 const LaneKernels& Lanes() {
-  static const LaneKernels kernels = [] {
-    switch (ActiveSimdLevel()) {
-      case SimdLevel::kAvx512:
-        return LaneKernels{avx512::RunSuperBlock, avx512::RunExactSuperBlock};
-      case SimdLevel::kAvx2:
-        return LaneKernels{avx2::RunSuperBlock, avx2::RunExactSuperBlock};
-      case SimdLevel::kBaseline:
-        break;
-    }
-    return LaneKernels{baseline::RunSuperBlock, baseline::RunExactSuperBlock};
-  }();
+  static const LaneKernels kernels = PickForLevel<LaneKernels>(
+      ActiveSimdLevel(), {avx512::RunSuperBlock, avx512::RunExactSuperBlock},
+      {avx2::RunSuperBlock, avx2::RunExactSuperBlock},
+      {baseline::RunSuperBlock, baseline::RunExactSuperBlock});
   return kernels;
 }
 

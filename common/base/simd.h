@@ -43,6 +43,21 @@ SimdLevel ActiveSimdLevel();
 // "baseline", "avx2", "avx512".
 const char* SimdLevelName(SimdLevel level);
 
+// Of a kernel (or a table of kernels) compiled once per level, the copy for `level`:
+// PickForLevel(level, avx512::F, avx2::F, baseline::F).
+template <typename T>
+T PickForLevel(SimdLevel level, T avx512, T avx2, T baseline) {
+  switch (level) {
+    case SimdLevel::kAvx512:
+      return avx512;
+    case SimdLevel::kAvx2:
+      return avx2;
+    case SimdLevel::kBaseline:
+      break;
+  }
+  return baseline;
+}
+
 }  // namespace lodge
 
 #define LODGE_SIMD_BEGIN_AVX2 _Pragma("GCC push_options") _Pragma("GCC target(\"avx2\")")

@@ -62,15 +62,8 @@ namespace avx512 {
 LODGE_SIMD_END
 
 decltype(&baseline::LaneAutocorrelation) Autocorrelation() {
-  switch (ActiveSimdLevel()) {
-    case SimdLevel::kAvx512:
-      return avx512::LaneAutocorrelation;
-    case SimdLevel::kAvx2:
-      return avx2::LaneAutocorrelation;
-    case SimdLevel::kBaseline:
-      break;
-  }
-  return baseline::LaneAutocorrelation;
+  return PickForLevel(ActiveSimdLevel(), &avx512::LaneAutocorrelation, &avx2::LaneAutocorrelation,
+                      &baseline::LaneAutocorrelation);
 }
 
 }  // namespace

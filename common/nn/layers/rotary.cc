@@ -64,15 +64,7 @@ using RotateFn = void (*)(const float*, int64_t, int, int, const float*, const f
                           int64_t);
 
 RotateFn RotateAt(SimdLevel level) {
-  switch (level) {
-    case SimdLevel::kAvx512:
-      return avx512::Rotate;
-    case SimdLevel::kAvx2:
-      return avx2::Rotate;
-    case SimdLevel::kBaseline:
-      break;
-  }
-  return baseline::Rotate;
+  return PickForLevel<RotateFn>(level, avx512::Rotate, avx2::Rotate, baseline::Rotate);
 }
 
 }  // namespace

@@ -26,15 +26,8 @@ using RowsFn = void (*)(const float*, int64_t, int64_t, int64_t, const float*, c
                         int64_t, float);
 
 RowsFn At(SimdLevel level) {
-  switch (level) {
-    case SimdLevel::kAvx512:
-      return avx512::LayerNormRows;
-    case SimdLevel::kAvx2:
-      return avx2::LayerNormRows;
-    case SimdLevel::kBaseline:
-      break;
-  }
-  return baseline::LayerNormRows;
+  return PickForLevel<RowsFn>(level, avx512::LayerNormRows, avx2::LayerNormRows,
+                              baseline::LayerNormRows);
 }
 
 }  // namespace

@@ -61,15 +61,9 @@ struct Kernels {
 };
 
 Kernels At(SimdLevel level) {
-  switch (level) {
-    case SimdLevel::kAvx512:
-      return {avx512::SoftmaxRows, avx512::ConvertToBf16};
-    case SimdLevel::kAvx2:
-      return {avx2::SoftmaxRows, avx2::ConvertToBf16};
-    case SimdLevel::kBaseline:
-      break;
-  }
-  return {baseline::SoftmaxRows, baseline::ConvertToBf16};
+  return PickForLevel<Kernels>(level, {avx512::SoftmaxRows, avx512::ConvertToBf16},
+                               {avx2::SoftmaxRows, avx2::ConvertToBf16},
+                               {baseline::SoftmaxRows, baseline::ConvertToBf16});
 }
 
 const Kernels& Active() {
