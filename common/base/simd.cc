@@ -12,7 +12,7 @@ SimdLevel DetectSimdLevel() {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
       __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw")) {
-    return SimdLevel::kAvx512;
+    return __builtin_cpu_supports("avx512bf16") ? SimdLevel::kAvx512Bf16 : SimdLevel::kAvx512;
   }
   if (__builtin_cpu_supports("avx2")) return SimdLevel::kAvx2;
   return SimdLevel::kBaseline;
@@ -22,11 +22,13 @@ SimdLevel CappedSimdLevel() {
   SimdLevel level = DetectSimdLevel();
   const char* cap = std::getenv("LODGE_MAX_SIMD");
   if (cap == nullptr || *cap == '\0') return level;
-  for (SimdLevel l : {SimdLevel::kBaseline, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+  for (SimdLevel l :
+       {SimdLevel::kBaseline, SimdLevel::kAvx2, SimdLevel::kAvx512, SimdLevel::kAvx512Bf16}) {
     if (std::strcmp(cap, SimdLevelName(l)) == 0) return l < level ? l : level;
   }
-  std::fprintf(stderr, "lodge: ignoring LODGE_MAX_SIMD=%s (expected baseline, avx2 or avx512)\n",
-               cap);
+  std::fprintf(
+      stderr,
+      "lodge: ignoring LODGE_MAX_SIMD=%s (expected baseline, avx2, avx512 or avx512_bf16)\n", cap);
   return level;
 }
 
@@ -45,6 +47,8 @@ const char* SimdLevelName(SimdLevel level) {
       return "avx2";
     case SimdLevel::kAvx512:
       return "avx512";
+    case SimdLevel::kAvx512Bf16:
+      return "avx512_bf16";
   }
   return "baseline";
 }

@@ -24,30 +24,33 @@
 // order and gives the same bits; the golden sha256 tests run at every level (ctest labels
 // golden with LODGE_MAX_SIMD=baseline|avx2).
 //
-// LODGE_MAX_SIMD (environment: baseline | avx2 | avx512) caps the level, like oneDNN's
-// ONEDNN_MAX_CPU_ISA: for tests and for reproducing a slower node. Read once per process.
+// LODGE_MAX_SIMD (environment: baseline | avx2 | avx512 | avx512_bf16) caps the level, like
+// oneDNN's ONEDNN_MAX_CPU_ISA: for tests and for reproducing a slower node. Read once per process.
 #ifndef LODGE_COMMON_BASE_SIMD_H_
 #define LODGE_COMMON_BASE_SIMD_H_
 
 namespace lodge {
 
 enum class SimdLevel : int {
-  kBaseline = 0,  // x86-64-v2: SSE4.2 (GCC vector extensions lowered to 128-bit ops)
-  kAvx2 = 1,      // AVX2 (x86-64-v3 without FMA use: the kernels never contract)
-  kAvx512 = 2,    // AVX-512 F/VL/DQ/BW, 512-bit vectors preferred
+  kBaseline = 0,    // x86-64-v2: SSE4.2 (GCC vector extensions lowered to 128-bit ops)
+  kAvx2 = 1,        // AVX2 (x86-64-v3 without FMA use: the kernels never contract)
+  kAvx512 = 2,      // AVX-512 F/VL/DQ/BW, 512-bit vectors preferred
+  kAvx512Bf16 = 3,  // kAvx512 and AVX512-BF16 (vcvtneps2bf16: the bf16 roundings, softmax.h)
 };
 
 // The highest level the CPU and OS support (GCC's __builtin_cpu_supports, which checks XCR0),
 // capped by LODGE_MAX_SIMD. An unknown LODGE_MAX_SIMD value is ignored with a warning on stderr.
 SimdLevel ActiveSimdLevel();
-// "baseline", "avx2", "avx512".
+// "baseline", "avx2", "avx512", "avx512_bf16".
 const char* SimdLevelName(SimdLevel level);
 
 // Of a kernel (or a table of kernels) compiled once per level, the copy for `level`:
-// PickForLevel(level, avx512::F, avx2::F, baseline::F).
+// PickForLevel(level, avx512::F, avx2::F, baseline::F). A kernel without a copy of its own for
+// kAvx512Bf16 runs its AVX-512 copy there.
 template <typename T>
 T PickForLevel(SimdLevel level, T avx512, T avx2, T baseline) {
   switch (level) {
+    case SimdLevel::kAvx512Bf16:
     case SimdLevel::kAvx512:
       return avx512;
     case SimdLevel::kAvx2:
@@ -64,6 +67,11 @@ T PickForLevel(SimdLevel level, T avx512, T avx2, T baseline) {
 #define LODGE_SIMD_BEGIN_AVX512 \
   _Pragma("GCC push_options")   \
       _Pragma("GCC target(\"avx2,avx512f,avx512vl,avx512dq,avx512bw,prefer-vector-width=512\")")
+// clang-format off
+#define LODGE_SIMD_BEGIN_AVX512_BF16 \
+  _Pragma("GCC push_options") \
+  _Pragma("GCC target(\"avx2,avx512f,avx512vl,avx512dq,avx512bw,avx512bf16,prefer-vector-width=512\")")
+// clang-format on
 #define LODGE_SIMD_END _Pragma("GCC pop_options")
 
 #endif  // LODGE_COMMON_BASE_SIMD_H_

@@ -102,6 +102,9 @@ MatrixRM SoftmaxInput(int rows, int cols, uint32_t seed) {
   return x;
 }
 
+constexpr SimdLevel kEveryLevel[] = {SimdLevel::kBaseline, SimdLevel::kAvx2, SimdLevel::kAvx512,
+                                     SimdLevel::kAvx512Bf16};
+
 // Against the formula in double on the same float differences x - max (the float subtraction
 // is the op's own rounding, as in torch): within 8 ulp of each probability (exp within 2 ulp;
 // the float row sum, 16 lanes of up to 17 terms and a 4-level tree, a few more; reciprocal and
@@ -138,7 +141,7 @@ TEST(Softmax, BitIdenticalAtEverySimdLevel) {
   MatrixRM base = x;
   ops::SoftmaxRowsAtLevel(SimdLevel::kBaseline, base.data(), base.outerStride(), base.rows(),
                           base.cols());
-  for (const SimdLevel level : {SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+  for (const SimdLevel level : kEveryLevel) {
     if (level > ActiveSimdLevel()) continue;
     MatrixRM p = x;
     ops::SoftmaxRowsAtLevel(level, p.data(), p.outerStride(), p.rows(), p.cols());
@@ -162,7 +165,7 @@ TEST(Softmax, Bf16RoundingBitIdenticalAtEverySimdLevel) {
   for (int64_t i = 0; i < n; ++i)
     ops::ConvertToBf16AtLevel(SimdLevel::kBaseline, &v[i], 1,
                               &scalar[i]);  // tail path only
-  for (const SimdLevel level : {SimdLevel::kBaseline, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+  for (const SimdLevel level : kEveryLevel) {
     if (level > ActiveSimdLevel()) continue;
     std::vector<ops::Bf16> out(n);
     ops::ConvertToBf16AtLevel(level, v.data(), n, out.data());
@@ -178,6 +181,77 @@ TEST(Softmax, Bf16RoundingBitIdenticalAtEverySimdLevel) {
   }
 }
 
+// RowPadding::kScratch (softmax.h): the probabilities are the bits of the unpadded kernel at
+// every level, in place and straight to bf16, and the scratch columns end as 0.
+TEST(Softmax, PaddedRowsGiveTheSameBitsAtEverySimdLevel) {
+  for (const int cols : {259, 256, 7}) {
+    const int64_t ld = ops::SoftmaxPaddedCols(cols);
+    const MatrixRM x = SoftmaxInput(24, cols, 41);
+    MatrixRM ref = x, ref_e = x;
+    std::vector<ops::Bf16> ref_b(x.size());
+    ops::SoftmaxRowsAtLevel(SimdLevel::kBaseline, ref.data(), cols, x.rows(), cols);
+    ops::SoftmaxRowsToBf16AtLevel(SimdLevel::kBaseline, ref_e.data(), cols, x.rows(), cols,
+                                  ref_b.data(), cols);
+    for (const SimdLevel level : kEveryLevel) {
+      if (level > ActiveSimdLevel()) continue;
+      MatrixRM p = MatrixRM::Constant(x.rows(), ld, 7.0f), e = p;
+      p.leftCols(cols) = x;
+      e.leftCols(cols) = x;
+      std::vector<ops::Bf16> b(x.rows() * ld, 0x1234);
+      ops::SoftmaxRowsAtLevel(level, p.data(), ld, x.rows(), cols, ops::RowPadding::kScratch);
+      ops::SoftmaxRowsToBf16AtLevel(level, e.data(), ld, x.rows(), cols, b.data(), ld,
+                                    ops::RowPadding::kScratch);
+      for (Eigen::Index r = 0; r < x.rows(); ++r) {
+        EXPECT_EQ(std::memcmp(p.row(r).data(), ref.row(r).data(), sizeof(float) * cols), 0)
+            << SimdLevelName(level) << " cols " << cols << " row " << r;
+        EXPECT_EQ(std::memcmp(&b[r * ld], &ref_b[r * cols], sizeof(ops::Bf16) * cols), 0)
+            << SimdLevelName(level) << " cols " << cols << " row " << r;
+        for (int64_t c = cols; c < ld; ++c) {
+          EXPECT_EQ(p(r, c), 0.0f);
+          EXPECT_EQ(b[r * ld + c], 0);
+        }
+      }
+    }
+  }
+  MatrixRM narrow = SoftmaxInput(2, 259, 42);  // no room for the padding: refused
+  EXPECT_DEATH(ops::SoftmaxRows(narrow.data(), 259, 2, 259, ops::RowPadding::kScratch),
+               "need ld >= 272");
+}
+
+// A sweep over the float bit patterns (every 4099th, so every exponent and many mantissas;
+// both signs, infinities, NaNs, subnormals), each alone and next to normal neighbours: every
+// level's conversion gives RoundBf16's bits (the AVX512-BF16 instruction's subnormal inputs
+// go through the integer path).
+TEST(Softmax, Bf16ConversionSweepBitIdenticalAtEverySimdLevel) {
+  std::vector<float> v;
+  for (uint64_t bits = 0; bits < (uint64_t{1} << 32); bits += 4099) {
+    const uint32_t u = static_cast<uint32_t>(bits);
+    float f;
+    std::memcpy(&f, &u, sizeof f);
+    v.push_back(f);
+  }
+  for (uint32_t u = 1; u < 0x00800000u; u = u * 3 + 1) {  // subnormals of every magnitude
+    for (const uint32_t sign : {0u, 0x80000000u}) {
+      const uint32_t w = u | sign;
+      float f;
+      std::memcpy(&f, &w, sizeof f);
+      v.push_back(f);
+    }
+  }
+  const int64_t n = static_cast<int64_t>(v.size());
+  std::vector<ops::Bf16> scalar(n);
+  for (int64_t i = 0; i < n; ++i)
+    ops::ConvertToBf16AtLevel(SimdLevel::kBaseline, &v[i], 1, &scalar[i]);
+  for (const SimdLevel level : kEveryLevel) {
+    if (level > ActiveSimdLevel()) continue;
+    std::vector<ops::Bf16> out(n);
+    ops::ConvertToBf16AtLevel(level, v.data(), n, out.data());
+    int64_t mismatches = 0;
+    for (int64_t i = 0; i < n; ++i) mismatches += out[i] != scalar[i];
+    EXPECT_EQ(mismatches, 0) << SimdLevelName(level) << " of " << n;
+  }
+}
+
 // bf16 attention (ops/attention.h): Q, K, V and the probabilities rounded to 8 significant
 // bits, fp32 accumulation. Against the fp32 op on unit-range operands at the full-size
 // cross-attention shape: each output is a convex combination of V rows, so the error is a few
@@ -190,7 +264,7 @@ TEST(Attention, Bf16IsCloseToFp32AndThreadInvariant) {
     ops::GemmWorkspace ws(threads);
     MatrixRM q = q0, scores(threads * lq, l1 + l2), out(lq, d);
     std::vector<ops::Bf16> qb(lq * d), kb((l1 + l2) * d), vb((l1 + l2) * d),
-        pb(threads * lq * (l1 + l2));
+        pb(threads * lq * ops::SoftmaxPaddedCols(l1 + l2));
     const ops::AttentionBf16Buffers b{qb.data(), kb.data(), vb.data(), pb.data()};
     ops::MultiHeadAttention(q, k.topRows(l1), v.topRows(l1), k.bottomRows(l2), v.bottomRows(l2),
                             heads, scores, out, ws, bf16 ? &b : nullptr);
@@ -235,7 +309,7 @@ TEST(LayerNorm, AndRotaryBitIdenticalAtEverySimdLevel) {
   ops::LayerNormRowsAtLevel(SimdLevel::kBaseline, x.data(), stride, rows, dim, g.data(), b.data(),
                             base_ln.data(), dim);
   table.ApplyAtLevel(SimdLevel::kBaseline, x.data(), stride, rows, 50, base_rot.data(), dim);
-  for (const SimdLevel level : {SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+  for (const SimdLevel level : kEveryLevel) {
     if (level > ActiveSimdLevel()) continue;
     MatrixRM ln(rows, dim), rot(rows, dim);
     ops::LayerNormRowsAtLevel(level, x.data(), stride, rows, dim, g.data(), b.data(), ln.data(),

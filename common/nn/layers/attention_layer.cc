@@ -5,6 +5,7 @@
 #include "common/base/check.h"
 #include "common/nn/ops/attention.h"
 #include "common/nn/ops/intra_op_pool.h"
+#include "common/nn/ops/softmax.h"
 
 namespace lodge::nn {
 
@@ -29,16 +30,19 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   attn.resize(rows, dim);
   sub.resize(rows, dim);
   ff.resize(rows, ff_size);
-  // One score block per pool slot: the heads run in parallel (ops/attention.h).
-  self_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows, rows);
-  cross_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows, memory_rows);
+  // One score block per pool slot: the heads run in parallel (ops/attention.h); rows padded to
+  // the softmax's whole blocks.
+  self_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows,
+                     ops::SoftmaxPaddedCols(rows));
+  cross_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows,
+                      ops::SoftmaxPaddedCols(memory_rows));
   tail_k.resize(tail_rows, dim);
   tail_v.resize(tail_rows, dim);
   const size_t keys = static_cast<size_t>(std::max(rows, memory_rows));
   q_bf16.assign(static_cast<size_t>(rows) * dim, 0);
   k_bf16.assign(keys * dim, 0);
   v_bf16.assign(keys * dim, 0);
-  p_bf16.assign(static_cast<size_t>(gemm.threads()) * rows * keys, 0);
+  p_bf16.assign(static_cast<size_t>(gemm.threads()) * rows * ops::SoftmaxPaddedCols(keys), 0);
 }
 
 const ops::AttentionBf16Buffers* LayerBuffers::Bf16Attention(ops::Precision precision) {
@@ -61,8 +65,8 @@ void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
   w.v().Apply(xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v, buf.v.topRows(0),
-                          buf.v.topRows(0), num_heads, buf.self_scores, buf.attn, buf.gemm,
-                          buf.Bf16Attention(w.out_proj.precision()));
+                          buf.v.topRows(0), num_heads, buf.self_scores.leftCols(rows), buf.attn,
+                          buf.gemm, buf.Bf16Attention(w.out_proj.precision()));
   w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
 }
 

@@ -34,19 +34,22 @@ struct AttentionWeights {
 
 // Work buffers for one layer application on `rows` tokens (sized once, reused for every layer).
 struct LayerBuffers {
-  MatrixRM xn;              // (rows, D) LayerNorm output
-  MatrixRM rot;             // (rows, D) rotated
-  MatrixRM qk;              // (rows, 2D) self-attention Q|K
-  MatrixRM q;               // (rows, D) cross-attention Q
-  MatrixRM v;               // (rows, D)
-  MatrixRM attn;            // (rows, D) attention heads before out_proj
-  MatrixRM sub;             // (rows, D) sublayer output
-  MatrixRM ff;              // (rows, FF)
-  MatrixRM self_scores;     // (threads * rows, rows)
-  MatrixRM cross_scores;    // (threads * rows, memory rows)
+  MatrixRM xn;    // (rows, D) LayerNorm output
+  MatrixRM rot;   // (rows, D) rotated
+  MatrixRM qk;    // (rows, 2D) self-attention Q|K
+  MatrixRM q;     // (rows, D) cross-attention Q
+  MatrixRM v;     // (rows, D)
+  MatrixRM attn;  // (rows, D) attention heads before out_proj
+  MatrixRM sub;   // (rows, D) sublayer output
+  MatrixRM ff;    // (rows, FF)
+  // (threads * rows, ops::SoftmaxPaddedCols(rows)); attention uses the left `rows` columns
+  MatrixRM self_scores;
+  // (threads * rows, ops::SoftmaxPaddedCols(memory rows)); the left `memory rows` columns
+  MatrixRM cross_scores;
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
   // bf16 attention operands (ops/attention.h), used when the layer's weights are bf16: Q
-  // (rows, D), K and V (max(rows, memory rows), D), P (threads * rows, max(rows, memory rows)).
+  // (rows, D), K and V (max(rows, memory rows), D), P (threads * rows,
+  // ops::SoftmaxPaddedCols(max(rows, memory rows))).
   std::vector<ops::Bf16> q_bf16, k_bf16, v_bf16, p_bf16;
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);

@@ -96,8 +96,9 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const float* film_vector
   cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
   cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
   ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
-                          num_heads, buf.cross_scores, buf.attn, buf.gemm,
-                          buf.Bf16Attention(cross_attn.out_proj.precision()));
+                          num_heads,
+                          buf.cross_scores.leftCols(mem.music_keys->rows() + buf.tail_k.rows()),
+                          buf.attn, buf.gemm, buf.Bf16Attention(cross_attn.out_proj.precision()));
   cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
   FilmThen(film_vectors + d2, &norm3, nullptr, h, buf);
   // Feed-forward.

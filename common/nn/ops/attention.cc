@@ -34,14 +34,16 @@ void Bf16Heads(const MatrixRef& q, const ConstMatrixRef& k1, const ConstMatrixRe
     RoundRows(k2.data(), k2.outerStride(), l2, d, b.k + l1 * d, ws);
     RoundRows(v2.data(), v2.outerStride(), l2, d, b.v + l1 * d, ws);
   }
+  const int64_t ldp = SoftmaxPaddedCols(lm);
+  const int64_t lds = scores.outerStride();
+  const RowPadding padding = lds >= ldp ? RowPadding::kScratch : RowPadding::kNone;
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const int64_t c = h * dh;
-    const int64_t lds = scores.outerStride();
     float* s = scores.data() + slot * lq * lds;
-    Bf16* p = b.p + slot * lq * lm;
+    Bf16* p = b.p + slot * lq * ldp;
     GemmABtInSlot(b.q + c, d, b.k + c, d, s, lds, lq, lm, dh, ws, slot);
-    SoftmaxRowsToBf16(s, lds, lq, lm, p, lm);  // P straight to bf16: one pass over s
-    GemmABInSlot(p, lm, b.v + c, d, out.data() + c, out.outerStride(), lq, dh, lm, ws, slot);
+    SoftmaxRowsToBf16(s, lds, lq, lm, p, ldp, padding);  // P straight to bf16: one pass over s
+    GemmABInSlot(p, ldp, b.v + c, d, out.data() + c, out.outerStride(), lq, dh, lm, ws, slot);
   });
 }
 
@@ -81,7 +83,8 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
       GemmABtInSlot(qh, ldq, k2.data() + c, k2.outerStride(), s + l1, lds, lq, l2, dh, false, ws,
                     slot);
     }
-    SoftmaxRows(s, lds, lq, l1 + l2);
+    SoftmaxRows(s, lds, lq, l1 + l2,
+                lds >= SoftmaxPaddedCols(l1 + l2) ? RowPadding::kScratch : RowPadding::kNone);
     float* oh = out.data() + c;
     const Eigen::Index ldo = out.outerStride();
     GemmABInSlot(s, lds, v1.data() + c, v1.outerStride(), oh, ldo, lq, dh, l1, false, ws, slot);

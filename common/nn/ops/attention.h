@@ -6,7 +6,9 @@
 // (the step-invariant music rows of the cross-attention memory, cached per window, and the
 // per-step time/style rows); pass k2/v2 with zero rows for a single block.
 // Shapes: q (Lq, D); k1, v1 (L1, D); k2, v2 (L2, D); scores (ws.threads() * Lq, L1 + L2)
-// caller-owned work buffer (one (Lq, L1 + L2) block per pool slot); out (Lq, D). q is scaled in
+// caller-owned work buffer (one (Lq, L1 + L2) block per pool slot; when its outer stride is at
+// least SoftmaxPaddedCols(L1 + L2), ops/softmax.h, the columns up to there are scratch too and
+// the softmax runs without its scalar tail); out (Lq, D). q is scaled in
 // place by 1/sqrt(dh). The heads run in parallel on ws's pool, one head per task (each head's
 // numbers do not depend on the thread count). Performs no heap allocation of its own.
 // Thread-safe for distinct buffers.
@@ -17,7 +19,8 @@
 // concatenated, so each head is one GEMM per product), the scores stay fp32 through the softmax
 // and its probabilities are rounded to bf16 for P V. The error is within the bf16 tolerance
 // (README "Speed", tests/nn/nn_golden_test.cc). Shapes: q (Lq, D), k, v (L1 + L2, D),
-// p (ws.threads() * Lq, L1 + L2), all row-major with row length as leading dimension.
+// p (ws.threads() * Lq, SoftmaxPaddedCols(L1 + L2)), all row-major with row length as leading
+// dimension.
 #ifndef LODGE_COMMON_NN_OPS_ATTENTION_H_
 #define LODGE_COMMON_NN_OPS_ATTENTION_H_
 

@@ -1,7 +1,10 @@
 #include "common/nn/ops/softmax.h"
 
+#include <immintrin.h>
+
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "common/base/check.h"
 
@@ -33,14 +36,26 @@ namespace baseline {
 typedef float Vf __attribute__((vector_size(16)));
 typedef int32_t Vi __attribute__((vector_size(16)));
 constexpr int kWidth = 4;
+#define LODGE_SIMD_AVX2 0
+#define LODGE_SIMD_AVX512 0
+#define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
+#undef LODGE_SIMD_AVX512_BF16
+#undef LODGE_SIMD_AVX512
+#undef LODGE_SIMD_AVX2
 }  // namespace baseline
 LODGE_SIMD_BEGIN_AVX2
 namespace avx2 {
 typedef float Vf __attribute__((vector_size(32)));
 typedef int32_t Vi __attribute__((vector_size(32)));
 constexpr int kWidth = 8;
+#define LODGE_SIMD_AVX2 1
+#define LODGE_SIMD_AVX512 0
+#define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
+#undef LODGE_SIMD_AVX512_BF16
+#undef LODGE_SIMD_AVX512
+#undef LODGE_SIMD_AVX2
 }  // namespace avx2
 LODGE_SIMD_END
 LODGE_SIMD_BEGIN_AVX512
@@ -48,11 +63,31 @@ namespace avx512 {
 typedef float Vf __attribute__((vector_size(64)));
 typedef int32_t Vi __attribute__((vector_size(64)));
 constexpr int kWidth = 16;
+#define LODGE_SIMD_AVX2 0
+#define LODGE_SIMD_AVX512 1
+#define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
+#undef LODGE_SIMD_AVX512_BF16
+#undef LODGE_SIMD_AVX512
+#undef LODGE_SIMD_AVX2
 }  // namespace avx512
 LODGE_SIMD_END
+LODGE_SIMD_BEGIN_AVX512_BF16
+namespace avx512_bf16 {
+typedef float Vf __attribute__((vector_size(64)));
+typedef int32_t Vi __attribute__((vector_size(64)));
+constexpr int kWidth = 16;
+#define LODGE_SIMD_AVX2 0
+#define LODGE_SIMD_AVX512 1
+#define LODGE_SIMD_AVX512_BF16 1
+#include "common/nn/ops/softmax_lanes.inc"
+#undef LODGE_SIMD_AVX512_BF16
+#undef LODGE_SIMD_AVX512
+#undef LODGE_SIMD_AVX2
+}  // namespace avx512_bf16
+LODGE_SIMD_END
 
-using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t);
+using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t, bool);
 using ConvertFn = void (*)(const float*, int64_t, Bf16*);
 
 struct Kernels {
@@ -61,6 +96,9 @@ struct Kernels {
 };
 
 Kernels At(SimdLevel level) {
+  if (level == SimdLevel::kAvx512Bf16) {
+    return {avx512_bf16::SoftmaxRows, avx512_bf16::ConvertToBf16};
+  }
   return PickForLevel<Kernels>(level, {avx512::SoftmaxRows, avx512::ConvertToBf16},
                                {avx2::SoftmaxRows, avx2::ConvertToBf16},
                                {baseline::SoftmaxRows, baseline::ConvertToBf16});
@@ -76,25 +114,38 @@ void CheckLevel(SimdLevel level) {
               SimdLevelName(level), SimdLevelName(ActiveSimdLevel()));
 }
 
+// Whether a row runs as whole blocks (softmax.h: RowPadding).
+bool Padded(RowPadding padding, int64_t ld, int64_t cols, const Bf16* out, int64_t ldo) {
+  if (padding == RowPadding::kNone) return false;
+  const int64_t whole = SoftmaxPaddedCols(cols);
+  LODGE_CHECK(ld >= whole && (out == nullptr || ldo >= whole),
+              "softmax: padded rows of %ld columns need ld >= %ld (ld %ld, ldo %ld)",
+              static_cast<long>(cols), static_cast<long>(whole), static_cast<long>(ld),
+              static_cast<long>(ldo));
+  return true;
+}
+
 }  // namespace
 
-void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols) {
-  Active().rows(x, ld, rows, cols, nullptr, 0);
+void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, RowPadding padding) {
+  Active().rows(x, ld, rows, cols, nullptr, 0, Padded(padding, ld, cols, nullptr, 0));
 }
 
-void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo) {
-  Active().rows(x, ld, rows, cols, out, ldo);
+void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
+                       RowPadding padding) {
+  Active().rows(x, ld, rows, cols, out, ldo, Padded(padding, ld, cols, out, ldo));
 }
 
-void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols) {
+void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
+                        RowPadding padding) {
   CheckLevel(level);
-  At(level).rows(x, ld, rows, cols, nullptr, 0);
+  At(level).rows(x, ld, rows, cols, nullptr, 0, Padded(padding, ld, cols, nullptr, 0));
 }
 
 void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
-                              Bf16* out, int64_t ldo) {
+                              Bf16* out, int64_t ldo, RowPadding padding) {
   CheckLevel(level);
-  At(level).rows(x, ld, rows, cols, out, ldo);
+  At(level).rows(x, ld, rows, cols, out, ldo, Padded(padding, ld, cols, out, ldo));
 }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) { Active().convert(x, n, out); }

@@ -8,6 +8,8 @@
 // AVX2 or AVX-512 ops), compiled once per SIMD level and picked at run time
 // (common/base/simd.h, LODGE_MAX_SIMD). Every operation is lane-wise and the row sum combines
 // the 16 lane sums in a fixed tree, with -ffp-contract=off, so every level gives the same bits.
+// The few steps done by one instruction of a level (round to even, scale by 2^n, the bf16
+// conversion of AVX512-BF16) compute the same IEEE results (softmax_lanes.inc says why).
 //
 // exp: Cephes expf (range reduction x = n ln2 + r with ln2 in two parts, degree-5 polynomial,
 // 2^n from the exponent bits): within 2 ulp of the true exp on [-87, 0], each probability
@@ -30,16 +32,32 @@
 
 namespace lodge::nn::ops {
 
-void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols);
+// Rows are processed in blocks of this many floats (the sum lanes).
+inline constexpr int64_t kSoftmaxLanes = 16;
+// cols rounded up to whole blocks: the leading dimension RowPadding::kScratch needs.
+constexpr int64_t SoftmaxPaddedCols(int64_t cols) {
+  return (cols + kSoftmaxLanes - 1) / kSoftmaxLanes * kSoftmaxLanes;
+}
+
+// kScratch: columns [cols, SoftmaxPaddedCols(cols)) of every row of x (and of out) are the
+// caller's scratch: the kernel fills them with -inf (so they end as 0, and 0 in out) and runs
+// the row as whole blocks, without the scalar tail. ld (and ldo) must leave room for them.
+// The probabilities in [0, cols) are the same bits either way.
+enum class RowPadding { kNone, kScratch };
+
+void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols,
+                 RowPadding padding = RowPadding::kNone);
 // Row r's probabilities rounded to bf16 into out + r * ldo (cols each); x is left holding the
 // unnormalised exponentials. Bit for bit ConvertToBf16 of SoftmaxRows' output.
-void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo);
+void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
+                       RowPadding padding = RowPadding::kNone);
 
 // The copy compiled for `level` (for the tests of bit-identity between levels); level must not
 // exceed the CPU's (ActiveSimdLevel()).
-void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols);
+void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
+                        RowPadding padding = RowPadding::kNone);
 void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
-                              Bf16* out, int64_t ldo);
+                              Bf16* out, int64_t ldo, RowPadding padding = RowPadding::kNone);
 void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out);
 
 }  // namespace lodge::nn::ops

@@ -1,8 +1,19 @@
 // The lane kernel of softmax.cc, compiled once per SIMD level (common/base/simd.h): included by
 // softmax.cc inside a namespace per level that defines Vf / Vi (kWidth floats / int32, the
-// level's native vector) and kWidth; the constants come from softmax.cc. A row is processed in
-// blocks of kLanes = 16 floats, kLanes / kWidth vectors each, so that element i always lands in
-// sum lane i % 16 whatever the vector width.
+// level's native vector), kWidth, and LODGE_SIMD_AVX2 / LODGE_SIMD_AVX512 /
+// LODGE_SIMD_AVX512_BF16 (0 or 1) for the few steps done by an instruction of that level; the
+// constants come from softmax.cc. A row is processed in blocks of kLanes = 16 floats,
+// kLanes / kWidth vectors each, so that element i always lands in sum lane i % 16 whatever the
+// vector width.
+//
+// The level-specific instructions compute the same IEEE results as the generic operations they
+// replace (so every level keeps the same bits):
+// - round to nearest even (roundps / vrndscaleps) of t = x log2(e) in [-126, 0] equals
+//   (t + 1.5 * 2^23) - 1.5 * 2^23 except that it keeps t's sign on a zero; exp's reduction
+//   x - n ln2 is the same for n = +0 and -0, and 2^(+-0) = 1;
+// - vscalefps(y, n) = y * 2^n rounded once, as the product with 2^n built from exponent bits;
+// - vcvtneps2bf16 rounds to nearest even and quiets NaN like RoundBf16, but reads a subnormal
+//   input as zero, so a vector holding one (|x| < 2^-126, rare) takes the integer path.
 // NOLINT(build/header_guard): included several times on purpose.
 
 constexpr int kVectors = kLanes / kWidth;
@@ -24,7 +35,7 @@ inline __attribute__((always_inline)) void Store(float* p, Vf v) { std::memcpy(p
 // NaN kept quiet); integer operations only.
 typedef uint32_t Vu __attribute__((vector_size(sizeof(Vf))));
 typedef uint16_t Vh __attribute__((vector_size(sizeof(Vf) / 2)));
-inline __attribute__((always_inline)) void StoreBf16(Bf16* p, Vf x) {
+inline __attribute__((always_inline)) void StoreBf16Integer(Bf16* p, Vf x) {
   Vu u;
   std::memcpy(&u, &x, sizeof u);
   const Vi nan = (Vi)(u & 0x7fffffffu) > 0x7f800000;
@@ -34,10 +45,38 @@ inline __attribute__((always_inline)) void StoreBf16(Bf16* p, Vf x) {
   std::memcpy(p, &h, sizeof h);
 }
 
+inline __attribute__((always_inline)) void StoreBf16(Bf16* p, Vf x) {
+#if LODGE_SIMD_AVX512_BF16
+  const __m512i u = (__m512i)x;
+  const __m512i magnitude = _mm512_and_si512(u, _mm512_set1_epi32(0x7fffffff));
+  // magnitude - 1 < 0x7fffff exactly for the subnormals (0 wraps around to the top)
+  const __mmask16 subnormal = _mm512_cmplt_epu32_mask(
+      _mm512_sub_epi32(magnitude, _mm512_set1_epi32(1)), _mm512_set1_epi32(0x007fffff));
+  if (__builtin_expect(subnormal == 0, 1)) {
+    const __m256bh h = _mm512_cvtneps_pbh((__m512)x);
+    std::memcpy(p, &h, sizeof h);
+    return;
+  }
+#endif
+  StoreBf16Integer(p, x);
+}
+
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
   int64_t i = 0;
   for (; i + kWidth <= n; i += kWidth) StoreBf16(out + i, Load(x + i));
   for (; i < n; ++i) out[i] = RoundBf16(x[i]);
+}
+
+// Every lane rounded to the nearest integer, ties to even (|t| < 2^22).
+inline __attribute__((always_inline)) Vf RoundToEven(Vf t) {
+  constexpr int kMode = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+#if LODGE_SIMD_AVX512
+  return (Vf)_mm512_roundscale_ps((__m512)t, kMode);
+#elif LODGE_SIMD_AVX2
+  return (Vf)_mm256_round_ps((__m256)t, kMode);
+#else
+  return (Vf)_mm_round_ps((__m128)t, kMode);  // SSE4.1, part of x86-64-v2
+#endif
 }
 
 // exp of every lane (softmax.h: Cephes expf; lanes below kExpLo give 0).
@@ -45,30 +84,69 @@ inline __attribute__((always_inline)) Vf Exp(Vf x) {
   const Vf lo = Splat(kExpLo);
   const Vi underflow = x < lo;
   x = underflow ? lo : x;
-  const Vf n = (x * kLog2e + kRoundMagic) - kRoundMagic;  // round(x / ln2), ties to even
-  Vf r = x - n * kLn2Hi;                                  // exact: kLn2Hi has 9 bits
+  const Vf n = RoundToEven(x * kLog2e);  // round(x / ln2), in [-126, 0]
+  Vf r = x - n * kLn2Hi;                 // exact: kLn2Hi has 9 bits
   r = r - n * kLn2Lo;
   const Vf r2 = r * r;
   Vf p = r * kExpCoeffs[0] + kExpCoeffs[1];
   for (int c = 2; c < 6; ++c) p = p * r + kExpCoeffs[c];
   const Vf y = p * r2 + r + 1.0f;
-  const Vi bits = (__builtin_convertvector(n, Vi) + 127) << 23;  // 2^n, n in [-126, 0]
+#if LODGE_SIMD_AVX512
+  const Vf e = (Vf)_mm512_scalef_ps((__m512)y, (__m512)n);
+#else
+  const Vi bits = (__builtin_convertvector(n, Vi) + 127) << 23;  // 2^n from the exponent bits
   Vf scale;
   std::memcpy(&scale, &bits, sizeof scale);
-  return underflow ? Splat(0.0f) : y * scale;
+  const Vf e = y * scale;
+#endif
+  return underflow ? Splat(0.0f) : e;
 }
 
-// out == nullptr: the probabilities in place; else rounded to bf16 into out (x is left with the
-// unnormalised exponentials).
-void SoftmaxRow(float* x, int64_t n, Bf16* out) {
+// Lane l of the result is lane (l + By) % kWidth of v.
+template <int By, int... L>
+inline __attribute__((always_inline)) Vf RotateLanes(Vf v, std::integer_sequence<int, L...>) {
+  return __builtin_shufflevector(v, v, ((L + By) & (kWidth - 1))...);
+}
+template <int By>
+inline __attribute__((always_inline)) Vf RotateLanes(Vf v) {
+  return RotateLanes<By>(v, std::make_integer_sequence<int, kWidth>{});
+}
+
+// The kWidth lanes of v combined as a tree: lane l with lane l + kWidth / 2, then with
+// l + kWidth / 4, ..., down to lane 0. Sum: a + b in that order; max: exact, so any order.
+inline __attribute__((always_inline)) float SumOfLanes(Vf v) {
+  if constexpr (kWidth >= 16) v = v + RotateLanes<8>(v);
+  if constexpr (kWidth >= 8) v = v + RotateLanes<4>(v);
+  v = v + RotateLanes<2>(v);
+  v = v + RotateLanes<1>(v);
+  return v[0];
+}
+inline __attribute__((always_inline)) Vf MaxOf(Vf a, Vf b) { return b > a ? b : a; }
+inline __attribute__((always_inline)) float MaxOfLanes(Vf v) {
+  if constexpr (kWidth >= 16) v = MaxOf(v, RotateLanes<8>(v));
+  if constexpr (kWidth >= 8) v = MaxOf(v, RotateLanes<4>(v));
+  v = MaxOf(v, RotateLanes<2>(v));
+  v = MaxOf(v, RotateLanes<1>(v));
+  return v[0];
+}
+
+// One row of n floats. out == nullptr: the probabilities in place; else rounded to bf16 into
+// out (x is left with the unnormalised exponentials). padded: x (and out) have room for
+// RoundUp(n, kLanes) columns; the extra ones are filled with -inf (so they end as 0) and the
+// row runs as whole blocks.
+void SoftmaxRow(float* x, int64_t n, Bf16* out, bool padded) {
+  if (padded) {
+    const int64_t whole = (n + kLanes - 1) / kLanes * kLanes;
+    for (int64_t i = n; i < whole; ++i) x[i] = -INFINITY;
+    n = whole;
+  }
   const int64_t body = n / kLanes * kLanes;
   Vf vmax = Splat(-INFINITY);
   for (int64_t i = 0; i < body; i += kWidth) {
     const Vf v = Load(x + i);
     vmax = v > vmax ? v : vmax;
   }
-  float mx = -INFINITY;
-  for (int l = 0; l < kWidth; ++l) mx = vmax[l] > mx ? vmax[l] : mx;
+  float mx = MaxOfLanes(vmax);
   for (int64_t i = body; i < n; ++i) mx = x[i] > mx ? x[i] : mx;
 
   Block acc;
@@ -90,13 +168,12 @@ void SoftmaxRow(float* x, int64_t n, Bf16* out) {
     }
     for (int64_t i = body; i < n; ++i) x[i] = tail[i - body];
   }
-  // The 16 lane sums in a fixed tree: lane l + lane l + 8, then + 4, then + 2, then + 1.
-  float lanes[kLanes];
-  for (int j = 0; j < kVectors; ++j) Store(lanes + j * kWidth, acc.v[j]);
-  for (int half = kLanes / 2; half >= 1; half /= 2) {
-    for (int l = 0; l < half; ++l) lanes[l] = lanes[l] + lanes[l + half];
+  // The 16 lane sums in a fixed tree: lane l + lane l + 8, then + 4, then + 2, then + 1 (the
+  // vectors first while a step spans whole vectors, then within the last one).
+  for (int half = kVectors / 2; half >= 1; half /= 2) {
+    for (int j = 0; j < half; ++j) acc.v[j] = acc.v[j] + acc.v[j + half];
   }
-  const float inv = 1.0f / lanes[0];
+  const float inv = 1.0f / SumOfLanes(acc.v[0]);
   if (out != nullptr) {
     for (int64_t i = 0; i < body; i += kWidth) StoreBf16(out + i, Load(x + i) * inv);
     for (int64_t i = body; i < n; ++i) out[i] = RoundBf16(x[i] * inv);
@@ -106,8 +183,9 @@ void SoftmaxRow(float* x, int64_t n, Bf16* out) {
   for (int64_t i = body; i < n; ++i) x[i] *= inv;
 }
 
-void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo) {
+void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
+                 bool padded) {
   for (int64_t r = 0; r < rows; ++r) {
-    SoftmaxRow(x + r * ld, cols, out != nullptr ? out + r * ldo : nullptr);
+    SoftmaxRow(x + r * ld, cols, out != nullptr ? out + r * ldo : nullptr, padded);
   }
 }
