@@ -218,9 +218,11 @@ void ZeroRows(float* c, int64_t ldc, int64_t m, int64_t n) {
   for (int64_t r = 0; r < m; ++r) std::memset(c + r * ldc, 0, sizeof(float) * n);
 }
 
-void RunTile(const TileJob& j, int64_t tile, GemmWorkspace::Impl& impl, int slot) {
-  const int64_t n0 = tile * kTileCols;
-  const int64_t nt = std::min(kTileCols, j.n - n0);
+// tile_cols: kTileCols, or j.n for a product run whole on one slot.
+void RunTile(const TileJob& j, int64_t tile, int64_t tile_cols, GemmWorkspace::Impl& impl,
+             int slot) {
+  const int64_t n0 = tile * tile_cols;
+  const int64_t nt = std::min(tile_cols, j.n - n0);
   const size_t es = j.bf16 ? sizeof(Bf16) : sizeof(float);
   const char* b = static_cast<const char*>(j.b) + es * (j.b_trans ? n0 * j.ldb : n0);
   float* c = j.c + n0;
@@ -263,12 +265,12 @@ void RunJob(const TileJob& j, GemmWorkspace& ws, int slot /* -1: spread over the
     return;
   }
   GemmWorkspace::Impl& impl = ws.impl();
-  const int64_t tiles = NumTiles(j.n);
-  if (slot >= 0) {
-    for (int64_t t = 0; t < tiles; ++t) RunTile(j, t, impl, slot);
+  if (slot >= 0) {  // one library call: on one slot whatever the thread count
+    RunTile(j, 0, j.n, impl, slot);
     return;
   }
-  impl.pool.Run(static_cast<int>(tiles), [&](int t, int s) { RunTile(j, t, impl, s); });
+  impl.pool.Run(static_cast<int>(NumTiles(j.n)),
+                [&](int t, int s) { RunTile(j, t, kTileCols, impl, s); });
 }
 
 TileJob Plain(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_trans, float* c,

@@ -13,10 +13,11 @@
 // narrower) whose boundaries depend only on n; each tile is one single-threaded library call, so
 // every output element is summed over k by one kernel in one order whatever the thread count.
 // The tiles of one product are spread over the workspace's IntraOpPool (GemmABt/GemmAB/Dense);
-// the *InSlot variants run all tiles on the calling pool slot (for callers that already split
-// work over the pool, e.g. attention heads). No library call splits k (oneDNN gets one thread
-// per call: PinLibraryThreadsToOne), so results are bit-identical for 1..N threads
-// (tests/nn/nn_ops_test.cc: ThreadCountInvariance).
+// the *InSlot variants run the whole product as one library call on the calling pool slot (for
+// callers that already split work over the pool, e.g. attention heads: their tiling is one
+// call at any thread count, and a 259-column score block is not cut into 128 + 128 + 3). No library
+// call splits k (oneDNN gets one thread per call: PinLibraryThreadsToOne), so results are
+// bit-identical for 1..N threads (tests/nn/nn_ops_test.cc: ThreadCountInvariance).
 //
 // Precision: kBf16 multiplies bf16 inputs (X rounded to bf16 per call, W converted once at load)
 // with fp32 accumulation and fp32 output; oneDNN uses AVX512-BF16 / AMX where the CPU has them
