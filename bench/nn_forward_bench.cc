@@ -76,6 +76,13 @@ double ForwardFlops(const lodge::bundle::NetworkConfig& c, int rows, bool local)
   return f;
 }
 
+// The FLOPs a step's cond pass takes from its uncond pass (same x_t; nn/models/decoder_core.h):
+// input_projection and layer 0's self-attention sublayer. A step performs 2 passes less this.
+double SharedPrefixFlops(const lodge::bundle::NetworkConfig& c, int rows) {
+  const double L = rows, D = c.latent_dim;
+  return 2 * L * c.nfeats * D + 2 * L * D * 2 * D + 2 * L * D * D * 2 + 2 * 2 * L * L * D;
+}
+
 double ThreadCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -197,7 +204,7 @@ int main(int argc, char** argv) {
     double wall = 0;
     const double s = Median(iters, step, &wall);
     const long faults = MinorFaults() - faults0;
-    const double flops = 2 * ForwardFlops(c, rows, true);
+    const double flops = 2 * ForwardFlops(c, rows, true) - SharedPrefixFlops(c, rows);
     std::printf(
         "local window (256 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
         "%.2f GFLOP, %.1f GFLOP/s; minor page faults over %d steps: %ld\n",
@@ -226,7 +233,7 @@ int main(int argc, char** argv) {
     };
     double wall = 0;
     const double s = Median(iters, step, &wall);
-    const double flops = 2 * ForwardFlops(c, rows, false);
+    const double flops = 2 * ForwardFlops(c, rows, false) - SharedPrefixFlops(c, rows);
     std::printf(
         "global window (104 frames, uncond + cond): %.1f ms CPU (%.1f ms wall) per step, "
         "%.2f GFLOP, %.1f GFLOP/s\n",

@@ -31,7 +31,10 @@
 //   cross-attention 2LDD (Q) + 2*2nDD (tail K, V) + 2L(Lc+n)D (scores) + 2L(Lc+n)D (PV) + 2LDD
 //   feed-forward    2LFD + 2LDF
 // plus input/final projections 2*L*nfeats*D each (local: the refine pair, 2 more) and the
-// one-row products (time MLP, FiLM 3 x 2(2D)D per layer, style mapping).
+// one-row products (time MLP, FiLM 3 x 2(2D)D per layer, style mapping). A step's cond pass
+// takes the input projection and layer 0's self-attention from its uncond pass (same x_t), so
+// the forwards' GFLOP/s count the FLOPs a pass performs on average (StepPassFlops), not
+// twice a full pass.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -126,6 +129,20 @@ double ForwardFlops(const bundle::NetworkConfig& c, int64_t rows, bool local) {
   f += 2 * d * 4 * d + 2 * 4 * d * d + 2 * 4 * d * 2 * d;  // time MLP, to_time_cond/tokens
   if (local) f += 2 * c.style_dim * d + 3 * 2 * d * d;     // style mapping
   return f;
+}
+
+// The FLOPs of the prefix that the cond pass of a step takes from the uncond one
+// (nn/models/decoder_core.h): input_projection and layer 0's self-attention sublayer.
+double SharedPrefixFlops(const bundle::NetworkConfig& c, int64_t rows) {
+  const double d = c.latent_dim, lq = static_cast<double>(rows);
+  return 2 * lq * c.nfeats * d                        // input_projection
+         + 2 * lq * (2 * d) * d + 2 * lq * d * d * 2  // Q|K, V, out_proj
+         + 2 * lq * lq * d * 2;                       // scores + PV
+}
+
+// The FLOPs one pass of a step performs on average: (uncond + cond - shared prefix) / 2.
+double StepPassFlops(const bundle::NetworkConfig& c, int64_t rows, bool local) {
+  return ForwardFlops(c, rows, local) - SharedPrefixFlops(c, rows) / 2;
 }
 
 MatrixRM RandomMatrix(int64_t rows, int64_t cols, uint32_t seed) {
@@ -340,8 +357,8 @@ StatusOr<json> MeasureForwards(const std::string& bundle_path, int threads,
         model->global_net().Forward(x, kBenchTimestep, ctx, s, out);
       });
   const double local_s = local_t.wall_s, global_s = global_t.wall_s;
-  const double local_gflop = ForwardFlops(cfg.local, local_rows, true) / 1e9;
-  const double global_gflop = ForwardFlops(cfg.global, global_rows, false) / 1e9;
+  const double local_gflop = StepPassFlops(cfg.local, local_rows, true) / 1e9;
+  const double global_gflop = StepPassFlops(cfg.global, global_rows, false) / 1e9;
   j["local_forward"] = {{"rows", local_rows},
                         {"ms", local_s * 1e3},
                         {"cpu_ms", local_t.cpu_s * 1e3},

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <iterator>
 #include <memory>
 #include <random>
 #include <string>
@@ -228,6 +230,54 @@ TEST(MallocCounter, SeesEigenOperatorNewAndAlignedAllocations) {
   }
   EXPECT_GE(eigen, 1);
   EXPECT_GE(vec, 1);
+}
+
+// A pass whose x_t is bit for bit the previous pass's reuses h and layer 0's self-attention
+// (decoder_core.h): the same bits as a fresh scratch, for the cond pass after the uncond one,
+// another t, genre, style noise or network copy; a changed x_t (even one element by one ulp)
+// is computed afresh.
+TEST_F(LocalDecoderTest, SecondPassOnTheSameInputGivesTheBitsOfAFreshScratch) {
+  const MusicContext ctx = net_->EncodeMusic(CView(music_));
+  const auto& c = net_->config();
+  auto fresh = [&](const MatrixRM& x, int t, const MusicContext* m, int genre, const MatrixRM& z) {
+    DecoderScratch f = net_->NewScratch(rows_);
+    MatrixRM out(rows_, c.nfeats);
+    net_->Forward(CView(x), t, m, genre, z.data(), f, View(out));
+    return out;
+  };
+  auto bits_equal = [](const MatrixRM& a, const MatrixRM& b) {
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(float) * a.size()) == 0;
+  };
+  const MatrixRM z2 = RandomMatrix(1, c.style_dim, 9);
+  MatrixRM x2 = x_;
+  x2(3, 5) = std::nextafter(x2(3, 5), 2.0f);
+  DecoderScratch s = net_->NewScratch(rows_, 2);
+  MatrixRM out(rows_, c.nfeats);
+  struct Pass {
+    const MatrixRM* x;
+    int t;
+    const MusicContext* music;
+    int genre;
+    const MatrixRM* z;
+  };
+  const Pass passes[] = {{&x_, 499, nullptr, 5, &z_}, {&x_, 499, &ctx, 5, &z2},
+                         {&x_, 259, &ctx, 2, &z_},    {&x2, 259, &ctx, 2, &z_},
+                         {&x2, 259, nullptr, 2, &z2}, {&x_, 259, nullptr, 2, &z2}};
+  for (size_t i = 0; i < std::size(passes); ++i) {
+    const Pass& p = passes[i];
+    net_->Forward(CView(*p.x), p.t, p.music, p.genre, p.z->data(), s, View(out));
+    EXPECT_TRUE(bits_equal(out, fresh(*p.x, p.t, p.music, p.genre, *p.z))) << "pass " << i;
+  }
+  // Another copy of the network (other weights) on the same scratch and input: computed afresh.
+  auto other_bundle = RandomTiny(99);
+  ASSERT_NE(other_bundle, nullptr);
+  auto other = LocalDecoder::Load(*other_bundle);
+  ASSERT_TRUE(other.ok());
+  MatrixRM other_out(rows_, c.nfeats), other_fresh(rows_, c.nfeats);
+  (*other)->Forward(CView(x_), 259, nullptr, 2, z2.data(), s, View(other_out));
+  DecoderScratch f = (*other)->NewScratch(rows_);
+  (*other)->Forward(CView(x_), 259, nullptr, 2, z2.data(), f, View(other_fresh));
+  EXPECT_TRUE(bits_equal(other_out, other_fresh));
 }
 
 // The first pass creates the GEMM primitives of its shapes; every later pass of the request

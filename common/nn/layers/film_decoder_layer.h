@@ -60,7 +60,9 @@ struct FilmDecoderLayer {
   void Forward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
                const RotaryTable& rotary, LayerBuffers& buf) const;
 
- private:
+  // Forward's two halves. SelfAttentionPart: buf.sub = SA(LN1 h), h unchanged (a function of h
+  // alone: DecoderCore reuses it between the two passes of a step). CrossAndFeedForward: the
+  // rest of the layer, from h and buf.sub.
   void SelfAttentionPart(MatrixRef h, const RotaryTable& rotary, LayerBuffers& buf) const;
   void CrossAndFeedForward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
                            const RotaryTable& rotary, LayerBuffers& buf) const;

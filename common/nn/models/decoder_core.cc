@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstring>
 #include <string>
 #include <utility>
 
@@ -274,6 +275,9 @@ DecoderScratch DecoderCore::NewScratch(int rows, int threads, ops::GemmBackend b
   s.style_b_.resize(d);
   s.y_.resize(rows, c.nfeats);
   s.refine_.resize(kind_ == Kind::kLocal ? rows : 0, d);
+  s.prefix_.x_t.resize(rows, c.nfeats);
+  s.prefix_.h.resize(rows, d);
+  s.prefix_.sub.resize(rows, d);
   return s;
 }
 
@@ -298,8 +302,20 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
   const Observer* obs = s.observer_ ? &s.observer_ : nullptr;
 
   ops::GemmWorkspace& ws = s.layer_.gemm;
-  input_projection_.Apply(x_t, s.h_, ws);
-  Observe(obs, "input_projection", s.h_);
+  // h = input_projection(x_t) and layer 0's self-attention sublayer depend on x_t alone (the
+  // music, time and style enter from layer 0's FiLM and cross-attention on). The two passes of
+  // a guided step (uncond, cond) share x_t, so the second one takes both from the first: only
+  // when x_t is bit for bit the same, so the result is the same bits as computing them.
+  const bool reuse_prefix = obs == nullptr && s.prefix_.core == this &&
+                            std::memcmp(s.prefix_.x_t.data(), x_t.data(),
+                                        sizeof(float) * static_cast<size_t>(x_t.size())) == 0;
+  if (reuse_prefix) {
+    std::memcpy(s.h_.data(), s.prefix_.h.data(), sizeof(float) * s.h_.size());
+    std::memcpy(s.layer_.sub.data(), s.prefix_.sub.data(), sizeof(float) * s.layer_.sub.size());
+  } else {
+    input_projection_.Apply(x_t, s.h_, ws);
+    Observe(obs, "input_projection", s.h_);
+  }
 
   // Time: h_t = Mish(time_mlp.1(sinusoid(t))); t_vec; two time tokens; FiLM input
   // Mish(t_vec + c_hid) and every layer's FiLM vectors: from the step cache when prepared.
@@ -357,7 +373,16 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
   for (size_t i = 0; i < decoder_.size(); ++i) {
     const CrossMemory mem{&ctx.keys_[i], &ctx.values_[i], &s.tail_, &s.tail_rot_};
     const float* layer_film = film + i * 6 * static_cast<size_t>(d);
-    if (obs == nullptr) {
+    if (obs == nullptr && i == 0) {
+      if (!reuse_prefix) {
+        decoder_[0].SelfAttentionPart(s.h_, rotary_, s.layer_);
+        s.prefix_.core = this;
+        std::memcpy(s.prefix_.x_t.data(), x_t.data(), sizeof(float) * x_t.size());
+        std::memcpy(s.prefix_.h.data(), s.h_.data(), sizeof(float) * s.h_.size());
+        std::memcpy(s.prefix_.sub.data(), s.layer_.sub.data(), sizeof(float) * s.layer_.sub.size());
+      }
+      decoder_[0].CrossAndFeedForward(s.h_, layer_film, mem, rotary_, s.layer_);
+    } else if (obs == nullptr) {
       decoder_[i].Forward(s.h_, layer_film, mem, rotary_, s.layer_);
     } else {
       const std::string layer = "seqTransDecoder.stack." + std::to_string(i);

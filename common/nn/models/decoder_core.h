@@ -14,7 +14,10 @@
 //
 // Step-invariant work and where it lives: music encoder, pooled projection, LN_cond of the music
 // rows and their per-layer K/V projections -> MusicContext (once per window; the unconditional
-// one once per model at Load). Per pass: everything that depends on x_t, t or the style noise.
+// one once per model at Load). Per pass: everything that depends on x_t, t or the style noise,
+// except the prefix that depends on x_t alone (h = input_projection(x_t) and layer 0's
+// self-attention sublayer): the scratch keeps the last one, and a pass whose x_t is bit for bit
+// the previous pass's (the cond pass after the uncond one of a guided step) reuses it.
 // Thread-safety: immutable after Load; Forward/EncodeMusic are const and re-entrant given
 // distinct scratches.
 #ifndef LODGE_COMMON_NN_MODELS_DECODER_CORE_H_

@@ -114,6 +114,13 @@ class DecoderScratch {
   MatrixRM step_tokens_, step_film_;
   // Output head: final layer (rows, nfeats), refine projection (rows, D).
   MatrixRM y_, refine_;
+  // The pass prefix that depends on x_t alone (DecoderCore::Forward): the x_t it was computed
+  // for (rows, nfeats), h = input_projection(x_t) and layer 0's self-attention output (rows, D).
+  struct Prefix {
+    const DecoderCore* core = nullptr;  // null: nothing saved
+    MatrixRM x_t, h, sub;
+  };
+  Prefix prefix_;
 };
 
 }  // namespace lodge::nn
