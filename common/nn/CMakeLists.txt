@@ -8,6 +8,7 @@ lodge_library(NAME nn
   SOURCES
     ops/activations.cc
     ops/attention.cc
+    ops/film_residual.cc
     ops/gemm.cc
     ops/intra_op_pool.cc
     ops/layer_norm.cc
@@ -22,6 +23,6 @@ lodge_library(NAME nn
   PUBLIC_DEPS lodge::base lodge::bundle Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::SLEEF ${LODGE_DNNL_LIBRARY} OpenMP::OpenMP_CXX)
 # The softmax kernel gives the same bits at every SIMD level only without FMA contraction.
-# The same for the other kernels compiled per SIMD level (layer norm, rotary).
-set_source_files_properties(ops/softmax.cc ops/layer_norm.cc layers/rotary.cc
+# The same for the other kernels compiled per SIMD level (layer norm, FiLM residual, rotary).
+set_source_files_properties(ops/softmax.cc ops/layer_norm.cc ops/film_residual.cc layers/rotary.cc
                             PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -12,6 +12,7 @@
 #include "common/nn/layers/rotary.h"
 #include "common/nn/ops/activations.h"
 #include "common/nn/ops/attention.h"
+#include "common/nn/ops/film_residual.h"
 #include "common/nn/ops/gemm.h"
 #include "common/nn/ops/layer_norm.h"
 #include "common/nn/ops/sinusoidal.h"
@@ -249,6 +250,30 @@ TEST(Softmax, Bf16ConversionSweepBitIdenticalAtEverySimdLevel) {
     int64_t mismatches = 0;
     for (int64_t i = 0; i < n; ++i) mismatches += out[i] != scalar[i];
     EXPECT_EQ(mismatches, 0) << SimdLevelName(level) << " of " << n;
+  }
+}
+
+// The FiLM residual (ops/film_residual.h): the formula's float operations in their order, and
+// the same bits at every SIMD level (a row length with a tail at every width, strided rows).
+TEST(FilmResidual, MatchesFormulaBitIdenticalAtEverySimdLevel) {
+  const int rows = 5, dim = 523, stride = 530;
+  const MatrixRM h0 = RandomMatrix(rows, stride, 51) * 3.0f, y = RandomMatrix(rows, stride, 52);
+  const MatrixRM scale = RandomMatrix(1, dim, 53), shift = RandomMatrix(1, dim, 54);
+  MatrixRM ref = h0;
+  for (int r = 0; r < rows; ++r) {
+    for (int i = 0; i < dim; ++i) {
+      volatile float scaled = (scale(0, i) + 1.0f) * y(r, i);  // volatile: never an FMA
+      volatile float sum = scaled + shift(0, i);
+      ref(r, i) = h0(r, i) + sum;
+    }
+  }
+  for (const SimdLevel level : kEveryLevel) {
+    if (level > ActiveSimdLevel()) continue;
+    MatrixRM h = h0;
+    ops::FilmResidualRowsAtLevel(level, h.data(), stride, y.data(), stride, scale.data(),
+                                 shift.data(), rows, dim);
+    EXPECT_EQ(std::memcmp(h.data(), ref.data(), sizeof(float) * h.size()), 0)
+        << SimdLevelName(level);
   }
 }
 

@@ -3,6 +3,7 @@
 #include "common/base/check.h"
 #include "common/nn/ops/activations.h"
 #include "common/nn/ops/attention.h"
+#include "common/nn/ops/film_residual.h"
 #include "common/nn/ops/intra_op_pool.h"
 
 namespace lodge::nn {
@@ -61,13 +62,8 @@ namespace {
 void FilmRowsThen(const float* film, const LayerNorm* norm, const RotaryTable* rotary, int64_t r0,
                   int64_t r1, MatrixRef h, LayerBuffers& buf) {
   const int64_t d = h.cols();
-  const float* scale = film;
-  const float* shift = film + d;
-  for (int64_t r = r0; r < r1; ++r) {
-    float* hr = h.row(r).data();
-    const float* yr = buf.sub.row(r).data();
-    for (int64_t i = 0; i < d; ++i) hr[i] += (scale[i] + 1.0f) * yr[i] + shift[i];
-  }
+  ops::FilmResidualRows(h.row(r0).data(), h.outerStride(), buf.sub.row(r0).data(),
+                        buf.sub.outerStride(), film, film + d, r1 - r0, d);
   if (norm == nullptr) return;
   norm->ApplyRows(h.row(r0).data(), h.outerStride(), r1 - r0, buf.xn.row(r0).data(),
                   buf.xn.outerStride());
