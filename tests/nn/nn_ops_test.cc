@@ -222,7 +222,7 @@ TEST(Softmax, PaddedRowsGiveTheSameBitsAtEverySimdLevel) {
 // A sweep over the float bit patterns (every 4099th, so every exponent and many mantissas;
 // both signs, infinities, NaNs, subnormals), each alone and next to normal neighbours: every
 // level's conversion gives RoundBf16's bits (the AVX512-BF16 instruction's subnormal inputs
-// go through the integer path).
+// go through the integer path); the same for the scaled conversion.
 TEST(Softmax, Bf16ConversionSweepBitIdenticalAtEverySimdLevel) {
   std::vector<float> v;
   for (uint64_t bits = 0; bits < (uint64_t{1} << 32); bits += 4099) {
@@ -250,6 +250,22 @@ TEST(Softmax, Bf16ConversionSweepBitIdenticalAtEverySimdLevel) {
     int64_t mismatches = 0;
     for (int64_t i = 0; i < n; ++i) mismatches += out[i] != scalar[i];
     EXPECT_EQ(mismatches, 0) << SimdLevelName(level) << " of " << n;
+  }
+  // ConvertScaledToBf16: bf16 of the float product, at every level.
+  for (const float scale : {0.125f, 0.3f}) {
+    std::vector<float> scaled(v);
+    for (float& f : scaled) f *= scale;
+    std::vector<ops::Bf16> ref(n);
+    for (int64_t i = 0; i < n; ++i)
+      ops::ConvertToBf16AtLevel(SimdLevel::kBaseline, &scaled[i], 1, &ref[i]);
+    for (const SimdLevel level : kEveryLevel) {
+      if (level > ActiveSimdLevel()) continue;
+      std::vector<ops::Bf16> out(n);
+      ops::ConvertScaledToBf16AtLevel(level, v.data(), n, scale, out.data());
+      int64_t mismatches = 0;
+      for (int64_t i = 0; i < n; ++i) mismatches += out[i] != ref[i];
+      EXPECT_EQ(mismatches, 0) << SimdLevelName(level) << " scale " << scale;
+    }
   }
 }
 

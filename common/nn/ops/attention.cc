@@ -21,13 +21,18 @@ void RoundRows(const float* x, int64_t ldx, int64_t rows, int64_t cols, Bf16* ou
   });
 }
 
-// The bf16 path of MultiHeadAttention (attention.h); q is already scaled.
-void Bf16Heads(const MatrixRef& q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
-               const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads, MatrixRef& scores,
-               MatrixRef& out, GemmWorkspace& ws, const AttentionBf16Buffers& b) {
+// The bf16 path of MultiHeadAttention (attention.h): q is scaled while it is rounded.
+void Bf16Heads(const MatrixRef& q, float q_scale, const ConstMatrixRef& k1,
+               const ConstMatrixRef& v1, const ConstMatrixRef& k2, const ConstMatrixRef& v2,
+               int num_heads, MatrixRef& scores, MatrixRef& out, GemmWorkspace& ws,
+               const AttentionBf16Buffers& b) {
   const int64_t d = q.cols(), lq = q.rows(), l1 = k1.rows(), l2 = k2.rows(), lm = l1 + l2;
   const int64_t dh = d / num_heads;
-  RoundRows(q.data(), q.outerStride(), lq, d, b.q, ws);
+  const float* qx = q.data();
+  const int64_t ldq = q.outerStride();
+  ws.pool().ForRowBlocks(lq, kConvertRows, [&](int64_t r0, int64_t r1, int) {
+    for (int64_t r = r0; r < r1; ++r) ConvertScaledToBf16(qx + r * ldq, d, q_scale, b.q + r * d);
+  });
   RoundRows(k1.data(), k1.outerStride(), l1, d, b.k, ws);
   RoundRows(v1.data(), v1.outerStride(), l1, d, b.v, ws);
   if (l2 > 0) {
@@ -67,11 +72,12 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
   LODGE_CHECK(out.rows() == q.rows() && out.cols() == d, "attention output shape");
   const Eigen::Index dh = d / num_heads;
   // torch: q = q / math.sqrt(E) before bmm(q, k^T).
-  q *= static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
+  const float q_scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
   if (bf16 != nullptr) {
-    Bf16Heads(q, k1, v1, k2, v2, num_heads, scores, out, ws, *bf16);
+    Bf16Heads(q, q_scale, k1, v1, k2, v2, num_heads, scores, out, ws, *bf16);
     return;
   }
+  q *= q_scale;
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const Eigen::Index c = h * dh;
     const float* qh = q.data() + c;

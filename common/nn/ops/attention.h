@@ -9,9 +9,9 @@
 // caller-owned work buffer (one (Lq, L1 + L2) block per pool slot; when its outer stride is at
 // least SoftmaxPaddedCols(L1 + L2), ops/softmax.h, the columns up to there are scratch too and
 // the softmax runs without its scalar tail); out (Lq, D). q is scaled in
-// place by 1/sqrt(dh). The heads run in parallel on ws's pool, one head per task (each head's
-// numbers do not depend on the thread count). Performs no heap allocation of its own.
-// Thread-safe for distinct buffers.
+// place by 1/sqrt(dh) (bf16: q is left as it is and scaled while it is rounded). The heads run in
+// parallel on ws's pool, one head per task (each head's numbers do not depend on the thread count).
+// Performs no heap allocation of its own. Thread-safe for distinct buffers.
 //
 // bf16 (bf16 != nullptr; the layers pass it in bf16 precision): the two products of every head
 // take bf16 operands with fp32 accumulation, like the dense layers: Q (scaled), [K1; K2] and

@@ -89,19 +89,22 @@ LODGE_SIMD_END
 
 using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t, bool);
 using ConvertFn = void (*)(const float*, int64_t, Bf16*);
+using ConvertScaledFn = void (*)(const float*, int64_t, float, Bf16*);
 
 struct Kernels {
   RowsFn rows;
   ConvertFn convert;
+  ConvertScaledFn convert_scaled;
 };
 
 Kernels At(SimdLevel level) {
   if (level == SimdLevel::kAvx512Bf16) {
-    return {avx512_bf16::SoftmaxRows, avx512_bf16::ConvertToBf16};
+    return {avx512_bf16::SoftmaxRows, avx512_bf16::ConvertToBf16, avx512_bf16::ConvertScaledToBf16};
   }
-  return PickForLevel<Kernels>(level, {avx512::SoftmaxRows, avx512::ConvertToBf16},
-                               {avx2::SoftmaxRows, avx2::ConvertToBf16},
-                               {baseline::SoftmaxRows, baseline::ConvertToBf16});
+  return PickForLevel<Kernels>(
+      level, {avx512::SoftmaxRows, avx512::ConvertToBf16, avx512::ConvertScaledToBf16},
+      {avx2::SoftmaxRows, avx2::ConvertToBf16, avx2::ConvertScaledToBf16},
+      {baseline::SoftmaxRows, baseline::ConvertToBf16, baseline::ConvertScaledToBf16});
 }
 
 const Kernels& Active() {
@@ -153,6 +156,16 @@ void ConvertToBf16(const float* x, int64_t n, Bf16* out) { Active().convert(x, n
 void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out) {
   CheckLevel(level);
   At(level).convert(x, n, out);
+}
+
+void ConvertScaledToBf16(const float* x, int64_t n, float scale, Bf16* out) {
+  Active().convert_scaled(x, n, scale, out);
+}
+
+void ConvertScaledToBf16AtLevel(SimdLevel level, const float* x, int64_t n, float scale,
+                                Bf16* out) {
+  CheckLevel(level);
+  At(level).convert_scaled(x, n, scale, out);
 }
 
 }  // namespace lodge::nn::ops

@@ -60,6 +60,11 @@ void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t row
                               Bf16* out, int64_t ldo, RowPadding padding = RowPadding::kNone);
 void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out);
 
+// out[i] = bf16(x[i] * scale): the float product, then ConvertToBf16's rounding (attention's
+// scaled Q in one pass).
+void ConvertScaledToBf16(const float* x, int64_t n, float scale, Bf16* out);
+void ConvertScaledToBf16AtLevel(SimdLevel level, const float* x, int64_t n, float scale, Bf16* out);
+
 }  // namespace lodge::nn::ops
 
 #endif  // LODGE_COMMON_NN_OPS_SOFTMAX_H_

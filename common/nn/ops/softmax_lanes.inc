@@ -67,6 +67,12 @@ void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
   for (; i < n; ++i) out[i] = RoundBf16(x[i]);
 }
 
+void ConvertScaledToBf16(const float* x, int64_t n, float scale, Bf16* out) {
+  int64_t i = 0;
+  for (; i + kWidth <= n; i += kWidth) StoreBf16(out + i, Load(x + i) * scale);
+  for (; i < n; ++i) out[i] = RoundBf16(x[i] * scale);
+}
+
 // Every lane rounded to the nearest integer, ties to even (|t| < 2^22).
 inline __attribute__((always_inline)) Vf RoundToEven(Vf t) {
   constexpr int kMode = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
