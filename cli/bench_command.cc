@@ -6,7 +6,9 @@
 // Without -m a random full-size bundle (`lodge convert --random --preset full`) is written to a
 // temp dir and removed at the end. Prints a markdown table (or, with --json, one JSON object):
 //   gemm_ceiling   the GEMM library alone on the dense products of one local forward (the
-//                  model's shapes and counts, same threads, precision and backend)
+//                  model's shapes and counts, same threads, precision and backend, each product
+//                  with its own weights as in the model); gemm_ceiling_hot: the same with one
+//                  weight matrix per shape, repeated, so in cache (GemmCeiling)
 //   local_forward, global_forward   one network pass (uncond + cond of one step, averaged),
 //                  GFLOP/s and share of the ceiling
 //   local_window   one local window, DDIM steps of the default sampler (50), all threads on it
@@ -153,31 +155,47 @@ MatrixRM RandomMatrix(int64_t rows, int64_t cols, uint32_t seed) {
   return m;
 }
 
+// Which weights the ceiling's products read. kModel: every repetition of a shape its own
+// weight matrix and bias, as a forward reads every layer's own (the weight bytes a pass
+// streams; the activation of each shape is one matrix, hot in cache as in a forward). kHot: one
+// weight matrix per shape, repeated (in cache after the first use): the library's peak on
+// these shapes, which no forward can reach with its 37 MB (bf16) of distinct weights.
+enum class CeilingOperands { kModel, kHot };
+
 // The GEMM library alone on `shapes` (random operands), best of `iters` rounds: GFLOP/s.
 double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::Precision p,
-                   nn::ops::GemmBackend backend, int iters) {
+                   nn::ops::GemmBackend backend, int iters, CeilingOperands operands) {
   nn::ops::GemmWorkspace ws(threads, backend);
-  struct Operands {
-    MatrixRM x, w, bias, y;
+  struct Weight {
+    MatrixRM w, bias;
     std::vector<nn::ops::Bf16> wb;
   };
+  struct Operands {
+    MatrixRM x, y;
+    std::vector<Weight> weights;  // count (kModel) or 1 (kHot)
+  };
   std::vector<Operands> ops(shapes.size());
+  uint32_t seed = 1;
   for (size_t i = 0; i < shapes.size(); ++i) {
     const DenseShape& s = shapes[i];
-    ops[i].x = RandomMatrix(s.m, s.k, 1 + static_cast<uint32_t>(i));
-    ops[i].w = RandomMatrix(s.n, s.k, 100 + static_cast<uint32_t>(i));
-    ops[i].bias = RandomMatrix(1, s.n, 200 + static_cast<uint32_t>(i));
+    ops[i].x = RandomMatrix(s.m, s.k, seed++);
     ops[i].y.resize(s.m, s.n);
-    ops[i].wb.resize(static_cast<size_t>(s.n * s.k));
-    nn::ops::ConvertToBf16(ops[i].w.data(), s.n * s.k, ops[i].wb.data());
+    ops[i].weights.resize(operands == CeilingOperands::kModel ? static_cast<size_t>(s.count) : 1);
+    for (Weight& w : ops[i].weights) {
+      w.w = RandomMatrix(s.n, s.k, seed++);
+      w.bias = RandomMatrix(1, s.n, seed++);
+      w.wb.resize(static_cast<size_t>(s.n * s.k));
+      nn::ops::ConvertToBf16(w.w.data(), s.n * s.k, w.wb.data());
+    }
   }
   auto round = [&] {
     for (size_t i = 0; i < shapes.size(); ++i) {
       const DenseShape& s = shapes[i];
-      const nn::ops::DenseWeight w{ops[i].w.data(), ops[i].wb.data(), s.n, s.k};
       for (int64_t r = 0; r < s.count; ++r) {
-        nn::ops::Dense(ops[i].x.data(), s.k, w, ops[i].bias.data(), false, p, ops[i].y.data(), s.n,
-                       s.m, ws);
+        const Weight& wt = ops[i].weights[static_cast<size_t>(r) % ops[i].weights.size()];
+        const nn::ops::DenseWeight w{wt.w.data(), wt.wb.data(), s.n, s.k};
+        nn::ops::Dense(ops[i].x.data(), s.k, w, wt.bias.data(), false, p, ops[i].y.data(), s.n, s.m,
+                       ws);
       }
     }
   };
@@ -340,10 +358,15 @@ StatusOr<json> MeasureForwards(const std::string& bundle_path, int threads,
   const int64_t local_rows = cfg.pipeline.local_window;
   const int64_t global_rows = cfg.pipeline.global_sample_len;
   const auto local_shapes = DenseShapes(cfg.local, local_rows, true);
-  const double ceiling = GemmCeiling(local_shapes, threads, precision, backend, f.iters);
+  const double ceiling =
+      GemmCeiling(local_shapes, threads, precision, backend, f.iters, CeilingOperands::kModel);
+  const double hot_ceiling =
+      GemmCeiling(local_shapes, threads, precision, backend, f.iters, CeilingOperands::kHot);
   j["gemm_ceiling_gflops"] = ceiling;
-  j["global_gemm_ceiling_gflops"] = GemmCeiling(DenseShapes(cfg.global, global_rows, false),
-                                                threads, precision, backend, f.iters);
+  j["gemm_ceiling_hot_gflops"] = hot_ceiling;
+  j["global_gemm_ceiling_gflops"] =
+      GemmCeiling(DenseShapes(cfg.global, global_rows, false), threads, precision, backend, f.iters,
+                  CeilingOperands::kModel);
 
   const PassTime local_t = PassSeconds(
       model->local_net(), local_rows, threads, backend, f.iters,
@@ -364,7 +387,8 @@ StatusOr<json> MeasureForwards(const std::string& bundle_path, int threads,
                         {"cpu_ms", local_t.cpu_s * 1e3},
                         {"gflop", local_gflop},
                         {"gflops", local_gflop / local_s},
-                        {"share_of_ceiling", local_gflop / local_s / ceiling}};
+                        {"share_of_ceiling", local_gflop / local_s / ceiling},
+                        {"share_of_hot_ceiling", local_gflop / local_s / hot_ceiling}};
   j["global_forward"] = {{"rows", global_rows},
                          {"ms", global_s * 1e3},
                          {"cpu_ms", global_t.cpu_s * 1e3},
@@ -408,6 +432,8 @@ StatusOr<json> MustShow(const std::string& bundle_path, double bundle_mib, int t
     LODGE_ASSIGN_OR_RETURN(json fw, MeasureForwards(bundle_path, threads, p, backend, f));
     m["local_forward_share_of_ceiling"][nn::ops::PrecisionName(p)] =
         fw["local_forward"]["share_of_ceiling"];
+    m["local_forward_share_of_hot_ceiling"][nn::ops::PrecisionName(p)] =
+        fw["local_forward"]["share_of_hot_ceiling"];
   }
   m["local_forward_threads"] = threads;
   m["local_forward_share_target"] = kTargetForwardShare;
@@ -496,12 +522,16 @@ Status RunBench(const BenchFlags& f) {
   std::printf("lodge bench: %d threads, %s, %s, bundle %.0f MiB\n\n", threads, f.precision.c_str(),
               j["gemm"].get<std::string>().c_str(), bundle_mib);
   std::printf("| test | time | GFLOP/s | share of ceiling / notes |\n|---|---|---|---|\n");
-  std::printf("| GEMM ceiling, local dense shapes | | %.1f | the library alone |\n", ceiling);
+  std::printf(
+      "| GEMM ceiling, local dense shapes | | %.1f | the library alone, each layer's own weights "
+      "(one weight per shape, in cache: %.1f) |\n",
+      ceiling, j["gemm_ceiling_hot_gflops"].get<double>());
   const json& lf = j["local_forward"];
   const json& gf = j["global_forward"];
-  std::printf("| local forward (%ld rows) | %.1f ms | %.1f | %.0f %% |\n", lf["rows"].get<long>(),
-              lf["ms"].get<double>(), lf["gflops"].get<double>(),
-              100 * lf["share_of_ceiling"].get<double>());
+  std::printf(
+      "| local forward (%ld rows) | %.1f ms | %.1f | %.0f %% (%.0f %% of the in-cache one) |\n",
+      lf["rows"].get<long>(), lf["ms"].get<double>(), lf["gflops"].get<double>(),
+      100 * lf["share_of_ceiling"].get<double>(), 100 * lf["share_of_hot_ceiling"].get<double>());
   std::printf("| global forward (%ld rows) | %.1f ms | %.1f | %.0f %% of %.1f |\n",
               gf["rows"].get<long>(), gf["ms"].get<double>(), gf["gflops"].get<double>(),
               100 * gf["share_of_ceiling"].get<double>(),
@@ -531,9 +561,12 @@ Status RunBench(const BenchFlags& f) {
       std::printf("| dance, %s | %.2f s | %s |\n", name.c_str(), v.get<double>(), target);
     }
     for (const auto& [name, v] : m["local_forward_share_of_ceiling"].items()) {
-      std::printf("| local forward share of ceiling, %s, %d threads | %.0f %% | >= %.0f %% |\n",
-                  name.c_str(), m["local_forward_threads"].get<int>(), 100 * v.get<double>(),
-                  100 * m["local_forward_share_target"].get<double>());
+      std::printf(
+          "| local forward share of ceiling, %s, %d threads | %.0f %% (%.0f %% of the in-cache "
+          "one) | >= %.0f %% |\n",
+          name.c_str(), m["local_forward_threads"].get<int>(), 100 * v.get<double>(),
+          100 * m["local_forward_share_of_hot_ceiling"][name].get<double>(),
+          100 * m["local_forward_share_target"].get<double>());
     }
     std::printf("| peak RSS / bundle (largest) | %.2fx | <= %.1fx |\n",
                 m["peak_rss_over_bundle"].get<double>(),

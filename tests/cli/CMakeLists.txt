@@ -36,3 +36,10 @@ target_compile_definitions(cli_surface_test PRIVATE LODGE_CLI_PATH="$<TARGET_FIL
   LODGE_COORDINATOR_PATH="$<TARGET_FILE:lodge-coordinator>"
   LODGE_WORKER_PATH="$<TARGET_FILE:lodge-worker>")
 add_dependencies(cli_surface_test lodge lodge-coordinator lodge-worker)
+
+# lodge bench (issue #10) on a tiny random bundle: the JSON names every figure the issue asks
+# for, both GEMM ceilings and both shares. Structure only: timings live in the bench, not here.
+add_test(NAME cli.bench.json_names_every_figure
+  COMMAND sh -c "lodge=\"$1\"; b=\"$2\"; \"$lodge\" convert --random --preset tiny -o \"$b\" 2>/dev/null && \"$lodge\" bench -m \"$b\" --threads 1 --skip-dance --iters 1 --json > \"$b.json\" 2>/dev/null && for k in gemm_ceiling_gflops gemm_ceiling_hot_gflops global_gemm_ceiling_gflops local_forward global_forward share_of_ceiling share_of_hot_ceiling features gemm; do grep -q \"\\\"$k\\\"\" \"$b.json\" || { echo \"missing $k\"; exit 1; }; done"
+          sh $<TARGET_FILE:lodge> ${CMAKE_CURRENT_BINARY_DIR}/bench_tiny.safetensors)
+set_tests_properties(cli.bench.json_names_every_figure PROPERTIES LABELS unit TIMEOUT 120)
