@@ -32,10 +32,24 @@ inline Bf16 RoundBf16(float x) {
   return static_cast<Bf16>(nan ? (u >> 16) | 0x40u : rounded);
 }
 
+// The lane helpers pass vectors by value between always_inline functions of this file; the ABI
+// note of -Wpsabi about them (clang, where the copies compile at the baseline ISA) is moot.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+// The level copies use a few of their level's instructions (softmax_lanes.inc) under GCC only:
+// clang ignores simd.h's GCC target pragmas (its sanitizer builds compile every copy at the
+// baseline ISA), and the generic operations the instructions replace give the same bits.
+#if defined(__clang__)
+#define LODGE_SOFTMAX_ISA(on) 0
+#else
+#define LODGE_SOFTMAX_ISA(on) on
+#endif
+
 namespace baseline {
 typedef float Vf __attribute__((vector_size(16)));
 typedef int32_t Vi __attribute__((vector_size(16)));
 constexpr int kWidth = 4;
+#define LODGE_SIMD_SSE41 LODGE_SOFTMAX_ISA(1)
 #define LODGE_SIMD_AVX2 0
 #define LODGE_SIMD_AVX512 0
 #define LODGE_SIMD_AVX512_BF16 0
@@ -43,19 +57,22 @@ constexpr int kWidth = 4;
 #undef LODGE_SIMD_AVX512_BF16
 #undef LODGE_SIMD_AVX512
 #undef LODGE_SIMD_AVX2
+#undef LODGE_SIMD_SSE41
 }  // namespace baseline
 LODGE_SIMD_BEGIN_AVX2
 namespace avx2 {
 typedef float Vf __attribute__((vector_size(32)));
 typedef int32_t Vi __attribute__((vector_size(32)));
 constexpr int kWidth = 8;
-#define LODGE_SIMD_AVX2 1
+#define LODGE_SIMD_SSE41 0
+#define LODGE_SIMD_AVX2 LODGE_SOFTMAX_ISA(1)
 #define LODGE_SIMD_AVX512 0
 #define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
 #undef LODGE_SIMD_AVX512_BF16
 #undef LODGE_SIMD_AVX512
 #undef LODGE_SIMD_AVX2
+#undef LODGE_SIMD_SSE41
 }  // namespace avx2
 LODGE_SIMD_END
 LODGE_SIMD_BEGIN_AVX512
@@ -63,13 +80,15 @@ namespace avx512 {
 typedef float Vf __attribute__((vector_size(64)));
 typedef int32_t Vi __attribute__((vector_size(64)));
 constexpr int kWidth = 16;
+#define LODGE_SIMD_SSE41 0
 #define LODGE_SIMD_AVX2 0
-#define LODGE_SIMD_AVX512 1
+#define LODGE_SIMD_AVX512 LODGE_SOFTMAX_ISA(1)
 #define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
 #undef LODGE_SIMD_AVX512_BF16
 #undef LODGE_SIMD_AVX512
 #undef LODGE_SIMD_AVX2
+#undef LODGE_SIMD_SSE41
 }  // namespace avx512
 LODGE_SIMD_END
 LODGE_SIMD_BEGIN_AVX512_BF16
@@ -77,15 +96,19 @@ namespace avx512_bf16 {
 typedef float Vf __attribute__((vector_size(64)));
 typedef int32_t Vi __attribute__((vector_size(64)));
 constexpr int kWidth = 16;
+#define LODGE_SIMD_SSE41 0
 #define LODGE_SIMD_AVX2 0
-#define LODGE_SIMD_AVX512 1
-#define LODGE_SIMD_AVX512_BF16 1
+#define LODGE_SIMD_AVX512 LODGE_SOFTMAX_ISA(1)
+#define LODGE_SIMD_AVX512_BF16 LODGE_SOFTMAX_ISA(1)
 #include "common/nn/ops/softmax_lanes.inc"
 #undef LODGE_SIMD_AVX512_BF16
 #undef LODGE_SIMD_AVX512
 #undef LODGE_SIMD_AVX2
+#undef LODGE_SIMD_SSE41
 }  // namespace avx512_bf16
 LODGE_SIMD_END
+
+#undef LODGE_SOFTMAX_ISA
 
 using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t, bool);
 using ConvertFn = void (*)(const float*, int64_t, Bf16*);

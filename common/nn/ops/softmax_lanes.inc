@@ -1,8 +1,9 @@
 // The lane kernel of softmax.cc, compiled once per SIMD level (common/base/simd.h): included by
 // softmax.cc inside a namespace per level that defines Vf / Vi (kWidth floats / int32, the
-// level's native vector), kWidth, and LODGE_SIMD_AVX2 / LODGE_SIMD_AVX512 /
-// LODGE_SIMD_AVX512_BF16 (0 or 1) for the few steps done by an instruction of that level; the
-// constants come from softmax.cc. A row is processed in blocks of kLanes = 16 floats,
+// level's native vector), kWidth, and LODGE_SIMD_SSE41 / LODGE_SIMD_AVX2 / LODGE_SIMD_AVX512 /
+// LODGE_SIMD_AVX512_BF16 (0 or 1) for the few steps done by an instruction of that level (all
+// 0 under clang, where the level copies compile at the baseline ISA); the constants come from
+// softmax.cc. A row is processed in blocks of kLanes = 16 floats,
 // kLanes / kWidth vectors each, so that element i always lands in sum lane i % 16 whatever the
 // vector width.
 //
@@ -80,8 +81,11 @@ inline __attribute__((always_inline)) Vf RoundToEven(Vf t) {
   return (Vf)_mm512_roundscale_ps((__m512)t, kMode);
 #elif LODGE_SIMD_AVX2
   return (Vf)_mm256_round_ps((__m256)t, kMode);
-#else
+#elif LODGE_SIMD_SSE41
   return (Vf)_mm_round_ps((__m128)t, kMode);  // SSE4.1, part of x86-64-v2
+#else
+  (void)kMode;
+  return (t + kRoundMagic) - kRoundMagic;  // the same integer (1.5 * 2^23 rounds to one)
 #endif
 }
 
