@@ -169,6 +169,7 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
   struct Weight {
     MatrixRM w, bias;
     std::vector<nn::ops::Bf16> wb;
+    nn::ops::PackedBf16Weight packed;  // bf16: the inner-product blocks, as the model packs
   };
   struct Operands {
     MatrixRM x, y;
@@ -186,6 +187,9 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
       w.bias = RandomMatrix(1, s.n, seed++);
       w.wb.resize(static_cast<size_t>(s.n * s.k));
       nn::ops::ConvertToBf16(w.w.data(), s.n * s.k, w.wb.data());
+      if (p == nn::ops::Precision::kBf16 && backend == nn::ops::GemmBackend::kOneDnn) {
+        w.packed = nn::ops::PackedBf16Weight::Pack(w.wb.data(), s.n, s.k);
+      }
     }
   }
   auto round = [&] {
@@ -193,7 +197,8 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
       const DenseShape& s = shapes[i];
       for (int64_t r = 0; r < s.count; ++r) {
         const Weight& wt = ops[i].weights[static_cast<size_t>(r) % ops[i].weights.size()];
-        const nn::ops::DenseWeight w{wt.w.data(), wt.wb.data(), s.n, s.k};
+        const nn::ops::DenseWeight w{
+            wt.w.data(), wt.wb.data(), s.n, s.k, wt.packed.empty() ? nullptr : &wt.packed, 0};
         nn::ops::Dense(ops[i].x.data(), s.k, w, wt.bias.data(), false, p, ops[i].y.data(), s.n, s.m,
                        ws);
       }

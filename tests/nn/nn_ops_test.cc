@@ -497,6 +497,38 @@ TEST(Gemm, Bf16DenseIsCloseToFp32AndThreadInvariant) {
   EXPECT_TRUE((y1.array() == y3.array()).all());
 }
 
+// bf16 Dense on weights packed for the inner-product kernel (ops/gemm.h PackedBf16Weight): the
+// product of the same bf16 operands as the matmul path (fp32 accumulation in another order:
+// within a few ulp of the sums' magnitude), bias and GELU fused, bit-identical for 1 and 3
+// threads, and a Rows-style view (from tile 1) gives the bits of the whole product's columns.
+TEST(Gemm, PackedBf16DenseMatchesMatmulAndIsThreadInvariant) {
+  const int m = 104, n = 150 + 256, k = 139;  // a 22-column last tile, an odd k
+  const MatrixRM x = RandomMatrix(m, k, 61), wt = RandomMatrix(n, k, 62),
+                 bias = RandomMatrix(1, n, 63);
+  std::vector<ops::Bf16> wb(static_cast<size_t>(n) * k);
+  ops::ConvertToBf16(wt.data(), n * k, wb.data());
+  const ops::PackedBf16Weight packed = ops::PackedBf16Weight::Pack(wb.data(), n, k);
+  if (packed.empty()) GTEST_SKIP() << "no brgemm inner product for bf16 on this CPU";
+  EXPECT_EQ(packed.out(), n);
+  EXPECT_GE(packed.bytes(), sizeof(ops::Bf16) * n * k);
+  const ops::DenseWeight plain{wt.data(), wb.data(), n, k};
+  const ops::DenseWeight fast{wt.data(), wb.data(), n, k, &packed, 0};
+  ops::GemmWorkspace ws1(1), ws3(3);
+  MatrixRM ref(m, n), y1(m, n), y3(m, n);
+  ops::Dense(x.data(), k, plain, bias.data(), true, ops::Precision::kBf16, ref.data(), n, m, ws1);
+  ops::Dense(x.data(), k, fast, bias.data(), true, ops::Precision::kBf16, y1.data(), n, m, ws1);
+  ops::Dense(x.data(), k, fast, bias.data(), true, ops::Precision::kBf16, y3.data(), n, m, ws3);
+  EXPECT_LT((y1 - ref).cwiseAbs().maxCoeff(), 1e-4f * (1.0f + ref.cwiseAbs().maxCoeff()));
+  EXPECT_EQ(std::memcmp(y1.data(), y3.data(), sizeof(float) * y1.size()), 0);
+  // Output rows 128.. of the weight as their own Dense (packed tile 1 on).
+  const int first = 128, count = n - first;
+  const ops::DenseWeight view{wt.data() + first * k, wb.data() + first * k, count, k, &packed, 1};
+  MatrixRM yv(m, count);
+  ops::Dense(x.data(), k, view, bias.data() + first, true, ops::Precision::kBf16, yv.data(), count,
+             m, ws1);
+  EXPECT_EQ(yv, y1.rightCols(count));
+}
+
 TEST(Gemm, FingerprintNamesLibraryIsaAndPrecision) {
   const ops::GemmInfo info = ops::DescribeGemm(ops::Precision::kBf16);
   EXPECT_EQ(info.backend, "onednn");

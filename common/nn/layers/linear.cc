@@ -28,7 +28,13 @@ void Linear::Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws,
               "Linear(%d->%d) applied to (%ld, %ld) -> (%ld, %ld)", in, out,
               static_cast<long>(x.rows()), static_cast<long>(x.cols()), static_cast<long>(y.rows()),
               static_cast<long>(y.cols()));
-  const ops::DenseWeight w{weight, weight_bf16, out, in};
+  const ops::DenseWeight w{
+      weight,
+      weight_bf16,
+      out,
+      in,
+      weight_packed != nullptr && !weight_packed->empty() ? weight_packed : nullptr,
+      packed_tile0};
   ops::Dense(x.data(), x.outerStride(), w, bias, gelu, precision(), y.data(), y.outerStride(),
              x.rows(), ws);
 }

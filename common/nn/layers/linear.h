@@ -31,16 +31,29 @@ struct Linear {
   // (out, in) bf16 copy of weight, owned by the network (DecoderCore::ConvertWeights); when set,
   // Apply multiplies in bf16 (fp32 accumulation), else in fp32.
   const ops::Bf16* weight_bf16 = nullptr;
+  // The bf16 weight packed for the library's inner product (ops::PackedBf16Weight; owned by the
+  // network, may be null or empty) and the packed tile of this Linear's output row 0 (a Rows
+  // view of a larger packed weight).
+  const ops::PackedBf16Weight* weight_packed = nullptr;
+  int64_t packed_tile0 = 0;
 
   static StatusOr<Linear> Load(const bundle::Bundle& bundle, const std::string& name, int out,
                                int in);
   ConstMatrixMap W() const { return ConstMatrixMap(weight, out, in); }
   ConstRowVectorMap b() const { return ConstRowVectorMap(bias, out); }
   // A view of output rows [first, first + count) (e.g. the Q, K or V part of in_proj).
+  // The packed blocks carry over when the view's tiles are whole packed tiles (first a multiple
+  // of ops::kTileCols, and count too unless the view runs to the last row).
   Linear Rows(int first, int count) const {
     const int64_t off = static_cast<int64_t>(first) * in;
-    return Linear{weight + off, bias + first, count, in,
-                  weight_bf16 != nullptr ? weight_bf16 + off : nullptr};
+    Linear v{weight + off, bias + first, count, in,
+             weight_bf16 != nullptr ? weight_bf16 + off : nullptr};
+    if (weight_packed != nullptr && first % ops::kTileCols == 0 &&
+        (count % ops::kTileCols == 0 || first + count == out)) {
+      v.weight_packed = weight_packed;
+      v.packed_tile0 = packed_tile0 + first / ops::kTileCols;
+    }
+    return v;
   }
   ops::Precision precision() const {
     return weight_bf16 != nullptr ? ops::Precision::kBf16 : ops::Precision::kFp32;

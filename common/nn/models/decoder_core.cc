@@ -149,11 +149,14 @@ void DecoderCore::ConvertWeightsToBf16(const bundle::Bundle& bundle) {
   for (const Linear* x : dense) total += static_cast<size_t>(x->out) * x->in;
   bf16_weights_.assign(total, 0);
   size_t offset = 0;
+  packed_weights_.reserve(dense.size());  // Linear::weight_packed points into it
   for (Linear* x : dense) {
     const size_t n = static_cast<size_t>(x->out) * x->in;
     ops::ConvertToBf16(x->weight, static_cast<int64_t>(n), bf16_weights_.data() + offset);
     bundle.ReleasePages(x->weight, n * sizeof(float));
     x->weight_bf16 = bf16_weights_.data() + offset;
+    packed_weights_.push_back(ops::PackedBf16Weight::Pack(x->weight_bf16, x->out, x->in));
+    if (!packed_weights_.back().empty()) x->weight_packed = &packed_weights_.back();
     offset += n;
   }
 }

@@ -108,6 +108,9 @@ class DecoderCore {
 
   MusicContext null_context_;
   std::vector<ops::Bf16> bf16_weights_;  // the bf16 copies (kBf16), Linear::weight_bf16 views
+  // Their packed blocks (kBf16, where the CPU's inner product is brgemm), one per Linear,
+  // Linear::weight_packed views; empty entries where packing is not available.
+  std::vector<ops::PackedBf16Weight> packed_weights_;
 };
 
 }  // namespace lodge::nn

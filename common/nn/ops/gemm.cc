@@ -83,17 +83,44 @@ void EigenTile(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_
 }
 
 // ---- oneDNN backend -------------------------------------------------------------------------
+// packed: the inner product on packed bf16 weights (PackedBf16Weight), dst a contiguous
+// (m, n) tile buffer; else a matmul on plain row-major operands.
 struct TileKey {
   int64_t m, n, k, lda, ldb, ldc;
-  bool b_trans, bf16, accumulate, bias, gelu;
+  bool b_trans, bf16, accumulate, bias, gelu, packed;
   bool operator==(const TileKey&) const = default;
 };
 
-// One matmul primitive (created once per key) and, per pool slot, its memory objects.
+// The inner product of a packed tile: src (m, k) dense, weights (n, k) in the kernel's layout,
+// dst (m, n) dense. Used by PackedBf16Weight::Pack (m = kPackRows; the layout does not depend on
+// m) and by the workspace.
+dnnl::inner_product_forward::primitive_desc PackedTileDesc(int64_t m, int64_t n, int64_t k,
+                                                           bool bias,
+                                                           const dnnl::primitive_attr& attr,
+                                                           const dnnl::engine& engine) {
+  using dt = dnnl::memory::data_type;
+  using tag = dnnl::memory::format_tag;
+  const dnnl::memory::desc src({m, k}, dt::bf16, tag::nc);
+  const dnnl::memory::desc wei({n, k}, dt::bf16, tag::any);
+  const dnnl::memory::desc dst({m, n}, dt::f32, tag::nc);
+  const auto kind = dnnl::prop_kind::forward_inference;
+  if (bias) {
+    const dnnl::memory::desc b({n}, dt::f32, tag::x);
+    return dnnl::inner_product_forward::primitive_desc(
+        dnnl::inner_product_forward::desc(kind, src, wei, b, dst), attr, engine);
+  }
+  return dnnl::inner_product_forward::primitive_desc(
+      dnnl::inner_product_forward::desc(kind, src, wei, dst), attr, engine);
+}
+
+// The row count PackedBf16Weight::Pack asks the layout for (any m gives the same one).
+constexpr int64_t kPackRows = 256;
+
+// One primitive (created once per key) and, per pool slot, its memory objects.
 struct OneDnnEntry {
   TileKey key;
-  dnnl::matmul::primitive_desc pd;
-  dnnl::matmul prim;
+  dnnl::primitive prim;
+  dnnl::memory::desc src_md, wei_md, dst_md, bias_md, scratch_md;
   size_t scratch_bytes = 0;
   struct Slot {
     bool ready = false;
@@ -110,7 +137,8 @@ struct GemmWorkspace::Impl {
         pool(threads),
         engine(dnnl::engine::kind::cpu, 0),
         slot_buffers(threads),
-        slot_scratch(threads) {
+        slot_scratch(threads),
+        slot_tile(threads) {
     for (int s = 0; s < threads; ++s) streams.emplace_back(engine);
     entries.reserve(64);
   }
@@ -121,6 +149,7 @@ struct GemmWorkspace::Impl {
   std::vector<dnnl::stream> streams;                  // one per slot
   std::vector<AlignedBuffer> slot_buffers;            // Eigen packing buffers, one per slot
   std::vector<AlignedBuffer> slot_scratch;            // oneDNN scratchpads, one per slot
+  std::vector<AlignedBuffer> slot_tile;               // packed tiles' dst, one per slot
   AlignedBuffer bf16_x;                               // X rounded to bf16 (Dense, kBf16)
   std::vector<std::unique_ptr<OneDnnEntry>> entries;  // guarded: creation only on slot 0 ...
   std::mutex entries_mu;                              // ... or under this mutex
@@ -136,11 +165,6 @@ struct GemmWorkspace::Impl {
 
   std::unique_ptr<OneDnnEntry> Create(const TileKey& key) {
     using dt = dnnl::memory::data_type;
-    const dt in = key.bf16 ? dt::bf16 : dt::f32;
-    const dnnl::memory::desc a({key.m, key.k}, in, {key.lda, 1});
-    const dnnl::memory::desc b = key.b_trans ? dnnl::memory::desc({key.k, key.n}, in, {1, key.ldb})
-                                             : dnnl::memory::desc({key.k, key.n}, in, {key.ldb, 1});
-    const dnnl::memory::desc c({key.m, key.n}, dt::f32, {key.ldc, 1});
     dnnl::primitive_attr attr;
     attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
     dnnl::post_ops po;
@@ -149,16 +173,36 @@ struct GemmWorkspace::Impl {
     attr.set_post_ops(po);
     auto e = std::make_unique<OneDnnEntry>();
     e->key = key;
-    dnnl::matmul::primitive_desc pd;
-    if (key.bias) {
-      const dnnl::memory::desc bias({1, key.n}, dt::f32, {key.n, 1});
-      pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, bias, c), attr, engine);
+    if (key.packed) {
+      const auto pd = PackedTileDesc(key.m, key.n, key.k, key.bias, attr, engine);
+      e->prim = dnnl::inner_product_forward(pd);
+      e->src_md = pd.src_desc();
+      e->wei_md = pd.weights_desc();
+      e->dst_md = pd.dst_desc();
+      if (key.bias) e->bias_md = pd.bias_desc();
+      e->scratch_md = pd.scratchpad_desc();
     } else {
-      pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, c), attr, engine);
+      const dt in = key.bf16 ? dt::bf16 : dt::f32;
+      const dnnl::memory::desc a({key.m, key.k}, in, {key.lda, 1});
+      const dnnl::memory::desc b = key.b_trans
+                                       ? dnnl::memory::desc({key.k, key.n}, in, {1, key.ldb})
+                                       : dnnl::memory::desc({key.k, key.n}, in, {key.ldb, 1});
+      const dnnl::memory::desc c({key.m, key.n}, dt::f32, {key.ldc, 1});
+      dnnl::matmul::primitive_desc pd;
+      if (key.bias) {
+        const dnnl::memory::desc bias({1, key.n}, dt::f32, {key.n, 1});
+        pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, bias, c), attr, engine);
+      } else {
+        pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, c), attr, engine);
+      }
+      e->prim = dnnl::matmul(pd);
+      e->src_md = pd.src_desc();
+      e->wei_md = pd.weights_desc();
+      e->dst_md = pd.dst_desc();
+      if (key.bias) e->bias_md = pd.bias_desc();
+      e->scratch_md = pd.scratchpad_desc();
     }
-    e->prim = dnnl::matmul(pd);
-    e->scratch_bytes = pd.scratchpad_desc().get_size();
-    e->pd = pd;
+    e->scratch_bytes = e->scratch_md.get_size();
     e->slots.resize(streams.size());
     return e;
   }
@@ -168,17 +212,20 @@ struct GemmWorkspace::Impl {
     OneDnnEntry& e = Entry(key);
     OneDnnEntry::Slot& s = e.slots[slot];
     if (!s.ready) {
-      const dnnl::matmul::primitive_desc& pd = e.pd;
-      s.src = dnnl::memory(pd.src_desc(), engine, DNNL_MEMORY_NONE);
-      s.wei = dnnl::memory(pd.weights_desc(), engine, DNNL_MEMORY_NONE);
-      s.dst = dnnl::memory(pd.dst_desc(), engine, DNNL_MEMORY_NONE);
-      if (key.bias) s.bias = dnnl::memory(pd.bias_desc(), engine, DNNL_MEMORY_NONE);
-      s.scratch = dnnl::memory(pd.scratchpad_desc(), engine, DNNL_MEMORY_NONE);
+      s.src = dnnl::memory(e.src_md, engine, DNNL_MEMORY_NONE);
+      s.wei = dnnl::memory(e.wei_md, engine, DNNL_MEMORY_NONE);
+      s.dst = dnnl::memory(e.dst_md, engine, DNNL_MEMORY_NONE);
+      if (key.bias) s.bias = dnnl::memory(e.bias_md, engine, DNNL_MEMORY_NONE);
+      s.scratch = dnnl::memory(e.scratch_md, engine, DNNL_MEMORY_NONE);
       s.ready = true;
     }
+    // A packed tile writes a contiguous (m, n) buffer, copied into C below.
+    float* dst = key.packed ? static_cast<float*>(slot_tile[slot].Get(
+                                  sizeof(float) * static_cast<size_t>(key.m * key.n)))
+                            : c;
     s.src.set_data_handle(const_cast<void*>(a));
     s.wei.set_data_handle(const_cast<void*>(b));
-    s.dst.set_data_handle(c);
+    s.dst.set_data_handle(dst);
     s.scratch.set_data_handle(slot_scratch[slot].Get(std::max<size_t>(e.scratch_bytes, 64)));
     dnnl_exec_arg_t args[5] = {{DNNL_ARG_SRC, s.src.get()},
                                {DNNL_ARG_WEIGHTS, s.wei.get()},
@@ -192,9 +239,14 @@ struct GemmWorkspace::Impl {
       nargs = 5;
     }
     const dnnl_status_t st = dnnl_primitive_execute(e.prim.get(), streams[slot].get(), nargs, args);
-    LODGE_CHECK(st == dnnl_success, "oneDNN matmul %ldx%ldx%ld failed: status %d",
-                static_cast<long>(key.m), static_cast<long>(key.n), static_cast<long>(key.k),
-                static_cast<int>(st));
+    LODGE_CHECK(st == dnnl_success, "oneDNN %s %ldx%ldx%ld failed: status %d",
+                key.packed ? "inner product" : "matmul", static_cast<long>(key.m),
+                static_cast<long>(key.n), static_cast<long>(key.k), static_cast<int>(st));
+    if (key.packed) {
+      for (int64_t r = 0; r < key.m; ++r) {
+        std::memcpy(c + r * key.ldc, dst + r * key.n, sizeof(float) * static_cast<size_t>(key.n));
+      }
+    }
   }
 };
 
@@ -212,6 +264,8 @@ struct TileJob {
   bool accumulate;
   const float* bias;
   bool gelu;
+  const PackedBf16Weight* packed = nullptr;  // Dense bf16 with packed weights
+  int64_t packed_tile0 = 0;
 };
 
 void ZeroRows(float* c, int64_t ldc, int64_t m, int64_t n) {
@@ -224,13 +278,15 @@ void RunTile(const TileJob& j, int64_t tile, int64_t tile_cols, GemmWorkspace::I
   const int64_t n0 = tile * tile_cols;
   const int64_t nt = std::min(tile_cols, j.n - n0);
   const size_t es = j.bf16 ? sizeof(Bf16) : sizeof(float);
-  const char* b = static_cast<const char*>(j.b) + es * (j.b_trans ? n0 * j.ldb : n0);
+  const void* b = static_cast<const char*>(j.b) + es * (j.b_trans ? n0 * j.ldb : n0);
+  if (j.packed != nullptr) b = j.packed->tile(j.packed_tile0 + tile);
   float* c = j.c + n0;
   const float* bias = j.bias != nullptr ? j.bias + n0 : nullptr;
   impl.library_calls.fetch_add(1, std::memory_order_relaxed);
   if (impl.backend == GemmBackend::kOneDnn) {
-    const TileKey key{j.m,       nt,     j.k,          j.lda,           j.ldb, j.ldc,
-                      j.b_trans, j.bf16, j.accumulate, bias != nullptr, j.gelu};
+    const TileKey key{
+        j.m,       nt,     j.k,          j.lda,           j.ldb,  j.ldc,
+        j.b_trans, j.bf16, j.accumulate, bias != nullptr, j.gelu, j.packed != nullptr};
     impl.Run(key, j.a, b, c, bias, slot);
     return;
   }
@@ -246,7 +302,7 @@ void RunTile(const TileJob& j, int64_t tile, int64_t tile_cols, GemmWorkspace::I
     LODGE_CHECK(bias == nullptr, "accumulate with bias");
   }
   const float* a = static_cast<const float*>(j.a);
-  const float* bf = reinterpret_cast<const float*>(b);
+  const float* bf = static_cast<const float*>(b);
   EigenTile(a, j.lda, bf, j.ldb, j.b_trans, c, j.ldc, j.m, nt, j.k, impl.slot_buffers[slot]);
   if (j.gelu) {
     for (int64_t r = 0; r < j.m; ++r) GeluInPlace(c + r * j.ldc, nt);
@@ -275,7 +331,8 @@ void RunJob(const TileJob& j, GemmWorkspace& ws, int slot /* -1: spread over the
 
 TileJob Plain(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_trans, float* c,
               int64_t ldc, int64_t m, int64_t n, int64_t k, bool accumulate) {
-  return TileJob{a, lda, b, ldb, b_trans, false, c, ldc, m, n, k, accumulate, nullptr, false};
+  return TileJob{a, lda, b, ldb,        b_trans, false, c,       ldc,
+                 m, n,   k, accumulate, nullptr, false, nullptr, 0};
 }
 
 void CheckDims(int64_t lda, int64_t ldb, int64_t ldc, int64_t m, int64_t n, int64_t k,
@@ -424,13 +481,15 @@ void GemmABInSlot(const float* a, int64_t lda, const float* b, int64_t ldb, floa
 void GemmABtInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
                    int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot) {
   CheckDims(lda, ldb, ldc, m, n, k, true);
-  RunJob(TileJob{a, lda, b, ldb, true, true, c, ldc, m, n, k, false, nullptr, false}, ws, slot);
+  RunJob(TileJob{a, lda, b, ldb, true, true, c, ldc, m, n, k, false, nullptr, false, nullptr, 0},
+         ws, slot);
 }
 
 void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float* c, int64_t ldc,
                   int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot) {
   CheckDims(lda, ldb, ldc, m, n, k, false);
-  RunJob(TileJob{a, lda, b, ldb, false, true, c, ldc, m, n, k, false, nullptr, false}, ws, slot);
+  RunJob(TileJob{a, lda, b, ldb, false, true, c, ldc, m, n, k, false, nullptr, false, nullptr, 0},
+         ws, slot);
 }
 
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
@@ -451,7 +510,62 @@ void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
     lda = w.in;
     b = w.bf16;
   }
-  RunJob(TileJob{a, lda, b, w.in, true, bf16, y, ldy, m, w.out, w.in, false, bias, gelu}, ws, -1);
+  const bool packed = bf16 && w.packed != nullptr && ws.backend() == GemmBackend::kOneDnn;
+  if (packed) {
+    LODGE_CHECK(
+        w.packed->in() == w.in && w.packed_tile0 >= 0 &&
+            (w.packed_tile0 * kTileCols + w.out == w.packed->out() || w.out % kTileCols == 0) &&
+            w.packed_tile0 * kTileCols + w.out <= w.packed->out(),
+        "Dense: packed weight (%ld, %ld) from tile %ld does not hold (%ld, %ld)",
+        static_cast<long>(w.packed->out()), static_cast<long>(w.packed->in()),
+        static_cast<long>(w.packed_tile0), static_cast<long>(w.out), static_cast<long>(w.in));
+  }
+  RunJob(TileJob{a, lda, b, w.in, true, bf16, y, ldy, m, w.out, w.in, false, bias, gelu,
+                 packed ? w.packed : nullptr, w.packed_tile0},
+         ws, -1);
+}
+
+void PackedBf16Weight::Free::operator()(void* p) const { std::free(p); }
+
+PackedBf16Weight PackedBf16Weight::Pack(const Bf16* w, int64_t out, int64_t in) {
+  PackedBf16Weight p;
+  if (out <= 0 || in <= 0) return p;
+  try {
+    const dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+    dnnl::stream stream(engine);
+    dnnl::primitive_attr attr;
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    const int64_t tiles = NumTiles(out);
+    std::vector<dnnl::memory::desc> layouts;
+    size_t total = 0;
+    for (int64_t t = 0; t < tiles; ++t) {
+      const int64_t nt = std::min(kTileCols, out - t * kTileCols);
+      const auto pd = PackedTileDesc(kPackRows, nt, in, true, attr, engine);
+      if (std::string(pd.impl_info_str()).rfind("brgemm", 0) != 0) return PackedBf16Weight();
+      layouts.push_back(pd.weights_desc());
+      p.offsets_.push_back(total);
+      total += (layouts.back().get_size() + 63) / 64 * 64;
+    }
+    void* data = std::aligned_alloc(64, std::max<size_t>(total, 64));
+    if (data == nullptr) throw std::bad_alloc();
+    p.data_.reset(static_cast<uint8_t*>(data));
+    for (int64_t t = 0; t < tiles; ++t) {
+      const int64_t nt = std::min(kTileCols, out - t * kTileCols);
+      using tag = dnnl::memory::format_tag;
+      dnnl::memory plain({{nt, in}, dnnl::memory::data_type::bf16, tag::oi}, engine,
+                         const_cast<Bf16*>(w + t * kTileCols * in));
+      dnnl::memory packed(layouts[static_cast<size_t>(t)], engine,
+                          p.data_.get() + p.offsets_[static_cast<size_t>(t)]);
+      dnnl::reorder(plain, packed).execute(stream, plain, packed);
+    }
+    stream.wait();
+    p.bytes_ = total;
+    p.out_ = out;
+    p.in_ = in;
+  } catch (const dnnl::error&) {
+    return PackedBf16Weight();  // no inner product for it here: Dense uses matmul
+  }
+  return p;
 }
 
 }  // namespace lodge::nn::ops

@@ -43,6 +43,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "common/base/status.h"
 
@@ -91,11 +92,44 @@ inline constexpr int64_t kTileCols = 128;
 using Bf16 = uint16_t;
 void ConvertToBf16(const float* x, int64_t n, Bf16* out);
 
-// A dense layer's weight: (out, in) row-major, fp32 (bundle view) and, for kBf16, a bf16 copy.
+// A bf16 dense weight packed once, at load, for the library's inner-product kernel: oneDNN's
+// brgemm inner product on AVX512-BF16 reads weights blocked for it and packs nothing per call
+// (measured 7-13 % faster than its matmul at the model's shapes, 1 thread, 9 layers' weights).
+// One block per kTileCols-row tile of the output (the tiles of "Threads and determinism"), in
+// the layout the primitive asks for, which does not depend on the row count m. Empty where that
+// kernel is not dispatched (no AVX512-BF16): Dense then multiplies the plain bf16 copy through
+// matmul. Immutable after Pack; shared by every request.
+class PackedBf16Weight {
+ public:
+  PackedBf16Weight() = default;
+  // w: (out, in) row-major bf16. Empty if the CPU's inner product for it is not brgemm.
+  static PackedBf16Weight Pack(const Bf16* w, int64_t out, int64_t in);
+  bool empty() const { return data_ == nullptr; }
+  int64_t out() const { return out_; }
+  int64_t in() const { return in_; }
+  size_t bytes() const { return bytes_; }
+  // The packed block of output tile t (rows t * kTileCols ..).
+  const void* tile(int64_t t) const { return data_.get() + offsets_[static_cast<size_t>(t)]; }
+
+ private:
+  struct Free {
+    void operator()(void* p) const;
+  };
+  std::unique_ptr<uint8_t[], Free> data_;
+  std::vector<size_t> offsets_;
+  size_t bytes_ = 0;
+  int64_t out_ = 0, in_ = 0;
+};
+
+// A dense layer's weight: (out, in) row-major, fp32 (bundle view) and, for kBf16, a bf16 copy
+// and optionally its packed blocks (packed_tile0: the packed tile of this weight's output row
+// 0, for a view of rows of a larger packed weight; ops/gemm.h PackedBf16Weight).
 struct DenseWeight {
   const float* f32 = nullptr;
   const Bf16* bf16 = nullptr;
   int64_t out = 0, in = 0;
+  const PackedBf16Weight* packed = nullptr;
+  int64_t packed_tile0 = 0;
 };
 
 class GemmWorkspace {
@@ -134,7 +168,8 @@ void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float*
                   int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot);
 
 // y (m, w.out) = x (m, w.in) W^T + bias (w.out) [GELU]; bf16 when `precision` is kBf16 (then
-// w.bf16 must be set). y must not alias x.
+// w.bf16 must be set; with w.packed, every tile runs the inner-product kernel on its packed
+// block into a per-slot tile buffer that is then copied into y). y must not alias x.
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
            Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws);
 
