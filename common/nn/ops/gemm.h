@@ -30,9 +30,10 @@
 // here (f32 and bf16; its brgemm matmul is not built for them), and that driver allocates its A/B
 // packing buffers with posix_memalign inside every call (about 74 KB; outside the scratchpad, not
 // reachable through the API); execute also makes a few < 1 KiB argument maps. The tests bound
-// the large ones by library_calls(). The scratchpad-only alternative measured, the brgemm inner
-// product with weights packed at load, is 10 % faster in bf16 but 15-25 % slower in fp32 (1 thread,
-// 256x512x512). Not thread-safe; one per window.
+// the large ones by library_calls(). bf16 Dense with packed weights (PackedBf16Weight) runs the
+// brgemm inner product instead, which keeps to the scratchpad and is 7-13 % faster; in fp32 that
+// primitive was 15-25 % slower than matmul (1 thread, 256x512x512), so fp32 stays on matmul.
+// Not thread-safe; one per window.
 //
 // The numerics fingerprint (GemmFingerprint) names what decides the last bits: library, version,
 // kernel ISA actually dispatched on this CPU, precision.
