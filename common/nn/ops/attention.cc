@@ -1,5 +1,6 @@
 #include "common/nn/ops/attention.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/base/check.h"
@@ -13,11 +14,34 @@ namespace {
 // Rows per pool task of the bf16 roundings.
 constexpr int64_t kConvertRows = 32;
 
-// Rows [0, rows) of x (stride ldx) rounded into out (row length cols), over the pool.
-void RoundRows(const float* x, int64_t ldx, int64_t rows, int64_t cols, Bf16* out,
-               GemmWorkspace& ws) {
-  ws.pool().ForRowBlocks(rows, kConvertRows, [&](int64_t r0, int64_t r1, int) {
-    for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, cols, out + r * cols);
+// One block of rows to round to bf16: rows of x (stride ldx) times scale into out (row length
+// cols).
+struct RoundJob {
+  const float* x;
+  int64_t ldx, rows, cols;
+  float scale;
+  Bf16* out;
+};
+
+// Every job's rows rounded, in blocks of kConvertRows, in one pass over the pool.
+template <size_t N>
+void RoundRows(const RoundJob (&jobs)[N], GemmWorkspace& ws) {
+  int64_t first[N + 1] = {0};
+  for (size_t i = 0; i < N; ++i)
+    first[i + 1] = first[i] + (jobs[i].rows + kConvertRows - 1) / kConvertRows;
+  ws.pool().Run(static_cast<int>(first[N]), [&](int task, int) {
+    size_t i = 0;
+    while (task >= first[i + 1]) ++i;
+    const RoundJob& j = jobs[i];
+    const int64_t r0 = (task - first[i]) * kConvertRows;
+    const int64_t r1 = std::min(j.rows, r0 + kConvertRows);
+    for (int64_t r = r0; r < r1; ++r) {
+      if (j.scale == 1.0f) {
+        ConvertToBf16(j.x + r * j.ldx, j.cols, j.out + r * j.cols);
+      } else {
+        ConvertScaledToBf16(j.x + r * j.ldx, j.cols, j.scale, j.out + r * j.cols);
+      }
+    }
   });
 }
 
@@ -28,17 +52,13 @@ void Bf16Heads(const MatrixRef& q, float q_scale, const ConstMatrixRef& k1,
                const AttentionBf16Buffers& b) {
   const int64_t d = q.cols(), lq = q.rows(), l1 = k1.rows(), l2 = k2.rows(), lm = l1 + l2;
   const int64_t dh = d / num_heads;
-  const float* qx = q.data();
-  const int64_t ldq = q.outerStride();
-  ws.pool().ForRowBlocks(lq, kConvertRows, [&](int64_t r0, int64_t r1, int) {
-    for (int64_t r = r0; r < r1; ++r) ConvertScaledToBf16(qx + r * ldq, d, q_scale, b.q + r * d);
-  });
-  RoundRows(k1.data(), k1.outerStride(), l1, d, b.k, ws);
-  RoundRows(v1.data(), v1.outerStride(), l1, d, b.v, ws);
-  if (l2 > 0) {
-    RoundRows(k2.data(), k2.outerStride(), l2, d, b.k + l1 * d, ws);
-    RoundRows(v2.data(), v2.outerStride(), l2, d, b.v + l1 * d, ws);
-  }
+  // Q (scaled while it is rounded), K and V blocks: one pass over the pool (l2 may be 0).
+  const RoundJob jobs[] = {{q.data(), q.outerStride(), lq, d, q_scale, b.q},
+                           {k1.data(), k1.outerStride(), l1, d, 1.0f, b.k},
+                           {v1.data(), v1.outerStride(), l1, d, 1.0f, b.v},
+                           {k2.data(), k2.outerStride(), l2, d, 1.0f, b.k + l1 * d},
+                           {v2.data(), v2.outerStride(), l2, d, 1.0f, b.v + l1 * d}};
+  RoundRows(jobs, ws);
   const int64_t ldp = SoftmaxPaddedCols(lm);
   const int64_t lds = scores.outerStride();
   const RowPadding padding = lds >= ldp ? RowPadding::kScratch : RowPadding::kNone;

@@ -314,6 +314,10 @@ constexpr int64_t kConvertRowBlock = 32;
 
 int64_t NumTiles(int64_t n) { return (n + kTileCols - 1) / kTileCols; }
 
+// Products with fewer rows (the cross-attention tail's K/V: 2-3 rows) run their tiles on the
+// calling thread instead of the pool.
+constexpr int64_t kInlineRows = 16;
+
 void RunJob(const TileJob& j, GemmWorkspace& ws, int slot /* -1: spread over the pool */) {
   if (j.m == 0 || j.n == 0) return;
   if (j.k == 0) {
@@ -323,6 +327,10 @@ void RunJob(const TileJob& j, GemmWorkspace& ws, int slot /* -1: spread over the
   GemmWorkspace::Impl& impl = ws.impl();
   if (slot >= 0) {  // one library call: on one slot whatever the thread count
     RunTile(j, 0, j.n, impl, slot);
+    return;
+  }
+  if (j.m < kInlineRows) {  // the same tiles, on the caller: a hand-off costs more than they do
+    for (int64_t t = 0; t < NumTiles(j.n); ++t) RunTile(j, t, kTileCols, impl, 0);
     return;
   }
   impl.pool.Run(static_cast<int>(NumTiles(j.n)),
