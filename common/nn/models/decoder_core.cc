@@ -349,20 +349,19 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
     s.tail_raw_.row(r) = ConstRowVectorMap(t_tokens + static_cast<ptrdiff_t>(r) * d, d);
   }
   if (local) {
-    const ConstRowVectorMap z(style_noise, c.style_dim);
-    s.style_a_.noalias() = z * mapping_shared0_.W().transpose();
-    s.style_a_ += mapping_shared0_.b();
+    // MappingNet: four one-row products through the GEMM library (fp32; a one-row Dense runs
+    // its tiles on this thread), GELU in between.
+    const ConstMatrixMap z(style_noise, 1, c.style_dim);
+    MatrixMap a(s.style_a_.data(), 1, d), b(s.style_b_.data(), 1, d);
+    mapping_shared0_.Apply(z, a, ws);
     ops::GeluInPlace(s.style_a_.data(), d);
-    s.style_b_.noalias() = s.style_a_ * mapping_shared2_.W().transpose();
-    s.style_b_ += mapping_shared2_.b();
+    mapping_shared2_.Apply(a, b, ws);
     ops::GeluInPlace(s.style_b_.data(), d);
     const MappingHead& head = mapping_heads_[genre];
-    s.style_a_.noalias() = s.style_b_ * head.l0.W().transpose();
-    s.style_a_ += head.l0.b();
+    head.l0.Apply(b, a, ws);
     ops::GeluInPlace(s.style_a_.data(), d);
     auto style = s.tail_raw_.row(kNumTimeTokens);
-    style.noalias() = s.style_a_ * head.l2.W().transpose();
-    style += head.l2.b();
+    head.l2.Apply(a, MatrixMap(style.data(), 1, d), ws);
     Observe(obs, "mapping", style.data(), 1, d);
   }
   norm_cond_.Apply(s.tail_raw_, s.tail_);
