@@ -122,6 +122,16 @@ struct OneDnnEntry {
   dnnl::primitive prim;
   dnnl::memory::desc src_md, wei_md, dst_md, bias_md, scratch_md;
   size_t scratch_bytes = 0;
+  // The memory descriptors of a matmul or inner-product primitive descriptor.
+  template <typename Pd>
+  void TakeDescs(const Pd& pd) {
+    src_md = pd.src_desc();
+    wei_md = pd.weights_desc();
+    dst_md = pd.dst_desc();
+    if (key.bias) bias_md = pd.bias_desc();
+    scratch_md = pd.scratchpad_desc();
+    scratch_bytes = scratch_md.get_size();
+  }
   struct Slot {
     bool ready = false;
     dnnl::memory src, wei, dst, bias, scratch;
@@ -176,11 +186,7 @@ struct GemmWorkspace::Impl {
     if (key.packed) {
       const auto pd = PackedTileDesc(key.m, key.n, key.k, key.bias, attr, engine);
       e->prim = dnnl::inner_product_forward(pd);
-      e->src_md = pd.src_desc();
-      e->wei_md = pd.weights_desc();
-      e->dst_md = pd.dst_desc();
-      if (key.bias) e->bias_md = pd.bias_desc();
-      e->scratch_md = pd.scratchpad_desc();
+      e->TakeDescs(pd);
     } else {
       const dt in = key.bf16 ? dt::bf16 : dt::f32;
       const dnnl::memory::desc a({key.m, key.k}, in, {key.lda, 1});
@@ -196,13 +202,8 @@ struct GemmWorkspace::Impl {
         pd = dnnl::matmul::primitive_desc(dnnl::matmul::desc(a, b, c), attr, engine);
       }
       e->prim = dnnl::matmul(pd);
-      e->src_md = pd.src_desc();
-      e->wei_md = pd.weights_desc();
-      e->dst_md = pd.dst_desc();
-      if (key.bias) e->bias_md = pd.bias_desc();
-      e->scratch_md = pd.scratchpad_desc();
+      e->TakeDescs(pd);
     }
-    e->scratch_bytes = e->scratch_md.get_size();
     e->slots.resize(streams.size());
     return e;
   }

@@ -54,10 +54,6 @@ constexpr int kWidth = 4;
 #define LODGE_SIMD_AVX512 0
 #define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
-#undef LODGE_SIMD_AVX512_BF16
-#undef LODGE_SIMD_AVX512
-#undef LODGE_SIMD_AVX2
-#undef LODGE_SIMD_SSE41
 }  // namespace baseline
 LODGE_SIMD_BEGIN_AVX2
 namespace avx2 {
@@ -69,10 +65,6 @@ constexpr int kWidth = 8;
 #define LODGE_SIMD_AVX512 0
 #define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
-#undef LODGE_SIMD_AVX512_BF16
-#undef LODGE_SIMD_AVX512
-#undef LODGE_SIMD_AVX2
-#undef LODGE_SIMD_SSE41
 }  // namespace avx2
 LODGE_SIMD_END
 LODGE_SIMD_BEGIN_AVX512
@@ -85,10 +77,6 @@ constexpr int kWidth = 16;
 #define LODGE_SIMD_AVX512 LODGE_SOFTMAX_ISA(1)
 #define LODGE_SIMD_AVX512_BF16 0
 #include "common/nn/ops/softmax_lanes.inc"
-#undef LODGE_SIMD_AVX512_BF16
-#undef LODGE_SIMD_AVX512
-#undef LODGE_SIMD_AVX2
-#undef LODGE_SIMD_SSE41
 }  // namespace avx512
 LODGE_SIMD_END
 LODGE_SIMD_BEGIN_AVX512_BF16
@@ -101,10 +89,6 @@ constexpr int kWidth = 16;
 #define LODGE_SIMD_AVX512 LODGE_SOFTMAX_ISA(1)
 #define LODGE_SIMD_AVX512_BF16 LODGE_SOFTMAX_ISA(1)
 #include "common/nn/ops/softmax_lanes.inc"
-#undef LODGE_SIMD_AVX512_BF16
-#undef LODGE_SIMD_AVX512
-#undef LODGE_SIMD_AVX2
-#undef LODGE_SIMD_SSE41
 }  // namespace avx512_bf16
 LODGE_SIMD_END
 

@@ -2,10 +2,10 @@
 // softmax.cc inside a namespace per level that defines Vf / Vi (kWidth floats / int32, the
 // level's native vector), kWidth, and LODGE_SIMD_SSE41 / LODGE_SIMD_AVX2 / LODGE_SIMD_AVX512 /
 // LODGE_SIMD_AVX512_BF16 (0 or 1) for the few steps done by an instruction of that level (all
-// 0 under clang, where the level copies compile at the baseline ISA); the constants come from
-// softmax.cc. A row is processed in blocks of kLanes = 16 floats,
-// kLanes / kWidth vectors each, so that element i always lands in sum lane i % 16 whatever the
-// vector width.
+// 0 under clang, where the level copies compile at the baseline ISA; undefined again at the end
+// of this file); the constants come from softmax.cc. A row is processed in blocks of kLanes = 16
+// floats, kLanes / kWidth vectors each, so that element i always lands in sum lane i % 16 whatever
+// the vector width.
 //
 // The level-specific instructions compute the same IEEE results as the generic operations they
 // replace (so every level keeps the same bits):
@@ -200,3 +200,8 @@ void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, in
     SoftmaxRow(x + r * ld, cols, out != nullptr ? out + r * ldo : nullptr, padded);
   }
 }
+
+#undef LODGE_SIMD_AVX512_BF16
+#undef LODGE_SIMD_AVX512
+#undef LODGE_SIMD_AVX2
+#undef LODGE_SIMD_SSE41
