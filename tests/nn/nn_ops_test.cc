@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "common/base/tensor.h"
@@ -527,6 +528,49 @@ TEST(Gemm, PackedBf16DenseMatchesMatmulAndIsThreadInvariant) {
   ops::Dense(x.data(), k, view, bias.data() + first, true, ops::Precision::kBf16, yv.data(), count,
              m, ws1);
   EXPECT_EQ(yv, y1.rightCols(count));
+}
+
+// A bf16 Dense whose output is whole packed tiles and dense runs whole-width, in blocks of 64
+// rows (ops/gemm.cc DensePackedRows), where oneDNN's layout of the whole weight is its packed
+// tiles end to end (brgemm on avx512_core_bf16: blocks of 64 output rows). The same product as
+// the column tiles that a strided y takes, thread invariant, and a view of whole tiles too.
+TEST(Gemm, PackedBf16DenseRunsWholeWidthInRowBlocks) {
+  const int n = 6 * 128, k = 139;  // six whole tiles, an odd k
+  const MatrixRM wt = RandomMatrix(n, k, 71), bias = RandomMatrix(1, n, 73);
+  std::vector<ops::Bf16> wb(static_cast<size_t>(n) * k);
+  ops::ConvertToBf16(wt.data(), n * k, wb.data());
+  const ops::PackedBf16Weight packed = ops::PackedBf16Weight::Pack(wb.data(), n, k);
+  if (packed.empty()) GTEST_SKIP() << "no brgemm inner product for bf16 on this CPU";
+  const std::string isa = ops::DescribeGemm(ops::Precision::kBf16).isa;
+  const ops::DenseWeight w{wt.data(), wb.data(), n, k, &packed, 0};
+  for (const int m : {256, 104, 3}) {
+    const MatrixRM x = RandomMatrix(m, k, 72 + m);
+    ops::GemmWorkspace ws1(1), ws3(3);
+    MatrixRM tiled(m, n + 16), y1(m, n), y3(m, n);
+    ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kBf16, tiled.data(), n + 16, m,
+               ws1);
+    const int64_t calls = ws1.library_calls();
+    ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kBf16, y1.data(), n, m, ws1);
+    ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kBf16, y3.data(), n, m, ws3);
+    const int64_t blocks = (m + 63) / 64;
+    if (isa == "avx512_core_bf16") {
+      EXPECT_EQ(calls, 6) << "column tiles, m " << m;
+      EXPECT_EQ(ws1.library_calls() - calls, blocks) << "row blocks, m " << m;
+    }
+    const MatrixRM ref = tiled.leftCols(n);
+    EXPECT_LT((y1 - ref).cwiseAbs().maxCoeff(), 1e-4f * (1.0f + ref.cwiseAbs().maxCoeff()))
+        << "m " << m;
+    EXPECT_EQ(std::memcmp(y1.data(), y3.data(), sizeof(float) * y1.size()), 0) << "m " << m;
+    // Output rows 256.. (packed tiles 2..5) as their own Dense, as Linear::Rows makes it.
+    const int first = 256, count = n - first;
+    const ops::DenseWeight view{wt.data() + first * k, wb.data() + first * k, count, k, &packed, 2};
+    MatrixRM yv(m, count);
+    ops::Dense(x.data(), k, view, bias.data() + first, true, ops::Precision::kBf16, yv.data(),
+               count, m, ws3);
+    EXPECT_LT((yv - y1.rightCols(count)).cwiseAbs().maxCoeff(),
+              1e-4f * (1.0f + ref.cwiseAbs().maxCoeff()))
+        << "m " << m;
+  }
 }
 
 TEST(Gemm, FingerprintNamesLibraryIsaAndPrecision) {

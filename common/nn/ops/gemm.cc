@@ -83,8 +83,9 @@ void EigenTile(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_
 }
 
 // ---- oneDNN backend -------------------------------------------------------------------------
-// packed: the inner product on packed bf16 weights (PackedBf16Weight), dst a contiguous
-// (m, n) tile buffer; else a matmul on plain row-major operands.
+// packed: the inner product on packed bf16 weights (PackedBf16Weight), whose dst must be dense
+// (ldc == n; a column tile of a wider C goes through a per-slot tile buffer); else a matmul on
+// plain row-major operands.
 struct TileKey {
   int64_t m, n, k, lda, ldb, ldc;
   bool b_trans, bf16, accumulate, bias, gelu, packed;
@@ -116,10 +117,44 @@ dnnl::inner_product_forward::primitive_desc PackedTileDesc(int64_t m, int64_t n,
 // The row count PackedBf16Weight::Pack asks the layout for (any m gives the same one).
 constexpr int64_t kPackRows = 256;
 
+// Whether the layout `full` that the inner product asks for a weight of n = whole tiles
+// output rows is the packed tiles (`tile`: the layout of one kTileCols-row tile) laid end to end,
+// so that a run of consecutive packed tiles is that weight, packed. True when the two have the
+// same blocking, the output dimension's blocks outermost. oneDNN 2.6.3's brgemm bf16 layout
+// (AB8b64a2b: blocks of 64 output rows) is; a layout that is not keeps to column tiles.
+bool TilesConcatenate(const dnnl::memory::desc& full, const dnnl::memory::desc& tile, int64_t n) {
+  const dnnl_memory_desc_t& f = full.data;
+  const dnnl_memory_desc_t& t = tile.data;
+  if (f.format_kind != dnnl_blocked || t.format_kind != dnnl_blocked || f.offset0 != 0 ||
+      t.offset0 != 0 || n % kTileCols != 0 || t.padded_dims[0] != kTileCols ||
+      f.padded_dims[1] != t.padded_dims[1]) {
+    return false;
+  }
+  const dnnl_blocking_desc_t& fb = f.format_desc.blocking;
+  const dnnl_blocking_desc_t& tb = t.format_desc.blocking;
+  if (fb.inner_nblks != tb.inner_nblks || fb.strides[0] != tb.strides[0] ||
+      fb.strides[1] != tb.strides[1]) {
+    return false;
+  }
+  int64_t out_block = 1;
+  for (int i = 0; i < fb.inner_nblks; ++i) {
+    if (fb.inner_blks[i] != tb.inner_blks[i] || fb.inner_idxs[i] != tb.inner_idxs[i]) return false;
+    if (fb.inner_idxs[i] == 0) out_block *= fb.inner_blks[i];
+  }
+  if (kTileCols % out_block != 0) return false;
+  const size_t tile_bytes = tile.get_size();
+  return tile_bytes == sizeof(Bf16) * static_cast<size_t>(kTileCols / out_block * tb.strides[0]) &&
+         full.get_size() == static_cast<size_t>(n / kTileCols) * tile_bytes;
+}
+
 // One primitive (created once per key) and, per pool slot, its memory objects.
 struct OneDnnEntry {
   TileKey key;
   dnnl::primitive prim;
+  // packed, n a multiple of kTileCols: its weight is kernel-ready as consecutive packed tiles
+  // (TilesConcatenate), so the product may run whole-width on them.
+  bool tiles_concatenate = false;
+  size_t tile_bytes = 0;  // one packed tile's layout, when tiles_concatenate
   dnnl::memory::desc src_md, wei_md, dst_md, bias_md, scratch_md;
   size_t scratch_bytes = 0;
   // The memory descriptors of a matmul or inner-product primitive descriptor.
@@ -187,6 +222,12 @@ struct GemmWorkspace::Impl {
       const auto pd = PackedTileDesc(key.m, key.n, key.k, key.bias, attr, engine);
       e->prim = dnnl::inner_product_forward(pd);
       e->TakeDescs(pd);
+      if (key.n > kTileCols && key.n % kTileCols == 0) {
+        const dnnl::memory::desc tile =
+            PackedTileDesc(kPackRows, kTileCols, key.k, key.bias, attr, engine).weights_desc();
+        e->tiles_concatenate = TilesConcatenate(e->wei_md, tile, key.n);
+        e->tile_bytes = tile.get_size();
+      }
     } else {
       const dt in = key.bf16 ? dt::bf16 : dt::f32;
       const dnnl::memory::desc a({key.m, key.k}, in, {key.lda, 1});
@@ -210,7 +251,12 @@ struct GemmWorkspace::Impl {
 
   void Run(const TileKey& key, const void* a, const void* b, float* c, const float* bias,
            int slot) {
-    OneDnnEntry& e = Entry(key);
+    Execute(Entry(key), a, b, c, bias, slot);
+  }
+
+  void Execute(OneDnnEntry& e, const void* a, const void* b, float* c, const float* bias,
+               int slot) {
+    const TileKey& key = e.key;
     OneDnnEntry::Slot& s = e.slots[slot];
     if (!s.ready) {
       s.src = dnnl::memory(e.src_md, engine, DNNL_MEMORY_NONE);
@@ -220,10 +266,12 @@ struct GemmWorkspace::Impl {
       s.scratch = dnnl::memory(e.scratch_md, engine, DNNL_MEMORY_NONE);
       s.ready = true;
     }
-    // A packed tile writes a contiguous (m, n) buffer, copied into C below.
-    float* dst = key.packed ? static_cast<float*>(slot_tile[slot].Get(
-                                  sizeof(float) * static_cast<size_t>(key.m * key.n)))
-                            : c;
+    // The inner product writes a dense (m, n) dst: a column tile of a wider C goes to a
+    // contiguous buffer first, copied into C below.
+    const bool copy = key.packed && key.ldc != key.n;
+    float* dst = copy ? static_cast<float*>(
+                            slot_tile[slot].Get(sizeof(float) * static_cast<size_t>(key.m * key.n)))
+                      : c;
     s.src.set_data_handle(const_cast<void*>(a));
     s.wei.set_data_handle(const_cast<void*>(b));
     s.dst.set_data_handle(dst);
@@ -243,7 +291,7 @@ struct GemmWorkspace::Impl {
     LODGE_CHECK(st == dnnl_success, "oneDNN %s %ldx%ldx%ld failed: status %d",
                 key.packed ? "inner product" : "matmul", static_cast<long>(key.m),
                 static_cast<long>(key.n), static_cast<long>(key.k), static_cast<int>(st));
-    if (key.packed) {
+    if (copy) {
       for (int64_t r = 0; r < key.m; ++r) {
         std::memcpy(c + r * key.ldc, dst + r * key.n, sizeof(float) * static_cast<size_t>(key.n));
       }
@@ -312,6 +360,11 @@ void RunTile(const TileJob& j, int64_t tile, int64_t tile_cols, GemmWorkspace::I
 
 // Rows per pool task of Dense's bf16 input conversion.
 constexpr int64_t kConvertRowBlock = 32;
+
+// Rows per library call of a whole-width packed bf16 Dense (DensePackedRows). Measured with
+// oneDNN 2.6.3's brgemm at 256 x {512, 1024, 1536} x 512 (1 thread, Zen 5): 64 rows 458-466
+// GFLOP/s, 32 rows 428-442, 128-column tiles with their copy into y 435-455.
+constexpr int64_t kPackedRowBlock = 64;
 
 int64_t NumTiles(int64_t n) { return (n + kTileCols - 1) / kTileCols; }
 
@@ -501,24 +554,51 @@ void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float*
          ws, slot);
 }
 
+namespace {
+
+// bf16 Dense on packed weights, whole-width (one library call per kPackedRowBlock rows, dst
+// straight into y), each block's rows of x rounded to bf16 by the task that multiplies them.
+// The blocks depend only on m. false (nothing done) where the packed tiles are not the whole
+// weight's kernel layout (OneDnnEntry::tiles_concatenate) or y is not dense: Dense then runs
+// column tiles.
+bool DensePackedRows(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
+                     bool gelu, float* y, int64_t ldy, int64_t m, Bf16* xb, GemmWorkspace& ws) {
+  if (ldy != w.out || w.out % kTileCols != 0 || w.out == kTileCols) return false;
+  GemmWorkspace::Impl& impl = ws.impl();
+  const int64_t block = std::min(m, kPackedRowBlock);
+  const int64_t last = m - (m - 1) / block * block;  // rows of the last block
+  auto key = [&](int64_t rows) {
+    return TileKey{rows,  w.out,           w.in, w.in, w.in, w.out, true, true,
+                   false, bias != nullptr, gelu, true};
+  };
+  OneDnnEntry& full = impl.Entry(key(block));
+  OneDnnEntry& tail = last == block ? full : impl.Entry(key(last));
+  const int64_t tiles = w.out / kTileCols;
+  const auto* first = static_cast<const uint8_t*>(w.packed->tile(w.packed_tile0));
+  const auto* end = static_cast<const uint8_t*>(w.packed->tile(w.packed_tile0 + tiles - 1));
+  if (!full.tiles_concatenate || !tail.tiles_concatenate ||
+      end - first != static_cast<std::ptrdiff_t>((tiles - 1) * full.tile_bytes)) {
+    return false;
+  }
+  const int64_t blocks = (m + block - 1) / block;
+  const int64_t in = w.in;
+  impl.library_calls.fetch_add(blocks, std::memory_order_relaxed);
+  ws.pool().Run(static_cast<int>(blocks), [&](int b, int slot) {
+    const int64_t r0 = b * block;
+    const int64_t r1 = std::min(m, r0 + block);
+    for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, xb + r * in);
+    impl.Execute(r1 - r0 == block ? full : tail, xb + r0 * in, first, y + r0 * ldy, bias, slot);
+  });
+  return true;
+}
+
+}  // namespace
+
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
            Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws) {
   CheckDims(ldx, w.in, ldy, m, w.out, w.in, true);
   const bool bf16 = precision == Precision::kBf16;
-  const void* a = x;
-  int64_t lda = ldx;
-  const void* b = w.f32;
-  if (bf16) {
-    LODGE_CHECK(w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
-    Bf16* xb = static_cast<Bf16*>(ws.impl().bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
-    const int64_t in = w.in;
-    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
-      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, xb + r * in);
-    });
-    a = xb;
-    lda = w.in;
-    b = w.bf16;
-  }
+  LODGE_CHECK(!bf16 || w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
   const bool packed = bf16 && w.packed != nullptr && ws.backend() == GemmBackend::kOneDnn;
   if (packed) {
     LODGE_CHECK(
@@ -528,6 +608,22 @@ void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
         "Dense: packed weight (%ld, %ld) from tile %ld does not hold (%ld, %ld)",
         static_cast<long>(w.packed->out()), static_cast<long>(w.packed->in()),
         static_cast<long>(w.packed_tile0), static_cast<long>(w.out), static_cast<long>(w.in));
+  }
+  const void* a = x;
+  int64_t lda = ldx;
+  const void* b = w.f32;
+  if (bf16) {
+    Bf16* xb = static_cast<Bf16*>(ws.impl().bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
+    if (packed && m > 0 && w.in > 0 && DensePackedRows(x, ldx, w, bias, gelu, y, ldy, m, xb, ws)) {
+      return;
+    }
+    const int64_t in = w.in;
+    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, xb + r * in);
+    });
+    a = xb;
+    lda = w.in;
+    b = w.bf16;
   }
   RunJob(TileJob{a, lda, b, w.in, true, bf16, y, ldy, m, w.out, w.in, false, bias, gelu,
                  packed ? w.packed : nullptr, w.packed_tile0},

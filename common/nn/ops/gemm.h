@@ -15,9 +15,11 @@
 // The tiles of one product are spread over the workspace's IntraOpPool (GemmABt/GemmAB/Dense);
 // the *InSlot variants run the whole product as one library call on the calling pool slot (for
 // callers that already split work over the pool, e.g. attention heads: their tiling is one
-// call at any thread count, and a 259-column score block is not cut into 128 + 128 + 3). No library
-// call splits k (oneDNN gets one thread per call: PinLibraryThreadsToOne), so results are
-// bit-identical for 1..N threads (tests/nn/nn_ops_test.cc: ThreadCountInvariance).
+// call at any thread count, and a 259-column score block is not cut into 128 + 128 + 3). A bf16
+// Dense on packed weights whose y is dense and whole tiles wide is cut into blocks of 64 rows
+// instead, each one whole-width call (no tile buffer to copy out; the blocks depend only on m).
+// No library call splits k (oneDNN gets one thread per call: PinLibraryThreadsToOne), so results
+// are bit-identical for 1..N threads (tests/nn/nn_ops_test.cc: ThreadCountInvariance).
 //
 // Precision: kBf16 multiplies bf16 inputs (X rounded to bf16 per call, W converted once at load)
 // with fp32 accumulation and fp32 output; oneDNN uses AVX512-BF16 / AMX where the CPU has them
@@ -169,8 +171,11 @@ void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float*
                   int64_t m, int64_t n, int64_t k, GemmWorkspace& ws, int slot);
 
 // y (m, w.out) = x (m, w.in) W^T + bias (w.out) [GELU]; bf16 when `precision` is kBf16 (then
-// w.bf16 must be set; with w.packed, every tile runs the inner-product kernel on its packed
-// block into a per-slot tile buffer that is then copied into y). y must not alias x.
+// w.bf16 must be set). With w.packed the inner-product kernel runs on the packed blocks: where
+// y is dense (ldy == w.out), w.out is whole tiles and the library's layout of the whole weight
+// is the packed tiles end to end, in 64-row blocks straight into y, each block's rows of x
+// rounded to bf16 by its own task; else per column tile, into a per-slot tile buffer copied
+// into y. y must not alias x.
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
            Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws);
 
