@@ -28,6 +28,22 @@ inline void CpuRelax() {
   std::this_thread::yield();
 #endif
 }
+
+// Spins until ready() or `budget` has passed (the clock read every 64 pauses, ~1 us here);
+// returns ready().
+template <typename Ready>
+bool SpinUntil(std::chrono::microseconds budget, const Ready& ready) {
+  using Clock = std::chrono::steady_clock;
+  if (ready()) return true;
+  const Clock::time_point deadline = Clock::now() + budget;
+  for (;;) {
+    for (int i = 0; i < 64; ++i) {
+      CpuRelax();
+      if (ready()) return true;
+    }
+    if (Clock::now() >= deadline) return ready();
+  }
+}
 }  // namespace
 
 void IntraOpPool::Drain(int slot) {
@@ -50,8 +66,7 @@ void IntraOpPool::RunErased(int num_tasks, Trampoline fn, void* ctx) {
   }
   wake_.notify_all();
   Drain(0);
-  for (int i = 0; i < kSpinIters && active_.load(std::memory_order_acquire) != 0; ++i) CpuRelax();
-  if (active_.load(std::memory_order_acquire) != 0) {
+  if (!SpinUntil(kSpin, [this] { return active_.load(std::memory_order_acquire) == 0; })) {
     std::unique_lock<std::mutex> lock(mu_);
     done_.wait(lock, [this] { return active_.load(std::memory_order_acquire) == 0; });
   }
@@ -65,8 +80,7 @@ void IntraOpPool::WorkerLoop(int slot) {
            generation_.load(std::memory_order_acquire) != seen;
   };
   for (;;) {
-    for (int i = 0; i < kSpinIters && !pending(); ++i) CpuRelax();
-    if (!pending()) {
+    if (!SpinUntil(kSpin, pending)) {
       std::unique_lock<std::mutex> lock(mu_);
       wake_.wait(lock, pending);
     }

@@ -12,16 +12,21 @@
 // between windows. std::function is avoided so that Run never allocates.
 //
 // Hand-off: a pass runs ~150 Runs (GEMMs, attention, row-wise ops), so the barrier is on the
-// hot path. Idle workers and the waiting caller first spin on atomics for up to kSpinIters
-// pauses (a few microseconds: the usual gap between two Runs, or between the caller's and a
-// worker's last task), then block on a condition variable. The spin is kept short because a
-// long one (OpenMP-style) burns CPU on oversubscribed machines: with 4000 pauses a
-// `lodge bench --threads 2` on the shared 2-vCPU dev VM (load 15) took 14-25 % more CPU time
-// than the blocking pool before it (that run also had the other changes of its commit).
+// hot path. Idle workers and the waiting caller first spin on atomics for up to kSpin, then
+// block on a condition variable. The bound is time, not a pause count (a pause takes 18 ns on
+// the Zen 5 dev VM and ~40 ns on Skylake), and about what a block costs there: a futex wake
+// and a context switch, ~8 us of wall time each. Measured on the dev VM, full-size bf16 local
+// pass, 2 threads (ms wall / ms CPU per pass, process; spin in pauses):
+//   quiet:        256 (4.6 us) 28.6 / 54.1, 1024 (18 us) 27.2 / 52.7, 4096 (73 us) 27.0 / 53.2
+//                 (256: ~500 futex calls and ~150 context switches per pass; 4096: ~20 and ~4)
+//   2 busy loops: 256 51-61 / 47-51, 1024 53-72 / 49-53, 4096 60 / 56-59
+// so a long (OpenMP-style) spin helps a dedicated node a little and costs an oversubscribed
+// one more; 20 us takes most of the first and little of the second.
 #ifndef LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
 #define LODGE_COMMON_NN_OPS_INTRA_OP_POOL_H_
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
@@ -72,7 +77,7 @@ class IntraOpPool {
   void WorkerLoop(int slot);
   void Drain(int slot);
 
-  static constexpr int kSpinIters = 256;
+  static constexpr std::chrono::microseconds kSpin{20};
 
   std::vector<std::thread> workers_;
   std::mutex mu_;
