@@ -7,7 +7,8 @@ target_link_libraries(lodge_nn_testing PUBLIC lodge::nn lodge::bundle lodge::con
 
 lodge_test(NAME nn_golden_test SOURCES nn_golden_test.cc LIBS lodge::nn lodge_nn_testing
            LABELS golden)
-lodge_test(NAME nn_unit_test SOURCES nn_unit_test.cc nn_ops_test.cc malloc_counter.cc
+lodge_test(NAME nn_unit_test SOURCES nn_unit_test.cc nn_ops_test.cc intra_op_pool_test.cc
+           malloc_counter.cc
            LIBS lodge::nn lodge_nn_testing)
 lodge_test(NAME nn_full_size_test SOURCES nn_full_size_test.cc malloc_counter.cc
            LIBS lodge::nn lodge::bundle lodge::convert LABELS heavy)

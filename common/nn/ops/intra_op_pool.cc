@@ -7,6 +7,7 @@ namespace lodge::nn::ops {
 
 IntraOpPool::IntraOpPool(int threads) {
   LODGE_CHECK(threads >= 1, "IntraOpPool: threads %d < 1", threads);
+  next_ = std::vector<PaddedCounter>(static_cast<size_t>(threads));
   workers_.reserve(threads - 1);
   for (int s = 1; s < threads; ++s) workers_.emplace_back([this, s] { WorkerLoop(s); });
 }
@@ -46,11 +47,21 @@ bool SpinUntil(std::chrono::microseconds budget, const Ready& ready) {
 }
 }  // namespace
 
+int IntraOpPool::RangeBegin(int slot) const {
+  return static_cast<int>(static_cast<int64_t>(num_tasks_) * slot / threads());
+}
+
 void IntraOpPool::Drain(int slot) {
-  for (;;) {
-    const int task = next_.fetch_add(1, std::memory_order_relaxed);
-    if (task >= num_tasks_) return;
-    fn_(ctx_, task, slot);
+  const int t = threads();
+  for (int k = 0; k < t; ++k) {  // the own range first, then what is left of the others'
+    const int victim = (slot + k) % t;
+    const int end = RangeBegin(victim + 1);
+    std::atomic<int>& next = next_[static_cast<size_t>(victim)].value;
+    for (;;) {
+      const int task = next.fetch_add(1, std::memory_order_relaxed);
+      if (task >= end) break;
+      fn_(ctx_, task, slot);
+    }
   }
 }
 
@@ -58,7 +69,9 @@ void IntraOpPool::RunErased(int num_tasks, Trampoline fn, void* ctx) {
   fn_ = fn;
   ctx_ = ctx;
   num_tasks_ = num_tasks;
-  next_.store(0, std::memory_order_relaxed);
+  for (int s = 0; s < threads(); ++s) {
+    next_[static_cast<size_t>(s)].value.store(RangeBegin(s), std::memory_order_relaxed);
+  }
   active_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
   {
     std::lock_guard<std::mutex> lock(mu_);

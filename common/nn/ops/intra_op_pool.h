@@ -11,6 +11,16 @@
 // fn must not throw. Run is not re-entrant (one window, one pool); the pool is not shared
 // between windows. std::function is avoided so that Run never allocates.
 //
+// Which slot runs a task: slot s owns the contiguous range [num_tasks * s / threads,
+// num_tasks * (s + 1) / threads) and runs it first, in order; a slot done with its own range
+// takes what is left of the others' (one atomic counter per range). So a row-block op and the
+// next one over the same rows put row r on the same slot when both are balanced, and its
+// data stays in that core's cache (the FiLM residual, LayerNorm and rotary of 16-row blocks,
+// the Dense of 64-row blocks after them). Measured against one shared counter (tasks in
+// order to whichever slot asks first), full-size bf16 local pass, 2 threads, dev VM:
+// 27.3 -> 25.8 ms wall and 53.1 -> 50.4 ms CPU per pass; with two busy loops beside it, the
+// same within the noise (50-57 vs 51-67 ms wall).
+//
 // Hand-off: a pass runs ~150 Runs (GEMMs, attention, row-wise ops), so the barrier is on the
 // hot path. Idle workers and the waiting caller first spin on atomics for up to kSpin, then
 // block on a condition variable. The bound is time, not a pause count (a pause takes 18 ns on
@@ -76,6 +86,7 @@ class IntraOpPool {
   void RunErased(int num_tasks, Trampoline fn, void* ctx);
   void WorkerLoop(int slot);
   void Drain(int slot);
+  int RangeBegin(int slot) const;
 
   static constexpr std::chrono::microseconds kSpin{20};
 
@@ -86,7 +97,12 @@ class IntraOpPool {
   Trampoline fn_ = nullptr;
   void* ctx_ = nullptr;
   int num_tasks_ = 0;
-  std::atomic<int> next_{0};
+  // Slot s's range of the current job's tasks is [RangeBegin(s), RangeBegin(s + 1)); next_[s] is
+  // the next unclaimed task of it (claimed by its owner first, then by any slot that is done).
+  struct alignas(64) PaddedCounter {
+    std::atomic<int> value{0};
+  };
+  std::vector<PaddedCounter> next_;
   std::atomic<int> active_{0};       // workers still inside the current job
   std::atomic<long> generation_{0};  // bumped under mu_
   std::atomic<bool> stop_{false};    // set under mu_
