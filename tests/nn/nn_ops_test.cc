@@ -152,9 +152,8 @@ TEST(Softmax, BitIdenticalAtEverySimdLevel) {
   }
 }
 
-// The bf16 rounding and the softmax straight to bf16 (softmax.h): every SIMD copy gives the
-// bits of the scalar formula (the baseline copy's 7-element tail), and SoftmaxRowsToBf16 equals
-// SoftmaxRows then ConvertToBf16. The input mixes ties, NaN, infinities, subnormals and a
+// The bf16 rounding (softmax.h): every SIMD copy gives the bits of the scalar formula (the
+// baseline copy's 7-element tail). The input mixes ties, NaN, infinities, subnormals and a
 // length that leaves a tail at every vector width.
 TEST(Softmax, Bf16RoundingBitIdenticalAtEverySimdLevel) {
   const MatrixRM x = SoftmaxInput(40, 259, 21);
@@ -172,46 +171,104 @@ TEST(Softmax, Bf16RoundingBitIdenticalAtEverySimdLevel) {
     std::vector<ops::Bf16> out(n);
     ops::ConvertToBf16AtLevel(level, v.data(), n, out.data());
     EXPECT_EQ(out, scalar) << SimdLevelName(level);
+  }
+}
 
-    MatrixRM p = x, e = x;
-    ops::SoftmaxRowsAtLevel(level, p.data(), p.outerStride(), p.rows(), p.cols());
-    std::vector<ops::Bf16> ref(p.size()), fused(p.size());
-    ops::ConvertToBf16AtLevel(level, p.data(), p.size(), ref.data());
-    ops::SoftmaxRowsToBf16AtLevel(level, e.data(), e.outerStride(), e.rows(), e.cols(),
-                                  fused.data(), e.cols());
-    EXPECT_EQ(fused, ref) << SimdLevelName(level);
+// The unnormalised softmax of bf16 attention (softmax.h ExpRowsToBf16), against the formula in
+// double on the same float differences x - max: each exponential within its bf16 rounding
+// (half a bf16 ulp: 2^-8 relative, 8 significant bits) plus the exp's 3.5e-6, the row's largest
+// exactly 1, terms below -87 exactly 0; 1 / sum within 1e-5 relative (exp error and the float sum).
+TEST(Softmax, ExpRowsToBf16MatchesFormula) {
+  auto as_float = [](ops::Bf16 b) {
+    const uint32_t u = uint32_t{b} << 16;
+    float f;
+    std::memcpy(&f, &u, sizeof f);
+    return f;
+  };
+  for (const int cols : {259, 256, 7, 1}) {
+    const MatrixRM x = SoftmaxInput(64, cols, 11);
+    MatrixRM scratch = x;
+    std::vector<ops::Bf16> e(x.size());
+    std::vector<float> inv(x.rows());
+    ops::ExpRowsToBf16(scratch.data(), cols, x.rows(), cols, e.data(), cols, inv.data());
+    EXPECT_EQ(scratch, x) << "x is read only";
+    double worst_exp = 0, worst_inv = 0;
+    for (Eigen::Index r = 0; r < x.rows(); ++r) {
+      const float mx = x.row(r).maxCoeff();
+      double sum = 0;
+      for (int j = 0; j < cols; ++j) {
+        const double d = double{x(r, j) - mx};
+        const double ref = d < -87.0 ? 0.0 : std::exp(d);
+        sum += ref;
+        const float got = as_float(e[r * cols + j]);
+        if (ref == 0.0) {
+          EXPECT_EQ(got, 0.0f) << "row " << r << " col " << j;
+          continue;
+        }
+        if (x(r, j) == mx) {
+          EXPECT_EQ(got, 1.0f);
+        }
+        worst_exp = std::max(worst_exp, std::abs(got - ref) / ref);
+      }
+      worst_inv = std::max(worst_inv, std::abs(inv[r] * sum - 1.0));
+    }
+    EXPECT_LE(worst_exp, 0x1p-8 + 4e-6) << cols << " columns";
+    EXPECT_LE(worst_inv, 1e-5) << cols << " columns";
+    if (cols > 1) {
+      EXPECT_GT(worst_exp, 1e-3) << "the exponentials were rounded to bf16";
+    }
+  }
+}
+
+// ExpRowsToBf16 gives the same bits at every SIMD level, with and without RowPadding::kScratch
+// (whose pad columns end as 0 in out).
+TEST(Softmax, ExpRowsToBf16BitIdenticalAtEverySimdLevel) {
+  for (const int cols : {259, 256, 7}) {
+    const int64_t ld = ops::SoftmaxPaddedCols(cols);
+    const MatrixRM x = SoftmaxInput(24, cols, 43);
+    MatrixRM base_x = x;
+    std::vector<ops::Bf16> base(x.size());
+    std::vector<float> base_inv(x.rows());
+    ops::ExpRowsToBf16AtLevel(SimdLevel::kBaseline, base_x.data(), cols, x.rows(), cols,
+                              base.data(), cols, base_inv.data());
+    for (const SimdLevel level : kEveryLevel) {
+      if (level > ActiveSimdLevel()) continue;
+      for (const ops::RowPadding padding : {ops::RowPadding::kNone, ops::RowPadding::kScratch}) {
+        MatrixRM p = MatrixRM::Constant(x.rows(), ld, 7.0f);
+        p.leftCols(cols) = x;
+        std::vector<ops::Bf16> b(x.rows() * ld, 0x1234);
+        std::vector<float> inv(x.rows());
+        ops::ExpRowsToBf16AtLevel(level, p.data(), ld, x.rows(), cols, b.data(), ld, inv.data(),
+                                  padding);
+        const bool padded = padding == ops::RowPadding::kScratch;
+        for (Eigen::Index r = 0; r < x.rows(); ++r) {
+          EXPECT_EQ(std::memcmp(&b[r * ld], &base[r * cols], sizeof(ops::Bf16) * cols), 0)
+              << SimdLevelName(level) << " cols " << cols << " row " << r << " padded " << padded;
+          EXPECT_EQ(inv[r], base_inv[r]) << SimdLevelName(level) << " cols " << cols;
+          for (int64_t c = cols; c < ld && padded; ++c) EXPECT_EQ(b[r * ld + c], 0);
+        }
+      }
+    }
   }
 }
 
 // RowPadding::kScratch (softmax.h): the probabilities are the bits of the unpadded kernel at
-// every level, in place and straight to bf16, and the scratch columns end as 0.
+// every level, and the scratch columns end as 0.
 TEST(Softmax, PaddedRowsGiveTheSameBitsAtEverySimdLevel) {
   for (const int cols : {259, 256, 7}) {
     const int64_t ld = ops::SoftmaxPaddedCols(cols);
     const MatrixRM x = SoftmaxInput(24, cols, 41);
-    MatrixRM ref = x, ref_e = x;
-    std::vector<ops::Bf16> ref_b(x.size());
+    MatrixRM ref = x;
     ops::SoftmaxRowsAtLevel(SimdLevel::kBaseline, ref.data(), cols, x.rows(), cols);
-    ops::SoftmaxRowsToBf16AtLevel(SimdLevel::kBaseline, ref_e.data(), cols, x.rows(), cols,
-                                  ref_b.data(), cols);
     for (const SimdLevel level : kEveryLevel) {
       if (level > ActiveSimdLevel()) continue;
-      MatrixRM p = MatrixRM::Constant(x.rows(), ld, 7.0f), e = p;
+      MatrixRM p = MatrixRM::Constant(x.rows(), ld, 7.0f);
       p.leftCols(cols) = x;
-      e.leftCols(cols) = x;
-      std::vector<ops::Bf16> b(x.rows() * ld, 0x1234);
       ops::SoftmaxRowsAtLevel(level, p.data(), ld, x.rows(), cols, ops::RowPadding::kScratch);
-      ops::SoftmaxRowsToBf16AtLevel(level, e.data(), ld, x.rows(), cols, b.data(), ld,
-                                    ops::RowPadding::kScratch);
       for (Eigen::Index r = 0; r < x.rows(); ++r) {
         EXPECT_EQ(std::memcmp(p.row(r).data(), ref.row(r).data(), sizeof(float) * cols), 0)
             << SimdLevelName(level) << " cols " << cols << " row " << r;
-        EXPECT_EQ(std::memcmp(&b[r * ld], &ref_b[r * cols], sizeof(ops::Bf16) * cols), 0)
-            << SimdLevelName(level) << " cols " << cols << " row " << r;
-        for (int64_t c = cols; c < ld; ++c) {
-          EXPECT_EQ(p(r, c), 0.0f);
-          EXPECT_EQ(b[r * ld + c], 0);
-        }
+        for (int64_t c = cols; c < ld; ++c) EXPECT_EQ(p(r, c), 0.0f);
       }
     }
   }
@@ -307,7 +364,8 @@ TEST(Attention, Bf16IsCloseToFp32AndThreadInvariant) {
     MatrixRM q = q0, scores(threads * lq, l1 + l2), out(lq, d);
     std::vector<ops::Bf16> qb(lq * d), kb((l1 + l2) * d), vb((l1 + l2) * d),
         pb(threads * lq * ops::SoftmaxPaddedCols(l1 + l2));
-    const ops::AttentionBf16Buffers b{qb.data(), kb.data(), vb.data(), pb.data()};
+    std::vector<float> inv(threads * lq);
+    const ops::AttentionBf16Buffers b{qb.data(), kb.data(), vb.data(), pb.data(), inv.data()};
     ops::MultiHeadAttention(q, k.topRows(l1), v.topRows(l1), k.bottomRows(l2), v.bottomRows(l2),
                             heads, scores, out, ws, bf16 ? &b : nullptr);
     return out;

@@ -43,11 +43,12 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   k_bf16.assign(keys * dim, 0);
   v_bf16.assign(keys * dim, 0);
   p_bf16.assign(static_cast<size_t>(gemm.threads()) * rows * ops::SoftmaxPaddedCols(keys), 0);
+  inv_sum.assign(static_cast<size_t>(gemm.threads()) * rows, 0.0f);
 }
 
 const ops::AttentionBf16Buffers* LayerBuffers::Bf16Attention(ops::Precision precision) {
   if (precision != ops::Precision::kBf16) return nullptr;
-  bf16_views_ = {q_bf16.data(), k_bf16.data(), v_bf16.data(), p_bf16.data()};
+  bf16_views_ = {q_bf16.data(), k_bf16.data(), v_bf16.data(), p_bf16.data(), inv_sum.data()};
   return &bf16_views_;
 }
 

@@ -49,8 +49,9 @@ struct LayerBuffers {
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
   // bf16 attention operands (ops/attention.h), used when the layer's weights are bf16: Q
   // (rows, D), K and V (max(rows, memory rows), D), P (threads * rows,
-  // ops::SoftmaxPaddedCols(max(rows, memory rows))).
+  // ops::SoftmaxPaddedCols(max(rows, memory rows))), the rows' 1 / softmax sums (threads * rows).
   std::vector<ops::Bf16> q_bf16, k_bf16, v_bf16, p_bf16;
+  std::vector<float> inv_sum;
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
   // The bf16 buffers for ops::MultiHeadAttention when `precision` is bf16, else nullptr.

@@ -62,13 +62,19 @@ void Bf16Heads(const MatrixRef& q, float q_scale, const ConstMatrixRef& k1,
   const int64_t ldp = SoftmaxPaddedCols(lm);
   const int64_t lds = scores.outerStride();
   const RowPadding padding = lds >= ldp ? RowPadding::kScratch : RowPadding::kNone;
+  const int64_t ldo = out.outerStride();
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const int64_t c = h * dh;
     float* s = scores.data() + slot * lq * lds;
     Bf16* p = b.p + slot * lq * ldp;
+    float* inv = b.inv_sum + slot * lq;
     GemmABtInSlot(b.q + c, d, b.k + c, d, s, lds, lq, lm, dh, ws, slot);
-    SoftmaxRowsToBf16(s, lds, lq, lm, p, ldp, padding);  // P straight to bf16: one pass over s
-    GemmABInSlot(p, ldp, b.v + c, d, out.data() + c, out.outerStride(), lq, dh, lm, ws, slot);
+    ExpRowsToBf16(s, lds, lq, lm, p, ldp, inv, padding);  // unnormalised P, 1 / row sums
+    float* o = out.data() + c;
+    GemmABInSlot(p, ldp, b.v + c, d, o, ldo, lq, dh, lm, ws, slot);
+    for (int64_t r = 0; r < lq; ++r) {
+      for (int64_t j = 0; j < dh; ++j) o[r * ldo + j] *= inv[r];
+    }
   });
 }
 

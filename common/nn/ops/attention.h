@@ -16,11 +16,13 @@
 // bf16 (bf16 != nullptr; the layers pass it in bf16 precision): the two products of every head
 // take bf16 operands with fp32 accumulation, like the dense layers: Q (scaled), [K1; K2] and
 // [V1; V2] are rounded to bf16 once per call into the caller's buffers (the key/value blocks
-// concatenated, so each head is one GEMM per product), the scores stay fp32 through the softmax
-// and its probabilities are rounded to bf16 for P V. The error is within the bf16 tolerance
-// (README "Speed", tests/nn/nn_golden_test.cc). Shapes: q (Lq, D), k, v (L1 + L2, D),
-// p (ws.threads() * Lq, SoftmaxPaddedCols(L1 + L2)), all row-major with row length as leading
-// dimension.
+// concatenated, so each head is one GEMM per product), the scores stay fp32 through the softmax,
+// whose normalisation is deferred (flash-attention style): O_h = (E V_h) / rowsum, E the
+// exponentials exp(S - rowmax) rounded to bf16 (ops/softmax.h ExpRowsToBf16), the division a
+// multiply by the fp32 1 / rowsum. The error is within the bf16 tolerance (README "Speed",
+// tests/nn/nn_golden_test.cc). Shapes: q (Lq, D), k, v (L1 + L2, D),
+// p (ws.threads() * Lq, SoftmaxPaddedCols(L1 + L2)), inv_sum (ws.threads() * Lq), all row-major
+// with row length as leading dimension.
 #ifndef LODGE_COMMON_NN_OPS_ATTENTION_H_
 #define LODGE_COMMON_NN_OPS_ATTENTION_H_
 
@@ -39,6 +41,7 @@ struct AttentionBf16Buffers {
   Bf16* k;
   Bf16* v;
   Bf16* p;
+  float* inv_sum;
 };
 
 void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,

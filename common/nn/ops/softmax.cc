@@ -22,6 +22,12 @@ constexpr float kLn2Lo = -2.12194440e-4f;
 constexpr float kExpCoeffs[6] = {1.9875691500e-4f, 1.3981999507e-3f, 8.3334519073e-3f,
                                  4.1665795894e-2f, 1.6666665459e-1f, 5.0000001201e-1f};
 
+// 2^f on [-1/2, 1/2], degree 4 (ExpRowsToBf16): the interpolant at the 5 Chebyshev nodes, in
+// float; max relative error 3.5e-6 (against up to 2^-8 for the bf16 rounding of its results), and
+// 2^0 = 1 exactly.
+constexpr float kExp2Coeffs[5] = {1.0f, 0.6931210160255432f, 0.2402234971523285f,
+                                  0.055921975523233414f, 0.00966636836528778f};
+
 // bf16 of one float (gemm.h): the upper 16 bits rounded to nearest even; a NaN stays a quiet
 // NaN. Branch-free; the lane kernels' StoreBf16 computes the same integer operations.
 inline Bf16 RoundBf16(float x) {
@@ -94,25 +100,27 @@ LODGE_SIMD_END
 
 #undef LODGE_SOFTMAX_ISA
 
-using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t, bool);
+using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, bool);
 using ConvertFn = void (*)(const float*, int64_t, Bf16*);
 using ConvertScaledFn = void (*)(const float*, int64_t, float, Bf16*);
+using ExpRowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t, float*, bool);
 
 struct Kernels {
   RowsFn rows;
   ConvertFn convert;
   ConvertScaledFn convert_scaled;
+  ExpRowsFn exp_rows;
 };
 
+#define LODGE_SOFTMAX_KERNELS(ns) \
+  Kernels { ns::SoftmaxRows, ns::ConvertToBf16, ns::ConvertScaledToBf16, ns::ExpRowsToBf16 }
+
 Kernels At(SimdLevel level) {
-  if (level == SimdLevel::kAvx512Bf16) {
-    return {avx512_bf16::SoftmaxRows, avx512_bf16::ConvertToBf16, avx512_bf16::ConvertScaledToBf16};
-  }
-  return PickForLevel<Kernels>(
-      level, {avx512::SoftmaxRows, avx512::ConvertToBf16, avx512::ConvertScaledToBf16},
-      {avx2::SoftmaxRows, avx2::ConvertToBf16, avx2::ConvertScaledToBf16},
-      {baseline::SoftmaxRows, baseline::ConvertToBf16, baseline::ConvertScaledToBf16});
+  if (level == SimdLevel::kAvx512Bf16) return LODGE_SOFTMAX_KERNELS(avx512_bf16);
+  return PickForLevel<Kernels>(level, LODGE_SOFTMAX_KERNELS(avx512), LODGE_SOFTMAX_KERNELS(avx2),
+                               LODGE_SOFTMAX_KERNELS(baseline));
 }
+#undef LODGE_SOFTMAX_KERNELS
 
 const Kernels& Active() {
   static const Kernels k = At(ActiveSimdLevel());
@@ -138,24 +146,24 @@ bool Padded(RowPadding padding, int64_t ld, int64_t cols, const Bf16* out, int64
 }  // namespace
 
 void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, RowPadding padding) {
-  Active().rows(x, ld, rows, cols, nullptr, 0, Padded(padding, ld, cols, nullptr, 0));
-}
-
-void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
-                       RowPadding padding) {
-  Active().rows(x, ld, rows, cols, out, ldo, Padded(padding, ld, cols, out, ldo));
+  Active().rows(x, ld, rows, cols, Padded(padding, ld, cols, nullptr, 0));
 }
 
 void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
                         RowPadding padding) {
   CheckLevel(level);
-  At(level).rows(x, ld, rows, cols, nullptr, 0, Padded(padding, ld, cols, nullptr, 0));
+  At(level).rows(x, ld, rows, cols, Padded(padding, ld, cols, nullptr, 0));
 }
 
-void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
-                              Bf16* out, int64_t ldo, RowPadding padding) {
+void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
+                   float* inv_sum, RowPadding padding) {
+  Active().exp_rows(x, ld, rows, cols, out, ldo, inv_sum, Padded(padding, ld, cols, out, ldo));
+}
+
+void ExpRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
+                          Bf16* out, int64_t ldo, float* inv_sum, RowPadding padding) {
   CheckLevel(level);
-  At(level).rows(x, ld, rows, cols, out, ldo, Padded(padding, ld, cols, out, ldo));
+  At(level).exp_rows(x, ld, rows, cols, out, ldo, inv_sum, Padded(padding, ld, cols, out, ldo));
 }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) { Active().convert(x, n, out); }

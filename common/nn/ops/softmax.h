@@ -20,8 +20,15 @@
 //
 // The same file holds the bf16 rounding of activations (gemm.h ConvertToBf16), compiled per
 // SIMD level the same way: integer operations only, so every level gives the same bits, and
-// SoftmaxRowsToBf16, the softmax whose probabilities go straight to bf16 (attention's P operand
-// in bf16 precision: one pass over the scores less than SoftmaxRows + ConvertToBf16, same bits).
+// ExpRowsToBf16, the unnormalised softmax of attention in bf16 precision, whose exponentials
+// go straight to bf16 (same bits at every level too).
+//
+// ExpRowsToBf16's exp is 2^(x log2 e) = 2^n * P(f), n = round(x log2 e), P the degree-4
+// interpolant of 2^f on [-1/2, 1/2] at the Chebyshev nodes (max relative error 3.5e-6, far
+// below the 2^-8 of the bf16 rounding its results get; 2^0 = 1 exactly), inputs below -87
+// giving 0 as above. Against Cephes' degree 5 with the two-part ln2 it is 15 vector operations
+// per 16 floats instead of 24; measured with the unnormalised pass, 8 heads x 256 x 256 on 1
+// thread: 0.41 -> 0.27 ns per element (0.43 for SoftmaxRows + bf16 rounding before).
 #ifndef LODGE_COMMON_NN_OPS_SOFTMAX_H_
 #define LODGE_COMMON_NN_OPS_SOFTMAX_H_
 
@@ -47,17 +54,21 @@ enum class RowPadding { kNone, kScratch };
 
 void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols,
                  RowPadding padding = RowPadding::kNone);
-// Row r's probabilities rounded to bf16 into out + r * ldo (cols each); x is left holding the
-// unnormalised exponentials. Bit for bit ConvertToBf16 of SoftmaxRows' output.
-void SoftmaxRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
-                       RowPadding padding = RowPadding::kNone);
+// The unnormalised form for attention in bf16 precision (ops/attention.h): row r's exponentials
+// exp(x_j - max) rounded to bf16 into out + r * ldo, and inv_sum[r] = 1 / their sum (the fp32
+// exponentials, SoftmaxRows' lane tree), so that P V = (out V) * inv_sum row by row. x is read
+// only (but for the pad columns of kScratch): two passes over the scores (max, then exp and
+// sum), no fp32 store of the exponentials and no normalising pass.
+void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
+                   float* inv_sum, RowPadding padding = RowPadding::kNone);
 
 // The copy compiled for `level` (for the tests of bit-identity between levels); level must not
 // exceed the CPU's (ActiveSimdLevel()).
 void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
                         RowPadding padding = RowPadding::kNone);
-void SoftmaxRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
-                              Bf16* out, int64_t ldo, RowPadding padding = RowPadding::kNone);
+void ExpRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
+                          Bf16* out, int64_t ldo, float* inv_sum,
+                          RowPadding padding = RowPadding::kNone);
 void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out);
 
 // out[i] = bf16(x[i] * scale): the float product, then ConvertToBf16's rounding (attention's

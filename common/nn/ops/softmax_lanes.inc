@@ -112,6 +112,28 @@ inline __attribute__((always_inline)) Vf Exp(Vf x) {
   return underflow ? Splat(0.0f) : e;
 }
 
+// exp of every lane for the bf16 path (softmax.h: ExpRowsToBf16): 2^t, t = x log2(e), as
+// 2^n * P(t - n), n = round(t), P the degree-4 interpolant of 2^f on [-1/2, 1/2]; lanes below
+// kExpLo give 0, and the results above stay normal floats.
+inline __attribute__((always_inline)) Vf ExpForBf16(Vf x) {
+  const Vi underflow = x < Splat(kExpLo);
+  Vf t = x * kLog2e;
+  t = underflow ? Splat(kExpLo * kLog2e) : t;
+  const Vf n = RoundToEven(t);
+  const Vf f = t - n;
+  Vf p = f * kExp2Coeffs[4] + kExp2Coeffs[3];
+  for (int c = 2; c >= 0; --c) p = p * f + kExp2Coeffs[c];
+#if LODGE_SIMD_AVX512
+  const Vf e = (Vf)_mm512_scalef_ps((__m512)p, (__m512)n);
+#else
+  const Vi bits = (__builtin_convertvector(n, Vi) + 127) << 23;  // 2^n from the exponent bits
+  Vf scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  const Vf e = p * scale;
+#endif
+  return underflow ? Splat(0.0f) : e;
+}
+
 // Lane l of the result is lane (l + By) % kWidth of v.
 template <int By, int... L>
 inline __attribute__((always_inline)) Vf RotateLanes(Vf v, std::integer_sequence<int, L...>) {
@@ -140,11 +162,10 @@ inline __attribute__((always_inline)) float MaxOfLanes(Vf v) {
   return v[0];
 }
 
-// One row of n floats. out == nullptr: the probabilities in place; else rounded to bf16 into
-// out (x is left with the unnormalised exponentials). padded: x (and out) have room for
-// RoundUp(n, kLanes) columns; the extra ones are filled with -inf (so they end as 0) and the
-// row runs as whole blocks.
-void SoftmaxRow(float* x, int64_t n, Bf16* out, bool padded) {
+// One row of n floats: the probabilities in place. padded: x has room for RoundUp(n, kLanes)
+// columns; the extra ones are filled with -inf (so they end as 0) and the row runs as whole
+// blocks.
+void SoftmaxRow(float* x, int64_t n, bool padded) {
   if (padded) {
     const int64_t whole = (n + kLanes - 1) / kLanes * kLanes;
     for (int64_t i = n; i < whole; ++i) x[i] = -INFINITY;
@@ -185,20 +206,62 @@ void SoftmaxRow(float* x, int64_t n, Bf16* out, bool padded) {
     for (int j = 0; j < half; ++j) acc.v[j] = acc.v[j] + acc.v[j + half];
   }
   const float inv = 1.0f / SumOfLanes(acc.v[0]);
-  if (out != nullptr) {
-    for (int64_t i = 0; i < body; i += kWidth) StoreBf16(out + i, Load(x + i) * inv);
-    for (int64_t i = body; i < n; ++i) out[i] = RoundBf16(x[i] * inv);
-    return;
-  }
   for (int64_t i = 0; i < body; i += kWidth) Store(x + i, Load(x + i) * inv);
   for (int64_t i = body; i < n; ++i) x[i] *= inv;
 }
 
-void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
-                 bool padded) {
-  for (int64_t r = 0; r < rows; ++r) {
-    SoftmaxRow(x + r * ld, cols, out != nullptr ? out + r * ldo : nullptr, padded);
+void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, bool padded) {
+  for (int64_t r = 0; r < rows; ++r) SoftmaxRow(x + r * ld, cols, padded);
+}
+
+// One row of n floats: out = bf16(exp(x - max)), returns 1 / (sum of the fp32 exponentials, in
+// SoftmaxRow's lane tree). x is read only, except its pad columns when `padded` (-inf, as in
+// SoftmaxRow; out's pad columns end as 0).
+float ExpRowToBf16(float* x, int64_t n, Bf16* out, bool padded) {
+  if (padded) {
+    const int64_t whole = (n + kLanes - 1) / kLanes * kLanes;
+    for (int64_t i = n; i < whole; ++i) x[i] = -INFINITY;
+    n = whole;
   }
+  const int64_t body = n / kLanes * kLanes;
+  Vf vmax = Splat(-INFINITY);
+  for (int64_t i = 0; i < body; i += kWidth) {
+    const Vf v = Load(x + i);
+    vmax = v > vmax ? v : vmax;
+  }
+  float mx = MaxOfLanes(vmax);
+  for (int64_t i = body; i < n; ++i) mx = x[i] > mx ? x[i] : mx;
+
+  Block acc;
+  for (Vf& a : acc.v) a = Splat(0.0f);
+#pragma GCC unroll 4
+  for (int64_t i = 0; i < body; i += kLanes) {
+    for (int j = 0; j < kVectors; ++j) {
+      const Vf e = ExpForBf16(Load(x + i + j * kWidth) - mx);
+      StoreBf16(out + i + j * kWidth, e);
+      acc.v[j] += e;
+    }
+  }
+  if (body < n) {  // the tail through the same lanes, padded with -inf (exp = 0)
+    float tail[kLanes];
+    for (int l = 0; l < kLanes; ++l) tail[l] = body + l < n ? x[body + l] : -INFINITY;
+    for (int j = 0; j < kVectors; ++j) {
+      const Vf e = ExpForBf16(Load(tail + j * kWidth) - mx);
+      Store(tail + j * kWidth, e);
+      acc.v[j] += e;
+    }
+    for (int64_t i = body; i < n; ++i) out[i] = RoundBf16(tail[i - body]);
+  }
+  for (int half = kVectors / 2; half >= 1; half /= 2) {
+    for (int j = 0; j < half; ++j) acc.v[j] = acc.v[j] + acc.v[j + half];
+  }
+  return 1.0f / SumOfLanes(acc.v[0]);
+}
+
+void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
+                   float* inv_sum, bool padded) {
+  for (int64_t r = 0; r < rows; ++r)
+    inv_sum[r] = ExpRowToBf16(x + r * ld, cols, out + r * ldo, padded);
 }
 
 #undef LODGE_SIMD_AVX512_BF16
