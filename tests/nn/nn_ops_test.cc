@@ -175,7 +175,7 @@ TEST(Softmax, Bf16RoundingBitIdenticalAtEverySimdLevel) {
 }
 
 // The unnormalised softmax of bf16 attention (softmax.h ExpRowsToBf16), against the formula in
-// double on the same float differences x - max: each exponential within its bf16 rounding
+// double on the same float differences (x - max) * scale: each exponential within its bf16 rounding
 // (half a bf16 ulp: 2^-8 relative, 8 significant bits) plus the exp's 3.5e-6, the row's largest
 // exactly 1, terms below -87 exactly 0; 1 / sum within 1e-5 relative (exp error and the float sum).
 TEST(Softmax, ExpRowsToBf16MatchesFormula) {
@@ -185,37 +185,39 @@ TEST(Softmax, ExpRowsToBf16MatchesFormula) {
     std::memcpy(&f, &u, sizeof f);
     return f;
   };
-  for (const int cols : {259, 256, 7, 1}) {
-    const MatrixRM x = SoftmaxInput(64, cols, 11);
-    MatrixRM scratch = x;
-    std::vector<ops::Bf16> e(x.size());
-    std::vector<float> inv(x.rows());
-    ops::ExpRowsToBf16(scratch.data(), cols, x.rows(), cols, e.data(), cols, inv.data());
-    EXPECT_EQ(scratch, x) << "x is read only";
-    double worst_exp = 0, worst_inv = 0;
-    for (Eigen::Index r = 0; r < x.rows(); ++r) {
-      const float mx = x.row(r).maxCoeff();
-      double sum = 0;
-      for (int j = 0; j < cols; ++j) {
-        const double d = double{x(r, j) - mx};
-        const double ref = d < -87.0 ? 0.0 : std::exp(d);
-        sum += ref;
-        const float got = as_float(e[r * cols + j]);
-        if (ref == 0.0) {
-          EXPECT_EQ(got, 0.0f) << "row " << r << " col " << j;
-          continue;
+  for (const float scale : {1.0f, 0.125f, 0.3f}) {
+    for (const int cols : {259, 256, 7, 1}) {
+      const MatrixRM x = SoftmaxInput(64, cols, 11);
+      MatrixRM scratch = x;
+      std::vector<ops::Bf16> e(x.size());
+      std::vector<float> inv(x.rows());
+      ops::ExpRowsToBf16(scratch.data(), cols, x.rows(), cols, scale, e.data(), cols, inv.data());
+      EXPECT_EQ(scratch, x) << "x is read only";
+      double worst_exp = 0, worst_inv = 0;
+      for (Eigen::Index r = 0; r < x.rows(); ++r) {
+        const float mx = x.row(r).maxCoeff();
+        double sum = 0;
+        for (int j = 0; j < cols; ++j) {
+          const double d = double{(x(r, j) - mx) * scale};  // the op's own float roundings
+          const double ref = d < -87.0 ? 0.0 : std::exp(d);
+          sum += ref;
+          const float got = as_float(e[r * cols + j]);
+          if (ref == 0.0) {
+            EXPECT_EQ(got, 0.0f) << "row " << r << " col " << j;
+            continue;
+          }
+          if (x(r, j) == mx) {
+            EXPECT_EQ(got, 1.0f);
+          }
+          worst_exp = std::max(worst_exp, std::abs(got - ref) / ref);
         }
-        if (x(r, j) == mx) {
-          EXPECT_EQ(got, 1.0f);
-        }
-        worst_exp = std::max(worst_exp, std::abs(got - ref) / ref);
+        worst_inv = std::max(worst_inv, std::abs(inv[r] * sum - 1.0));
       }
-      worst_inv = std::max(worst_inv, std::abs(inv[r] * sum - 1.0));
-    }
-    EXPECT_LE(worst_exp, 0x1p-8 + 4e-6) << cols << " columns";
-    EXPECT_LE(worst_inv, 1e-5) << cols << " columns";
-    if (cols > 1) {
-      EXPECT_GT(worst_exp, 1e-3) << "the exponentials were rounded to bf16";
+      EXPECT_LE(worst_exp, 0x1p-8 + 4e-6) << cols << " columns, scale " << scale;
+      EXPECT_LE(worst_inv, 1e-5) << cols << " columns, scale " << scale;
+      if (cols > 1) {
+        EXPECT_GT(worst_exp, 1e-3) << "the exponentials were rounded to bf16";
+      }
     }
   }
 }
@@ -229,7 +231,7 @@ TEST(Softmax, ExpRowsToBf16BitIdenticalAtEverySimdLevel) {
     MatrixRM base_x = x;
     std::vector<ops::Bf16> base(x.size());
     std::vector<float> base_inv(x.rows());
-    ops::ExpRowsToBf16AtLevel(SimdLevel::kBaseline, base_x.data(), cols, x.rows(), cols,
+    ops::ExpRowsToBf16AtLevel(SimdLevel::kBaseline, base_x.data(), cols, x.rows(), cols, 0.125f,
                               base.data(), cols, base_inv.data());
     for (const SimdLevel level : kEveryLevel) {
       if (level > ActiveSimdLevel()) continue;
@@ -238,8 +240,8 @@ TEST(Softmax, ExpRowsToBf16BitIdenticalAtEverySimdLevel) {
         p.leftCols(cols) = x;
         std::vector<ops::Bf16> b(x.rows() * ld, 0x1234);
         std::vector<float> inv(x.rows());
-        ops::ExpRowsToBf16AtLevel(level, p.data(), ld, x.rows(), cols, b.data(), ld, inv.data(),
-                                  padding);
+        ops::ExpRowsToBf16AtLevel(level, p.data(), ld, x.rows(), cols, 0.125f, b.data(), ld,
+                                  inv.data(), padding);
         const bool padded = padding == ops::RowPadding::kScratch;
         for (Eigen::Index r = 0; r < x.rows(); ++r) {
           EXPECT_EQ(std::memcmp(&b[r * ld], &base[r * cols], sizeof(ops::Bf16) * cols), 0)
@@ -329,6 +331,17 @@ TEST(Softmax, Bf16ConversionSweepBitIdenticalAtEverySimdLevel) {
 
 // The FiLM residual (ops/film_residual.h): the formula's float operations in their order, and
 // the same bits at every SIMD level (a row length with a tail at every width, strided rows).
+// ConvertScaledRowsToBf16: row r scaled by its own factor, the bits of ConvertScaledToBf16 on
+// that row (strided rows of 67 floats: a tail at every vector width).
+TEST(Softmax, ConvertScaledRowsIsTheScaledConversionOfEachRow) {
+  const MatrixRM x = SoftmaxInput(9, 80, 51);
+  const float scale[9] = {1.0f, 0.5f, 3.0f, 1e-3f, 7.25f, 1.0f / 3.0f, 2.0f, 0.1f, 100.0f};
+  std::vector<ops::Bf16> got(9 * 70, 0x5555), ref(9 * 70, 0x5555);
+  ops::ConvertScaledRowsToBf16(x.data(), 80, 9, 67, scale, got.data(), 70);
+  for (int r = 0; r < 9; ++r) ops::ConvertScaledToBf16(x.row(r).data(), 67, scale[r], &ref[r * 70]);
+  EXPECT_EQ(got, ref);
+}
+
 TEST(FilmResidual, MatchesFormulaBitIdenticalAtEverySimdLevel) {
   const int rows = 5, dim = 523, stride = 530;
   const MatrixRM h0 = RandomMatrix(rows, stride, 51) * 3.0f, y = RandomMatrix(rows, stride, 52);
@@ -375,6 +388,36 @@ TEST(Attention, Bf16IsCloseToFp32AndThreadInvariant) {
   EXPECT_LT(err, 2e-2);
   EXPECT_GT(err, 0.0) << "bf16 attention equals fp32: bf16 not in use";
   EXPECT_EQ(std::memcmp(bf16.data(), bf16_3.data(), sizeof(float) * bf16.size()), 0);
+}
+
+// MultiHeadAttentionBf16 on operands rounded to bf16 already gives the bf16 rounding of what
+// the fp32-input bf16 path computes from the fp32 operands (same products, same softmax, each
+// output rounded once after its normalisation), with Q|K in one strided buffer as the layer
+// keeps them.
+TEST(Attention, Bf16OnBf16OperandsIsTheRoundedBf16Path) {
+  const int lq = 256, lk = 259, d = 512, heads = 8;
+  const MatrixRM q0 = RandomMatrix(lq, d, 16), k = RandomMatrix(lk, d, 17) * 4.0f,
+                 v = RandomMatrix(lk, d, 18);
+  const int threads = 2;
+  ops::GemmWorkspace ws(threads);
+  const int64_t ldp = ops::SoftmaxPaddedCols(lk);
+  MatrixRM scores(threads * lq, ldp), out(lq, d), work(lq, d);
+  std::vector<ops::Bf16> qb(lq * d), kb(lk * d), vb(lk * d), pb(threads * lq * ldp);
+  std::vector<float> inv(threads * lq);
+  MatrixRM q = q0;
+  const ops::AttentionBf16Buffers b{qb.data(), kb.data(), vb.data(), pb.data(), inv.data()};
+  ops::MultiHeadAttention(q, k.topRows(lk - 3), v.topRows(lk - 3), k.bottomRows(3), v.bottomRows(3),
+                          heads, scores.leftCols(lk), out, ws, &b);
+  std::vector<ops::Bf16> ref(lq * d);
+  ops::ConvertToBf16(out.data(), lq * d, ref.data());
+  // Q in the left half of a (lq, 2D) buffer, as SelfAttention's Q|K projection writes it.
+  std::vector<ops::Bf16> q2(lq * 2 * d), kk(lk * d), vv(lk * d), got(lq * d);
+  for (int r = 0; r < lq; ++r) ops::ConvertToBf16(q0.row(r).data(), d, q2.data() + r * 2 * d);
+  ops::ConvertToBf16(k.data(), lk * d, kk.data());
+  ops::ConvertToBf16(v.data(), lk * d, vv.data());
+  ops::MultiHeadAttentionBf16(q2.data(), 2 * d, kk.data(), d, vv.data(), d, lq, lk, d, heads,
+                              scores.leftCols(lk), pb.data(), inv.data(), work, got.data(), ws);
+  EXPECT_EQ(got, ref);
 }
 
 TEST(LayerNorm, MatchesFormula) {
@@ -628,6 +671,32 @@ TEST(Gemm, PackedBf16DenseRunsWholeWidthInRowBlocks) {
     EXPECT_LT((yv - y1.rightCols(count)).cwiseAbs().maxCoeff(),
               1e-4f * (1.0f + ref.cwiseAbs().maxCoeff()))
         << "m " << m;
+  }
+}
+
+// DenseBf16 (ops/gemm.h) on bf16 activations: a bf16 output is the fp32 output rounded
+// (ConvertToBf16), a bf16 input already rounded gives the product of the fp32 input, on the
+// packed whole-width path and on the column tiles of plain bf16 weights, bit for bit.
+TEST(Gemm, DenseBf16TakesAndGivesBf16Activations) {
+  const int m = 104, n = 4 * 128, k = 139;
+  const MatrixRM x = RandomMatrix(m, k, 81), wt = RandomMatrix(n, k, 82),
+                 bias = RandomMatrix(1, n, 83);
+  std::vector<ops::Bf16> wb(static_cast<size_t>(n) * k), xb(static_cast<size_t>(m) * k);
+  ops::ConvertToBf16(wt.data(), n * k, wb.data());
+  ops::ConvertToBf16(x.data(), m * k, xb.data());
+  const ops::PackedBf16Weight packed = ops::PackedBf16Weight::Pack(wb.data(), n, k);
+  ops::GemmWorkspace ws(2);
+  for (const bool use_packed : {false, true}) {
+    if (use_packed && packed.empty()) continue;
+    const ops::DenseWeight w{wt.data(), wb.data(), n, k, use_packed ? &packed : nullptr, 0};
+    MatrixRM y(m, n), y_from_b(m, n);
+    ops::Dense(x.data(), k, w, bias.data(), true, ops::Precision::kBf16, y.data(), n, m, ws);
+    ops::DenseBf16(nullptr, 0, xb.data(), w, bias.data(), true, y_from_b.data(), n, nullptr, m, ws);
+    EXPECT_EQ(y_from_b, y) << "packed " << use_packed;
+    std::vector<ops::Bf16> yb(static_cast<size_t>(m) * n), ref(yb.size());
+    ops::ConvertToBf16(y.data(), m * n, ref.data());
+    ops::DenseBf16(x.data(), k, nullptr, w, bias.data(), true, nullptr, 0, yb.data(), m, ws);
+    EXPECT_EQ(yb, ref) << "packed " << use_packed;
   }
 }
 

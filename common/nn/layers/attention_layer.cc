@@ -38,18 +38,15 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
                       ops::SoftmaxPaddedCols(memory_rows));
   tail_k.resize(tail_rows, dim);
   tail_v.resize(tail_rows, dim);
-  const size_t keys = static_cast<size_t>(std::max(rows, memory_rows));
-  q_bf16.assign(static_cast<size_t>(rows) * dim, 0);
-  k_bf16.assign(keys * dim, 0);
-  v_bf16.assign(keys * dim, 0);
-  p_bf16.assign(static_cast<size_t>(gemm.threads()) * rows * ops::SoftmaxPaddedCols(keys), 0);
-  inv_sum.assign(static_cast<size_t>(gemm.threads()) * rows, 0.0f);
-}
-
-const ops::AttentionBf16Buffers* LayerBuffers::Bf16Attention(ops::Precision precision) {
-  if (precision != ops::Precision::kBf16) return nullptr;
-  bf16_views_ = {q_bf16.data(), k_bf16.data(), v_bf16.data(), p_bf16.data(), inv_sum.data()};
-  return &bf16_views_;
+  const size_t n = static_cast<size_t>(rows);
+  const int64_t keys = std::max(rows, memory_rows);
+  qk_bf16.assign(n * 2 * dim, 0);
+  v_bf16.assign(n * dim, 0);
+  q_bf16.assign(n * dim, 0);
+  attn_bf16.assign(n * dim, 0);
+  ff_bf16.assign(n * ff_size, 0);
+  p_bf16.assign(static_cast<size_t>(gemm.threads()) * n * ops::SoftmaxPaddedCols(keys), 0);
+  inv_sum.assign(static_cast<size_t>(gemm.threads()) * n, 0.0f);
 }
 
 void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
@@ -63,11 +60,22 @@ void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num
     rotary.Apply(x + r0 * xs, xs, static_cast<int>(r1 - r0), static_cast<int>(r0), rot + r0 * rs,
                  rs);
   });
+  if (w.out_proj.precision() == ops::Precision::kBf16) {  // bf16 activations between the GEMMs
+    ops::Bf16* qk = buf.qk_bf16.data();
+    w.qk().ApplyBf16(rot, rs, nullptr, nullptr, 0, qk, rows, buf.gemm);
+    w.v().ApplyBf16(x, xs, nullptr, nullptr, 0, buf.v_bf16.data(), rows, buf.gemm);
+    ops::MultiHeadAttentionBf16(qk, 2 * d, qk + d, 2 * d, buf.v_bf16.data(), d, rows, rows, d,
+                                num_heads, buf.self_scores.leftCols(rows), buf.p_bf16.data(),
+                                buf.inv_sum.data(), buf.attn, buf.attn_bf16.data(), buf.gemm);
+    w.out_proj.ApplyBf16(nullptr, 0, buf.attn_bf16.data(), buf.sub.data(), buf.sub.outerStride(),
+                         nullptr, rows, buf.gemm);
+    return;
+  }
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
   w.v().Apply(xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v, buf.v.topRows(0),
                           buf.v.topRows(0), num_heads, buf.self_scores.leftCols(rows), buf.attn,
-                          buf.gemm, buf.Bf16Attention(w.out_proj.precision()));
+                          buf.gemm);
   w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
 }
 

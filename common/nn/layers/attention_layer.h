@@ -47,18 +47,15 @@ struct LayerBuffers {
   // (threads * rows, ops::SoftmaxPaddedCols(memory rows)); the left `memory rows` columns
   MatrixRM cross_scores;
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
-  // bf16 attention operands (ops/attention.h), used when the layer's weights are bf16: Q
-  // (rows, D), K and V (max(rows, memory rows), D), P (threads * rows,
-  // ops::SoftmaxPaddedCols(max(rows, memory rows))), the rows' 1 / softmax sums (threads * rows).
-  std::vector<ops::Bf16> q_bf16, k_bf16, v_bf16, p_bf16;
+  // bf16 activations, used when the layer's weights are bf16 (the projections write them,
+  // ops/gemm.h DenseBf16; ops/attention.h MultiHeadAttentionBf16 reads them): self-attention
+  // Q|K (rows, 2D) and V (rows, D), cross-attention Q (rows, D), the heads' output (rows, D),
+  // the feed-forward hidden (rows, FF); the softmax's P (threads * rows,
+  // ops::SoftmaxPaddedCols(max(rows, memory rows))) and 1 / row sums (threads * rows).
+  std::vector<ops::Bf16> qk_bf16, v_bf16, q_bf16, attn_bf16, ff_bf16, p_bf16;
   std::vector<float> inv_sum;
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
-  // The bf16 buffers for ops::MultiHeadAttention when `precision` is bf16, else nullptr.
-  const ops::AttentionBf16Buffers* Bf16Attention(ops::Precision precision);
-
- private:
-  ops::AttentionBf16Buffers bf16_views_{};
 };
 
 // One self-attention sublayer body: out = out_proj(MHA(rot(xn), rot(xn), xn)); rot(xn) is left

@@ -88,18 +88,43 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const float* film_vector
   // FiLM 1, then the cross-attention input q = rot(LN2 h).
   FilmThen(film_vectors, &norm2, &rotary, h, buf);
   // Cross-attention: memory K/V = [cached music rows; tail rows].
-  cross_attn.q().Apply(buf.rot, buf.q, buf.gemm);
-  cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
-  cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
-  ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
-                          num_heads,
-                          buf.cross_scores.leftCols(mem.music_keys->rows() + buf.tail_k.rows()),
-                          buf.attn, buf.gemm, buf.Bf16Attention(cross_attn.out_proj.precision()));
-  cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
+  const int64_t rows = h.rows(), d = h.cols();
+  const int64_t lc = mem.music_keys->rows(), tail = mem.tail->rows();
+  const bool bf16 = cross_attn.out_proj.precision() == ops::Precision::kBf16;
+  if (bf16) {  // bf16 activations between the GEMMs (ops/gemm.h DenseBf16)
+    LODGE_CHECK(mem.keys_bf16 != nullptr && mem.values_bf16 != nullptr,
+                "bf16 cross-attention without the bf16 memory");
+    cross_attn.q().ApplyBf16(buf.rot.data(), buf.rot.outerStride(), nullptr, nullptr, 0,
+                             buf.q_bf16.data(), rows, buf.gemm);
+    cross_attn.k().ApplyBf16(mem.tail_rotated->data(), d, nullptr, nullptr, 0,
+                             mem.keys_bf16 + lc * d, tail, buf.gemm);
+    cross_attn.v().ApplyBf16(mem.tail->data(), d, nullptr, nullptr, 0, mem.values_bf16 + lc * d,
+                             tail, buf.gemm);
+    ops::MultiHeadAttentionBf16(buf.q_bf16.data(), d, mem.keys_bf16, d, mem.values_bf16, d, rows,
+                                lc + tail, d, num_heads, buf.cross_scores.leftCols(lc + tail),
+                                buf.p_bf16.data(), buf.inv_sum.data(), buf.attn,
+                                buf.attn_bf16.data(), buf.gemm);
+    cross_attn.out_proj.ApplyBf16(nullptr, 0, buf.attn_bf16.data(), buf.sub.data(),
+                                  buf.sub.outerStride(), nullptr, rows, buf.gemm);
+  } else {
+    cross_attn.q().Apply(buf.rot, buf.q, buf.gemm);
+    cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
+    cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
+    ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
+                            num_heads, buf.cross_scores.leftCols(lc + tail), buf.attn, buf.gemm);
+    cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
+  }
   FilmThen(film_vectors + d2, &norm3, nullptr, h, buf);
-  // Feed-forward.
-  linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM
-  linear2.Apply(buf.ff, buf.sub, buf.gemm);
+  // Feed-forward (GELU fused into the first GEMM).
+  if (bf16) {
+    linear1.ApplyBf16(buf.xn.data(), buf.xn.outerStride(), nullptr, nullptr, 0, buf.ff_bf16.data(),
+                      rows, buf.gemm, /*gelu=*/true);
+    linear2.ApplyBf16(nullptr, 0, buf.ff_bf16.data(), buf.sub.data(), buf.sub.outerStride(),
+                      nullptr, rows, buf.gemm);
+  } else {
+    linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);
+    linear2.Apply(buf.ff, buf.sub, buf.gemm);
+  }
   FilmThen(film_vectors + 2 * d2, nullptr, nullptr, h, buf);
 }
 

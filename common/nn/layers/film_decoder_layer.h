@@ -36,6 +36,11 @@ struct CrossMemory {
   const MatrixRM* music_values;  // (Lc, D) cached V
   const MatrixRM* tail;          // (n_tail, D) normalized tail rows (values)
   const MatrixRM* tail_rotated;  // (n_tail, D) rotated tail rows, positions Lc..Lc+n_tail-1
+  // bf16 precision: K and V of the whole memory in bf16, (Lc + n_tail, D) each, the music rows
+  // filled (music_keys / music_values rounded, cached per window by the scratch); the layer
+  // writes the tail rows.
+  ops::Bf16* keys_bf16 = nullptr;
+  ops::Bf16* values_bf16 = nullptr;
 };
 
 struct FilmDecoderLayer {

@@ -28,15 +28,25 @@ void Linear::Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws,
               "Linear(%d->%d) applied to (%ld, %ld) -> (%ld, %ld)", in, out,
               static_cast<long>(x.rows()), static_cast<long>(x.cols()), static_cast<long>(y.rows()),
               static_cast<long>(y.cols()));
-  const ops::DenseWeight w{
+  ops::Dense(x.data(), x.outerStride(), Weight(), bias, gelu, precision(), y.data(),
+             y.outerStride(), x.rows(), ws);
+}
+
+ops::DenseWeight Linear::Weight() const {
+  return ops::DenseWeight{
       weight,
       weight_bf16,
       out,
       in,
       weight_packed != nullptr && !weight_packed->empty() ? weight_packed : nullptr,
       packed_tile0};
-  ops::Dense(x.data(), x.outerStride(), w, bias, gelu, precision(), y.data(), y.outerStride(),
-             x.rows(), ws);
+}
+
+void Linear::ApplyBf16(const float* x, int64_t ldx, const ops::Bf16* xb, float* y, int64_t ldy,
+                       ops::Bf16* yb, int64_t rows, ops::GemmWorkspace& ws, bool gelu) const {
+  LODGE_CHECK(weight_bf16 != nullptr, "Linear(%d->%d): bf16 activations without bf16 weights", in,
+              out);
+  ops::DenseBf16(x, ldx, xb, Weight(), bias, gelu, y, ldy, yb, rows, ws);
 }
 
 StatusOr<LayerNorm> LayerNorm::Load(const bundle::Bundle& bundle, const std::string& name,

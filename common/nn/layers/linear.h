@@ -61,6 +61,12 @@ struct Linear {
   // y = x W^T + b, then GELU (erf) if `gelu` (one fused library call); y must not alias x.
   // ws: the window's GEMM workspace (ops/gemm.h).
   void Apply(const ConstMatrixRef& x, MatrixRef y, ops::GemmWorkspace& ws, bool gelu = false) const;
+  // Apply in bf16 precision (weight_bf16 must be set) on bf16 activations (ops::DenseBf16):
+  // input x (fp32, stride ldx) or xb (bf16, (rows, in) dense), output y (fp32, stride ldy) or
+  // yb (bf16, (rows, out) dense); exactly one of each.
+  void ApplyBf16(const float* x, int64_t ldx, const ops::Bf16* xb, float* y, int64_t ldy,
+                 ops::Bf16* yb, int64_t rows, ops::GemmWorkspace& ws, bool gelu = false) const;
+  ops::DenseWeight Weight() const;
 };
 
 struct LayerNorm {

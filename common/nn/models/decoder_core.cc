@@ -9,6 +9,7 @@
 #include "common/base/check.h"
 #include "common/nn/ops/activations.h"
 #include "common/nn/ops/gemm.h"
+#include "common/nn/ops/intra_op_pool.h"
 #include "common/nn/ops/sinusoidal.h"
 
 namespace lodge::nn {
@@ -281,7 +282,38 @@ DecoderScratch DecoderCore::NewScratch(int rows, int threads, ops::GemmBackend b
   s.prefix_.x_t.resize(rows, c.nfeats);
   s.prefix_.h.resize(rows, d);
   s.prefix_.sub.resize(rows, d);
+  if (bf16()) {
+    const size_t n = decoder_.size() * static_cast<size_t>(c.seq_len + tail) * d;
+    for (DecoderScratch::CrossKv& e : s.cross_kv_) {
+      e.k.assign(n, 0);
+      e.v.assign(n, 0);
+    }
+  }
   return s;
+}
+
+DecoderScratch::CrossKv& DecoderCore::CrossKvFor(const MusicContext& ctx, DecoderScratch& s) const {
+  for (int e = 0; e < 2; ++e) {
+    if (s.cross_kv_[e].context == ctx.id_) {
+      s.cross_kv_last_ = e;
+      return s.cross_kv_[e];
+    }
+  }
+  s.cross_kv_last_ ^= 1;  // the entry not used last
+  DecoderScratch::CrossKv& kv = s.cross_kv_[s.cross_kv_last_];
+  const int d = config_.latent_dim, lc = config_.seq_len;
+  const size_t layer = static_cast<size_t>(lc + num_tail()) * d;
+  const int64_t music = static_cast<int64_t>(lc) * d;
+  s.layer_.gemm.pool().Run(static_cast<int>(2 * decoder_.size()), [&](int task, int) {
+    const size_t i = static_cast<size_t>(task / 2);
+    if (task % 2 == 0) {
+      ops::ConvertToBf16(ctx.keys_[i].data(), music, kv.k.data() + i * layer);
+    } else {
+      ops::ConvertToBf16(ctx.values_[i].data(), music, kv.v.data() + i * layer);
+    }
+  });
+  kv.context = ctx.id_;
+  return kv;
 }
 
 void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
@@ -372,8 +404,14 @@ void DecoderCore::Forward(ConstMatrixMap x_t, int t, const MusicContext* music,
     Observe(obs, "norm_cond", s.full_memory_);
   }
 
+  DecoderScratch::CrossKv* kv = bf16() ? &CrossKvFor(ctx, s) : nullptr;
+  const size_t kv_layer = static_cast<size_t>(c.seq_len + num_tail()) * d;
   for (size_t i = 0; i < decoder_.size(); ++i) {
-    const CrossMemory mem{&ctx.keys_[i], &ctx.values_[i], &s.tail_, &s.tail_rot_};
+    CrossMemory mem{&ctx.keys_[i], &ctx.values_[i], &s.tail_, &s.tail_rot_};
+    if (kv != nullptr) {
+      mem.keys_bf16 = kv->k.data() + i * kv_layer;
+      mem.values_bf16 = kv->v.data() + i * kv_layer;
+    }
     const float* layer_film = film + i * 6 * static_cast<size_t>(d);
     if (obs == nullptr && i == 0) {
       if (!reuse_prefix) {

@@ -88,6 +88,13 @@ class DecoderCore {
   void FilmRows(const MatrixRM& vec, const MusicContext& ctx, MatrixRM& film_in, MatrixRef film,
                 ops::GemmWorkspace& ws) const;
   void ConvertWeightsToBf16(const bundle::Bundle& bundle);
+  bool bf16() const {
+    return !decoder_.empty() &&
+           decoder_[0].cross_attn.out_proj.precision() == ops::Precision::kBf16;
+  }
+  // bf16: the scratch's bf16 cross-attention K/V entry of ctx (DecoderScratch::CrossKv), its
+  // music rows filled when ctx was not one of the two entries.
+  DecoderScratch::CrossKv& CrossKvFor(const MusicContext& ctx, DecoderScratch& s) const;
 
   Kind kind_ = Kind::kGlobal;
   std::string prefix_;

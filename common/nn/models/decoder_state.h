@@ -23,7 +23,8 @@
 //   of ours (tests/nn: malloc counter). The GEMM library still does, inside each call: oneDNN
 //   2.6.3's gemm driver takes its packing buffers from posix_memalign (ops/gemm.h), at most one
 //   per library call (gemm_library_calls(); the tests hold that bound). Move-only.
-//   Not thread-safe: one scratch per window.
+//   Not thread-safe: one scratch per window. Memory (bf16 precision, local full size): 8.5 MB
+//   for the cross-attention K/V of two contexts (below).
 //
 // Step cache (DecoderCore::PrepareSteps): the per-step products that depend only on (t, music
 //   context), not on x_t or the style noise: the two time tokens (2D) and every layer's three
@@ -121,6 +122,17 @@ class DecoderScratch {
     MatrixRM x_t, h, sub;
   };
   Prefix prefix_;
+  // bf16 precision: the cross-attention memory K and V in bf16 of the two contexts last used
+  // (the passes of a guided step alternate between the window's and the unconditional one),
+  // every layer's (Lc + n_tail, D) rows at layer * (Lc + n_tail) * D, the music rows rounded from
+  // the context's keys_ / values_ when the context first comes (once per window), the tail rows
+  // written by each pass (FilmDecoderLayer, CrossMemory).
+  struct CrossKv {
+    uint64_t context = 0;  // MusicContext::id(); 0: empty
+    std::vector<ops::Bf16> k, v;
+  };
+  CrossKv cross_kv_[2];
+  int cross_kv_last_ = 0;  // the entry used last
 };
 
 }  // namespace lodge::nn

@@ -14,12 +14,10 @@ namespace {
 // Rows per pool task of the bf16 roundings.
 constexpr int64_t kConvertRows = 32;
 
-// One block of rows to round to bf16: rows of x (stride ldx) times scale into out (row length
-// cols).
+// One block of rows to round to bf16: rows of x (stride ldx) into out (row length cols).
 struct RoundJob {
   const float* x;
   int64_t ldx, rows, cols;
-  float scale;
   Bf16* out;
 };
 
@@ -35,30 +33,17 @@ void RoundRows(const RoundJob (&jobs)[N], GemmWorkspace& ws) {
     const RoundJob& j = jobs[i];
     const int64_t r0 = (task - first[i]) * kConvertRows;
     const int64_t r1 = std::min(j.rows, r0 + kConvertRows);
-    for (int64_t r = r0; r < r1; ++r) {
-      if (j.scale == 1.0f) {
-        ConvertToBf16(j.x + r * j.ldx, j.cols, j.out + r * j.cols);
-      } else {
-        ConvertScaledToBf16(j.x + r * j.ldx, j.cols, j.scale, j.out + r * j.cols);
-      }
-    }
+    for (int64_t r = r0; r < r1; ++r) ConvertToBf16(j.x + r * j.ldx, j.cols, j.out + r * j.cols);
   });
 }
 
-// The bf16 path of MultiHeadAttention (attention.h): q is scaled while it is rounded.
-void Bf16Heads(const MatrixRef& q, float q_scale, const ConstMatrixRef& k1,
-               const ConstMatrixRef& v1, const ConstMatrixRef& k2, const ConstMatrixRef& v2,
-               int num_heads, MatrixRef& scores, MatrixRef& out, GemmWorkspace& ws,
-               const AttentionBf16Buffers& b) {
-  const int64_t d = q.cols(), lq = q.rows(), l1 = k1.rows(), l2 = k2.rows(), lm = l1 + l2;
+// The heads of bf16 attention on bf16 operands (attention.h: MultiHeadAttentionBf16), out (fp32,
+// normalised in place, when out_bf16 is null) or out_bf16.
+void Bf16Heads(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v, int64_t ldv,
+               int64_t lq, int64_t lm, int64_t d, int num_heads, float score_scale,
+               MatrixRef& scores, Bf16* p_buf, float* inv_buf, MatrixRef& out, Bf16* out_bf16,
+               GemmWorkspace& ws) {
   const int64_t dh = d / num_heads;
-  // Q (scaled while it is rounded), K and V blocks: one pass over the pool (l2 may be 0).
-  const RoundJob jobs[] = {{q.data(), q.outerStride(), lq, d, q_scale, b.q},
-                           {k1.data(), k1.outerStride(), l1, d, 1.0f, b.k},
-                           {v1.data(), v1.outerStride(), l1, d, 1.0f, b.v},
-                           {k2.data(), k2.outerStride(), l2, d, 1.0f, b.k + l1 * d},
-                           {v2.data(), v2.outerStride(), l2, d, 1.0f, b.v + l1 * d}};
-  RoundRows(jobs, ws);
   const int64_t ldp = SoftmaxPaddedCols(lm);
   const int64_t lds = scores.outerStride();
   const RowPadding padding = lds >= ldp ? RowPadding::kScratch : RowPadding::kNone;
@@ -66,16 +51,25 @@ void Bf16Heads(const MatrixRef& q, float q_scale, const ConstMatrixRef& k1,
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const int64_t c = h * dh;
     float* s = scores.data() + slot * lq * lds;
-    Bf16* p = b.p + slot * lq * ldp;
-    float* inv = b.inv_sum + slot * lq;
-    GemmABtInSlot(b.q + c, d, b.k + c, d, s, lds, lq, lm, dh, ws, slot);
-    ExpRowsToBf16(s, lds, lq, lm, p, ldp, inv, padding);  // unnormalised P, 1 / row sums
+    Bf16* p = p_buf + slot * lq * ldp;
+    float* inv = inv_buf + slot * lq;
+    GemmABtInSlot(q + c, ldq, k + c, ldk, s, lds, lq, lm, dh, ws, slot);
+    ExpRowsToBf16(s, lds, lq, lm, score_scale, p, ldp, inv, padding);  // unnormalised, 1 / sums
     float* o = out.data() + c;
-    GemmABInSlot(p, ldp, b.v + c, d, o, ldo, lq, dh, lm, ws, slot);
+    GemmABInSlot(p, ldp, v + c, ldv, o, ldo, lq, dh, lm, ws, slot);
+    if (out_bf16 != nullptr) {
+      ConvertScaledRowsToBf16(o, ldo, lq, dh, inv, out_bf16 + c, d);
+      return;
+    }
     for (int64_t r = 0; r < lq; ++r) {
       for (int64_t j = 0; j < dh; ++j) o[r * ldo + j] *= inv[r];
     }
   });
+}
+
+float QueryScale(int64_t d, int num_heads) {
+  // torch: q = q / math.sqrt(E) before bmm(q, k^T).
+  return static_cast<float>(1.0 / std::sqrt(static_cast<double>(d / num_heads)));
 }
 
 }  // namespace
@@ -97,10 +91,17 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
               "attention scores shape");
   LODGE_CHECK(out.rows() == q.rows() && out.cols() == d, "attention output shape");
   const Eigen::Index dh = d / num_heads;
-  // torch: q = q / math.sqrt(E) before bmm(q, k^T).
-  const float q_scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
+  const float q_scale = QueryScale(d, num_heads);
   if (bf16 != nullptr) {
-    Bf16Heads(q, q_scale, k1, v1, k2, v2, num_heads, scores, out, ws, *bf16);
+    // Q, [K1; K2] and [V1; V2] rounded to bf16 in one pass over the pool (l2 may be 0).
+    const RoundJob jobs[] = {{q.data(), q.outerStride(), lq, d, bf16->q},
+                             {k1.data(), k1.outerStride(), l1, d, bf16->k},
+                             {v1.data(), v1.outerStride(), l1, d, bf16->v},
+                             {k2.data(), k2.outerStride(), l2, d, bf16->k + l1 * d},
+                             {v2.data(), v2.outerStride(), l2, d, bf16->v + l1 * d}};
+    RoundRows(jobs, ws);
+    Bf16Heads(bf16->q, d, bf16->k, d, bf16->v, d, lq, l1 + l2, d, num_heads, q_scale, scores,
+              bf16->p, bf16->inv_sum, out, nullptr, ws);
     return;
   }
   q *= q_scale;
@@ -125,6 +126,19 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                    slot);
     }
   });
+}
+
+void MultiHeadAttentionBf16(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v,
+                            int64_t ldv, int64_t lq, int64_t lk, int64_t d, int num_heads,
+                            MatrixRef scores, Bf16* p, float* inv_sum, MatrixRef work, Bf16* out,
+                            GemmWorkspace& ws) {
+  LODGE_CHECK(num_heads > 0 && d % num_heads == 0, "D=%ld heads=%d", static_cast<long>(d),
+              num_heads);
+  LODGE_CHECK(ldq >= d && ldk >= d && ldv >= d, "bf16 attention strides");
+  LODGE_CHECK(scores.rows() >= ws.threads() * lq && scores.cols() == lk, "attention scores shape");
+  LODGE_CHECK(work.rows() == lq && work.cols() == d, "attention work shape");
+  Bf16Heads(q, ldq, k, ldk, v, ldv, lq, lk, d, num_heads, QueryScale(d, num_heads), scores, p,
+            inv_sum, work, out, ws);
 }
 
 }  // namespace lodge::nn::ops

@@ -14,7 +14,7 @@
 // Performs no heap allocation of its own. Thread-safe for distinct buffers.
 //
 // bf16 (bf16 != nullptr; the layers pass it in bf16 precision): the two products of every head
-// take bf16 operands with fp32 accumulation, like the dense layers: Q (scaled), [K1; K2] and
+// take bf16 operands with fp32 accumulation, like the dense layers: Q, [K1; K2] and
 // [V1; V2] are rounded to bf16 once per call into the caller's buffers (the key/value blocks
 // concatenated, so each head is one GEMM per product), the scores stay fp32 through the softmax,
 // whose normalisation is deferred (flash-attention style): O_h = (E V_h) / rowsum, E the
@@ -48,6 +48,19 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                         const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
                         MatrixRef scores, MatrixRef out, GemmWorkspace& ws,
                         const AttentionBf16Buffers* bf16 = nullptr);
+
+// The bf16 path on operands that are bf16 already (the layers in bf16 precision: their
+// projections write bf16, ops/gemm.h DenseBf16): q (lq, D) with row stride ldq, k and v (lk, D)
+// with strides ldk, ldv, the heads' columns as above; q unscaled (the 1 / sqrt(dh) scales the
+// scores inside the softmax: the same bits as a scaled q where 1 / sqrt(dh) is a power of two,
+// as for dh = 64). scores (ws.threads() * lq, lk) as above, p (ws.threads() * lq,
+// SoftmaxPaddedCols(lk)) and inv_sum (ws.threads() * lq) its work buffers, work (lq, D) fp32
+// for the heads' unnormalised P V; out (lq, D) dense bf16: each output rounded once, after its
+// normalisation.
+void MultiHeadAttentionBf16(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v,
+                            int64_t ldv, int64_t lq, int64_t lk, int64_t d, int num_heads,
+                            MatrixRef scores, Bf16* p, float* inv_sum, MatrixRef work, Bf16* out,
+                            GemmWorkspace& ws);
 
 }  // namespace lodge::nn::ops
 

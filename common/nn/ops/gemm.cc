@@ -89,6 +89,7 @@ void EigenTile(const float* a, int64_t lda, const float* b, int64_t ldb, bool b_
 struct TileKey {
   int64_t m, n, k, lda, ldb, ldc;
   bool b_trans, bf16, accumulate, bias, gelu, packed;
+  bool dst_bf16 = false;  // packed, ldc == n only: C is bf16 (the library rounds the results)
   bool operator==(const TileKey&) const = default;
 };
 
@@ -98,12 +99,13 @@ struct TileKey {
 dnnl::inner_product_forward::primitive_desc PackedTileDesc(int64_t m, int64_t n, int64_t k,
                                                            bool bias,
                                                            const dnnl::primitive_attr& attr,
-                                                           const dnnl::engine& engine) {
+                                                           const dnnl::engine& engine,
+                                                           bool dst_bf16 = false) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   const dnnl::memory::desc src({m, k}, dt::bf16, tag::nc);
   const dnnl::memory::desc wei({n, k}, dt::bf16, tag::any);
-  const dnnl::memory::desc dst({m, n}, dt::f32, tag::nc);
+  const dnnl::memory::desc dst({m, n}, dst_bf16 ? dt::bf16 : dt::f32, tag::nc);
   const auto kind = dnnl::prop_kind::forward_inference;
   if (bias) {
     const dnnl::memory::desc b({n}, dt::f32, tag::x);
@@ -191,11 +193,12 @@ struct GemmWorkspace::Impl {
   std::atomic<int64_t> library_calls{0};
   IntraOpPool pool;
   dnnl::engine engine;
-  std::vector<dnnl::stream> streams;                  // one per slot
-  std::vector<AlignedBuffer> slot_buffers;            // Eigen packing buffers, one per slot
-  std::vector<AlignedBuffer> slot_scratch;            // oneDNN scratchpads, one per slot
-  std::vector<AlignedBuffer> slot_tile;               // packed tiles' dst, one per slot
-  AlignedBuffer bf16_x;                               // X rounded to bf16 (Dense, kBf16)
+  std::vector<dnnl::stream> streams;        // one per slot
+  std::vector<AlignedBuffer> slot_buffers;  // Eigen packing buffers, one per slot
+  std::vector<AlignedBuffer> slot_scratch;  // oneDNN scratchpads, one per slot
+  std::vector<AlignedBuffer> slot_tile;     // packed tiles' dst, one per slot
+  AlignedBuffer bf16_x;                     // X rounded to bf16 (Dense, kBf16)
+  AlignedBuffer f32_y;  // a bf16 Dense's fp32 result before its rounding (column tiles)
   std::vector<std::unique_ptr<OneDnnEntry>> entries;  // guarded: creation only on slot 0 ...
   std::mutex entries_mu;                              // ... or under this mutex
 
@@ -219,7 +222,7 @@ struct GemmWorkspace::Impl {
     auto e = std::make_unique<OneDnnEntry>();
     e->key = key;
     if (key.packed) {
-      const auto pd = PackedTileDesc(key.m, key.n, key.k, key.bias, attr, engine);
+      const auto pd = PackedTileDesc(key.m, key.n, key.k, key.bias, attr, engine, key.dst_bf16);
       e->prim = dnnl::inner_product_forward(pd);
       e->TakeDescs(pd);
       if (key.n > kTileCols && key.n % kTileCols == 0) {
@@ -254,8 +257,8 @@ struct GemmWorkspace::Impl {
     Execute(Entry(key), a, b, c, bias, slot);
   }
 
-  void Execute(OneDnnEntry& e, const void* a, const void* b, float* c, const float* bias,
-               int slot) {
+  // c: float, or Bf16 for a key with dst_bf16.
+  void Execute(OneDnnEntry& e, const void* a, const void* b, void* c, const float* bias, int slot) {
     const TileKey& key = e.key;
     OneDnnEntry::Slot& s = e.slots[slot];
     if (!s.ready) {
@@ -269,9 +272,8 @@ struct GemmWorkspace::Impl {
     // The inner product writes a dense (m, n) dst: a column tile of a wider C goes to a
     // contiguous buffer first, copied into C below.
     const bool copy = key.packed && key.ldc != key.n;
-    float* dst = copy ? static_cast<float*>(
-                            slot_tile[slot].Get(sizeof(float) * static_cast<size_t>(key.m * key.n)))
-                      : c;
+    LODGE_CHECK(!(copy && key.dst_bf16), "bf16 dst of a column tile");
+    void* dst = copy ? slot_tile[slot].Get(sizeof(float) * static_cast<size_t>(key.m * key.n)) : c;
     s.src.set_data_handle(const_cast<void*>(a));
     s.wei.set_data_handle(const_cast<void*>(b));
     s.dst.set_data_handle(dst);
@@ -292,8 +294,10 @@ struct GemmWorkspace::Impl {
                 key.packed ? "inner product" : "matmul", static_cast<long>(key.m),
                 static_cast<long>(key.n), static_cast<long>(key.k), static_cast<int>(st));
     if (copy) {
+      float* cf = static_cast<float*>(c);
+      const float* tile = static_cast<const float*>(dst);
       for (int64_t r = 0; r < key.m; ++r) {
-        std::memcpy(c + r * key.ldc, dst + r * key.n, sizeof(float) * static_cast<size_t>(key.n));
+        std::memcpy(cf + r * key.ldc, tile + r * key.n, sizeof(float) * static_cast<size_t>(key.n));
       }
     }
   }
@@ -557,19 +561,23 @@ void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float*
 namespace {
 
 // bf16 Dense on packed weights, whole-width (one library call per kPackedRowBlock rows, dst
-// straight into y), each block's rows of x rounded to bf16 by the task that multiplies them.
-// The blocks depend only on m. false (nothing done) where the packed tiles are not the whole
-// weight's kernel layout (OneDnnEntry::tiles_concatenate) or y is not dense: Dense then runs
-// column tiles.
-bool DensePackedRows(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
-                     bool gelu, float* y, int64_t ldy, int64_t m, Bf16* xb, GemmWorkspace& ws) {
-  if (ldy != w.out || w.out % kTileCols != 0 || w.out == kTileCols) return false;
+// straight into y or yb), each block's rows of x rounded to bf16 by the task that multiplies
+// them (or read from xb as they are). The blocks depend only on m. false (nothing done) where
+// the packed tiles are not the whole weight's kernel layout (OneDnnEntry::tiles_concatenate) or
+// y is not dense: Dense then runs column tiles.
+bool DensePackedRows(const float* x, int64_t ldx, const Bf16* xb, const DenseWeight& w,
+                     const float* bias, bool gelu, float* y, int64_t ldy, Bf16* yb, int64_t m,
+                     Bf16* x_scratch, GemmWorkspace& ws) {
+  if ((yb == nullptr && ldy != w.out) || w.out % kTileCols != 0 || w.out == kTileCols) {
+    return false;
+  }
   GemmWorkspace::Impl& impl = ws.impl();
   const int64_t block = std::min(m, kPackedRowBlock);
   const int64_t last = m - (m - 1) / block * block;  // rows of the last block
   auto key = [&](int64_t rows) {
-    return TileKey{rows,  w.out,           w.in, w.in, w.in, w.out, true, true,
-                   false, bias != nullptr, gelu, true};
+    TileKey k{rows, w.out, w.in, w.in, w.in, w.out, true, true, false, bias != nullptr, gelu, true};
+    k.dst_bf16 = yb != nullptr;
+    return k;
   };
   OneDnnEntry& full = impl.Entry(key(block));
   OneDnnEntry& tail = last == block ? full : impl.Entry(key(last));
@@ -586,48 +594,78 @@ bool DensePackedRows(const float* x, int64_t ldx, const DenseWeight& w, const fl
   ws.pool().Run(static_cast<int>(blocks), [&](int b, int slot) {
     const int64_t r0 = b * block;
     const int64_t r1 = std::min(m, r0 + block);
-    for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, xb + r * in);
-    impl.Execute(r1 - r0 == block ? full : tail, xb + r0 * in, first, y + r0 * ldy, bias, slot);
+    const Bf16* a = xb != nullptr ? xb + r0 * in : x_scratch + r0 * in;
+    if (xb == nullptr) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, x_scratch + r * in);
+    }
+    void* c = yb != nullptr ? static_cast<void*>(yb + r0 * w.out) : y + r0 * ldy;
+    impl.Execute(r1 - r0 == block ? full : tail, a, first, c, bias, slot);
   });
   return true;
+}
+
+void CheckPacked(const DenseWeight& w) {
+  LODGE_CHECK(
+      w.packed->in() == w.in && w.packed_tile0 >= 0 &&
+          (w.packed_tile0 * kTileCols + w.out == w.packed->out() || w.out % kTileCols == 0) &&
+          w.packed_tile0 * kTileCols + w.out <= w.packed->out(),
+      "Dense: packed weight (%ld, %ld) from tile %ld does not hold (%ld, %ld)",
+      static_cast<long>(w.packed->out()), static_cast<long>(w.packed->in()),
+      static_cast<long>(w.packed_tile0), static_cast<long>(w.out), static_cast<long>(w.in));
 }
 
 }  // namespace
 
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
            Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws) {
+  if (precision == Precision::kBf16) {
+    DenseBf16(x, ldx, nullptr, w, bias, gelu, y, ldy, nullptr, m, ws);
+    return;
+  }
   CheckDims(ldx, w.in, ldy, m, w.out, w.in, true);
-  const bool bf16 = precision == Precision::kBf16;
-  LODGE_CHECK(!bf16 || w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
-  const bool packed = bf16 && w.packed != nullptr && ws.backend() == GemmBackend::kOneDnn;
-  if (packed) {
-    LODGE_CHECK(
-        w.packed->in() == w.in && w.packed_tile0 >= 0 &&
-            (w.packed_tile0 * kTileCols + w.out == w.packed->out() || w.out % kTileCols == 0) &&
-            w.packed_tile0 * kTileCols + w.out <= w.packed->out(),
-        "Dense: packed weight (%ld, %ld) from tile %ld does not hold (%ld, %ld)",
-        static_cast<long>(w.packed->out()), static_cast<long>(w.packed->in()),
-        static_cast<long>(w.packed_tile0), static_cast<long>(w.out), static_cast<long>(w.in));
+  RunJob(TileJob{x, ldx, w.f32, w.in, true, false, y, ldy, m, w.out, w.in, false, bias, gelu,
+                 nullptr, 0},
+         ws, -1);
+}
+
+void DenseBf16(const float* x, int64_t ldx, const Bf16* xb, const DenseWeight& w, const float* bias,
+               bool gelu, float* y, int64_t ldy, Bf16* yb, int64_t m, GemmWorkspace& ws) {
+  LODGE_CHECK((x == nullptr) != (xb == nullptr) && (y == nullptr) != (yb == nullptr),
+              "DenseBf16: one input (x or xb) and one output (y or yb)");
+  CheckDims(x != nullptr ? ldx : w.in, w.in, y != nullptr ? ldy : w.out, m, w.out, w.in, true);
+  LODGE_CHECK(w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
+  const bool packed = w.packed != nullptr && ws.backend() == GemmBackend::kOneDnn;
+  if (packed) CheckPacked(w);
+  GemmWorkspace::Impl& impl = ws.impl();
+  Bf16* x_scratch =
+      xb != nullptr ? nullptr : static_cast<Bf16*>(impl.bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
+  if (packed && m > 0 && w.in > 0 &&
+      DensePackedRows(x, ldx, xb, w, bias, gelu, y, ldy, yb, m, x_scratch, ws)) {
+    return;
   }
-  const void* a = x;
-  int64_t lda = ldx;
-  const void* b = w.f32;
-  if (bf16) {
-    Bf16* xb = static_cast<Bf16*>(ws.impl().bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
-    if (packed && m > 0 && w.in > 0 && DensePackedRows(x, ldx, w, bias, gelu, y, ldy, m, xb, ws)) {
-      return;
-    }
-    const int64_t in = w.in;
+  // Column tiles: x rounded to bf16 first (unless given so), the fp32 result rounded after
+  // (ConvertToBf16) when the output is bf16.
+  const int64_t in = w.in, out = w.out;
+  if (xb == nullptr) {
     ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
-      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, xb + r * in);
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, x_scratch + r * in);
     });
-    a = xb;
-    lda = w.in;
-    b = w.bf16;
+    xb = x_scratch;
   }
-  RunJob(TileJob{a, lda, b, w.in, true, bf16, y, ldy, m, w.out, w.in, false, bias, gelu,
+  float* c = y;
+  int64_t ldc = ldy;
+  if (yb != nullptr) {
+    c = static_cast<float*>(impl.f32_y.Get(sizeof(float) * m * out + 64));
+    ldc = out;
+  }
+  RunJob(TileJob{xb, in, w.bf16, in, true, true, c, ldc, m, out, in, false, bias, gelu,
                  packed ? w.packed : nullptr, w.packed_tile0},
          ws, -1);
+  if (yb != nullptr) {
+    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(c + r * out, out, yb + r * out);
+    });
+  }
 }
 
 void PackedBf16Weight::Free::operator()(void* p) const { std::free(p); }

@@ -179,6 +179,14 @@ void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float*
 void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias, bool gelu,
            Precision precision, float* y, int64_t ldy, int64_t m, GemmWorkspace& ws);
 
+// Dense in bf16 precision with bf16 activations on either side: the input is x (fp32, rounded
+// here) or xb (already bf16, (m, w.in) dense), the output y (fp32, ldy) or yb (bf16, (m, w.out)
+// dense), exactly one of each. yb holds the fp32 results rounded to nearest even as
+// ConvertToBf16 does, except that a result below 2^-126 in magnitude may become zero (the
+// library's rounding on the packed path). Dense(kBf16) is DenseBf16(x, .., y, ..).
+void DenseBf16(const float* x, int64_t ldx, const Bf16* xb, const DenseWeight& w, const float* bias,
+               bool gelu, float* y, int64_t ldy, Bf16* yb, int64_t m, GemmWorkspace& ws);
+
 }  // namespace lodge::nn::ops
 
 #endif  // LODGE_COMMON_NN_OPS_GEMM_H_

@@ -102,8 +102,9 @@ LODGE_SIMD_END
 
 using RowsFn = void (*)(float*, int64_t, int64_t, int64_t, bool);
 using ConvertFn = void (*)(const float*, int64_t, Bf16*);
-using ConvertScaledFn = void (*)(const float*, int64_t, float, Bf16*);
-using ExpRowsFn = void (*)(float*, int64_t, int64_t, int64_t, Bf16*, int64_t, float*, bool);
+using ConvertScaledFn = void (*)(const float*, int64_t, int64_t, int64_t, const float*, Bf16*,
+                                 int64_t);
+using ExpRowsFn = void (*)(float*, int64_t, int64_t, int64_t, float, Bf16*, int64_t, float*, bool);
 
 struct Kernels {
   RowsFn rows;
@@ -113,7 +114,7 @@ struct Kernels {
 };
 
 #define LODGE_SOFTMAX_KERNELS(ns) \
-  Kernels { ns::SoftmaxRows, ns::ConvertToBf16, ns::ConvertScaledToBf16, ns::ExpRowsToBf16 }
+  Kernels { ns::SoftmaxRows, ns::ConvertToBf16, ns::ConvertScaledRowsToBf16, ns::ExpRowsToBf16 }
 
 Kernels At(SimdLevel level) {
   if (level == SimdLevel::kAvx512Bf16) return LODGE_SOFTMAX_KERNELS(avx512_bf16);
@@ -155,15 +156,17 @@ void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int
   At(level).rows(x, ld, rows, cols, Padded(padding, ld, cols, nullptr, 0));
 }
 
-void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
-                   float* inv_sum, RowPadding padding) {
-  Active().exp_rows(x, ld, rows, cols, out, ldo, inv_sum, Padded(padding, ld, cols, out, ldo));
+void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, float scale, Bf16* out,
+                   int64_t ldo, float* inv_sum, RowPadding padding) {
+  Active().exp_rows(x, ld, rows, cols, scale, out, ldo, inv_sum,
+                    Padded(padding, ld, cols, out, ldo));
 }
 
 void ExpRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
-                          Bf16* out, int64_t ldo, float* inv_sum, RowPadding padding) {
+                          float scale, Bf16* out, int64_t ldo, float* inv_sum, RowPadding padding) {
   CheckLevel(level);
-  At(level).exp_rows(x, ld, rows, cols, out, ldo, inv_sum, Padded(padding, ld, cols, out, ldo));
+  At(level).exp_rows(x, ld, rows, cols, scale, out, ldo, inv_sum,
+                     Padded(padding, ld, cols, out, ldo));
 }
 
 void ConvertToBf16(const float* x, int64_t n, Bf16* out) { Active().convert(x, n, out); }
@@ -174,13 +177,18 @@ void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out)
 }
 
 void ConvertScaledToBf16(const float* x, int64_t n, float scale, Bf16* out) {
-  Active().convert_scaled(x, n, scale, out);
+  Active().convert_scaled(x, n, 1, n, &scale, out, n);
 }
 
 void ConvertScaledToBf16AtLevel(SimdLevel level, const float* x, int64_t n, float scale,
                                 Bf16* out) {
   CheckLevel(level);
-  At(level).convert_scaled(x, n, scale, out);
+  At(level).convert_scaled(x, n, 1, n, &scale, out, n);
+}
+
+void ConvertScaledRowsToBf16(const float* x, int64_t ldx, int64_t rows, int64_t cols,
+                             const float* scale, Bf16* out, int64_t ldo) {
+  Active().convert_scaled(x, ldx, rows, cols, scale, out, ldo);
 }
 
 }  // namespace lodge::nn::ops

@@ -55,25 +55,29 @@ enum class RowPadding { kNone, kScratch };
 void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols,
                  RowPadding padding = RowPadding::kNone);
 // The unnormalised form for attention in bf16 precision (ops/attention.h): row r's exponentials
-// exp(x_j - max) rounded to bf16 into out + r * ldo, and inv_sum[r] = 1 / their sum (the fp32
-// exponentials, SoftmaxRows' lane tree), so that P V = (out V) * inv_sum row by row. x is read
-// only (but for the pad columns of kScratch): two passes over the scores (max, then exp and
-// sum), no fp32 store of the exponentials and no normalising pass.
-void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
-                   float* inv_sum, RowPadding padding = RowPadding::kNone);
+// exp((x_j - max) * scale) (scale > 0: the softmax of scale * x; attention's 1 / sqrt(dh))
+// rounded to bf16 into out + r * ldo, and inv_sum[r] = 1 / their sum (the fp32 exponentials,
+// SoftmaxRows' lane tree), so that P V = (out V) * inv_sum row by row. x is read only (but for
+// the pad columns of kScratch): two passes over the scores (max, then exp and sum), no fp32
+// store of the exponentials and no normalising pass.
+void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, float scale, Bf16* out,
+                   int64_t ldo, float* inv_sum, RowPadding padding = RowPadding::kNone);
 
 // The copy compiled for `level` (for the tests of bit-identity between levels); level must not
 // exceed the CPU's (ActiveSimdLevel()).
 void SoftmaxRowsAtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
                         RowPadding padding = RowPadding::kNone);
 void ExpRowsToBf16AtLevel(SimdLevel level, float* x, int64_t ld, int64_t rows, int64_t cols,
-                          Bf16* out, int64_t ldo, float* inv_sum,
+                          float scale, Bf16* out, int64_t ldo, float* inv_sum,
                           RowPadding padding = RowPadding::kNone);
 void ConvertToBf16AtLevel(SimdLevel level, const float* x, int64_t n, Bf16* out);
 
-// out[i] = bf16(x[i] * scale): the float product, then ConvertToBf16's rounding (attention's
-// scaled Q in one pass).
+// out[i] = bf16(x[i] * scale): the float product, then ConvertToBf16's rounding.
 void ConvertScaledToBf16(const float* x, int64_t n, float scale, Bf16* out);
+// Row r (of `rows`, cols each): out[r * ldo + j] = bf16(x[r * ldx + j] * scale[r]), the same
+// rounding (attention's normalisation, ops/attention.h).
+void ConvertScaledRowsToBf16(const float* x, int64_t ldx, int64_t rows, int64_t cols,
+                             const float* scale, Bf16* out, int64_t ldo);
 void ConvertScaledToBf16AtLevel(SimdLevel level, const float* x, int64_t n, float scale, Bf16* out);
 
 }  // namespace lodge::nn::ops

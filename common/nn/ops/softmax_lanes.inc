@@ -46,6 +46,16 @@ inline __attribute__((always_inline)) void StoreBf16Integer(Bf16* p, Vf x) {
   std::memcpy(p, &h, sizeof h);
 }
 
+// StoreBf16 for lanes that are zero or normal floats (no subnormal to route around).
+inline __attribute__((always_inline)) void StoreBf16NormalOrZero(Bf16* p, Vf x) {
+#if LODGE_SIMD_AVX512_BF16
+  const __m256bh h = _mm512_cvtneps_pbh((__m512)x);
+  std::memcpy(p, &h, sizeof h);
+#else
+  StoreBf16Integer(p, x);
+#endif
+}
+
 inline __attribute__((always_inline)) void StoreBf16(Bf16* p, Vf x) {
 #if LODGE_SIMD_AVX512_BF16
   const __m512i u = (__m512i)x;
@@ -68,10 +78,15 @@ void ConvertToBf16(const float* x, int64_t n, Bf16* out) {
   for (; i < n; ++i) out[i] = RoundBf16(x[i]);
 }
 
-void ConvertScaledToBf16(const float* x, int64_t n, float scale, Bf16* out) {
-  int64_t i = 0;
-  for (; i + kWidth <= n; i += kWidth) StoreBf16(out + i, Load(x + i) * scale);
-  for (; i < n; ++i) out[i] = RoundBf16(x[i] * scale);
+// Row r of x (stride ldx) times scale[r] into row r of out (stride ldo).
+void ConvertScaledRowsToBf16(const float* x, int64_t ldx, int64_t rows, int64_t n,
+                             const float* scale, Bf16* out, int64_t ldo) {
+  for (int64_t r = 0; r < rows; ++r, x += ldx, out += ldo) {
+    const float sr = scale[r];
+    int64_t i = 0;
+    for (; i + kWidth <= n; i += kWidth) StoreBf16(out + i, Load(x + i) * sr);
+    for (; i < n; ++i) out[i] = RoundBf16(x[i] * sr);
+  }
 }
 
 // Every lane rounded to the nearest integer, ties to even (|t| < 2^22).
@@ -214,10 +229,10 @@ void SoftmaxRows(float* x, int64_t ld, int64_t rows, int64_t cols, bool padded) 
   for (int64_t r = 0; r < rows; ++r) SoftmaxRow(x + r * ld, cols, padded);
 }
 
-// One row of n floats: out = bf16(exp(x - max)), returns 1 / (sum of the fp32 exponentials, in
-// SoftmaxRow's lane tree). x is read only, except its pad columns when `padded` (-inf, as in
-// SoftmaxRow; out's pad columns end as 0).
-float ExpRowToBf16(float* x, int64_t n, Bf16* out, bool padded) {
+// One row of n floats: out = bf16(exp((x - max) * scale)), returns 1 / (sum of the fp32
+// exponentials, in SoftmaxRow's lane tree). x is read only, except its pad columns when
+// `padded` (-inf, as in SoftmaxRow; out's pad columns end as 0).
+float ExpRowToBf16(float* x, int64_t n, float scale, Bf16* out, bool padded) {
   if (padded) {
     const int64_t whole = (n + kLanes - 1) / kLanes * kLanes;
     for (int64_t i = n; i < whole; ++i) x[i] = -INFINITY;
@@ -237,8 +252,8 @@ float ExpRowToBf16(float* x, int64_t n, Bf16* out, bool padded) {
 #pragma GCC unroll 4
   for (int64_t i = 0; i < body; i += kLanes) {
     for (int j = 0; j < kVectors; ++j) {
-      const Vf e = ExpForBf16(Load(x + i + j * kWidth) - mx);
-      StoreBf16(out + i + j * kWidth, e);
+      const Vf e = ExpForBf16((Load(x + i + j * kWidth) - mx) * scale);
+      StoreBf16NormalOrZero(out + i + j * kWidth, e);  // ExpForBf16: 0 or normal
       acc.v[j] += e;
     }
   }
@@ -246,7 +261,7 @@ float ExpRowToBf16(float* x, int64_t n, Bf16* out, bool padded) {
     float tail[kLanes];
     for (int l = 0; l < kLanes; ++l) tail[l] = body + l < n ? x[body + l] : -INFINITY;
     for (int j = 0; j < kVectors; ++j) {
-      const Vf e = ExpForBf16(Load(tail + j * kWidth) - mx);
+      const Vf e = ExpForBf16((Load(tail + j * kWidth) - mx) * scale);
       Store(tail + j * kWidth, e);
       acc.v[j] += e;
     }
@@ -258,10 +273,11 @@ float ExpRowToBf16(float* x, int64_t n, Bf16* out, bool padded) {
   return 1.0f / SumOfLanes(acc.v[0]);
 }
 
-void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, Bf16* out, int64_t ldo,
-                   float* inv_sum, bool padded) {
-  for (int64_t r = 0; r < rows; ++r)
-    inv_sum[r] = ExpRowToBf16(x + r * ld, cols, out + r * ldo, padded);
+void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, float scale, Bf16* out,
+                   int64_t ldo, float* inv_sum, bool padded) {
+  for (int64_t r = 0; r < rows; ++r) {
+    inv_sum[r] = ExpRowToBf16(x + r * ld, cols, scale, out + r * ldo, padded);
+  }
 }
 
 #undef LODGE_SIMD_AVX512_BF16
