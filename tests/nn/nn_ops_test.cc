@@ -3,6 +3,7 @@
 // activations, the timestep embedding and rotary against their formulas in double.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -697,6 +698,48 @@ TEST(Gemm, DenseBf16TakesAndGivesBf16Activations) {
     ops::ConvertToBf16(y.data(), m * n, ref.data());
     ops::DenseBf16(x.data(), k, nullptr, w, bias.data(), true, nullptr, 0, yb.data(), m, ws);
     EXPECT_EQ(yb, ref) << "packed " << use_packed;
+  }
+}
+
+// DenseBf16Rows (ops/gemm.h): two products and a prologue that makes their inputs row by row
+// (here: x2 = 2 x + 1, x3 = -x) give the bits of the prologue over all rows, then each
+// DenseBf16; the prologue sees every row once, in blocks of whole rows; on the packed path and
+// on column tiles.
+TEST(Gemm, DenseBf16RowsRunsThePrologueAndEveryProduct) {
+  const int m = 200, n = 3 * 128, k = 96;
+  const MatrixRM x = RandomMatrix(m, k, 91), wt = RandomMatrix(n, k, 92),
+                 bias = RandomMatrix(1, n, 93);
+  std::vector<ops::Bf16> wb(static_cast<size_t>(n) * k);
+  ops::ConvertToBf16(wt.data(), n * k, wb.data());
+  const ops::PackedBf16Weight packed = ops::PackedBf16Weight::Pack(wb.data(), n, k);
+  for (const bool use_packed : {false, true}) {
+    if (use_packed && packed.empty()) continue;
+    const ops::DenseWeight w{wt.data(), wb.data(), n, k, use_packed ? &packed : nullptr, 0};
+    ops::GemmWorkspace ws(3);
+    MatrixRM x2(m, k), x3(m, k), ref2 = MatrixRM(m, k), ref3 = MatrixRM(m, k);
+    ref2 = (x * 2.0f).array() + 1.0f;
+    ref3 = -x;
+    std::vector<std::atomic<int>> seen(m);
+    auto prologue = [&](int64_t r0, int64_t r1) {
+      for (int64_t r = r0; r < r1; ++r) {
+        x2.row(r) = (x.row(r) * 2.0f).array() + 1.0f;
+        x3.row(r) = -x.row(r);
+        seen[r].fetch_add(1);
+      }
+    };
+    MatrixRM y(m, n), want_y(m, n);
+    std::vector<ops::Bf16> yb(static_cast<size_t>(m) * n), want_yb(yb.size());
+    const ops::DenseJob jobs[] = {
+        {x2.data(), k, nullptr, w, bias.data(), false, y.data(), n, nullptr},
+        {x3.data(), k, nullptr, w, nullptr, true, nullptr, 0, yb.data()}};
+    ops::DenseBf16Rows(jobs, 2, m, ops::MakeRowPrologue(prologue), ws);
+    for (int r = 0; r < m; ++r) EXPECT_EQ(seen[r].load(), 1) << "row " << r;
+    EXPECT_EQ(x2, ref2);
+    ops::DenseBf16(ref2.data(), k, nullptr, w, bias.data(), false, want_y.data(), n, nullptr, m,
+                   ws);
+    ops::DenseBf16(ref3.data(), k, nullptr, w, nullptr, true, nullptr, 0, want_yb.data(), m, ws);
+    EXPECT_EQ(y, want_y) << "packed " << use_packed;
+    EXPECT_EQ(yb, want_yb) << "packed " << use_packed;
   }
 }
 

@@ -49,21 +49,24 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   inv_sum.assign(static_cast<size_t>(gemm.threads()) * n, 0.0f);
 }
 
-void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
-                   const ConstMatrixRef& xn, LayerBuffers& buf) {
+void SelfAttention(const AttentionWeights& w, const LayerNorm& norm, const RotaryTable& rotary,
+                   int num_heads, const ConstMatrixRef& h, LayerBuffers& buf) {
   const int d = w.out_proj.out;
-  const int rows = static_cast<int>(xn.rows());
-  const float* x = xn.data();
-  const int64_t xs = xn.outerStride(), rs = buf.rot.outerStride();
+  const int rows = static_cast<int>(h.rows());
+  const int64_t hs = h.outerStride(), xs = buf.xn.outerStride(), rs = buf.rot.outerStride();
+  const float* hd = h.data();
+  float* x = buf.xn.data();
   float* rot = buf.rot.data();
-  buf.gemm.pool().ForRowBlocks(rows, kRowBlock, [&](int64_t r0, int64_t r1, int) {
+  auto norm_rotate = [&](int64_t r0, int64_t r1) {
+    norm.ApplyRows(hd + r0 * hs, hs, r1 - r0, x + r0 * xs, xs);
     rotary.Apply(x + r0 * xs, xs, static_cast<int>(r1 - r0), static_cast<int>(r0), rot + r0 * rs,
                  rs);
-  });
+  };
   if (w.out_proj.precision() == ops::Precision::kBf16) {  // bf16 activations between the GEMMs
     ops::Bf16* qk = buf.qk_bf16.data();
-    w.qk().ApplyBf16(rot, rs, nullptr, nullptr, 0, qk, rows, buf.gemm);
-    w.v().ApplyBf16(x, xs, nullptr, nullptr, 0, buf.v_bf16.data(), rows, buf.gemm);
+    const ops::DenseJob jobs[] = {w.qk().Bf16Job(rot, rs, nullptr, nullptr, 0, qk),
+                                  w.v().Bf16Job(x, xs, nullptr, nullptr, 0, buf.v_bf16.data())};
+    ops::DenseBf16Rows(jobs, 2, rows, ops::MakeRowPrologue(norm_rotate), buf.gemm);
     ops::MultiHeadAttentionBf16(qk, 2 * d, qk + d, 2 * d, buf.v_bf16.data(), d, rows, rows, d,
                                 num_heads, buf.self_scores.leftCols(rows), buf.p_bf16.data(),
                                 buf.inv_sum.data(), buf.attn, buf.attn_bf16.data(), buf.gemm);
@@ -71,8 +74,10 @@ void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num
                          nullptr, rows, buf.gemm);
     return;
   }
+  buf.gemm.pool().ForRowBlocks(rows, kRowBlock,
+                               [&](int64_t r0, int64_t r1, int) { norm_rotate(r0, r1); });
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
-  w.v().Apply(xn, buf.v, buf.gemm);
+  w.v().Apply(buf.xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v, buf.v.topRows(0),
                           buf.v.topRows(0), num_heads, buf.self_scores.leftCols(rows), buf.attn,
                           buf.gemm);

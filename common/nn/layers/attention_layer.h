@@ -58,10 +58,12 @@ struct LayerBuffers {
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
 };
 
-// One self-attention sublayer body: out = out_proj(MHA(rot(xn), rot(xn), xn)); rot(xn) is left
-// in buf.rot (the golden "self_attn.query_rotated"), the result in buf.sub.
-void SelfAttention(const AttentionWeights& w, const RotaryTable& rotary, int num_heads,
-                   const ConstMatrixRef& xn, LayerBuffers& buf);
+// One self-attention sublayer body on the pre-norm input h: xn = norm(h) (left in buf.xn),
+// out = out_proj(MHA(rot(xn), rot(xn), xn)); rot(xn) is left in buf.rot (the golden
+// "self_attn.query_rotated"), the result in buf.sub. In bf16 precision the LayerNorm and rotary
+// of each 64-row block run in the task that then projects its rows (ops::DenseBf16Rows).
+void SelfAttention(const AttentionWeights& w, const LayerNorm& norm, const RotaryTable& rotary,
+                   int num_heads, const ConstMatrixRef& h, LayerBuffers& buf);
 
 }  // namespace lodge::nn
 

@@ -17,8 +17,7 @@ StatusOr<EncoderLayer> EncoderLayer::Load(const bundle::Bundle& bundle, const st
 }
 
 void EncoderLayer::Forward(MatrixRef x, const RotaryTable& rotary, LayerBuffers& buf) const {
-  norm1.Apply(x, buf.xn, buf.gemm);
-  SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
+  SelfAttention(self_attn, norm1, rotary, num_heads, x, buf);
   x += buf.sub;
   norm2.Apply(x, buf.xn, buf.gemm);
   linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM

@@ -50,8 +50,7 @@ void FilmDecoderLayer::FilmVectors(const ConstMatrixRef& film_in, MatrixRef out,
 
 void FilmDecoderLayer::SelfAttentionPart(MatrixRef h, const RotaryTable& rotary,
                                          LayerBuffers& buf) const {
-  norm1.Apply(h, buf.xn, buf.gemm);
-  SelfAttention(self_attn, rotary, num_heads, buf.xn, buf);
+  SelfAttention(self_attn, norm1, rotary, num_heads, h, buf);
 }
 
 namespace {
@@ -85,46 +84,62 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const float* film_vector
                                            const CrossMemory& mem, const RotaryTable& rotary,
                                            LayerBuffers& buf) const {
   const int d2 = film[0].out;  // 2D: [scale | shift] of one FiLM block
+  const int64_t lc = mem.music_keys->rows(), tail = mem.tail->rows();
+  if (cross_attn.out_proj.precision() == ops::Precision::kBf16) {
+    CrossAndFeedForwardBf16(h, film_vectors, mem, rotary, buf);
+    return;
+  }
   // FiLM 1, then the cross-attention input q = rot(LN2 h).
   FilmThen(film_vectors, &norm2, &rotary, h, buf);
   // Cross-attention: memory K/V = [cached music rows; tail rows].
+  cross_attn.q().Apply(buf.rot, buf.q, buf.gemm);
+  cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
+  cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
+  ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
+                          num_heads, buf.cross_scores.leftCols(lc + tail), buf.attn, buf.gemm);
+  cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
+  FilmThen(film_vectors + d2, &norm3, nullptr, h, buf);
+  // Feed-forward.
+  linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);  // GELU fused into the GEMM
+  linear2.Apply(buf.ff, buf.sub, buf.gemm);
+  FilmThen(film_vectors + 2 * d2, nullptr, nullptr, h, buf);
+}
+
+void FilmDecoderLayer::CrossAndFeedForwardBf16(MatrixRef h, const float* film_vectors,
+                                               const CrossMemory& mem, const RotaryTable& rotary,
+                                               LayerBuffers& buf) const {
+  const int d2 = film[0].out;
   const int64_t rows = h.rows(), d = h.cols();
   const int64_t lc = mem.music_keys->rows(), tail = mem.tail->rows();
-  const bool bf16 = cross_attn.out_proj.precision() == ops::Precision::kBf16;
-  if (bf16) {  // bf16 activations between the GEMMs (ops/gemm.h DenseBf16)
-    LODGE_CHECK(mem.keys_bf16 != nullptr && mem.values_bf16 != nullptr,
-                "bf16 cross-attention without the bf16 memory");
-    cross_attn.q().ApplyBf16(buf.rot.data(), buf.rot.outerStride(), nullptr, nullptr, 0,
-                             buf.q_bf16.data(), rows, buf.gemm);
-    cross_attn.k().ApplyBf16(mem.tail_rotated->data(), d, nullptr, nullptr, 0,
-                             mem.keys_bf16 + lc * d, tail, buf.gemm);
-    cross_attn.v().ApplyBf16(mem.tail->data(), d, nullptr, nullptr, 0, mem.values_bf16 + lc * d,
-                             tail, buf.gemm);
-    ops::MultiHeadAttentionBf16(buf.q_bf16.data(), d, mem.keys_bf16, d, mem.values_bf16, d, rows,
-                                lc + tail, d, num_heads, buf.cross_scores.leftCols(lc + tail),
-                                buf.p_bf16.data(), buf.inv_sum.data(), buf.attn,
-                                buf.attn_bf16.data(), buf.gemm);
-    cross_attn.out_proj.ApplyBf16(nullptr, 0, buf.attn_bf16.data(), buf.sub.data(),
-                                  buf.sub.outerStride(), nullptr, rows, buf.gemm);
-  } else {
-    cross_attn.q().Apply(buf.rot, buf.q, buf.gemm);
-    cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
-    cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
-    ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
-                            num_heads, buf.cross_scores.leftCols(lc + tail), buf.attn, buf.gemm);
-    cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
-  }
-  FilmThen(film_vectors + d2, &norm3, nullptr, h, buf);
-  // Feed-forward (GELU fused into the first GEMM).
-  if (bf16) {
-    linear1.ApplyBf16(buf.xn.data(), buf.xn.outerStride(), nullptr, nullptr, 0, buf.ff_bf16.data(),
-                      rows, buf.gemm, /*gelu=*/true);
-    linear2.ApplyBf16(nullptr, 0, buf.ff_bf16.data(), buf.sub.data(), buf.sub.outerStride(),
-                      nullptr, rows, buf.gemm);
-  } else {
-    linear1.Apply(buf.xn, buf.ff, buf.gemm, /*gelu=*/true);
-    linear2.Apply(buf.ff, buf.sub, buf.gemm);
-  }
+  LODGE_CHECK(mem.keys_bf16 != nullptr && mem.values_bf16 != nullptr,
+              "bf16 cross-attention without the bf16 memory");
+  // FiLM 1 and q = rot(LN2 h), in the tasks of the Q projection (ops::DenseBf16Rows).
+  auto film1 = [&](int64_t r0, int64_t r1) {
+    FilmRowsThen(film_vectors, &norm2, &rotary, r0, r1, h, buf);
+  };
+  const ops::DenseJob q = cross_attn.q().Bf16Job(buf.rot.data(), buf.rot.outerStride(), nullptr,
+                                                 nullptr, 0, buf.q_bf16.data());
+  ops::DenseBf16Rows(&q, 1, rows, ops::MakeRowPrologue(film1), buf.gemm);
+  // The tail rows of the memory's K/V (the music rows are cached per window).
+  cross_attn.k().ApplyBf16(mem.tail_rotated->data(), d, nullptr, nullptr, 0, mem.keys_bf16 + lc * d,
+                           tail, buf.gemm);
+  cross_attn.v().ApplyBf16(mem.tail->data(), d, nullptr, nullptr, 0, mem.values_bf16 + lc * d, tail,
+                           buf.gemm);
+  ops::MultiHeadAttentionBf16(buf.q_bf16.data(), d, mem.keys_bf16, d, mem.values_bf16, d, rows,
+                              lc + tail, d, num_heads, buf.cross_scores.leftCols(lc + tail),
+                              buf.p_bf16.data(), buf.inv_sum.data(), buf.attn, buf.attn_bf16.data(),
+                              buf.gemm);
+  cross_attn.out_proj.ApplyBf16(nullptr, 0, buf.attn_bf16.data(), buf.sub.data(),
+                                buf.sub.outerStride(), nullptr, rows, buf.gemm);
+  // FiLM 2 and LN3 h in the tasks of the first feed-forward GEMM (GELU fused into it).
+  auto film2 = [&](int64_t r0, int64_t r1) {
+    FilmRowsThen(film_vectors + d2, &norm3, nullptr, r0, r1, h, buf);
+  };
+  const ops::DenseJob ff1 = linear1.Bf16Job(buf.xn.data(), buf.xn.outerStride(), nullptr, nullptr,
+                                            0, buf.ff_bf16.data(), /*gelu=*/true);
+  ops::DenseBf16Rows(&ff1, 1, rows, ops::MakeRowPrologue(film2), buf.gemm);
+  linear2.ApplyBf16(nullptr, 0, buf.ff_bf16.data(), buf.sub.data(), buf.sub.outerStride(), nullptr,
+                    rows, buf.gemm);
   FilmThen(film_vectors + 2 * d2, nullptr, nullptr, h, buf);
 }
 

@@ -71,6 +71,12 @@ struct FilmDecoderLayer {
   void SelfAttentionPart(MatrixRef h, const RotaryTable& rotary, LayerBuffers& buf) const;
   void CrossAndFeedForward(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
                            const RotaryTable& rotary, LayerBuffers& buf) const;
+
+ private:
+  // CrossAndFeedForward in bf16 precision: bf16 activations between the GEMMs, each FiLM
+  // residual and LayerNorm run in the tasks of the projection that reads them.
+  void CrossAndFeedForwardBf16(MatrixRef h, const float* film_vectors, const CrossMemory& mem,
+                               const RotaryTable& rotary, LayerBuffers& buf) const;
 };
 
 template <typename ObserveFn>

@@ -42,6 +42,13 @@ ops::DenseWeight Linear::Weight() const {
       packed_tile0};
 }
 
+ops::DenseJob Linear::Bf16Job(const float* x, int64_t ldx, const ops::Bf16* xb, float* y,
+                              int64_t ldy, ops::Bf16* yb, bool gelu) const {
+  LODGE_CHECK(weight_bf16 != nullptr, "Linear(%d->%d): bf16 activations without bf16 weights", in,
+              out);
+  return ops::DenseJob{x, ldx, xb, Weight(), bias, gelu, y, ldy, yb};
+}
+
 void Linear::ApplyBf16(const float* x, int64_t ldx, const ops::Bf16* xb, float* y, int64_t ldy,
                        ops::Bf16* yb, int64_t rows, ops::GemmWorkspace& ws, bool gelu) const {
   LODGE_CHECK(weight_bf16 != nullptr, "Linear(%d->%d): bf16 activations without bf16 weights", in,

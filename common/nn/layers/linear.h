@@ -67,6 +67,9 @@ struct Linear {
   void ApplyBf16(const float* x, int64_t ldx, const ops::Bf16* xb, float* y, int64_t ldy,
                  ops::Bf16* yb, int64_t rows, ops::GemmWorkspace& ws, bool gelu = false) const;
   ops::DenseWeight Weight() const;
+  // The same as one product of ops::DenseBf16Rows.
+  ops::DenseJob Bf16Job(const float* x, int64_t ldx, const ops::Bf16* xb, float* y, int64_t ldy,
+                        ops::Bf16* yb, bool gelu = false) const;
 };
 
 struct LayerNorm {

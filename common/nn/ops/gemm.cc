@@ -370,6 +370,9 @@ constexpr int64_t kConvertRowBlock = 32;
 // GFLOP/s, 32 rows 428-442, 128-column tiles with their copy into y 435-455.
 constexpr int64_t kPackedRowBlock = 64;
 
+// Rows per pool task of a DenseBf16Rows prologue that runs on its own (column tiles).
+constexpr int64_t kPrologueRowBlock = 16;
+
 int64_t NumTiles(int64_t n) { return (n + kTileCols - 1) / kTileCols; }
 
 // Products with fewer rows (the cross-attention tail's K/V: 2-3 rows) run their tiles on the
@@ -560,48 +563,82 @@ void GemmABInSlot(const Bf16* a, int64_t lda, const Bf16* b, int64_t ldb, float*
 
 namespace {
 
-// bf16 Dense on packed weights, whole-width (one library call per kPackedRowBlock rows, dst
-// straight into y or yb), each block's rows of x rounded to bf16 by the task that multiplies
-// them (or read from xb as they are). The blocks depend only on m. false (nothing done) where
-// the packed tiles are not the whole weight's kernel layout (OneDnnEntry::tiles_concatenate) or
-// y is not dense: Dense then runs column tiles.
-bool DensePackedRows(const float* x, int64_t ldx, const Bf16* xb, const DenseWeight& w,
-                     const float* bias, bool gelu, float* y, int64_t ldy, Bf16* yb, int64_t m,
-                     Bf16* x_scratch, GemmWorkspace& ws) {
-  if ((yb == nullptr && ldy != w.out) || w.out % kTileCols != 0 || w.out == kTileCols) {
-    return false;
-  }
-  GemmWorkspace::Impl& impl = ws.impl();
-  const int64_t block = std::min(m, kPackedRowBlock);
-  const int64_t last = m - (m - 1) / block * block;  // rows of the last block
-  auto key = [&](int64_t rows) {
-    TileKey k{rows, w.out, w.in, w.in, w.in, w.out, true, true, false, bias != nullptr, gelu, true};
-    k.dst_bf16 = yb != nullptr;
-    return k;
-  };
-  OneDnnEntry& full = impl.Entry(key(block));
-  OneDnnEntry& tail = last == block ? full : impl.Entry(key(last));
-  const int64_t tiles = w.out / kTileCols;
-  const auto* first = static_cast<const uint8_t*>(w.packed->tile(w.packed_tile0));
-  const auto* end = static_cast<const uint8_t*>(w.packed->tile(w.packed_tile0 + tiles - 1));
-  if (!full.tiles_concatenate || !tail.tiles_concatenate ||
-      end - first != static_cast<std::ptrdiff_t>((tiles - 1) * full.tile_bytes)) {
-    return false;
-  }
-  const int64_t blocks = (m + block - 1) / block;
-  const int64_t in = w.in;
-  impl.library_calls.fetch_add(blocks, std::memory_order_relaxed);
-  ws.pool().Run(static_cast<int>(blocks), [&](int b, int slot) {
-    const int64_t r0 = b * block;
-    const int64_t r1 = std::min(m, r0 + block);
-    const Bf16* a = xb != nullptr ? xb + r0 * in : x_scratch + r0 * in;
-    if (xb == nullptr) {
-      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, x_scratch + r * in);
+// A bf16 Dense on packed weights, whole-width: one library call per kPackedRowBlock rows, dst
+// straight into y or yb, each block's rows of x rounded to bf16 by the task that multiplies
+// them (or read from xb as they are). The blocks depend only on m. Plan fails where the packed
+// tiles are not the whole weight's kernel layout (OneDnnEntry::tiles_concatenate) or y is not
+// dense: DenseBf16 then runs column tiles.
+struct PackedRows {
+  OneDnnEntry* full = nullptr;  // the primitive of a whole block
+  OneDnnEntry* tail = nullptr;  // ... and of the last one (== full when m is whole blocks)
+  const void* weight = nullptr;
+  int64_t block = 0;
+
+  bool Plan(const DenseJob& j, int64_t m, GemmWorkspace::Impl& impl) {
+    const DenseWeight& w = j.w;
+    if (w.packed == nullptr || impl.backend != GemmBackend::kOneDnn || m <= 0 || w.in <= 0 ||
+        (j.yb == nullptr && j.ldy != w.out) || w.out % kTileCols != 0 || w.out == kTileCols) {
+      return false;
     }
-    void* c = yb != nullptr ? static_cast<void*>(yb + r0 * w.out) : y + r0 * ldy;
-    impl.Execute(r1 - r0 == block ? full : tail, a, first, c, bias, slot);
-  });
-  return true;
+    block = std::min(m, kPackedRowBlock);
+    const int64_t last = m - (m - 1) / block * block;  // rows of the last block
+    auto key = [&](int64_t rows) {
+      TileKey k{rows,   w.out, w.in, w.in, w.in, w.out, true, true, false, j.bias != nullptr,
+                j.gelu, true};
+      k.dst_bf16 = j.yb != nullptr;
+      return k;
+    };
+    full = &impl.Entry(key(block));
+    tail = last == block ? full : &impl.Entry(key(last));
+    const int64_t tiles = w.out / kTileCols;
+    const auto* first = static_cast<const uint8_t*>(w.packed->tile(w.packed_tile0));
+    const auto* end = static_cast<const uint8_t*>(w.packed->tile(w.packed_tile0 + tiles - 1));
+    weight = first;
+    return full->tiles_concatenate && tail->tiles_concatenate &&
+           end - first == static_cast<std::ptrdiff_t>((tiles - 1) * full->tile_bytes);
+  }
+
+  // Rows [r0, r1) (one block); x_scratch: (m, in) for x's rounding.
+  void Run(const DenseJob& j, int64_t r0, int64_t r1, Bf16* x_scratch, GemmWorkspace::Impl& impl,
+           int slot) const {
+    const int64_t in = j.w.in;
+    const Bf16* a = j.xb != nullptr ? j.xb + r0 * in : x_scratch + r0 * in;
+    if (j.xb == nullptr) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(j.x + r * j.ldx, in, x_scratch + r * in);
+    }
+    void* c = j.yb != nullptr ? static_cast<void*>(j.yb + r0 * j.w.out) : j.y + r0 * j.ldy;
+    impl.Execute(r1 - r0 == block ? *full : *tail, a, weight, c, j.bias, slot);
+  }
+};
+
+// DenseBf16's column tiles (x rounded first unless given so, the fp32 result rounded after
+// when the output is bf16).
+void DenseBf16Tiles(const DenseJob& j, int64_t m, Bf16* x_scratch, GemmWorkspace& ws) {
+  GemmWorkspace::Impl& impl = ws.impl();
+  const DenseWeight& w = j.w;
+  const bool packed = w.packed != nullptr && impl.backend == GemmBackend::kOneDnn;
+  const int64_t in = w.in, out = w.out;
+  const Bf16* xb = j.xb;
+  if (xb == nullptr) {
+    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(j.x + r * j.ldx, in, x_scratch + r * in);
+    });
+    xb = x_scratch;
+  }
+  float* c = j.y;
+  int64_t ldc = j.ldy;
+  if (j.yb != nullptr) {
+    c = static_cast<float*>(impl.f32_y.Get(sizeof(float) * m * out + 64));
+    ldc = out;
+  }
+  RunJob(TileJob{xb, in, w.bf16, in, true, true, c, ldc, m, out, in, false, j.bias, j.gelu,
+                 packed ? w.packed : nullptr, w.packed_tile0},
+         ws, -1);
+  if (j.yb != nullptr) {
+    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
+      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(c + r * out, out, j.yb + r * out);
+    });
+  }
 }
 
 void CheckPacked(const DenseWeight& w) {
@@ -630,42 +667,54 @@ void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
 
 void DenseBf16(const float* x, int64_t ldx, const Bf16* xb, const DenseWeight& w, const float* bias,
                bool gelu, float* y, int64_t ldy, Bf16* yb, int64_t m, GemmWorkspace& ws) {
-  LODGE_CHECK((x == nullptr) != (xb == nullptr) && (y == nullptr) != (yb == nullptr),
-              "DenseBf16: one input (x or xb) and one output (y or yb)");
-  CheckDims(x != nullptr ? ldx : w.in, w.in, y != nullptr ? ldy : w.out, m, w.out, w.in, true);
-  LODGE_CHECK(w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
-  const bool packed = w.packed != nullptr && ws.backend() == GemmBackend::kOneDnn;
-  if (packed) CheckPacked(w);
+  const DenseJob job{x, ldx, xb, w, bias, gelu, y, ldy, yb};
+  DenseBf16Rows(&job, 1, m, RowPrologue{}, ws);
+}
+
+void DenseBf16Rows(const DenseJob* jobs, int num_jobs, int64_t m, const RowPrologue& prologue,
+                   GemmWorkspace& ws) {
+  constexpr int kMaxJobs = 4;
+  LODGE_CHECK(num_jobs >= 1 && num_jobs <= kMaxJobs, "DenseBf16Rows: %d products", num_jobs);
   GemmWorkspace::Impl& impl = ws.impl();
-  Bf16* x_scratch =
-      xb != nullptr ? nullptr : static_cast<Bf16*>(impl.bf16_x.Get(sizeof(Bf16) * m * w.in + 64));
-  if (packed && m > 0 && w.in > 0 &&
-      DensePackedRows(x, ldx, xb, w, bias, gelu, y, ldy, yb, m, x_scratch, ws)) {
+  size_t scratch_elems = 0;
+  for (int i = 0; i < num_jobs; ++i) {
+    const DenseJob& j = jobs[i];
+    const DenseWeight& w = j.w;
+    LODGE_CHECK((j.x == nullptr) != (j.xb == nullptr) && (j.y == nullptr) != (j.yb == nullptr),
+                "DenseBf16: one input (x or xb) and one output (y or yb)");
+    CheckDims(j.x != nullptr ? j.ldx : w.in, w.in, j.y != nullptr ? j.ldy : w.out, m, w.out, w.in,
+              true);
+    LODGE_CHECK(w.bf16 != nullptr, "Dense: bf16 precision without bf16 weights");
+    if (w.packed != nullptr && impl.backend == GemmBackend::kOneDnn) CheckPacked(w);
+    if (j.xb == nullptr) scratch_elems += static_cast<size_t>(m * w.in);
+  }
+  // Each x-input product rounds into its own part of one buffer.
+  Bf16* scratch = static_cast<Bf16*>(impl.bf16_x.Get(sizeof(Bf16) * scratch_elems + 64));
+  Bf16* x_scratch[kMaxJobs] = {};
+  PackedRows plan[kMaxJobs];
+  bool rows = true;
+  for (int i = 0; i < num_jobs; ++i) {
+    x_scratch[i] = scratch;
+    if (jobs[i].xb == nullptr) scratch += m * jobs[i].w.in;
+    rows = plan[i].Plan(jobs[i], m, impl) && rows;
+  }
+  if (rows) {  // one pass: each block's prologue, then its rows of every product
+    const int64_t block = plan[0].block;
+    const int64_t blocks = (m + block - 1) / block;
+    impl.library_calls.fetch_add(blocks * num_jobs, std::memory_order_relaxed);
+    ws.pool().Run(static_cast<int>(blocks), [&](int b, int slot) {
+      const int64_t r0 = b * block;
+      const int64_t r1 = std::min(m, r0 + block);
+      if (prologue.fn != nullptr) prologue.fn(prologue.ctx, r0, r1);
+      for (int i = 0; i < num_jobs; ++i) plan[i].Run(jobs[i], r0, r1, x_scratch[i], impl, slot);
+    });
     return;
   }
-  // Column tiles: x rounded to bf16 first (unless given so), the fp32 result rounded after
-  // (ConvertToBf16) when the output is bf16.
-  const int64_t in = w.in, out = w.out;
-  if (xb == nullptr) {
-    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
-      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(x + r * ldx, in, x_scratch + r * in);
-    });
-    xb = x_scratch;
+  if (prologue.fn != nullptr) {
+    ws.pool().ForRowBlocks(m, kPrologueRowBlock,
+                           [&](int64_t r0, int64_t r1, int) { prologue.fn(prologue.ctx, r0, r1); });
   }
-  float* c = y;
-  int64_t ldc = ldy;
-  if (yb != nullptr) {
-    c = static_cast<float*>(impl.f32_y.Get(sizeof(float) * m * out + 64));
-    ldc = out;
-  }
-  RunJob(TileJob{xb, in, w.bf16, in, true, true, c, ldc, m, out, in, false, bias, gelu,
-                 packed ? w.packed : nullptr, w.packed_tile0},
-         ws, -1);
-  if (yb != nullptr) {
-    ws.pool().ForRowBlocks(m, kConvertRowBlock, [&](int64_t r0, int64_t r1, int) {
-      for (int64_t r = r0; r < r1; ++r) ConvertToBf16(c + r * out, out, yb + r * out);
-    });
-  }
+  for (int i = 0; i < num_jobs; ++i) DenseBf16Tiles(jobs[i], m, x_scratch[i], ws);
 }
 
 void PackedBf16Weight::Free::operator()(void* p) const { std::free(p); }

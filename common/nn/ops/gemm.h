@@ -187,6 +187,37 @@ void Dense(const float* x, int64_t ldx, const DenseWeight& w, const float* bias,
 void DenseBf16(const float* x, int64_t ldx, const Bf16* xb, const DenseWeight& w, const float* bias,
                bool gelu, float* y, int64_t ldy, Bf16* yb, int64_t m, GemmWorkspace& ws);
 
+// One product of DenseBf16Rows: DenseBf16's operands.
+struct DenseJob {
+  const float* x = nullptr;
+  int64_t ldx = 0;
+  const Bf16* xb = nullptr;
+  DenseWeight w;
+  const float* bias = nullptr;
+  bool gelu = false;
+  float* y = nullptr;
+  int64_t ldy = 0;
+  Bf16* yb = nullptr;
+};
+// Row-wise work that makes the products' inputs: fn(ctx, r0, r1) computes rows [r0, r1) and
+// touches no other row (the caller's FiLM residual / LayerNorm / rotary of a layer).
+struct RowPrologue {
+  void (*fn)(const void* ctx, int64_t r0, int64_t r1) = nullptr;
+  const void* ctx = nullptr;
+};
+template <typename Fn>
+RowPrologue MakeRowPrologue(const Fn& fn) {
+  return RowPrologue{
+      [](const void* ctx, int64_t r0, int64_t r1) { (*static_cast<const Fn*>(ctx))(r0, r1); }, &fn};
+}
+// 1..4 DenseBf16 products over the same m rows, after `prologue` (may be empty). Where every
+// product takes the packed whole-width path they run as one pass over the pool: each 64-row
+// block's task runs the prologue on its rows, then those rows of every product (one barrier
+// instead of one per op, and a block's rows stay in its core's cache); else the prologue runs
+// over the pool first and the products one after the other. The same bits either way.
+void DenseBf16Rows(const DenseJob* jobs, int num_jobs, int64_t m, const RowPrologue& prologue,
+                   GemmWorkspace& ws);
+
 }  // namespace lodge::nn::ops
 
 #endif  // LODGE_COMMON_NN_OPS_GEMM_H_
