@@ -273,11 +273,56 @@ float ExpRowToBf16(float* x, int64_t n, float scale, Bf16* out, bool padded) {
   return 1.0f / SumOfLanes(acc.v[0]);
 }
 
+// ExpRowToBf16 on two rows of whole blocks (n a multiple of kLanes) at once, the same
+// operations per row in the same order (so the same bits): the two rows' reductions (max, sum,
+// reciprocal) are latency chains that now overlap.
+void ExpRowPairToBf16(const float* x0, const float* x1, int64_t n, float scale, Bf16* out0,
+                      Bf16* out1, float* inv0, float* inv1) {
+  Vf vmax0 = Splat(-INFINITY), vmax1 = Splat(-INFINITY);
+  for (int64_t i = 0; i < n; i += kWidth) {
+    const Vf v0 = Load(x0 + i), v1 = Load(x1 + i);
+    vmax0 = v0 > vmax0 ? v0 : vmax0;
+    vmax1 = v1 > vmax1 ? v1 : vmax1;
+  }
+  const float mx0 = MaxOfLanes(vmax0), mx1 = MaxOfLanes(vmax1);
+  Block acc0, acc1;
+  for (Vf& a : acc0.v) a = Splat(0.0f);
+  for (Vf& a : acc1.v) a = Splat(0.0f);
+#pragma GCC unroll 2
+  for (int64_t i = 0; i < n; i += kLanes) {
+    for (int j = 0; j < kVectors; ++j) {
+      const Vf e0 = ExpForBf16((Load(x0 + i + j * kWidth) - mx0) * scale);
+      const Vf e1 = ExpForBf16((Load(x1 + i + j * kWidth) - mx1) * scale);
+      StoreBf16NormalOrZero(out0 + i + j * kWidth, e0);  // ExpForBf16: 0 or normal
+      StoreBf16NormalOrZero(out1 + i + j * kWidth, e1);
+      acc0.v[j] += e0;
+      acc1.v[j] += e1;
+    }
+  }
+  for (int half = kVectors / 2; half >= 1; half /= 2) {
+    for (int j = 0; j < half; ++j) {
+      acc0.v[j] = acc0.v[j] + acc0.v[j + half];
+      acc1.v[j] = acc1.v[j] + acc1.v[j + half];
+    }
+  }
+  *inv0 = 1.0f / SumOfLanes(acc0.v[0]);
+  *inv1 = 1.0f / SumOfLanes(acc1.v[0]);
+}
+
 void ExpRowsToBf16(float* x, int64_t ld, int64_t rows, int64_t cols, float scale, Bf16* out,
                    int64_t ldo, float* inv_sum, bool padded) {
-  for (int64_t r = 0; r < rows; ++r) {
-    inv_sum[r] = ExpRowToBf16(x + r * ld, cols, scale, out + r * ldo, padded);
+  int64_t r = 0;
+  if (padded) {  // rows of whole blocks: two at a time
+    const int64_t whole = (cols + kLanes - 1) / kLanes * kLanes;
+    for (; r + 2 <= rows; r += 2) {
+      float* x0 = x + r * ld;
+      float* x1 = x0 + ld;
+      for (int64_t i = cols; i < whole; ++i) x0[i] = x1[i] = -INFINITY;
+      ExpRowPairToBf16(x0, x1, whole, scale, out + r * ldo, out + (r + 1) * ldo, &inv_sum[r],
+                       &inv_sum[r + 1]);
+    }
   }
+  for (; r < rows; ++r) inv_sum[r] = ExpRowToBf16(x + r * ld, cols, scale, out + r * ldo, padded);
 }
 
 #undef LODGE_SIMD_AVX512_BF16
