@@ -8,7 +8,9 @@
 //   gemm_ceiling   the GEMM library alone on the dense products of one local forward (the
 //                  model's shapes and counts, same threads, precision and backend, each product
 //                  with its own weights as in the model); gemm_ceiling_hot: the same with one
-//                  weight matrix per shape, repeated, so in cache (GemmCeiling)
+//                  weight matrix per shape, repeated, so in cache (CeilingRounds). The ceilings
+//                  and the forwards are measured interleaved (RunInterleaved), --iters turns of
+//                  3 rounds each, best round of each
 //   local_forward, global_forward   one network pass (uncond + cond of one step, averaged),
 //                  GFLOP/s and share of the ceiling
 //   local_window   one local window, DDIM steps of the default sampler (50), all threads on it
@@ -48,6 +50,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
@@ -162,10 +166,12 @@ MatrixRM RandomMatrix(int64_t rows, int64_t cols, uint32_t seed) {
 // these shapes, which no forward can reach with its 37 MB (bf16) of distinct weights.
 enum class CeilingOperands { kModel, kHot };
 
-// The GEMM library alone on `shapes` (random operands), best of `iters` rounds: GFLOP/s.
-double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::Precision p,
-                   nn::ops::GemmBackend backend, int iters, CeilingOperands operands) {
-  nn::ops::GemmWorkspace ws(threads, backend);
+// One round of the GEMM library alone on `shapes` (random operands, made here; the first round,
+// which creates the primitives, is run here too): returns a function that runs one more round
+// and returns its seconds.
+std::function<double()> CeilingRounds(const std::vector<DenseShape>& shapes, int threads,
+                                      nn::ops::Precision p, nn::ops::GemmBackend backend,
+                                      CeilingOperands operands) {
   struct Weight {
     MatrixRM w, bias;
     std::vector<nn::ops::Bf16> wb;
@@ -175,14 +181,23 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
     MatrixRM x, y;
     std::vector<Weight> weights;  // count (kModel) or 1 (kHot)
   };
-  std::vector<Operands> ops(shapes.size());
+  struct State {
+    State(int threads, nn::ops::GemmBackend backend) : ws(threads, backend) {}
+    nn::ops::GemmWorkspace ws;
+    std::vector<DenseShape> shapes;
+    std::vector<Operands> ops;
+  };
+  auto st = std::make_shared<State>(threads, backend);
+  st->shapes = shapes;
+  st->ops.resize(shapes.size());
   uint32_t seed = 1;
   for (size_t i = 0; i < shapes.size(); ++i) {
     const DenseShape& s = shapes[i];
-    ops[i].x = RandomMatrix(s.m, s.k, seed++);
-    ops[i].y.resize(s.m, s.n);
-    ops[i].weights.resize(operands == CeilingOperands::kModel ? static_cast<size_t>(s.count) : 1);
-    for (Weight& w : ops[i].weights) {
+    Operands& o = st->ops[i];
+    o.x = RandomMatrix(s.m, s.k, seed++);
+    o.y.resize(s.m, s.n);
+    o.weights.resize(operands == CeilingOperands::kModel ? static_cast<size_t>(s.count) : 1);
+    for (Weight& w : o.weights) {
       w.w = RandomMatrix(s.n, s.k, seed++);
       w.bias = RandomMatrix(1, s.n, seed++);
       w.wb.resize(static_cast<size_t>(s.n * s.k));
@@ -192,26 +207,39 @@ double GemmCeiling(const std::vector<DenseShape>& shapes, int threads, nn::ops::
       }
     }
   }
-  auto round = [&] {
-    for (size_t i = 0; i < shapes.size(); ++i) {
-      const DenseShape& s = shapes[i];
+  auto round = [st, p] {
+    const auto t = Clock::now();
+    for (size_t i = 0; i < st->shapes.size(); ++i) {
+      const DenseShape& s = st->shapes[i];
+      Operands& o = st->ops[i];
       for (int64_t r = 0; r < s.count; ++r) {
-        const Weight& wt = ops[i].weights[static_cast<size_t>(r) % ops[i].weights.size()];
+        const Weight& wt = o.weights[static_cast<size_t>(r) % o.weights.size()];
         const nn::ops::DenseWeight w{
             wt.w.data(), wt.wb.data(), s.n, s.k, wt.packed.empty() ? nullptr : &wt.packed, 0};
-        nn::ops::Dense(ops[i].x.data(), s.k, w, wt.bias.data(), false, p, ops[i].y.data(), s.n, s.m,
-                       ws);
+        nn::ops::Dense(o.x.data(), s.k, w, wt.bias.data(), false, p, o.y.data(), s.n, s.m, st->ws);
       }
     }
+    return Since(t);
   };
   round();  // creates the primitives
+  return round;
+}
+
+// Measurements whose rounds are interleaved (MeasureForwards): `iters` times, kRoundsInTurn
+// rounds of every one in turn, so that the shared machine's noise falls on all of them alike;
+// each keeps its best round. The rounds of one measurement come back to back (as the steps of a
+// window do: the L3 cache, 32 MB here, then holds what the last one left, as in a sampler).
+constexpr int kRoundsInTurn = 3;
+struct Interleaved {
+  std::function<double()> round;
   double best = 1e30;
+};
+void RunInterleaved(const std::vector<Interleaved*>& ms, int iters) {
   for (int it = 0; it < iters; ++it) {
-    const auto t = Clock::now();
-    round();
-    best = std::min(best, Since(t));
+    for (Interleaved* m : ms) {
+      for (int r = 0; r < kRoundsInTurn; ++r) m->best = std::min(m->best, m->round());
+    }
   }
-  return DenseFlops(shapes) / best / 1e9;
 }
 
 // The timestep of the forward benchmarks (mid-schedule; the cost does not depend on it).
@@ -224,38 +252,41 @@ double CpuSeconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// Per pass: wall seconds and CPU seconds (each the best of `iters` steps of uncond + cond at
-// kBenchTimestep, prepared as the sampler does). On a shared machine the CPU time is the
-// steadier of the two.
-struct PassTime {
-  double wall_s, cpu_s;
-};
-
+// One step (uncond + cond at kBenchTimestep, prepared as the sampler does) of a network,
+// after one untimed step that creates the primitives: returns a function that runs one more
+// and returns its wall seconds per pass; *cpu_s keeps the least process CPU seconds per pass
+// seen (on a shared machine the steadier of the two).
 template <typename Net, typename RunPass>
-PassTime PassSeconds(const Net& net, int64_t rows, int threads, nn::ops::GemmBackend backend,
-                     int iters, const RunPass& run_pass) {
+std::function<double()> PassRounds(const Net& net, int64_t rows, int threads,
+                                   nn::ops::GemmBackend backend, const RunPass& run_pass,
+                                   double* cpu_s) {
+  struct State {
+    MatrixRM x, music, out;
+    nn::MusicContext ctx;
+    nn::DecoderScratch s;
+  };
   const auto& c = net.config();
-  const MatrixRM x = RandomMatrix(rows, c.nfeats, 7);
-  const MatrixRM music = RandomMatrix(c.seq_len, c.cond_dim, 8);
-  const nn::MusicContext ctx = net.EncodeMusic(ConstMatrixMap(music.data(), c.seq_len, c.cond_dim));
-  nn::DecoderScratch s = net.NewScratch(static_cast<int>(rows), threads, backend);
-  net.PrepareSteps({kBenchTimestep}, {nullptr, &ctx}, s);  // as the sampler does per window
-  MatrixRM out(rows, c.nfeats);
-  const ConstMatrixMap xv(x.data(), rows, c.nfeats);
-  auto step = [&] {
-    run_pass(xv, nullptr, s, MatrixMap(out.data(), rows, c.nfeats));
-    run_pass(xv, &ctx, s, MatrixMap(out.data(), rows, c.nfeats));
+  auto st = std::make_shared<State>();
+  st->x = RandomMatrix(rows, c.nfeats, 7);
+  st->music = RandomMatrix(c.seq_len, c.cond_dim, 8);
+  st->ctx = net.EncodeMusic(ConstMatrixMap(st->music.data(), c.seq_len, c.cond_dim));
+  st->s = net.NewScratch(static_cast<int>(rows), threads, backend);
+  net.PrepareSteps({kBenchTimestep}, {nullptr, &st->ctx}, st->s);  // as the sampler does
+  st->out.resize(rows, c.nfeats);
+  auto step = [st, rows, nfeats = c.nfeats, run_pass] {
+    const ConstMatrixMap xv(st->x.data(), rows, nfeats);
+    run_pass(xv, nullptr, st->s, MatrixMap(st->out.data(), rows, nfeats));
+    run_pass(xv, &st->ctx, st->s, MatrixMap(st->out.data(), rows, nfeats));
   };
   step();  // creates the primitives
-  PassTime best{1e30, 1e30};
-  for (int it = 0; it < iters; ++it) {
+  *cpu_s = 1e30;
+  return [step, cpu_s] {
     const auto t = Clock::now();
     const double cpu = CpuSeconds();
     step();
-    best.cpu_s = std::min(best.cpu_s, (CpuSeconds() - cpu) / 2);
-    best.wall_s = std::min(best.wall_s, Since(t) / 2);
-  }
-  return best;
+    *cpu_s = std::min(*cpu_s, (CpuSeconds() - cpu) / 2);
+    return Since(t) / 2;
+  };
 }
 
 // A synthetic 3-minute song: a 120 bpm click track over two detuned chords (onsets, beats
@@ -363,40 +394,47 @@ StatusOr<json> MeasureForwards(const std::string& bundle_path, int threads,
   const int64_t local_rows = cfg.pipeline.local_window;
   const int64_t global_rows = cfg.pipeline.global_sample_len;
   const auto local_shapes = DenseShapes(cfg.local, local_rows, true);
-  const double ceiling =
-      GemmCeiling(local_shapes, threads, precision, backend, f.iters, CeilingOperands::kModel);
-  const double hot_ceiling =
-      GemmCeiling(local_shapes, threads, precision, backend, f.iters, CeilingOperands::kHot);
-  j["gemm_ceiling_gflops"] = ceiling;
-  j["gemm_ceiling_hot_gflops"] = hot_ceiling;
-  j["global_gemm_ceiling_gflops"] =
-      GemmCeiling(DenseShapes(cfg.global, global_rows, false), threads, precision, backend, f.iters,
-                  CeilingOperands::kModel);
-
-  const PassTime local_t = PassSeconds(
-      model->local_net(), local_rows, threads, backend, f.iters,
-      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
-        static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
+  const auto global_shapes = DenseShapes(cfg.global, global_rows, false);
+  // Every measurement's rounds interleaved (RunInterleaved), so that each share compares a
+  // forward and a ceiling measured over the same stretch of time.
+  Interleaved ceiling{
+      CeilingRounds(local_shapes, threads, precision, backend, CeilingOperands::kModel)};
+  Interleaved hot{CeilingRounds(local_shapes, threads, precision, backend, CeilingOperands::kHot)};
+  Interleaved global_ceiling{
+      CeilingRounds(global_shapes, threads, precision, backend, CeilingOperands::kModel)};
+  static const std::vector<float> z(static_cast<size_t>(cfg.local.style_dim), 0.5f);
+  double local_cpu = 0, global_cpu = 0;
+  Interleaved local{PassRounds(
+      model->local_net(), local_rows, threads, backend,
+      [model](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
         model->local_net().Forward(x, kBenchTimestep, ctx, 0, z.data(), s, out);
-      });
-  const PassTime global_t = PassSeconds(
-      model->global_net(), global_rows, threads, backend, f.iters,
-      [&](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
+      },
+      &local_cpu)};
+  Interleaved global{PassRounds(
+      model->global_net(), global_rows, threads, backend,
+      [model](ConstMatrixMap x, const nn::MusicContext* ctx, nn::DecoderScratch& s, MatrixMap out) {
         model->global_net().Forward(x, kBenchTimestep, ctx, s, out);
-      });
-  const double local_s = local_t.wall_s, global_s = global_t.wall_s;
+      },
+      &global_cpu)};
+  RunInterleaved({&ceiling, &hot, &global_ceiling, &local, &global}, f.iters);
+  const double ceiling_gflops = DenseFlops(local_shapes) / ceiling.best / 1e9;
+  const double hot_ceiling = DenseFlops(local_shapes) / hot.best / 1e9;
+  j["gemm_ceiling_gflops"] = ceiling_gflops;
+  j["gemm_ceiling_hot_gflops"] = hot_ceiling;
+  j["global_gemm_ceiling_gflops"] = DenseFlops(global_shapes) / global_ceiling.best / 1e9;
+  const double local_s = local.best, global_s = global.best;
   const double local_gflop = StepPassFlops(cfg.local, local_rows, true) / 1e9;
   const double global_gflop = StepPassFlops(cfg.global, global_rows, false) / 1e9;
   j["local_forward"] = {{"rows", local_rows},
                         {"ms", local_s * 1e3},
-                        {"cpu_ms", local_t.cpu_s * 1e3},
+                        {"cpu_ms", local_cpu * 1e3},
                         {"gflop", local_gflop},
                         {"gflops", local_gflop / local_s},
-                        {"share_of_ceiling", local_gflop / local_s / ceiling},
+                        {"share_of_ceiling", local_gflop / local_s / ceiling_gflops},
                         {"share_of_hot_ceiling", local_gflop / local_s / hot_ceiling}};
   j["global_forward"] = {{"rows", global_rows},
                          {"ms", global_s * 1e3},
-                         {"cpu_ms", global_t.cpu_s * 1e3},
+                         {"cpu_ms", global_cpu * 1e3},
                          {"gflop", global_gflop},
                          {"gflops", global_gflop / global_s},
                          {"share_of_ceiling",
