@@ -416,8 +416,13 @@ TEST(Attention, Bf16OnBf16OperandsIsTheRoundedBf16Path) {
   for (int r = 0; r < lq; ++r) ops::ConvertToBf16(q0.row(r).data(), d, q2.data() + r * 2 * d);
   ops::ConvertToBf16(k.data(), lk * d, kk.data());
   ops::ConvertToBf16(v.data(), lk * d, vv.data());
-  ops::MultiHeadAttentionBf16(q2.data(), 2 * d, kk.data(), d, vv.data(), d, lq, lk, d, heads,
-                              scores.leftCols(lk), pb.data(), inv.data(), work, got.data(), ws);
+  // Per-slot buffers of their own (the layers' layout), with a wider score row on slot 1.
+  std::vector<float> s0(lq * ldp), s1(lq * (ldp + 16)), i0(lq), i1(lq);
+  std::vector<ops::Bf16> p0(lq * ldp), p1(lq * ldp);
+  const ops::AttentionSlot slots[threads] = {{s0.data(), ldp, p0.data(), i0.data()},
+                                             {s1.data(), ldp + 16, p1.data(), i1.data()}};
+  ops::MultiHeadAttentionBf16(q2.data(), 2 * d, kk.data(), d, vv.data(), d, lq, lk, d, heads, slots,
+                              work, got.data(), ws);
   EXPECT_EQ(got, ref);
 }
 

@@ -45,8 +45,24 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   q_bf16.assign(n * dim, 0);
   attn_bf16.assign(n * dim, 0);
   ff_bf16.assign(n * ff_size, 0);
-  p_bf16.assign(static_cast<size_t>(gemm.threads()) * n * ops::SoftmaxPaddedCols(keys), 0);
-  inv_sum.assign(static_cast<size_t>(gemm.threads()) * n, 0.0f);
+  const int64_t self_ld = ops::SoftmaxPaddedCols(rows);
+  const int64_t cross_ld = ops::SoftmaxPaddedCols(memory_rows);
+  const size_t score_elems = n * static_cast<size_t>(ops::SoftmaxPaddedCols(keys));
+  const size_t threads = static_cast<size_t>(gemm.threads());
+  attention_slots.assign(threads, AttentionSlotBuffers{});
+  gemm.pool().RunOnEverySlot([&](int slot) {
+    AttentionSlotBuffers& b = attention_slots[static_cast<size_t>(slot)];
+    b.scores.assign(score_elems, 0.0f);
+    b.p.assign(score_elems, 0);
+    b.inv_sum.assign(n, 0.0f);
+  });
+  self_slots.resize(threads);
+  cross_slots.resize(threads);
+  for (size_t s = 0; s < threads; ++s) {
+    AttentionSlotBuffers& b = attention_slots[s];
+    self_slots[s] = {b.scores.data(), self_ld, b.p.data(), b.inv_sum.data()};
+    cross_slots[s] = {b.scores.data(), cross_ld, b.p.data(), b.inv_sum.data()};
+  }
 }
 
 void SelfAttention(const AttentionWeights& w, const LayerNorm& norm, const RotaryTable& rotary,
@@ -68,8 +84,8 @@ void SelfAttention(const AttentionWeights& w, const LayerNorm& norm, const Rotar
                                   w.v().Bf16Job(x, xs, nullptr, nullptr, 0, buf.v_bf16.data())};
     ops::DenseBf16Rows(jobs, 2, rows, ops::MakeRowPrologue(norm_rotate), buf.gemm);
     ops::MultiHeadAttentionBf16(qk, 2 * d, qk + d, 2 * d, buf.v_bf16.data(), d, rows, rows, d,
-                                num_heads, buf.self_scores.leftCols(rows), buf.p_bf16.data(),
-                                buf.inv_sum.data(), buf.attn, buf.attn_bf16.data(), buf.gemm);
+                                num_heads, buf.self_slots.data(), buf.attn, buf.attn_bf16.data(),
+                                buf.gemm);
     w.out_proj.ApplyBf16(nullptr, 0, buf.attn_bf16.data(), buf.sub.data(), buf.sub.outerStride(),
                          nullptr, rows, buf.gemm);
     return;

@@ -50,10 +50,18 @@ struct LayerBuffers {
   // bf16 activations, used when the layer's weights are bf16 (the projections write them,
   // ops/gemm.h DenseBf16; ops/attention.h MultiHeadAttentionBf16 reads them): self-attention
   // Q|K (rows, 2D) and V (rows, D), cross-attention Q (rows, D), the heads' output (rows, D),
-  // the feed-forward hidden (rows, FF); the softmax's P (threads * rows,
-  // ops::SoftmaxPaddedCols(max(rows, memory rows))) and 1 / row sums (threads * rows).
-  std::vector<ops::Bf16> qk_bf16, v_bf16, q_bf16, attn_bf16, ff_bf16, p_bf16;
-  std::vector<float> inv_sum;
+  // the feed-forward hidden (rows, FF).
+  std::vector<ops::Bf16> qk_bf16, v_bf16, q_bf16, attn_bf16, ff_bf16;
+  // bf16 attention's work buffers per pool slot (scores (rows, SoftmaxPaddedCols(max(rows,
+  // memory rows))), P the same in bf16, 1 / row sums (rows)), each allocated and first touched
+  // by its slot's own thread (ops::IntraOpPool::RunOnEverySlot says why), and their views for
+  // the self- and the cross-attention (score row strides SoftmaxPaddedCols(rows | memory rows)).
+  struct AttentionSlotBuffers {
+    std::vector<float> scores, inv_sum;
+    std::vector<ops::Bf16> p;
+  };
+  std::vector<AttentionSlotBuffers> attention_slots;
+  std::vector<ops::AttentionSlot> self_slots, cross_slots;
   ops::GemmWorkspace gemm;  // GEMM primitives + the window's threads (set before Resize)
   void Resize(int rows, int dim, int ff_size, int memory_rows, int tail_rows);
 };

@@ -126,9 +126,8 @@ void FilmDecoderLayer::CrossAndFeedForwardBf16(MatrixRef h, const float* film_ve
   cross_attn.v().ApplyBf16(mem.tail->data(), d, nullptr, nullptr, 0, mem.values_bf16 + lc * d, tail,
                            buf.gemm);
   ops::MultiHeadAttentionBf16(buf.q_bf16.data(), d, mem.keys_bf16, d, mem.values_bf16, d, rows,
-                              lc + tail, d, num_heads, buf.cross_scores.leftCols(lc + tail),
-                              buf.p_bf16.data(), buf.inv_sum.data(), buf.attn, buf.attn_bf16.data(),
-                              buf.gemm);
+                              lc + tail, d, num_heads, buf.cross_slots.data(), buf.attn,
+                              buf.attn_bf16.data(), buf.gemm);
   cross_attn.out_proj.ApplyBf16(nullptr, 0, buf.attn_bf16.data(), buf.sub.data(),
                                 buf.sub.outerStride(), nullptr, rows, buf.gemm);
   // FiLM 2 and LN3 h in the tasks of the first feed-forward GEMM (GELU fused into it).

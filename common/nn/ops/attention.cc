@@ -41,28 +41,24 @@ void RoundRows(const RoundJob (&jobs)[N], GemmWorkspace& ws) {
 // normalised in place, when out_bf16 is null) or out_bf16.
 void Bf16Heads(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v, int64_t ldv,
                int64_t lq, int64_t lm, int64_t d, int num_heads, float score_scale,
-               MatrixRef& scores, Bf16* p_buf, float* inv_buf, MatrixRef& out, Bf16* out_bf16,
-               GemmWorkspace& ws) {
+               const AttentionSlot* slots, MatrixRef& out, Bf16* out_bf16, GemmWorkspace& ws) {
   const int64_t dh = d / num_heads;
   const int64_t ldp = SoftmaxPaddedCols(lm);
-  const int64_t lds = scores.outerStride();
-  const RowPadding padding = lds >= ldp ? RowPadding::kScratch : RowPadding::kNone;
   const int64_t ldo = out.outerStride();
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const int64_t c = h * dh;
-    float* s = scores.data() + slot * lq * lds;
-    Bf16* p = p_buf + slot * lq * ldp;
-    float* inv = inv_buf + slot * lq;
-    GemmABtInSlot(q + c, ldq, k + c, ldk, s, lds, lq, lm, dh, ws, slot);
-    ExpRowsToBf16(s, lds, lq, lm, score_scale, p, ldp, inv, padding);  // unnormalised, 1 / sums
+    const AttentionSlot& b = slots[slot];
+    const RowPadding padding = b.lds >= ldp ? RowPadding::kScratch : RowPadding::kNone;
+    GemmABtInSlot(q + c, ldq, k + c, ldk, b.scores, b.lds, lq, lm, dh, ws, slot);
+    ExpRowsToBf16(b.scores, b.lds, lq, lm, score_scale, b.p, ldp, b.inv_sum, padding);
     float* o = out.data() + c;
-    GemmABInSlot(p, ldp, v + c, ldv, o, ldo, lq, dh, lm, ws, slot);
+    GemmABInSlot(b.p, ldp, v + c, ldv, o, ldo, lq, dh, lm, ws, slot);
     if (out_bf16 != nullptr) {
-      ConvertScaledRowsToBf16(o, ldo, lq, dh, inv, out_bf16 + c, d);
+      ConvertScaledRowsToBf16(o, ldo, lq, dh, b.inv_sum, out_bf16 + c, d);
       return;
     }
     for (int64_t r = 0; r < lq; ++r) {
-      for (int64_t j = 0; j < dh; ++j) o[r * ldo + j] *= inv[r];
+      for (int64_t j = 0; j < dh; ++j) o[r * ldo + j] *= b.inv_sum[r];
     }
   });
 }
@@ -100,8 +96,16 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                              {k2.data(), k2.outerStride(), l2, d, bf16->k + l1 * d},
                              {v2.data(), v2.outerStride(), l2, d, bf16->v + l1 * d}};
     RoundRows(jobs, ws);
-    Bf16Heads(bf16->q, d, bf16->k, d, bf16->v, d, lq, l1 + l2, d, num_heads, q_scale, scores,
-              bf16->p, bf16->inv_sum, out, nullptr, ws);
+    constexpr int kMaxSlots = 256;
+    LODGE_CHECK(ws.threads() <= kMaxSlots, "attention: %d threads > %d", ws.threads(), kMaxSlots);
+    AttentionSlot slots[kMaxSlots];
+    const int64_t lds = scores.outerStride(), ldp = SoftmaxPaddedCols(l1 + l2);
+    for (int s = 0; s < ws.threads(); ++s) {
+      slots[s] = {scores.data() + s * lq * lds, lds, bf16->p + s * lq * ldp,
+                  bf16->inv_sum + s * lq};
+    }
+    Bf16Heads(bf16->q, d, bf16->k, d, bf16->v, d, lq, l1 + l2, d, num_heads, q_scale, slots, out,
+              nullptr, ws);
     return;
   }
   q *= q_scale;
@@ -130,15 +134,18 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
 
 void MultiHeadAttentionBf16(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v,
                             int64_t ldv, int64_t lq, int64_t lk, int64_t d, int num_heads,
-                            MatrixRef scores, Bf16* p, float* inv_sum, MatrixRef work, Bf16* out,
+                            const AttentionSlot* slots, MatrixRef work, Bf16* out,
                             GemmWorkspace& ws) {
   LODGE_CHECK(num_heads > 0 && d % num_heads == 0, "D=%ld heads=%d", static_cast<long>(d),
               num_heads);
   LODGE_CHECK(ldq >= d && ldk >= d && ldv >= d, "bf16 attention strides");
-  LODGE_CHECK(scores.rows() >= ws.threads() * lq && scores.cols() == lk, "attention scores shape");
+  for (int s = 0; s < ws.threads(); ++s) {
+    LODGE_CHECK(slots[s].lds >= lk, "attention slot %d: score row stride %ld < %ld", s,
+                static_cast<long>(slots[s].lds), static_cast<long>(lk));
+  }
   LODGE_CHECK(work.rows() == lq && work.cols() == d, "attention work shape");
-  Bf16Heads(q, ldq, k, ldk, v, ldv, lq, lk, d, num_heads, QueryScale(d, num_heads), scores, p,
-            inv_sum, work, out, ws);
+  Bf16Heads(q, ldq, k, ldk, v, ldv, lq, lk, d, num_heads, QueryScale(d, num_heads), slots, work,
+            out, ws);
 }
 
 }  // namespace lodge::nn::ops

@@ -53,13 +53,19 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
 // projections write bf16, ops/gemm.h DenseBf16): q (lq, D) with row stride ldq, k and v (lk, D)
 // with strides ldk, ldv, the heads' columns as above; q unscaled (the 1 / sqrt(dh) scales the
 // scores inside the softmax: the same bits as a scaled q where 1 / sqrt(dh) is a power of two,
-// as for dh = 64). scores (ws.threads() * lq, lk) as above, p (ws.threads() * lq,
-// SoftmaxPaddedCols(lk)) and inv_sum (ws.threads() * lq) its work buffers, work (lq, D) fp32
-// for the heads' unnormalised P V; out (lq, D) dense bf16: each output rounded once, after its
-// normalisation.
+// as for dh = 64). slots: ws.threads() work buffers, one per pool slot (a head's scores, its
+// softmax's P and 1 / row sums; lds >= SoftmaxPaddedCols(lk) lets the softmax run without its
+// scalar tail); work (lq, D) fp32 for the heads' unnormalised P V; out (lq, D) dense bf16:
+// each output rounded once, after its normalisation.
+struct AttentionSlot {
+  float* scores;  // (lq, lk), row stride lds
+  int64_t lds;
+  Bf16* p;         // (lq, SoftmaxPaddedCols(lk)) dense
+  float* inv_sum;  // (lq)
+};
 void MultiHeadAttentionBf16(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v,
                             int64_t ldv, int64_t lq, int64_t lk, int64_t d, int num_heads,
-                            MatrixRef scores, Bf16* p, float* inv_sum, MatrixRef work, Bf16* out,
+                            const AttentionSlot* slots, MatrixRef work, Bf16* out,
                             GemmWorkspace& ws);
 
 }  // namespace lodge::nn::ops

@@ -52,6 +52,10 @@ int IntraOpPool::RangeBegin(int slot) const {
 }
 
 void IntraOpPool::Drain(int slot) {
+  if (per_slot_) {
+    fn_(ctx_, slot, slot);
+    return;
+  }
   const int t = threads();
   for (int k = 0; k < t; ++k) {  // the own range first, then what is left of the others'
     const int victim = (slot + k) % t;
@@ -65,7 +69,8 @@ void IntraOpPool::Drain(int slot) {
   }
 }
 
-void IntraOpPool::RunErased(int num_tasks, Trampoline fn, void* ctx) {
+void IntraOpPool::RunErased(int num_tasks, Trampoline fn, void* ctx, bool per_slot) {
+  per_slot_ = per_slot;
   fn_ = fn;
   ctx_ = ctx;
   num_tasks_ = num_tasks;

@@ -68,6 +68,24 @@ class IntraOpPool {
     });
   }
 
+  // fn(slot) once on every slot, each call on that slot's own thread (no task moves): for
+  // per-slot buffers that the thread using them allocates and first touches (measured: bf16
+  // attention's per-slot score buffers, carved from one allocation of the calling thread,
+  // made the other slot's QK^T and softmax 13-40 % slower; allocated by their own thread,
+  // both slots run at the same speed).
+  template <typename Fn>
+  void RunOnEverySlot(Fn&& fn) {
+    if (workers_.empty()) {
+      fn(0);
+      return;
+    }
+    auto task = [&fn](int, int slot) { fn(slot); };
+    using T = decltype(task);
+    RunErased(
+        threads(), [](void* ctx, int t, int slot) { (*static_cast<T*>(ctx))(t, slot); }, &task,
+        /*per_slot=*/true);
+  }
+
   template <typename Fn>
   void Run(int num_tasks, Fn&& fn) {
     using F = std::remove_reference_t<Fn>;
@@ -83,7 +101,8 @@ class IntraOpPool {
 
  private:
   using Trampoline = void (*)(void* ctx, int task, int slot);
-  void RunErased(int num_tasks, Trampoline fn, void* ctx);
+  // per_slot: each slot runs task == its slot only (RunOnEverySlot).
+  void RunErased(int num_tasks, Trampoline fn, void* ctx, bool per_slot = false);
   void WorkerLoop(int slot);
   void Drain(int slot);
   int RangeBegin(int slot) const;
@@ -97,6 +116,7 @@ class IntraOpPool {
   Trampoline fn_ = nullptr;
   void* ctx_ = nullptr;
   int num_tasks_ = 0;
+  bool per_slot_ = false;
   // Slot s's range of the current job's tasks is [RangeBegin(s), RangeBegin(s + 1)); next_[s] is
   // the next unclaimed task of it (claimed by its owner first, then by any slot that is done).
   struct alignas(64) PaddedCounter {
