@@ -30,12 +30,6 @@ void LayerBuffers::Resize(int rows, int dim, int ff_size, int memory_rows, int t
   attn.resize(rows, dim);
   sub.resize(rows, dim);
   ff.resize(rows, ff_size);
-  // One score block per pool slot: the heads run in parallel (ops/attention.h); rows padded to
-  // the softmax's whole blocks.
-  self_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows,
-                     ops::SoftmaxPaddedCols(rows));
-  cross_scores.resize(static_cast<Eigen::Index>(gemm.threads()) * rows,
-                      ops::SoftmaxPaddedCols(memory_rows));
   tail_k.resize(tail_rows, dim);
   tail_v.resize(tail_rows, dim);
   const size_t n = static_cast<size_t>(rows);
@@ -95,8 +89,7 @@ void SelfAttention(const AttentionWeights& w, const LayerNorm& norm, const Rotar
   w.qk().Apply(buf.rot, buf.qk, buf.gemm);  // one GEMM for Q|K (rows [Wq; Wk] are contiguous)
   w.v().Apply(buf.xn, buf.v, buf.gemm);
   ops::MultiHeadAttention(buf.qk.leftCols(d), buf.qk.rightCols(d), buf.v, buf.v.topRows(0),
-                          buf.v.topRows(0), num_heads, buf.self_scores.leftCols(rows), buf.attn,
-                          buf.gemm);
+                          buf.v.topRows(0), num_heads, buf.self_slots.data(), buf.attn, buf.gemm);
   w.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
 }
 

@@ -34,26 +34,22 @@ struct AttentionWeights {
 
 // Work buffers for one layer application on `rows` tokens (sized once, reused for every layer).
 struct LayerBuffers {
-  MatrixRM xn;    // (rows, D) LayerNorm output
-  MatrixRM rot;   // (rows, D) rotated
-  MatrixRM qk;    // (rows, 2D) self-attention Q|K
-  MatrixRM q;     // (rows, D) cross-attention Q
-  MatrixRM v;     // (rows, D)
-  MatrixRM attn;  // (rows, D) attention heads before out_proj
-  MatrixRM sub;   // (rows, D) sublayer output
-  MatrixRM ff;    // (rows, FF)
-  // (threads * rows, ops::SoftmaxPaddedCols(rows)); attention uses the left `rows` columns
-  MatrixRM self_scores;
-  // (threads * rows, ops::SoftmaxPaddedCols(memory rows)); the left `memory rows` columns
-  MatrixRM cross_scores;
+  MatrixRM xn;              // (rows, D) LayerNorm output
+  MatrixRM rot;             // (rows, D) rotated
+  MatrixRM qk;              // (rows, 2D) self-attention Q|K
+  MatrixRM q;               // (rows, D) cross-attention Q
+  MatrixRM v;               // (rows, D)
+  MatrixRM attn;            // (rows, D) attention heads before out_proj
+  MatrixRM sub;             // (rows, D) sublayer output
+  MatrixRM ff;              // (rows, FF)
   MatrixRM tail_k, tail_v;  // (memory tail rows, D)
   // bf16 activations, used when the layer's weights are bf16 (the projections write them,
   // ops/gemm.h DenseBf16; ops/attention.h MultiHeadAttentionBf16 reads them): self-attention
   // Q|K (rows, 2D) and V (rows, D), cross-attention Q (rows, D), the heads' output (rows, D),
   // the feed-forward hidden (rows, FF).
   std::vector<ops::Bf16> qk_bf16, v_bf16, q_bf16, attn_bf16, ff_bf16;
-  // bf16 attention's work buffers per pool slot (scores (rows, SoftmaxPaddedCols(max(rows,
-  // memory rows))), P the same in bf16, 1 / row sums (rows)), each allocated and first touched
+  // Attention's work buffers per pool slot (scores (rows, SoftmaxPaddedCols(max(rows, memory
+  // rows))); bf16: P the same in bf16, 1 / row sums (rows)), each allocated and first touched
   // by its slot's own thread (ops::IntraOpPool::RunOnEverySlot says why), and their views for
   // the self- and the cross-attention (score row strides SoftmaxPaddedCols(rows | memory rows)).
   struct AttentionSlotBuffers {

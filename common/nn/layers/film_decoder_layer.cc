@@ -84,7 +84,6 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const float* film_vector
                                            const CrossMemory& mem, const RotaryTable& rotary,
                                            LayerBuffers& buf) const {
   const int d2 = film[0].out;  // 2D: [scale | shift] of one FiLM block
-  const int64_t lc = mem.music_keys->rows(), tail = mem.tail->rows();
   if (cross_attn.out_proj.precision() == ops::Precision::kBf16) {
     CrossAndFeedForwardBf16(h, film_vectors, mem, rotary, buf);
     return;
@@ -96,7 +95,7 @@ void FilmDecoderLayer::CrossAndFeedForward(MatrixRef h, const float* film_vector
   cross_attn.k().Apply(*mem.tail_rotated, buf.tail_k, buf.gemm);
   cross_attn.v().Apply(*mem.tail, buf.tail_v, buf.gemm);
   ops::MultiHeadAttention(buf.q, *mem.music_keys, *mem.music_values, buf.tail_k, buf.tail_v,
-                          num_heads, buf.cross_scores.leftCols(lc + tail), buf.attn, buf.gemm);
+                          num_heads, buf.cross_slots.data(), buf.attn, buf.gemm);
   cross_attn.out_proj.Apply(buf.attn, buf.sub, buf.gemm);
   FilmThen(film_vectors + d2, &norm3, nullptr, h, buf);
   // Feed-forward.

@@ -70,10 +70,14 @@ float QueryScale(int64_t d, int num_heads) {
 
 }  // namespace
 
-void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
-                        const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
-                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws,
-                        const AttentionBf16Buffers* bf16) {
+namespace {
+
+// MultiHeadAttention on per-slot score buffers (slots[s].scores, lds >= l1 + l2; bf16: their p
+// and inv_sum too).
+void Heads(MatrixRef& q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
+           const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
+           const AttentionSlot* slots, MatrixRef& out, GemmWorkspace& ws,
+           const AttentionBf16Buffers* bf16) {
   const Eigen::Index d = q.cols();
   const Eigen::Index l1 = k1.rows();
   const Eigen::Index l2 = k2.rows();
@@ -83,8 +87,10 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                   (l2 == 0 || (k2.cols() == d && v2.cols() == d)),
               "attention K/V shapes");
   const Eigen::Index lq = q.rows();
-  LODGE_CHECK(scores.rows() >= ws.threads() * lq && scores.cols() == l1 + l2,
-              "attention scores shape");
+  for (int s = 0; s < ws.threads(); ++s) {
+    LODGE_CHECK(slots[s].lds >= l1 + l2, "attention slot %d: score row stride %ld < %ld", s,
+                static_cast<long>(slots[s].lds), static_cast<long>(l1 + l2));
+  }
   LODGE_CHECK(out.rows() == q.rows() && out.cols() == d, "attention output shape");
   const Eigen::Index dh = d / num_heads;
   const float q_scale = QueryScale(d, num_heads);
@@ -96,14 +102,6 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                              {k2.data(), k2.outerStride(), l2, d, bf16->k + l1 * d},
                              {v2.data(), v2.outerStride(), l2, d, bf16->v + l1 * d}};
     RoundRows(jobs, ws);
-    constexpr int kMaxSlots = 256;
-    LODGE_CHECK(ws.threads() <= kMaxSlots, "attention: %d threads > %d", ws.threads(), kMaxSlots);
-    AttentionSlot slots[kMaxSlots];
-    const int64_t lds = scores.outerStride(), ldp = SoftmaxPaddedCols(l1 + l2);
-    for (int s = 0; s < ws.threads(); ++s) {
-      slots[s] = {scores.data() + s * lq * lds, lds, bf16->p + s * lq * ldp,
-                  bf16->inv_sum + s * lq};
-    }
     Bf16Heads(bf16->q, d, bf16->k, d, bf16->v, d, lq, l1 + l2, d, num_heads, q_scale, slots, out,
               nullptr, ws);
     return;
@@ -112,8 +110,8 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
   ws.pool().Run(num_heads, [&](int h, int slot) {
     const Eigen::Index c = h * dh;
     const float* qh = q.data() + c;
-    const Eigen::Index lds = scores.outerStride();
-    float* s = scores.data() + slot * lq * lds;
+    const Eigen::Index lds = slots[slot].lds;
+    float* s = slots[slot].scores;
     const Eigen::Index ldq = q.outerStride();
     GemmABtInSlot(qh, ldq, k1.data() + c, k1.outerStride(), s, lds, lq, l1, dh, false, ws, slot);
     if (l2 > 0) {
@@ -130,6 +128,32 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                    slot);
     }
   });
+}
+
+}  // namespace
+
+void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
+                        const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
+                        MatrixRef scores, MatrixRef out, GemmWorkspace& ws,
+                        const AttentionBf16Buffers* bf16) {
+  const int64_t lq = q.rows(), lk = k1.rows() + k2.rows();
+  LODGE_CHECK(scores.rows() >= ws.threads() * lq && scores.cols() == lk, "attention scores shape");
+  constexpr int kMaxSlots = 256;
+  LODGE_CHECK(ws.threads() <= kMaxSlots, "attention: %d threads > %d", ws.threads(), kMaxSlots);
+  AttentionSlot slots[kMaxSlots];
+  const int64_t lds = scores.outerStride(), ldp = SoftmaxPaddedCols(lk);
+  for (int s = 0; s < ws.threads(); ++s) {
+    slots[s] = {scores.data() + s * lq * lds, lds,
+                bf16 != nullptr ? bf16->p + s * lq * ldp : nullptr,
+                bf16 != nullptr ? bf16->inv_sum + s * lq : nullptr};
+  }
+  Heads(q, k1, v1, k2, v2, num_heads, slots, out, ws, bf16);
+}
+
+void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
+                        const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
+                        const AttentionSlot* slots, MatrixRef out, GemmWorkspace& ws) {
+  Heads(q, k1, v1, k2, v2, num_heads, slots, out, ws, nullptr);
 }
 
 void MultiHeadAttentionBf16(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v,

@@ -49,6 +49,23 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
                         MatrixRef scores, MatrixRef out, GemmWorkspace& ws,
                         const AttentionBf16Buffers* bf16 = nullptr);
 
+// One pool slot's work buffers (the layers': each allocated by its slot's own thread,
+// ops/intra_op_pool.h RunOnEverySlot): a head's scores (lq rows, stride lds >= lk; from
+// SoftmaxPaddedCols(lk) on the softmax runs without its scalar tail) and, in bf16, its
+// softmax's P and 1 / row sums.
+struct AttentionSlot {
+  float* scores;  // (lq, lk), row stride lds
+  int64_t lds;
+  Bf16* p;         // (lq, SoftmaxPaddedCols(lk)) dense
+  float* inv_sum;  // (lq)
+};
+
+// MultiHeadAttention in fp32 on per-slot score buffers (slots: ws.threads() of them) instead
+// of one scores matrix.
+void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrixRef& v1,
+                        const ConstMatrixRef& k2, const ConstMatrixRef& v2, int num_heads,
+                        const AttentionSlot* slots, MatrixRef out, GemmWorkspace& ws);
+
 // The bf16 path on operands that are bf16 already (the layers in bf16 precision: their
 // projections write bf16, ops/gemm.h DenseBf16): q (lq, D) with row stride ldq, k and v (lk, D)
 // with strides ldk, ldv, the heads' columns as above; q unscaled (the 1 / sqrt(dh) scales the
@@ -57,12 +74,6 @@ void MultiHeadAttention(MatrixRef q, const ConstMatrixRef& k1, const ConstMatrix
 // softmax's P and 1 / row sums; lds >= SoftmaxPaddedCols(lk) lets the softmax run without its
 // scalar tail); work (lq, D) fp32 for the heads' unnormalised P V; out (lq, D) dense bf16:
 // each output rounded once, after its normalisation.
-struct AttentionSlot {
-  float* scores;  // (lq, lk), row stride lds
-  int64_t lds;
-  Bf16* p;         // (lq, SoftmaxPaddedCols(lk)) dense
-  float* inv_sum;  // (lq)
-};
 void MultiHeadAttentionBf16(const Bf16* q, int64_t ldq, const Bf16* k, int64_t ldk, const Bf16* v,
                             int64_t ldv, int64_t lq, int64_t lk, int64_t d, int num_heads,
                             const AttentionSlot* slots, MatrixRef work, Bf16* out,
