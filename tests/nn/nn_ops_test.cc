@@ -638,7 +638,7 @@ TEST(Gemm, PackedBf16DenseMatchesMatmulAndIsThreadInvariant) {
 }
 
 // A bf16 Dense whose output is whole packed tiles and dense runs whole-width, in blocks of 64
-// rows (ops/gemm.cc DensePackedRows), where oneDNN's layout of the whole weight is its packed
+// rows (ops/gemm.cc PackedRows), where oneDNN's layout of the whole weight is its packed
 // tiles end to end (brgemm on avx512_core_bf16: blocks of 64 output rows). The same product as
 // the column tiles that a strided y takes, thread invariant, and a view of whole tiles too.
 TEST(Gemm, PackedBf16DenseRunsWholeWidthInRowBlocks) {

@@ -365,7 +365,7 @@ void RunTile(const TileJob& j, int64_t tile, int64_t tile_cols, GemmWorkspace::I
 // Rows per pool task of Dense's bf16 input conversion.
 constexpr int64_t kConvertRowBlock = 32;
 
-// Rows per library call of a whole-width packed bf16 Dense (DensePackedRows). Measured with
+// Rows per library call of a whole-width packed bf16 Dense (PackedRows). Measured with
 // oneDNN 2.6.3's brgemm at 256 x {512, 1024, 1536} x 512 (1 thread, Zen 5): 64 rows 458-466
 // GFLOP/s, 32 rows 428-442, 128-column tiles with their copy into y 435-455.
 constexpr int64_t kPackedRowBlock = 64;
